@@ -1,0 +1,63 @@
+cmake_minimum_required(VERSION 3.18)
+project(Decouple VERSION 0.1.0 DESCRIPTION "Layered editing of human motion capture" LANGUAGES CXX)
+
+# ---- Options -----------------------------------------------------------------------------------
+option(DECOUPLE_BUILD_TRAINING "Build train/ (needs LibTorch); OFF builds the rest with no LibTorch" ON)
+option(DECOUPLE_BUILD_TESTS "Build the GoogleTest suites in tests/" ON)
+option(DECOUPLE_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(DECOUPLE_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
+
+# Real motion capture for tests and experiments; never copied into the tree.
+set(_decouple_default_data "")
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/../shared/mocap")
+  get_filename_component(_decouple_default_data "${CMAKE_CURRENT_SOURCE_DIR}/../shared/mocap" ABSOLUTE)
+endif()
+set(DECOUPLE_DATA_DIR "${_decouple_default_data}" CACHE PATH
+    "Folder of real BVH clips (default ../shared/mocap when it exists); the environment variable of the same name overrides it at run time")
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# ---- Shared per-target settings ----------------------------------------------------------------
+# Every project target links this; nothing is set globally, so Torch's or anyone's flags stay put.
+add_library(decouple_settings INTERFACE)
+target_compile_features(decouple_settings INTERFACE cxx_std_17)
+target_compile_options(decouple_settings INTERFACE
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wshadow -Wnon-virtual-dtor>
+  $<$<AND:$<BOOL:${DECOUPLE_WARNINGS_AS_ERRORS}>,$<CXX_COMPILER_ID:GNU,Clang>>:-Werror>)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(CLI11 REQUIRED)
+
+add_subdirectory(src)
+add_subdirectory(infer)
+if(DECOUPLE_BUILD_TRAINING)
+  find_package(Torch REQUIRED)
+  add_subdirectory(train)
+endif()
+if(DECOUPLE_BUILD_TESTS OR DECOUPLE_BUILD_BENCHMARKS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+# ---- Summary -----------------------------------------------------------------------------------
+message(STATUS "")
+message(STATUS "Decouple ${PROJECT_VERSION} configuration")
+message(STATUS "  build type                  ${CMAKE_BUILD_TYPE}")
+message(STATUS "  compiler                    ${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}")
+message(STATUS "  DECOUPLE_BUILD_TRAINING     ${DECOUPLE_BUILD_TRAINING}")
+if(DECOUPLE_BUILD_TRAINING)
+  message(STATUS "    LibTorch                  ${Torch_VERSION} (${TORCH_LIBRARIES})")
+endif()
+message(STATUS "  DECOUPLE_BUILD_TESTS        ${DECOUPLE_BUILD_TESTS}")
+message(STATUS "  DECOUPLE_BUILD_BENCHMARKS   ${DECOUPLE_BUILD_BENCHMARKS}")
+message(STATUS "  DECOUPLE_WARNINGS_AS_ERRORS ${DECOUPLE_WARNINGS_AS_ERRORS}")
+if(DECOUPLE_DATA_DIR)
+  message(STATUS "  DECOUPLE_DATA_DIR           ${DECOUPLE_DATA_DIR}")
+else()
+  message(STATUS "  DECOUPLE_DATA_DIR           (none: tests on real clips will report it)")
+endif()
+message(STATUS "  Eigen                       ${Eigen3_VERSION}")
+message(STATUS "")

@@ -1,0 +1,15 @@
+#pragma once
+// Subcommands of the `decouple` command line. Each add_* registers one subcommand on the app; its
+// callback does the work and returns the process exit code through `exit_code`.
+
+#include <CLI/CLI.hpp>
+
+namespace decouple::cli {
+
+/// `decouple info clip.bvh [--joints] [--json]`: skeleton and timing summary of a clip.
+void add_info_command(CLI::App& app, int& exit_code);
+
+/// `decouple resample clip.bvh --fps 30 -o out.bvh`: the clip at another frame rate.
+void add_resample_command(CLI::App& app, int& exit_code);
+
+}  // namespace decouple::cli

@@ -1,0 +1,28 @@
+// `decouple`: the animator's command line. Errors are printed as one line on stderr, exit code 1;
+// usage errors come from CLI11 with exit code 2 or more.
+
+#include "cli/commands.h"
+
+#include <CLI/CLI.hpp>
+
+#include <exception>
+#include <iostream>
+
+int main(int argc, char** argv) {
+  CLI::App app{"decouple: split motion capture into body mechanics and expressiveness, and edit the layers"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "decouple 0.1.0");
+  int exit_code = 0;
+  decouple::cli::add_info_command(app, exit_code);
+  decouple::cli::add_resample_command(app, exit_code);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    // Only programmer errors or resource exhaustion get here; user-input errors are Results.
+    std::cerr << "decouple: error: " << e.what() << '\n';
+    return 1;
+  }
+  return exit_code;
+}

@@ -1,0 +1,71 @@
+#!/usr/bin/env bash
+# Installs the Debian packages Decouple needs, only those that are missing.
+#
+#   scripts/setup.sh              everything (training needs LibTorch)
+#   scripts/setup.sh --no-training  runtime, tools and tests only (no LibTorch)
+#
+# Idempotent: when everything is installed it only queries dpkg (well under a second).
+# Why OpenBLAS (the OpenMP build): Debian's LibTorch does its matrix products through whatever
+# libblas.so.3 the system selects; the reference BLAS is about 8x slower for training, and the
+# OpenMP flavour shares LibTorch's thread pool instead of starting a competing one.
+set -euo pipefail
+
+with_training=1
+for arg in "$@"; do
+  case "$arg" in
+    --no-training) with_training=0 ;;
+    -h|--help) sed -n '2,9p' "$0"; exit 0 ;;
+    *) echo "setup.sh: error: unknown argument '$arg' (try --help)" >&2; exit 2 ;;
+  esac
+done
+
+packages=(
+  cmake g++ make pkg-config
+  libeigen3-dev libyaml-cpp-dev libcli11-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  libopenblas0-openmp
+)
+if [ "$with_training" = 1 ]; then
+  packages+=(libtorch-dev)
+fi
+
+missing=()
+for p in "${packages[@]}"; do
+  status=$(dpkg-query -W -f='${Status}' "$p" 2>/dev/null || true)
+  [ "$status" = "install ok installed" ] || missing+=("$p")
+done
+
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "setup: installing ${missing[*]}"
+  if [ "$(id -u)" = 0 ]; then
+    sudo=()
+  elif command -v sudo >/dev/null 2>&1; then
+    sudo=(sudo)
+  else
+    echo "setup: error: missing packages (${missing[*]}) and not root; install them or rerun as root" >&2
+    exit 1
+  fi
+  export DEBIAN_FRONTEND=noninteractive
+  "${sudo[@]}" apt-get update -qq
+  "${sudo[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+# Make sure the OpenMP OpenBLAS is the selected libblas.so.3 (another flavour or the reference
+# BLAS may have been selected by hand or installed later with a higher priority).
+arch=$(dpkg --print-architecture 2>/dev/null || echo amd64)
+triplet=$(gcc -print-multiarch 2>/dev/null || echo x86_64-linux-gnu)
+want="/usr/lib/${triplet}/openblas-openmp/libblas.so.3"
+alt="libblas.so.3-${triplet}"
+if [ -e "$want" ]; then
+  current=$(update-alternatives --query "$alt" 2>/dev/null | sed -n 's/^Value: //p')
+  if [ "$current" != "$want" ]; then
+    if [ "$(id -u)" = 0 ]; then
+      update-alternatives --set "$alt" "$want" >/dev/null
+      echo "setup: selected OpenBLAS (OpenMP) as libblas.so.3"
+    else
+      echo "setup: warning: libblas.so.3 is '$current', not OpenBLAS-OpenMP; training will be slow" >&2
+    fi
+  fi
+fi
+: "$arch"
+echo "setup: all packages present"

@@ -1,0 +1,149 @@
+#include "core/quaternion.h"
+
+#include <cmath>
+
+namespace decouple {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+int index(Axis a) { return static_cast<int>(a); }
+
+// Wraps `angle` by multiples of 2*pi to lie within pi of `reference`.
+double wrap_near(double angle, double reference) {
+  return angle + 2.0 * kPi * std::round((reference - angle) / (2.0 * kPi));
+}
+
+}  // namespace
+
+std::array<EulerOrder, 6> EulerOrder::all() {
+  using A = Axis;
+  return {EulerOrder{{A::X, A::Y, A::Z}}, EulerOrder{{A::X, A::Z, A::Y}},
+          EulerOrder{{A::Y, A::X, A::Z}}, EulerOrder{{A::Y, A::Z, A::X}},
+          EulerOrder{{A::Z, A::X, A::Y}}, EulerOrder{{A::Z, A::Y, A::X}}};
+}
+
+std::string EulerOrder::name() const {
+  std::string s;
+  for (Axis a : axes) s += static_cast<char>('X' + index(a));
+  return s;
+}
+
+bool EulerOrder::valid() const {
+  return axes[0] != axes[1] && axes[1] != axes[2] && axes[0] != axes[2];
+}
+
+Quat quat_from_axis_angle(Axis axis, double radians) {
+  const double h = 0.5 * radians;
+  Quat q(std::cos(h), 0.0, 0.0, 0.0);
+  q.vec()[index(axis)] = std::sin(h);
+  return q;
+}
+
+Quat quat_from_euler(const Eigen::Vector3d& radians, const EulerOrder& order) {
+  return quat_from_axis_angle(order.axes[0], radians[0]) *
+         quat_from_axis_angle(order.axes[1], radians[1]) *
+         quat_from_axis_angle(order.axes[2], radians[2]);
+}
+
+Eigen::Vector3d euler_from_quat(const Quat& q, const EulerOrder& order) {
+  // Tait-Bryan decomposition of R = R_i(a) R_j(b) R_k(c) for distinct axes i, j, k. With
+  // s = +1 for the cyclic orders (XYZ, YZX, ZXY) and -1 otherwise:
+  //   sin b = s R[i][k],  a = atan2(-s R[j][k], R[k][k]),  c = atan2(-s R[i][j], R[i][i]).
+  // b uses atan2 with cos b = |(R[i][i], R[i][j])| rather than asin, which loses precision
+  // near +-90 degrees.
+  const Eigen::Matrix3d r = q.normalized().toRotationMatrix();
+  const int i = index(order.axes[0]), j = index(order.axes[1]), k = index(order.axes[2]);
+  const double s = ((j - i + 3) % 3 == 1) ? 1.0 : -1.0;
+  const double cos_b = std::hypot(r(i, i), r(i, j));
+  const double b = std::atan2(s * r(i, k), cos_b);
+  double a, c;
+  if (cos_b > 1e-9) {
+    a = std::atan2(-s * r(j, k), r(k, k));
+    c = std::atan2(-s * r(i, j), r(i, i));
+  } else {
+    // Gimbal lock: only a + c (or a - c) is defined; put it all in a.
+    a = std::atan2(s * r(k, j), r(j, j));
+    c = 0.0;
+  }
+  return {a, b, c};
+}
+
+Eigen::Vector3d euler_from_quat_near(const Quat& q, const EulerOrder& order,
+                                     const Eigen::Vector3d& previous) {
+  const Eigen::Vector3d e = euler_from_quat(q, order);
+  // The other solution of the same rotation: (a + pi, pi - b, c + pi).
+  const Eigen::Vector3d alt(e[0] + kPi, kPi - e[1], e[2] + kPi);
+  Eigen::Vector3d best, other;
+  for (int n = 0; n < 3; ++n) {
+    best[n] = wrap_near(e[n], previous[n]);
+    other[n] = wrap_near(alt[n], previous[n]);
+  }
+  return (other - previous).cwiseAbs().sum() < (best - previous).cwiseAbs().sum() ? other : best;
+}
+
+Quat canonical(const Quat& q) {
+  bool flip = q.w() < 0.0;
+  if (q.w() == 0.0) {
+    for (int n = 0; n < 3; ++n) {
+      if (q.vec()[n] != 0.0) {
+        flip = q.vec()[n] < 0.0;
+        break;
+      }
+    }
+  }
+  return flip ? Quat(-q.coeffs()) : q;
+}
+
+void make_continuous(Quat* data, std::size_t count, std::size_t stride) {
+  for (std::size_t n = 1; n < count; ++n) {
+    const Quat& prev = data[(n - 1) * stride];
+    Quat& cur = data[n * stride];
+    if (prev.dot(cur) < 0.0) cur.coeffs() = -cur.coeffs();
+  }
+}
+
+Eigen::Vector3d quat_log(const Quat& q) {
+  const Quat u = canonical(q.normalized());
+  const double s = u.vec().norm();
+  if (s < 1e-12) return u.vec();  // log ~ vec for tiny angles (first-order exact)
+  const double half_angle = std::atan2(s, u.w());
+  return u.vec() * (half_angle / s);
+}
+
+Quat quat_exp(const Eigen::Vector3d& v) {
+  const double h = v.norm();
+  if (h < 1e-12) return Quat(1.0, v.x(), v.y(), v.z()).normalized();
+  const Eigen::Vector3d axis_sin = v * (std::sin(h) / h);
+  return Quat(std::cos(h), axis_sin.x(), axis_sin.y(), axis_sin.z());
+}
+
+Quat quat_pow(const Quat& q, double t) { return quat_exp(t * quat_log(q)); }
+
+double quat_angle(const Quat& q) { return 2.0 * std::atan2(q.vec().norm(), std::abs(q.w())); }
+
+double angle_between(const Quat& a, const Quat& b) { return quat_angle(a.conjugate() * b); }
+
+Quat quat_slerp(const Quat& a, const Quat& b, double t) {
+  Eigen::Vector4d bc = b.coeffs();
+  if (a.dot(b) < 0.0) bc = -bc;  // shortest arc: q and -q are the same rotation
+  // Angle between the 4-vectors from atan2 of chord lengths: accurate for tiny angles, where
+  // acos(dot) loses half its digits (mocap frames at 120 Hz are often under a degree apart).
+  const double theta = 2.0 * std::atan2((a.coeffs() - bc).norm(), (a.coeffs() + bc).norm());
+  if (theta < 1e-9) {
+    Eigen::Vector4d c = (1.0 - t) * a.coeffs() + t * bc;
+    return Quat(c / c.norm());
+  }
+  const double sin_theta = std::sin(theta);
+  const double wa = std::sin((1.0 - t) * theta) / sin_theta;
+  const double wb = std::sin(t * theta) / sin_theta;
+  return Quat(Eigen::Vector4d(wa * a.coeffs() + wb * bc));
+}
+
+Quat quat_normalize(const Quat& q) {
+  const double n = q.norm();
+  if (!(n > 1e-300) || !std::isfinite(n)) return Quat::Identity();
+  return Quat(q.coeffs() / n);
+}
+
+}  // namespace decouple

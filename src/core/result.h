@@ -1,0 +1,84 @@
+#pragma once
+// Result types for the boundaries of src/ and infer/ (design rule 5: exceptions stay in train/).
+//
+// A function that can fail on user input returns Status or Result<T>. The message is one line,
+// ready to print, and names the file and line (or the key) it is about, compiler style:
+//   "walk.bvh:12: error: expected CHANNELS, found 'OFSET'"
+// Programmer errors (a wrong index, a broken invariant) are asserts, not Results.
+
+#include <cassert>
+#include <string>
+#include <utility>
+#include <variant>
+
+namespace decouple {
+
+/// Why an operation failed: one printable line, "where: error: what" (where = file:line, a config
+/// key, or the operation), so callers print it as it is.
+struct Error {
+  std::string message;
+};
+
+/// Success or an Error. Cheap to return; check ok() before using anything else.
+class [[nodiscard]] Status {
+ public:
+  Status() = default;
+  Status(Error error) : error_(std::move(error.message)), failed_(true) {}  // NOLINT: implicit by design
+
+  static Status success() { return {}; }
+
+  bool ok() const { return !failed_; }
+  explicit operator bool() const { return ok(); }
+  /// The one-line message; empty when ok().
+  const std::string& message() const { return error_; }
+  /// The failure as an Error (to pass it up from a function returning Result<T>).
+  Error error() const { return Error{error_}; }
+
+ private:
+  std::string error_;
+  bool failed_ = false;
+};
+
+/// A value of type T or an Error.
+template <class T>
+class [[nodiscard]] Result {
+ public:
+  Result(T value) : data_(std::move(value)) {}        // NOLINT: implicit by design
+  Result(Error error) : data_(std::move(error)) {}    // NOLINT: implicit by design
+
+  bool ok() const { return std::holds_alternative<T>(data_); }
+  explicit operator bool() const { return ok(); }
+
+  const T& value() const& {
+    assert(ok());
+    return std::get<T>(data_);
+  }
+  T& value() & {
+    assert(ok());
+    return std::get<T>(data_);
+  }
+  T&& value() && {
+    assert(ok());
+    return std::get<T>(std::move(data_));
+  }
+  /// The one-line message; only valid when !ok().
+  const std::string& message() const {
+    assert(!ok());
+    return std::get<Error>(data_).message;
+  }
+  /// The failure as a Status (for passing an error up unchanged).
+  Status status() const { return ok() ? Status() : Status(std::get<Error>(data_)); }
+
+ private:
+  std::variant<T, Error> data_;
+};
+
+}  // namespace decouple
+
+/// Returns early from the enclosing function (returning Status or Result<T>) when `expr`, a
+/// Status, failed.
+#define DECOUPLE_RETURN_IF_ERROR(expr)          \
+  do {                                          \
+    const ::decouple::Status status_ = (expr);  \
+    if (!status_.ok()) return status_.error();  \
+  } while (false)

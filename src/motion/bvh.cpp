@@ -1,0 +1,508 @@
+#include "motion/bvh.h"
+
+#include "core/file_io.h"
+
+#include <charconv>
+#include <cstdint>
+#include <cmath>
+#include <unordered_map>
+
+namespace decouple {
+namespace {
+
+constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+// Sanity caps, checked before anything is allocated from a count in the file.
+constexpr int kMaxJoints = 10000;
+constexpr long long kMaxFrames = 100'000'000;
+// Joints nest by recursion; this bounds the stack a hostile file can demand.
+constexpr int kMaxDepth = 2048;
+
+bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\f' || c == '\v'; }
+bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
+
+// Exact powers of ten: every one up to 1e22 is representable in a double.
+constexpr double kPow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
+                             1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+
+// Clinger's fast path for the plain decimals that fill motion lines ("-12.3456", "1.5e-3"): with
+// at most 15 significant digits the digits form an exact integer m < 2^53, and m * 10^e or
+// m / 10^-e for |e| <= 22 is one correctly rounded operation on exact operands, so the result is
+// bit-identical to std::from_chars. Reads from b up to the first blank or e; returns where it
+// stopped, or nullptr (caller falls back to from_chars) for anything it does not handle.
+const char* parse_decimal_fast(const char* b, const char* e, double& out) {
+  const char* p = b;
+  const bool negative = p != e && *p == '-';
+  if (negative) ++p;
+  std::uint64_t mantissa = 0;
+  int digits = 0, exponent = 0;
+  bool any = false;
+  for (; p != e && *p >= '0' && *p <= '9'; ++p, any = true) {
+    if (mantissa == 0 && *p == '0') continue;  // leading zeros are not significant
+    mantissa = mantissa * 10 + static_cast<unsigned>(*p - '0');
+    ++digits;
+  }
+  if (p != e && *p == '.') {
+    for (++p; p != e && *p >= '0' && *p <= '9'; ++p, any = true) {
+      if (mantissa == 0 && *p == '0') {
+        --exponent;
+        continue;
+      }
+      mantissa = mantissa * 10 + static_cast<unsigned>(*p - '0');
+      ++digits;
+      --exponent;
+    }
+  }
+  if (!any || digits > 15) return nullptr;
+  if (p != e && (*p == 'e' || *p == 'E')) {
+    ++p;
+    const bool exp_negative = p != e && *p == '-';
+    if (p != e && (*p == '-' || *p == '+')) ++p;
+    if (p == e || *p < '0' || *p > '9') return nullptr;
+    int x = 0;
+    for (; p != e && *p >= '0' && *p <= '9'; ++p) {
+      x = x * 10 + (*p - '0');
+      if (x > 1000) return nullptr;
+    }
+    exponent += exp_negative ? -x : x;
+  }
+  if ((p != e && !is_blank(*p)) || exponent < -22 || exponent > 22) return nullptr;
+  double v = static_cast<double>(mantissa);
+  v = exponent < 0 ? v / kPow10[-exponent] : v * kPow10[exponent];
+  out = negative ? -v : v;
+  return p;
+}
+
+}  // namespace
+
+bool parse_bvh_number(std::string_view s, double& out) {
+  const char* b = s.data();
+  const char* e = b + s.size();
+  if (b != e && *b == '+') ++b;
+  if (b == e) return false;
+  if (parse_decimal_fast(b, e, out) == e) return true;
+  auto [ptr, ec] = std::from_chars(b, e, out);
+  return ec == std::errc() && ptr == e;
+}
+
+namespace {
+
+bool parse_double(std::string_view s, double& out) { return parse_bvh_number(s, out); }
+
+std::string quoted(std::string_view s) {
+  constexpr std::size_t kMax = 40;  // keep messages on one readable line
+  if (s.size() > kMax) return "'" + std::string(s.substr(0, kMax)) + "...'";
+  return "'" + std::string(s) + "'";
+}
+
+struct Token {
+  std::string_view text;  // empty at end of input
+  int line = 0;
+};
+
+// Recursive-descent reader for the HIERARCHY/MOTION grammar. Braces are tokens of their own even
+// when glued to a word; joint names run to the end of their line (some exporters put spaces in).
+class Parser {
+ public:
+  Parser(std::string_view text, std::string_view name) : text_(text), name_(name) {}
+
+  Result<Clip> parse() {
+    Token t = next();
+    if (t.text.empty()) return error(t.line, "empty file: expected HIERARCHY");
+    if (t.text != "HIERARCHY") return error(t.line, "expected HIERARCHY, found " + quoted(t.text));
+    t = next();
+    if (t.text != "ROOT") return error(t.line, "expected ROOT, found " + describe(t));
+    DECOUPLE_RETURN_IF_ERROR(parse_joint(-1, t.line, "ROOT", 0));
+    t = next();
+    if (t.text == "ROOT")
+      return error(t.line, "second ROOT " + quoted(rest_of_line()) + ": only one root per file is supported");
+    if (t.text != "MOTION") return error(t.line, "expected MOTION after the hierarchy, found " + describe(t));
+
+    // "Frames: N" (also "Frames : N").
+    t = next();
+    if (t.text == "Frames") {
+      Token colon = next();
+      if (colon.text != ":") return error(colon.line, "expected ':' after Frames, found " + describe(colon));
+    } else if (t.text != "Frames:") {
+      return error(t.line, "expected 'Frames:', found " + describe(t));
+    }
+    Token count = next();
+    long long frames = 0;
+    {
+      const char* b = count.text.data();
+      auto [ptr, ec] = std::from_chars(b, b + count.text.size(), frames);
+      if (count.text.empty() || ec != std::errc() || ptr != b + count.text.size())
+        return error(count.line, "expected a whole number of frames after 'Frames:', found " + describe(count));
+    }
+    if (frames < 1) return error(count.line, "Frames: must be at least 1, found " + std::to_string(frames));
+    if (frames > kMaxFrames)
+      return error(count.line, "Frames: " + std::to_string(frames) + " exceeds the limit of " +
+                                   std::to_string(kMaxFrames));
+
+    // "Frame Time: T".
+    t = next();
+    Token time_word = next();
+    if (t.text != "Frame" || (time_word.text != "Time:" && time_word.text != "Time"))
+      return error(t.line, "expected 'Frame Time:', found " + describe(t));
+    if (time_word.text == "Time") {
+      Token colon = next();
+      if (colon.text != ":") return error(colon.line, "expected ':' after Frame Time, found " + describe(colon));
+    }
+    Token time_tok = next();
+    double frame_time = 0.0;
+    if (!parse_double(time_tok.text, frame_time) || !std::isfinite(frame_time))
+      return error(time_tok.line, "expected a number after 'Frame Time:', found " + describe(time_tok));
+    if (!(frame_time > 0.0))
+      return error(time_tok.line, "Frame Time must be positive, found " + std::string(time_tok.text));
+    if (!rest_of_line().empty()) return error(line_, "unexpected text after the frame time");
+    skip_line_end();
+
+    // The parser has checked each joint with its line; this catches anything whole-skeleton.
+    if (Status s = skeleton_.validate(); !s.ok()) return error(0, s.message());
+    return parse_motion(static_cast<int>(frames), frame_time);
+  }
+
+ private:
+  Error error(int line, const std::string& message) const {
+    if (line <= 0) return Error{std::string(name_) + ": error: " + message};
+    return Error{std::string(name_) + ":" + std::to_string(line) + ": error: " + message};
+  }
+  static std::string describe(const Token& t) { return t.text.empty() ? "end of file" : quoted(t.text); }
+
+  Token next() {
+    while (pos_ < text_.size() && is_space(text_[pos_])) {
+      if (text_[pos_] == '\n') ++line_;
+      ++pos_;
+    }
+    Token t{{}, line_};
+    if (pos_ >= text_.size()) return t;
+    const std::size_t start = pos_;
+    if (text_[pos_] == '{' || text_[pos_] == '}') {
+      ++pos_;
+    } else {
+      while (pos_ < text_.size() && !is_space(text_[pos_]) && text_[pos_] != '{' && text_[pos_] != '}') ++pos_;
+    }
+    t.text = text_.substr(start, pos_ - start);
+    return t;
+  }
+
+  // The rest of the current line, trimmed; leaves pos_ at the line end. A trailing '{' is left
+  // unread so that "JOINT Name {" works.
+  std::string_view rest_of_line() {
+    std::size_t end = pos_;
+    while (end < text_.size() && text_[end] != '\n') ++end;
+    std::size_t b = pos_, e = end;
+    while (b < e && is_blank(text_[b])) ++b;
+    while (e > b && is_blank(text_[e - 1])) --e;
+    if (e > b && text_[e - 1] == '{') {
+      end = e - 1;
+      --e;
+      while (e > b && is_blank(text_[e - 1])) --e;
+    }
+    pos_ = end;
+    return text_.substr(b, e - b);
+  }
+
+  void skip_line_end() {
+    while (pos_ < text_.size() && text_[pos_] != '\n') ++pos_;
+    if (pos_ < text_.size()) {
+      ++pos_;
+      ++line_;
+    }
+  }
+
+  Status expect(std::string_view word, const std::string& context) {
+    Token t = next();
+    if (t.text != word)
+      return error(t.line, "expected " + std::string(word) + context + ", found " + describe(t));
+    return Status::success();
+  }
+
+  Status parse_vector(Eigen::Vector3d& v, const char* what) {
+    for (int i = 0; i < 3; ++i) {
+      Token t = next();
+      if (!parse_double(t.text, v[i]))
+        return error(t.line, std::string("expected a number in ") + what + ", found " + describe(t));
+      if (!std::isfinite(v[i])) return error(t.line, std::string("non-finite value in ") + what + ": " + quoted(t.text));
+    }
+    return Status::success();
+  }
+
+  // After ROOT or JOINT: name, then { OFFSET, CHANNELS, children or End Site, }.
+  Status parse_joint(int parent, int keyword_line, const char* keyword, int depth) {
+    const std::string name(rest_of_line());
+    if (name.empty()) return error(keyword_line, std::string(keyword) + " without a name");
+    if (depth >= kMaxDepth)
+      return error(keyword_line, "joints nested more than " + std::to_string(kMaxDepth) + " deep");
+    if (static_cast<int>(skeleton_.joints.size()) >= kMaxJoints)
+      return error(keyword_line, "more than " + std::to_string(kMaxJoints) + " joints");
+    auto [it, inserted] = first_line_.emplace(name, keyword_line);
+    if (!inserted)
+      return error(keyword_line, "duplicate joint name " + quoted(name) + " (first defined at line " +
+                                     std::to_string(it->second) + ")");
+    DECOUPLE_RETURN_IF_ERROR(expect("{", " after " + std::string(keyword) + " " + name));
+    const int index = static_cast<int>(skeleton_.joints.size());
+    skeleton_.joints.push_back(Joint{});
+    skeleton_.joints[index].name = name;
+    skeleton_.joints[index].parent = parent;
+
+    DECOUPLE_RETURN_IF_ERROR(expect("OFFSET", " in joint " + quoted(name)));
+    Eigen::Vector3d offset;
+    DECOUPLE_RETURN_IF_ERROR(parse_vector(offset, "OFFSET"));
+    skeleton_.joints[index].offset = offset;
+
+    Token t = next();
+    if (t.text != "CHANNELS") return error(t.line, "expected CHANNELS, found " + describe(t));
+    Token n_tok = next();
+    int n = 0;
+    {
+      const char* b = n_tok.text.data();
+      auto [ptr, ec] = std::from_chars(b, b + n_tok.text.size(), n);
+      if (n_tok.text.empty() || ec != std::errc() || ptr != b + n_tok.text.size() || n < 0 || n > 6)
+        return error(n_tok.line, "expected a channel count from 0 to 6 after CHANNELS, found " + describe(n_tok));
+    }
+    std::vector<Channel> channels;
+    for (int i = 0; i < n; ++i) {
+      Token c = next();
+      std::optional<Channel> ch = parse_channel(c.text);
+      if (!ch) return error(c.line, "unknown channel " + describe(c) + " (CHANNELS " + std::to_string(n) + " declared)");
+      channels.push_back(*ch);
+    }
+    skeleton_.joints[index].channels = channels;
+    Skeleton one;
+    one.joints.push_back(skeleton_.joints[index]);
+    one.joints[0].parent = -1;
+    if (Status s = one.validate(); !s.ok()) return error(n_tok.line, s.message());
+
+    while (true) {
+      t = next();
+      if (t.text == "}") return Status::success();
+      if (t.text == "JOINT") {
+        DECOUPLE_RETURN_IF_ERROR(parse_joint(index, t.line, "JOINT", depth + 1));
+      } else if (t.text == "End") {
+        DECOUPLE_RETURN_IF_ERROR(expect("Site", " after End"));
+        if (skeleton_.joints[index].end_site)
+          return error(t.line, "second End Site in joint " + quoted(name));
+        DECOUPLE_RETURN_IF_ERROR(expect("{", " after End Site"));
+        DECOUPLE_RETURN_IF_ERROR(expect("OFFSET", " in End Site"));
+        Eigen::Vector3d end;
+        DECOUPLE_RETURN_IF_ERROR(parse_vector(end, "End Site OFFSET"));
+        DECOUPLE_RETURN_IF_ERROR(expect("}", " to close End Site"));
+        skeleton_.joints[index].end_site = end;
+      } else if (t.text.empty()) {
+        return error(t.line, "unexpected end of file: missing '}' for joint " + quoted(name) + " opened at line " +
+                                 std::to_string(keyword_line));
+      } else {
+        return error(t.line, "expected JOINT, End Site or '}' in joint " + quoted(name) + ", found " + describe(t));
+      }
+    }
+  }
+
+  // One value line per frame; blank lines are skipped. Line counts are checked before the clip is
+  // allocated, so a wrong Frames: count is reported as such and never over-allocates.
+  Result<Clip> parse_motion(int frames, double frame_time) {
+    const std::size_t data_start = pos_;
+    const int data_line = line_;
+    {
+      int found = 0, line = data_line;
+      std::size_t p = data_start;
+      while (p < text_.size()) {
+        std::size_t e = text_.find('\n', p);
+        if (e == std::string_view::npos) e = text_.size();
+        bool blank = true;
+        for (std::size_t i = p; i < e && blank; ++i) blank = is_blank(text_[i]);
+        if (!blank) {
+          if (found == frames)
+            return error(line, "more motion lines than the " + std::to_string(frames) + " that 'Frames:' declares");
+          ++found;
+        }
+        p = e + 1;
+        ++line;
+      }
+      if (found < frames)
+        return error(line - 1, "file ends after " + std::to_string(found) + " of the " + std::to_string(frames) +
+                                   " frames that 'Frames:' declares (truncated file?)");
+    }
+
+    Clip clip = Clip::make(skeleton_, frames, frame_time);
+    const int channel_count = skeleton_.channel_count();
+    std::vector<double> values(static_cast<std::size_t>(channel_count));
+    std::size_t p = data_start;
+    int line = data_line;
+    for (int f = 0; f < frames;) {
+      std::size_t e = text_.find('\n', p);
+      if (e == std::string_view::npos) e = text_.size();
+      const char* c = text_.data() + p;
+      const char* end = text_.data() + e;
+      int k = 0;
+      while (true) {
+        while (c < end && is_blank(*c)) ++c;
+        if (c == end) break;
+        if (k == channel_count)
+          return error(line, "too many values on a motion line: expected " + std::to_string(channel_count) +
+                                 " (the channels the HIERARCHY declares)");
+        double v;
+        // One pass over the digits for plain decimals; everything else through parse_double.
+        if (const char* stop = *c == '+' ? nullptr : parse_decimal_fast(c, end, v)) {
+          values[k++] = v;
+          c = stop;
+          continue;
+        }
+        const char* token_end = c;
+        while (token_end < end && !is_blank(*token_end)) ++token_end;
+        if (!parse_double(std::string_view(c, token_end - c), v))
+          return error(line, "expected a number, found " + quoted(std::string_view(c, token_end - c)) +
+                                 " (value " + std::to_string(k + 1) + ")");
+        if (!std::isfinite(v))
+          return error(line, "non-finite value " + quoted(std::string_view(c, token_end - c)) + " (value " +
+                                 std::to_string(k + 1) + ")");
+        values[k++] = v;
+        c = token_end;
+      }
+      if (k > 0) {
+        if (k != channel_count)
+          return error(line, "motion line has " + std::to_string(k) + " values, expected " +
+                                 std::to_string(channel_count) + " (the channels the HIERARCHY declares)");
+        decode_frame(values.data(), clip, f);
+        ++f;
+      }
+      p = e + 1;
+      ++line;
+    }
+    return clip;
+  }
+
+  // Channel values of one frame -> the clip's rotations and translations at `frame`. Rotation
+  // channels compose in file order (R = R_first * R_second * R_third), degrees to radians.
+  static void decode_frame(const double* v, Clip& clip, int frame) {
+    const int joints = clip.num_joints();
+    for (int j = 0; j < joints; ++j) {
+      const Joint& joint = clip.skeleton.joints[j];
+      Quat q = Quat::Identity();
+      Eigen::Vector3d t = joint.offset;
+      for (Channel c : joint.channels) {
+        const double x = *v++;
+        const int axis = static_cast<int>(c) % 3;
+        if (c >= Channel::Xrotation)
+          q = q * quat_from_axis_angle(static_cast<Axis>(axis), x * kDegToRad);
+        else
+          t[axis] = x;
+      }
+      clip.rotation(frame, j) = q;
+      if (clip.translation_slot[j] >= 0) clip.set_local_translation(frame, j, t);
+    }
+  }
+
+  std::string_view text_;
+  std::string_view name_;
+  std::size_t pos_ = 0;
+  int line_ = 1;
+  Skeleton skeleton_;
+  std::unordered_map<std::string, int> first_line_;
+};
+
+// Appends `v` with at most `decimals` decimals, trailing zeros dropped ("-0" written as "0").
+void append_fixed(std::string& out, double v, int decimals) {
+  char buf[64];
+  auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, decimals);
+  if (ec != std::errc()) {  // astronomically large: fall back to the shortest exact form
+    ptr = std::to_chars(buf, buf + sizeof buf, v).ptr;
+  } else if (decimals > 0) {
+    while (ptr[-1] == '0') --ptr;
+    if (ptr[-1] == '.') --ptr;
+  }
+  std::string_view s(buf, ptr - buf);
+  if (s == "-0") s = "0";
+  out.append(s);
+}
+
+// Shortest text that reads back as exactly `v` (offsets, frame time).
+void append_exact(std::string& out, double v) {
+  char buf[64];
+  auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v == 0.0 ? 0.0 : v);
+  out.append(buf, ptr - buf);
+}
+
+void append_vector(std::string& out, const Eigen::Vector3d& v) {
+  for (int i = 0; i < 3; ++i) {
+    out += ' ';
+    append_exact(out, v[i]);
+  }
+}
+
+void append_joint(std::string& out, const Skeleton& s, int j, int depth, std::vector<int>& order) {
+  order.push_back(j);
+  const Joint& joint = s.joints[j];
+  const std::string indent(depth, '\t');
+  out += indent + (joint.parent < 0 ? "ROOT " : "JOINT ") + joint.name + "\n" + indent + "{\n";
+  out += indent + "\tOFFSET";
+  append_vector(out, joint.offset);
+  out += "\n" + indent + "\tCHANNELS " + std::to_string(joint.channels.size());
+  for (Channel c : joint.channels) (out += ' ').append(channel_name(c));
+  out += '\n';
+  for (int c : s.children(j)) append_joint(out, s, c, depth + 1, order);
+  if (joint.end_site) {
+    out += indent + "\tEnd Site\n" + indent + "\t{\n" + indent + "\t\tOFFSET";
+    append_vector(out, *joint.end_site);
+    out += "\n" + indent + "\t}\n";
+  }
+  out += indent + "}\n";
+}
+
+}  // namespace
+
+Result<Clip> parse_bvh(std::string_view text, std::string_view source_name) {
+  return Parser(text, source_name).parse();
+}
+
+Result<Clip> read_bvh(const std::string& path) {
+  Result<std::string> text = read_file(path);
+  if (!text) return Error{text.message()};
+  return parse_bvh(text.value(), path);
+}
+
+std::string format_bvh(const Clip& clip) {
+  const Skeleton& s = clip.skeleton;
+  std::string out = "HIERARCHY\n";
+  std::vector<int> order;  // depth-first joint order = the order of values on a motion line
+  append_joint(out, s, 0, 0, order);
+  out += "MOTION\nFrames: " + std::to_string(clip.num_frames) + "\nFrame Time: ";
+  append_exact(out, clip.frame_time);
+  out += '\n';
+  out.reserve(out.size() + static_cast<std::size_t>(clip.num_frames) * s.channel_count() * 10);
+
+  std::vector<Eigen::Vector3d> previous(s.size(), Eigen::Vector3d::Zero());
+  for (int f = 0; f < clip.num_frames; ++f) {
+    bool first_value = true;
+    for (int j : order) {
+      const Joint& joint = s.joints[j];
+      if (joint.channels.empty()) continue;
+      Eigen::Vector3d euler = Eigen::Vector3d::Zero();
+      if (joint.rotation_channel_count() == 3) {
+        const EulerOrder order3 = joint.rotation_order();
+        euler = f == 0 ? euler_from_quat(clip.rotation(f, j), order3)
+                       : euler_from_quat_near(clip.rotation(f, j), order3, previous[j]);
+        previous[j] = euler;
+      }
+      const Eigen::Vector3d t = clip.local_translation(f, j);
+      int r = 0;
+      for (Channel c : joint.channels) {
+        if (!first_value) out += ' ';
+        first_value = false;
+        const int axis = static_cast<int>(c) % 3;
+        if (c >= Channel::Xrotation)
+          append_fixed(out, euler[r++] * kRadToDeg, 6);
+        else
+          append_fixed(out, t[axis], 6);
+      }
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+Status write_bvh(const Clip& clip, const std::string& path) {
+  return write_file_atomically(path, format_bvh(clip));
+}
+
+}  // namespace decouple

@@ -1,0 +1,40 @@
+#pragma once
+// BVH reading and writing.
+//
+// Reading accepts what real exporters write: any rotation order per joint, position channels on any
+// joint (on a non-root joint they give its local translation in place of the OFFSET), End Sites,
+// CRLF or LF line ends, tabs, scientific notation, lines of any length. Angles in files are degrees;
+// the clip holds unit quaternions (core/quaternion.h). Every error is one line naming the source
+// and line, compiler style: "walk.bvh:12: error: expected CHANNELS, found 'OFSET'".
+//
+// Writing uses each joint's own channel order, writes angles continuous over time (no 360-degree
+// jumps), and replaces the target file atomically.
+
+#include "core/result.h"
+#include "motion/clip.h"
+
+#include <string>
+#include <string_view>
+
+namespace decouple {
+
+/// Reads the BVH file at `path`. Errors name `path` and the line.
+Result<Clip> read_bvh(const std::string& path);
+
+/// Parses BVH text. `source_name` is what error messages call the text (usually its path).
+Result<Clip> parse_bvh(std::string_view text, std::string_view source_name);
+
+/// Parses one whole BVH number token ("-12.5", "+3", "1.5e-3", also "nan"/"inf", which callers
+/// reject as non-finite). The result is bit-identical to std::from_chars; plain decimals of up to
+/// 15 significant digits take a faster exact path. False when the token is not a number.
+bool parse_bvh_number(std::string_view token, double& out);
+
+/// The clip as BVH text: HIERARCHY in depth-first order (the order it was read in), MOTION with
+/// one line per frame, angles in degrees with 6 decimals (well within 1e-4 degrees), positions with
+/// 6 decimals, frame time in its shortest exact form.
+std::string format_bvh(const Clip& clip);
+
+/// format_bvh written to `path` through a temporary file renamed into place.
+Status write_bvh(const Clip& clip, const std::string& path);
+
+}  // namespace decouple

@@ -1,0 +1,45 @@
+#include "motion/kinematics.h"
+
+namespace decouple {
+
+void forward_kinematics_frame(const Clip& clip, int frame, Eigen::Vector3d* positions, Quat* rotations) {
+  const Skeleton& s = clip.skeleton;
+  for (int j = 0; j < s.size(); ++j) {
+    const int parent = s.joints[j].parent;
+    const Eigen::Vector3d t = clip.local_translation(frame, j);
+    const Quat& q = clip.rotation(frame, j);
+    if (parent < 0) {
+      rotations[j] = q;
+      positions[j] = t;
+    } else {
+      // Parents come before children (Skeleton::validate), so the parent is already done.
+      rotations[j] = rotations[parent] * q;
+      positions[j] = positions[parent] + rotations[parent] * t;
+    }
+  }
+}
+
+GlobalPoses forward_kinematics(const Clip& clip) {
+  GlobalPoses out;
+  out.num_frames = clip.num_frames;
+  out.num_joints = clip.num_joints();
+  const std::size_t n = static_cast<std::size_t>(out.num_frames) * out.num_joints;
+  out.positions.resize(n);
+  out.rotations.resize(n);
+  for (int j = 0; j < out.num_joints; ++j)
+    if (clip.skeleton.joints[j].end_site) out.end_site_joints.push_back(j);
+  const std::size_t sites = out.end_site_joints.size();
+  out.end_sites.resize(static_cast<std::size_t>(out.num_frames) * sites);
+  for (int f = 0; f < out.num_frames; ++f) {
+    const std::size_t base = static_cast<std::size_t>(f) * out.num_joints;
+    forward_kinematics_frame(clip, f, &out.positions[base], &out.rotations[base]);
+    for (std::size_t e = 0; e < sites; ++e) {
+      const int j = out.end_site_joints[e];
+      out.end_sites[f * sites + e] =
+          out.positions[base + j] + out.rotations[base + j] * *clip.skeleton.joints[j].end_site;
+    }
+  }
+  return out;
+}
+
+}  // namespace decouple

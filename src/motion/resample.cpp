@@ -1,0 +1,43 @@
+#include "motion/resample.h"
+
+#include <cmath>
+
+namespace decouple {
+
+Result<Clip> resample(const Clip& clip, double frame_rate) {
+  if (!(frame_rate > 0.0) || !std::isfinite(frame_rate))
+    return Error{"resample: error: frame rate must be a positive number, got " + std::to_string(frame_rate)};
+  const double new_dt = 1.0 / frame_rate;
+  // Input frames per output frame. Files store rounded frame times (CMU: 0.0083333 for 1/120 s),
+  // so a step within 1e-4 of a whole number is taken as that number: 120 -> 60 Hz then keeps
+  // every other frame exactly instead of drifting by 0.0014 frames a second.
+  double step = new_dt / clip.frame_time;
+  if (std::abs(step - std::round(step)) < 1e-4 * step) step = std::round(step);
+  // A tolerance of a millionth of a frame absorbs rounding in the division.
+  constexpr double kEps = 1e-6;
+  const int frames = static_cast<int>(std::floor((clip.num_frames - 1) / step + kEps)) + 1;
+  Clip out = Clip::make(clip.skeleton, frames, new_dt);
+  const int joints = clip.num_joints();
+  for (int i = 0; i < frames; ++i) {
+    const double src = i * step;
+    int f0 = static_cast<int>(std::floor(src + kEps));
+    double alpha = src - f0;
+    if (std::abs(alpha) < kEps) alpha = 0.0;
+    if (f0 >= clip.num_frames - 1) {
+      f0 = clip.num_frames - 1;
+      alpha = 0.0;
+    }
+    for (int j = 0; j < joints; ++j) {
+      out.rotation(i, j) =
+          alpha == 0.0 ? clip.rotation(f0, j) : quat_slerp(clip.rotation(f0, j), clip.rotation(f0 + 1, j), alpha);
+      if (clip.translation_slot[j] >= 0) {
+        const Eigen::Vector3d a = clip.local_translation(f0, j);
+        out.set_local_translation(i, j, alpha == 0.0 ? a : Eigen::Vector3d((1.0 - alpha) * a +
+                                                                            alpha * clip.local_translation(f0 + 1, j)));
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace decouple

@@ -1,0 +1,41 @@
+#include "motion/rest_pose.h"
+
+#include <algorithm>
+#include <limits>
+#include <vector>
+
+namespace decouple {
+
+int find_hips_joint(const Skeleton& skeleton) {
+  if (int j = skeleton.find("Hips"); j >= 0) return j;
+  for (int j = 0; j < skeleton.size(); ++j)
+    if (skeleton.children(j).size() >= 2) return j;
+  return 0;
+}
+
+RestPoseFacts rest_pose_facts(const Skeleton& skeleton, Axis up) {
+  const int a = static_cast<int>(up);
+  std::vector<Eigen::Vector3d> position(skeleton.size());
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  auto include = [&](const Eigen::Vector3d& p) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  };
+  for (int j = 0; j < skeleton.size(); ++j) {
+    const Joint& joint = skeleton.joints[j];
+    position[j] = (joint.parent < 0 ? Eigen::Vector3d::Zero() : position[joint.parent]) + joint.offset;
+    include(position[j]);
+    if (joint.end_site) include(position[j] + *joint.end_site);
+  }
+  RestPoseFacts facts;
+  facts.hips_joint = find_hips_joint(skeleton);
+  facts.height = hi[a] - lo[a];
+  facts.hips_height = position[facts.hips_joint][a] - lo[a];
+  const double width = std::max(hi[(a + 1) % 3] - lo[(a + 1) % 3], hi[(a + 2) % 3] - lo[(a + 2) % 3]);
+  facts.upright = facts.height > 0.5 * width && facts.hips_height > 0.2 * facts.height &&
+                  facts.hips_height < 0.8 * facts.height;
+  return facts;
+}
+
+}  // namespace decouple

@@ -1,0 +1,30 @@
+#pragma once
+// Facts about the actor that the dynamics features normalise by, computed from the skeleton's rest
+// pose (all rotations zero, every joint at its OFFSET).
+//
+// For the CMU skeleton the rest pose stands upright (arms straight out, legs about 20 degrees
+// apart), so its extent along the up axis is the actor's height. Skeletons whose zero pose is not
+// standing (the Bandai one lies along X) give meaningless numbers here; RestPoseFacts::upright
+// says so.
+
+#include "motion/skeleton.h"
+
+namespace decouple {
+
+struct RestPoseFacts {
+  double height = 0.0;       ///< top of the highest joint or End Site above the lowest (file units)
+  double hips_height = 0.0;  ///< the hips joint above the lowest point (file units)
+  int hips_joint = 0;        ///< which joint was taken as the hips (see find_hips_joint)
+  /// True when the rest pose looks like a standing body: taller along `up` than it is wide in
+  /// either horizontal direction's half-extent, with the hips strictly between feet and head.
+  bool upright = false;
+};
+
+/// The hips: the joint named "Hips" when there is one, else the first joint with two or more
+/// children (the pelvis, where legs and spine branch), else the root.
+int find_hips_joint(const Skeleton& skeleton);
+
+/// Rest-pose facts along the `up` axis (Y for the CMU and Bandai clips).
+RestPoseFacts rest_pose_facts(const Skeleton& skeleton, Axis up = Axis::Y);
+
+}  // namespace decouple

@@ -1,0 +1,38 @@
+include(GoogleTest)
+find_package(GTest REQUIRED)
+
+# decouple_add_test(NAME SOURCES ... LIBRARIES ...): one GoogleTest executable, registered with
+# CTest test by test. Tests find real clips through DECOUPLE_DATA_DIR (environment first, then the
+# configured default compiled in).
+function(decouple_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBRARIES" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES} test_support.cpp)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBRARIES} GTest::gtest GTest::gtest_main decouple_settings)
+  target_compile_definitions(${name} PRIVATE DECOUPLE_DEFAULT_DATA_DIR="${DECOUPLE_DATA_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+endfunction()
+
+if(DECOUPLE_BUILD_TESTS)
+  decouple_add_test(motion_tests
+    SOURCES
+      quaternion_test.cpp
+      skeleton_test.cpp
+      bvh_reader_test.cpp
+      bvh_writer_test.cpp
+      kinematics_test.cpp
+      resample_test.cpp
+      real_clips_test.cpp
+    LIBRARIES decouple_motion)
+  if(DECOUPLE_BUILD_TRAINING)
+    decouple_add_test(train_tests SOURCES runtime_info_test.cpp LIBRARIES decouple_train)
+  endif()
+endif()
+
+if(DECOUPLE_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_executable(bvh_bench bench/bvh_bench.cpp)
+  target_link_libraries(bvh_bench PRIVATE decouple_motion benchmark::benchmark decouple_settings)
+  target_compile_definitions(bvh_bench PRIVATE DECOUPLE_DEFAULT_DATA_DIR="${DECOUPLE_DATA_DIR}")
+  set_target_properties(bvh_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+endif()

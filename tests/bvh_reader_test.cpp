@@ -1,0 +1,274 @@
+// The BVH reader on constructed input: what real exporters write, and one test per malformed case,
+// each checking that the message names the file and the line.
+
+#include "core/file_io.h"
+#include "motion/bvh.h"
+#include "test_support.h"
+
+#include <gtest/gtest.h>
+
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <random>
+
+namespace decouple {
+namespace {
+
+using testing::small_bvh;
+
+constexpr double kPi = 3.14159265358979323846;
+const std::string kFrame0 = "1 2 3 0 0 0 0 0 0 0 0 0";
+const std::string kFrame1 = "4 5 6 90 0 0 0 30 0 0 0 -45";
+constexpr int kFirstMotionLine = 24;  // line of the first motion line in small_bvh
+
+// Parses `text` named "walk.bvh" and expects an error message beginning "walk.bvh:LINE: error: "
+// and containing `fragment`.
+void expect_error(const std::string& text, int line, const std::string& fragment) {
+  Result<Clip> r = parse_bvh(text, "walk.bvh");
+  ASSERT_FALSE(r.ok()) << "expected an error containing '" << fragment << "'";
+  const std::string prefix = "walk.bvh:" + std::to_string(line) + ": error: ";
+  EXPECT_EQ(r.message().rfind(prefix, 0), 0u) << r.message();
+  EXPECT_NE(r.message().find(fragment), std::string::npos) << r.message();
+  EXPECT_EQ(r.message().find('\n'), std::string::npos) << "one line only: " << r.message();
+}
+
+std::string replace_once(std::string s, const std::string& from, const std::string& to) {
+  const auto at = s.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return s.replace(at, from.size(), to);
+}
+
+TEST(BvhReader, ReadsSmallClip) {
+  Result<Clip> r = parse_bvh(small_bvh({kFrame0, kFrame1}), "small.bvh");
+  ASSERT_TRUE(r.ok()) << r.message();
+  const Clip& c = r.value();
+  EXPECT_EQ(c.num_joints(), 3);
+  EXPECT_EQ(c.num_frames, 2);
+  EXPECT_DOUBLE_EQ(c.frame_time, 0.0333333);
+  EXPECT_EQ(c.skeleton.joints[2].name, "Head");
+  EXPECT_EQ(c.skeleton.joints[2].parent, 1);
+  ASSERT_TRUE(c.skeleton.joints[2].end_site.has_value());
+  EXPECT_EQ(*c.skeleton.joints[2].end_site, Eigen::Vector3d(0, 5, 0));
+  EXPECT_EQ(c.root_position(1), Eigen::Vector3d(4, 5, 6));
+  EXPECT_EQ(c.local_translation(1, 1), Eigen::Vector3d(0, 10, 0));  // OFFSET: no position channels
+  // Hips Zrotation 90: +X goes to +Y.
+  EXPECT_LT((c.rotation(1, 0) * Eigen::Vector3d::UnitX() - Eigen::Vector3d::UnitY()).norm(), 1e-12);
+  EXPECT_NEAR(quat_angle(c.rotation(1, 1)), 30 * kPi / 180, 1e-12);
+  EXPECT_NEAR(quat_angle(c.rotation(1, 2)), 45 * kPi / 180, 1e-12);
+}
+
+TEST(BvhReader, AcceptsCrlfTabsScientificNotationAndPlusSigns) {
+  std::string text = small_bvh({"1e0\t+2.0E+00  3 9e1 0 0 0 0 0 0 0 0", kFrame1});
+  std::string crlf;
+  for (char c : text) {
+    if (c == '\n') crlf += '\r';
+    crlf += c;
+  }
+  Result<Clip> r = parse_bvh(crlf, "crlf.bvh");
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r.value().root_position(0), Eigen::Vector3d(1, 2, 3));
+  EXPECT_NEAR(quat_angle(r.value().rotation(0, 0)), kPi / 2, 1e-12);
+}
+
+TEST(BvhReader, AcceptsBlankLinesAndMissingFinalNewline) {
+  std::string text = small_bvh({kFrame0, "", kFrame1});
+  text.pop_back();  // no newline after the last frame
+  Result<Clip> r = parse_bvh(replace_once(text, "Frames: 3", "Frames: 2"), "blank.bvh");
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r.value().num_frames, 2);
+}
+
+TEST(BvhReader, ReadsVeryLongLines) {
+  // 2000 joints in a chain: one motion line of about 18,000 values.
+  const int n = 2000;
+  std::string text = "HIERARCHY\nROOT J0\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n";
+  for (int j = 1; j < n; ++j) text += "JOINT J" + std::to_string(j) + "\n{\nOFFSET 0 1 0\nCHANNELS 3 Xrotation Yrotation Zrotation\n";
+  text += "End Site\n{\nOFFSET 0 1 0\n}\n";
+  for (int j = 0; j < n; ++j) text += "}\n";
+  text += "MOTION\nFrames: 2\nFrame Time: 0.01\n";
+  for (int f = 0; f < 2; ++f) {
+    std::string line;
+    for (int v = 0; v < 6 + 3 * (n - 1); ++v) line += (v ? " " : "") + std::to_string(0.5 * f);
+    text += line + "\n";
+  }
+  Result<Clip> r = parse_bvh(text, "long.bvh");
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r.value().num_joints(), n);
+  EXPECT_EQ(r.value().root_position(1), Eigen::Vector3d(0.5, 0.5, 0.5));
+}
+
+TEST(BvhReader, PositionChannelsOnAJointReplaceItsOffset) {
+  std::string text = replace_once(small_bvh({"0 0 0 0 0 0 7 8 9 0 0 0 0 0 0"}), "\t\tCHANNELS 3 Zrotation Yrotation Xrotation\n\t\tJOINT Head",
+                                  "\t\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n\t\tJOINT Head");
+  Result<Clip> r = parse_bvh(text, "positions.bvh");
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r.value().local_translation(0, 1), Eigen::Vector3d(7, 8, 9));
+  EXPECT_EQ(r.value().num_translated, 2);
+}
+
+TEST(BvhReader, JointNamesMayHaveSpacesAndBracesOnTheSameLine) {
+  std::string text = replace_once(small_bvh({kFrame0}), "JOINT Chest\n\t{", "JOINT Upper Chest {");
+  Result<Clip> r = parse_bvh(text, "spaces.bvh");
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r.value().skeleton.joints[1].name, "Upper Chest");
+}
+
+// ---- malformed input: one test each -----------------------------------------------------------
+
+TEST(BvhReaderErrors, MisspelledKeyword) {
+  expect_error(replace_once(small_bvh({kFrame0}), "\t\tOFFSET 0 10 0\n\t\tCHANNELS", "\t\tOFFSET 0 10 0\n\t\tOFSET"), 9,
+               "expected CHANNELS, found 'OFSET'");
+}
+
+TEST(BvhReaderErrors, MissingOffset) {
+  expect_error(replace_once(small_bvh({kFrame0}), "\t\tOFFSET 0 10 0\n", ""), 8, "expected OFFSET in joint 'Chest'");
+}
+
+TEST(BvhReaderErrors, NotABvhFile) { expect_error("hello world\n", 1, "expected HIERARCHY, found 'hello'"); }
+
+TEST(BvhReaderErrors, EmptyFile) { expect_error("", 1, "empty file"); }
+
+TEST(BvhReaderErrors, TruncatedInHierarchy) {
+  const std::string full = small_bvh({kFrame0});
+  expect_error(full.substr(0, full.find("\t\t\tEnd Site")), 14, "unexpected end of file: missing '}' for joint 'Head'");
+}
+
+TEST(BvhReaderErrors, TruncatedMotion) {
+  expect_error(small_bvh({kFrame0, kFrame1}, 5), kFirstMotionLine + 1, "file ends after 2 of the 5 frames");
+}
+
+TEST(BvhReaderErrors, TruncatedMidLine) {
+  std::string text = small_bvh({kFrame0, kFrame1});
+  text = text.substr(0, text.size() - 8);  // cut inside the last line
+  expect_error(text, kFirstMotionLine + 1, "motion line has 9 values, expected 12");
+}
+
+TEST(BvhReaderErrors, MoreFramesThanDeclared) {
+  expect_error(small_bvh({kFrame0, kFrame1, kFrame0}, 2), kFirstMotionLine + 2, "more motion lines than the 2");
+}
+
+TEST(BvhReaderErrors, TooFewValuesOnALine) {
+  expect_error(small_bvh({kFrame0, "1 2 3 0 0 0 0 0 0 0 0"}), kFirstMotionLine + 1, "motion line has 11 values, expected 12");
+}
+
+TEST(BvhReaderErrors, TooManyValuesOnALine) {
+  expect_error(small_bvh({kFrame0 + " 0"}), kFirstMotionLine, "too many values on a motion line: expected 12");
+}
+
+TEST(BvhReaderErrors, NanValue) {
+  expect_error(small_bvh({kFrame0, "1 2 3 nan 0 0 0 0 0 0 0 0"}), kFirstMotionLine + 1, "non-finite value 'nan' (value 4)");
+}
+
+TEST(BvhReaderErrors, InfValue) {
+  expect_error(small_bvh({"1 2 -inf 0 0 0 0 0 0 0 0 0"}), kFirstMotionLine, "non-finite value '-inf' (value 3)");
+}
+
+TEST(BvhReaderErrors, OverflowingValue) {
+  expect_error(small_bvh({"1 2 1e999 0 0 0 0 0 0 0 0 0"}), kFirstMotionLine, "expected a number, found '1e999'");
+}
+
+TEST(BvhReaderErrors, NonNumericValue) {
+  expect_error(small_bvh({"1 2 3 0 0 abc 0 0 0 0 0 0"}), kFirstMotionLine, "expected a number, found 'abc' (value 6)");
+}
+
+TEST(BvhReaderErrors, NanInOffset) {
+  expect_error(replace_once(small_bvh({kFrame0}), "OFFSET 0 20 0", "OFFSET 0 nan 0"), 12, "non-finite value in OFFSET");
+}
+
+TEST(BvhReaderErrors, DuplicateJointNames) {
+  expect_error(replace_once(small_bvh({kFrame0}), "JOINT Head", "JOINT Chest"), 10,
+               "duplicate joint name 'Chest' (first defined at line 6)");
+}
+
+TEST(BvhReaderErrors, UnknownChannel) {
+  expect_error(replace_once(small_bvh({kFrame0}), "CHANNELS 3 Zrotation Yrotation Xrotation\n\t\tJOINT",
+                            "CHANNELS 3 Zrotation Yrotation Wrotation\n\t\tJOINT"),
+               9, "unknown channel 'Wrotation'");
+}
+
+TEST(BvhReaderErrors, ChannelCountLargerThanNamesGiven) {
+  expect_error(replace_once(small_bvh({kFrame0}), "CHANNELS 3 Zrotation Yrotation Xrotation\n\t\tJOINT",
+                            "CHANNELS 4 Zrotation Yrotation Xrotation\n\t\tJOINT"),
+               10, "unknown channel 'JOINT'");
+}
+
+TEST(BvhReaderErrors, RepeatedRotationAxis) {
+  expect_error(replace_once(small_bvh({kFrame0}), "CHANNELS 3 Zrotation Yrotation Xrotation\n\t\tJOINT",
+                            "CHANNELS 3 Zrotation Zrotation Xrotation\n\t\tJOINT"),
+               9, "unsupported rotation channel set");
+}
+
+TEST(BvhReaderErrors, BadFrameCount) {
+  expect_error(replace_once(small_bvh({kFrame0}), "Frames: 1", "Frames: many"), 22, "expected a whole number of frames");
+  expect_error(replace_once(small_bvh({kFrame0}), "Frames: 1", "Frames: -3"), 22, "Frames: must be at least 1");
+}
+
+TEST(BvhReaderErrors, BadFrameTime) {
+  expect_error(small_bvh({kFrame0}, -1, "0"), 23, "Frame Time must be positive");
+  expect_error(small_bvh({kFrame0}, -1, "fast"), 23, "expected a number after 'Frame Time:'");
+}
+
+TEST(BvhReaderErrors, MissingMotionSection) {
+  const std::string full = small_bvh({kFrame0});
+  expect_error(full.substr(0, full.find("MOTION")), 21, "expected MOTION after the hierarchy, found end of file");
+}
+
+TEST(BvhReaderErrors, SecondRoot) {
+  const std::string full = small_bvh({kFrame0});
+  const std::string hierarchy = full.substr(full.find("ROOT"), full.find("MOTION") - full.find("ROOT"));
+  expect_error(replace_once(full, "MOTION", replace_once(hierarchy, "ROOT Hips", "ROOT Hips2") + "MOTION"), 21,
+               "second ROOT 'Hips2'");
+}
+
+TEST(BvhReaderErrors, MissingFileNamesThePath) {
+  Result<Clip> r = read_bvh("/nonexistent/walk.bvh");
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.message().rfind("/nonexistent/walk.bvh: error: cannot open", 0), 0u) << r.message();
+}
+
+TEST(BvhReaderErrors, ReadErrorsNameThePathGiven) {
+  const std::string path = testing::temp_path("broken.bvh");
+  ASSERT_TRUE(write_file_atomically(path, small_bvh({kFrame0}, 3)).ok());
+  Result<Clip> r = read_bvh(path);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.message().rfind(path + ":" + std::to_string(kFirstMotionLine) + ": error: ", 0), 0u) << r.message();
+}
+
+}  // namespace
+}  // namespace decouple
+
+namespace decouple {
+namespace {
+
+TEST(BvhNumbers, FastPathIsBitIdenticalToFromChars) {
+  std::mt19937_64 rng(42);
+  std::uniform_real_distribution<double> mag(-8, 8);
+  std::uniform_int_distribution<int> prec(0, 17), sign(0, 1), style(0, 2);
+  for (int i = 0; i < 200000; ++i) {
+    const double v = (sign(rng) ? -1 : 1) * std::pow(10.0, mag(rng));
+    char buf[64];
+    const int p = prec(rng);
+    const int s = style(rng);
+    std::snprintf(buf, sizeof buf, s == 0 ? "%.*f" : s == 1 ? "%.*e" : "%.*g", p, v);
+    double ours = 0, reference = 0;
+    ASSERT_TRUE(parse_bvh_number(buf, ours)) << buf;
+    std::from_chars(buf, buf + std::strlen(buf), reference);
+    ASSERT_EQ(std::memcmp(&ours, &reference, sizeof(double)), 0) << buf;
+  }
+  for (const char* token : {"0", "-0", "0.000", "5.", ".5", "-.25", "+7", "1e22", "1e-22", "123456789012345",
+                            "1234567890123456789", "0.00000000000000000001", "1E+3"}) {
+    double ours = 0, reference = 0;
+    ASSERT_TRUE(parse_bvh_number(token, ours)) << token;
+    const char* b = token[0] == '+' ? token + 1 : token;
+    std::from_chars(b, b + std::strlen(b), reference);
+    EXPECT_EQ(std::memcmp(&ours, &reference, sizeof(double)), 0) << token;
+  }
+  double x;
+  for (const char* bad : {"", "-", "+", "e5", "1e", "1.2.3", "12a", "--1", "0x10", "1e+"}) EXPECT_FALSE(parse_bvh_number(bad, x)) << bad;
+  EXPECT_TRUE(parse_bvh_number("nan", x));
+  EXPECT_TRUE(std::isnan(x));
+}
+
+}  // namespace
+}  // namespace decouple

@@ -1,0 +1,198 @@
+#include "core/quaternion.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+namespace decouple {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+Eigen::Matrix3d axis_matrix(Axis axis, double a) {
+  const Eigen::Vector3d unit = Eigen::Vector3d::Unit(static_cast<int>(axis));
+  return Eigen::AngleAxisd(a, unit).toRotationMatrix();
+}
+
+Quat random_quat(std::mt19937& rng) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  return Quat(n(rng), n(rng), n(rng), n(rng)).normalized();
+}
+
+TEST(Quaternion, EulerMatchesMatrixProductInChannelOrderForAllSixOrders) {
+  // BVH's "Zrotation Yrotation Xrotation" means R = Rz * Ry * Rx; every order likewise.
+  const Eigen::Vector3d angles(0.3, -0.7, 1.1);
+  for (const EulerOrder& order : EulerOrder::all()) {
+    const Eigen::Matrix3d expected = axis_matrix(order.axes[0], angles[0]) * axis_matrix(order.axes[1], angles[1]) *
+                                     axis_matrix(order.axes[2], angles[2]);
+    const Eigen::Matrix3d got = quat_from_euler(angles, order).toRotationMatrix();
+    EXPECT_LT((got - expected).norm(), 1e-12) << order.name();
+  }
+}
+
+TEST(Quaternion, HamiltonConventionRotatesVectorsActively) {
+  // 90 degrees about Z takes +X to +Y (right-handed, active).
+  const Quat q = quat_from_axis_angle(Axis::Z, kPi / 2);
+  EXPECT_LT((q * Eigen::Vector3d::UnitX() - Eigen::Vector3d::UnitY()).norm(), 1e-12);
+  EXPECT_NEAR(q.w(), std::sqrt(0.5), 1e-12);
+  EXPECT_NEAR(q.z(), std::sqrt(0.5), 1e-12);
+}
+
+TEST(Quaternion, EulerRoundTripForRandomRotationsAllOrders) {
+  std::mt19937 rng(7);
+  for (const EulerOrder& order : EulerOrder::all()) {
+    for (int i = 0; i < 2000; ++i) {
+      const Quat q = random_quat(rng);
+      const Eigen::Vector3d e = euler_from_quat(q, order);
+      EXPECT_LE(std::abs(e[1]), kPi / 2 + 1e-12);
+      EXPECT_LT(angle_between(q, quat_from_euler(e, order)), 1e-9) << order.name();
+    }
+  }
+}
+
+TEST(Quaternion, EulerRoundTripAtGimbalLock) {
+  for (const EulerOrder& order : EulerOrder::all()) {
+    for (double middle : {kPi / 2, -kPi / 2, kPi / 2 - 1e-10}) {
+      const Eigen::Vector3d angles(0.4, middle, -0.9);
+      const Quat q = quat_from_euler(angles, order);
+      const Eigen::Vector3d e = euler_from_quat(q, order);
+      EXPECT_LT(angle_between(q, quat_from_euler(e, order)), 1e-8) << order.name() << " b=" << middle;
+    }
+  }
+}
+
+TEST(Quaternion, EulerNearPreviousStaysContinuousAcrossWraps) {
+  // A steady spin about Z past 180 degrees: the principal angle jumps from +pi to -pi, the
+  // continuous one keeps growing.
+  const EulerOrder zyx;
+  Eigen::Vector3d prev = Eigen::Vector3d::Zero();
+  for (int i = 0; i <= 100; ++i) {
+    const double a = i * 0.05;  // up to 5 rad
+    const Quat q = quat_from_euler(Eigen::Vector3d(a, 0.2, -0.1), zyx);
+    const Eigen::Vector3d e = euler_from_quat_near(q, zyx, prev);
+    EXPECT_LE((e - prev).cwiseAbs().maxCoeff(), 0.2 + 1e-9) << "frame " << i;
+    EXPECT_LT(angle_between(q, quat_from_euler(e, zyx)), 1e-9);
+    prev = e;
+  }
+  EXPECT_NEAR(prev[0], 5.0, 1e-9);
+}
+
+TEST(Quaternion, EulerNearPicksTheOtherSolutionWhenCloser) {
+  // (a, b, c) and (a + pi, pi - b, c + pi) are the same rotation; near the second, return it.
+  const EulerOrder xyz{{Axis::X, Axis::Y, Axis::Z}};
+  const Eigen::Vector3d other(0.3 + kPi, kPi - 0.5, 0.2 + kPi);
+  const Quat q = quat_from_euler(other, xyz);
+  const Eigen::Vector3d e = euler_from_quat_near(q, xyz, other + Eigen::Vector3d::Constant(0.01));
+  EXPECT_LT((e - other).norm(), 1e-9);
+}
+
+TEST(Quaternion, CanonicalMapsBothSignsToOneQuaternion) {
+  std::mt19937 rng(3);
+  for (int i = 0; i < 100; ++i) {
+    const Quat q = random_quat(rng);
+    const Quat neg(-q.coeffs());
+    EXPECT_EQ(canonical(q).coeffs(), canonical(neg).coeffs());
+    EXPECT_GE(canonical(q).w(), 0.0);
+  }
+  // w == 0: the first non-zero vector component decides.
+  const Quat a(0.0, 0.0, -1.0, 0.0), b(0.0, 0.0, 1.0, 0.0);
+  EXPECT_EQ(canonical(a).coeffs(), canonical(b).coeffs());
+  EXPECT_GT(canonical(a).y(), 0.0);
+}
+
+TEST(Quaternion, MakeContinuousFlipsToThePreviousHemisphere) {
+  std::vector<Quat> track;
+  for (int i = 0; i < 50; ++i) {
+    Quat q = quat_from_axis_angle(Axis::Y, i * 0.1);
+    if (i % 3 == 1) q.coeffs() = -q.coeffs();
+    track.push_back(q);
+  }
+  make_continuous(track.data(), track.size());
+  for (std::size_t i = 1; i < track.size(); ++i) {
+    EXPECT_GE(track[i].dot(track[i - 1]), 0.0) << i;
+    EXPECT_LT(angle_between(track[i], quat_from_axis_angle(Axis::Y, i * 0.1)), 1e-12);
+  }
+}
+
+TEST(Quaternion, MakeContinuousHonoursStride) {
+  // Two joints interleaved frame-major: each joint's track is fixed on its own.
+  std::vector<Quat> data;
+  for (int f = 0; f < 10; ++f) {
+    Quat a = quat_from_axis_angle(Axis::X, 0.2 * f), b = quat_from_axis_angle(Axis::Z, -0.3 * f);
+    if (f % 2) a.coeffs() = -a.coeffs();
+    if (f % 3 == 2) b.coeffs() = -b.coeffs();
+    data.push_back(a);
+    data.push_back(b);
+  }
+  make_continuous(data.data(), 10, 2);
+  make_continuous(data.data() + 1, 10, 2);
+  for (int f = 1; f < 10; ++f) {
+    EXPECT_GE(data[2 * f].dot(data[2 * f - 2]), 0.0);
+    EXPECT_GE(data[2 * f + 1].dot(data[2 * f - 1]), 0.0);
+  }
+}
+
+TEST(Quaternion, LogExpAreInverseAndLogIsHalfAngleAxis) {
+  std::mt19937 rng(11);
+  for (int i = 0; i < 500; ++i) {
+    const Quat q = random_quat(rng);
+    EXPECT_LT(angle_between(q, quat_exp(quat_log(q))), 1e-12);
+  }
+  const Eigen::Vector3d v = quat_log(quat_from_axis_angle(Axis::X, 1.2));
+  EXPECT_NEAR(v.x(), 0.6, 1e-12);
+  EXPECT_NEAR(v.tail<2>().norm(), 0.0, 1e-12);
+  EXPECT_LT(quat_log(Quat::Identity()).norm(), 1e-15);
+}
+
+TEST(Quaternion, PowerScalesTheAngleOnTheShortestArc) {
+  const Quat q = quat_from_axis_angle(Axis::Z, 1.0);
+  EXPECT_NEAR(quat_angle(quat_pow(q, 0.5)), 0.5, 1e-12);
+  EXPECT_NEAR(quat_angle(quat_pow(q, 1.5)), 1.5, 1e-12);
+  EXPECT_LT(angle_between(quat_pow(q, 0.0), Quat::Identity()), 1e-12);
+  EXPECT_LT(angle_between(quat_pow(q, 1.0), q), 1e-12);
+  // The negated quaternion is the same rotation and must give the same power.
+  EXPECT_LT(angle_between(quat_pow(Quat(-q.coeffs()), 0.5), quat_pow(q, 0.5)), 1e-12);
+  // Axis kept.
+  const Quat half = quat_pow(q, 0.5);
+  EXPECT_NEAR(std::abs(half.z()) / half.vec().norm(), 1.0, 1e-12);
+}
+
+TEST(Quaternion, AngleIsInZeroToPi) {
+  EXPECT_NEAR(quat_angle(quat_from_axis_angle(Axis::Y, 0.3)), 0.3, 1e-12);
+  EXPECT_NEAR(quat_angle(quat_from_axis_angle(Axis::Y, 2 * kPi - 0.3)), 0.3, 1e-12);
+  EXPECT_NEAR(quat_angle(Quat(-quat_from_axis_angle(Axis::Y, 0.3).coeffs())), 0.3, 1e-12);
+  EXPECT_NEAR(angle_between(quat_from_axis_angle(Axis::X, 0.2), quat_from_axis_angle(Axis::X, -0.5)), 0.7, 1e-12);
+}
+
+TEST(Quaternion, SlerpEndpointsMidpointAndShortestArc) {
+  const Quat a = quat_from_axis_angle(Axis::Y, 0.2), b = quat_from_axis_angle(Axis::Y, 1.4);
+  EXPECT_LT(angle_between(quat_slerp(a, b, 0.0), a), 1e-12);
+  EXPECT_LT(angle_between(quat_slerp(a, b, 1.0), b), 1e-12);
+  EXPECT_LT(angle_between(quat_slerp(a, b, 0.25), quat_from_axis_angle(Axis::Y, 0.5)), 1e-12);
+  // b given with the other sign: still the short way.
+  EXPECT_LT(angle_between(quat_slerp(a, Quat(-b.coeffs()), 0.5), quat_from_axis_angle(Axis::Y, 0.8)), 1e-12);
+  // Nearly equal inputs take the linear path without dividing by ~0.
+  const Quat c = quat_from_axis_angle(Axis::Y, 0.2 + 1e-9);
+  EXPECT_NEAR(quat_slerp(a, c, 0.5).norm(), 1.0, 1e-15);
+}
+
+TEST(Quaternion, NormalizeAndDegenerateInput) {
+  const Quat q(2.0, 0.0, 0.0, 0.0);
+  EXPECT_NEAR(quat_normalize(q).w(), 1.0, 1e-15);
+  EXPECT_EQ(quat_normalize(Quat(0, 0, 0, 0)).coeffs(), Quat::Identity().coeffs());
+  EXPECT_EQ(quat_normalize(Quat(NAN, 0, 0, 0)).coeffs(), Quat::Identity().coeffs());
+}
+
+TEST(Quaternion, EulerOrderNamesAndValidity) {
+  std::vector<std::string> names;
+  for (const EulerOrder& o : EulerOrder::all()) {
+    EXPECT_TRUE(o.valid());
+    names.push_back(o.name());
+  }
+  EXPECT_EQ(names, (std::vector<std::string>{"XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"}));
+  EXPECT_FALSE((EulerOrder{{Axis::X, Axis::X, Axis::Z}}).valid());
+}
+
+}  // namespace
+}  // namespace decouple

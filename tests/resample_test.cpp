@@ -1,0 +1,62 @@
+#include "motion/bvh.h"
+#include "motion/resample.h"
+#include "test_support.h"
+
+#include <gtest/gtest.h>
+
+namespace decouple {
+namespace {
+
+// 121 frames at 120 Hz: root moves 1 unit per frame along X, Hips turns 1 degree per frame.
+Clip ramp_clip() {
+  std::vector<std::string> lines;
+  for (int f = 0; f <= 120; ++f)
+    lines.push_back(std::to_string(f) + " 0 0 " + std::to_string(f) + " 0 0 0 0 0 0 0 0");
+  Result<Clip> r = parse_bvh(testing::small_bvh(lines, -1, "0.0083333333333333332"), "ramp.bvh");
+  EXPECT_TRUE(r.ok()) << r.message();
+  return r.value();
+}
+
+TEST(Resample, HalfRateKeepsEveryOtherFrameExactly) {
+  const Clip c = ramp_clip();
+  Result<Clip> r = resample(c, 60.0);
+  ASSERT_TRUE(r.ok());
+  const Clip& h = r.value();
+  EXPECT_EQ(h.num_frames, 61);
+  EXPECT_DOUBLE_EQ(h.frame_time, 1.0 / 60.0);
+  for (int i = 0; i < h.num_frames; ++i) {
+    EXPECT_EQ(h.root_position(i), c.root_position(2 * i));
+    EXPECT_EQ(h.rotation(i, 0).coeffs(), c.rotation(2 * i, 0).coeffs());
+  }
+}
+
+TEST(Resample, QuarterRate) {
+  Result<Clip> r = resample(ramp_clip(), 30.0);
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r.value().num_frames, 31);
+  EXPECT_NEAR(r.value().root_position(30).x(), 120.0, 1e-9);
+}
+
+TEST(Resample, ArbitraryRatioInterpolates) {
+  // 120 -> 50 Hz: output frame 1 is at input frame 2.4.
+  Result<Clip> r = resample(ramp_clip(), 50.0);
+  ASSERT_TRUE(r.ok());
+  const Clip& c = r.value();
+  EXPECT_EQ(c.num_frames, 51);
+  EXPECT_NEAR(c.root_position(1).x(), 2.4, 1e-9);
+  EXPECT_NEAR(quat_angle(c.rotation(1, 0)) * 180.0 / M_PI, 2.4, 1e-9);  // slerp: uniform angle
+  EXPECT_NEAR(c.root_position(50).x(), 120.0, 1e-9);
+}
+
+TEST(Resample, UpsamplingAndBadRates) {
+  Result<Clip> r = resample(ramp_clip(), 240.0);
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r.value().num_frames, 241);
+  EXPECT_NEAR(r.value().root_position(3).x(), 1.5, 1e-9);
+  EXPECT_FALSE(resample(ramp_clip(), 0.0).ok());
+  EXPECT_FALSE(resample(ramp_clip(), -30.0).ok());
+  EXPECT_FALSE(resample(ramp_clip(), std::nan("")).ok());
+}
+
+}  // namespace
+}  // namespace decouple

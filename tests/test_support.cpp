@@ -1,0 +1,78 @@
+#include "test_support.h"
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+
+#include <unistd.h>
+
+namespace fs = std::filesystem;
+
+namespace decouple::testing {
+
+std::string data_dir() {
+  const char* env = std::getenv("DECOUPLE_DATA_DIR");
+  std::string dir = env && *env ? env : DECOUPLE_DEFAULT_DATA_DIR;
+  std::error_code ec;
+  return !dir.empty() && fs::is_directory(dir, ec) ? dir : "";
+}
+
+std::vector<std::string> real_clips(const std::string& subfolder) {
+  std::vector<std::string> out;
+  const std::string dir = data_dir();
+  if (dir.empty()) return out;
+  const fs::path root = subfolder.empty() ? fs::path(dir) : fs::path(dir) / subfolder;
+  std::error_code ec;
+  if (!fs::is_directory(root, ec)) return out;
+  for (const auto& entry : fs::recursive_directory_iterator(root))
+    if (entry.is_regular_file() && entry.path().extension() == ".bvh") out.push_back(entry.path().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+bool data_is_optional() {
+  const char* env = std::getenv("DECOUPLE_REQUIRE_DATA");
+  return !(env && *env && std::string(env) != "0");
+}
+
+std::string temp_path(const std::string& name) {
+  static const fs::path dir = [] {
+    fs::path d = fs::temp_directory_path() / ("decouple_tests_" + std::to_string(::getpid()));
+    fs::create_directories(d);
+    return d;
+  }();
+  static int counter = 0;
+  return (dir / (std::to_string(counter++) + "_" + name)).string();
+}
+
+std::string small_bvh(const std::vector<std::string>& motion_lines, int declared_frames,
+                      const std::string& frame_time) {
+  std::string s =
+      "HIERARCHY\n"
+      "ROOT Hips\n"
+      "{\n"
+      "\tOFFSET 0 0 0\n"
+      "\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n"
+      "\tJOINT Chest\n"
+      "\t{\n"
+      "\t\tOFFSET 0 10 0\n"
+      "\t\tCHANNELS 3 Zrotation Yrotation Xrotation\n"
+      "\t\tJOINT Head\n"
+      "\t\t{\n"
+      "\t\t\tOFFSET 0 20 0\n"
+      "\t\t\tCHANNELS 3 Zrotation Yrotation Xrotation\n"
+      "\t\t\tEnd Site\n"
+      "\t\t\t{\n"
+      "\t\t\t\tOFFSET 0 5 0\n"
+      "\t\t\t}\n"
+      "\t\t}\n"
+      "\t}\n"
+      "}\n"
+      "MOTION\n";
+  s += "Frames: " + std::to_string(declared_frames < 0 ? static_cast<int>(motion_lines.size()) : declared_frames) + "\n";
+  s += "Frame Time: " + frame_time + "\n";
+  for (const std::string& line : motion_lines) s += line + "\n";
+  return s;
+}
+
+}  // namespace decouple::testing

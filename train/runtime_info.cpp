@@ -1,0 +1,119 @@
+#include "runtime_info.h"
+
+#include <torch/torch.h>
+
+#include <chrono>
+#include <dlfcn.h>
+#include <fstream>
+#include <sstream>
+
+namespace decouple::train {
+namespace {
+
+// The first mapped shared library whose file name says it is a BLAS.
+std::string mapped_blas_path() {
+  std::ifstream maps("/proc/self/maps");
+  std::string line;
+  while (std::getline(maps, line)) {
+    const auto slash = line.find('/');
+    if (slash == std::string::npos) continue;
+    const std::string path = line.substr(slash);
+    const std::string file = path.substr(path.rfind('/') + 1);
+    if (file.find("blas") != std::string::npos || file.find("mkl_rt") != std::string::npos) return path;
+  }
+  return "";
+}
+
+std::string blas_name_for(const std::string& path) {
+  if (path.empty()) return "unknown";
+  if (path.find("openblas") != std::string::npos) {
+    for (const char* flavour : {"openmp", "pthread", "serial"})
+      if (path.find(std::string("openblas-") + flavour) != std::string::npos)
+        return std::string("OpenBLAS (") + flavour + ")";
+    return "OpenBLAS";
+  }
+  if (path.find("mkl") != std::string::npos) return "MKL";
+  if (path.find("/blas/") != std::string::npos) return "reference BLAS (netlib)";
+  if (path.find("blis") != std::string::npos) return "BLIS";
+  if (path.find("atlas") != std::string::npos) return "ATLAS";
+  return "unknown";
+}
+
+std::string json_escape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    if (static_cast<unsigned char>(c) >= 0x20) out += c;
+  }
+  return out;
+}
+
+}  // namespace
+
+RuntimeInfo runtime_info() {
+  {
+    torch::NoGradGuard no_grad;
+    const torch::Tensor a = torch::ones({8, 8});
+    (void)torch::mm(a, a).sum().item<float>();
+  }
+  RuntimeInfo info;
+  info.torch_version = TORCH_VERSION;
+  info.intra_op_threads = at::get_num_threads();
+  info.inter_op_threads = at::get_num_interop_threads();
+  info.blas_path = mapped_blas_path();
+  info.blas_name = blas_name_for(info.blas_path);
+  // OpenBLAS exports these; look them up at run time so other BLAS libraries work too.
+  using ConfigFn = char* (*)();
+  using ThreadsFn = int (*)();
+  if (auto config = reinterpret_cast<ConfigFn>(dlsym(RTLD_DEFAULT, "openblas_get_config"))) info.blas_config = config();
+  if (auto threads = reinterpret_cast<ThreadsFn>(dlsym(RTLD_DEFAULT, "openblas_get_num_threads")))
+    info.blas_threads = threads();
+  return info;
+}
+
+std::string to_json(const RuntimeInfo& info) {
+  std::ostringstream s;
+  s << "{\"torch_version\": \"" << json_escape(info.torch_version) << "\", \"intra_op_threads\": " << info.intra_op_threads
+    << ", \"inter_op_threads\": " << info.inter_op_threads << ", \"blas\": \"" << json_escape(info.blas_name)
+    << "\", \"blas_path\": \"" << json_escape(info.blas_path) << "\", \"blas_config\": \""
+    << json_escape(info.blas_config) << "\", \"blas_threads\": " << info.blas_threads << "}";
+  return s.str();
+}
+
+void set_threads(int threads) {
+  at::set_num_threads(threads);
+  using SetThreadsFn = void (*)(int);
+  if (auto set = reinterpret_cast<SetThreadsFn>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) set(threads);
+}
+
+double matmul_gflops(int n, int repeats) {
+  torch::NoGradGuard no_grad;
+  torch::manual_seed(0);
+  const torch::Tensor a = torch::randn({n, n}), b = torch::randn({n, n});
+  double best = 1e300;
+  for (int r = 0; r < repeats; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    (void)torch::mm(a, b).sum().item<float>();
+    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  return 2.0 * n * n * static_cast<double>(n) / best * 1e-9;
+}
+
+double matmul_self_check() {
+  torch::NoGradGuard no_grad;
+  torch::manual_seed(1);
+  const int m = 67, k = 45, n = 53;  // odd sizes exercise the kernels' edge handling
+  const torch::Tensor a = torch::randn({m, k}, torch::kFloat64), b = torch::randn({k, n}, torch::kFloat64);
+  const torch::Tensor c = torch::mm(a, b);
+  const auto A = a.accessor<double, 2>(), B = b.accessor<double, 2>(), C = c.accessor<double, 2>();
+  double worst = 0.0;
+  for (int i = 0; i < m; ++i)
+    for (int j = 0; j < n; ++j) {
+      double s = 0.0;
+      for (int p = 0; p < k; ++p) s += A[i][p] * B[p][j];
+      worst = std::max(worst, std::abs(s - C[i][j]));
+    }
+  return worst;
+}
+
+}  // namespace decouple::train

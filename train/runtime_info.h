@@ -1,0 +1,41 @@
+#pragma once
+// What the training process runs on: LibTorch version, thread counts, and which BLAS does the
+// matrix products. Recorded in every run's metadata, since Debian's LibTorch speed depends on the
+// system-selected libblas.so.3 (the reference BLAS is about 8x slower than OpenBLAS).
+//
+// This header does not include LibTorch, so any file may include it cheaply.
+
+#include <string>
+
+namespace decouple::train {
+
+struct RuntimeInfo {
+  std::string torch_version;  ///< e.g. "1.13.1"
+  int intra_op_threads = 0;   ///< at::get_num_threads()
+  int inter_op_threads = 0;   ///< at::get_num_interop_threads()
+  std::string blas_name;      ///< "OpenBLAS (openmp)", "reference BLAS", ... or "unknown"
+  std::string blas_path;      ///< the shared library actually mapped into the process
+  std::string blas_config;    ///< openblas_get_config() when OpenBLAS, else ""
+  int blas_threads = 0;       ///< openblas_get_num_threads() when OpenBLAS, else 0
+};
+
+/// Queries the running process. Runs one small matrix product first so that a lazily loaded BLAS
+/// is mapped before /proc/self/maps is read.
+RuntimeInfo runtime_info();
+
+/// The RuntimeInfo as a one-object JSON text (for run metadata).
+std::string to_json(const RuntimeInfo& info);
+
+/// Sets LibTorch's intra-op thread count (and OpenBLAS's, when present); `threads` >= 1.
+void set_threads(int threads);
+
+/// Single-precision matrix product throughput in GFLOP/s for n x n by n x n, best of `repeats`.
+/// For `decouple-train env`, to show at a glance whether an optimised BLAS is in use.
+double matmul_gflops(int n, int repeats);
+
+/// Largest absolute difference between LibTorch's double-precision matrix product (through the
+/// BLAS) and plain loops, for odd-sized random matrices (67x45 by 45x53). Near 1e-14 when the BLAS
+/// is sound; some OpenBLAS builds compute wrong results on some processors.
+double matmul_self_check();
+
+}  // namespace decouple::train
