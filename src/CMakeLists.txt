@@ -8,6 +8,10 @@ add_library(decouple_motion STATIC
   motion/resample.cpp
   motion/rest_pose.cpp
   motion/skeleton.cpp
+  synth/actor.cpp
+  synth/body_mechanics.cpp
+  synth/corpus.cpp
+  synth/gestures.cpp
 )
 target_include_directories(decouple_motion PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(decouple_motion PUBLIC Eigen3::Eigen PRIVATE decouple_settings)

@@ -23,6 +23,7 @@ if(DECOUPLE_BUILD_TESTS)
       kinematics_test.cpp
       resample_test.cpp
       real_clips_test.cpp
+      synth_test.cpp
     LIBRARIES decouple_motion)
   if(DECOUPLE_BUILD_TRAINING)
     decouple_add_test(train_tests SOURCES runtime_info_test.cpp LIBRARIES decouple_train)

@@ -3,6 +3,9 @@
 #include "motion/bvh.h"
 #include "motion/resample.h"
 #include "motion/rest_pose.h"
+#include "synth/corpus.h"
+
+#include <chrono>
 
 #include <cstdio>
 #include <iostream>
@@ -161,6 +164,38 @@ void add_resample_command(CLI::App& app, int& exit_code) {
     }
     std::cout << opt->out << ": " << out.value().num_frames << " frames at " << fixed(opt->fps, 3) << " Hz (from "
               << clip.value().num_frames << " at " << fixed(clip.value().frame_rate(), 3) << " Hz)\n";
+  });
+}
+
+void add_synth_command(CLI::App& app, int& exit_code) {
+  struct Options {
+    std::string out;
+    synth::CorpusOptions corpus;
+  };
+  auto opt = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand(
+      "synth", "Write a synthetic corpus on the CMU skeleton: neutral and expressive clips, ground truth B and E, contacts");
+  cmd->add_option("--out", opt->out, "Output folder (created if missing; files written atomically)")->required();
+  cmd->add_option("--seed", opt->corpus.seed, "Random seed; the same seed and options give byte-identical files")
+      ->capture_default_str();
+  cmd->add_option("--neutral", opt->corpus.neutral, "Number of body-mechanics-only clips")->capture_default_str();
+  cmd->add_option("--expressive", opt->corpus.expressive, "Number of clips with gestures")->capture_default_str();
+  cmd->add_option("--seconds", opt->corpus.seconds, "Length of each clip in seconds")->capture_default_str();
+  cmd->add_option("--fps", opt->corpus.fps, "Frame rate in Hz")->capture_default_str();
+  cmd->add_option("--actors", opt->corpus.actors, "Number of distinct bodies (1.5 m to 1.95 m)")->capture_default_str();
+  cmd->callback([opt, &exit_code] {
+    const auto t0 = std::chrono::steady_clock::now();
+    const Status st = synth::write_corpus(opt->corpus, opt->out);
+    if (!st.ok()) {
+      std::cerr << st.message() << '\n';
+      exit_code = 1;
+      return;
+    }
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::cout << opt->out << ": " << opt->corpus.neutral << " neutral + " << opt->corpus.expressive
+              << " expressive clips of " << fixed(opt->corpus.seconds, 1) << " s at " << fixed(opt->corpus.fps, 1)
+              << " Hz, " << opt->corpus.actors << " actors, in " << fixed(s, 2) << " s (see " << opt->out
+              << "/MANIFEST.tsv)\n";
   });
 }
 

@@ -12,4 +12,7 @@ void add_info_command(CLI::App& app, int& exit_code);
 /// `decouple resample clip.bvh --fps 30 -o out.bvh`: the clip at another frame rate.
 void add_resample_command(CLI::App& app, int& exit_code);
 
+/// `decouple synth --out DIR [--seed N] ...`: the synthetic corpus with ground truth.
+void add_synth_command(CLI::App& app, int& exit_code);
+
 }  // namespace decouple::cli

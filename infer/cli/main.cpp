@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   int exit_code = 0;
   decouple::cli::add_info_command(app, exit_code);
   decouple::cli::add_resample_command(app, exit_code);
+  decouple::cli::add_synth_command(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
