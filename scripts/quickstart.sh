@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
-# The main job end to end on what exists so far: set-up, build, the training environment check,
-# then read a clip, resample it to 30 Hz, write it and read it back.
+# The main job end to end on the embedded default (no downloads, no data on disk needed):
+# set-up, build, the training environment check, then a synthetic corpus with ground truth, and a
+# clip from it inspected, resampled to 30 Hz, written and read back.
 #
 #   scripts/quickstart.sh [clip.bvh]
 #
-# Without an argument it uses a CMU clip from DECOUPLE_DATA_DIR (default ../shared/mocap).
-# Outputs go to runs/quickstart/ (ignored by git).
+# With a clip argument, that clip is inspected and resampled too. Outputs go to runs/quickstart/
+# (ignored by git). Later stages (training, export, decoupling) extend this script as they land.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -20,18 +21,18 @@ echo "== training environment (recorded in $out/runtime.json)"
 build/bin/decouple-train env
 build/bin/decouple-train env --json > "$out/runtime.json.tmp" && mv "$out/runtime.json.tmp" "$out/runtime.json"
 
-clip=${1:-}
-if [ -z "$clip" ]; then
-  data=${DECOUPLE_DATA_DIR:-../shared/mocap}
-  clip="$data/neutral/02_01.bvh"
-fi
-if [ ! -f "$clip" ]; then
-  echo "quickstart: error: no clip at '$clip'; pass one (scripts/quickstart.sh walk.bvh) or set DECOUPLE_DATA_DIR" >&2
-  exit 1
-fi
-echo "== $clip"
-build/bin/decouple info "$clip"
-echo "== resampled to 30 Hz"
-build/bin/decouple resample "$clip" --fps 30 -o "$out/resampled_30hz.bvh"
-build/bin/decouple info "$out/resampled_30hz.bvh"
+echo "== synthetic corpus with ground truth (src/synth/README.md)"
+build/bin/decouple synth --out "$out/corpus" --seed 1
+clip=$(awk -F'\t' '$2 == "expressive" { print $1; exit }' "$out/corpus/MANIFEST.tsv")
+clips=("$out/corpus/$clip")
+if [ $# -gt 0 ]; then clips+=("$@"); fi
+
+for c in "${clips[@]}"; do
+  name=$(basename "$c" .bvh)
+  echo "== $c"
+  build/bin/decouple info "$c"
+  echo "== $name resampled to 30 Hz"
+  build/bin/decouple resample "$c" --fps 30 -o "$out/${name}_30hz.bvh"
+  build/bin/decouple info "$out/${name}_30hz.bvh" | grep -E '^(frames|frame rate|duration)'
+done
 echo "quickstart: done; outputs in $out/"

@@ -314,6 +314,50 @@ TEST(SynthCorpus, WalkAndRunSpeedsFollowTheirParameters) {
   }
 }
 
+// Heading-frame forward coordinate of joint j relative to the hips at frame f.
+double forward_of_hips(const Clip& c, const GlobalPoses& g, int f, int j) {
+  const Eigen::Vector3d d = g.position(f, j) - g.position(f, 0);
+  Eigen::Vector3d facing = g.rotation(f, 0) * Eigen::Vector3d::UnitZ();
+  facing.y() = 0.0;
+  (void)c;
+  return d.dot(facing.normalized());
+}
+
+TEST(SynthCorpus, ArmsSwingAgainstTheLegsAndTheTrunkLeansWithSpeed) {
+  std::map<std::string, double> lean;  // mean forward tilt of the thorax, degrees, per program
+  for (const ManifestRow& r : read_manifest(corpus_dir())) {
+    if (r["set"] != "neutral") continue;
+    const Clip c = read(corpus_dir() + "/" + r["file"]);
+    const GlobalPoses g = forward_kinematics(c);
+    double tilt = 0.0;
+    for (int f = 0; f < c.num_frames; ++f) {
+      const Eigen::Vector3d up = g.rotation(f, c.skeleton.find("Spine1")) * Eigen::Vector3d::UnitY();
+      Eigen::Vector3d facing = g.rotation(f, 0) * Eigen::Vector3d::UnitZ();
+      facing.y() = 0.0;
+      tilt += std::asin(std::clamp(up.dot(facing.normalized()), -1.0, 1.0)) * kRadToDeg / c.num_frames;
+    }
+    lean[r["program"]] = tilt;
+    if (r["program"] != "walk" && r["program"] != "run") continue;
+    // The left hand is forward when the left foot is back: negative correlation.
+    const int hand = c.skeleton.find("LeftHand"), foot = c.skeleton.find("LeftFoot");
+    double sh = 0, sf = 0, shh = 0, sff = 0, shf = 0;
+    const int n = c.num_frames;
+    for (int f = 0; f < n; ++f) {
+      const double h = forward_of_hips(c, g, f, hand), x = forward_of_hips(c, g, f, foot);
+      sh += h;
+      sf += x;
+      shh += h * h;
+      sff += x * x;
+      shf += h * x;
+    }
+    const double cov = shf / n - sh / n * sf / n;
+    const double corr = cov / std::sqrt((shh / n - sh * sh / n / n) * (sff / n - sf * sf / n / n));
+    EXPECT_LT(corr, -0.5) << r["file"];
+  }
+  EXPECT_GT(lean["run"], lean["walk"] + 2.0);
+  EXPECT_GT(lean["walk"], lean["backward"]);
+}
+
 TEST(SynthTruth, ExpressionTimesMechanicsGivesTheClip) {
   int checked = 0;
   for (const ManifestRow& r : read_manifest(corpus_dir())) {
