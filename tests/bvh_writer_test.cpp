@@ -12,22 +12,7 @@ namespace {
 
 using testing::small_bvh;
 
-// Largest angle (degrees) between corresponding rotations and largest translation difference.
-struct ClipDifference {
-  double max_angle_deg = 0.0;
-  double max_translation = 0.0;
-};
-
-ClipDifference compare(const Clip& a, const Clip& b) {
-  ClipDifference d;
-  for (int f = 0; f < a.num_frames; ++f)
-    for (int j = 0; j < a.num_joints(); ++j) {
-      d.max_angle_deg = std::max(d.max_angle_deg, angle_between(a.rotation(f, j), b.rotation(f, j)) * 180.0 / M_PI);
-      d.max_translation =
-          std::max(d.max_translation, (a.local_translation(f, j) - b.local_translation(f, j)).cwiseAbs().maxCoeff());
-    }
-  return d;
-}
+using testing::compare_clips;
 
 TEST(BvhWriter, RoundTripKeepsRotationsPositionsAndLayout) {
   // Random rotations, including Euler angles far outside (-180, 180] and near gimbal lock.
@@ -50,7 +35,7 @@ TEST(BvhWriter, RoundTripKeepsRotationsPositionsAndLayout) {
   EXPECT_EQ(b.value().num_frames, 50);
   EXPECT_EQ(b.value().frame_time, a.value().frame_time);
   EXPECT_EQ(*b.value().skeleton.joints[2].end_site, *a.value().skeleton.joints[2].end_site);
-  const ClipDifference d = compare(a.value(), b.value());
+  const testing::ClipDifference d = compare_clips(a.value(), b.value());
   EXPECT_LT(d.max_angle_deg, 1e-4);
   EXPECT_LT(d.max_translation, 1e-5);
 }
@@ -89,7 +74,7 @@ TEST(BvhWriter, KeepsEachJointsChannelOrder) {
   EXPECT_NE(written.find("CHANNELS 3 Xrotation Zrotation Yrotation"), std::string::npos);
   Result<Clip> b = parse_bvh(written, "order2.bvh");
   ASSERT_TRUE(b.ok());
-  EXPECT_LT(compare(a.value(), b.value()).max_angle_deg, 1e-4);
+  EXPECT_LT(compare_clips(a.value(), b.value()).max_angle_deg, 1e-4);
 }
 
 TEST(BvhWriter, WriteIsAtomicAndReportsFailure) {

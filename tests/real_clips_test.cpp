@@ -74,17 +74,9 @@ TEST(RealClips, RoundTripReproducesRotationsAndPositions) {
     ASSERT_TRUE(x.skeleton.same_hierarchy(y.skeleton)) << path;
     ASSERT_EQ(x.num_frames, y.num_frames);
     EXPECT_EQ(x.frame_time, y.frame_time) << path;
-    double worst_angle = 0.0, worst_position = 0.0;
-    for (int f = 0; f < x.num_frames; ++f)
-      for (int j = 0; j < x.num_joints(); ++j) {
-        worst_angle = std::max(worst_angle, angle_between(x.rotation(f, j), y.rotation(f, j)) * 180.0 / M_PI);
-        worst_position =
-            std::max(worst_position, (x.local_translation(f, j) - y.local_translation(f, j)).cwiseAbs().maxCoeff());
-      }
-    for (int j = 0; j < x.num_joints(); ++j)
-      worst_position = std::max(worst_position, (x.skeleton.joints[j].offset - y.skeleton.joints[j].offset).cwiseAbs().maxCoeff());
-    EXPECT_LT(worst_angle, 1e-4) << path << " (degrees)";
-    EXPECT_LT(worst_position, 1e-5) << path << " (file units)";
+    const testing::ClipDifference d = testing::compare_clips(x, y);
+    EXPECT_LT(d.max_angle_deg, 1e-4) << path << " (degrees)";
+    EXPECT_LT(d.max_translation, 1e-5) << path << " (file units)";
   }
 }
 

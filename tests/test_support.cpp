@@ -30,6 +30,20 @@ std::vector<std::string> real_clips(const std::string& subfolder) {
   return out;
 }
 
+ClipDifference compare_clips(const Clip& a, const Clip& b) {
+  ClipDifference d;
+  for (int f = 0; f < a.num_frames; ++f)
+    for (int j = 0; j < a.num_joints(); ++j) {
+      d.max_angle_deg = std::max(d.max_angle_deg, angle_between(a.rotation(f, j), b.rotation(f, j)) * 180.0 / M_PI);
+      d.max_translation =
+          std::max(d.max_translation, (a.local_translation(f, j) - b.local_translation(f, j)).cwiseAbs().maxCoeff());
+    }
+  for (int j = 0; j < a.num_joints(); ++j)
+    d.max_translation =
+        std::max(d.max_translation, (a.skeleton.joints[j].offset - b.skeleton.joints[j].offset).cwiseAbs().maxCoeff());
+  return d;
+}
+
 bool data_is_optional() {
   const char* env = std::getenv("DECOUPLE_REQUIRE_DATA");
   return !(env && *env && std::string(env) != "0");

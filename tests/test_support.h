@@ -1,10 +1,20 @@
 #pragma once
 // Helpers shared by the test suites: where the real clips are, temporary paths, small BVH texts.
 
+#include "motion/clip.h"
+
 #include <string>
 #include <vector>
 
 namespace decouple::testing {
+
+/// Largest differences between two clips of the same layout: the angle between corresponding
+/// rotations (degrees) and any translation or OFFSET coordinate (file units).
+struct ClipDifference {
+  double max_angle_deg = 0.0;
+  double max_translation = 0.0;
+};
+ClipDifference compare_clips(const Clip& a, const Clip& b);
 
 /// The folder of real clips: $DECOUPLE_DATA_DIR, else the configured default; "" when neither
 /// names an existing folder.

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 
@@ -114,6 +115,17 @@ void print_info(const std::string& path, const Clip& clip, bool joints, bool jso
   }
 }
 
+// Reads `path`; on failure prints the one-line error, sets the exit code and returns nullopt.
+std::optional<Clip> load_clip(const std::string& path, int& exit_code) {
+  Result<Clip> clip = read_bvh(path);
+  if (!clip) {
+    std::cerr << clip.message() << '\n';
+    exit_code = 1;
+    return std::nullopt;
+  }
+  return std::move(clip).value();
+}
+
 }  // namespace
 
 void add_info_command(CLI::App& app, int& exit_code) {
@@ -128,13 +140,7 @@ void add_info_command(CLI::App& app, int& exit_code) {
   cmd->add_flag("--joints", opt->joints, "Also print the joint hierarchy with channels");
   cmd->add_flag("--json", opt->json, "Print JSON instead of text");
   cmd->callback([opt, &exit_code] {
-    Result<Clip> clip = read_bvh(opt->path);
-    if (!clip) {
-      std::cerr << clip.message() << '\n';
-      exit_code = 1;
-      return;
-    }
-    print_info(opt->path, clip.value(), opt->joints, opt->json);
+    if (std::optional<Clip> clip = load_clip(opt->path, exit_code)) print_info(opt->path, *clip, opt->joints, opt->json);
   });
 }
 
@@ -149,13 +155,9 @@ void add_resample_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--fps", opt->fps, "Target frame rate in Hz, e.g. 60 or 30")->required()->check(CLI::PositiveNumber);
   cmd->add_option("-o,--output", opt->out, "Output BVH file (written atomically)")->required();
   cmd->callback([opt, &exit_code] {
-    Result<Clip> clip = read_bvh(opt->in);
-    if (!clip) {
-      std::cerr << clip.message() << '\n';
-      exit_code = 1;
-      return;
-    }
-    Result<Clip> out = resample(clip.value(), opt->fps);
+    const std::optional<Clip> clip = load_clip(opt->in, exit_code);
+    if (!clip) return;
+    Result<Clip> out = resample(*clip, opt->fps);
     Status written = out ? write_bvh(out.value(), opt->out) : out.status();
     if (!written.ok()) {
       std::cerr << written.message() << '\n';
@@ -163,7 +165,7 @@ void add_resample_command(CLI::App& app, int& exit_code) {
       return;
     }
     std::cout << opt->out << ": " << out.value().num_frames << " frames at " << fixed(opt->fps, 3) << " Hz (from "
-              << clip.value().num_frames << " at " << fixed(clip.value().frame_rate(), 3) << " Hz)\n";
+              << clip->num_frames << " at " << fixed(clip->frame_rate(), 3) << " Hz)\n";
   });
 }
 
