@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job end to end on the embedded default (no downloads, no data on disk needed):
-# set-up, build, the training environment check, then a synthetic corpus with ground truth, and a
-# clip from it inspected, resampled to 30 Hz, written and read back.
+# set-up, build, the training environment check, then a synthetic corpus with ground truth, the
+# quickstart experiment's data sets, the dynamics features of one clip scored against its planned
+# foot contacts, and the clip inspected, resampled to 30 Hz, written and read back.
 #
 #   scripts/quickstart.sh [clip.bvh]
 #
@@ -23,9 +24,16 @@ build/bin/decouple-train env --json > "$out/runtime.json.tmp" && mv "$out/runtim
 
 echo "== synthetic corpus with ground truth (src/synth/README.md)"
 build/bin/decouple synth --out "$out/corpus" --seed 1
-clip=$(awk -F'\t' '$2 == "expressive" { print $1; exit }' "$out/corpus/MANIFEST.tsv")
+clip=$(awk -F'\t' '$2 == "expressive" && ($6 == "walk" || $6 == "turn" || $6 == "run") { print $1; exit }' "$out/corpus/MANIFEST.tsv")
 clips=("$out/corpus/$clip")
 if [ $# -gt 0 ]; then clips+=("$@"); fi
+
+echo "== data sets of configs/quickstart.yaml (poses, dynamics features, 70/30 split)"
+build/bin/decouple dataset configs/quickstart.yaml
+
+echo "== footsteps detected on $clip against the planned contacts"
+name=$(basename "$clip" .bvh)
+build/bin/decouple features "$out/corpus/$clip" --contacts "$out/corpus/contacts/$name.csv" --csv "$out/${name}_features.csv"
 
 for c in "${clips[@]}"; do
   name=$(basename "$c" .bvh)

@@ -25,6 +25,8 @@ if(DECOUPLE_BUILD_TESTS)
       real_clips_test.cpp
       synth_test.cpp
     LIBRARIES decouple_motion)
+  decouple_add_test(features_tests SOURCES features_test.cpp LIBRARIES decouple_features)
+  decouple_add_test(data_tests SOURCES data_test.cpp LIBRARIES decouple_data)
   if(DECOUPLE_BUILD_TRAINING)
     decouple_add_test(train_tests SOURCES runtime_info_test.cpp LIBRARIES decouple_train)
   endif()

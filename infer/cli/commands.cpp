@@ -4,6 +4,12 @@
 #include "motion/resample.h"
 #include "motion/rest_pose.h"
 #include "synth/corpus.h"
+#include "core/file_io.h"
+#include "data/config_readers.h"
+#include "motion/resample.h"
+
+#include <fstream>
+#include <sys/resource.h>
 
 #include <chrono>
 
@@ -198,6 +204,163 @@ void add_synth_command(CLI::App& app, int& exit_code) {
               << " expressive clips of " << fixed(opt->corpus.seconds, 1) << " s at " << fixed(opt->corpus.fps, 1)
               << " Hz, " << opt->corpus.actors << " actors, in " << fixed(s, 2) << " s (see " << opt->out
               << "/MANIFEST.tsv)\n";
+  });
+}
+
+namespace {
+
+// The config's `features:` (and everything else, via finish) with --set overrides applied.
+Result<FeatureSettings> load_feature_settings(const std::string& config, const std::vector<std::string>& sets) {
+  if (config.empty() && sets.empty()) return FeatureSettings{};
+  Result<ConfigMap> m = config.empty() ? ConfigMap::parse("{}", "--set") : ConfigMap::load_file(config);
+  if (!m) return Error{m.message()};
+  for (const std::string& s : sets) DECOUPLE_RETURN_IF_ERROR(m.value().apply_override(s));
+  FeatureSettings f = read_feature_settings(m.value().map("features"));
+  if (!config.empty()) (void)m.value().map("data");  // a full experiment config may have other sections
+  for (const char* section : {"network", "stages", "run", "export"}) (void)m.value().has(section);
+  DECOUPLE_RETURN_IF_ERROR(m.value().finish());
+  DECOUPLE_RETURN_IF_ERROR(f.validate());
+  return f;
+}
+
+double peak_memory_mib() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss / 1024.0;  // Linux reports KiB
+}
+
+}  // namespace
+
+void add_features_command(CLI::App& app, int& exit_code) {
+  struct Options {
+    std::string clip, csv, config, contacts;
+    std::vector<std::string> sets;
+    double fps = 0.0;
+  };
+  auto opt = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand("features", "Compute the dynamics features of a clip, frame by frame");
+  cmd->add_option("clip", opt->clip, "BVH file")->required();
+  cmd->add_option("--csv", opt->csv, "Write every frame's features (and raw contact flags) to this CSV file");
+  cmd->add_option("--config", opt->config, "Experiment config whose features: section to use (default settings otherwise)");
+  cmd->add_option("--set", opt->sets, "Override a config key, e.g. --set features.contact_speed=0.3");
+  cmd->add_option("--fps", opt->fps, "Resample to this frame rate first (as a data set would)")->check(CLI::PositiveNumber);
+  cmd->add_option("--contacts", opt->contacts, "Planned contacts (frame,left,right CSV, as decouple synth writes) to score against");
+  cmd->callback([opt, &exit_code] {
+    auto fail = [&](const std::string& message) {
+      std::cerr << message << '\n';
+      exit_code = 1;
+    };
+    Result<FeatureSettings> settings = load_feature_settings(opt->config, opt->sets);
+    if (!settings) return fail(settings.message());
+    std::optional<Clip> clip = load_clip(opt->clip, exit_code);
+    if (!clip) return;
+    if (opt->fps > 0.0) {
+      Result<Clip> r = resample(*clip, opt->fps);
+      if (!r) return fail(r.message());
+      clip = std::move(r).value();
+    }
+    Result<ClipFeatures> f = extract_clip_features(*clip, settings.value());
+    if (!f) return fail(opt->clip + ": " + f.message());
+    const ClipFeatures& x = f.value();
+    const std::vector<std::string> names = settings.value().names();
+    const auto contact = std::find(names.begin(), names.end(), "contact.left") - names.begin();
+    std::cout << opt->clip << ": " << x.frames << " frames, " << x.dimension << " features, floor "
+              << fixed(x.floor_height, 2) << ", actor height " << fixed(x.scale.height, 1) << ", hips height "
+              << fixed(x.scale.hips_height, 1) << " (file units)\n";
+    if (contact < static_cast<long>(names.size())) {
+      double down[2] = {0, 0};
+      for (int i = 0; i < x.frames; ++i)
+        for (int k = 0; k < 2; ++k) down[k] += x.values[static_cast<std::size_t>(i) * x.dimension + contact + k];
+      std::cout << "feet on the ground: left " << fixed(100.0 * down[0] / x.frames, 1) << "%, right "
+                << fixed(100.0 * down[1] / x.frames, 1) << "% of frames\n";
+      if (!opt->contacts.empty()) {
+        std::ifstream in(opt->contacts);
+        std::string line;
+        std::getline(in, line);
+        long agree = 0, total = 0;
+        for (int i = 0; i < x.frames && std::getline(in, line); ++i) {
+          int frame = 0, truth[2] = {0, 0};
+          if (std::sscanf(line.c_str(), "%d,%d,%d", &frame, &truth[0], &truth[1]) != 3)
+            return fail(opt->contacts + ":" + std::to_string(i + 2) + ": error: expected frame,left,right");
+          for (int k = 0; k < 2; ++k, ++total)
+            agree += (x.values[static_cast<std::size_t>(i) * x.dimension + contact + k] > 0.5f) == (truth[k] != 0);
+        }
+        if (total == 0) return fail(opt->contacts + ": error: no contact rows");
+        std::cout << "footstep accuracy against " << opt->contacts << ": " << fixed(100.0 * agree / total, 2) << "% of "
+                  << total << " foot-frames\n";
+      }
+    }
+    if (opt->csv.empty()) return;
+    std::string out = "frame,time_s";
+    for (const std::string& n : names) out += "," + n;
+    out += ",contact_raw.left,contact_raw.right\n";
+    char buf[64];
+    for (int i = 0; i < x.frames; ++i) {
+      out += std::to_string(i);
+      std::snprintf(buf, sizeof buf, ",%.6f", i * clip->frame_time);
+      out += buf;
+      for (int d = 0; d < x.dimension; ++d) {
+        std::snprintf(buf, sizeof buf, ",%.7g", x.values[static_cast<std::size_t>(i) * x.dimension + d]);
+        out += buf;
+      }
+      out += "," + std::to_string(x.raw_contact[2 * i]) + "," + std::to_string(x.raw_contact[2 * i + 1]) + "\n";
+    }
+    const Status st = write_file_atomically(opt->csv, out);
+    if (!st.ok()) return fail(st.message());
+    std::cout << "wrote " << opt->csv << '\n';
+  });
+}
+
+void add_dataset_command(CLI::App& app, int& exit_code) {
+  struct Options {
+    std::string config;
+    std::vector<std::string> sets;
+    bool no_cache = false, verbose = false;
+  };
+  auto opt = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand("dataset", "Prepare an experiment's data sets (poses, features, split, statistics) and report sizes, time and memory");
+  cmd->add_option("config", opt->config, "Experiment config (YAML)")->required();
+  cmd->add_option("--set", opt->sets, "Override a config key, e.g. --set data.split.by=frame");
+  cmd->add_flag("--no-cache", opt->no_cache, "Ignore and do not write the cache of prepared arrays");
+  cmd->add_flag("-v,--verbose", opt->verbose, "Print each clip as it is loaded");
+  cmd->callback([opt, &exit_code] {
+    auto fail = [&](const std::string& message) {
+      std::cerr << message << '\n';
+      exit_code = 1;
+    };
+    Result<ConfigMap> m = ConfigMap::load_file(opt->config);
+    if (!m) return fail(m.message());
+    for (const std::string& s : opt->sets) {
+      const Status st = m.value().apply_override(s);
+      if (!st.ok()) return fail(st.message());
+    }
+    const FeatureSettings features = read_feature_settings(m.value().map("features"));
+    Result<DataConfig> data = read_data_config(m.value().map("data"));
+    // Sections that decouple-train reads; this command needs only features and data.
+    for (const char* section : {"network", "stages", "run", "export"}) (void)m.value().has(section);
+    if (!data) return fail(data.message());
+    if (Status st = m.value().finish(); !st.ok()) return fail(st.message());
+    if (Status st = features.validate(); !st.ok()) return fail(st.message());
+    static bool verbose = false;
+    verbose = opt->verbose;
+    auto log = [](const std::string& line) {
+      if (verbose) std::cerr << "  " << line << '\n';
+    };
+    std::cout << "| set | clips | frames | train | test | pose dim | feature dim | frame rate | seconds | cache |\n"
+                 "|---|---|---|---|---|---|---|---|---|---|\n";
+    for (const SetSpec* spec : {&data.value().neutral, &data.value().unlabeled}) {
+      const auto t0 = std::chrono::steady_clock::now();
+      Result<PreparedSet> set = prepare_set(*spec, features, data.value().split, opt->no_cache ? "" : data.value().cache_dir, log);
+      if (!set) return fail(set.message());
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const PreparedSet& p = set.value();
+      std::cout << "| " << p.name << " | " << p.clips.size() << " | " << p.frames << " | " << p.frames - p.test_frames()
+                << " | " << p.test_frames() << " | " << p.pose_dim() << " | " << p.feature_dim() << " | "
+                << fixed(spec->frame_rate, 1) << " | " << fixed(s, 2) << " | "
+                << (opt->no_cache ? "off" : p.from_cache ? "hit" : "written") << " |\n";
+    }
+    std::cout << "peak memory " << fixed(peak_memory_mib(), 1) << " MiB; split by " << data.value().split.by << ", "
+              << fixed(100.0 * data.value().split.test_fraction, 0) << "% test, seed " << data.value().split.seed << '\n';
   });
 }
 

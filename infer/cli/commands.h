@@ -15,4 +15,11 @@ void add_resample_command(CLI::App& app, int& exit_code);
 /// `decouple synth --out DIR [--seed N] ...`: the synthetic corpus with ground truth.
 void add_synth_command(CLI::App& app, int& exit_code);
 
+/// `decouple features clip.bvh [--csv out.csv] [--config cfg.yaml] [--set k=v]... [--contacts truth.csv]`.
+void add_features_command(CLI::App& app, int& exit_code);
+
+/// `decouple dataset CONFIG [--set k=v]... [--no-cache]`: prepares the data sets, prints sizes,
+/// time and peak memory.
+void add_dataset_command(CLI::App& app, int& exit_code);
+
 }  // namespace decouple::cli

@@ -16,6 +16,8 @@ int main(int argc, char** argv) {
   decouple::cli::add_info_command(app, exit_code);
   decouple::cli::add_resample_command(app, exit_code);
   decouple::cli::add_synth_command(app, exit_code);
+  decouple::cli::add_features_command(app, exit_code);
+  decouple::cli::add_dataset_command(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

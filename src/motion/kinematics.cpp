@@ -2,12 +2,13 @@
 
 namespace decouple {
 
-void forward_kinematics_frame(const Clip& clip, int frame, Eigen::Vector3d* positions, Quat* rotations) {
-  const Skeleton& s = clip.skeleton;
+void forward_kinematics_local(const Skeleton& s, const std::vector<int>& translation_slot, const Quat* local,
+                              const Eigen::Vector3d* translations, Eigen::Vector3d* positions, Quat* rotations) {
   for (int j = 0; j < s.size(); ++j) {
     const int parent = s.joints[j].parent;
-    const Eigen::Vector3d t = clip.local_translation(frame, j);
-    const Quat& q = clip.rotation(frame, j);
+    const int slot = translation_slot[j];
+    const Eigen::Vector3d& t = slot < 0 ? s.joints[j].offset : translations[slot];
+    const Quat& q = local[j];
     if (parent < 0) {
       rotations[j] = q;
       positions[j] = t;
@@ -17,6 +18,12 @@ void forward_kinematics_frame(const Clip& clip, int frame, Eigen::Vector3d* posi
       positions[j] = positions[parent] + rotations[parent] * t;
     }
   }
+}
+
+void forward_kinematics_frame(const Clip& clip, int frame, Eigen::Vector3d* positions, Quat* rotations) {
+  const std::size_t f = static_cast<std::size_t>(frame);
+  forward_kinematics_local(clip.skeleton, clip.translation_slot, &clip.rotations[f * clip.num_joints()],
+                           clip.translations.data() + f * clip.num_translated, positions, rotations);
 }
 
 GlobalPoses forward_kinematics(const Clip& clip) {

@@ -1,0 +1,265 @@
+#include "config/config_reader.h"
+
+#include "core/file_io.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <sstream>
+#include <utility>
+
+namespace decouple {
+
+// What all maps of one config share: where it came from, the first error, and every map read so
+// that finish() can look for keys nobody asked for.
+struct ConfigMap::Shared {
+  std::string source;
+  std::string first_error;
+  struct Seen {
+    YAML::Node node;
+    std::string path;
+    std::set<std::string> asked;
+  };
+  std::vector<std::shared_ptr<Seen>> maps;
+};
+
+struct ConfigMap::Impl {
+  YAML::Node node;
+  std::shared_ptr<Shared::Seen> seen;
+};
+
+namespace {
+
+int line_of(const YAML::Node& node) { return node.IsDefined() && node.Mark().line >= 0 ? node.Mark().line + 1 : 0; }
+
+std::string where(const std::string& source, int line) {
+  return line > 0 ? source + ":" + std::to_string(line) : source;
+}
+
+std::string scalar_text(const YAML::Node& n) { return n.IsScalar() ? "'" + n.Scalar() + "'" : "a non-scalar value"; }
+
+}  // namespace
+
+int edit_distance(const std::string& a, const std::string& b) {
+  std::vector<int> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = static_cast<int>(j);
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    int diagonal = row[0];
+    row[0] = static_cast<int>(i);
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const int up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
+ConfigMap::ConfigMap(std::shared_ptr<Shared> shared, std::unique_ptr<Impl> impl, std::string path)
+    : shared_(std::move(shared)), impl_(std::move(impl)), path_(std::move(path)) {}
+ConfigMap::ConfigMap(const ConfigMap& o)
+    : shared_(o.shared_), impl_(std::make_unique<Impl>(*o.impl_)), path_(o.path_) {}
+ConfigMap& ConfigMap::operator=(const ConfigMap& o) {
+  shared_ = o.shared_;
+  impl_ = std::make_unique<Impl>(*o.impl_);
+  path_ = o.path_;
+  return *this;
+}
+ConfigMap::~ConfigMap() = default;
+
+Result<ConfigMap> ConfigMap::parse(const std::string& text, const std::string& source) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    return Error{where(source, e.mark.line >= 0 ? e.mark.line + 1 : 0) + ": error: invalid YAML: " + e.msg};
+  }
+  if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
+  if (!root.IsMap()) return Error{source + ": error: the config must be a mapping of keys to values"};
+  auto shared = std::make_shared<Shared>();
+  shared->source = source;
+  auto impl = std::make_unique<Impl>();
+  impl->node = root;
+  impl->seen = std::make_shared<Shared::Seen>(Shared::Seen{root, "", {}});
+  shared->maps.push_back(impl->seen);
+  return ConfigMap(shared, std::move(impl), "");
+}
+
+Result<ConfigMap> ConfigMap::load_file(const std::string& path) {
+  Result<std::string> text = read_file(path);
+  if (!text) return Error{text.message()};
+  return parse(text.value(), path);
+}
+
+const std::string& ConfigMap::source() const { return shared_->source; }
+
+Status ConfigMap::apply_override(const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0)
+    return Error{"--set: error: '" + assignment + "' is not key.path=value"};
+  const std::string path = assignment.substr(0, eq), value = assignment.substr(eq + 1);
+  YAML::Node parsed;
+  try {
+    parsed = YAML::Load(value);
+  } catch (const YAML::Exception& e) {
+    return Error{"--set: error: " + path + ": value '" + value + "' is not valid YAML: " + e.msg};
+  }
+  std::vector<std::string> parts;
+  std::stringstream ss(path);
+  for (std::string part; std::getline(ss, part, '.');) parts.push_back(part);
+  // yaml-cpp nodes are handles, and `a = b` between nodes copies content into a: walk with
+  // reset(), which rebinds the handle instead.
+  YAML::Node node;
+  node.reset(impl_->node);
+  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+    const YAML::Node child = std::as_const(node)[parts[i]];
+    if (child.IsDefined() && !child.IsNull() && !child.IsMap())
+      return Error{"--set: error: " + path + ": '" + parts[i] + "' is not a mapping"};
+    if (!child.IsDefined() || child.IsNull()) node[parts[i]] = YAML::Node(YAML::NodeType::Map);
+    YAML::Node next = node[parts[i]];
+    node.reset(next);
+  }
+  node[parts.back()] = parsed;
+  return Status::success();
+}
+
+void ConfigMap::fail(const Error& e) {
+  if (shared_->first_error.empty()) shared_->first_error = e.message;
+}
+
+Error ConfigMap::error_at(const std::string& key, const std::string& why) const {
+  const YAML::Node n = std::as_const(impl_->node)[key];
+  const int line = line_of(n) > 0 ? line_of(n) : line_of(impl_->node);
+  return Error{where(shared_->source, line) + ": error: " + key_path(key) + ": " + why};
+}
+
+bool ConfigMap::has(const std::string& key) const {
+  impl_->seen->asked.insert(key);
+  const YAML::Node n = std::as_const(impl_->node)[key];
+  return n.IsDefined() && !n.IsNull();
+}
+
+double ConfigMap::number(const std::string& key, double fallback, double lo, double hi) {
+  if (!has(key)) return fallback;
+  const YAML::Node n = std::as_const(impl_->node)[key];
+  double v = 0.0;
+  try {
+    v = n.as<double>();
+  } catch (const YAML::Exception&) {
+    fail(error_at(key, "expected a number, found " + scalar_text(n)));
+    return fallback;
+  }
+  if (!std::isfinite(v) || v < lo || v > hi) {
+    std::ostringstream s;
+    s << "must be between " << lo << " and " << hi << ", found " << n.Scalar();
+    fail(error_at(key, s.str()));
+    return fallback;
+  }
+  return v;
+}
+
+int ConfigMap::integer(const std::string& key, int fallback, int lo, int hi) {
+  if (!has(key)) return fallback;
+  const YAML::Node n = std::as_const(impl_->node)[key];
+  long long v = 0;
+  try {
+    v = n.as<long long>();
+  } catch (const YAML::Exception&) {
+    fail(error_at(key, "expected a whole number, found " + scalar_text(n)));
+    return fallback;
+  }
+  if (v < lo || v > hi) {
+    fail(error_at(key, "must be between " + std::to_string(lo) + " and " + std::to_string(hi) + ", found " + n.Scalar()));
+    return fallback;
+  }
+  return static_cast<int>(v);
+}
+
+bool ConfigMap::boolean(const std::string& key, bool fallback) {
+  if (!has(key)) return fallback;
+  const YAML::Node n = std::as_const(impl_->node)[key];
+  try {
+    return n.as<bool>();
+  } catch (const YAML::Exception&) {
+    fail(error_at(key, "expected true or false, found " + scalar_text(n)));
+    return fallback;
+  }
+}
+
+std::string ConfigMap::text(const std::string& key, const std::string& fallback, const std::vector<std::string>& choices) {
+  if (!has(key)) return fallback;
+  const YAML::Node n = std::as_const(impl_->node)[key];
+  if (!n.IsScalar()) {
+    fail(error_at(key, "expected a string"));
+    return fallback;
+  }
+  const std::string v = n.Scalar();
+  if (!choices.empty() && std::find(choices.begin(), choices.end(), v) == choices.end()) {
+    std::string list;
+    for (const std::string& c : choices) list += (list.empty() ? "" : ", ") + c;
+    fail(error_at(key, "must be one of " + list + ", found '" + v + "'"));
+    return fallback;
+  }
+  return v;
+}
+
+std::vector<std::string> ConfigMap::text_list(const std::string& key) {
+  std::vector<std::string> out;
+  if (!has(key)) return out;
+  const YAML::Node n = std::as_const(impl_->node)[key];
+  if (n.IsScalar()) return {n.Scalar()};
+  if (!n.IsSequence()) {
+    fail(error_at(key, "expected a list of strings"));
+    return out;
+  }
+  for (const YAML::Node& item : n) {
+    if (!item.IsScalar()) {
+      fail(error_at(key, "expected a list of strings"));
+      return {};
+    }
+    out.push_back(item.Scalar());
+  }
+  return out;
+}
+
+ConfigMap ConfigMap::map(const std::string& key) {
+  const YAML::Node n = std::as_const(impl_->node)[key];
+  const bool present = has(key);
+  if (present && !n.IsMap()) {
+    fail(error_at(key, "expected a mapping of keys to values"));
+  }
+  auto impl = std::make_unique<Impl>();
+  impl->node = present && n.IsMap() ? n : YAML::Node(YAML::NodeType::Map);
+  impl->seen = std::make_shared<Shared::Seen>(Shared::Seen{impl->node, key_path(key), {}});
+  shared_->maps.push_back(impl->seen);
+  return ConfigMap(shared_, std::move(impl), key_path(key));
+}
+
+Status ConfigMap::finish() const {
+  if (!shared_->first_error.empty()) return Error{shared_->first_error};
+  for (const auto& seen : shared_->maps) {
+    for (const auto& entry : seen->node) {
+      const std::string key = entry.first.as<std::string>();
+      if (seen->asked.count(key)) continue;
+      std::string best;
+      int best_distance = 1 << 30;
+      for (const std::string& known : seen->asked) {
+        const int d = edit_distance(key, known);
+        if (d < best_distance) {
+          best_distance = d;
+          best = known;
+        }
+      }
+      std::string message = where(shared_->source, line_of(entry.first)) + ": error: " +
+                            (seen->path.empty() ? key : seen->path + "." + key) + ": unknown key";
+      if (!best.empty() && best_distance <= std::max<int>(2, static_cast<int>(key.size()) / 3))
+        message += " (did you mean '" + best + "'?)";
+      return Error{message};
+    }
+  }
+  return Status::success();
+}
+
+}  // namespace decouple

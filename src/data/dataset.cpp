@@ -1,0 +1,311 @@
+#include "data/dataset.h"
+
+#include "core/file_io.h"
+#include "motion/bvh.h"
+#include "motion/resample.h"
+#include "synth/rng.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <numeric>
+
+namespace decouple {
+namespace {
+
+constexpr char kCacheMagic[8] = {'D', 'C', 'P', 'R', 'E', 'P', 0, 1};
+
+// ---- cache file: a flat little-endian record, read back with every size checked -----------------
+class Writer {
+ public:
+  template <class T>
+  void pod(const T& v) {
+    const char* p = reinterpret_cast<const char*>(&v);
+    out.append(p, sizeof(T));
+  }
+  void text(const std::string& s) {
+    pod(static_cast<std::uint32_t>(s.size()));
+    out += s;
+  }
+  void floats(const std::vector<float>& v) {
+    pod(static_cast<std::uint64_t>(v.size()));
+    out.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(float));
+  }
+  std::string out;
+};
+
+class Reader {
+ public:
+  explicit Reader(const std::string& data) : data_(data) {}
+  template <class T>
+  bool pod(T& v) {
+    if (data_.size() - pos_ < sizeof(T)) return false;
+    std::memcpy(&v, data_.data() + pos_, sizeof(T));
+    pos_ += sizeof(T);
+    return true;
+  }
+  bool text(std::string& s) {
+    std::uint32_t n;
+    if (!pod(n) || data_.size() - pos_ < n || n > (1u << 20)) return false;
+    s.assign(data_.data() + pos_, n);
+    pos_ += n;
+    return true;
+  }
+  bool floats(std::vector<float>& v, std::uint64_t expected) {
+    std::uint64_t n;
+    if (!pod(n) || n != expected || (data_.size() - pos_) / sizeof(float) < n) return false;
+    v.resize(n);
+    std::memcpy(v.data(), data_.data() + pos_, n * sizeof(float));
+    pos_ += n * sizeof(float);
+    return true;
+  }
+  bool at_end() const { return pos_ == data_.size(); }
+
+ private:
+  const std::string& data_;
+  std::size_t pos_ = 0;
+};
+
+std::string encode(const PreparedSet& s) {
+  Writer w;
+  w.out.append(kCacheMagic, sizeof kCacheMagic);
+  w.pod(s.key);
+  w.pod(static_cast<std::int32_t>(s.frames));
+  for (const auto* names : {&s.joint_names, &s.pose_names, &s.feature_names}) {
+    w.pod(static_cast<std::uint32_t>(names->size()));
+    for (const std::string& n : *names) w.text(n);
+  }
+  w.pod(static_cast<std::uint32_t>(s.clips.size()));
+  for (const auto& c : s.clips) {
+    w.text(c.source);
+    w.pod(static_cast<std::int32_t>(c.first_frame));
+    w.pod(static_cast<std::int32_t>(c.frames));
+    w.pod(c.frame_rate);
+    w.pod(c.actor_height);
+    w.pod(c.floor_height);
+  }
+  w.floats(s.poses);
+  w.floats(s.features);
+  return w.out;
+}
+
+// The set in `data`, or nullopt when it is not a complete cache record for `key`.
+std::optional<PreparedSet> decode(const std::string& data, std::uint64_t key) {
+  if (data.size() < sizeof kCacheMagic || std::memcmp(data.data(), kCacheMagic, sizeof kCacheMagic) != 0) return std::nullopt;
+  Reader r(data);
+  char magic[sizeof kCacheMagic];
+  for (char& c : magic) r.pod(c);
+  PreparedSet s;
+  std::int32_t frames;
+  if (!r.pod(s.key) || s.key != key || !r.pod(frames) || frames < 0) return std::nullopt;
+  s.frames = frames;
+  for (auto* names : {&s.joint_names, &s.pose_names, &s.feature_names}) {
+    std::uint32_t n;
+    if (!r.pod(n) || n > 100000) return std::nullopt;
+    names->resize(n);
+    for (std::string& name : *names)
+      if (!r.text(name)) return std::nullopt;
+  }
+  std::uint32_t clips;
+  if (!r.pod(clips) || clips > 10000000) return std::nullopt;
+  s.clips.resize(clips);
+  for (auto& c : s.clips) {
+    std::int32_t first, count;
+    if (!r.text(c.source) || !r.pod(first) || !r.pod(count) || !r.pod(c.frame_rate) || !r.pod(c.actor_height) ||
+        !r.pod(c.floor_height))
+      return std::nullopt;
+    c.first_frame = first;
+    c.frames = count;
+  }
+  if (!r.floats(s.poses, static_cast<std::uint64_t>(s.frames) * s.pose_names.size())) return std::nullopt;
+  if (!r.floats(s.features, static_cast<std::uint64_t>(s.frames) * s.feature_names.size())) return std::nullopt;
+  if (!r.at_end()) return std::nullopt;
+  return s;
+}
+
+// A T-pose frame: every joint but the root within 2 degrees of its rest rotation.
+bool is_tpose(const Clip& clip, int frame) {
+  for (int j = 1; j < clip.num_joints(); ++j)
+    if (quat_angle(clip.rotation(frame, j)) > 2.0 * 3.14159265358979323846 / 180.0) return false;
+  return true;
+}
+
+Clip drop_first_frame(const Clip& c) {
+  Clip out = Clip::make(c.skeleton, c.num_frames - 1, c.frame_time);
+  const std::size_t j = c.num_joints(), t = c.num_translated;
+  std::copy(c.rotations.begin() + j, c.rotations.end(), out.rotations.begin());
+  std::copy(c.translations.begin() + t, c.translations.end(), out.translations.begin());
+  return out;
+}
+
+}  // namespace
+
+std::uint64_t fnv1a(const void* data, std::size_t size, std::uint64_t seed) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  std::uint64_t h = seed;
+  for (std::size_t i = 0; i < size; ++i) {
+    h ^= p[i];
+    h *= 0x100000001b3ull;
+  }
+  return h;
+}
+
+int PreparedSet::test_frames() const {
+  return static_cast<int>(std::count(is_test.begin(), is_test.end(), std::uint8_t{1}));
+}
+
+void split_and_normalize(PreparedSet& set, const SplitSpec& split) {
+  synth::Rng rng(split.seed * 0x9E3779B97F4A7C15ull + 17);
+  set.is_test.assign(set.frames, 0);
+  auto shuffled = [&](int n) {
+    std::vector<int> order(n);
+    std::iota(order.begin(), order.end(), 0);
+    for (int i = n - 1; i > 0; --i) std::swap(order[i], order[rng.index(i + 1)]);  // Fisher-Yates
+    return order;
+  };
+  if (split.by == "frame") {
+    const std::vector<int> order = shuffled(set.frames);
+    const int test = static_cast<int>(std::lround(split.test_fraction * set.frames));
+    for (int i = 0; i < test; ++i) set.is_test[order[i]] = 1;
+  } else {
+    const int n = static_cast<int>(set.clips.size());
+    const std::vector<int> order = shuffled(n);
+    int test = static_cast<int>(std::lround(split.test_fraction * n));
+    if (split.test_fraction > 0.0 && n >= 2) test = std::max(1, std::min(test, n - 1));
+    for (int i = 0; i < test; ++i) {
+      const auto& c = set.clips[order[i]];
+      std::fill(set.is_test.begin() + c.first_frame, set.is_test.begin() + c.first_frame + c.frames, 1);
+    }
+  }
+  auto stats = [&](const std::vector<float>& data, int dim) {
+    Normalization n;
+    std::vector<double> sum(dim, 0.0), sq(dim, 0.0);
+    long count = 0;
+    for (int f = 0; f < set.frames; ++f) {
+      if (set.is_test[f]) continue;
+      ++count;
+      for (int d = 0; d < dim; ++d) {
+        const double v = data[static_cast<std::size_t>(f) * dim + d];
+        sum[d] += v;
+        sq[d] += v * v;
+      }
+    }
+    n.mean.resize(dim);
+    n.stddev.resize(dim);
+    for (int d = 0; d < dim; ++d) {
+      const double mean = count ? sum[d] / count : 0.0;
+      const double var = count ? std::max(0.0, sq[d] / count - mean * mean) : 0.0;
+      n.mean[d] = static_cast<float>(mean);
+      n.stddev[d] = static_cast<float>(std::sqrt(var) < 1e-6 ? 1.0 : std::sqrt(var));
+    }
+    return n;
+  };
+  set.pose_stats = stats(set.poses, set.pose_dim());
+  set.feature_stats = stats(set.features, set.feature_dim());
+}
+
+Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& features, const SplitSpec& split,
+                                const std::string& cache_dir, void (*log)(const std::string&)) {
+  // ---- the cache key: every input byte and setting that shapes the arrays ------------------------
+  std::string settings = "prepare/v1 " + features.fingerprint() + " rate=" + std::to_string(spec.frame_rate) +
+                         " trim=" + spec.trim_tpose;
+  std::uint64_t key = fnv1a(settings.data(), settings.size());
+  if (spec.synthetic) {
+    const auto& o = spec.synthetic->options;
+    const std::string s = "synthetic seed=" + std::to_string(o.seed) + " n=" + std::to_string(o.neutral) + " e=" +
+                          std::to_string(o.expressive) + " s=" + std::to_string(o.seconds) + " fps=" +
+                          std::to_string(o.fps) + " a=" + std::to_string(o.actors) + " take=" + spec.synthetic->take;
+    key = fnv1a(s.data(), s.size(), key);
+  }
+  std::vector<std::string> texts;  // clip bytes, kept to parse after hashing
+  for (const std::string& path : spec.files) {
+    Result<std::string> text = read_file(path);
+    if (!text) return Error{text.message()};
+    key = fnv1a(path.data(), path.size(), key);
+    key = fnv1a(text.value().data(), text.value().size(), key);
+    texts.push_back(std::move(text).value());
+  }
+  char hex[32];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(key));
+  const std::string cache_path = cache_dir.empty() ? "" : cache_dir + "/" + spec.name + "-" + hex + ".bin";
+  if (!cache_path.empty()) {
+    if (Result<std::string> cached = read_file(cache_path)) {
+      if (std::optional<PreparedSet> set = decode(cached.value(), key)) {
+        set->name = spec.name;
+        set->from_cache = true;
+        split_and_normalize(*set, split);
+        return std::move(*set);
+      }
+      if (log) log("cache: ignoring unreadable " + cache_path);
+    }
+  }
+
+  // ---- load every clip ------------------------------------------------------------------------
+  struct Loaded {
+    std::string source;
+    Clip clip;
+  };
+  std::vector<Loaded> loaded;
+  if (spec.synthetic) {
+    const auto& o = spec.synthetic->options;
+    const int total = o.neutral + o.expressive;
+    for (int i = 0; i < total; ++i) {
+      const bool expressive = i >= o.neutral;
+      if ((spec.synthetic->take == "neutral" && expressive) || (spec.synthetic->take == "expressive" && !expressive)) continue;
+      synth::CorpusClip c = synth::make_corpus_clip(o, i);
+      loaded.push_back({"synthetic:" + c.name, std::move(c.original)});
+    }
+  }
+  for (std::size_t i = 0; i < spec.files.size(); ++i) {
+    Result<Clip> clip = parse_bvh(texts[i], spec.files[i]);
+    if (!clip) return Error{clip.message()};
+    loaded.push_back({spec.files[i], std::move(clip).value()});
+    texts[i].clear();
+    texts[i].shrink_to_fit();
+  }
+  if (loaded.empty()) return Error{"data: error: data." + spec.name + ": no clips"};
+
+  PreparedSet set;
+  set.name = spec.name;
+  set.key = key;
+  set.feature_names = features.names();
+  const Skeleton reference = loaded.front().clip.skeleton;  // a copy: the clips are moved from below
+  const PoseLayout layout = PoseLayout::for_skeleton(reference);
+  set.joint_names = layout.joints;
+  set.pose_names = layout.names();
+  for (Loaded& l : loaded) {
+    if (!l.clip.skeleton.same_hierarchy(reference))
+      return Error{l.source + ": error: skeleton differs from '" + loaded.front().source +
+                   "' (the set's first clip): " + l.clip.skeleton.hierarchy_differences(reference)};
+    Clip clip = std::move(l.clip);
+    const bool trim = spec.trim_tpose == "true" || (spec.trim_tpose == "auto" && clip.num_frames > 1 && is_tpose(clip, 0));
+    if (trim && clip.num_frames > 1) clip = drop_first_frame(clip);
+    if (std::abs(clip.frame_rate() - spec.frame_rate) > 1e-3 * spec.frame_rate) {
+      Result<Clip> r = resample(clip, spec.frame_rate);
+      if (!r) return Error{l.source + ": " + r.message()};
+      clip = std::move(r).value();
+    }
+    Result<ClipFeatures> f = extract_clip_features(clip, features);
+    if (!f) return Error{l.source + ": " + f.message()};
+    const std::vector<float> poses = pose_vectors(clip, layout);
+    set.clips.push_back({l.source, set.frames, clip.num_frames, clip.frame_rate(), f.value().scale.height,
+                         f.value().floor_height});
+    set.poses.insert(set.poses.end(), poses.begin(), poses.end());
+    set.features.insert(set.features.end(), f.value().values.begin(), f.value().values.end());
+    set.frames += clip.num_frames;
+    if (log) log(l.source + ": " + std::to_string(clip.num_frames) + " frames");
+  }
+  if (!cache_path.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(cache_dir, ec);
+    const Status written = ec ? Status(Error{cache_dir + ": error: cannot create cache folder (" + ec.message() + ")"})
+                              : write_file_atomically(cache_path, encode(set));
+    if (!written.ok() && log) log("cache: not written: " + written.message());
+  }
+  split_and_normalize(set, split);
+  return set;
+}
+
+}  // namespace decouple

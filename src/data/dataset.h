@@ -1,0 +1,86 @@
+#pragma once
+// Data sets: clips -> pose vectors and dynamics features, ready for training.
+//
+// Two sets, as the paper: `neutral` (dynamics features -> poses, for the correlation network and
+// fine-tuning) and `unlabeled` (poses, for the autoencoder). Each lists BVH globs or names the
+// synthetic corpus, and has its own frame rate. Prepared arrays are cached on disk keyed by a hash
+// of the clips' bytes and every setting, so a second run skips parsing and a stale cache is never
+// used. The 70/30 split and the normalisation statistics (training part only) are computed after
+// loading, so changing the split does not invalidate the cache.
+
+#include "features/clip_features.h"
+#include "synth/corpus.h"
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace decouple {
+
+struct SyntheticSource {
+  synth::CorpusOptions options;
+  std::string take = "neutral";  ///< which clips of the corpus: neutral, expressive or all
+};
+
+struct SetSpec {
+  std::string name;                        ///< "neutral" or "unlabeled"
+  std::vector<std::string> files;          ///< resolved clip paths, sorted, no duplicates
+  std::optional<SyntheticSource> synthetic;  ///< instead of files
+  double frame_rate = 60.0;                ///< Hz; clips at another rate are resampled
+  std::string trim_tpose = "auto";         ///< auto | true | false (drop frame 0 when it is a T-pose)
+};
+
+struct SplitSpec {
+  double test_fraction = 0.3;
+  std::string by = "clip";  ///< clip: whole clips go to test; frame: random frames (the paper's way)
+  std::uint64_t seed = 1;
+};
+
+struct DataConfig {
+  SetSpec neutral, unlabeled;
+  SplitSpec split;
+  std::string cache_dir = "runs/cache";  ///< "" disables the cache
+};
+
+/// Per-dimension mean and standard deviation (dimensions with std < 1e-6 get std 1).
+struct Normalization {
+  std::vector<float> mean, stddev;
+};
+
+struct PreparedSet {
+  std::string name;
+  std::vector<std::string> joint_names;    ///< pose layout: joints in order (4 values each, w x y z)
+  std::vector<std::string> pose_names;     ///< "LeftUpLeg.w", ...
+  std::vector<std::string> feature_names;  ///< FeatureSettings::names()
+  int frames = 0;
+  std::vector<float> poses;     ///< [frames * pose_names.size()]
+  std::vector<float> features;  ///< [frames * feature_names.size()]
+  struct ClipEntry {
+    std::string source;  ///< path, or "synthetic:NAME"
+    int first_frame = 0, frames = 0;
+    double frame_rate = 0.0, actor_height = 0.0, floor_height = 0.0;
+  };
+  std::vector<ClipEntry> clips;
+  std::vector<std::uint8_t> is_test;  ///< [frames] 1 for the test part
+  Normalization pose_stats, feature_stats;  ///< on the training part only
+  bool from_cache = false;
+  std::uint64_t key = 0;  ///< the cache key
+
+  int pose_dim() const { return static_cast<int>(pose_names.size()); }
+  int feature_dim() const { return static_cast<int>(feature_names.size()); }
+  int test_frames() const;
+};
+
+/// Loads (or takes from the cache) one set, then splits it and computes its statistics. Errors
+/// name the clip that failed. `log` (may be null) receives one line per clip loaded.
+Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& features, const SplitSpec& split,
+                                const std::string& cache_dir, void (*log)(const std::string&) = nullptr);
+
+/// Marks the test part of `set` (deterministic in split.seed) and recomputes its statistics.
+void split_and_normalize(PreparedSet& set, const SplitSpec& split);
+
+/// 64-bit FNV-1a, the cache's key hash (fine for keys; not a cryptographic hash).
+std::uint64_t fnv1a(const void* data, std::size_t size, std::uint64_t seed = 0xcbf29ce484222325ull);
+
+}  // namespace decouple

@@ -1,0 +1,119 @@
+#include "features/clip_features.h"
+
+#include "motion/kinematics.h"
+#include "motion/rest_pose.h"
+
+#include <algorithm>
+
+namespace decouple {
+
+double estimate_floor_height(const Clip& clip, const FeatureSettings& settings) {
+  const int up = static_cast<int>(settings.up);
+  const int toes[2] = {clip.skeleton.find(settings.joints.left_toe), clip.skeleton.find(settings.joints.right_toe)};
+  std::vector<double> lows(clip.num_frames);
+  std::vector<Eigen::Vector3d> p(clip.num_joints());
+  std::vector<Quat> q(clip.num_joints());
+  for (int f = 0; f < clip.num_frames; ++f) {
+    forward_kinematics_frame(clip, f, p.data(), q.data());
+    double low = 1e300;
+    if (toes[0] >= 0 && toes[1] >= 0) {
+      low = std::min(p[toes[0]][up], p[toes[1]][up]);
+    } else {  // no named toes: the lowest joint
+      for (const Eigen::Vector3d& x : p) low = std::min(low, x[up]);
+    }
+    lows[f] = low;
+  }
+  const std::size_t k = lows.size() / 20;  // 5th percentile
+  std::nth_element(lows.begin(), lows.begin() + k, lows.end());
+  return lows[k];
+}
+
+Result<ActorScale> estimate_actor_scale(const Clip& clip, const FeatureSettings& settings, double floor_height) {
+  Result<ActorScale> rest = rest_actor_scale(clip.skeleton, settings);
+  if (rest) return rest;
+  const int up = static_cast<int>(settings.up);
+  const int head = clip.skeleton.find(settings.joints.head), hips = clip.skeleton.find(settings.joints.hips);
+  if (head < 0 || hips < 0)
+    return Error{rest.message() + ", and the clip has no '" + settings.joints.head + "' (features.joints.head) to measure"};
+  const Joint& head_joint = clip.skeleton.joints[head];
+  const Eigen::Vector3d top = head_joint.end_site ? *head_joint.end_site : Eigen::Vector3d::Zero();
+  std::vector<double> heights(clip.num_frames), hips_heights(clip.num_frames);
+  std::vector<Eigen::Vector3d> p(clip.num_joints());
+  std::vector<Quat> q(clip.num_joints());
+  for (int f = 0; f < clip.num_frames; ++f) {
+    forward_kinematics_frame(clip, f, p.data(), q.data());
+    heights[f] = (p[head] + q[head] * top)[up] - floor_height;
+    hips_heights[f] = p[hips][up] - floor_height;
+  }
+  auto high = [](std::vector<double>& v) {
+    const std::size_t k = v.size() * 19 / 20;  // 95th percentile
+    std::nth_element(v.begin(), v.begin() + k, v.end());
+    return v[k];
+  };
+  ActorScale scale{high(heights), high(hips_heights)};
+  if (!(scale.height > 0.0) || !(scale.hips_height > 0.0))
+    return Error{"features: error: could not measure the actor on the clip (head or hips below the floor)"};
+  return scale;
+}
+
+Result<ClipFeatures> extract_clip_features(const Clip& clip, const FeatureSettings& settings) {
+  const double floor = estimate_floor_height(clip, settings);
+  Result<ActorScale> scale = estimate_actor_scale(clip, settings, floor);
+  if (!scale) return Error{scale.message()};
+  Result<FeatureExtractor> made = FeatureExtractor::create(settings, clip.skeleton, clip.frame_time, floor, scale.value());
+  if (!made) return Error{made.message()};
+  FeatureExtractor& x = made.value();
+  ClipFeatures out;
+  out.frames = clip.num_frames;
+  out.dimension = x.dimension();
+  out.floor_height = floor;
+  out.scale = scale.value();
+  out.values.resize(static_cast<std::size_t>(out.frames) * out.dimension);
+  out.raw_contact.resize(static_cast<std::size_t>(out.frames) * 2);
+  const int joints = clip.num_joints();
+  for (int f = 0; f < clip.num_frames; ++f) {
+    const std::size_t fi = static_cast<std::size_t>(f);
+    x.push(&clip.rotations[fi * joints], clip.translations.data() + fi * clip.num_translated,
+           &out.values[fi * out.dimension]);
+    out.raw_contact[2 * fi] = x.raw_contact(0);
+    out.raw_contact[2 * fi + 1] = x.raw_contact(1);
+  }
+  return out;
+}
+
+PoseLayout PoseLayout::for_skeleton(const Skeleton& skeleton) {
+  PoseLayout layout;
+  const int hips = find_hips_joint(skeleton);
+  for (int j = 0; j < skeleton.size(); ++j) {
+    // The root and the hips carry the global transform, which the network never predicts.
+    if (j == 0 || j == hips) continue;
+    layout.joints.push_back(skeleton.joints[j].name);
+    layout.indices.push_back(j);
+  }
+  return layout;
+}
+
+std::vector<std::string> PoseLayout::names() const {
+  std::vector<std::string> n;
+  for (const std::string& j : joints)
+    for (const char* c : {".w", ".x", ".y", ".z"}) n.push_back(j + c);
+  return n;
+}
+
+std::vector<float> pose_vectors(const Clip& clip, const PoseLayout& layout) {
+  const int d = layout.dimension();
+  std::vector<float> out(static_cast<std::size_t>(clip.num_frames) * d);
+  for (int f = 0; f < clip.num_frames; ++f) {
+    float* row = &out[static_cast<std::size_t>(f) * d];
+    for (int index : layout.indices) {
+      const Quat q = canonical(clip.rotation(f, index).normalized());
+      *row++ = static_cast<float>(q.w());
+      *row++ = static_cast<float>(q.x());
+      *row++ = static_cast<float>(q.y());
+      *row++ = static_cast<float>(q.z());
+    }
+  }
+  return out;
+}
+
+}  // namespace decouple

@@ -1,0 +1,218 @@
+#include "features/feature_extractor.h"
+
+#include "motion/kinematics.h"
+#include "motion/rest_pose.h"
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+namespace decouple {
+namespace {
+
+const char* axis_letter(int a) { return a == 0 ? "x" : a == 1 ? "y" : "z"; }
+
+std::string fixed(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+}  // namespace
+
+std::vector<std::string> FeatureSettings::names() const {
+  std::vector<std::string> n;
+  if (hips_velocity)
+    for (int a = 0; a < 3; ++a) n.push_back(std::string("hips_velocity.") + axis_letter(a));
+  if (hips_velocity_average)
+    for (int a = 0; a < 3; ++a) n.push_back(std::string("hips_velocity_average.") + axis_letter(a));
+  if (footsteps) {
+    n.push_back("contact.left");
+    n.push_back("contact.right");
+  }
+  if (air_time) {
+    n.push_back("air_time.left");
+    n.push_back("air_time.right");
+  }
+  if (hips_height) n.push_back("hips_height");
+  if (thigh_orientation)
+    for (const char* side : {"left", "right"})
+      for (const char* c : {"w", "x", "y", "z"}) n.push_back(std::string("thigh_") + side + "." + c);
+  return n;
+}
+
+Status FeatureSettings::validate() const {
+  auto bad = [](const std::string& key, const std::string& why) { return Error{"features: error: features." + key + ": " + why}; };
+  if (names().empty()) return Error{"features: error: every feature is switched off"};
+  if (!(velocity_window_s > 0.0 && velocity_window_s <= 10.0)) return bad("velocity_window_s", "must be in (0, 10] seconds");
+  if (!(toe_height > 0.0 && toe_height < 0.5)) return bad("toe_height", "must be in (0, 0.5) actor heights");
+  if (!(ankle_height > 0.0 && ankle_height < 0.5)) return bad("ankle_height", "must be in (0, 0.5) actor heights");
+  if (!(contact_speed > 0.0 && contact_speed < 10.0)) return bad("contact_speed", "must be in (0, 10) actor heights per second");
+  if (!(contact_hysteresis >= 1.0 && contact_hysteresis <= 10.0)) return bad("contact_hysteresis", "must be in [1, 10]");
+  if (!(contact_min_duration_s >= 0.0 && contact_min_duration_s <= 1.0))
+    return bad("contact_min_duration_s", "must be in [0, 1] seconds");
+  if (!(air_time_cap_s > 0.0 && air_time_cap_s <= 60.0)) return bad("air_time_cap_s", "must be in (0, 60] seconds");
+  if (up == forward) return bad("forward_axis", "must differ from the up axis");
+  return Status::success();
+}
+
+std::string FeatureSettings::fingerprint() const {
+  std::ostringstream s;
+  s << "features/v1 hv=" << hips_velocity << " hva=" << hips_velocity_average << " fs=" << footsteps
+    << " air=" << air_time << " hh=" << hips_height << " th=" << thigh_orientation << " heading=" << heading_frame
+    << " window=" << fixed(velocity_window_s) << " toe=" << fixed(toe_height) << " ankle=" << fixed(ankle_height)
+    << " speed=" << fixed(contact_speed) << " hyst=" << fixed(contact_hysteresis) << " min=" << fixed(contact_min_duration_s) << " cap=" << fixed(air_time_cap_s)
+    << " up=" << static_cast<int>(up) << " fwd=" << static_cast<int>(forward) << " joints=" << joints.hips << "," << joints.head << ","
+    << joints.left_thigh << "," << joints.right_thigh << "," << joints.left_ankle << "," << joints.right_ankle << ","
+    << joints.left_toe << "," << joints.right_toe;
+  return s.str();
+}
+
+bool ContactFilter::update(bool raw) {
+  if (!started_) {
+    started_ = true;
+    state_ = raw;
+    pending_ = 0;
+    return state_;
+  }
+  if (raw == state_) {
+    pending_ = 0;
+  } else if (++pending_ >= min_frames_) {
+    state_ = raw;
+    pending_ = 0;
+  }
+  return state_;
+}
+
+Result<ActorScale> rest_actor_scale(const Skeleton& skeleton, const FeatureSettings& settings) {
+  const RestPoseFacts rest = rest_pose_facts(skeleton, settings.up);
+  if (!rest.upright)
+    return Error{"features: error: the skeleton's rest pose (all rotations zero) does not stand upright along the up "
+                 "axis, so it cannot give the actor's height"};
+  return ActorScale{rest.height, rest.hips_height};
+}
+
+Result<FeatureExtractor> FeatureExtractor::create(const FeatureSettings& settings, const Skeleton& skeleton,
+                                                  double frame_time, double floor_height, const ActorScale& scale) {
+  DECOUPLE_RETURN_IF_ERROR(settings.validate());
+  if (!(frame_time > 0.0)) return Error{"features: error: frame time must be positive"};
+  FeatureExtractor x;
+  x.settings_ = settings;
+  x.skeleton_ = skeleton;
+  x.dt_ = frame_time;
+  x.floor_ = floor_height;
+  x.dimension_ = settings.dimension();
+  auto joint = [&](const std::string& name, const char* key, int& out) -> Status {
+    out = skeleton.find(name);
+    if (out < 0) return Error{"features: error: joint '" + name + "' (features.joints." + key + ") is not in the skeleton"};
+    return Status::success();
+  };
+  const FeatureJoints& j = settings.joints;
+  DECOUPLE_RETURN_IF_ERROR(joint(j.hips, "hips", x.hips_));
+  if (settings.thigh_orientation) {
+    DECOUPLE_RETURN_IF_ERROR(joint(j.left_thigh, "left_thigh", x.thigh_[0]));
+    DECOUPLE_RETURN_IF_ERROR(joint(j.right_thigh, "right_thigh", x.thigh_[1]));
+  }
+  if (settings.footsteps || settings.air_time) {
+    DECOUPLE_RETURN_IF_ERROR(joint(j.left_ankle, "left_ankle", x.ankle_[0]));
+    DECOUPLE_RETURN_IF_ERROR(joint(j.right_ankle, "right_ankle", x.ankle_[1]));
+    DECOUPLE_RETURN_IF_ERROR(joint(j.left_toe, "left_toe", x.toe_[0]));
+    DECOUPLE_RETURN_IF_ERROR(joint(j.right_toe, "right_toe", x.toe_[1]));
+  }
+  if (!(scale.height > 0.0) || !(scale.hips_height > 0.0))
+    return Error{"features: error: the actor's height and hips height must be positive"};
+  x.height_ = scale.height;
+  x.rest_hips_height_ = scale.hips_height;
+  x.window_ = std::max(1, static_cast<int>(std::lround(settings.velocity_window_s / frame_time)));
+  const int min_frames = std::max(2, static_cast<int>(std::ceil(settings.contact_min_duration_s / frame_time - 1e-9)));
+  x.filters_[0] = ContactFilter(min_frames);
+  x.filters_[1] = ContactFilter(min_frames);
+  x.slot_.assign(skeleton.size(), -1);
+  int slots = 0;
+  for (int i = 0; i < skeleton.size(); ++i)
+    if (skeleton.joints[i].has_position_channels()) x.slot_[i] = slots++;
+  x.positions_.resize(skeleton.size());
+  x.globals_.resize(skeleton.size());
+  x.hips_history_.resize(x.window_ + 1);
+  return x;
+}
+
+void FeatureExtractor::reset() {
+  frames_ = 0;
+  filters_[0].reset();
+  filters_[1].reset();
+  air_[0] = air_[1] = 0.0;
+}
+
+Quat FeatureExtractor::heading_of(const Quat& hips_global) const {
+  const int u = static_cast<int>(settings_.up), f = static_cast<int>(settings_.forward);
+  const Eigen::Vector3d up = Eigen::Vector3d::Unit(u), forward = Eigen::Vector3d::Unit(f);
+  Eigen::Vector3d facing = hips_global * forward;
+  facing -= facing.dot(up) * up;
+  // Hips pointing straight up or down have no heading; keep the rest heading rather than a
+  // meaningless one (this happens only in handstands and falls).
+  if (facing.norm() < 1e-6) return Quat::Identity();
+  const double angle = std::atan2(forward.cross(facing).dot(up), forward.dot(facing));
+  return quat_from_axis_angle(settings_.up, angle);
+}
+
+void FeatureExtractor::push(const Quat* rotations, const Eigen::Vector3d* translations, float* out) {
+  forward_kinematics_local(skeleton_, slot_, rotations, translations, positions_.data(), globals_.data());
+  const int up = static_cast<int>(settings_.up);
+  const Quat heading_inv = settings_.heading_frame ? heading_of(globals_[hips_]).conjugate() : Quat::Identity();
+  const Eigen::Vector3d hips = positions_[hips_];
+  const int ring = window_ + 1;
+  const Eigen::Vector3d& previous = hips_history_[(frames_ + ring - 1) % ring];
+  int k = 0;
+
+  if (settings_.hips_velocity) {
+    const Eigen::Vector3d v = frames_ == 0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d((hips - previous) / dt_);
+    const Eigen::Vector3d h = heading_inv * v / height_;
+    for (int a = 0; a < 3; ++a) out[k++] = static_cast<float>(h[a]);
+  }
+  if (settings_.hips_velocity_average) {
+    // Mean velocity over the window = displacement over it; shorter at the start of a clip.
+    const long span = std::min<long>(frames_, window_);
+    const Eigen::Vector3d& oldest = hips_history_[(frames_ + ring - span) % ring];
+    const Eigen::Vector3d v = span == 0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d((hips - oldest) / (span * dt_));
+    const Eigen::Vector3d h = heading_inv * v / height_;
+    for (int a = 0; a < 3; ++a) out[k++] = static_cast<float>(h[a]);
+  }
+  hips_history_[frames_ % ring] = hips;
+
+  if (settings_.footsteps || settings_.air_time) {
+    for (int foot = 0; foot < 2; ++foot) {
+      const Eigen::Vector3d& ankle = positions_[ankle_[foot]];
+      const Eigen::Vector3d& toe = positions_[toe_[foot]];
+      const double ankle_speed = frames_ == 0 ? 0.0 : (ankle - prev_ankle_[foot]).norm() / dt_;
+      const double toe_speed = frames_ == 0 ? 0.0 : (toe - prev_toe_[foot]).norm() / dt_;
+      // A foot already down is judged against relaxed thresholds (hysteresis).
+      const double scale = filters_[foot].state() && frames_ > 0 ? settings_.contact_hysteresis : 1.0;
+      const double speed_limit = scale * settings_.contact_speed * height_;
+      const bool toe_down = toe[up] - floor_ < scale * settings_.toe_height * height_ && toe_speed < speed_limit;
+      const bool heel_down = ankle[up] - floor_ < scale * settings_.ankle_height * height_ && ankle_speed < speed_limit;
+      raw_[foot] = toe_down || heel_down;
+      const bool down = filters_[foot].update(raw_[foot]);
+      air_[foot] = down || frames_ == 0 ? 0.0 : std::min(settings_.air_time_cap_s, air_[foot] + dt_);
+      prev_ankle_[foot] = ankle;
+      prev_toe_[foot] = toe;
+    }
+    if (settings_.footsteps)
+      for (int foot = 0; foot < 2; ++foot) out[k++] = filters_[foot].state() ? 1.0f : 0.0f;
+    if (settings_.air_time)
+      for (int foot = 0; foot < 2; ++foot) out[k++] = static_cast<float>(air_[foot]);
+  }
+  if (settings_.hips_height) out[k++] = static_cast<float>((hips[up] - floor_) / rest_hips_height_);
+  if (settings_.thigh_orientation) {
+    for (int side = 0; side < 2; ++side) {
+      const Quat q = canonical(heading_inv * globals_[thigh_[side]]);
+      out[k++] = static_cast<float>(q.w());
+      out[k++] = static_cast<float>(q.x());
+      out[k++] = static_cast<float>(q.y());
+      out[k++] = static_cast<float>(q.z());
+    }
+  }
+  ++frames_;
+}
+
+}  // namespace decouple

@@ -1,0 +1,300 @@
+// Strict YAML configs and data sets: key errors with lines and suggestions, globs, split, statistics
+// on the training part only, the cache (and its staleness), T-pose trimming, the real data set.
+
+#include "config/config_reader.h"
+#include "core/file_io.h"
+#include "data/config_readers.h"
+#include "motion/bvh.h"
+#include "synth/actor.h"
+#include "test_support.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <set>
+
+namespace decouple {
+namespace {
+
+Result<ConfigMap> parse(const std::string& yaml) { return ConfigMap::parse(yaml, "exp.yaml"); }
+
+TEST(Config, UnknownKeyNamesLinePathAndNearestKey) {
+  Result<ConfigMap> m = parse("data:\n  neutral:\n    frame_rat: 60\n");
+  ASSERT_TRUE(m.ok());
+  ConfigMap data = m.value().map("data");
+  ConfigMap neutral = data.map("neutral");
+  (void)neutral.number("frame_rate", 60, 1, 1000);
+  const Status st = m.value().finish();
+  ASSERT_FALSE(st.ok());
+  EXPECT_EQ(st.message(), "exp.yaml:3: error: data.neutral.frame_rat: unknown key (did you mean 'frame_rate'?)");
+}
+
+TEST(Config, WrongTypeAndOutOfRangeNameTheKey) {
+  Result<ConfigMap> m = parse("rate: fast\ncount: 5000\nflag: maybe\nmode: fancy\n");
+  ASSERT_TRUE(m.ok());
+  ConfigMap& c = m.value();
+  (void)c.number("rate", 1, 0, 10);
+  EXPECT_EQ(c.finish().message(), "exp.yaml:1: error: rate: expected a number, found 'fast'");
+  Result<ConfigMap> m2 = parse("count: 5000\n");
+  (void)m2.value().integer("count", 1, 0, 100);
+  EXPECT_EQ(m2.value().finish().message(), "exp.yaml:1: error: count: must be between 0 and 100, found 5000");
+  Result<ConfigMap> m3 = parse("flag: maybe\n");
+  (void)m3.value().boolean("flag", false);
+  EXPECT_NE(m3.value().finish().message().find("flag: expected true or false"), std::string::npos);
+  Result<ConfigMap> m4 = parse("mode: fancy\n");
+  (void)m4.value().text("mode", "a", {"clip", "frame"});
+  EXPECT_EQ(m4.value().finish().message(), "exp.yaml:1: error: mode: must be one of clip, frame, found 'fancy'");
+}
+
+TEST(Config, InvalidYamlNamesTheLine) {
+  Result<ConfigMap> m = parse("data:\n  neutral: [a, b\n");
+  ASSERT_FALSE(m.ok());
+  EXPECT_EQ(m.message().rfind("exp.yaml:", 0), 0u) << m.message();
+  EXPECT_NE(m.message().find("invalid YAML"), std::string::npos);
+  EXPECT_FALSE(parse("- a\n- b\n").ok());  // not a mapping
+}
+
+TEST(Config, SetOverridesAnyKey) {
+  Result<ConfigMap> m = parse("data:\n  split: {by: clip}\n");
+  ASSERT_TRUE(m.value().apply_override("data.split.by=frame").ok());
+  ASSERT_TRUE(m.value().apply_override("features.contact_speed=0.5").ok());
+  EXPECT_FALSE(m.value().apply_override("novalue").ok());
+  EXPECT_FALSE(m.value().apply_override("data.split.by.deeper=1").ok());
+  ConfigMap root = m.value();
+  EXPECT_EQ(root.map("data").map("split").text("by", "clip"), "frame");
+  EXPECT_DOUBLE_EQ(read_feature_settings(root.map("features")).contact_speed, 0.5);
+}
+
+TEST(Config, VariablesExpandWithDefaults) {
+  ::setenv("DECOUPLE_TEST_VAR", "/x", 1);
+  EXPECT_EQ(expand_variables("${DECOUPLE_TEST_VAR}/a"), "/x/a");
+  EXPECT_EQ(expand_variables("${DECOUPLE_TEST_UNSET:-rel}/a"), "rel/a");
+  EXPECT_EQ(expand_variables("plain"), "plain");
+}
+
+TEST(Config, EditDistance) {
+  EXPECT_EQ(edit_distance("frame_rat", "frame_rate"), 1);
+  EXPECT_EQ(edit_distance("", "abc"), 3);
+  EXPECT_EQ(edit_distance("kitten", "sitting"), 3);
+}
+
+// A folder of small synthetic BVH clips to use as "files on disk".
+std::string clip_folder(int clips) {
+  const std::string dir = testing::temp_path("clips");
+  std::filesystem::create_directories(dir);
+  synth::CorpusOptions o;
+  o.neutral = clips;
+  o.expressive = 0;
+  o.seconds = 2.0;
+  o.fps = 60.0;
+  for (int i = 0; i < clips; ++i) {
+    const synth::CorpusClip c = synth::make_corpus_clip(o, i);
+    EXPECT_TRUE(write_bvh(c.original, dir + "/" + c.name + ".bvh").ok());
+  }
+  return dir;
+}
+
+std::string write_config(const std::string& yaml) {
+  const std::string path = testing::temp_path("exp.yaml");
+  EXPECT_TRUE(write_file_atomically(path, yaml).ok());
+  return path;
+}
+
+Result<DataConfig> data_config(const std::string& path) {
+  Result<ConfigMap> m = ConfigMap::load_file(path);
+  if (!m) return Error{m.message()};
+  Result<DataConfig> d = read_data_config(m.value().map("data"));
+  if (!d) return d;
+  DECOUPLE_RETURN_IF_ERROR(m.value().finish());
+  return d;
+}
+
+TEST(DataConfig, GlobsResolveRelativeToTheConfigAndMissingOnesAreErrors) {
+  const std::string dir = clip_folder(3);
+  const std::string cfg = write_config("data:\n  root: " + dir + "\n  neutral:\n    clips: ['*.bvh']\n  unlabeled:\n    clips: ['synth_00[01]*.bvh']\n");
+  Result<DataConfig> d = data_config(cfg);
+  ASSERT_TRUE(d.ok()) << d.message();
+  EXPECT_EQ(d.value().neutral.files.size(), 3u);
+  EXPECT_EQ(d.value().unlabeled.files.size(), 2u);
+  EXPECT_DOUBLE_EQ(d.value().unlabeled.frame_rate, 30.0);
+
+  const std::string bad = write_config("data:\n  root: " + dir + "\n  neutral:\n    clips: ['nothing/*.bvh']\n");
+  Result<DataConfig> e = data_config(bad);
+  ASSERT_FALSE(e.ok());
+  EXPECT_NE(e.message().find(":4: error: data.neutral.clips: 'nothing/*.bvh' matches no file"), std::string::npos)
+      << e.message();
+  const std::string typo = write_config("data:\n  neutral:\n    synthetic: {seed: 1}\n    frame_rte: 60\n  unlabeled:\n    synthetic: {}\n");
+  Result<DataConfig> t = data_config(typo);
+  ASSERT_FALSE(t.ok());
+  EXPECT_NE(t.message().find("data.neutral.frame_rte: unknown key (did you mean 'frame_rate'?)"), std::string::npos)
+      << t.message();
+}
+
+SetSpec synthetic_spec(int neutral, double rate) {
+  SetSpec s;
+  s.name = "neutral";
+  s.frame_rate = rate;
+  SyntheticSource src;
+  src.options.neutral = neutral;
+  src.options.expressive = 2;
+  src.options.seconds = 3.0;
+  src.options.fps = 60.0;
+  src.take = "all";
+  s.synthetic = src;
+  return s;
+}
+
+TEST(DataSet, SyntheticSourceSplitByClipKeepsClipsWhole) {
+  const SetSpec spec = synthetic_spec(8, 60.0);
+  SplitSpec split;
+  Result<PreparedSet> r = prepare_set(spec, FeatureSettings{}, split, "");
+  ASSERT_TRUE(r.ok()) << r.message();
+  const PreparedSet& s = r.value();
+  EXPECT_EQ(s.clips.size(), 10u);
+  EXPECT_EQ(s.frames, 10 * 180);
+  EXPECT_EQ(s.pose_dim(), 120);
+  EXPECT_EQ(s.feature_dim(), 19);
+  EXPECT_EQ(s.poses.size(), static_cast<std::size_t>(s.frames) * 120);
+  int test_clips = 0;
+  for (const auto& c : s.clips) {
+    const int test = std::count(s.is_test.begin() + c.first_frame, s.is_test.begin() + c.first_frame + c.frames, 1);
+    EXPECT_TRUE(test == 0 || test == c.frames) << c.source;
+    test_clips += test > 0;
+  }
+  EXPECT_EQ(test_clips, 3);  // 30% of 10 clips
+  // Deterministic, and the seed matters.
+  Result<PreparedSet> again = prepare_set(spec, FeatureSettings{}, split, "");
+  EXPECT_EQ(again.value().is_test, s.is_test);
+  split.seed = 99;
+  Result<PreparedSet> other = prepare_set(spec, FeatureSettings{}, split, "");
+  EXPECT_NE(other.value().is_test, s.is_test);
+}
+
+TEST(DataSet, SplitByFrameTakesExactlyThirtyPercent) {
+  Result<PreparedSet> r = prepare_set(synthetic_spec(3, 30.0), FeatureSettings{}, SplitSpec{0.3, "frame", 4}, "");
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r.value().frames, 5 * 90);  // resampled 60 -> 30 Hz
+  EXPECT_EQ(r.value().test_frames(), static_cast<int>(std::lround(0.3 * r.value().frames)));
+}
+
+TEST(DataSet, StatisticsComeFromTheTrainingPartOnly) {
+  Result<PreparedSet> r = prepare_set(synthetic_spec(5, 60.0), FeatureSettings{}, SplitSpec{}, "");
+  ASSERT_TRUE(r.ok());
+  const PreparedSet& s = r.value();
+  const int d = s.feature_dim();
+  int differs_from_all_frames = 0;
+  for (int k = 0; k < d; ++k) {
+    double sum = 0, all = 0;
+    int n = 0;
+    for (int f = 0; f < s.frames; ++f) {
+      all += s.features[f * d + k];
+      if (s.is_test[f]) continue;
+      sum += s.features[f * d + k];
+      ++n;
+    }
+    EXPECT_NEAR(s.feature_stats.mean[k], sum / n, 1e-4) << k;
+    differs_from_all_frames += std::abs(all / s.frames - sum / n) > 1e-3;
+  }
+  EXPECT_GT(differs_from_all_frames, 0) << "the test part must not enter the statistics";
+  // LHipJoint never rotates: its w is constant, so its std is set to 1 rather than 0.
+  EXPECT_FLOAT_EQ(s.pose_stats.stddev[0], 1.0f);
+  EXPECT_FLOAT_EQ(s.pose_stats.mean[0], 1.0f);
+}
+
+TEST(DataSet, CacheIsUsedWhenValidAndNeverWhenStale) {
+  const std::string dir = clip_folder(3);
+  const std::string cache = testing::temp_path("cache");
+  SetSpec spec;
+  spec.name = "neutral";
+  for (const auto& e : std::filesystem::directory_iterator(dir)) spec.files.push_back(e.path().string());
+  std::sort(spec.files.begin(), spec.files.end());
+  const FeatureSettings features;
+  Result<PreparedSet> first = prepare_set(spec, features, SplitSpec{}, cache);
+  ASSERT_TRUE(first.ok()) << first.message();
+  EXPECT_FALSE(first.value().from_cache);
+  Result<PreparedSet> second = prepare_set(spec, features, SplitSpec{}, cache);
+  ASSERT_TRUE(second.ok());
+  EXPECT_TRUE(second.value().from_cache);
+  EXPECT_EQ(second.value().poses, first.value().poses);
+  EXPECT_EQ(second.value().features, first.value().features);
+  EXPECT_EQ(second.value().is_test, first.value().is_test);
+  ASSERT_EQ(second.value().clips.size(), 3u);
+  EXPECT_EQ(second.value().clips[1].source, first.value().clips[1].source);
+
+  // A changed setting or a changed clip byte gives another key: no cache hit.
+  FeatureSettings other = features;
+  other.contact_speed = 0.3;
+  EXPECT_FALSE(prepare_set(spec, other, SplitSpec{}, cache).value().from_cache);
+  Result<std::string> text = read_file(spec.files[0]);
+  std::string edited = text.value();
+  const auto at = edited.find("Frame Time:");
+  const auto line = edited.find('\n', at) + 1;
+  edited[edited.find(' ', line) - 1] = edited[edited.find(' ', line) - 1] == '1' ? '2' : '1';  // one digit of frame 0
+  ASSERT_TRUE(write_file_atomically(spec.files[0], edited).ok());
+  Result<PreparedSet> changed = prepare_set(spec, features, SplitSpec{}, cache);
+  ASSERT_TRUE(changed.ok()) << changed.message();
+  EXPECT_FALSE(changed.value().from_cache);
+  EXPECT_NE(changed.value().key, first.value().key);
+
+  // A damaged cache file is ignored and rebuilt, never trusted.
+  for (const auto& e : std::filesystem::directory_iterator(cache)) {
+    Result<std::string> bytes = read_file(e.path().string());
+    ASSERT_TRUE(write_file_atomically(e.path().string(), bytes.value().substr(0, bytes.value().size() / 2)).ok());
+  }
+  Result<PreparedSet> rebuilt = prepare_set(spec, features, SplitSpec{}, cache);
+  ASSERT_TRUE(rebuilt.ok()) << rebuilt.message();
+  EXPECT_FALSE(rebuilt.value().from_cache);
+  EXPECT_EQ(rebuilt.value().poses, changed.value().poses);
+}
+
+TEST(DataSet, TPoseFirstFrameIsTrimmedOnAuto) {
+  const std::string dir = testing::temp_path("tpose");
+  std::filesystem::create_directories(dir);
+  synth::CorpusOptions o;
+  o.neutral = 2;  // walk (index 1) has no T-pose; give it one at frame 0
+  o.expressive = 0;
+  o.seconds = 2.0;
+  synth::CorpusClip c = synth::make_corpus_clip(o, 1);
+  for (int j = 1; j < c.original.num_joints(); ++j) c.original.rotation(0, j) = Quat::Identity();
+  ASSERT_TRUE(write_bvh(c.original, dir + "/t.bvh").ok());
+  SetSpec spec;
+  spec.name = "neutral";
+  spec.files = {dir + "/t.bvh"};
+  EXPECT_EQ(prepare_set(spec, FeatureSettings{}, SplitSpec{}, "").value().frames, c.original.num_frames - 1);
+  spec.trim_tpose = "false";
+  EXPECT_EQ(prepare_set(spec, FeatureSettings{}, SplitSpec{}, "").value().frames, c.original.num_frames);
+}
+
+TEST(DataSet, ClipsOnAnotherSkeletonAreRefusedByName) {
+  const auto bandai = testing::real_clips("bandai");
+  DECOUPLE_REQUIRE_REAL_CLIPS(bandai);
+  const std::string dir = clip_folder(1);
+  SetSpec spec;
+  spec.name = "neutral";
+  spec.files = {bandai.front(), std::filesystem::directory_iterator(dir)->path().string()};
+  std::sort(spec.files.begin(), spec.files.end());
+  Result<PreparedSet> r = prepare_set(spec, FeatureSettings{}, SplitSpec{}, "");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.message().find("skeleton differs"), std::string::npos) << r.message();
+}
+
+TEST(DataSet, TheRealCmuSetPrepares) {
+  const auto clips = testing::real_clips("neutral");
+  DECOUPLE_REQUIRE_REAL_CLIPS(clips);
+  SetSpec spec;
+  spec.name = "neutral";
+  spec.files = clips;
+  spec.frame_rate = 60.0;
+  Result<PreparedSet> r = prepare_set(spec, FeatureSettings{}, SplitSpec{}, "");
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r.value().clips.size(), clips.size());
+  int expected = 0;
+  for (const std::string& path : clips) expected += (read_bvh(path).value().num_frames - 1) / 2 + 1;  // 120 -> 60 Hz
+  EXPECT_EQ(r.value().frames, expected);
+  for (float v : r.value().features) ASSERT_TRUE(std::isfinite(v));
+  for (float v : r.value().poses) ASSERT_TRUE(std::isfinite(v));
+}
+
+}  // namespace
+}  // namespace decouple
