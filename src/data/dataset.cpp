@@ -275,10 +275,12 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
   const PoseLayout layout = PoseLayout::for_skeleton(reference);
   set.joint_names = layout.joints;
   set.pose_names = layout.names();
-  for (Loaded& l : loaded) {
+  // Every clip on one hierarchy before any work, so a stray clip is named as such.
+  for (const Loaded& l : loaded)
     if (!l.clip.skeleton.same_hierarchy(reference))
       return Error{l.source + ": error: skeleton differs from '" + loaded.front().source +
                    "' (the set's first clip): " + l.clip.skeleton.hierarchy_differences(reference)};
+  for (Loaded& l : loaded) {
     Clip clip = std::move(l.clip);
     const bool trim = spec.trim_tpose == "true" || (spec.trim_tpose == "auto" && clip.num_frames > 1 && is_tpose(clip, 0));
     if (trim && clip.num_frames > 1) clip = drop_first_frame(clip);
