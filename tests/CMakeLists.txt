@@ -39,3 +39,9 @@ if(DECOUPLE_BUILD_BENCHMARKS)
   target_compile_definitions(bvh_bench PRIVATE DECOUPLE_DEFAULT_DATA_DIR="${DECOUPLE_DATA_DIR}")
   set_target_properties(bvh_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 endif()
+
+if(DECOUPLE_BUILD_TESTS)
+  # The command line end to end (exit codes, one-line errors, files written).
+  add_test(NAME cli.decouple COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+  set_tests_properties(cli.decouple PROPERTIES TIMEOUT 300)
+endif()

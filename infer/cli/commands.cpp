@@ -216,8 +216,9 @@ Result<FeatureSettings> load_feature_settings(const std::string& config, const s
   if (!m) return Error{m.message()};
   for (const std::string& s : sets) DECOUPLE_RETURN_IF_ERROR(m.value().apply_override(s));
   FeatureSettings f = read_feature_settings(m.value().map("features"));
-  if (!config.empty()) (void)m.value().map("data");  // a full experiment config may have other sections
-  for (const char* section : {"network", "stages", "run", "export"}) (void)m.value().has(section);
+  // A full experiment config has other sections; this command reads only features:, so it marks
+  // the others as known without checking inside them (decouple dataset / decouple-train do).
+  for (const char* section : {"data", "network", "stages", "run", "export"}) (void)m.value().has(section);
   DECOUPLE_RETURN_IF_ERROR(m.value().finish());
   DECOUPLE_RETURN_IF_ERROR(f.validate());
   return f;

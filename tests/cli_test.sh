@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# End-to-end checks of the `decouple` command line: exit codes and one-line errors.
+#   tests/cli_test.sh BIN_DIR SOURCE_DIR
+set -u
+bin=$1/decouple
+src=$2
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+passed=0
+failed=0
+
+# check NAME EXPECTED_EXIT PATTERN COMMAND...: runs the command, checks its exit code and that its
+# output (stdout and stderr) matches the extended regex PATTERN.
+check() {
+  local name=$1 want=$2 pattern=$3
+  shift 3
+  local out rc
+  out=$("$@" 2>&1)
+  rc=$?
+  if [ "$rc" -eq "$want" ] && printf '%s\n' "$out" | grep -Eq -- "$pattern"; then
+    passed=$((passed + 1))
+  else
+    failed=$((failed + 1))
+    printf 'FAILED %s: exit %s (wanted %s), output:\n%s\n' "$name" "$rc" "$want" "$out"
+  fi
+}
+
+printf 'HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  OFSET 1 2 3\n}\n' > "$tmp/bad.bvh"
+check info-missing-file 1 '^/nonexistent/walk.bvh: error: cannot open' "$bin" info /nonexistent/walk.bvh
+check info-parse-error 1 "bad.bvh:5: error: expected CHANNELS, found 'OFSET'" "$bin" info "$tmp/bad.bvh"
+check usage-error 106 'clip is required' "$bin" info
+check synth 0 '4 neutral \+ 2 expressive' "$bin" synth --out "$tmp/corpus" --neutral 4 --expressive 2 --seconds 2
+check synth-bad-option 1 'synth: error: --fps must be' "$bin" synth --out "$tmp/c2" --fps 5
+clip=$(ls "$tmp"/corpus/neutral/*walk*.bvh | head -1)
+check info 0 'frames +120' "$bin" info "$clip"
+check info-json 0 '"joints": 31' "$bin" info "$clip" --json
+check resample 0 '60 frames at 30.000 Hz' "$bin" resample "$clip" --fps 30 -o "$tmp/r.bvh"
+check resample-readback 0 'frames +60' "$bin" info "$tmp/r.bvh"
+check features-csv 0 'wrote .*f.csv' "$bin" features "$clip" --csv "$tmp/f.csv"
+check features-csv-header 0 '^frame,time_s,hips_velocity.x' head -1 "$tmp/f.csv"
+check features-config 0 '19 features' "$bin" features "$clip" --config "$src/configs/paper.yaml"
+check features-typo 1 "features.contact_sped: unknown key \(did you mean 'contact_speed'\?\)" "$bin" features "$clip" --set features.contact_sped=1
+check dataset-quickstart 0 '\| neutral \| 40 \| 24000 \|' "$bin" dataset "$src/configs/quickstart.yaml" --no-cache
+check dataset-bad-glob 1 "data.neutral.clips: 'nope/\*.bvh' matches no file" "$bin" dataset "$src/configs/quickstart.yaml" --set 'data.neutral.clips=nope/*.bvh'
+
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ]
