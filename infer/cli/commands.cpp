@@ -121,12 +121,17 @@ void print_info(const std::string& path, const Clip& clip, bool joints, bool jso
   }
 }
 
-// Reads `path`; on failure prints the one-line error, sets the exit code and returns nullopt.
+// Prints a one-line error and marks the command failed (exit code 1).
+void report(const std::string& message, int& exit_code) {
+  std::cerr << message << '\n';
+  exit_code = 1;
+}
+
+// Reads `path`; on failure reports the error and returns nullopt.
 std::optional<Clip> load_clip(const std::string& path, int& exit_code) {
   Result<Clip> clip = read_bvh(path);
   if (!clip) {
-    std::cerr << clip.message() << '\n';
-    exit_code = 1;
+    report(clip.message(), exit_code);
     return std::nullopt;
   }
   return std::move(clip).value();
@@ -165,11 +170,7 @@ void add_resample_command(CLI::App& app, int& exit_code) {
     if (!clip) return;
     Result<Clip> out = resample(*clip, opt->fps);
     Status written = out ? write_bvh(out.value(), opt->out) : out.status();
-    if (!written.ok()) {
-      std::cerr << written.message() << '\n';
-      exit_code = 1;
-      return;
-    }
+    if (!written.ok()) return report(written.message(), exit_code);
     std::cout << opt->out << ": " << out.value().num_frames << " frames at " << fixed(opt->fps, 3) << " Hz (from "
               << clip->num_frames << " at " << fixed(clip->frame_rate(), 3) << " Hz)\n";
   });
@@ -194,11 +195,7 @@ void add_synth_command(CLI::App& app, int& exit_code) {
   cmd->callback([opt, &exit_code] {
     const auto t0 = std::chrono::steady_clock::now();
     const Status st = synth::write_corpus(opt->corpus, opt->out);
-    if (!st.ok()) {
-      std::cerr << st.message() << '\n';
-      exit_code = 1;
-      return;
-    }
+    if (!st.ok()) return report(st.message(), exit_code);
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::cout << opt->out << ": " << opt->corpus.neutral << " neutral + " << opt->corpus.expressive
               << " expressive clips of " << fixed(opt->corpus.seconds, 1) << " s at " << fixed(opt->corpus.fps, 1)
@@ -247,10 +244,7 @@ void add_features_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--fps", opt->fps, "Resample to this frame rate first (as a data set would)")->check(CLI::PositiveNumber);
   cmd->add_option("--contacts", opt->contacts, "Planned contacts (frame,left,right CSV, as decouple synth writes) to score against");
   cmd->callback([opt, &exit_code] {
-    auto fail = [&](const std::string& message) {
-      std::cerr << message << '\n';
-      exit_code = 1;
-    };
+    auto fail = [&](const std::string& message) { report(message, exit_code); };
     Result<FeatureSettings> settings = load_feature_settings(opt->config, opt->sets);
     if (!settings) return fail(settings.message());
     std::optional<Clip> clip = load_clip(opt->clip, exit_code);
@@ -325,10 +319,7 @@ void add_dataset_command(CLI::App& app, int& exit_code) {
   cmd->add_flag("--no-cache", opt->no_cache, "Ignore and do not write the cache of prepared arrays");
   cmd->add_flag("-v,--verbose", opt->verbose, "Print each clip as it is loaded");
   cmd->callback([opt, &exit_code] {
-    auto fail = [&](const std::string& message) {
-      std::cerr << message << '\n';
-      exit_code = 1;
-    };
+    auto fail = [&](const std::string& message) { report(message, exit_code); };
     Result<ConfigMap> m = ConfigMap::load_file(opt->config);
     if (!m) return fail(m.message());
     for (const std::string& s : opt->sets) {
