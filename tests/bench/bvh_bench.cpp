@@ -152,7 +152,7 @@ class RatioReporter : public benchmark::ConsoleReporter {
  public:
   void ReportRuns(const std::vector<Run>& runs) override {
     for (const Run& r : runs)
-      if (!r.error_occurred) ms_[r.benchmark_name()] = r.GetAdjustedRealTime();
+      if (!r.error_occurred) ms_[r.run_name.function_name] = r.GetAdjustedRealTime();
     ConsoleReporter::ReportRuns(runs);
   }
   void print_ratios() const {
@@ -162,7 +162,7 @@ class RatioReporter : public benchmark::ConsoleReporter {
     };
     const double parse = get("BM_ParseBvh");
     if (parse <= 0.0) return;
-    std::printf("\n| vs BM_ParseBvh (%d frames, %.1f MB) | ms | ratio (baseline / ours) |\n|---|---|---|\n", kFrames,
+    std::printf("\n| benchmark (%d frames, %.1f MB) | ms | time / BM_ParseBvh |\n|---|---|---|\n", kFrames,
                 big_bvh().size() / 1e6);
     for (const char* name : {"BM_ParseBvh", "BM_ReadBvhFile", "BM_BaselineStrtod", "BM_BaselineIstream", "BM_FormatBvh"})
       if (get(name) > 0.0) std::printf("| %s | %.1f | %.2f |\n", name, get(name), get(name) / parse);
