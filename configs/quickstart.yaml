@@ -10,3 +10,16 @@ data:
     frame_rate: 30
     synthetic: {seed: 1, neutral: 40, expressive: 20, seconds: 10, fps: 60, actors: 8, take: all}
 features: {}
+network:
+  hidden: 300
+  correlation_hidden: 300
+  corruption: {kind: mask, level: 0.1}
+stages:
+  autoencoder: {optimizer: adam, learning_rate: 0.001, epochs: 40, batch_size: 128, patience: 6}
+  correlation: {optimizer: adam, learning_rate: 0.001, epochs: 40, batch_size: 128, patience: 6}
+  finetune: {optimizer: adam, learning_rate: 0.0003, epochs: 30, batch_size: 128, patience: 6}
+run:
+  seed: 1
+  threads: 2
+  output: runs
+  name: quickstart

@@ -1,47 +1,104 @@
-// `decouple-train`: the training command line. Exceptions from train/ are caught here, once, and
+// `decouple-train`: trains Decouple's networks. Exceptions from train/ are caught here, once, and
 // printed as one line.
+//
+//   decouple-train CONFIG [--set key=value]... [--stages a,b,c]
+//   decouple-train --resume RUN [--stages ...]
+//   decouple-train env [--json] [--threads N]
 
 #include "runtime_info.h"
+#include "trainer.h"
 
 #include <CLI/CLI.hpp>
 
 #include <exception>
+#include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <sstream>
+
+#include <unistd.h>
+
+namespace {
+
+void print_env(bool json, int threads) {
+  if (threads > 0) decouple::train::set_threads(threads);
+  const decouple::train::RuntimeInfo info = decouple::train::runtime_info();
+  if (json) {
+    std::cout << decouple::train::to_json(info) << '\n';
+    return;
+  }
+  std::cout << "LibTorch      " << info.torch_version << '\n'
+            << "threads       " << info.intra_op_threads << " intra-op, " << info.inter_op_threads << " inter-op\n"
+            << "BLAS          " << info.blas_name << " (" << (info.blas_path.empty() ? "not found" : info.blas_path) << ")\n";
+  if (!info.blas_config.empty()) std::cout << "BLAS config   " << info.blas_config << ", " << info.blas_threads << " threads\n";
+  std::cout << "matmul 512^3  " << std::fixed << std::setprecision(1) << decouple::train::matmul_gflops(512, 5)
+            << " GFLOP/s (float32)\n";
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"decouple-train: train Decouple's networks (LibTorch)"};
-  app.require_subcommand(1);
   app.set_version_flag("--version", "decouple-train 0.1.0");
+  app.require_subcommand(0, 1);
+
+  std::string config, resume, stages;
+  std::vector<std::string> sets;
+  app.add_option("config", config, "Experiment config (YAML), e.g. configs/quickstart.yaml");
+  app.add_option("--set", sets, "Override a config key, e.g. --set stages.autoencoder.epochs=5");
+  app.add_option("--resume", resume, "Continue the run in this folder from its last checkpoint");
+  app.add_option("--stages", stages, "Stages to run, comma-separated: autoencoder,correlation,finetune");
 
   bool json = false;
   int threads = 0;
   CLI::App* env = app.add_subcommand("env", "Print LibTorch version, threads and the BLAS in use, with a matmul speed check");
   env->add_flag("--json", json, "Print JSON (as recorded in run metadata)");
   env->add_option("--threads", threads, "Set the intra-op thread count first")->check(CLI::PositiveNumber);
-  env->callback([&] {
-    if (threads > 0) decouple::train::set_threads(threads);
-    const decouple::train::RuntimeInfo info = decouple::train::runtime_info();
-    if (json) {
-      std::cout << decouple::train::to_json(info) << '\n';
-      return;
-    }
-    std::cout << "LibTorch      " << info.torch_version << '\n'
-              << "threads       " << info.intra_op_threads << " intra-op, " << info.inter_op_threads << " inter-op\n"
-              << "BLAS          " << info.blas_name << " (" << (info.blas_path.empty() ? "not found" : info.blas_path)
-              << ")\n";
-    if (!info.blas_config.empty())
-      std::cout << "BLAS config   " << info.blas_config << ", " << info.blas_threads << " threads\n";
-    std::cout << "matmul 512^3  " << std::fixed << std::setprecision(1) << decouple::train::matmul_gflops(512, 5)
-              << " GFLOP/s (float32)\n";
-  });
 
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  }
+  try {
+    if (env->parsed()) {
+      print_env(json, threads);
+      return 0;
+    }
+    if (config.empty() && resume.empty()) throw decouple::train::TrainError("decouple-train: error: give a CONFIG or --resume RUN (see --help)");
+    decouple::train::TrainOptions options;
+    std::stringstream list(stages);
+    for (std::string s; std::getline(list, s, ',');) {
+      const auto& known = decouple::train::stage_names();
+      if (std::find(known.begin(), known.end(), s) == known.end())
+        throw decouple::train::TrainError("decouple-train: error: --stages: unknown stage '" + s +
+                                          "' (stages: autoencoder, correlation, finetune)");
+      options.stages.push_back(s);
+    }
+    std::string path = config;
+    if (!resume.empty()) {
+      options.resume = true;
+      path = (std::filesystem::path(resume) / "config.yaml").string();
+      if (!std::filesystem::exists(path)) throw decouple::train::TrainError(resume + ": error: not a run folder (no config.yaml)");
+    }
+    decouple::Result<decouple::train::ExperimentConfig> loaded = decouple::train::load_experiment(path, sets);
+    if (!loaded) throw decouple::train::TrainError(loaded.message());
+    decouple::train::ExperimentConfig c = loaded.value();
+    if (!resume.empty()) {  // the folder may have moved since it was written
+      const std::filesystem::path folder = std::filesystem::path(resume).lexically_normal();
+      c.output = folder.parent_path().string();
+      c.name = folder.filename().string();
+    }
+    options.progress = isatty(STDERR_FILENO);
+    options.log = [](const std::string& line) { std::cerr << line << '\n'; };
+    const auto results = decouple::train::run_experiment(c, options);
+    std::cout << "| stage | optimizer | epochs | train MSE | test MSE | test angle error (deg) | seconds |\n|---|---|---|---|---|---|---|\n";
+    for (const auto& r : results)
+      std::cout << "| " << r.stage << " | " << r.optimizer << " | " << r.epochs << " | " << r.train_mse << " | " << r.test_mse
+                << " | " << r.test_angle_deg << " | " << r.seconds << " |\n";
+    std::cout << "run folder: " << decouple::train::run_folder(c) << '\n';
   } catch (const std::exception& e) {
-    std::cerr << "decouple-train: error: " << e.what() << '\n';
+    std::cerr << e.what() << '\n';
     return 1;
   }
   return 0;
