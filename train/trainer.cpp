@@ -67,6 +67,7 @@ struct Problem {
   std::function<torch::Tensor(const torch::Tensor&, bool training)> forward;
   torch::Tensor x_train, y_train, x_val, y_val, x_test, y_test;
   bool pose_targets = true;
+  bool corrupted = false;  // the training inputs are corrupted (the autoencoder)
 };
 
 // Mean squared error of `forward` over rows, computed in chunks to bound memory. With
@@ -182,7 +183,6 @@ class Run {
     const int threads = config_.threads > 0 ? config_.threads : std::max(1u, std::thread::hardware_concurrency());
     set_threads(threads);
     threads_ = threads;
-    torch::manual_seed(config_.seed);
     load_data();
     std::vector<std::string> stages = options_.stages.empty() ? stage_names() : options_.stages;
     std::vector<StageResult> results;
@@ -274,10 +274,19 @@ class Run {
     return ((all - mean) / stddev).index_select(0, rows);
   }
 
+  // Each stage starts from its own seed, after its inputs are loaded, so that a stage trained in
+  // a resumed run (where earlier models are loaded, not trained) starts exactly as in one run.
+  void seed_stage(const std::string& stage) {
+    const auto& names = stage_names();
+    const auto index = std::find(names.begin(), names.end(), stage) - names.begin();
+    torch::manual_seed(config_.seed * 7919 + static_cast<std::uint64_t>(index));
+  }
+
   Problem make_problem(const std::string& stage, const StageSettings& s) {
     Problem p;
     p.stage = stage;
     if (stage == "autoencoder") {
+      seed_stage(stage);
       const Parts parts = split_rows(unlabeled_, s.validation_fraction, config_.seed);
       const torch::Tensor poses = to_tensor(unlabeled_.poses, unlabeled_.frames, unlabeled_.pose_dim());
       DenoisingAutoencoder ae = autoencoder();
@@ -286,6 +295,7 @@ class Run {
       p.forward = [ae, corruption](const torch::Tensor& x, bool training) mutable {
         return ae->forward(training ? corrupt(x, corruption) : x);
       };
+      p.corrupted = corruption.kind != "none" && corruption.level > 0.0;
       p.x_train = p.y_train = poses.index_select(0, parts.train);
       p.x_val = p.y_val = poses.index_select(0, parts.validation);
       p.x_test = p.y_test = poses.index_select(0, parts.test);
@@ -302,6 +312,7 @@ class Run {
         autoencoder()->eval();
         codes = autoencoder()->encode(poses);
       }
+      seed_stage(stage);
       CorrelationNet net = correlation();
       p.module = net.ptr();
       p.pose_targets = false;
@@ -318,6 +329,7 @@ class Run {
     require(stage, "correlation");
     load_finished("autoencoder");
     load_finished("correlation");
+    seed_stage(stage);
     stacked_ = StackedNet(correlation(), autoencoder());
     StackedNet net = stacked_;
     p.module = net.ptr();
@@ -350,10 +362,15 @@ class Run {
     std::unique_ptr<torch::optim::Optimizer> torch_opt;
     std::unique_ptr<ScaledConjugateGradient> scg;
     const int64_t chunk = s.chunk;
-    auto full_batch_objective = [&p, chunk](const torch::Tensor& w, torch::Tensor* gradient) {
+    // Full-batch optimisers need one objective, not a fresh random one per call: they see the
+    // training inputs corrupted once (mini-batch ones draw new corruption every batch).
+    torch::Tensor x_full = p.x_train;
+    const bool full_batch = s.optimizer == "scg" || s.optimizer == "lbfgs";
+    if (full_batch && p.corrupted) x_full = corrupt(p.x_train, config_.corruption);
+    auto full_batch_objective = [&p, &x_full, chunk](const torch::Tensor& w, torch::Tensor* gradient) {
       set_flat_parameters(*p.module, w);
       p.module->zero_grad();
-      const double loss = evaluate(p, p.x_train, p.y_train, chunk, true, gradient != nullptr);
+      const double loss = evaluate(p, x_full, p.y_train, chunk, false, gradient != nullptr);
       if (gradient) *gradient = flat_gradients(*p.module);
       return loss;
     };
@@ -389,7 +406,9 @@ class Run {
     const auto stage_start = Clock::now();
     const double seconds_before = state.seconds;
     long samples = 0;
-    for (int epoch = state.epoch + 1; epoch <= s.epochs; ++epoch) {
+    // A checkpoint taken when early stopping had already decided ends the stage here too.
+    const bool already_stopped = state.bad_checks >= s.patience || (scg && state.epoch > 0 && scg->gradient_norm() < s.min_gradient);
+    for (int epoch = state.epoch + 1; epoch <= s.epochs && !already_stopped; ++epoch) {
       const auto t0 = Clock::now();
       p.module->train();
       double train_loss = 0.0;
@@ -409,7 +428,7 @@ class Run {
       } else if (s.optimizer == "lbfgs") {
         auto closure = [&]() {
           torch_opt->zero_grad();
-          const double loss = evaluate(p, p.x_train, p.y_train, chunk, true, true);
+          const double loss = evaluate(p, x_full, p.y_train, chunk, false, true);
           return torch::tensor(loss);
         };
         train_loss = torch_opt->step(closure).item<double>();
@@ -509,6 +528,8 @@ class Run {
     };
     StageResult r;
     r.stage = stage;
+    const auto opt = text.find("\"optimizer\": \"");
+    if (opt != std::string::npos) r.optimizer = text.substr(opt + 14, text.find('"', opt + 14) - opt - 14);
     r.epochs = static_cast<int>(field("epochs"));
     r.train_mse = field("train_mse");
     r.validation_mse = field("validation_mse");

@@ -1,0 +1,355 @@
+// Training: module shapes and names, corruption statistics, scaled conjugate gradient on known
+// problems and against L-BFGS, each stage on tiny data, config errors, determinism, non-finite loss,
+// and resume after SIGKILL.
+
+#include "core/file_io.h"
+#include "modules.h"
+#include "optimizers.h"
+#include "test_support.h"
+#include "trainer.h"
+
+#include <gtest/gtest.h>
+
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+extern char** environ;
+
+namespace decouple::train {
+namespace {
+
+namespace fs = std::filesystem;
+
+TEST(Modules, ShapesAndStableNames) {
+  torch::manual_seed(0);
+  DenoisingAutoencoder ae(AutoencoderOptions{120, 50});
+  const torch::Tensor x = torch::rand({7, 120});
+  EXPECT_EQ(ae->encode(x).sizes(), (std::vector<int64_t>{7, 50}));
+  EXPECT_EQ(ae->forward(x).sizes(), (std::vector<int64_t>{7, 120}));
+  EXPECT_LE(ae->encode(x).abs().max().item<float>(), 1.0f);  // tanh codes
+  std::vector<std::string> names;
+  for (const auto& p : ae->named_parameters()) names.push_back(p.key());
+  EXPECT_EQ(names, (std::vector<std::string>{"encoder.weight", "encoder.bias", "decoder.weight", "decoder.bias"}));
+
+  CorrelationNet corr(CorrelationOptions{19, 30, 50});
+  EXPECT_EQ(corr->forward(torch::rand({5, 19})).sizes(), (std::vector<int64_t>{5, 50}));
+  StackedNet stacked(corr, ae);
+  names.clear();
+  for (const auto& p : stacked->named_parameters()) names.push_back(p.key());
+  EXPECT_EQ(names, (std::vector<std::string>{"input.weight", "input.bias", "hidden.weight", "hidden.bias", "decoder.weight",
+                                             "decoder.bias"}));
+  // Initialised from the parts: the same function as decoder(correlation(features)).
+  const torch::Tensor f = torch::rand({4, 19});
+  EXPECT_TRUE(torch::allclose(stacked->forward(f), ae->decode(corr->forward(f))));
+  // A copy, not shared weights: training the stack leaves the parts alone.
+  torch::NoGradGuard no_grad;
+  stacked->decoder->weight.add_(1.0);
+  EXPECT_FALSE(torch::allclose(stacked->forward(f), ae->decode(corr->forward(f))));
+}
+
+TEST(Modules, CorruptionStatistics) {
+  torch::manual_seed(3);
+  const torch::Tensor ones = torch::ones({400, 250});
+  const double dropped = (corrupt(ones, Corruption{"mask", 0.25}) == 0).to(torch::kFloat64).mean().item<double>();
+  EXPECT_NEAR(dropped, 0.25, 0.005);
+  const torch::Tensor noisy = corrupt(torch::zeros({400, 250}), Corruption{"gaussian", 0.2});
+  EXPECT_NEAR(noisy.mean().item<double>(), 0.0, 0.005);
+  EXPECT_NEAR(noisy.std().item<double>(), 0.2, 0.005);
+  EXPECT_TRUE(torch::equal(corrupt(ones, Corruption{"none", 0.5}), ones));
+}
+
+TEST(Modules, JointAngleError) {
+  const torch::Tensor truth = torch::tensor({1.0, 0.0, 0.0, 0.0}).reshape({1, 4});
+  const double c = std::cos(0.25), s = std::sin(0.25);  // 30 degrees... angle 0.5 rad
+  const torch::Tensor pred = torch::tensor({2 * c, 2 * s, 0.0, 0.0}).reshape({1, 4});  // unnormalised on purpose
+  EXPECT_NEAR(mean_joint_angle_error_deg(pred, truth), 0.5 * 180 / M_PI, 1e-4);
+  EXPECT_NEAR(mean_joint_angle_error_deg(-truth, truth), 0.0, 1e-3);  // q and -q are one rotation
+}
+
+TEST(Scg, FindsTheMinimumOfAQuadratic) {
+  torch::manual_seed(1);
+  const int n = 12;
+  const torch::Tensor m = torch::randn({n, n}, torch::kFloat64);
+  const torch::Tensor a = m.mm(m.t()) + n * torch::eye(n, torch::kFloat64);  // SPD, condition ~ 4
+  const torch::Tensor b = torch::randn({n}, torch::kFloat64);
+  Objective f = [&](const torch::Tensor& w, torch::Tensor* g) {
+    if (g) *g = a.mv(w) - b;
+    return (0.5 * w.dot(a.mv(w)) - b.dot(w)).item<double>();
+  };
+  ScaledConjugateGradient scg(f, torch::zeros({n}, torch::kFloat64));
+  for (int i = 0; i < 200 && scg.gradient_norm() > 1e-10; ++i) scg.step();
+  const torch::Tensor exact = std::get<0>(torch::linalg_solve_ex(a, b));
+  EXPECT_LT((scg.weights() - exact).abs().max().item<double>(), 1e-8);
+}
+
+TEST(Scg, FindsTheMinimumOfRosenbrock) {
+  Objective f = [](const torch::Tensor& w, torch::Tensor* g) {
+    const double x = w[0].item<double>(), y = w[1].item<double>();
+    if (g) *g = torch::tensor({-2 * (1 - x) - 400 * x * (y - x * x), 200 * (y - x * x)}, torch::kFloat64);
+    return (1 - x) * (1 - x) + 100 * (y - x * x) * (y - x * x);
+  };
+  ScaledConjugateGradient scg(f, torch::tensor({-1.2, 1.0}, torch::kFloat64));
+  int iterations = 0;
+  for (; iterations < 5000 && scg.gradient_norm() > 1e-9; ++iterations) scg.step();
+  EXPECT_NEAR(scg.weights()[0].item<double>(), 1.0, 1e-4) << iterations << " iterations";
+  EXPECT_NEAR(scg.weights()[1].item<double>(), 1.0, 1e-4);
+  EXPECT_LT(scg.loss(), 1e-8);
+}
+
+TEST(Scg, RejectsNonFiniteSteps) {
+  // A bowl whose loss is NaN beyond |w| > 2: SCG must never move there.
+  Objective f = [](const torch::Tensor& w, torch::Tensor* g) {
+    if (g) *g = 2 * (w - 1.5);
+    const double r = w.norm().item<double>();
+    return r > 2.0 ? std::nan("") : (w - 1.5).pow(2).sum().item<double>();
+  };
+  ScaledConjugateGradient scg(f, torch::tensor({0.0, 0.0}, torch::kFloat64), 5e-5, 1e-9);
+  for (int i = 0; i < 100; ++i) {
+    scg.step();
+    ASSERT_LE(scg.weights().norm().item<double>(), 2.0 + 1e-12);
+    ASSERT_TRUE(std::isfinite(scg.loss()));
+  }
+  EXPECT_LT(scg.loss(), 0.33);  // the best inside the disc: sqrt(2)*1.5 - 2 away from the centre
+}
+
+TEST(Scg, MatchesLbfgsOnASmallNetwork) {
+  torch::manual_seed(5);
+  const torch::Tensor x = torch::rand({256, 6}) * 2 - 1;
+  const torch::Tensor y = torch::sin(x.sum(1, true)) * 0.5;
+  auto make = [] {
+    torch::manual_seed(11);
+    return torch::nn::Sequential(torch::nn::Linear(6, 16), torch::nn::Tanh(), torch::nn::Linear(16, 1));
+  };
+  torch::nn::Sequential a = make(), b = make();
+  Objective f = [&](const torch::Tensor& w, torch::Tensor* g) {
+    set_flat_parameters(*a, w);
+    a->zero_grad();
+    const torch::Tensor loss = torch::mse_loss(a->forward(x), y);
+    if (g) {
+      loss.backward();
+      *g = flat_gradients(*a);
+    }
+    return loss.item<double>();
+  };
+  ScaledConjugateGradient scg(f, flat_parameters(*a));
+  for (int i = 0; i < 300; ++i) scg.step();
+  torch::optim::LBFGS lbfgs(b->parameters(), torch::optim::LBFGSOptions(1).max_iter(300).line_search_fn("strong_wolfe"));
+  auto closure = [&] {
+    lbfgs.zero_grad();
+    torch::Tensor loss = torch::mse_loss(b->forward(x), y);
+    loss.backward();
+    return loss;
+  };
+  lbfgs.step(closure);
+  const double scg_loss = scg.loss();
+  const double lbfgs_loss = torch::mse_loss(b->forward(x), y).item<double>();
+  const double start = torch::mse_loss(make()->forward(x), y).item<double>();
+  std::printf("small network: start %.3g, SCG %.3g, L-BFGS %.3g (300 iterations each)\n", start, scg_loss, lbfgs_loss);
+  EXPECT_LT(scg_loss, start / 20);
+  EXPECT_LT(scg_loss, 3.0 * lbfgs_loss + 1e-6);
+}
+
+// ---- whole experiments on tiny data ---------------------------------------------------------------
+
+std::string tiny_config(const std::string& dir, const std::string& optimizer = "adam", int epochs = 12) {
+  std::ostringstream y;
+  y << "data:\n  cache_dir: ''\n  neutral:\n    frame_rate: 30\n    synthetic: {seed: 2, neutral: 4, expressive: 2, seconds: 3, "
+       "fps: 30, actors: 2, take: neutral}\n"
+       "  unlabeled:\n    frame_rate: 30\n    synthetic: {seed: 2, neutral: 4, expressive: 2, seconds: 3, fps: 30, actors: 2}\n"
+       "network: {hidden: 16, correlation_hidden: 16, corruption: {kind: mask, level: 0.1}}\n"
+       "stages:\n";
+  for (const char* s : {"autoencoder", "correlation", "finetune"})
+    y << "  " << s << ": {optimizer: " << optimizer << ", learning_rate: 0.01, epochs: " << epochs
+      << ", batch_size: 32, patience: 100}\n";
+  y << "run: {seed: 4, threads: 1, output: '" << dir << "', name: tiny}\n";
+  const std::string path = dir + "/tiny.yaml";
+  fs::create_directories(dir);
+  EXPECT_TRUE(write_file_atomically(path, y.str()).ok());
+  return path;
+}
+
+ExperimentConfig load(const std::string& path, const std::vector<std::string>& sets = {}) {
+  Result<ExperimentConfig> c = load_experiment(path, sets);
+  EXPECT_TRUE(c.ok()) << c.message();
+  return c.value();
+}
+
+// First-epoch training MSE of a stage, from metrics.jsonl.
+double first_train_mse(const std::string& run, const std::string& stage) {
+  std::ifstream in(run + "/metrics.jsonl");
+  for (std::string line; std::getline(in, line);)
+    if (line.find("\"stage\": \"" + stage + "\", \"epoch\": 1,") != std::string::npos) {
+      const auto at = line.find("\"train_mse\": ");
+      return std::stod(line.substr(at + 13));
+    }
+  return std::nan("");
+}
+
+TEST(Stages, EachStageLowersItsLossOnTinyData) {
+  for (const std::string optimizer : {"adam", "scg"}) {
+    const std::string dir = testing::temp_path("tiny_" + optimizer);
+    const ExperimentConfig c = load(tiny_config(dir, optimizer, optimizer == "scg" ? 40 : 12));
+    const std::vector<StageResult> r = run_experiment(c, TrainOptions{});
+    ASSERT_EQ(r.size(), 3u);
+    for (const StageResult& s : r) {
+      const double first = first_train_mse(run_folder(c), s.stage);
+      std::printf("%s %s: first-epoch train MSE %.4g -> final %.4g (test %.4g)\n", optimizer.c_str(), s.stage.c_str(), first,
+                  s.train_mse, s.test_mse);
+      // Stated factors: each stage at least halves its loss (the fine-tune starts from trained parts).
+      EXPECT_LT(s.train_mse, first / (s.stage == "finetune" ? 1.2 : 2.0)) << optimizer << " " << s.stage;
+      EXPECT_TRUE(std::isfinite(s.test_mse));
+    }
+    EXPECT_TRUE(std::isfinite(r[0].test_angle_deg));
+    EXPECT_TRUE(std::isfinite(r[2].test_angle_deg));
+    for (const char* f : {"config.yaml", "metrics.jsonl", "summary.json", "autoencoder.pt", "correlation.pt", "finetune.pt"})
+      EXPECT_TRUE(fs::exists(run_folder(c) + "/" + f)) << f;
+    // The resolved config loads again and names the same run.
+    const ExperimentConfig again = load(run_folder(c) + "/config.yaml");
+    EXPECT_EQ(again.to_yaml(), c.to_yaml());
+  }
+}
+
+TEST(Stages, SameSeedSameMetrics) {
+  const std::string a = testing::temp_path("det_a"), b = testing::temp_path("det_b");
+  const auto ra = run_experiment(load(tiny_config(a, "adam", 4)), TrainOptions{});
+  const auto rb = run_experiment(load(tiny_config(b, "adam", 4)), TrainOptions{});
+  ASSERT_EQ(ra.size(), rb.size());
+  for (std::size_t i = 0; i < ra.size(); ++i) {
+    EXPECT_EQ(ra[i].test_mse, rb[i].test_mse) << ra[i].stage;
+    EXPECT_EQ(ra[i].train_mse, rb[i].train_mse) << ra[i].stage;
+  }
+}
+
+TEST(Stages, LaterStageAloneNeedsItsParts) {
+  const std::string dir = testing::temp_path("alone");
+  const ExperimentConfig c = load(tiny_config(dir));
+  TrainOptions o;
+  o.stages = {"correlation"};
+  try {
+    run_experiment(c, o);
+    FAIL() << "expected an error";
+  } catch (const TrainError& e) {
+    EXPECT_NE(std::string(e.what()).find("stage 'correlation' needs the trained autoencoder"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Stages, NonFiniteLossStopsWithStageAndEpoch) {
+  const std::string dir = testing::temp_path("nan");
+  ExperimentConfig c = load(tiny_config(dir), {"stages.autoencoder.optimizer=sgd"});
+  c.stages["autoencoder"].learning_rate = 1e8;  // far past what a config accepts: the weights blow up
+  try {
+    run_experiment(c, TrainOptions{});
+    FAIL() << "expected a non-finite loss";
+  } catch (const TrainError& e) {
+    EXPECT_NE(std::string(e.what()).find("stage autoencoder, epoch"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("not finite"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Config, ErrorsNameTheKey) {
+  const std::string dir = testing::temp_path("cfg");
+  const std::string path = tiny_config(dir);
+  auto error = [&](const std::vector<std::string>& sets) {
+    Result<ExperimentConfig> c = load_experiment(path, sets);
+    return c.ok() ? std::string() : c.message();
+  };
+  EXPECT_NE(error({"stages.autoencoder.epoch=3"}).find("stages.autoencoder.epoch: unknown key (did you mean 'epochs'?)"),
+            std::string::npos);
+  EXPECT_NE(error({"stages.finetune.optimizer=rmsprop"}).find("stages.finetune.optimizer: must be one of adam, sgd, lbfgs, scg"),
+            std::string::npos);
+  EXPECT_NE(error({"network.hidden=0"}).find("network.hidden: must be between 1 and 100000, found 0"), std::string::npos);
+  EXPECT_NE(error({"run.threads=many"}).find("run.threads: expected a whole number, found 'many'"), std::string::npos);
+  EXPECT_NE(error({"netwrk.hidden=3"}).find("netwrk: unknown key (did you mean 'network'?)"), std::string::npos);
+  EXPECT_EQ(error({}), "");
+}
+
+// Runs the real decouple-train binary; returns its pid.
+pid_t spawn(const std::vector<std::string>& args) {
+  std::vector<char*> argv;
+  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  // The child's progress lines go to a log file, not into the test's output.
+  posix_spawn_file_actions_t files;
+  posix_spawn_file_actions_init(&files);
+  const std::string log = testing::temp_path("train.log");
+  posix_spawn_file_actions_addopen(&files, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&files, 1, 2);
+  pid_t pid = 0;
+  EXPECT_EQ(posix_spawn(&pid, argv[0], &files, nullptr, argv.data(), environ), 0);
+  posix_spawn_file_actions_destroy(&files);
+  return pid;
+}
+
+int wait_for(pid_t pid) {
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return status;
+}
+
+std::string stage_metrics(const std::string& summary_path) {
+  Result<std::string> text = read_file(summary_path);
+  EXPECT_TRUE(text.ok()) << summary_path;
+  // Everything of each stage except wall time and throughput, which differ between runs.
+  std::string out;
+  std::istringstream in(text.ok() ? text.value() : "");
+  for (std::string line; std::getline(in, line);) {
+    const auto stage = line.find("{\"stage\"");
+    if (stage == std::string::npos) continue;
+    out += line.substr(stage, line.find(", \"seconds\"") - stage) + "\n";
+  }
+  return out;
+}
+
+TEST(Resume, KilledRunResumesToTheSameFinalMetrics) {
+  const std::string bin = DECOUPLE_TRAIN_BIN;
+  const std::string dir = testing::temp_path("resume");
+  const std::string config = tiny_config(dir, "adam", 15);
+  // The uninterrupted reference.
+  ASSERT_EQ(wait_for(spawn({bin, config, "--set", "run.name=reference"})), 0);
+  const std::string reference = stage_metrics(dir + "/reference/summary.json");
+  ASSERT_NE(reference.find("finetune"), std::string::npos);
+  // Kill another run with SIGKILL once metrics.jsonl has a random number of lines (1 to 40 of the
+  // 45 epochs), then resume it.
+  std::mt19937 rng(static_cast<unsigned>(std::chrono::steady_clock::now().time_since_epoch().count()));
+  const int kill_after = std::uniform_int_distribution<int>(1, 40)(rng);
+  const pid_t pid = spawn({bin, config, "--set", "run.name=killed"});
+  const std::string metrics = dir + "/killed/metrics.jsonl";
+  bool killed = false;
+  for (int waited = 0; waited < 60000; waited += 2) {
+    std::ifstream in(metrics);
+    int lines = 0;
+    for (std::string l; std::getline(in, l);) ++lines;
+    if (lines >= kill_after) {
+      kill(pid, SIGKILL);
+      killed = true;
+      break;
+    }
+    int status = 0;
+    if (waitpid(pid, &status, WNOHANG) == pid) break;  // finished before the chosen point
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  if (killed) {
+    const int status = wait_for(pid);
+    EXPECT_TRUE(WIFSIGNALED(status));
+  }
+  std::printf("killed after %d metric lines: %s\n", kill_after, killed ? "yes" : "no (it finished first)");
+  ASSERT_EQ(wait_for(spawn({bin, "--resume", dir + "/killed"})), 0);
+  EXPECT_EQ(stage_metrics(dir + "/killed/summary.json"), reference);
+  // metrics.jsonl is whole again: one line per epoch of each stage.
+  std::ifstream in(metrics);
+  int lines = 0;
+  for (std::string l; std::getline(in, l);) ++lines;
+  EXPECT_EQ(lines, 45);
+}
+
+}  // namespace
+}  // namespace decouple::train
