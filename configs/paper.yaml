@@ -15,3 +15,16 @@ data:
     trim_tpose: auto
 features:
   heading_frame: true
+network:
+  hidden: 300              # the benchmark set is 300 / 150 / 50 / 15
+  correlation_hidden: 300
+  corruption: {kind: mask, level: 0.1}
+stages:                    # full-batch scaled conjugate gradient, as MATLAB's trainscg in the paper
+  autoencoder: {optimizer: scg, epochs: 1000, patience: 6, validation_fraction: 0.15}
+  correlation: {optimizer: scg, epochs: 1000, patience: 6, validation_fraction: 0.15}
+  finetune: {optimizer: scg, epochs: 1000, patience: 6, validation_fraction: 0.15}
+run:
+  seed: 1
+  threads: 2
+  output: runs/train
+  name: paper

@@ -21,5 +21,5 @@ stages:
 run:
   seed: 1
   threads: 2
-  output: runs
+  output: runs/train
   name: quickstart

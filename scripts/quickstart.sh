@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The main job end to end on the embedded default (no downloads, no data on disk needed):
 # set-up, build, the training environment check, then a synthetic corpus with ground truth, the
-# quickstart experiment's data sets, the dynamics features of one clip scored against its planned
-# foot contacts, and the clip inspected, resampled to 30 Hz, written and read back.
+# quickstart experiment's data sets, the three training stages on them, the dynamics features of one
+# clip scored against its planned foot contacts, and the clip inspected, resampled to 30 Hz, written
+# and read back.
 #
 #   scripts/quickstart.sh [clip.bvh]
 #
@@ -30,6 +31,11 @@ if [ $# -gt 0 ]; then clips+=("$@"); fi
 
 echo "== data sets of configs/quickstart.yaml (poses, dynamics features, 70/30 split)"
 build/bin/decouple dataset configs/quickstart.yaml
+
+echo "== training configs/quickstart.yaml (autoencoder, correlation, fine-tuning)"
+run_name="quickstart-$(date +%Y%m%d-%H%M%S)"
+build/bin/decouple-train configs/quickstart.yaml --set run.name="$run_name"
+echo "   run folder: runs/train/$run_name (config.yaml, metrics.jsonl, summary.json, weights)"
 
 echo "== footsteps detected on $clip against the planned contacts"
 name=$(basename "$clip" .bvh)

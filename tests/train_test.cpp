@@ -162,7 +162,7 @@ TEST(Scg, MatchesLbfgsOnASmallNetwork) {
 
 std::string tiny_config(const std::string& dir, const std::string& optimizer = "adam", int epochs = 12) {
   std::ostringstream y;
-  y << "data:\n  cache_dir: ''\n  neutral:\n    frame_rate: 30\n    synthetic: {seed: 2, neutral: 4, expressive: 2, seconds: 3, "
+  y << "data:\n  cache_dir: ''\n  split: {by: frame}\n  neutral:\n    frame_rate: 30\n    synthetic: {seed: 2, neutral: 4, expressive: 2, seconds: 3, "
        "fps: 30, actors: 2, take: neutral}\n"
        "  unlabeled:\n    frame_rate: 30\n    synthetic: {seed: 2, neutral: 4, expressive: 2, seconds: 3, fps: 30, actors: 2}\n"
        "network: {hidden: 16, correlation_hidden: 16, corruption: {kind: mask, level: 0.1}}\n"

@@ -26,7 +26,7 @@ struct StageSettings {
   int epochs = 30;                 ///< passes over the data (mini-batch) or iterations (full batch)
   int batch_size = 256;            ///< adam, sgd
   int patience = 6;                ///< stop after this many validation checks without improvement
-  double validation_fraction = 0.1;  ///< of the training frames, for early stopping
+  double validation_fraction = 0.1;  ///< of the training part, for early stopping (whole clips when the split is by clip)
   int chunk = 8192;                ///< frames per gradient chunk in full-batch optimisers (memory bound)
   double scg_sigma = 5e-5;         ///< scg: step for the curvature estimate
   double scg_lambda = 5e-7;        ///< scg: initial scale

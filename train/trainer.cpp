@@ -38,21 +38,40 @@ torch::Tensor to_tensor(const std::vector<float>& data, int64_t rows, int64_t co
   return torch::from_blob(const_cast<float*>(data.data()), {rows, cols}, torch::kFloat32).clone();
 }
 
-// Row indices [train, validation, test] of a prepared set. Validation frames are a deterministic
-// share of the training part (by frame), drawn with the project's own RNG so that they do not
-// depend on LibTorch's generator state.
+// Row indices [train, validation, test] of a prepared set. The validation part is a deterministic
+// share of the training part, cut the way the test part was (whole clips when the split is by
+// clip, so early stopping sees unseen clips as the test does), drawn with the project's own RNG so
+// that it does not depend on LibTorch's generator state.
 struct Parts {
   torch::Tensor train, validation, test;
 };
 
-Parts split_rows(const PreparedSet& set, double validation_fraction, std::uint64_t seed) {
-  std::vector<int64_t> train, test;
-  for (int f = 0; f < set.frames; ++f) (set.is_test[f] ? test : train).push_back(f);
+Parts split_rows(const PreparedSet& set, double validation_fraction, const std::string& by, std::uint64_t seed) {
+  std::vector<int64_t> train, val, test;
   synth::Rng rng(seed * 0x2545F4914F6CDD1Dull + 3);
-  for (std::size_t i = train.size(); i > 1; --i) std::swap(train[i - 1], train[rng.index(static_cast<int>(i))]);
-  const std::size_t n_val = static_cast<std::size_t>(std::lround(validation_fraction * train.size()));
-  std::vector<int64_t> val(train.begin(), train.begin() + n_val);
-  train.erase(train.begin(), train.begin() + n_val);
+  auto shuffle = [&rng](std::vector<int64_t>& v) {
+    for (std::size_t i = v.size(); i > 1; --i) std::swap(v[i - 1], v[rng.index(static_cast<int>(i))]);
+  };
+  if (by == "clip") {
+    std::vector<int64_t> clips;  // training clips
+    for (std::size_t c = 0; c < set.clips.size(); ++c)
+      if (!set.is_test[set.clips[c].first_frame]) clips.push_back(static_cast<int64_t>(c));
+    shuffle(clips);
+    std::size_t n_val = static_cast<std::size_t>(std::lround(validation_fraction * clips.size()));
+    if (validation_fraction > 0.0 && clips.size() >= 2) n_val = std::max<std::size_t>(1, std::min(n_val, clips.size() - 1));
+    for (std::size_t i = 0; i < clips.size(); ++i) {
+      const auto& c = set.clips[clips[i]];
+      for (int f = c.first_frame; f < c.first_frame + c.frames; ++f) (i < n_val ? val : train).push_back(f);
+    }
+    for (int f = 0; f < set.frames; ++f)
+      if (set.is_test[f]) test.push_back(f);
+  } else {
+    for (int f = 0; f < set.frames; ++f) (set.is_test[f] ? test : train).push_back(f);
+    shuffle(train);
+    const std::size_t n_val = static_cast<std::size_t>(std::lround(validation_fraction * train.size()));
+    val.assign(train.begin(), train.begin() + n_val);
+    train.erase(train.begin(), train.begin() + n_val);
+  }
   std::sort(train.begin(), train.end());
   std::sort(val.begin(), val.end());
   auto t = [](const std::vector<int64_t>& v) { return torch::tensor(v, torch::kInt64); };
@@ -106,6 +125,18 @@ std::string eta(double seconds) {
   return buf;
 }
 
+// Writes `archive` to a temporary file beside `path`, flushes it to disk and renames it into place,
+// so a crash leaves either the old file or the new one, never half of one.
+void save_archive_atomically(torch::serialize::OutputArchive& archive, const std::string& path) {
+  const std::string temp = path + ".tmp";
+  archive.save_to(temp);
+  if (FILE* f = std::fopen(temp.c_str(), "rb")) {  // save_to has closed it; fsync through a new handle
+    fsync(fileno(f));
+    std::fclose(f);
+  }
+  fs::rename(temp, path);
+}
+
 // ---- checkpoints -------------------------------------------------------------------------------
 // One archive per stage in progress, replaced atomically after every epoch: the module, the
 // optimiser, LibTorch's RNG, the loop counters, the best weights so far, and the stage's metric
@@ -133,14 +164,7 @@ void save_checkpoint(const std::string& path, Problem& p, const std::function<vo
   std::string lines;
   for (const std::string& l : s.metric_lines) lines += l + "\n";
   a.write("metric_lines", torch::from_blob(lines.data(), {static_cast<int64_t>(lines.size())}, torch::kUInt8).clone());
-  const std::string temp = path + ".tmp";
-  a.save_to(temp);
-  // save_to closes the file; flush it to disk before the rename makes it the checkpoint.
-  if (FILE* f = std::fopen(temp.c_str(), "rb")) {
-    fsync(fileno(f));
-    std::fclose(f);
-  }
-  fs::rename(temp, path);
+  save_archive_atomically(a, path);
 }
 
 bool load_checkpoint(const std::string& path, Problem& p, const std::function<void(torch::serialize::InputArchive&)>& load_optimizer,
@@ -267,11 +291,22 @@ class Run {
                        " not found): run stage " + needs + " first");
   }
 
-  torch::Tensor normalized_features(const torch::Tensor& rows) {
+  // The neutral set's features, standardised with the training part's statistics.
+  torch::Tensor normalized_features() {
     const torch::Tensor all = to_tensor(neutral_.features, neutral_.frames, neutral_.feature_dim());
     const torch::Tensor mean = torch::tensor(neutral_.feature_stats.mean).unsqueeze(0);
     const torch::Tensor stddev = torch::tensor(neutral_.feature_stats.stddev).unsqueeze(0);
-    return ((all - mean) / stddev).index_select(0, rows);
+    return (all - mean) / stddev;
+  }
+
+  // Inputs and targets of every part, by row.
+  static void assign(Problem& p, const torch::Tensor& x, const torch::Tensor& y, const Parts& parts) {
+    p.x_train = x.index_select(0, parts.train);
+    p.x_val = x.index_select(0, parts.validation);
+    p.x_test = x.index_select(0, parts.test);
+    p.y_train = y.index_select(0, parts.train);
+    p.y_val = y.index_select(0, parts.validation);
+    p.y_test = y.index_select(0, parts.test);
   }
 
   // Each stage starts from its own seed, after its inputs are loaded, so that a stage trained in
@@ -287,7 +322,7 @@ class Run {
     p.stage = stage;
     if (stage == "autoencoder") {
       seed_stage(stage);
-      const Parts parts = split_rows(unlabeled_, s.validation_fraction, config_.seed);
+      const Parts parts = split_rows(unlabeled_, s.validation_fraction, config_.data.split.by, config_.seed);
       const torch::Tensor poses = to_tensor(unlabeled_.poses, unlabeled_.frames, unlabeled_.pose_dim());
       DenoisingAutoencoder ae = autoencoder();
       const Corruption corruption = config_.corruption;
@@ -296,12 +331,10 @@ class Run {
         return ae->forward(training ? corrupt(x, corruption) : x);
       };
       p.corrupted = corruption.kind != "none" && corruption.level > 0.0;
-      p.x_train = p.y_train = poses.index_select(0, parts.train);
-      p.x_val = p.y_val = poses.index_select(0, parts.validation);
-      p.x_test = p.y_test = poses.index_select(0, parts.test);
+      assign(p, poses, poses, parts);
       return p;
     }
-    const Parts parts = split_rows(neutral_, s.validation_fraction, config_.seed + 1);
+    const Parts parts = split_rows(neutral_, s.validation_fraction, config_.data.split.by, config_.seed + 1);
     const torch::Tensor poses = to_tensor(neutral_.poses, neutral_.frames, neutral_.pose_dim());
     if (stage == "correlation") {
       require(stage, "autoencoder");
@@ -317,12 +350,7 @@ class Run {
       p.module = net.ptr();
       p.pose_targets = false;
       p.forward = [net](const torch::Tensor& x, bool) mutable { return net->forward(x); };
-      p.x_train = normalized_features(parts.train);
-      p.x_val = normalized_features(parts.validation);
-      p.x_test = normalized_features(parts.test);
-      p.y_train = codes.index_select(0, parts.train);
-      p.y_val = codes.index_select(0, parts.validation);
-      p.y_test = codes.index_select(0, parts.test);
+      assign(p, normalized_features(), codes, parts);
       return p;
     }
     require(stage, "autoencoder");
@@ -334,12 +362,7 @@ class Run {
     StackedNet net = stacked_;
     p.module = net.ptr();
     p.forward = [net](const torch::Tensor& x, bool) mutable { return net->forward(x); };
-    p.x_train = normalized_features(parts.train);
-    p.x_val = normalized_features(parts.validation);
-    p.x_test = normalized_features(parts.test);
-    p.y_train = poses.index_select(0, parts.train);
-    p.y_val = poses.index_select(0, parts.validation);
-    p.y_test = poses.index_select(0, parts.test);
+    assign(p, normalized_features(), poses, parts);
     return p;
   }
 
@@ -495,8 +518,7 @@ class Run {
     // The stage's model, then its result: a crash between the two reruns only this stage.
     torch::serialize::OutputArchive a;
     p.module->save(a);
-    a.save_to(model_path(stage) + ".tmp");
-    fs::rename(model_path(stage) + ".tmp", model_path(stage));
+    save_archive_atomically(a, model_path(stage));
     std::string lines;
     for (const std::string& l : state.metric_lines) lines += l + "\n";
     write_or_throw(dir_ + "/checkpoints/" + stage + ".metrics", lines);
