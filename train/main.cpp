@@ -10,6 +10,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <cmath>
 #include <exception>
 #include <filesystem>
 #include <iomanip>
@@ -92,10 +93,16 @@ int main(int argc, char** argv) {
     options.progress = isatty(STDERR_FILENO);
     options.log = [](const std::string& line) { std::cerr << line << '\n'; };
     const auto results = decouple::train::run_experiment(c, options);
+    auto cell = [](double v, int precision) {
+      if (!std::isfinite(v)) return std::string("-");
+      std::ostringstream s;
+      s << std::setprecision(precision) << v;
+      return s.str();
+    };
     std::cout << "| stage | optimizer | epochs | train MSE | test MSE | test angle error (deg) | seconds |\n|---|---|---|---|---|---|---|\n";
     for (const auto& r : results)
-      std::cout << "| " << r.stage << " | " << r.optimizer << " | " << r.epochs << " | " << r.train_mse << " | " << r.test_mse
-                << " | " << r.test_angle_deg << " | " << r.seconds << " |\n";
+      std::cout << "| " << r.stage << " | " << r.optimizer << " | " << r.epochs << " | " << cell(r.train_mse, 4) << " | "
+                << cell(r.test_mse, 4) << " | " << cell(r.test_angle_deg, 3) << " | " << cell(r.seconds, 3) << " |\n";
     std::cout << "run folder: " << decouple::train::run_folder(c) << '\n';
   } catch (const std::exception& e) {
     std::cerr << e.what() << '\n';
