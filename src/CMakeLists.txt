@@ -2,6 +2,7 @@
 add_library(decouple_motion STATIC
   core/file_io.cpp
   core/quaternion.cpp
+  decoupling/layers.cpp
   motion/bvh.cpp
   motion/clip.cpp
   motion/kinematics.cpp

@@ -8,7 +8,7 @@ add_library(decouple_train STATIC
   trainer.cpp
 )
 target_include_directories(decouple_train PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(decouple_train PUBLIC decouple_data torch PRIVATE ${CMAKE_DL_LIBS} decouple_settings)
+target_link_libraries(decouple_train PUBLIC decouple_data decouple_runtime torch PRIVATE ${CMAKE_DL_LIBS} decouple_settings)
 
 add_executable(decouple-train main.cpp)
 set_target_properties(decouple-train PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -3,6 +3,7 @@
 //
 //   decouple-train CONFIG [--set key=value]... [--stages a,b,c]
 //   decouple-train --resume RUN [--stages ...]
+//   decouple-train export RUN [-o model.dcm] [--float16]
 //   decouple-train env [--json] [--threads N]
 
 #include "runtime_info.h"
@@ -56,6 +57,13 @@ int main(int argc, char** argv) {
   env->add_flag("--json", json, "Print JSON (as recorded in run metadata)");
   env->add_option("--threads", threads, "Set the intra-op thread count first")->check(CLI::PositiveNumber);
 
+  std::string export_run, export_output;
+  bool float16 = false;
+  CLI::App* exporter = app.add_subcommand("export", "Write a trained run's model file (checked against LibTorch on reload)");
+  exporter->add_option("run", export_run, "Run folder, e.g. runs/train/quickstart")->required();
+  exporter->add_option("-o,--output", export_output, "Model file to write (default RUN/model.dcm)");
+  exporter->add_flag("--float16", float16, "Store weights as float16 (half the size)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -64,6 +72,10 @@ int main(int argc, char** argv) {
   try {
     if (env->parsed()) {
       print_env(json, threads);
+      return 0;
+    }
+    if (exporter->parsed()) {
+      std::cout << decouple::train::export_model(export_run, export_output, float16) << '\n';
       return 0;
     }
     if (config.empty() && resume.empty()) throw decouple::train::TrainError("decouple-train: error: give a CONFIG or --resume RUN (see --help)");

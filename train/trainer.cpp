@@ -3,6 +3,7 @@
 #include "core/file_io.h"
 #include "modules.h"
 #include "optimizers.h"
+#include "runtime/decoupler.h"
 #include "runtime_info.h"
 #include "synth/rng.h"
 
@@ -218,7 +219,64 @@ class Run {
       results.push_back(run_stage(stage));
     }
     write_summary();
+    if (finished_text_.count("finetune")) {
+      const std::string path = export_to(dir_ + "/model.dcm", false);
+      log("exported " + path);
+    }
     return results;
+  }
+
+  // Loads a finished run (no training) and writes its model file.
+  std::string export_only(const std::string& output, bool float16) {
+    set_threads(config_.threads > 0 ? config_.threads : 1);
+    load_data();
+    for (const std::string& stage : stage_names()) load_finished(stage);
+    if (!stacked_) throw TrainError(dir_ + ": error: the run has no fine-tuned model (finetune.pt); train it first");
+    return export_to(output.empty() ? dir_ + "/model.dcm" : output, float16);
+  }
+
+  std::string export_to(const std::string& path, bool float16) {
+    if (!stacked_) load_finished("finetune");
+    StackedNet net = stacked_;
+    net->eval();
+    ModelData m;
+    m.joint_names = neutral_.skeleton_joints;
+    m.joint_parents = neutral_.skeleton_parents;
+    m.pose_joints = neutral_.joint_names;
+    m.features = config_.features;
+    m.layers = {"input", "hidden", "decoder"};
+    m.activations = {"tanh", "tanh", "linear"};
+    auto tensor = [](const std::string& name, const torch::Tensor& t) {
+      const torch::Tensor c = t.detach().to(torch::kFloat32).contiguous();
+      NamedTensor out;
+      out.name = name;
+      for (int64_t d : c.sizes()) out.shape.push_back(static_cast<std::uint32_t>(d));
+      out.data.assign(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+      return out;
+    };
+    for (const auto& p : net->named_parameters()) m.tensors.push_back(tensor(p.key(), p.value()));
+    const torch::Tensor mean = torch::tensor(neutral_.feature_stats.mean), stddev = torch::tensor(neutral_.feature_stats.stddev);
+    m.tensors.push_back(tensor("features.mean", mean));
+    m.tensors.push_back(tensor("features.std", stddev));
+    // References: a few test frames spread over the set, raw, with LibTorch's outputs for them.
+    std::vector<int64_t> rows;
+    for (int f = 0; f < neutral_.frames && rows.size() < 8; f += std::max(1, neutral_.frames / 8)) rows.push_back(f);
+    const torch::Tensor all = to_tensor(neutral_.features, neutral_.frames, neutral_.feature_dim());
+    const torch::Tensor x = all.index_select(0, torch::tensor(rows, torch::kInt64));
+    torch::Tensor y;
+    {
+      torch::NoGradGuard no_grad;
+      y = net->forward((x - mean.unsqueeze(0)) / stddev.unsqueeze(0));
+    }
+    m.tensors.push_back(tensor("reference.features", x));
+    m.tensors.push_back(tensor("reference.poses", y));
+    m.description = "run " + dir_ + "; config " + config_.source;
+    const std::string bytes = encode_model(m, float16 ? WeightStorage::kFloat16 : WeightStorage::kFloat32);
+    Result<Decoupler> check = Decoupler::from_bytes(bytes, path);
+    if (!check) throw TrainError(check.message());
+    write_or_throw(path, bytes);
+    log("model " + path + ": " + std::to_string(bytes.size()) + " bytes, reference error " + num(check.value().reference_error()));
+    return path;
   }
 
  private:
@@ -602,6 +660,24 @@ class Run {
 }  // namespace
 
 std::string run_folder(const ExperimentConfig& config) { return (fs::path(config.output) / config.name).string(); }
+
+std::string export_model(const std::string& run_dir, const std::string& output, bool float16) {
+  const std::string config_path = run_dir + "/config.yaml";
+  if (!fs::exists(config_path)) throw TrainError(run_dir + ": error: not a run folder (no config.yaml)");
+  Result<ExperimentConfig> c = load_experiment(config_path);
+  if (!c) throw TrainError(c.message());
+  ExperimentConfig config = c.value();
+  const fs::path folder = fs::path(run_dir).lexically_normal();
+  config.output = folder.parent_path().string();
+  config.name = folder.filename().string();
+  TrainOptions options;
+  options.resume = true;
+  try {
+    return Run(config, options).export_only(output, float16);
+  } catch (const c10::Error& e) {
+    throw TrainError(run_dir + ": error: LibTorch: " + std::string(e.what_without_backtrace()));
+  }
+}
 
 std::vector<StageResult> run_experiment(const ExperimentConfig& config, const TrainOptions& options) {
   try {

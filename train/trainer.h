@@ -42,4 +42,10 @@ std::vector<StageResult> run_experiment(const ExperimentConfig& config, const Tr
 /// The run folder for a config.
 std::string run_folder(const ExperimentConfig& config);
 
+/// Writes the trained stacked network of the run in `run_dir` as a model file (infer/FORMAT.md)
+/// to `output` (default: run_dir/model.dcm), atomically, then loads it with the runtime and checks
+/// the embedded reference outputs against LibTorch's. `float16` halves the weights' size. Returns
+/// the path written.
+std::string export_model(const std::string& run_dir, const std::string& output = "", bool float16 = false);
+
 }  // namespace decouple::train

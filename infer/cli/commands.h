@@ -22,4 +22,7 @@ void add_features_command(CLI::App& app, int& exit_code);
 /// time and peak memory.
 void add_dataset_command(CLI::App& app, int& exit_code);
 
+/// `decouple check|split|modulate|mix|blend MODEL ...`: the model check and the editing operations.
+void add_edit_commands(CLI::App& app, int& exit_code);
+
 }  // namespace decouple::cli

@@ -15,7 +15,7 @@
 namespace decouple {
 namespace {
 
-constexpr char kCacheMagic[8] = {'D', 'C', 'P', 'R', 'E', 'P', 0, 1};
+constexpr char kCacheMagic[8] = {'D', 'C', 'P', 'R', 'E', 'P', 0, 2};
 
 // ---- cache file: a flat little-endian record, read back with every size checked -----------------
 class Writer {
@@ -73,10 +73,11 @@ std::string encode(const PreparedSet& s) {
   w.out.append(kCacheMagic, sizeof kCacheMagic);
   w.pod(s.key);
   w.pod(static_cast<std::int32_t>(s.frames));
-  for (const auto* names : {&s.joint_names, &s.pose_names, &s.feature_names}) {
+  for (const auto* names : {&s.skeleton_joints, &s.joint_names, &s.pose_names, &s.feature_names}) {
     w.pod(static_cast<std::uint32_t>(names->size()));
     for (const std::string& n : *names) w.text(n);
   }
+  for (int p : s.skeleton_parents) w.pod(static_cast<std::int32_t>(p));
   w.pod(static_cast<std::uint32_t>(s.clips.size()));
   for (const auto& c : s.clips) {
     w.text(c.source);
@@ -101,12 +102,18 @@ std::optional<PreparedSet> decode(const std::string& data, std::uint64_t key) {
   std::int32_t frames;
   if (!r.pod(s.key) || s.key != key || !r.pod(frames) || frames < 0) return std::nullopt;
   s.frames = frames;
-  for (auto* names : {&s.joint_names, &s.pose_names, &s.feature_names}) {
+  for (auto* names : {&s.skeleton_joints, &s.joint_names, &s.pose_names, &s.feature_names}) {
     std::uint32_t n;
     if (!r.pod(n) || n > 100000) return std::nullopt;
     names->resize(n);
     for (std::string& name : *names)
       if (!r.text(name)) return std::nullopt;
+  }
+  s.skeleton_parents.resize(s.skeleton_joints.size());
+  for (int& p : s.skeleton_parents) {
+    std::int32_t v;
+    if (!r.pod(v)) return std::nullopt;
+    p = v;
   }
   std::uint32_t clips;
   if (!r.pod(clips) || clips > 10000000) return std::nullopt;
@@ -274,6 +281,10 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
   const Skeleton reference = loaded.front().clip.skeleton;  // a copy: the clips are moved from below
   const PoseLayout layout = PoseLayout::for_skeleton(reference);
   set.joint_names = layout.joints;
+  for (const Joint& j : reference.joints) {
+    set.skeleton_joints.push_back(j.name);
+    set.skeleton_parents.push_back(j.parent);
+  }
   set.pose_names = layout.names();
   // Every clip on one hierarchy before any work, so a stray clip is named as such.
   for (const Loaded& l : loaded)

@@ -1,0 +1,281 @@
+// The editing subcommands: check, split, modulate, mix, blend. Each reads BVH on the model's
+// skeleton and writes BVH on the input skeleton, atomically.
+
+#include "cli/commands.h"
+
+#include "core/file_io.h"
+#include "motion/bvh.h"
+#include "motion/resample.h"
+#include "runtime/decoupler.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <optional>
+
+namespace decouple::cli {
+namespace {
+
+struct Common {
+  std::string model;
+  double activity_gain = 2.0, activity_exponent = 4.0;
+  ActivityFilter filter() const { return ActivityFilter{activity_gain, activity_exponent}; }
+};
+
+void add_common(CLI::App* cmd, Common& c, bool model_positional = true) {
+  if (model_positional) cmd->add_option("model", c.model, "Model file (.dcm) from decouple-train export")->required();
+  cmd->add_option("--activity-gain", c.activity_gain, "g of the activity filter A = clamp((tanh(angle) g)^b, 0, 1)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--activity-exponent", c.activity_exponent, "b of the activity filter")->capture_default_str()->check(CLI::PositiveNumber);
+}
+
+void fail(const std::string& message, int& exit_code) {
+  std::cerr << message << '\n';
+  exit_code = 1;
+}
+
+std::optional<Decoupler> load_model(const std::string& path, int& exit_code) {
+  Result<Decoupler> d = Decoupler::load(path);
+  if (!d) {
+    fail(d.message(), exit_code);
+    return std::nullopt;
+  }
+  return std::move(d).value();
+}
+
+std::optional<Clip> read_clip(const std::string& path, int& exit_code) {
+  Result<Clip> c = read_bvh(path);
+  if (!c) {
+    fail(c.message(), exit_code);
+    return std::nullopt;
+  }
+  return std::move(c).value();
+}
+
+std::optional<ClipLayers> split(const Decoupler& d, const Clip& clip, const std::string& source, const Common& c, int& exit_code) {
+  Result<ClipLayers> l = d.split(clip, source, c.filter());
+  if (!l) {
+    fail(l.message(), exit_code);
+    return std::nullopt;
+  }
+  return std::move(l).value();
+}
+
+bool write(const Clip& clip, const std::string& path, int& exit_code) {
+  const Status st = write_bvh(clip, path);
+  if (!st.ok()) fail(st.message(), exit_code);
+  return st.ok();
+}
+
+// The first `frames` frames of `c` (frames <= c.num_frames), or `c` looped to `frames`.
+Clip fit_length(const Clip& c, int frames) {
+  Clip out = Clip::make(c.skeleton, frames, c.frame_time);
+  for (int f = 0; f < frames; ++f) {
+    const int src = f % c.num_frames;
+    for (int j = 0; j < c.num_joints(); ++j) {
+      out.rotation(f, j) = c.rotation(src, j);
+      if (c.translation_slot[j] >= 0) out.set_local_translation(f, j, c.local_translation(src, j));
+    }
+  }
+  return out;
+}
+
+// `b` at `a`'s frame rate, both cut to the shorter length (or `b` looped to `a`'s with `loop`).
+bool reconcile(const Clip& a, Clip& b, bool loop, Clip& a_out, int& exit_code) {
+  if (std::abs(b.frame_rate() - a.frame_rate()) > 1e-6 * a.frame_rate()) {
+    Result<Clip> r = resample(b, a.frame_rate());
+    if (!r) {
+      fail(r.message(), exit_code);
+      return false;
+    }
+    b = std::move(r).value();
+  }
+  const int frames = loop ? a.num_frames : std::min(a.num_frames, b.num_frames);
+  a_out = fit_length(a, frames);
+  b = fit_length(b, frames);
+  return true;
+}
+
+bool parse_window(const std::string& text, double& start, double& end) {
+  const auto colon = text.find(':');
+  if (colon == std::string::npos) return false;
+  char* e1 = nullptr;
+  char* e2 = nullptr;
+  const std::string a = text.substr(0, colon), b = text.substr(colon + 1);
+  start = std::strtod(a.c_str(), &e1);
+  end = std::strtod(b.c_str(), &e2);
+  return !a.empty() && !b.empty() && *e1 == '\0' && *e2 == '\0' && start >= 0 && end >= start;
+}
+
+}  // namespace
+
+void add_edit_commands(CLI::App& app, int& exit_code) {
+  // ---- check ----------------------------------------------------------------------------------
+  {
+    auto model = std::make_shared<std::string>();
+    CLI::App* cmd = app.add_subcommand("check", "Load a model, rerun its embedded reference outputs, print its layout and sizes");
+    cmd->add_option("model", *model, "Model file (.dcm)")->required();
+    cmd->callback([model, &exit_code] {
+      std::optional<Decoupler> d = load_model(*model, exit_code);
+      if (!d) return;
+      const ModelData& m = d->model();
+      std::error_code ec;
+      std::cout << *model << ": Decouple model, format version 1, " << std::filesystem::file_size(*model, ec) << " bytes\n"
+                << "skeleton     " << m.joint_names.size() << " joints (root '" << m.joint_names.front() << "')\n"
+                << "pose layout  " << m.pose_joints.size() << " joints x 4 = " << 4 * m.pose_joints.size() << " values\n"
+                << "features     " << m.features.dimension() << " values:";
+      for (const std::string& n : m.features.names()) std::cout << ' ' << n;
+      std::cout << "\nlayers      ";
+      for (std::size_t l = 0; l < m.layers.size(); ++l) {
+        const NamedTensor* w = m.find(m.layers[l] + ".weight");
+        std::cout << ' ' << m.layers[l] << " " << w->shape[1] << "->" << w->shape[0] << " (" << m.activations[l] << ")";
+      }
+      std::cout << "\nreferences   " << m.find("reference.features")->shape[0] << " inputs, largest difference from LibTorch "
+                << d->reference_error() << ": ok\n";
+      if (!m.description.empty()) std::cout << "description  " << m.description << '\n';
+    });
+  }
+  // ---- split ----------------------------------------------------------------------------------
+  {
+    struct Options : Common {
+      std::string clip, out;
+    };
+    auto o = std::make_shared<Options>();
+    CLI::App* cmd = app.add_subcommand("split", "Split a clip into body mechanics (B') and expressiveness (E*) BVH files");
+    add_common(cmd, *o);
+    cmd->add_option("clip", o->clip, "BVH clip on the model's skeleton")->required();
+    cmd->add_option("--out", o->out, "Output folder: mechanics.bvh, expression.bvh, network.bvh, activity.csv")->required();
+    cmd->callback([o, &exit_code] {
+      std::optional<Decoupler> d = load_model(o->model, exit_code);
+      std::optional<Clip> clip = d ? read_clip(o->clip, exit_code) : std::nullopt;
+      std::optional<ClipLayers> l = clip ? split(*d, *clip, o->clip, *o, exit_code) : std::nullopt;
+      if (!l) return;
+      std::error_code ec;
+      std::filesystem::create_directories(o->out, ec);
+      if (ec) return fail(o->out + ": error: cannot create folder (" + ec.message() + ")", exit_code);
+      if (!write(l->mechanics, o->out + "/mechanics.bvh", exit_code) || !write(l->expression, o->out + "/expression.bvh", exit_code) ||
+          !write(l->network, o->out + "/network.bvh", exit_code))
+        return;
+      // Mean activity per joint: where the expressiveness is.
+      const int joints = clip->num_joints();
+      std::string csv = "joint,mean_activity,max_activity\n";
+      std::vector<std::pair<double, std::string>> ranked;
+      for (int j = 0; j < joints; ++j) {
+        double sum = 0, top = 0;
+        for (int f = 0; f < clip->num_frames; ++f) {
+          const double a = l->activity[static_cast<std::size_t>(f) * joints + j];
+          sum += a;
+          top = std::max(top, a);
+        }
+        char row[160];
+        std::snprintf(row, sizeof row, "%s,%.4f,%.4f\n", clip->skeleton.joints[j].name.c_str(), sum / clip->num_frames, top);
+        csv += row;
+        ranked.emplace_back(sum / clip->num_frames, clip->skeleton.joints[j].name);
+      }
+      const Status st = write_file_atomically(o->out + "/activity.csv", csv);
+      if (!st.ok()) return fail(st.message(), exit_code);
+      std::sort(ranked.rbegin(), ranked.rend());
+      std::cout << o->out << ": mechanics.bvh, expression.bvh, network.bvh, activity.csv (" << clip->num_frames
+                << " frames); most expressive joints:";
+      for (int k = 0; k < 5 && k < static_cast<int>(ranked.size()); ++k) {
+        char cell[96];
+        std::snprintf(cell, sizeof cell, " %s %.2f", ranked[k].second.c_str(), ranked[k].first);
+        std::cout << cell;
+      }
+      std::cout << '\n';
+    });
+  }
+  // ---- modulate -------------------------------------------------------------------------------
+  {
+    struct Options : Common {
+      std::string clip, out;
+      double gain = 1.0;
+    };
+    auto o = std::make_shared<Options>();
+    CLI::App* cmd = app.add_subcommand("modulate", "Scale a clip's expressiveness (E*^gain * B'), keeping its body mechanics");
+    add_common(cmd, *o);
+    cmd->add_option("clip", o->clip, "BVH clip on the model's skeleton")->required();
+    cmd->add_option("--gain", o->gain, "Expressiveness scale: 0.5 halves it, 1.5 exaggerates, 1 keeps the clip")->required()->check(CLI::Range(0.0, 4.0));
+    cmd->add_option("-o,--output", o->out, "Output BVH")->required();
+    cmd->callback([o, &exit_code] {
+      std::optional<Decoupler> d = load_model(o->model, exit_code);
+      std::optional<Clip> clip = d ? read_clip(o->clip, exit_code) : std::nullopt;
+      std::optional<ClipLayers> l = clip ? split(*d, *clip, o->clip, *o, exit_code) : std::nullopt;
+      if (l && write(modulate(*l, o->gain), o->out, exit_code)) std::cout << o->out << ": expressiveness x" << o->gain << '\n';
+    });
+  }
+  // ---- mix ------------------------------------------------------------------------------------
+  {
+    struct Options : Common {
+      std::string mechanics, expression, out, length = "trim";
+    };
+    auto o = std::make_shared<Options>();
+    CLI::App* cmd = app.add_subcommand("mix", "Put the expressiveness of one clip onto the body mechanics of another");
+    add_common(cmd, *o);
+    cmd->add_option("--mechanics", o->mechanics, "Clip giving the body mechanics (and the root, length and frame rate)")->required();
+    cmd->add_option("--expression", o->expression, "Clip giving the expressiveness (resampled to the mechanics' rate)")->required();
+    cmd->add_option("--length", o->length, "trim: both cut to the shorter; loop: the expression loops to the mechanics' length")
+        ->check(CLI::IsMember({"trim", "loop"}))
+        ->capture_default_str();
+    cmd->add_option("-o,--output", o->out, "Output BVH")->required();
+    cmd->callback([o, &exit_code] {
+      std::optional<Decoupler> d = load_model(o->model, exit_code);
+      std::optional<Clip> a = d ? read_clip(o->mechanics, exit_code) : std::nullopt;
+      std::optional<Clip> b = a ? read_clip(o->expression, exit_code) : std::nullopt;
+      if (!b) return;
+      for (const auto& [clip, path] : {std::make_pair(&*a, o->mechanics), std::make_pair(&*b, o->expression)}) {
+        const Status st = d->check_skeleton(clip->skeleton, path);
+        if (!st.ok()) return fail(st.message(), exit_code);
+      }
+      Clip a_fit;
+      if (!reconcile(*a, *b, o->length == "loop", a_fit, exit_code)) return;
+      std::optional<ClipLayers> la = split(*d, a_fit, o->mechanics, *o, exit_code);
+      std::optional<ClipLayers> lb = la ? split(*d, *b, o->expression, *o, exit_code) : std::nullopt;
+      if (lb && write(mix(*la, *lb), o->out, exit_code))
+        std::cout << o->out << ": " << a_fit.num_frames << " frames, body mechanics of " << o->mechanics << ", expressiveness of "
+                  << o->expression << '\n';
+    });
+  }
+  // ---- blend ----------------------------------------------------------------------------------
+  {
+    struct Options : Common {
+      std::string a, b, out, mechanics_window, expression_window;
+      bool naive = false;
+    };
+    auto o = std::make_shared<Options>();
+    CLI::App* cmd = app.add_subcommand("blend", "Blend from clip A to clip B with separate transition windows for B' and E*");
+    add_common(cmd, *o);
+    cmd->add_option("a", o->a, "First clip")->required();
+    cmd->add_option("b", o->b, "Second clip (resampled to A's rate; both cut to the shorter)")->required();
+    cmd->add_option("--mechanics-window", o->mechanics_window, "T0:T1 seconds over which body mechanics goes from A to B")->required();
+    cmd->add_option("--expression-window", o->expression_window, "T2:T3 seconds over which expressiveness goes from A to B");
+    cmd->add_flag("--naive", o->naive, "The ordinary whole-pose blend over the mechanics window, to compare against");
+    cmd->add_option("-o,--output", o->out, "Output BVH")->required();
+    cmd->callback([o, &exit_code] {
+      double m0 = 0, m1 = 0, e0 = 0, e1 = 0;
+      if (!parse_window(o->mechanics_window, m0, m1))
+        return fail("blend: error: --mechanics-window must be T0:T1 seconds with 0 <= T0 <= T1, got '" + o->mechanics_window + "'", exit_code);
+      if (!o->naive && !parse_window(o->expression_window, e0, e1))
+        return fail("blend: error: --expression-window must be T2:T3 seconds with 0 <= T2 <= T3, got '" + o->expression_window + "'",
+                    exit_code);
+      std::optional<Decoupler> d = load_model(o->model, exit_code);
+      std::optional<Clip> a = d ? read_clip(o->a, exit_code) : std::nullopt;
+      std::optional<Clip> b = a ? read_clip(o->b, exit_code) : std::nullopt;
+      if (!b) return;
+      for (const auto& [clip, path] : {std::make_pair(&*a, o->a), std::make_pair(&*b, o->b)}) {
+        const Status st = d->check_skeleton(clip->skeleton, path);
+        if (!st.ok()) return fail(st.message(), exit_code);
+      }
+      Clip a_fit;
+      if (!reconcile(*a, *b, false, a_fit, exit_code)) return;
+      std::optional<ClipLayers> la = split(*d, a_fit, o->a, *o, exit_code);
+      std::optional<ClipLayers> lb = la ? split(*d, *b, o->b, *o, exit_code) : std::nullopt;
+      if (lb && write(blend(*la, *lb, m0, m1, e0, e1, o->naive), o->out, exit_code))
+        std::cout << o->out << ": " << a_fit.num_frames << " frames, " << (o->naive ? "naive blend" : "asynchronous blend") << '\n';
+    });
+  }
+}
+
+}  // namespace decouple::cli

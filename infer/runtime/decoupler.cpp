@@ -1,0 +1,82 @@
+#include "runtime/decoupler.h"
+
+#include "core/file_io.h"
+#include "features/clip_features.h"
+#include "motion/rest_pose.h"
+
+namespace decouple {
+
+Result<Decoupler> Decoupler::load(const std::string& path) {
+  Result<std::string> bytes = read_file(path);
+  if (!bytes) return Error{bytes.message()};
+  return from_bytes(bytes.value(), path);
+}
+
+Result<Decoupler> Decoupler::from_bytes(std::string_view bytes, const std::string& source) {
+  Result<ModelData> m = decode_model(bytes, source);
+  if (!m) return Error{m.message()};
+  Decoupler d;
+  d.model_ = std::make_shared<const ModelData>(std::move(m).value());
+  d.network_ = Network::from(*d.model_);
+  d.reference_error_ = decouple::reference_error(*d.model_, *d.network_);
+  const bool half = bytes.size() > 12 && bytes[12] == 1;  // the storage word after magic and version
+  const double tolerance = half ? 5e-3 : 1e-5;
+  if (!(d.reference_error_ <= tolerance))
+    return Error{source + ": error: the model's reference outputs differ from the runtime's by " +
+                 std::to_string(d.reference_error_) + " (more than " + std::to_string(tolerance) + ")"};
+  return d;
+}
+
+Status Decoupler::check_skeleton(const Skeleton& s, const std::string& source) const {
+  const ModelData& m = *model_;
+  std::string differences;
+  int count = 0;
+  auto note = [&](const std::string& what) {
+    if (count++ < 8) differences += (differences.empty() ? "" : "; ") + what;
+  };
+  const int n = std::max<int>(s.size(), static_cast<int>(m.joint_names.size()));
+  for (int j = 0; j < n; ++j) {
+    if (j >= s.size()) {
+      note("missing '" + m.joint_names[j] + "'");
+    } else if (j >= static_cast<int>(m.joint_names.size())) {
+      note("extra '" + s.joints[j].name + "'");
+    } else if (s.joints[j].name != m.joint_names[j]) {
+      note("'" + s.joints[j].name + "' where the model has '" + m.joint_names[j] + "'");
+    } else if (s.joints[j].parent != m.joint_parents[j]) {
+      note("'" + s.joints[j].name + "' has another parent");
+    }
+  }
+  if (count == 0) return Status::success();
+  if (count > 8) differences += "; and " + std::to_string(count - 8) + " more";
+  return Error{source + ": error: the clip's skeleton is not the model's: " + differences};
+}
+
+Result<std::vector<Quat>> Decoupler::predict(const Clip& clip, const std::string& source) const {
+  DECOUPLE_RETURN_IF_ERROR(check_skeleton(clip.skeleton, source));
+  Result<ClipFeatures> f = extract_clip_features(clip, model_->features);
+  if (!f) return Error{source + ": " + f.message()};
+  const Network::RowMatrix x =
+      Eigen::Map<const Network::RowMatrix>(f.value().values.data(), f.value().frames, f.value().dimension);
+  const Network::RowMatrix y = network_->run_batch(x);
+  std::vector<int> index;  // pose layout -> skeleton joint
+  for (const std::string& name : model_->pose_joints) index.push_back(clip.skeleton.find(name));
+  std::vector<Quat> out = clip.rotations;
+  const int joints = clip.num_joints();
+  for (int fr = 0; fr < clip.num_frames; ++fr)
+    for (std::size_t k = 0; k < index.size(); ++k) {
+      const float* q = &y(fr, 4 * static_cast<Eigen::Index>(k));
+      out[static_cast<std::size_t>(fr) * joints + index[k]] = quat_normalize(Quat(q[0], q[1], q[2], q[3]));
+    }
+  return out;
+}
+
+Result<ClipLayers> Decoupler::split(const Clip& clip, const std::string& source, const ActivityFilter& filter) const {
+  Result<std::vector<Quat>> b = predict(clip, source);
+  if (!b) return Error{b.message()};
+  std::vector<int> global = {0};
+  const int hips = find_hips_joint(clip.skeleton);
+  if (hips != 0) global.push_back(hips);
+  return split_clip(clip, b.value(), global, filter);
+}
+
+}  // namespace decouple

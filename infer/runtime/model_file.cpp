@@ -1,0 +1,347 @@
+#include "runtime/model_file.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <sstream>
+
+namespace decouple {
+namespace {
+
+constexpr char kMagic[8] = {'D', 'C', 'P', 'L', 'M', 'D', 'L', 0x1a};
+constexpr std::size_t kHeaderSize = 8 + 4 + 4 + 8 + 8;
+// Caps checked before anything is allocated from a count in the file.
+constexpr std::uint32_t kMaxTensors = 64, kMaxRank = 4, kMaxNameLength = 256;
+constexpr std::uint64_t kMaxElements = 1ull << 28, kMaxMeta = 1u << 20;
+
+std::uint64_t fnv1a64(const char* data, std::size_t size) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  for (std::size_t i = 0; i < size; ++i) {
+    h ^= static_cast<unsigned char>(data[i]);
+    h *= 0x100000001b3ull;
+  }
+  return h;
+}
+
+template <class T>
+void put(std::string& out, T v) {
+  out.append(reinterpret_cast<const char*>(&v), sizeof v);
+}
+
+class Reader {
+ public:
+  Reader(std::string_view data, const std::string& source) : data_(data), source_(source) {}
+  template <class T>
+  bool get(T& v) {
+    if (data_.size() - pos_ < sizeof(T)) return false;
+    std::memcpy(&v, data_.data() + pos_, sizeof(T));
+    pos_ += sizeof(T);
+    return true;
+  }
+  bool bytes(std::size_t n, std::string_view& out) {
+    if (data_.size() - pos_ < n) return false;
+    out = data_.substr(pos_, n);
+    pos_ += n;
+    return true;
+  }
+  std::size_t left() const { return data_.size() - pos_; }
+  Error error(const std::string& what) const { return Error{source_ + ": error: " + what}; }
+
+ private:
+  std::string_view data_;
+  std::string source_;
+  std::size_t pos_ = 0;
+};
+
+const char* axis_name(Axis a) { return a == Axis::X ? "x" : a == Axis::Y ? "y" : "z"; }
+
+std::string number(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+// The metadata as "key<TAB>value" lines; repeated keys make lists.
+std::string encode_meta(const ModelData& m) {
+  std::ostringstream s;
+  s << "description\t" << m.description << "\n";
+  for (std::size_t j = 0; j < m.joint_names.size(); ++j) s << "joint\t" << m.joint_names[j] << "\t" << m.joint_parents[j] << "\n";
+  for (const std::string& j : m.pose_joints) s << "pose_joint\t" << j << "\n";
+  for (std::size_t l = 0; l < m.layers.size(); ++l) s << "layer\t" << m.layers[l] << "\t" << m.activations[l] << "\n";
+  const FeatureSettings& f = m.features;
+  s << "features.switches\t" << f.hips_velocity << f.hips_velocity_average << f.footsteps << f.air_time << f.hips_height
+    << f.thigh_orientation << f.heading_frame << "\n";
+  s << "features.velocity_window_s\t" << number(f.velocity_window_s) << "\n"
+    << "features.toe_height\t" << number(f.toe_height) << "\n"
+    << "features.ankle_height\t" << number(f.ankle_height) << "\n"
+    << "features.contact_speed\t" << number(f.contact_speed) << "\n"
+    << "features.contact_hysteresis\t" << number(f.contact_hysteresis) << "\n"
+    << "features.contact_min_duration_s\t" << number(f.contact_min_duration_s) << "\n"
+    << "features.air_time_cap_s\t" << number(f.air_time_cap_s) << "\n"
+    << "features.up_axis\t" << axis_name(f.up) << "\n"
+    << "features.forward_axis\t" << axis_name(f.forward) << "\n";
+  const FeatureJoints& j = f.joints;
+  s << "features.joints\t" << j.hips << "\t" << j.head << "\t" << j.left_thigh << "\t" << j.right_thigh << "\t" << j.left_ankle
+    << "\t" << j.right_ankle << "\t" << j.left_toe << "\t" << j.right_toe << "\n";
+  return s.str();
+}
+
+std::vector<std::string> split_tabs(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cell;
+  std::istringstream s(line);
+  while (std::getline(s, cell, '\t')) out.push_back(cell);
+  return out;
+}
+
+Status decode_meta(std::string_view text, ModelData& m, const Reader& r) {
+  std::istringstream in{std::string(text)};
+  int line_no = 0;
+  auto num = [&](const std::string& v, double& out) {
+    char* end = nullptr;
+    out = std::strtod(v.c_str(), &end);
+    return end && *end == '\0' && !v.empty() && std::isfinite(out);
+  };
+  auto axis = [](const std::string& v, Axis& out) {
+    if (v.size() != 1 || v[0] < 'x' || v[0] > 'z') return false;
+    out = static_cast<Axis>(v[0] - 'x');
+    return true;
+  };
+  for (std::string line; std::getline(in, line);) {
+    ++line_no;
+    const std::vector<std::string> c = split_tabs(line);
+    if (c.empty()) continue;
+    const std::string& key = c[0];
+    auto bad = [&]() { return r.error("metadata line " + std::to_string(line_no) + " ('" + key + "') is malformed"); };
+    FeatureSettings& f = m.features;
+    double v = 0;
+    if (key == "description") {
+      m.description = line.size() > 12 ? line.substr(12) : "";
+    } else if (key == "joint") {
+      if (c.size() != 3) return bad();
+      m.joint_names.push_back(c[1]);
+      m.joint_parents.push_back(std::atoi(c[2].c_str()));
+    } else if (key == "pose_joint") {
+      if (c.size() != 2) return bad();
+      m.pose_joints.push_back(c[1]);
+    } else if (key == "layer") {
+      if (c.size() != 3 || (c[2] != "tanh" && c[2] != "linear")) return bad();
+      m.layers.push_back(c[1]);
+      m.activations.push_back(c[2]);
+    } else if (key == "features.switches") {
+      if (c.size() != 2 || c[1].size() != 7) return bad();
+      bool* flags[] = {&f.hips_velocity, &f.hips_velocity_average, &f.footsteps, &f.air_time, &f.hips_height, &f.thigh_orientation,
+                       &f.heading_frame};
+      for (int i = 0; i < 7; ++i) *flags[i] = c[1][i] == '1';
+    } else if (key == "features.up_axis" || key == "features.forward_axis") {
+      if (c.size() != 2 || !axis(c[1], key == "features.up_axis" ? f.up : f.forward)) return bad();
+    } else if (key == "features.joints") {
+      if (c.size() != 9) return bad();
+      f.joints = {c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8]};
+    } else if (key.rfind("features.", 0) == 0) {
+      if (c.size() != 2 || !num(c[1], v)) return bad();
+      const std::string field = key.substr(9);
+      if (field == "velocity_window_s") f.velocity_window_s = v;
+      else if (field == "toe_height") f.toe_height = v;
+      else if (field == "ankle_height") f.ankle_height = v;
+      else if (field == "contact_speed") f.contact_speed = v;
+      else if (field == "contact_hysteresis") f.contact_hysteresis = v;
+      else if (field == "contact_min_duration_s") f.contact_min_duration_s = v;
+      else if (field == "air_time_cap_s") f.air_time_cap_s = v;
+      else return r.error("metadata line " + std::to_string(line_no) + ": unknown key '" + key + "'");
+    } else {
+      return r.error("metadata line " + std::to_string(line_no) + ": unknown key '" + key + "'");
+    }
+  }
+  return Status::success();
+}
+
+}  // namespace
+
+std::size_t NamedTensor::size() const {
+  std::size_t n = 1;
+  for (std::uint32_t d : shape) n *= d;
+  return n;
+}
+
+const NamedTensor* ModelData::find(std::string_view name) const {
+  for (const NamedTensor& t : tensors)
+    if (t.name == name) return &t;
+  return nullptr;
+}
+
+std::uint16_t float_to_half(float f) {
+  std::uint32_t x;
+  std::memcpy(&x, &f, 4);
+  const std::uint32_t sign = (x >> 16) & 0x8000u;
+  const int exponent = static_cast<int>((x >> 23) & 0xff) - 127 + 15;
+  std::uint32_t mantissa = x & 0x7fffffu;
+  if (((x >> 23) & 0xff) == 0xff) return static_cast<std::uint16_t>(sign | 0x7c00u | (mantissa ? 0x200u : 0));  // inf, nan
+  if (exponent >= 31) return static_cast<std::uint16_t>(sign | 0x7c00u);                                       // overflow
+  if (exponent <= 0) {  // subnormal or zero
+    if (exponent < -10) return static_cast<std::uint16_t>(sign);
+    mantissa |= 0x800000u;
+    const int shift = 14 - exponent;
+    std::uint32_t half = mantissa >> shift;
+    const std::uint32_t rest = mantissa & ((1u << shift) - 1), halfway = 1u << (shift - 1);
+    if (rest > halfway || (rest == halfway && (half & 1u))) ++half;
+    return static_cast<std::uint16_t>(sign | half);
+  }
+  std::uint32_t half = sign | (static_cast<std::uint32_t>(exponent) << 10) | (mantissa >> 13);
+  const std::uint32_t rest = mantissa & 0x1fffu;
+  if (rest > 0x1000u || (rest == 0x1000u && (half & 1u))) ++half;  // may carry into the exponent: correct
+  return static_cast<std::uint16_t>(half);
+}
+
+float half_to_float(std::uint16_t h) {
+  const std::uint32_t sign = (h & 0x8000u) << 16;
+  std::uint32_t exponent = (h >> 10) & 0x1fu, mantissa = h & 0x3ffu, x;
+  if (exponent == 0) {
+    if (mantissa == 0) {
+      x = sign;
+    } else {  // subnormal: normalise
+      exponent = 127 - 15 + 1;
+      while (!(mantissa & 0x400u)) {
+        mantissa <<= 1;
+        --exponent;
+      }
+      x = sign | (exponent << 23) | ((mantissa & 0x3ffu) << 13);
+    }
+  } else if (exponent == 31) {
+    x = sign | 0x7f800000u | (mantissa << 13);
+  } else {
+    x = sign | ((exponent - 15 + 127) << 23) | (mantissa << 13);
+  }
+  float f;
+  std::memcpy(&f, &x, 4);
+  return f;
+}
+
+std::string encode_model(const ModelData& m, WeightStorage storage) {
+  std::string payload;
+  const std::string meta = encode_meta(m);
+  put<std::uint32_t>(payload, static_cast<std::uint32_t>(meta.size()));
+  payload += meta;
+  put<std::uint32_t>(payload, static_cast<std::uint32_t>(m.tensors.size()));
+  for (const NamedTensor& t : m.tensors) {
+    put<std::uint16_t>(payload, static_cast<std::uint16_t>(t.name.size()));
+    payload += t.name;
+    put<std::uint32_t>(payload, static_cast<std::uint32_t>(t.shape.size()));
+    for (std::uint32_t d : t.shape) put<std::uint32_t>(payload, d);
+    // References stay float32 so that a float16 file still checks against LibTorch's outputs.
+    const bool half = storage == WeightStorage::kFloat16 && t.name.rfind("reference.", 0) != 0;
+    put<std::uint8_t>(payload, half ? 1 : 0);
+    for (float v : t.data) {
+      if (half)
+        put<std::uint16_t>(payload, float_to_half(v));
+      else
+        put<float>(payload, v);
+    }
+  }
+  std::string out(kMagic, sizeof kMagic);
+  put<std::uint32_t>(out, static_cast<std::uint32_t>(kCurrentFormat));
+  put<std::uint32_t>(out, static_cast<std::uint32_t>(storage));
+  put<std::uint64_t>(out, payload.size());
+  put<std::uint64_t>(out, fnv1a64(payload.data(), payload.size()));
+  return out + payload;
+}
+
+Result<ModelData> decode_model(std::string_view bytes, const std::string& source) {
+  Reader header(bytes, source);
+  if (bytes.size() < kHeaderSize || std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0)
+    return header.error("not a Decouple model file (bad magic)");
+  std::string_view skip;
+  header.bytes(sizeof kMagic, skip);
+  std::uint32_t version = 0, storage = 0;
+  std::uint64_t payload_size = 0, checksum = 0;
+  header.get(version);
+  header.get(storage);
+  header.get(payload_size);
+  header.get(checksum);
+  if (version != static_cast<std::uint32_t>(FormatVersion::kV1))
+    return header.error("format version " + std::to_string(version) + " is not supported (this build reads version 1)");
+  if (storage > 1) return header.error("unknown weight storage " + std::to_string(storage));
+  if (payload_size != header.left())
+    return header.error("file is " + std::to_string(bytes.size()) + " bytes but its header says " +
+                        std::to_string(kHeaderSize + payload_size) + " (truncated or padded)");
+  const std::string_view payload = bytes.substr(kHeaderSize);
+  if (fnv1a64(payload.data(), payload.size()) != checksum) return header.error("checksum mismatch (the file is corrupted)");
+
+  Reader r(payload, source);
+  ModelData m;
+  std::uint32_t meta_size = 0;
+  std::string_view meta;
+  if (!r.get(meta_size) || meta_size > kMaxMeta || !r.bytes(meta_size, meta)) return r.error("metadata is truncated or too large");
+  DECOUPLE_RETURN_IF_ERROR(decode_meta(meta, m, r));
+  std::uint32_t count = 0;
+  if (!r.get(count) || count > kMaxTensors) return r.error("tensor count is missing or above " + std::to_string(kMaxTensors));
+  for (std::uint32_t i = 0; i < count; ++i) {
+    NamedTensor t;
+    std::uint16_t name_length = 0;
+    std::string_view name;
+    if (!r.get(name_length) || name_length > kMaxNameLength || !r.bytes(name_length, name))
+      return r.error("tensor " + std::to_string(i) + ": name is truncated");
+    t.name = std::string(name);
+    std::uint32_t rank = 0;
+    if (!r.get(rank) || rank == 0 || rank > kMaxRank) return r.error("tensor '" + t.name + "': bad rank");
+    std::uint64_t elements = 1;
+    for (std::uint32_t d = 0; d < rank; ++d) {
+      std::uint32_t dim = 0;
+      if (!r.get(dim) || dim == 0 || dim > (1u << 24)) return r.error("tensor '" + t.name + "': bad shape");
+      t.shape.push_back(dim);
+      elements *= dim;
+      if (elements > kMaxElements) return r.error("tensor '" + t.name + "': too many elements");
+    }
+    std::uint8_t half = 0;
+    if (!r.get(half) || half > 1) return r.error("tensor '" + t.name + "': bad element type");
+    const std::size_t element_size = half ? 2 : 4;
+    if (r.left() / element_size < elements)
+      return r.error("tensor '" + t.name + "': data is truncated (" + std::to_string(elements) + " values expected)");
+    t.data.resize(elements);
+    for (float& v : t.data) {
+      if (half) {
+        std::uint16_t h = 0;
+        r.get(h);
+        v = half_to_float(h);
+      } else {
+        r.get(v);
+      }
+      if (!std::isfinite(v)) return r.error("tensor '" + t.name + "': non-finite value");
+    }
+    m.tensors.push_back(std::move(t));
+  }
+  if (r.left() != 0) return r.error(std::to_string(r.left()) + " unexpected bytes after the tensors");
+
+  // Consistency: layers chain, normalisation matches the features, references match the shapes.
+  const int feature_dim = m.features.dimension();
+  const std::size_t pose_dim = 4 * m.pose_joints.size();
+  if (m.layers.empty()) return r.error("the model has no layers");
+  if (m.joint_names.empty() || m.joint_names.size() != m.joint_parents.size()) return r.error("the model has no skeleton");
+  for (std::size_t j = 0; j < m.joint_parents.size(); ++j)
+    if (m.joint_parents[j] < -1 || m.joint_parents[j] >= static_cast<int>(j) || (j > 0) != (m.joint_parents[j] >= 0))
+      return r.error("joint '" + m.joint_names[j] + "' has an invalid parent index");
+  std::size_t width = static_cast<std::size_t>(feature_dim);
+  for (const std::string& layer : m.layers) {
+    const NamedTensor* w = m.find(layer + ".weight");
+    const NamedTensor* b = m.find(layer + ".bias");
+    if (!w || !b) return r.error("tensor '" + layer + (w ? ".bias" : ".weight") + "' is missing");
+    if (w->shape.size() != 2 || w->shape[1] != width)
+      return r.error("tensor '" + layer + ".weight' has shape that does not take " + std::to_string(width) + " inputs");
+    if (b->shape.size() != 1 || b->shape[0] != w->shape[0]) return r.error("tensor '" + layer + ".bias' does not match its weight");
+    width = w->shape[0];
+  }
+  if (width != pose_dim) return r.error("the last layer gives " + std::to_string(width) + " values, the pose layout " + std::to_string(pose_dim));
+  for (const char* name : {"features.mean", "features.std"}) {
+    const NamedTensor* t = m.find(name);
+    if (!t || t->size() != static_cast<std::size_t>(feature_dim))
+      return r.error(std::string("tensor '") + name + "' is missing or not " + std::to_string(feature_dim) + " values");
+  }
+  const NamedTensor* rf = m.find("reference.features");
+  const NamedTensor* rp = m.find("reference.poses");
+  if (!rf || !rp || rf->shape.size() != 2 || rp->shape.size() != 2 || rf->shape[0] != rp->shape[0] ||
+      rf->shape[1] != static_cast<std::uint32_t>(feature_dim) || rp->shape[1] != pose_dim)
+    return r.error("reference inputs and outputs are missing or do not match the network");
+  return m;
+}
+
+}  // namespace decouple

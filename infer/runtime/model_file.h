@@ -1,0 +1,62 @@
+#pragma once
+// The compact model file (.dcm): the one definition of the format, shared by the exporter (train/)
+// and the loader, so writer and reader cannot drift. Layout and rules: infer/FORMAT.md.
+
+#include "core/result.h"
+#include "features/feature_settings.h"
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace decouple {
+
+/// Format versions. Values are never reused: a changed layout gets a new value and the loader
+/// keeps reading every older one it lists here.
+enum class FormatVersion : std::uint32_t { kV1 = 1 };
+constexpr FormatVersion kCurrentFormat = FormatVersion::kV1;
+
+/// How weights are stored. Reference outputs are always float32.
+enum class WeightStorage : std::uint32_t { kFloat32 = 0, kFloat16 = 1 };
+
+/// A named tensor: row-major float data with its shape.
+struct NamedTensor {
+  std::string name;
+  std::vector<std::uint32_t> shape;
+  std::vector<float> data;
+  std::size_t size() const;
+};
+
+/// Everything a model file holds, as plain values.
+struct ModelData {
+  // The skeleton the model was trained on (clips on another hierarchy are refused).
+  std::vector<std::string> joint_names;
+  std::vector<int> joint_parents;
+  std::vector<std::string> pose_joints;  ///< pose layout: joints in order, 4 values each (w x y z)
+  FeatureSettings features;
+  /// Layers in order: tensors "<layer>.weight" [out, in] and "<layer>.bias" [out]; activations
+  /// "tanh" or "linear", one per layer.
+  std::vector<std::string> layers;
+  std::vector<std::string> activations;
+  /// Weights, normalisation ("features.mean", "features.std" [feature_dim]) and references
+  /// ("reference.features" [n, feature_dim] raw inputs, "reference.poses" [n, pose_dim] outputs).
+  std::vector<NamedTensor> tensors;
+  std::string description;  ///< free text: run, config, metrics
+
+  const NamedTensor* find(std::string_view name) const;
+};
+
+/// The file's bytes for `model` (weights in `storage`).
+std::string encode_model(const ModelData& model, WeightStorage storage = WeightStorage::kFloat32);
+
+/// Parses and validates a model file: magic, version, checksum, every size against the bytes left
+/// and sane caps before allocating, required tensors with consistent shapes. `source` names the
+/// file in messages.
+Result<ModelData> decode_model(std::string_view bytes, const std::string& source);
+
+/// IEEE half precision conversions (round to nearest even), for float16 storage.
+std::uint16_t float_to_half(float f);
+float half_to_float(std::uint16_t h);
+
+}  // namespace decouple

@@ -1,0 +1,103 @@
+#include "decoupling/layers.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace decouple {
+namespace {
+
+std::vector<char> global_mask(int joints, const std::vector<int>& global_joints) {
+  std::vector<char> mask(joints, 0);
+  for (int j : global_joints) mask[j] = 1;
+  return mask;
+}
+
+// Eased 0 -> 1 over [start, end] seconds (a step at `end` when the window is empty).
+double ramp(double t, double start, double end) {
+  if (end <= start) return t >= end ? 1.0 : 0.0;
+  const double x = std::clamp((t - start) / (end - start), 0.0, 1.0);
+  return x * x * (3.0 - 2.0 * x);
+}
+
+}  // namespace
+
+double ActivityFilter::activity(double angle) const {
+  const double base = std::tanh(angle) * gain;
+  return std::clamp(std::pow(std::max(0.0, base), exponent), 0.0, 1.0);
+}
+
+JointLayers split_joint(const Quat& original, const Quat& predicted, const ActivityFilter& filter) {
+  JointLayers out;
+  const Quat e = original * predicted.conjugate();
+  out.activity = filter.activity(quat_angle(e));
+  out.expression = quat_pow(e, out.activity);
+  out.mechanics = out.expression.conjugate() * original;
+  return out;
+}
+
+ClipLayers split_clip(const Clip& o, const std::vector<Quat>& predicted, const std::vector<int>& global_joints,
+                      const ActivityFilter& filter) {
+  ClipLayers l{o, o, o, std::vector<float>(o.rotations.size(), 0.0f), global_joints};
+  const int joints = o.num_joints();
+  const std::vector<char> global = global_mask(joints, global_joints);
+  for (int f = 0; f < o.num_frames; ++f)
+    for (int j = 0; j < joints; ++j) {
+      if (global[j]) continue;  // O in every layer
+      const std::size_t i = static_cast<std::size_t>(f) * joints + j;
+      const JointLayers s = split_joint(o.rotation(f, j), predicted[i], filter);
+      l.mechanics.rotation(f, j) = s.mechanics;
+      l.expression.rotation(f, j) = s.expression;
+      l.network.rotation(f, j) = quat_normalize(predicted[i]);
+      l.activity[i] = static_cast<float>(s.activity);
+    }
+  return l;
+}
+
+Clip modulate(const ClipLayers& l, double gain) {
+  Clip out = l.mechanics;
+  const int joints = out.num_joints();
+  const std::vector<char> global = global_mask(joints, l.global_joints);
+  for (int f = 0; f < out.num_frames; ++f)
+    for (int j = 0; j < joints; ++j)
+      if (!global[j]) out.rotation(f, j) = (quat_pow(l.expression.rotation(f, j), gain) * l.mechanics.rotation(f, j)).normalized();
+  return out;
+}
+
+Clip mix(const ClipLayers& mechanics, const ClipLayers& expression) {
+  Clip out = mechanics.mechanics;
+  const int joints = out.num_joints();
+  const std::vector<char> global = global_mask(joints, mechanics.global_joints);
+  for (int f = 0; f < out.num_frames; ++f)
+    for (int j = 0; j < joints; ++j)
+      if (!global[j])
+        out.rotation(f, j) = (expression.expression.rotation(f, j) * mechanics.mechanics.rotation(f, j)).normalized();
+  return out;
+}
+
+Clip blend(const ClipLayers& a, const ClipLayers& b, double m0, double m1, double e0, double e1, bool naive) {
+  Clip out = a.mechanics;
+  const int joints = out.num_joints();
+  const std::vector<char> global = global_mask(joints, a.global_joints);
+  for (int f = 0; f < out.num_frames; ++f) {
+    const double t = f * out.frame_time;
+    const double wm = ramp(t, m0, m1), we = ramp(t, e0, e1);
+    for (int j = 0; j < joints; ++j) {
+      const Quat oa = (a.expression.rotation(f, j) * a.mechanics.rotation(f, j)).normalized();
+      const Quat ob = (b.expression.rotation(f, j) * b.mechanics.rotation(f, j)).normalized();
+      if (global[j]) {
+        out.rotation(f, j) = quat_slerp(a.mechanics.rotation(f, j), b.mechanics.rotation(f, j), wm);
+      } else if (naive) {
+        out.rotation(f, j) = quat_slerp(oa, ob, wm);
+      } else {
+        const Quat e = quat_slerp(a.expression.rotation(f, j), b.expression.rotation(f, j), we);
+        const Quat m = quat_slerp(a.mechanics.rotation(f, j), b.mechanics.rotation(f, j), wm);
+        out.rotation(f, j) = (e * m).normalized();
+      }
+      if (out.translation_slot[j] >= 0)
+        out.set_local_translation(f, j, (1.0 - wm) * a.mechanics.local_translation(f, j) + wm * b.mechanics.local_translation(f, j));
+    }
+  }
+  return out;
+}
+
+}  // namespace decouple

@@ -1,0 +1,65 @@
+#pragma once
+// The decoupling math of design.md step 8, per joint, on local rotations (core/quaternion.h
+// conventions). This ordering is the project's definition, the same everywhere:
+//
+//   E  = O * B^-1                              (so O = E * B)
+//   A  = clamp((tanh(angle(E)) * g)^b, 0, 1)   (activity; angle in radians; g = 2, b = 4)
+//   E* = E^A                                   (slerp from identity by A)
+//   B' = E*^-1 * O                             (so E* * B' = O exactly)
+//
+// O is the original rotation, B the network's (body mechanics) prediction.
+
+#include "core/quaternion.h"
+#include "motion/clip.h"
+
+#include <vector>
+
+namespace decouple {
+
+struct ActivityFilter {
+  double gain = 2.0;      ///< g
+  double exponent = 4.0;  ///< b
+  /// A for an expressive residual of `angle` radians.
+  double activity(double angle) const;
+};
+
+/// One joint's layers.
+struct JointLayers {
+  Quat expression;  ///< E*
+  Quat mechanics;   ///< B'
+  double activity = 0.0;
+};
+
+/// Splits O given B.
+JointLayers split_joint(const Quat& original, const Quat& predicted, const ActivityFilter& filter);
+
+/// Both layers of a whole clip on its skeleton.
+struct ClipLayers {
+  Clip mechanics;   ///< B': every joint B' except the root and hips, which keep O (their global transform)
+  Clip expression;  ///< E* on the rest pose: identity where there is no expression; root and hips of O
+  Clip network;     ///< the raw prediction B (root and hips of O), for inspection
+  std::vector<float> activity;  ///< [frames * joints] A per joint (0 for root and hips)
+  std::vector<int> global_joints;  ///< root and hips: copied from O in every layer
+};
+
+/// Builds the layers of `original` from the per-frame predictions `predicted` ([frames * joints]
+/// local rotations; entries for the root and hips are ignored). `global_joints` lists the joints
+/// copied from O unchanged (the root and the hips).
+ClipLayers split_clip(const Clip& original, const std::vector<Quat>& predicted, const std::vector<int>& global_joints,
+                      const ActivityFilter& filter);
+
+/// E*^k * B' per joint: expressiveness scaled by `gain` (0.5 halves it, 1.5 exaggerates, 1 gives
+/// back the original). Root and hips from `mechanics`.
+Clip modulate(const ClipLayers& layers, double gain);
+
+/// E*_b * B'_a: the expression of one clip on the body mechanics of another, frame by frame (both
+/// already the same length and rate, same skeleton). Root and hips from `mechanics`.
+Clip mix(const ClipLayers& mechanics, const ClipLayers& expression);
+
+/// Asynchronous blend from clip A to clip B (same skeleton, length and rate): B' crosses over
+/// `mechanics_window` seconds and E* over `expression_window` seconds (each [start, end]); the root
+/// follows the mechanics window. With `naive`, the whole pose O crosses over `mechanics_window`.
+Clip blend(const ClipLayers& a, const ClipLayers& b, double mechanics_start, double mechanics_end, double expression_start,
+           double expression_end, bool naive);
+
+}  // namespace decouple
