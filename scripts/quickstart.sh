@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The main job end to end on the embedded default (no downloads, no data on disk needed):
 # set-up, build, the training environment check, then a synthetic corpus with ground truth, the
-# quickstart experiment's data sets, the three training stages on them, the dynamics features of one
-# clip scored against its planned foot contacts, and the clip inspected, resampled to 30 Hz, written
-# and read back.
+# quickstart experiment's data sets, the three training stages on them, the exported model checked,
+# a clip split into its two layers and its expressiveness exaggerated, the recovered layers scored
+# against the corpus's ground truth, footsteps scored against the planned contacts, and the clip
+# inspected, resampled to 30 Hz, written and read back.
 #
 #   scripts/quickstart.sh [clip.bvh]
 #
@@ -36,6 +37,15 @@ echo "== training configs/quickstart.yaml (autoencoder, correlation, fine-tuning
 run_name="quickstart-$(date +%Y%m%d-%H%M%S)"
 build/bin/decouple-train configs/quickstart.yaml --set run.name="$run_name"
 echo "   run folder: runs/train/$run_name (config.yaml, metrics.jsonl, summary.json, weights)"
+
+model="runs/train/$run_name/model.dcm"
+echo "== the exported model ($model), checked against LibTorch"
+build/bin/decouple check "$model"
+echo "== split $clip into body mechanics and expressiveness"
+build/bin/decouple split "$model" "$out/corpus/$clip" --out "$out/split"
+build/bin/decouple modulate "$model" "$out/corpus/$clip" --gain 1.5 -o "$out/split/expressive_x1.5.bvh"
+echo "== recovered expressiveness against the ground truth of the corpus"
+build/bin/decouple evaluate "$model" "$out/corpus"
 
 echo "== footsteps detected on $clip against the planned contacts"
 name=$(basename "$clip" .bvh)

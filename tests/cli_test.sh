@@ -43,5 +43,20 @@ check features-typo 1 "features.contact_sped: unknown key \(did you mean 'contac
 check dataset-quickstart 0 '\| neutral \| 40 \| 24000 \|' "$bin" dataset "$src/configs/quickstart.yaml" --no-cache
 check dataset-bad-glob 1 "data.neutral.clips: 'nope/\*.bvh' matches no file" "$bin" dataset "$src/configs/quickstart.yaml" --set 'data.neutral.clips=nope/*.bvh'
 
+model="$src/tests/data/golden_v1.dcm"
+check model-check 0 'largest difference from LibTorch .*: ok' "$bin" check "$model"
+head -c 200 "$model" > "$tmp/truncated.dcm"
+check model-truncated 1 'truncated.dcm: error: file is 200 bytes' "$bin" check "$tmp/truncated.dcm"
+check split 0 'mechanics.bvh, expression.bvh, network.bvh' "$bin" split "$model" "$clip" --out "$tmp/split"
+check split-readback 0 'frames +120' "$bin" info "$tmp/split/expression.bvh"
+check modulate 0 'expressiveness x0.5' "$bin" modulate "$model" "$clip" --gain 0.5 -o "$tmp/m.bvh"
+other=$(ls "$tmp"/corpus/neutral/*.bvh | tail -1)
+check mix 0 'body mechanics of' "$bin" mix "$model" --mechanics "$clip" --expression "$other" --length loop -o "$tmp/mix.bvh"
+check blend 0 'asynchronous blend' "$bin" blend "$model" "$clip" "$other" --mechanics-window 0.5:1 --expression-window 1:1.5 -o "$tmp/b.bvh"
+check blend-bad-window 1 'blend: error: --mechanics-window must be T0:T1' "$bin" blend "$model" "$clip" "$other" --mechanics-window 2 -o "$tmp/b.bvh"
+sed 's/JOINT Head$/JOINT Skull/' "$clip" > "$tmp/skull.bvh"
+check split-other-skeleton 1 "skull.bvh: error: the clip's skeleton is not the model's: 'Skull' where the model has 'Head'" "$bin" split "$model" "$tmp/skull.bvh" --out "$tmp/s2"
+check evaluate 0 '\| left arm \|' "$bin" evaluate "$model" "$tmp/corpus"
+
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]

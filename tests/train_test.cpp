@@ -6,6 +6,7 @@
 #include "modules.h"
 #include "optimizers.h"
 #include "test_support.h"
+#include "runtime/decoupler.h"
 #include "trainer.h"
 
 #include <gtest/gtest.h>
@@ -349,6 +350,55 @@ TEST(Resume, KilledRunResumesToTheSameFinalMetrics) {
   int lines = 0;
   for (std::string l; std::getline(in, l);) ++lines;
   EXPECT_EQ(lines, 45);
+}
+
+}  // namespace
+}  // namespace decouple::train
+
+namespace decouple::train {
+namespace {
+
+TEST(Export, RuntimeMatchesLibTorchWithin1e5) {
+  const std::string dir = testing::temp_path("export");
+  const ExperimentConfig c = load(tiny_config(dir, "adam", 3));
+  run_experiment(c, TrainOptions{});
+  const std::string run = run_folder(c);
+  Result<Decoupler> d = Decoupler::load(run + "/model.dcm");  // written at the end of training
+  ASSERT_TRUE(d.ok()) << d.message();
+  EXPECT_LT(d.value().reference_error(), 1e-5);
+  // The same weights in LibTorch, on inputs the export never saw.
+  DenoisingAutoencoder ae(AutoencoderOptions{120, 16});
+  CorrelationNet corr(CorrelationOptions{19, 16, 16});
+  StackedNet net(corr, ae);
+  torch::serialize::InputArchive archive;
+  archive.load_from(run + "/finetune.pt");
+  net->load(archive);
+  net->eval();
+  const NamedTensor& mean = *d.value().model().find("features.mean");
+  const NamedTensor& stddev = *d.value().model().find("features.std");
+  torch::manual_seed(9);
+  const torch::Tensor x = torch::randn({50, 19});
+  const torch::Tensor m = torch::from_blob(const_cast<float*>(mean.data.data()), {1, 19}).clone();
+  const torch::Tensor s = torch::from_blob(const_cast<float*>(stddev.data.data()), {1, 19}).clone();
+  torch::Tensor want;
+  {
+    torch::NoGradGuard no_grad;
+    want = net->forward((x - m) / s).contiguous();
+  }
+  const Network::RowMatrix got = d.value().network().run_batch(Eigen::Map<const Network::RowMatrix>(x.data_ptr<float>(), 50, 19));
+  const Network::RowMatrix expected = Eigen::Map<const Network::RowMatrix>(want.data_ptr<float>(), 50, 120);
+  EXPECT_LT((got - expected).cwiseAbs().maxCoeff(), 1e-5);
+
+  // float16 storage: half the weight bytes, still within its tolerance of LibTorch.
+  const std::string half = export_model(run, dir + "/half.dcm", true);
+  Result<Decoupler> h = Decoupler::load(half);
+  ASSERT_TRUE(h.ok()) << h.message();
+  std::size_t weights = 0;  // references stay float32
+  for (const NamedTensor& t : d.value().model().tensors)
+    if (t.name.rfind("reference.", 0) != 0) weights += t.size();
+  const std::string full = export_model(run, dir + "/full.dcm", false);
+  EXPECT_EQ(fs::file_size(full) - fs::file_size(half), 2 * weights);
+  EXPECT_THROW(export_model(dir + "/no-such-run"), TrainError);
 }
 
 }  // namespace

@@ -25,4 +25,7 @@ void add_dataset_command(CLI::App& app, int& exit_code);
 /// `decouple check|split|modulate|mix|blend MODEL ...`: the model check and the editing operations.
 void add_edit_commands(CLI::App& app, int& exit_code);
 
+/// `decouple evaluate MODEL CORPUS`: recovered E* against E_true on a synthetic corpus.
+void add_evaluate_command(CLI::App& app, int& exit_code);
+
 }  // namespace decouple::cli

@@ -10,6 +10,8 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <map>
+#include <sstream>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -109,7 +111,71 @@ bool parse_window(const std::string& text, double& start, double& end) {
   return !a.empty() && !b.empty() && *e1 == '\0' && *e2 == '\0' && start >= 0 && end >= start;
 }
 
+// Joint groups for reporting: which part of the body a joint belongs to.
+std::string group_of(const std::string& joint) {
+  if (joint.find("Leg") != std::string::npos || joint.find("Foot") != std::string::npos || joint.find("Toe") != std::string::npos ||
+      joint.find("HipJoint") != std::string::npos)
+    return "legs";
+  if (joint == "LowerBack" || joint == "Spine" || joint == "Spine1") return "spine";
+  if (joint == "Neck" || joint == "Neck1" || joint == "Head") return "neck and head";
+  if (joint.rfind("Left", 0) == 0 || joint == "LThumb") return "left arm";
+  if (joint.rfind("Right", 0) == 0 || joint == "RThumb") return "right arm";
+  return "other";
+}
+
 }  // namespace
+
+void add_evaluate_command(CLI::App& app, int& exit_code) {
+  struct Options : Common {
+    std::string corpus;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand(
+      "evaluate", "On a synthetic corpus (decouple synth), compare the recovered expressiveness E* with the true E per joint group");
+  add_common(cmd, *o);
+  cmd->add_option("corpus", o->corpus, "Corpus folder with MANIFEST.tsv and truth/")->required();
+  cmd->callback([o, &exit_code] {
+    std::optional<Decoupler> d = load_model(o->model, exit_code);
+    if (!d) return;
+    Result<std::string> manifest = read_file(o->corpus + "/MANIFEST.tsv");
+    if (!manifest) return fail(manifest.message(), exit_code);
+    struct Sum {
+      double truth = 0, error = 0, mechanics = 0;
+      long n = 0;
+    };
+    std::map<std::string, Sum> groups;
+    int clips = 0;
+    std::istringstream lines(manifest.value());
+    std::string line;
+    std::getline(lines, line);  // header
+    while (std::getline(lines, line)) {
+      std::vector<std::string> cols;
+      std::istringstream cells(line);
+      for (std::string c; std::getline(cells, c, '\t');) cols.push_back(c);
+      if (cols.size() < 13 || cols[1] != "expressive") continue;
+      std::optional<Clip> clip = read_clip(o->corpus + "/" + cols[0], exit_code);
+      std::optional<Clip> b_true = clip ? read_clip(o->corpus + "/" + cols[11], exit_code) : std::nullopt;
+      std::optional<Clip> e_true = b_true ? read_clip(o->corpus + "/" + cols[12], exit_code) : std::nullopt;
+      std::optional<ClipLayers> l = e_true ? split(*d, *clip, cols[0], *o, exit_code) : std::nullopt;
+      if (!l) return;
+      for (int f = 0; f < clip->num_frames; ++f)
+        for (int j = 1; j < clip->num_joints(); ++j) {
+          Sum& s = groups[group_of(clip->skeleton.joints[j].name)];
+          s.truth += quat_angle(e_true->rotation(f, j));
+          s.error += angle_between(l->expression.rotation(f, j), e_true->rotation(f, j));
+          s.mechanics += angle_between(l->mechanics.rotation(f, j), b_true->rotation(f, j));
+          ++s.n;
+        }
+      ++clips;
+    }
+    if (clips == 0) return fail(o->corpus + "/MANIFEST.tsv: error: no expressive clips with ground truth", exit_code);
+    constexpr double kDeg = 180.0 / 3.14159265358979323846;
+    std::printf("%d expressive clips of %s; mean angles in degrees over frames and joints\n\n", clips, o->corpus.c_str());
+    std::printf("| joint group | true E | error of recovered E* | error of recovered B' |\n|---|---|---|---|\n");
+    for (const auto& [name, s] : groups)
+      std::printf("| %s | %.2f | %.2f | %.2f |\n", name.c_str(), kDeg * s.truth / s.n, kDeg * s.error / s.n, kDeg * s.mechanics / s.n);
+  });
+}
 
 void add_edit_commands(CLI::App& app, int& exit_code) {
   // ---- check ----------------------------------------------------------------------------------

@@ -84,14 +84,16 @@ Clip blend(const ClipLayers& a, const ClipLayers& b, double m0, double m1, doubl
     for (int j = 0; j < joints; ++j) {
       const Quat oa = (a.expression.rotation(f, j) * a.mechanics.rotation(f, j)).normalized();
       const Quat ob = (b.expression.rotation(f, j) * b.mechanics.rotation(f, j)).normalized();
-      if (global[j]) {
-        out.rotation(f, j) = quat_slerp(a.mechanics.rotation(f, j), b.mechanics.rotation(f, j), wm);
-      } else if (naive) {
-        out.rotation(f, j) = quat_slerp(oa, ob, wm);
+      const Quat whole = quat_slerp(oa, ob, wm);  // the naive blend
+      if (global[j] || naive) {
+        out.rotation(f, j) = whole;
       } else {
-        const Quat e = quat_slerp(a.expression.rotation(f, j), b.expression.rotation(f, j), we);
-        const Quat m = quat_slerp(a.mechanics.rotation(f, j), b.mechanics.rotation(f, j), wm);
-        out.rotation(f, j) = (e * m).normalized();
+        // The naive blend over the mechanics window, with the expression layer's transition moved
+        // to its own window: E*(we) * E*(wm)^-1 * naive. Equal windows give the naive blend exactly;
+        // mechanics done and expression not yet gives E*_a * B'_b, and the reverse E*_b * B'_a.
+        const Quat e_own = quat_slerp(a.expression.rotation(f, j), b.expression.rotation(f, j), we);
+        const Quat e_mech = quat_slerp(a.expression.rotation(f, j), b.expression.rotation(f, j), wm);
+        out.rotation(f, j) = (e_own * e_mech.conjugate() * whole).normalized();
       }
       if (out.translation_slot[j] >= 0)
         out.set_local_translation(f, j, (1.0 - wm) * a.mechanics.local_translation(f, j) + wm * b.mechanics.local_translation(f, j));

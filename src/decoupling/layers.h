@@ -56,9 +56,12 @@ Clip modulate(const ClipLayers& layers, double gain);
 /// already the same length and rate, same skeleton). Root and hips from `mechanics`.
 Clip mix(const ClipLayers& mechanics, const ClipLayers& expression);
 
-/// Asynchronous blend from clip A to clip B (same skeleton, length and rate): B' crosses over
-/// `mechanics_window` seconds and E* over `expression_window` seconds (each [start, end]); the root
-/// follows the mechanics window. With `naive`, the whole pose O crosses over `mechanics_window`.
+/// Asynchronous blend from clip A to clip B (same skeleton, length and rate): body mechanics
+/// crosses over [mechanics_start, mechanics_end] seconds and expressiveness over
+/// [expression_start, expression_end] (eased). Per joint O = E*(we) * E*(wm)^-1 * slerp(O_a, O_b, wm),
+/// with E*(w) = slerp(E*_a, E*_b, w): equal windows give the naive whole-pose blend exactly, and
+/// between the windows the clip is E*_a * B'_b (or E*_b * B'_a). Root and hips follow the mechanics
+/// window. With `naive`, every joint takes slerp(O_a, O_b, wm).
 Clip blend(const ClipLayers& a, const ClipLayers& b, double mechanics_start, double mechanics_end, double expression_start,
            double expression_end, bool naive);
 

@@ -1,0 +1,332 @@
+// The deployment runtime: model file round trips and malformed files, the golden file, the network
+// without allocations, the decoupling math and the editing operations' identities.
+
+#include "core/file_io.h"
+#include "decoupling/layers.h"
+#include "features/clip_features.h"
+#include "runtime/decoupler.h"
+#include "synth/corpus.h"
+#include "test_support.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <cstring>
+#include <new>
+#include <random>
+
+// Counts heap allocations while `g_counting` is set, to prove the streaming paths never allocate.
+// The replaced operator new allocates with malloc, so freeing with free is right; GCC cannot see the
+// replacement when it inlines std::allocator and warns about a mismatch that is not there.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+static std::atomic<bool> g_counting{false};
+static std::atomic<long> g_allocations{0};
+void* operator new(std::size_t size) {
+  if (g_counting) ++g_allocations;
+  if (void* p = std::malloc(size ? size : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace decouple {
+namespace {
+
+// A small random model on the CMU layout, with references from the runtime itself (the LibTorch
+// parity test is in train_tests).
+ModelData random_model(int hidden = 8, unsigned seed = 1) {
+  const Skeleton s = synth::make_cmu_skeleton(synth::ActorShape{});
+  const PoseLayout layout = PoseLayout::for_skeleton(s);
+  ModelData m;
+  for (const Joint& j : s.joints) {
+    m.joint_names.push_back(j.name);
+    m.joint_parents.push_back(j.parent);
+  }
+  m.pose_joints = layout.joints;
+  const int f = m.features.dimension(), p = layout.dimension();
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> n(0.0f, 0.3f);
+  auto tensor = [&](const std::string& name, std::vector<std::uint32_t> shape) {
+    NamedTensor t{name, shape, {}};
+    t.data.resize(t.size());
+    for (float& v : t.data) v = n(rng);
+    return t;
+  };
+  m.layers = {"input", "hidden", "decoder"};
+  m.activations = {"tanh", "tanh", "linear"};
+  m.tensors = {tensor("input.weight", {static_cast<std::uint32_t>(hidden), static_cast<std::uint32_t>(f)}),
+               tensor("input.bias", {static_cast<std::uint32_t>(hidden)}),
+               tensor("hidden.weight", {static_cast<std::uint32_t>(hidden), static_cast<std::uint32_t>(hidden)}),
+               tensor("hidden.bias", {static_cast<std::uint32_t>(hidden)}),
+               tensor("decoder.weight", {static_cast<std::uint32_t>(p), static_cast<std::uint32_t>(hidden)}),
+               tensor("decoder.bias", {static_cast<std::uint32_t>(p)}),
+               tensor("features.mean", {static_cast<std::uint32_t>(f)}),
+               NamedTensor{"features.std", {static_cast<std::uint32_t>(f)}, std::vector<float>(f, 1.5f)},
+               tensor("reference.features", {4, static_cast<std::uint32_t>(f)})};
+  const auto net = Network::from(m);  // the references are not needed to build it
+  const NamedTensor& x = m.tensors.back();
+  const Network::RowMatrix y = net->run_batch(Eigen::Map<const Network::RowMatrix>(x.data.data(), 4, f));
+  m.tensors.push_back(NamedTensor{"reference.poses", {4, static_cast<std::uint32_t>(p)}, std::vector<float>(y.data(), y.data() + y.size())});
+  m.description = "random test model";
+  return m;
+}
+
+TEST(ModelFile, RoundTripKeepsEverything) {
+  const ModelData m = random_model();
+  Result<ModelData> back = decode_model(encode_model(m), "m.dcm");
+  ASSERT_TRUE(back.ok()) << back.message();
+  EXPECT_EQ(back.value().joint_names, m.joint_names);
+  EXPECT_EQ(back.value().joint_parents, m.joint_parents);
+  EXPECT_EQ(back.value().pose_joints, m.pose_joints);
+  EXPECT_EQ(back.value().features.fingerprint(), m.features.fingerprint());
+  EXPECT_EQ(back.value().activations, m.activations);
+  EXPECT_EQ(back.value().description, m.description);
+  ASSERT_EQ(back.value().tensors.size(), m.tensors.size());
+  for (std::size_t i = 0; i < m.tensors.size(); ++i) {
+    EXPECT_EQ(back.value().tensors[i].name, m.tensors[i].name);
+    EXPECT_EQ(back.value().tensors[i].shape, m.tensors[i].shape);
+    EXPECT_EQ(back.value().tensors[i].data, m.tensors[i].data);
+  }
+  Result<Decoupler> d = Decoupler::from_bytes(encode_model(m), "m.dcm");
+  ASSERT_TRUE(d.ok()) << d.message();
+  EXPECT_LT(d.value().reference_error(), 1e-5);
+}
+
+TEST(ModelFile, NonDefaultFeatureSettingsSurvive) {
+  ModelData m = random_model();
+  m.features.heading_frame = false;
+  m.features.contact_speed = 0.123;
+  m.features.up = Axis::Z;
+  m.features.forward = Axis::Y;
+  Result<ModelData> back = decode_model(encode_model(m), "m.dcm");
+  ASSERT_TRUE(back.ok()) << back.message();
+  EXPECT_EQ(back.value().features.fingerprint(), m.features.fingerprint());
+}
+
+TEST(ModelFile, Float16HalvesTheSizeAndStillChecks) {
+  const ModelData m = random_model(64);
+  const std::string full = encode_model(m), half = encode_model(m, WeightStorage::kFloat16);
+  const std::size_t weights = [&] {
+    std::size_t n = 0;
+    for (const auto& t : m.tensors)
+      if (t.name.rfind("reference.", 0) != 0) n += t.size();
+    return n;
+  }();
+  EXPECT_EQ(full.size() - half.size(), 2 * weights);
+  Result<Decoupler> d = Decoupler::from_bytes(half, "half.dcm");
+  ASSERT_TRUE(d.ok()) << d.message();
+  EXPECT_LT(d.value().reference_error(), 5e-3);
+  for (float v : {0.0f, 1.0f, -2.5f, 0.1f, 65504.0f, 6.1e-5f, 3e-7f})
+    EXPECT_NEAR(half_to_float(float_to_half(v)), v, std::abs(v) * 1e-3 + 1e-7) << v;
+}
+
+// Recomputes the checksum after an edit, so that the check under test is the one reached.
+std::string with_checksum(std::string bytes) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  for (std::size_t i = 32; i < bytes.size(); ++i) {
+    h ^= static_cast<unsigned char>(bytes[i]);
+    h *= 0x100000001b3ull;
+  }
+  std::memcpy(&bytes[24], &h, 8);
+  return bytes;
+}
+
+void expect_error(const std::string& bytes, const std::string& fragment) {
+  Result<ModelData> r = decode_model(bytes, "bad.dcm");
+  ASSERT_FALSE(r.ok()) << "expected: " << fragment;
+  EXPECT_EQ(r.message().rfind("bad.dcm: error: ", 0), 0u) << r.message();
+  EXPECT_NE(r.message().find(fragment), std::string::npos) << r.message();
+}
+
+TEST(ModelFile, MalformedFilesGetClearErrors) {
+  const std::string good = encode_model(random_model());
+  expect_error("", "bad magic");
+  expect_error("not a model file at all, just text", "bad magic");
+  for (std::size_t cut : {std::size_t{8}, std::size_t{31}, std::size_t{40}, good.size() / 2, good.size() - 1})
+    expect_error(good.substr(0, cut), cut < 32 ? "bad magic" : "truncated");
+  std::string corrupted = good;
+  corrupted[good.size() / 2] ^= 0x40;
+  expect_error(corrupted, "checksum mismatch");
+  std::string version = good;
+  version[8] = 2;
+  expect_error(version, "format version 2 is not supported");
+  // A tensor count far past the cap, with a valid checksum: refused before allocating.
+  std::string counted = good;
+  std::uint32_t meta = 0;
+  std::memcpy(&meta, &counted[32], 4);
+  const std::uint32_t huge = 0x7fffffff;
+  std::memcpy(&counted[36 + meta], &huge, 4);
+  expect_error(with_checksum(counted), "tensor count");
+  // A weight of the wrong shape.
+  ModelData m = random_model();
+  m.tensors[2].shape = {8, 7};
+  m.tensors[2].data.resize(56);
+  expect_error(encode_model(m), "hidden.weight");
+  ModelData missing = random_model();
+  missing.tensors.erase(missing.tensors.begin() + 5);  // decoder.bias
+  expect_error(encode_model(missing), "decoder.bias' is missing");
+}
+
+TEST(ModelFile, EveryTruncationIsAnErrorNeverACrash) {
+  const std::string good = encode_model(random_model(4));
+  for (std::size_t cut = 0; cut < good.size(); cut += 7) EXPECT_FALSE(decode_model(good.substr(0, cut), "t.dcm").ok()) << cut;
+}
+
+TEST(GoldenFile, ModelMadeByTheExporterStillLoads) {
+  // tests/data/golden_v1.dcm was written by `decouple-train export` (format version 1) from a tiny
+  // quickstart run; every later build must still read it and reproduce its references.
+  const std::string path = std::string(DECOUPLE_TEST_DATA) + "/golden_v1.dcm";
+  Result<Decoupler> d = Decoupler::load(path);
+  ASSERT_TRUE(d.ok()) << d.message();
+  EXPECT_LT(d.value().reference_error(), 1e-5);
+  EXPECT_EQ(d.value().model().joint_names.size(), 31u);
+  EXPECT_EQ(d.value().model().pose_joints.size(), 30u);
+  EXPECT_EQ(d.value().network().input_dim(), 19);
+  EXPECT_EQ(d.value().network().output_dim(), 120);
+}
+
+TEST(Network, StreamingRunDoesNotAllocateAndMatchesBatch) {
+  const ModelData m = random_model(300);
+  const auto net = Network::from(m);
+  Network::Workspace ws = net->make_workspace();
+  std::vector<float> in(net->input_dim(), 0.25f), out(net->output_dim());
+  net->run(in.data(), out.data(), ws);  // warm up
+  g_allocations = 0;
+  g_counting = true;
+  for (int i = 0; i < 100; ++i) {
+    in[i % in.size()] += 0.01f;
+    net->run(in.data(), out.data(), ws);
+  }
+  g_counting = false;
+  EXPECT_EQ(g_allocations.load(), 0);
+  const Network::RowMatrix batch = net->run_batch(Eigen::Map<const Network::RowMatrix>(in.data(), 1, net->input_dim()));
+  for (int c = 0; c < net->output_dim(); ++c) EXPECT_NEAR(batch(0, c), out[c], 1e-6);
+}
+
+TEST(Network, FeatureExtractorPushDoesNotAllocate) {
+  const Skeleton s = synth::make_cmu_skeleton(synth::ActorShape{});
+  const FeatureSettings settings;
+  Result<FeatureExtractor> x = FeatureExtractor::create(settings, s, 1.0 / 60, 0.0, rest_actor_scale(s, settings).value());
+  ASSERT_TRUE(x.ok());
+  std::vector<Quat> rotations(s.size(), Quat::Identity());
+  std::vector<Eigen::Vector3d> translations(1, Eigen::Vector3d(0, 90, 0));
+  std::vector<float> out(x.value().dimension());
+  g_allocations = 0;
+  g_counting = true;
+  for (int i = 0; i < 200; ++i) {
+    translations[0].x() += 1.0;
+    x.value().push(rotations.data(), translations.data(), out.data());
+  }
+  g_counting = false;
+  EXPECT_EQ(g_allocations.load(), 0);
+}
+
+// ---- the decoupling math ---------------------------------------------------------------------------
+
+TEST(Layers, ConventionAndExactRecomposition) {
+  const Quat b = quat_from_euler(Eigen::Vector3d(0.3, -0.2, 0.5), EulerOrder{});
+  const Quat e = quat_from_axis_angle(Axis::Y, 0.8);
+  const Quat o = e * b;  // O = E * B
+  const ActivityFilter filter;
+  const JointLayers l = split_joint(o, b, filter);
+  // A large residual is fully active: E* = E, B' = B.
+  EXPECT_LT(angle_between(l.expression, e), 1e-12);
+  EXPECT_LT(angle_between(l.mechanics, b), 1e-12);
+  EXPECT_NEAR(l.activity, 1.0, 1e-12);
+  // A small one is filtered: A = (tanh(angle) g)^b, E* = E^A, and still E* * B' = O.
+  const Quat small = quat_from_axis_angle(Axis::X, 0.1) * b;
+  const JointLayers s = split_joint(small, b, filter);
+  EXPECT_NEAR(s.activity, std::pow(std::tanh(0.1) * 2.0, 4.0), 1e-9);
+  EXPECT_NEAR(quat_angle(s.expression), 0.1 * s.activity, 1e-9);
+  EXPECT_LT(angle_between(s.expression * s.mechanics, small), 1e-12);
+  EXPECT_EQ(filter.activity(0.0), 0.0);
+  EXPECT_EQ((ActivityFilter{2.0, 4.0}.activity(3.0)), 1.0);
+}
+
+struct SplitFixture {
+  synth::CorpusClip a, b;
+  ClipLayers la, lb;
+};
+
+// Two synthetic clips split with a random network (what the identities need is the algebra, not
+// a good model).
+SplitFixture two_splits() {
+  synth::CorpusOptions o;
+  o.neutral = 2;
+  o.expressive = 2;
+  o.seconds = 2.0;
+  SplitFixture s{synth::make_corpus_clip(o, 2), synth::make_corpus_clip(o, 3), {}, {}};
+  Result<Decoupler> d = Decoupler::from_bytes(encode_model(random_model(16)), "r.dcm");
+  EXPECT_TRUE(d.ok()) << d.message();
+  s.la = d.value().split(s.a.original, "a").value();
+  s.lb = d.value().split(s.b.original, "b").value();
+  return s;
+}
+
+double max_angle(const Clip& x, const Clip& y) {
+  double worst = 0.0;
+  for (int f = 0; f < x.num_frames; ++f)
+    for (int j = 0; j < x.num_joints(); ++j) worst = std::max(worst, angle_between(x.rotation(f, j), y.rotation(f, j)));
+  return worst;
+}
+
+TEST(Layers, SplitThenRecomposeGivesTheClip) {
+  const SplitFixture s = two_splits();
+  EXPECT_LT(max_angle(mix(s.la, s.la), s.a.original), 1e-5);
+  Clip recomposed = s.la.mechanics;
+  for (int f = 0; f < recomposed.num_frames; ++f)
+    for (int j = 1; j < recomposed.num_joints(); ++j)
+      recomposed.rotation(f, j) = s.la.expression.rotation(f, j) * s.la.mechanics.rotation(f, j);
+  EXPECT_LT(max_angle(recomposed, s.a.original), 1e-5);
+  EXPECT_EQ(recomposed.root_position(5), s.a.original.root_position(5));
+}
+
+TEST(Layers, ModulateWithGainOneIsTheInput) {
+  const SplitFixture s = two_splits();
+  EXPECT_LT(max_angle(modulate(s.la, 1.0), s.a.original), 1e-5);
+  EXPECT_LT(max_angle(modulate(s.la, 0.0), s.la.mechanics), 1e-9);
+  EXPECT_GT(max_angle(modulate(s.la, 1.5), s.a.original), 1e-3);
+}
+
+TEST(Layers, MixOfAClipWithItselfIsTheInput) {
+  const SplitFixture s = two_splits();
+  EXPECT_LT(max_angle(mix(s.lb, s.lb), s.b.original), 1e-5);
+}
+
+TEST(Layers, BlendWithEqualWindowsIsTheNaiveBlend) {
+  const SplitFixture s = two_splits();
+  const Clip async = blend(s.la, s.lb, 0.5, 1.5, 0.5, 1.5, false);
+  const Clip naive = blend(s.la, s.lb, 0.5, 1.5, 0.0, 0.0, true);
+  EXPECT_LT(max_angle(async, naive), 1e-6);
+  // Before the windows it is A, after them B.
+  const Clip shifted = blend(s.la, s.lb, 0.2, 0.6, 1.0, 1.6, false);
+  for (int j = 1; j < shifted.num_joints(); ++j) {
+    EXPECT_LT(angle_between(shifted.rotation(0, j), s.a.original.rotation(0, j)), 1e-5);
+    const int last = shifted.num_frames - 1;
+    EXPECT_LT(angle_between(shifted.rotation(last, j), s.b.original.rotation(last, j)), 1e-5);
+    // Between the windows: B's mechanics with A's expression.
+    const int mid = static_cast<int>(0.8 / shifted.frame_time);
+    const Quat want = s.la.expression.rotation(mid, j) * s.lb.mechanics.rotation(mid, j);
+    EXPECT_LT(angle_between(shifted.rotation(mid, j), want), 1e-5) << j;
+  }
+}
+
+TEST(Decoupler, RefusesAnotherSkeletonNamingTheJoints) {
+  Result<Decoupler> d = Decoupler::from_bytes(encode_model(random_model()), "r.dcm");
+  ASSERT_TRUE(d.ok());
+  Skeleton s = synth::make_cmu_skeleton(synth::ActorShape{});
+  s.joints[16].name = "Skull";
+  const Status st = d.value().check_skeleton(s, "clip.bvh");
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("clip.bvh: error: the clip's skeleton is not the model's: 'Skull' where the model has 'Head'"),
+            std::string::npos)
+      << st.message();
+  // Another actor's bone lengths on the same hierarchy are fine.
+  synth::ActorShape tall;
+  tall.stature_cm = 190;
+  EXPECT_TRUE(d.value().check_skeleton(synth::make_cmu_skeleton(tall), "tall.bvh").ok());
+}
+
+}  // namespace
+}  // namespace decouple
