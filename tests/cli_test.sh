@@ -56,6 +56,10 @@ check blend 0 'asynchronous blend' "$bin" blend "$model" "$clip" "$other" --mech
 check blend-bad-window 1 'blend: error: --mechanics-window must be T0:T1' "$bin" blend "$model" "$clip" "$other" --mechanics-window 2 -o "$tmp/b.bvh"
 sed 's/JOINT Head$/JOINT Skull/' "$clip" > "$tmp/skull.bvh"
 check split-other-skeleton 1 "skull.bvh: error: the clip's skeleton is not the model's: 'Skull' where the model has 'Head'" "$bin" split "$model" "$tmp/skull.bvh" --out "$tmp/s2"
+"$bin" stream "$model" < "$clip" > "$tmp/stream.bvh" 2> "$tmp/stream.err"
+check stream-readback 0 'frames +120' "$bin" info "$tmp/stream.bvh"
+check stream-expression 0 'frames +120' sh -c "\"$bin\" stream \"$model\" --layer expression < \"$clip\" > \"$tmp/se.bvh\" && \"$bin\" info \"$tmp/se.bvh\""
+check stream-no-header 1 "stdin: error: the stream ended before its header did" sh -c "\"$bin\" stream \"$model\" < /dev/null"
 check evaluate 0 '\| left arm \|' "$bin" evaluate "$model" "$tmp/corpus"
 
 echo "$passed passed, $failed failed"

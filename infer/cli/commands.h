@@ -25,6 +25,9 @@ void add_dataset_command(CLI::App& app, int& exit_code);
 /// `decouple check|split|modulate|mix|blend MODEL ...`: the model check and the editing operations.
 void add_edit_commands(CLI::App& app, int& exit_code);
 
+/// `decouple stream MODEL`: live decoupling of BVH frames from stdin to stdout.
+void add_stream_command(CLI::App& app, int& exit_code);
+
 /// `decouple evaluate MODEL CORPUS`: recovered E* against E_true on a synthetic corpus.
 void add_evaluate_command(CLI::App& app, int& exit_code);
 

@@ -6,7 +6,11 @@
 #include "core/file_io.h"
 #include "motion/bvh.h"
 #include "motion/resample.h"
+#include "features/feature_extractor.h"
+#include "motion/kinematics.h"
 #include "runtime/decoupler.h"
+
+#include <cmath>
 
 #include <cstdio>
 #include <filesystem>
@@ -124,6 +128,113 @@ std::string group_of(const std::string& joint) {
 }
 
 }  // namespace
+
+void add_stream_command(CLI::App& app, int& exit_code) {
+  struct Options : Common {
+    std::string layer = "mechanics";
+    double floor = std::nan("");
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand("stream",
+                                     "Decouple a live BVH stream: a header then one MOTION line per frame on stdin, decoupled frames on stdout");
+  add_common(cmd, *o);
+  cmd->add_option("--layer", o->layer, "Which layer to write: mechanics (B') or expression (E*)")
+      ->check(CLI::IsMember({"mechanics", "expression"}))
+      ->capture_default_str();
+  cmd->add_option("--floor", o->floor, "Floor height along the up axis (default: the lower toe in the first frame)");
+  cmd->callback([o, &exit_code] {
+    std::optional<Decoupler> d = load_model(o->model, exit_code);
+    if (!d) return;
+    // The header: everything up to the Frame Time line, parsed by the ordinary reader.
+    std::string header, line;
+    int line_number = 0;
+    bool complete = false;
+    while (std::getline(std::cin, line)) {
+      ++line_number;
+      header += line + "\n";
+      if (line.find("Frame Time") != std::string::npos) {
+        complete = true;
+        break;
+      }
+    }
+    if (!complete) return fail("stdin: error: the stream ended before its header did (no 'Frame Time:' line)", exit_code);
+    int declared = 0;
+    {
+      const auto at = header.find("Frames:");
+      if (at != std::string::npos) declared = std::atoi(header.c_str() + at + 7);
+    }
+    std::string probe = header;
+    const auto frames_at = probe.find("Frames:");
+    if (frames_at != std::string::npos) probe.replace(frames_at, probe.find('\n', frames_at) - frames_at, "Frames: 1");
+    // The ordinary reader parses the header, given one all-zero frame with the channel count the
+    // hierarchy declares.
+    int channels = 0;
+    {
+      std::istringstream in(header);
+      for (std::string w; in >> w;)
+        if (w == "CHANNELS") {
+          int c = 0;
+          in >> c;
+          channels += std::max(0, c);
+        }
+    }
+    std::string zeros;
+    for (int i = 0; i < channels; ++i) zeros += i ? " 0" : "0";
+    Result<Clip> shape = parse_bvh(probe + zeros + "\n", "stdin");
+    if (!shape) return fail(shape.message(), exit_code);
+    const Skeleton skeleton = shape.value().skeleton;
+    const double frame_time = shape.value().frame_time;
+    if (Status st = d->check_skeleton(skeleton, "stdin"); !st.ok()) return fail(st.message(), exit_code);
+    const ModelData& m = d->model();
+    Result<ActorScale> scale = rest_actor_scale(skeleton, m.features);
+    if (!scale) return fail("stdin: " + scale.message(), exit_code);
+
+    const int joints = skeleton.size();
+    std::vector<int> slots(joints, -1);
+    int translated = 0;
+    for (int j = 0; j < joints; ++j)
+      if (skeleton.joints[j].has_position_channels()) slots[j] = translated++;
+    std::vector<Quat> rotations(joints), out_rotations(joints);
+    std::vector<Eigen::Vector3d> translations(std::max(1, translated)), positions(joints);
+    std::vector<Quat> globals(joints);
+    std::vector<int> pose_index;
+    for (const std::string& name : m.pose_joints) pose_index.push_back(skeleton.find(name));
+    std::optional<FeatureExtractor> extractor;
+    Network::Workspace ws = d->network().make_workspace();
+    std::vector<float> features(m.features.dimension()), pose(d->network().output_dim());
+    BvhFrameWriter writer(skeleton);
+    std::cout << writer.header(declared, frame_time) << std::flush;
+    const ActivityFilter filter = o->filter();
+    while (std::getline(std::cin, line)) {
+      ++line_number;
+      if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+      const Status parsed = parse_motion_line(line, skeleton, rotations.data(), translations.data(), "stdin", line_number);
+      if (!parsed.ok()) return fail(parsed.message(), exit_code);
+      if (!extractor) {
+        double floor = o->floor;
+        if (std::isnan(floor)) {  // the lower toe of the first frame
+          forward_kinematics_local(skeleton, slots, rotations.data(), translations.data(), positions.data(), globals.data());
+          const int up = static_cast<int>(m.features.up);
+          const int lt = skeleton.find(m.features.joints.left_toe), rt = skeleton.find(m.features.joints.right_toe);
+          floor = std::min(lt >= 0 ? positions[lt][up] : 0.0, rt >= 0 ? positions[rt][up] : 0.0);
+        }
+        Result<FeatureExtractor> x = FeatureExtractor::create(m.features, skeleton, frame_time, floor, scale.value());
+        if (!x) return fail("stdin: " + x.message(), exit_code);
+        extractor = std::move(x).value();
+      }
+      extractor->push(rotations.data(), translations.data(), features.data());
+      d->network().run(features.data(), pose.data(), ws);
+      out_rotations = rotations;  // joints the network does not predict (root, hips) pass through
+      for (std::size_t k = 0; k < pose_index.size(); ++k) {
+        const int j = pose_index[k];
+        const Quat b = quat_normalize(Quat(pose[4 * k], pose[4 * k + 1], pose[4 * k + 2], pose[4 * k + 3]));
+        const JointLayers l = split_joint(rotations[j], b, filter);
+        out_rotations[j] = o->layer == "mechanics" ? l.mechanics : l.expression;
+      }
+      std::cout << writer.line(out_rotations.data(), translations.data()) << std::flush;
+    }
+  });
+}
 
 void add_evaluate_command(CLI::App& app, int& exit_code) {
   struct Options : Common {

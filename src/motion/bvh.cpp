@@ -95,6 +95,70 @@ std::string quoted(std::string_view s) {
   return "'" + std::string(s) + "'";
 }
 
+// The values of one motion line: false with `why` (no location) on a bad token or count.
+// `found` is 0 for a blank line.
+bool parse_motion_values(std::string_view line, int channel_count, double* values, int& found, std::string& why) {
+  const char* c = line.data();
+  const char* end = c + line.size();
+  int k = 0;
+  while (true) {
+    while (c < end && is_blank(*c)) ++c;
+    if (c == end || *c == '\n') break;
+    if (k == channel_count) {
+      why = "too many values on a motion line: expected " + std::to_string(channel_count) + " (the channels the HIERARCHY declares)";
+      return false;
+    }
+    double v;
+    // One pass over the digits for plain decimals; everything else through parse_double.
+    if (const char* stop = *c == '+' ? nullptr : parse_decimal_fast(c, end, v)) {
+      values[k++] = v;
+      c = stop;
+      continue;
+    }
+    const char* token_end = c;
+    while (token_end < end && !is_blank(*token_end)) ++token_end;
+    const std::string_view token(c, token_end - c);
+    if (!parse_double(token, v)) {
+      why = "expected a number, found " + quoted(token) + " (value " + std::to_string(k + 1) + ")";
+      return false;
+    }
+    if (!std::isfinite(v)) {
+      why = "non-finite value " + quoted(token) + " (value " + std::to_string(k + 1) + ")";
+      return false;
+    }
+    values[k++] = v;
+    c = token_end;
+  }
+  found = k;
+  if (k > 0 && k != channel_count) {
+    why = "motion line has " + std::to_string(k) + " values, expected " + std::to_string(channel_count) +
+          " (the channels the HIERARCHY declares)";
+    return false;
+  }
+  return true;
+}
+
+// Channel values of one frame -> local rotations [joints] and translations [slots]. Rotation
+// channels compose in file order (R = R_first * R_second * R_third), degrees to radians.
+void decode_frame_values(const double* v, const Skeleton& s, const std::vector<int>& slots, Quat* rotations,
+                         Eigen::Vector3d* translations) {
+  for (int j = 0; j < s.size(); ++j) {
+    const Joint& joint = s.joints[j];
+    Quat q = Quat::Identity();
+    Eigen::Vector3d t = joint.offset;
+    for (Channel c : joint.channels) {
+      const double x = *v++;
+      const int axis = static_cast<int>(c) % 3;
+      if (c >= Channel::Xrotation)
+        q = q * quat_from_axis_angle(static_cast<Axis>(axis), x * kDegToRad);
+      else
+        t[axis] = x;
+    }
+    rotations[j] = q;
+    if (slots[j] >= 0) translations[slots[j]] = t;
+  }
+}
+
 struct Token {
   std::string_view text;  // empty at end of input
   int line = 0;
@@ -332,65 +396,18 @@ class Parser {
     for (int f = 0; f < frames;) {
       std::size_t e = text_.find('\n', p);
       if (e == std::string_view::npos) e = text_.size();
-      const char* c = text_.data() + p;
-      const char* end = text_.data() + e;
       int k = 0;
-      while (true) {
-        while (c < end && is_blank(*c)) ++c;
-        if (c == end) break;
-        if (k == channel_count)
-          return error(line, "too many values on a motion line: expected " + std::to_string(channel_count) +
-                                 " (the channels the HIERARCHY declares)");
-        double v;
-        // One pass over the digits for plain decimals; everything else through parse_double.
-        if (const char* stop = *c == '+' ? nullptr : parse_decimal_fast(c, end, v)) {
-          values[k++] = v;
-          c = stop;
-          continue;
-        }
-        const char* token_end = c;
-        while (token_end < end && !is_blank(*token_end)) ++token_end;
-        if (!parse_double(std::string_view(c, token_end - c), v))
-          return error(line, "expected a number, found " + quoted(std::string_view(c, token_end - c)) +
-                                 " (value " + std::to_string(k + 1) + ")");
-        if (!std::isfinite(v))
-          return error(line, "non-finite value " + quoted(std::string_view(c, token_end - c)) + " (value " +
-                                 std::to_string(k + 1) + ")");
-        values[k++] = v;
-        c = token_end;
-      }
+      std::string why;
+      if (!parse_motion_values(text_.substr(p, e - p), channel_count, values.data(), k, why)) return error(line, why);
       if (k > 0) {
-        if (k != channel_count)
-          return error(line, "motion line has " + std::to_string(k) + " values, expected " +
-                                 std::to_string(channel_count) + " (the channels the HIERARCHY declares)");
-        decode_frame(values.data(), clip, f);
+        decode_frame_values(values.data(), clip.skeleton, clip.translation_slot, &clip.rotations[static_cast<std::size_t>(f) * clip.num_joints()],
+                            clip.translations.data() + static_cast<std::size_t>(f) * clip.num_translated);
         ++f;
       }
       p = e + 1;
       ++line;
     }
     return clip;
-  }
-
-  // Channel values of one frame -> the clip's rotations and translations at `frame`. Rotation
-  // channels compose in file order (R = R_first * R_second * R_third), degrees to radians.
-  static void decode_frame(const double* v, Clip& clip, int frame) {
-    const int joints = clip.num_joints();
-    for (int j = 0; j < joints; ++j) {
-      const Joint& joint = clip.skeleton.joints[j];
-      Quat q = Quat::Identity();
-      Eigen::Vector3d t = joint.offset;
-      for (Channel c : joint.channels) {
-        const double x = *v++;
-        const int axis = static_cast<int>(c) % 3;
-        if (c >= Channel::Xrotation)
-          q = q * quat_from_axis_angle(static_cast<Axis>(axis), x * kDegToRad);
-        else
-          t[axis] = x;
-      }
-      clip.rotation(frame, j) = q;
-      if (clip.translation_slot[j] >= 0) clip.set_local_translation(frame, j, t);
-    }
   }
 
   std::string_view text_;
@@ -461,6 +478,48 @@ Result<Clip> read_bvh(const std::string& path) {
   return parse_bvh(text.value(), path);
 }
 
+namespace {
+
+// One frame's MOTION values in depth-first joint order, angles continuous with `previous` (the
+// Euler triples of the frame before, per joint; ignored when `first`).
+void append_motion_line(std::string& out, const Skeleton& s, const std::vector<int>& order, const std::vector<int>& slots,
+                        const Quat* rotations, const Eigen::Vector3d* translations, std::vector<Eigen::Vector3d>& previous,
+                        bool first) {
+  bool first_value = true;
+  for (int j : order) {
+    const Joint& joint = s.joints[j];
+    if (joint.channels.empty()) continue;
+    Eigen::Vector3d euler = Eigen::Vector3d::Zero();
+    if (joint.rotation_channel_count() == 3) {
+      const EulerOrder order3 = joint.rotation_order();
+      euler = first ? euler_from_quat(rotations[j], order3) : euler_from_quat_near(rotations[j], order3, previous[j]);
+      previous[j] = euler;
+    }
+    const Eigen::Vector3d& t = slots[j] < 0 ? joint.offset : translations[slots[j]];
+    int r = 0;
+    for (Channel c : joint.channels) {
+      if (!first_value) out += ' ';
+      first_value = false;
+      const int axis = static_cast<int>(c) % 3;
+      if (c >= Channel::Xrotation)
+        append_fixed(out, euler[r++] * kRadToDeg, 6);
+      else
+        append_fixed(out, t[axis], 6);
+    }
+  }
+  out += '\n';
+}
+
+std::vector<int> translation_slots(const Skeleton& s) {
+  std::vector<int> slots(s.size(), -1);
+  int n = 0;
+  for (int j = 0; j < s.size(); ++j)
+    if (s.joints[j].has_position_channels()) slots[j] = n++;
+  return slots;
+}
+
+}  // namespace
+
 std::string format_bvh(const Clip& clip) {
   const Skeleton& s = clip.skeleton;
   std::string out = "HIERARCHY\n";
@@ -470,34 +529,43 @@ std::string format_bvh(const Clip& clip) {
   append_exact(out, clip.frame_time);
   out += '\n';
   out.reserve(out.size() + static_cast<std::size_t>(clip.num_frames) * s.channel_count() * 10);
-
   std::vector<Eigen::Vector3d> previous(s.size(), Eigen::Vector3d::Zero());
-  for (int f = 0; f < clip.num_frames; ++f) {
-    bool first_value = true;
-    for (int j : order) {
-      const Joint& joint = s.joints[j];
-      if (joint.channels.empty()) continue;
-      Eigen::Vector3d euler = Eigen::Vector3d::Zero();
-      if (joint.rotation_channel_count() == 3) {
-        const EulerOrder order3 = joint.rotation_order();
-        euler = f == 0 ? euler_from_quat(clip.rotation(f, j), order3)
-                       : euler_from_quat_near(clip.rotation(f, j), order3, previous[j]);
-        previous[j] = euler;
-      }
-      const Eigen::Vector3d t = clip.local_translation(f, j);
-      int r = 0;
-      for (Channel c : joint.channels) {
-        if (!first_value) out += ' ';
-        first_value = false;
-        const int axis = static_cast<int>(c) % 3;
-        if (c >= Channel::Xrotation)
-          append_fixed(out, euler[r++] * kRadToDeg, 6);
-        else
-          append_fixed(out, t[axis], 6);
-      }
-    }
-    out += '\n';
-  }
+  for (int f = 0; f < clip.num_frames; ++f)
+    append_motion_line(out, s, order, clip.translation_slot, &clip.rotations[static_cast<std::size_t>(f) * s.size()],
+                       clip.translations.data() + static_cast<std::size_t>(f) * clip.num_translated, previous, f == 0);
+  return out;
+}
+
+Status parse_motion_line(std::string_view line, const Skeleton& skeleton, Quat* rotations, Eigen::Vector3d* translations,
+                         const std::string& source, int line_number) {
+  std::vector<double> values(skeleton.channel_count());
+  int found = 0;
+  std::string why;
+  if (!parse_motion_values(line, skeleton.channel_count(), values.data(), found, why) || found == 0)
+    return Error{source + ":" + std::to_string(line_number) + ": error: " + (why.empty() ? "empty motion line" : why)};
+  decode_frame_values(values.data(), skeleton, translation_slots(skeleton), rotations, translations);
+  return Status::success();
+}
+
+BvhFrameWriter::BvhFrameWriter(const Skeleton& skeleton) : skeleton_(skeleton), slots_(translation_slots(skeleton)) {
+  std::string ignored;
+  append_joint(ignored, skeleton_, 0, 0, order_);
+  previous_.assign(skeleton_.size(), Eigen::Vector3d::Zero());
+}
+
+std::string BvhFrameWriter::header(int frames, double frame_time) const {
+  std::string out = "HIERARCHY\n";
+  std::vector<int> order;
+  append_joint(out, skeleton_, 0, 0, order);
+  out += "MOTION\nFrames: " + std::to_string(frames) + "\nFrame Time: ";
+  append_exact(out, frame_time);
+  return out + "\n";
+}
+
+std::string BvhFrameWriter::line(const Quat* rotations, const Eigen::Vector3d* translations) {
+  std::string out;
+  append_motion_line(out, skeleton_, order_, slots_, rotations, translations, previous_, first_);
+  first_ = false;
   return out;
 }
 

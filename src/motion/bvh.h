@@ -37,4 +37,26 @@ std::string format_bvh(const Clip& clip);
 /// format_bvh written to `path` through a temporary file renamed into place.
 Status write_bvh(const Clip& clip, const std::string& path);
 
+/// Streaming input: one MOTION line of `skeleton` into local rotations [joints] and translations
+/// [joints with position channels, in Clip slot order]. The error names `source` and `line_number`.
+Status parse_motion_line(std::string_view line, const Skeleton& skeleton, Quat* rotations, Eigen::Vector3d* translations,
+                         const std::string& source, int line_number);
+
+/// Streaming output: a BVH header, then one MOTION line per frame, with the same channel orders and
+/// Euler continuity as format_bvh (it keeps the previous frame's angles).
+class BvhFrameWriter {
+ public:
+  explicit BvhFrameWriter(const Skeleton& skeleton);
+  /// "HIERARCHY ... Frame Time: t\n".
+  std::string header(int frames, double frame_time) const;
+  /// One frame's values and a newline.
+  std::string line(const Quat* rotations, const Eigen::Vector3d* translations);
+
+ private:
+  Skeleton skeleton_;
+  std::vector<int> slots_, order_;
+  std::vector<Eigen::Vector3d> previous_;
+  bool first_ = true;
+};
+
 }  // namespace decouple
