@@ -6,6 +6,7 @@ option(DECOUPLE_BUILD_TRAINING "Build train/ (needs LibTorch); OFF builds the re
 option(DECOUPLE_BUILD_TESTS "Build the GoogleTest suites in tests/" ON)
 option(DECOUPLE_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(DECOUPLE_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
+option(DECOUPLE_NATIVE "Compile for this machine's CPU (-march=native): the runtime's matrix products use its widest vector units" ON)
 
 # Real motion capture for tests and experiments; never copied into the tree.
 set(_decouple_default_data "")
@@ -26,7 +27,11 @@ add_library(decouple_settings INTERFACE)
 target_compile_features(decouple_settings INTERFACE cxx_std_17)
 target_compile_options(decouple_settings INTERFACE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wshadow -Wnon-virtual-dtor>
-  $<$<AND:$<BOOL:${DECOUPLE_WARNINGS_AS_ERRORS}>,$<CXX_COMPILER_ID:GNU,Clang>>:-Werror>)
+  $<$<AND:$<BOOL:${DECOUPLE_WARNINGS_AS_ERRORS}>,$<CXX_COMPILER_ID:GNU,Clang>>:-Werror>
+  # Every project target gets the same flags: Eigen's alignment depends on them, so mixing would
+  # break the one-definition rule. AVX-512 stays off: GCC 12 reports false "may be used
+  # uninitialized" errors inside its AVX-512 intrinsics as Eigen uses them; AVX2 and FMA give the speed.
+  $<$<AND:$<BOOL:${DECOUPLE_NATIVE}>,$<CXX_COMPILER_ID:GNU,Clang>>:-march=native -mno-avx512f>)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(CLI11 REQUIRED)
@@ -54,6 +59,7 @@ endif()
 message(STATUS "  DECOUPLE_BUILD_TESTS        ${DECOUPLE_BUILD_TESTS}")
 message(STATUS "  DECOUPLE_BUILD_BENCHMARKS   ${DECOUPLE_BUILD_BENCHMARKS}")
 message(STATUS "  DECOUPLE_WARNINGS_AS_ERRORS ${DECOUPLE_WARNINGS_AS_ERRORS}")
+message(STATUS "  DECOUPLE_NATIVE             ${DECOUPLE_NATIVE}")
 if(DECOUPLE_DATA_DIR)
   message(STATUS "  DECOUPLE_DATA_DIR           ${DECOUPLE_DATA_DIR}")
 else()

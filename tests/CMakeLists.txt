@@ -49,3 +49,10 @@ if(DECOUPLE_BUILD_TESTS)
   add_test(NAME cli.decouple COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
   set_tests_properties(cli.decouple PROPERTIES TIMEOUT 300)
 endif()
+
+if(DECOUPLE_BUILD_BENCHMARKS AND DECOUPLE_BUILD_TRAINING)
+  # The Eigen runtime against LibTorch's forward of the same networks.
+  add_executable(runtime_bench bench/runtime_bench.cpp)
+  target_link_libraries(runtime_bench PRIVATE decouple_train benchmark::benchmark decouple_settings)
+  set_target_properties(runtime_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+endif()

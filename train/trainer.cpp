@@ -1,6 +1,7 @@
 #include "trainer.h"
 
 #include "core/file_io.h"
+#include "export.h"
 #include "modules.h"
 #include "optimizers.h"
 #include "runtime/decoupler.h"
@@ -237,40 +238,13 @@ class Run {
 
   std::string export_to(const std::string& path, bool float16) {
     if (!stacked_) load_finished("finetune");
-    StackedNet net = stacked_;
-    net->eval();
-    ModelData m;
-    m.joint_names = neutral_.skeleton_joints;
-    m.joint_parents = neutral_.skeleton_parents;
-    m.pose_joints = neutral_.joint_names;
-    m.features = config_.features;
-    m.layers = {"input", "hidden", "decoder"};
-    m.activations = {"tanh", "tanh", "linear"};
-    auto tensor = [](const std::string& name, const torch::Tensor& t) {
-      const torch::Tensor c = t.detach().to(torch::kFloat32).contiguous();
-      NamedTensor out;
-      out.name = name;
-      for (int64_t d : c.sizes()) out.shape.push_back(static_cast<std::uint32_t>(d));
-      out.data.assign(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
-      return out;
-    };
-    for (const auto& p : net->named_parameters()) m.tensors.push_back(tensor(p.key(), p.value()));
-    const torch::Tensor mean = torch::tensor(neutral_.feature_stats.mean), stddev = torch::tensor(neutral_.feature_stats.stddev);
-    m.tensors.push_back(tensor("features.mean", mean));
-    m.tensors.push_back(tensor("features.std", stddev));
-    // References: a few test frames spread over the set, raw, with LibTorch's outputs for them.
+    ExportInfo info{neutral_.skeleton_joints, neutral_.skeleton_parents, neutral_.joint_names, config_.features,
+                    neutral_.feature_stats.mean, neutral_.feature_stats.stddev, "run " + dir_ + "; config " + config_.source};
+    // References: a few frames spread over the set, raw.
     std::vector<int64_t> rows;
     for (int f = 0; f < neutral_.frames && rows.size() < 8; f += std::max(1, neutral_.frames / 8)) rows.push_back(f);
     const torch::Tensor all = to_tensor(neutral_.features, neutral_.frames, neutral_.feature_dim());
-    const torch::Tensor x = all.index_select(0, torch::tensor(rows, torch::kInt64));
-    torch::Tensor y;
-    {
-      torch::NoGradGuard no_grad;
-      y = net->forward((x - mean.unsqueeze(0)) / stddev.unsqueeze(0));
-    }
-    m.tensors.push_back(tensor("reference.features", x));
-    m.tensors.push_back(tensor("reference.poses", y));
-    m.description = "run " + dir_ + "; config " + config_.source;
+    const ModelData m = model_data(stacked_, info, all.index_select(0, torch::tensor(rows, torch::kInt64)));
     const std::string bytes = encode_model(m, float16 ? WeightStorage::kFloat16 : WeightStorage::kFloat32);
     Result<Decoupler> check = Decoupler::from_bytes(bytes, path);
     if (!check) throw TrainError(check.message());
@@ -660,6 +634,39 @@ class Run {
 }  // namespace
 
 std::string run_folder(const ExperimentConfig& config) { return (fs::path(config.output) / config.name).string(); }
+
+ModelData model_data(StackedNet& net, const ExportInfo& info, const torch::Tensor& reference_features) {
+  net->eval();
+  ModelData m;
+  m.joint_names = info.joint_names;
+  m.joint_parents = info.joint_parents;
+  m.pose_joints = info.pose_joints;
+  m.features = info.features;
+  m.description = info.description;
+  m.layers = {"input", "hidden", "decoder"};
+  m.activations = {"tanh", "tanh", "linear"};
+  auto tensor = [](const std::string& name, const torch::Tensor& t) {
+    const torch::Tensor c = t.detach().to(torch::kFloat32).contiguous();
+    NamedTensor out;
+    out.name = name;
+    for (int64_t d : c.sizes()) out.shape.push_back(static_cast<std::uint32_t>(d));
+    out.data.assign(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+    return out;
+  };
+  // Weights by their register_module names, so the loader checks them by name and shape.
+  for (const auto& p : net->named_parameters()) m.tensors.push_back(tensor(p.key(), p.value()));
+  const torch::Tensor mean = torch::tensor(info.feature_mean), stddev = torch::tensor(info.feature_std);
+  m.tensors.push_back(tensor("features.mean", mean));
+  m.tensors.push_back(tensor("features.std", stddev));
+  torch::Tensor y;
+  {
+    torch::NoGradGuard no_grad;
+    y = net->forward((reference_features - mean.unsqueeze(0)) / stddev.unsqueeze(0));
+  }
+  m.tensors.push_back(tensor("reference.features", reference_features));
+  m.tensors.push_back(tensor("reference.poses", y));
+  return m;
+}
 
 std::string export_model(const std::string& run_dir, const std::string& output, bool float16) {
   const std::string config_path = run_dir + "/config.yaml";

@@ -11,6 +11,7 @@ std::shared_ptr<const Network> Network::from(const ModelData& m) {
     const NamedTensor& b = *m.find(m.layers[l] + ".bias");
     Layer layer;
     layer.weight = Eigen::Map<const RowMatrix>(w.data.data(), w.shape[0], w.shape[1]);
+    layer.weight_t = layer.weight.transpose();
     layer.bias = Eigen::Map<const Eigen::VectorXf>(b.data.data(), b.shape[0]);
     layer.tanh = m.activations[l] == "tanh";
     n->layers_.push_back(std::move(layer));
@@ -45,7 +46,8 @@ void Network::run(const float* features, float* out, Workspace& ws) const {
 Network::RowMatrix Network::run_batch(const RowMatrix& features) const {
   RowMatrix x = (features.rowwise() - mean_.transpose()).array().rowwise() * inv_std_.transpose().array();
   for (const Layer& l : layers_) {
-    RowMatrix y = x * l.weight.transpose();
+    RowMatrix y(x.rows(), l.bias.size());
+    y.noalias() = x * l.weight_t;
     y.rowwise() += l.bias.transpose();
     if (l.tanh) y = y.array().tanh().matrix();
     x.swap(y);

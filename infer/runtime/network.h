@@ -41,6 +41,7 @@ class Network {
  private:
   struct Layer {
     Eigen::MatrixXf weight;  // [out, in]
+    RowMatrix weight_t;      // [in, out], for batches: Y = X * W^T with both row-major
     Eigen::VectorXf bias;    // [out]
     bool tanh = false;
   };

@@ -22,16 +22,32 @@ double ramp(double t, double start, double end) {
 }  // namespace
 
 double ActivityFilter::activity(double angle) const {
-  const double base = std::tanh(angle) * gain;
-  return std::clamp(std::pow(std::max(0.0, base), exponent), 0.0, 1.0);
+  const double base = std::max(0.0, std::tanh(angle) * gain);
+  if (base >= 1.0) return 1.0;  // saturated (any positive exponent)
+  // Whole exponents (the default 4) by multiplication: pow is the costliest call of a live frame.
+  if (exponent == std::floor(exponent) && exponent <= 16.0) {
+    double a = 1.0;
+    for (int i = 0; i < static_cast<int>(exponent); ++i) a *= base;
+    return a;
+  }
+  return std::pow(base, exponent);
 }
 
 JointLayers split_joint(const Quat& original, const Quat& predicted, const ActivityFilter& filter) {
   JointLayers out;
-  const Quat e = original * predicted.conjugate();
-  out.activity = filter.activity(quat_angle(e));
-  out.expression = quat_pow(e, out.activity);
-  out.mechanics = out.expression.conjugate() * original;
+  const Quat e = canonical(original * predicted.conjugate());
+  const double s = e.vec().norm();
+  const double angle = 2.0 * std::atan2(s, e.w());  // in [0, pi] on the canonical hemisphere
+  out.activity = filter.activity(angle);
+  if (out.activity == 1.0 || s < 1e-15) {  // E* = E
+    out.expression = e;
+  } else {
+    // E^A: the same axis, A times the angle (quat_pow without its second atan2).
+    const double half = 0.5 * out.activity * angle;
+    const Eigen::Vector3d v = e.vec() * (std::sin(half) / s);
+    out.expression = Quat(std::cos(half), v.x(), v.y(), v.z());
+  }
+  out.mechanics = out.expression.conjugate() * original;  // so that E* * B' = O to rounding
   return out;
 }
 
