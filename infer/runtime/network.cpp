@@ -44,15 +44,24 @@ void Network::run(const float* features, float* out, Workspace& ws) const {
 }
 
 Network::RowMatrix Network::run_batch(const RowMatrix& features) const {
-  RowMatrix x = (features.rowwise() - mean_.transpose()).array().rowwise() * inv_std_.transpose().array();
-  for (const Layer& l : layers_) {
-    RowMatrix y(x.rows(), l.bias.size());
-    y.noalias() = x * l.weight_t;
-    y.rowwise() += l.bias.transpose();
-    if (l.tanh) y = y.array().tanh().matrix();
-    x.swap(y);
+  // Blocks of rows run through every layer while their activations are still in cache (a block of
+  // 256 frames of 300 units is 300 KB), instead of streaming the whole batch through memory per layer.
+  constexpr Eigen::Index kBlock = 256;
+  RowMatrix out(features.rows(), output_dim());
+  RowMatrix x, y;
+  for (Eigen::Index at = 0; at < features.rows(); at += kBlock) {
+    const Eigen::Index rows = std::min(kBlock, features.rows() - at);
+    x = (features.middleRows(at, rows).rowwise() - mean_.transpose()).array().rowwise() * inv_std_.transpose().array();
+    for (const Layer& l : layers_) {
+      y.resize(rows, l.bias.size());
+      y.noalias() = x * l.weight_t;
+      y.rowwise() += l.bias.transpose();
+      if (l.tanh) y = y.array().tanh().matrix();
+      x.swap(y);
+    }
+    out.middleRows(at, rows) = x;
   }
-  return x;
+  return out;
 }
 
 double reference_error(const ModelData& model, const Network& network) {
