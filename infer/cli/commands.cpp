@@ -121,13 +121,13 @@ void print_info(const std::string& path, const Clip& clip, bool joints, bool jso
   }
 }
 
-// Prints a one-line error and marks the command failed (exit code 1).
+}  // namespace
+
 void report(const std::string& message, int& exit_code) {
   std::cerr << message << '\n';
   exit_code = 1;
 }
 
-// Reads `path`; on failure reports the error and returns nullopt.
 std::optional<Clip> load_clip(const std::string& path, int& exit_code) {
   Result<Clip> clip = read_bvh(path);
   if (!clip) {
@@ -136,8 +136,6 @@ std::optional<Clip> load_clip(const std::string& path, int& exit_code) {
   }
   return std::move(clip).value();
 }
-
-}  // namespace
 
 void add_info_command(CLI::App& app, int& exit_code) {
   struct Options {

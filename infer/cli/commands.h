@@ -2,9 +2,20 @@
 // Subcommands of the `decouple` command line. Each add_* registers one subcommand on the app; its
 // callback does the work and returns the process exit code through `exit_code`.
 
+#include "motion/clip.h"
+
 #include <CLI/CLI.hpp>
 
+#include <optional>
+#include <string>
+
 namespace decouple::cli {
+
+/// Prints a one-line error on stderr and marks the command failed (exit code 1).
+void report(const std::string& message, int& exit_code);
+
+/// Reads a BVH file; on failure reports the error and returns nullopt.
+std::optional<Clip> load_clip(const std::string& path, int& exit_code);
 
 /// `decouple info clip.bvh [--joints] [--json]`: skeleton and timing summary of a clip.
 void add_info_command(CLI::App& app, int& exit_code);

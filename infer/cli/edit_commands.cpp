@@ -37,10 +37,7 @@ void add_common(CLI::App* cmd, Common& c, bool model_positional = true) {
   cmd->add_option("--activity-exponent", c.activity_exponent, "b of the activity filter")->capture_default_str()->check(CLI::PositiveNumber);
 }
 
-void fail(const std::string& message, int& exit_code) {
-  std::cerr << message << '\n';
-  exit_code = 1;
-}
+void fail(const std::string& message, int& exit_code) { report(message, exit_code); }
 
 std::optional<Decoupler> load_model(const std::string& path, int& exit_code) {
   Result<Decoupler> d = Decoupler::load(path);
@@ -51,14 +48,7 @@ std::optional<Decoupler> load_model(const std::string& path, int& exit_code) {
   return std::move(d).value();
 }
 
-std::optional<Clip> read_clip(const std::string& path, int& exit_code) {
-  Result<Clip> c = read_bvh(path);
-  if (!c) {
-    fail(c.message(), exit_code);
-    return std::nullopt;
-  }
-  return std::move(c).value();
-}
+std::optional<Clip> read_clip(const std::string& path, int& exit_code) { return load_clip(path, exit_code); }
 
 std::optional<ClipLayers> split(const Decoupler& d, const Clip& clip, const std::string& source, const Common& c, int& exit_code) {
   Result<ClipLayers> l = d.split(clip, source, c.filter());
@@ -102,6 +92,33 @@ bool reconcile(const Clip& a, Clip& b, bool loop, Clip& a_out, int& exit_code) {
   a_out = fit_length(a, frames);
   b = fit_length(b, frames);
   return true;
+}
+
+// Both clips of a mix or blend, on the model's skeleton, at the first clip's rate and a common
+// length, split into their layers.
+struct LayerPair {
+  ClipLayers a, b;
+  int frames = 0;
+};
+
+std::optional<LayerPair> load_pair(const Decoupler& d, const std::string& path_a, const std::string& path_b, bool loop,
+                                   const Common& c, int& exit_code) {
+  std::optional<Clip> a = read_clip(path_a, exit_code);
+  std::optional<Clip> b = a ? read_clip(path_b, exit_code) : std::nullopt;
+  if (!b) return std::nullopt;
+  for (const auto& [clip, path] : {std::make_pair(&*a, path_a), std::make_pair(&*b, path_b)}) {
+    const Status st = d.check_skeleton(clip->skeleton, path);
+    if (!st.ok()) {
+      fail(st.message(), exit_code);
+      return std::nullopt;
+    }
+  }
+  Clip a_fit;
+  if (!reconcile(*a, *b, loop, a_fit, exit_code)) return std::nullopt;
+  std::optional<ClipLayers> la = split(d, a_fit, path_a, c, exit_code);
+  std::optional<ClipLayers> lb = la ? split(d, *b, path_b, c, exit_code) : std::nullopt;
+  if (!lb) return std::nullopt;
+  return LayerPair{std::move(*la), std::move(*lb), a_fit.num_frames};
 }
 
 bool parse_window(const std::string& text, double& start, double& end) {
@@ -399,19 +416,9 @@ void add_edit_commands(CLI::App& app, int& exit_code) {
     cmd->add_option("-o,--output", o->out, "Output BVH")->required();
     cmd->callback([o, &exit_code] {
       std::optional<Decoupler> d = load_model(o->model, exit_code);
-      std::optional<Clip> a = d ? read_clip(o->mechanics, exit_code) : std::nullopt;
-      std::optional<Clip> b = a ? read_clip(o->expression, exit_code) : std::nullopt;
-      if (!b) return;
-      for (const auto& [clip, path] : {std::make_pair(&*a, o->mechanics), std::make_pair(&*b, o->expression)}) {
-        const Status st = d->check_skeleton(clip->skeleton, path);
-        if (!st.ok()) return fail(st.message(), exit_code);
-      }
-      Clip a_fit;
-      if (!reconcile(*a, *b, o->length == "loop", a_fit, exit_code)) return;
-      std::optional<ClipLayers> la = split(*d, a_fit, o->mechanics, *o, exit_code);
-      std::optional<ClipLayers> lb = la ? split(*d, *b, o->expression, *o, exit_code) : std::nullopt;
-      if (lb && write(mix(*la, *lb), o->out, exit_code))
-        std::cout << o->out << ": " << a_fit.num_frames << " frames, body mechanics of " << o->mechanics << ", expressiveness of "
+      std::optional<LayerPair> p = d ? load_pair(*d, o->mechanics, o->expression, o->length == "loop", *o, exit_code) : std::nullopt;
+      if (p && write(mix(p->a, p->b), o->out, exit_code))
+        std::cout << o->out << ": " << p->frames << " frames, body mechanics of " << o->mechanics << ", expressiveness of "
                   << o->expression << '\n';
     });
   }
@@ -438,19 +445,9 @@ void add_edit_commands(CLI::App& app, int& exit_code) {
         return fail("blend: error: --expression-window must be T2:T3 seconds with 0 <= T2 <= T3, got '" + o->expression_window + "'",
                     exit_code);
       std::optional<Decoupler> d = load_model(o->model, exit_code);
-      std::optional<Clip> a = d ? read_clip(o->a, exit_code) : std::nullopt;
-      std::optional<Clip> b = a ? read_clip(o->b, exit_code) : std::nullopt;
-      if (!b) return;
-      for (const auto& [clip, path] : {std::make_pair(&*a, o->a), std::make_pair(&*b, o->b)}) {
-        const Status st = d->check_skeleton(clip->skeleton, path);
-        if (!st.ok()) return fail(st.message(), exit_code);
-      }
-      Clip a_fit;
-      if (!reconcile(*a, *b, false, a_fit, exit_code)) return;
-      std::optional<ClipLayers> la = split(*d, a_fit, o->a, *o, exit_code);
-      std::optional<ClipLayers> lb = la ? split(*d, *b, o->b, *o, exit_code) : std::nullopt;
-      if (lb && write(blend(*la, *lb, m0, m1, e0, e1, o->naive), o->out, exit_code))
-        std::cout << o->out << ": " << a_fit.num_frames << " frames, " << (o->naive ? "naive blend" : "asynchronous blend") << '\n';
+      std::optional<LayerPair> p = d ? load_pair(*d, o->a, o->b, false, *o, exit_code) : std::nullopt;
+      if (p && write(blend(p->a, p->b, m0, m1, e0, e1, o->naive), o->out, exit_code))
+        std::cout << o->out << ": " << p->frames << " frames, " << (o->naive ? "naive blend" : "asynchronous blend") << '\n';
     });
   }
 }
