@@ -24,6 +24,7 @@ packages=(
   libeigen3-dev libyaml-cpp-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libopenblas0-openmp
+  libcairo2-dev
 )
 if [ "$with_training" = 1 ]; then
   packages+=(libtorch-dev)

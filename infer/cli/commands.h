@@ -36,6 +36,9 @@ void add_dataset_command(CLI::App& app, int& exit_code);
 /// `decouple check|split|modulate|mix|blend MODEL ...`: the model check and the editing operations.
 void add_edit_commands(CLI::App& app, int& exit_code);
 
+/// `decouple render clip.bvh... --frames 0,60 -o out.png`: skeletons side by side.
+void add_render_command(CLI::App& app, int& exit_code);
+
 /// `decouple stream MODEL`: live decoupling of BVH frames from stdin to stdout.
 void add_stream_command(CLI::App& app, int& exit_code);
 

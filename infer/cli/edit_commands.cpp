@@ -8,6 +8,7 @@
 #include "motion/resample.h"
 #include "features/feature_extractor.h"
 #include "motion/kinematics.h"
+#include "render/renderer.h"
 #include "runtime/decoupler.h"
 
 #include <cmath>
@@ -145,6 +146,41 @@ std::string group_of(const std::string& joint) {
 }
 
 }  // namespace
+
+void add_render_command(CLI::App& app, int& exit_code) {
+  struct Options {
+    std::vector<std::string> clips, labels;
+    std::vector<int> frames = {0};
+    std::string out;
+    RenderOptions render;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand("render", "Draw clips side by side (same camera and scale) at some frames, as PNG");
+  cmd->add_option("clips", o->clips, "BVH files, one column each")->required();
+  cmd->add_option("--frames", o->frames, "Frame indices, one row each, e.g. 0,60,120")->delimiter(',')->capture_default_str();
+  cmd->add_option("--labels", o->labels, "A label per clip, comma-separated")->delimiter(',');
+  cmd->add_option("--azimuth", o->render.azimuth_deg, "Camera azimuth in degrees from the front")->capture_default_str();
+  cmd->add_option("--elevation", o->render.elevation_deg, "Camera elevation in degrees")->capture_default_str()->check(CLI::Range(-89.0, 89.0));
+  cmd->add_option("--width", o->render.panel_width, "Panel width in pixels")->capture_default_str()->check(CLI::Range(32, 4096));
+  cmd->add_option("--height", o->render.panel_height, "Panel height in pixels")->capture_default_str()->check(CLI::Range(32, 4096));
+  cmd->add_option("-o,--output", o->out, "PNG file to write")->required();
+  cmd->callback([o, &exit_code] {
+    std::vector<Clip> clips;
+    for (const std::string& path : o->clips) {
+      std::optional<Clip> c = read_clip(path, exit_code);
+      if (!c) return;
+      clips.push_back(std::move(*c));
+    }
+    std::vector<const Clip*> pointers;
+    for (const Clip& c : clips) pointers.push_back(&c);
+    o->render.labels = o->labels;
+    Result<Figure> figure = Figure::make(pointers, o->frames, o->render);
+    if (!figure) return fail(figure.message(), exit_code);
+    const Status st = figure.value().write_png(o->out);
+    if (!st.ok()) return fail(st.message(), exit_code);
+    std::cout << o->out << ": " << figure.value().width() << "x" << figure.value().height() << " pixels\n";
+  });
+}
 
 void add_stream_command(CLI::App& app, int& exit_code) {
   struct Options : Common {
@@ -335,12 +371,14 @@ void add_edit_commands(CLI::App& app, int& exit_code) {
   {
     struct Options : Common {
       std::string clip, out;
+      bool render = false;
     };
     auto o = std::make_shared<Options>();
     CLI::App* cmd = app.add_subcommand("split", "Split a clip into body mechanics (B') and expressiveness (E*) BVH files");
     add_common(cmd, *o);
     cmd->add_option("clip", o->clip, "BVH clip on the model's skeleton")->required();
     cmd->add_option("--out", o->out, "Output folder: mechanics.bvh, expression.bvh, network.bvh, activity.csv")->required();
+    cmd->add_flag("--render", o->render, "Also write split.png: original, body mechanics and expressiveness side by side");
     cmd->callback([o, &exit_code] {
       std::optional<Decoupler> d = load_model(o->model, exit_code);
       std::optional<Clip> clip = d ? read_clip(o->clip, exit_code) : std::nullopt;
@@ -370,6 +408,14 @@ void add_edit_commands(CLI::App& app, int& exit_code) {
       }
       const Status st = write_file_atomically(o->out + "/activity.csv", csv);
       if (!st.ok()) return fail(st.message(), exit_code);
+      if (o->render) {
+        const int n = clip->num_frames;
+        RenderOptions options;
+        options.labels = {"original", "body mechanics B'", "expressiveness E*"};
+        Result<Figure> figure = Figure::make({&*clip, &l->mechanics, &l->expression}, {n / 4, n / 2, 3 * n / 4}, options);
+        const Status drawn = figure ? figure.value().write_png(o->out + "/split.png") : figure.status();
+        if (!drawn.ok()) return fail(drawn.message(), exit_code);
+      }
       std::sort(ranked.rbegin(), ranked.rend());
       std::cout << o->out << ": mechanics.bvh, expression.bvh, network.bvh, activity.csv (" << clip->num_frames
                 << " frames); most expressive joints:";
