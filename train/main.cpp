@@ -79,6 +79,8 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (config.empty() && resume.empty()) throw decouple::train::TrainError("decouple-train: error: give a CONFIG or --resume RUN (see --help)");
+    if (!config.empty() && !resume.empty())
+      throw decouple::train::TrainError("decouple-train: error: give a CONFIG or --resume RUN, not both (a run resumes with its own config.yaml)");
     decouple::train::TrainOptions options;
     std::stringstream list(stages);
     for (std::string s; std::getline(list, s, ',');) {
