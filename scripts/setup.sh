@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs the Debian packages Decouple needs, only those that are missing.
+# Installs the Debian packages Decouple needs, only those that are missing (Node.js and Chromium
+# serve the web viewer's build and its browser test).
 #
 #   scripts/setup.sh              everything (training needs LibTorch)
 #   scripts/setup.sh --no-training  runtime, tools and tests only (no LibTorch)
@@ -25,6 +26,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libopenblas0-openmp
   libcairo2-dev
+  nodejs chromium
 )
 if [ "$with_training" = 1 ]; then
   packages+=(libtorch-dev)
@@ -49,6 +51,13 @@ if [ ${#missing[@]} -gt 0 ]; then
   export DEBIAN_FRONTEND=noninteractive
   "${sudo[@]}" apt-get update -qq
   "${sudo[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+# npm ships inside some nodejs builds (this machine's) and separately in Debian's; the web viewer's
+# build needs it either way.
+if ! command -v npm >/dev/null 2>&1; then
+  echo "setup: installing npm"
+  if [ "$(id -u)" = 0 ]; then apt-get install -y -qq --no-install-recommends npm; else sudo apt-get install -y -qq --no-install-recommends npm; fi
 fi
 
 # Make sure the OpenMP OpenBLAS is the selected libblas.so.3 (another flavour or the reference

@@ -57,3 +57,14 @@ if(DECOUPLE_BUILD_BENCHMARKS AND DECOUPLE_BUILD_TRAINING)
   target_link_libraries(runtime_bench PRIVATE decouple_train benchmark::benchmark decouple_settings)
   set_target_properties(runtime_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 endif()
+
+# The web viewer in headless Chromium (Debian's chromium; playwright-core from the viewer's lockfile).
+find_program(DECOUPLE_CHROMIUM chromium)
+find_program(DECOUPLE_NODE node)
+if(DECOUPLE_BUILD_TESTS AND DECOUPLE_NPM AND DECOUPLE_NODE AND DECOUPLE_CHROMIUM)
+  add_test(NAME viewer.browser COMMAND ${DECOUPLE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/viewer_test.mjs ${PROJECT_BINARY_DIR}/bin
+                                       ${PROJECT_BINARY_DIR}/viewer ${PROJECT_BINARY_DIR})
+  set_tests_properties(viewer.browser PROPERTIES TIMEOUT 180)
+elseif(DECOUPLE_BUILD_TESTS AND DEFINED ENV{CI})
+  message(FATAL_ERROR "CI needs node, npm and chromium for the viewer's browser test (scripts/setup.sh installs them)")
+endif()

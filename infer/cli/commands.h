@@ -39,6 +39,9 @@ void add_edit_commands(CLI::App& app, int& exit_code);
 /// `decouple render clip.bvh... --frames 0,60 -o out.png`: skeletons side by side.
 void add_render_command(CLI::App& app, int& exit_code);
 
+/// `decouple view DIR`: the web viewer for DIR's BVH files on localhost.
+void add_view_command(CLI::App& app, int& exit_code);
+
 /// `decouple stream MODEL`: live decoupling of BVH frames from stdin to stdout.
 void add_stream_command(CLI::App& app, int& exit_code);
 

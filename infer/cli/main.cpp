@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   decouple::cli::add_evaluate_command(app, exit_code);
   decouple::cli::add_stream_command(app, exit_code);
   decouple::cli::add_render_command(app, exit_code);
+  decouple::cli::add_view_command(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

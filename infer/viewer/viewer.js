@@ -1,0 +1,82 @@
+// Plays the BVH clips the server lists (/clips.json) side by side, in sync: one clock for all,
+// play/pause, a scrubber, speed, and a label per clip. window.viewer exposes the state for tests.
+import * as THREE from 'three';
+import { BVHLoader } from 'three/addons/loaders/BVHLoader.js';
+
+const colours = [0x2a70bf, 0xd95f00, 0x29a04c, 0x9467bd, 0xd62728];
+const view = document.getElementById('view');
+const width = window.innerWidth, height = Math.max(300, window.innerHeight - 80);
+const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+renderer.setSize(width, height);
+renderer.setClearColor(0xffffff);
+view.appendChild(renderer.domElement);
+const scene = new THREE.Scene();
+scene.add(new THREE.GridHelper(2000, 40, 0xcccccc, 0xe0e0e0));
+
+const state = { ready: false, clips: [], time: 0, duration: 0, playing: true, speed: 1, error: null };
+window.viewer = state;
+
+function setTime(t) {
+  state.time = state.duration > 0 ? ((t % state.duration) + state.duration) % state.duration : 0;
+  for (const c of state.clips) c.mixer.setTime(Math.min(state.time, c.duration - 1e-6));
+  document.getElementById('scrub').value = state.duration > 0 ? state.time / state.duration : 0;
+  document.getElementById('time').textContent = state.time.toFixed(2) + ' s';
+  renderer.render(scene, camera);
+}
+state.setTime = setTime;
+
+let camera;
+async function load() {
+  const list = await (await fetch('/clips.json')).json();
+  const loader = new BVHLoader();
+  const spacing = 150;  // cm between skeletons
+  let tallest = 100;
+  for (let i = 0; i < list.length; ++i) {
+    const text = await (await fetch(list[i].url)).text();
+    const bvh = loader.parse(text);
+    const root = bvh.skeleton.bones[0];
+    const group = new THREE.Group();
+    group.add(root);
+    const helper = new THREE.SkeletonHelper(root);
+    helper.material.linewidth = 3;
+    helper.material.color = new THREE.Color(colours[i % colours.length]);
+    helper.material.vertexColors = false;
+    scene.add(group, helper);
+    const mixer = new THREE.AnimationMixer(root);
+    // Clips stay where they were captured; only the spacing puts them side by side: centre each on
+    // its first frame's hips.
+    mixer.clipAction(bvh.clip).play();
+    mixer.setTime(0);
+    root.updateMatrixWorld(true);
+    const hips = new THREE.Vector3().setFromMatrixPosition(root.matrixWorld);
+    group.position.set(i * spacing - hips.x, 0, -hips.z);
+    tallest = Math.max(tallest, hips.y * 2);
+    state.clips.push({ name: list[i].name, mixer, duration: bvh.clip.duration, group });
+    state.duration = Math.max(state.duration, bvh.clip.duration);
+    const label = document.createElement('span');
+    label.textContent = list[i].name;
+    label.style.color = '#' + colours[i % colours.length].toString(16).padStart(6, '0');
+    document.getElementById('labels').appendChild(label);
+  }
+  camera = new THREE.PerspectiveCamera(35, width / height, 1, 10000);
+  const middle = (list.length - 1) * spacing / 2;
+  camera.position.set(middle, tallest * 0.6, tallest * 1.2 + list.length * spacing * 0.9);
+  camera.lookAt(middle, tallest * 0.45, 0);
+  setTime(0);
+  state.ready = true;
+}
+
+document.getElementById('play').onclick = () => {
+  state.playing = !state.playing;
+  document.getElementById('play').textContent = state.playing ? 'Pause' : 'Play';
+};
+document.getElementById('scrub').oninput = (e) => { state.playing = false; setTime(e.target.value * state.duration); };
+document.getElementById('speed').onchange = (e) => { state.speed = Number(e.target.value); };
+
+let last = performance.now();
+function tick(now) {
+  if (state.ready && state.playing) setTime(state.time + (now - last) / 1000 * state.speed);
+  last = now;
+  requestAnimationFrame(tick);
+}
+load().then(() => requestAnimationFrame(tick)).catch((e) => { state.error = String(e); console.error(e); });
