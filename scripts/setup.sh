@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs the Debian packages Decouple needs, only those that are missing (Node.js and Chromium
-# serve the web viewer's build and its browser test).
+# serve the web viewer's build and its browser test; ffmpeg encodes `decouple render --video`).
 #
 #   scripts/setup.sh              everything (training needs LibTorch)
 #   scripts/setup.sh --no-training  runtime, tools and tests only (no LibTorch)
@@ -27,6 +27,7 @@ packages=(
   libopenblas0-openmp
   libcairo2-dev
   nodejs chromium
+  ffmpeg
 )
 if [ "$with_training" = 1 ]; then
   packages+=(libtorch-dev)

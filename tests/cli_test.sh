@@ -61,6 +61,9 @@ check stream-readback 0 'frames +120' "$bin" info "$tmp/stream.bvh"
 check stream-expression 0 'frames +120' sh -c "\"$bin\" stream \"$model\" --layer expression < \"$clip\" > \"$tmp/se.bvh\" && \"$bin\" info \"$tmp/se.bvh\""
 check stream-no-header 1 "stdin: error: the stream ended before its header did" sh -c "\"$bin\" stream \"$model\" < /dev/null"
 check render 0 'r.png: 640x420 pixels' "$bin" render "$clip" "$other" --frames 0,10000 --labels a,b --height 210 -o "$tmp/r.png"
+check render-video 0 'v.mp4: written' "$bin" render "$clip" "$other" --video "$tmp/v.mp4" --width 160 --height 200
+check render-video-frames 0 '^320,200,120$' ffprobe -v error -show_entries stream=width,height,nb_frames -of csv=p=0 "$tmp/v.mp4"
+check render-needs-one-output 1 'render: error: give -o out.png or --video' "$bin" render "$clip"
 check split-render 0 'mechanics.bvh' "$bin" split "$model" "$clip" --out "$tmp/split2" --render
 check split-render-png 0 'split.png' ls "$tmp/split2"
 check evaluate 0 '\| left arm \|' "$bin" evaluate "$model" "$tmp/corpus"

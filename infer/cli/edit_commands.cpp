@@ -151,7 +151,7 @@ void add_render_command(CLI::App& app, int& exit_code) {
   struct Options {
     std::vector<std::string> clips, labels;
     std::vector<int> frames = {0};
-    std::string out;
+    std::string out, video;
     RenderOptions render;
   };
   auto o = std::make_shared<Options>();
@@ -163,8 +163,10 @@ void add_render_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--elevation", o->render.elevation_deg, "Camera elevation in degrees")->capture_default_str()->check(CLI::Range(-89.0, 89.0));
   cmd->add_option("--width", o->render.panel_width, "Panel width in pixels")->capture_default_str()->check(CLI::Range(32, 4096));
   cmd->add_option("--height", o->render.panel_height, "Panel height in pixels")->capture_default_str()->check(CLI::Range(32, 4096));
-  cmd->add_option("-o,--output", o->out, "PNG file to write")->required();
+  cmd->add_option("-o,--output", o->out, "PNG file to write");
+  cmd->add_option("--video", o->video, "Instead, a video of every frame: .mp4 (H.264) or .gif, through ffmpeg");
   cmd->callback([o, &exit_code] {
+    if (o->out.empty() == o->video.empty()) return fail("render: error: give -o out.png or --video out.mp4 (one of them)", exit_code);
     std::vector<Clip> clips;
     for (const std::string& path : o->clips) {
       std::optional<Clip> c = read_clip(path, exit_code);
@@ -174,6 +176,12 @@ void add_render_command(CLI::App& app, int& exit_code) {
     std::vector<const Clip*> pointers;
     for (const Clip& c : clips) pointers.push_back(&c);
     o->render.labels = o->labels;
+    if (!o->video.empty()) {
+      const Status st = write_video(pointers, o->render, o->video);
+      if (!st.ok()) return fail(st.message(), exit_code);
+      std::cout << o->video << ": written\n";
+      return;
+    }
     Result<Figure> figure = Figure::make(pointers, o->frames, o->render);
     if (!figure) return fail(figure.message(), exit_code);
     const Status st = figure.value().write_png(o->out);

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 
 namespace decouple {
 namespace {
@@ -42,6 +43,13 @@ Eigen::Vector2d PanelProjection::project(const Eigen::Vector3d& world) const {
 }
 
 Result<Figure> Figure::make(const std::vector<const Clip*>& clips, const std::vector<int>& frames, const RenderOptions& options) {
+  std::vector<GlobalPoses> poses;
+  for (const Clip* c : clips) poses.push_back(forward_kinematics(*c));
+  return make_from_poses(clips, poses, frames, options);
+}
+
+Result<Figure> Figure::make_from_poses(const std::vector<const Clip*>& clips, const std::vector<GlobalPoses>& poses,
+                                       const std::vector<int>& frames, const RenderOptions& options) {
   if (clips.empty()) return Error{"render: error: no clips"};
   if (frames.empty()) return Error{"render: error: no frames"};
   if (options.panel_width < 32 || options.panel_height < 32 || options.panel_width > 4096 || options.panel_height > 4096)
@@ -53,8 +61,9 @@ Result<Figure> Figure::make(const std::vector<const Clip*>& clips, const std::ve
   // One scale for all: the tallest clip fills 78% of a panel's height.
   double tallest = 1.0;
   std::vector<double> floors;
-  for (const Clip* c : clips) {
-    const GlobalPoses g = forward_kinematics(*c);
+  for (std::size_t ci = 0; ci < clips.size(); ++ci) {
+    const Clip* c = clips[ci];
+    const GlobalPoses& g = poses[ci];
     double lo = 1e300, hi = -1e300;
     for (const Eigen::Vector3d& p : g.positions) {
       lo = std::min(lo, p.y());
@@ -96,9 +105,8 @@ Eigen::Vector2d Figure::joint_pixel(int column, int row, int joint) const {
   return projections_[column][row].project(joints_[column][row][joint]);
 }
 
-Status Figure::write_png(const std::string& path) const {
-  cairo_surface_t* surface = cairo_image_surface_create(CAIRO_FORMAT_RGB24, width(), height());
-  cairo_t* cr = cairo_create(surface);
+void Figure::draw(void* cairo_context) const {
+  cairo_t* cr = static_cast<cairo_t*>(cairo_context);
   cairo_set_source_rgb(cr, 1, 1, 1);
   cairo_paint(cr);
   for (std::size_t c = 0; c < clips_.size(); ++c) {
@@ -167,12 +175,75 @@ Status Figure::write_png(const std::string& path) const {
       cairo_restore(cr);
     }
   }
+}
+
+Status Figure::write_png(const std::string& path) const {
+  cairo_surface_t* surface = cairo_image_surface_create(CAIRO_FORMAT_RGB24, width(), height());
+  cairo_t* cr = cairo_create(surface);
+  draw(cr);
   std::string png;
   const cairo_status_t status = cairo_surface_write_to_png_stream(surface, append_bytes, &png);
   cairo_destroy(cr);
   cairo_surface_destroy(surface);
   if (status != CAIRO_STATUS_SUCCESS) return Error{path + ": error: cannot encode PNG (" + cairo_status_to_string(status) + ")"};
   return write_file_atomically(path, png);
+}
+
+}  // namespace decouple
+
+namespace decouple {
+
+Status write_video(const std::vector<const Clip*>& clips, const RenderOptions& options, const std::string& path) {
+  if (clips.empty()) return Error{"render: error: no clips"};
+  if (std::system("command -v ffmpeg > /dev/null 2>&1") != 0)
+    return Error{"render: error: --video needs ffmpeg (apt-get install ffmpeg)"};
+  std::vector<GlobalPoses> poses;
+  int frames = 0;
+  for (const Clip* c : clips) {
+    poses.push_back(forward_kinematics(*c));
+    frames = std::max(frames, c->num_frames);
+  }
+  Result<Figure> first = Figure::make_from_poses(clips, poses, {0}, options);
+  if (!first) return first.status();
+  const int w = first.value().width(), h = first.value().height();
+  const bool gif = path.size() > 4 && path.substr(path.size() - 4) == ".gif";
+  const std::string temp = path + ".tmp" + (gif ? ".gif" : ".mp4");
+  char fps[32];
+  std::snprintf(fps, sizeof fps, "%.6f", clips.front()->frame_rate());
+  // Raw frames on ffmpeg's stdin; libx264 wants even sizes, which the panels' defaults are.
+  const std::string command = "ffmpeg -y -loglevel error -f rawvideo -pixel_format bgra -video_size " + std::to_string(w) + "x" +
+                              std::to_string(h) + " -framerate " + fps + " -i - " +
+                              (gif ? std::string("-vf \"split[a][b];[a]palettegen[p];[b][p]paletteuse\" ") : std::string("-pix_fmt yuv420p -c:v libx264 ")) +
+                              "'" + temp + "'";
+  FILE* pipe = ::popen(command.c_str(), "w");
+  if (!pipe) return Error{path + ": error: cannot start ffmpeg"};
+  cairo_surface_t* surface = cairo_image_surface_create(CAIRO_FORMAT_ARGB32, w, h);
+  bool ok = true;
+  for (int f = 0; f < frames && ok; ++f) {
+    Result<Figure> fig = Figure::make_from_poses(clips, poses, {f}, options);
+    if (!fig) {
+      ok = false;
+      break;
+    }
+    cairo_t* cr = cairo_create(surface);
+    fig.value().draw(cr);
+    cairo_destroy(cr);
+    cairo_surface_flush(surface);
+    const unsigned char* data = cairo_image_surface_get_data(surface);
+    const int stride = cairo_image_surface_get_stride(surface);
+    for (int y = 0; y < h && ok; ++y) ok = std::fwrite(data + y * stride, 4, w, pipe) == static_cast<std::size_t>(w);
+  }
+  cairo_surface_destroy(surface);
+  const int status = ::pclose(pipe);
+  if (!ok || status != 0) {
+    std::remove(temp.c_str());
+    return Error{path + ": error: ffmpeg failed to encode the video"};
+  }
+  if (std::rename(temp.c_str(), path.c_str()) != 0) {
+    std::remove(temp.c_str());
+    return Error{path + ": error: cannot rename the encoded video into place"};
+  }
+  return Status::success();
 }
 
 }  // namespace decouple

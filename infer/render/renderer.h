@@ -5,6 +5,7 @@
 
 #include "core/result.h"
 #include "motion/clip.h"
+#include "motion/kinematics.h"
 
 #include <Eigen/Core>
 
@@ -43,12 +44,17 @@ class PanelProjection {
 class Figure {
  public:
   static Result<Figure> make(const std::vector<const Clip*>& clips, const std::vector<int>& frames, const RenderOptions& options);
+  /// The same from poses already computed (`poses[i]` = forward_kinematics(*clips[i])), for videos.
+  static Result<Figure> make_from_poses(const std::vector<const Clip*>& clips, const std::vector<GlobalPoses>& poses,
+                                        const std::vector<int>& frames, const RenderOptions& options);
   int width() const;
   int height() const;
   /// The pixel of `joint` of clip `column` at the `row`-th frame.
   Eigen::Vector2d joint_pixel(int column, int row, int joint) const;
   /// Draws the figure and writes it as PNG to `path` (through a temporary file renamed into place).
   Status write_png(const std::string& path) const;
+  /// Draws onto a cairo context (cairo_t*) of at least width() x height().
+  void draw(void* cairo_context) const;
 
  private:
   std::vector<const Clip*> clips_;
@@ -60,5 +66,10 @@ class Figure {
   std::vector<std::vector<std::vector<Eigen::Vector3d>>> joints_;  // [column][row][joint] world positions
   std::vector<std::vector<std::vector<Eigen::Vector3d>>> ends_;    // [column][row][end site]
 };
+
+/// A video of the clips side by side (one row), every frame at the first clip's frame rate, through
+/// ffmpeg (a packaged encoder): H.264 MP4, or an animated GIF when `path` ends in .gif. Written to a
+/// temporary file renamed into place; a clear error when ffmpeg is missing.
+Status write_video(const std::vector<const Clip*>& clips, const RenderOptions& options, const std::string& path);
 
 }  // namespace decouple
