@@ -1,6 +1,7 @@
 // The deployment runtime: model file round trips and malformed files, the golden file, the network
 // without allocations, the decoupling math and the editing operations' identities.
 
+#include "core/bytes.h"
 #include "core/file_io.h"
 #include "decoupling/layers.h"
 #include "features/clip_features.h"
@@ -123,11 +124,7 @@ TEST(ModelFile, Float16HalvesTheSizeAndStillChecks) {
 
 // Recomputes the checksum after an edit, so that the check under test is the one reached.
 std::string with_checksum(std::string bytes) {
-  std::uint64_t h = 0xcbf29ce484222325ull;
-  for (std::size_t i = 32; i < bytes.size(); ++i) {
-    h ^= static_cast<unsigned char>(bytes[i]);
-    h *= 0x100000001b3ull;
-  }
+  const std::uint64_t h = fnv1a(bytes.data() + 32, bytes.size() - 32);
   std::memcpy(&bytes[24], &h, 8);
   return bytes;
 }

@@ -1,5 +1,7 @@
 #include "runtime/model_file.h"
 
+#include "core/bytes.h"
+
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -14,43 +16,19 @@ constexpr std::size_t kHeaderSize = 8 + 4 + 4 + 8 + 8;
 constexpr std::uint32_t kMaxTensors = 64, kMaxRank = 4, kMaxNameLength = 256;
 constexpr std::uint64_t kMaxElements = 1ull << 28, kMaxMeta = 1u << 20;
 
-std::uint64_t fnv1a64(const char* data, std::size_t size) {
-  std::uint64_t h = 0xcbf29ce484222325ull;
-  for (std::size_t i = 0; i < size; ++i) {
-    h ^= static_cast<unsigned char>(data[i]);
-    h *= 0x100000001b3ull;
-  }
-  return h;
-}
-
 template <class T>
 void put(std::string& out, T v) {
-  out.append(reinterpret_cast<const char*>(&v), sizeof v);
+  put_bytes(out, v);
 }
 
-class Reader {
+// Checked reads, plus errors that name the file.
+class Reader : public ByteReader {
  public:
-  Reader(std::string_view data, const std::string& source) : data_(data), source_(source) {}
-  template <class T>
-  bool get(T& v) {
-    if (data_.size() - pos_ < sizeof(T)) return false;
-    std::memcpy(&v, data_.data() + pos_, sizeof(T));
-    pos_ += sizeof(T);
-    return true;
-  }
-  bool bytes(std::size_t n, std::string_view& out) {
-    if (data_.size() - pos_ < n) return false;
-    out = data_.substr(pos_, n);
-    pos_ += n;
-    return true;
-  }
-  std::size_t left() const { return data_.size() - pos_; }
+  Reader(std::string_view data, const std::string& source) : ByteReader(data), source_(source) {}
   Error error(const std::string& what) const { return Error{source_ + ": error: " + what}; }
 
  private:
-  std::string_view data_;
   std::string source_;
-  std::size_t pos_ = 0;
 };
 
 const char* axis_name(Axis a) { return a == Axis::X ? "x" : a == Axis::Y ? "y" : "z"; }
@@ -242,7 +220,7 @@ std::string encode_model(const ModelData& m, WeightStorage storage) {
   put<std::uint32_t>(out, static_cast<std::uint32_t>(kCurrentFormat));
   put<std::uint32_t>(out, static_cast<std::uint32_t>(storage));
   put<std::uint64_t>(out, payload.size());
-  put<std::uint64_t>(out, fnv1a64(payload.data(), payload.size()));
+  put<std::uint64_t>(out, fnv1a(payload.data(), payload.size()));
   return out + payload;
 }
 
@@ -265,7 +243,7 @@ Result<ModelData> decode_model(std::string_view bytes, const std::string& source
     return header.error("file is " + std::to_string(bytes.size()) + " bytes but its header says " +
                         std::to_string(kHeaderSize + payload_size) + " (truncated or padded)");
   const std::string_view payload = bytes.substr(kHeaderSize);
-  if (fnv1a64(payload.data(), payload.size()) != checksum) return header.error("checksum mismatch (the file is corrupted)");
+  if (fnv1a(payload.data(), payload.size()) != checksum) return header.error("checksum mismatch (the file is corrupted)");
 
   Reader r(payload, source);
   ModelData m;

@@ -1,5 +1,6 @@
 #include "data/dataset.h"
 
+#include "core/bytes.h"
 #include "core/file_io.h"
 #include "motion/bvh.h"
 #include "motion/resample.h"
@@ -22,8 +23,7 @@ class Writer {
  public:
   template <class T>
   void pod(const T& v) {
-    const char* p = reinterpret_cast<const char*>(&v);
-    out.append(p, sizeof(T));
+    put_bytes(out, v);
   }
   void text(const std::string& s) {
     pod(static_cast<std::uint32_t>(s.size()));
@@ -36,36 +36,33 @@ class Writer {
   std::string out;
 };
 
+// The cache record's strings and arrays on top of the checked byte reader.
 class Reader {
  public:
-  explicit Reader(const std::string& data) : data_(data) {}
+  explicit Reader(const std::string& data) : in_(data) {}
   template <class T>
   bool pod(T& v) {
-    if (data_.size() - pos_ < sizeof(T)) return false;
-    std::memcpy(&v, data_.data() + pos_, sizeof(T));
-    pos_ += sizeof(T);
-    return true;
+    return in_.get(v);
   }
   bool text(std::string& s) {
     std::uint32_t n;
-    if (!pod(n) || data_.size() - pos_ < n || n > (1u << 20)) return false;
-    s.assign(data_.data() + pos_, n);
-    pos_ += n;
+    std::string_view bytes;
+    if (!pod(n) || n > (1u << 20) || !in_.bytes(n, bytes)) return false;
+    s.assign(bytes);
     return true;
   }
   bool floats(std::vector<float>& v, std::uint64_t expected) {
     std::uint64_t n;
-    if (!pod(n) || n != expected || (data_.size() - pos_) / sizeof(float) < n) return false;
+    std::string_view bytes;
+    if (!pod(n) || n != expected || in_.left() / sizeof(float) < n || !in_.bytes(n * sizeof(float), bytes)) return false;
     v.resize(n);
-    std::memcpy(v.data(), data_.data() + pos_, n * sizeof(float));
-    pos_ += n * sizeof(float);
+    std::memcpy(v.data(), bytes.data(), bytes.size());
     return true;
   }
-  bool at_end() const { return pos_ == data_.size(); }
+  bool at_end() const { return in_.left() == 0; }
 
  private:
-  const std::string& data_;
-  std::size_t pos_ = 0;
+  ByteReader in_;
 };
 
 std::string encode(const PreparedSet& s) {
@@ -148,16 +145,6 @@ Clip drop_first_frame(const Clip& c) {
 }
 
 }  // namespace
-
-std::uint64_t fnv1a(const void* data, std::size_t size, std::uint64_t seed) {
-  const auto* p = static_cast<const unsigned char*>(data);
-  std::uint64_t h = seed;
-  for (std::size_t i = 0; i < size; ++i) {
-    h ^= p[i];
-    h *= 0x100000001b3ull;
-  }
-  return h;
-}
 
 int PreparedSet::test_frames() const {
   return static_cast<int>(std::count(is_test.begin(), is_test.end(), std::uint8_t{1}));

@@ -82,7 +82,4 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
 /// Marks the test part of `set` (deterministic in split.seed) and recomputes its statistics.
 void split_and_normalize(PreparedSet& set, const SplitSpec& split);
 
-/// 64-bit FNV-1a, the cache's key hash (fine for keys; not a cryptographic hash).
-std::uint64_t fnv1a(const void* data, std::size_t size, std::uint64_t seed = 0xcbf29ce484222325ull);
-
 }  // namespace decouple
