@@ -18,7 +18,11 @@ window.viewer = state;
 
 function setTime(t) {
   state.time = state.duration > 0 ? ((t % state.duration) + state.duration) % state.duration : 0;
-  for (const c of state.clips) c.mixer.setTime(Math.min(state.time, c.duration - 1e-6));
+  for (const c of state.clips) {
+    c.mixer.setTime(Math.min(state.time, c.duration - 1e-6));
+    // Follow the hips over the floor so a walking clip stays in its place beside the others.
+    c.group.position.set(c.slot - c.root.position.x, 0, -c.root.position.z);
+  }
   document.getElementById('scrub').value = state.duration > 0 ? state.time / state.duration : 0;
   document.getElementById('time').textContent = state.time.toFixed(2) + ' s';
   renderer.render(scene, camera);
@@ -43,15 +47,10 @@ async function load() {
     helper.material.vertexColors = false;
     scene.add(group, helper);
     const mixer = new THREE.AnimationMixer(root);
-    // Clips stay where they were captured; only the spacing puts them side by side: centre each on
-    // its first frame's hips.
     mixer.clipAction(bvh.clip).play();
     mixer.setTime(0);
-    root.updateMatrixWorld(true);
-    const hips = new THREE.Vector3().setFromMatrixPosition(root.matrixWorld);
-    group.position.set(i * spacing - hips.x, 0, -hips.z);
-    tallest = Math.max(tallest, hips.y * 2);
-    state.clips.push({ name: list[i].name, mixer, duration: bvh.clip.duration, group });
+    tallest = Math.max(tallest, root.position.y * 2);
+    state.clips.push({ name: list[i].name, mixer, duration: bvh.clip.duration, group, root, slot: i * spacing });
     state.duration = Math.max(state.duration, bvh.clip.duration);
     const label = document.createElement('span');
     label.textContent = list[i].name;
