@@ -47,10 +47,9 @@ const std::vector<std::string>& stage_names() {
 }
 
 Result<ExperimentConfig> load_experiment(const std::string& path, const std::vector<std::string>& overrides) {
-  Result<ConfigMap> loaded = ConfigMap::load_file(path);
+  Result<ConfigMap> loaded = ConfigMap::load_file(path, overrides);
   if (!loaded) return Error{loaded.message()};
   ConfigMap& root = loaded.value();
-  for (const std::string& o : overrides) DECOUPLE_RETURN_IF_ERROR(root.apply_override(o));
   ExperimentConfig c;
   c.source = path;
   c.features = read_feature_settings(root.map("features"));
@@ -70,7 +69,7 @@ Result<ExperimentConfig> load_experiment(const std::string& path, const std::vec
   c.threads = run.integer("threads", 0, 0, 1024);
   c.output = expand_variables(run.text("output", c.output));
   c.name = run.text("name", std::filesystem::path(path).stem().string());
-  (void)root.has("export");  // read by the exporter (deployment issue)
+  accept_experiment_sections(root);  // export: has no keys yet
   DECOUPLE_RETURN_IF_ERROR(root.finish());
   DECOUPLE_RETURN_IF_ERROR(c.features.validate());
   if (c.name.empty() || c.name.find('/') != std::string::npos)

@@ -458,7 +458,6 @@ class Run {
     }
     metric_lines_[stage] = state.metric_lines;
     const int64_t n = p.x_train.size(0);
-    const auto stage_start = Clock::now();
     const double seconds_before = state.seconds;
     long samples = 0;
     // A checkpoint taken when early stopping had already decided ends the stage here too.
@@ -545,8 +544,8 @@ class Run {
     result.test_mse = evaluate(p, p.x_test, p.y_test, chunk, false, false);
     result.test_angle_deg = angle_error(p, p.x_test, p.y_test);
     result.seconds = state.seconds;
-    const double now = std::chrono::duration<double>(Clock::now() - stage_start).count();
-    result.samples_per_second = now > 0 && state.seconds > seconds_before ? samples / (state.seconds - seconds_before) : 0.0;
+    // Poses per second of training time in this process (a resumed stage counts only what it ran).
+    result.samples_per_second = state.seconds > seconds_before ? samples / (state.seconds - seconds_before) : 0.0;
     // The stage's model, then its result: a crash between the two reruns only this stage.
     torch::serialize::OutputArchive a;
     p.module->save(a);

@@ -207,13 +207,12 @@ namespace {
 // The config's `features:` (and everything else, via finish) with --set overrides applied.
 Result<FeatureSettings> load_feature_settings(const std::string& config, const std::vector<std::string>& sets) {
   if (config.empty() && sets.empty()) return FeatureSettings{};
-  Result<ConfigMap> m = config.empty() ? ConfigMap::parse("{}", "--set") : ConfigMap::load_file(config);
+  Result<ConfigMap> m = config.empty() ? ConfigMap::parse("{}", "--set") : ConfigMap::load_file(config, sets);
   if (!m) return Error{m.message()};
-  for (const std::string& s : sets) DECOUPLE_RETURN_IF_ERROR(m.value().apply_override(s));
+  if (config.empty())
+    for (const std::string& s : sets) DECOUPLE_RETURN_IF_ERROR(m.value().apply_override(s));
   FeatureSettings f = read_feature_settings(m.value().map("features"));
-  // A full experiment config has other sections; this command reads only features:, so it marks
-  // the others as known without checking inside them (decouple dataset / decouple-train do).
-  for (const char* section : {"data", "network", "stages", "run", "export"}) (void)m.value().has(section);
+  accept_experiment_sections(m.value());  // this command reads only features:
   DECOUPLE_RETURN_IF_ERROR(m.value().finish());
   DECOUPLE_RETURN_IF_ERROR(f.validate());
   return f;
@@ -318,16 +317,11 @@ void add_dataset_command(CLI::App& app, int& exit_code) {
   cmd->add_flag("-v,--verbose", opt->verbose, "Print each clip as it is loaded");
   cmd->callback([opt, &exit_code] {
     auto fail = [&](const std::string& message) { report(message, exit_code); };
-    Result<ConfigMap> m = ConfigMap::load_file(opt->config);
+    Result<ConfigMap> m = ConfigMap::load_file(opt->config, opt->sets);
     if (!m) return fail(m.message());
-    for (const std::string& s : opt->sets) {
-      const Status st = m.value().apply_override(s);
-      if (!st.ok()) return fail(st.message());
-    }
     const FeatureSettings features = read_feature_settings(m.value().map("features"));
     Result<DataConfig> data = read_data_config(m.value().map("data"));
-    // Sections that decouple-train reads; this command needs only features and data.
-    for (const char* section : {"network", "stages", "run", "export"}) (void)m.value().has(section);
+    accept_experiment_sections(m.value());  // this command reads only features: and data:
     if (!data) return fail(data.message());
     if (Status st = m.value().finish(); !st.ok()) return fail(st.message());
     if (Status st = features.validate(); !st.ok()) return fail(st.message());

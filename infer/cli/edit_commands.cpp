@@ -264,12 +264,13 @@ void add_stream_command(CLI::App& app, int& exit_code) {
     Network::Workspace ws = d->network().make_workspace();
     std::vector<float> features(m.features.dimension()), pose(d->network().output_dim());
     BvhFrameWriter writer(skeleton);
+    BvhLineReader reader(skeleton);
     std::cout << writer.header(declared, frame_time) << std::flush;
     const ActivityFilter filter = o->filter();
     while (std::getline(std::cin, line)) {
       ++line_number;
       if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-      const Status parsed = parse_motion_line(line, skeleton, rotations.data(), translations.data(), "stdin", line_number);
+      const Status parsed = reader.parse(line, rotations.data(), translations.data(), "stdin", line_number);
       if (!parsed.ok()) return fail(parsed.message(), exit_code);
       if (!extractor) {
         double floor = o->floor;

@@ -54,16 +54,11 @@ Result<Figure> Figure::make_from_poses(const std::vector<const Clip*>& clips, co
   if (frames.empty()) return Error{"render: error: no frames"};
   if (options.panel_width < 32 || options.panel_height < 32 || options.panel_width > 4096 || options.panel_height > 4096)
     return Error{"render: error: panel size must be 32 to 4096 pixels"};
-  Figure f;
-  f.clips_ = clips;
-  f.frames_ = frames;
-  f.options_ = options;
-  // One scale for all: the tallest clip fills 78% of a panel's height.
+  // One scale for all: the tallest clip fills 78% of a panel's height; each clip's floor is its
+  // lowest point over the whole clip, so every frame of a video shares them.
   double tallest = 1.0;
   std::vector<double> floors;
-  for (std::size_t ci = 0; ci < clips.size(); ++ci) {
-    const Clip* c = clips[ci];
-    const GlobalPoses& g = poses[ci];
+  for (const GlobalPoses& g : poses) {
     double lo = 1e300, hi = -1e300;
     for (const Eigen::Vector3d& p : g.positions) {
       lo = std::min(lo, p.y());
@@ -75,6 +70,25 @@ Result<Figure> Figure::make_from_poses(const std::vector<const Clip*>& clips, co
     }
     floors.push_back(lo);
     tallest = std::max(tallest, hi - lo);
+  }
+  return assemble(clips, poses, frames, options, floors, 0.78 * options.panel_height / tallest);
+}
+
+Figure Figure::reframed(const std::vector<GlobalPoses>& poses, const std::vector<int>& frames) const {
+  return assemble(clips_, poses, frames, options_, floors_, pixels_per_unit_);
+}
+
+Figure Figure::assemble(const std::vector<const Clip*>& clips, const std::vector<GlobalPoses>& poses, const std::vector<int>& frames,
+                        const RenderOptions& options, const std::vector<double>& floors, double pixels_per_unit) {
+  Figure f;
+  f.clips_ = clips;
+  f.frames_ = frames;
+  f.options_ = options;
+  f.pixels_per_unit_ = pixels_per_unit;
+  f.floors_ = floors;
+  for (std::size_t ci = 0; ci < clips.size(); ++ci) {
+    const Clip* c = clips[ci];
+    const GlobalPoses& g = poses[ci];
     std::vector<std::vector<Eigen::Vector3d>> joint_rows, end_rows;
     for (int frame : frames) {
       const int fr = std::clamp(frame, 0, c->num_frames - 1);
@@ -87,8 +101,6 @@ Result<Figure> Figure::make_from_poses(const std::vector<const Clip*>& clips, co
     f.joints_.push_back(std::move(joint_rows));
     f.ends_.push_back(std::move(end_rows));
   }
-  f.pixels_per_unit_ = 0.78 * options.panel_height / tallest;
-  f.floors_ = floors;
   for (std::size_t c = 0; c < clips.size(); ++c) {
     std::vector<PanelProjection> rows;
     for (std::size_t r = 0; r < frames.size(); ++r)
@@ -220,13 +232,9 @@ Status write_video(const std::vector<const Clip*>& clips, const RenderOptions& o
   cairo_surface_t* surface = cairo_image_surface_create(CAIRO_FORMAT_ARGB32, w, h);
   bool ok = true;
   for (int f = 0; f < frames && ok; ++f) {
-    Result<Figure> fig = Figure::make_from_poses(clips, poses, {f}, options);
-    if (!fig) {
-      ok = false;
-      break;
-    }
+    const Figure frame = first.value().reframed(poses, {f});
     cairo_t* cr = cairo_create(surface);
-    fig.value().draw(cr);
+    frame.draw(cr);
     cairo_destroy(cr);
     cairo_surface_flush(surface);
     const unsigned char* data = cairo_image_surface_get_data(surface);

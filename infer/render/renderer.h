@@ -55,8 +55,14 @@ class Figure {
   Status write_png(const std::string& path) const;
   /// Draws onto a cairo context (cairo_t*) of at least width() x height().
   void draw(void* cairo_context) const;
+  /// The same clips, scale and floors at other frames (`poses` as given to make_from_poses): the
+  /// frames of a video, without rescanning every pose for each.
+  Figure reframed(const std::vector<GlobalPoses>& poses, const std::vector<int>& frames) const;
 
  private:
+  static Figure assemble(const std::vector<const Clip*>& clips, const std::vector<GlobalPoses>& poses, const std::vector<int>& frames,
+                         const RenderOptions& options, const std::vector<double>& floors, double pixels_per_unit);
+
   std::vector<const Clip*> clips_;
   std::vector<int> frames_;
   RenderOptions options_;

@@ -19,8 +19,7 @@ Result<Decoupler> Decoupler::from_bytes(std::string_view bytes, const std::strin
   d.model_ = std::make_shared<const ModelData>(std::move(m).value());
   d.network_ = Network::from(*d.model_);
   d.reference_error_ = decouple::reference_error(*d.model_, *d.network_);
-  const bool half = bytes.size() > 12 && bytes[12] == 1;  // the storage word after magic and version
-  const double tolerance = half ? 5e-3 : 1e-5;
+  const double tolerance = d.model_->storage == WeightStorage::kFloat16 ? 5e-3 : 1e-5;
   if (!(d.reference_error_ <= tolerance))
     return Error{source + ": error: the model's reference outputs differ from the runtime's by " +
                  std::to_string(d.reference_error_) + " (more than " + std::to_string(tolerance) + ")"};

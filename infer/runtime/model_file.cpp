@@ -247,6 +247,7 @@ Result<ModelData> decode_model(std::string_view bytes, const std::string& source
 
   Reader r(payload, source);
   ModelData m;
+  m.storage = static_cast<WeightStorage>(storage);
   std::uint32_t meta_size = 0;
   std::string_view meta;
   if (!r.get(meta_size) || meta_size > kMaxMeta || !r.bytes(meta_size, meta)) return r.error("metadata is truncated or too large");

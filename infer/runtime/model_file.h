@@ -43,6 +43,7 @@ struct ModelData {
   /// ("reference.features" [n, feature_dim] raw inputs, "reference.poses" [n, pose_dim] outputs).
   std::vector<NamedTensor> tensors;
   std::string description;  ///< free text: run, config, metrics
+  WeightStorage storage = WeightStorage::kFloat32;  ///< as read by decode_model (encode_model takes it as an argument)
 
   const NamedTensor* find(std::string_view name) const;
 };

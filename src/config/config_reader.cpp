@@ -87,10 +87,13 @@ Result<ConfigMap> ConfigMap::parse(const std::string& text, const std::string& s
   return ConfigMap(shared, std::move(impl), "");
 }
 
-Result<ConfigMap> ConfigMap::load_file(const std::string& path) {
+Result<ConfigMap> ConfigMap::load_file(const std::string& path, const std::vector<std::string>& overrides) {
   Result<std::string> text = read_file(path);
   if (!text) return Error{text.message()};
-  return parse(text.value(), path);
+  Result<ConfigMap> m = parse(text.value(), path);
+  if (!m) return m;
+  for (const std::string& o : overrides) DECOUPLE_RETURN_IF_ERROR(m.value().apply_override(o));
+  return m;
 }
 
 const std::string& ConfigMap::source() const { return shared_->source; }

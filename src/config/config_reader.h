@@ -21,8 +21,9 @@ namespace decouple {
 
 class ConfigMap {
  public:
-  /// Parses `path`; a YAML syntax error or a root that is not a mapping is an error.
-  static Result<ConfigMap> load_file(const std::string& path);
+  /// Parses `path` and applies `overrides` (see apply_override); a YAML syntax error or a root
+  /// that is not a mapping is an error.
+  static Result<ConfigMap> load_file(const std::string& path, const std::vector<std::string>& overrides = {});
   /// Parses `text`, naming it `source` in messages.
   static Result<ConfigMap> parse(const std::string& text, const std::string& source);
 

@@ -86,6 +86,10 @@ std::string expand_variables(const std::string& text) {
   return out;
 }
 
+void accept_experiment_sections(ConfigMap& root) {
+  for (const char* section : {"data", "features", "network", "stages", "run", "export"}) (void)root.has(section);
+}
+
 FeatureSettings read_feature_settings(ConfigMap m) {
   FeatureSettings s;
   s.hips_velocity = m.boolean("hips_velocity", s.hips_velocity);

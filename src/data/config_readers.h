@@ -19,6 +19,12 @@ FeatureSettings read_feature_settings(ConfigMap features);
 /// matches no file is an error naming its key and line.
 Result<DataConfig> read_data_config(ConfigMap data);
 
+/// Marks the top-level sections of an experiment config (data, features, network, stages, run,
+/// export) as known on `root`, so a command that reads only some of them still accepts a full
+/// config; what is inside the sections it does not read is checked by the commands that read them.
+/// Any other top-level key stays an unknown-key error.
+void accept_experiment_sections(ConfigMap& root);
+
 /// "${A:-b}/c" with the environment applied.
 std::string expand_variables(const std::string& text);
 

@@ -536,14 +536,16 @@ std::string format_bvh(const Clip& clip) {
   return out;
 }
 
-Status parse_motion_line(std::string_view line, const Skeleton& skeleton, Quat* rotations, Eigen::Vector3d* translations,
-                         const std::string& source, int line_number) {
-  std::vector<double> values(skeleton.channel_count());
+BvhLineReader::BvhLineReader(const Skeleton& skeleton)
+    : skeleton_(skeleton), slots_(translation_slots(skeleton)), values_(skeleton.channel_count()) {}
+
+Status BvhLineReader::parse(std::string_view line, Quat* rotations, Eigen::Vector3d* translations, const std::string& source,
+                            int line_number) {
   int found = 0;
   std::string why;
-  if (!parse_motion_values(line, skeleton.channel_count(), values.data(), found, why) || found == 0)
+  if (!parse_motion_values(line, static_cast<int>(values_.size()), values_.data(), found, why) || found == 0)
     return Error{source + ":" + std::to_string(line_number) + ": error: " + (why.empty() ? "empty motion line" : why)};
-  decode_frame_values(values.data(), skeleton, translation_slots(skeleton), rotations, translations);
+  decode_frame_values(values_.data(), skeleton_, slots_, rotations, translations);
   return Status::success();
 }
 

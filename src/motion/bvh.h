@@ -37,10 +37,20 @@ std::string format_bvh(const Clip& clip);
 /// format_bvh written to `path` through a temporary file renamed into place.
 Status write_bvh(const Clip& clip, const std::string& path);
 
-/// Streaming input: one MOTION line of `skeleton` into local rotations [joints] and translations
-/// [joints with position channels, in Clip slot order]. The error names `source` and `line_number`.
-Status parse_motion_line(std::string_view line, const Skeleton& skeleton, Quat* rotations, Eigen::Vector3d* translations,
-                         const std::string& source, int line_number);
+/// Streaming input: MOTION lines of `skeleton`, one at a time, with the same number rules and
+/// messages as read_bvh. Keeps its buffers, so parsing a frame does not allocate.
+class BvhLineReader {
+ public:
+  explicit BvhLineReader(const Skeleton& skeleton);
+  /// One line into local rotations [joints] and translations [joints with position channels, in
+  /// Clip slot order]. The error names `source` and `line_number`.
+  Status parse(std::string_view line, Quat* rotations, Eigen::Vector3d* translations, const std::string& source, int line_number);
+
+ private:
+  Skeleton skeleton_;
+  std::vector<int> slots_;
+  std::vector<double> values_;
+};
 
 /// Streaming output: a BVH header, then one MOTION line per frame, with the same channel orders and
 /// Euler continuity as format_bvh (it keeps the previous frame's angles).

@@ -10,6 +10,7 @@
 
 #include "core/file_io.h"
 #include "motion/bvh.h"
+#include "timing_reporter.h"
 
 #include <benchmark/benchmark.h>
 
@@ -147,40 +148,18 @@ BENCHMARK(BM_BaselineStrtod)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_BaselineIstream)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_FormatBvh)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
-// Console output as usual, plus the times kept for the ratio table.
-class RatioReporter : public benchmark::ConsoleReporter {
- public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const Run& r : runs)
-      if (!r.error_occurred) ms_[r.run_name.function_name] = r.GetAdjustedRealTime();
-    ConsoleReporter::ReportRuns(runs);
-  }
-  void print_ratios() const {
-    auto get = [&](const char* name) {
-      auto it = ms_.find(name);
-      return it == ms_.end() ? 0.0 : it->second;
-    };
-    const double parse = get("BM_ParseBvh");
-    if (parse <= 0.0) return;
-    std::printf("\n| benchmark (%d frames, %.1f MB) | ms | time / BM_ParseBvh |\n|---|---|---|\n", kFrames,
-                big_bvh().size() / 1e6);
-    for (const char* name : {"BM_ParseBvh", "BM_ReadBvhFile", "BM_BaselineStrtod", "BM_BaselineIstream", "BM_FormatBvh"})
-      if (get(name) > 0.0) std::printf("| %s | %.1f | %.2f |\n", name, get(name), get(name) / parse);
-  }
-
- private:
-  std::map<std::string, double> ms_;
-};
-
 }  // namespace
 
 int main(int argc, char** argv) {
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   std::printf("input: %s\n", find_real_clip().empty() ? "synthetic angles" : find_real_clip().c_str());
-  RatioReporter reporter;
-  benchmark::RunSpecifiedBenchmarks(&reporter);
-  reporter.print_ratios();
-  benchmark::Shutdown();
-  return 0;
+  decouple::bench::TimingReporter reporter;
+  return decouple::bench::run_benchmarks(argc, argv, reporter, [&] {
+    const double parse = reporter.microseconds("BM_ParseBvh");
+    if (parse <= 0.0) return;
+    std::printf("\n| benchmark (%d frames, %.1f MB) | ms | time / BM_ParseBvh |\n|---|---|---|\n", kFrames, big_bvh().size() / 1e6);
+    for (const char* name : {"BM_ParseBvh", "BM_ReadBvhFile", "BM_BaselineStrtod", "BM_BaselineIstream", "BM_FormatBvh"}) {
+      const double t = reporter.microseconds(name);
+      if (t > 0.0) std::printf("| %s | %.1f | %.2f |\n", name, t / 1e3, t / parse);
+    }
+  });
 }

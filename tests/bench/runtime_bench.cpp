@@ -11,6 +11,7 @@
 #include "features/clip_features.h"
 #include "runtime/decoupler.h"
 #include "synth/corpus.h"
+#include "timing_reporter.h"
 
 #include <benchmark/benchmark.h>
 
@@ -142,45 +143,22 @@ BENCHMARK(BM_TorchFrame) SIZES->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_RuntimeBatch) SIZES->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_TorchBatch) SIZES->Unit(benchmark::kMillisecond);
 
-class TableReporter : public benchmark::ConsoleReporter {
- public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const Run& r : runs)
-      if (!r.error_occurred) {
-        time_us_[r.benchmark_name()] = r.GetAdjustedRealTime() * (r.time_unit == benchmark::kMillisecond ? 1000.0 : 1.0);
-      }
-    ConsoleReporter::ReportRuns(runs);
-  }
-  void table() const {
-    auto get = [&](const std::string& name) {
-      auto it = time_us_.find(name);
-      return it == time_us_.end() ? 0.0 : it->second;
-    };
+}  // namespace
+
+int main(int argc, char** argv) {
+  decouple::bench::TimingReporter reporter;
+  return decouple::bench::run_benchmarks(argc, argv, reporter, [&] {
     std::printf("\n| hidden | stream frame: features + network + decoupling (us) | network only (us) | LibTorch network (us) | "
                 "LibTorch / stream | LibTorch / network | runtime batch (frames/s) | LibTorch batch (frames/s) |\n"
                 "|---|---|---|---|---|---|---|---|\n");
     for (int h : {300, 150, 50, 15}) {
       const std::string n = "/" + std::to_string(h);
-      const double s = get("BM_StreamFrame" + n), t = get("BM_TorchFrame" + n), w = get("BM_NetworkFrame" + n);
-      const double rb = get("BM_RuntimeBatch" + n), tb = get("BM_TorchBatch" + n);
-      if (s <= 0 || t <= 0 || rb <= 0 || tb <= 0) continue;
+      const double s = reporter.microseconds("BM_StreamFrame" + n), t = reporter.microseconds("BM_TorchFrame" + n);
+      const double w = reporter.microseconds("BM_NetworkFrame" + n);
+      const double rb = reporter.microseconds("BM_RuntimeBatch" + n), tb = reporter.microseconds("BM_TorchBatch" + n);
+      if (s <= 0 || t <= 0 || w <= 0 || rb <= 0 || tb <= 0) continue;
       std::printf("| %d | %.2f | %.2f | %.2f | %.1fx | %.1fx | %.0f | %.0f |\n", h, s, w, t, t / s, t / w, 4096.0 / (rb * 1e-6),
                   4096.0 / (tb * 1e-6));
     }
-  }
-
- private:
-  std::map<std::string, double> time_us_;
-};
-
-}  // namespace
-
-int main(int argc, char** argv) {
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  TableReporter reporter;
-  benchmark::RunSpecifiedBenchmarks(&reporter);
-  reporter.table();
-  benchmark::Shutdown();
-  return 0;
+  });
 }
