@@ -204,6 +204,30 @@ TEST(BvhReaderErrors, BadFrameCount) {
   expect_error(replace_once(small_bvh({kFrame0}), "Frames: 1", "Frames: -3"), 22, "Frames: must be at least 1");
 }
 
+TEST(BvhReaderErrors, ZeroFramesInAFile) {
+  expect_error(small_bvh({}, 0), 22, "Frames: must be at least 1, found 0");
+}
+
+TEST(BvhReader, HeaderAloneForLiveStreams) {
+  // A live capture announces its header first, possibly with 0 frames; the frames follow one by one.
+  std::string text = small_bvh({}, 0);
+  Result<BvhHeader> h = parse_bvh_header(text, "live");
+  ASSERT_TRUE(h.ok()) << h.message();
+  EXPECT_EQ(h.value().frames, 0);
+  EXPECT_DOUBLE_EQ(h.value().frame_time, 0.0333333);
+  EXPECT_EQ(h.value().skeleton.size(), 3);
+  BvhLineReader reader(h.value().skeleton);
+  Quat rotations[3];
+  Eigen::Vector3d translations[1];
+  ASSERT_TRUE(reader.parse("4 5 6 90 0 0 0 30 0 0 0 -45", rotations, translations, "live", 25).ok());
+  EXPECT_EQ(translations[0], Eigen::Vector3d(4, 5, 6));
+  EXPECT_NEAR(quat_angle(rotations[1]), 30 * kPi / 180, 1e-12);
+  const Status bad = reader.parse("4 5 6", rotations, translations, "live", 26);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.message(), "live:26: error: motion line has 3 values, expected 12 (the channels the HIERARCHY declares)");
+  EXPECT_FALSE(parse_bvh_header("HIERARCHY\nROOT\n", "live").ok());
+}
+
 TEST(BvhReaderErrors, BadFrameTime) {
   expect_error(small_bvh({kFrame0}, -1, "0"), 23, "Frame Time must be positive");
   expect_error(small_bvh({kFrame0}, -1, "fast"), 23, "expected a number after 'Frame Time:'");

@@ -219,32 +219,11 @@ void add_stream_command(CLI::App& app, int& exit_code) {
       }
     }
     if (!complete) return fail("stdin: error: the stream ended before its header did (no 'Frame Time:' line)", exit_code);
-    int declared = 0;
-    {
-      const auto at = header.find("Frames:");
-      if (at != std::string::npos) declared = std::atoi(header.c_str() + at + 7);
-    }
-    std::string probe = header;
-    const auto frames_at = probe.find("Frames:");
-    if (frames_at != std::string::npos) probe.replace(frames_at, probe.find('\n', frames_at) - frames_at, "Frames: 1");
-    // The ordinary reader parses the header, given one all-zero frame with the channel count the
-    // hierarchy declares.
-    int channels = 0;
-    {
-      std::istringstream in(header);
-      for (std::string w; in >> w;)
-        if (w == "CHANNELS") {
-          int c = 0;
-          in >> c;
-          channels += std::max(0, c);
-        }
-    }
-    std::string zeros;
-    for (int i = 0; i < channels; ++i) zeros += i ? " 0" : "0";
-    Result<Clip> shape = parse_bvh(probe + zeros + "\n", "stdin");
-    if (!shape) return fail(shape.message(), exit_code);
-    const Skeleton skeleton = shape.value().skeleton;
-    const double frame_time = shape.value().frame_time;
+    Result<BvhHeader> parsed_header = parse_bvh_header(header, "stdin");
+    if (!parsed_header) return fail(parsed_header.message(), exit_code);
+    const Skeleton& skeleton = parsed_header.value().skeleton;
+    const double frame_time = parsed_header.value().frame_time;
+    const int declared = parsed_header.value().frames;
     if (Status st = d->check_skeleton(skeleton, "stdin"); !st.ok()) return fail(st.message(), exit_code);
     const ModelData& m = d->model();
     Result<ActorScale> scale = rest_actor_scale(skeleton, m.features);

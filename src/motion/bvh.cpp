@@ -171,6 +171,14 @@ class Parser {
   Parser(std::string_view text, std::string_view name) : text_(text), name_(name) {}
 
   Result<Clip> parse() {
+    Result<BvhHeader> header = parse_header();
+    if (!header) return Error{header.message()};
+    if (header.value().frames < 1) return error(count_line_, "Frames: must be at least 1, found 0");
+    return parse_motion(header.value().frames, header.value().frame_time);
+  }
+
+  // HIERARCHY through "Frame Time:", leaving pos_ at the first motion line.
+  Result<BvhHeader> parse_header() {
     Token t = next();
     if (t.text.empty()) return error(t.line, "empty file: expected HIERARCHY");
     if (t.text != "HIERARCHY") return error(t.line, "expected HIERARCHY, found " + quoted(t.text));
@@ -198,7 +206,9 @@ class Parser {
       if (count.text.empty() || ec != std::errc() || ptr != b + count.text.size())
         return error(count.line, "expected a whole number of frames after 'Frames:', found " + describe(count));
     }
-    if (frames < 1) return error(count.line, "Frames: must be at least 1, found " + std::to_string(frames));
+    // A live stream's header may announce 0 frames; a file must hold at least one (parse()).
+    if (frames < 0) return error(count.line, "Frames: must be at least 1, found " + std::to_string(frames));
+    count_line_ = count.line;
     if (frames > kMaxFrames)
       return error(count.line, "Frames: " + std::to_string(frames) + " exceeds the limit of " +
                                    std::to_string(kMaxFrames));
@@ -223,7 +233,7 @@ class Parser {
 
     // The parser has checked each joint with its line; this catches anything whole-skeleton.
     if (Status s = skeleton_.validate(); !s.ok()) return error(0, s.message());
-    return parse_motion(static_cast<int>(frames), frame_time);
+    return BvhHeader{skeleton_, static_cast<int>(frames), frame_time};
   }
 
  private:
@@ -414,6 +424,7 @@ class Parser {
   std::string_view name_;
   std::size_t pos_ = 0;
   int line_ = 1;
+  int count_line_ = 0;  // line of the Frames: count
   Skeleton skeleton_;
   std::unordered_map<std::string, int> first_line_;
 };
@@ -470,6 +481,10 @@ void append_joint(std::string& out, const Skeleton& s, int j, int depth, std::ve
 
 Result<Clip> parse_bvh(std::string_view text, std::string_view source_name) {
   return Parser(text, source_name).parse();
+}
+
+Result<BvhHeader> parse_bvh_header(std::string_view text, std::string_view source_name) {
+  return Parser(text, source_name).parse_header();
 }
 
 Result<Clip> read_bvh(const std::string& path) {

@@ -24,6 +24,17 @@ Result<Clip> read_bvh(const std::string& path);
 /// Parses BVH text. `source_name` is what error messages call the text (usually its path).
 Result<Clip> parse_bvh(std::string_view text, std::string_view source_name);
 
+/// What a BVH header declares: the skeleton, the frame count and the frame time (seconds).
+struct BvhHeader {
+  Skeleton skeleton;
+  int frames = 0;
+  double frame_time = 0.0;
+};
+
+/// Parses only HIERARCHY through "Frame Time:" (for live streams, whose frames arrive later), with
+/// the same checks and messages as parse_bvh.
+Result<BvhHeader> parse_bvh_header(std::string_view text, std::string_view source_name);
+
 /// Parses one whole BVH number token ("-12.5", "+3", "1.5e-3", also "nan"/"inf", which callers
 /// reject as non-finite). The result is bit-identical to std::from_chars; plain decimals of up to
 /// 15 significant digits take a faster exact path. False when the token is not a number.
