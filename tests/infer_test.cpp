@@ -241,6 +241,75 @@ TEST(Layers, ConventionAndExactRecomposition) {
   EXPECT_EQ((ActivityFilter{2.0, 4.0}.activity(3.0)), 1.0);
 }
 
+constexpr double kPi = 3.14159265358979323846;
+
+// The split as design.md states it, with libm: what split_joints' polynomials must reproduce.
+JointLayers reference_split(const Quat& o, const Quat& b, double gain, double exponent) {
+  const Quat e = canonical(o * b.conjugate());
+  const double s = e.vec().norm();
+  const double angle = 2.0 * std::atan2(s, e.w());
+  const double a = std::min(1.0, std::pow(std::max(0.0, std::tanh(angle) * gain), exponent));
+  JointLayers l;
+  l.activity = a;
+  l.expression = s < 1e-15 ? e : Quat(std::cos(0.5 * a * angle), 0, 0, 0);
+  if (s >= 1e-15) l.expression.vec() = e.vec() * (std::sin(0.5 * a * angle) / s);
+  l.mechanics = l.expression.conjugate() * o;
+  return l;
+}
+
+TEST(Layers, ActivityMatchesTheFormulaOverEveryAngle) {
+  for (const ActivityFilter filter : {ActivityFilter{}, ActivityFilter{1.5, 2.5}, ActivityFilter{8.0, 1.0}, ActivityFilter{0.5, 4.0}}) {
+    double worst = 0.0;
+    for (int i = 0; i <= 20000; ++i) {
+      const double angle = kPi * i / 20000.0;
+      const double want = std::min(1.0, std::pow(std::max(0.0, std::tanh(angle) * filter.gain), filter.exponent));
+      worst = std::max(worst, std::abs(filter.activity(angle) - want));
+    }
+    EXPECT_LT(worst, 1e-14) << "g " << filter.gain << ", b " << filter.exponent;
+  }
+}
+
+TEST(Layers, BlockSplitMatchesLibmOnRandomAndEdgeRotations) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> normal;
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  std::vector<Quat> o, b;
+  auto random_rotation = [&] { return Quat(normal(rng), normal(rng), normal(rng), normal(rng)).normalized(); };
+  for (int i = 0; i < 4000; ++i) {
+    const Quat bi = random_rotation();
+    // Residuals of every size: tiny, around the saturation angle, up to and at 180 degrees.
+    const double angle = i % 4 == 0 ? kPi * uniform(rng) : i % 4 == 1 ? 1e-9 + 1e-3 * uniform(rng) : i % 4 == 2 ? 0.4 + 0.3 * uniform(rng) : kPi - 1e-6 * uniform(rng);
+    const Eigen::Vector3d axis = Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
+    o.push_back(Quat(Eigen::AngleAxisd(angle, axis)) * bi);
+    b.push_back(bi);
+  }
+  o.push_back(b.back());  // E = identity
+  b.push_back(b.back());
+  o.push_back(Quat(0, 1, 0, 0));  // exactly 180 degrees
+  b.push_back(Quat::Identity());
+  std::vector<JointLayers> got(o.size());
+  for (const ActivityFilter filter : {ActivityFilter{}, ActivityFilter{1.5, 2.5}}) {
+    split_joints(o.data(), b.data(), static_cast<int>(o.size()), filter, got.data());
+    double activity = 0.0, expression = 0.0, mechanics = 0.0, recomposed = 0.0;
+    for (std::size_t i = 0; i < o.size(); ++i) {
+      const JointLayers want = reference_split(o[i], b[i], filter.gain, filter.exponent);
+      activity = std::max(activity, std::abs(got[i].activity - want.activity));
+      // Both from the same canonical E, so the signs agree and components compare directly.
+      expression = std::max(expression, (got[i].expression.coeffs() - want.expression.coeffs()).cwiseAbs().maxCoeff());
+      mechanics = std::max(mechanics, (got[i].mechanics.coeffs() - want.mechanics.coeffs()).cwiseAbs().maxCoeff());
+      recomposed = std::max(recomposed, ((got[i].expression * got[i].mechanics).coeffs() - o[i].coeffs()).cwiseAbs().maxCoeff());
+      // One joint alone gives the same bits as inside a block.
+      const JointLayers single = split_joint(o[i], b[i], filter);
+      ASSERT_EQ(single.activity, got[i].activity) << i;
+      ASSERT_EQ(single.expression.coeffs(), got[i].expression.coeffs()) << i;
+    }
+    EXPECT_LT(activity, 1e-13);
+    EXPECT_LT(expression, 1e-13);
+    EXPECT_LT(mechanics, 1e-13);
+    EXPECT_LT(recomposed, 1e-14);
+  }
+}
+
 struct SplitFixture {
   synth::CorpusClip a, b;
   ClipLayers la, lb;

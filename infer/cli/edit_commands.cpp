@@ -239,6 +239,8 @@ void add_stream_command(CLI::App& app, int& exit_code) {
     std::vector<Quat> globals(joints);
     std::vector<int> pose_index;
     for (const std::string& name : m.pose_joints) pose_index.push_back(skeleton.find(name));
+    std::vector<Quat> originals(pose_index.size()), predictions(pose_index.size());
+    std::vector<JointLayers> layers(pose_index.size());
     std::optional<FeatureExtractor> extractor;
     Network::Workspace ws = d->network().make_workspace();
     std::vector<float> features(m.features.dimension()), pose(d->network().output_dim());
@@ -267,11 +269,12 @@ void add_stream_command(CLI::App& app, int& exit_code) {
       d->network().run(features.data(), pose.data(), ws);
       out_rotations = rotations;  // joints the network does not predict (root, hips) pass through
       for (std::size_t k = 0; k < pose_index.size(); ++k) {
-        const int j = pose_index[k];
-        const Quat b = quat_normalize(Quat(pose[4 * k], pose[4 * k + 1], pose[4 * k + 2], pose[4 * k + 3]));
-        const JointLayers l = split_joint(rotations[j], b, filter);
-        out_rotations[j] = o->layer == "mechanics" ? l.mechanics : l.expression;
+        originals[k] = rotations[pose_index[k]];
+        predictions[k] = quat_normalize(Quat(pose[4 * k], pose[4 * k + 1], pose[4 * k + 2], pose[4 * k + 3]));
       }
+      split_joints(originals.data(), predictions.data(), static_cast<int>(pose_index.size()), filter, layers.data());
+      for (std::size_t k = 0; k < pose_index.size(); ++k)
+        out_rotations[pose_index[k]] = o->layer == "mechanics" ? layers[k].mechanics : layers[k].expression;
       std::cout << writer.line(out_rotations.data(), translations.data()) << std::flush;
     }
   });

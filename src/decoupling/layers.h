@@ -16,11 +16,16 @@
 
 namespace decouple {
 
+/// Joints split together by split_joints (a CMU skeleton's 29 in one block).
+constexpr int kSplitBlock = 32;
+
 struct ActivityFilter {
   double gain = 2.0;      ///< g
   double exponent = 4.0;  ///< b
-  /// A for an expressive residual of `angle` radians.
+  /// A for an expressive residual of `angle` radians (in [0, pi]).
   double activity(double angle) const;
+  /// The same for kSplitBlock angles at once.
+  Eigen::Array<double, kSplitBlock, 1> activities(const Eigen::Array<double, kSplitBlock, 1>& angle) const;
 };
 
 /// One joint's layers.
@@ -30,8 +35,14 @@ struct JointLayers {
   double activity = 0.0;
 };
 
-/// Splits O given B.
+/// Splits O given B for one joint: `original` O and `predicted` B are local rotations (unit
+/// quaternions, core/quaternion.h conventions).
 JointLayers split_joint(const Quat& original, const Quat& predicted, const ActivityFilter& filter);
+
+/// split_joint for `count` joints: out[i] from original[i] and predicted[i]. Faster per joint (the
+/// angle, activity and partial rotation of a block of joints are computed together) and equal to
+/// split_joint on each, which is this with count 1. Does not allocate.
+void split_joints(const Quat* original, const Quat* predicted, int count, const ActivityFilter& filter, JointLayers* out);
 
 /// Both layers of a whole clip on its skeleton.
 struct ClipLayers {

@@ -1,9 +1,15 @@
 // The runtime against LibTorch, for the benchmark hidden sizes 300 / 150 / 50 / 15:
 //  - BM_StreamFrame: one live frame through the Eigen runtime: features (FK, contacts, velocities),
 //    the network, and the decoupling of every joint (E, activity, E*, B');
-//  - BM_TorchFrame: LibTorch's forward of the same network for one frame (network only);
+//  - BM_TorchStreamFrame: the same live frame with LibTorch's forward in place of the runtime's
+//    network (like for like with BM_StreamFrame);
+//  - BM_NetworkFrame / BM_TorchFrame: the network alone for one frame, runtime and LibTorch;
+//  - BM_WeightsRead: reading every weight of the network once from cache, no arithmetic. A float32
+//    network evaluated one frame at a time cannot be faster than this (each weight is used once per
+//    frame and the 300-unit weights, 527 KB, live in L2), so LibTorch / BM_WeightsRead is the largest
+//    ratio any float32 runtime could show against LibTorch here;
+//  - BM_FeaturesFrame / BM_LayersFrame: the two halves of the stream frame outside the network;
 //  - BM_RuntimeBatch / BM_TorchBatch: 4096 frames at once (frames per second).
-//  - BM_NetworkFrame: the runtime's network alone for one frame (like for like with BM_TorchFrame).
 // Run pinned to one core: `taskset -c 1 build/bin/runtime_bench`; a ratio table follows.
 
 #include "decoupling/layers.h"
@@ -15,6 +21,10 @@
 
 #include <benchmark/benchmark.h>
 
+#include <cstring>
+#ifdef __AVX2__
+#include <immintrin.h>
+#endif
 #include <map>
 
 namespace {
@@ -46,6 +56,19 @@ Fixture& fixture(int hidden) {
   decouple::train::DenoisingAutoencoder ae(decouple::train::AutoencoderOptions{120, hidden});
   decouple::train::CorrelationNet corr(decouple::train::CorrelationOptions{19, hidden, hidden});
   f.net = std::make_shared<decouple::train::StackedNet>(corr, ae);
+  // Random weights would predict random rotations, so every joint's residual would saturate the
+  // activity filter and skip its costliest branch. The decoder instead predicts near the clip's mean
+  // pose (small weights, the mean as its bias), as a trained network does; speed is otherwise
+  // independent of the values.
+  {
+    const decouple::PoseLayout layout = decouple::PoseLayout::for_skeleton(f.clip.original.skeleton);
+    const std::vector<float> poses = decouple::pose_vectors(f.clip.original, layout);
+    const torch::Tensor mean =
+        torch::from_blob(const_cast<float*>(poses.data()), {f.clip.original.num_frames, layout.dimension()}).mean(0);
+    torch::NoGradGuard no_grad;
+    (*f.net)->decoder->weight.mul_(0.01);
+    (*f.net)->decoder->bias.copy_(mean);
+  }
   decouple::train::ExportInfo info;
   for (const auto& j : f.clip.original.skeleton.joints) {
     info.joint_names.push_back(j.name);
@@ -64,27 +87,45 @@ Fixture& fixture(int hidden) {
   return cache.emplace(hidden, std::move(f)).first->second;
 }
 
-void BM_StreamFrame(benchmark::State& state) {
-  Fixture& f = fixture(static_cast<int>(state.range(0)));
+struct SplitScratch {
+  explicit SplitScratch(std::size_t n) : originals(n), predictions(n), layers(n) {}
+  std::vector<decouple::Quat> originals, predictions;
+  std::vector<decouple::JointLayers> layers;
+};
+
+// The layers of one frame as `decouple stream` computes them: the network's raw `pose` renormalised,
+// then every predicted joint split at once; B' of joint index[k] lands in mechanics[index[k]].
+void split_frame(const decouple::Clip& clip, int frame, const std::vector<int>& index, const float* pose,
+                 const decouple::ActivityFilter& filter, SplitScratch& scratch, decouple::Quat* mechanics) {
+  for (std::size_t k = 0; k < index.size(); ++k) {
+    scratch.originals[k] = clip.rotation(frame, index[k]);
+    scratch.predictions[k] = decouple::quat_normalize(decouple::Quat(pose[4 * k], pose[4 * k + 1], pose[4 * k + 2], pose[4 * k + 3]));
+  }
+  decouple::split_joints(scratch.originals.data(), scratch.predictions.data(), static_cast<int>(index.size()), filter,
+                         scratch.layers.data());
+  for (std::size_t k = 0; k < index.size(); ++k) mechanics[index[k]] = scratch.layers[k].mechanics;
+}
+
+// One live frame: features, then `network(features, pose)`, then the layers of every joint. Shared by
+// the runtime and LibTorch versions so they differ only in the network.
+template <class NetworkCall>
+void live_frames(benchmark::State& state, Fixture& f, NetworkCall network) {
   const decouple::Clip& clip = f.clip.original;
   const decouple::ModelData& m = f.decoupler->model();
   auto scale = decouple::rest_actor_scale(clip.skeleton, m.features).value();
   auto x = decouple::FeatureExtractor::create(m.features, clip.skeleton, clip.frame_time, 0.0, scale).value();
-  Network::Workspace ws = f.decoupler->network().make_workspace();
   std::vector<float> features(x.dimension()), pose(f.decoupler->network().output_dim());
   std::vector<int> index;
   for (const auto& name : m.pose_joints) index.push_back(clip.skeleton.find(name));
   std::vector<decouple::Quat> mechanics(clip.num_joints());
+  SplitScratch scratch(index.size());
   const decouple::ActivityFilter filter;
   int frame = 0;
   for (auto _ : state) {
     const std::size_t at = static_cast<std::size_t>(frame);
     x.push(&clip.rotations[at * clip.num_joints()], &clip.translations[at * clip.num_translated], features.data());
-    f.decoupler->network().run(features.data(), pose.data(), ws);
-    for (std::size_t k = 0; k < index.size(); ++k) {
-      const decouple::Quat b = decouple::quat_normalize(decouple::Quat(pose[4 * k], pose[4 * k + 1], pose[4 * k + 2], pose[4 * k + 3]));
-      mechanics[index[k]] = decouple::split_joint(clip.rotation(frame, index[k]), b, filter).mechanics;
-    }
+    network(features.data(), pose.data());
+    split_frame(clip, frame, index, pose.data(), filter, scratch, mechanics.data());
     benchmark::DoNotOptimize(mechanics.data());
     if (++frame == clip.num_frames) {
       frame = 0;
@@ -92,6 +133,66 @@ void BM_StreamFrame(benchmark::State& state) {
     }
   }
   state.SetItemsProcessed(state.iterations());
+}
+
+void BM_StreamFrame(benchmark::State& state) {
+  Fixture& f = fixture(static_cast<int>(state.range(0)));
+  Network::Workspace ws = f.decoupler->network().make_workspace();
+  live_frames(state, f, [&](const float* features, float* pose) { f.decoupler->network().run(features, pose, ws); });
+}
+
+void BM_TorchStreamFrame(benchmark::State& state) {
+  Fixture& f = fixture(static_cast<int>(state.range(0)));
+  torch::NoGradGuard no_grad;
+  const decouple::ModelData& m = f.decoupler->model();
+  const torch::Tensor mean = torch::from_blob(const_cast<float*>(m.find("features.mean")->data.data()), {1, 19});
+  const torch::Tensor stddev = torch::from_blob(const_cast<float*>(m.find("features.std")->data.data()), {1, 19});
+  const int outputs = f.decoupler->network().output_dim();
+  live_frames(state, f, [&](const float* features, float* pose) {
+    const torch::Tensor in = (torch::from_blob(const_cast<float*>(features), {1, 19}) - mean) / stddev;
+    const torch::Tensor y = (*f.net)->forward(in).contiguous();
+    std::copy_n(y.data_ptr<float>(), outputs, pose);
+  });
+}
+
+// The two parts of a live frame outside the network, at 300 units (they do not depend on the size).
+void BM_FeaturesFrame(benchmark::State& state) {
+  Fixture& f = fixture(300);
+  std::vector<float> pose(f.decoupler->network().output_dim());
+  const decouple::Clip& clip = f.clip.original;
+  const decouple::ModelData& m = f.decoupler->model();
+  auto scale = decouple::rest_actor_scale(clip.skeleton, m.features).value();
+  auto x = decouple::FeatureExtractor::create(m.features, clip.skeleton, clip.frame_time, 0.0, scale).value();
+  std::vector<float> features(x.dimension());
+  int frame = 0;
+  for (auto _ : state) {
+    const std::size_t at = static_cast<std::size_t>(frame);
+    x.push(&clip.rotations[at * clip.num_joints()], &clip.translations[at * clip.num_translated], features.data());
+    benchmark::DoNotOptimize(features.data());
+    if (++frame == clip.num_frames) {
+      frame = 0;
+      x.reset();
+    }
+  }
+}
+
+void BM_LayersFrame(benchmark::State& state) {
+  Fixture& f = fixture(300);
+  const decouple::Clip& clip = f.clip.original;
+  std::vector<int> index;
+  for (const auto& name : f.decoupler->model().pose_joints) index.push_back(clip.skeleton.find(name));
+  std::vector<float> pose(f.decoupler->network().output_dim());
+  Network::Workspace ws = f.decoupler->network().make_workspace();
+  f.decoupler->network().run(f.torch_frame.data_ptr<float>(), pose.data(), ws);
+  std::vector<decouple::Quat> mechanics(clip.num_joints());
+  SplitScratch scratch(index.size());
+  const decouple::ActivityFilter filter;
+  int frame = 0;
+  for (auto _ : state) {
+    split_frame(clip, frame, index, pose.data(), filter, scratch, mechanics.data());
+    benchmark::DoNotOptimize(mechanics.data());
+    if (++frame == clip.num_frames) frame = 0;
+  }
 }
 
 // The network alone, one frame: the like-for-like comparison with BM_TorchFrame.
@@ -117,6 +218,35 @@ void BM_TorchFrame(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 
+// Every weight read once with 256-bit loads OR-ed into four accumulators: integer ORs never wait on
+// each other the way a float sum would, so this runs at the cache's read bandwidth.
+void BM_WeightsRead(benchmark::State& state) {
+  Fixture& f = fixture(static_cast<int>(state.range(0)));
+  std::vector<float> weights;
+  for (const decouple::NamedTensor& t : f.decoupler->model().tensors)
+    if (t.name.rfind("reference.", 0) != 0 && t.name.rfind("features.", 0) != 0)
+      weights.insert(weights.end(), t.data.begin(), t.data.end());
+  weights.resize((weights.size() + 31) / 32 * 32, 0.0f);
+  for (auto _ : state) {
+#ifdef __AVX2__
+    __m256i acc[4] = {_mm256_setzero_si256(), _mm256_setzero_si256(), _mm256_setzero_si256(), _mm256_setzero_si256()};
+    for (std::size_t i = 0; i < weights.size(); i += 32)
+      for (int k = 0; k < 4; ++k)
+        acc[k] = _mm256_or_si256(acc[k], _mm256_loadu_si256(reinterpret_cast<const __m256i*>(weights.data() + i + 8 * k)));
+#else
+    std::uint32_t acc[4] = {};
+    for (std::size_t i = 0; i < weights.size(); i += 4)
+      for (int k = 0; k < 4; ++k) {
+        std::uint32_t bits;
+        std::memcpy(&bits, &weights[i + k], sizeof bits);
+        acc[k] |= bits;
+      }
+#endif
+    benchmark::DoNotOptimize(acc);
+  }
+  state.SetBytesProcessed(state.iterations() * static_cast<std::int64_t>(weights.size() * sizeof(float)));
+}
+
 void BM_RuntimeBatch(benchmark::State& state) {
   Fixture& f = fixture(static_cast<int>(state.range(0)));
   for (auto _ : state) {
@@ -138,8 +268,12 @@ void BM_TorchBatch(benchmark::State& state) {
 
 #define SIZES ->Arg(300)->Arg(150)->Arg(50)->Arg(15)
 BENCHMARK(BM_StreamFrame) SIZES->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_TorchStreamFrame) SIZES->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_NetworkFrame) SIZES->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_TorchFrame) SIZES->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_WeightsRead) SIZES->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_FeaturesFrame)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_LayersFrame)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_RuntimeBatch) SIZES->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_TorchBatch) SIZES->Unit(benchmark::kMillisecond);
 
@@ -148,17 +282,21 @@ BENCHMARK(BM_TorchBatch) SIZES->Unit(benchmark::kMillisecond);
 int main(int argc, char** argv) {
   decouple::bench::TimingReporter reporter;
   return decouple::bench::run_benchmarks(argc, argv, reporter, [&] {
-    std::printf("\n| hidden | stream frame: features + network + decoupling (us) | network only (us) | LibTorch network (us) | "
-                "LibTorch / stream | LibTorch / network | runtime batch (frames/s) | LibTorch batch (frames/s) |\n"
-                "|---|---|---|---|---|---|---|---|\n");
+    std::printf("\n| hidden | stream frame (us) | same with LibTorch's network (us) | ratio | network (us) | LibTorch network (us) | "
+                "ratio | weights read once (us) | LibTorch / read: float32 ceiling | runtime batch (frames/s) | LibTorch batch (frames/s) |\n"
+                "|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (int h : {300, 150, 50, 15}) {
       const std::string n = "/" + std::to_string(h);
-      const double s = reporter.microseconds("BM_StreamFrame" + n), t = reporter.microseconds("BM_TorchFrame" + n);
-      const double w = reporter.microseconds("BM_NetworkFrame" + n);
+      const double s = reporter.microseconds("BM_StreamFrame" + n), ts = reporter.microseconds("BM_TorchStreamFrame" + n);
+      const double w = reporter.microseconds("BM_NetworkFrame" + n), t = reporter.microseconds("BM_TorchFrame" + n);
+      const double read = reporter.microseconds("BM_WeightsRead" + n);
       const double rb = reporter.microseconds("BM_RuntimeBatch" + n), tb = reporter.microseconds("BM_TorchBatch" + n);
-      if (s <= 0 || t <= 0 || w <= 0 || rb <= 0 || tb <= 0) continue;
-      std::printf("| %d | %.2f | %.2f | %.2f | %.1fx | %.1fx | %.0f | %.0f |\n", h, s, w, t, t / s, t / w, 4096.0 / (rb * 1e-6),
-                  4096.0 / (tb * 1e-6));
+      if (s <= 0 || ts <= 0 || w <= 0 || t <= 0 || read <= 0 || rb <= 0 || tb <= 0) continue;
+      std::printf("| %d | %.2f | %.2f | %.1fx | %.2f | %.2f | %.1fx | %.2f | %.1fx | %.0f | %.0f |\n", h, s, ts, ts / s, w, t, t / w, read,
+                  t / read, 4096.0 / (rb * 1e-6), 4096.0 / (tb * 1e-6));
     }
+    const double features = reporter.microseconds("BM_FeaturesFrame"), layers = reporter.microseconds("BM_LayersFrame");
+    if (features > 0 && layers > 0)
+      std::printf("\nOutside the network, every size: features %.2f us, layers (E, A, E*, B' of every joint) %.2f us.\n", features, layers);
   });
 }
