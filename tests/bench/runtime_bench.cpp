@@ -10,7 +10,8 @@
 //    ratio any float32 runtime could show against LibTorch here;
 //  - BM_FeaturesFrame / BM_LayersFrame: the two halves of the stream frame outside the network;
 //  - BM_RuntimeBatch / BM_TorchBatch: 4096 frames at once (frames per second).
-// Run pinned to one core: `taskset -c 1 build/bin/runtime_bench`; a ratio table follows.
+// Run pinned to one core: `taskset -c 1 build/bin/runtime_bench`; a ratio table of the medians of
+// three repetitions follows.
 
 #include "decoupling/layers.h"
 #include "export.h"
@@ -266,14 +267,15 @@ void BM_TorchBatch(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * f.torch_batch.size(0));
 }
 
-#define SIZES ->Arg(300)->Arg(150)->Arg(50)->Arg(15)
+// Three repetitions each; the table uses their medians (a shared machine has noisy neighbours).
+#define SIZES ->Arg(300)->Arg(150)->Arg(50)->Arg(15)->Repetitions(3)->DisplayAggregatesOnly(true)
 BENCHMARK(BM_StreamFrame) SIZES->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_TorchStreamFrame) SIZES->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_NetworkFrame) SIZES->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_TorchFrame) SIZES->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_WeightsRead) SIZES->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_FeaturesFrame)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_LayersFrame)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_FeaturesFrame)->Repetitions(3)->DisplayAggregatesOnly(true)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_LayersFrame)->Repetitions(3)->DisplayAggregatesOnly(true)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_RuntimeBatch) SIZES->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_TorchBatch) SIZES->Unit(benchmark::kMillisecond);
 

@@ -5,6 +5,7 @@
 #include <benchmark/benchmark.h>
 
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -15,11 +16,16 @@ class TimingReporter : public benchmark::ConsoleReporter {
   void ReportRuns(const std::vector<Run>& runs) override {
     for (const Run& r : runs) {
       if (r.error_occurred) continue;
+      // With repetitions, the median stands for the benchmark (robust to a noisy neighbour on a
+      // shared machine); the other aggregates are only printed.
+      const bool median = r.run_type == Run::RT_Aggregate && r.aggregate_name == "median";
+      if (r.run_type == Run::RT_Aggregate && !median) continue;
       // "BM_Name" or "BM_Name/arg", whatever MinTime or Unit the benchmark was given.
       const std::string key = r.run_name.function_name + (r.run_name.args.empty() ? "" : "/" + r.run_name.args);
       const double per_unit_us = r.time_unit == benchmark::kMillisecond ? 1e3 : r.time_unit == benchmark::kSecond ? 1e6
                                  : r.time_unit == benchmark::kNanosecond ? 1e-3 : 1.0;
-      microseconds_[key] = r.GetAdjustedRealTime() * per_unit_us;
+      if (median || !medians_.count(key)) microseconds_[key] = r.GetAdjustedRealTime() * per_unit_us;
+      if (median) medians_.insert(key);
     }
     ConsoleReporter::ReportRuns(runs);
   }
@@ -31,6 +37,7 @@ class TimingReporter : public benchmark::ConsoleReporter {
 
  private:
   std::map<std::string, double> microseconds_;
+  std::set<std::string> medians_;
 };
 
 /// Initialise, run everything with `reporter`, then `table()`; the main() of each bench program.
