@@ -1,19 +1,19 @@
 #include "cli/commands.h"
 
+#include "core/file_io.h"
+#include "data/config_readers.h"
 #include "motion/bvh.h"
 #include "motion/resample.h"
 #include "motion/rest_pose.h"
 #include "synth/corpus.h"
-#include "core/file_io.h"
-#include "data/config_readers.h"
-#include "motion/resample.h"
 
-#include <fstream>
 #include <sys/resource.h>
 
 #include <chrono>
-
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -123,6 +123,48 @@ void print_info(const std::string& path, const Clip& clip, bool joints, bool jso
 
 }  // namespace
 
+namespace {
+
+// A validator accepting finite numbers for which `accept` holds, otherwise "must be WHAT, got 'TEXT'".
+// Text that is not a number is left to the option's own conversion, which names the option.
+template <class Accept>
+CLI::Validator number_check(std::string what, Accept accept, std::string name) {
+  return CLI::Validator(
+      [what, accept](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(text.c_str(), &end);
+        if (end == text.c_str() || *end != '\0') return {};
+        if (!std::isfinite(v) || !accept(v)) return "must be " + what + ", got '" + text + "'";
+        return {};
+      },
+      std::move(name));
+}
+
+std::string number_text(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+}  // namespace
+
+CLI::Validator finite_number() {
+  return number_check("a finite number", [](double) { return true; }, "FINITE");
+}
+
+CLI::Validator positive_number() {
+  return number_check("a finite number above 0", [](double v) { return v > 0.0; }, "POSITIVE");
+}
+
+CLI::Validator number_in(double lo, double hi) {
+  return number_check("a number from " + number_text(lo) + " to " + number_text(hi), [lo, hi](double v) { return v >= lo && v <= hi; },
+                      "[" + number_text(lo) + " - " + number_text(hi) + "]");
+}
+
+CLI::Validator frame_rate() {
+  return number_check("a frame rate from 1 to 1000 Hz", [](double v) { return v >= 1.0 && v <= 1000.0; }, "HZ");
+}
+
 void report(const std::string& message, int& exit_code) {
   std::cerr << message << '\n';
   exit_code = 1;
@@ -161,7 +203,7 @@ void add_resample_command(CLI::App& app, int& exit_code) {
   auto opt = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand("resample", "Write a clip at another frame rate (slerp rotations, lerp positions)");
   cmd->add_option("clip", opt->in, "BVH file")->required();
-  cmd->add_option("--fps", opt->fps, "Target frame rate in Hz, e.g. 60 or 30")->required()->check(CLI::PositiveNumber);
+  cmd->add_option("--fps", opt->fps, "Target frame rate in Hz, e.g. 60 or 30")->required()->check(frame_rate());
   cmd->add_option("-o,--output", opt->out, "Output BVH file (written atomically)")->required();
   cmd->callback([opt, &exit_code] {
     const std::optional<Clip> clip = load_clip(opt->in, exit_code);
@@ -238,7 +280,7 @@ void add_features_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--csv", opt->csv, "Write every frame's features (and raw contact flags) to this CSV file");
   cmd->add_option("--config", opt->config, "Experiment config whose features: section to use (default settings otherwise)");
   cmd->add_option("--set", opt->sets, "Override a config key, e.g. --set features.contact_speed=0.3");
-  cmd->add_option("--fps", opt->fps, "Resample to this frame rate first (as a data set would)")->check(CLI::PositiveNumber);
+  cmd->add_option("--fps", opt->fps, "Resample to this frame rate first (as a data set would)")->check(frame_rate());
   cmd->add_option("--contacts", opt->contacts, "Planned contacts (frame,left,right CSV, as decouple synth writes) to score against");
   cmd->callback([opt, &exit_code] {
     auto fail = [&](const std::string& message) { report(message, exit_code); };

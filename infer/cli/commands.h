@@ -14,6 +14,15 @@ namespace decouple::cli {
 /// Prints a one-line error on stderr and marks the command failed (exit code 1).
 void report(const std::string& message, int& exit_code);
 
+/// Checks for floating-point options, one message each. CLI11's own Range and PositiveNumber let
+/// "nan" through (every comparison with NaN is false), and PositiveNumber lets "inf" through.
+/// finite_number: any finite value; positive_number: finite and above 0; number_in: finite and in
+/// [lo, hi]; frame_rate: 1 to 1000 Hz (CMU captures at 120, some systems at 480).
+CLI::Validator finite_number();
+CLI::Validator positive_number();
+CLI::Validator number_in(double lo, double hi);
+CLI::Validator frame_rate();
+
 /// Reads a BVH file; on failure reports the error and returns nullopt.
 std::optional<Clip> load_clip(const std::string& path, int& exit_code);
 

@@ -34,8 +34,10 @@ void add_common(CLI::App* cmd, Common& c, bool model_positional = true) {
   if (model_positional) cmd->add_option("model", c.model, "Model file (.dcm) from decouple-train export")->required();
   cmd->add_option("--activity-gain", c.activity_gain, "g of the activity filter A = clamp((tanh(angle) g)^b, 0, 1)")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
-  cmd->add_option("--activity-exponent", c.activity_exponent, "b of the activity filter")->capture_default_str()->check(CLI::PositiveNumber);
+      ->check(positive_number());
+  cmd->add_option("--activity-exponent", c.activity_exponent, "b of the activity filter")
+      ->capture_default_str()
+      ->check(positive_number());
 }
 
 void fail(const std::string& message, int& exit_code) { report(message, exit_code); }
@@ -130,7 +132,8 @@ bool parse_window(const std::string& text, double& start, double& end) {
   const std::string a = text.substr(0, colon), b = text.substr(colon + 1);
   start = std::strtod(a.c_str(), &e1);
   end = std::strtod(b.c_str(), &e2);
-  return !a.empty() && !b.empty() && *e1 == '\0' && *e2 == '\0' && start >= 0 && end >= start;
+  return !a.empty() && !b.empty() && *e1 == '\0' && *e2 == '\0' && std::isfinite(start) && std::isfinite(end) && start >= 0 &&
+         end >= start;
 }
 
 // Joint groups for reporting: which part of the body a joint belongs to.
@@ -159,8 +162,8 @@ void add_render_command(CLI::App& app, int& exit_code) {
   cmd->add_option("clips", o->clips, "BVH files, one column each")->required();
   cmd->add_option("--frames", o->frames, "Frame indices, one row each, e.g. 0,60,120")->delimiter(',')->capture_default_str();
   cmd->add_option("--labels", o->labels, "A label per clip, comma-separated")->delimiter(',');
-  cmd->add_option("--azimuth", o->render.azimuth_deg, "Camera azimuth in degrees from the front")->capture_default_str();
-  cmd->add_option("--elevation", o->render.elevation_deg, "Camera elevation in degrees")->capture_default_str()->check(CLI::Range(-89.0, 89.0));
+  cmd->add_option("--azimuth", o->render.azimuth_deg, "Camera azimuth in degrees from the front")->capture_default_str()->check(finite_number());
+  cmd->add_option("--elevation", o->render.elevation_deg, "Camera elevation in degrees")->capture_default_str()->check(number_in(-89.0, 89.0));
   cmd->add_option("--width", o->render.panel_width, "Panel width in pixels")->capture_default_str()->check(CLI::Range(32, 4096));
   cmd->add_option("--height", o->render.panel_height, "Panel height in pixels")->capture_default_str()->check(CLI::Range(32, 4096));
   cmd->add_option("-o,--output", o->out, "PNG file to write");
@@ -202,7 +205,8 @@ void add_stream_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--layer", o->layer, "Which layer to write: mechanics (B') or expression (E*)")
       ->check(CLI::IsMember({"mechanics", "expression"}))
       ->capture_default_str();
-  cmd->add_option("--floor", o->floor, "Floor height along the up axis (default: the lower toe in the first frame)");
+  cmd->add_option("--floor", o->floor, "Floor height along the up axis (default: the lower toe in the first frame)")
+      ->check(finite_number());
   cmd->callback([o, &exit_code] {
     std::optional<Decoupler> d = load_model(o->model, exit_code);
     if (!d) return;
@@ -428,7 +432,7 @@ void add_edit_commands(CLI::App& app, int& exit_code) {
     CLI::App* cmd = app.add_subcommand("modulate", "Scale a clip's expressiveness (E*^gain * B'), keeping its body mechanics");
     add_common(cmd, *o);
     cmd->add_option("clip", o->clip, "BVH clip on the model's skeleton")->required();
-    cmd->add_option("--gain", o->gain, "Expressiveness scale: 0.5 halves it, 1.5 exaggerates, 1 keeps the clip")->required()->check(CLI::Range(0.0, 4.0));
+    cmd->add_option("--gain", o->gain, "Expressiveness scale: 0.5 halves it, 1.5 exaggerates, 1 keeps the clip")->required()->check(number_in(0.0, 4.0));
     cmd->add_option("-o,--output", o->out, "Output BVH")->required();
     cmd->callback([o, &exit_code] {
       std::optional<Decoupler> d = load_model(o->model, exit_code);
