@@ -2,6 +2,7 @@
 # decoupler) is what deployment links; the `decouple` command line adds the editing tools.
 add_library(decouple_runtime STATIC
   runtime/decoupler.cpp
+  runtime/live_decoupler.cpp
   runtime/model_file.cpp
   runtime/network.cpp
 )

@@ -5,7 +5,10 @@
 #include "core/file_io.h"
 #include "decoupling/layers.h"
 #include "features/clip_features.h"
+#include "motion/bvh.h"
+#include "motion/kinematics.h"
 #include "runtime/decoupler.h"
+#include "runtime/live_decoupler.h"
 #include "synth/corpus.h"
 #include "test_support.h"
 
@@ -335,6 +338,109 @@ double max_angle(const Clip& x, const Clip& y) {
   for (int f = 0; f < x.num_frames; ++f)
     for (int j = 0; j < x.num_joints(); ++j) worst = std::max(worst, angle_between(x.rotation(f, j), y.rotation(f, j)));
   return worst;
+}
+
+// ---- live decoupling ------------------------------------------------------------------------------
+
+// Frame by frame, a LiveDecoupler given the offline floor reproduces the offline split of the whole
+// clip (the only difference is gemv against gemm rounding in the network).
+void expect_live_equals_offline(const Decoupler& d, const Clip& clip, const std::string& name) {
+  Result<ClipLayers> offline = d.split(clip, name);
+  ASSERT_TRUE(offline.ok()) << offline.message();
+  const double floor = estimate_floor_height(clip, d.model().features);
+  Result<LiveDecoupler> live = LiveDecoupler::create(d, clip.skeleton, clip.frame_time, floor, ActivityFilter{}, name);
+  ASSERT_TRUE(live.ok()) << live.message();
+  const int joints = clip.num_joints();
+  std::vector<Quat> mechanics(joints), expression(joints);
+  double worst_mechanics = 0.0, worst_expression = 0.0;
+  for (int f = 0; f < clip.num_frames; ++f) {
+    live.value().push(&clip.rotations[static_cast<std::size_t>(f) * joints],
+                      clip.translations.data() + static_cast<std::size_t>(f) * clip.num_translated, mechanics.data(), expression.data());
+    for (int j = 0; j < joints; ++j) {
+      worst_mechanics = std::max(worst_mechanics, angle_between(mechanics[j], offline.value().mechanics.rotation(f, j)));
+      worst_expression = std::max(worst_expression, angle_between(expression[j], offline.value().expression.rotation(f, j)));
+    }
+  }
+  EXPECT_LT(worst_mechanics, 1e-5) << name;
+  EXPECT_LT(worst_expression, 1e-5) << name;
+  EXPECT_EQ(live.value().frames(), clip.num_frames);
+}
+
+TEST(LiveDecoupler, EqualsTheOfflineSplitOnSyntheticClips) {
+  const Decoupler d = Decoupler::from_bytes(encode_model(random_model(16)), "r.dcm").value();
+  synth::CorpusOptions o;
+  o.neutral = 2;
+  o.expressive = 2;
+  o.seconds = 3.0;
+  for (int i = 0; i < 4; ++i) {
+    const synth::CorpusClip c = synth::make_corpus_clip(o, i);
+    expect_live_equals_offline(d, c.original, c.name);
+  }
+}
+
+TEST(LiveDecoupler, EqualsTheOfflineSplitOnRealClips) {
+  const std::vector<std::string> clips = testing::real_clips("expressive");
+  DECOUPLE_REQUIRE_REAL_CLIPS(clips);
+  const Decoupler d = Decoupler::from_bytes(encode_model(random_model(16)), "r.dcm").value();
+  for (std::size_t i = 0; i < std::min<std::size_t>(3, clips.size()); ++i) {
+    Result<Clip> clip = read_bvh(clips[i]);
+    ASSERT_TRUE(clip.ok()) << clip.message();
+    expect_live_equals_offline(d, clip.value(), clips[i]);
+  }
+}
+
+TEST(LiveDecoupler, FloorFromTheFirstFrameAndAgainAfterReset) {
+  const Decoupler d = Decoupler::from_bytes(encode_model(random_model(8)), "r.dcm").value();
+  synth::CorpusOptions o;
+  o.seconds = 2.0;
+  Clip clip = synth::make_corpus_clip(o, 1).original;
+  for (Eigen::Vector3d& t : clip.translations) t.y() += 7.0;  // the capture's floor at y = 7
+  Result<LiveDecoupler> live = LiveDecoupler::create(d, clip.skeleton, clip.frame_time, std::nullopt, ActivityFilter{}, "s");
+  ASSERT_TRUE(live.ok()) << live.message();
+  EXPECT_TRUE(std::isnan(live.value().floor_height()));
+  const int joints = clip.num_joints();
+  std::vector<Quat> out(joints);
+  std::vector<Eigen::Vector3d> p(joints);
+  std::vector<Quat> q(joints);
+  auto first_frame_toe = [&](int f) {
+    forward_kinematics_frame(clip, f, p.data(), q.data());
+    return floor_contact_height(clip.skeleton, d.model().features, p.data());
+  };
+  live.value().push(&clip.rotations[0], &clip.translations[0], out.data(), nullptr);
+  EXPECT_DOUBLE_EQ(live.value().floor_height(), first_frame_toe(0));
+  EXPECT_NEAR(live.value().floor_height(), 7.0 + estimate_floor_height(synth::make_corpus_clip(o, 1).original, d.model().features), 3.0);
+  live.value().reset();
+  EXPECT_TRUE(std::isnan(live.value().floor_height()));
+  live.value().push(&clip.rotations[30 * static_cast<std::size_t>(joints)], &clip.translations[30 * clip.num_translated], nullptr, out.data());
+  EXPECT_DOUBLE_EQ(live.value().floor_height(), first_frame_toe(30));
+  EXPECT_EQ(live.value().frames(), 1);
+}
+
+TEST(LiveDecoupler, RefusesAnotherSkeletonAndDoesNotAllocate) {
+  const Decoupler d = Decoupler::from_bytes(encode_model(random_model(300)), "r.dcm").value();
+  Skeleton other = synth::make_cmu_skeleton(synth::ActorShape{});
+  other.joints[5].name = "Knee";
+  Result<LiveDecoupler> refused = LiveDecoupler::create(d, other, 1.0 / 60, 0.0, ActivityFilter{}, "live");
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.message().find("live: error: the clip's skeleton is not the model's: 'Knee' where the model has"), std::string::npos)
+      << refused.message();
+  EXPECT_FALSE(LiveDecoupler::create(d, synth::make_cmu_skeleton(synth::ActorShape{}), 1.0 / 60, std::nan(""), ActivityFilter{}, "live").ok());
+
+  synth::CorpusOptions o;
+  o.seconds = 2.0;
+  const Clip clip = synth::make_corpus_clip(o, 1).original;
+  Result<LiveDecoupler> live = LiveDecoupler::create(d, clip.skeleton, clip.frame_time, std::nullopt, ActivityFilter{}, "live");
+  ASSERT_TRUE(live.ok()) << live.message();
+  const int joints = clip.num_joints();
+  std::vector<Quat> mechanics(joints), expression(joints);
+  live.value().push(&clip.rotations[0], &clip.translations[0], mechanics.data(), expression.data());  // warm up
+  g_allocations = 0;
+  g_counting = true;
+  for (int f = 1; f < 100; ++f)
+    live.value().push(&clip.rotations[static_cast<std::size_t>(f) * joints], &clip.translations[static_cast<std::size_t>(f) * clip.num_translated],
+                      mechanics.data(), expression.data());
+  g_counting = false;
+  EXPECT_EQ(g_allocations.load(), 0);
 }
 
 TEST(Layers, SplitThenRecomposeGivesTheClip) {

@@ -1,25 +1,26 @@
-// The editing subcommands: check, split, modulate, mix, blend. Each reads BVH on the model's
+// The editing subcommands: check, split, modulate, mix, blend, stream, evaluate. Each reads BVH on the model's
 // skeleton and writes BVH on the input skeleton, atomically.
 
 #include "cli/commands.h"
 
 #include "core/file_io.h"
-#include "motion/bvh.h"
-#include "motion/resample.h"
 #include "features/feature_extractor.h"
+#include "motion/bvh.h"
 #include "motion/kinematics.h"
+#include "motion/resample.h"
 #include "render/renderer.h"
 #include "runtime/decoupler.h"
+#include "runtime/live_decoupler.h"
 
+#include <algorithm>
 #include <cmath>
-
 #include <cstdio>
 #include <filesystem>
-#include <map>
-#include <sstream>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <optional>
+#include <sstream>
 
 namespace decouple::cli {
 namespace {
@@ -228,58 +229,26 @@ void add_stream_command(CLI::App& app, int& exit_code) {
     const Skeleton& skeleton = parsed_header.value().skeleton;
     const double frame_time = parsed_header.value().frame_time;
     const int declared = parsed_header.value().frames;
-    if (Status st = d->check_skeleton(skeleton, "stdin"); !st.ok()) return fail(st.message(), exit_code);
-    const ModelData& m = d->model();
-    Result<ActorScale> scale = rest_actor_scale(skeleton, m.features);
-    if (!scale) return fail("stdin: " + scale.message(), exit_code);
-
+    Result<LiveDecoupler> live = LiveDecoupler::create(*d, skeleton, frame_time,
+                                                       std::isnan(o->floor) ? std::nullopt : std::optional<double>(o->floor),
+                                                       o->filter(), "stdin");
+    if (!live) return fail(live.message(), exit_code);
     const int joints = skeleton.size();
-    std::vector<int> slots(joints, -1);
-    int translated = 0;
-    for (int j = 0; j < joints; ++j)
-      if (skeleton.joints[j].has_position_channels()) slots[j] = translated++;
-    std::vector<Quat> rotations(joints), out_rotations(joints);
-    std::vector<Eigen::Vector3d> translations(std::max(1, translated)), positions(joints);
-    std::vector<Quat> globals(joints);
-    std::vector<int> pose_index;
-    for (const std::string& name : m.pose_joints) pose_index.push_back(skeleton.find(name));
-    std::vector<Quat> originals(pose_index.size()), predictions(pose_index.size());
-    std::vector<JointLayers> layers(pose_index.size());
-    std::optional<FeatureExtractor> extractor;
-    Network::Workspace ws = d->network().make_workspace();
-    std::vector<float> features(m.features.dimension()), pose(d->network().output_dim());
+    const int translated = static_cast<int>(std::count_if(skeleton.joints.begin(), skeleton.joints.end(),
+                                                          [](const Joint& j) { return j.has_position_channels(); }));
+    std::vector<Quat> rotations(joints), layer(joints);
+    std::vector<Eigen::Vector3d> translations(std::max(1, translated));
+    const bool mechanics = o->layer == "mechanics";
     BvhFrameWriter writer(skeleton);
     BvhLineReader reader(skeleton);
     std::cout << writer.header(declared, frame_time) << std::flush;
-    const ActivityFilter filter = o->filter();
     while (std::getline(std::cin, line)) {
       ++line_number;
       if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
       const Status parsed = reader.parse(line, rotations.data(), translations.data(), "stdin", line_number);
       if (!parsed.ok()) return fail(parsed.message(), exit_code);
-      if (!extractor) {
-        double floor = o->floor;
-        if (std::isnan(floor)) {  // the lower toe of the first frame
-          forward_kinematics_local(skeleton, slots, rotations.data(), translations.data(), positions.data(), globals.data());
-          const int up = static_cast<int>(m.features.up);
-          const int lt = skeleton.find(m.features.joints.left_toe), rt = skeleton.find(m.features.joints.right_toe);
-          floor = std::min(lt >= 0 ? positions[lt][up] : 0.0, rt >= 0 ? positions[rt][up] : 0.0);
-        }
-        Result<FeatureExtractor> x = FeatureExtractor::create(m.features, skeleton, frame_time, floor, scale.value());
-        if (!x) return fail("stdin: " + x.message(), exit_code);
-        extractor = std::move(x).value();
-      }
-      extractor->push(rotations.data(), translations.data(), features.data());
-      d->network().run(features.data(), pose.data(), ws);
-      out_rotations = rotations;  // joints the network does not predict (root, hips) pass through
-      for (std::size_t k = 0; k < pose_index.size(); ++k) {
-        originals[k] = rotations[pose_index[k]];
-        predictions[k] = quat_normalize(Quat(pose[4 * k], pose[4 * k + 1], pose[4 * k + 2], pose[4 * k + 3]));
-      }
-      split_joints(originals.data(), predictions.data(), static_cast<int>(pose_index.size()), filter, layers.data());
-      for (std::size_t k = 0; k < pose_index.size(); ++k)
-        out_rotations[pose_index[k]] = o->layer == "mechanics" ? layers[k].mechanics : layers[k].expression;
-      std::cout << writer.line(out_rotations.data(), translations.data()) << std::flush;
+      live.value().push(rotations.data(), translations.data(), mechanics ? layer.data() : nullptr, mechanics ? nullptr : layer.data());
+      std::cout << writer.line(layer.data(), translations.data()) << std::flush;
     }
   });
 }

@@ -8,20 +8,12 @@
 namespace decouple {
 
 double estimate_floor_height(const Clip& clip, const FeatureSettings& settings) {
-  const int up = static_cast<int>(settings.up);
-  const int toes[2] = {clip.skeleton.find(settings.joints.left_toe), clip.skeleton.find(settings.joints.right_toe)};
   std::vector<double> lows(clip.num_frames);
   std::vector<Eigen::Vector3d> p(clip.num_joints());
   std::vector<Quat> q(clip.num_joints());
   for (int f = 0; f < clip.num_frames; ++f) {
     forward_kinematics_frame(clip, f, p.data(), q.data());
-    double low = 1e300;
-    if (toes[0] >= 0 && toes[1] >= 0) {
-      low = std::min(p[toes[0]][up], p[toes[1]][up]);
-    } else {  // no named toes: the lowest joint
-      for (const Eigen::Vector3d& x : p) low = std::min(low, x[up]);
-    }
-    lows[f] = low;
+    lows[f] = floor_contact_height(clip.skeleton, settings, p.data());
   }
   const std::size_t k = lows.size() / 20;  // 5th percentile
   std::nth_element(lows.begin(), lows.begin() + k, lows.end());

@@ -156,6 +156,20 @@ Quat FeatureExtractor::heading_of(const Quat& hips_global) const {
   return quat_from_axis_angle(settings_.up, angle);
 }
 
+double floor_contact_height(const Skeleton& skeleton, const FeatureSettings& settings, const Eigen::Vector3d* positions) {
+  const int up = static_cast<int>(settings.up);
+  const int left = skeleton.find(settings.joints.left_toe), right = skeleton.find(settings.joints.right_toe);
+  if (left >= 0 && right >= 0) return std::min(positions[left][up], positions[right][up]);
+  double low = positions[0][up];
+  for (int j = 1; j < skeleton.size(); ++j) low = std::min(low, positions[j][up]);
+  return low;
+}
+
+double FeatureExtractor::contact_height(const Quat* rotations, const Eigen::Vector3d* translations) {
+  forward_kinematics_local(skeleton_, slot_, rotations, translations, positions_.data(), globals_.data());
+  return floor_contact_height(skeleton_, settings_, positions_.data());
+}
+
 void FeatureExtractor::push(const Quat* rotations, const Eigen::Vector3d* translations, float* out) {
   forward_kinematics_local(skeleton_, slot_, rotations, translations, positions_.data(), globals_.data());
   const int up = static_cast<int>(settings_.up);

@@ -38,6 +38,12 @@ struct ActorScale {
 /// an error otherwise (Bandai's zero pose lies along X): see estimate_actor_scale for clips.
 Result<ActorScale> rest_actor_scale(const Skeleton& skeleton, const FeatureSettings& settings);
 
+/// The height along the up axis (file units) of what stands on the floor in one pose: the lower of
+/// the two toe joints the settings name, or the lowest joint when the skeleton lacks them.
+/// `positions` [joints] global, from forward kinematics. The per-frame measure behind both the
+/// offline floor estimate and a live stream's first-frame floor.
+double floor_contact_height(const Skeleton& skeleton, const FeatureSettings& settings, const Eigen::Vector3d* positions);
+
 class FeatureExtractor {
  public:
   /// Checks that the skeleton has the joints the settings name. `frame_time` in seconds;
@@ -61,6 +67,14 @@ class FeatureExtractor {
   bool raw_contact(int foot) const { return raw_[foot]; }
   /// Forgets all history (the next push is a first frame).
   void reset();
+
+  /// The floor's coordinate along the up axis (file units), fixed at create or moved here: a live
+  /// stream learns its floor from its first frame, before pushing it.
+  double floor_height() const { return floor_; }
+  void set_floor_height(double floor_height) { floor_ = floor_height; }
+  /// floor_contact_height of one pose (same layout as push): the floor a live stream assumes from
+  /// its first frame when none is given. Does not allocate.
+  double contact_height(const Quat* rotations, const Eigen::Vector3d* translations);
 
  private:
   FeatureExtractor() = default;

@@ -1,6 +1,6 @@
 // The runtime against LibTorch, for the benchmark hidden sizes 300 / 150 / 50 / 15:
-//  - BM_StreamFrame: one live frame through the Eigen runtime: features (FK, contacts, velocities),
-//    the network, and the decoupling of every joint (E, activity, E*, B');
+//  - BM_StreamFrame: one live frame through the Eigen runtime (LiveDecoupler::push): features (FK,
+//    contacts, velocities), the network, and the decoupling of every joint (E, activity, E*, B');
 //  - BM_TorchStreamFrame: the same live frame with LibTorch's forward in place of the runtime's
 //    network (like for like with BM_StreamFrame);
 //  - BM_NetworkFrame / BM_TorchFrame: the network alone for one frame, runtime and LibTorch;
@@ -17,6 +17,7 @@
 #include "export.h"
 #include "features/clip_features.h"
 #include "runtime/decoupler.h"
+#include "runtime/live_decoupler.h"
 #include "synth/corpus.h"
 #include "timing_reporter.h"
 
@@ -94,7 +95,7 @@ struct SplitScratch {
   std::vector<decouple::JointLayers> layers;
 };
 
-// The layers of one frame as `decouple stream` computes them: the network's raw `pose` renormalised,
+// The layers of one frame as LiveDecoupler computes them: the network's raw `pose` renormalised,
 // then every predicted joint split at once; B' of joint index[k] lands in mechanics[index[k]].
 void split_frame(const decouple::Clip& clip, int frame, const std::vector<int>& index, const float* pose,
                  const decouple::ActivityFilter& filter, SplitScratch& scratch, decouple::Quat* mechanics) {
@@ -107,12 +108,33 @@ void split_frame(const decouple::Clip& clip, int frame, const std::vector<int>& 
   for (std::size_t k = 0; k < index.size(); ++k) mechanics[index[k]] = scratch.layers[k].mechanics;
 }
 
-// One live frame: features, then `network(features, pose)`, then the layers of every joint. Shared by
-// the runtime and LibTorch versions so they differ only in the network.
-template <class NetworkCall>
-void live_frames(benchmark::State& state, Fixture& f, NetworkCall network) {
+// One live frame through the runtime's public live API, as `decouple stream` runs it.
+void BM_StreamFrame(benchmark::State& state) {
+  Fixture& f = fixture(static_cast<int>(state.range(0)));
+  const decouple::Clip& clip = f.clip.original;
+  auto live = decouple::LiveDecoupler::create(*f.decoupler, clip.skeleton, clip.frame_time, 0.0, {}, "bench").value();
+  std::vector<decouple::Quat> mechanics(clip.num_joints());
+  int frame = 0;
+  for (auto _ : state) {
+    const std::size_t at = static_cast<std::size_t>(frame);
+    live.push(&clip.rotations[at * clip.num_joints()], &clip.translations[at * clip.num_translated], mechanics.data(), nullptr);
+    benchmark::DoNotOptimize(mechanics.data());
+    if (++frame == clip.num_frames) {
+      frame = 0;
+      live.reset();
+    }
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+
+// The same frame with LibTorch's forward (and normalisation) in place of the runtime's network.
+void BM_TorchStreamFrame(benchmark::State& state) {
+  Fixture& f = fixture(static_cast<int>(state.range(0)));
+  torch::NoGradGuard no_grad;
   const decouple::Clip& clip = f.clip.original;
   const decouple::ModelData& m = f.decoupler->model();
+  const torch::Tensor mean = torch::from_blob(const_cast<float*>(m.find("features.mean")->data.data()), {1, 19});
+  const torch::Tensor stddev = torch::from_blob(const_cast<float*>(m.find("features.std")->data.data()), {1, 19});
   auto scale = decouple::rest_actor_scale(clip.skeleton, m.features).value();
   auto x = decouple::FeatureExtractor::create(m.features, clip.skeleton, clip.frame_time, 0.0, scale).value();
   std::vector<float> features(x.dimension()), pose(f.decoupler->network().output_dim());
@@ -125,7 +147,9 @@ void live_frames(benchmark::State& state, Fixture& f, NetworkCall network) {
   for (auto _ : state) {
     const std::size_t at = static_cast<std::size_t>(frame);
     x.push(&clip.rotations[at * clip.num_joints()], &clip.translations[at * clip.num_translated], features.data());
-    network(features.data(), pose.data());
+    const torch::Tensor in = (torch::from_blob(features.data(), {1, 19}) - mean) / stddev;
+    const torch::Tensor y = (*f.net)->forward(in).contiguous();
+    std::copy_n(y.data_ptr<float>(), pose.size(), pose.data());
     split_frame(clip, frame, index, pose.data(), filter, scratch, mechanics.data());
     benchmark::DoNotOptimize(mechanics.data());
     if (++frame == clip.num_frames) {
@@ -134,26 +158,6 @@ void live_frames(benchmark::State& state, Fixture& f, NetworkCall network) {
     }
   }
   state.SetItemsProcessed(state.iterations());
-}
-
-void BM_StreamFrame(benchmark::State& state) {
-  Fixture& f = fixture(static_cast<int>(state.range(0)));
-  Network::Workspace ws = f.decoupler->network().make_workspace();
-  live_frames(state, f, [&](const float* features, float* pose) { f.decoupler->network().run(features, pose, ws); });
-}
-
-void BM_TorchStreamFrame(benchmark::State& state) {
-  Fixture& f = fixture(static_cast<int>(state.range(0)));
-  torch::NoGradGuard no_grad;
-  const decouple::ModelData& m = f.decoupler->model();
-  const torch::Tensor mean = torch::from_blob(const_cast<float*>(m.find("features.mean")->data.data()), {1, 19});
-  const torch::Tensor stddev = torch::from_blob(const_cast<float*>(m.find("features.std")->data.data()), {1, 19});
-  const int outputs = f.decoupler->network().output_dim();
-  live_frames(state, f, [&](const float* features, float* pose) {
-    const torch::Tensor in = (torch::from_blob(const_cast<float*>(features), {1, 19}) - mean) / stddev;
-    const torch::Tensor y = (*f.net)->forward(in).contiguous();
-    std::copy_n(y.data_ptr<float>(), outputs, pose);
-  });
 }
 
 // The two parts of a live frame outside the network, at 300 units (they do not depend on the size).

@@ -1,0 +1,64 @@
+#include "runtime/live_decoupler.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace decouple {
+
+Result<LiveDecoupler> LiveDecoupler::create(const Decoupler& model, const Skeleton& skeleton, double frame_time,
+                                            std::optional<double> floor_height, const ActivityFilter& filter,
+                                            const std::string& source) {
+  DECOUPLE_RETURN_IF_ERROR(model.check_skeleton(skeleton, source));
+  if (floor_height && !std::isfinite(*floor_height)) return Error{source + ": error: the floor height must be a finite number"};
+  const ModelData& m = model.model();
+  Result<ActorScale> scale = rest_actor_scale(skeleton, m.features);
+  if (!scale) return Error{source + ": " + scale.message()};
+  Result<FeatureExtractor> x = FeatureExtractor::create(m.features, skeleton, frame_time, floor_height.value_or(0.0), scale.value());
+  if (!x) return Error{source + ": " + x.message()};
+
+  LiveDecoupler live(model, std::move(x).value());
+  live.workspace_ = model.network().make_workspace();
+  live.filter_ = filter;
+  live.joints_ = skeleton.size();
+  live.fixed_floor_ = live.floor_known_ = floor_height.has_value();
+  for (const std::string& name : m.pose_joints) live.pose_joints_.push_back(skeleton.find(name));
+  const std::size_t n = live.pose_joints_.size();
+  live.features_.resize(live.extractor_.dimension());
+  live.pose_.resize(model.network().output_dim());
+  live.originals_.resize(n);
+  live.predictions_.resize(n);
+  live.layers_.resize(n);
+  return live;
+}
+
+void LiveDecoupler::push(const Quat* rotations, const Eigen::Vector3d* translations, Quat* mechanics, Quat* expression) {
+  if (!floor_known_) {
+    extractor_.set_floor_height(extractor_.contact_height(rotations, translations));
+    floor_known_ = true;
+  }
+  extractor_.push(rotations, translations, features_.data());
+  model_.network().run(features_.data(), pose_.data(), workspace_);
+  const int n = static_cast<int>(pose_joints_.size());
+  for (int k = 0; k < n; ++k) {
+    originals_[k] = rotations[pose_joints_[k]];
+    const float* q = &pose_[4 * static_cast<std::size_t>(k)];
+    predictions_[k] = quat_normalize(Quat(q[0], q[1], q[2], q[3]));  // the network's output is not unit
+  }
+  split_joints(originals_.data(), predictions_.data(), n, filter_, layers_.data());
+  // The pose layout is every joint but the root and the hips, which stay O in both layers.
+  if (mechanics) std::copy_n(rotations, joints_, mechanics);
+  if (expression) std::copy_n(rotations, joints_, expression);
+  for (int k = 0; k < n; ++k) {
+    if (mechanics) mechanics[pose_joints_[k]] = layers_[k].mechanics;
+    if (expression) expression[pose_joints_[k]] = layers_[k].expression;
+  }
+  ++frames_;
+}
+
+void LiveDecoupler::reset() {
+  extractor_.reset();
+  floor_known_ = fixed_floor_;
+  frames_ = 0;
+}
+
+}  // namespace decouple

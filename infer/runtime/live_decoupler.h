@@ -1,0 +1,57 @@
+#pragma once
+// Live decoupling: one pose in, its two layers out, as a capture system delivers frames. This is
+// what `decouple stream` runs, and what a program embedding the runtime (a game engine, a capture
+// tool) uses directly. Eigen only.
+
+#include "features/feature_extractor.h"
+#include "runtime/decoupler.h"
+
+#include <cmath>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace decouple {
+
+class LiveDecoupler {
+ public:
+  /// A stream of poses on `skeleton` (the model's hierarchy: Decoupler::check_skeleton; bone
+  /// lengths may differ) at `frame_time` seconds per frame. `floor_height` is the floor along the
+  /// model's up axis in file units; without one the stream takes floor_contact_height of its first
+  /// frame (the offline split estimates it over the whole clip, which a stream cannot see). The
+  /// actor's size comes from the rest pose, which must stand upright. Errors name `source`.
+  /// The model is shared, not copied: one Decoupler serves any number of LiveDecouplers.
+  static Result<LiveDecoupler> create(const Decoupler& model, const Skeleton& skeleton, double frame_time,
+                                      std::optional<double> floor_height, const ActivityFilter& filter, const std::string& source);
+
+  /// One frame. `rotations` [joints] local unit quaternions and `translations` one per joint with
+  /// position channels, in skeleton order (the Clip layout of one frame). Writes every joint's B'
+  /// to `mechanics` and E* to `expression` ([joints] each, may be null to skip one); the root and
+  /// hips are O in both, as in ClipLayers. Does not allocate.
+  void push(const Quat* rotations, const Eigen::Vector3d* translations, Quat* mechanics, Quat* expression);
+
+  /// Starts a new take: forgets the feature history (velocities, contacts, air time). A floor
+  /// taken from the first frame is taken again from the next one.
+  void reset();
+
+  /// The floor in use (file units); before the first push of a stream without a given floor, NaN.
+  double floor_height() const { return floor_known_ ? extractor_.floor_height() : std::nan(""); }
+  long frames() const { return frames_; }
+
+ private:
+  LiveDecoupler(const Decoupler& model, FeatureExtractor extractor) : model_(model), extractor_(std::move(extractor)) {}
+
+  Decoupler model_;  // shares the immutable model and network
+  FeatureExtractor extractor_;
+  Network::Workspace workspace_;
+  ActivityFilter filter_;
+  bool fixed_floor_ = false, floor_known_ = false;
+  long frames_ = 0;
+  int joints_ = 0;
+  std::vector<int> pose_joints_;  // pose layout entry k -> skeleton joint
+  std::vector<float> features_, pose_;
+  std::vector<Quat> originals_, predictions_;
+  std::vector<JointLayers> layers_;
+};
+
+}  // namespace decouple
