@@ -255,20 +255,23 @@ void add_stream_command(CLI::App& app, int& exit_code) {
 
 void add_evaluate_command(CLI::App& app, int& exit_code) {
   struct Options : Common {
-    std::string corpus;
+    std::string corpus, csv;
   };
   auto o = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand(
-      "evaluate", "On a synthetic corpus (decouple synth), compare the recovered expressiveness E* with the true E per joint group");
+      "evaluate",
+      "On a synthetic corpus (decouple synth), compare the recovered expressiveness with the true E per joint group: the raw "
+      "residual E = O B^-1 of the network's B and the filtered E* (B' errs exactly as E* does, since E* B' = O = E_true B_true)");
   add_common(cmd, *o);
   cmd->add_option("corpus", o->corpus, "Corpus folder with MANIFEST.tsv and truth/")->required();
+  cmd->add_option("--csv", o->csv, "Also write the table as CSV (group,joint_frames,true_deg,raw_error_deg,filtered_error_deg)");
   cmd->callback([o, &exit_code] {
     std::optional<Decoupler> d = load_model(o->model, exit_code);
     if (!d) return;
     Result<std::string> manifest = read_file(o->corpus + "/MANIFEST.tsv");
     if (!manifest) return fail(manifest.message(), exit_code);
     struct Sum {
-      double truth = 0, error = 0, mechanics = 0;
+      double truth = 0, raw = 0, filtered = 0;  // radians, summed over joint-frames
       long n = 0;
     };
     std::map<std::string, Sum> groups;
@@ -282,26 +285,50 @@ void add_evaluate_command(CLI::App& app, int& exit_code) {
       for (std::string c; std::getline(cells, c, '\t');) cols.push_back(c);
       if (cols.size() < 13 || cols[1] != "expressive") continue;
       std::optional<Clip> clip = read_clip(o->corpus + "/" + cols[0], exit_code);
-      std::optional<Clip> b_true = clip ? read_clip(o->corpus + "/" + cols[11], exit_code) : std::nullopt;
-      std::optional<Clip> e_true = b_true ? read_clip(o->corpus + "/" + cols[12], exit_code) : std::nullopt;
+      std::optional<Clip> e_true = clip ? read_clip(o->corpus + "/" + cols[12], exit_code) : std::nullopt;
       std::optional<ClipLayers> l = e_true ? split(*d, *clip, cols[0], *o, exit_code) : std::nullopt;
       if (!l) return;
+      const std::vector<char> global = [&] {
+        std::vector<char> g(clip->num_joints(), 0);
+        for (int j : l->global_joints) g[j] = 1;
+        return g;
+      }();
       for (int f = 0; f < clip->num_frames; ++f)
-        for (int j = 1; j < clip->num_joints(); ++j) {
-          Sum& s = groups[group_of(clip->skeleton.joints[j].name)];
-          s.truth += quat_angle(e_true->rotation(f, j));
-          s.error += angle_between(l->expression.rotation(f, j), e_true->rotation(f, j));
-          s.mechanics += angle_between(l->mechanics.rotation(f, j), b_true->rotation(f, j));
-          ++s.n;
+        for (int j = 0; j < clip->num_joints(); ++j) {
+          if (global[j]) continue;  // root and hips: O in every layer, nothing to recover
+          const Quat raw = clip->rotation(f, j) * l->network.rotation(f, j).conjugate();  // E with A = 1
+          for (Sum* s : {&groups[group_of(clip->skeleton.joints[j].name)], &groups["all joints"]}) {
+            s->truth += quat_angle(e_true->rotation(f, j));
+            s->raw += angle_between(raw, e_true->rotation(f, j));
+            s->filtered += angle_between(l->expression.rotation(f, j), e_true->rotation(f, j));
+            ++s->n;
+          }
         }
       ++clips;
     }
     if (clips == 0) return fail(o->corpus + "/MANIFEST.tsv: error: no expressive clips with ground truth", exit_code);
     constexpr double kDeg = 180.0 / 3.14159265358979323846;
-    std::printf("%d expressive clips of %s; mean angles in degrees over frames and joints\n\n", clips, o->corpus.c_str());
-    std::printf("| joint group | true E | error of recovered E* | error of recovered B' |\n|---|---|---|---|\n");
+    // "all joints" last, the groups alphabetically before it.
+    std::vector<std::pair<std::string, Sum>> rows;
     for (const auto& [name, s] : groups)
-      std::printf("| %s | %.2f | %.2f | %.2f |\n", name.c_str(), kDeg * s.truth / s.n, kDeg * s.error / s.n, kDeg * s.mechanics / s.n);
+      if (name != "all joints") rows.emplace_back(name, s);
+    rows.emplace_back("all joints", groups["all joints"]);
+    const ActivityFilter filter = o->filter();
+    std::printf("%d expressive clips of %s; activity filter g = %g, b = %g; mean angles in degrees over frames and joints\n\n", clips,
+                o->corpus.c_str(), filter.gain, filter.exponent);
+    std::printf("| joint group | true E | error of raw E = O B^-1 | error of filtered E* |\n|---|---|---|---|\n");
+    std::string csv = "group,joint_frames,true_deg,raw_error_deg,filtered_error_deg\n";
+    for (const auto& [name, s] : rows) {
+      std::printf("| %s | %.2f | %.2f | %.2f |\n", name.c_str(), kDeg * s.truth / s.n, kDeg * s.raw / s.n, kDeg * s.filtered / s.n);
+      char buffer[256];
+      std::snprintf(buffer, sizeof buffer, "%s,%ld,%.4f,%.4f,%.4f\n", name.c_str(), s.n, kDeg * s.truth / s.n, kDeg * s.raw / s.n,
+                    kDeg * s.filtered / s.n);
+      csv += buffer;
+    }
+    if (!o->csv.empty()) {
+      if (Status st = write_file_atomically(o->csv, csv); !st.ok()) return fail(st.message(), exit_code);
+      std::printf("\nwrote %s\n", o->csv.c_str());
+    }
   });
 }
 
