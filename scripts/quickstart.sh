@@ -44,8 +44,9 @@ build/bin/decouple check "$model"
 echo "== split $clip into body mechanics and expressiveness"
 build/bin/decouple split "$model" "$out/corpus/$clip" --out "$out/split"
 build/bin/decouple modulate "$model" "$out/corpus/$clip" --gain 1.5 -o "$out/split/expressive_x1.5.bvh"
-echo "== recovered expressiveness against the ground truth of the corpus"
-build/bin/decouple evaluate "$model" "$out/corpus"
+echo "== recovered expressiveness against the ground truth of unseen clips (a corpus made with seed 2)"
+build/bin/decouple synth --out "$out/heldout" --seed 2
+build/bin/decouple evaluate "$model" "$out/heldout" --csv "$out/evaluation.csv"
 
 echo "== footsteps detected on $clip against the planned contacts"
 name=$(basename "$clip" .bvh)
