@@ -294,5 +294,45 @@ TEST(BvhNumbers, FastPathIsBitIdenticalToFromChars) {
   EXPECT_TRUE(std::isnan(x));
 }
 
+// Random edits of a valid file (bytes replaced, inserted, deleted; drawn from the characters that
+// matter to the grammar): each must give a clip that passes validation or a one-line error naming
+// the file, never a crash or a hang.
+TEST(BvhReaderErrors, RandomEditsGiveAClipOrAOneLineError) {
+  const std::string good = testing::small_bvh({"1 2 3 10 20 30 1 2 3 4 5 6", "1.5 2 3 11 21 31 1 2 3 4 5 6", "2 2 3 12 22 32 1 2 3 4 5 6"});
+  const std::string alphabet = std::string("0123456789.-+eE \t\n\r{}:#ROTJINEHFMXYZxyzaefgnOFFSETCHANNELSEnd Site\xff") + '\0';
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<int> edits(1, 4), kind(0, 2);
+  std::uniform_int_distribution<std::size_t> pick(0, alphabet.size() - 1);
+  int parsed = 0, refused = 0;
+  for (int trial = 0; trial < 5000; ++trial) {
+    std::string text = good;
+    for (int e = edits(rng); e > 0 && !text.empty(); --e) {
+      const std::size_t at = std::uniform_int_distribution<std::size_t>(0, text.size() - 1)(rng);
+      const char c = alphabet[pick(rng)];
+      switch (kind(rng)) {
+        case 0: text[at] = c; break;
+        case 1: text.insert(text.begin() + static_cast<std::ptrdiff_t>(at), c); break;
+        default: text.erase(at, 1); break;
+      }
+    }
+    Result<Clip> r = parse_bvh(text, "fuzz.bvh");
+    if (r.ok()) {
+      ++parsed;
+      ASSERT_TRUE(r.value().skeleton.validate().ok()) << text;
+      ASSERT_EQ(r.value().rotations.size(), static_cast<std::size_t>(r.value().num_frames) * r.value().num_joints());
+      for (const Quat& q : r.value().rotations) ASSERT_NEAR(q.norm(), 1.0, 1e-9) << text;
+      ASSERT_TRUE(r.value().frame_time > 0.0 && std::isfinite(r.value().frame_time));
+    } else {
+      ++refused;
+      ASSERT_EQ(r.message().rfind("fuzz.bvh", 0), 0u) << r.message();
+      ASSERT_NE(r.message().find("error: "), std::string::npos) << r.message();
+      ASSERT_EQ(r.message().find('\n'), std::string::npos) << r.message();
+    }
+  }
+  // Both outcomes are exercised (most edits break the file; edits inside numbers often do not).
+  EXPECT_GT(parsed, 100);
+  EXPECT_GT(refused, 1000);
+}
+
 }  // namespace
 }  // namespace decouple

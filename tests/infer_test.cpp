@@ -173,6 +173,36 @@ TEST(ModelFile, EveryTruncationIsAnErrorNeverACrash) {
   for (std::size_t cut = 0; cut < good.size(); cut += 7) EXPECT_FALSE(decode_model(good.substr(0, cut), "t.dcm").ok()) << cut;
 }
 
+// Random byte edits with the checksum recomputed, so every later check is reached: each file is
+// refused with a one-line error or, when the edit only changed values, loads into a network
+// whose outputs are finite.
+TEST(ModelFile, RandomEditsBehindAValidChecksumNeverCrash) {
+  const std::string good = encode_model(random_model(6));
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<std::size_t> at(32, good.size() - 1);
+  std::uniform_int_distribution<int> byte(0, 255), edits(1, 3);
+  int loaded = 0, refused = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    std::string bytes = good;
+    for (int e = edits(rng); e > 0; --e) bytes[at(rng)] = static_cast<char>(byte(rng));
+    Result<ModelData> m = decode_model(with_checksum(bytes), "fuzz.dcm");
+    if (!m.ok()) {
+      ++refused;
+      ASSERT_EQ(m.message().rfind("fuzz.dcm: error: ", 0), 0u) << m.message();
+      ASSERT_EQ(m.message().find('\n'), std::string::npos) << m.message();
+      continue;
+    }
+    ++loaded;
+    const auto net = Network::from(m.value());
+    Network::Workspace ws = net->make_workspace();
+    std::vector<float> in(net->input_dim(), 0.5f), out(net->output_dim());
+    net->run(in.data(), out.data(), ws);
+    for (float v : out) ASSERT_TRUE(std::isfinite(v));
+  }
+  EXPECT_GT(loaded, 100);  // edits inside weights
+  EXPECT_GT(refused, 100);  // edits in sizes, names, shapes, settings
+}
+
 TEST(GoldenFile, ModelMadeByTheExporterStillLoads) {
   // tests/data/golden_v1.dcm was written by `decouple-train export` (format version 1) from a tiny
   // quickstart run; every later build must still read it and reproduce its references.

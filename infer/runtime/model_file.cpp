@@ -2,6 +2,7 @@
 
 #include "core/bytes.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -30,6 +31,13 @@ class Reader : public ByteReader {
  private:
   std::string source_;
 };
+
+// Tensor names are identifiers like "hidden.weight": printable ASCII without spaces.
+bool printable_name(std::string_view name) {
+  for (char c : name)
+    if (static_cast<unsigned char>(c) <= 0x20 || static_cast<unsigned char>(c) >= 0x7f) return false;
+  return true;
+}
 
 const char* axis_name(Axis a) { return a == Axis::X ? "x" : a == Axis::Y ? "y" : "z"; }
 
@@ -87,10 +95,13 @@ Status decode_meta(std::string_view text, ModelData& m, const Reader& r) {
   };
   for (std::string line; std::getline(in, line);) {
     ++line_no;
+    // Names end up in messages and BVH headers: control characters mean a damaged file.
+    if (std::any_of(line.begin(), line.end(), [](char ch) { return (static_cast<unsigned char>(ch) < 0x20 && ch != '\t') || ch == 0x7f; }))
+      return r.error("metadata line " + std::to_string(line_no) + " holds control characters: " + quoted(line));
     const std::vector<std::string> c = split_tabs(line);
     if (c.empty()) continue;
     const std::string& key = c[0];
-    auto bad = [&]() { return r.error("metadata line " + std::to_string(line_no) + " ('" + key + "') is malformed"); };
+    auto bad = [&]() { return r.error("metadata line " + std::to_string(line_no) + " (" + quoted(key) + ") is malformed"); };
     FeatureSettings& f = m.features;
     double v = 0;
     if (key == "description") {
@@ -126,9 +137,9 @@ Status decode_meta(std::string_view text, ModelData& m, const Reader& r) {
       else if (field == "contact_hysteresis") f.contact_hysteresis = v;
       else if (field == "contact_min_duration_s") f.contact_min_duration_s = v;
       else if (field == "air_time_cap_s") f.air_time_cap_s = v;
-      else return r.error("metadata line " + std::to_string(line_no) + ": unknown key '" + key + "'");
+      else return r.error("metadata line " + std::to_string(line_no) + ": unknown key " + quoted(key));
     } else {
-      return r.error("metadata line " + std::to_string(line_no) + ": unknown key '" + key + "'");
+      return r.error("metadata line " + std::to_string(line_no) + ": unknown key " + quoted(key));
     }
   }
   return Status::success();
@@ -261,21 +272,22 @@ Result<ModelData> decode_model(std::string_view bytes, const std::string& source
     if (!r.get(name_length) || name_length > kMaxNameLength || !r.bytes(name_length, name))
       return r.error("tensor " + std::to_string(i) + ": name is truncated");
     t.name = std::string(name);
+    if (name.empty() || !printable_name(name)) return r.error("tensor " + std::to_string(i) + ": name " + quoted(name) + " is not a name");
     std::uint32_t rank = 0;
-    if (!r.get(rank) || rank == 0 || rank > kMaxRank) return r.error("tensor '" + t.name + "': bad rank");
+    if (!r.get(rank) || rank == 0 || rank > kMaxRank) return r.error("tensor " + quoted(t.name) + ": bad rank");
     std::uint64_t elements = 1;
     for (std::uint32_t d = 0; d < rank; ++d) {
       std::uint32_t dim = 0;
-      if (!r.get(dim) || dim == 0 || dim > (1u << 24)) return r.error("tensor '" + t.name + "': bad shape");
+      if (!r.get(dim) || dim == 0 || dim > (1u << 24)) return r.error("tensor " + quoted(t.name) + ": bad shape");
       t.shape.push_back(dim);
       elements *= dim;
-      if (elements > kMaxElements) return r.error("tensor '" + t.name + "': too many elements");
+      if (elements > kMaxElements) return r.error("tensor " + quoted(t.name) + ": too many elements");
     }
     std::uint8_t half = 0;
-    if (!r.get(half) || half > 1) return r.error("tensor '" + t.name + "': bad element type");
+    if (!r.get(half) || half > 1) return r.error("tensor " + quoted(t.name) + ": bad element type");
     const std::size_t element_size = half ? 2 : 4;
     if (r.left() / element_size < elements)
-      return r.error("tensor '" + t.name + "': data is truncated (" + std::to_string(elements) + " values expected)");
+      return r.error("tensor " + quoted(t.name) + ": data is truncated (" + std::to_string(elements) + " values expected)");
     t.data.resize(elements);
     for (float& v : t.data) {
       if (half) {
@@ -285,7 +297,7 @@ Result<ModelData> decode_model(std::string_view bytes, const std::string& source
       } else {
         r.get(v);
       }
-      if (!std::isfinite(v)) return r.error("tensor '" + t.name + "': non-finite value");
+      if (!std::isfinite(v)) return r.error("tensor " + quoted(t.name) + ": non-finite value");
     }
     m.tensors.push_back(std::move(t));
   }

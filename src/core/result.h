@@ -8,6 +8,7 @@
 
 #include <cassert>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <variant>
 
@@ -18,6 +19,26 @@ namespace decouple {
 struct Error {
   std::string message;
 };
+
+/// Text from a file, quoted for an error message: 'text', cut after 40 characters ("...'") and
+/// with bytes that are not printable ASCII written as \xNN, so a damaged file cannot break the
+/// message's one line.
+inline std::string quoted(std::string_view text) {
+  constexpr std::size_t kMax = 40;
+  static const char kHex[] = "0123456789abcdef";
+  std::string out = "'";
+  for (std::size_t i = 0; i < text.size() && i < kMax; ++i) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c >= 0x20 && c < 0x7f) {
+      out += static_cast<char>(c);
+    } else {
+      out += "\\x";
+      out += kHex[c >> 4];
+      out += kHex[c & 15];
+    }
+  }
+  return out + (text.size() > kMax ? "...'" : "'");
+}
 
 /// Success or an Error. Cheap to return; check ok() before using anything else.
 class [[nodiscard]] Status {

@@ -89,12 +89,6 @@ namespace {
 
 bool parse_double(std::string_view s, double& out) { return parse_bvh_number(s, out); }
 
-std::string quoted(std::string_view s) {
-  constexpr std::size_t kMax = 40;  // keep messages on one readable line
-  if (s.size() > kMax) return "'" + std::string(s.substr(0, kMax)) + "...'";
-  return "'" + std::string(s) + "'";
-}
-
 // The values of one motion line: false with `why` (no location) on a bad token or count.
 // `found` is 0 for a blank line.
 bool parse_motion_values(std::string_view line, int channel_count, double* values, int& found, std::string& why) {
