@@ -30,6 +30,19 @@ TEST(Config, UnknownKeyNamesLinePathAndNearestKey) {
   EXPECT_EQ(st.message(), "exp.yaml:3: error: data.neutral.frame_rat: unknown key (did you mean 'frame_rate'?)");
 }
 
+TEST(Config, AKeyGivenTwiceIsAnErrorNotTheFirstSilently) {
+  Result<ConfigMap> m = parse("network:\n  hidden: 300\n  hidden: 20\n");
+  ASSERT_TRUE(m.ok());
+  ConfigMap network = m.value().map("network");
+  EXPECT_EQ(network.integer("hidden", 1, 1, 4096), 300);
+  EXPECT_EQ(m.value().finish().message(), "exp.yaml:3: error: network.hidden: given twice (first on line 2)");
+  Result<ConfigMap> top = parse("run: {seed: 1}\nnetwork: {hidden: 8}\nrun: {seed: 2}\n");
+  ASSERT_TRUE(top.ok());
+  (void)top.value().map("run").integer("seed", 0, 0, 100);
+  (void)top.value().map("network");
+  EXPECT_EQ(top.value().finish().message(), "exp.yaml:3: error: run: given twice (first on line 1)");
+}
+
 TEST(Config, WrongTypeAndOutOfRangeNameTheKey) {
   Result<ConfigMap> m = parse("rate: fast\ncount: 5000\nflag: maybe\nmode: fancy\n");
   ASSERT_TRUE(m.ok());

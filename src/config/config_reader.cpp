@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <set>
 #include <sstream>
 #include <utility>
@@ -243,6 +244,15 @@ ConfigMap ConfigMap::map(const std::string& key) {
 Status ConfigMap::finish() const {
   if (!shared_->first_error.empty()) return Error{shared_->first_error};
   for (const auto& seen : shared_->maps) {
+    // YAML parsers keep the first of two equal keys; the second would be silently ignored.
+    std::map<std::string, int> first_line;
+    for (const auto& entry : seen->node) {
+      const std::string key = entry.first.as<std::string>();
+      const auto [first, fresh] = first_line.emplace(key, line_of(entry.first));
+      if (!fresh)
+        return Error{where(shared_->source, line_of(entry.first)) + ": error: " + (seen->path.empty() ? key : seen->path + "." + key) +
+                     ": given twice (first on line " + std::to_string(first->second) + ")"};
+    }
     for (const auto& entry : seen->node) {
       const std::string key = entry.first.as<std::string>();
       if (seen->asked.count(key)) continue;
