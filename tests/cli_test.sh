@@ -59,6 +59,7 @@ other=$(ls "$tmp"/corpus/neutral/*.bvh | tail -1)
 check mix 0 'body mechanics of' "$bin" mix "$model" --mechanics "$clip" --expression "$other" --length loop -o "$tmp/mix.bvh"
 check blend 0 'asynchronous blend' "$bin" blend "$model" "$clip" "$other" --mechanics-window 0.5:1 --expression-window 1:1.5 -o "$tmp/b.bvh"
 check blend-bad-window 1 'blend: error: --mechanics-window must be T0:T1' "$bin" blend "$model" "$clip" "$other" --mechanics-window 2 -o "$tmp/b.bvh"
+check blend-window-after-the-end 1 'blend: error: --mechanics-window opens at 100.000 s, after the last frame' "$bin" blend "$model" "$clip" "$other" --mechanics-window 100:200 --expression-window 0:1 -o "$tmp/b3.bvh"
 sed 's/JOINT Head$/JOINT Skull/' "$clip" > "$tmp/skull.bvh"
 check split-other-skeleton 1 "skull.bvh: error: the clip's skeleton is not the model's: 'Skull' where the model has 'Head'" "$bin" split "$model" "$tmp/skull.bvh" --out "$tmp/s2"
 "$bin" stream "$model" < "$clip" > "$tmp/stream.bvh" 2> "$tmp/stream.err"

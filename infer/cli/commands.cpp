@@ -50,13 +50,6 @@ std::string json_string(const std::string& s) {
   return out + "\"";
 }
 
-std::string fixed(double v, int decimals) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(decimals);
-  s << v;
-  return s.str();
-}
 
 // The most common channel layout among non-root joints, to summarise 30 identical lines as one.
 std::string typical_channels(const Skeleton& s) {
@@ -163,6 +156,14 @@ CLI::Validator number_in(double lo, double hi) {
 
 CLI::Validator frame_rate() {
   return number_check("a frame rate from 1 to 1000 Hz", [](double v) { return v >= 1.0 && v <= 1000.0; }, "HZ");
+}
+
+std::string fixed(double v, int decimals) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(decimals);
+  s << v;
+  return s.str();
 }
 
 void report(const std::string& message, int& exit_code) {

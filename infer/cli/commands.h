@@ -11,6 +11,9 @@
 
 namespace decouple::cli {
 
+/// `v` with exactly `decimals` digits after the point, for messages and tables.
+std::string fixed(double v, int decimals);
+
 /// Prints a one-line error on stderr and marks the command failed (exit code 1).
 void report(const std::string& message, int& exit_code);
 

@@ -483,7 +483,15 @@ void add_edit_commands(CLI::App& app, int& exit_code) {
                     exit_code);
       std::optional<Decoupler> d = load_model(o->model, exit_code);
       std::optional<LayerPair> p = d ? load_pair(*d, o->a, o->b, false, *o, exit_code) : std::nullopt;
-      if (p && write(blend(p->a, p->b, m0, m1, e0, e1, o->naive), o->out, exit_code))
+      if (!p) return;
+      // A window that opens after the last frame blends nothing: a mistake (frames for seconds?).
+      const double end = (p->frames - 1) * p->a.mechanics.frame_time;
+      for (const auto& [name, start] : {std::pair<const char*, double>{"--mechanics-window", m0}, {"--expression-window", o->naive ? 0.0 : e0}})
+        if (start > end)
+          return fail("blend: error: " + std::string(name) + " opens at " + fixed(start, 3) + " s, after the last frame (" + fixed(end, 3) +
+                          " s): the blend would never reach clip B",
+                      exit_code);
+      if (write(blend(p->a, p->b, m0, m1, e0, e1, o->naive), o->out, exit_code))
         std::cout << o->out << ": " << p->frames << " frames, " << (o->naive ? "naive blend" : "asynchronous blend") << '\n';
     });
   }
