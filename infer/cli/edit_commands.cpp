@@ -258,10 +258,10 @@ void add_evaluate_command(CLI::App& app, int& exit_code) {
     std::string corpus, csv;
   };
   auto o = std::make_shared<Options>();
-  CLI::App* cmd = app.add_subcommand(
-      "evaluate",
-      "On a synthetic corpus (decouple synth), compare the recovered expressiveness with the true E per joint group: the raw "
-      "residual E = O B^-1 of the network's B and the filtered E* (B' errs exactly as E* does, since E* B' = O = E_true B_true)");
+  CLI::App* cmd = app.add_subcommand("evaluate", "Score the recovered expressiveness against a synthetic corpus's true E, per joint group");
+  cmd->footer(
+      "Columns: the true E's mean angle, the error of the raw residual E = O B^-1 of the network's B (no filter), and the error of "
+      "the filtered E*. B' errs exactly as E* does, since E* B' = O = E_true B_true.");
   add_common(cmd, *o);
   cmd->add_option("corpus", o->corpus, "Corpus folder with MANIFEST.tsv and truth/")->required();
   cmd->add_option("--csv", o->csv, "Also write the table as CSV (group,joint_frames,true_deg,raw_error_deg,filtered_error_deg)");
