@@ -89,6 +89,14 @@ Fixture& fixture(int hidden) {
   return cache.emplace(hidden, std::move(f)).first->second;
 }
 
+// The fixture clip's feature extractor (floor at 0: the synthetic actors stand on y = 0).
+decouple::FeatureExtractor extractor_for(const Fixture& f) {
+  const decouple::Clip& clip = f.clip.original;
+  const decouple::FeatureSettings& settings = f.decoupler->model().features;
+  const decouple::ActorScale scale = decouple::rest_actor_scale(clip.skeleton, settings).value();
+  return decouple::FeatureExtractor::create(settings, clip.skeleton, clip.frame_time, 0.0, scale).value();
+}
+
 struct SplitScratch {
   explicit SplitScratch(std::size_t n) : originals(n), predictions(n), layers(n) {}
   std::vector<decouple::Quat> originals, predictions;
@@ -133,10 +141,10 @@ void BM_TorchStreamFrame(benchmark::State& state) {
   torch::NoGradGuard no_grad;
   const decouple::Clip& clip = f.clip.original;
   const decouple::ModelData& m = f.decoupler->model();
-  const torch::Tensor mean = torch::from_blob(const_cast<float*>(m.find("features.mean")->data.data()), {1, 19});
-  const torch::Tensor stddev = torch::from_blob(const_cast<float*>(m.find("features.std")->data.data()), {1, 19});
-  auto scale = decouple::rest_actor_scale(clip.skeleton, m.features).value();
-  auto x = decouple::FeatureExtractor::create(m.features, clip.skeleton, clip.frame_time, 0.0, scale).value();
+  const std::int64_t inputs = m.features.dimension();
+  const torch::Tensor mean = torch::from_blob(const_cast<float*>(m.find("features.mean")->data.data()), {1, inputs});
+  const torch::Tensor stddev = torch::from_blob(const_cast<float*>(m.find("features.std")->data.data()), {1, inputs});
+  decouple::FeatureExtractor x = extractor_for(f);
   std::vector<float> features(x.dimension()), pose(f.decoupler->network().output_dim());
   std::vector<int> index;
   for (const auto& name : m.pose_joints) index.push_back(clip.skeleton.find(name));
@@ -147,7 +155,7 @@ void BM_TorchStreamFrame(benchmark::State& state) {
   for (auto _ : state) {
     const std::size_t at = static_cast<std::size_t>(frame);
     x.push(&clip.rotations[at * clip.num_joints()], &clip.translations[at * clip.num_translated], features.data());
-    const torch::Tensor in = (torch::from_blob(features.data(), {1, 19}) - mean) / stddev;
+    const torch::Tensor in = (torch::from_blob(features.data(), {1, inputs}) - mean) / stddev;
     const torch::Tensor y = (*f.net)->forward(in).contiguous();
     std::copy_n(y.data_ptr<float>(), pose.size(), pose.data());
     split_frame(clip, frame, index, pose.data(), filter, scratch, mechanics.data());
@@ -163,11 +171,8 @@ void BM_TorchStreamFrame(benchmark::State& state) {
 // The two parts of a live frame outside the network, at 300 units (they do not depend on the size).
 void BM_FeaturesFrame(benchmark::State& state) {
   Fixture& f = fixture(300);
-  std::vector<float> pose(f.decoupler->network().output_dim());
   const decouple::Clip& clip = f.clip.original;
-  const decouple::ModelData& m = f.decoupler->model();
-  auto scale = decouple::rest_actor_scale(clip.skeleton, m.features).value();
-  auto x = decouple::FeatureExtractor::create(m.features, clip.skeleton, clip.frame_time, 0.0, scale).value();
+  decouple::FeatureExtractor x = extractor_for(f);
   std::vector<float> features(x.dimension());
   int frame = 0;
   for (auto _ : state) {
