@@ -434,7 +434,7 @@ TEST(LiveDecoupler, FloorFromTheFirstFrameAndAgainAfterReset) {
   std::vector<Quat> q(joints);
   auto first_frame_toe = [&](int f) {
     forward_kinematics_frame(clip, f, p.data(), q.data());
-    return floor_contact_height(clip.skeleton, d.model().features, p.data());
+    return FloorContact(clip.skeleton, d.model().features).height(p.data());
   };
   live.value().push(&clip.rotations[0], &clip.translations[0], out.data(), nullptr);
   EXPECT_DOUBLE_EQ(live.value().floor_height(), first_frame_toe(0));

@@ -234,10 +234,8 @@ void add_stream_command(CLI::App& app, int& exit_code) {
                                                        o->filter(), "stdin");
     if (!live) return fail(live.message(), exit_code);
     const int joints = skeleton.size();
-    const int translated = static_cast<int>(std::count_if(skeleton.joints.begin(), skeleton.joints.end(),
-                                                          [](const Joint& j) { return j.has_position_channels(); }));
     std::vector<Quat> rotations(joints), layer(joints);
-    std::vector<Eigen::Vector3d> translations(std::max(1, translated));
+    std::vector<Eigen::Vector3d> translations(std::max(1, skeleton.translated_joint_count()));
     const bool mechanics = o->layer == "mechanics";
     BvhFrameWriter writer(skeleton);
     BvhLineReader reader(skeleton);
@@ -288,14 +286,10 @@ void add_evaluate_command(CLI::App& app, int& exit_code) {
       std::optional<Clip> e_true = clip ? read_clip(o->corpus + "/" + cols[12], exit_code) : std::nullopt;
       std::optional<ClipLayers> l = e_true ? split(*d, *clip, cols[0], *o, exit_code) : std::nullopt;
       if (!l) return;
-      const std::vector<char> global = [&] {
-        std::vector<char> g(clip->num_joints(), 0);
-        for (int j : l->global_joints) g[j] = 1;
-        return g;
-      }();
+      const std::vector<int>& global = l->global_joints;
       for (int f = 0; f < clip->num_frames; ++f)
         for (int j = 0; j < clip->num_joints(); ++j) {
-          if (global[j]) continue;  // root and hips: O in every layer, nothing to recover
+          if (std::find(global.begin(), global.end(), j) != global.end()) continue;  // root and hips: O in every layer
           const Quat raw = clip->rotation(f, j) * l->network.rotation(f, j).conjugate();  // E with A = 1
           for (Sum* s : {&groups[group_of(clip->skeleton.joints[j].name)], &groups["all joints"]}) {
             s->truth += quat_angle(e_true->rotation(f, j));

@@ -27,7 +27,7 @@ Result<LiveDecoupler> LiveDecoupler::create(const Decoupler& model, const Skelet
   live.pose_.resize(model.network().output_dim());
   live.originals_.resize(n);
   live.predictions_.resize(n);
-  live.layers_.resize(n);
+  live.joint_layers_.resize(n);
   return live;
 }
 
@@ -38,21 +38,25 @@ void LiveDecoupler::push(const Quat* rotations, const Eigen::Vector3d* translati
   }
   extractor_.push(rotations, translations, features_.data());
   model_.network().run(features_.data(), pose_.data(), workspace_);
+  layers(rotations, pose_.data(), mechanics, expression);
+  ++frames_;
+}
+
+void LiveDecoupler::layers(const Quat* rotations, const float* pose, Quat* mechanics, Quat* expression) {
   const int n = static_cast<int>(pose_joints_.size());
   for (int k = 0; k < n; ++k) {
     originals_[k] = rotations[pose_joints_[k]];
-    const float* q = &pose_[4 * static_cast<std::size_t>(k)];
+    const float* q = &pose[4 * static_cast<std::size_t>(k)];
     predictions_[k] = quat_normalize(Quat(q[0], q[1], q[2], q[3]));  // the network's output is not unit
   }
-  split_joints(originals_.data(), predictions_.data(), n, filter_, layers_.data());
+  split_joints(originals_.data(), predictions_.data(), n, filter_, joint_layers_.data());
   // The pose layout is every joint but the root and the hips, which stay O in both layers.
   if (mechanics) std::copy_n(rotations, joints_, mechanics);
   if (expression) std::copy_n(rotations, joints_, expression);
   for (int k = 0; k < n; ++k) {
-    if (mechanics) mechanics[pose_joints_[k]] = layers_[k].mechanics;
-    if (expression) expression[pose_joints_[k]] = layers_[k].expression;
+    if (mechanics) mechanics[pose_joints_[k]] = joint_layers_[k].mechanics;
+    if (expression) expression[pose_joints_[k]] = joint_layers_[k].expression;
   }
-  ++frames_;
 }
 
 void LiveDecoupler::reset() {

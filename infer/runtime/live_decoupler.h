@@ -17,8 +17,8 @@ class LiveDecoupler {
  public:
   /// A stream of poses on `skeleton` (the model's hierarchy: Decoupler::check_skeleton; bone
   /// lengths may differ) at `frame_time` seconds per frame. `floor_height` is the floor along the
-  /// model's up axis in file units; without one the stream takes floor_contact_height of its first
-  /// frame (the offline split estimates it over the whole clip, which a stream cannot see). The
+  /// model's up axis in file units; without one the stream takes the FloorContact height of its
+  /// first frame (the offline split estimates it over the whole clip, which a stream cannot see). The
   /// actor's size comes from the rest pose, which must stand upright. Errors name `source`.
   /// The model is shared, not copied: one Decoupler serves any number of LiveDecouplers.
   static Result<LiveDecoupler> create(const Decoupler& model, const Skeleton& skeleton, double frame_time,
@@ -29,6 +29,12 @@ class LiveDecoupler {
   /// to `mechanics` and E* to `expression` ([joints] each, may be null to skip one); the root and
   /// hips are O in both, as in ClipLayers. Does not allocate.
   void push(const Quat* rotations, const Eigen::Vector3d* translations, Quat* mechanics, Quat* expression);
+
+  /// The last step of push alone: the layers of one pose from a raw network output `pose`
+  /// ([model output size], unnormalised quaternion components in the pose layout) computed
+  /// elsewhere, e.g. by another engine running the same network (the benchmark runs LibTorch's).
+  /// Same outputs as push; keeps no state. Does not allocate.
+  void layers(const Quat* rotations, const float* pose, Quat* mechanics, Quat* expression);
 
   /// Starts a new take: forgets the feature history (velocities, contacts, air time). A floor
   /// taken from the first frame is taken again from the next one.
@@ -51,7 +57,7 @@ class LiveDecoupler {
   std::vector<int> pose_joints_;  // pose layout entry k -> skeleton joint
   std::vector<float> features_, pose_;
   std::vector<Quat> originals_, predictions_;
-  std::vector<JointLayers> layers_;
+  std::vector<JointLayers> joint_layers_;
 };
 
 }  // namespace decouple

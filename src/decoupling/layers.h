@@ -36,7 +36,8 @@ struct JointLayers {
 };
 
 /// Splits O given B for one joint: `original` O and `predicted` B are local rotations (unit
-/// quaternions, core/quaternion.h conventions).
+/// quaternions, core/quaternion.h conventions). It runs a whole block for one joint, so loops over
+/// joints call split_joints instead.
 JointLayers split_joint(const Quat& original, const Quat& predicted, const ActivityFilter& filter);
 
 /// split_joint for `count` joints: out[i] from original[i] and predicted[i]. Faster per joint (the

@@ -11,9 +11,10 @@ double estimate_floor_height(const Clip& clip, const FeatureSettings& settings) 
   std::vector<double> lows(clip.num_frames);
   std::vector<Eigen::Vector3d> p(clip.num_joints());
   std::vector<Quat> q(clip.num_joints());
+  const FloorContact contact(clip.skeleton, settings);
   for (int f = 0; f < clip.num_frames; ++f) {
     forward_kinematics_frame(clip, f, p.data(), q.data());
-    lows[f] = floor_contact_height(clip.skeleton, settings, p.data());
+    lows[f] = contact.height(p.data());
   }
   const std::size_t k = lows.size() / 20;  // 5th percentile
   std::nth_element(lows.begin(), lows.begin() + k, lows.end());

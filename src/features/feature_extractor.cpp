@@ -127,10 +127,8 @@ Result<FeatureExtractor> FeatureExtractor::create(const FeatureSettings& setting
   const int min_frames = std::max(2, static_cast<int>(std::ceil(settings.contact_min_duration_s / frame_time - 1e-9)));
   x.filters_[0] = ContactFilter(min_frames);
   x.filters_[1] = ContactFilter(min_frames);
-  x.slot_.assign(skeleton.size(), -1);
-  int slots = 0;
-  for (int i = 0; i < skeleton.size(); ++i)
-    if (skeleton.joints[i].has_position_channels()) x.slot_[i] = slots++;
+  x.slot_ = skeleton.translation_slots();
+  x.floor_contact_ = FloorContact(skeleton, settings);
   x.positions_.resize(skeleton.size());
   x.globals_.resize(skeleton.size());
   x.hips_history_.resize(x.window_ + 1);
@@ -156,18 +154,22 @@ Quat FeatureExtractor::heading_of(const Quat& hips_global) const {
   return quat_from_axis_angle(settings_.up, angle);
 }
 
-double floor_contact_height(const Skeleton& skeleton, const FeatureSettings& settings, const Eigen::Vector3d* positions) {
-  const int up = static_cast<int>(settings.up);
-  const int left = skeleton.find(settings.joints.left_toe), right = skeleton.find(settings.joints.right_toe);
-  if (left >= 0 && right >= 0) return std::min(positions[left][up], positions[right][up]);
-  double low = positions[0][up];
-  for (int j = 1; j < skeleton.size(); ++j) low = std::min(low, positions[j][up]);
+FloorContact::FloorContact(const Skeleton& skeleton, const FeatureSettings& settings)
+    : left_toe_(skeleton.find(settings.joints.left_toe)),
+      right_toe_(skeleton.find(settings.joints.right_toe)),
+      joints_(skeleton.size()),
+      up_(static_cast<int>(settings.up)) {}
+
+double FloorContact::height(const Eigen::Vector3d* positions) const {
+  if (left_toe_ >= 0 && right_toe_ >= 0) return std::min(positions[left_toe_][up_], positions[right_toe_][up_]);
+  double low = positions[0][up_];
+  for (int j = 1; j < joints_; ++j) low = std::min(low, positions[j][up_]);
   return low;
 }
 
 double FeatureExtractor::contact_height(const Quat* rotations, const Eigen::Vector3d* translations) {
   forward_kinematics_local(skeleton_, slot_, rotations, translations, positions_.data(), globals_.data());
-  return floor_contact_height(skeleton_, settings_, positions_.data());
+  return floor_contact_.height(positions_.data());
 }
 
 void FeatureExtractor::push(const Quat* rotations, const Eigen::Vector3d* translations, float* out) {

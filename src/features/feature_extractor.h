@@ -38,11 +38,19 @@ struct ActorScale {
 /// an error otherwise (Bandai's zero pose lies along X): see estimate_actor_scale for clips.
 Result<ActorScale> rest_actor_scale(const Skeleton& skeleton, const FeatureSettings& settings);
 
-/// The height along the up axis (file units) of what stands on the floor in one pose: the lower of
-/// the two toe joints the settings name, or the lowest joint when the skeleton lacks them.
-/// `positions` [joints] global, from forward kinematics. The per-frame measure behind both the
-/// offline floor estimate and a live stream's first-frame floor.
-double floor_contact_height(const Skeleton& skeleton, const FeatureSettings& settings, const Eigen::Vector3d* positions);
+/// What stands on the floor in a pose: the lower of the two toe joints the settings name, or the
+/// lowest joint when the skeleton lacks them. The per-frame measure behind both the offline floor
+/// estimate and a live stream's first-frame floor; the joints are looked up once, here.
+class FloorContact {
+ public:
+  FloorContact() = default;
+  FloorContact(const Skeleton& skeleton, const FeatureSettings& settings);
+  /// Its height along the up axis (file units); `positions` [joints] global, from forward kinematics.
+  double height(const Eigen::Vector3d* positions) const;
+
+ private:
+  int left_toe_ = -1, right_toe_ = -1, joints_ = 0, up_ = 1;
+};
 
 class FeatureExtractor {
  public:
@@ -72,7 +80,7 @@ class FeatureExtractor {
   /// stream learns its floor from its first frame, before pushing it.
   double floor_height() const { return floor_; }
   void set_floor_height(double floor_height) { floor_ = floor_height; }
-  /// floor_contact_height of one pose (same layout as push): the floor a live stream assumes from
+  /// FloorContact height of one pose (same layout as push): the floor a live stream assumes from
   /// its first frame when none is given. Does not allocate.
   double contact_height(const Quat* rotations, const Eigen::Vector3d* translations);
 
@@ -88,6 +96,7 @@ class FeatureExtractor {
   double dt_ = 0.0, floor_ = 0.0, height_ = 1.0, rest_hips_height_ = 1.0;
   int hips_ = 0, thigh_[2] = {0, 0}, ankle_[2] = {0, 0}, toe_[2] = {0, 0};
   int window_ = 1;  // frames in the averaging window
+  FloorContact floor_contact_;
 
   // State
   long frames_ = 0;

@@ -519,14 +519,6 @@ void append_motion_line(std::string& out, const Skeleton& s, const std::vector<i
   out += '\n';
 }
 
-std::vector<int> translation_slots(const Skeleton& s) {
-  std::vector<int> slots(s.size(), -1);
-  int n = 0;
-  for (int j = 0; j < s.size(); ++j)
-    if (s.joints[j].has_position_channels()) slots[j] = n++;
-  return slots;
-}
-
 }  // namespace
 
 std::string format_bvh(const Clip& clip) {
@@ -546,7 +538,7 @@ std::string format_bvh(const Clip& clip) {
 }
 
 BvhLineReader::BvhLineReader(const Skeleton& skeleton)
-    : skeleton_(skeleton), slots_(translation_slots(skeleton)), values_(skeleton.channel_count()) {}
+    : skeleton_(skeleton), slots_(skeleton.translation_slots()), values_(skeleton.channel_count()) {}
 
 Status BvhLineReader::parse(std::string_view line, Quat* rotations, Eigen::Vector3d* translations, const std::string& source,
                             int line_number) {
@@ -558,7 +550,7 @@ Status BvhLineReader::parse(std::string_view line, Quat* rotations, Eigen::Vecto
   return Status::success();
 }
 
-BvhFrameWriter::BvhFrameWriter(const Skeleton& skeleton) : skeleton_(skeleton), slots_(translation_slots(skeleton)) {
+BvhFrameWriter::BvhFrameWriter(const Skeleton& skeleton) : skeleton_(skeleton), slots_(skeleton.translation_slots()) {
   std::string ignored;
   append_joint(ignored, skeleton_, 0, 0, order_);
   previous_.assign(skeleton_.size(), Eigen::Vector3d::Zero());

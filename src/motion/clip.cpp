@@ -11,9 +11,8 @@ Clip Clip::make(Skeleton skeleton, int frames, double frame_time) {
   clip.num_frames = frames;
   const int joints = clip.skeleton.size();
   clip.rotations.assign(static_cast<std::size_t>(frames) * joints, Quat::Identity());
-  clip.translation_slot.assign(joints, -1);
-  for (int j = 0; j < joints; ++j)
-    if (clip.skeleton.joints[j].has_position_channels()) clip.translation_slot[j] = clip.num_translated++;
+  clip.translation_slot = clip.skeleton.translation_slots();
+  clip.num_translated = clip.skeleton.translated_joint_count();
   clip.translations.resize(static_cast<std::size_t>(frames) * clip.num_translated);
   for (int f = 0; f < frames; ++f)
     for (int j = 0; j < joints; ++j)

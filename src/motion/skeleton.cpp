@@ -1,5 +1,6 @@
 #include "motion/skeleton.h"
 
+#include <algorithm>
 #include <cmath>
 #include <unordered_set>
 
@@ -42,6 +43,18 @@ std::optional<Channel> parse_channel(std::string_view name) {
   for (int i = 0; i < 6; ++i)
     if (name == kChannelNames[i]) return static_cast<Channel>(i);
   return std::nullopt;
+}
+
+std::vector<int> Skeleton::translation_slots() const {
+  std::vector<int> slots(joints.size(), -1);
+  int n = 0;
+  for (int j = 0; j < size(); ++j)
+    if (joints[j].has_position_channels()) slots[j] = n++;
+  return slots;
+}
+
+int Skeleton::translated_joint_count() const {
+  return static_cast<int>(std::count_if(joints.begin(), joints.end(), [](const Joint& j) { return j.has_position_channels(); }));
 }
 
 bool Joint::has_position_channels() const {

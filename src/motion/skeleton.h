@@ -53,6 +53,11 @@ struct Skeleton {
   std::vector<int> children(int j) const;
   /// Number of joints with an End Site.
   int end_site_count() const;
+  /// Per joint, its index among the joints with position channels (their translations are stored
+  /// in that order, the Clip layout), or -1 for a joint whose position is its OFFSET.
+  std::vector<int> translation_slots() const;
+  /// Number of joints with position channels.
+  int translated_joint_count() const;
 
   /// Checks the invariants every other piece relies on: at least one joint, exactly one root at
   /// index 0, every parent index earlier than its child (so no cycles), unique non-empty names,

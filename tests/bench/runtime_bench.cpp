@@ -13,7 +13,6 @@
 // Run pinned to one core: `taskset -c 1 build/bin/runtime_bench`; a ratio table of the medians of
 // three repetitions follows.
 
-#include "decoupling/layers.h"
 #include "export.h"
 #include "features/clip_features.h"
 #include "runtime/decoupler.h"
@@ -97,25 +96,6 @@ decouple::FeatureExtractor extractor_for(const Fixture& f) {
   return decouple::FeatureExtractor::create(settings, clip.skeleton, clip.frame_time, 0.0, scale).value();
 }
 
-struct SplitScratch {
-  explicit SplitScratch(std::size_t n) : originals(n), predictions(n), layers(n) {}
-  std::vector<decouple::Quat> originals, predictions;
-  std::vector<decouple::JointLayers> layers;
-};
-
-// The layers of one frame as LiveDecoupler computes them: the network's raw `pose` renormalised,
-// then every predicted joint split at once; B' of joint index[k] lands in mechanics[index[k]].
-void split_frame(const decouple::Clip& clip, int frame, const std::vector<int>& index, const float* pose,
-                 const decouple::ActivityFilter& filter, SplitScratch& scratch, decouple::Quat* mechanics) {
-  for (std::size_t k = 0; k < index.size(); ++k) {
-    scratch.originals[k] = clip.rotation(frame, index[k]);
-    scratch.predictions[k] = decouple::quat_normalize(decouple::Quat(pose[4 * k], pose[4 * k + 1], pose[4 * k + 2], pose[4 * k + 3]));
-  }
-  decouple::split_joints(scratch.originals.data(), scratch.predictions.data(), static_cast<int>(index.size()), filter,
-                         scratch.layers.data());
-  for (std::size_t k = 0; k < index.size(); ++k) mechanics[index[k]] = scratch.layers[k].mechanics;
-}
-
 // One live frame through the runtime's public live API, as `decouple stream` runs it.
 void BM_StreamFrame(benchmark::State& state) {
   Fixture& f = fixture(static_cast<int>(state.range(0)));
@@ -145,12 +125,9 @@ void BM_TorchStreamFrame(benchmark::State& state) {
   const torch::Tensor mean = torch::from_blob(const_cast<float*>(m.find("features.mean")->data.data()), {1, inputs});
   const torch::Tensor stddev = torch::from_blob(const_cast<float*>(m.find("features.std")->data.data()), {1, inputs});
   decouple::FeatureExtractor x = extractor_for(f);
+  auto live = decouple::LiveDecoupler::create(*f.decoupler, clip.skeleton, clip.frame_time, 0.0, {}, "bench").value();
   std::vector<float> features(x.dimension()), pose(f.decoupler->network().output_dim());
-  std::vector<int> index;
-  for (const auto& name : m.pose_joints) index.push_back(clip.skeleton.find(name));
   std::vector<decouple::Quat> mechanics(clip.num_joints());
-  SplitScratch scratch(index.size());
-  const decouple::ActivityFilter filter;
   int frame = 0;
   for (auto _ : state) {
     const std::size_t at = static_cast<std::size_t>(frame);
@@ -158,7 +135,7 @@ void BM_TorchStreamFrame(benchmark::State& state) {
     const torch::Tensor in = (torch::from_blob(features.data(), {1, inputs}) - mean) / stddev;
     const torch::Tensor y = (*f.net)->forward(in).contiguous();
     std::copy_n(y.data_ptr<float>(), pose.size(), pose.data());
-    split_frame(clip, frame, index, pose.data(), filter, scratch, mechanics.data());
+    live.layers(&clip.rotations[at * clip.num_joints()], pose.data(), mechanics.data(), nullptr);
     benchmark::DoNotOptimize(mechanics.data());
     if (++frame == clip.num_frames) {
       frame = 0;
@@ -189,17 +166,14 @@ void BM_FeaturesFrame(benchmark::State& state) {
 void BM_LayersFrame(benchmark::State& state) {
   Fixture& f = fixture(300);
   const decouple::Clip& clip = f.clip.original;
-  std::vector<int> index;
-  for (const auto& name : f.decoupler->model().pose_joints) index.push_back(clip.skeleton.find(name));
+  auto live = decouple::LiveDecoupler::create(*f.decoupler, clip.skeleton, clip.frame_time, 0.0, {}, "bench").value();
   std::vector<float> pose(f.decoupler->network().output_dim());
   Network::Workspace ws = f.decoupler->network().make_workspace();
   f.decoupler->network().run(f.torch_frame.data_ptr<float>(), pose.data(), ws);
   std::vector<decouple::Quat> mechanics(clip.num_joints());
-  SplitScratch scratch(index.size());
-  const decouple::ActivityFilter filter;
   int frame = 0;
   for (auto _ : state) {
-    split_frame(clip, frame, index, pose.data(), filter, scratch, mechanics.data());
+    live.layers(&clip.rotations[static_cast<std::size_t>(frame) * clip.num_joints()], pose.data(), mechanics.data(), nullptr);
     benchmark::DoNotOptimize(mechanics.data());
     if (++frame == clip.num_frames) frame = 0;
   }
