@@ -31,7 +31,12 @@ target_compile_options(decouple_settings INTERFACE
   # Every project target gets the same flags: Eigen's alignment depends on them, so mixing would
   # break the one-definition rule. AVX-512 stays off: GCC 12 reports false "may be used
   # uninitialized" errors inside its AVX-512 intrinsics as Eigen uses them; AVX2 and FMA give the speed.
-  $<$<AND:$<BOOL:${DECOUPLE_NATIVE}>,$<CXX_COMPILER_ID:GNU,Clang>>:-march=native -mno-avx512f>)
+  # -mtune=generic: Debian 12's GCC 12.2 miscompiles with the tuning -march=native picks on Intel
+  # server CPUs (skylake to sapphirerapids tunings): in `for (a...) s + (a == 0 ? "x" : a == 1 ? "y"
+  # : "z")` a cmov reads the flags of a later inc, so the feature names came out x, z, z. The
+  # instruction set (what the speed needs) stays native; only the scheduling model is generic.
+  # FeatureSettings.NamesAndDimensionFollowTheSwitches keeps that loop as a regression test.
+  $<$<AND:$<BOOL:${DECOUPLE_NATIVE}>,$<CXX_COMPILER_ID:GNU,Clang>>:-march=native -mno-avx512f -mtune=generic>)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(CLI11 REQUIRED)

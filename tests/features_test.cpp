@@ -9,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include <set>
+
 #include <cstring>
 #include <map>
 
@@ -55,6 +57,13 @@ TEST(FeatureSettings, NamesAndDimensionFollowTheSwitches) {
   EXPECT_EQ(s.dimension(), 19);
   EXPECT_EQ(s.names().front(), "hips_velocity.x");
   EXPECT_EQ(s.names().back(), "thigh_right.z");
+  // Every name once, the axes in order (GCC 12.2 with -march=native's own tuning miscompiled
+  // this loop into x, z, z on Intel server CPUs; CMakeLists.txt builds with -mtune=generic).
+  const std::vector<std::string> names = s.names();
+  EXPECT_EQ(std::vector<std::string>(names.begin(), names.begin() + 6),
+            (std::vector<std::string>{"hips_velocity.x", "hips_velocity.y", "hips_velocity.z", "hips_velocity_average.x",
+                                      "hips_velocity_average.y", "hips_velocity_average.z"}));
+  EXPECT_EQ(std::set<std::string>(names.begin(), names.end()).size(), names.size());
   s.thigh_orientation = false;
   s.air_time = false;
   EXPECT_EQ(s.dimension(), 9);

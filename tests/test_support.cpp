@@ -24,8 +24,13 @@ std::vector<std::string> real_clips(const std::string& subfolder) {
   const fs::path root = subfolder.empty() ? fs::path(dir) : fs::path(dir) / subfolder;
   std::error_code ec;
   if (!fs::is_directory(root, ec)) return out;
-  for (const auto& entry : fs::recursive_directory_iterator(root))
-    if (entry.is_regular_file() && entry.path().extension() == ".bvh") out.push_back(entry.path().string());
+  for (const auto& entry : fs::recursive_directory_iterator(root)) {
+    // other-rigs/ holds captures on rigs the model's skeleton is not (Mixamo, SFU, MocapBank),
+    // for skeleton mapping; the tests of the CMU-shaped reader and features skip them.
+    if (entry.is_regular_file() && entry.path().extension() == ".bvh" &&
+        entry.path().string().find("/other-rigs/") == std::string::npos)
+      out.push_back(entry.path().string());
+  }
   std::sort(out.begin(), out.end());
   return out;
 }

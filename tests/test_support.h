@@ -20,7 +20,8 @@ ClipDifference compare_clips(const Clip& a, const Clip& b);
 /// names an existing folder.
 std::string data_dir();
 
-/// Every *.bvh below data_dir() (recursively), sorted; `subfolder` restricts to e.g. "neutral".
+/// Every *.bvh below data_dir() (recursively) but those in other-rigs/, sorted; `subfolder`
+/// restricts to e.g. "neutral".
 std::vector<std::string> real_clips(const std::string& subfolder = "");
 
 /// True when real clips may be absent: false when DECOUPLE_REQUIRE_DATA is set (CI sets it), so
