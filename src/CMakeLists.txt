@@ -1,6 +1,7 @@
 # Torch-free shared code. Everything here depends on Eigen only.
 add_library(decouple_motion STATIC
   core/file_io.cpp
+  core/machine.cpp
   core/quaternion.cpp
   decoupling/layers.cpp
   motion/bvh.cpp

@@ -20,6 +20,7 @@ if(DECOUPLE_BUILD_TESTS)
       skeleton_test.cpp
       bvh_reader_test.cpp
       bvh_writer_test.cpp
+      file_io_test.cpp
       kinematics_test.cpp
       resample_test.cpp
       real_clips_test.cpp

@@ -231,6 +231,23 @@ TEST(BvhReader, HeaderAloneForLiveStreams) {
 TEST(BvhReaderErrors, BadFrameTime) {
   expect_error(small_bvh({kFrame0}, -1, "0"), 23, "Frame Time must be positive");
   expect_error(small_bvh({kFrame0}, -1, "fast"), 23, "expected a number after 'Frame Time:'");
+  // Damaged frame times that once made resampling allocate gigabytes, or `info` print "inf s".
+  expect_error(small_bvh({kFrame0}, -1, "1000"), 23, "Frame Time '1000' s is outside 0.00001 to 60 s");
+  expect_error(small_bvh({kFrame0}, -1, "1e308"), 23, "Frame Time '1e308' s is outside 0.00001 to 60 s");
+  expect_error(small_bvh({kFrame0}, -1, "1e-9"), 23, "Frame Time '1e-9' s is outside 0.00001 to 60 s");
+  EXPECT_TRUE(parse_bvh(small_bvh({kFrame0}, -1, "60"), "slow.bvh").ok());
+}
+
+TEST(BvhReaderErrors, OverlongJointNamesAreRefusedAndCutInTheMessage) {
+  // A file with CR-only line ends reads as one line: the "name" after ROOT is the whole file.
+  std::string cr_only = small_bvh({kFrame0});
+  for (char& c : cr_only)
+    if (c == '\n') c = '\r';
+  Result<Clip> r = parse_bvh(cr_only, "mac.bvh");
+  ASSERT_FALSE(r.ok());
+  EXPECT_LT(r.message().size(), 200u) << r.message();
+  EXPECT_NE(r.message().find("ROOT name 'Hips\\x0d"), std::string::npos) << r.message();
+  EXPECT_NE(r.message().find("...' is longer than 256 characters"), std::string::npos) << r.message();
 }
 
 TEST(BvhReaderErrors, MissingMotionSection) {

@@ -93,21 +93,20 @@ TEST(BvhWriter, WriteIsAtomicAndReportsFailure) {
 
   const Status bad = write_bvh(a.value(), "/nonexistent-dir/out.bvh");
   ASSERT_FALSE(bad.ok());
-  EXPECT_EQ(bad.message().rfind("/nonexistent-dir/out.bvh.tmp.", 0), 0u) << bad.message();
+  EXPECT_EQ(bad.message().rfind("/nonexistent-dir/out.bvh.decouple-tmp.", 0), 0u) << bad.message();
 }
 
-TEST(BvhWriter, FailedRenameLeavesTargetAndNoTemporaryFile) {
-  // The target is a non-empty folder, so the final rename fails (works the same as root).
+TEST(BvhWriter, AFolderAsTargetIsRefusedAndLeftAlone) {
   const std::string dir = testing::temp_path("target_is_a_folder");
   std::filesystem::create_directories(dir + "/inside");
   Result<Clip> a = parse_bvh(small_bvh({"1 2 3 0 0 0 0 0 0 0 0 0"}), "a.bvh");
   ASSERT_TRUE(a.ok());
   const Status st = write_bvh(a.value(), dir);
   ASSERT_FALSE(st.ok());
-  EXPECT_EQ(st.message().rfind(dir + ": error: cannot rename", 0), 0u) << st.message();
+  EXPECT_EQ(st.message(), dir + ": error: is a folder; give a file name to write");
   EXPECT_TRUE(std::filesystem::is_directory(dir + "/inside"));
   for (const auto& e : std::filesystem::directory_iterator(std::filesystem::path(dir).parent_path()))
-    EXPECT_EQ(e.path().filename().string().find(".tmp."), std::string::npos) << e.path();
+    EXPECT_EQ(e.path().filename().string().find(".decouple-tmp."), std::string::npos) << e.path();
 }
 
 }  // namespace

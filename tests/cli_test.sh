@@ -66,13 +66,74 @@ check split-other-skeleton 1 "skull.bvh: error: the clip's skeleton is not the m
 check stream-readback 0 'frames +120' "$bin" info "$tmp/stream.bvh"
 check stream-expression 0 'frames +120' sh -c "\"$bin\" stream \"$model\" --layer expression < \"$clip\" > \"$tmp/se.bvh\" && \"$bin\" info \"$tmp/se.bvh\""
 check stream-no-header 1 "stdin: error: the stream ended before its header did" sh -c "\"$bin\" stream \"$model\" < /dev/null"
-check render 0 'r.png: 640x420 pixels' "$bin" render "$clip" "$other" --frames 0,10000 --labels a,b --height 210 -o "$tmp/r.png"
+check render 0 'r.png: 640x420 pixels' "$bin" render "$clip" "$other" --frames 0,119 --labels a,b --height 210 -o "$tmp/r.png"
 check render-video 0 'v.mp4: written' "$bin" render "$clip" "$other" --video "$tmp/v.mp4" --width 160 --height 200
 check render-video-frames 0 '^320,200,120$' ffprobe -v error -show_entries stream=width,height,nb_frames -of csv=p=0 "$tmp/v.mp4"
 check render-needs-one-output 1 'render: error: give -o out.png or --video' "$bin" render "$clip"
 check split-render 0 'mechanics.bvh' "$bin" split "$model" "$clip" --out "$tmp/split2" --render
 check split-render-png 0 'split.png' ls "$tmp/split2"
 check evaluate 0 '\| left arm \|' "$bin" evaluate "$model" "$tmp/corpus"
+
+# ---- hardening: what a hostile but realistic user tried (issue 14) ------------------------------
+# Special files are written in place, never replaced; write errors are reported.
+check out-disk-full 1 '^/dev/full: error: cannot write \(No space left on device\)' "$bin" resample "$clip" --fps 30 -o /dev/full
+check out-dev-null 0 '/dev/null: 60 frames' "$bin" resample "$clip" --fps 30 -o /dev/null
+check out-dev-null-still-a-device 0 '^c' stat -c '%A' /dev/null
+ln -s "$tmp/linked-target.bvh" "$tmp/link.bvh"
+check out-symlink-followed 0 'link.bvh: 60 frames' "$bin" resample "$clip" --fps 30 -o "$tmp/link.bvh"
+check out-symlink-kept 0 'symbolic link' stat -c '%F' "$tmp/link.bvh"
+check out-symlink-target-written 0 'frames +60' "$bin" info "$tmp/linked-target.bvh"
+check stdout-full-info 1 '^stdout: error: cannot write' sh -c "\"$bin\" info \"$clip\" > /dev/full"
+check stdout-full-stream 1 '^stdout: error: cannot write \(No space left on device\)' sh -c "\"$bin\" stream \"$model\" < \"$clip\" > /dev/full"
+check stdout-full-evaluate 1 '^stdout: error: cannot write' sh -c "\"$bin\" evaluate \"$model\" \"$tmp/corpus\" > /dev/full"
+check stdout-full-dataset 1 '^stdout: error: cannot write' sh -c "\"$bin\" dataset \"$src/configs/quickstart.yaml\" > /dev/full"
+# A failed stdin read is an error, not the end of the stream (perl gives stdin a folder).
+check stream-stdin-read-error 1 '^stdin:1: error: cannot read \(Is a directory\)' perl -e 'open(STDIN, "<", "/") or die "$!"; exec @ARGV' -- "$bin" stream "$model"
+check stream-header-without-frame-time 1 '^stdin:[0-9]+: error: header longer than 4 MiB' sh -c "yes HIERARCHY | head -c 6000000 | \"$bin\" stream \"$model\""
+check stream-endless-line 1 '^stdin:1: error: line longer than 1048576 bytes' sh -c "head -c 3000000 /dev/zero | tr '\\0' x | \"$bin\" stream \"$model\""
+# A folder where a file is expected is named as such.
+check folder-as-clip 1 "^$tmp: error: is a folder, not a file" "$bin" info "$tmp"
+check folder-as-model 1 "^$tmp: error: is a folder, not a file" "$bin" check "$tmp"
+check folder-as-config 1 "^$tmp: error: is a folder, not a file" "$bin" dataset "$tmp"
+check folder-as-corpus-manifest 1 "is a folder, not a file" sh -c "mkdir -p \"$tmp/badcorpus/MANIFEST.tsv\" && \"$bin\" evaluate \"$model\" \"$tmp/badcorpus\""
+check endless-input 1 '^/dev/zero: error: more than 1024 MiB to read' "$bin" info /dev/zero
+# Damaged frame times are refused at the file's line; resampled lengths are bounded.
+sed 's/^Frame Time:.*/Frame Time: 1000/' "$clip" > "$tmp/slow.bvh"
+check frame-time-1000 1 "slow.bvh:[0-9]+: error: Frame Time '1000' s is outside 0.00001 to 60 s" "$bin" resample "$tmp/slow.bvh" --fps 30 -o "$tmp/x.bvh"
+sed 's/^Frame Time:.*/Frame Time: 1e308/' "$clip" > "$tmp/inf.bvh"
+check frame-time-1e308 1 "Frame Time '1e308' s is outside" "$bin" info "$tmp/inf.bvh"
+sed 's/^Frame Time:.*/Frame Time: 60/' "$clip" > "$tmp/minute.bvh"
+check resample-length-cap 1 'would be 7.14e\+06 frames of 31 joints, more than the limit of 67108864 joint-frames' "$bin" resample "$tmp/minute.bvh" --fps 1000 -o "$tmp/x.bvh"
+check features-fps-length-cap 1 'more than the limit of 67108864 joint-frames' "$bin" features "$tmp/minute.bvh" --fps 1000
+# split replaces its folder as a unit, refuses a folder holding the user's own files, and clears
+# the temporaries of killed runs.
+check split-first 0 'mechanics.bvh' "$bin" split "$model" "$clip" --out "$tmp/unit"
+mkdir -p "$tmp/unit.decouple-tmp.999999999" && : > "$tmp/unit/../mechanics.bvh.decouple-tmp.999999999"
+check split-again 0 'mechanics.bvh' "$bin" split "$model" "$other" --out "$tmp/unit"
+check split-stale-temporaries-removed 1 '' test -e "$tmp/unit.decouple-tmp.999999999" -o -e "$tmp/mechanics.bvh.decouple-tmp.999999999"
+check split-set-is-new 0 '^4$' sh -c "ls \"$tmp/unit\" | wc -l"
+: > "$tmp/unit/notes.txt"
+check split-keeps-users-files 1 "unit: error: the folder holds 'notes.txt', which this command did not write" "$bin" split "$model" "$clip" --out "$tmp/unit"
+check split-keeps-users-files-intact 0 'notes.txt' ls "$tmp/unit"
+# Text from files is cut in messages: a CR-only file reads as one 60 KB line.
+tr '\n' '\r' < "$clip" > "$tmp/cr.bvh"
+check cr-only-message-cut 1 "^$tmp/cr.bvh:1: error: ROOT name 'Hips.{1,200}' is longer than 256 characters" "$bin" info "$tmp/cr.bvh"
+check cr-only-message-short 0 '^[0-9]{2,3}$' sh -c "\"$bin\" info \"$tmp/cr.bvh\" 2>&1 | wc -c"
+# Wording and ranges.
+check unknown-command 2 "^decouple: error: unknown command 'spilt' \(did you mean 'split'\?\); commands: info, resample" "$bin" spilt
+check unknown-command-far 2 "^decouple: error: unknown command 'nosuchcmd'; commands:" "$bin" nosuchcmd
+check synth-negative-seed 105 "--seed: must be a whole number \(digits only, no sign\), got '-1'" "$bin" synth --out "$tmp/c3" --seed -1
+check render-frame-past-the-end 1 'render: error: --frames 99999 is not a frame of the clips \(0 to 119\)' "$bin" render "$clip" --frames 99999 -o "$tmp/r3.png"
+check render-negative-frame 1 'render: error: --frames -1 is not a frame of the clips' "$bin" render "$clip" --frames=-1 -o "$tmp/r3.png"
+check render-video-avi 1 'x.avi: error: a video.s name must end in .mp4 \(H.264\) or .gif' "$bin" render "$clip" --video "$tmp/x.avi"
+check render-video-quote-in-name 0 "it's.gif: written" "$bin" render "$clip" --video "$tmp/it's.gif" --width 64 --height 64
+check features-missing-contacts 1 "^$tmp/missing.csv: error: cannot open \(No such file or directory\)" "$bin" features "$clip" --contacts "$tmp/missing.csv"
+check set-empty-value 1 "^--set: error: network.hidden: no value after '='" "$bin" dataset "$src/configs/quickstart.yaml" --set network.hidden=
+check set-empty-string-allowed 0 '\| neutral \|' "$bin" dataset "$src/configs/quickstart.yaml" --set 'data.cache_dir=""'
+check dataset-memory-estimate 1 '^data.neutral: error: needs about [0-9.]+ GiB of memory, more than the [0-9.]+ [GM]iB this machine has available' "$bin" dataset "$src/configs/quickstart.yaml" --set data.neutral.synthetic.neutral=100000 --no-cache
+mkdir -p "$tmp/globbed/sub.bvh" && cp "$clip" "$tmp/globbed/a.bvh" && ln -s nowhere.bvh "$tmp/globbed/dangling.bvh"
+check glob-matches-folder 1 "matches '$tmp/globbed/sub.bvh', which is a folder, not a clip" "$bin" dataset "$src/configs/quickstart.yaml" --set "data.neutral.clips=$tmp/globbed/s*.bvh"
+check glob-matches-dangling-link 1 "matches '$tmp/globbed/dangling.bvh', which is a symbolic link to nothing" "$bin" dataset "$src/configs/quickstart.yaml" --set "data.neutral.clips=$tmp/globbed/d*.bvh"
 
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]

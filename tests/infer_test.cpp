@@ -168,6 +168,16 @@ TEST(ModelFile, MalformedFilesGetClearErrors) {
   expect_error(encode_model(missing), "decoder.bias' is missing");
 }
 
+TEST(ModelFile, AFlippedStorageFlagIsCaughtThoughItIsOutsideTheChecksum) {
+  // Flipping float32 -> float16 in the header once passed `check` with float16's looser tolerance.
+  const ModelData m = random_model();
+  std::string full = encode_model(m), half = encode_model(m, WeightStorage::kFloat16);
+  full[12] = 1;
+  expect_error(full, "tensor 'input.weight' is stored as float32 but the header says float16 weights (the header is damaged)");
+  half[12] = 0;
+  expect_error(half, "tensor 'input.weight' is stored as float16 but the header says float32 weights (the header is damaged)");
+}
+
 TEST(ModelFile, EveryTruncationIsAnErrorNeverACrash) {
   const std::string good = encode_model(random_model(4));
   for (std::size_t cut = 0; cut < good.size(); cut += 7) EXPECT_FALSE(decode_model(good.substr(0, cut), "t.dcm").ok()) << cut;

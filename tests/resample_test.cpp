@@ -58,5 +58,18 @@ TEST(Resample, UpsamplingAndBadRates) {
   EXPECT_FALSE(resample(ramp_clip(), std::nan("")).ok());
 }
 
+TEST(Resample, OutputLengthIsBoundedBeforeAllocating) {
+  // 121 frames a minute apart (two hours) at 1000 Hz would be 7.2 million frames of 3 joints:
+  // allowed; the same at 10 kHz (216 million joint-frames) is refused with the numbers.
+  std::vector<std::string> lines(121, "0 0 0 0 0 0 0 0 0 0 0 0");
+  Result<Clip> slow = parse_bvh(testing::small_bvh(lines, -1, "60"), "slow.bvh");
+  ASSERT_TRUE(slow.ok()) << slow.message();
+  Result<Clip> big = resample(slow.value(), 10000.0);
+  ASSERT_FALSE(big.ok());
+  EXPECT_EQ(big.message(),
+            "resample: error: 121 frames at 0.0166667 Hz resampled to 10000 Hz would be 7.2e+07 frames of 3 joints, more than the "
+            "limit of 67108864 joint-frames");
+}
+
 }  // namespace
 }  // namespace decouple

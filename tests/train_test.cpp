@@ -5,6 +5,7 @@
 #include "core/file_io.h"
 #include "modules.h"
 #include "optimizers.h"
+#include "runtime_info.h"
 #include "test_support.h"
 #include "runtime/decoupler.h"
 #include "trainer.h"
@@ -274,6 +275,12 @@ TEST(Config, ErrorsNameTheKey) {
 }
 
 // Runs the real decouple-train binary; returns its pid.
+// The path of the log that spawn() writes its child's output to.
+const std::string& spawn_log() {
+  static const std::string path = testing::temp_path("train.log");
+  return path;
+}
+
 pid_t spawn(const std::vector<std::string>& args) {
   std::vector<char*> argv;
   for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
@@ -281,8 +288,7 @@ pid_t spawn(const std::vector<std::string>& args) {
   // The child's progress lines go to a log file, not into the test's output.
   posix_spawn_file_actions_t files;
   posix_spawn_file_actions_init(&files);
-  const std::string log = testing::temp_path("train.log");
-  posix_spawn_file_actions_addopen(&files, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&files, 1, spawn_log().c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_adddup2(&files, 1, 2);
   pid_t pid = 0;
   EXPECT_EQ(posix_spawn(&pid, argv[0], &files, nullptr, argv.data(), environ), 0);
@@ -350,6 +356,148 @@ TEST(Resume, KilledRunResumesToTheSameFinalMetrics) {
   int lines = 0;
   for (std::string l; std::getline(in, l);) ++lines;
   EXPECT_EQ(lines, 45);
+}
+
+// ---- hardening (issue 14) -------------------------------------------------------------------------
+
+std::string slurp(const std::string& path) {
+  Result<std::string> text = read_file(path);
+  return text.ok() ? text.value() : "";
+}
+
+// Files under `dir` whose name marks them as a temporary left behind.
+std::vector<std::string> temporaries_under(const std::string& dir) {
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (fs::recursive_directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.find(".tmp") != std::string::npos) out.push_back(it->path().string());
+  }
+  return out;
+}
+
+TEST(Hardening, RunNameIsOnePlainComponent) {
+  const std::string config = tiny_config(testing::temp_path("names"));
+  for (const std::string bad : {"..", ".", "a/b", "../escape"}) {
+    Result<ExperimentConfig> c = load_experiment(config, {"run.name=" + bad});
+    ASSERT_FALSE(c.ok()) << bad;
+    EXPECT_NE(c.message().find("run.name: must be a plain folder name"), std::string::npos) << c.message();
+  }
+  Result<ExperimentConfig> empty = load_experiment(config, {"run.name="});
+  ASSERT_FALSE(empty.ok());
+  EXPECT_EQ(empty.message(), "--set: error: run.name: no value after '=' (write key=\"\" for an empty string)");
+}
+
+TEST(Hardening, ANetworkThatCannotFitIsRefusedBeforeAnyStage) {
+  const std::string dir = testing::temp_path("huge");
+  const ExperimentConfig c = load(tiny_config(dir), {"network.hidden=100000", "network.correlation_hidden=100000"});
+  try {
+    run_experiment(c, TrainOptions{});
+    FAIL() << "expected the memory estimate to refuse";
+  } catch (const TrainError& e) {
+    const std::string m = e.what();
+    EXPECT_EQ(m.rfind("network: error: needs about ", 0), 0u) << m;
+    EXPECT_NE(m.find("this machine has available; hidden 100000 and correlation_hidden 100000 make 1e+10 parameters"),
+              std::string::npos)
+        << m;
+  }
+  EXPECT_FALSE(fs::exists(run_folder(c) + "/config.yaml")) << "nothing written before the refusal";
+}
+
+TEST(Hardening, AFirstStartThatFailsOnItsDataCanBeRetriedUnderTheSameName) {
+  const std::string dir = testing::temp_path("retry");
+  const std::string config = tiny_config(dir, "adam", 1);
+  const std::string not_a_clip = dir + "/notes.bvh";
+  ASSERT_TRUE(write_file_atomically(not_a_clip, "not motion capture\n").ok());
+  ExperimentConfig broken = load(config, {"data.neutral.clips=" + not_a_clip});
+  broken.data.neutral.synthetic.reset();
+  EXPECT_THROW(run_experiment(broken, TrainOptions{}), TrainError);
+  EXPECT_FALSE(fs::exists(run_folder(broken) + "/config.yaml"));
+  TrainOptions o;
+  o.stages = {"autoencoder"};
+  EXPECT_NO_THROW(run_experiment(load(config), o));
+}
+
+TEST(Hardening, ThreadsAreCappedAtTheUsableCores) {
+  const std::string dir = testing::temp_path("threads");
+  const ExperimentConfig c = load(tiny_config(dir, "adam", 1), {"run.threads=1024"});
+  std::vector<std::string> lines;
+  TrainOptions o;
+  o.stages = {"autoencoder"};
+  o.log = [&](const std::string& l) { lines.push_back(l); };
+  run_experiment(c, o);
+  const std::string expected = "run.threads: 1024 capped at the " + std::to_string(usable_cores()) + " cores this process may use";
+  EXPECT_NE(std::find(lines.begin(), lines.end(), expected), lines.end()) << expected;
+  EXPECT_NE(slurp(run_folder(c) + "/summary.json").find("\"threads\": " + std::to_string(usable_cores())), std::string::npos);
+}
+
+TEST(Hardening, ACorruptCheckpointIsNamedWithTheWayOut) {
+  const std::string dir = testing::temp_path("corrupt");
+  const ExperimentConfig c = load(tiny_config(dir, "adam", 2));
+  TrainOptions first;
+  first.stages = {"autoencoder"};
+  run_experiment(c, first);
+  const std::string checkpoint = run_folder(c) + "/checkpoints/correlation.pt";
+  ASSERT_TRUE(write_file_atomically(checkpoint, "PK\x03\x04 half a zip file").ok());
+  TrainOptions resume;
+  resume.resume = true;
+  try {
+    run_experiment(c, resume);
+    FAIL() << "expected the damaged checkpoint to be refused";
+  } catch (const TrainError& e) {
+    const std::string m = e.what();
+    EXPECT_EQ(m.rfind(checkpoint + ": error: cannot read it as a LibTorch archive (", 0), 0u) << m;
+    EXPECT_NE(m.find("); delete it to restart this stage from its first epoch"), std::string::npos) << m;
+    EXPECT_EQ(m.find('\n'), std::string::npos) << "one line";
+  }
+}
+
+TEST(Hardening, AFullDiskAtACheckpointStopsWithOneLine) {
+  const std::string bin = DECOUPLE_TRAIN_BIN;
+  // The checkpoint path made a link to /dev/full: every write there fails with ENOSPC.
+  const std::string dir = testing::temp_path("full");
+  const std::string config = tiny_config(dir, "adam", 3);
+  fs::create_directories(dir + "/tiny/checkpoints");
+  fs::create_symlink("/dev/full", dir + "/tiny/checkpoints/autoencoder.pt");
+  const int status = wait_for(spawn({bin, config}));
+  ASSERT_TRUE(WIFEXITED(status)) << "killed by a signal (an uncaught exception aborts)";
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  const std::string log = slurp(spawn_log());
+  EXPECT_NE(log.find(dir + "/tiny/checkpoints/autoencoder.pt: error: cannot write (No space left on device)"), std::string::npos)
+      << log;
+  EXPECT_EQ(log.find("terminate called"), std::string::npos) << log;
+  EXPECT_TRUE(temporaries_under(dir).empty()) << temporaries_under(dir).front();
+}
+
+TEST(Hardening, ARealFullDiskKeepsThePreviousCheckpoint) {
+  // The case as reported: run.output on a 200 KB tmpfs. Mounting needs root (CI runs as root).
+  const std::string bin = DECOUPLE_TRAIN_BIN;
+  const std::string mount_point = testing::temp_path("tmpfs");
+  fs::create_directories(mount_point);
+  const std::string mount = "mount -t tmpfs -o size=200k tmpfs '" + mount_point + "' 2>/dev/null";
+  if (std::system(mount.c_str()) != 0) GTEST_SKIP() << "cannot mount a tmpfs here (not root)";
+  const std::string config = tiny_config(testing::temp_path("full_config"), "adam", 40);
+  const int status = wait_for(spawn({bin, config, "--set", "run.output=" + mount_point}));
+  const std::string log = slurp(spawn_log());
+  const std::vector<std::string> left = temporaries_under(mount_point);
+  bool previous_loads = true;
+  for (const char* stage : {"autoencoder", "correlation", "finetune"}) {
+    const std::string ckpt = mount_point + "/tiny/checkpoints/" + stage + ".pt";
+    if (!fs::exists(ckpt)) continue;
+    torch::serialize::InputArchive a;
+    try {
+      a.load_from(ckpt);
+    } catch (const c10::Error&) {
+      previous_loads = false;
+    }
+  }
+  std::system(("umount '" + mount_point + "'").c_str());
+  ASSERT_TRUE(WIFEXITED(status)) << log;
+  EXPECT_EQ(WEXITSTATUS(status), 1) << log;
+  EXPECT_NE(log.find(": error: cannot write (No space left on device)"), std::string::npos) << log;
+  EXPECT_EQ(log.find("terminate called"), std::string::npos) << log;
+  EXPECT_TRUE(left.empty()) << left.front();
+  EXPECT_TRUE(previous_loads) << "a checkpoint in place must be whole";
 }
 
 }  // namespace

@@ -15,7 +15,24 @@ std::string num(double v) {
   std::snprintf(buf, sizeof buf, "%.17g", v);
   return buf;
 }
-std::string quoted(const std::string& s) { return "\"" + s + "\""; }
+// A YAML double-quoted scalar: backslash, quote and control characters escaped, so any path or name
+// reads back as it was.
+std::string yaml_quoted(const std::string& s) {
+  std::string out = "\"";
+  for (const char c : s) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", static_cast<unsigned char>(c));
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
+}
 
 StageSettings read_stage(ConfigMap stages, const std::string& name, const StageSettings& defaults) {
   ConfigMap m = stages.map(name);
@@ -72,8 +89,10 @@ Result<ExperimentConfig> load_experiment(const std::string& path, const std::vec
   accept_experiment_sections(root);  // export: has no keys yet
   DECOUPLE_RETURN_IF_ERROR(root.finish());
   DECOUPLE_RETURN_IF_ERROR(c.features.validate());
-  if (c.name.empty() || c.name.find('/') != std::string::npos)
-    return Error{path + ": error: run.name: must be a plain folder name, found '" + c.name + "'"};
+  // One plain path component: "..", "." or a slash would put the run beside or above run.output.
+  if (c.name.empty() || c.name == "." || c.name == ".." || c.name.find_first_of("/\\") != std::string::npos ||
+      c.name.find('\0') != std::string::npos)
+    return Error{path + ": error: run.name: must be a plain folder name (no '/', not '.' or '..'), found " + decouple::quoted(c.name)};
   return c;
 }
 
@@ -99,17 +118,17 @@ std::string ExperimentConfig::to_yaml() const {
   set_yaml(y, in, "air_time_cap_s", num(f.air_time_cap_s));
   set_yaml(y, in, "up_axis", std::string(1, static_cast<char>('x' + static_cast<int>(f.up))));
   set_yaml(y, in, "forward_axis", std::string(1, static_cast<char>('x' + static_cast<int>(f.forward))));
-  y << "  joints: {hips: " << quoted(f.joints.hips) << ", head: " << quoted(f.joints.head)
-    << ", left_thigh: " << quoted(f.joints.left_thigh) << ", right_thigh: " << quoted(f.joints.right_thigh)
-    << ", left_ankle: " << quoted(f.joints.left_ankle) << ", right_ankle: " << quoted(f.joints.right_ankle)
-    << ", left_toe: " << quoted(f.joints.left_toe) << ", right_toe: " << quoted(f.joints.right_toe) << "}\n";
-  y << "data:\n  cache_dir: " << quoted(data.cache_dir) << "\n  split: {test_fraction: " << num(data.split.test_fraction)
+  y << "  joints: {hips: " << yaml_quoted(f.joints.hips) << ", head: " << yaml_quoted(f.joints.head)
+    << ", left_thigh: " << yaml_quoted(f.joints.left_thigh) << ", right_thigh: " << yaml_quoted(f.joints.right_thigh)
+    << ", left_ankle: " << yaml_quoted(f.joints.left_ankle) << ", right_ankle: " << yaml_quoted(f.joints.right_ankle)
+    << ", left_toe: " << yaml_quoted(f.joints.left_toe) << ", right_toe: " << yaml_quoted(f.joints.right_toe) << "}\n";
+  y << "data:\n  cache_dir: " << yaml_quoted(data.cache_dir) << "\n  split: {test_fraction: " << num(data.split.test_fraction)
     << ", by: " << data.split.by << ", seed: " << data.split.seed << "}\n";
   for (const SetSpec* s : {&data.neutral, &data.unlabeled}) {
-    y << "  " << s->name << ":\n    frame_rate: " << num(s->frame_rate) << "\n    trim_tpose: " << quoted(s->trim_tpose) << "\n";
+    y << "  " << s->name << ":\n    frame_rate: " << num(s->frame_rate) << "\n    trim_tpose: " << yaml_quoted(s->trim_tpose) << "\n";
     if (!s->files.empty()) {
       y << "    clips:\n";
-      for (const std::string& file : s->files) y << "      - " << quoted(std::filesystem::absolute(file).lexically_normal().string()) << "\n";
+      for (const std::string& file : s->files) y << "      - " << yaml_quoted(std::filesystem::absolute(file).lexically_normal().string()) << "\n";
     }
     if (s->synthetic) {
       const auto& o = s->synthetic->options;
@@ -128,7 +147,7 @@ std::string ExperimentConfig::to_yaml() const {
       << num(s.validation_fraction) << ", chunk: " << s.chunk << ", scg_sigma: " << num(s.scg_sigma)
       << ", scg_lambda: " << num(s.scg_lambda) << ", min_gradient: " << num(s.min_gradient) << "}\n";
   }
-  y << "run:\n  seed: " << seed << "\n  threads: " << threads << "\n  output: " << quoted(output) << "\n  name: " << quoted(name)
+  y << "run:\n  seed: " << seed << "\n  threads: " << threads << "\n  output: " << yaml_quoted(output) << "\n  name: " << yaml_quoted(name)
     << "\n";
   return y.str();
 }

@@ -6,6 +6,7 @@
 //   decouple-train export RUN [-o model.dcm] [--float16]
 //   decouple-train env [--json] [--threads N]
 
+#include "core/file_io.h"
 #include "runtime_info.h"
 #include "trainer.h"
 
@@ -23,7 +24,11 @@
 namespace {
 
 void print_env(bool json, int threads) {
-  if (threads > 0) decouple::train::set_threads(threads);
+  if (threads > 0) {
+    const int set = decouple::train::set_threads(threads);
+    if (set < threads)
+      std::cerr << "decouple-train: note: --threads " << threads << " capped at the " << set << " cores this process may use\n";
+  }
   const decouple::train::RuntimeInfo info = decouple::train::runtime_info();
   if (json) {
     std::cout << decouple::train::to_json(info) << '\n';
@@ -37,9 +42,18 @@ void print_env(bool json, int threads) {
             << " GFLOP/s (float32)\n";
 }
 
+// The exit code once everything is printed: 1 when standard output lost what was written to it.
+int finish() {
+  const decouple::Status out = decouple::finish_standard_output();
+  if (out.ok()) return 0;
+  std::cerr << out.message() << '\n';
+  return 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  decouple::train::sleep_idle_threads(argv);
   CLI::App app{"decouple-train: train Decouple's networks (LibTorch)"};
   app.set_version_flag("--version", "decouple-train 0.1.0");
   app.require_subcommand(0, 1);
@@ -55,7 +69,8 @@ int main(int argc, char** argv) {
   int threads = 0;
   CLI::App* env = app.add_subcommand("env", "Print LibTorch version, threads and the BLAS in use, with a matmul speed check");
   env->add_flag("--json", json, "Print JSON (as recorded in run metadata)");
-  env->add_option("--threads", threads, "Set the intra-op thread count first")->check(CLI::PositiveNumber);
+  env->add_option("--threads", threads, "Set the intra-op thread count first (capped at the cores this process may use)")
+      ->check(CLI::Range(1, 1 << 20));
 
   std::string export_run, export_output;
   bool float16 = false;
@@ -72,11 +87,11 @@ int main(int argc, char** argv) {
   try {
     if (env->parsed()) {
       print_env(json, threads);
-      return 0;
+      return finish();
     }
     if (exporter->parsed()) {
       std::cout << decouple::train::export_model(export_run, export_output, float16) << '\n';
-      return 0;
+      return finish();
     }
     if (config.empty() && resume.empty()) throw decouple::train::TrainError("decouple-train: error: give a CONFIG or --resume RUN (see --help)");
     if (!config.empty() && !resume.empty())
@@ -122,5 +137,5 @@ int main(int argc, char** argv) {
     std::cerr << e.what() << '\n';
     return 1;
   }
-  return 0;
+  return finish();
 }

@@ -2,8 +2,14 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cstdlib>
+#include <thread>
+
 #include <dlfcn.h>
+#include <sched.h>
+#include <unistd.h>
 #include <fstream>
 #include <sstream>
 
@@ -80,10 +86,26 @@ std::string to_json(const RuntimeInfo& info) {
   return s.str();
 }
 
-void set_threads(int threads) {
+int usable_cores() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof set, &set) == 0) return std::max(1, CPU_COUNT(&set));
+  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
+int set_threads(int threads) {
+  threads = std::clamp(threads, 1, usable_cores());
   at::set_num_threads(threads);
   using SetThreadsFn = void (*)(int);
   if (auto set = reinterpret_cast<SetThreadsFn>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) set(threads);
+  return threads;
+}
+
+void sleep_idle_threads(char** argv) {
+  if (std::getenv("OMP_WAIT_POLICY") != nullptr) return;
+  if (setenv("OMP_WAIT_POLICY", "PASSIVE", 1) != 0) return;
+  execv("/proc/self/exe", argv);
+  // exec failed (no /proc): carry on with the default policy rather than stop.
 }
 
 double matmul_gflops(int n, int repeats) {

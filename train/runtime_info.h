@@ -26,8 +26,21 @@ RuntimeInfo runtime_info();
 /// The RuntimeInfo as a one-object JSON text (for run metadata).
 std::string to_json(const RuntimeInfo& info);
 
-/// Sets LibTorch's intra-op thread count (and OpenBLAS's, when present); `threads` >= 1.
-void set_threads(int threads);
+/// The number of cores this process may run on (its CPU affinity mask, which containers and
+/// `taskset` narrow), at least 1. More threads than this only spin against each other.
+int usable_cores();
+
+/// Sets LibTorch's intra-op thread count (and OpenBLAS's, when present) to `threads` (>= 1),
+/// capped at usable_cores(). Returns the count set.
+int set_threads(int threads);
+
+/// Makes OpenMP's idle threads sleep instead of spinning: sets OMP_WAIT_POLICY=PASSIVE when the
+/// user has not chosen a policy, and re-executes the program (`argv` as main received it) so the
+/// OpenMP runtime, which reads the variable once when it is loaded, sees it. Without this, two
+/// trainings on one machine spend most of their time in each other's spin loops (24x slower
+/// each, measured). Call first thing in main; returns only if no re-execution was needed or it
+/// failed (then the program runs on unchanged).
+void sleep_idle_threads(char** argv);
 
 /// Single-precision matrix product throughput in GFLOP/s for n x n by n x n, best of `repeats`.
 /// For `decouple-train env`, to show at a glance whether an optimised BLAS is in use.

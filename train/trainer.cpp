@@ -1,6 +1,8 @@
 #include "trainer.h"
 
 #include "core/file_io.h"
+#include "core/machine.h"
+#include "core/text.h"
 #include "export.h"
 #include "modules.h"
 #include "optimizers.h"
@@ -127,16 +129,26 @@ std::string eta(double seconds) {
   return buf;
 }
 
-// Writes `archive` to a temporary file beside `path`, flushes it to disk and renames it into place,
-// so a crash leaves either the old file or the new one, never half of one.
+// Serialises `archive` in memory, then writes it through write_file_atomically, so a full disk is
+// reported as one line naming the path ("No space left on device") and the previous file stays
+// whole. (LibTorch's own save_to(path) throws a c10::Error with a backtrace instead, and leaves its
+// partial file behind.)
 void save_archive_atomically(torch::serialize::OutputArchive& archive, const std::string& path) {
-  const std::string temp = path + ".tmp";
-  archive.save_to(temp);
-  if (FILE* f = std::fopen(temp.c_str(), "rb")) {  // save_to has closed it; fsync through a new handle
-    fsync(fileno(f));
-    std::fclose(f);
+  std::ostringstream bytes;
+  archive.save_to(bytes);
+  write_or_throw(path, bytes.str());
+}
+
+// Reads a LibTorch archive, turning LibTorch's multi-line c10::Error (a damaged or truncated file)
+// into one line naming the file, with `recovery` saying what to do about it.
+void load_archive(torch::serialize::InputArchive& archive, const std::string& path, const std::string& recovery) {
+  try {
+    archive.load_from(path);
+  } catch (const c10::Error& e) {
+    std::string reason = e.what_without_backtrace();
+    reason = reason.substr(0, reason.find('\n'));
+    throw TrainError(path + ": error: cannot read it as a LibTorch archive (" + reason.substr(0, 160) + "); " + recovery);
   }
-  fs::rename(temp, path);
 }
 
 // ---- checkpoints -------------------------------------------------------------------------------
@@ -173,7 +185,7 @@ bool load_checkpoint(const std::string& path, Problem& p, const std::function<vo
                      LoopState& s) {
   if (!fs::exists(path)) return false;
   torch::serialize::InputArchive a;
-  a.load_from(path);
+  load_archive(a, path, "delete it to restart this stage from its first epoch");
   p.module->load(a);
   torch::serialize::InputArchive opt;
   a.read("optimizer", opt);
@@ -206,10 +218,16 @@ class Run {
 
   std::vector<StageResult> execute() {
     setup_folder();
-    const int threads = config_.threads > 0 ? config_.threads : std::max(1u, std::thread::hardware_concurrency());
-    set_threads(threads);
-    threads_ = threads;
+    const int wanted = config_.threads > 0 ? config_.threads : usable_cores();
+    threads_ = set_threads(wanted);
+    if (threads_ < wanted)
+      log("run.threads: " + std::to_string(wanted) + " capped at the " + std::to_string(threads_) + " cores this process may use");
     load_data();
+    check_network_memory();
+    // The folder and its config.yaml only once the data has loaded: a first start that fails on
+    // its data leaves nothing that would refuse the corrected retry under the same name.
+    fs::create_directories(dir_ + "/checkpoints");
+    if (!fs::exists(dir_ + "/config.yaml")) write_or_throw(dir_ + "/config.yaml", config_.to_yaml());
     std::vector<std::string> stages = options_.stages.empty() ? stage_names() : options_.stages;
     std::vector<StageResult> results;
     for (const std::string& stage : stage_names()) {
@@ -262,8 +280,6 @@ class Run {
     if (fs::exists(dir_ + "/config.yaml") && !options_.resume && options_.stages.empty())
       throw TrainError(dir_ + ": error: the run folder exists; continue it with --resume " + dir_ +
                        " or choose another name with --set run.name=NAME");
-    fs::create_directories(dir_ + "/checkpoints");
-    if (!fs::exists(dir_ + "/config.yaml")) write_or_throw(dir_ + "/config.yaml", config_.to_yaml());
     // Results of stages finished earlier (resume, or a later stage run alone).
     for (const std::string& stage : stage_names()) {
       const std::string lines = dir_ + "/checkpoints/" + stage + ".metrics";
@@ -292,6 +308,23 @@ class Run {
         " test), " + num(std::chrono::duration<double>(Clock::now() - t0).count()) + " s");
   }
 
+  // Refuses network sizes whose training would not fit in memory, before any stage allocates:
+  // per float parameter its weight, gradient, two optimiser moments, the best-so-far copy and a
+  // serialised checkpoint (7 x 4 bytes); per row of the largest batch or chunk, the activations
+  // and their gradients of both networks.
+  void check_network_memory() const {
+    const double pose = unlabeled_.pose_dim(), feat = neutral_.feature_dim(), h = config_.hidden, c = config_.correlation_hidden;
+    const double parameters = 2 * pose * h + h + pose + feat * c + c + c * h + h;
+    double rows = 0;
+    for (const auto& [name, stage] : config_.stages) rows = std::max(rows, static_cast<double>(std::max(stage.batch_size, stage.chunk)));
+    const double bytes = 7 * 4 * parameters + rows * 4 * 3 * (pose + h + feat + c + h);
+    const Status fits = check_memory_estimate("network", bytes,
+                                              "hidden " + std::to_string(config_.hidden) + " and correlation_hidden " +
+                                                  std::to_string(config_.correlation_hidden) + " make " + number_text(parameters, 3) +
+                                                  " parameters; choose smaller network sizes");
+    if (!fits.ok()) throw TrainError(fits.message());
+  }
+
   // Models ------------------------------------------------------------------------------------
   DenoisingAutoencoder& autoencoder() {
     if (!autoencoder_) autoencoder_ = DenoisingAutoencoder(AutoencoderOptions{unlabeled_.pose_dim(), config_.hidden});
@@ -308,7 +341,7 @@ class Run {
   void load_finished(const std::string& stage) {
     if (!fs::exists(model_path(stage))) return;
     torch::serialize::InputArchive a;
-    a.load_from(model_path(stage));
+    load_archive(a, model_path(stage), "delete it (and " + stage + "'s checkpoint and result files) to train the stage again");
     if (stage == "autoencoder") autoencoder()->load(a);
     if (stage == "correlation") correlation()->load(a);
     if (stage == "finetune") {

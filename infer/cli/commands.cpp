@@ -154,6 +154,17 @@ CLI::Validator number_in(double lo, double hi) {
                       "[" + number_text(lo) + " - " + number_text(hi) + "]");
 }
 
+CLI::Validator whole_number() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        // CLI11 converts "-1" to an unsigned option by wrapping it to 2^64 - 1.
+        if (text.empty() || text.size() > 19 || text.find_first_not_of("0123456789") != std::string::npos)
+          return "must be a whole number (digits only, no sign), got '" + text + "'";
+        return {};
+      },
+      "UINT");
+}
+
 CLI::Validator frame_rate() {
   return number_check("a frame rate from 1 to 1000 Hz", [](double v) { return v >= 1.0 && v <= 1000.0; }, "HZ");
 }
@@ -227,7 +238,8 @@ void add_synth_command(CLI::App& app, int& exit_code) {
       "synth", "Write a synthetic corpus on the CMU skeleton: neutral and expressive clips, ground truth B and E, contacts");
   cmd->add_option("--out", opt->out, "Output folder (created if missing; files written atomically)")->required();
   cmd->add_option("--seed", opt->corpus.seed, "Random seed; the same seed and options give byte-identical files")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(whole_number());
   cmd->add_option("--neutral", opt->corpus.neutral, "Number of body-mechanics-only clips")->capture_default_str();
   cmd->add_option("--expressive", opt->corpus.expressive, "Number of clips with gestures")->capture_default_str();
   cmd->add_option("--seconds", opt->corpus.seconds, "Length of each clip in seconds")->capture_default_str();
@@ -309,7 +321,9 @@ void add_features_command(CLI::App& app, int& exit_code) {
       std::cout << "feet on the ground: left " << fixed(100.0 * down[0] / x.frames, 1) << "%, right "
                 << fixed(100.0 * down[1] / x.frames, 1) << "% of frames\n";
       if (!opt->contacts.empty()) {
-        std::ifstream in(opt->contacts);
+        Result<std::string> contacts = read_file(opt->contacts);
+        if (!contacts) return fail(contacts.message());
+        std::istringstream in(contacts.value());
         std::string line;
         std::getline(in, line);
         long agree = 0, total = 0;

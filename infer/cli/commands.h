@@ -25,6 +25,8 @@ CLI::Validator finite_number();
 CLI::Validator positive_number();
 CLI::Validator number_in(double lo, double hi);
 CLI::Validator frame_rate();
+/// A whole number of at most 19 digits, no sign (for unsigned options such as seeds).
+CLI::Validator whole_number();
 
 /// Reads a BVH file; on failure reports the error and returns nullopt.
 std::optional<Clip> load_clip(const std::string& path, int& exit_code);

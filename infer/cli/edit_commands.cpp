@@ -14,7 +14,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <iostream>
 #include <map>
@@ -178,7 +180,17 @@ void add_render_command(CLI::App& app, int& exit_code) {
       clips.push_back(std::move(*c));
     }
     std::vector<const Clip*> pointers;
-    for (const Clip& c : clips) pointers.push_back(&c);
+    int longest = 0;
+    for (const Clip& c : clips) {
+      pointers.push_back(&c);
+      longest = std::max(longest, c.num_frames);
+    }
+    // A shorter clip shows its last frame where the others go on; a frame none of them has is a
+    // mistake (seconds for frames?), not something to draw.
+    for (const int f : o->frames)
+      if (f < 0 || f >= longest)
+        return fail("render: error: --frames " + std::to_string(f) + " is not a frame of the clips (0 to " + std::to_string(longest - 1) + ")",
+                    exit_code);
     o->render.labels = o->labels;
     if (!o->video.empty()) {
       const Status st = write_video(pointers, o->render, o->video);
@@ -211,18 +223,36 @@ void add_stream_command(CLI::App& app, int& exit_code) {
   cmd->callback([o, &exit_code] {
     std::optional<Decoupler> d = load_model(o->model, exit_code);
     if (!d) return;
-    // The header: everything up to the Frame Time line, parsed by the ordinary reader.
+    // The header: everything up to the Frame Time line, parsed by the ordinary reader. Lines and
+    // the header are capped, so endless input without a Frame Time line cannot exhaust memory.
+    constexpr std::size_t kMaxLine = std::size_t{1} << 20, kMaxHeader = std::size_t{4} << 20;
     std::string header, line;
     int line_number = 0;
-    bool complete = false;
-    while (std::getline(std::cin, line)) {
+    bool complete = false, too_long = false;
+    auto input_failed = [&]() -> bool {
+      if (too_long) {
+        fail("stdin:" + std::to_string(line_number + 1) + ": error: line longer than " + std::to_string(kMaxLine) + " bytes", exit_code);
+        return true;
+      }
+      if (std::ferror(stdin) || std::cin.bad()) {
+        fail("stdin:" + std::to_string(line_number + 1) + ": error: cannot read (" + std::strerror(errno) + ")", exit_code);
+        return true;
+      }
+      return false;
+    };
+    while (read_bounded_line(std::cin, line, kMaxLine, too_long)) {
       ++line_number;
       header += line + "\n";
       if (line.find("Frame Time") != std::string::npos) {
         complete = true;
         break;
       }
+      if (header.size() > kMaxHeader)
+        return fail("stdin:" + std::to_string(line_number) + ": error: header longer than " + std::to_string(kMaxHeader >> 20) +
+                        " MiB without a 'Frame Time:' line",
+                    exit_code);
     }
+    if (!complete && input_failed()) return;
     if (!complete) return fail("stdin: error: the stream ended before its header did (no 'Frame Time:' line)", exit_code);
     Result<BvhHeader> parsed_header = parse_bvh_header(header, "stdin");
     if (!parsed_header) return fail(parsed_header.message(), exit_code);
@@ -239,15 +269,25 @@ void add_stream_command(CLI::App& app, int& exit_code) {
     const bool mechanics = o->layer == "mechanics";
     BvhFrameWriter writer(skeleton);
     BvhLineReader reader(skeleton);
+    // Each frame is flushed as it is made (a live consumer waits for it); a failed write stops the
+    // stream at once instead of decoupling frames nobody receives.
+    auto output_failed = [&]() -> bool {
+      if (std::cout.good()) return false;
+      fail(std::string("stdout: error: cannot write (") + std::strerror(errno) + ")", exit_code);
+      return true;
+    };
     std::cout << writer.header(declared, frame_time) << std::flush;
-    while (std::getline(std::cin, line)) {
+    if (output_failed()) return;
+    while (read_bounded_line(std::cin, line, kMaxLine, too_long)) {
       ++line_number;
       if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
       const Status parsed = reader.parse(line, rotations.data(), translations.data(), "stdin", line_number);
       if (!parsed.ok()) return fail(parsed.message(), exit_code);
       live.value().push(rotations.data(), translations.data(), mechanics ? layer.data() : nullptr, mechanics ? nullptr : layer.data());
       std::cout << writer.line(layer.data(), translations.data()) << std::flush;
+      if (output_failed()) return;
     }
+    input_failed();
   });
 }
 
@@ -369,11 +409,14 @@ void add_edit_commands(CLI::App& app, int& exit_code) {
       std::optional<Clip> clip = d ? read_clip(o->clip, exit_code) : std::nullopt;
       std::optional<ClipLayers> l = clip ? split(*d, *clip, o->clip, *o, exit_code) : std::nullopt;
       if (!l) return;
-      std::error_code ec;
-      std::filesystem::create_directories(o->out, ec);
-      if (ec) return fail(o->out + ": error: cannot create folder (" + ec.message() + ")", exit_code);
-      if (!write(l->mechanics, o->out + "/mechanics.bvh", exit_code) || !write(l->expression, o->out + "/expression.bvh", exit_code) ||
-          !write(l->network, o->out + "/network.bvh", exit_code))
+      // The set is written into a temporary folder and put in place whole, so a failure or a kill
+      // never leaves new files beside old ones.
+      Result<StagedFolder> staged =
+          StagedFolder::begin(o->out, {"mechanics.bvh", "expression.bvh", "network.bvh", "activity.csv", "split.png"});
+      if (!staged) return fail(staged.message(), exit_code);
+      StagedFolder& folder = staged.value();
+      if (!write(l->mechanics, folder.path("mechanics.bvh"), exit_code) || !write(l->expression, folder.path("expression.bvh"), exit_code) ||
+          !write(l->network, folder.path("network.bvh"), exit_code))
         return;
       // Mean activity per joint: where the expressiveness is.
       const int joints = clip->num_joints();
@@ -391,16 +434,17 @@ void add_edit_commands(CLI::App& app, int& exit_code) {
         csv += row;
         ranked.emplace_back(sum / clip->num_frames, clip->skeleton.joints[j].name);
       }
-      const Status st = write_file_atomically(o->out + "/activity.csv", csv);
+      const Status st = write_file_atomically(folder.path("activity.csv"), csv);
       if (!st.ok()) return fail(st.message(), exit_code);
       if (o->render) {
         const int n = clip->num_frames;
         RenderOptions options;
         options.labels = {"original", "body mechanics B'", "expressiveness E*"};
         Result<Figure> figure = Figure::make({&*clip, &l->mechanics, &l->expression}, {n / 4, n / 2, 3 * n / 4}, options);
-        const Status drawn = figure ? figure.value().write_png(o->out + "/split.png") : figure.status();
+        const Status drawn = figure ? figure.value().write_png(folder.path("split.png")) : figure.status();
         if (!drawn.ok()) return fail(drawn.message(), exit_code);
       }
+      if (Status committed = folder.commit(); !committed.ok()) return fail(committed.message(), exit_code);
       std::sort(ranked.rbegin(), ranked.rend());
       std::cout << o->out << ": mechanics.bvh, expression.bvh, network.bvh, activity.csv (" << clip->num_frames
                 << " frames); most expressive joints:";

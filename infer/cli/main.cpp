@@ -2,6 +2,8 @@
 // usage errors come from CLI11 with exit code 2 or more.
 
 #include "cli/commands.h"
+#include "config/config_reader.h"
+#include "core/file_io.h"
 
 #include <CLI/CLI.hpp>
 
@@ -23,6 +25,23 @@ int main(int argc, char** argv) {
   decouple::cli::add_stream_command(app, exit_code);
   decouple::cli::add_render_command(app, exit_code);
   decouple::cli::add_view_command(app, exit_code);
+  // CLI11 reports an unknown command as "A subcommand is required"; name it, and the closest one.
+  bool known = argc < 2 || argv[1][0] == '-';
+  for (const CLI::App* sub : app.get_subcommands({})) known = known || sub->check_name(argv[1]);
+  if (!known) {
+    std::string names, closest;
+    int best = 3;  // suggest only near misses
+    for (const CLI::App* sub : app.get_subcommands({})) {
+      names += (names.empty() ? "" : ", ") + sub->get_name();
+      if (const int d = decouple::edit_distance(argv[1], sub->get_name()); d < best) {
+        best = d;
+        closest = sub->get_name();
+      }
+    }
+    std::cerr << "decouple: error: unknown command " << decouple::quoted(argv[1])
+              << (closest.empty() ? "" : " (did you mean '" + closest + "'?)") << "; commands: " << names << '\n';
+    return 2;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -30,6 +49,11 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     // Only programmer errors or resource exhaustion get here; user-input errors are Results.
     std::cerr << "decouple: error: " << e.what() << '\n';
+    return 1;
+  }
+  // Output that never arrived (a full disk, a closed pipe) is a failure, whatever the command did.
+  if (const decouple::Status out = decouple::finish_standard_output(); !out.ok()) {
+    std::cerr << out.message() << '\n';
     return 1;
   }
   return exit_code;

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 
 namespace decouple {
 namespace {
@@ -205,8 +206,26 @@ Status Figure::write_png(const std::string& path) const {
 
 namespace decouple {
 
+namespace {
+
+// `text` as one word for /bin/sh, whatever it holds: single-quoted, with each ' written '\''.
+std::string shell_quoted(const std::string& text) {
+  std::string out = "'";
+  for (const char c : text) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+bool ends_with(const std::string& s, const std::string& tail) {
+  return s.size() >= tail.size() && s.compare(s.size() - tail.size(), tail.size(), tail) == 0;
+}
+
+}  // namespace
+
 Status write_video(const std::vector<const Clip*>& clips, const RenderOptions& options, const std::string& path) {
   if (clips.empty()) return Error{"render: error: no clips"};
+  const bool gif = ends_with(path, ".gif");
+  if (!gif && !ends_with(path, ".mp4"))
+    return Error{path + ": error: a video's name must end in .mp4 (H.264) or .gif, the two formats written"};
   if (std::system("command -v ffmpeg > /dev/null 2>&1") != 0)
     return Error{"render: error: --video needs ffmpeg (apt-get install ffmpeg)"};
   std::vector<GlobalPoses> poses;
@@ -218,15 +237,18 @@ Status write_video(const std::vector<const Clip*>& clips, const RenderOptions& o
   Result<Figure> first = Figure::make_from_poses(clips, poses, {0}, options);
   if (!first) return first.status();
   const int w = first.value().width(), h = first.value().height();
-  const bool gif = path.size() > 4 && path.substr(path.size() - 4) == ".gif";
-  const std::string temp = path + ".tmp" + (gif ? ".gif" : ".mp4");
+  // Encoded beside the target and renamed into place; the container is named with -f since the
+  // temporary name has no extension (it ends in the process id, for remove_stale_temporaries).
+  remove_stale_temporaries(std::filesystem::path(path).parent_path().string());
+  const std::string temp = temporary_path_for(path);
   char fps[32];
   std::snprintf(fps, sizeof fps, "%.6f", clips.front()->frame_rate());
   // Raw frames on ffmpeg's stdin; libx264 wants even sizes, which the panels' defaults are.
   const std::string command = "ffmpeg -y -loglevel error -f rawvideo -pixel_format bgra -video_size " + std::to_string(w) + "x" +
                               std::to_string(h) + " -framerate " + fps + " -i - " +
-                              (gif ? std::string("-vf \"split[a][b];[a]palettegen[p];[b][p]paletteuse\" ") : std::string("-pix_fmt yuv420p -c:v libx264 ")) +
-                              "'" + temp + "'";
+                              (gif ? std::string("-vf \"split[a][b];[a]palettegen[p];[b][p]paletteuse\" -f gif ")
+                                   : std::string("-pix_fmt yuv420p -c:v libx264 -f mp4 ")) +
+                              shell_quoted(temp);
   FILE* pipe = ::popen(command.c_str(), "w");
   if (!pipe) return Error{path + ": error: cannot start ffmpeg"};
   cairo_surface_t* surface = cairo_image_surface_create(CAIRO_FORMAT_ARGB32, w, h);

@@ -36,13 +36,13 @@ Status Decoupler::check_skeleton(const Skeleton& s, const std::string& source) c
   const int n = std::max<int>(s.size(), static_cast<int>(m.joint_names.size()));
   for (int j = 0; j < n; ++j) {
     if (j >= s.size()) {
-      note("missing '" + m.joint_names[j] + "'");
+      note("missing " + quoted(m.joint_names[j]));
     } else if (j >= static_cast<int>(m.joint_names.size())) {
-      note("extra '" + s.joints[j].name + "'");
+      note("extra " + quoted(s.joints[j].name));
     } else if (s.joints[j].name != m.joint_names[j]) {
-      note("'" + s.joints[j].name + "' where the model has '" + m.joint_names[j] + "'");
+      note(quoted(s.joints[j].name) + " where the model has " + quoted(m.joint_names[j]));
     } else if (s.joints[j].parent != m.joint_parents[j]) {
-      note("'" + s.joints[j].name + "' has another parent");
+      note(quoted(s.joints[j].name) + " has another parent");
     }
   }
   if (count == 0) return Status::success();

@@ -285,6 +285,12 @@ Result<ModelData> decode_model(std::string_view bytes, const std::string& source
     }
     std::uint8_t half = 0;
     if (!r.get(half) || half > 1) return r.error("tensor " + quoted(t.name) + ": bad element type");
+    // The header's storage flag sits outside the checksum; tying it to the element types (which
+    // are inside) means a flipped flag is caught instead of loosening `check`'s tolerance.
+    const bool reference = t.name.rfind("reference.", 0) == 0;
+    if (half != (reference ? 0u : storage))
+      return r.error("tensor " + quoted(t.name) + " is stored as " + (half ? "float16" : "float32") + " but the header says " +
+                     (storage ? "float16" : "float32") + " weights (the header is damaged)");
     const std::size_t element_size = half ? 2 : 4;
     if (r.left() / element_size < elements)
       return r.error("tensor " + quoted(t.name) + ": data is truncated (" + std::to_string(elements) + " values expected)");
@@ -310,7 +316,7 @@ Result<ModelData> decode_model(std::string_view bytes, const std::string& source
   if (m.joint_names.empty() || m.joint_names.size() != m.joint_parents.size()) return r.error("the model has no skeleton");
   for (std::size_t j = 0; j < m.joint_parents.size(); ++j)
     if (m.joint_parents[j] < -1 || m.joint_parents[j] >= static_cast<int>(j) || (j > 0) != (m.joint_parents[j] >= 0))
-      return r.error("joint '" + m.joint_names[j] + "' has an invalid parent index");
+      return r.error("joint " + quoted(m.joint_names[j]) + " has an invalid parent index");
   std::size_t width = static_cast<std::size_t>(feature_dim);
   for (const std::string& layer : m.layers) {
     const NamedTensor* w = m.find(layer + ".weight");

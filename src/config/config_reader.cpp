@@ -39,7 +39,7 @@ std::string where(const std::string& source, int line) {
   return line > 0 ? source + ":" + std::to_string(line) : source;
 }
 
-std::string scalar_text(const YAML::Node& n) { return n.IsScalar() ? "'" + n.Scalar() + "'" : "a non-scalar value"; }
+std::string scalar_text(const YAML::Node& n) { return n.IsScalar() ? quoted(n.Scalar()) : "a non-scalar value"; }
 
 }  // namespace
 
@@ -110,6 +110,10 @@ Status ConfigMap::apply_override(const std::string& assignment) {
   } catch (const YAML::Exception& e) {
     return Error{"--set: error: " + path + ": value '" + value + "' is not valid YAML: " + e.msg};
   }
+  // An empty value (or YAML's null) would silently mean "the built-in default", neither the
+  // file's value nor what was meant; an empty string is written "".
+  if (parsed.IsNull())
+    return Error{"--set: error: " + path + ": no value after '=' (write key=\"\" for an empty string)"};
   std::vector<std::string> parts;
   std::stringstream ss(path);
   for (std::string part; std::getline(ss, part, '.');) parts.push_back(part);
@@ -203,7 +207,7 @@ std::string ConfigMap::text(const std::string& key, const std::string& fallback,
   if (!choices.empty() && std::find(choices.begin(), choices.end(), v) == choices.end()) {
     std::string list;
     for (const std::string& c : choices) list += (list.empty() ? "" : ", ") + c;
-    fail(error_at(key, "must be one of " + list + ", found '" + v + "'"));
+    fail(error_at(key, "must be one of " + list + ", found " + quoted(v)));
     return fallback;
   }
   return v;

@@ -1,64 +1,275 @@
 #include "core/file_io.h"
 
 #include <cerrno>
+#include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
-#include <memory>
+#include <filesystem>
+#include <iostream>
+#include <string>
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 namespace decouple {
 namespace {
 
-struct FileCloser {
-  void operator()(std::FILE* f) const {
-    if (f) std::fclose(f);
-  }
-};
-using FilePtr = std::unique_ptr<std::FILE, FileCloser>;
+namespace fs = std::filesystem;
 
-Error system_error(const std::string& what, const std::string& path) {
-  return Error{path + ": error: cannot " + what + " (" + std::strerror(errno) + ")"};
+constexpr std::string_view kTempMarker = ".decouple-tmp.";
+
+Error system_error(const std::string& what, const std::string& path, int error_number) {
+  return Error{path + ": error: cannot " + what + " (" + std::strerror(error_number) + ")"};
+}
+
+std::string byte_count(std::size_t n) {
+  if (n >= (std::size_t{1} << 20)) return std::to_string(n >> 20) + " MiB";
+  return std::to_string(n) + " bytes";
+}
+
+// Closes a POSIX descriptor on every path out of a function.
+class Descriptor {
+ public:
+  explicit Descriptor(int fd) : fd_(fd) {}
+  Descriptor(const Descriptor&) = delete;
+  Descriptor& operator=(const Descriptor&) = delete;
+  ~Descriptor() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  int get() const { return fd_; }
+  // Closes now and reports close's own failure (NFS and full disks report errors there).
+  int close() {
+    const int r = ::close(fd_);
+    fd_ = -1;
+    return r;
+  }
+
+ private:
+  int fd_;
+};
+
+// Writes all of `content` to `fd`, resuming after signals and short writes; 0 or an errno.
+int write_all(int fd, std::string_view content) {
+  std::size_t done = 0;
+  while (done < content.size()) {
+    const ssize_t n = ::write(fd, content.data() + done, content.size() - done);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return errno;
+    }
+    if (n == 0) return EIO;
+    done += static_cast<std::size_t>(n);
+  }
+  return 0;
+}
+
+// Where a write to `path` really goes: symbolic links followed (even a dangling one, whose target
+// is then created), at most 40 deep as the kernel allows.
+std::string resolve_links(const std::string& path) {
+  fs::path p = path;
+  for (int depth = 0; depth < 40; ++depth) {
+    std::error_code ec;
+    if (!fs::is_symlink(fs::symlink_status(p, ec))) return p.string();
+    const fs::path target = fs::read_symlink(p, ec);
+    if (ec) return p.string();
+    p = target.is_absolute() ? target : p.parent_path() / target;
+  }
+  return p.string();
+}
+
+// The device, pipe or socket at `path`, written in place; messages name `shown` (the path the
+// user gave, which may be a link to it).
+Status write_in_place(const std::string& path, const std::string& shown, std::string_view content) {
+  Descriptor fd(::open(path.c_str(), O_WRONLY | O_CLOEXEC));
+  if (fd.get() < 0) return system_error("open for writing", shown, errno);
+  if (const int e = write_all(fd.get(), content)) return system_error("write", shown, e);
+  if (fd.close() != 0) return system_error("write", shown, errno);
+  return Status::success();
+}
+
+// Flushes a folder's entries (the names of files just written into it) to disk.
+int fsync_folder(const std::string& folder) {
+  Descriptor fd(::open(folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
+  if (fd.get() < 0) return -1;
+  return ::fsync(fd.get());
 }
 
 }  // namespace
 
-Result<std::string> read_file(const std::string& path) {
-  FilePtr f(std::fopen(path.c_str(), "rb"));
-  if (!f) return system_error("open", path);
+std::string temporary_path_for(const std::string& path) {
+  return path + std::string(kTempMarker) + std::to_string(::getpid());
+}
+
+void remove_stale_temporaries(const std::string& folder) {
+  std::error_code ec;
+  for (fs::directory_iterator it(folder.empty() ? "." : folder, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    const auto at = name.rfind(kTempMarker);
+    if (at == std::string::npos) continue;
+    const std::string digits = name.substr(at + kTempMarker.size());
+    if (digits.empty() || digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+    const pid_t pid = static_cast<pid_t>(std::stol(digits));
+    // ESRCH: no such process. EPERM means it exists under another user: leave it.
+    if (pid == ::getpid() || ::kill(pid, 0) == 0 || errno != ESRCH) continue;
+    std::error_code ignored;
+    fs::remove_all(it->path(), ignored);
+  }
+}
+
+Result<std::string> read_file(const std::string& path, std::size_t max_bytes) {
+  Descriptor fd(::open(path.c_str(), O_RDONLY | O_CLOEXEC));
+  if (fd.get() < 0) return system_error("open", path, errno);
+  struct stat st {};
+  if (::fstat(fd.get(), &st) != 0) return system_error("read", path, errno);
+  if (S_ISDIR(st.st_mode)) return Error{path + ": error: is a folder, not a file"};
   std::string data;
-  if (std::fseek(f.get(), 0, SEEK_END) == 0) {
-    const long size = std::ftell(f.get());
-    if (size > 0) data.reserve(static_cast<std::size_t>(size));
-    std::rewind(f.get());
+  if (S_ISREG(st.st_mode)) {
+    const auto size = static_cast<std::size_t>(st.st_size);
+    if (size > max_bytes)
+      return Error{path + ": error: file is " + byte_count(size) + ", larger than the " + byte_count(max_bytes) +
+                   " this input may be"};
+    data.reserve(size);
   }
   // Read in chunks rather than trusting the size: pipes and /proc files report 0.
   char buffer[1 << 16];
-  std::size_t n;
-  while ((n = std::fread(buffer, 1, sizeof buffer, f.get())) > 0) data.append(buffer, n);
-  if (std::ferror(f.get())) return system_error("read", path);
+  for (;;) {
+    const ssize_t n = ::read(fd.get(), buffer, sizeof buffer);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return system_error("read", path, errno);
+    }
+    if (n == 0) break;
+    if (data.size() + static_cast<std::size_t>(n) > max_bytes)
+      return Error{path + ": error: more than " + byte_count(max_bytes) + " to read, larger than this input may be"};
+    data.append(buffer, static_cast<std::size_t>(n));
+  }
   return data;
 }
 
-Status write_file_atomically(const std::string& path, std::string_view content) {
-  const std::string temp = path + ".tmp." + std::to_string(::getpid());
-  FilePtr f(std::fopen(temp.c_str(), "wb"));
-  if (!f) return system_error("create", temp);
-  const bool written = std::fwrite(content.data(), 1, content.size(), f.get()) == content.size() &&
-                       std::fflush(f.get()) == 0 && ::fsync(::fileno(f.get())) == 0;
-  const int write_errno = errno;
-  const bool closed = std::fclose(f.release()) == 0;
-  if (!written || !closed) {
-    errno = written ? errno : write_errno;
-    Error e = system_error("write", temp);
-    std::remove(temp.c_str());
-    return e;
+Status write_file_atomically(const std::string& requested, std::string_view content) {
+  const std::string path = resolve_links(requested);
+  struct stat st {};
+  const bool exists = ::stat(path.c_str(), &st) == 0;
+  if (exists && S_ISDIR(st.st_mode)) return Error{requested + ": error: is a folder; give a file name to write"};
+  if (exists && !S_ISREG(st.st_mode)) return write_in_place(path, requested, content);
+
+  const fs::path parent = fs::path(path).parent_path();
+  remove_stale_temporaries(parent.string());
+  const std::string temp = temporary_path_for(path);
+  // A new file gets the usual mode (0666 less the umask); a replaced file keeps its own.
+  const mode_t mode = exists ? (st.st_mode & 07777) : 0666;
+  Descriptor fd(::open(temp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, mode));
+  if (fd.get() < 0) return system_error("create", temp, errno);
+  int error = write_all(fd.get(), content);
+  if (!error && exists && ::fchmod(fd.get(), mode) != 0) error = errno;
+  if (!error && ::fsync(fd.get()) != 0) error = errno;
+  if (fd.close() != 0 && !error) error = errno;
+  if (error) {
+    ::unlink(temp.c_str());
+    return system_error("write", requested, error);
   }
   if (std::rename(temp.c_str(), path.c_str()) != 0) {
-    Error e = system_error("rename the temporary file onto", path);
-    std::remove(temp.c_str());
-    return e;
+    const int e = errno;
+    ::unlink(temp.c_str());
+    return system_error("rename the temporary file onto", requested, e);
   }
+  return Status::success();
+}
+
+Status finish_standard_output() {
+  std::cout.flush();
+  errno = 0;
+  const bool flushed = std::fflush(stdout) == 0;
+  if (flushed && !std::ferror(stdout) && std::cout.good()) return Status::success();
+  return Error{std::string("stdout: error: cannot write (") + (errno ? std::strerror(errno) : "write failed") + ")"};
+}
+
+bool read_bounded_line(std::istream& in, std::string& line, std::size_t max_length, bool& too_long) {
+  too_long = false;
+  line.clear();
+  std::istream::sentry ok(in, true);
+  if (!ok) return false;
+  std::streambuf* buffer = in.rdbuf();
+  for (;;) {
+    const int c = buffer->sbumpc();
+    if (c == std::char_traits<char>::eof()) {
+      in.setstate(std::ios::eofbit);
+      return !line.empty();
+    }
+    if (c == '\n') return true;
+    if (line.size() >= max_length) {
+      too_long = true;
+      return false;
+    }
+    line.push_back(static_cast<char>(c));
+  }
+}
+
+Result<StagedFolder> StagedFolder::begin(const std::string& requested, const std::vector<std::string>& own_names) {
+  const std::string target = resolve_links(requested);
+  std::error_code ec;
+  const fs::file_status status = fs::status(target, ec);
+  if (fs::exists(status)) {
+    if (!fs::is_directory(status)) return Error{requested + ": error: exists and is not a folder"};
+    for (fs::directory_iterator it(target, ec), end; !ec && it != end; it.increment(ec)) {
+      const std::string name = it->path().filename().string();
+      bool own = false;
+      for (const std::string& n : own_names) own = own || n == name;
+      if (!own)
+        return Error{requested + ": error: the folder holds " + decouple::quoted(name) +
+                     ", which this command did not write; give a new or empty folder (it is replaced as a whole)"};
+    }
+    if (ec) return Error{requested + ": error: cannot list the folder (" + ec.message() + ")"};
+  }
+  const fs::path parent = fs::path(target).parent_path();
+  if (!parent.empty()) {
+    fs::create_directories(parent, ec);
+    if (ec) return Error{parent.string() + ": error: cannot create folder (" + ec.message() + ")"};
+  }
+  remove_stale_temporaries(parent.string());
+  const std::string stage = temporary_path_for(target);
+  fs::remove_all(stage, ec);
+  if (!fs::create_directory(stage, ec)) return Error{stage + ": error: cannot create folder (" + ec.message() + ")"};
+  return StagedFolder(target, stage);
+}
+
+StagedFolder::StagedFolder(StagedFolder&& other) noexcept : target_(std::move(other.target_)), stage_(std::move(other.stage_)) {
+  other.stage_.clear();
+}
+
+StagedFolder::~StagedFolder() {
+  if (stage_.empty()) return;
+  std::error_code ignored;
+  fs::remove_all(stage_, ignored);
+}
+
+std::string StagedFolder::path(const std::string& name) const { return stage_ + "/" + name; }
+
+Status StagedFolder::commit() {
+  if (fsync_folder(stage_) != 0) return system_error("write", stage_, errno);
+  std::error_code ec;
+  if (!fs::exists(target_, ec)) {
+    if (std::rename(stage_.c_str(), target_.c_str()) != 0) return system_error("rename the temporary folder onto", target_, errno);
+    stage_.clear();
+    return Status::success();
+  }
+  // Swap the two folders in one step; the old files are then at stage_ and removed with it.
+  if (::renameat2(AT_FDCWD, stage_.c_str(), AT_FDCWD, target_.c_str(), RENAME_EXCHANGE) != 0) {
+    if (errno != EINVAL && errno != ENOSYS) return system_error("rename the temporary folder onto", target_, errno);
+    // A file system without the exchange: move the old folder aside, then the new one in.
+    const std::string old = temporary_path_for(target_ + ".old");
+    if (std::rename(target_.c_str(), old.c_str()) != 0) return system_error("move the old folder aside", target_, errno);
+    if (std::rename(stage_.c_str(), target_.c_str()) != 0) {
+      const int e = errno;
+      std::rename(old.c_str(), target_.c_str());
+      return system_error("rename the temporary folder onto", target_, e);
+    }
+    stage_ = old;
+  }
+  fs::remove_all(stage_, ec);
+  stage_.clear();
   return Status::success();
 }
 

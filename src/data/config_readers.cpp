@@ -14,16 +14,27 @@ Axis read_axis(ConfigMap& m, const std::string& key, Axis fallback) {
   return static_cast<Axis>(v[0] - 'x');
 }
 
-// Files matching `pattern` (absolute, or relative to `root`), sorted.
-std::vector<std::string> glob_files(const std::string& pattern, const std::string& root) {
+// Files matching `pattern` (absolute, or relative to `root`), sorted. A match that is not a
+// readable file (a folder, a dangling symbolic link) is returned in `bad`: skipping it silently
+// would train on fewer clips than the user listed.
+std::vector<std::string> glob_files(const std::string& pattern, const std::string& root, std::string& bad, std::string& why) {
   const std::filesystem::path p(pattern);
   const std::string full = p.is_absolute() || root.empty() ? pattern : (std::filesystem::path(root) / p).string();
   glob_t g{};
   std::vector<std::string> out;
   if (glob(full.c_str(), 0, nullptr, &g) == 0)
-    for (std::size_t i = 0; i < g.gl_pathc; ++i)
-      if (std::filesystem::is_regular_file(g.gl_pathv[i]))
+    for (std::size_t i = 0; i < g.gl_pathc && bad.empty(); ++i) {
+      std::error_code ec;
+      const std::filesystem::file_status st = std::filesystem::status(g.gl_pathv[i], ec);
+      if (std::filesystem::is_regular_file(st)) {
         out.push_back(std::filesystem::path(g.gl_pathv[i]).lexically_normal().string());
+      } else {
+        bad = g.gl_pathv[i];
+        why = std::filesystem::is_directory(st) ? "a folder, not a clip"
+              : !std::filesystem::exists(st)    ? "a symbolic link to nothing"
+                                                : "not a regular file";
+      }
+    }
   globfree(&g);
   std::sort(out.begin(), out.end());
   return out;
@@ -37,7 +48,9 @@ Result<SetSpec> read_set(ConfigMap& data, const std::string& name, double defaul
   spec.trim_tpose = m.text("trim_tpose", "auto", {"auto", "true", "false"});
   const std::vector<std::string> patterns = m.text_list("clips");
   for (const std::string& pattern : patterns) {
-    const std::vector<std::string> found = glob_files(expand_variables(pattern), root);
+    std::string bad, why;
+    const std::vector<std::string> found = glob_files(expand_variables(pattern), root, bad, why);
+    if (!bad.empty()) return m.error_at("clips", "'" + pattern + "' matches '" + bad + "', which is " + why);
     if (found.empty())
       return m.error_at("clips", "'" + pattern + "' matches no file" + (root.empty() ? "" : " (relative to " + root + ")"));
     spec.files.insert(spec.files.end(), found.begin(), found.end());

@@ -1,6 +1,7 @@
 #include "data/dataset.h"
 
 #include "core/bytes.h"
+#include "core/machine.h"
 #include "core/file_io.h"
 #include "motion/bvh.h"
 #include "motion/resample.h"
@@ -200,6 +201,26 @@ void split_and_normalize(PreparedSet& set, const SplitSpec& split) {
   set.feature_stats = stats(set.features, set.feature_dim());
 }
 
+double estimate_set_bytes(const SetSpec& spec) {
+  // Per loaded frame of a 31-joint clip: rotations and the root's translation (about 1 KB); per
+  // prepared frame: the pose and feature rows, twice (the set and its cache encoding).
+  constexpr double kJoints = 31, kLoadedFrame = kJoints * 32 + 24, kPreparedFrame = 2 * 4 * ((kJoints - 1) * 4 + 19);
+  double bytes = 0;
+  if (spec.synthetic) {
+    const auto& o = spec.synthetic->options;
+    const double clips = static_cast<double>(o.neutral) + o.expressive;
+    bytes += clips * o.seconds * (o.fps * kLoadedFrame + spec.frame_rate * kPreparedFrame);
+  }
+  for (const std::string& path : spec.files) {
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(path, ec);
+    // The text is held while the clip is parsed (a BVH frame line is about as long as the clip's
+    // frame in memory), then the prepared rows.
+    if (!ec) bytes += 2.0 * static_cast<double>(size) + static_cast<double>(size) * kPreparedFrame / kLoadedFrame;
+  }
+  return bytes;
+}
+
 Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& features, const SplitSpec& split,
                                 const std::string& cache_dir, void (*log)(const std::string&)) {
   // ---- the cache key: every input byte and setting that shapes the arrays ------------------------
@@ -213,6 +234,8 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
                           std::to_string(o.fps) + " a=" + std::to_string(o.actors) + " take=" + spec.synthetic->take;
     key = fnv1a(s.data(), s.size(), key);
   }
+  DECOUPLE_RETURN_IF_ERROR(check_memory_estimate("data." + spec.name, estimate_set_bytes(spec),
+                                                 "use fewer or shorter clips, or a lower frame_rate"));
   std::vector<std::string> texts;  // clip bytes, kept to parse after hashing
   for (const std::string& path : spec.files) {
     Result<std::string> text = read_file(path);

@@ -74,6 +74,11 @@ struct PreparedSet {
   int test_frames() const;
 };
 
+/// Roughly how many bytes preparing `spec` holds at its peak (clips loaded, rows built, cache
+/// encoded), from its synthetic counts and its files' sizes; prepare_set refuses a set that would
+/// not fit in the machine's available memory with this estimate in the message.
+double estimate_set_bytes(const SetSpec& spec);
+
 /// Loads (or takes from the cache) one set, then splits it and computes its statistics. Errors
 /// name the clip that failed. `log` (may be null) receives one line per clip loaded.
 Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& features, const SplitSpec& split,

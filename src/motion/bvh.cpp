@@ -17,6 +17,9 @@ constexpr int kMaxJoints = 10000;
 constexpr long long kMaxFrames = 100'000'000;
 // Joints nest by recursion; this bounds the stack a hostile file can demand.
 constexpr int kMaxDepth = 2048;
+// Real rigs name joints in under 40 characters ("mixamorig:LeftHandThumb1"); a longer name is a
+// damaged file.
+constexpr std::size_t kMaxNameLength = 256;
 
 bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\f' || c == '\v'; }
 bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
@@ -222,6 +225,8 @@ class Parser {
       return error(time_tok.line, "expected a number after 'Frame Time:', found " + describe(time_tok));
     if (!(frame_time > 0.0))
       return error(time_tok.line, "Frame Time must be positive, found " + std::string(time_tok.text));
+    if (frame_time < kMinFrameTime || frame_time > kMaxFrameTime)
+      return error(time_tok.line, "Frame Time " + quoted(time_tok.text) + " s is outside 0.00001 to 60 s (100 kHz to a frame a minute)");
     if (!rest_of_line().empty()) return error(line_, "unexpected text after the frame time");
     skip_line_end();
 
@@ -300,6 +305,9 @@ class Parser {
   Status parse_joint(int parent, int keyword_line, const char* keyword, int depth) {
     const std::string name(rest_of_line());
     if (name.empty()) return error(keyword_line, std::string(keyword) + " without a name");
+    if (name.size() > kMaxNameLength)
+      return error(keyword_line, std::string(keyword) + " name " + quoted(name) + " is longer than " + std::to_string(kMaxNameLength) +
+                                     " characters (a file with CR-only line ends?)");
     if (depth >= kMaxDepth)
       return error(keyword_line, "joints nested more than " + std::to_string(kMaxDepth) + " deep");
     if (static_cast<int>(skeleton_.joints.size()) >= kMaxJoints)
@@ -308,7 +316,7 @@ class Parser {
     if (!inserted)
       return error(keyword_line, "duplicate joint name " + quoted(name) + " (first defined at line " +
                                      std::to_string(it->second) + ")");
-    DECOUPLE_RETURN_IF_ERROR(expect("{", " after " + std::string(keyword) + " " + name));
+    DECOUPLE_RETURN_IF_ERROR(expect("{", " after " + std::string(keyword) + " " + quoted(name)));
     const int index = static_cast<int>(skeleton_.joints.size());
     skeleton_.joints.push_back(Joint{});
     skeleton_.joints[index].name = name;

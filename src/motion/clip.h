@@ -12,6 +12,16 @@
 
 namespace decouple {
 
+/// Frame times a clip may have, in seconds: 100 kHz to one frame a minute. Anything outside is a
+/// damaged or mistyped file (a frame time of 1000 s, or 1e308, would make resampling allocate
+/// gigabytes or print an infinite duration).
+inline constexpr double kMinFrameTime = 1e-5;
+inline constexpr double kMaxFrameTime = 60.0;
+
+/// The most frames x joints a clip made by the tools (resampled, looped) may hold: 2^26, about
+/// 2 GiB of rotations, above two hours at 120 Hz on a 60-joint rig. Checked before allocating.
+inline constexpr double kMaxJointFrames = 67108864.0;
+
 struct Clip {
   Skeleton skeleton;
   double frame_time = 1.0 / 120.0;  ///< seconds between frames (> 0)

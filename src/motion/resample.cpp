@@ -1,6 +1,10 @@
 #include "motion/resample.h"
 
+#include "core/text.h"
+
+#include <algorithm>
 #include <cmath>
+#include <string>
 
 namespace decouple {
 
@@ -15,7 +19,14 @@ Result<Clip> resample(const Clip& clip, double frame_rate) {
   if (std::abs(step - std::round(step)) < 1e-4 * step) step = std::round(step);
   // A tolerance of a millionth of a frame absorbs rounding in the division.
   constexpr double kEps = 1e-6;
-  const int frames = static_cast<int>(std::floor((clip.num_frames - 1) / step + kEps)) + 1;
+  // Bound the output before allocating it: a damaged frame time can ask for billions of frames.
+  const double wanted = std::floor((clip.num_frames - 1) / step + kEps) + 1.0;
+  if (!(wanted * std::max(1, clip.num_joints()) <= kMaxJointFrames))
+    return Error{"resample: error: " + std::to_string(clip.num_frames) + " frames at " + number_text(clip.frame_rate()) +
+                 " Hz resampled to " + number_text(frame_rate) + " Hz would be " + number_text(wanted) + " frames of " +
+                 std::to_string(clip.num_joints()) + " joints, more than the limit of " +
+                 std::to_string(static_cast<long long>(kMaxJointFrames)) + " joint-frames"};
+  const int frames = static_cast<int>(wanted);
   Clip out = Clip::make(clip.skeleton, frames, new_dt);
   const int joints = clip.num_joints();
   for (int i = 0; i < frames; ++i) {

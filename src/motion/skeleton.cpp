@@ -105,13 +105,13 @@ int Skeleton::end_site_count() const {
 
 Status Skeleton::validate() const {
   if (joints.empty()) return Error{"skeleton has no joints"};
-  if (joints[0].parent != -1) return Error{"joint '" + joints[0].name + "' (index 0) must be the root"};
+  if (joints[0].parent != -1) return Error{"joint " + quoted(joints[0].name) + " (index 0) must be the root"};
   std::unordered_set<std::string_view> names;
   for (int j = 0; j < size(); ++j) {
     const Joint& joint = joints[j];
-    const std::string label = "joint '" + joint.name + "'";
+    const std::string label = "joint " + quoted(joint.name);
     if (joint.name.empty()) return Error{"joint " + std::to_string(j) + " has an empty name"};
-    if (!names.insert(joint.name).second) return Error{"duplicate joint name '" + joint.name + "'"};
+    if (!names.insert(joint.name).second) return Error{"duplicate joint name " + quoted(joint.name)};
     if (j > 0 && joint.parent == -1) return Error{label + " is a second root (only one ROOT allowed)"};
     // Parents before children makes the hierarchy a tree without cycles by construction.
     if (j > 0 && (joint.parent < 0 || joint.parent >= j))
@@ -149,23 +149,21 @@ std::string Skeleton::hierarchy_differences(const Skeleton& other, int max_items
   const int n = std::max(size(), other.size());
   for (int j = 0; j < n; ++j) {
     if (j >= size()) {
-      add("extra joint '" + other.joints[j].name + "'");
+      add("extra joint " + quoted(other.joints[j].name));
       continue;
     }
     if (j >= other.size()) {
-      add("missing joint '" + joints[j].name + "'");
+      add("missing joint " + quoted(joints[j].name));
       continue;
     }
     const Joint &a = joints[j], &b = other.joints[j];
     if (a.name != b.name) {
-      add("joint " + std::to_string(j) + " is '" + a.name + "' vs '" + b.name + "'");
+      add("joint " + std::to_string(j) + " is " + quoted(a.name) + " vs " + quoted(b.name));
     } else if (a.parent != b.parent) {
       auto parent = [](const Skeleton& s, int p) { return p < 0 ? std::string("(root)") : s.joints[p].name; };
-      add("'" + a.name + "' has parent '" + parent(*this, a.parent) + "' vs '" +
-          parent(other, b.parent) + "'");
+      add(quoted(a.name) + " has parent " + quoted(parent(*this, a.parent)) + " vs " + quoted(parent(other, b.parent)));
     } else if (a.channels != b.channels) {
-      add("'" + a.name + "' channels '" + channel_list(a.channels) + "' vs '" +
-          channel_list(b.channels) + "'");
+      add(quoted(a.name) + " channels '" + channel_list(a.channels) + "' vs '" + channel_list(b.channels) + "'");
     }
   }
   if (items > max_items) out += "; and " + std::to_string(items - max_items) + " more";
