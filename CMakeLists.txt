@@ -7,6 +7,19 @@ option(DECOUPLE_BUILD_TESTS "Build the GoogleTest suites in tests/" ON)
 option(DECOUPLE_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(DECOUPLE_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
 option(DECOUPLE_NATIVE "Compile for this machine's CPU (-march=native): the runtime's matrix products use its widest vector units" ON)
+set(DECOUPLE_SANITIZE "" CACHE STRING
+    "Sanitizers for every project target: 'address,undefined' (ASan + UBSan) or 'thread' (TSan); empty for none")
+set_property(CACHE DECOUPLE_SANITIZE PROPERTY STRINGS "" "address,undefined" "thread")
+option(DECOUPLE_BUILD_FUZZERS "Build the libFuzzer targets in tests/fuzz (clang only; with ASan + UBSan, coverage in every library)" OFF)
+if(NOT DECOUPLE_SANITIZE MATCHES "^(|address,undefined|address|undefined|thread)$")
+  message(FATAL_ERROR "DECOUPLE_SANITIZE must be empty, 'address,undefined' or 'thread', not '${DECOUPLE_SANITIZE}'")
+endif()
+if(DECOUPLE_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "DECOUPLE_BUILD_FUZZERS needs clang (CXX=clang++); scripts/fuzz.sh configures it")
+  endif()
+  set(DECOUPLE_SANITIZE "address,undefined")
+endif()
 
 # Real motion capture for tests and experiments; never copied into the tree.
 set(_decouple_default_data "")
@@ -37,6 +50,18 @@ target_compile_options(decouple_settings INTERFACE
   # instruction set (what the speed needs) stays native; only the scheduling model is generic.
   # FeatureSettings.NamesAndDimensionFollowTheSwitches keeps that loop as a regression test.
   $<$<AND:$<BOOL:${DECOUPLE_NATIVE}>,$<CXX_COMPILER_ID:GNU,Clang>>:-march=native -mno-avx512f -mtune=generic>)
+# Sanitizers go on every target alike (mixing instrumented and plain code of one library hides
+# errors); UBSan findings stop the program so a test fails instead of printing and going on.
+if(DECOUPLE_SANITIZE)
+  target_compile_options(decouple_settings INTERFACE -fsanitize=${DECOUPLE_SANITIZE} -fno-omit-frame-pointer)
+  target_link_options(decouple_settings INTERFACE -fsanitize=${DECOUPLE_SANITIZE})
+  if(DECOUPLE_SANITIZE MATCHES "undefined")
+    target_compile_options(decouple_settings INTERFACE -fno-sanitize-recover=undefined)
+  endif()
+  if(DECOUPLE_BUILD_FUZZERS)
+    target_compile_options(decouple_settings INTERFACE -fsanitize=fuzzer-no-link)
+  endif()
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(CLI11 REQUIRED)
@@ -50,6 +75,9 @@ endif()
 if(DECOUPLE_BUILD_TESTS OR DECOUPLE_BUILD_BENCHMARKS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(DECOUPLE_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
 endif()
 
 # ---- Summary -----------------------------------------------------------------------------------
@@ -65,6 +93,8 @@ message(STATUS "  DECOUPLE_BUILD_TESTS        ${DECOUPLE_BUILD_TESTS}")
 message(STATUS "  DECOUPLE_BUILD_BENCHMARKS   ${DECOUPLE_BUILD_BENCHMARKS}")
 message(STATUS "  DECOUPLE_WARNINGS_AS_ERRORS ${DECOUPLE_WARNINGS_AS_ERRORS}")
 message(STATUS "  DECOUPLE_NATIVE             ${DECOUPLE_NATIVE}")
+message(STATUS "  DECOUPLE_SANITIZE           ${DECOUPLE_SANITIZE}")
+message(STATUS "  DECOUPLE_BUILD_FUZZERS      ${DECOUPLE_BUILD_FUZZERS}")
 if(DECOUPLE_DATA_DIR)
   message(STATUS "  DECOUPLE_DATA_DIR           ${DECOUPLE_DATA_DIR}")
 else()

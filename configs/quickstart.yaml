@@ -20,6 +20,6 @@ stages:
   finetune: {optimizer: adam, learning_rate: 0.0003, epochs: 30, batch_size: 128, patience: 6}
 run:
   seed: 1
-  threads: 2
+  threads: 1  # one thread: two trainings at once then run side by side (2 threads: 1.17x faster alone, 6x slower each when two share 2 cores)
   output: runs/train
   name: quickstart

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs the Debian packages Decouple needs, only those that are missing (Node.js and Chromium
-# serve the web viewer's build and its browser test; ffmpeg encodes `decouple render --video`).
+# serve the web viewer's build and its browser test; ffmpeg encodes `decouple render --video`;
+# clang and its runtime libraries build the libFuzzer targets, scripts/fuzz.sh).
 #
 #   scripts/setup.sh              everything (training needs LibTorch)
 #   scripts/setup.sh --no-training  runtime, tools and tests only (no LibTorch)
@@ -28,6 +29,7 @@ packages=(
   libcairo2-dev
   nodejs chromium
   ffmpeg
+  clang libclang-rt-14-dev
 )
 if [ "$with_training" = 1 ]; then
   packages+=(libtorch-dev)

@@ -1,5 +1,6 @@
 include(GoogleTest)
 find_package(GTest REQUIRED)
+find_package(Threads REQUIRED)
 
 # decouple_add_test(NAME SOURCES ... LIBRARIES ...): one GoogleTest executable, registered with
 # CTest test by test. Tests find real clips through DECOUPLE_DATA_DIR (environment first, then the
@@ -31,6 +32,9 @@ if(DECOUPLE_BUILD_TESTS)
   decouple_add_test(infer_tests SOURCES infer_test.cpp LIBRARIES decouple_runtime)
   decouple_add_test(render_tests SOURCES render_test.cpp LIBRARIES decouple_render PkgConfig::CAIRO)
   target_compile_definitions(infer_tests PRIVATE DECOUPLE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  # Live streams in threads on one model (CI also runs it under ThreadSanitizer).
+  decouple_add_test(concurrency_tests SOURCES concurrency_test.cpp LIBRARIES decouple_runtime Threads::Threads)
+  target_compile_definitions(concurrency_tests PRIVATE DECOUPLE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
   if(DECOUPLE_BUILD_TRAINING)
     decouple_add_test(train_tests SOURCES runtime_info_test.cpp train_test.cpp LIBRARIES decouple_train)
     target_compile_definitions(train_tests PRIVATE DECOUPLE_TRAIN_BIN="$<TARGET_FILE:decouple-train>")

@@ -135,5 +135,12 @@ mkdir -p "$tmp/globbed/sub.bvh" && cp "$clip" "$tmp/globbed/a.bvh" && ln -s nowh
 check glob-matches-folder 1 "matches '$tmp/globbed/sub.bvh', which is a folder, not a clip" "$bin" dataset "$src/configs/quickstart.yaml" --set "data.neutral.clips=$tmp/globbed/s*.bvh"
 check glob-matches-dangling-link 1 "matches '$tmp/globbed/dangling.bvh', which is a symbolic link to nothing" "$bin" dataset "$src/configs/quickstart.yaml" --set "data.neutral.clips=$tmp/globbed/d*.bvh"
 
+train=$(dirname "$bin")/decouple-train
+if [ -x "$train" ]; then
+  check train-env-json-disk-full 1 '^stdout: error: cannot write' sh -c "\"$train\" env --json > /dev/full"
+  check train-env-threads-capped 0 '^decouple-train: note: --threads 100000 capped at the [0-9]+ cores this process may use' "$train" env --threads 100000
+  check train-env-threads-zero 105 '^--threads: Value 0 not in range 1 to 1048576' "$train" env --threads 0
+fi
+
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]

@@ -102,10 +102,10 @@ int set_threads(int threads) {
 }
 
 void sleep_idle_threads(char** argv) {
-  if (std::getenv("OMP_WAIT_POLICY") != nullptr) return;
-  if (setenv("OMP_WAIT_POLICY", "PASSIVE", 1) != 0) return;
+  if (std::getenv("OMP_WAIT_POLICY") != nullptr || std::getenv("GOMP_SPINCOUNT") != nullptr) return;
+  if (setenv("GOMP_SPINCOUNT", "10000", 1) != 0) return;
   execv("/proc/self/exe", argv);
-  // exec failed (no /proc): carry on with the default policy rather than stop.
+  // exec failed (no /proc): carry on with the default spinning rather than stop.
 }
 
 double matmul_gflops(int n, int repeats) {

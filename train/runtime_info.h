@@ -34,12 +34,15 @@ int usable_cores();
 /// capped at usable_cores(). Returns the count set.
 int set_threads(int threads);
 
-/// Makes OpenMP's idle threads sleep instead of spinning: sets OMP_WAIT_POLICY=PASSIVE when the
-/// user has not chosen a policy, and re-executes the program (`argv` as main received it) so the
-/// OpenMP runtime, which reads the variable once when it is loaded, sees it. Without this, two
-/// trainings on one machine spend most of their time in each other's spin loops (24x slower
-/// each, measured). Call first thing in main; returns only if no re-execution was needed or it
-/// failed (then the program runs on unchanged).
+/// Bounds how long OpenMP's idle threads spin before they sleep: sets GOMP_SPINCOUNT=10000 (about
+/// a tenth of a millisecond of spinning instead of libgomp's default of some milliseconds) when
+/// the user has set neither it nor OMP_WAIT_POLICY, and re-executes the program (`argv` as main
+/// received it) so the OpenMP runtime, which reads them once when it is loaded, sees it. Measured
+/// on the quickstart at 2 threads: alone as fast as the default (12 s against 14 s, noise), two at
+/// once 88 s each instead of 217 s (default spinning) or 383 s; PASSIVE (never spin) made a run
+/// alone 2.7x slower (39 s), so it is not the default. A run of one thread has no idle threads at
+/// all, which is why the quickstart uses one. Call first thing in main; returns only if no
+/// re-execution was needed or it failed (then the program runs on unchanged).
 void sleep_idle_threads(char** argv);
 
 /// Single-precision matrix product throughput in GFLOP/s for n x n by n x n, best of `repeats`.
