@@ -80,12 +80,18 @@ TEST(BvhReader, AcceptsBlankLinesAndMissingFinalNewline) {
 }
 
 TEST(BvhReader, ReadsVeryLongLines) {
-  // 2000 joints in a chain: one motion line of about 18,000 values.
+  // 2000 joints, 200 chains of 10 below the root: one motion line of about 18,000 values.
   const int n = 2000;
   std::string text = "HIERARCHY\nROOT J0\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n";
-  for (int j = 1; j < n; ++j) text += "JOINT J" + std::to_string(j) + "\n{\nOFFSET 0 1 0\nCHANNELS 3 Xrotation Yrotation Zrotation\n";
-  text += "End Site\n{\nOFFSET 0 1 0\n}\n";
-  for (int j = 0; j < n; ++j) text += "}\n";
+  int open = 0;  // joints of the current chain not yet closed
+  for (int j = 1; j < n; ++j) {
+    text += "JOINT J" + std::to_string(j) + "\n{\nOFFSET 0 1 0\nCHANNELS 3 Xrotation Yrotation Zrotation\n";
+    if (++open == 10 || j == n - 1) {
+      text += "End Site\n{\nOFFSET 0 1 0\n}\n";
+      for (; open > 0; --open) text += "}\n";
+    }
+  }
+  text += "}\n";
   text += "MOTION\nFrames: 2\nFrame Time: 0.01\n";
   for (int f = 0; f < 2; ++f) {
     std::string line;
@@ -236,6 +242,25 @@ TEST(BvhReaderErrors, BadFrameTime) {
   expect_error(small_bvh({kFrame0}, -1, "1e308"), 23, "Frame Time '1e308' s is outside 0.00001 to 60 s");
   expect_error(small_bvh({kFrame0}, -1, "1e-9"), 23, "Frame Time '1e-9' s is outside 0.00001 to 60 s");
   EXPECT_TRUE(parse_bvh(small_bvh({kFrame0}, -1, "60"), "slow.bvh").ok());
+}
+
+TEST(BvhReaderErrors, NestingIsBoundedSoTheRecursionCannotOverflowTheStack) {
+  // Real rigs nest under 30 deep; 256 keeps the reader's recursion well inside any thread's stack
+  // (a 2,048-deep chain overflowed 8 MB under AddressSanitizer's larger frames).
+  auto chain = [](int depth) {
+    std::string text = "HIERARCHY\nROOT J0\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n";
+    for (int j = 1; j < depth; ++j) text += "JOINT J" + std::to_string(j) + "\n{\nOFFSET 0 1 0\nCHANNELS 0\n";
+    text += "End Site\n{\nOFFSET 0 1 0\n}\n";
+    for (int j = 0; j < depth; ++j) text += "}\n";
+    return text + "MOTION\nFrames: 1\nFrame Time: 0.01\n0 0 0\n";
+  };
+  Result<Clip> ok = parse_bvh(chain(256), "deep.bvh");
+  EXPECT_TRUE(ok.ok()) << ok.message();
+  Result<Clip> deep = parse_bvh(chain(257), "deeper.bvh");
+  ASSERT_FALSE(deep.ok());
+  EXPECT_NE(deep.message().find("joints nested more than 256 deep"), std::string::npos) << deep.message();
+  Result<Clip> hostile = parse_bvh(chain(100000), "hostile.bvh");
+  EXPECT_FALSE(hostile.ok());
 }
 
 TEST(BvhReaderErrors, OverlongJointNamesAreRefusedAndCutInTheMessage) {

@@ -15,8 +15,9 @@ constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 // Sanity caps, checked before anything is allocated from a count in the file.
 constexpr int kMaxJoints = 10000;
 constexpr long long kMaxFrames = 100'000'000;
-// Joints nest by recursion; this bounds the stack a hostile file can demand.
-constexpr int kMaxDepth = 2048;
+// Joints nest by recursion; this bounds the stack a hostile file can demand. Real rigs nest under
+// 30 deep (Mixamo's fingertips: 12); 2048 overflowed an 8 MB stack under AddressSanitizer.
+constexpr int kMaxDepth = 256;
 // Real rigs name joints in under 40 characters ("mixamorig:LeftHandThumb1"); a longer name is a
 // damaged file.
 constexpr std::size_t kMaxNameLength = 256;
