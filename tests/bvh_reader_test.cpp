@@ -263,6 +263,24 @@ TEST(BvhReaderErrors, NestingIsBoundedSoTheRecursionCannotOverflowTheStack) {
   EXPECT_FALSE(hostile.ok());
 }
 
+TEST(BvhReaderErrors, NamesThatWouldNotReadBackAreRefused) {
+  // Found by fuzz_bvh's round trip: "JOINT Arm\x0e{\t{" read as a joint named "Arm\x0e{", which
+  // the writer then wrote as "JOINT Arm\x0e{" and the reader took apart differently.
+  const std::string good = small_bvh({kFrame0});
+  const std::string joint = good.substr(good.find("JOINT ") + 6, good.find('\n', good.find("JOINT ")) - good.find("JOINT ") - 6);
+  expect_error(replace_once(good, "JOINT " + joint, "JOINT " + joint + "\x0e{\t{"), 6,
+               "JOINT name '" + joint + "\\x0e{' holds a control character (a missing line break, or a damaged file?)");
+  expect_error(replace_once(good, "JOINT " + joint, "JOINT " + joint + "{\t{"), 6, "JOINT name '" + joint + "{' holds a brace");
+  expect_error(replace_once(good, "JOINT " + joint, "JOINT " + joint + std::string(1, '\0') + "x"), 6,
+               "holds a control character");
+  // Spaces and tabs inside a name are fine and survive the round trip (3ds Max: "Bip01 L Thigh").
+  Result<Clip> spaced = parse_bvh(replace_once(good, "JOINT " + joint, "JOINT Bip01 L\tThigh"), "spaced.bvh");
+  ASSERT_TRUE(spaced.ok()) << spaced.message();
+  Result<Clip> back = parse_bvh(format_bvh(spaced.value()), "back.bvh");
+  ASSERT_TRUE(back.ok()) << back.message();
+  EXPECT_EQ(back.value().skeleton.joints[1].name, "Bip01 L\tThigh");
+}
+
 TEST(BvhReaderErrors, OverlongJointNamesAreRefusedAndCutInTheMessage) {
   // A file with CR-only line ends reads as one line: the "name" after ROOT is the whole file.
   std::string cr_only = small_bvh({kFrame0});

@@ -43,6 +43,19 @@ TEST(Config, AKeyGivenTwiceIsAnErrorNotTheFirstSilently) {
   EXPECT_EQ(top.value().finish().message(), "exp.yaml:3: error: run: given twice (first on line 1)");
 }
 
+TEST(Config, AListOrMappingAsAKeyIsAnErrorNotAnException) {
+  // Found by fuzz_config: YAML's "? key" syntax allows non-scalar keys, and reading one as a
+  // name threw out of finish().
+  Result<ConfigMap> m = parse("features: {}\n? [a, b]\n: 5\n");
+  ASSERT_TRUE(m.ok());
+  (void)m.value().map("features");
+  EXPECT_EQ(m.value().finish().message(), "exp.yaml:2: error: a key must be a plain name, not a list or a mapping");
+  Result<ConfigMap> nested = parse("network:\n  ? {x: 1}\n  : 2\n");
+  ASSERT_TRUE(nested.ok());
+  (void)nested.value().map("network");
+  EXPECT_EQ(nested.value().finish().message(), "exp.yaml:2: error: network: a key must be a plain name, not a list or a mapping");
+}
+
 TEST(Config, WrongTypeAndOutOfRangeNameTheKey) {
   Result<ConfigMap> m = parse("rate: fast\ncount: 5000\nflag: maybe\nmode: fancy\n");
   ASSERT_TRUE(m.ok());

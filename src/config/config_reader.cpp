@@ -251,6 +251,10 @@ Status ConfigMap::finish() const {
     // YAML parsers keep the first of two equal keys; the second would be silently ignored.
     std::map<std::string, int> first_line;
     for (const auto& entry : seen->node) {
+      // YAML allows lists and mappings as keys ("? [a, b]: 1"); as<std::string>() would throw.
+      if (!entry.first.IsScalar())
+        return Error{where(shared_->source, line_of(entry.first)) + ": error: " + (seen->path.empty() ? "" : seen->path + ": ") +
+                     "a key must be a plain name, not a list or a mapping"};
       const std::string key = entry.first.as<std::string>();
       const auto [first, fresh] = first_line.emplace(key, line_of(entry.first));
       if (!fresh)

@@ -309,6 +309,14 @@ class Parser {
     if (name.size() > kMaxNameLength)
       return error(keyword_line, std::string(keyword) + " name " + quoted(name) + " is longer than " + std::to_string(kMaxNameLength) +
                                      " characters (a file with CR-only line ends?)");
+    // Names are written back verbatim ("JOINT name" then "{" on the next line), so a brace or a
+    // control character in one would not read back as the same skeleton (found by fuzz_bvh:
+    // "JOINT Arm\x0e{\t{" gave a joint named "Arm\x0e{"). Spaces are fine ("Bip01 L Thigh").
+    for (const char c : name)
+      if (c == '{' || c == '}' || (static_cast<unsigned char>(c) < 0x20 && c != '\t') || c == 0x7f)
+        return error(keyword_line, std::string(keyword) + " name " + quoted(name) + " holds " +
+                                       (c == '{' || c == '}' ? "a brace" : "a control character") +
+                                       " (a missing line break, or a damaged file?)");
     if (depth >= kMaxDepth)
       return error(keyword_line, "joints nested more than " + std::to_string(kMaxDepth) + " deep");
     if (static_cast<int>(skeleton_.joints.size()) >= kMaxJoints)
