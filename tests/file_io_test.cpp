@@ -114,9 +114,10 @@ TEST(FileIo, StaleTemporariesOfDeadProcessesAreRemoved) {
   const std::string dead = dir + "/clip.bvh.decouple-tmp." + std::to_string(dead_pid());
   const std::string live = dir + "/clip.bvh.decouple-tmp." + std::to_string(getppid());  // our parent is running
   const std::string mine = dir + "/notes.tmp.12345";                                      // not ours: kept
-  for (const std::string& p : {dead, live, mine}) ASSERT_TRUE(write_file_atomically(p, "x").ok());
+  // Made without the writer: it cleans a folder once per process, at its first write there.
+  for (const std::string& p : {dead, live, mine}) std::ofstream(p) << "x";
   fs::create_directories(dir + "/split.decouple-tmp." + std::to_string(dead_pid()) + "/inside");
-  ASSERT_TRUE(write_file_atomically(dir + "/clip.bvh", "new").ok());  // any write cleans its folder
+  ASSERT_TRUE(write_file_atomically(dir + "/clip.bvh", "new").ok());  // the first write cleans its folder
   EXPECT_FALSE(fs::exists(dead));
   EXPECT_TRUE(fs::exists(live));
   EXPECT_TRUE(fs::exists(mine));

@@ -7,6 +7,8 @@
 #include <cstring>
 #include <filesystem>
 #include <iostream>
+#include <mutex>
+#include <set>
 #include <string>
 
 #include <fcntl.h>
@@ -103,6 +105,14 @@ std::string temporary_path_for(const std::string& path) {
 }
 
 void remove_stale_temporaries(const std::string& folder) {
+  // Once per folder and process: a command writing hundreds of files into one folder (a corpus,
+  // a cache) would otherwise list that folder again for every file.
+  static std::mutex mutex;
+  static std::set<std::string> cleaned;
+  {
+    const std::lock_guard<std::mutex> lock(mutex);
+    if (!cleaned.insert(folder).second) return;
+  }
   std::error_code ec;
   for (fs::directory_iterator it(folder.empty() ? "." : folder, ec), end; !ec && it != end; it.increment(ec)) {
     const std::string name = it->path().filename().string();
@@ -180,7 +190,6 @@ Status write_file_atomically(const std::string& requested, std::string_view cont
 
 Status finish_standard_output() {
   std::cout.flush();
-  errno = 0;
   const bool flushed = std::fflush(stdout) == 0;
   if (flushed && !std::ferror(stdout) && std::cout.good()) return Status::success();
   return Error{std::string("stdout: error: cannot write (") + (errno ? std::strerror(errno) : "write failed") + ")"};

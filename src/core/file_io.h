@@ -38,6 +38,7 @@ Status write_file_atomically(const std::string& path, std::string_view content);
 /// Temporary files and folders this project leaves beside its outputs are named
 /// `NAME.tmp.PID`. Removes those in `folder` whose PID is not a running process (left by a
 /// process that was killed), so interrupted writes do not pile up. Best effort: errors ignored.
+/// Each folder is cleaned once per process (the first write into it).
 void remove_stale_temporaries(const std::string& folder);
 
 /// `path` + ".tmp." + this process's id: the name of a temporary beside `path`, recognised by
