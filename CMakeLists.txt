@@ -65,7 +65,9 @@ endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 
+include(cmake/layers.cmake)
 add_subdirectory(src)
 add_subdirectory(infer)
 if(DECOUPLE_BUILD_TRAINING)

@@ -1,30 +1,31 @@
 # The inference side: Eigen only, never LibTorch. The runtime library (model file, network,
 # decoupler) is what deployment links; the `decouple` command line adds the editing tools.
-add_library(decouple_runtime STATIC
-  runtime/decoupler.cpp
-  runtime/live_decoupler.cpp
-  runtime/model_file.cpp
-  runtime/network.cpp
-)
+decouple_library(runtime
+  SOURCES runtime/decoupler.cpp runtime/live_decoupler.cpp runtime/model_file.cpp runtime/network.cpp
+  DEPENDS decoupling features motion core)
 target_include_directories(decouple_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(decouple_runtime PUBLIC decouple_features PRIVATE decouple_settings)
 
 # Pictures of clips (cairo).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET GLOBAL cairo)
-add_library(decouple_render STATIC render/renderer.cpp)
+decouple_library(render SOURCES render/renderer.cpp DEPENDS motion core LIBRARIES PkgConfig::CAIRO)
 target_include_directories(decouple_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(decouple_render PUBLIC decouple_motion PRIVATE PkgConfig::CAIRO decouple_settings)
 
+# The command line: every layer but train/.
+decouple_check_includes(cli ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 add_executable(decouple
   cli/main.cpp
-  cli/commands.cpp
-  cli/edit_commands.cpp
+  cli/clip_commands.cpp
+  cli/command_support.cpp
+  cli/data_commands.cpp
+  cli/evaluate_command.cpp
+  cli/layer_commands.cpp
+  cli/stream_command.cpp
   cli/view_command.cpp
 )
 set_target_properties(decouple PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_include_directories(decouple PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(decouple PRIVATE decouple_runtime decouple_render decouple_data CLI11::CLI11 decouple_settings)
+target_link_libraries(decouple PRIVATE decouple_runtime decouple_render decouple_data decouple_config decouple_synth CLI11::CLI11 nlohmann_json::nlohmann_json decouple_settings)
 
 # The web viewer: its files and three.js (from the committed package-lock.json) in the build tree.
 set(DECOUPLE_VIEWER_BUILD_DIR ${PROJECT_BINARY_DIR}/viewer)

@@ -23,7 +23,7 @@ done
 
 packages=(
   cmake g++ make pkg-config
-  libeigen3-dev libyaml-cpp-dev libcli11-dev
+  libeigen3-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libopenblas0-openmp
   libcairo2-dev

@@ -1,38 +1,33 @@
-# Torch-free shared code. Everything here depends on Eigen only.
-add_library(decouple_motion STATIC
-  core/file_io.cpp
-  core/machine.cpp
-  core/quaternion.cpp
-  decoupling/layers.cpp
-  motion/bvh.cpp
-  motion/clip.cpp
-  motion/kinematics.cpp
-  motion/resample.cpp
-  motion/rest_pose.cpp
-  motion/skeleton.cpp
-  synth/actor.cpp
-  synth/body_mechanics.cpp
-  synth/corpus.cpp
-  synth/gestures.cpp
-)
-target_include_directories(decouple_motion PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(decouple_motion PUBLIC Eigen3::Eigen PRIVATE decouple_settings)
-target_compile_features(decouple_motion PUBLIC cxx_std_17)
+# Torch-free shared code: one library per folder, each with only the dependencies it has
+# (cmake/layers.cmake holds the table and refuses any other).
+decouple_library(core
+  SOURCES core/file_io.cpp core/machine.cpp core/quaternion.cpp core/result.cpp core/settings.cpp core/text.cpp core/tsv.cpp
+  PUBLIC_LIBRARIES Eigen3::Eigen)
+target_include_directories(decouple_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_features(decouple_core PUBLIC cxx_std_17)
+
+decouple_library(motion
+  SOURCES motion/bvh.cpp motion/clip.cpp motion/kinematics.cpp motion/resample.cpp motion/rest_pose.cpp motion/skeleton.cpp
+  DEPENDS core)
+
+# The synthetic corpus with ground truth (training data and tests; never the runtime).
+decouple_library(synth
+  SOURCES synth/actor.cpp synth/body_mechanics.cpp synth/corpus.cpp synth/gestures.cpp
+  DEPENDS motion core)
 
 # Dynamics features and pose vectors: shared by training and the real-time runtime.
-add_library(decouple_features STATIC
-  features/clip_features.cpp
-  features/feature_extractor.cpp
-)
-target_include_directories(decouple_features PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(decouple_features PUBLIC decouple_motion PRIVATE decouple_settings)
+decouple_library(features
+  SOURCES features/clip_features.cpp features/feature_extractor.cpp features/feature_settings.cpp
+  DEPENDS motion core)
 
-# YAML configs and data sets (training data preparation; not needed by the runtime).
+# E, A, E*, B' and the editing operations.
+decouple_library(decoupling SOURCES decoupling/evaluation.cpp decoupling/layers.cpp DEPENDS motion core)
+
+# Strict YAML configs and the settings-table reader.
 find_package(yaml-cpp REQUIRED)
-add_library(decouple_data STATIC
-  config/config_reader.cpp
-  data/config_readers.cpp
-  data/dataset.cpp
-)
-target_include_directories(decouple_data PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(decouple_data PUBLIC decouple_features PRIVATE yaml-cpp decouple_settings)
+decouple_library(config SOURCES config/config_reader.cpp DEPENDS core LIBRARIES yaml-cpp)
+
+# Experiment configs and data sets (training data preparation; not needed by the runtime).
+decouple_library(data
+  SOURCES data/config_readers.cpp data/dataset.cpp data/experiment.cpp
+  DEPENDS config features synth motion core)

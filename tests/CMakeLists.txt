@@ -26,14 +26,14 @@ if(DECOUPLE_BUILD_TESTS)
       resample_test.cpp
       real_clips_test.cpp
       synth_test.cpp
-    LIBRARIES decouple_motion)
-  decouple_add_test(features_tests SOURCES features_test.cpp LIBRARIES decouple_features)
+    LIBRARIES decouple_motion decouple_synth)
+  decouple_add_test(features_tests SOURCES features_test.cpp LIBRARIES decouple_features decouple_synth)
   decouple_add_test(data_tests SOURCES data_test.cpp LIBRARIES decouple_data)
-  decouple_add_test(infer_tests SOURCES infer_test.cpp LIBRARIES decouple_runtime)
-  decouple_add_test(render_tests SOURCES render_test.cpp LIBRARIES decouple_render PkgConfig::CAIRO)
+  decouple_add_test(infer_tests SOURCES infer_test.cpp LIBRARIES decouple_runtime decouple_synth)
+  decouple_add_test(render_tests SOURCES render_test.cpp LIBRARIES decouple_render decouple_synth PkgConfig::CAIRO)
   target_compile_definitions(infer_tests PRIVATE DECOUPLE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
   # Live streams in threads on one model (CI also runs it under ThreadSanitizer).
-  decouple_add_test(concurrency_tests SOURCES concurrency_test.cpp LIBRARIES decouple_runtime Threads::Threads)
+  decouple_add_test(concurrency_tests SOURCES concurrency_test.cpp LIBRARIES decouple_runtime decouple_synth Threads::Threads)
   target_compile_definitions(concurrency_tests PRIVATE DECOUPLE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
   if(DECOUPLE_BUILD_TRAINING)
     decouple_add_test(train_tests SOURCES runtime_info_test.cpp train_test.cpp LIBRARIES decouple_train)

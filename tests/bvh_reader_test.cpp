@@ -17,7 +17,6 @@ namespace {
 
 using testing::small_bvh;
 
-constexpr double kPi = 3.14159265358979323846;
 const std::string kFrame0 = "1 2 3 0 0 0 0 0 0 0 0 0";
 const std::string kFrame1 = "4 5 6 90 0 0 0 30 0 0 0 -45";
 constexpr int kFirstMotionLine = 24;  // line of the first motion line in small_bvh

@@ -30,7 +30,7 @@ check info-missing-file 1 '^/nonexistent/walk.bvh: error: cannot open' "$bin" in
 check info-parse-error 1 "bad.bvh:5: error: expected CHANNELS, found 'OFSET'" "$bin" info "$tmp/bad.bvh"
 check usage-error 106 'clip is required' "$bin" info
 check synth 0 '4 neutral \+ 2 expressive' "$bin" synth --out "$tmp/corpus" --neutral 4 --expressive 2 --seconds 2
-check synth-bad-option 1 'synth: error: --fps must be' "$bin" synth --out "$tmp/c2" --fps 5
+check synth-bad-option 1 'synth: error: --fps: must be in \[10, 480\] Hz, found 5' "$bin" synth --out "$tmp/c2" --fps 5
 clip=$(ls "$tmp"/corpus/neutral/*walk*.bvh | head -1)
 check info 0 'frames +120' "$bin" info "$clip"
 check info-json 0 '"joints": 31' "$bin" info "$clip" --json
@@ -43,6 +43,13 @@ check features-csv-header 0 '^frame,time_s,hips_velocity.x' head -1 "$tmp/f.csv"
 check features-config 0 '19 features' "$bin" features "$clip" --config "$src/configs/paper.yaml"
 check features-typo 1 "features.contact_sped: unknown key \(did you mean 'contact_speed'\?\)" "$bin" features "$clip" --set features.contact_sped=1
 check dataset-quickstart 0 '\| neutral \| 40 \| 24000 \|' "$bin" dataset "$src/configs/quickstart.yaml" --no-cache
+# Unknown keys first: a misspelled section is named, not what it would have held.
+printf 'dat:\n  neutral:\n    synthetic: {neutral: 2}\n' > "$tmp/typo.yaml"
+check dataset-section-typo 1 "typo.yaml:1: error: dat: unknown key \(did you mean 'data'\?\)" "$bin" dataset "$tmp/typo.yaml"
+printf 'data:\n  neutral:\n    synthetic: {neutral: 2}\n  unlabeled:\n    synthetic: {neutral: 2}\nexport: {}\n' > "$tmp/placeholder.yaml"
+check dataset-placeholder-section 1 "placeholder.yaml:6: error: export: unknown key" "$bin" dataset "$tmp/placeholder.yaml"
+check dataset-checks-every-section 1 "stages.autoencoder.optimiser: unknown key \(did you mean 'optimizer'\?\)" "$bin" dataset "$src/configs/quickstart.yaml" --set stages.autoencoder.optimiser=adam
+check features-range-and-line 1 "^--set:1: error: features.toe_height: must be in \(0, 0.5\) actor heights, found 0.5" "$bin" features "$clip" --set features.toe_height=0.5
 check dataset-bad-glob 1 "data.neutral.clips: 'nope/\*.bvh' matches no file" "$bin" dataset "$src/configs/quickstart.yaml" --set 'data.neutral.clips=nope/*.bvh'
 
 model="$src/tests/data/golden_v1.dcm"

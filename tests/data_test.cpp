@@ -24,7 +24,7 @@ TEST(Config, UnknownKeyNamesLinePathAndNearestKey) {
   ASSERT_TRUE(m.ok());
   ConfigMap data = m.value().map("data");
   ConfigMap neutral = data.map("neutral");
-  (void)neutral.number("frame_rate", 60, 1, 1000);
+  (void)neutral.number("frame_rate", 60, Range::closed(1, 1000));
   const Status st = m.value().finish();
   ASSERT_FALSE(st.ok());
   EXPECT_EQ(st.message(), "exp.yaml:3: error: data.neutral.frame_rat: unknown key (did you mean 'frame_rate'?)");
@@ -34,11 +34,11 @@ TEST(Config, AKeyGivenTwiceIsAnErrorNotTheFirstSilently) {
   Result<ConfigMap> m = parse("network:\n  hidden: 300\n  hidden: 20\n");
   ASSERT_TRUE(m.ok());
   ConfigMap network = m.value().map("network");
-  EXPECT_EQ(network.integer("hidden", 1, 1, 4096), 300);
+  EXPECT_EQ(network.whole("hidden", 1, Range::closed(1, 4096)), 300);
   EXPECT_EQ(m.value().finish().message(), "exp.yaml:3: error: network.hidden: given twice (first on line 2)");
   Result<ConfigMap> top = parse("run: {seed: 1}\nnetwork: {hidden: 8}\nrun: {seed: 2}\n");
   ASSERT_TRUE(top.ok());
-  (void)top.value().map("run").integer("seed", 0, 0, 100);
+  (void)top.value().map("run").whole("seed", 0, Range::closed(0, 100));
   (void)top.value().map("network");
   EXPECT_EQ(top.value().finish().message(), "exp.yaml:3: error: run: given twice (first on line 1)");
 }
@@ -57,19 +57,19 @@ TEST(Config, AListOrMappingAsAKeyIsAnErrorNotAnException) {
 }
 
 TEST(Config, WrongTypeAndOutOfRangeNameTheKey) {
-  Result<ConfigMap> m = parse("rate: fast\ncount: 5000\nflag: maybe\nmode: fancy\n");
+  Result<ConfigMap> m = parse("rate: fast\n");
   ASSERT_TRUE(m.ok());
   ConfigMap& c = m.value();
-  (void)c.number("rate", 1, 0, 10);
+  (void)c.number("rate", 1, Range::closed(0, 10));
   EXPECT_EQ(c.finish().message(), "exp.yaml:1: error: rate: expected a number, found 'fast'");
   Result<ConfigMap> m2 = parse("count: 5000\n");
-  (void)m2.value().integer("count", 1, 0, 100);
-  EXPECT_EQ(m2.value().finish().message(), "exp.yaml:1: error: count: must be between 0 and 100, found 5000");
+  (void)m2.value().whole("count", 1, Range::closed(0, 100));
+  EXPECT_EQ(m2.value().finish().message(), "exp.yaml:1: error: count: must be in [0, 100], found 5000");
   Result<ConfigMap> m3 = parse("flag: maybe\n");
   (void)m3.value().boolean("flag", false);
   EXPECT_NE(m3.value().finish().message().find("flag: expected true or false"), std::string::npos);
   Result<ConfigMap> m4 = parse("mode: fancy\n");
-  (void)m4.value().text("mode", "a", {"clip", "frame"});
+  (void)m4.value().choice("mode", 0, {"clip", "frame"});
   EXPECT_EQ(m4.value().finish().message(), "exp.yaml:1: error: mode: must be one of clip, frame, found 'fancy'");
 }
 
@@ -130,9 +130,9 @@ std::string write_config(const std::string& yaml) {
 Result<DataConfig> data_config(const std::string& path) {
   Result<ConfigMap> m = ConfigMap::load_file(path);
   if (!m) return Error{m.message()};
-  Result<DataConfig> d = read_data_config(m.value().map("data"));
-  if (!d) return d;
+  DataConfig d = read_data_config(m.value().map("data"));
   DECOUPLE_RETURN_IF_ERROR(m.value().finish());
+  DECOUPLE_RETURN_IF_ERROR(resolve_data_config(m.value().map("data"), d));
   return d;
 }
 
@@ -166,7 +166,7 @@ SetSpec synthetic_spec(int neutral, double rate) {
   src.options.expressive = 2;
   src.options.seconds = 3.0;
   src.options.fps = 60.0;
-  src.take = "all";
+  src.take = Take::kAll;
   s.synthetic = src;
   return s;
 }
@@ -198,7 +198,7 @@ TEST(DataSet, SyntheticSourceSplitByClipKeepsClipsWhole) {
 }
 
 TEST(DataSet, SplitByFrameTakesExactlyThirtyPercent) {
-  Result<PreparedSet> r = prepare_set(synthetic_spec(3, 30.0), FeatureSettings{}, SplitSpec{0.3, "frame", 4}, "");
+  Result<PreparedSet> r = prepare_set(synthetic_spec(3, 30.0), FeatureSettings{}, SplitSpec{0.3, SplitBy::kFrame, 4}, "");
   ASSERT_TRUE(r.ok()) << r.message();
   EXPECT_EQ(r.value().frames, 5 * 90);  // resampled 60 -> 30 Hz
   EXPECT_EQ(r.value().test_frames(), static_cast<int>(std::lround(0.3 * r.value().frames)));
@@ -288,7 +288,7 @@ TEST(DataSet, TPoseFirstFrameIsTrimmedOnAuto) {
   spec.name = "neutral";
   spec.files = {dir + "/t.bvh"};
   EXPECT_EQ(prepare_set(spec, FeatureSettings{}, SplitSpec{}, "").value().frames, c.original.num_frames - 1);
-  spec.trim_tpose = "false";
+  spec.trim_tpose = TrimTpose::kNever;
   EXPECT_EQ(prepare_set(spec, FeatureSettings{}, SplitSpec{}, "").value().frames, c.original.num_frames);
 }
 

@@ -17,7 +17,6 @@
 namespace decouple {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // A CMU-layout actor standing in the rest pose, its toes on y = 0.
 struct Standing {

@@ -284,7 +284,6 @@ TEST(Layers, ConventionAndExactRecomposition) {
   EXPECT_EQ((ActivityFilter{2.0, 4.0}.activity(3.0)), 1.0);
 }
 
-constexpr double kPi = 3.14159265358979323846;
 
 // The split as design.md states it, with libm: what split_joints' polynomials must reproduce.
 JointLayers reference_split(const Quat& o, const Quat& b, double gain, double exponent) {

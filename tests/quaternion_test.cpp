@@ -8,7 +8,6 @@
 namespace decouple {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 Eigen::Matrix3d axis_matrix(Axis axis, double a) {
   const Eigen::Vector3d unit = Eigen::Vector3d::Unit(static_cast<int>(axis));

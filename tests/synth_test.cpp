@@ -21,7 +21,6 @@
 namespace decouple::synth {
 namespace {
 
-constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
 // A small corpus covering every program once as neutral clips, plus expressive clips; written
 // once for the whole suite.
@@ -237,7 +236,7 @@ TEST(SynthCorpus, JointsStayWithinHumanLimits) {
     const GlobalPoses g = forward_kinematics(c);
     for (int f = 0; f < c.num_frames; ++f) {
       for (const auto& [name, limit] : rotation_limits()) {
-        const double deg = quat_angle(c.rotation(f, c.skeleton.find(name))) * kRadToDeg;
+        const double deg = quat_angle(c.rotation(f, c.skeleton.find(name))) * kDegreesPerRadian;
         ASSERT_LE(deg, limit + 1e-3) << r["file"] << " frame " << f << " joint " << name;
       }
       // Knees: 0..150 degrees of flexion, bending forwards (the knee ahead of the hip-ankle line).
@@ -245,7 +244,7 @@ TEST(SynthCorpus, JointsStayWithinHumanLimits) {
         const Eigen::Vector3d hip = g.position(f, c.skeleton.find(std::string(side) + "UpLeg"));
         const Eigen::Vector3d knee = g.position(f, c.skeleton.find(std::string(side) + "Leg"));
         const Eigen::Vector3d ankle = g.position(f, c.skeleton.find(std::string(side) + "Foot"));
-        const double flexion = std::acos(std::clamp((knee - hip).normalized().dot((ankle - knee).normalized()), -1.0, 1.0)) * kRadToDeg;
+        const double flexion = std::acos(std::clamp((knee - hip).normalized().dot((ankle - knee).normalized()), -1.0, 1.0)) * kDegreesPerRadian;
         ASSERT_LE(flexion, 150.0) << r["file"] << " frame " << f << " " << side << " knee";
         if (flexion > 10.0) {
           const Quat foot = g.rotation(f, c.skeleton.find(std::string(side) + "Foot"));
@@ -256,7 +255,7 @@ TEST(SynthCorpus, JointsStayWithinHumanLimits) {
         const Eigen::Vector3d shoulder = g.position(f, c.skeleton.find(std::string(side) + "ForeArm"));
         const Eigen::Vector3d wrist = g.position(f, c.skeleton.find(std::string(side) + "Hand"));
         const Eigen::Vector3d arm = g.position(f, c.skeleton.find(std::string(side) + "Arm"));
-        const double elbow = std::acos(std::clamp((shoulder - arm).normalized().dot((wrist - shoulder).normalized()), -1.0, 1.0)) * kRadToDeg;
+        const double elbow = std::acos(std::clamp((shoulder - arm).normalized().dot((wrist - shoulder).normalized()), -1.0, 1.0)) * kDegreesPerRadian;
         ASSERT_LE(elbow, 150.0) << r["file"] << " frame " << f << " " << side << " elbow";
       }
     }
@@ -272,7 +271,7 @@ TEST(SynthCorpus, MotionIsSmoothWithoutPops) {
     std::string where;
     for (int f = 1; f < c.num_frames; ++f)
       for (int j = 0; j < c.num_joints(); ++j) {
-        const double d = angle_between(c.rotation(f - 1, j), c.rotation(f, j)) * kRadToDeg;
+        const double d = angle_between(c.rotation(f - 1, j), c.rotation(f, j)) * kDegreesPerRadian;
         if (d > worst) {
           worst = d;
           where = c.skeleton.joints[j].name + " frame " + std::to_string(f);
@@ -290,7 +289,7 @@ TEST(SynthCorpus, HeadStaysLevelInNeutralClips) {
     const int head = c.skeleton.find("Head");
     for (int f = 0; f < c.num_frames; ++f) {
       const Eigen::Vector3d up = g.rotation(f, head) * Eigen::Vector3d::UnitY();
-      ASSERT_GT(up.y(), std::cos(5.0 / kRadToDeg)) << r["file"] << " frame " << f;
+      ASSERT_GT(up.y(), std::cos(5.0 / kDegreesPerRadian)) << r["file"] << " frame " << f;
     }
   }
 }
@@ -334,7 +333,7 @@ TEST(SynthCorpus, ArmsSwingAgainstTheLegsAndTheTrunkLeansWithSpeed) {
       const Eigen::Vector3d up = g.rotation(f, c.skeleton.find("Spine1")) * Eigen::Vector3d::UnitY();
       Eigen::Vector3d facing = g.rotation(f, 0) * Eigen::Vector3d::UnitZ();
       facing.y() = 0.0;
-      tilt += std::asin(std::clamp(up.dot(facing.normalized()), -1.0, 1.0)) * kRadToDeg / c.num_frames;
+      tilt += std::asin(std::clamp(up.dot(facing.normalized()), -1.0, 1.0)) * kDegreesPerRadian / c.num_frames;
     }
     lean[r["program"]] = tilt;
     if (r["program"] != "walk" && r["program"] != "run") continue;

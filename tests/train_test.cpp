@@ -61,12 +61,12 @@ TEST(Modules, ShapesAndStableNames) {
 TEST(Modules, CorruptionStatistics) {
   torch::manual_seed(3);
   const torch::Tensor ones = torch::ones({400, 250});
-  const double dropped = (corrupt(ones, Corruption{"mask", 0.25}) == 0).to(torch::kFloat64).mean().item<double>();
+  const double dropped = (corrupt(ones, Corruption{CorruptionKind::kMask, 0.25}) == 0).to(torch::kFloat64).mean().item<double>();
   EXPECT_NEAR(dropped, 0.25, 0.005);
-  const torch::Tensor noisy = corrupt(torch::zeros({400, 250}), Corruption{"gaussian", 0.2});
+  const torch::Tensor noisy = corrupt(torch::zeros({400, 250}), Corruption{CorruptionKind::kGaussian, 0.2});
   EXPECT_NEAR(noisy.mean().item<double>(), 0.0, 0.005);
   EXPECT_NEAR(noisy.std().item<double>(), 0.2, 0.005);
-  EXPECT_TRUE(torch::equal(corrupt(ones, Corruption{"none", 0.5}), ones));
+  EXPECT_TRUE(torch::equal(corrupt(ones, Corruption{CorruptionKind::kNone, 0.5}), ones));
 }
 
 TEST(Modules, JointAngleError) {
@@ -203,11 +203,12 @@ TEST(Stages, EachStageLowersItsLossOnTinyData) {
     const std::vector<StageResult> r = run_experiment(c, TrainOptions{});
     ASSERT_EQ(r.size(), 3u);
     for (const StageResult& s : r) {
-      const double first = first_train_mse(run_folder(c), s.stage);
-      std::printf("%s %s: first-epoch train MSE %.4g -> final %.4g (test %.4g)\n", optimizer.c_str(), s.stage.c_str(), first,
-                  s.train_mse, s.test_mse);
+      const std::string stage = enum_name(s.stage);
+      const double first = first_train_mse(run_folder(c), stage);
+      std::printf("%s %s: first-epoch train MSE %.4g -> final %.4g (test %.4g)\n", optimizer.c_str(), stage.c_str(), first, s.train_mse,
+                  s.test_mse);
       // Stated factors: each stage at least halves its loss (the fine-tune starts from trained parts).
-      EXPECT_LT(s.train_mse, first / (s.stage == "finetune" ? 1.2 : 2.0)) << optimizer << " " << s.stage;
+      EXPECT_LT(s.train_mse, first / (s.stage == Stage::kFinetune ? 1.2 : 2.0)) << optimizer << " " << stage;
       EXPECT_TRUE(std::isfinite(s.test_mse));
     }
     EXPECT_TRUE(std::isfinite(r[0].test_angle_deg));
@@ -226,8 +227,8 @@ TEST(Stages, SameSeedSameMetrics) {
   const auto rb = run_experiment(load(tiny_config(b, "adam", 4)), TrainOptions{});
   ASSERT_EQ(ra.size(), rb.size());
   for (std::size_t i = 0; i < ra.size(); ++i) {
-    EXPECT_EQ(ra[i].test_mse, rb[i].test_mse) << ra[i].stage;
-    EXPECT_EQ(ra[i].train_mse, rb[i].train_mse) << ra[i].stage;
+    EXPECT_EQ(ra[i].test_mse, rb[i].test_mse) << enum_name(ra[i].stage);
+    EXPECT_EQ(ra[i].train_mse, rb[i].train_mse) << enum_name(ra[i].stage);
   }
 }
 
@@ -235,7 +236,7 @@ TEST(Stages, LaterStageAloneNeedsItsParts) {
   const std::string dir = testing::temp_path("alone");
   const ExperimentConfig c = load(tiny_config(dir));
   TrainOptions o;
-  o.stages = {"correlation"};
+  o.stages = {Stage::kCorrelation};
   try {
     run_experiment(c, o);
     FAIL() << "expected an error";
@@ -247,7 +248,7 @@ TEST(Stages, LaterStageAloneNeedsItsParts) {
 TEST(Stages, NonFiniteLossStopsWithStageAndEpoch) {
   const std::string dir = testing::temp_path("nan");
   ExperimentConfig c = load(tiny_config(dir), {"stages.autoencoder.optimizer=sgd"});
-  c.stages["autoencoder"].learning_rate = 1e8;  // far past what a config accepts: the weights blow up
+  c.stage(Stage::kAutoencoder).learning_rate = 1e8;  // far past what a config accepts: the weights blow up
   try {
     run_experiment(c, TrainOptions{});
     FAIL() << "expected a non-finite loss";
@@ -268,7 +269,7 @@ TEST(Config, ErrorsNameTheKey) {
             std::string::npos);
   EXPECT_NE(error({"stages.finetune.optimizer=rmsprop"}).find("stages.finetune.optimizer: must be one of adam, sgd, lbfgs, scg"),
             std::string::npos);
-  EXPECT_NE(error({"network.hidden=0"}).find("network.hidden: must be between 1 and 100000, found 0"), std::string::npos);
+  EXPECT_NE(error({"network.hidden=0"}).find("network.hidden: must be in [1, 100000], found 0"), std::string::npos);
   EXPECT_NE(error({"run.threads=many"}).find("run.threads: expected a whole number, found 'many'"), std::string::npos);
   EXPECT_NE(error({"netwrk.hidden=3"}).find("netwrk: unknown key (did you mean 'network'?)"), std::string::npos);
   EXPECT_EQ(error({}), "");
@@ -414,7 +415,7 @@ TEST(Hardening, AFirstStartThatFailsOnItsDataCanBeRetriedUnderTheSameName) {
   EXPECT_THROW(run_experiment(broken, TrainOptions{}), TrainError);
   EXPECT_FALSE(fs::exists(run_folder(broken) + "/config.yaml"));
   TrainOptions o;
-  o.stages = {"autoencoder"};
+  o.stages = {Stage::kAutoencoder};
   EXPECT_NO_THROW(run_experiment(load(config), o));
 }
 
@@ -423,7 +424,7 @@ TEST(Hardening, ThreadsAreCappedAtTheUsableCores) {
   const ExperimentConfig c = load(tiny_config(dir, "adam", 1), {"run.threads=1024"});
   std::vector<std::string> lines;
   TrainOptions o;
-  o.stages = {"autoencoder"};
+  o.stages = {Stage::kAutoencoder};
   o.log = [&](const std::string& l) { lines.push_back(l); };
   run_experiment(c, o);
   const std::string expected = "run.threads: 1024 capped at the " + std::to_string(usable_cores()) + " cores this process may use";
@@ -435,7 +436,7 @@ TEST(Hardening, ACorruptCheckpointIsNamedWithTheWayOut) {
   const std::string dir = testing::temp_path("corrupt");
   const ExperimentConfig c = load(tiny_config(dir, "adam", 2));
   TrainOptions first;
-  first.stages = {"autoencoder"};
+  first.stages = {Stage::kAutoencoder};
   run_experiment(c, first);
   const std::string checkpoint = run_folder(c) + "/checkpoints/correlation.pt";
   ASSERT_TRUE(write_file_atomically(checkpoint, "PK\x03\x04 half a zip file").ok());

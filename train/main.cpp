@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <optional>
 #include <sstream>
 
 #include <unistd.h>
@@ -99,11 +100,11 @@ int main(int argc, char** argv) {
     decouple::train::TrainOptions options;
     std::stringstream list(stages);
     for (std::string s; std::getline(list, s, ',');) {
-      const auto& known = decouple::train::stage_names();
-      if (std::find(known.begin(), known.end(), s) == known.end())
+      const std::optional<decouple::Stage> stage = decouple::enum_from_name<decouple::Stage>(s);
+      if (!stage)
         throw decouple::train::TrainError("decouple-train: error: --stages: unknown stage '" + s +
                                           "' (stages: autoencoder, correlation, finetune)");
-      options.stages.push_back(s);
+      options.stages.push_back(*stage);
     }
     std::string path = config;
     if (!resume.empty()) {
@@ -111,13 +112,13 @@ int main(int argc, char** argv) {
       path = (std::filesystem::path(resume) / "config.yaml").string();
       if (!std::filesystem::exists(path)) throw decouple::train::TrainError(resume + ": error: not a run folder (no config.yaml)");
     }
-    decouple::Result<decouple::train::ExperimentConfig> loaded = decouple::train::load_experiment(path, sets);
+    decouple::Result<decouple::ExperimentConfig> loaded = decouple::load_experiment(path, sets);
     if (!loaded) throw decouple::train::TrainError(loaded.message());
-    decouple::train::ExperimentConfig c = loaded.value();
+    decouple::ExperimentConfig c = loaded.value();
     if (!resume.empty()) {  // the folder may have moved since it was written
       const std::filesystem::path folder = std::filesystem::path(resume).lexically_normal();
-      c.output = folder.parent_path().string();
-      c.name = folder.filename().string();
+      c.run.output = folder.parent_path().string();
+      c.run.name = folder.filename().string();
     }
     options.progress = isatty(STDERR_FILENO);
     options.log = [](const std::string& line) { std::cerr << line << '\n'; };
@@ -130,7 +131,7 @@ int main(int argc, char** argv) {
     };
     std::cout << "| stage | optimizer | epochs | train MSE | test MSE | test angle error (deg) | seconds |\n|---|---|---|---|---|---|---|\n";
     for (const auto& r : results)
-      std::cout << "| " << r.stage << " | " << r.optimizer << " | " << r.epochs << " | " << cell(r.train_mse, 4) << " | "
+      std::cout << "| " << decouple::enum_name(r.stage) << " | " << decouple::enum_name(r.optimizer) << " | " << r.epochs << " | " << cell(r.train_mse, 4) << " | "
                 << cell(r.test_mse, 4) << " | " << cell(r.test_angle_deg, 3) << " | " << cell(r.seconds, 3) << " |\n";
     std::cout << "run folder: " << decouple::train::run_folder(c) << '\n';
   } catch (const std::exception& e) {

@@ -1,14 +1,19 @@
 #include "modules.h"
 
-#include <stdexcept>
 
 namespace decouple::train {
 
 torch::Tensor corrupt(const torch::Tensor& x, const Corruption& c) {
-  if (c.kind == "none" || c.level <= 0.0) return x;
-  if (c.kind == "mask") return x * (torch::rand_like(x) >= c.level).to(x.dtype());
-  if (c.kind == "gaussian") return x + c.level * torch::randn_like(x);
-  throw std::invalid_argument("unknown corruption kind '" + c.kind + "'");
+  if (c.level <= 0.0) return x;
+  switch (c.kind) {
+    case CorruptionKind::kMask:
+      return x * (torch::rand_like(x) >= c.level).to(x.dtype());
+    case CorruptionKind::kGaussian:
+      return x + c.level * torch::randn_like(x);
+    case CorruptionKind::kNone:
+      break;
+  }
+  return x;
 }
 
 DenoisingAutoencoderImpl::DenoisingAutoencoderImpl(const AutoencoderOptions& o) : options(o) {
@@ -55,7 +60,7 @@ double mean_joint_angle_error_deg(const torch::Tensor& predicted, const torch::T
   const auto t = truth.reshape({-1, 4});
   const auto unit = p / p.norm(2, 1, true).clamp_min(1e-12);
   const auto dot = (unit * t).sum(1).abs().clamp_max(1.0);
-  return (2.0 * torch::acos(dot)).mean().item<double>() * 180.0 / 3.14159265358979323846;
+  return (2.0 * torch::acos(dot)).mean().item<double>() * 180.0 / kPi;
 }
 
 }  // namespace decouple::train

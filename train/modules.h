@@ -5,7 +5,7 @@
 // Shapes: poses [batch, pose_dim] (unit quaternions, w x y z per joint, raw), features
 // [batch, feature_dim] (normalised with the training statistics), codes [batch, hidden].
 
-#include "experiment.h"
+#include "data/experiment.h"
 
 #include <torch/torch.h>
 

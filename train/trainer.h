@@ -4,7 +4,8 @@
 //
 // Errors throw TrainError with one printable line (caught once in main).
 
-#include "experiment.h"
+#include "data/experiment.h"
+#include "run_record.h"
 
 #include <functional>
 #include <stdexcept>
@@ -18,22 +19,10 @@ struct TrainError : std::runtime_error {
 };
 
 struct TrainOptions {
-  std::vector<std::string> stages;  ///< subset of stage_names() to run, in order; empty = all
-  bool resume = false;              ///< continue the run folder's last checkpoint
-  bool progress = false;            ///< a live progress line (terminals); plain log lines otherwise
+  std::vector<Stage> stages;  ///< the stages to run (each needs the ones before it trained); empty = all
+  bool resume = false;        ///< continue the run folder's last checkpoint
+  bool progress = false;      ///< a live progress line (terminals); plain log lines otherwise
   std::function<void(const std::string&)> log;  ///< one line per event; null = silent
-};
-
-/// Final metrics of one stage (MSE in raw units of its target: quaternion components for
-/// autoencoder and finetune, code units for correlation).
-struct StageResult {
-  std::string stage;
-  std::string optimizer;
-  int epochs = 0;                    ///< epochs (or iterations) run
-  double train_mse = 0, validation_mse = 0, test_mse = 0;
-  double test_angle_deg = 0;         ///< mean joint angle error on the test part (pose outputs)
-  double seconds = 0;
-  double samples_per_second = 0;     ///< training throughput
 };
 
 /// Runs `config` into `<output>/<name>/`. Returns the stage results (of the stages run now).

@@ -1,21 +1,31 @@
 #pragma once
-// Subcommands of the `decouple` command line. Each add_* registers one subcommand on the app; its
-// callback does the work and returns the process exit code through `exit_code`.
+// Subcommands of the `decouple` command line. Each add_* registers one group of subcommands on the
+// app; a command's work returns a Status, and the one Reporter prints a failure (one line on
+// stderr) and turns it into exit code 1.
 
-#include "motion/clip.h"
+#include "core/result.h"
+#include "decoupling/layers.h"
 
 #include <CLI/CLI.hpp>
 
-#include <optional>
+#include <functional>
 #include <string>
 
 namespace decouple::cli {
 
-/// `v` with exactly `decimals` digits after the point, for messages and tables.
-std::string fixed(double v, int decimals);
+/// Reports what commands return: the first failure's message goes to stderr, and the process then
+/// exits with 1.
+class Reporter {
+ public:
+  /// A CLI11 callback that runs `work` and reports its result.
+  std::function<void()> callback(std::function<Status()> work);
+  /// Prints a failed `status` and marks the run failed; success is silent.
+  void report(const Status& status);
+  int exit_code() const { return exit_code_; }
 
-/// Prints a one-line error on stderr and marks the command failed (exit code 1).
-void report(const std::string& message, int& exit_code);
+ private:
+  int exit_code_ = 0;
+};
 
 /// Checks for floating-point options, one message each. CLI11's own Range and PositiveNumber let
 /// "nan" through (every comparison with NaN is false), and PositiveNumber lets "inf" through.
@@ -28,38 +38,26 @@ CLI::Validator frame_rate();
 /// A whole number of at most 19 digits, no sign (for unsigned options such as seeds).
 CLI::Validator whole_number();
 
-/// Reads a BVH file; on failure reports the error and returns nullopt.
-std::optional<Clip> load_clip(const std::string& path, int& exit_code);
-
-/// `decouple info clip.bvh [--joints] [--json]`: skeleton and timing summary of a clip.
-void add_info_command(CLI::App& app, int& exit_code);
-
-/// `decouple resample clip.bvh --fps 30 -o out.bvh`: the clip at another frame rate.
-void add_resample_command(CLI::App& app, int& exit_code);
-
-/// `decouple synth --out DIR [--seed N] ...`: the synthetic corpus with ground truth.
-void add_synth_command(CLI::App& app, int& exit_code);
-
-/// `decouple features clip.bvh [--csv out.csv] [--config cfg.yaml] [--set k=v]... [--contacts truth.csv]`.
-void add_features_command(CLI::App& app, int& exit_code);
-
-/// `decouple dataset CONFIG [--set k=v]... [--no-cache]`: prepares the data sets, prints sizes,
-/// time and peak memory.
-void add_dataset_command(CLI::App& app, int& exit_code);
-
-/// `decouple check|split|modulate|mix|blend MODEL ...`: the model check and the editing operations.
-void add_edit_commands(CLI::App& app, int& exit_code);
-
-/// `decouple render clip.bvh... --frames 0,60 -o out.png`: skeletons side by side.
-void add_render_command(CLI::App& app, int& exit_code);
-
-/// `decouple view DIR`: the web viewer for DIR's BVH files on localhost.
-void add_view_command(CLI::App& app, int& exit_code);
-
+/// `decouple info`, `resample` and `render`: one clip or several, no model.
+void add_clip_commands(CLI::App& app, Reporter& reporter);
+/// `decouple synth`, `features` and `dataset`: the corpus, the features and the data sets.
+void add_data_commands(CLI::App& app, Reporter& reporter);
+/// `decouple check`, `split`, `modulate`, `mix` and `blend`: the model and the editing operations.
+void add_layer_commands(CLI::App& app, Reporter& reporter);
 /// `decouple stream MODEL`: live decoupling of BVH frames from stdin to stdout.
-void add_stream_command(CLI::App& app, int& exit_code);
-
+void add_stream_command(CLI::App& app, Reporter& reporter);
 /// `decouple evaluate MODEL CORPUS`: recovered E* against E_true on a synthetic corpus.
-void add_evaluate_command(CLI::App& app, int& exit_code);
+void add_evaluate_command(CLI::App& app, Reporter& reporter);
+/// `decouple view DIR`: the web viewer for DIR's BVH files on localhost.
+void add_view_command(CLI::App& app, Reporter& reporter);
+
+/// Options every command on a model takes: the model file and the activity filter.
+struct ModelOptions {
+  std::string model;
+  double activity_gain = 2.0, activity_exponent = 4.0;
+  ActivityFilter filter() const { return ActivityFilter{activity_gain, activity_exponent}; }
+};
+/// Registers ModelOptions on `cmd` (the model as the first positional argument).
+void add_model_options(CLI::App* cmd, ModelOptions& options);
 
 }  // namespace decouple::cli

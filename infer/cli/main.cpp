@@ -14,17 +14,13 @@ int main(int argc, char** argv) {
   CLI::App app{"decouple: split motion capture into body mechanics and expressiveness, and edit the layers"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "decouple 0.1.0");
-  int exit_code = 0;
-  decouple::cli::add_info_command(app, exit_code);
-  decouple::cli::add_resample_command(app, exit_code);
-  decouple::cli::add_synth_command(app, exit_code);
-  decouple::cli::add_features_command(app, exit_code);
-  decouple::cli::add_dataset_command(app, exit_code);
-  decouple::cli::add_edit_commands(app, exit_code);
-  decouple::cli::add_evaluate_command(app, exit_code);
-  decouple::cli::add_stream_command(app, exit_code);
-  decouple::cli::add_render_command(app, exit_code);
-  decouple::cli::add_view_command(app, exit_code);
+  decouple::cli::Reporter reporter;
+  decouple::cli::add_clip_commands(app, reporter);
+  decouple::cli::add_data_commands(app, reporter);
+  decouple::cli::add_layer_commands(app, reporter);
+  decouple::cli::add_evaluate_command(app, reporter);
+  decouple::cli::add_stream_command(app, reporter);
+  decouple::cli::add_view_command(app, reporter);
   // CLI11 reports an unknown command as "A subcommand is required"; name it, and the closest one.
   bool known = argc < 2 || argv[1][0] == '-';
   for (const CLI::App* sub : app.get_subcommands({})) known = known || sub->check_name(argv[1]);
@@ -56,5 +52,5 @@ int main(int argc, char** argv) {
     std::cerr << out.message() << '\n';
     return 1;
   }
-  return exit_code;
+  return reporter.exit_code();
 }

@@ -12,6 +12,8 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cstring>
 #include <filesystem>
@@ -47,78 +49,72 @@ void respond(int fd, int code, const std::string& type, const std::string& body)
                    "\r\nContent-Length: " + std::to_string(body.size()) + "\r\nCache-Control: no-store\r\nConnection: close\r\n\r\n" + body);
 }
 
-std::string json_escape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    out += c;
+struct ViewOptions {
+  std::string dir, viewer = DECOUPLE_VIEWER_DIR;
+  int port = 8080;
+};
+
+// Answers one request: the viewer's files, the clip listing, or DIR's clips.
+void serve(int client, const ViewOptions& o, const std::string& listing) {
+  char buffer[4096];
+  const ssize_t n = ::recv(client, buffer, sizeof buffer - 1, 0);
+  std::string request(buffer, n > 0 ? static_cast<std::size_t>(n) : 0);
+  std::string path;
+  if (request.rfind("GET ", 0) == 0) path = request.substr(4, request.find(' ', 4) - 4);
+  path = path.substr(0, path.find('?'));
+  if (path.empty() || path.find("..") != std::string::npos) return respond(client, 400, "text/plain", "bad request\n");
+  if (path == "/clips.json") return respond(client, 200, "application/json", listing);
+  std::string file;
+  if (path == "/") file = o.viewer + "/index.html";
+  else if (path == "/viewer.js") file = o.viewer + "/viewer.js";
+  else if (path.rfind("/three/", 0) == 0) file = o.viewer + "/node_modules" + path;
+  else if (path.rfind("/clips/", 0) == 0) file = o.dir + "/" + path.substr(7);
+  Result<std::string> body = file.empty() ? Result<std::string>(Error{""}) : read_file(file);
+  if (body) return respond(client, 200, content_type(file), body.value());
+  respond(client, 404, "text/plain", "not found\n");
+}
+
+Status run_view(const ViewOptions& o) {
+  if (!fs::exists(o.viewer + "/index.html") || !fs::exists(o.viewer + "/node_modules/three/build/three.module.js"))
+    return error_at("view", "the viewer is not built in '" + o.viewer + "' (cmake --build build --target viewer)");
+  std::vector<std::string> clips;
+  for (const auto& e : fs::directory_iterator(o.dir))
+    if (e.is_regular_file() && e.path().extension() == ".bvh") clips.push_back(e.path().filename().string());
+  std::sort(clips.begin(), clips.end());
+  if (clips.empty()) return error_at(o.dir, "no .bvh files to show");
+  nlohmann::json listing = nlohmann::json::array();
+  for (const std::string& clip : clips) listing.push_back({{"name", clip}, {"url", "/clips/" + clip}});
+  const std::string listing_text = listing.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+
+  const int server = ::socket(AF_INET, SOCK_STREAM, 0);
+  const int yes = 1;
+  ::setsockopt(server, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);  // localhost only
+  address.sin_port = htons(static_cast<uint16_t>(o.port));
+  if (server < 0 || ::bind(server, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0 || ::listen(server, 16) != 0)
+    return error_at("view", "cannot listen on 127.0.0.1:" + std::to_string(o.port) + " (" + std::strerror(errno) + ")");
+  socklen_t length = sizeof address;
+  ::getsockname(server, reinterpret_cast<sockaddr*>(&address), &length);
+  std::cout << "serving " << clips.size() << " clips of " << o.dir << " at http://127.0.0.1:" << ntohs(address.sin_port) << "/" << std::endl;
+  while (true) {
+    const int client = ::accept(server, nullptr, nullptr);
+    if (client < 0) continue;
+    serve(client, o, listing_text);
+    ::close(client);
   }
-  return out;
 }
 
 }  // namespace
 
-void add_view_command(CLI::App& app, int& exit_code) {
-  struct Options {
-    std::string dir, viewer = DECOUPLE_VIEWER_DIR;
-    int port = 8080;
-  };
-  auto o = std::make_shared<Options>();
+void add_view_command(CLI::App& app, Reporter& reporter) {
+  auto o = std::make_shared<ViewOptions>();
   CLI::App* cmd = app.add_subcommand("view", "Serve the web viewer for the BVH files of a folder on localhost (e.g. a split's output)");
   cmd->add_option("dir", o->dir, "Folder whose .bvh files to show side by side")->required()->check(CLI::ExistingDirectory);
   cmd->add_option("--port", o->port, "Port on 127.0.0.1 (0 picks a free one)")->capture_default_str()->check(CLI::Range(0, 65535));
   cmd->add_option("--viewer", o->viewer, "The built viewer (index.html, viewer.js, node_modules/three)")->capture_default_str();
-  cmd->callback([o, &exit_code] {
-    if (!fs::exists(o->viewer + "/index.html") || !fs::exists(o->viewer + "/node_modules/three/build/three.module.js"))
-      return report("view: error: the viewer is not built in '" + o->viewer + "' (cmake --build build --target viewer)", exit_code);
-    std::vector<std::string> clips;
-    for (const auto& e : fs::directory_iterator(o->dir))
-      if (e.is_regular_file() && e.path().extension() == ".bvh") clips.push_back(e.path().filename().string());
-    std::sort(clips.begin(), clips.end());
-    if (clips.empty()) return report(o->dir + ": error: no .bvh files to show", exit_code);
-    std::string listing = "[";
-    for (std::size_t i = 0; i < clips.size(); ++i)
-      listing += (i ? ", " : "") + std::string("{\"name\": \"") + json_escape(clips[i]) + "\", \"url\": \"/clips/" + json_escape(clips[i]) + "\"}";
-    listing += "]";
-
-    const int server = ::socket(AF_INET, SOCK_STREAM, 0);
-    const int yes = 1;
-    ::setsockopt(server, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
-    sockaddr_in address{};
-    address.sin_family = AF_INET;
-    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);  // localhost only
-    address.sin_port = htons(static_cast<uint16_t>(o->port));
-    if (server < 0 || ::bind(server, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0 || ::listen(server, 16) != 0)
-      return report("view: error: cannot listen on 127.0.0.1:" + std::to_string(o->port) + " (" + std::strerror(errno) + ")", exit_code);
-    socklen_t length = sizeof address;
-    ::getsockname(server, reinterpret_cast<sockaddr*>(&address), &length);
-    std::cout << "serving " << clips.size() << " clips of " << o->dir << " at http://127.0.0.1:" << ntohs(address.sin_port) << "/" << std::endl;
-    while (true) {
-      const int client = ::accept(server, nullptr, nullptr);
-      if (client < 0) continue;
-      char buffer[4096];
-      const ssize_t n = ::recv(client, buffer, sizeof buffer - 1, 0);
-      std::string request(buffer, n > 0 ? static_cast<std::size_t>(n) : 0);
-      std::string path;
-      if (request.rfind("GET ", 0) == 0) path = request.substr(4, request.find(' ', 4) - 4);
-      path = path.substr(0, path.find('?'));
-      if (path.empty() || path.find("..") != std::string::npos) {
-        respond(client, 400, "text/plain", "bad request\n");
-      } else if (path == "/clips.json") {
-        respond(client, 200, "application/json", listing);
-      } else {
-        std::string file;
-        if (path == "/") file = o->viewer + "/index.html";
-        else if (path == "/viewer.js") file = o->viewer + "/viewer.js";
-        else if (path.rfind("/three/", 0) == 0) file = o->viewer + "/node_modules" + path;
-        else if (path.rfind("/clips/", 0) == 0) file = o->dir + "/" + path.substr(7);
-        Result<std::string> body = file.empty() ? Result<std::string>(Error{""}) : read_file(file);
-        if (body) respond(client, 200, content_type(file), body.value());
-        else respond(client, 404, "text/plain", "not found\n");
-      }
-      ::close(client);
-    }
-  });
+  cmd->callback(reporter.callback([o] { return run_view(*o); }));
 }
 
 }  // namespace decouple::cli

@@ -15,7 +15,6 @@
 namespace decouple {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
 // One colour per clip column (bones); joints are drawn dark on top.
 constexpr double kPalette[][3] = {{0.16, 0.44, 0.75}, {0.85, 0.37, 0.0}, {0.16, 0.63, 0.30}, {0.58, 0.40, 0.74}, {0.84, 0.15, 0.16}};
 
@@ -30,8 +29,8 @@ PanelProjection::PanelProjection(const RenderOptions& o, double pixels_per_unit,
                                  int column, int row)
     : look_at_(look_at), scale_(pixels_per_unit), floor_(floor), width_(o.panel_width), height_(o.panel_height) {
   // World -> camera: turn by the azimuth about Y, then tilt by the elevation about X.
-  const Eigen::Matrix3d yaw = Eigen::AngleAxisd(-o.azimuth_deg * kDeg, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  const Eigen::Matrix3d pitch = Eigen::AngleAxisd(o.elevation_deg * kDeg, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Matrix3d yaw = Eigen::AngleAxisd(-o.azimuth_deg * kRadiansPerDegree, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const Eigen::Matrix3d pitch = Eigen::AngleAxisd(o.elevation_deg * kRadiansPerDegree, Eigen::Vector3d::UnitX()).toRotationMatrix();
   view_ = pitch * yaw;
   origin_x_ = column * o.panel_width + 0.5 * o.panel_width;
   origin_y_ = row * o.panel_height + 0.88 * o.panel_height;  // the floor below the hips, near the bottom
@@ -172,7 +171,7 @@ void Figure::draw(void* cairo_context) const {
       for (int j = 0; j < clip.num_joints(); ++j) {
         const Eigen::Vector2d q = p.project(joints_[c][r][j]);
         cairo_new_sub_path(cr);
-        cairo_arc(cr, q.x(), q.y(), 3.2, 0, 2 * 3.14159265358979323846);
+        cairo_arc(cr, q.x(), q.y(), 3.2, 0, 2 * kPi);
       }
       cairo_fill(cr);
       if (options_.show_labels) {

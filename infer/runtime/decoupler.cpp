@@ -2,7 +2,8 @@
 
 #include "core/file_io.h"
 #include "features/clip_features.h"
-#include "motion/rest_pose.h"
+
+#include <algorithm>
 
 namespace decouple {
 
@@ -53,7 +54,7 @@ Status Decoupler::check_skeleton(const Skeleton& s, const std::string& source) c
 Result<std::vector<Quat>> Decoupler::predict(const Clip& clip, const std::string& source) const {
   DECOUPLE_RETURN_IF_ERROR(check_skeleton(clip.skeleton, source));
   Result<ClipFeatures> f = extract_clip_features(clip, model_->features);
-  if (!f) return Error{source + ": " + f.message()};
+  if (!f) return located(source, f.status().error());
   const Network::RowMatrix x =
       Eigen::Map<const Network::RowMatrix>(f.value().values.data(), f.value().frames, f.value().dimension);
   const Network::RowMatrix y = network_->run_batch(x);
@@ -72,9 +73,12 @@ Result<std::vector<Quat>> Decoupler::predict(const Clip& clip, const std::string
 Result<ClipLayers> Decoupler::split(const Clip& clip, const std::string& source, const ActivityFilter& filter) const {
   Result<std::vector<Quat>> b = predict(clip, source);
   if (!b) return Error{b.message()};
-  std::vector<int> global = {0};
-  const int hips = find_hips_joint(clip.skeleton);
-  if (hips != 0) global.push_back(hips);
+  // The joints the model does not predict (root and hips, whose transforms are global) are the
+  // ones its file leaves out of the pose layout; they keep O in every layer.
+  std::vector<int> global;
+  for (int j = 0; j < clip.num_joints(); ++j)
+    if (std::find(model_->pose_joints.begin(), model_->pose_joints.end(), clip.skeleton.joints[j].name) == model_->pose_joints.end())
+      global.push_back(j);
   return split_clip(clip, b.value(), global, filter);
 }
 

@@ -1,11 +1,14 @@
 #include "runtime/model_file.h"
 
 #include "core/bytes.h"
+#include "core/text.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <map>
+#include <set>
 #include <sstream>
 
 namespace decouple {
@@ -39,13 +42,114 @@ bool printable_name(std::string_view name) {
   return true;
 }
 
-const char* axis_name(Axis a) { return a == Axis::X ? "x" : a == Axis::Y ? "y" : "z"; }
+// The feature settings in the metadata, driven by their table (FeatureSettings::visit) in the
+// layout of format version 1 (FORMAT.md): the switches packed into one "features.switches" line
+// of 0/1 in table order, each number and axis on its own "features.<key>" line, and the joints
+// section as one tab-separated "features.joints" line.
+class FeatureMetaWriter : public SettingsVisitor {
+ public:
+  std::ostringstream out;
+  void flag(const char*, bool& value, const char*) override { switches_ += value ? '1' : '0'; }
+  void number(const char* key, double& value, const Range&, const char*, const char*) override {
+    flush_switches();
+    out << "features." << key << "\t" << number_text(value, 17) << "\n";
+  }
+  void whole(const char* key, std::int64_t& value, const Range&, const char*) override {
+    flush_switches();
+    out << "features." << key << "\t" << value << "\n";
+  }
+  void choice(const char* key, int& index, const std::vector<const char*>& names, const char*) override {
+    flush_switches();
+    out << "features." << key << "\t" << names[index] << "\n";
+  }
+  void text(const char*, std::string& value, const char*) override { section_ += "\t" + value; }
+  void text_list(const char*, std::vector<std::string>&, const char*) override {}
+  void enter(const char* key, const char*, bool*) override {
+    flush_switches();
+    section_ = std::string("features.") + key;
+  }
+  void leave() override { out << section_ << "\n"; }
+  void flush_switches() {
+    if (!switches_.empty()) out << "features.switches\t" << switches_ << "\n";
+    switches_.clear();
+  }
+  using SettingsVisitor::choice;
+  using SettingsVisitor::whole;
 
-std::string number(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+ private:
+  std::string switches_, section_;
+};
+
+// Reads what FeatureMetaWriter wrote: `lines` maps "features.<key>" to its tab-separated cells.
+class FeatureMetaReader : public SettingsVisitor {
+ public:
+  explicit FeatureMetaReader(const std::map<std::string, std::vector<std::string>>& lines) : lines_(lines) {}
+  std::string bad_key;  ///< the first line that did not read, "" when all did
+  std::set<std::string> used;
+
+  void flag(const char*, bool& value, const char*) override {
+    const std::vector<std::string>* c = cells("features.switches");
+    if (!c) return;
+    if (c->size() != 1 || (*c)[0].size() <= switch_index_) return fail("features.switches");
+    value = (*c)[0][switch_index_++] == '1';
+  }
+  void number(const char* key, double& value, const Range&, const char*, const char*) override {
+    const std::string k = std::string("features.") + key;
+    const std::vector<std::string>* c = cells(k);
+    if (!c) return;
+    char* end = nullptr;
+    const double v = c->size() == 1 ? std::strtod((*c)[0].c_str(), &end) : 0.0;
+    if (c->size() != 1 || (*c)[0].empty() || *end != '\0' || !std::isfinite(v)) return fail(k);
+    value = v;
+  }
+  void whole(const char* key, std::int64_t& value, const Range& range, const char* doc) override {
+    double v = static_cast<double>(value);
+    number(key, v, range, "", doc);
+    value = static_cast<std::int64_t>(v);
+  }
+  void choice(const char* key, int& index, const std::vector<const char*>& names, const char*) override {
+    const std::string k = std::string("features.") + key;
+    const std::vector<std::string>* c = cells(k);
+    if (!c) return;
+    for (std::size_t i = 0; c->size() == 1 && i < names.size(); ++i)
+      if ((*c)[0] == names[i]) {
+        index = static_cast<int>(i);
+        return;
+      }
+    fail(k);
+  }
+  void text(const char*, std::string& value, const char*) override {
+    const std::vector<std::string>* c = cells(section_);
+    if (!c) return;
+    if (c->size() <= text_index_) return fail(section_);
+    value = (*c)[text_index_++];
+  }
+  void text_list(const char*, std::vector<std::string>&, const char*) override {}
+  void enter(const char* key, const char*, bool*) override {
+    section_ = std::string("features.") + key;
+    text_index_ = 0;
+  }
+  void leave() override {
+    const std::vector<std::string>* c = cells(section_);
+    if (c && c->size() != text_index_) fail(section_);
+  }
+  using SettingsVisitor::choice;
+  using SettingsVisitor::whole;
+
+ private:
+  const std::vector<std::string>* cells(const std::string& key) {
+    const auto it = lines_.find(key);
+    if (it == lines_.end()) return nullptr;
+    used.insert(key);
+    return &it->second;
+  }
+  void fail(const std::string& key) {
+    if (bad_key.empty()) bad_key = key;
+  }
+  const std::map<std::string, std::vector<std::string>>& lines_;
+  std::string section_;
+  std::size_t switch_index_ = 0, text_index_ = 0;
+};
 
 // The metadata as "key<TAB>value" lines; repeated keys make lists.
 std::string encode_meta(const ModelData& m) {
@@ -54,21 +158,11 @@ std::string encode_meta(const ModelData& m) {
   for (std::size_t j = 0; j < m.joint_names.size(); ++j) s << "joint\t" << m.joint_names[j] << "\t" << m.joint_parents[j] << "\n";
   for (const std::string& j : m.pose_joints) s << "pose_joint\t" << j << "\n";
   for (std::size_t l = 0; l < m.layers.size(); ++l) s << "layer\t" << m.layers[l] << "\t" << m.activations[l] << "\n";
-  const FeatureSettings& f = m.features;
-  s << "features.switches\t" << f.hips_velocity << f.hips_velocity_average << f.footsteps << f.air_time << f.hips_height
-    << f.thigh_orientation << f.heading_frame << "\n";
-  s << "features.velocity_window_s\t" << number(f.velocity_window_s) << "\n"
-    << "features.toe_height\t" << number(f.toe_height) << "\n"
-    << "features.ankle_height\t" << number(f.ankle_height) << "\n"
-    << "features.contact_speed\t" << number(f.contact_speed) << "\n"
-    << "features.contact_hysteresis\t" << number(f.contact_hysteresis) << "\n"
-    << "features.contact_min_duration_s\t" << number(f.contact_min_duration_s) << "\n"
-    << "features.air_time_cap_s\t" << number(f.air_time_cap_s) << "\n"
-    << "features.up_axis\t" << axis_name(f.up) << "\n"
-    << "features.forward_axis\t" << axis_name(f.forward) << "\n";
-  const FeatureJoints& j = f.joints;
-  s << "features.joints\t" << j.hips << "\t" << j.head << "\t" << j.left_thigh << "\t" << j.right_thigh << "\t" << j.left_ankle
-    << "\t" << j.right_ankle << "\t" << j.left_toe << "\t" << j.right_toe << "\n";
+  FeatureSettings f = m.features;
+  FeatureMetaWriter w;
+  f.visit(w);
+  w.flush_switches();
+  s << w.out.str();
   return s.str();
 }
 
@@ -83,16 +177,7 @@ std::vector<std::string> split_tabs(const std::string& line) {
 Status decode_meta(std::string_view text, ModelData& m, const Reader& r) {
   std::istringstream in{std::string(text)};
   int line_no = 0;
-  auto num = [&](const std::string& v, double& out) {
-    char* end = nullptr;
-    out = std::strtod(v.c_str(), &end);
-    return end && *end == '\0' && !v.empty() && std::isfinite(out);
-  };
-  auto axis = [](const std::string& v, Axis& out) {
-    if (v.size() != 1 || v[0] < 'x' || v[0] > 'z') return false;
-    out = static_cast<Axis>(v[0] - 'x');
-    return true;
-  };
+  std::map<std::string, std::vector<std::string>> feature_lines;
   for (std::string line; std::getline(in, line);) {
     ++line_no;
     // Names end up in messages and BVH headers: control characters mean a damaged file.
@@ -102,8 +187,6 @@ Status decode_meta(std::string_view text, ModelData& m, const Reader& r) {
     if (c.empty()) continue;
     const std::string& key = c[0];
     auto bad = [&]() { return r.error("metadata line " + std::to_string(line_no) + " (" + quoted(key) + ") is malformed"); };
-    FeatureSettings& f = m.features;
-    double v = 0;
     if (key == "description") {
       m.description = line.size() > 12 ? line.substr(12) : "";
     } else if (key == "joint") {
@@ -117,31 +200,18 @@ Status decode_meta(std::string_view text, ModelData& m, const Reader& r) {
       if (c.size() != 3 || (c[2] != "tanh" && c[2] != "linear")) return bad();
       m.layers.push_back(c[1]);
       m.activations.push_back(c[2]);
-    } else if (key == "features.switches") {
-      if (c.size() != 2 || c[1].size() != 7) return bad();
-      bool* flags[] = {&f.hips_velocity, &f.hips_velocity_average, &f.footsteps, &f.air_time, &f.hips_height, &f.thigh_orientation,
-                       &f.heading_frame};
-      for (int i = 0; i < 7; ++i) *flags[i] = c[1][i] == '1';
-    } else if (key == "features.up_axis" || key == "features.forward_axis") {
-      if (c.size() != 2 || !axis(c[1], key == "features.up_axis" ? f.up : f.forward)) return bad();
-    } else if (key == "features.joints") {
-      if (c.size() != 9) return bad();
-      f.joints = {c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8]};
     } else if (key.rfind("features.", 0) == 0) {
-      if (c.size() != 2 || !num(c[1], v)) return bad();
-      const std::string field = key.substr(9);
-      if (field == "velocity_window_s") f.velocity_window_s = v;
-      else if (field == "toe_height") f.toe_height = v;
-      else if (field == "ankle_height") f.ankle_height = v;
-      else if (field == "contact_speed") f.contact_speed = v;
-      else if (field == "contact_hysteresis") f.contact_hysteresis = v;
-      else if (field == "contact_min_duration_s") f.contact_min_duration_s = v;
-      else if (field == "air_time_cap_s") f.air_time_cap_s = v;
-      else return r.error("metadata line " + std::to_string(line_no) + ": unknown key " + quoted(key));
+      if (feature_lines.count(key)) return bad();
+      feature_lines[key] = std::vector<std::string>(c.begin() + 1, c.end());
     } else {
       return r.error("metadata line " + std::to_string(line_no) + ": unknown key " + quoted(key));
     }
   }
+  FeatureMetaReader features(feature_lines);
+  m.features.visit(features);
+  if (!features.bad_key.empty()) return r.error("metadata " + quoted(features.bad_key) + " is malformed");
+  for (const auto& [key, cells] : feature_lines)
+    if (!features.used.count(key)) return r.error("metadata: unknown key " + quoted(key));
   return Status::success();
 }
 

@@ -149,7 +149,7 @@ bool ConfigMap::has(const std::string& key) const {
   return n.IsDefined() && !n.IsNull();
 }
 
-double ConfigMap::number(const std::string& key, double fallback, double lo, double hi) {
+double ConfigMap::number(const std::string& key, double fallback, const Range& range, const char* unit) {
   if (!has(key)) return fallback;
   const YAML::Node n = std::as_const(impl_->node)[key];
   double v = 0.0;
@@ -159,16 +159,14 @@ double ConfigMap::number(const std::string& key, double fallback, double lo, dou
     fail(error_at(key, "expected a number, found " + scalar_text(n)));
     return fallback;
   }
-  if (!std::isfinite(v) || v < lo || v > hi) {
-    std::ostringstream s;
-    s << "must be between " << lo << " and " << hi << ", found " << n.Scalar();
-    fail(error_at(key, s.str()));
+  if (!range.contains(v)) {
+    fail(error_at(key, "must be in " + range.text() + (*unit ? std::string(" ") + unit : "") + ", found " + n.Scalar()));
     return fallback;
   }
   return v;
 }
 
-int ConfigMap::integer(const std::string& key, int fallback, int lo, int hi) {
+std::int64_t ConfigMap::whole(const std::string& key, std::int64_t fallback, const Range& range) {
   if (!has(key)) return fallback;
   const YAML::Node n = std::as_const(impl_->node)[key];
   long long v = 0;
@@ -178,11 +176,11 @@ int ConfigMap::integer(const std::string& key, int fallback, int lo, int hi) {
     fail(error_at(key, "expected a whole number, found " + scalar_text(n)));
     return fallback;
   }
-  if (v < lo || v > hi) {
-    fail(error_at(key, "must be between " + std::to_string(lo) + " and " + std::to_string(hi) + ", found " + n.Scalar()));
+  if (!range.contains(static_cast<double>(v))) {
+    fail(error_at(key, "must be in " + range.text() + ", found " + n.Scalar()));
     return fallback;
   }
-  return static_cast<int>(v);
+  return v;
 }
 
 bool ConfigMap::boolean(const std::string& key, bool fallback) {
@@ -196,21 +194,26 @@ bool ConfigMap::boolean(const std::string& key, bool fallback) {
   }
 }
 
-std::string ConfigMap::text(const std::string& key, const std::string& fallback, const std::vector<std::string>& choices) {
+std::string ConfigMap::text(const std::string& key, const std::string& fallback) {
   if (!has(key)) return fallback;
   const YAML::Node n = std::as_const(impl_->node)[key];
   if (!n.IsScalar()) {
     fail(error_at(key, "expected a string"));
     return fallback;
   }
-  const std::string v = n.Scalar();
-  if (!choices.empty() && std::find(choices.begin(), choices.end(), v) == choices.end()) {
-    std::string list;
-    for (const std::string& c : choices) list += (list.empty() ? "" : ", ") + c;
-    fail(error_at(key, "must be one of " + list + ", found " + quoted(v)));
-    return fallback;
-  }
-  return v;
+  return n.Scalar();
+}
+
+int ConfigMap::choice(const std::string& key, int fallback, const std::vector<const char*>& names) {
+  if (!has(key)) return fallback;
+  const YAML::Node n = std::as_const(impl_->node)[key];
+  std::string list;
+  for (const char* c : names) list += (list.empty() ? "" : ", ") + std::string(c);
+  if (n.IsScalar())
+    for (std::size_t i = 0; i < names.size(); ++i)
+      if (n.Scalar() == names[i]) return static_cast<int>(i);
+  fail(error_at(key, "must be one of " + list + ", found " + scalar_text(n)));
+  return fallback;
 }
 
 std::vector<std::string> ConfigMap::text_list(const std::string& key) {
@@ -246,7 +249,6 @@ ConfigMap ConfigMap::map(const std::string& key) {
 }
 
 Status ConfigMap::finish() const {
-  if (!shared_->first_error.empty()) return Error{shared_->first_error};
   for (const auto& seen : shared_->maps) {
     // YAML parsers keep the first of two equal keys; the second would be silently ignored.
     std::map<std::string, int> first_line;
@@ -280,7 +282,56 @@ Status ConfigMap::finish() const {
       return Error{message};
     }
   }
+  if (!shared_->first_error.empty()) return Error{shared_->first_error};
   return Status::success();
 }
 
+std::vector<std::string> ConfigMap::keys_asked() const {
+  std::set<std::string> keys;
+  for (const auto& seen : shared_->maps)
+    for (const std::string& key : seen->asked) keys.insert(seen->path.empty() ? key : seen->path + "." + key);
+  return {keys.begin(), keys.end()};
+}
+
+namespace config_detail {
+namespace {
+
+// Reads a settings table through the map's accessors; sections become nested maps.
+class Reader : public SettingsVisitor {
+ public:
+  explicit Reader(ConfigMap& root) { maps_.push_back(root); }
+
+  void flag(const char* key, bool& value, const char*) override { value = map().boolean(key, value); }
+  void number(const char* key, double& value, const Range& range, const char* unit, const char*) override {
+    value = map().number(key, value, range, unit);
+  }
+  void whole(const char* key, std::int64_t& value, const Range& range, const char*) override { value = map().whole(key, value, range); }
+  void choice(const char* key, int& index, const std::vector<const char*>& names, const char*) override {
+    index = map().choice(key, index, names);
+  }
+  void text(const char* key, std::string& value, const char*) override { value = map().text(key, value); }
+  void text_list(const char* key, std::vector<std::string>& value, const char*) override {
+    if (map().has(key)) value = map().text_list(key);
+  }
+  void enter(const char* key, const char*, bool* present) override {
+    if (present) *present = map().has(key);
+    maps_.push_back(map().map(key));
+  }
+  void leave() override { maps_.pop_back(); }
+  using SettingsVisitor::choice;
+  using SettingsVisitor::whole;
+
+ private:
+  ConfigMap& map() { return maps_.back(); }
+  std::vector<ConfigMap> maps_;
+};
+
+}  // namespace
+
+void read(ConfigMap& map, void (*visit)(SettingsVisitor&, void*), void* settings) {
+  Reader reader(map);
+  visit(reader, settings);
+}
+
+}  // namespace config_detail
 }  // namespace decouple

@@ -4,10 +4,15 @@
 // for a misspelling:
 //   quickstart.yaml:7: error: data.neutral.frame_rat: unknown key (did you mean 'frame_rate'?)
 //
-// Usage: load a file, read values through ConfigMap accessors (absent keys give the default), then
-// call finish() on the root: it reports the first error met, or else any key nobody asked for.
+// Usage: load a file, read values through ConfigMap accessors (absent keys give the default) or a
+// whole settings table at once (read_settings), then call finish() on the root: it reports a key
+// nobody asked for first (a misspelled section explains every complaint about what it would have
+// held), then the first error an accessor met.
 
 #include "core/result.h"
+#include "core/settings.h"
+
+#include <cstdint>
 
 #include <memory>
 #include <string>
@@ -32,11 +37,15 @@ class ConfigMap {
   Status apply_override(const std::string& assignment);
 
   bool has(const std::string& key) const;
-  double number(const std::string& key, double fallback, double lo, double hi);
-  int integer(const std::string& key, int fallback, int lo, int hi);
+  /// A finite number in `range`; `unit` (may be "") goes into the range message.
+  double number(const std::string& key, double fallback, const Range& range, const char* unit = "");
+  /// A whole number in `range`.
+  std::int64_t whole(const std::string& key, std::int64_t fallback, const Range& range);
   bool boolean(const std::string& key, bool fallback);
-  /// A string; when `choices` is not empty it must be one of them.
-  std::string text(const std::string& key, const std::string& fallback, const std::vector<std::string>& choices = {});
+  /// The position in `names` of the value, which must be one of them.
+  int choice(const std::string& key, int fallback, const std::vector<const char*>& names);
+  /// A string.
+  std::string text(const std::string& key, const std::string& fallback);
   /// A list of strings (a single string counts as a list of one).
   std::vector<std::string> text_list(const std::string& key);
   /// A nested mapping (empty when absent). Its keys are checked by finish() like the root's.
@@ -49,8 +58,11 @@ class ConfigMap {
   /// Error for `key` of this map at its line: "file:line: error: path.key: why".
   Error error_at(const std::string& key, const std::string& why) const;
 
-  /// The first error met by any accessor, or an unknown key anywhere; success otherwise.
+  /// An unknown key anywhere (with its line and the nearest known key), else the first error met
+  /// by any accessor; success otherwise.
   Status finish() const;
+  /// Every key path asked for so far ("data.split.seed"), sorted: what this config's readers read.
+  std::vector<std::string> keys_asked() const;
 
   ConfigMap(const ConfigMap&);
   ConfigMap& operator=(const ConfigMap&);
@@ -68,7 +80,21 @@ class ConfigMap {
   std::string path_;
 };
 
+/// Reads the settings table of `settings` (core/settings.h) from `map`: absent keys keep the
+/// values `settings` has; errors go to the map (see finish()).
+template <class S>
+void read_settings(ConfigMap& map, S& settings);
+
 /// Levenshtein distance, for "did you mean" suggestions.
 int edit_distance(const std::string& a, const std::string& b);
+
+namespace config_detail {
+void read(ConfigMap& map, void (*visit)(SettingsVisitor&, void*), void* settings);
+}  // namespace config_detail
+
+template <class S>
+void read_settings(ConfigMap& map, S& settings) {
+  config_detail::read(map, &settings_detail::visit<S>, &settings);
+}
 
 }  // namespace decouple

@@ -3,9 +3,14 @@
 #include <cmath>
 
 namespace decouple {
+
+template <>
+const std::vector<const char*>& enum_names<Axis>() {
+  static const std::vector<const char*> names = {"x", "y", "z"};
+  return names;
+}
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 int index(Axis a) { return static_cast<int>(a); }
 

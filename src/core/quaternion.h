@@ -11,6 +11,8 @@
 //    Z, Y, X the rotation is R = Rz(a0) * Ry(a1) * Rx(a2), i.e. intrinsic rotations applied in the
 //    listed order (the rightmost acts on the vector first).
 
+#include "core/enum_names.h"
+
 #include <Eigen/Geometry>
 
 #include <array>
@@ -18,12 +20,22 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace decouple {
 
 using Quat = Eigen::Quaterniond;
 
+constexpr double kPi = 3.14159265358979323846;
+/// Multiply degrees by this to get radians (files store degrees, this API radians).
+constexpr double kRadiansPerDegree = kPi / 180.0;
+/// Multiply radians by this to get degrees (for files, tables and messages).
+constexpr double kDegreesPerRadian = 180.0 / kPi;
+
 enum class Axis : std::uint8_t { X = 0, Y = 1, Z = 2 };
+/// "x", "y", "z": how configs, feature names and model files spell the axes.
+template <>
+const std::vector<const char*>& enum_names<Axis>();
 
 /// Three distinct axes in BVH channel order. R = R_axes[0](a0) * R_axes[1](a1) * R_axes[2](a2).
 struct EulerOrder {

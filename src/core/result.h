@@ -40,6 +40,16 @@ inline std::string quoted(std::string_view text) {
   return out + (text.size() > kMax ? "...'" : "'");
 }
 
+/// The one format of every message: "where: error: what". `where` is a file (with ":line" when
+/// known), a config key or the operation; `what` says what is wrong and, when it helps, what to do.
+Error error_at(std::string_view where, std::string_view what);
+
+/// `e` placed at `where` (usually the file a lower layer did not know): "features: error: x"
+/// becomes "walk.bvh: error: features: x", and a bare "x" becomes "walk.bvh: error: x". An error
+/// that is already at `where` (or at one of its lines, "walk.bvh:12") is returned as it is, so no
+/// message ever gets two prefixes.
+Error located(std::string_view where, const Error& e);
+
 /// Success or an Error. Cheap to return; check ok() before using anything else.
 class [[nodiscard]] Status {
  public:
@@ -93,6 +103,11 @@ class [[nodiscard]] Result {
  private:
   std::variant<T, Error> data_;
 };
+
+/// A failed `status` placed at `where` (see located(Error)); success stays success.
+inline Status located(std::string_view where, const Status& status) {
+  return status.ok() ? status : Status(located(where, status.error()));
+}
 
 }  // namespace decouple
 

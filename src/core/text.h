@@ -15,4 +15,15 @@ inline std::string number_text(double v, int digits = 6) {
   return buffer;
 }
 
+/// `v` with exactly `decimals` digits after the point (printf's %.*f), for tables and summaries.
+inline std::string fixed_text(double v, int decimals) {
+  char buffer[384];  // %f of 1e308 needs 309 digits
+  std::snprintf(buffer, sizeof buffer, "%.*f", decimals, v);
+  return buffer;
+}
+
+/// A YAML double-quoted scalar: backslash, quote and control characters escaped, so any path or
+/// name reads back as it was.
+std::string yaml_quoted(const std::string& text);
+
 }  // namespace decouple

@@ -6,13 +6,67 @@
 #include <glob.h>
 
 namespace decouple {
-namespace {
 
-Axis read_axis(ConfigMap& m, const std::string& key, Axis fallback) {
-  const std::string fallback_name(1, static_cast<char>('x' + static_cast<int>(fallback)));
-  const std::string v = m.text(key, fallback_name, {"x", "y", "z"});
-  return static_cast<Axis>(v[0] - 'x');
+template <>
+const std::vector<const char*>& enum_names<Take>() {
+  static const std::vector<const char*> names = {"neutral", "expressive", "all"};
+  return names;
 }
+template <>
+const std::vector<const char*>& enum_names<TrimTpose>() {
+  static const std::vector<const char*> names = {"auto", "true", "false"};
+  return names;
+}
+template <>
+const std::vector<const char*>& enum_names<SplitBy>() {
+  static const std::vector<const char*> names = {"clip", "frame"};
+  return names;
+}
+
+void SyntheticSource::visit(SettingsVisitor& v) {
+  options.visit(v);
+  v.choice("take", take, "which clips of the corpus the set uses (default: neutral for the neutral set, all otherwise)");
+}
+
+void SetSpec::visit(SettingsVisitor& v) {
+  v.text_list("clips", files,
+              "BVH files: a glob or a list of globs (relative to data.root); all clips of a set must share one skeleton hierarchy");
+  v.optional_section("synthetic", synthetic, SyntheticSource{{}, name == "neutral" ? Take::kNeutral : Take::kAll},
+                     "instead of (or besides) clips: the synthetic corpus, generated in memory (src/synth/README.md)");
+  v.number("frame_rate", frame_rate, Range::closed(1, 1000), "Hz",
+           "clips at another rate are resampled to this (default: 60 for the neutral set, 30 for the unlabeled one, as the paper)");
+  v.choice("trim_tpose", trim_tpose,
+           "drop the first frame when it is a T-pose (all joints but the root within 2 degrees of rest, as some CMU conversions add); "
+           "true always drops it, false never");
+}
+
+void SplitSpec::visit(SettingsVisitor& v) {
+  v.number("test_fraction", test_fraction, Range::closed(0, 0.9), "", "share held out for testing");
+  v.choice("by", by,
+           "clip: whole clips go to the test part (no frame of a test clip is seen in training); frame: random frames (the paper's way)");
+  v.whole("seed", seed, Range::closed(0, 2147483647), "seed of the split's shuffle");
+}
+
+void DataConfig::visit(SettingsVisitor& v) {
+  v.text("root", root,
+         "folder that relative clip globs start from (\"\": the config file's folder); ${VAR} and ${VAR:-fallback} expand from the "
+         "environment; a relative root is relative to the config file's folder");
+  v.text("cache_dir", cache_dir,
+         "where prepared arrays are cached (keyed by a hash of every clip's bytes and every setting; a stale entry is never used), "
+         "relative to the working folder; \"\" turns the cache off");
+  v.section("split", split, "how the test part is held out");
+  v.section("neutral", neutral, "the neutral set: dynamics features -> poses, for the correlation network and fine-tuning");
+  v.section("unlabeled", unlabeled, "the unlabeled set: poses, for the autoencoder");
+}
+
+SetSpec DataConfig::named_set(const std::string& name, double frame_rate) {
+  SetSpec s;
+  s.name = name;
+  s.frame_rate = frame_rate;
+  return s;
+}
+
+namespace {
 
 // Files matching `pattern` (absolute, or relative to `root`), sorted. A match that is not a
 // readable file (a folder, a dangling symbolic link) is returned in `bad`: skipping it silently
@@ -40,38 +94,22 @@ std::vector<std::string> glob_files(const std::string& pattern, const std::strin
   return out;
 }
 
-Result<SetSpec> read_set(ConfigMap& data, const std::string& name, double default_rate, const std::string& root) {
-  ConfigMap m = data.map(name);
-  SetSpec spec;
-  spec.name = name;
-  spec.frame_rate = m.number("frame_rate", default_rate, 1.0, 1000.0);
-  spec.trim_tpose = m.text("trim_tpose", "auto", {"auto", "true", "false"});
-  const std::vector<std::string> patterns = m.text_list("clips");
-  for (const std::string& pattern : patterns) {
+// The set's globs resolved into files; errors name the set's `clips` key and line.
+Status resolve_clips(ConfigMap set_map, SetSpec& spec, const std::string& root) {
+  std::vector<std::string> files;
+  for (const std::string& pattern : spec.files) {
     std::string bad, why;
     const std::vector<std::string> found = glob_files(expand_variables(pattern), root, bad, why);
-    if (!bad.empty()) return m.error_at("clips", "'" + pattern + "' matches '" + bad + "', which is " + why);
+    if (!bad.empty()) return set_map.error_at("clips", "'" + pattern + "' matches '" + bad + "', which is " + why);
     if (found.empty())
-      return m.error_at("clips", "'" + pattern + "' matches no file" + (root.empty() ? "" : " (relative to " + root + ")"));
-    spec.files.insert(spec.files.end(), found.begin(), found.end());
+      return set_map.error_at("clips", "'" + pattern + "' matches no file" + (root.empty() ? "" : " (relative to " + root + ")"));
+    files.insert(files.end(), found.begin(), found.end());
   }
-  std::sort(spec.files.begin(), spec.files.end());
-  spec.files.erase(std::unique(spec.files.begin(), spec.files.end()), spec.files.end());
-  if (m.has("synthetic")) {
-    ConfigMap s = m.map("synthetic");
-    SyntheticSource src;
-    src.options.seed = static_cast<std::uint64_t>(s.integer("seed", 1, 0, 2147483647));
-    src.options.neutral = s.integer("neutral", 40, 0, 100000);
-    src.options.expressive = s.integer("expressive", 20, 0, 100000);
-    src.options.seconds = s.number("seconds", 10.0, 1.0, 3600.0);
-    src.options.fps = s.number("fps", 60.0, 10.0, 480.0);
-    src.options.actors = s.integer("actors", 8, 1, 1000);
-    src.take = s.text("take", name == "neutral" ? "neutral" : "all", {"neutral", "expressive", "all"});
-    spec.synthetic = src;
-  }
-  if (spec.files.empty() && !spec.synthetic)
-    return m.error_at("clips", "the set has no clips: give clips (globs) or synthetic");
-  return spec;
+  std::sort(files.begin(), files.end());
+  files.erase(std::unique(files.begin(), files.end()), files.end());
+  spec.files = files;
+  if (spec.files.empty() && !spec.synthetic) return set_map.error_at("clips", "the set has no clips: give clips (globs) or synthetic");
+  return Status::success();
 }
 
 }  // namespace
@@ -99,62 +137,29 @@ std::string expand_variables(const std::string& text) {
   return out;
 }
 
-void accept_experiment_sections(ConfigMap& root) {
-  for (const char* section : {"data", "features", "network", "stages", "run", "export"}) (void)root.has(section);
-}
-
 FeatureSettings read_feature_settings(ConfigMap m) {
   FeatureSettings s;
-  s.hips_velocity = m.boolean("hips_velocity", s.hips_velocity);
-  s.hips_velocity_average = m.boolean("hips_velocity_average", s.hips_velocity_average);
-  s.footsteps = m.boolean("footsteps", s.footsteps);
-  s.air_time = m.boolean("air_time", s.air_time);
-  s.hips_height = m.boolean("hips_height", s.hips_height);
-  s.thigh_orientation = m.boolean("thigh_orientation", s.thigh_orientation);
-  s.heading_frame = m.boolean("heading_frame", s.heading_frame);
-  s.velocity_window_s = m.number("velocity_window_s", s.velocity_window_s, 1e-3, 10.0);
-  s.toe_height = m.number("toe_height", s.toe_height, 1e-4, 0.5);
-  s.ankle_height = m.number("ankle_height", s.ankle_height, 1e-4, 0.5);
-  s.contact_speed = m.number("contact_speed", s.contact_speed, 1e-4, 10.0);
-  s.contact_hysteresis = m.number("contact_hysteresis", s.contact_hysteresis, 1.0, 10.0);
-  s.contact_min_duration_s = m.number("contact_min_duration_s", s.contact_min_duration_s, 0.0, 1.0);
-  s.air_time_cap_s = m.number("air_time_cap_s", s.air_time_cap_s, 1e-3, 60.0);
-  s.up = read_axis(m, "up_axis", s.up);
-  s.forward = read_axis(m, "forward_axis", s.forward);
-  ConfigMap j = m.map("joints");
-  FeatureJoints& n = s.joints;
-  n.hips = j.text("hips", n.hips);
-  n.head = j.text("head", n.head);
-  n.left_thigh = j.text("left_thigh", n.left_thigh);
-  n.right_thigh = j.text("right_thigh", n.right_thigh);
-  n.left_ankle = j.text("left_ankle", n.left_ankle);
-  n.right_ankle = j.text("right_ankle", n.right_ankle);
-  n.left_toe = j.text("left_toe", n.left_toe);
-  n.right_toe = j.text("right_toe", n.right_toe);
+  read_settings(m, s);
   return s;
 }
 
-Result<DataConfig> read_data_config(ConfigMap data) {
+DataConfig read_data_config(ConfigMap data) {
   DataConfig c;
-  std::string root = std::filesystem::path(data.source()).parent_path().string();
-  if (data.has("root")) root = expand_variables(data.text("root", root));
-  if (!root.empty() && std::filesystem::path(root).is_relative() && data.has("root")) {
-    // A relative root is relative to the config file's folder, not to where the command runs.
-    root = (std::filesystem::path(data.source()).parent_path() / root).string();
-  }
-  root = std::filesystem::path(root).lexically_normal().string();
-  c.cache_dir = expand_variables(data.text("cache_dir", c.cache_dir));
-  ConfigMap split = data.map("split");
-  c.split.test_fraction = split.number("test_fraction", 0.3, 0.0, 0.9);
-  c.split.by = split.text("by", "clip", {"clip", "frame"});
-  c.split.seed = static_cast<std::uint64_t>(split.integer("seed", 1, 0, 2147483647));
-  Result<SetSpec> neutral = read_set(data, "neutral", 60.0, root);
-  if (!neutral) return Error{neutral.message()};
-  Result<SetSpec> unlabeled = read_set(data, "unlabeled", 30.0, root);
-  if (!unlabeled) return Error{unlabeled.message()};
-  c.neutral = neutral.value();
-  c.unlabeled = unlabeled.value();
+  read_settings(data, c);
   return c;
+}
+
+Status resolve_data_config(ConfigMap data, DataConfig& c) {
+  const std::filesystem::path folder = std::filesystem::path(data.source()).parent_path();
+  std::string root = c.root.empty() ? folder.string() : expand_variables(c.root);
+  // A relative root is relative to the config file's folder, not to where the command runs.
+  if (!c.root.empty() && std::filesystem::path(root).is_relative()) root = (folder / root).string();
+  root = std::filesystem::path(root).lexically_normal().string();
+  c.cache_dir = expand_variables(c.cache_dir);
+  DECOUPLE_RETURN_IF_ERROR(resolve_clips(data.map("neutral"), c.neutral, root));
+  DECOUPLE_RETURN_IF_ERROR(resolve_clips(data.map("unlabeled"), c.unlabeled, root));
+  c.root = root;
+  return Status::success();
 }
 
 }  // namespace decouple

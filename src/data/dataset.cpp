@@ -133,7 +133,7 @@ std::optional<PreparedSet> decode(const std::string& data, std::uint64_t key) {
 // A T-pose frame: every joint but the root within 2 degrees of its rest rotation.
 bool is_tpose(const Clip& clip, int frame) {
   for (int j = 1; j < clip.num_joints(); ++j)
-    if (quat_angle(clip.rotation(frame, j)) > 2.0 * 3.14159265358979323846 / 180.0) return false;
+    if (quat_angle(clip.rotation(frame, j)) > 2.0 * kRadiansPerDegree) return false;
   return true;
 }
 
@@ -160,7 +160,7 @@ void split_and_normalize(PreparedSet& set, const SplitSpec& split) {
     for (int i = n - 1; i > 0; --i) std::swap(order[i], order[rng.index(i + 1)]);  // Fisher-Yates
     return order;
   };
-  if (split.by == "frame") {
+  if (split.by == SplitBy::kFrame) {
     const std::vector<int> order = shuffled(set.frames);
     const int test = static_cast<int>(std::lround(split.test_fraction * set.frames));
     for (int i = 0; i < test; ++i) set.is_test[order[i]] = 1;
@@ -225,13 +225,13 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
                                 const std::string& cache_dir, void (*log)(const std::string&)) {
   // ---- the cache key: every input byte and setting that shapes the arrays ------------------------
   std::string settings = "prepare/v1 " + features.fingerprint() + " rate=" + std::to_string(spec.frame_rate) +
-                         " trim=" + spec.trim_tpose;
+                         " trim=" + enum_name(spec.trim_tpose);
   std::uint64_t key = fnv1a(settings.data(), settings.size());
   if (spec.synthetic) {
     const auto& o = spec.synthetic->options;
     const std::string s = "synthetic seed=" + std::to_string(o.seed) + " n=" + std::to_string(o.neutral) + " e=" +
                           std::to_string(o.expressive) + " s=" + std::to_string(o.seconds) + " fps=" +
-                          std::to_string(o.fps) + " a=" + std::to_string(o.actors) + " take=" + spec.synthetic->take;
+                          std::to_string(o.fps) + " a=" + std::to_string(o.actors) + " take=" + enum_name(spec.synthetic->take);
     key = fnv1a(s.data(), s.size(), key);
   }
   DECOUPLE_RETURN_IF_ERROR(check_memory_estimate("data." + spec.name, estimate_set_bytes(spec),
@@ -270,7 +270,7 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
     const int total = o.neutral + o.expressive;
     for (int i = 0; i < total; ++i) {
       const bool expressive = i >= o.neutral;
-      if ((spec.synthetic->take == "neutral" && expressive) || (spec.synthetic->take == "expressive" && !expressive)) continue;
+      if ((spec.synthetic->take == Take::kNeutral && expressive) || (spec.synthetic->take == Take::kExpressive && !expressive)) continue;
       synth::CorpusClip c = synth::make_corpus_clip(o, i);
       loaded.push_back({"synthetic:" + c.name, std::move(c.original)});
     }
@@ -303,7 +303,7 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
                    "' (the set's first clip): " + l.clip.skeleton.hierarchy_differences(reference)};
   for (Loaded& l : loaded) {
     Clip clip = std::move(l.clip);
-    const bool trim = spec.trim_tpose == "true" || (spec.trim_tpose == "auto" && clip.num_frames > 1 && is_tpose(clip, 0));
+    const bool trim = spec.trim_tpose == TrimTpose::kAlways || (spec.trim_tpose == TrimTpose::kAuto && clip.num_frames > 1 && is_tpose(clip, 0));
     if (trim && clip.num_frames > 1) clip = drop_first_frame(clip);
     if (std::abs(clip.frame_rate() - spec.frame_rate) > 1e-3 * spec.frame_rate) {
       Result<Clip> r = resample(clip, spec.frame_rate);

@@ -8,6 +8,7 @@
 // used. The 70/30 split and the normalisation statistics (training part only) are computed after
 // loading, so changing the split does not invalidate the cache.
 
+#include "core/settings.h"
 #include "features/clip_features.h"
 #include "synth/corpus.h"
 
@@ -18,29 +19,59 @@
 
 namespace decouple {
 
+/// Which clips of the synthetic corpus a set takes.
+enum class Take { kNeutral, kExpressive, kAll };
+/// Whether a set drops a clip's first frame when it is a T-pose: "auto" (when it is one), "true"
+/// (always), "false" (never).
+enum class TrimTpose { kAuto, kAlways, kNever };
+/// How the test part is cut: whole clips ("clip") or random frames ("frame", the paper's way).
+enum class SplitBy { kClip, kFrame };
+template <>
+const std::vector<const char*>& enum_names<Take>();
+template <>
+const std::vector<const char*>& enum_names<TrimTpose>();
+template <>
+const std::vector<const char*>& enum_names<SplitBy>();
+
+/// A set's `synthetic:` section: the corpus generated in memory.
 struct SyntheticSource {
   synth::CorpusOptions options;
-  std::string take = "neutral";  ///< which clips of the corpus: neutral, expressive or all
+  Take take = Take::kNeutral;
+
+  void visit(SettingsVisitor& v);
 };
 
+/// One data set (`data.neutral`, `data.unlabeled`).
 struct SetSpec {
   std::string name;                        ///< "neutral" or "unlabeled"
-  std::vector<std::string> files;          ///< resolved clip paths, sorted, no duplicates
-  std::optional<SyntheticSource> synthetic;  ///< instead of files
+  /// Clip globs as a config lists them; read_data_config resolves them into absolute, sorted
+  /// paths without duplicates.
+  std::vector<std::string> files;
+  std::optional<SyntheticSource> synthetic;  ///< instead of (or besides) files
   double frame_rate = 60.0;                ///< Hz; clips at another rate are resampled
-  std::string trim_tpose = "auto";         ///< auto | true | false (drop frame 0 when it is a T-pose)
+  TrimTpose trim_tpose = TrimTpose::kAuto;
+
+  void visit(SettingsVisitor& v);
 };
 
 struct SplitSpec {
   double test_fraction = 0.3;
-  std::string by = "clip";  ///< clip: whole clips go to test; frame: random frames (the paper's way)
+  SplitBy by = SplitBy::kClip;
   std::uint64_t seed = 1;
+
+  void visit(SettingsVisitor& v);
 };
 
+/// The `data:` section.
 struct DataConfig {
-  SetSpec neutral, unlabeled;
-  SplitSpec split;
+  std::string root;                      ///< folder relative globs start from; "" = the config file's folder
   std::string cache_dir = "runs/cache";  ///< "" disables the cache
+  SplitSpec split;
+  SetSpec neutral = named_set("neutral", 60.0), unlabeled = named_set("unlabeled", 30.0);
+
+  void visit(SettingsVisitor& v);
+  /// A set with the paper's defaults: 60 Hz for the neutral set, 30 Hz for the unlabeled one.
+  static SetSpec named_set(const std::string& name, double frame_rate);
 };
 
 /// Per-dimension mean and standard deviation (dimensions with std < 1e-6 get std 1).

@@ -30,7 +30,6 @@ double ramp(double t, double start, double end) {
 
 using Lanes = Eigen::Array<double, kSplitBlock, 1>;
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kTanPi8 = 0.41421356237309504880;  // tan(pi/8) = sqrt(2) - 1
 
 // Taylor coefficients, highest power first for Horner: atan u = u * sum (-1)^k u^2k / (2k + 1) to
@@ -147,6 +146,22 @@ ClipLayers split_clip(const Clip& o, const std::vector<Quat>& predicted, const s
     }
   }
   return l;
+}
+
+std::vector<JointActivity> activity_summary(const ClipLayers& l) {
+  const Clip& clip = l.mechanics;
+  const int joints = clip.num_joints();
+  std::vector<JointActivity> out;
+  for (int j = 0; j < joints; ++j) {
+    double sum = 0, top = 0;
+    for (int f = 0; f < clip.num_frames; ++f) {
+      const double a = l.activity[static_cast<std::size_t>(f) * joints + j];
+      sum += a;
+      top = std::max(top, a);
+    }
+    out.push_back({clip.skeleton.joints[j].name, sum / clip.num_frames, top});
+  }
+  return out;
 }
 
 Clip modulate(const ClipLayers& l, double gain) {

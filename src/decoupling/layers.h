@@ -12,6 +12,7 @@
 #include "core/quaternion.h"
 #include "motion/clip.h"
 
+#include <string>
 #include <vector>
 
 namespace decouple {
@@ -59,6 +60,14 @@ struct ClipLayers {
 /// copied from O unchanged (the root and the hips).
 ClipLayers split_clip(const Clip& original, const std::vector<Quat>& predicted, const std::vector<int>& global_joints,
                       const ActivityFilter& filter);
+
+/// How expressive each joint of a split clip is: the mean and the largest activity A over frames.
+struct JointActivity {
+  std::string joint;
+  double mean = 0.0, max = 0.0;
+};
+/// One entry per joint of `layers`, in skeleton order (root and hips have A = 0).
+std::vector<JointActivity> activity_summary(const ClipLayers& layers);
 
 /// E*^k * B' per joint: expressiveness scaled by `gain` (0.5 halves it, 1.5 exaggerates, 1 gives
 /// back the original). Root and hips from `mechanics`.

@@ -4,6 +4,8 @@
 #include "motion/rest_pose.h"
 
 #include <algorithm>
+#include <cstdio>
+#include <sstream>
 
 namespace decouple {
 
@@ -107,6 +109,43 @@ std::vector<float> pose_vectors(const Clip& clip, const PoseLayout& layout) {
     }
   }
   return out;
+}
+
+namespace {
+// The column of the left foot's contact feature; the right one follows it.
+std::optional<std::size_t> contact_column(const FeatureSettings& settings) {
+  const std::vector<std::string> names = settings.names();
+  const auto it = std::find(names.begin(), names.end(), "contact.left");
+  if (it == names.end()) return std::nullopt;
+  return static_cast<std::size_t>(it - names.begin());
+}
+}  // namespace
+
+std::optional<std::array<double, 2>> contact_fractions(const ClipFeatures& x, const FeatureSettings& settings) {
+  const std::optional<std::size_t> contact = contact_column(settings);
+  if (!contact) return std::nullopt;
+  double down[2] = {0, 0};
+  for (int i = 0; i < x.frames; ++i)
+    for (int k = 0; k < 2; ++k) down[k] += x.values[static_cast<std::size_t>(i) * x.dimension + *contact + k];
+  return std::array<double, 2>{down[0] / x.frames, down[1] / x.frames};
+}
+
+Result<ContactAgreement> score_contacts(const ClipFeatures& x, const FeatureSettings& settings, const std::string& csv,
+                                        const std::string& source) {
+  const std::optional<std::size_t> contact = contact_column(settings);
+  if (!contact) return error_at(source, "the footsteps feature is switched off: no contacts to score");
+  std::istringstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  ContactAgreement a;
+  for (int i = 0; i < x.frames && std::getline(in, line); ++i) {
+    int frame = 0, truth[2] = {0, 0};
+    if (std::sscanf(line.c_str(), "%d,%d,%d", &frame, &truth[0], &truth[1]) != 3)
+      return error_at(source + ":" + std::to_string(i + 2), "expected frame,left,right");
+    for (int k = 0; k < 2; ++k, ++a.total) a.agree += (x.values[static_cast<std::size_t>(i) * x.dimension + *contact + k] > 0.5f) == (truth[k] != 0);
+  }
+  if (a.total == 0) return error_at(source, "no contact rows");
+  return a;
 }
 
 }  // namespace decouple

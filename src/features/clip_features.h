@@ -5,6 +5,8 @@
 #include "features/feature_extractor.h"
 #include "motion/clip.h"
 
+#include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -33,6 +35,20 @@ struct ClipFeatures {
 /// Features of every frame of `clip`, with the floor estimated from the clip. Errors come from
 /// FeatureExtractor::create (missing joints, a rest pose that does not stand upright).
 Result<ClipFeatures> extract_clip_features(const Clip& clip, const FeatureSettings& settings);
+
+/// Share of frames each foot is on the ground (the filtered contact features), left then right;
+/// nullopt when the footsteps feature is switched off.
+std::optional<std::array<double, 2>> contact_fractions(const ClipFeatures& features, const FeatureSettings& settings);
+
+/// Detected contacts against planned ones: foot-frames where they agree, out of all scored.
+struct ContactAgreement {
+  long agree = 0, total = 0;
+};
+/// Scores the contact features of `features` against `csv` ("frame,left,right" rows after a
+/// header, as `decouple synth` writes contacts/NAME.csv; `source` names it in errors), frame by
+/// frame over the shorter of the two. Error on a malformed row, no rows, or footsteps switched off.
+Result<ContactAgreement> score_contacts(const ClipFeatures& features, const FeatureSettings& settings, const std::string& csv,
+                                        const std::string& source);
 
 /// Which joints make a pose vector and in what order: every joint but the root and the hips
 /// (their transform is global position and heading), in skeleton order, 4 values each (w, x, y, z).

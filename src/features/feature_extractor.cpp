@@ -8,65 +8,6 @@
 #include <sstream>
 
 namespace decouple {
-namespace {
-
-const char* axis_letter(int a) { return a == 0 ? "x" : a == 1 ? "y" : "z"; }
-
-std::string fixed(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-
-}  // namespace
-
-std::vector<std::string> FeatureSettings::names() const {
-  std::vector<std::string> n;
-  if (hips_velocity)
-    for (int a = 0; a < 3; ++a) n.push_back(std::string("hips_velocity.") + axis_letter(a));
-  if (hips_velocity_average)
-    for (int a = 0; a < 3; ++a) n.push_back(std::string("hips_velocity_average.") + axis_letter(a));
-  if (footsteps) {
-    n.push_back("contact.left");
-    n.push_back("contact.right");
-  }
-  if (air_time) {
-    n.push_back("air_time.left");
-    n.push_back("air_time.right");
-  }
-  if (hips_height) n.push_back("hips_height");
-  if (thigh_orientation)
-    for (const char* side : {"left", "right"})
-      for (const char* c : {"w", "x", "y", "z"}) n.push_back(std::string("thigh_") + side + "." + c);
-  return n;
-}
-
-Status FeatureSettings::validate() const {
-  auto bad = [](const std::string& key, const std::string& why) { return Error{"features: error: features." + key + ": " + why}; };
-  if (names().empty()) return Error{"features: error: every feature is switched off"};
-  if (!(velocity_window_s > 0.0 && velocity_window_s <= 10.0)) return bad("velocity_window_s", "must be in (0, 10] seconds");
-  if (!(toe_height > 0.0 && toe_height < 0.5)) return bad("toe_height", "must be in (0, 0.5) actor heights");
-  if (!(ankle_height > 0.0 && ankle_height < 0.5)) return bad("ankle_height", "must be in (0, 0.5) actor heights");
-  if (!(contact_speed > 0.0 && contact_speed < 10.0)) return bad("contact_speed", "must be in (0, 10) actor heights per second");
-  if (!(contact_hysteresis >= 1.0 && contact_hysteresis <= 10.0)) return bad("contact_hysteresis", "must be in [1, 10]");
-  if (!(contact_min_duration_s >= 0.0 && contact_min_duration_s <= 1.0))
-    return bad("contact_min_duration_s", "must be in [0, 1] seconds");
-  if (!(air_time_cap_s > 0.0 && air_time_cap_s <= 60.0)) return bad("air_time_cap_s", "must be in (0, 60] seconds");
-  if (up == forward) return bad("forward_axis", "must differ from the up axis");
-  return Status::success();
-}
-
-std::string FeatureSettings::fingerprint() const {
-  std::ostringstream s;
-  s << "features/v1 hv=" << hips_velocity << " hva=" << hips_velocity_average << " fs=" << footsteps
-    << " air=" << air_time << " hh=" << hips_height << " th=" << thigh_orientation << " heading=" << heading_frame
-    << " window=" << fixed(velocity_window_s) << " toe=" << fixed(toe_height) << " ankle=" << fixed(ankle_height)
-    << " speed=" << fixed(contact_speed) << " hyst=" << fixed(contact_hysteresis) << " min=" << fixed(contact_min_duration_s) << " cap=" << fixed(air_time_cap_s)
-    << " up=" << static_cast<int>(up) << " fwd=" << static_cast<int>(forward) << " joints=" << joints.hips << "," << joints.head << ","
-    << joints.left_thigh << "," << joints.right_thigh << "," << joints.left_ankle << "," << joints.right_ankle << ","
-    << joints.left_toe << "," << joints.right_toe;
-  return s.str();
-}
 
 bool ContactFilter::update(bool raw) {
   if (!started_) {

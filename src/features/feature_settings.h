@@ -1,9 +1,11 @@
 #pragma once
-// Settings of the dynamics features (design.md step 3). Defaults are the documented ones in
-// configs/README.md; the YAML reader (src/data/config_readers.h) fills this from `features:`.
+// Settings of the dynamics features (design.md step 3): the `features:` section of a config. Each
+// setting is declared once, in visit() (core/settings.h): key, range, unit, doc; the default is the
+// member's initial value below.
 
 #include "core/quaternion.h"
 #include "core/result.h"
+#include "core/settings.h"
 
 #include <string>
 #include <vector>
@@ -17,6 +19,9 @@ struct FeatureJoints {
   std::string left_thigh = "LeftUpLeg", right_thigh = "RightUpLeg";    ///< joints whose rotation orients the thigh
   std::string left_ankle = "LeftFoot", right_ankle = "RightFoot";      ///< heel-side contact point
   std::string left_toe = "LeftToeBase", right_toe = "RightToeBase";    ///< ball-of-foot contact point
+
+  /// The settings table (`features.joints.*`).
+  void visit(SettingsVisitor& v);
 };
 
 struct FeatureSettings {
@@ -54,9 +59,12 @@ struct FeatureSettings {
   std::vector<std::string> names() const;
   /// Number of components (19 with every switch on).
   int dimension() const { return static_cast<int>(names().size()); }
-  /// Checks ranges; messages name the setting as its YAML key (features.<key>).
+  /// The settings table: every key of `features:`, in the order files list them.
+  void visit(SettingsVisitor& v);
+  /// Checks ranges and that the settings make sense together; the message names the setting as
+  /// its YAML key: "features: error: features.toe_height: must be in (0, 0.5) actor heights, found 0.5".
   Status validate() const;
-  /// A canonical text of every setting (for cache keys and model files).
+  /// A canonical text of every setting (for cache keys): the section as YAML.
   std::string fingerprint() const;
 };
 

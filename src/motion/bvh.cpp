@@ -10,8 +10,6 @@
 namespace decouple {
 namespace {
 
-constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
-constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 // Sanity caps, checked before anything is allocated from a count in the file.
 constexpr int kMaxJoints = 10000;
 constexpr long long kMaxFrames = 100'000'000;
@@ -148,7 +146,7 @@ void decode_frame_values(const double* v, const Skeleton& s, const std::vector<i
       const double x = *v++;
       const int axis = static_cast<int>(c) % 3;
       if (c >= Channel::Xrotation)
-        q = q * quat_from_axis_angle(static_cast<Axis>(axis), x * kDegToRad);
+        q = q * quat_from_axis_angle(static_cast<Axis>(axis), x * kRadiansPerDegree);
       else
         t[axis] = x;
     }
@@ -528,7 +526,7 @@ void append_motion_line(std::string& out, const Skeleton& s, const std::vector<i
       first_value = false;
       const int axis = static_cast<int>(c) % 3;
       if (c >= Channel::Xrotation)
-        append_fixed(out, euler[r++] * kRadToDeg, 6);
+        append_fixed(out, euler[r++] * kDegreesPerRadian, 6);
       else
         append_fixed(out, t[axis], 6);
     }

@@ -51,4 +51,27 @@ Result<Clip> resample(const Clip& clip, double frame_rate) {
   return out;
 }
 
+Clip fit_length(const Clip& c, int frames) {
+  Clip out = Clip::make(c.skeleton, frames, c.frame_time);
+  for (int f = 0; f < frames; ++f) {
+    const int src = f % c.num_frames;
+    for (int j = 0; j < c.num_joints(); ++j) {
+      out.rotation(f, j) = c.rotation(src, j);
+      if (c.translation_slot[j] >= 0) out.set_local_translation(f, j, c.local_translation(src, j));
+    }
+  }
+  return out;
+}
+
+Result<std::pair<Clip, Clip>> match_timing(const Clip& a, const Clip& b, bool loop, const std::string& source_b) {
+  Clip b_timed = b;
+  if (std::abs(b.frame_rate() - a.frame_rate()) > 1e-6 * a.frame_rate()) {
+    Result<Clip> r = resample(b, a.frame_rate());
+    if (!r) return located(source_b, r.status().error());
+    b_timed = std::move(r).value();
+  }
+  const int frames = loop ? a.num_frames : std::min(a.num_frames, b_timed.num_frames);
+  return std::make_pair(fit_length(a, frames), fit_length(b_timed, frames));
+}
+
 }  // namespace decouple

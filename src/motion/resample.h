@@ -4,6 +4,9 @@
 #include "core/result.h"
 #include "motion/clip.h"
 
+#include <string>
+#include <utility>
+
 namespace decouple {
 
 /// The clip sampled at `frame_rate` (frames per second, > 0) over its own time span: frame i is at
@@ -13,5 +16,14 @@ namespace decouple {
 /// a whole number counts as whole, since files round their frame time). Error when frame_rate is
 /// not a positive finite number.
 Result<Clip> resample(const Clip& clip, double frame_rate);
+
+/// The first `frames` frames of `clip`, or `clip` looped (frame f is frame f mod length) when
+/// `frames` is longer. Same skeleton and frame time.
+Clip fit_length(const Clip& clip, int frames);
+
+/// Two clips on a common timing, for mixing or blending frame by frame: `b` resampled to `a`'s
+/// frame rate (when they differ by more than 1e-6 relative), then both cut to the shorter length,
+/// or with `loop` `b` looped to `a`'s length. `source_b` names `b` in errors.
+Result<std::pair<Clip, Clip>> match_timing(const Clip& a, const Clip& b, bool loop, const std::string& source_b);
 
 }  // namespace decouple

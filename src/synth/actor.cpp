@@ -5,7 +5,6 @@
 namespace decouple::synth {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
 const std::vector<Channel> kRootChannels = {Channel::Xposition, Channel::Yposition, Channel::Zposition,
                                             Channel::Zrotation, Channel::Yrotation, Channel::Xrotation};
 const std::vector<Channel> kZyx = {Channel::Zrotation, Channel::Yrotation, Channel::Xrotation};
@@ -29,7 +28,7 @@ Skeleton make_cmu_skeleton(const ActorShape& a) {
   add("Hips", "", Eigen::Vector3d::Zero());
   // CMU puts each joint at the start of its bone: a joint's OFFSET is its parent bone.
   // Legs splay 20 degrees out in the rest pose, as in CMU's ASF bind pose.
-  const double splay = 20.0 * kDeg;
+  const double splay = 20.0 * kRadiansPerDegree;
   for (double side : {1.0, -1.0}) {
     const std::string L = side > 0 ? "Left" : "Right";
     add(side > 0 ? "LHipJoint" : "RHipJoint", "Hips", Eigen::Vector3d::Zero());

@@ -7,8 +7,6 @@
 namespace decouple::synth {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
 constexpr double kGravity = 981.0;  // cm/s^2
 // Motion is generated this many seconds before and after the clip and cropped, so that the first
 // and last frames are mid-motion (every swing has a take-off and a landing).
@@ -103,8 +101,8 @@ Commands make_commands(MechanicsProgram program, const Params& p, int n, double 
       c.gait = true;
       c.running = program == MechanicsProgram::Run;
       const double speed = p.get("speed", 1.2);
-      const double wander = p.get("wander_deg_s", 0.0) * kDeg;
-      const double turn = p.get("turn_rate_deg_s", 0.0) * kDeg;
+      const double wander = p.get("wander_deg_s", 0.0) * kRadiansPerDegree;
+      const double turn = p.get("turn_rate_deg_s", 0.0) * kRadiansPerDegree;
       const double alternate = p.get("alternate", 0.0);
       const double segment = p.get("segment_s", 4.0);
       if (program == MechanicsProgram::SideStep) c.stance_width = 2.0;
@@ -203,7 +201,7 @@ Commands make_commands(MechanicsProgram program, const Params& p, int n, double 
       break;
     }
     case MechanicsProgram::Tiptoe: {
-      const double pitch = p.get("heel_deg", 30.0) * kDeg;
+      const double pitch = p.get("heel_deg", 30.0) * kRadiansPerDegree;
       const double walk = p.get("walk_speed", 0.0);
       Timeline heel;
       if (walk > 0.0) {
@@ -394,7 +392,7 @@ MechanicsClip generate_mechanics(const Skeleton& actor, MechanicsProgram program
   std::vector<double> yaw(n), phase(n), speed(n), accel(n);
   std::vector<std::uint8_t> stance[2] = {std::vector<std::uint8_t>(n, 1), std::vector<std::uint8_t>(n, 1)};
   {
-    double psi = params.get("heading_deg", 0.0) * kDeg;
+    double psi = params.get("heading_deg", 0.0) * kRadiansPerDegree;
     Eigen::Vector3d p = Eigen::Vector3d::Zero();
     double phi = 0.52;  // double support for walking duty factors
     if (c.running) phi = 0.1;
@@ -436,7 +434,7 @@ MechanicsClip generate_mechanics(const Skeleton& actor, MechanicsProgram program
   }
 
   // ---- footholds: each stance interval plants the ball of the foot once --------------------------
-  const double heel_off_max = (c.running ? 25.0 : 30.0) * kDeg;
+  const double heel_off_max = (c.running ? 25.0 : 30.0) * kRadiansPerDegree;
   FootPath feet[2];
   for (int k = 0; k < 2; ++k) {
     const double side = k == 0 ? 1.0 : -1.0;
@@ -478,7 +476,7 @@ MechanicsClip generate_mechanics(const Skeleton& actor, MechanicsProgram program
         fp.yaw[i] = H.yaw;
         const double heel_off = ramp > 0 ? heel_off_max * smoothstep((i - (H.b - ramp)) / static_cast<double>(ramp)) : 0.0;
         // The toes take the pitch at the ball of the foot: keep it within their ~50 degree range.
-        fp.pitch[i] = std::min(c.heel[i] + (c.gait ? heel_off : 0.0), 50.0 * kDeg);
+        fp.pitch[i] = std::min(c.heel[i] + (c.gait ? heel_off : 0.0), 50.0 * kRadiansPerDegree);
         fp.toe_follow[i] = 0.0;
       }
       // Swing to the next hold (or hold still at the ends of the extended timeline).
@@ -508,7 +506,7 @@ MechanicsClip generate_mechanics(const Skeleton& actor, MechanicsProgram program
         const double p_end = fp.pitch[e], p_next = c.heel[N.a];
         // The toe-down pitch of push-off fades through early swing; the toes lift before landing.
         fp.pitch[i] = (1 - u) * (1 - u) * p_end + u * p_next +
-                      (c.flight[i] ? 0.0 : 10.0 * kDeg * std::sin(2 * kPi * u) * 4.0 * u * (1.0 - u));
+                      (c.flight[i] ? 0.0 : 10.0 * kRadiansPerDegree * std::sin(2 * kPi * u) * 4.0 * u * (1.0 - u));
         fp.toe_follow[i] = clamp01(std::min(u / 0.4, (1.0 - u) / 0.3));
       }
       if (h == 0)
@@ -532,13 +530,13 @@ MechanicsClip generate_mechanics(const Skeleton& actor, MechanicsProgram program
     const double s = c.gait ? speed[i] : 0.0;
     const double phi = phase[i];
     const double walk_amp = std::min(s, 2.0) / 2.0;
-    twist[i] = c.gait ? -(3.0 + 3.0 * walk_amp) * kDeg * std::cos(2 * kPi * phi) * std::min(1.0, s / 0.3) : 0.0;
+    twist[i] = c.gait ? -(3.0 + 3.0 * walk_amp) * kRadiansPerDegree * std::cos(2 * kPi * phi) * std::min(1.0, s / 0.3) : 0.0;
     const double duty = c.running ? 0.40 - 0.03 * (s - 2.0) : 0.64 - 0.04 * s;
-    roll[i] = c.gait ? 3.0 * kDeg * std::min(1.0, s) * std::cos(2 * kPi * (phi - duty / 2)) : 0.0;
+    roll[i] = c.gait ? 3.0 * kRadiansPerDegree * std::min(1.0, s) * std::cos(2 * kPi * (phi - duty / 2)) : 0.0;
     const double crouch_norm = c.crouch[i] / 0.45;
-    trunk_lean[i] = (2.0 + 2.5 * std::max(-1.0, std::min(c.v_fwd[i], 4.0))) * kDeg +
-                    std::max(-8.0, std::min(8.0, 3.0 * accel[i])) * kDeg + 35.0 * kDeg * crouch_norm;
-    const double pelvis_pitch = 3.0 * kDeg + 0.4 * trunk_lean[i];
+    trunk_lean[i] = (2.0 + 2.5 * std::max(-1.0, std::min(c.v_fwd[i], 4.0))) * kRadiansPerDegree +
+                    std::max(-8.0, std::min(8.0, 3.0 * accel[i])) * kRadiansPerDegree + 35.0 * kRadiansPerDegree * crouch_norm;
+    const double pelvis_pitch = 3.0 * kRadiansPerDegree + 0.4 * trunk_lean[i];
     root_rot[i] = ry(yaw[i] + twist[i]) * rx(pelvis_pitch) * rz(roll[i]);
 
     for (int k = 0; k < 2; ++k) {
@@ -634,7 +632,7 @@ MechanicsClip generate_mechanics(const Skeleton& actor, MechanicsProgram program
     }
 
     // Spine: lean forward with speed, acceleration and crouch; counter-rotate the pelvis twist.
-    const double pelvis_pitch = 3.0 * kDeg + 0.4 * trunk_lean[i];
+    const double pelvis_pitch = 3.0 * kRadiansPerDegree + 0.4 * trunk_lean[i];
     const double spine_lean = trunk_lean[i] - pelvis_pitch;
     const double weights[3] = {0.4, 0.3, 0.3};
     const int chain[3] = {b.lowerback, b.spine, b.spine1};
@@ -663,9 +661,9 @@ MechanicsClip generate_mechanics(const Skeleton& actor, MechanicsProgram program
       flex += pump >= 0 ? 80.0 * pump : 40.0 * pump;
       elbow += 15.0 * std::abs(pump);
       const double abduction = 8.0 + 3.0 * std::min(s, 3.0);
-      clip.rotation(f, b.arm[k]) = rx(-flex * kDeg) * rz(-side * (90.0 - abduction) * kDeg);
-      clip.rotation(f, b.forearm[k]) = ry(-side * elbow * kDeg);
-      clip.rotation(f, b.hand[k]) = rz(-side * 5.0 * kDeg);
+      clip.rotation(f, b.arm[k]) = rx(-flex * kRadiansPerDegree) * rz(-side * (90.0 - abduction) * kRadiansPerDegree);
+      clip.rotation(f, b.forearm[k]) = ry(-side * elbow * kRadiansPerDegree);
+      clip.rotation(f, b.hand[k]) = rz(-side * 5.0 * kRadiansPerDegree);
     }
   }
   return result;

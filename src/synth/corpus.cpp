@@ -1,6 +1,8 @@
 #include "synth/corpus.h"
 
 #include "core/file_io.h"
+#include "core/text.h"
+#include "core/tsv.h"
 #include "motion/bvh.h"
 #include "motion/rest_pose.h"
 
@@ -30,22 +32,21 @@ std::string joined_gesture_joints(const std::vector<GestureEvent>& gestures) {
   return out.empty() ? "-" : out;
 }
 
-std::string fixed(double v, int decimals) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
-  return buf;
-}
 
 }  // namespace
 
+void CorpusOptions::visit(SettingsVisitor& v) {
+  v.whole("seed", seed, Range::closed(0, 2147483647), "generator seed; the same seed and options give byte-identical clips");
+  v.whole("neutral", neutral, Range::closed(0, 100000), "number of clips of body mechanics only");
+  v.whole("expressive", expressive, Range::closed(0, 100000), "number of clips with gestures layered over body mechanics");
+  v.number("seconds", seconds, Range::closed(1, 3600), "s", "length of each clip");
+  v.number("fps", fps, Range::closed(10, 480), "Hz", "generated frame rate");
+  v.whole("actors", actors, Range::closed(1, 1000), "distinct bodies, 1.5 to 1.95 m tall; clips cycle through them");
+}
+
 Status CorpusOptions::validate() const {
-  if (neutral < 0 || neutral > 100000) return Error{"synth: error: --neutral must be 0 to 100000, got " + std::to_string(neutral)};
-  if (expressive < 0 || expressive > 100000)
-    return Error{"synth: error: --expressive must be 0 to 100000, got " + std::to_string(expressive)};
-  if (neutral + expressive == 0) return Error{"synth: error: --neutral and --expressive are both 0: nothing to make"};
-  if (!(seconds >= 1.0 && seconds <= 3600.0)) return Error{"synth: error: --seconds must be 1 to 3600, got " + fixed(seconds, 3)};
-  if (!(fps >= 10.0 && fps <= 480.0)) return Error{"synth: error: --fps must be 10 to 480, got " + fixed(fps, 3)};
-  if (actors < 1 || actors > 1000) return Error{"synth: error: --actors must be 1 to 1000, got " + std::to_string(actors)};
+  DECOUPLE_RETURN_IF_ERROR(located("synth", validate_settings(*this, "--")));
+  if (neutral + expressive == 0) return error_at("synth", "--neutral and --expressive are both 0: nothing to make");
   return Status::success();
 }
 
@@ -137,13 +138,29 @@ Status write_corpus(const CorpusOptions& options, const std::string& dir) {
       for (const GestureEvent& g : c.gestures) gestures += (gestures.empty() ? "" : ",") + g.describe();
     }
     const Skeleton& s = c.original.skeleton;
-    manifest += file + "\t" + set + "\t" + std::to_string(c.actor) + "\t" + fixed(standing_height(s), 1) + "\t" +
-                fixed(rest_pose_facts(s).height, 1) + "\t" + std::string(program_name(c.program)) + "\t" +
+    manifest += file + "\t" + set + "\t" + std::to_string(c.actor) + "\t" + fixed_text(standing_height(s), 1) + "\t" +
+                fixed_text(rest_pose_facts(s).height, 1) + "\t" + std::string(program_name(c.program)) + "\t" +
                 c.params.describe() + "\t" + gestures + "\t" + joined_gesture_joints(c.gestures) + "\t" +
-                std::to_string(c.original.num_frames) + "\t" + fixed(options.fps, 3) + "\t" + mechanics + "\t" +
+                std::to_string(c.original.num_frames) + "\t" + fixed_text(options.fps, 3) + "\t" + mechanics + "\t" +
                 expression + "\t" + contacts + "\n";
   }
   return write_file_atomically(dir + "/MANIFEST.tsv", manifest);
+}
+
+Result<std::vector<CorpusEntry>> read_corpus_manifest(const std::string& dir) {
+  const std::string path = dir + "/MANIFEST.tsv";
+  Result<TsvTable> t = read_tsv(path);
+  if (!t) return Error{t.message()};
+  const TsvTable& table = t.value();
+  for (const char* column : {"file", "set", "program", "mechanics", "expression", "contacts"})
+    if (table.column(column) < 0) return error_at(path, std::string("no '") + column + "' column: not a corpus manifest");
+  std::vector<CorpusEntry> entries;
+  for (std::size_t r = 0; r < table.rows.size(); ++r) {
+    auto path_or_empty = [&](const char* column) { return table.cell(r, column) == "-" ? std::string() : table.cell(r, column); };
+    entries.push_back({table.cell(r, "file"), table.cell(r, "set") == "expressive", table.cell(r, "program"),
+                       path_or_empty("mechanics"), path_or_empty("expression"), table.cell(r, "contacts")});
+  }
+  return entries;
 }
 
 }  // namespace decouple::synth

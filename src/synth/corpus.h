@@ -11,6 +11,7 @@
 // All on the CMU skeleton layout (src/synth/actor.h), centimetres, Y up.
 
 #include "core/result.h"
+#include "core/settings.h"
 #include "synth/actor.h"
 #include "synth/body_mechanics.h"
 #include "synth/gestures.h"
@@ -29,7 +30,9 @@ struct CorpusOptions {
   double fps = 60.0;      ///< frame rate
   int actors = 8;         ///< distinct bodies, 1.5 m to 1.95 m tall; clips cycle through them
 
-  /// Checks ranges; the message names the option.
+  /// The settings table (a config's `synthetic:` section, the synth command's options).
+  void visit(SettingsVisitor& v);
+  /// Checks ranges; the message names the command-line option ("synth: error: --fps: ...").
   Status validate() const;
 };
 
@@ -57,5 +60,18 @@ CorpusClip make_corpus_clip(const CorpusOptions& options, int index);
 /// Writes the whole corpus into `dir` (created if missing). Every file is written atomically.
 /// Same options give byte-identical files.
 Status write_corpus(const CorpusOptions& options, const std::string& dir);
+
+/// One row of a corpus folder's MANIFEST.tsv: the paths are relative to the folder.
+struct CorpusEntry {
+  std::string file;        ///< "expressive/synth_041_walk_wave.bvh"
+  bool expressive = false;
+  std::string program;     ///< walk, turn, run, ...
+  std::string mechanics;   ///< truth/NAME.mechanics.bvh (B_true), "" for neutral clips
+  std::string expression;  ///< truth/NAME.expression.bvh (E_true), "" for neutral clips
+  std::string contacts;    ///< contacts/NAME.csv
+};
+
+/// Reads `dir`/MANIFEST.tsv as write_corpus wrote it; a missing column is an error naming it.
+Result<std::vector<CorpusEntry>> read_corpus_manifest(const std::string& dir);
 
 }  // namespace decouple::synth

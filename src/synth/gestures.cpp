@@ -7,12 +7,10 @@
 namespace decouple::synth {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
 
-Quat rx(double deg) { return quat_from_axis_angle(Axis::X, deg * kDeg); }
-Quat ry(double deg) { return quat_from_axis_angle(Axis::Y, deg * kDeg); }
-Quat rz(double deg) { return quat_from_axis_angle(Axis::Z, deg * kDeg); }
+Quat rx(double deg) { return quat_from_axis_angle(Axis::X, deg * kRadiansPerDegree); }
+Quat ry(double deg) { return quat_from_axis_angle(Axis::Y, deg * kRadiansPerDegree); }
+Quat rz(double deg) { return quat_from_axis_angle(Axis::Z, deg * kRadiansPerDegree); }
 
 double smoothstep(double x) {
   x = std::min(1.0, std::max(0.0, x));

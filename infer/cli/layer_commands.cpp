@@ -1,0 +1,252 @@
+// `decouple check`, `split`, `modulate`, `mix` and `blend`: the model, and the editing operations
+// on the two layers. Each reads BVH on the model's skeleton and writes BVH on the input skeleton,
+// atomically.
+
+#include "cli/commands.h"
+
+#include "core/file_io.h"
+#include "core/text.h"
+#include "motion/bvh.h"
+#include "motion/resample.h"
+#include "render/renderer.h"
+#include "runtime/decoupler.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+namespace decouple::cli {
+namespace {
+
+Status run_check(const std::string& path) {
+  Result<Decoupler> d = Decoupler::load(path);
+  if (!d) return d.status();
+  const ModelData& m = d.value().model();
+  std::error_code ec;
+  std::cout << path << ": Decouple model, format version 1, " << std::filesystem::file_size(path, ec) << " bytes\n"
+            << "skeleton     " << m.joint_names.size() << " joints (root '" << m.joint_names.front() << "')\n"
+            << "pose layout  " << m.pose_joints.size() << " joints x 4 = " << 4 * m.pose_joints.size() << " values\n"
+            << "features     " << m.features.dimension() << " values:";
+  for (const std::string& n : m.features.names()) std::cout << ' ' << n;
+  std::cout << "\nlayers      ";
+  for (std::size_t l = 0; l < m.layers.size(); ++l) {
+    const NamedTensor* w = m.find(m.layers[l] + ".weight");
+    std::cout << ' ' << m.layers[l] << " " << w->shape[1] << "->" << w->shape[0] << " (" << m.activations[l] << ")";
+  }
+  std::cout << "\nreferences   " << m.find("reference.features")->shape[0] << " inputs, largest difference from LibTorch "
+            << d.value().reference_error() << ": ok\n";
+  if (!m.description.empty()) std::cout << "description  " << m.description << '\n';
+  return Status::success();
+}
+
+// A model and one clip of its skeleton, split into its layers.
+struct Split {
+  Decoupler model;
+  Clip clip;
+  ClipLayers layers;
+};
+
+Result<Split> load_and_split(const ModelOptions& o, const std::string& path) {
+  Result<Decoupler> d = Decoupler::load(o.model);
+  if (!d) return d.status().error();
+  Result<Clip> clip = read_bvh(path);
+  if (!clip) return clip.status().error();
+  Result<ClipLayers> l = d.value().split(clip.value(), path, o.filter());
+  if (!l) return l.status().error();
+  return Split{std::move(d).value(), std::move(clip).value(), std::move(l).value()};
+}
+
+struct SplitOptions : ModelOptions {
+  std::string clip, out;
+  bool render = false;
+};
+
+Status run_split(const SplitOptions& o) {
+  Result<Split> s = load_and_split(o, o.clip);
+  if (!s) return s.status();
+  const Clip& clip = s.value().clip;
+  const ClipLayers& l = s.value().layers;
+  // The set is written into a temporary folder and put in place whole, so a failure or a kill
+  // never leaves new files beside old ones.
+  Result<StagedFolder> staged = StagedFolder::begin(o.out, {"mechanics.bvh", "expression.bvh", "network.bvh", "activity.csv", "split.png"});
+  if (!staged) return staged.status();
+  StagedFolder& folder = staged.value();
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(l.mechanics, folder.path("mechanics.bvh")));
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(l.expression, folder.path("expression.bvh")));
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(l.network, folder.path("network.bvh")));
+  // Mean activity per joint: where the expressiveness is.
+  std::string csv = "joint,mean_activity,max_activity\n";
+  std::vector<std::pair<double, std::string>> ranked;
+  for (const JointActivity& a : activity_summary(l)) {
+    char row[160];
+    std::snprintf(row, sizeof row, "%s,%.4f,%.4f\n", a.joint.c_str(), a.mean, a.max);
+    csv += row;
+    ranked.emplace_back(a.mean, a.joint);
+  }
+  DECOUPLE_RETURN_IF_ERROR(write_file_atomically(folder.path("activity.csv"), csv));
+  if (o.render) {
+    const int n = clip.num_frames;
+    RenderOptions options;
+    options.labels = {"original", "body mechanics B'", "expressiveness E*"};
+    Result<Figure> figure = Figure::make({&clip, &l.mechanics, &l.expression}, {n / 4, n / 2, 3 * n / 4}, options);
+    if (!figure) return figure.status();
+    DECOUPLE_RETURN_IF_ERROR(figure.value().write_png(folder.path("split.png")));
+  }
+  DECOUPLE_RETURN_IF_ERROR(folder.commit());
+  std::sort(ranked.rbegin(), ranked.rend());
+  std::cout << o.out << ": mechanics.bvh, expression.bvh, network.bvh, activity.csv (" << clip.num_frames
+            << " frames); most expressive joints:";
+  for (int k = 0; k < 5 && k < static_cast<int>(ranked.size()); ++k) {
+    char cell[96];
+    std::snprintf(cell, sizeof cell, " %s %.2f", ranked[k].second.c_str(), ranked[k].first);
+    std::cout << cell;
+  }
+  std::cout << '\n';
+  return Status::success();
+}
+
+struct ModulateOptions : ModelOptions {
+  std::string clip, out;
+  double gain = 1.0;
+};
+
+Status run_modulate(const ModulateOptions& o) {
+  Result<Split> s = load_and_split(o, o.clip);
+  if (!s) return s.status();
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(modulate(s.value().layers, o.gain), o.out));
+  std::cout << o.out << ": expressiveness x" << o.gain << '\n';
+  return Status::success();
+}
+
+// Both clips of a mix or blend, on the model's skeleton, at the first clip's rate and a common
+// length, split into their layers.
+struct LayerPair {
+  ClipLayers a, b;
+  int frames = 0;
+};
+
+Result<LayerPair> load_pair(const ModelOptions& o, const std::string& path_a, const std::string& path_b, bool loop) {
+  Result<Decoupler> d = Decoupler::load(o.model);
+  if (!d) return d.status().error();
+  Result<Clip> a = read_bvh(path_a);
+  if (!a) return a.status().error();
+  Result<Clip> b = read_bvh(path_b);
+  if (!b) return b.status().error();
+  DECOUPLE_RETURN_IF_ERROR(d.value().check_skeleton(a.value().skeleton, path_a));
+  DECOUPLE_RETURN_IF_ERROR(d.value().check_skeleton(b.value().skeleton, path_b));
+  Result<std::pair<Clip, Clip>> timed = match_timing(a.value(), b.value(), loop, path_b);
+  if (!timed) return timed.status().error();
+  Result<ClipLayers> la = d.value().split(timed.value().first, path_a, o.filter());
+  if (!la) return la.status().error();
+  Result<ClipLayers> lb = d.value().split(timed.value().second, path_b, o.filter());
+  if (!lb) return lb.status().error();
+  return LayerPair{std::move(la).value(), std::move(lb).value(), timed.value().first.num_frames};
+}
+
+struct MixOptions : ModelOptions {
+  std::string mechanics, expression, out, length = "trim";
+};
+
+Status run_mix(const MixOptions& o) {
+  Result<LayerPair> p = load_pair(o, o.mechanics, o.expression, o.length == "loop");
+  if (!p) return p.status();
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(mix(p.value().a, p.value().b), o.out));
+  std::cout << o.out << ": " << p.value().frames << " frames, body mechanics of " << o.mechanics << ", expressiveness of " << o.expression
+            << '\n';
+  return Status::success();
+}
+
+// "T0:T1" seconds with 0 <= T0 <= T1.
+bool parse_window(const std::string& text, double& start, double& end) {
+  const auto colon = text.find(':');
+  if (colon == std::string::npos) return false;
+  char* e1 = nullptr;
+  char* e2 = nullptr;
+  const std::string a = text.substr(0, colon), b = text.substr(colon + 1);
+  start = std::strtod(a.c_str(), &e1);
+  end = std::strtod(b.c_str(), &e2);
+  return !a.empty() && !b.empty() && *e1 == '\0' && *e2 == '\0' && std::isfinite(start) && std::isfinite(end) && start >= 0 &&
+         end >= start;
+}
+
+struct BlendOptions : ModelOptions {
+  std::string a, b, out, mechanics_window, expression_window;
+  bool naive = false;
+};
+
+Status run_blend(const BlendOptions& o) {
+  double m0 = 0, m1 = 0, e0 = 0, e1 = 0;
+  if (!parse_window(o.mechanics_window, m0, m1))
+    return error_at("blend", "--mechanics-window must be T0:T1 seconds with 0 <= T0 <= T1, got '" + o.mechanics_window + "'");
+  if (!o.naive && !parse_window(o.expression_window, e0, e1))
+    return error_at("blend", "--expression-window must be T2:T3 seconds with 0 <= T2 <= T3, got '" + o.expression_window + "'");
+  Result<LayerPair> p = load_pair(o, o.a, o.b, false);
+  if (!p) return p.status();
+  // A window that opens after the last frame blends nothing: a mistake (frames for seconds?).
+  const double end = (p.value().frames - 1) * p.value().a.mechanics.frame_time;
+  for (const auto& [name, start] : {std::pair<const char*, double>{"--mechanics-window", m0}, {"--expression-window", o.naive ? 0.0 : e0}})
+    if (start > end)
+      return error_at("blend", std::string(name) + " opens at " + fixed_text(start, 3) + " s, after the last frame (" + fixed_text(end, 3) +
+                                   " s): the blend would never reach clip B");
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(blend(p.value().a, p.value().b, m0, m1, e0, e1, o.naive), o.out));
+  std::cout << o.out << ": " << p.value().frames << " frames, " << (o.naive ? "naive blend" : "asynchronous blend") << '\n';
+  return Status::success();
+}
+
+}  // namespace
+
+void add_layer_commands(CLI::App& app, Reporter& reporter) {
+  {
+    auto model = std::make_shared<std::string>();
+    CLI::App* cmd = app.add_subcommand("check", "Load a model, rerun its embedded reference outputs, print its layout and sizes");
+    cmd->add_option("model", *model, "Model file (.dcm)")->required();
+    cmd->callback(reporter.callback([model] { return run_check(*model); }));
+  }
+  {
+    auto o = std::make_shared<SplitOptions>();
+    CLI::App* cmd = app.add_subcommand("split", "Split a clip into body mechanics (B') and expressiveness (E*) BVH files");
+    add_model_options(cmd, *o);
+    cmd->add_option("clip", o->clip, "BVH clip on the model's skeleton")->required();
+    cmd->add_option("--out", o->out, "Output folder: mechanics.bvh, expression.bvh, network.bvh, activity.csv")->required();
+    cmd->add_flag("--render", o->render, "Also write split.png: original, body mechanics and expressiveness side by side");
+    cmd->callback(reporter.callback([o] { return run_split(*o); }));
+  }
+  {
+    auto o = std::make_shared<ModulateOptions>();
+    CLI::App* cmd = app.add_subcommand("modulate", "Scale a clip's expressiveness (E*^gain * B'), keeping its body mechanics");
+    add_model_options(cmd, *o);
+    cmd->add_option("clip", o->clip, "BVH clip on the model's skeleton")->required();
+    cmd->add_option("--gain", o->gain, "Expressiveness scale: 0.5 halves it, 1.5 exaggerates, 1 keeps the clip")->required()->check(number_in(0.0, 4.0));
+    cmd->add_option("-o,--output", o->out, "Output BVH")->required();
+    cmd->callback(reporter.callback([o] { return run_modulate(*o); }));
+  }
+  {
+    auto o = std::make_shared<MixOptions>();
+    CLI::App* cmd = app.add_subcommand("mix", "Put the expressiveness of one clip onto the body mechanics of another");
+    add_model_options(cmd, *o);
+    cmd->add_option("--mechanics", o->mechanics, "Clip giving the body mechanics (and the root, length and frame rate)")->required();
+    cmd->add_option("--expression", o->expression, "Clip giving the expressiveness (resampled to the mechanics' rate)")->required();
+    cmd->add_option("--length", o->length, "trim: both cut to the shorter; loop: the expression loops to the mechanics' length")
+        ->check(CLI::IsMember({"trim", "loop"}))
+        ->capture_default_str();
+    cmd->add_option("-o,--output", o->out, "Output BVH")->required();
+    cmd->callback(reporter.callback([o] { return run_mix(*o); }));
+  }
+  {
+    auto o = std::make_shared<BlendOptions>();
+    CLI::App* cmd = app.add_subcommand("blend", "Blend from clip A to clip B with separate transition windows for B' and E*");
+    add_model_options(cmd, *o);
+    cmd->add_option("a", o->a, "First clip")->required();
+    cmd->add_option("b", o->b, "Second clip (resampled to A's rate; both cut to the shorter)")->required();
+    cmd->add_option("--mechanics-window", o->mechanics_window, "T0:T1 seconds over which body mechanics goes from A to B")->required();
+    cmd->add_option("--expression-window", o->expression_window, "T2:T3 seconds over which expressiveness goes from A to B");
+    cmd->add_flag("--naive", o->naive, "The ordinary whole-pose blend over the mechanics window, to compare against");
+    cmd->add_option("-o,--output", o->out, "Output BVH")->required();
+    cmd->callback(reporter.callback([o] { return run_blend(*o); }));
+  }
+}
+
+}  // namespace decouple::cli

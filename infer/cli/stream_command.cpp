@@ -1,0 +1,107 @@
+// `decouple stream MODEL`: a live BVH stream decoupled frame by frame (a header, then one MOTION
+// line per frame on stdin; the chosen layer's frames on stdout as they come).
+
+#include "cli/commands.h"
+
+#include "core/file_io.h"
+#include "motion/bvh.h"
+#include "runtime/decoupler.h"
+#include "runtime/live_decoupler.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+#include <memory>
+#include <optional>
+
+namespace decouple::cli {
+namespace {
+
+struct StreamOptions : ModelOptions {
+  std::string layer = "mechanics";
+  double floor = std::nan("");
+};
+
+// Lines and the header are capped, so endless input without a Frame Time line cannot exhaust memory.
+constexpr std::size_t kMaxLine = std::size_t{1} << 20, kMaxHeader = std::size_t{4} << 20;
+
+// Why reading stdin stopped, if it failed: a line too long or a read error (at `line_number`).
+Status input_status(bool too_long, int line_number) {
+  if (too_long) return error_at("stdin:" + std::to_string(line_number + 1), "line longer than " + std::to_string(kMaxLine) + " bytes");
+  if (std::ferror(stdin) || std::cin.bad())
+    return error_at("stdin:" + std::to_string(line_number + 1), std::string("cannot read (") + std::strerror(errno) + ")");
+  return Status::success();
+}
+
+// A failed write stops the stream at once instead of decoupling frames nobody receives.
+Status output_status() {
+  if (std::cout.good()) return Status::success();
+  return error_at("stdout", std::string("cannot write (") + std::strerror(errno) + ")");
+}
+
+// The header: everything up to the Frame Time line, parsed by the ordinary reader.
+Result<BvhHeader> read_header(std::string& line, int& line_number) {
+  std::string header;
+  bool too_long = false;
+  while (read_bounded_line(std::cin, line, kMaxLine, too_long)) {
+    ++line_number;
+    header += line + "\n";
+    if (line.find("Frame Time") != std::string::npos) return parse_bvh_header(header, "stdin");
+    if (header.size() > kMaxHeader)
+      return error_at("stdin:" + std::to_string(line_number),
+                      "header longer than " + std::to_string(kMaxHeader >> 20) + " MiB without a 'Frame Time:' line");
+  }
+  DECOUPLE_RETURN_IF_ERROR(input_status(too_long, line_number));
+  return error_at("stdin", "the stream ended before its header did (no 'Frame Time:' line)");
+}
+
+Status run_stream(const StreamOptions& o) {
+  Result<Decoupler> d = Decoupler::load(o.model);
+  if (!d) return d.status();
+  std::string line;
+  int line_number = 0;
+  Result<BvhHeader> header = read_header(line, line_number);
+  if (!header) return header.status();
+  const Skeleton& skeleton = header.value().skeleton;
+  const double frame_time = header.value().frame_time;
+  Result<LiveDecoupler> live = LiveDecoupler::create(d.value(), skeleton, frame_time,
+                                                     std::isnan(o.floor) ? std::nullopt : std::optional<double>(o.floor), o.filter(), "stdin");
+  if (!live) return live.status();
+  const int joints = skeleton.size();
+  std::vector<Quat> rotations(joints), layer(joints);
+  std::vector<Eigen::Vector3d> translations(std::max(1, skeleton.translated_joint_count()));
+  const bool mechanics = o.layer == "mechanics";
+  BvhFrameWriter writer(skeleton);
+  BvhLineReader reader(skeleton);
+  // Each frame is flushed as it is made: a live consumer waits for it.
+  std::cout << writer.header(header.value().frames, frame_time) << std::flush;
+  DECOUPLE_RETURN_IF_ERROR(output_status());
+  bool too_long = false;
+  while (read_bounded_line(std::cin, line, kMaxLine, too_long)) {
+    ++line_number;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    DECOUPLE_RETURN_IF_ERROR(reader.parse(line, rotations.data(), translations.data(), "stdin", line_number));
+    live.value().push(rotations.data(), translations.data(), mechanics ? layer.data() : nullptr, mechanics ? nullptr : layer.data());
+    std::cout << writer.line(layer.data(), translations.data()) << std::flush;
+    DECOUPLE_RETURN_IF_ERROR(output_status());
+  }
+  return input_status(too_long, line_number);
+}
+
+}  // namespace
+
+void add_stream_command(CLI::App& app, Reporter& reporter) {
+  auto o = std::make_shared<StreamOptions>();
+  CLI::App* cmd =
+      app.add_subcommand("stream", "Decouple a live BVH stream: a header then one MOTION line per frame on stdin, decoupled frames on stdout");
+  add_model_options(cmd, *o);
+  cmd->add_option("--layer", o->layer, "Which layer to write: mechanics (B') or expression (E*)")
+      ->check(CLI::IsMember({"mechanics", "expression"}))
+      ->capture_default_str();
+  cmd->add_option("--floor", o->floor, "Floor height along the up axis (default: the lower toe in the first frame)")->check(finite_number());
+  cmd->callback(reporter.callback([o] { return run_stream(*o); }));
+}
+
+}  // namespace decouple::cli

@@ -1,0 +1,23 @@
+#pragma once
+// Which rows of a prepared set each part of a stage uses: train, validation (for early stopping)
+// and test. No LibTorch here.
+
+#include "data/dataset.h"
+
+#include <cstdint>
+#include <vector>
+
+namespace decouple::train {
+
+/// Row indices into a PreparedSet, each part sorted (test as split_and_normalize marked it).
+struct Parts {
+  std::vector<std::int64_t> train, validation, test;
+};
+
+/// The parts of `set`. The validation part is a deterministic share `validation_fraction` of the
+/// training part, cut the way the test part was (whole clips when `by` is kClip, so early stopping
+/// sees unseen clips as the test does; at least one clip when there are two), drawn with the
+/// project's own RNG from `seed`, so that it does not depend on LibTorch's generator state.
+Parts split_rows(const PreparedSet& set, double validation_fraction, SplitBy by, std::uint64_t seed);
+
+}  // namespace decouple::train

@@ -1,0 +1,163 @@
+#include "epoch_runner.h"
+
+#include "modules.h"
+#include "optimizers.h"
+
+#include <cmath>
+
+namespace decouple::train {
+
+double evaluate(Problem& p, const torch::Tensor& x, const torch::Tensor& y, std::int64_t chunk, bool training, bool accumulate_gradient) {
+  const std::int64_t n = x.size(0);
+  if (n == 0) return std::nan("");
+  const double scale = 1.0 / static_cast<double>(n * y.size(1));
+  double total = 0.0;
+  for (std::int64_t at = 0; at < n; at += chunk) {
+    const std::int64_t end = std::min(n, at + chunk);
+    const torch::Tensor xs = x.slice(0, at, end), ys = y.slice(0, at, end);
+    if (accumulate_gradient) {
+      const torch::Tensor sum = (p.forward(xs, training) - ys).pow(2).sum();
+      (sum * scale).backward();
+      total += sum.item<double>();
+    } else {
+      torch::NoGradGuard no_grad;
+      total += (p.forward(xs, training) - ys).pow(2).sum().item<double>();
+    }
+  }
+  return total * scale;
+}
+
+double angle_error(Problem& p, const torch::Tensor& x, const torch::Tensor& y) {
+  if (!p.pose_targets || x.size(0) == 0) return std::nan("");
+  torch::NoGradGuard no_grad;
+  return mean_joint_angle_error_deg(p.forward(x, false), y);
+}
+
+namespace {
+
+// adam and sgd: shuffled mini-batches, fresh corruption in every batch (p.forward with training).
+class MiniBatchRunner : public EpochRunner {
+ public:
+  MiniBatchRunner(Problem& p, const StageSettings& s) : p_(p), s_(s) {
+    if (s.optimizer == Optimizer::kAdam) {
+      optimizer_ = std::make_unique<torch::optim::Adam>(p.module->parameters(),
+                                                        torch::optim::AdamOptions(s.learning_rate).weight_decay(s.weight_decay));
+    } else {
+      optimizer_ = std::make_unique<torch::optim::SGD>(
+          p.module->parameters(), torch::optim::SGDOptions(s.learning_rate).momentum(s.momentum).weight_decay(s.weight_decay));
+    }
+  }
+  double run_epoch(long& samples) override {
+    const std::int64_t n = p_.x_train.size(0);
+    const torch::Tensor order = torch::randperm(n, torch::kInt64);
+    double sum = 0.0;
+    for (std::int64_t at = 0; at < n; at += s_.batch_size) {
+      const torch::Tensor idx = order.slice(0, at, std::min(n, at + s_.batch_size));
+      optimizer_->zero_grad();
+      const torch::Tensor loss = torch::mse_loss(p_.forward(p_.x_train.index_select(0, idx), true), p_.y_train.index_select(0, idx));
+      loss.backward();
+      optimizer_->step();
+      sum += loss.item<double>() * idx.size(0);
+    }
+    samples += n;
+    return sum / n;
+  }
+  double shown_learning_rate() const override { return s_.learning_rate; }
+  void save(torch::serialize::OutputArchive& a) const override { optimizer_->save(a); }
+  void load(torch::serialize::InputArchive& a) override { optimizer_->load(a); }
+
+ private:
+  Problem& p_;
+  StageSettings s_;
+  std::unique_ptr<torch::optim::Optimizer> optimizer_;
+};
+
+// The training inputs a full-batch optimiser sees: corrupted once when the problem corrupts them.
+torch::Tensor full_batch_inputs(const Problem& p, const Corruption& corruption) {
+  return p.corrupted ? corrupt(p.x_train, corruption) : p.x_train;
+}
+
+// L-BFGS with a strong Wolfe line search, 20 inner iterations per epoch.
+class LbfgsRunner : public EpochRunner {
+ public:
+  LbfgsRunner(Problem& p, const StageSettings& s, const Corruption& corruption)
+      : p_(p),
+        chunk_(s.chunk),
+        x_(full_batch_inputs(p, corruption)),
+        optimizer_(p.module->parameters(), torch::optim::LBFGSOptions(s.learning_rate)
+                                               .max_iter(20)
+                                               .history_size(20)
+                                               .tolerance_grad(s.min_gradient)
+                                               .line_search_fn("strong_wolfe")) {}
+  double run_epoch(long& samples) override {
+    auto closure = [&]() {
+      optimizer_.zero_grad();
+      return torch::tensor(evaluate(p_, x_, p_.y_train, chunk_, false, true));
+    };
+    samples += p_.x_train.size(0);
+    return optimizer_.step(closure).item<double>();
+  }
+  double shown_learning_rate() const override { return std::nan(""); }
+  void save(torch::serialize::OutputArchive& a) const override { optimizer_.save(a); }
+  void load(torch::serialize::InputArchive& a) override { optimizer_.load(a); }
+
+ private:
+  Problem& p_;
+  std::int64_t chunk_;
+  torch::Tensor x_;
+  torch::optim::LBFGS optimizer_;
+};
+
+// Moller's scaled conjugate gradient on the flat weights (the paper's MATLAB trainscg).
+class ScgRunner : public EpochRunner {
+ public:
+  ScgRunner(Problem& p, const StageSettings& s, const Corruption& corruption)
+      : p_(p),
+        min_gradient_(s.min_gradient),
+        x_(full_batch_inputs(p, corruption)),
+        scg_(
+            [this, chunk = static_cast<std::int64_t>(s.chunk)](const torch::Tensor& w, torch::Tensor* gradient) {
+              set_flat_parameters(*p_.module, w);
+              p_.module->zero_grad();
+              const double loss = evaluate(p_, x_, p_.y_train, chunk, false, gradient != nullptr);
+              if (gradient) *gradient = flat_gradients(*p_.module);
+              return loss;
+            },
+            flat_parameters(*p.module), s.scg_sigma, s.scg_lambda) {}
+  double run_epoch(long& samples) override {
+    const double loss = scg_.step();
+    set_flat_parameters(*p_.module, scg_.weights());
+    samples += 3 * p_.x_train.size(0);  // gradients at w + sigma p and at the new w, and the trial loss
+    return loss;
+  }
+  double shown_learning_rate() const override { return std::nan(""); }
+  bool converged() const override { return scg_.gradient_norm() < min_gradient_; }
+  void save(torch::serialize::OutputArchive& a) const override { scg_.save(a); }
+  void load(torch::serialize::InputArchive& a) override {
+    scg_.load(a);
+    set_flat_parameters(*p_.module, scg_.weights());
+  }
+
+ private:
+  Problem& p_;
+  double min_gradient_;
+  torch::Tensor x_;
+  ScaledConjugateGradient scg_;
+};
+
+}  // namespace
+
+std::unique_ptr<EpochRunner> make_epoch_runner(Problem& problem, const StageSettings& settings, const Corruption& corruption) {
+  switch (settings.optimizer) {
+    case Optimizer::kAdam:
+    case Optimizer::kSgd:
+      return std::make_unique<MiniBatchRunner>(problem, settings);
+    case Optimizer::kLbfgs:
+      return std::make_unique<LbfgsRunner>(problem, settings, corruption);
+    case Optimizer::kScg:
+      return std::make_unique<ScgRunner>(problem, settings, corruption);
+  }
+  return nullptr;  // unreachable: every Optimizer is handled above
+}
+
+}  // namespace decouple::train
