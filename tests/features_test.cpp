@@ -75,6 +75,27 @@ TEST(FeatureSettings, NamesAndDimensionFollowTheSwitches) {
   EXPECT_NE(bad.validate().message().find("features.contact_speed"), std::string::npos);
 }
 
+TEST(Features, ContactScoringAgainstPlannedContacts) {
+  const synth::CorpusClip c = synth::make_corpus_clip(synth::CorpusOptions{}, 0);
+  Result<ClipFeatures> f = extract_clip_features(c.original, FeatureSettings{});
+  ASSERT_TRUE(f.ok()) << f.message();
+  std::string csv = "frame,left,right\n";
+  for (int i = 0; i < c.original.num_frames; ++i)
+    csv += std::to_string(i) + "," + std::to_string(c.mechanics.contact[2 * i]) + "," + std::to_string(c.mechanics.contact[2 * i + 1]) + "\n";
+  Result<ContactAgreement> score = score_contacts(f.value(), FeatureSettings{}, csv, "c.csv");
+  ASSERT_TRUE(score.ok()) << score.message();
+  EXPECT_EQ(score.value().total, 2L * c.original.num_frames);
+  EXPECT_GT(score.value().agree, score.value().total * 9 / 10);
+  const auto down = contact_fractions(f.value(), FeatureSettings{});
+  ASSERT_TRUE(down.has_value());
+  EXPECT_GT((*down)[0], 0.2);
+  EXPECT_EQ(score_contacts(f.value(), FeatureSettings{}, "frame,left,right\n0;1;1\n", "c.csv").message(),
+            "c.csv:2: error: expected frame,left,right");
+  FeatureSettings no_feet;
+  no_feet.footsteps = false;
+  EXPECT_FALSE(contact_fractions(f.value(), no_feet).has_value());
+}
+
 TEST(Features, HipsVelocityAtAKnownSpeedDividedByHeight) {
   const Standing st;
   const double fps = 60.0, speed = 150.0;  // cm/s along +X, facing +Z

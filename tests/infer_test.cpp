@@ -3,6 +3,7 @@
 
 #include "core/bytes.h"
 #include "core/file_io.h"
+#include "decoupling/evaluation.h"
 #include "decoupling/layers.h"
 #include "features/clip_features.h"
 #include "motion/bvh.h"
@@ -297,6 +298,33 @@ JointLayers reference_split(const Quat& o, const Quat& b, double gain, double ex
   if (s >= 1e-15) l.expression.vec() = e.vec() * (std::sin(0.5 * a * angle) / s);
   l.mechanics = l.expression.conjugate() * o;
   return l;
+}
+
+TEST(Layers, ActivitySummaryAndExpressionErrorsOnAKnownSplit) {
+  const synth::CorpusClip c = synth::make_corpus_clip(synth::CorpusOptions{}, 45);  // an expressive clip
+  ASSERT_TRUE(c.expressive);
+  // B = B_true exactly: the raw residual is E_true, so its error is zero; the activity is high
+  // exactly where the gestures are.
+  const int joints = c.original.num_joints();
+  const ClipLayers l = split_clip(c.original, c.mechanics.clip.rotations, {0, 1}, ActivityFilter{});
+  const std::vector<JointActivity> a = activity_summary(l);
+  ASSERT_EQ(static_cast<int>(a.size()), joints);
+  EXPECT_EQ(a[0].mean, 0.0);  // the root is global
+  for (const JointActivity& j : a) {
+    EXPECT_LE(j.mean, j.max);
+    EXPECT_LE(j.max, 1.0);
+  }
+  ExpressionErrors errors;
+  errors.add(c.original, l, c.expression);
+  const auto rows = errors.rows();
+  ASSERT_FALSE(rows.empty());
+  EXPECT_EQ(rows.back().first, "all joints");
+  EXPECT_EQ(rows.back().second.joint_frames, static_cast<long>(c.original.num_frames) * (joints - 2));
+  EXPECT_LT(rows.back().second.raw / rows.back().second.joint_frames, 1e-6);
+  EXPECT_GT(rows.back().second.truth, 0.0);
+  EXPECT_EQ(joint_group("LeftForeArm"), "left arm");
+  EXPECT_EQ(joint_group("RightUpLeg"), "legs");
+  EXPECT_EQ(joint_group("Neck1"), "neck and head");
 }
 
 TEST(Layers, ActivityMatchesTheFormulaOverEveryAngle) {

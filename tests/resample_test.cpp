@@ -17,6 +17,31 @@ Clip ramp_clip() {
   return r.value();
 }
 
+TEST(Resample, FitLengthCutsOrLoops) {
+  const Clip c = ramp_clip();
+  const Clip cut = fit_length(c, 10);
+  ASSERT_EQ(cut.num_frames, 10);
+  EXPECT_EQ(cut.root_position(9), c.root_position(9));
+  const Clip looped = fit_length(c, 250);
+  ASSERT_EQ(looped.num_frames, 250);
+  EXPECT_EQ(looped.root_position(121), c.root_position(0));
+  EXPECT_EQ(looped.rotation(249, 0).coeffs(), c.rotation(249 % 121, 0).coeffs());
+}
+
+TEST(Resample, MatchTimingTakesTheFirstClipsRateAndTheShorterLength) {
+  const Clip a = ramp_clip();  // 121 frames at 120 Hz
+  Result<Clip> b60 = resample(a, 60.0);
+  ASSERT_TRUE(b60.ok());
+  Result<std::pair<Clip, Clip>> m = match_timing(a, fit_length(b60.value(), 30), false, "b.bvh");
+  ASSERT_TRUE(m.ok()) << m.message();
+  EXPECT_DOUBLE_EQ(m.value().second.frame_time, a.frame_time);
+  EXPECT_EQ(m.value().first.num_frames, m.value().second.num_frames);
+  EXPECT_LT(m.value().first.num_frames, 121);
+  Result<std::pair<Clip, Clip>> looped = match_timing(a, fit_length(b60.value(), 30), true, "b.bvh");
+  ASSERT_TRUE(looped.ok());
+  EXPECT_EQ(looped.value().second.num_frames, 121);
+}
+
 TEST(Resample, HalfRateKeepsEveryOtherFrameExactly) {
   const Clip c = ramp_clip();
   Result<Clip> r = resample(c, 60.0);

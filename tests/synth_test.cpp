@@ -6,6 +6,7 @@
 #include "motion/kinematics.h"
 #include "motion/rest_pose.h"
 #include "synth/corpus.h"
+#include "core/tsv.h"
 #include "test_support.h"
 
 #include <gtest/gtest.h>
@@ -41,24 +42,13 @@ struct ManifestRow {
 };
 
 std::vector<ManifestRow> read_manifest(const std::string& dir) {
-  std::ifstream in(dir + "/MANIFEST.tsv");
-  std::string line;
-  std::getline(in, line);
-  std::vector<std::string> header;
-  {
-    std::istringstream h(line);
-    std::string col;
-    while (std::getline(h, col, '\t')) header.push_back(col);
-  }
+  Result<TsvTable> t = read_tsv(dir + "/MANIFEST.tsv");
+  EXPECT_TRUE(t.ok()) << t.message();
   std::vector<ManifestRow> rows;
-  while (std::getline(in, line)) {
-    std::istringstream f(line);
+  if (!t) return rows;
+  for (std::size_t r = 0; r < t.value().rows.size(); ++r) {
     ManifestRow row;
-    std::string v;
-    for (const std::string& col : header) {
-      std::getline(f, v, '\t');
-      row.field[col] = v;
-    }
+    for (const std::string& column : t.value().columns) row.field[column] = t.value().cell(r, column);
     rows.push_back(row);
   }
   return rows;
@@ -184,6 +174,16 @@ TEST(SynthCorpus, ManifestListsEveryClipWithItsFiles) {
     }
   }
   EXPECT_EQ(programs.size(), all_mechanics_programs().size());
+  // The typed reader the tools use agrees with it.
+  Result<std::vector<CorpusEntry>> entries = read_corpus_manifest(corpus_dir());
+  ASSERT_TRUE(entries.ok()) << entries.message();
+  ASSERT_EQ(entries.value().size(), rows.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(entries.value()[i].file, rows[i]["file"]);
+    EXPECT_EQ(entries.value()[i].expressive, rows[i]["set"] == "expressive");
+    EXPECT_EQ(entries.value()[i].expression, rows[i]["expression"] == "-" ? "" : rows[i]["expression"]);
+  }
+  EXPECT_NE(read_corpus_manifest(corpus_dir() + "/neutral").message().find("MANIFEST.tsv: error: cannot open"), std::string::npos);
 }
 
 TEST(SynthCorpus, FeetStayPlantedDuringPlannedStanceAsWrittenAndReadBack) {

@@ -143,9 +143,43 @@ Status run_dataset(const DatasetOptions& o) {
   return Status::success();
 }
 
+struct KeysOptions {
+  std::vector<std::string> sections = {"data", "features", "network", "stages", "run"};
+  std::string update;
+};
+
+Status run_keys(const KeysOptions& o) {
+  if (!o.update.empty()) {
+    Result<std::string> text = read_file(o.update);
+    if (!text) return text.status();
+    Result<std::string> updated = update_key_reference(text.value(), o.update);
+    if (!updated) return updated.status();
+    if (updated.value() == text.value()) {
+      std::cout << o.update << ": the key reference is up to date\n";
+      return Status::success();
+    }
+    DECOUPLE_RETURN_IF_ERROR(write_file_atomically(o.update, updated.value()));
+    std::cout << o.update << ": key reference updated\n";
+    return Status::success();
+  }
+  for (const std::string& section : o.sections) {
+    const std::string table = experiment_reference(section);
+    if (table.empty()) return error_at("keys", "no config section " + decouple::quoted(section) + " (sections: data, features, network, stages, run)");
+    std::cout << "## `" << section << ":`\n\n" << table << '\n';
+  }
+  return Status::success();
+}
+
 }  // namespace
 
 void add_data_commands(CLI::App& app, Reporter& reporter) {
+  {
+    auto o = std::make_shared<KeysOptions>();
+    CLI::App* cmd = app.add_subcommand("keys", "Print every experiment config key (meaning, values, default) as Markdown tables");
+    cmd->add_option("sections", o->sections, "Sections to print (default: all)");
+    cmd->add_option("--update", o->update, "Rewrite the '<!-- keys: SECTION -->' blocks of this file (configs/README.md) instead");
+    cmd->callback(reporter.callback([o] { return run_keys(*o); }));
+  }
   {
     auto o = std::make_shared<SynthOptions>();
     CLI::App* cmd = app.add_subcommand(

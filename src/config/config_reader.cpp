@@ -41,6 +41,24 @@ std::string where(const std::string& source, int line) {
 
 std::string scalar_text(const YAML::Node& n) { return n.IsScalar() ? quoted(n.Scalar()) : "a non-scalar value"; }
 
+// The known key a misspelling most likely meant: a near miss by edit distance (a third of the
+// key's length, at least 2), or a key the typo starts with ("data_typo" for "data"); "" if none.
+std::string nearest_key(const std::string& key, const std::set<std::string>& known) {
+  std::string best;
+  int best_distance = 1 << 30;
+  for (const std::string& k : known) {
+    const int d = edit_distance(key, k);
+    if (d < best_distance) {
+      best_distance = d;
+      best = k;
+    }
+  }
+  if (!best.empty() && best_distance <= std::max<int>(2, static_cast<int>(key.size()) / 3)) return best;
+  for (const std::string& k : known)
+    if (k.size() >= 3 && key.rfind(k, 0) == 0) return k;
+  return "";
+}
+
 }  // namespace
 
 int edit_distance(const std::string& a, const std::string& b) {
@@ -266,20 +284,9 @@ Status ConfigMap::finish() const {
     for (const auto& entry : seen->node) {
       const std::string key = entry.first.as<std::string>();
       if (seen->asked.count(key)) continue;
-      std::string best;
-      int best_distance = 1 << 30;
-      for (const std::string& known : seen->asked) {
-        const int d = edit_distance(key, known);
-        if (d < best_distance) {
-          best_distance = d;
-          best = known;
-        }
-      }
-      std::string message = where(shared_->source, line_of(entry.first)) + ": error: " +
-                            (seen->path.empty() ? key : seen->path + "." + key) + ": unknown key";
-      if (!best.empty() && best_distance <= std::max<int>(2, static_cast<int>(key.size()) / 3))
-        message += " (did you mean '" + best + "'?)";
-      return Error{message};
+      const std::string best = nearest_key(key, seen->asked);
+      return Error{where(shared_->source, line_of(entry.first)) + ": error: " + (seen->path.empty() ? key : seen->path + "." + key) +
+                   ": unknown key" + (best.empty() ? "" : " (did you mean '" + best + "'?)")};
     }
   }
   if (!shared_->first_error.empty()) return Error{shared_->first_error};

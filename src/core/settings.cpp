@@ -15,7 +15,7 @@ bool Range::contains(double v) const {
 }
 
 std::string Range::text() const {
-  return std::string(lo_open ? "(" : "[") + number_text(lo) + ", " + number_text(hi) + (hi_open ? ")" : "]");
+  return std::string(lo_open ? "(" : "[") + shortest_text(lo) + ", " + shortest_text(hi) + (hi_open ? ")" : "]");
 }
 
 void SettingsVisitor::whole(const char* key, int& value, const Range& range, const char* doc) {
@@ -63,7 +63,7 @@ class Validator : public PathVisitor {
 
   void flag(const char*, bool&, const char*) override {}
   void number(const char* key, double& value, const Range& range, const char* unit, const char*) override {
-    if (!range.contains(value)) bad(key, "must be in " + range.text() + (*unit ? std::string(" ") + unit : "") + ", found " + number_text(value, 17));
+    if (!range.contains(value)) bad(key, "must be in " + range.text() + (*unit ? std::string(" ") + unit : "") + ", found " + shortest_text(value));
   }
   void whole(const char* key, std::int64_t& value, const Range& range, const char*) override {
     if (!range.contains(static_cast<double>(value))) bad(key, "must be in " + range.text() + ", found " + std::to_string(value));
@@ -88,7 +88,7 @@ class YamlWriter : public SettingsVisitor {
   std::ostringstream out;
 
   void flag(const char* key, bool& value, const char*) override { line(key, value ? "true" : "false"); }
-  void number(const char* key, double& value, const Range&, const char*, const char*) override { line(key, number_text(value, 17)); }
+  void number(const char* key, double& value, const Range&, const char*, const char*) override { line(key, shortest_text(value)); }
   void whole(const char* key, std::int64_t& value, const Range&, const char*) override { line(key, std::to_string(value)); }
   void choice(const char* key, int& index, const std::vector<const char*>& names, const char*) override { line(key, names[index]); }
   void text(const char* key, std::string& value, const char*) override { line(key, yaml_quoted(value)); }
@@ -121,12 +121,17 @@ class YamlWriter : public SettingsVisitor {
 
 class ReferenceWriter : public PathVisitor {
  public:
+  // Exact when that is short (0.025, 2147483647), else 6 digits (1/3 as 0.333333).
+  static std::string shown(double v) {
+    const std::string exact = shortest_text(v);
+    return exact.size() <= 10 ? exact : number_text(v, 6);
+  }
   explicit ReferenceWriter(std::string prefix) : PathVisitor(std::move(prefix)) {}
   std::vector<SettingReference> rows;
 
   void flag(const char* key, bool& value, const char* doc) override { add(key, "true, false", value ? "true" : "false", doc); }
   void number(const char* key, double& value, const Range& range, const char* unit, const char* doc) override {
-    add(key, range.text() + (*unit ? std::string(" ") + unit : ""), number_text(value, 6), doc);
+    add(key, range.text() + (*unit ? std::string(" ") + unit : ""), shown(value), doc);
   }
   void whole(const char* key, std::int64_t& value, const Range& range, const char* doc) override {
     add(key, "whole number in " + range.text(), std::to_string(value), doc);
@@ -176,4 +181,69 @@ std::vector<SettingReference> reference(const std::string& prefix, void (*visit)
 }
 
 }  // namespace settings_detail
+
+namespace {
+
+std::vector<std::string> components(const std::string& key) {
+  std::vector<std::string> parts;
+  std::size_t start = 0;
+  for (std::size_t dot; (dot = key.find('.', start)) != std::string::npos; start = dot + 1) parts.push_back(key.substr(start, dot - start));
+  parts.push_back(key.substr(start));
+  return parts;
+}
+
+// Markdown table cells cannot hold a bare '|'.
+std::string cell(const std::string& text) {
+  std::string out;
+  for (const char c : text) out += c == '|' ? std::string("\\|") : std::string(1, c);
+  return out;
+}
+
+}  // namespace
+
+std::string reference_markdown(const std::vector<SettingReference>& rows) {
+  struct Group {
+    std::vector<std::string> parts;
+    int varying = -1;                 // the component that differs, -1 while one row
+    std::vector<std::string> values;  // its values, in order
+    const SettingReference* row;
+  };
+  std::vector<Group> groups;
+  for (const SettingReference& r : rows) {
+    const std::vector<std::string> parts = components(r.key);
+    bool merged = false;
+    for (Group& g : groups) {
+      if (g.parts.size() != parts.size() || g.row->values != r.values || g.row->default_value != r.default_value || g.row->doc != r.doc) continue;
+      int differ = -1, count = 0;
+      for (std::size_t i = 0; i < parts.size(); ++i)
+        if (parts[i] != g.parts[i]) {
+          differ = static_cast<int>(i);
+          ++count;
+        }
+      if (count != 1 || (g.varying >= 0 && g.varying != differ)) continue;
+      if (g.varying < 0) g.values = {g.parts[differ]};
+      g.varying = differ;
+      g.values.push_back(parts[differ]);
+      merged = true;
+      break;
+    }
+    if (!merged) groups.push_back({parts, -1, {}, &r});
+  }
+  std::string out = "| key | meaning | values | default |\n|---|---|---|---|\n";
+  for (const Group& g : groups) {
+    std::string key;
+    for (std::size_t i = 0; i < g.parts.size(); ++i) {
+      std::string part = g.parts[i];
+      if (static_cast<int>(i) == g.varying) {
+        part = "{";
+        for (std::size_t v = 0; v < g.values.size(); ++v) part += (v ? "," : "") + g.values[v];
+        part += "}";
+      }
+      key += (i ? "." : "") + part;
+    }
+    out += "| `" + key + "` | " + cell(g.row->doc) + " | " + cell(g.row->values) + " | " + cell(g.row->default_value) + " |\n";
+  }
+  return out;
+}
+
 }  // namespace decouple

@@ -110,6 +110,11 @@ struct SettingReference {
 template <class S>
 std::vector<SettingReference> settings_reference(const S& settings, const std::string& prefix);
 
+/// `rows` as a Markdown table (| key | meaning | values | default |). Rows that differ only in one
+/// component of their key and say the same otherwise are merged into one, the component written
+/// as a set: `stages.{autoencoder,correlation,finetune}.epochs`.
+std::string reference_markdown(const std::vector<SettingReference>& rows);
+
 // ---- implementation of the templates above: visitors on a copy (the table takes a mutable
 // struct so that one function serves reading and writing).
 namespace settings_detail {

@@ -15,6 +15,10 @@ inline std::string number_text(double v, int digits = 6) {
   return buffer;
 }
 
+/// The shortest text that reads back as exactly `v` (0.3, 1e-06, 2147483647), for files that
+/// are read again and for ranges in messages.
+std::string shortest_text(double v);
+
 /// `v` with exactly `decimals` digits after the point (printf's %.*f), for tables and summaries.
 inline std::string fixed_text(double v, int decimals) {
   char buffer[384];  // %f of 1e308 needs 309 digits

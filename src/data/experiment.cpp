@@ -2,6 +2,7 @@
 
 #include "data/config_readers.h"
 
+#include <algorithm>
 #include <filesystem>
 
 namespace decouple {
@@ -79,6 +80,32 @@ void ExperimentConfig::visit(SettingsVisitor& v) {
   for (const Stage s : kStages) v.section(enum_name(s), stage(s), "the stage's optimiser and schedule");
   v.leave();
   v.section("run", run, "seeds, threads and the run folder");
+}
+
+std::string experiment_reference(const std::string& section) {
+  std::vector<SettingReference> rows;
+  for (SettingReference& r : settings_reference(ExperimentConfig{}, ""))
+    if (r.key.compare(0, section.size() + 1, section + ".") == 0) rows.push_back(std::move(r));
+  return rows.empty() ? "" : reference_markdown(rows);
+}
+
+Result<std::string> update_key_reference(const std::string& text, const std::string& source) {
+  const std::string open = "<!-- keys: ", close = "<!-- /keys -->";
+  std::string out;
+  std::size_t at = 0;
+  auto line_of = [&](std::size_t pos) { return std::to_string(1 + std::count(text.begin(), text.begin() + static_cast<long>(pos), '\n')); };
+  for (std::size_t start; (start = text.find(open, at)) != std::string::npos;) {
+    const std::size_t name_end = text.find(" -->", start);
+    const std::size_t block = name_end == std::string::npos ? name_end : text.find('\n', name_end);
+    const std::size_t end = block == std::string::npos ? block : text.find(close, block);
+    if (end == std::string::npos) return error_at(source + ":" + line_of(start), "a keys block without its '" + close + "' line");
+    const std::string section = text.substr(start + open.size(), name_end - start - open.size());
+    const std::string table = experiment_reference(section);
+    if (table.empty()) return error_at(source + ":" + line_of(start), "no config section " + decouple::quoted(section));
+    out += text.substr(at, block + 1 - at) + table;
+    at = end;
+  }
+  return out + text.substr(at);
 }
 
 Result<ExperimentConfig> read_experiment(ConfigMap& root) {

@@ -94,6 +94,16 @@ struct ExperimentConfig {
   std::string to_yaml() const;
 };
 
+/// The key reference of one top-level section ("data", "features", "network", "stages", "run") as
+/// a Markdown table (core/settings.h reference_markdown), from the settings tables; "" for an
+/// unknown section.
+std::string experiment_reference(const std::string& section);
+
+/// `text` (configs/README.md) with every block between "<!-- keys: SECTION -->" and
+/// "<!-- /keys -->" replaced by experiment_reference(SECTION). Error naming `source` and the line
+/// for an unknown section or a block that is not closed.
+Result<std::string> update_key_reference(const std::string& text, const std::string& source);
+
 /// Reads a parsed config strictly: unknown keys first, then types and ranges, then the feature
 /// settings' cross-checks and run.name. Data globs stay unresolved (resolve_data_config), so a
 /// command that needs only the features does not need the clips.

@@ -1,8 +1,9 @@
 // libFuzzer target: the YAML config reader and the --set parser. The input's first line holds
-// --set assignments separated by ';', the rest is the YAML document; the features section is read
-// (with its ranges and choices), unknown keys are reported by finish().
+// --set assignments separated by ';', the rest is the YAML document; the whole experiment config
+// is read through its settings tables (ranges, choices, unknown keys), as decouple-train reads it
+// before it resolves clip globs.
 #include "config/config_reader.h"
-#include "data/config_readers.h"
+#include "data/experiment.h"
 
 #include <cstdint>
 #include <sstream>
@@ -18,8 +19,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::istringstream list(sets);
   for (std::string assignment; std::getline(list, assignment, ';');)
     if (!m.value().apply_override(assignment).ok()) return 0;
-  const decouple::FeatureSettings f = decouple::read_feature_settings(m.value().map("features"));
-  decouple::accept_experiment_sections(m.value());
-  if (m.value().finish().ok()) (void)f.validate();
+  (void)decouple::read_experiment(m.value());
   return 0;
 }
