@@ -1,5 +1,12 @@
-# cmake -DLAYER=<layer> -DFOLDER=<folder> -P cmake/check_layers.cmake: the include check of
-# cmake/layers.cmake on one folder (the layers.check test runs it on a folder that breaks the rule).
+# The layering checks of cmake/layers.cmake in script mode, for the layers.* tests:
+#   cmake -DLAYER=<layer> -DFOLDER=<folder> -P cmake/check_layers.cmake      (includes)
+#   cmake -DLAYER=<layer> -DDEPENDS=<a;b> -P cmake/check_layers.cmake        (library dependencies)
 include(${CMAKE_CURRENT_LIST_DIR}/layers.cmake)
-decouple_check_includes(${LAYER} ${FOLDER})
-message(STATUS "${FOLDER}: includes follow the layering of ${LAYER}")
+if(DEFINED FOLDER)
+  decouple_check_includes(${LAYER} ${FOLDER})
+  message(STATUS "${FOLDER}: includes follow the layering of ${LAYER}")
+endif()
+if(DEFINED DEPENDS)
+  decouple_check_depends(${LAYER} ${DEPENDS})
+  message(STATUS "decouple_${LAYER} may depend on ${DEPENDS}")
+endif()

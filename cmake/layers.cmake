@@ -41,18 +41,23 @@ endfunction()
 # target...] [FOLDER dir]): the static library decouple_<LAYER> of the folder <current>/<LAYER>
 # (or FOLDER). DEPENDS are project layers (linked PUBLIC, checked against
 # the table above); LIBRARIES are outside targets linked PRIVATE, PUBLIC_LIBRARIES ones linked PUBLIC.
-function(decouple_library layer)
-  cmake_parse_arguments(ARG "" "FOLDER" "SOURCES;DEPENDS;LIBRARIES;PUBLIC_LIBRARIES" ${ARGN})
-  if(NOT ARG_FOLDER)
-    set(ARG_FOLDER ${CMAKE_CURRENT_SOURCE_DIR}/${layer})
-  endif()
-  foreach(dep ${ARG_DEPENDS})
+# decouple_check_depends(LAYER dep...): every dep is a layer LAYER may depend on.
+function(decouple_check_depends layer)
+  foreach(dep ${ARGN})
     list(FIND DECOUPLE_LAYER_${layer} ${dep} ok)
     if(ok EQUAL -1)
       message(FATAL_ERROR "decouple_${layer}: error: may not depend on decouple_${dep} "
                           "(${layer} may depend on: ${DECOUPLE_LAYER_${layer}}; see cmake/layers.cmake)")
     endif()
   endforeach()
+endfunction()
+
+function(decouple_library layer)
+  cmake_parse_arguments(ARG "" "FOLDER" "SOURCES;DEPENDS;LIBRARIES;PUBLIC_LIBRARIES" ${ARGN})
+  if(NOT ARG_FOLDER)
+    set(ARG_FOLDER ${CMAKE_CURRENT_SOURCE_DIR}/${layer})
+  endif()
+  decouple_check_depends(${layer} ${ARG_DEPENDS})
   decouple_check_includes(${layer} ${ARG_FOLDER})
   add_library(decouple_${layer} STATIC ${ARG_SOURCES})
   list(TRANSFORM ARG_DEPENDS PREPEND decouple_)

@@ -52,6 +52,43 @@ if(DECOUPLE_BUILD_BENCHMARKS)
 endif()
 
 if(DECOUPLE_BUILD_TESTS)
+  # The layering of cmake/layers.cmake: the tree follows it, and a break of it is refused.
+  set(_layers ${PROJECT_SOURCE_DIR}/cmake/check_layers.cmake)
+  foreach(layer core motion synth features decoupling config data)
+    add_test(NAME layers.${layer} COMMAND ${CMAKE_COMMAND} -DLAYER=${layer} -DFOLDER=${PROJECT_SOURCE_DIR}/src/${layer} -P ${_layers})
+  endforeach()
+  foreach(layer runtime render cli)
+    add_test(NAME layers.${layer} COMMAND ${CMAKE_COMMAND} -DLAYER=${layer} -DFOLDER=${PROJECT_SOURCE_DIR}/infer/${layer} -P ${_layers})
+  endforeach()
+  add_test(NAME layers.refuse-include
+           COMMAND ${CMAKE_COMMAND} -DLAYER=runtime -DFOLDER=${CMAKE_CURRENT_SOURCE_DIR}/layers/runtime_includes_synth -P ${_layers})
+  set_tests_properties(layers.refuse-include PROPERTIES WILL_FAIL ON)
+  add_test(NAME layers.refuse-include-message
+           COMMAND ${CMAKE_COMMAND} -DLAYER=runtime -DFOLDER=${CMAKE_CURRENT_SOURCE_DIR}/layers/runtime_includes_synth -P ${_layers})
+  set_tests_properties(layers.refuse-include-message PROPERTIES
+                       PASS_REGULAR_EXPRESSION "uses_the_corpus.cpp: error:[ \n]+the runtime layer may not include \"synth/")
+  add_test(NAME layers.refuse-depends COMMAND ${CMAKE_COMMAND} -DLAYER=runtime "-DDEPENDS=features;synth" -P ${_layers})
+  set_tests_properties(layers.refuse-depends PROPERTIES PASS_REGULAR_EXPRESSION "decouple_runtime: error: may not depend on decouple_synth")
+
+  # Every public header compiles on its own (design.md example 14): one generated .cpp each.
+  set(_headers "")
+  foreach(folder src/core src/motion src/synth src/features src/decoupling src/config src/data infer/runtime infer/render infer/cli)
+    file(GLOB _found RELATIVE ${PROJECT_SOURCE_DIR} CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${folder}/*.h)
+    list(APPEND _headers ${_found})
+  endforeach()
+  # train/'s headers without LibTorch (those with it cost 30 s each and are compiled by their .cpp).
+  list(APPEND _headers train/data_parts.h train/run_record.h train/trainer.h train/runtime_info.h)
+  set(_header_sources "")
+  foreach(header ${_headers})
+    string(MAKE_C_IDENTIFIER ${header} _name)
+    set(_source ${CMAKE_CURRENT_BINARY_DIR}/header_check/${_name}.cpp)
+    file(CONFIGURE OUTPUT ${_source} CONTENT "#include \"${PROJECT_SOURCE_DIR}/${header}\"\n#include \"${PROJECT_SOURCE_DIR}/${header}\"  // and include guards\n")
+    list(APPEND _header_sources ${_source})
+  endforeach()
+  add_library(decouple_header_check OBJECT ${_header_sources})
+  target_include_directories(decouple_header_check PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/infer ${PROJECT_SOURCE_DIR}/train)
+  target_link_libraries(decouple_header_check PRIVATE Eigen3::Eigen CLI11::CLI11 decouple_settings)
+
   # The command line end to end (exit codes, one-line errors, files written).
   add_test(NAME cli.decouple COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
   set_tests_properties(cli.decouple PROPERTIES TIMEOUT 300)
