@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian packages Decouple needs, only those that are missing (Node.js and Chromium
 # serve the web viewer's build and its browser test; ffmpeg encodes `decouple render --video`;
-# clang and its runtime libraries build the libFuzzer targets, scripts/fuzz.sh).
+# clang and its runtime libraries build the libFuzzer targets, scripts/fuzz.sh; clang-format checks
+# the layout, scripts/format.sh).
 #
 #   scripts/setup.sh              everything (training needs LibTorch)
 #   scripts/setup.sh --no-training  runtime, tools and tests only (no LibTorch)
@@ -29,7 +30,7 @@ packages=(
   libcairo2-dev
   nodejs chromium
   ffmpeg
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev clang-format
 )
 if [ "$with_training" = 1 ]; then
   packages+=(libtorch-dev)

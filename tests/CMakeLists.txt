@@ -89,6 +89,15 @@ if(DECOUPLE_BUILD_TESTS)
   target_include_directories(decouple_header_check PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/infer ${PROJECT_SOURCE_DIR}/train)
   target_link_libraries(decouple_header_check PRIVATE Eigen3::Eigen CLI11::CLI11 decouple_settings)
 
+  # The tree follows .clang-format (scripts/format.sh applies it).
+  find_program(DECOUPLE_CLANG_FORMAT clang-format)
+  if(DECOUPLE_CLANG_FORMAT AND EXISTS ${PROJECT_SOURCE_DIR}/.git)
+    add_test(NAME format.check COMMAND ${CMAKE_COMMAND} -E env CLANG_FORMAT=${DECOUPLE_CLANG_FORMAT} bash
+                                       ${PROJECT_SOURCE_DIR}/scripts/format.sh --check)
+  elseif(DEFINED ENV{CI})
+    message(FATAL_ERROR "CI needs clang-format and a git checkout for the format.check test (scripts/setup.sh installs clang-format)")
+  endif()
+
   # The command line end to end (exit codes, one-line errors, files written).
   add_test(NAME cli.decouple COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
   set_tests_properties(cli.decouple PROPERTIES TIMEOUT 300)

@@ -104,8 +104,9 @@ TEST(BvhReader, ReadsVeryLongLines) {
 }
 
 TEST(BvhReader, PositionChannelsOnAJointReplaceItsOffset) {
-  std::string text = replace_once(small_bvh({"0 0 0 0 0 0 7 8 9 0 0 0 0 0 0"}), "\t\tCHANNELS 3 Zrotation Yrotation Xrotation\n\t\tJOINT Head",
-                                  "\t\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n\t\tJOINT Head");
+  std::string text =
+      replace_once(small_bvh({"0 0 0 0 0 0 7 8 9 0 0 0 0 0 0"}), "\t\tCHANNELS 3 Zrotation Yrotation Xrotation\n\t\tJOINT Head",
+                   "\t\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n\t\tJOINT Head");
   Result<Clip> r = parse_bvh(text, "positions.bvh");
   ASSERT_TRUE(r.ok()) << r.message();
   EXPECT_EQ(r.value().local_translation(0, 1), Eigen::Vector3d(7, 8, 9));
@@ -209,9 +210,7 @@ TEST(BvhReaderErrors, BadFrameCount) {
   expect_error(replace_once(small_bvh({kFrame0}), "Frames: 1", "Frames: -3"), 22, "Frames: must be at least 1");
 }
 
-TEST(BvhReaderErrors, ZeroFramesInAFile) {
-  expect_error(small_bvh({}, 0), 22, "Frames: must be at least 1, found 0");
-}
+TEST(BvhReaderErrors, ZeroFramesInAFile) { expect_error(small_bvh({}, 0), 22, "Frames: must be at least 1, found 0"); }
 
 TEST(BvhReader, HeaderAloneForLiveStreams) {
   // A live capture announces its header first, possibly with 0 frames; the frames follow one by one.
@@ -270,8 +269,7 @@ TEST(BvhReaderErrors, NamesThatWouldNotReadBackAreRefused) {
   expect_error(replace_once(good, "JOINT " + joint, "JOINT " + joint + "\x0e{\t{"), 6,
                "JOINT name '" + joint + "\\x0e{' holds a control character (a missing line break, or a damaged file?)");
   expect_error(replace_once(good, "JOINT " + joint, "JOINT " + joint + "{\t{"), 6, "JOINT name '" + joint + "{' holds a brace");
-  expect_error(replace_once(good, "JOINT " + joint, "JOINT " + joint + std::string(1, '\0') + "x"), 6,
-               "holds a control character");
+  expect_error(replace_once(good, "JOINT " + joint, "JOINT " + joint + std::string(1, '\0') + "x"), 6, "holds a control character");
   // Spaces and tabs inside a name are fine and survive the round trip (3ds Max: "Bip01 L Thigh").
   Result<Clip> spaced = parse_bvh(replace_once(good, "JOINT " + joint, "JOINT Bip01 L\tThigh"), "spaced.bvh");
   ASSERT_TRUE(spaced.ok()) << spaced.message();
@@ -300,8 +298,7 @@ TEST(BvhReaderErrors, MissingMotionSection) {
 TEST(BvhReaderErrors, SecondRoot) {
   const std::string full = small_bvh({kFrame0});
   const std::string hierarchy = full.substr(full.find("ROOT"), full.find("MOTION") - full.find("ROOT"));
-  expect_error(replace_once(full, "MOTION", replace_once(hierarchy, "ROOT Hips", "ROOT Hips2") + "MOTION"), 21,
-               "second ROOT 'Hips2'");
+  expect_error(replace_once(full, "MOTION", replace_once(hierarchy, "ROOT Hips", "ROOT Hips2") + "MOTION"), 21, "second ROOT 'Hips2'");
 }
 
 TEST(BvhReaderErrors, MissingFileNamesThePath) {
@@ -339,8 +336,8 @@ TEST(BvhNumbers, FastPathIsBitIdenticalToFromChars) {
     std::from_chars(buf, buf + std::strlen(buf), reference);
     ASSERT_EQ(std::memcmp(&ours, &reference, sizeof(double)), 0) << buf;
   }
-  for (const char* token : {"0", "-0", "0.000", "5.", ".5", "-.25", "+7", "1e22", "1e-22", "123456789012345",
-                            "1234567890123456789", "0.00000000000000000001", "1E+3"}) {
+  for (const char* token : {"0", "-0", "0.000", "5.", ".5", "-.25", "+7", "1e22", "1e-22", "123456789012345", "1234567890123456789",
+                            "0.00000000000000000001", "1E+3"}) {
     double ours = 0, reference = 0;
     ASSERT_TRUE(parse_bvh_number(token, ours)) << token;
     const char* b = token[0] == '+' ? token + 1 : token;
@@ -369,9 +366,15 @@ TEST(BvhReaderErrors, RandomEditsGiveAClipOrAOneLineError) {
       const std::size_t at = std::uniform_int_distribution<std::size_t>(0, text.size() - 1)(rng);
       const char c = alphabet[pick(rng)];
       switch (kind(rng)) {
-        case 0: text[at] = c; break;
-        case 1: text.insert(text.begin() + static_cast<std::ptrdiff_t>(at), c); break;
-        default: text.erase(at, 1); break;
+        case 0:
+          text[at] = c;
+          break;
+        case 1:
+          text.insert(text.begin() + static_cast<std::ptrdiff_t>(at), c);
+          break;
+        default:
+          text.erase(at, 1);
+          break;
       }
     }
     Result<Clip> r = parse_bvh(text, "fuzz.bvh");

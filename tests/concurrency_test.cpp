@@ -20,8 +20,7 @@ namespace {
 using Layers = std::vector<Quat>;
 
 Result<LiveDecoupler> live_for(const Decoupler& d, const Clip& clip, const std::string& name) {
-  return LiveDecoupler::create(d, clip.skeleton, clip.frame_time, estimate_floor_height(clip, d.model().features), ActivityFilter{},
-                               name);
+  return LiveDecoupler::create(d, clip.skeleton, clip.frame_time, estimate_floor_height(clip, d.model().features), ActivityFilter{}, name);
 }
 
 TEST(Concurrency, SixtyFourStreamsInEightThreadsEqualTheirOwnSplits) {
@@ -49,8 +48,8 @@ TEST(Concurrency, SixtyFourStreamsInEightThreadsEqualTheirOwnSplits) {
     alone[c].resize(static_cast<std::size_t>(clip.num_frames) * joints * 2);
     for (int f = 0; f < clip.num_frames; ++f) {
       Quat* out = &alone[c][static_cast<std::size_t>(f) * joints * 2];
-      live.value().push(&clip.rotations[static_cast<std::size_t>(f) * joints], clip.translations.data() + static_cast<std::size_t>(f) * clip.num_translated,
-                        out, out + joints);
+      live.value().push(&clip.rotations[static_cast<std::size_t>(f) * joints],
+                        clip.translations.data() + static_cast<std::size_t>(f) * clip.num_translated, out, out + joints);
     }
   }
 

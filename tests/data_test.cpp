@@ -138,7 +138,8 @@ Result<DataConfig> data_config(const std::string& path) {
 
 TEST(DataConfig, GlobsResolveRelativeToTheConfigAndMissingOnesAreErrors) {
   const std::string dir = clip_folder(3);
-  const std::string cfg = write_config("data:\n  root: " + dir + "\n  neutral:\n    clips: ['*.bvh']\n  unlabeled:\n    clips: ['synth_00[01]*.bvh']\n");
+  const std::string cfg =
+      write_config("data:\n  root: " + dir + "\n  neutral:\n    clips: ['*.bvh']\n  unlabeled:\n    clips: ['synth_00[01]*.bvh']\n");
   Result<DataConfig> d = data_config(cfg);
   ASSERT_TRUE(d.ok()) << d.message();
   EXPECT_EQ(d.value().neutral.files.size(), 3u);
@@ -148,13 +149,12 @@ TEST(DataConfig, GlobsResolveRelativeToTheConfigAndMissingOnesAreErrors) {
   const std::string bad = write_config("data:\n  root: " + dir + "\n  neutral:\n    clips: ['nothing/*.bvh']\n");
   Result<DataConfig> e = data_config(bad);
   ASSERT_FALSE(e.ok());
-  EXPECT_NE(e.message().find(":4: error: data.neutral.clips: 'nothing/*.bvh' matches no file"), std::string::npos)
-      << e.message();
-  const std::string typo = write_config("data:\n  neutral:\n    synthetic: {seed: 1}\n    frame_rte: 60\n  unlabeled:\n    synthetic: {}\n");
+  EXPECT_NE(e.message().find(":4: error: data.neutral.clips: 'nothing/*.bvh' matches no file"), std::string::npos) << e.message();
+  const std::string typo =
+      write_config("data:\n  neutral:\n    synthetic: {seed: 1}\n    frame_rte: 60\n  unlabeled:\n    synthetic: {}\n");
   Result<DataConfig> t = data_config(typo);
   ASSERT_FALSE(t.ok());
-  EXPECT_NE(t.message().find("data.neutral.frame_rte: unknown key (did you mean 'frame_rate'?)"), std::string::npos)
-      << t.message();
+  EXPECT_NE(t.message().find("data.neutral.frame_rte: unknown key (did you mean 'frame_rate'?)"), std::string::npos) << t.message();
 }
 
 SetSpec synthetic_spec(int neutral, double rate) {

@@ -17,7 +17,6 @@
 namespace decouple {
 namespace {
 
-
 // A CMU-layout actor standing in the rest pose, its toes on y = 0.
 struct Standing {
   Skeleton skeleton = synth::make_cmu_skeleton(synth::ActorShape{});
@@ -67,8 +66,7 @@ TEST(FeatureSettings, NamesAndDimensionFollowTheSwitches) {
   s.air_time = false;
   EXPECT_EQ(s.dimension(), 9);
   FeatureSettings none;
-  none.hips_velocity = none.hips_velocity_average = none.footsteps = none.air_time = none.hips_height =
-      none.thigh_orientation = false;
+  none.hips_velocity = none.hips_velocity_average = none.footsteps = none.air_time = none.hips_height = none.thigh_orientation = false;
   EXPECT_FALSE(none.validate().ok());
   FeatureSettings bad;
   bad.contact_speed = -1;
@@ -81,7 +79,8 @@ TEST(Features, ContactScoringAgainstPlannedContacts) {
   ASSERT_TRUE(f.ok()) << f.message();
   std::string csv = "frame,left,right\n";
   for (int i = 0; i < c.original.num_frames; ++i)
-    csv += std::to_string(i) + "," + std::to_string(c.mechanics.contact[2 * i]) + "," + std::to_string(c.mechanics.contact[2 * i + 1]) + "\n";
+    csv +=
+        std::to_string(i) + "," + std::to_string(c.mechanics.contact[2 * i]) + "," + std::to_string(c.mechanics.contact[2 * i + 1]) + "\n";
   Result<ContactAgreement> score = score_contacts(f.value(), FeatureSettings{}, csv, "c.csv");
   ASSERT_TRUE(score.ok()) << score.message();
   EXPECT_EQ(score.value().total, 2L * c.original.num_frames);
@@ -144,8 +143,7 @@ TEST(Features, AverageWindowIsInSeconds) {
     const int window = static_cast<int>(std::lround(fps / 3.0));  // 20 at 60 Hz, 10 at 30 Hz
     Clip c = st.clip(100, fps);
     const double speed = 90.0;
-    for (int f = 0; f < 100; ++f)
-      c.set_local_translation(f, 0, Eigen::Vector3d(f <= 50 ? 0.0 : speed * (f - 50) / fps, st.root_height, 0));
+    for (int f = 0; f < 100; ++f) c.set_local_translation(f, 0, Eigen::Vector3d(f <= 50 ? 0.0 : speed * (f - 50) / fps, st.root_height, 0));
     FeatureExtractor x = st.extractor(st.settings, fps);
     const auto v = run(x, c);
     const int ax = index_of(st.settings, "hips_velocity_average.x");
@@ -279,8 +277,7 @@ TEST(FootstepDetector, AccuracyOnTheSyntheticCorpusAbove95Percent) {
   }
   const double accuracy = static_cast<double>(agree) / total;
   std::printf("footstep accuracy on the synthetic corpus: %.2f%% of %ld foot-frames\n", 100.0 * accuracy, total);
-  for (const auto& [program, counts] : per_program)
-    std::printf("  %-10s %.2f%%\n", program.c_str(), 100.0 * counts.first / counts.second);
+  for (const auto& [program, counts] : per_program) std::printf("  %-10s %.2f%%\n", program.c_str(), 100.0 * counts.first / counts.second);
   EXPECT_GT(accuracy, 0.95);
 }
 
@@ -332,8 +329,7 @@ TEST(RealClipFeatures, OfflineEqualsStreamingToTheBitOnEveryClip) {
       for (int t = 0; t < clip.num_translated; ++t)
         translations[t] = clip.translations[static_cast<std::size_t>(f) * clip.num_translated + t];
       x.value().push(rotations.data(), translations.data(), live.data());
-      ASSERT_EQ(std::memcmp(live.data(), &offline.value().values[static_cast<std::size_t>(f) * live.size()],
-                            live.size() * sizeof(float)),
+      ASSERT_EQ(std::memcmp(live.data(), &offline.value().values[static_cast<std::size_t>(f) * live.size()], live.size() * sizeof(float)),
                 0)
           << path << " frame " << f;
     }

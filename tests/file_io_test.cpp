@@ -113,7 +113,7 @@ TEST(FileIo, StaleTemporariesOfDeadProcessesAreRemoved) {
   fs::create_directories(dir);
   const std::string dead = dir + "/clip.bvh.decouple-tmp." + std::to_string(dead_pid());
   const std::string live = dir + "/clip.bvh.decouple-tmp." + std::to_string(getppid());  // our parent is running
-  const std::string mine = dir + "/notes.tmp.12345";                                      // not ours: kept
+  const std::string mine = dir + "/notes.tmp.12345";                                     // not ours: kept
   // Made without the writer: it cleans a folder once per process, at its first write there.
   for (const std::string& p : {dead, live, mine}) std::ofstream(p) << "x";
   fs::create_directories(dir + "/split.decouple-tmp." + std::to_string(dead_pid()) + "/inside");
@@ -164,8 +164,9 @@ TEST(FileIo, StagedFolderRefusesAFolderWithTheUsersFiles) {
   ASSERT_TRUE(write_file_atomically(out + "/thesis.tex", "keep me").ok());
   Result<StagedFolder> s = StagedFolder::begin(out, {"a.txt"});
   ASSERT_FALSE(s.ok());
-  EXPECT_EQ(s.message(), out + ": error: the folder holds 'thesis.tex', which this command did not write; give a new or empty folder "
-                               "(it is replaced as a whole)");
+  EXPECT_EQ(s.message(), out +
+                             ": error: the folder holds 'thesis.tex', which this command did not write; give a new or empty folder "
+                             "(it is replaced as a whole)");
   EXPECT_EQ(slurp(out + "/thesis.tex"), "keep me");
 }
 

@@ -72,7 +72,8 @@ ModelData random_model(int hidden = 8, unsigned seed = 1) {
   const auto net = Network::from(m);  // the references are not needed to build it
   const NamedTensor& x = m.tensors.back();
   const Network::RowMatrix y = net->run_batch(Eigen::Map<const Network::RowMatrix>(x.data.data(), 4, f));
-  m.tensors.push_back(NamedTensor{"reference.poses", {4, static_cast<std::uint32_t>(p)}, std::vector<float>(y.data(), y.data() + y.size())});
+  m.tensors.push_back(
+      NamedTensor{"reference.poses", {4, static_cast<std::uint32_t>(p)}, std::vector<float>(y.data(), y.data() + y.size())});
   m.description = "random test model";
   return m;
 }
@@ -210,7 +211,7 @@ TEST(ModelFile, RandomEditsBehindAValidChecksumNeverCrash) {
     net->run(in.data(), out.data(), ws);
     for (float v : out) ASSERT_TRUE(std::isfinite(v));
   }
-  EXPECT_GT(loaded, 100);  // edits inside weights
+  EXPECT_GT(loaded, 100);   // edits inside weights
   EXPECT_GT(refused, 100);  // edits in sizes, names, shapes, settings
 }
 
@@ -285,7 +286,6 @@ TEST(Layers, ConventionAndExactRecomposition) {
   EXPECT_EQ((ActivityFilter{2.0, 4.0}.activity(3.0)), 1.0);
 }
 
-
 // The split as design.md states it, with libm: what split_joints' polynomials must reproduce.
 JointLayers reference_split(const Quat& o, const Quat& b, double gain, double exponent) {
   const Quat e = canonical(o * b.conjugate());
@@ -348,7 +348,10 @@ TEST(Layers, BlockSplitMatchesLibmOnRandomAndEdgeRotations) {
   for (int i = 0; i < 4000; ++i) {
     const Quat bi = random_rotation();
     // Residuals of every size: tiny, around the saturation angle, up to and at 180 degrees.
-    const double angle = i % 4 == 0 ? kPi * uniform(rng) : i % 4 == 1 ? 1e-9 + 1e-3 * uniform(rng) : i % 4 == 2 ? 0.4 + 0.3 * uniform(rng) : kPi - 1e-6 * uniform(rng);
+    const double angle = i % 4 == 0   ? kPi * uniform(rng)
+                         : i % 4 == 1 ? 1e-9 + 1e-3 * uniform(rng)
+                         : i % 4 == 2 ? 0.4 + 0.3 * uniform(rng)
+                                      : kPi - 1e-6 * uniform(rng);
     const Eigen::Vector3d axis = Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
     o.push_back(Quat(Eigen::AngleAxisd(angle, axis)) * bi);
     b.push_back(bi);
@@ -478,7 +481,8 @@ TEST(LiveDecoupler, FloorFromTheFirstFrameAndAgainAfterReset) {
   EXPECT_NEAR(live.value().floor_height(), 7.0 + estimate_floor_height(synth::make_corpus_clip(o, 1).original, d.model().features), 3.0);
   live.value().reset();
   EXPECT_TRUE(std::isnan(live.value().floor_height()));
-  live.value().push(&clip.rotations[30 * static_cast<std::size_t>(joints)], &clip.translations[30 * clip.num_translated], nullptr, out.data());
+  live.value().push(&clip.rotations[30 * static_cast<std::size_t>(joints)], &clip.translations[30 * clip.num_translated], nullptr,
+                    out.data());
   EXPECT_DOUBLE_EQ(live.value().floor_height(), first_frame_toe(30));
   EXPECT_EQ(live.value().frames(), 1);
 }
@@ -491,7 +495,8 @@ TEST(LiveDecoupler, RefusesAnotherSkeletonAndDoesNotAllocate) {
   ASSERT_FALSE(refused.ok());
   EXPECT_NE(refused.message().find("live: error: the clip's skeleton is not the model's: 'Knee' where the model has"), std::string::npos)
       << refused.message();
-  EXPECT_FALSE(LiveDecoupler::create(d, synth::make_cmu_skeleton(synth::ActorShape{}), 1.0 / 60, std::nan(""), ActivityFilter{}, "live").ok());
+  EXPECT_FALSE(
+      LiveDecoupler::create(d, synth::make_cmu_skeleton(synth::ActorShape{}), 1.0 / 60, std::nan(""), ActivityFilter{}, "live").ok());
 
   synth::CorpusOptions o;
   o.seconds = 2.0;
@@ -504,8 +509,8 @@ TEST(LiveDecoupler, RefusesAnotherSkeletonAndDoesNotAllocate) {
   g_allocations = 0;
   g_counting = true;
   for (int f = 1; f < 100; ++f)
-    live.value().push(&clip.rotations[static_cast<std::size_t>(f) * joints], &clip.translations[static_cast<std::size_t>(f) * clip.num_translated],
-                      mechanics.data(), expression.data());
+    live.value().push(&clip.rotations[static_cast<std::size_t>(f) * joints],
+                      &clip.translations[static_cast<std::size_t>(f) * clip.num_translated], mechanics.data(), expression.data());
   g_counting = false;
   EXPECT_EQ(g_allocations.load(), 0);
 }

@@ -1,5 +1,5 @@
-#include "motion/bvh.h"
 #include "motion/kinematics.h"
+#include "motion/bvh.h"
 #include "test_support.h"
 
 #include <gtest/gtest.h>

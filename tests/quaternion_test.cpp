@@ -8,7 +8,6 @@
 namespace decouple {
 namespace {
 
-
 Eigen::Matrix3d axis_matrix(Axis axis, double a) {
   const Eigen::Vector3d unit = Eigen::Vector3d::Unit(static_cast<int>(axis));
   return Eigen::AngleAxisd(a, unit).toRotationMatrix();
@@ -23,8 +22,8 @@ TEST(Quaternion, EulerMatchesMatrixProductInChannelOrderForAllSixOrders) {
   // BVH's "Zrotation Yrotation Xrotation" means R = Rz * Ry * Rx; every order likewise.
   const Eigen::Vector3d angles(0.3, -0.7, 1.1);
   for (const EulerOrder& order : EulerOrder::all()) {
-    const Eigen::Matrix3d expected = axis_matrix(order.axes[0], angles[0]) * axis_matrix(order.axes[1], angles[1]) *
-                                     axis_matrix(order.axes[2], angles[2]);
+    const Eigen::Matrix3d expected =
+        axis_matrix(order.axes[0], angles[0]) * axis_matrix(order.axes[1], angles[1]) * axis_matrix(order.axes[2], angles[2]);
     const Eigen::Matrix3d got = quat_from_euler(angles, order).toRotationMatrix();
     EXPECT_LT((got - expected).norm(), 1e-12) << order.name();
   }

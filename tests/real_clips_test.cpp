@@ -20,9 +20,7 @@ namespace {
 
 using testing::real_clips;
 
-std::string short_name(const std::string& path) {
-  return std::filesystem::relative(path, testing::data_dir()).string();
-}
+std::string short_name(const std::string& path) { return std::filesystem::relative(path, testing::data_dir()).string(); }
 
 TEST(RealClips, AllReadAndMatchTheManifest) {
   const auto clips = real_clips();

@@ -1,5 +1,5 @@
-#include "motion/bvh.h"
 #include "motion/resample.h"
+#include "motion/bvh.h"
 #include "test_support.h"
 
 #include <gtest/gtest.h>
@@ -10,8 +10,7 @@ namespace {
 // 121 frames at 120 Hz: root moves 1 unit per frame along X, Hips turns 1 degree per frame.
 Clip ramp_clip() {
   std::vector<std::string> lines;
-  for (int f = 0; f <= 120; ++f)
-    lines.push_back(std::to_string(f) + " 0 0 " + std::to_string(f) + " 0 0 0 0 0 0 0 0");
+  for (int f = 0; f <= 120; ++f) lines.push_back(std::to_string(f) + " 0 0 " + std::to_string(f) + " 0 0 0 0 0 0 0 0");
   Result<Clip> r = parse_bvh(testing::small_bvh(lines, -1, "0.0083333333333333332"), "ramp.bvh");
   EXPECT_TRUE(r.ok()) << r.message();
   return r.value();

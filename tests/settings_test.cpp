@@ -1,9 +1,9 @@
 // Settings declared once: the tables drive reading, range checks, YAML and the key reference in
 // configs/README.md; unknown keys come first; the message builder never doubles a prefix.
 
+#include "core/settings.h"
 #include "config/config_reader.h"
 #include "core/result.h"
-#include "core/settings.h"
 #include "core/text.h"
 #include "core/tsv.h"
 #include "data/experiment.h"

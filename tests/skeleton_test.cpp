@@ -1,5 +1,5 @@
-#include "motion/rest_pose.h"
 #include "motion/skeleton.h"
+#include "motion/rest_pose.h"
 
 #include <gtest/gtest.h>
 
@@ -19,9 +19,9 @@ Joint make_joint(const std::string& name, int parent, Eigen::Vector3d offset,
 // A stick figure standing on y = 0: hips at 100, legs to the floor, spine to a head top at 180.
 Skeleton stick_figure() {
   Skeleton s;
-  s.joints.push_back(make_joint("Hips", -1, {0, 100, 0},
-                                {Channel::Xposition, Channel::Yposition, Channel::Zposition, Channel::Zrotation,
-                                 Channel::Yrotation, Channel::Xrotation}));
+  s.joints.push_back(
+      make_joint("Hips", -1, {0, 100, 0},
+                 {Channel::Xposition, Channel::Yposition, Channel::Zposition, Channel::Zrotation, Channel::Yrotation, Channel::Xrotation}));
   s.joints.push_back(make_joint("LeftLeg", 0, {10, 0, 0}));
   s.joints.push_back(make_joint("LeftFoot", 1, {0, -100, 0}));
   s.joints.back().end_site = Eigen::Vector3d(0, 0, 10);

@@ -2,11 +2,11 @@
 // smoothness, and the ground truth (O = E_true * B_true, E only on the gesture joints).
 
 #include "core/file_io.h"
+#include "core/tsv.h"
 #include "motion/bvh.h"
 #include "motion/kinematics.h"
 #include "motion/rest_pose.h"
 #include "synth/corpus.h"
-#include "core/tsv.h"
 #include "test_support.h"
 
 #include <gtest/gtest.h>
@@ -21,7 +21,6 @@
 
 namespace decouple::synth {
 namespace {
-
 
 // A small corpus covering every program once as neutral clips, plus expressive clips; written
 // once for the whole suite.
@@ -89,12 +88,10 @@ TEST(SynthActor, SkeletonHasTheCmuLayout) {
   const Skeleton s = make_cmu_skeleton(ActorShape{});
   ASSERT_TRUE(s.validate().ok()) << s.validate().message();
   const std::vector<std::string> names = {
-      "Hips",         "LHipJoint",    "LeftUpLeg",      "LeftLeg",        "LeftFoot",     "LeftToeBase",
-      "RHipJoint",    "RightUpLeg",   "RightLeg",       "RightFoot",      "RightToeBase", "LowerBack",
-      "Spine",        "Spine1",       "Neck",           "Neck1",          "Head",         "LeftShoulder",
-      "LeftArm",      "LeftForeArm",  "LeftHand",       "LeftFingerBase", "LeftHandIndex1", "LThumb",
-      "RightShoulder", "RightArm",    "RightForeArm",   "RightHand",      "RightFingerBase", "RightHandIndex1",
-      "RThumb"};
+      "Hips",          "LHipJoint",    "LeftUpLeg",    "LeftLeg",     "LeftFoot",        "LeftToeBase",     "RHipJoint",      "RightUpLeg",
+      "RightLeg",      "RightFoot",    "RightToeBase", "LowerBack",   "Spine",           "Spine1",          "Neck",           "Neck1",
+      "Head",          "LeftShoulder", "LeftArm",      "LeftForeArm", "LeftHand",        "LeftFingerBase",  "LeftHandIndex1", "LThumb",
+      "RightShoulder", "RightArm",     "RightForeArm", "RightHand",   "RightFingerBase", "RightHandIndex1", "RThumb"};
   ASSERT_EQ(s.size(), static_cast<int>(names.size()));
   for (int j = 0; j < s.size(); ++j) EXPECT_EQ(s.joints[j].name, names[j]);
   EXPECT_EQ(s.channel_count(), 96);
@@ -220,13 +217,12 @@ TEST(SynthCorpus, FeetStayPlantedDuringPlannedStanceAsWrittenAndReadBack) {
 // legs 20 degrees apart). Knees and elbows are checked as hinge angles separately.
 const std::map<std::string, double>& rotation_limits() {
   static const std::map<std::string, double> limits = {
-      {"LHipJoint", 0.0},  {"RHipJoint", 0.0},   {"LeftUpLeg", 120.0}, {"RightUpLeg", 120.0},
-      {"LeftFoot", 60.0},  {"RightFoot", 60.0},  {"LeftToeBase", 60.0}, {"RightToeBase", 60.0},
-      {"LowerBack", 35.0}, {"Spine", 35.0},      {"Spine1", 35.0},     {"Neck", 50.0},
-      {"Neck1", 50.0},     {"Head", 60.0},       {"LeftShoulder", 30.0}, {"RightShoulder", 30.0},
-      {"LeftArm", 170.0},  {"RightArm", 170.0},  {"LeftHand", 45.0},   {"RightHand", 45.0},
-      {"LeftFingerBase", 0.0}, {"RightFingerBase", 0.0}, {"LeftHandIndex1", 0.0}, {"RightHandIndex1", 0.0},
-      {"LThumb", 0.0},     {"RThumb", 0.0}};
+      {"LHipJoint", 0.0},      {"RHipJoint", 0.0},       {"LeftUpLeg", 120.0},    {"RightUpLeg", 120.0},    {"LeftFoot", 60.0},
+      {"RightFoot", 60.0},     {"LeftToeBase", 60.0},    {"RightToeBase", 60.0},  {"LowerBack", 35.0},      {"Spine", 35.0},
+      {"Spine1", 35.0},        {"Neck", 50.0},           {"Neck1", 50.0},         {"Head", 60.0},           {"LeftShoulder", 30.0},
+      {"RightShoulder", 30.0}, {"LeftArm", 170.0},       {"RightArm", 170.0},     {"LeftHand", 45.0},       {"RightHand", 45.0},
+      {"LeftFingerBase", 0.0}, {"RightFingerBase", 0.0}, {"LeftHandIndex1", 0.0}, {"RightHandIndex1", 0.0}, {"LThumb", 0.0},
+      {"RThumb", 0.0}};
   return limits;
 }
 
@@ -244,7 +240,8 @@ TEST(SynthCorpus, JointsStayWithinHumanLimits) {
         const Eigen::Vector3d hip = g.position(f, c.skeleton.find(std::string(side) + "UpLeg"));
         const Eigen::Vector3d knee = g.position(f, c.skeleton.find(std::string(side) + "Leg"));
         const Eigen::Vector3d ankle = g.position(f, c.skeleton.find(std::string(side) + "Foot"));
-        const double flexion = std::acos(std::clamp((knee - hip).normalized().dot((ankle - knee).normalized()), -1.0, 1.0)) * kDegreesPerRadian;
+        const double flexion =
+            std::acos(std::clamp((knee - hip).normalized().dot((ankle - knee).normalized()), -1.0, 1.0)) * kDegreesPerRadian;
         ASSERT_LE(flexion, 150.0) << r["file"] << " frame " << f << " " << side << " knee";
         if (flexion > 10.0) {
           const Quat foot = g.rotation(f, c.skeleton.find(std::string(side) + "Foot"));
@@ -255,7 +252,8 @@ TEST(SynthCorpus, JointsStayWithinHumanLimits) {
         const Eigen::Vector3d shoulder = g.position(f, c.skeleton.find(std::string(side) + "ForeArm"));
         const Eigen::Vector3d wrist = g.position(f, c.skeleton.find(std::string(side) + "Hand"));
         const Eigen::Vector3d arm = g.position(f, c.skeleton.find(std::string(side) + "Arm"));
-        const double elbow = std::acos(std::clamp((shoulder - arm).normalized().dot((wrist - shoulder).normalized()), -1.0, 1.0)) * kDegreesPerRadian;
+        const double elbow =
+            std::acos(std::clamp((shoulder - arm).normalized().dot((wrist - shoulder).normalized()), -1.0, 1.0)) * kDegreesPerRadian;
         ASSERT_LE(elbow, 150.0) << r["file"] << " frame " << f << " " << side << " elbow";
       }
     }

@@ -27,8 +27,7 @@ std::vector<std::string> real_clips(const std::string& subfolder) {
   for (const auto& entry : fs::recursive_directory_iterator(root)) {
     // other-rigs/ holds captures on rigs the model's skeleton is not (Mixamo, SFU, MocapBank),
     // for skeleton mapping; the tests of the CMU-shaped reader and features skip them.
-    if (entry.is_regular_file() && entry.path().extension() == ".bvh" &&
-        entry.path().string().find("/other-rigs/") == std::string::npos)
+    if (entry.is_regular_file() && entry.path().extension() == ".bvh" && entry.path().string().find("/other-rigs/") == std::string::npos)
       out.push_back(entry.path().string());
   }
   std::sort(out.begin(), out.end());
@@ -40,12 +39,10 @@ ClipDifference compare_clips(const Clip& a, const Clip& b) {
   for (int f = 0; f < a.num_frames; ++f)
     for (int j = 0; j < a.num_joints(); ++j) {
       d.max_angle_deg = std::max(d.max_angle_deg, angle_between(a.rotation(f, j), b.rotation(f, j)) * 180.0 / M_PI);
-      d.max_translation =
-          std::max(d.max_translation, (a.local_translation(f, j) - b.local_translation(f, j)).cwiseAbs().maxCoeff());
+      d.max_translation = std::max(d.max_translation, (a.local_translation(f, j) - b.local_translation(f, j)).cwiseAbs().maxCoeff());
     }
   for (int j = 0; j < a.num_joints(); ++j)
-    d.max_translation =
-        std::max(d.max_translation, (a.skeleton.joints[j].offset - b.skeleton.joints[j].offset).cwiseAbs().maxCoeff());
+    d.max_translation = std::max(d.max_translation, (a.skeleton.joints[j].offset - b.skeleton.joints[j].offset).cwiseAbs().maxCoeff());
   return d;
 }
 
@@ -64,8 +61,7 @@ std::string temp_path(const std::string& name) {
   return (dir / (std::to_string(counter++) + "_" + name)).string();
 }
 
-std::string small_bvh(const std::vector<std::string>& motion_lines, int declared_frames,
-                      const std::string& frame_time) {
+std::string small_bvh(const std::vector<std::string>& motion_lines, int declared_frames, const std::string& frame_time) {
   std::string s =
       "HIERARCHY\n"
       "ROOT Hips\n"

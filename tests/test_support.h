@@ -33,18 +33,15 @@ std::string temp_path(const std::string& name);
 
 /// A two-joint-chain BVH (Hips with 6 channels -> Chest -> Head with End Site) with the given
 /// motion lines (each "x y z rz ry rx rz ry rx rz ry rx") and "Frames:" count.
-std::string small_bvh(const std::vector<std::string>& motion_lines, int declared_frames = -1,
-                      const std::string& frame_time = "0.0333333");
+std::string small_bvh(const std::vector<std::string>& motion_lines, int declared_frames = -1, const std::string& frame_time = "0.0333333");
 
 }  // namespace decouple::testing
 
 /// Skips (or, with DECOUPLE_REQUIRE_DATA, fails) the current test when there are no real clips.
-#define DECOUPLE_REQUIRE_REAL_CLIPS(clips)                                                          \
-  do {                                                                                              \
-    if ((clips).empty()) {                                                                          \
-      if (::decouple::testing::data_is_optional())                                                  \
-        GTEST_SKIP() << "no real clips found: set DECOUPLE_DATA_DIR (default ../shared/mocap)";     \
-      FAIL() << "DECOUPLE_REQUIRE_DATA is set but no real clips were found in '"                    \
-             << ::decouple::testing::data_dir() << "'";                                             \
-    }                                                                                               \
+#define DECOUPLE_REQUIRE_REAL_CLIPS(clips)                                                                                                 \
+  do {                                                                                                                                     \
+    if ((clips).empty()) {                                                                                                                 \
+      if (::decouple::testing::data_is_optional()) GTEST_SKIP() << "no real clips found: set DECOUPLE_DATA_DIR (default ../shared/mocap)"; \
+      FAIL() << "DECOUPLE_REQUIRE_DATA is set but no real clips were found in '" << ::decouple::testing::data_dir() << "'";                \
+    }                                                                                                                                      \
   } while (false)

@@ -5,9 +5,9 @@
 #include "core/file_io.h"
 #include "modules.h"
 #include "optimizers.h"
+#include "runtime/decoupler.h"
 #include "runtime_info.h"
 #include "test_support.h"
-#include "runtime/decoupler.h"
 #include "trainer.h"
 
 #include <gtest/gtest.h>
@@ -47,8 +47,8 @@ TEST(Modules, ShapesAndStableNames) {
   StackedNet stacked(corr, ae);
   names.clear();
   for (const auto& p : stacked->named_parameters()) names.push_back(p.key());
-  EXPECT_EQ(names, (std::vector<std::string>{"input.weight", "input.bias", "hidden.weight", "hidden.bias", "decoder.weight",
-                                             "decoder.bias"}));
+  EXPECT_EQ(names,
+            (std::vector<std::string>{"input.weight", "input.bias", "hidden.weight", "hidden.bias", "decoder.weight", "decoder.bias"}));
   // Initialised from the parts: the same function as decoder(correlation(features)).
   const torch::Tensor f = torch::rand({4, 19});
   EXPECT_TRUE(torch::allclose(stacked->forward(f), ae->decode(corr->forward(f))));
@@ -71,7 +71,7 @@ TEST(Modules, CorruptionStatistics) {
 
 TEST(Modules, JointAngleError) {
   const torch::Tensor truth = torch::tensor({1.0, 0.0, 0.0, 0.0}).reshape({1, 4});
-  const double c = std::cos(0.25), s = std::sin(0.25);  // 30 degrees... angle 0.5 rad
+  const double c = std::cos(0.25), s = std::sin(0.25);                                 // 30 degrees... angle 0.5 rad
   const torch::Tensor pred = torch::tensor({2 * c, 2 * s, 0.0, 0.0}).reshape({1, 4});  // unnormalised on purpose
   EXPECT_NEAR(mean_joint_angle_error_deg(pred, truth), 0.5 * 180 / M_PI, 1e-4);
   EXPECT_NEAR(mean_joint_angle_error_deg(-truth, truth), 0.0, 1e-3);  // q and -q are one rotation
@@ -164,14 +164,14 @@ TEST(Scg, MatchesLbfgsOnASmallNetwork) {
 
 std::string tiny_config(const std::string& dir, const std::string& optimizer = "adam", int epochs = 12) {
   std::ostringstream y;
-  y << "data:\n  cache_dir: ''\n  split: {by: frame}\n  neutral:\n    frame_rate: 30\n    synthetic: {seed: 2, neutral: 4, expressive: 2, seconds: 3, "
+  y << "data:\n  cache_dir: ''\n  split: {by: frame}\n  neutral:\n    frame_rate: 30\n    synthetic: {seed: 2, neutral: 4, expressive: 2, "
+       "seconds: 3, "
        "fps: 30, actors: 2, take: neutral}\n"
        "  unlabeled:\n    frame_rate: 30\n    synthetic: {seed: 2, neutral: 4, expressive: 2, seconds: 3, fps: 30, actors: 2}\n"
        "network: {hidden: 16, correlation_hidden: 16, corruption: {kind: mask, level: 0.1}}\n"
        "stages:\n";
   for (const char* s : {"autoencoder", "correlation", "finetune"})
-    y << "  " << s << ": {optimizer: " << optimizer << ", learning_rate: 0.01, epochs: " << epochs
-      << ", batch_size: 32, patience: 100}\n";
+    y << "  " << s << ": {optimizer: " << optimizer << ", learning_rate: 0.01, epochs: " << epochs << ", batch_size: 32, patience: 100}\n";
   y << "run: {seed: 4, threads: 1, output: '" << dir << "', name: tiny}\n";
   const std::string path = dir + "/tiny.yaml";
   fs::create_directories(dir);
@@ -398,8 +398,7 @@ TEST(Hardening, ANetworkThatCannotFitIsRefusedBeforeAnyStage) {
   } catch (const TrainError& e) {
     const std::string m = e.what();
     EXPECT_EQ(m.rfind("network: error: needs about ", 0), 0u) << m;
-    EXPECT_NE(m.find("this machine has available; hidden 100000 and correlation_hidden 100000 make 1e+10 parameters"),
-              std::string::npos)
+    EXPECT_NE(m.find("this machine has available; hidden 100000 and correlation_hidden 100000 make 1e+10 parameters"), std::string::npos)
         << m;
   }
   EXPECT_FALSE(fs::exists(run_folder(c) + "/config.yaml")) << "nothing written before the refusal";
@@ -464,8 +463,7 @@ TEST(Hardening, AFullDiskAtACheckpointStopsWithOneLine) {
   ASSERT_TRUE(WIFEXITED(status)) << "killed by a signal (an uncaught exception aborts)";
   EXPECT_EQ(WEXITSTATUS(status), 1);
   const std::string log = slurp(spawn_log());
-  EXPECT_NE(log.find(dir + "/tiny/checkpoints/autoencoder.pt: error: cannot write (No space left on device)"), std::string::npos)
-      << log;
+  EXPECT_NE(log.find(dir + "/tiny/checkpoints/autoencoder.pt: error: cannot write (No space left on device)"), std::string::npos) << log;
   EXPECT_EQ(log.find("terminate called"), std::string::npos) << log;
   EXPECT_TRUE(temporaries_under(dir).empty()) << temporaries_under(dir).front();
 }

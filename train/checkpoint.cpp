@@ -36,8 +36,8 @@ void save_checkpoint(const std::string& path, torch::nn::Module& module, const E
   runner.save(optimizer);
   a.write("optimizer", optimizer);
   a.write("rng", at::detail::getDefaultCPUGenerator().get_state());
-  a.write("loop", torch::tensor({static_cast<double>(s.epoch), s.best_validation, static_cast<double>(s.bad_checks), s.seconds},
-                                torch::kFloat64));
+  a.write("loop",
+          torch::tensor({static_cast<double>(s.epoch), s.best_validation, static_cast<double>(s.bad_checks), s.seconds}, torch::kFloat64));
   a.write("best_weights", s.best_weights.defined() ? s.best_weights : torch::empty({0}));
   std::string lines;
   for (const std::string& l : s.metric_lines) lines += l + "\n";

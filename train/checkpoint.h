@@ -29,10 +29,10 @@ void load_archive(torch::serialize::InputArchive& archive, const std::string& pa
 struct LoopState {
   int epoch = 0;  ///< epochs completed
   double best_validation = INFINITY;
-  int bad_checks = 0;             ///< validation checks since the last improvement
-  torch::Tensor best_weights;     ///< flat parameters at the best validation loss (undefined before any)
+  int bad_checks = 0;                     ///< validation checks since the last improvement
+  torch::Tensor best_weights;             ///< flat parameters at the best validation loss (undefined before any)
   std::vector<std::string> metric_lines;  ///< the stage's metrics.jsonl lines so far
-  double seconds = 0.0;           ///< training time so far
+  double seconds = 0.0;                   ///< training time so far
 };
 
 /// One archive per stage in progress, replaced atomically after every epoch: the module, the

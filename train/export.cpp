@@ -42,19 +42,20 @@ ModelData model_data(StackedNet& net, const ExportInfo& info, const torch::Tenso
 
 std::string write_model_file(StackedNet& net, const PreparedSet& neutral, const FeatureSettings& features, const std::string& description,
                              const std::string& path, bool float16, const std::function<void(const std::string&)>& log) {
-  ExportInfo info{neutral.skeleton_joints, neutral.skeleton_parents, neutral.joint_names, features,
+  ExportInfo info{neutral.skeleton_joints,    neutral.skeleton_parents,     neutral.joint_names, features,
                   neutral.feature_stats.mean, neutral.feature_stats.stddev, description};
   // References: a few frames spread over the set, raw.
   std::vector<std::int64_t> rows;
   for (int f = 0; f < neutral.frames && rows.size() < 8; f += std::max(1, neutral.frames / 8)) rows.push_back(f);
-  const torch::Tensor all = torch::from_blob(const_cast<float*>(neutral.features.data()), {neutral.frames, neutral.feature_dim()},
-                                             torch::kFloat32);
+  const torch::Tensor all =
+      torch::from_blob(const_cast<float*>(neutral.features.data()), {neutral.frames, neutral.feature_dim()}, torch::kFloat32);
   const ModelData m = model_data(net, info, all.index_select(0, torch::tensor(rows, torch::kInt64)));
   const std::string bytes = encode_model(m, float16 ? WeightStorage::kFloat16 : WeightStorage::kFloat32);
   Result<Decoupler> check = Decoupler::from_bytes(bytes, path);
   if (!check) throw TrainError(check.message());
   write_or_throw(path, bytes);
-  if (log) log("model " + path + ": " + std::to_string(bytes.size()) + " bytes, reference error " + json_number(check.value().reference_error()));
+  if (log)
+    log("model " + path + ": " + std::to_string(bytes.size()) + " bytes, reference error " + json_number(check.value().reference_error()));
   return path;
 }
 

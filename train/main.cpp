@@ -39,8 +39,7 @@ void print_env(bool json, int threads) {
             << "threads       " << info.intra_op_threads << " intra-op, " << info.inter_op_threads << " inter-op\n"
             << "BLAS          " << info.blas_name << " (" << (info.blas_path.empty() ? "not found" : info.blas_path) << ")\n";
   if (!info.blas_config.empty()) std::cout << "BLAS config   " << info.blas_config << ", " << info.blas_threads << " threads\n";
-  std::cout << "matmul 512^3  " << std::fixed << std::setprecision(1) << decouple::train::matmul_gflops(512, 5)
-            << " GFLOP/s (float32)\n";
+  std::cout << "matmul 512^3  " << std::fixed << std::setprecision(1) << decouple::train::matmul_gflops(512, 5) << " GFLOP/s (float32)\n";
 }
 
 // The exit code once everything is printed: 1 when standard output lost what was written to it.
@@ -94,9 +93,11 @@ int main(int argc, char** argv) {
       std::cout << decouple::train::export_model(export_run, export_output, float16) << '\n';
       return finish();
     }
-    if (config.empty() && resume.empty()) throw decouple::train::TrainError("decouple-train: error: give a CONFIG or --resume RUN (see --help)");
+    if (config.empty() && resume.empty())
+      throw decouple::train::TrainError("decouple-train: error: give a CONFIG or --resume RUN (see --help)");
     if (!config.empty() && !resume.empty())
-      throw decouple::train::TrainError("decouple-train: error: give a CONFIG or --resume RUN, not both (a run resumes with its own config.yaml)");
+      throw decouple::train::TrainError(
+          "decouple-train: error: give a CONFIG or --resume RUN, not both (a run resumes with its own config.yaml)");
     decouple::train::TrainOptions options;
     std::stringstream list(stages);
     for (std::string s; std::getline(list, s, ',');) {
@@ -129,10 +130,12 @@ int main(int argc, char** argv) {
       s << std::setprecision(precision) << v;
       return s.str();
     };
-    std::cout << "| stage | optimizer | epochs | train MSE | test MSE | test angle error (deg) | seconds |\n|---|---|---|---|---|---|---|\n";
+    std::cout
+        << "| stage | optimizer | epochs | train MSE | test MSE | test angle error (deg) | seconds |\n|---|---|---|---|---|---|---|\n";
     for (const auto& r : results)
-      std::cout << "| " << decouple::enum_name(r.stage) << " | " << decouple::enum_name(r.optimizer) << " | " << r.epochs << " | " << cell(r.train_mse, 4) << " | "
-                << cell(r.test_mse, 4) << " | " << cell(r.test_angle_deg, 3) << " | " << cell(r.seconds, 3) << " |\n";
+      std::cout << "| " << decouple::enum_name(r.stage) << " | " << decouple::enum_name(r.optimizer) << " | " << r.epochs << " | "
+                << cell(r.train_mse, 4) << " | " << cell(r.test_mse, 4) << " | " << cell(r.test_angle_deg, 3) << " | " << cell(r.seconds, 3)
+                << " |\n";
     std::cout << "run folder: " << decouple::train::run_folder(c) << '\n';
   } catch (const std::exception& e) {
     std::cerr << e.what() << '\n';

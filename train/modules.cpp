@@ -1,6 +1,5 @@
 #include "modules.h"
 
-
 namespace decouple::train {
 
 torch::Tensor corrupt(const torch::Tensor& x, const Corruption& c) {
@@ -30,9 +29,7 @@ CorrelationNetImpl::CorrelationNetImpl(const CorrelationOptions& o) : options(o)
   hidden = register_module("hidden", torch::nn::Linear(o.hidden, o.outputs));
 }
 
-torch::Tensor CorrelationNetImpl::forward(const torch::Tensor& features) {
-  return torch::tanh(hidden(torch::tanh(input(features))));
-}
+torch::Tensor CorrelationNetImpl::forward(const torch::Tensor& features) { return torch::tanh(hidden(torch::tanh(input(features)))); }
 
 namespace {
 torch::nn::Linear copy_of(const torch::nn::Linear& from) {
@@ -50,9 +47,7 @@ StackedNetImpl::StackedNetImpl(const CorrelationNet& correlation, const Denoisin
   decoder = register_module("decoder", copy_of(autoencoder->decoder));
 }
 
-torch::Tensor StackedNetImpl::forward(const torch::Tensor& features) {
-  return decoder(torch::tanh(hidden(torch::tanh(input(features)))));
-}
+torch::Tensor StackedNetImpl::forward(const torch::Tensor& features) { return decoder(torch::tanh(hidden(torch::tanh(input(features))))); }
 
 double mean_joint_angle_error_deg(const torch::Tensor& predicted, const torch::Tensor& truth) {
   torch::NoGradGuard no_grad;

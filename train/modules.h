@@ -36,9 +36,9 @@ struct DenoisingAutoencoderImpl : torch::nn::Module {
 TORCH_MODULE(DenoisingAutoencoder);
 
 struct CorrelationOptions {
-  int64_t inputs = 19;   ///< feature dimension
-  int64_t hidden = 300;  ///< hidden layer
-  int64_t outputs = 300; ///< the autoencoder's code size
+  int64_t inputs = 19;    ///< feature dimension
+  int64_t hidden = 300;   ///< hidden layer
+  int64_t outputs = 300;  ///< the autoencoder's code size
 };
 
 /// Correlation network: features -> tanh(hidden) -> tanh(code). The code layer is tanh because the

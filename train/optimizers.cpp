@@ -50,7 +50,7 @@ double ScaledConjugateGradient::step() {
     delta_ = dot(p_, s);
   }
   double delta = delta_ + (lambda_ - lambda_bar_) * p2;  // lambda_bar_ is 0 after a success
-  if (delta <= 0.0) {  // make the Hessian estimate positive definite
+  if (delta <= 0.0) {                                    // make the Hessian estimate positive definite
     lambda_bar_ = 2.0 * (lambda_ - delta / p2);
     delta = -delta + lambda_ * p2;
     lambda_ = lambda_bar_;
@@ -93,9 +93,8 @@ void ScaledConjugateGradient::save(torch::serialize::OutputArchive& a) const {
   a.write("scg.w", w_);
   a.write("scg.p", p_);
   a.write("scg.r", r_);
-  a.write("scg.scalars", torch::tensor({sigma_, lambda_, lambda_bar_, delta_, loss_, success_ ? 1.0 : 0.0,
-                                        static_cast<double>(k_)},
-                                       torch::kFloat64));
+  a.write("scg.scalars",
+          torch::tensor({sigma_, lambda_, lambda_bar_, delta_, loss_, success_ ? 1.0 : 0.0, static_cast<double>(k_)}, torch::kFloat64));
 }
 
 void ScaledConjugateGradient::load(torch::serialize::InputArchive& a) {

@@ -41,9 +41,7 @@ std::string result_text(const StageResult& r) {
 
 Result<StageResult> parse_result(const std::string& text, const std::string& source) {
   const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
-  auto bad = [&](const std::string& why) {
-    return error_at(source, why + "; delete it to train the stage again");
-  };
+  auto bad = [&](const std::string& why) { return error_at(source, why + "; delete it to train the stage again"); };
   if (j.is_discarded() || !j.is_object()) return bad("not a stage result (JSON object)");
   StageResult r;
   auto name = [&](const char* key, auto& out) {
@@ -73,8 +71,8 @@ std::string summary_text(const RunFacts& f, const std::vector<std::string>& resu
   s << "{\n  \"config\": \"" << f.config << "\",\n  \"seed\": " << f.seed << ",\n  \"threads\": " << f.threads
     << ",\n  \"runtime\": " << f.runtime_json << ",\n  \"data\": {\"neutral_frames\": " << f.neutral_frames
     << ", \"neutral_test_frames\": " << f.neutral_test_frames << ", \"unlabeled_frames\": " << f.unlabeled_frames
-    << ", \"unlabeled_test_frames\": " << f.unlabeled_test_frames << ", \"pose_dim\": " << f.pose_dim << ", \"feature_dim\": " << f.feature_dim
-    << "},\n  \"stages\": [";
+    << ", \"unlabeled_test_frames\": " << f.unlabeled_test_frames << ", \"pose_dim\": " << f.pose_dim
+    << ", \"feature_dim\": " << f.feature_dim << "},\n  \"stages\": [";
   for (std::size_t i = 0; i < results.size(); ++i) s << (i == 0 ? "\n    " : ",\n    ") << results[i];
   s << "\n  ]\n}\n";
   return s.str();

@@ -13,11 +13,11 @@ namespace decouple::train {
 struct StageResult {
   Stage stage = Stage::kAutoencoder;
   Optimizer optimizer = Optimizer::kAdam;
-  int epochs = 0;                    ///< epochs (or iterations) run
+  int epochs = 0;  ///< epochs (or iterations) run
   double train_mse = 0, validation_mse = 0, test_mse = 0;
-  double test_angle_deg = 0;         ///< mean joint angle error on the test part (pose outputs); NaN for codes
+  double test_angle_deg = 0;  ///< mean joint angle error on the test part (pose outputs); NaN for codes
   double seconds = 0;
-  double samples_per_second = 0;     ///< training throughput
+  double samples_per_second = 0;  ///< training throughput
 };
 
 /// One epoch's metrics as it goes into metrics.jsonl.

@@ -8,10 +8,10 @@
 #include <thread>
 
 #include <dlfcn.h>
-#include <sched.h>
-#include <unistd.h>
 #include <fstream>
+#include <sched.h>
 #include <sstream>
+#include <unistd.h>
 
 namespace decouple::train {
 namespace {
@@ -34,8 +34,7 @@ std::string blas_name_for(const std::string& path) {
   if (path.empty()) return "unknown";
   if (path.find("openblas") != std::string::npos) {
     for (const char* flavour : {"openmp", "pthread", "serial"})
-      if (path.find(std::string("openblas-") + flavour) != std::string::npos)
-        return std::string("OpenBLAS (") + flavour + ")";
+      if (path.find(std::string("openblas-") + flavour) != std::string::npos) return std::string("OpenBLAS (") + flavour + ")";
     return "OpenBLAS";
   }
   if (path.find("mkl") != std::string::npos) return "MKL";
@@ -72,17 +71,16 @@ RuntimeInfo runtime_info() {
   using ConfigFn = char* (*)();
   using ThreadsFn = int (*)();
   if (auto config = reinterpret_cast<ConfigFn>(dlsym(RTLD_DEFAULT, "openblas_get_config"))) info.blas_config = config();
-  if (auto threads = reinterpret_cast<ThreadsFn>(dlsym(RTLD_DEFAULT, "openblas_get_num_threads")))
-    info.blas_threads = threads();
+  if (auto threads = reinterpret_cast<ThreadsFn>(dlsym(RTLD_DEFAULT, "openblas_get_num_threads"))) info.blas_threads = threads();
   return info;
 }
 
 std::string to_json(const RuntimeInfo& info) {
   std::ostringstream s;
   s << "{\"torch_version\": \"" << json_escape(info.torch_version) << "\", \"intra_op_threads\": " << info.intra_op_threads
-    << ", \"inter_op_threads\": " << info.inter_op_threads << ", \"blas\": \"" << json_escape(info.blas_name)
-    << "\", \"blas_path\": \"" << json_escape(info.blas_path) << "\", \"blas_config\": \""
-    << json_escape(info.blas_config) << "\", \"blas_threads\": " << info.blas_threads << "}";
+    << ", \"inter_op_threads\": " << info.inter_op_threads << ", \"blas\": \"" << json_escape(info.blas_name) << "\", \"blas_path\": \""
+    << json_escape(info.blas_path) << "\", \"blas_config\": \"" << json_escape(info.blas_config)
+    << "\", \"blas_threads\": " << info.blas_threads << "}";
   return s.str();
 }
 

@@ -82,16 +82,15 @@ class Run {
  private:
   std::string export_to(const std::string& path, bool float16) {
     if (!stacked_) load_finished(Stage::kFinetune);
-    return write_model_file(stacked_, neutral_, config_.features, "run " + dir_ + "; config " + config_.source, path, float16, options_.log);
+    return write_model_file(stacked_, neutral_, config_.features, "run " + dir_ + "; config " + config_.source, path, float16,
+                            options_.log);
   }
 
   void log(const std::string& line) const {
     if (options_.log) options_.log(line);
   }
 
-  std::string stage_file(Stage stage, const std::string& suffix) const {
-    return dir_ + "/checkpoints/" + enum_name(stage) + suffix;
-  }
+  std::string stage_file(Stage stage, const std::string& suffix) const { return dir_ + "/checkpoints/" + enum_name(stage) + suffix; }
 
   void setup_folder() {
     if (fs::exists(dir_ + "/config.yaml") && !options_.resume && options_.stages.empty())
@@ -135,10 +134,10 @@ class Run {
     double rows = 0;
     for (const StageSettings& stage : config_.stages) rows = std::max(rows, static_cast<double>(std::max(stage.batch_size, stage.chunk)));
     const double bytes = 7 * 4 * parameters + rows * 4 * 3 * (pose + h + feat + c + h);
-    const Status fits = check_memory_estimate("network", bytes,
-                                              "hidden " + std::to_string(n.hidden) + " and correlation_hidden " +
-                                                  std::to_string(n.correlation_hidden) + " make " + number_text(parameters, 3) +
-                                                  " parameters; choose smaller network sizes");
+    const Status fits =
+        check_memory_estimate("network", bytes,
+                              "hidden " + std::to_string(n.hidden) + " and correlation_hidden " + std::to_string(n.correlation_hidden) +
+                                  " make " + number_text(parameters, 3) + " parameters; choose smaller network sizes");
     if (!fits.ok()) throw TrainError(fits.message());
   }
 
@@ -203,7 +202,9 @@ class Run {
     DenoisingAutoencoder ae = autoencoder();
     const Corruption corruption = config_.network.corruption;
     p.module = ae.ptr();
-    p.forward = [ae, corruption](const torch::Tensor& x, bool training) mutable { return ae->forward(training ? corrupt(x, corruption) : x); };
+    p.forward = [ae, corruption](const torch::Tensor& x, bool training) mutable {
+      return ae->forward(training ? corrupt(x, corruption) : x);
+    };
     p.corrupted = corruption.kind != CorruptionKind::kNone && corruption.level > 0.0;
     assign(p, poses, poses, parts);
     return p;
@@ -310,8 +311,8 @@ class Run {
       metric_lines_[p.stage] = state.metric_lines;
       save_checkpoint(ckpt, *p.module, runner, state);
       write_metrics();
-      show_progress("[" + stage + "] epoch " + std::to_string(epoch) + "/" + std::to_string(s.epochs) + " train " + json_number(train_loss) +
-                    " val " + json_number(val) + " test " + json_number(test) + " eta " +
+      show_progress("[" + stage + "] epoch " + std::to_string(epoch) + "/" + std::to_string(s.epochs) + " train " +
+                    json_number(train_loss) + " val " + json_number(val) + " test " + json_number(test) + " eta " +
                     eta_text(state.seconds / epoch * (s.epochs - epoch)));
       const bool stalled = state.bad_checks >= s.patience, flat = runner.converged();
       if (stalled || flat) {
@@ -354,8 +355,8 @@ class Run {
   }
 
   void write_summary() {
-    RunFacts f{config_.source,      config_.run.seed,           threads_,           to_json(runtime_info()),
-               neutral_.frames,     neutral_.test_frames(),     unlabeled_.frames,  unlabeled_.test_frames(),
+    RunFacts f{config_.source,      config_.run.seed,       threads_,          to_json(runtime_info()),
+               neutral_.frames,     neutral_.test_frames(), unlabeled_.frames, unlabeled_.test_frames(),
                neutral_.pose_dim(), neutral_.feature_dim()};
     std::vector<std::string> results;
     for (const Stage stage : kStages)

@@ -19,9 +19,9 @@ struct TrainError : std::runtime_error {
 };
 
 struct TrainOptions {
-  std::vector<Stage> stages;  ///< the stages to run (each needs the ones before it trained); empty = all
-  bool resume = false;        ///< continue the run folder's last checkpoint
-  bool progress = false;      ///< a live progress line (terminals); plain log lines otherwise
+  std::vector<Stage> stages;                    ///< the stages to run (each needs the ones before it trained); empty = all
+  bool resume = false;                          ///< continue the run folder's last checkpoint
+  bool progress = false;                        ///< a live progress line (terminals); plain log lines otherwise
   std::function<void(const std::string&)> log;  ///< one line per event; null = silent
 };
 

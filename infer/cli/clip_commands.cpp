@@ -153,7 +153,8 @@ Status run_render(RenderCommandOptions& o) {
   // mistake (seconds for frames?), not something to draw.
   for (const int f : o.frames)
     if (f < 0 || f >= longest)
-      return error_at("render", "--frames " + std::to_string(f) + " is not a frame of the clips (0 to " + std::to_string(longest - 1) + ")");
+      return error_at("render",
+                      "--frames " + std::to_string(f) + " is not a frame of the clips (0 to " + std::to_string(longest - 1) + ")");
   o.render.labels = o.labels;
   if (!o.video.empty()) {
     DECOUPLE_RETURN_IF_ERROR(write_video(pointers, o.render, o.video));
@@ -192,8 +193,12 @@ void add_clip_commands(CLI::App& app, Reporter& reporter) {
     cmd->add_option("clips", o->clips, "BVH files, one column each")->required();
     cmd->add_option("--frames", o->frames, "Frame indices, one row each, e.g. 0,60,120")->delimiter(',')->capture_default_str();
     cmd->add_option("--labels", o->labels, "A label per clip, comma-separated")->delimiter(',');
-    cmd->add_option("--azimuth", o->render.azimuth_deg, "Camera azimuth in degrees from the front")->capture_default_str()->check(finite_number());
-    cmd->add_option("--elevation", o->render.elevation_deg, "Camera elevation in degrees")->capture_default_str()->check(number_in(-89.0, 89.0));
+    cmd->add_option("--azimuth", o->render.azimuth_deg, "Camera azimuth in degrees from the front")
+        ->capture_default_str()
+        ->check(finite_number());
+    cmd->add_option("--elevation", o->render.elevation_deg, "Camera elevation in degrees")
+        ->capture_default_str()
+        ->check(number_in(-89.0, 89.0));
     cmd->add_option("--width", o->render.panel_width, "Panel width in pixels")->capture_default_str()->check(CLI::Range(32, 4096));
     cmd->add_option("--height", o->render.panel_height, "Panel height in pixels")->capture_default_str()->check(CLI::Range(32, 4096));
     cmd->add_option("-o,--output", o->out, "PNG file to write");

@@ -38,16 +38,19 @@ CLI::Validator number_check(std::string what, Accept accept, std::string name) {
 }  // namespace
 
 CLI::Validator finite_number() {
-  return number_check("a finite number", [](double) { return true; }, "FINITE");
+  return number_check(
+      "a finite number", [](double) { return true; }, "FINITE");
 }
 
 CLI::Validator positive_number() {
-  return number_check("a finite number above 0", [](double v) { return v > 0.0; }, "POSITIVE");
+  return number_check(
+      "a finite number above 0", [](double v) { return v > 0.0; }, "POSITIVE");
 }
 
 CLI::Validator number_in(double lo, double hi) {
-  return number_check("a number from " + number_text(lo) + " to " + number_text(hi), [lo, hi](double v) { return v >= lo && v <= hi; },
-                      "[" + number_text(lo) + " - " + number_text(hi) + "]");
+  return number_check(
+      "a number from " + number_text(lo) + " to " + number_text(hi), [lo, hi](double v) { return v >= lo && v <= hi; },
+      "[" + number_text(lo) + " - " + number_text(hi) + "]");
 }
 
 CLI::Validator whole_number() {
@@ -62,7 +65,8 @@ CLI::Validator whole_number() {
 }
 
 CLI::Validator frame_rate() {
-  return number_check("a frame rate from 1 to 1000 Hz", [](double v) { return v >= 1.0 && v <= 1000.0; }, "HZ");
+  return number_check(
+      "a frame rate from 1 to 1000 Hz", [](double v) { return v >= 1.0 && v <= 1000.0; }, "HZ");
 }
 
 void add_model_options(CLI::App* cmd, ModelOptions& o) {

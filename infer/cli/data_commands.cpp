@@ -95,8 +95,8 @@ Status run_features(const FeaturesOptions& o) {
       if (!planned) return planned.status();
       Result<ContactAgreement> score = score_contacts(x, settings, planned.value(), o.contacts);
       if (!score) return score.status();
-      std::cout << "footstep accuracy against " << o.contacts << ": "
-                << fixed_text(100.0 * score.value().agree / score.value().total, 2) << "% of " << score.value().total << " foot-frames\n";
+      std::cout << "footstep accuracy against " << o.contacts << ": " << fixed_text(100.0 * score.value().agree / score.value().total, 2)
+                << "% of " << score.value().total << " foot-frames\n";
     }
   }
   if (o.csv.empty()) return Status::success();
@@ -136,7 +136,11 @@ Status run_dataset(const DatasetOptions& o) {
     const PreparedSet& p = set.value();
     std::cout << "| " << p.name << " | " << p.clips.size() << " | " << p.frames << " | " << p.frames - p.test_frames() << " | "
               << p.test_frames() << " | " << p.pose_dim() << " | " << p.feature_dim() << " | " << fixed_text(spec->frame_rate, 1) << " | "
-              << fixed_text(s, 2) << " | " << (o.no_cache ? "off" : p.from_cache ? "hit" : "written") << " |\n";
+              << fixed_text(s, 2) << " | "
+              << (o.no_cache     ? "off"
+                  : p.from_cache ? "hit"
+                                 : "written")
+              << " |\n";
   }
   std::cout << "peak memory " << fixed_text(peak_memory_mib(), 1) << " MiB; split by " << enum_name(data.split.by) << ", "
             << fixed_text(100.0 * data.split.test_fraction, 0) << "% test, seed " << data.split.seed << '\n';
@@ -164,7 +168,8 @@ Status run_keys(const KeysOptions& o) {
   }
   for (const std::string& section : o.sections) {
     const std::string table = experiment_reference(section);
-    if (table.empty()) return error_at("keys", "no config section " + decouple::quoted(section) + " (sections: data, features, network, stages, run)");
+    if (table.empty())
+      return error_at("keys", "no config section " + decouple::quoted(section) + " (sections: data, features, network, stages, run)");
     std::cout << "## `" << section << ":`\n\n" << table << '\n';
   }
   return Status::success();
@@ -208,8 +213,8 @@ void add_data_commands(CLI::App& app, Reporter& reporter) {
   }
   {
     auto o = std::make_shared<DatasetOptions>();
-    CLI::App* cmd =
-        app.add_subcommand("dataset", "Prepare an experiment's data sets (poses, features, split, statistics) and report sizes, time and memory");
+    CLI::App* cmd = app.add_subcommand(
+        "dataset", "Prepare an experiment's data sets (poses, features, split, statistics) and report sizes, time and memory");
     cmd->add_option("config", o->config, "Experiment config (YAML)")->required();
     cmd->add_option("--set", o->sets, "Override a config key, e.g. --set data.split.by=frame");
     cmd->add_flag("--no-cache", o->no_cache, "Ignore and do not write the cache of prepared arrays");

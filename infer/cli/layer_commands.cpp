@@ -168,8 +168,7 @@ bool parse_window(const std::string& text, double& start, double& end) {
   const std::string a = text.substr(0, colon), b = text.substr(colon + 1);
   start = std::strtod(a.c_str(), &e1);
   end = std::strtod(b.c_str(), &e2);
-  return !a.empty() && !b.empty() && *e1 == '\0' && *e2 == '\0' && std::isfinite(start) && std::isfinite(end) && start >= 0 &&
-         end >= start;
+  return !a.empty() && !b.empty() && *e1 == '\0' && *e2 == '\0' && std::isfinite(start) && std::isfinite(end) && start >= 0 && end >= start;
 }
 
 struct BlendOptions : ModelOptions {
@@ -219,7 +218,9 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
     CLI::App* cmd = app.add_subcommand("modulate", "Scale a clip's expressiveness (E*^gain * B'), keeping its body mechanics");
     add_model_options(cmd, *o);
     cmd->add_option("clip", o->clip, "BVH clip on the model's skeleton")->required();
-    cmd->add_option("--gain", o->gain, "Expressiveness scale: 0.5 halves it, 1.5 exaggerates, 1 keeps the clip")->required()->check(number_in(0.0, 4.0));
+    cmd->add_option("--gain", o->gain, "Expressiveness scale: 0.5 halves it, 1.5 exaggerates, 1 keeps the clip")
+        ->required()
+        ->check(number_in(0.0, 4.0));
     cmd->add_option("-o,--output", o->out, "Output BVH")->required();
     cmd->callback(reporter.callback([o] { return run_modulate(*o); }));
   }

@@ -66,8 +66,8 @@ Status run_stream(const StreamOptions& o) {
   if (!header) return header.status();
   const Skeleton& skeleton = header.value().skeleton;
   const double frame_time = header.value().frame_time;
-  Result<LiveDecoupler> live = LiveDecoupler::create(d.value(), skeleton, frame_time,
-                                                     std::isnan(o.floor) ? std::nullopt : std::optional<double>(o.floor), o.filter(), "stdin");
+  Result<LiveDecoupler> live = LiveDecoupler::create(
+      d.value(), skeleton, frame_time, std::isnan(o.floor) ? std::nullopt : std::optional<double>(o.floor), o.filter(), "stdin");
   if (!live) return live.status();
   const int joints = skeleton.size();
   std::vector<Quat> rotations(joints), layer(joints);
@@ -94,13 +94,14 @@ Status run_stream(const StreamOptions& o) {
 
 void add_stream_command(CLI::App& app, Reporter& reporter) {
   auto o = std::make_shared<StreamOptions>();
-  CLI::App* cmd =
-      app.add_subcommand("stream", "Decouple a live BVH stream: a header then one MOTION line per frame on stdin, decoupled frames on stdout");
+  CLI::App* cmd = app.add_subcommand(
+      "stream", "Decouple a live BVH stream: a header then one MOTION line per frame on stdin, decoupled frames on stdout");
   add_model_options(cmd, *o);
   cmd->add_option("--layer", o->layer, "Which layer to write: mechanics (B') or expression (E*)")
       ->check(CLI::IsMember({"mechanics", "expression"}))
       ->capture_default_str();
-  cmd->add_option("--floor", o->floor, "Floor height along the up axis (default: the lower toe in the first frame)")->check(finite_number());
+  cmd->add_option("--floor", o->floor, "Floor height along the up axis (default: the lower toe in the first frame)")
+      ->check(finite_number());
   cmd->callback(reporter.callback([o] { return run_stream(*o); }));
 }
 

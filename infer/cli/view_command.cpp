@@ -45,8 +45,8 @@ void send_all(int fd, const std::string& data) {
 
 void respond(int fd, int code, const std::string& type, const std::string& body) {
   const char* reason = code == 200 ? "OK" : code == 404 ? "Not Found" : "Bad Request";
-  send_all(fd, "HTTP/1.0 " + std::to_string(code) + " " + reason + "\r\nContent-Type: " + type +
-                   "\r\nContent-Length: " + std::to_string(body.size()) + "\r\nCache-Control: no-store\r\nConnection: close\r\n\r\n" + body);
+  send_all(fd, "HTTP/1.0 " + std::to_string(code) + " " + reason + "\r\nContent-Type: " + type + "\r\nContent-Length: " +
+                   std::to_string(body.size()) + "\r\nCache-Control: no-store\r\nConnection: close\r\n\r\n" + body);
 }
 
 struct ViewOptions {
@@ -65,10 +65,14 @@ void serve(int client, const ViewOptions& o, const std::string& listing) {
   if (path.empty() || path.find("..") != std::string::npos) return respond(client, 400, "text/plain", "bad request\n");
   if (path == "/clips.json") return respond(client, 200, "application/json", listing);
   std::string file;
-  if (path == "/") file = o.viewer + "/index.html";
-  else if (path == "/viewer.js") file = o.viewer + "/viewer.js";
-  else if (path.rfind("/three/", 0) == 0) file = o.viewer + "/node_modules" + path;
-  else if (path.rfind("/clips/", 0) == 0) file = o.dir + "/" + path.substr(7);
+  if (path == "/")
+    file = o.viewer + "/index.html";
+  else if (path == "/viewer.js")
+    file = o.viewer + "/viewer.js";
+  else if (path.rfind("/three/", 0) == 0)
+    file = o.viewer + "/node_modules" + path;
+  else if (path.rfind("/clips/", 0) == 0)
+    file = o.dir + "/" + path.substr(7);
   Result<std::string> body = file.empty() ? Result<std::string>(Error{""}) : read_file(file);
   if (body) return respond(client, 200, content_type(file), body.value());
   respond(client, 404, "text/plain", "not found\n");
@@ -97,7 +101,8 @@ Status run_view(const ViewOptions& o) {
     return error_at("view", "cannot listen on 127.0.0.1:" + std::to_string(o.port) + " (" + std::strerror(errno) + ")");
   socklen_t length = sizeof address;
   ::getsockname(server, reinterpret_cast<sockaddr*>(&address), &length);
-  std::cout << "serving " << clips.size() << " clips of " << o.dir << " at http://127.0.0.1:" << ntohs(address.sin_port) << "/" << std::endl;
+  std::cout << "serving " << clips.size() << " clips of " << o.dir << " at http://127.0.0.1:" << ntohs(address.sin_port) << "/"
+            << std::endl;
   while (true) {
     const int client = ::accept(server, nullptr, nullptr);
     if (client < 0) continue;

@@ -25,8 +25,8 @@ cairo_status_t append_bytes(void* closure, const unsigned char* data, unsigned i
 
 }  // namespace
 
-PanelProjection::PanelProjection(const RenderOptions& o, double pixels_per_unit, const Eigen::Vector3d& look_at, double floor,
-                                 int column, int row)
+PanelProjection::PanelProjection(const RenderOptions& o, double pixels_per_unit, const Eigen::Vector3d& look_at, double floor, int column,
+                                 int row)
     : look_at_(look_at), scale_(pixels_per_unit), floor_(floor), width_(o.panel_width), height_(o.panel_height) {
   // World -> camera: turn by the azimuth about Y, then tilt by the elevation about X.
   const Eigen::Matrix3d yaw = Eigen::AngleAxisd(-o.azimuth_deg * kRadiansPerDegree, Eigen::Vector3d::UnitY()).toRotationMatrix();
@@ -225,8 +225,7 @@ Status write_video(const std::vector<const Clip*>& clips, const RenderOptions& o
   const bool gif = ends_with(path, ".gif");
   if (!gif && !ends_with(path, ".mp4"))
     return Error{path + ": error: a video's name must end in .mp4 (H.264) or .gif, the two formats written"};
-  if (std::system("command -v ffmpeg > /dev/null 2>&1") != 0)
-    return Error{"render: error: --video needs ffmpeg (apt-get install ffmpeg)"};
+  if (std::system("command -v ffmpeg > /dev/null 2>&1") != 0) return Error{"render: error: --video needs ffmpeg (apt-get install ffmpeg)"};
   std::vector<GlobalPoses> poses;
   int frames = 0;
   for (const Clip* c : clips) {

@@ -15,10 +15,10 @@
 namespace decouple {
 
 struct RenderOptions {
-  int panel_width = 320;        ///< pixels
-  int panel_height = 420;       ///< pixels
-  double azimuth_deg = 30.0;    ///< camera turned about the up axis from the clip's front (+Z)
-  double elevation_deg = 12.0;  ///< camera raised above the horizon
+  int panel_width = 320;            ///< pixels
+  int panel_height = 420;           ///< pixels
+  double azimuth_deg = 30.0;        ///< camera turned about the up axis from the clip's front (+Z)
+  double elevation_deg = 12.0;      ///< camera raised above the horizon
   std::vector<std::string> labels;  ///< one per clip (default: none)
   bool show_labels = true;
 };
@@ -27,8 +27,7 @@ struct RenderOptions {
 /// (horizontally) with the floor near the panel's bottom.
 class PanelProjection {
  public:
-  PanelProjection(const RenderOptions& options, double pixels_per_unit, const Eigen::Vector3d& look_at, double floor,
-                  int column, int row);
+  PanelProjection(const RenderOptions& options, double pixels_per_unit, const Eigen::Vector3d& look_at, double floor, int column, int row);
   /// Pixel coordinates (x right, y down) in the whole picture.
   Eigen::Vector2d project(const Eigen::Vector3d& world) const;
 
@@ -68,7 +67,7 @@ class Figure {
   RenderOptions options_;
   double pixels_per_unit_ = 1.0;
   std::vector<double> floors_;                                     // [column] lowest point of each clip
-  std::vector<std::vector<PanelProjection>> projections_;        // [column][row]
+  std::vector<std::vector<PanelProjection>> projections_;          // [column][row]
   std::vector<std::vector<std::vector<Eigen::Vector3d>>> joints_;  // [column][row][joint] world positions
   std::vector<std::vector<std::vector<Eigen::Vector3d>>> ends_;    // [column][row][end site]
 };

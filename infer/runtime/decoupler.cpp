@@ -22,8 +22,8 @@ Result<Decoupler> Decoupler::from_bytes(std::string_view bytes, const std::strin
   d.reference_error_ = decouple::reference_error(*d.model_, *d.network_);
   const double tolerance = d.model_->storage == WeightStorage::kFloat16 ? 5e-3 : 1e-5;
   if (!(d.reference_error_ <= tolerance))
-    return Error{source + ": error: the model's reference outputs differ from the runtime's by " +
-                 std::to_string(d.reference_error_) + " (more than " + std::to_string(tolerance) + ")"};
+    return Error{source + ": error: the model's reference outputs differ from the runtime's by " + std::to_string(d.reference_error_) +
+                 " (more than " + std::to_string(tolerance) + ")"};
   return d;
 }
 
@@ -55,8 +55,7 @@ Result<std::vector<Quat>> Decoupler::predict(const Clip& clip, const std::string
   DECOUPLE_RETURN_IF_ERROR(check_skeleton(clip.skeleton, source));
   Result<ClipFeatures> f = extract_clip_features(clip, model_->features);
   if (!f) return located(source, f.status().error());
-  const Network::RowMatrix x =
-      Eigen::Map<const Network::RowMatrix>(f.value().values.data(), f.value().frames, f.value().dimension);
+  const Network::RowMatrix x = Eigen::Map<const Network::RowMatrix>(f.value().values.data(), f.value().frames, f.value().dimension);
   const Network::RowMatrix y = network_->run_batch(x);
   std::vector<int> index;  // pose layout -> skeleton joint
   for (const std::string& name : model_->pose_joints) index.push_back(clip.skeleton.find(name));

@@ -6,8 +6,7 @@
 namespace decouple {
 
 Result<LiveDecoupler> LiveDecoupler::create(const Decoupler& model, const Skeleton& skeleton, double frame_time,
-                                            std::optional<double> floor_height, const ActivityFilter& filter,
-                                            const std::string& source) {
+                                            std::optional<double> floor_height, const ActivityFilter& filter, const std::string& source) {
   DECOUPLE_RETURN_IF_ERROR(model.check_skeleton(skeleton, source));
   if (floor_height && !std::isfinite(*floor_height)) return Error{source + ": error: the floor height must be a finite number"};
   const ModelData& m = model.model();

@@ -236,8 +236,8 @@ std::uint16_t float_to_half(float f) {
   const int exponent = static_cast<int>((x >> 23) & 0xff) - 127 + 15;
   std::uint32_t mantissa = x & 0x7fffffu;
   if (((x >> 23) & 0xff) == 0xff) return static_cast<std::uint16_t>(sign | 0x7c00u | (mantissa ? 0x200u : 0));  // inf, nan
-  if (exponent >= 31) return static_cast<std::uint16_t>(sign | 0x7c00u);                                       // overflow
-  if (exponent <= 0) {  // subnormal or zero
+  if (exponent >= 31) return static_cast<std::uint16_t>(sign | 0x7c00u);                                        // overflow
+  if (exponent <= 0) {                                                                                          // subnormal or zero
     if (exponent < -10) return static_cast<std::uint16_t>(sign);
     mantissa |= 0x800000u;
     const int shift = 14 - exponent;
@@ -397,7 +397,8 @@ Result<ModelData> decode_model(std::string_view bytes, const std::string& source
     if (b->shape.size() != 1 || b->shape[0] != w->shape[0]) return r.error("tensor '" + layer + ".bias' does not match its weight");
     width = w->shape[0];
   }
-  if (width != pose_dim) return r.error("the last layer gives " + std::to_string(width) + " values, the pose layout " + std::to_string(pose_dim));
+  if (width != pose_dim)
+    return r.error("the last layer gives " + std::to_string(width) + " values, the pose layout " + std::to_string(pose_dim));
   for (const char* name : {"features.mean", "features.std"}) {
     const NamedTensor* t = m.find(name);
     if (!t || t->size() != static_cast<std::size_t>(feature_dim))

@@ -42,7 +42,7 @@ struct ModelData {
   /// Weights, normalisation ("features.mean", "features.std" [feature_dim]) and references
   /// ("reference.features" [n, feature_dim] raw inputs, "reference.poses" [n, pose_dim] outputs).
   std::vector<NamedTensor> tensors;
-  std::string description;  ///< free text: run, config, metrics
+  std::string description;                          ///< free text: run, config, metrics
   WeightStorage storage = WeightStorage::kFloat32;  ///< as read by decode_model (encode_model takes it as an argument)
 
   const NamedTensor* find(std::string_view name) const;

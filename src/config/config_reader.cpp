@@ -35,9 +35,7 @@ namespace {
 
 int line_of(const YAML::Node& node) { return node.IsDefined() && node.Mark().line >= 0 ? node.Mark().line + 1 : 0; }
 
-std::string where(const std::string& source, int line) {
-  return line > 0 ? source + ":" + std::to_string(line) : source;
-}
+std::string where(const std::string& source, int line) { return line > 0 ? source + ":" + std::to_string(line) : source; }
 
 std::string scalar_text(const YAML::Node& n) { return n.IsScalar() ? quoted(n.Scalar()) : "a non-scalar value"; }
 
@@ -78,8 +76,7 @@ int edit_distance(const std::string& a, const std::string& b) {
 
 ConfigMap::ConfigMap(std::shared_ptr<Shared> shared, std::unique_ptr<Impl> impl, std::string path)
     : shared_(std::move(shared)), impl_(std::move(impl)), path_(std::move(path)) {}
-ConfigMap::ConfigMap(const ConfigMap& o)
-    : shared_(o.shared_), impl_(std::make_unique<Impl>(*o.impl_)), path_(o.path_) {}
+ConfigMap::ConfigMap(const ConfigMap& o) : shared_(o.shared_), impl_(std::make_unique<Impl>(*o.impl_)), path_(o.path_) {}
 ConfigMap& ConfigMap::operator=(const ConfigMap& o) {
   shared_ = o.shared_;
   impl_ = std::make_unique<Impl>(*o.impl_);
@@ -119,8 +116,7 @@ const std::string& ConfigMap::source() const { return shared_->source; }
 
 Status ConfigMap::apply_override(const std::string& assignment) {
   const auto eq = assignment.find('=');
-  if (eq == std::string::npos || eq == 0)
-    return Error{"--set: error: '" + assignment + "' is not key.path=value"};
+  if (eq == std::string::npos || eq == 0) return Error{"--set: error: '" + assignment + "' is not key.path=value"};
   const std::string path = assignment.substr(0, eq), value = assignment.substr(eq + 1);
   YAML::Node parsed;
   try {
@@ -130,8 +126,7 @@ Status ConfigMap::apply_override(const std::string& assignment) {
   }
   // An empty value (or YAML's null) would silently mean "the built-in default", neither the
   // file's value nor what was meant; an empty string is written "".
-  if (parsed.IsNull())
-    return Error{"--set: error: " + path + ": no value after '=' (write key=\"\" for an empty string)"};
+  if (parsed.IsNull()) return Error{"--set: error: " + path + ": no value after '=' (write key=\"\" for an empty string)"};
   std::vector<std::string> parts;
   std::stringstream ss(path);
   for (std::string part; std::getline(ss, part, '.');) parts.push_back(part);

@@ -100,9 +100,7 @@ int fsync_folder(const std::string& folder) {
 
 }  // namespace
 
-std::string temporary_path_for(const std::string& path) {
-  return path + std::string(kTempMarker) + std::to_string(::getpid());
-}
+std::string temporary_path_for(const std::string& path) { return path + std::string(kTempMarker) + std::to_string(::getpid()); }
 
 void remove_stale_temporaries(const std::string& folder) {
   // Once per folder and process: a command writing hundreds of files into one folder (a corpus,
@@ -138,8 +136,7 @@ Result<std::string> read_file(const std::string& path, std::size_t max_bytes) {
   if (S_ISREG(st.st_mode)) {
     const auto size = static_cast<std::size_t>(st.st_size);
     if (size > max_bytes)
-      return Error{path + ": error: file is " + byte_count(size) + ", larger than the " + byte_count(max_bytes) +
-                   " this input may be"};
+      return Error{path + ": error: file is " + byte_count(size) + ", larger than the " + byte_count(max_bytes) + " this input may be"};
     data.reserve(size);
   }
   // Read in chunks rather than trusting the size: pipes and /proc files report 0.

@@ -11,21 +11,17 @@ const std::vector<const char*>& enum_names<Axis>() {
 }
 namespace {
 
-
 int index(Axis a) { return static_cast<int>(a); }
 
 // Wraps `angle` by multiples of 2*pi to lie within pi of `reference`.
-double wrap_near(double angle, double reference) {
-  return angle + 2.0 * kPi * std::round((reference - angle) / (2.0 * kPi));
-}
+double wrap_near(double angle, double reference) { return angle + 2.0 * kPi * std::round((reference - angle) / (2.0 * kPi)); }
 
 }  // namespace
 
 std::array<EulerOrder, 6> EulerOrder::all() {
   using A = Axis;
-  return {EulerOrder{{A::X, A::Y, A::Z}}, EulerOrder{{A::X, A::Z, A::Y}},
-          EulerOrder{{A::Y, A::X, A::Z}}, EulerOrder{{A::Y, A::Z, A::X}},
-          EulerOrder{{A::Z, A::X, A::Y}}, EulerOrder{{A::Z, A::Y, A::X}}};
+  return {EulerOrder{{A::X, A::Y, A::Z}}, EulerOrder{{A::X, A::Z, A::Y}}, EulerOrder{{A::Y, A::X, A::Z}},
+          EulerOrder{{A::Y, A::Z, A::X}}, EulerOrder{{A::Z, A::X, A::Y}}, EulerOrder{{A::Z, A::Y, A::X}}};
 }
 
 std::string EulerOrder::name() const {
@@ -34,9 +30,7 @@ std::string EulerOrder::name() const {
   return s;
 }
 
-bool EulerOrder::valid() const {
-  return axes[0] != axes[1] && axes[1] != axes[2] && axes[0] != axes[2];
-}
+bool EulerOrder::valid() const { return axes[0] != axes[1] && axes[1] != axes[2] && axes[0] != axes[2]; }
 
 Quat quat_from_axis_angle(Axis axis, double radians) {
   const double h = 0.5 * radians;
@@ -46,8 +40,7 @@ Quat quat_from_axis_angle(Axis axis, double radians) {
 }
 
 Quat quat_from_euler(const Eigen::Vector3d& radians, const EulerOrder& order) {
-  return quat_from_axis_angle(order.axes[0], radians[0]) *
-         quat_from_axis_angle(order.axes[1], radians[1]) *
+  return quat_from_axis_angle(order.axes[0], radians[0]) * quat_from_axis_angle(order.axes[1], radians[1]) *
          quat_from_axis_angle(order.axes[2], radians[2]);
 }
 
@@ -74,8 +67,7 @@ Eigen::Vector3d euler_from_quat(const Quat& q, const EulerOrder& order) {
   return {a, b, c};
 }
 
-Eigen::Vector3d euler_from_quat_near(const Quat& q, const EulerOrder& order,
-                                     const Eigen::Vector3d& previous) {
+Eigen::Vector3d euler_from_quat_near(const Quat& q, const EulerOrder& order, const Eigen::Vector3d& previous) {
   const Eigen::Vector3d e = euler_from_quat(q, order);
   // The other solution of the same rotation: (a + pi, pi - b, c + pi).
   const Eigen::Vector3d alt(e[0] + kPi, kPi - e[1], e[2] + kPi);

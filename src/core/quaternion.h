@@ -63,8 +63,7 @@ Eigen::Vector3d euler_from_quat(const Quat& q, const EulerOrder& order);
 /// Like euler_from_quat, but of the equivalent triples (both Euler solutions, any multiple of 2*pi
 /// added to each angle) returns the one closest to `previous`. Use it frame after frame to keep
 /// curves continuous, as animators expect (no 360-degree jumps, no solution flips).
-Eigen::Vector3d euler_from_quat_near(const Quat& q, const EulerOrder& order,
-                                     const Eigen::Vector3d& previous);
+Eigen::Vector3d euler_from_quat_near(const Quat& q, const EulerOrder& order, const Eigen::Vector3d& previous);
 
 /// The same rotation with w >= 0; when w == 0, the first non-zero of x, y, z is made positive.
 /// Two quaternions of one rotation always map to the same canonical quaternion.

@@ -18,8 +18,8 @@ Error located(std::string_view where, const Error& e) {
   if (at == std::string_view::npos) return error_at(where, m);
   const std::string_view old_where = m.substr(0, at), what = m.substr(at + kError.size());
   // Already there: "walk.bvh: error: ..." or "walk.bvh:12: error: ...".
-  if (old_where == where || (old_where.size() > where.size() && old_where.substr(0, where.size()) == where &&
-                             old_where[where.size()] == ':'))
+  if (old_where == where ||
+      (old_where.size() > where.size() && old_where.substr(0, where.size()) == where && old_where[where.size()] == ':'))
     return e;
   // The old place becomes context, unless the text names it already ("features: error:
   // features.toe_height: ...").

@@ -74,8 +74,8 @@ class [[nodiscard]] Status {
 template <class T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : data_(std::move(value)) {}        // NOLINT: implicit by design
-  Result(Error error) : data_(std::move(error)) {}    // NOLINT: implicit by design
+  Result(T value) : data_(std::move(value)) {}      // NOLINT: implicit by design
+  Result(Error error) : data_(std::move(error)) {}  // NOLINT: implicit by design
 
   bool ok() const { return std::holds_alternative<T>(data_); }
   explicit operator bool() const { return ok(); }
@@ -113,8 +113,8 @@ inline Status located(std::string_view where, const Status& status) {
 
 /// Returns early from the enclosing function (returning Status or Result<T>) when `expr`, a
 /// Status, failed.
-#define DECOUPLE_RETURN_IF_ERROR(expr)          \
-  do {                                          \
-    const ::decouple::Status status_ = (expr);  \
-    if (!status_.ok()) return status_.error();  \
+#define DECOUPLE_RETURN_IF_ERROR(expr)         \
+  do {                                         \
+    const ::decouple::Status status_ = (expr); \
+    if (!status_.ok()) return status_.error(); \
   } while (false)

@@ -63,7 +63,8 @@ class Validator : public PathVisitor {
 
   void flag(const char*, bool&, const char*) override {}
   void number(const char* key, double& value, const Range& range, const char* unit, const char*) override {
-    if (!range.contains(value)) bad(key, "must be in " + range.text() + (*unit ? std::string(" ") + unit : "") + ", found " + shortest_text(value));
+    if (!range.contains(value))
+      bad(key, "must be in " + range.text() + (*unit ? std::string(" ") + unit : "") + ", found " + shortest_text(value));
   }
   void whole(const char* key, std::int64_t& value, const Range& range, const char*) override {
     if (!range.contains(static_cast<double>(value))) bad(key, "must be in " + range.text() + ", found " + std::to_string(value));
@@ -73,8 +74,8 @@ class Validator : public PathVisitor {
   }
   void text(const char*, std::string&, const char*) override {}
   void text_list(const char*, std::vector<std::string>&, const char*) override {}
-  using SettingsVisitor::whole;
   using SettingsVisitor::choice;
+  using SettingsVisitor::whole;
 
  private:
   void bad(const char* key, const std::string& why) {
@@ -108,8 +109,8 @@ class YamlWriter : public SettingsVisitor {
     present_.pop_back();
     indent_ -= 2;
   }
-  using SettingsVisitor::whole;
   using SettingsVisitor::choice;
+  using SettingsVisitor::whole;
 
  private:
   void line(const char* key, const std::string& value) {
@@ -151,8 +152,8 @@ class ReferenceWriter : public PathVisitor {
     if (present != nullptr) add(key, "mapping (optional)", *present ? "present" : "absent", doc);
     PathVisitor::enter(key, doc, present);
   }
-  using SettingsVisitor::whole;
   using SettingsVisitor::choice;
+  using SettingsVisitor::whole;
 
  private:
   void add(const char* key, std::string values, std::string default_value, const char* doc) {
@@ -213,7 +214,8 @@ std::string reference_markdown(const std::vector<SettingReference>& rows) {
     const std::vector<std::string> parts = components(r.key);
     bool merged = false;
     for (Group& g : groups) {
-      if (g.parts.size() != parts.size() || g.row->values != r.values || g.row->default_value != r.default_value || g.row->doc != r.doc) continue;
+      if (g.parts.size() != parts.size() || g.row->values != r.values || g.row->default_value != r.default_value || g.row->doc != r.doc)
+        continue;
       int differ = -1, count = 0;
       for (std::size_t i = 0; i < parts.size(); ++i)
         if (parts[i] != g.parts[i]) {

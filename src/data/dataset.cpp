@@ -1,8 +1,8 @@
 #include "data/dataset.h"
 
 #include "core/bytes.h"
-#include "core/machine.h"
 #include "core/file_io.h"
+#include "core/machine.h"
 #include "motion/bvh.h"
 #include "motion/resample.h"
 #include "synth/rng.h"
@@ -118,8 +118,7 @@ std::optional<PreparedSet> decode(const std::string& data, std::uint64_t key) {
   s.clips.resize(clips);
   for (auto& c : s.clips) {
     std::int32_t first, count;
-    if (!r.text(c.source) || !r.pod(first) || !r.pod(count) || !r.pod(c.frame_rate) || !r.pod(c.actor_height) ||
-        !r.pod(c.floor_height))
+    if (!r.text(c.source) || !r.pod(first) || !r.pod(count) || !r.pod(c.frame_rate) || !r.pod(c.actor_height) || !r.pod(c.floor_height))
       return std::nullopt;
     c.first_frame = first;
     c.frames = count;
@@ -147,9 +146,7 @@ Clip drop_first_frame(const Clip& c) {
 
 }  // namespace
 
-int PreparedSet::test_frames() const {
-  return static_cast<int>(std::count(is_test.begin(), is_test.end(), std::uint8_t{1}));
-}
+int PreparedSet::test_frames() const { return static_cast<int>(std::count(is_test.begin(), is_test.end(), std::uint8_t{1})); }
 
 void split_and_normalize(PreparedSet& set, const SplitSpec& split) {
   synth::Rng rng(split.seed * 0x9E3779B97F4A7C15ull + 17);
@@ -221,21 +218,21 @@ double estimate_set_bytes(const SetSpec& spec) {
   return bytes;
 }
 
-Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& features, const SplitSpec& split,
-                                const std::string& cache_dir, void (*log)(const std::string&)) {
+Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& features, const SplitSpec& split, const std::string& cache_dir,
+                                void (*log)(const std::string&)) {
   // ---- the cache key: every input byte and setting that shapes the arrays ------------------------
-  std::string settings = "prepare/v1 " + features.fingerprint() + " rate=" + std::to_string(spec.frame_rate) +
-                         " trim=" + enum_name(spec.trim_tpose);
+  std::string settings =
+      "prepare/v1 " + features.fingerprint() + " rate=" + std::to_string(spec.frame_rate) + " trim=" + enum_name(spec.trim_tpose);
   std::uint64_t key = fnv1a(settings.data(), settings.size());
   if (spec.synthetic) {
     const auto& o = spec.synthetic->options;
-    const std::string s = "synthetic seed=" + std::to_string(o.seed) + " n=" + std::to_string(o.neutral) + " e=" +
-                          std::to_string(o.expressive) + " s=" + std::to_string(o.seconds) + " fps=" +
-                          std::to_string(o.fps) + " a=" + std::to_string(o.actors) + " take=" + enum_name(spec.synthetic->take);
+    const std::string s = "synthetic seed=" + std::to_string(o.seed) + " n=" + std::to_string(o.neutral) +
+                          " e=" + std::to_string(o.expressive) + " s=" + std::to_string(o.seconds) + " fps=" + std::to_string(o.fps) +
+                          " a=" + std::to_string(o.actors) + " take=" + enum_name(spec.synthetic->take);
     key = fnv1a(s.data(), s.size(), key);
   }
-  DECOUPLE_RETURN_IF_ERROR(check_memory_estimate("data." + spec.name, estimate_set_bytes(spec),
-                                                 "use fewer or shorter clips, or a lower frame_rate"));
+  DECOUPLE_RETURN_IF_ERROR(
+      check_memory_estimate("data." + spec.name, estimate_set_bytes(spec), "use fewer or shorter clips, or a lower frame_rate"));
   std::vector<std::string> texts;  // clip bytes, kept to parse after hashing
   for (const std::string& path : spec.files) {
     Result<std::string> text = read_file(path);
@@ -303,7 +300,8 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
                    "' (the set's first clip): " + l.clip.skeleton.hierarchy_differences(reference)};
   for (Loaded& l : loaded) {
     Clip clip = std::move(l.clip);
-    const bool trim = spec.trim_tpose == TrimTpose::kAlways || (spec.trim_tpose == TrimTpose::kAuto && clip.num_frames > 1 && is_tpose(clip, 0));
+    const bool trim =
+        spec.trim_tpose == TrimTpose::kAlways || (spec.trim_tpose == TrimTpose::kAuto && clip.num_frames > 1 && is_tpose(clip, 0));
     if (trim && clip.num_frames > 1) clip = drop_first_frame(clip);
     if (std::abs(clip.frame_rate() - spec.frame_rate) > 1e-3 * spec.frame_rate) {
       Result<Clip> r = resample(clip, spec.frame_rate);
@@ -313,8 +311,7 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
     Result<ClipFeatures> f = extract_clip_features(clip, features);
     if (!f) return Error{l.source + ": " + f.message()};
     const std::vector<float> poses = pose_vectors(clip, layout);
-    set.clips.push_back({l.source, set.frames, clip.num_frames, clip.frame_rate(), f.value().scale.height,
-                         f.value().floor_height});
+    set.clips.push_back({l.source, set.frames, clip.num_frames, clip.frame_rate(), f.value().scale.height, f.value().floor_height});
     set.poses.insert(set.poses.end(), poses.begin(), poses.end());
     set.features.insert(set.features.end(), f.value().values.begin(), f.value().values.end());
     set.frames += clip.num_frames;

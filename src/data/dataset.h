@@ -43,12 +43,12 @@ struct SyntheticSource {
 
 /// One data set (`data.neutral`, `data.unlabeled`).
 struct SetSpec {
-  std::string name;                        ///< "neutral" or "unlabeled"
+  std::string name;  ///< "neutral" or "unlabeled"
   /// Clip globs as a config lists them; read_data_config resolves them into absolute, sorted
   /// paths without duplicates.
   std::vector<std::string> files;
   std::optional<SyntheticSource> synthetic;  ///< instead of (or besides) files
-  double frame_rate = 60.0;                ///< Hz; clips at another rate are resampled
+  double frame_rate = 60.0;                  ///< Hz; clips at another rate are resampled
   TrimTpose trim_tpose = TrimTpose::kAuto;
 
   void visit(SettingsVisitor& v);
@@ -83,9 +83,9 @@ struct PreparedSet {
   std::string name;
   std::vector<std::string> skeleton_joints;  ///< every joint of the set's skeleton, in order
   std::vector<int> skeleton_parents;         ///< their parent indices (-1 for the root)
-  std::vector<std::string> joint_names;    ///< pose layout: joints in order (4 values each, w x y z)
-  std::vector<std::string> pose_names;     ///< "LeftUpLeg.w", ...
-  std::vector<std::string> feature_names;  ///< FeatureSettings::names()
+  std::vector<std::string> joint_names;      ///< pose layout: joints in order (4 values each, w x y z)
+  std::vector<std::string> pose_names;       ///< "LeftUpLeg.w", ...
+  std::vector<std::string> feature_names;    ///< FeatureSettings::names()
   int frames = 0;
   std::vector<float> poses;     ///< [frames * pose_names.size()]
   std::vector<float> features;  ///< [frames * feature_names.size()]
@@ -95,7 +95,7 @@ struct PreparedSet {
     double frame_rate = 0.0, actor_height = 0.0, floor_height = 0.0;
   };
   std::vector<ClipEntry> clips;
-  std::vector<std::uint8_t> is_test;  ///< [frames] 1 for the test part
+  std::vector<std::uint8_t> is_test;        ///< [frames] 1 for the test part
   Normalization pose_stats, feature_stats;  ///< on the training part only
   bool from_cache = false;
   std::uint64_t key = 0;  ///< the cache key
@@ -112,8 +112,8 @@ double estimate_set_bytes(const SetSpec& spec);
 
 /// Loads (or takes from the cache) one set, then splits it and computes its statistics. Errors
 /// name the clip that failed. `log` (may be null) receives one line per clip loaded.
-Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& features, const SplitSpec& split,
-                                const std::string& cache_dir, void (*log)(const std::string&) = nullptr);
+Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& features, const SplitSpec& split, const std::string& cache_dir,
+                                void (*log)(const std::string&) = nullptr);
 
 /// Marks the test part of `set` (deterministic in split.seed) and recomputes its statistics.
 void split_and_normalize(PreparedSet& set, const SplitSpec& split);

@@ -119,8 +119,7 @@ Result<ExperimentConfig> read_experiment(ConfigMap& root) {
   if (!root.map("run").has("name")) c.run.name = std::filesystem::path(c.source).stem().string();
   // One plain path component: "..", "." or a slash would put the run beside or above run.output.
   const std::string& name = c.run.name;
-  if (name.empty() || name == "." || name == ".." || name.find_first_of("/\\") != std::string::npos ||
-      name.find('\0') != std::string::npos)
+  if (name.empty() || name == "." || name == ".." || name.find_first_of("/\\") != std::string::npos || name.find('\0') != std::string::npos)
     return root.map("run").error_at("name", "must be a plain folder name (no '/', not '.' or '..'), found " + decouple::quoted(name));
   return c;
 }

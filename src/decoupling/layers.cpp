@@ -180,8 +180,7 @@ Clip mix(const ClipLayers& mechanics, const ClipLayers& expression) {
   const std::vector<char> global = global_mask(joints, mechanics.global_joints);
   for (int f = 0; f < out.num_frames; ++f)
     for (int j = 0; j < joints; ++j)
-      if (!global[j])
-        out.rotation(f, j) = (expression.expression.rotation(f, j) * mechanics.mechanics.rotation(f, j)).normalized();
+      if (!global[j]) out.rotation(f, j) = (expression.expression.rotation(f, j) * mechanics.mechanics.rotation(f, j)).normalized();
   return out;
 }
 

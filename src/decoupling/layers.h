@@ -48,10 +48,10 @@ void split_joints(const Quat* original, const Quat* predicted, int count, const 
 
 /// Both layers of a whole clip on its skeleton.
 struct ClipLayers {
-  Clip mechanics;   ///< B': every joint B' except the root and hips, which keep O (their global transform)
-  Clip expression;  ///< E* on the rest pose: identity where there is no expression; root and hips of O
-  Clip network;     ///< the raw prediction B (root and hips of O), for inspection
-  std::vector<float> activity;  ///< [frames * joints] A per joint (0 for root and hips)
+  Clip mechanics;                  ///< B': every joint B' except the root and hips, which keep O (their global transform)
+  Clip expression;                 ///< E* on the rest pose: identity where there is no expression; root and hips of O
+  Clip network;                    ///< the raw prediction B (root and hips of O), for inspection
+  std::vector<float> activity;     ///< [frames * joints] A per joint (0 for root and hips)
   std::vector<int> global_joints;  ///< root and hips: copied from O in every layer
 };
 

@@ -68,8 +68,7 @@ Result<ClipFeatures> extract_clip_features(const Clip& clip, const FeatureSettin
   const int joints = clip.num_joints();
   for (int f = 0; f < clip.num_frames; ++f) {
     const std::size_t fi = static_cast<std::size_t>(f);
-    x.push(&clip.rotations[fi * joints], clip.translations.data() + fi * clip.num_translated,
-           &out.values[fi * out.dimension]);
+    x.push(&clip.rotations[fi * joints], clip.translations.data() + fi * clip.num_translated, &out.values[fi * out.dimension]);
     out.raw_contact[2 * fi] = x.raw_contact(0);
     out.raw_contact[2 * fi + 1] = x.raw_contact(1);
   }
@@ -142,7 +141,8 @@ Result<ContactAgreement> score_contacts(const ClipFeatures& x, const FeatureSett
     int frame = 0, truth[2] = {0, 0};
     if (std::sscanf(line.c_str(), "%d,%d,%d", &frame, &truth[0], &truth[1]) != 3)
       return error_at(source + ":" + std::to_string(i + 2), "expected frame,left,right");
-    for (int k = 0; k < 2; ++k, ++a.total) a.agree += (x.values[static_cast<std::size_t>(i) * x.dimension + *contact + k] > 0.5f) == (truth[k] != 0);
+    for (int k = 0; k < 2; ++k, ++a.total)
+      a.agree += (x.values[static_cast<std::size_t>(i) * x.dimension + *contact + k] > 0.5f) == (truth[k] != 0);
   }
   if (a.total == 0) return error_at(source, "no contact rows");
   return a;

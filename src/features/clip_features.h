@@ -26,10 +26,10 @@ Result<ActorScale> estimate_actor_scale(const Clip& clip, const FeatureSettings&
 struct ClipFeatures {
   int frames = 0;
   int dimension = 0;
-  std::vector<float> values;           ///< [frames * dimension], names from settings.names()
+  std::vector<float> values;              ///< [frames * dimension], names from settings.names()
   std::vector<std::uint8_t> raw_contact;  ///< [frames * 2] the unfiltered Lee et al. test, left/right
-  double floor_height = 0.0;           ///< file units
-  ActorScale scale;                    ///< what the features were normalised by
+  double floor_height = 0.0;              ///< file units
+  ActorScale scale;                       ///< what the features were normalised by
 };
 
 /// Features of every frame of `clip`, with the floor estimated from the clip. Errors come from

@@ -28,13 +28,14 @@ bool ContactFilter::update(bool raw) {
 Result<ActorScale> rest_actor_scale(const Skeleton& skeleton, const FeatureSettings& settings) {
   const RestPoseFacts rest = rest_pose_facts(skeleton, settings.up);
   if (!rest.upright)
-    return Error{"features: error: the skeleton's rest pose (all rotations zero) does not stand upright along the up "
-                 "axis, so it cannot give the actor's height"};
+    return Error{
+        "features: error: the skeleton's rest pose (all rotations zero) does not stand upright along the up "
+        "axis, so it cannot give the actor's height"};
   return ActorScale{rest.height, rest.hips_height};
 }
 
-Result<FeatureExtractor> FeatureExtractor::create(const FeatureSettings& settings, const Skeleton& skeleton,
-                                                  double frame_time, double floor_height, const ActorScale& scale) {
+Result<FeatureExtractor> FeatureExtractor::create(const FeatureSettings& settings, const Skeleton& skeleton, double frame_time,
+                                                  double floor_height, const ActorScale& scale) {
   DECOUPLE_RETURN_IF_ERROR(settings.validate());
   if (!(frame_time > 0.0)) return Error{"features: error: frame time must be positive"};
   FeatureExtractor x;

@@ -57,8 +57,8 @@ class FeatureExtractor {
   /// Checks that the skeleton has the joints the settings name. `frame_time` in seconds;
   /// `floor_height` is the floor's coordinate along the up axis and `scale` the actor's size, in
   /// file units (for a whole clip: estimate_floor_height and estimate_actor_scale).
-  static Result<FeatureExtractor> create(const FeatureSettings& settings, const Skeleton& skeleton,
-                                         double frame_time, double floor_height, const ActorScale& scale);
+  static Result<FeatureExtractor> create(const FeatureSettings& settings, const Skeleton& skeleton, double frame_time, double floor_height,
+                                         const ActorScale& scale);
 
   int dimension() const { return dimension_; }
   const FeatureSettings& settings() const { return settings_; }

@@ -16,9 +16,9 @@ namespace decouple {
 struct FeatureJoints {
   std::string hips = "Hips";
   std::string head = "Head";  ///< only used to measure the actor on skeletons whose rest pose is not upright
-  std::string left_thigh = "LeftUpLeg", right_thigh = "RightUpLeg";    ///< joints whose rotation orients the thigh
-  std::string left_ankle = "LeftFoot", right_ankle = "RightFoot";      ///< heel-side contact point
-  std::string left_toe = "LeftToeBase", right_toe = "RightToeBase";    ///< ball-of-foot contact point
+  std::string left_thigh = "LeftUpLeg", right_thigh = "RightUpLeg";  ///< joints whose rotation orients the thigh
+  std::string left_ankle = "LeftFoot", right_ankle = "RightFoot";    ///< heel-side contact point
+  std::string left_toe = "LeftToeBase", right_toe = "RightToeBase";  ///< ball-of-foot contact point
 
   /// The settings table (`features.joints.*`).
   void visit(SettingsVisitor& v);

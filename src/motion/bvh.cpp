@@ -3,8 +3,8 @@
 #include "core/file_io.h"
 
 #include <charconv>
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 #include <unordered_map>
 
 namespace decouple {
@@ -182,8 +182,7 @@ class Parser {
     if (t.text != "ROOT") return error(t.line, "expected ROOT, found " + describe(t));
     DECOUPLE_RETURN_IF_ERROR(parse_joint(-1, t.line, "ROOT", 0));
     t = next();
-    if (t.text == "ROOT")
-      return error(t.line, "second ROOT " + quoted(rest_of_line()) + ": only one root per file is supported");
+    if (t.text == "ROOT") return error(t.line, "second ROOT " + quoted(rest_of_line()) + ": only one root per file is supported");
     if (t.text != "MOTION") return error(t.line, "expected MOTION after the hierarchy, found " + describe(t));
 
     // "Frames: N" (also "Frames : N").
@@ -206,8 +205,7 @@ class Parser {
     if (frames < 0) return error(count.line, "Frames: must be at least 1, found " + std::to_string(frames));
     count_line_ = count.line;
     if (frames > kMaxFrames)
-      return error(count.line, "Frames: " + std::to_string(frames) + " exceeds the limit of " +
-                                   std::to_string(kMaxFrames));
+      return error(count.line, "Frames: " + std::to_string(frames) + " exceeds the limit of " + std::to_string(kMaxFrames));
 
     // "Frame Time: T".
     t = next();
@@ -222,8 +220,7 @@ class Parser {
     double frame_time = 0.0;
     if (!parse_double(time_tok.text, frame_time) || !std::isfinite(frame_time))
       return error(time_tok.line, "expected a number after 'Frame Time:', found " + describe(time_tok));
-    if (!(frame_time > 0.0))
-      return error(time_tok.line, "Frame Time must be positive, found " + std::string(time_tok.text));
+    if (!(frame_time > 0.0)) return error(time_tok.line, "Frame Time must be positive, found " + std::string(time_tok.text));
     if (frame_time < kMinFrameTime || frame_time > kMaxFrameTime)
       return error(time_tok.line, "Frame Time " + quoted(time_tok.text) + " s is outside 0.00001 to 60 s (100 kHz to a frame a minute)");
     if (!rest_of_line().empty()) return error(line_, "unexpected text after the frame time");
@@ -285,16 +282,14 @@ class Parser {
 
   Status expect(std::string_view word, const std::string& context) {
     Token t = next();
-    if (t.text != word)
-      return error(t.line, "expected " + std::string(word) + context + ", found " + describe(t));
+    if (t.text != word) return error(t.line, "expected " + std::string(word) + context + ", found " + describe(t));
     return Status::success();
   }
 
   Status parse_vector(Eigen::Vector3d& v, const char* what) {
     for (int i = 0; i < 3; ++i) {
       Token t = next();
-      if (!parse_double(t.text, v[i]))
-        return error(t.line, std::string("expected a number in ") + what + ", found " + describe(t));
+      if (!parse_double(t.text, v[i])) return error(t.line, std::string("expected a number in ") + what + ", found " + describe(t));
       if (!std::isfinite(v[i])) return error(t.line, std::string("non-finite value in ") + what + ": " + quoted(t.text));
     }
     return Status::success();
@@ -315,14 +310,12 @@ class Parser {
         return error(keyword_line, std::string(keyword) + " name " + quoted(name) + " holds " +
                                        (c == '{' || c == '}' ? "a brace" : "a control character") +
                                        " (a missing line break, or a damaged file?)");
-    if (depth >= kMaxDepth)
-      return error(keyword_line, "joints nested more than " + std::to_string(kMaxDepth) + " deep");
+    if (depth >= kMaxDepth) return error(keyword_line, "joints nested more than " + std::to_string(kMaxDepth) + " deep");
     if (static_cast<int>(skeleton_.joints.size()) >= kMaxJoints)
       return error(keyword_line, "more than " + std::to_string(kMaxJoints) + " joints");
     auto [it, inserted] = first_line_.emplace(name, keyword_line);
     if (!inserted)
-      return error(keyword_line, "duplicate joint name " + quoted(name) + " (first defined at line " +
-                                     std::to_string(it->second) + ")");
+      return error(keyword_line, "duplicate joint name " + quoted(name) + " (first defined at line " + std::to_string(it->second) + ")");
     DECOUPLE_RETURN_IF_ERROR(expect("{", " after " + std::string(keyword) + " " + quoted(name)));
     const int index = static_cast<int>(skeleton_.joints.size());
     skeleton_.joints.push_back(Joint{});
@@ -364,8 +357,7 @@ class Parser {
         DECOUPLE_RETURN_IF_ERROR(parse_joint(index, t.line, "JOINT", depth + 1));
       } else if (t.text == "End") {
         DECOUPLE_RETURN_IF_ERROR(expect("Site", " after End"));
-        if (skeleton_.joints[index].end_site)
-          return error(t.line, "second End Site in joint " + quoted(name));
+        if (skeleton_.joints[index].end_site) return error(t.line, "second End Site in joint " + quoted(name));
         DECOUPLE_RETURN_IF_ERROR(expect("{", " after End Site"));
         DECOUPLE_RETURN_IF_ERROR(expect("OFFSET", " in End Site"));
         Eigen::Vector3d end;
@@ -373,8 +365,8 @@ class Parser {
         DECOUPLE_RETURN_IF_ERROR(expect("}", " to close End Site"));
         skeleton_.joints[index].end_site = end;
       } else if (t.text.empty()) {
-        return error(t.line, "unexpected end of file: missing '}' for joint " + quoted(name) + " opened at line " +
-                                 std::to_string(keyword_line));
+        return error(t.line,
+                     "unexpected end of file: missing '}' for joint " + quoted(name) + " opened at line " + std::to_string(keyword_line));
       } else {
         return error(t.line, "expected JOINT, End Site or '}' in joint " + quoted(name) + ", found " + describe(t));
       }
@@ -395,8 +387,7 @@ class Parser {
         bool blank = true;
         for (std::size_t i = p; i < e && blank; ++i) blank = is_blank(text_[i]);
         if (!blank) {
-          if (found == frames)
-            return error(line, "more motion lines than the " + std::to_string(frames) + " that 'Frames:' declares");
+          if (found == frames) return error(line, "more motion lines than the " + std::to_string(frames) + " that 'Frames:' declares");
           ++found;
         }
         p = e + 1;
@@ -419,7 +410,8 @@ class Parser {
       std::string why;
       if (!parse_motion_values(text_.substr(p, e - p), channel_count, values.data(), k, why)) return error(line, why);
       if (k > 0) {
-        decode_frame_values(values.data(), clip.skeleton, clip.translation_slot, &clip.rotations[static_cast<std::size_t>(f) * clip.num_joints()],
+        decode_frame_values(values.data(), clip.skeleton, clip.translation_slot,
+                            &clip.rotations[static_cast<std::size_t>(f) * clip.num_joints()],
                             clip.translations.data() + static_cast<std::size_t>(f) * clip.num_translated);
         ++f;
       }
@@ -488,13 +480,9 @@ void append_joint(std::string& out, const Skeleton& s, int j, int depth, std::ve
 
 }  // namespace
 
-Result<Clip> parse_bvh(std::string_view text, std::string_view source_name) {
-  return Parser(text, source_name).parse();
-}
+Result<Clip> parse_bvh(std::string_view text, std::string_view source_name) { return Parser(text, source_name).parse(); }
 
-Result<BvhHeader> parse_bvh_header(std::string_view text, std::string_view source_name) {
-  return Parser(text, source_name).parse_header();
-}
+Result<BvhHeader> parse_bvh_header(std::string_view text, std::string_view source_name) { return Parser(text, source_name).parse_header(); }
 
 Result<Clip> read_bvh(const std::string& path) {
   Result<std::string> text = read_file(path);
@@ -507,8 +495,7 @@ namespace {
 // One frame's MOTION values in depth-first joint order, angles continuous with `previous` (the
 // Euler triples of the frame before, per joint; ignored when `first`).
 void append_motion_line(std::string& out, const Skeleton& s, const std::vector<int>& order, const std::vector<int>& slots,
-                        const Quat* rotations, const Eigen::Vector3d* translations, std::vector<Eigen::Vector3d>& previous,
-                        bool first) {
+                        const Quat* rotations, const Eigen::Vector3d* translations, std::vector<Eigen::Vector3d>& previous, bool first) {
   bool first_value = true;
   for (int j : order) {
     const Joint& joint = s.joints[j];
@@ -587,8 +574,6 @@ std::string BvhFrameWriter::line(const Quat* rotations, const Eigen::Vector3d* t
   return out;
 }
 
-Status write_bvh(const Clip& clip, const std::string& path) {
-  return write_file_atomically(path, format_bvh(clip));
-}
+Status write_bvh(const Clip& clip, const std::string& path) { return write_file_atomically(path, format_bvh(clip)); }
 
 }  // namespace decouple

@@ -43,17 +43,12 @@ struct Clip {
   double frame_rate() const { return 1.0 / frame_time; }
   double duration() const { return num_frames * frame_time; }
 
-  const Quat& rotation(int frame, int joint) const {
-    return rotations[static_cast<std::size_t>(frame) * num_joints() + joint];
-  }
-  Quat& rotation(int frame, int joint) {
-    return rotations[static_cast<std::size_t>(frame) * num_joints() + joint];
-  }
+  const Quat& rotation(int frame, int joint) const { return rotations[static_cast<std::size_t>(frame) * num_joints() + joint]; }
+  Quat& rotation(int frame, int joint) { return rotations[static_cast<std::size_t>(frame) * num_joints() + joint]; }
   /// Local translation of `joint` at `frame`: its position channels, or its OFFSET.
   Eigen::Vector3d local_translation(int frame, int joint) const {
     const int slot = translation_slot[joint];
-    return slot < 0 ? skeleton.joints[joint].offset
-                    : translations[static_cast<std::size_t>(frame) * num_translated + slot];
+    return slot < 0 ? skeleton.joints[joint].offset : translations[static_cast<std::size_t>(frame) * num_translated + slot];
   }
   /// Sets the translation of a joint that has position channels (asserts that it has).
   void set_local_translation(int frame, int joint, const Eigen::Vector3d& t);

@@ -42,8 +42,7 @@ GlobalPoses forward_kinematics(const Clip& clip) {
     forward_kinematics_frame(clip, f, &out.positions[base], &out.rotations[base]);
     for (std::size_t e = 0; e < sites; ++e) {
       const int j = out.end_site_joints[e];
-      out.end_sites[f * sites + e] =
-          out.positions[base + j] + out.rotations[base + j] * *clip.skeleton.joints[j].end_site;
+      out.end_sites[f * sites + e] = out.positions[base + j] + out.rotations[base + j] * *clip.skeleton.joints[j].end_site;
     }
   }
   return out;

@@ -20,12 +20,8 @@ struct GlobalPoses {
   std::vector<int> end_site_joints;        ///< joints that carry an End Site, in skeleton order
   std::vector<Eigen::Vector3d> end_sites;  ///< [num_frames * end_site_joints.size()]
 
-  const Eigen::Vector3d& position(int frame, int joint) const {
-    return positions[static_cast<std::size_t>(frame) * num_joints + joint];
-  }
-  const Quat& rotation(int frame, int joint) const {
-    return rotations[static_cast<std::size_t>(frame) * num_joints + joint];
-  }
+  const Eigen::Vector3d& position(int frame, int joint) const { return positions[static_cast<std::size_t>(frame) * num_joints + joint]; }
+  const Quat& rotation(int frame, int joint) const { return rotations[static_cast<std::size_t>(frame) * num_joints + joint]; }
 };
 
 /// Global pose of one frame given as arrays: `rotations` [joints] local rotations, `translations`

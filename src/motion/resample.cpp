@@ -39,12 +39,10 @@ Result<Clip> resample(const Clip& clip, double frame_rate) {
       alpha = 0.0;
     }
     for (int j = 0; j < joints; ++j) {
-      out.rotation(i, j) =
-          alpha == 0.0 ? clip.rotation(f0, j) : quat_slerp(clip.rotation(f0, j), clip.rotation(f0 + 1, j), alpha);
+      out.rotation(i, j) = alpha == 0.0 ? clip.rotation(f0, j) : quat_slerp(clip.rotation(f0, j), clip.rotation(f0 + 1, j), alpha);
       if (clip.translation_slot[j] >= 0) {
         const Eigen::Vector3d a = clip.local_translation(f0, j);
-        out.set_local_translation(i, j, alpha == 0.0 ? a : Eigen::Vector3d((1.0 - alpha) * a +
-                                                                            alpha * clip.local_translation(f0 + 1, j)));
+        out.set_local_translation(i, j, alpha == 0.0 ? a : Eigen::Vector3d((1.0 - alpha) * a + alpha * clip.local_translation(f0 + 1, j)));
       }
     }
   }

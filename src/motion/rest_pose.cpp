@@ -33,8 +33,7 @@ RestPoseFacts rest_pose_facts(const Skeleton& skeleton, Axis up) {
   facts.height = hi[a] - lo[a];
   facts.hips_height = position[facts.hips_joint][a] - lo[a];
   const double width = std::max(hi[(a + 1) % 3] - lo[(a + 1) % 3], hi[(a + 2) % 3] - lo[(a + 2) % 3]);
-  facts.upright = facts.height > 0.5 * width && facts.hips_height > 0.2 * facts.height &&
-                  facts.hips_height < 0.8 * facts.height;
+  facts.upright = facts.height > 0.5 * width && facts.hips_height > 0.2 * facts.height && facts.hips_height < 0.8 * facts.height;
   return facts;
 }
 

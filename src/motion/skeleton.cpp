@@ -7,8 +7,7 @@
 namespace decouple {
 namespace {
 
-constexpr std::string_view kChannelNames[] = {"Xposition", "Yposition", "Zposition",
-                                              "Xrotation", "Yrotation", "Zrotation"};
+constexpr std::string_view kChannelNames[] = {"Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation"};
 
 bool is_rotation(Channel c) { return c >= Channel::Xrotation; }
 
@@ -115,17 +114,15 @@ Status Skeleton::validate() const {
     if (j > 0 && joint.parent == -1) return Error{label + " is a second root (only one ROOT allowed)"};
     // Parents before children makes the hierarchy a tree without cycles by construction.
     if (j > 0 && (joint.parent < 0 || joint.parent >= j))
-      return Error{label + " has parent index " + std::to_string(joint.parent) +
-                   ", which is not an earlier joint (cycle or bad order)"};
+      return Error{label + " has parent index " + std::to_string(joint.parent) + ", which is not an earlier joint (cycle or bad order)"};
     if (!joint.offset.allFinite()) return Error{label + " has a non-finite OFFSET"};
-    if (joint.end_site && !joint.end_site->allFinite())
-      return Error{label + " has a non-finite End Site OFFSET"};
+    if (joint.end_site && !joint.end_site->allFinite()) return Error{label + " has a non-finite End Site OFFSET"};
     if (!distinct_triple_or_none(joint.channels, /*rotations=*/false))
-      return Error{label + " has an unsupported position channel set (" +
-                   channel_list(joint.channels) + "); need none or X, Y and Z once each"};
+      return Error{label + " has an unsupported position channel set (" + channel_list(joint.channels) +
+                   "); need none or X, Y and Z once each"};
     if (!distinct_triple_or_none(joint.channels, /*rotations=*/true))
-      return Error{label + " has an unsupported rotation channel set (" +
-                   channel_list(joint.channels) + "); need none or X, Y and Z once each"};
+      return Error{label + " has an unsupported rotation channel set (" + channel_list(joint.channels) +
+                   "); need none or X, Y and Z once each"};
   }
   return Status::success();
 }

@@ -26,10 +26,10 @@ std::optional<Channel> parse_channel(std::string_view name);
 
 struct Joint {
   std::string name;
-  int parent = -1;                         ///< index of the parent joint; -1 for the root
+  int parent = -1;                                   ///< index of the parent joint; -1 for the root
   Eigen::Vector3d offset = Eigen::Vector3d::Zero();  ///< rest translation from the parent (file units)
-  std::vector<Channel> channels;           ///< in file order
-  std::optional<Eigen::Vector3d> end_site; ///< "End Site" offset, when the joint ends a chain
+  std::vector<Channel> channels;                     ///< in file order
+  std::optional<Eigen::Vector3d> end_site;           ///< "End Site" offset, when the joint ends a chain
 
   /// True when the joint has 3 position channels: they *replace* `offset` frame by frame
   /// (how the Bandai clips and three.js read them; adding them would double every bone).

@@ -35,8 +35,8 @@ Skeleton make_cmu_skeleton(const ActorShape& a) {
     // Pelvis bone: from the root (pelvis centre) to the hip joint centre.
     add(L + "UpLeg", side > 0 ? "LHipJoint" : "RHipJoint", Eigen::Vector3d(side * 0.055 * width, -0.060 * h, 0.020 * h));
     const Eigen::Vector3d down_out(side * std::sin(splay), -std::cos(splay), 0.0);
-    add(L + "Leg", L + "UpLeg", 0.245 * leg * down_out);   // thigh
-    add(L + "Foot", L + "Leg", 0.246 * leg * down_out);    // shank
+    add(L + "Leg", L + "UpLeg", 0.245 * leg * down_out);                                       // thigh
+    add(L + "Foot", L + "Leg", 0.246 * leg * down_out);                                        // shank
     add(L + "ToeBase", L + "Foot", Eigen::Vector3d(side * 0.004 * h, -0.030 * h, 0.085 * h));  // ankle to ball
     end_site(Eigen::Vector3d(0.0, 0.0, 0.040 * h));                                            // toes
   }
@@ -53,10 +53,10 @@ Skeleton make_cmu_skeleton(const ActorShape& a) {
     const std::string T = side > 0 ? "LThumb" : "RThumb";
     add(L + "Shoulder", "Spine1", thorax);
     add(L + "Arm", L + "Shoulder", Eigen::Vector3d(side * 0.120 * width, -0.010 * h, -0.005 * h));  // clavicle
-    const Eigen::Vector3d out(side, 0.0, 0.0);  // arms straight out in the rest pose
-    add(L + "ForeArm", L + "Arm", 0.186 * arm * out);      // upper arm
-    add(L + "Hand", L + "ForeArm", 0.146 * arm * out);     // forearm
-    add(L + "FingerBase", L + "Hand", 0.045 * arm * out);  // wrist to knuckles
+    const Eigen::Vector3d out(side, 0.0, 0.0);                                                      // arms straight out in the rest pose
+    add(L + "ForeArm", L + "Arm", 0.186 * arm * out);                                               // upper arm
+    add(L + "Hand", L + "ForeArm", 0.146 * arm * out);                                              // forearm
+    add(L + "FingerBase", L + "Hand", 0.045 * arm * out);                                           // wrist to knuckles
     add(L + "HandIndex1", L + "FingerBase", 0.020 * arm * out);
     end_site(0.020 * arm * out);
     add(T, L + "Hand", 0.045 * arm * out);
@@ -71,8 +71,7 @@ double standing_height(const Skeleton& s) {
   auto len = [&](const char* name) { return s.joints[s.find(name)].offset.norm(); };
   auto y = [&](const char* name) { return s.joints[s.find(name)].offset.y(); };
   const double sole_to_root = -y("LeftToeBase") + len("LeftFoot") + len("LeftLeg") - y("LeftUpLeg");
-  const double root_to_top = y("Spine") + y("Spine1") + y("Neck") + y("Neck1") + y("Head") +
-                             s.joints[s.find("Head")].end_site->y();
+  const double root_to_top = y("Spine") + y("Spine1") + y("Neck") + y("Neck1") + y("Head") + s.joints[s.find("Head")].end_site->y();
   return sole_to_root + root_to_top;
 }
 

@@ -15,11 +15,11 @@ namespace decouple::synth {
 /// An actor's build. Proportions multiply the segment lengths of a standard body (fractions of
 /// stature after Winter, "Biomechanics and Motor Control of Human Movement", table 4.1).
 struct ActorShape {
-  double stature_cm = 170.0;   ///< standing height, sole to head top, with unit proportions
-  double leg_scale = 1.0;      ///< thigh, shank
-  double arm_scale = 1.0;      ///< upper arm, forearm, hand
-  double torso_scale = 1.0;    ///< spine, neck, head
-  double width_scale = 1.0;    ///< hip and shoulder width
+  double stature_cm = 170.0;  ///< standing height, sole to head top, with unit proportions
+  double leg_scale = 1.0;     ///< thigh, shank
+  double arm_scale = 1.0;     ///< upper arm, forearm, hand
+  double torso_scale = 1.0;   ///< spine, neck, head
+  double width_scale = 1.0;   ///< hip and shoulder width
 };
 
 /// The CMU-layout skeleton for `shape`. Always valid.

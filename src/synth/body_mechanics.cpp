@@ -29,8 +29,7 @@ Eigen::Vector3d left_of(double yaw) { return {std::cos(yaw), 0.0, -std::sin(yaw)
 
 // The rotation taking the frame (rest_dir, rest_ref) to (dir, ref): dir exactly, ref as nearly
 // as orthogonality allows. Used to aim bones with a controlled twist.
-Quat aim(const Eigen::Vector3d& rest_dir, const Eigen::Vector3d& rest_ref, const Eigen::Vector3d& dir,
-         const Eigen::Vector3d& ref) {
+Quat aim(const Eigen::Vector3d& rest_dir, const Eigen::Vector3d& rest_ref, const Eigen::Vector3d& dir, const Eigen::Vector3d& ref) {
   auto frame = [](const Eigen::Vector3d& d, const Eigen::Vector3d& r) {
     const Eigen::Vector3d e1 = d.normalized();
     Eigen::Vector3d e2 = r - r.dot(e1) * e1;
@@ -73,7 +72,7 @@ struct Commands {
   std::vector<std::uint8_t> flight;            // both feet off the ground
   bool gait = false;                           // feet step with the gait phase
   bool running = false;
-  double stance_width = 1.0;                   // multiplies the normal half stance width
+  double stance_width = 1.0;  // multiplies the normal half stance width
 };
 
 // The extended timeline the commands are made over: n frames dt apart from t0 (negative: the
@@ -143,8 +142,7 @@ void jump_commands(Commands& c, const Params& p, const Timing& tm, double leg_cm
   double t = tm.t0;
   while (t < tm.t0 + tm.n * tm.dt) {
     const double stand = rng.uniform(1.0, 1.6);
-    const double c0 = t + stand, c1 = c0 + crouch_time, takeoff = c1 + push, land = takeoff + flight, a1 = land + absorb,
-                 r1 = a1 + recover;
+    const double c0 = t + stand, c1 = c0 + crouch_time, takeoff = c1 + push, land = takeoff + flight, a1 = land + absorb, r1 = a1 + recover;
     // Arms: back during the crouch, forward and up through push-off into the flight, down
     // again after landing (slow enough to stay under 15 degrees a frame at 60 Hz).
     Timeline pump;
@@ -300,9 +298,9 @@ struct Body {
 
 // Per-foot trajectory: where the ball of the foot is and how the foot is turned.
 struct FootPath {
-  std::vector<Eigen::Vector3d> toe;   // ball of the foot (ToeBase joint), world cm
-  std::vector<double> yaw, pitch;     // foot heading and pitch (positive lifts the heel)
-  std::vector<double> toe_follow;     // 0: toes flat on the floor, 1: toes follow the foot
+  std::vector<Eigen::Vector3d> toe;  // ball of the foot (ToeBase joint), world cm
+  std::vector<double> yaw, pitch;    // foot heading and pitch (positive lifts the heel)
+  std::vector<double> toe_follow;    // 0: toes flat on the floor, 1: toes follow the foot
   std::vector<std::uint8_t> stance;
 };
 
@@ -310,9 +308,8 @@ struct FootPath {
 
 const std::vector<MechanicsProgram>& all_mechanics_programs() {
   static const std::vector<MechanicsProgram> all = {
-      MechanicsProgram::Idle,      MechanicsProgram::Walk,      MechanicsProgram::Run,  MechanicsProgram::Turn,
-      MechanicsProgram::Backward,  MechanicsProgram::SideStep,  MechanicsProgram::StartStop,
-      MechanicsProgram::Jump,      MechanicsProgram::Squat,     MechanicsProgram::Tiptoe};
+      MechanicsProgram::Idle,     MechanicsProgram::Walk,      MechanicsProgram::Run,  MechanicsProgram::Turn,  MechanicsProgram::Backward,
+      MechanicsProgram::SideStep, MechanicsProgram::StartStop, MechanicsProgram::Jump, MechanicsProgram::Squat, MechanicsProgram::Tiptoe};
   return all;
 }
 
@@ -502,8 +499,7 @@ FootPath plan_foot(const Commands& c, const Body& b, const RootPath& r, int k, i
     const Hold& H = holds[h];
     const bool swing_follows = H.b < n - 1;
     // Heel-off: the heel rises over the end of stance, pivoting on the ball of the foot.
-    const int ramp =
-        swing_follows ? std::max(1, std::min(static_cast<int>(0.45 * (H.b - H.a + 1)), static_cast<int>(0.3 * fps))) : 0;
+    const int ramp = swing_follows ? std::max(1, std::min(static_cast<int>(0.45 * (H.b - H.a + 1)), static_cast<int>(0.3 * fps))) : 0;
     for (int i = H.a; i <= H.b; ++i) {
       fp.toe[i] = H.toe;
       fp.yaw[i] = H.yaw;
@@ -608,8 +604,7 @@ Pelvis place_pelvis(const Commands& c, const Body& b, const RootPath& r, const F
       pv.ankle[k][i] = feet[k].toe[i] - foot_rot * b.offset(b.toe[k]);
     }
     // Lateral weight shift: towards the stance leg when walking, the program's sway when idle.
-    const double sway =
-        c.gait ? 0.012 * b.height / (1.0 + s) * std::cos(2 * kPi * (phi - duty / 2)) * std::min(1.0, s / 0.3) : c.sway[i];
+    const double sway = c.gait ? 0.012 * b.height / (1.0 + s) * std::cos(2 * kPi * (phi - duty / 2)) * std::min(1.0, s / 0.3) : c.sway[i];
     pv.pos[i] = r.path[i] + sway * left_of(r.yaw[i]);
     // Desired height: standing, minus crouch and gait bob, plus flight lift and the rise of
     // feet standing on their toes.
@@ -621,11 +616,11 @@ Pelvis place_pelvis(const Commands& c, const Body& b, const RootPath& r, const F
         any_stance = true;
       }
     if (!any_stance) rise = 0.0;
-    const double bob = !c.gait      ? 0.0
+    const double bob = !c.gait     ? 0.0
                        : c.running ? 0.02 * b.height * std::cos(4 * kPi * (phi - duty / 2))
                                    : 0.006 * b.height * walk_amp * std::cos(4 * kPi * phi);
-    pv.pos[i].y() = b.floor_clear + b.ankle_height + 0.995 * b.leg_length - pv.hip_offset[0].y() - c.crouch[i] * b.leg_length - bob +
-                    c.lift[i] + rise;
+    pv.pos[i].y() =
+        b.floor_clear + b.ankle_height + 0.995 * b.leg_length - pv.hip_offset[0].y() - c.crouch[i] * b.leg_length - bob + c.lift[i] + rise;
     // The highest the hips may be so that both feet reach their targets. Swing feet count too:
     // a landing foot then constrains the hips before it lands, so the limit never jumps.
     limit[i] = 1e300;

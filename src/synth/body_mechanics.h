@@ -49,7 +49,7 @@ struct MechanicsClip {
 /// Generates `seconds` of `program` with `params` at `fps` frames per second on `actor` (a
 /// skeleton from make_cmu_skeleton). Units: centimetres, Y up, floor at y = 0. `rng` draws only
 /// the small things the parameters leave open (timelines of start/stop, jump and tiptoe).
-MechanicsClip generate_mechanics(const Skeleton& actor, MechanicsProgram program, const Params& params,
-                                 double seconds, double fps, Rng& rng);
+MechanicsClip generate_mechanics(const Skeleton& actor, MechanicsProgram program, const Params& params, double seconds, double fps,
+                                 Rng& rng);
 
 }  // namespace decouple::synth

@@ -32,7 +32,6 @@ std::string joined_gesture_joints(const std::vector<GestureEvent>& gestures) {
   return out.empty() ? "-" : out;
 }
 
-
 }  // namespace
 
 void CorpusOptions::visit(SettingsVisitor& v) {
@@ -74,8 +73,7 @@ CorpusClip make_corpus_clip(const CorpusOptions& options, int index) {
   c.shape = make_actors(options.seed, options.actors)[c.actor];
   const auto& programs = all_mechanics_programs();
   // Neutral clips cycle through every program; expressive ones draw theirs.
-  c.program = c.expressive ? programs[rng.index(static_cast<int>(programs.size()))]
-                           : programs[index % programs.size()];
+  c.program = c.expressive ? programs[rng.index(static_cast<int>(programs.size()))] : programs[index % programs.size()];
   c.params = random_params(c.program, rng);
   c.params.set("start_x_cm", rng.uniform(-150.0, 150.0));
   c.params.set("start_z_cm", rng.uniform(-150.0, 150.0));
@@ -125,8 +123,8 @@ Status write_corpus(const CorpusOptions& options, const std::string& dir) {
     DECOUPLE_RETURN_IF_ERROR(write_bvh(c.original, dir + "/" + file));
     std::string csv = "frame,left,right\n";
     for (int f = 0; f < c.mechanics.clip.num_frames; ++f)
-      csv += std::to_string(f) + "," + std::to_string(c.mechanics.contact[2 * f]) + "," +
-             std::to_string(c.mechanics.contact[2 * f + 1]) + "\n";
+      csv += std::to_string(f) + "," + std::to_string(c.mechanics.contact[2 * f]) + "," + std::to_string(c.mechanics.contact[2 * f + 1]) +
+             "\n";
     DECOUPLE_RETURN_IF_ERROR(write_file_atomically(dir + "/" + contacts, csv));
     std::string mechanics = "-", expression = "-", gestures = "-";
     if (c.expressive) {
@@ -139,10 +137,9 @@ Status write_corpus(const CorpusOptions& options, const std::string& dir) {
     }
     const Skeleton& s = c.original.skeleton;
     manifest += file + "\t" + set + "\t" + std::to_string(c.actor) + "\t" + fixed_text(standing_height(s), 1) + "\t" +
-                fixed_text(rest_pose_facts(s).height, 1) + "\t" + std::string(program_name(c.program)) + "\t" +
-                c.params.describe() + "\t" + gestures + "\t" + joined_gesture_joints(c.gestures) + "\t" +
-                std::to_string(c.original.num_frames) + "\t" + fixed_text(options.fps, 3) + "\t" + mechanics + "\t" +
-                expression + "\t" + contacts + "\n";
+                fixed_text(rest_pose_facts(s).height, 1) + "\t" + std::string(program_name(c.program)) + "\t" + c.params.describe() + "\t" +
+                gestures + "\t" + joined_gesture_joints(c.gestures) + "\t" + std::to_string(c.original.num_frames) + "\t" +
+                fixed_text(options.fps, 3) + "\t" + mechanics + "\t" + expression + "\t" + contacts + "\n";
   }
   return write_file_atomically(dir + "/MANIFEST.tsv", manifest);
 }
@@ -157,8 +154,8 @@ Result<std::vector<CorpusEntry>> read_corpus_manifest(const std::string& dir) {
   std::vector<CorpusEntry> entries;
   for (std::size_t r = 0; r < table.rows.size(); ++r) {
     auto path_or_empty = [&](const char* column) { return table.cell(r, column) == "-" ? std::string() : table.cell(r, column); };
-    entries.push_back({table.cell(r, "file"), table.cell(r, "set") == "expressive", table.cell(r, "program"),
-                       path_or_empty("mechanics"), path_or_empty("expression"), table.cell(r, "contacts")});
+    entries.push_back({table.cell(r, "file"), table.cell(r, "set") == "expressive", table.cell(r, "program"), path_or_empty("mechanics"),
+                       path_or_empty("expression"), table.cell(r, "contacts")});
   }
   return entries;
 }

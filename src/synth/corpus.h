@@ -63,7 +63,7 @@ Status write_corpus(const CorpusOptions& options, const std::string& dir);
 
 /// One row of a corpus folder's MANIFEST.tsv: the paths are relative to the folder.
 struct CorpusEntry {
-  std::string file;        ///< "expressive/synth_041_walk_wave.bvh"
+  std::string file;  ///< "expressive/synth_041_walk_wave.bvh"
   bool expressive = false;
   std::string program;     ///< walk, turn, run, ...
   std::string mechanics;   ///< truth/NAME.mechanics.bvh (B_true), "" for neutral clips

@@ -7,7 +7,6 @@
 namespace decouple::synth {
 namespace {
 
-
 Quat rx(double deg) { return quat_from_axis_angle(Axis::X, deg * kRadiansPerDegree); }
 Quat ry(double deg) { return quat_from_axis_angle(Axis::Y, deg * kRadiansPerDegree); }
 Quat rz(double deg) { return quat_from_axis_angle(Axis::Z, deg * kRadiansPerDegree); }
@@ -132,14 +131,14 @@ std::vector<Part> gesture_parts(const GestureEvent& g, double tau) {
 }  // namespace
 
 const std::vector<Gesture>& all_gestures() {
-  static const std::vector<Gesture> all = {Gesture::Wave,  Gesture::Point,       Gesture::Nod,         Gesture::Shake,
-                                           Gesture::LookAround, Gesture::Shrug,  Gesture::HandsOnHips, Gesture::ArmsCrossed,
-                                           Gesture::Clap,  Gesture::Conduct,     Gesture::Jab};
+  static const std::vector<Gesture> all = {Gesture::Wave,       Gesture::Point,   Gesture::Nod,         Gesture::Shake,
+                                           Gesture::LookAround, Gesture::Shrug,   Gesture::HandsOnHips, Gesture::ArmsCrossed,
+                                           Gesture::Clap,       Gesture::Conduct, Gesture::Jab};
   return all;
 }
 
 std::string_view gesture_name(Gesture g) {
-  static constexpr std::string_view names[] = {"wave",  "point",       "nod",         "shake", "lookaround", "shrug",
+  static constexpr std::string_view names[] = {"wave",        "point",       "nod",  "shake",   "lookaround", "shrug",
                                                "handsonhips", "armscrossed", "clap", "conduct", "jab"};
   return names[static_cast<int>(g)];
 }
@@ -152,8 +151,8 @@ std::optional<Gesture> parse_gesture(std::string_view name) {
 
 std::string GestureEvent::describe() const {
   char buf[160];
-  std::snprintf(buf, sizeof buf, "%s@%.2f+%.2fs(side=%c,amp=%.2f,rate=%.2f)", std::string(gesture_name(kind)).c_str(),
-                start, duration, side > 0 ? 'L' : 'R', amplitude, rate_hz);
+  std::snprintf(buf, sizeof buf, "%s@%.2f+%.2fs(side=%c,amp=%.2f,rate=%.2f)", std::string(gesture_name(kind)).c_str(), start, duration,
+                side > 0 ? 'L' : 'R', amplitude, rate_hz);
   return buf;
 }
 
@@ -178,13 +177,25 @@ std::vector<GestureEvent> random_gestures(double seconds, Rng& rng) {
     g.amplitude = rng.uniform(0.7, 1.3);
     g.side = rng.uniform() < 0.5 ? 1 : -1;
     switch (g.kind) {
-      case Gesture::Wave: g.rate_hz = rng.uniform(2.0, 3.0); break;
+      case Gesture::Wave:
+        g.rate_hz = rng.uniform(2.0, 3.0);
+        break;
       case Gesture::Nod:
-      case Gesture::Shake: g.rate_hz = rng.uniform(1.5, 2.5); break;
-      case Gesture::Clap: g.rate_hz = rng.uniform(2.0, 3.0); break;
-      case Gesture::Conduct: g.rate_hz = rng.uniform(1.2, 2.0); break;
-      case Gesture::Jab: g.rate_hz = rng.uniform(1.2, 2.0); break;
-      default: g.rate_hz = 0.0; break;
+      case Gesture::Shake:
+        g.rate_hz = rng.uniform(1.5, 2.5);
+        break;
+      case Gesture::Clap:
+        g.rate_hz = rng.uniform(2.0, 3.0);
+        break;
+      case Gesture::Conduct:
+        g.rate_hz = rng.uniform(1.2, 2.0);
+        break;
+      case Gesture::Jab:
+        g.rate_hz = rng.uniform(1.2, 2.0);
+        break;
+      default:
+        g.rate_hz = 0.0;
+        break;
     }
     if (g.start + g.duration > seconds - 0.2) g.duration = seconds - 0.2 - g.start;
     if (g.duration < 2 * g.ease + 0.5) break;

@@ -25,12 +25,12 @@ std::optional<Gesture> parse_gesture(std::string_view name);
 /// One gesture in a clip. Times in seconds from the clip's start.
 struct GestureEvent {
   Gesture kind = Gesture::Wave;
-  double start = 0.0;     ///< s
-  double duration = 2.0;  ///< s, including the ease in and out
-  double ease = 0.4;      ///< s of smoothstep onset and release
-  double amplitude = 1.0; ///< scales the gesture's angles (about 0.7 .. 1.3)
-  double rate_hz = 2.0;   ///< oscillation rate of repeated gestures (wave, nod, clap, ...)
-  int side = 1;           ///< +1 left, -1 right (one-armed gestures)
+  double start = 0.0;      ///< s
+  double duration = 2.0;   ///< s, including the ease in and out
+  double ease = 0.4;       ///< s of smoothstep onset and release
+  double amplitude = 1.0;  ///< scales the gesture's angles (about 0.7 .. 1.3)
+  double rate_hz = 2.0;    ///< oscillation rate of repeated gestures (wave, nod, clap, ...)
+  int side = 1;            ///< +1 left, -1 right (one-armed gestures)
 
   /// "wave@1.20+2.50s(side=L,amp=1.05,rate=2.40)".
   std::string describe() const;

@@ -64,8 +64,7 @@ Fixture& fixture(int hidden) {
   {
     const decouple::PoseLayout layout = decouple::PoseLayout::for_skeleton(f.clip.original.skeleton);
     const std::vector<float> poses = decouple::pose_vectors(f.clip.original, layout);
-    const torch::Tensor mean =
-        torch::from_blob(const_cast<float*>(poses.data()), {f.clip.original.num_frames, layout.dimension()}).mean(0);
+    const torch::Tensor mean = torch::from_blob(const_cast<float*>(poses.data()), {f.clip.original.num_frames, layout.dimension()}).mean(0);
     torch::NoGradGuard no_grad;
     (*f.net)->decoder->weight.mul_(0.01);
     (*f.net)->decoder->bias.copy_(mean);
@@ -267,9 +266,10 @@ BENCHMARK(BM_TorchBatch) SIZES->Unit(benchmark::kMillisecond);
 int main(int argc, char** argv) {
   decouple::bench::TimingReporter reporter;
   return decouple::bench::run_benchmarks(argc, argv, reporter, [&] {
-    std::printf("\n| hidden | stream frame (us) | same with LibTorch's network (us) | ratio | network (us) | LibTorch network (us) | "
-                "ratio | weights read once (us) | LibTorch / read: float32 ceiling | runtime batch (frames/s) | LibTorch batch (frames/s) |\n"
-                "|---|---|---|---|---|---|---|---|---|---|---|\n");
+    std::printf(
+        "\n| hidden | stream frame (us) | same with LibTorch's network (us) | ratio | network (us) | LibTorch network (us) | "
+        "ratio | weights read once (us) | LibTorch / read: float32 ceiling | runtime batch (frames/s) | LibTorch batch (frames/s) |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (int h : {300, 150, 50, 15}) {
       const std::string n = "/" + std::to_string(h);
       const double s = reporter.microseconds("BM_StreamFrame" + n), ts = reporter.microseconds("BM_TorchStreamFrame" + n);

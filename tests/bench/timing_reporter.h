@@ -22,8 +22,10 @@ class TimingReporter : public benchmark::ConsoleReporter {
       if (r.run_type == Run::RT_Aggregate && !median) continue;
       // "BM_Name" or "BM_Name/arg", whatever MinTime or Unit the benchmark was given.
       const std::string key = r.run_name.function_name + (r.run_name.args.empty() ? "" : "/" + r.run_name.args);
-      const double per_unit_us = r.time_unit == benchmark::kMillisecond ? 1e3 : r.time_unit == benchmark::kSecond ? 1e6
-                                 : r.time_unit == benchmark::kNanosecond ? 1e-3 : 1.0;
+      const double per_unit_us = r.time_unit == benchmark::kMillisecond  ? 1e3
+                                 : r.time_unit == benchmark::kSecond     ? 1e6
+                                 : r.time_unit == benchmark::kNanosecond ? 1e-3
+                                                                         : 1.0;
       if (median || !medians_.count(key)) microseconds_[key] = r.GetAdjustedRealTime() * per_unit_us;
       if (median) medians_.insert(key);
     }
