@@ -20,6 +20,7 @@
 #include <cstring>
 #include <new>
 #include <random>
+#include <utility>
 
 // Counts heap allocations while `g_counting` is set, to prove the streaming paths never allocate.
 // The replaced operator new allocates with malloc, so freeing with free is right; GCC cannot see the
@@ -227,6 +228,15 @@ TEST(GoldenFile, ModelMadeByTheExporterStillLoads) {
   EXPECT_EQ(d.value().network().input_dim(), 19);
   EXPECT_EQ(d.value().network().output_dim(), 120);
 }
+
+// The real-time path is marked where it is declared (design.md example 15): the functions
+// documented as allocation-free are noexcept, and the tests below count their allocations.
+static_assert(noexcept(std::declval<const Network&>().run(nullptr, nullptr, std::declval<Network::Workspace&>())));
+static_assert(noexcept(std::declval<LiveDecoupler&>().push(nullptr, nullptr, nullptr, nullptr)));
+static_assert(noexcept(std::declval<LiveDecoupler&>().layers(nullptr, nullptr, nullptr, nullptr)));
+static_assert(noexcept(std::declval<FeatureExtractor&>().push(nullptr, nullptr, nullptr)));
+static_assert(noexcept(split_joints(nullptr, nullptr, 0, ActivityFilter{}, nullptr)));
+static_assert(noexcept(forward_kinematics_frame(std::declval<const Clip&>(), 0, nullptr, nullptr)));
 
 TEST(Network, StreamingRunDoesNotAllocateAndMatchesBatch) {
   const ModelData m = random_model(300);

@@ -34,8 +34,6 @@ class ScaledConjugateGradient {
   double loss() const { return loss_; }
   /// Norm of the current gradient (training stops below min_gradient).
   double gradient_norm() const { return r_.norm().item<double>(); }
-  /// Whether the last step was accepted.
-  bool last_step_accepted() const { return success_; }
 
   /// The whole state, for checkpoints: resuming from it continues bit for bit.
   void save(torch::serialize::OutputArchive& archive) const;

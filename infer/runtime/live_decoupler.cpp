@@ -30,7 +30,7 @@ Result<LiveDecoupler> LiveDecoupler::create(const Decoupler& model, const Skelet
   return live;
 }
 
-void LiveDecoupler::push(const Quat* rotations, const Eigen::Vector3d* translations, Quat* mechanics, Quat* expression) {
+void LiveDecoupler::push(const Quat* rotations, const Eigen::Vector3d* translations, Quat* mechanics, Quat* expression) noexcept {
   if (!floor_known_) {
     extractor_.set_floor_height(extractor_.contact_height(rotations, translations));
     floor_known_ = true;
@@ -41,7 +41,7 @@ void LiveDecoupler::push(const Quat* rotations, const Eigen::Vector3d* translati
   ++frames_;
 }
 
-void LiveDecoupler::layers(const Quat* rotations, const float* pose, Quat* mechanics, Quat* expression) {
+void LiveDecoupler::layers(const Quat* rotations, const float* pose, Quat* mechanics, Quat* expression) noexcept {
   const int n = static_cast<int>(pose_joints_.size());
   for (int k = 0; k < n; ++k) {
     originals_[k] = rotations[pose_joints_[k]];

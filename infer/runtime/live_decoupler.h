@@ -28,13 +28,13 @@ class LiveDecoupler {
   /// position channels, in skeleton order (the Clip layout of one frame). Writes every joint's B'
   /// to `mechanics` and E* to `expression` ([joints] each, may be null to skip one); the root and
   /// hips are O in both, as in ClipLayers. Does not allocate.
-  void push(const Quat* rotations, const Eigen::Vector3d* translations, Quat* mechanics, Quat* expression);
+  void push(const Quat* rotations, const Eigen::Vector3d* translations, Quat* mechanics, Quat* expression) noexcept;
 
   /// The last step of push alone: the layers of one pose from a raw network output `pose`
   /// ([model output size], unnormalised quaternion components in the pose layout) computed
   /// elsewhere, e.g. by another engine running the same network (the benchmark runs LibTorch's).
   /// Same outputs as push; keeps no state. Does not allocate.
-  void layers(const Quat* rotations, const float* pose, Quat* mechanics, Quat* expression);
+  void layers(const Quat* rotations, const float* pose, Quat* mechanics, Quat* expression) noexcept;
 
   /// Starts a new take: forgets the feature history (velocities, contacts, air time). A floor
   /// taken from the first frame is taken again from the next one.

@@ -30,7 +30,7 @@ Network::Workspace Network::make_workspace() const {
   return w;
 }
 
-void Network::run(const float* features, float* out, Workspace& ws) const {
+void Network::run(const float* features, float* out, Workspace& ws) const noexcept {
   ws.input = (Eigen::Map<const Eigen::VectorXf>(features, input_dim()) - mean_).cwiseProduct(inv_std_);
   const Eigen::VectorXf* in = &ws.input;
   for (std::size_t l = 0; l < layers_.size(); ++l) {

@@ -21,7 +21,6 @@ class Network {
 
   int input_dim() const { return static_cast<int>(mean_.size()); }
   int output_dim() const { return static_cast<int>(layers_.back().bias.size()); }
-  std::size_t layer_count() const { return layers_.size(); }
 
   /// Per-stream scratch buffers, sized once; a stream owns one.
   struct Workspace {
@@ -33,7 +32,7 @@ class Network {
   /// One frame: `features` [input_dim] raw (this normalises them with the training statistics),
   /// `out` [output_dim] the raw network output (unnormalised quaternion components). Does not
   /// allocate.
-  void run(const float* features, float* out, Workspace& workspace) const;
+  void run(const float* features, float* out, Workspace& workspace) const noexcept;
 
   /// Many frames: `features` [frames, input_dim] raw, returns [frames, output_dim].
   RowMatrix run_batch(const RowMatrix& features) const;

@@ -23,8 +23,6 @@ const std::vector<const char*>& enum_names<CorruptionKind>() {
   return names;
 }
 
-bool full_batch(Optimizer optimizer) { return optimizer == Optimizer::kLbfgs || optimizer == Optimizer::kScg; }
-
 void Corruption::visit(SettingsVisitor& v) {
   v.choice("kind", kind,
            "how autoencoder inputs are corrupted in training: mask zeroes a fraction of the values, gaussian adds noise, none");

@@ -28,9 +28,6 @@ const std::vector<const char*>& enum_names<Optimizer>();
 template <>
 const std::vector<const char*>& enum_names<CorruptionKind>();
 
-/// True for the optimisers that see the whole training part at once (lbfgs, scg).
-bool full_batch(Optimizer optimizer);
-
 /// How the autoencoder's inputs are corrupted in training (never at evaluation).
 struct Corruption {
   CorruptionKind kind = CorruptionKind::kMask;

@@ -84,7 +84,7 @@ Eigen::Array<double, kSplitBlock, 1> ActivityFilter::activities(const Eigen::Arr
 
 double ActivityFilter::activity(double angle) const { return activities(Lanes::Constant(angle))[0]; }
 
-void split_joints(const Quat* original, const Quat* predicted, int count, const ActivityFilter& filter, JointLayers* out) {
+void split_joints(const Quat* original, const Quat* predicted, int count, const ActivityFilter& filter, JointLayers* out) noexcept {
   for (int at = 0; at < count; at += kSplitBlock) {
     const int n = std::min(kSplitBlock, count - at);
     Quat e[kSplitBlock];

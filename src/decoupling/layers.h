@@ -44,7 +44,7 @@ JointLayers split_joint(const Quat& original, const Quat& predicted, const Activ
 /// split_joint for `count` joints: out[i] from original[i] and predicted[i]. Faster per joint (the
 /// angle, activity and partial rotation of a block of joints are computed together) and equal to
 /// split_joint on each, which is this with count 1. Does not allocate.
-void split_joints(const Quat* original, const Quat* predicted, int count, const ActivityFilter& filter, JointLayers* out);
+void split_joints(const Quat* original, const Quat* predicted, int count, const ActivityFilter& filter, JointLayers* out) noexcept;
 
 /// Both layers of a whole clip on its skeleton.
 struct ClipLayers {

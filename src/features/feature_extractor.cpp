@@ -109,12 +109,12 @@ double FloorContact::height(const Eigen::Vector3d* positions) const {
   return low;
 }
 
-double FeatureExtractor::contact_height(const Quat* rotations, const Eigen::Vector3d* translations) {
+double FeatureExtractor::contact_height(const Quat* rotations, const Eigen::Vector3d* translations) noexcept {
   forward_kinematics_local(skeleton_, slot_, rotations, translations, positions_.data(), globals_.data());
   return floor_contact_.height(positions_.data());
 }
 
-void FeatureExtractor::push(const Quat* rotations, const Eigen::Vector3d* translations, float* out) {
+void FeatureExtractor::push(const Quat* rotations, const Eigen::Vector3d* translations, float* out) noexcept {
   forward_kinematics_local(skeleton_, slot_, rotations, translations, positions_.data(), globals_.data());
   const int up = static_cast<int>(settings_.up);
   const Quat heading_inv = settings_.heading_frame ? heading_of(globals_[hips_]).conjugate() : Quat::Identity();

@@ -63,12 +63,11 @@ class FeatureExtractor {
   int dimension() const { return dimension_; }
   const FeatureSettings& settings() const { return settings_; }
   double actor_height() const { return height_; }
-  double rest_hips_height() const { return rest_hips_height_; }
 
   /// Consumes the next frame: `rotations` [joints] local rotations, `translations` [joints with
   /// position channels] in slot order (Clip layout). Writes dimension() values to `out`. Does not
   /// allocate.
-  void push(const Quat* rotations, const Eigen::Vector3d* translations, float* out);
+  void push(const Quat* rotations, const Eigen::Vector3d* translations, float* out) noexcept;
   /// Filtered contact of foot 0 (left) or 1 (right) after the last push.
   bool contact(int foot) const { return filters_[foot].state(); }
   /// Raw (unfiltered) contact test of the last push.
@@ -82,7 +81,7 @@ class FeatureExtractor {
   void set_floor_height(double floor_height) { floor_ = floor_height; }
   /// FloorContact height of one pose (same layout as push): the floor a live stream assumes from
   /// its first frame when none is given. Does not allocate.
-  double contact_height(const Quat* rotations, const Eigen::Vector3d* translations);
+  double contact_height(const Quat* rotations, const Eigen::Vector3d* translations) noexcept;
 
  private:
   FeatureExtractor() = default;

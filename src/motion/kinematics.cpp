@@ -3,7 +3,7 @@
 namespace decouple {
 
 void forward_kinematics_local(const Skeleton& s, const std::vector<int>& translation_slot, const Quat* local,
-                              const Eigen::Vector3d* translations, Eigen::Vector3d* positions, Quat* rotations) {
+                              const Eigen::Vector3d* translations, Eigen::Vector3d* positions, Quat* rotations) noexcept {
   for (int j = 0; j < s.size(); ++j) {
     const int parent = s.joints[j].parent;
     const int slot = translation_slot[j];
@@ -20,7 +20,7 @@ void forward_kinematics_local(const Skeleton& s, const std::vector<int>& transla
   }
 }
 
-void forward_kinematics_frame(const Clip& clip, int frame, Eigen::Vector3d* positions, Quat* rotations) {
+void forward_kinematics_frame(const Clip& clip, int frame, Eigen::Vector3d* positions, Quat* rotations) noexcept {
   const std::size_t f = static_cast<std::size_t>(frame);
   forward_kinematics_local(clip.skeleton, clip.translation_slot, &clip.rotations[f * clip.num_joints()],
                            clip.translations.data() + f * clip.num_translated, positions, rotations);

@@ -29,11 +29,11 @@ struct GlobalPoses {
 /// Clip::translation_slot; joints without a slot use their OFFSET). Writes `positions` and
 /// `global_rotations` [joints]. Does not allocate: the streaming feature extractor runs this.
 void forward_kinematics_local(const Skeleton& skeleton, const std::vector<int>& translation_slot, const Quat* rotations,
-                              const Eigen::Vector3d* translations, Eigen::Vector3d* positions, Quat* global_rotations);
+                              const Eigen::Vector3d* translations, Eigen::Vector3d* positions, Quat* global_rotations) noexcept;
 
 /// Global pose of one frame into caller-owned arrays of clip.num_joints() entries each. Does not
 /// allocate.
-void forward_kinematics_frame(const Clip& clip, int frame, Eigen::Vector3d* positions, Quat* rotations);
+void forward_kinematics_frame(const Clip& clip, int frame, Eigen::Vector3d* positions, Quat* rotations) noexcept;
 
 /// Global poses for all frames (batched over frames), including End Sites.
 GlobalPoses forward_kinematics(const Clip& clip);

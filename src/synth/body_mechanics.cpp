@@ -319,12 +319,6 @@ std::string_view program_name(MechanicsProgram p) {
   return names[static_cast<int>(p)];
 }
 
-std::optional<MechanicsProgram> parse_program(std::string_view name) {
-  for (MechanicsProgram p : all_mechanics_programs())
-    if (program_name(p) == name) return p;
-  return std::nullopt;
-}
-
 double Params::get(std::string_view name, double fallback) const {
   for (const auto& [k, v] : values)
     if (k == name) return v;

@@ -22,7 +22,6 @@ enum class MechanicsProgram : std::uint8_t { Idle, Walk, Run, Turn, Backward, Si
 const std::vector<MechanicsProgram>& all_mechanics_programs();
 /// "idle", "walk", "run", "turn", "backward", "sidestep", "startstop", "jump", "squat", "tiptoe".
 std::string_view program_name(MechanicsProgram p);
-std::optional<MechanicsProgram> parse_program(std::string_view name);
 
 /// Named numeric parameters of a program (SI units unless the name says otherwise), in a fixed
 /// order so the manifest lists them the same way every time.

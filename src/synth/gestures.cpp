@@ -143,12 +143,6 @@ std::string_view gesture_name(Gesture g) {
   return names[static_cast<int>(g)];
 }
 
-std::optional<Gesture> parse_gesture(std::string_view name) {
-  for (Gesture g : all_gestures())
-    if (gesture_name(g) == name) return g;
-  return std::nullopt;
-}
-
 std::string GestureEvent::describe() const {
   char buf[160];
   std::snprintf(buf, sizeof buf, "%s@%.2f+%.2fs(side=%c,amp=%.2f,rate=%.2f)", std::string(gesture_name(kind)).c_str(), start, duration,

@@ -20,7 +20,6 @@ const std::vector<Gesture>& all_gestures();
 /// "wave", "point", "nod", "shake", "lookaround", "shrug", "handsonhips", "armscrossed", "clap",
 /// "conduct", "jab".
 std::string_view gesture_name(Gesture g);
-std::optional<Gesture> parse_gesture(std::string_view name);
 
 /// One gesture in a clip. Times in seconds from the clip's start.
 struct GestureEvent {

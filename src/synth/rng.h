@@ -26,8 +26,6 @@ class Rng {
   int index(int n) { return static_cast<int>(uniform() * n); }
   /// +1 or -1 with equal odds.
   double sign() { return uniform() < 0.5 ? -1.0 : 1.0; }
-  /// A new independent stream (for one clip), so adding clips never changes earlier ones.
-  Rng fork() { return Rng(next_u64()); }
 
  private:
   std::uint64_t state_;
