@@ -6,8 +6,9 @@
 #
 # Runs, with the binaries of BUILD_DIR: the synthetic corpus (seed 1), the quickstart training
 # (data cache off, so the data sets are prepared again), then split, modulate, mix and blend on two
-# corpus clips, and prints one "sha256  name" line per output. Timing fields (seconds, dates, ETA)
-# are dropped from metrics.jsonl and summary.json first; everything else must match byte for byte.
+# corpus clips, and prints one "sha256  name" line per output. metrics.jsonl and summary.json are
+# hashed as their JSON values (jq -S, key order and layout aside) without the wall-clock fields
+# (seconds, samples_per_second); everything else must match byte for byte.
 # config.yaml is left out: it restates the settings, and its layout may change between versions
 # (it is checked by loading it again in the tests instead).
 set -euo pipefail
@@ -35,7 +36,8 @@ a="$out/corpus/$expressive" b="$out/corpus/$neutral"
 "$bin/decouple" blend "$model" "$b" "$a" --mechanics-window 1:2 --expression-window 2:3 --naive -o "$out/blend_naive.bvh" >/dev/null
 
 # Wall-clock fields differ between any two runs; drop them before hashing.
-untimed() { sed -E 's/"(seconds|samples_per_second)": *([-0-9.e+]+|null),? *//g' "$1"; }
+command -v jq >/dev/null || { echo "parity.sh: error: jq not found (scripts/setup.sh installs it)" >&2; exit 1; }
+untimed() { jq -S -c 'del(.seconds, .samples_per_second, .stages[]?.seconds, .stages[]?.samples_per_second)' "$1"; }
 cd "$out"
 for f in run/model.dcm run/*.pt split/* modulated.bvh mix.bvh mix_loop.bvh blend.bvh blend_naive.bvh; do
   sha256sum "$f"

@@ -2,7 +2,7 @@
 # Installs the Debian packages Decouple needs, only those that are missing (Node.js and Chromium
 # serve the web viewer's build and its browser test; ffmpeg encodes `decouple render --video`;
 # clang and its runtime libraries build the libFuzzer targets, scripts/fuzz.sh; clang-format checks
-# the layout, scripts/format.sh).
+# the layout, scripts/format.sh; jq reads run summaries in experiments/).
 #
 #   scripts/setup.sh              everything (training needs LibTorch)
 #   scripts/setup.sh --no-training  runtime, tools and tests only (no LibTorch)
@@ -29,7 +29,7 @@ packages=(
   libopenblas0-openmp
   libcairo2-dev
   nodejs chromium
-  ffmpeg
+  ffmpeg jq
   clang libclang-rt-14-dev clang-format
 )
 if [ "$with_training" = 1 ]; then

@@ -1,6 +1,7 @@
 #include "runtime_info.h"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <cstdlib>
 
@@ -12,8 +13,9 @@ TEST(RuntimeInfo, ReportsTorchThreadsAndBlas) {
   EXPECT_FALSE(info.torch_version.empty());
   EXPECT_GE(info.intra_op_threads, 1);
   EXPECT_FALSE(info.blas_path.empty()) << "no BLAS library is mapped into the process";
-  const std::string json = to_json(info);
-  EXPECT_NE(json.find("\"blas\": \"" + info.blas_name + "\""), std::string::npos) << json;
+  const nlohmann::json json = nlohmann::json::parse(to_json(info));
+  EXPECT_EQ(json.at("blas"), info.blas_name);
+  EXPECT_EQ(json.at("intra_op_threads"), info.intra_op_threads);
 }
 
 TEST(RuntimeInfo, ExpectedBlasIsInUse) {

@@ -11,6 +11,7 @@
 #include "trainer.h"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <csignal>
 #include <filesystem>
@@ -188,11 +189,10 @@ ExperimentConfig load(const std::string& path, const std::vector<std::string>& s
 // First-epoch training MSE of a stage, from metrics.jsonl.
 double first_train_mse(const std::string& run, const std::string& stage) {
   std::ifstream in(run + "/metrics.jsonl");
-  for (std::string line; std::getline(in, line);)
-    if (line.find("\"stage\": \"" + stage + "\", \"epoch\": 1,") != std::string::npos) {
-      const auto at = line.find("\"train_mse\": ");
-      return std::stod(line.substr(at + 13));
-    }
+  for (std::string line; std::getline(in, line);) {
+    const nlohmann::json m = nlohmann::json::parse(line);
+    if (m.at("stage") == stage && m.at("epoch") == 1) return m.at("train_mse").get<double>();
+  }
   return std::nan("");
 }
 
@@ -308,11 +308,11 @@ std::string stage_metrics(const std::string& summary_path) {
   EXPECT_TRUE(text.ok()) << summary_path;
   // Everything of each stage except wall time and throughput, which differ between runs.
   std::string out;
-  std::istringstream in(text.ok() ? text.value() : "");
-  for (std::string line; std::getline(in, line);) {
-    const auto stage = line.find("{\"stage\"");
-    if (stage == std::string::npos) continue;
-    out += line.substr(stage, line.find(", \"seconds\"") - stage) + "\n";
+  const nlohmann::json summary = nlohmann::json::parse(text.ok() ? text.value() : "{\"stages\": []}");
+  for (nlohmann::json stage : summary.at("stages")) {
+    stage.erase("seconds");
+    stage.erase("samples_per_second");
+    out += stage.dump() + "\n";
   }
   return out;
 }
@@ -428,7 +428,7 @@ TEST(Hardening, ThreadsAreCappedAtTheUsableCores) {
   run_experiment(c, o);
   const std::string expected = "run.threads: 1024 capped at the " + std::to_string(usable_cores()) + " cores this process may use";
   EXPECT_NE(std::find(lines.begin(), lines.end(), expected), lines.end()) << expected;
-  EXPECT_NE(slurp(run_folder(c) + "/summary.json").find("\"threads\": " + std::to_string(usable_cores())), std::string::npos);
+  EXPECT_EQ(nlohmann::json::parse(slurp(run_folder(c) + "/summary.json")).at("threads"), usable_cores());
 }
 
 TEST(Hardening, ACorruptCheckpointIsNamedWithTheWayOut) {

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <sstream>
 
 namespace decouple::train {
@@ -22,22 +23,47 @@ std::string eta_text(double seconds) {
   return buf;
 }
 
-std::string metrics_line(const EpochMetrics& m) {
-  std::ostringstream line;
-  line << "{\"stage\": \"" << enum_name(m.stage) << "\", \"epoch\": " << m.epoch << ", \"train_mse\": " << json_number(m.train_mse)
-       << ", \"validation_mse\": " << json_number(m.validation_mse) << ", \"test_mse\": " << json_number(m.test_mse)
-       << ", \"learning_rate\": " << json_number(m.learning_rate) << ", \"seconds\": " << json_number(m.seconds) << "}";
-  return line.str();
+namespace {
+
+// A metric as JSON: 9 significant digits (what the measurements carry; the files stay readable),
+// null for NaN and infinities.
+nlohmann::ordered_json metric(double v) {
+  if (!std::isfinite(v)) return nullptr;
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return std::strtod(buf, nullptr);
 }
 
-std::string result_text(const StageResult& r) {
-  std::ostringstream s;
-  s << "{\"stage\": \"" << enum_name(r.stage) << "\", \"optimizer\": \"" << enum_name(r.optimizer) << "\", \"epochs\": " << r.epochs
-    << ", \"train_mse\": " << json_number(r.train_mse) << ", \"validation_mse\": " << json_number(r.validation_mse)
-    << ", \"test_mse\": " << json_number(r.test_mse) << ", \"test_angle_error_deg\": " << json_number(r.test_angle_deg)
-    << ", \"seconds\": " << json_number(r.seconds) << ", \"samples_per_second\": " << json_number(r.samples_per_second) << "}";
-  return s.str();
+nlohmann::ordered_json result_json(const StageResult& r) {
+  return {{"stage", enum_name(r.stage)},
+          {"optimizer", enum_name(r.optimizer)},
+          {"epochs", r.epochs},
+          {"train_mse", metric(r.train_mse)},
+          {"validation_mse", metric(r.validation_mse)},
+          {"test_mse", metric(r.test_mse)},
+          {"test_angle_error_deg", metric(r.test_angle_deg)},
+          {"seconds", metric(r.seconds)},
+          {"samples_per_second", metric(r.samples_per_second)}};
 }
+
+// Paths and names come from the user: invalid UTF-8 is written as U+FFFD rather than failing.
+std::string dump(const nlohmann::ordered_json& j, int indent = -1) {
+  return j.dump(indent, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
+}
+
+}  // namespace
+
+std::string metrics_line(const EpochMetrics& m) {
+  return dump({{"stage", enum_name(m.stage)},
+               {"epoch", m.epoch},
+               {"train_mse", metric(m.train_mse)},
+               {"validation_mse", metric(m.validation_mse)},
+               {"test_mse", metric(m.test_mse)},
+               {"learning_rate", metric(m.learning_rate)},
+               {"seconds", metric(m.seconds)}});
+}
+
+std::string result_text(const StageResult& r) { return dump(result_json(r)); }
 
 Result<StageResult> parse_result(const std::string& text, const std::string& source) {
   const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
@@ -67,15 +93,21 @@ Result<StageResult> parse_result(const std::string& text, const std::string& sou
 }
 
 std::string summary_text(const RunFacts& f, const std::vector<std::string>& results) {
-  std::ostringstream s;
-  s << "{\n  \"config\": \"" << f.config << "\",\n  \"seed\": " << f.seed << ",\n  \"threads\": " << f.threads
-    << ",\n  \"runtime\": " << f.runtime_json << ",\n  \"data\": {\"neutral_frames\": " << f.neutral_frames
-    << ", \"neutral_test_frames\": " << f.neutral_test_frames << ", \"unlabeled_frames\": " << f.unlabeled_frames
-    << ", \"unlabeled_test_frames\": " << f.unlabeled_test_frames << ", \"pose_dim\": " << f.pose_dim
-    << ", \"feature_dim\": " << f.feature_dim << "},\n  \"stages\": [";
-  for (std::size_t i = 0; i < results.size(); ++i) s << (i == 0 ? "\n    " : ",\n    ") << results[i];
-  s << "\n  ]\n}\n";
-  return s.str();
+  nlohmann::ordered_json stages = nlohmann::ordered_json::array();
+  for (const std::string& r : results) stages.push_back(nlohmann::ordered_json::parse(r, nullptr, false));
+  const nlohmann::ordered_json summary = {{"config", f.config},
+                                          {"seed", f.seed},
+                                          {"threads", f.threads},
+                                          {"runtime", nlohmann::ordered_json::parse(f.runtime_json, nullptr, false)},
+                                          {"data",
+                                           {{"neutral_frames", f.neutral_frames},
+                                            {"neutral_test_frames", f.neutral_test_frames},
+                                            {"unlabeled_frames", f.unlabeled_frames},
+                                            {"unlabeled_test_frames", f.unlabeled_test_frames},
+                                            {"pose_dim", f.pose_dim},
+                                            {"feature_dim", f.feature_dim}}},
+                                          {"stages", stages}};
+  return dump(summary, 2) + "\n";
 }
 
 }  // namespace decouple::train

@@ -20,7 +20,8 @@ struct StageResult {
   double samples_per_second = 0;  ///< training throughput
 };
 
-/// One epoch's metrics as it goes into metrics.jsonl.
+/// One epoch's metrics as it goes into metrics.jsonl. Every JSON text of a run is written by
+/// nlohmann-json, metrics with 9 significant digits, NaN as null.
 struct EpochMetrics {
   Stage stage = Stage::kAutoencoder;
   int epoch = 0;
@@ -29,7 +30,7 @@ struct EpochMetrics {
   double seconds = 0;
 };
 
-/// A metrics.jsonl line (no newline): one JSON object; NaN is written null.
+/// A metrics.jsonl line (no newline): one compact JSON object.
 std::string metrics_line(const EpochMetrics& m);
 /// A stage result as one JSON object (kept in the run folder, listed in summary.json).
 std::string result_text(const StageResult& r);
@@ -44,7 +45,7 @@ struct RunFacts {
   std::string runtime_json;  ///< train/runtime_info.h's to_json
   int neutral_frames = 0, neutral_test_frames = 0, unlabeled_frames = 0, unlabeled_test_frames = 0, pose_dim = 0, feature_dim = 0;
 };
-/// summary.json: the facts and each finished stage's result_text, in stage order.
+/// summary.json (indented): the facts and each finished stage's result_text, in stage order.
 std::string summary_text(const RunFacts& facts, const std::vector<std::string>& results);
 
 /// "m:ss" for a time left in seconds.

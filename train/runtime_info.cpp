@@ -1,5 +1,6 @@
 #include "runtime_info.h"
 
+#include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
 #include <algorithm>
@@ -44,15 +45,6 @@ std::string blas_name_for(const std::string& path) {
   return "unknown";
 }
 
-std::string json_escape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    if (static_cast<unsigned char>(c) >= 0x20) out += c;
-  }
-  return out;
-}
-
 }  // namespace
 
 RuntimeInfo runtime_info() {
@@ -76,12 +68,14 @@ RuntimeInfo runtime_info() {
 }
 
 std::string to_json(const RuntimeInfo& info) {
-  std::ostringstream s;
-  s << "{\"torch_version\": \"" << json_escape(info.torch_version) << "\", \"intra_op_threads\": " << info.intra_op_threads
-    << ", \"inter_op_threads\": " << info.inter_op_threads << ", \"blas\": \"" << json_escape(info.blas_name) << "\", \"blas_path\": \""
-    << json_escape(info.blas_path) << "\", \"blas_config\": \"" << json_escape(info.blas_config)
-    << "\", \"blas_threads\": " << info.blas_threads << "}";
-  return s.str();
+  const nlohmann::ordered_json j = {{"torch_version", info.torch_version},
+                                    {"intra_op_threads", info.intra_op_threads},
+                                    {"inter_op_threads", info.inter_op_threads},
+                                    {"blas", info.blas_name},
+                                    {"blas_path", info.blas_path},
+                                    {"blas_config", info.blas_config},
+                                    {"blas_threads", info.blas_threads}};
+  return j.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
 }
 
 int usable_cores() {

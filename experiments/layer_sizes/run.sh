@@ -10,6 +10,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 train=build/bin/decouple-train
 [ -x "$train" ] || { echo "run.sh: error: $train not found; build first (scripts/test.sh)" >&2; exit 1; }
+command -v jq >/dev/null || { echo "run.sh: error: jq not found (scripts/setup.sh installs it)" >&2; exit 1; }
 
 sizes=(300 150 50 15)
 for h in "${sizes[@]}"; do
@@ -25,8 +26,8 @@ for h in "${sizes[@]}"; do
   fi
 done
 
-# One stage's field from a summary.json line written by decouple-train (flat JSON objects).
-field() { grep -o "\"stage\": \"$2\"[^}]*" "$1" | grep -o "\"$3\": [^,}]*" | cut -d' ' -f2; }
+# One stage's field from a run's summary.json (null prints as null).
+field() { jq -r --arg stage "$2" --arg key "$3" '.stages[] | select(.stage == $stage) | .[$key]' "$1"; }
 
 out=experiments/layer_sizes/results.md
 tmp="$out.tmp"
