@@ -89,6 +89,12 @@ if(DECOUPLE_BUILD_TESTS)
   target_include_directories(decouple_header_check PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/infer ${PROJECT_SOURCE_DIR}/train)
   target_link_libraries(decouple_header_check PRIVATE Eigen3::Eigen CLI11::CLI11 decouple_settings)
 
+  # One owner of the message format (design.md example 16): only src/core/result.cpp writes
+  # ": error: "; everything else calls error_at() or located().
+  add_test(NAME messages.one-builder
+           COMMAND bash -c "! grep -rn --include=*.cpp --include=*.h ': error: ' src infer train | grep -v '^src/core/result' | grep -v '^[^:]*:[0-9]*: *//'"
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+
   # The tree follows .clang-format (scripts/format.sh applies it).
   find_program(DECOUPLE_CLANG_FORMAT clang-format)
   if(DECOUPLE_CLANG_FORMAT AND EXISTS ${PROJECT_SOURCE_DIR}/.git)

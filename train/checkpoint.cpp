@@ -25,7 +25,7 @@ void load_archive(torch::serialize::InputArchive& archive, const std::string& pa
   } catch (const c10::Error& e) {
     std::string reason = e.what_without_backtrace();
     reason = reason.substr(0, reason.find('\n'));
-    throw TrainError(path + ": error: cannot read it as a LibTorch archive (" + reason.substr(0, 160) + "); " + recovery);
+    throw TrainError(error_at(path, "cannot read it as a LibTorch archive (" + reason.substr(0, 160) + "); " + recovery).message);
   }
 }
 

@@ -94,24 +94,26 @@ int main(int argc, char** argv) {
       return finish();
     }
     if (config.empty() && resume.empty())
-      throw decouple::train::TrainError("decouple-train: error: give a CONFIG or --resume RUN (see --help)");
+      throw decouple::train::TrainError(decouple::error_at("decouple-train", "give a CONFIG or --resume RUN (see --help)").message);
     if (!config.empty() && !resume.empty())
       throw decouple::train::TrainError(
-          "decouple-train: error: give a CONFIG or --resume RUN, not both (a run resumes with its own config.yaml)");
+          decouple::error_at("decouple-train", "give a CONFIG or --resume RUN, not both (a run resumes with its own config.yaml)").message);
     decouple::train::TrainOptions options;
     std::stringstream list(stages);
     for (std::string s; std::getline(list, s, ',');) {
       const std::optional<decouple::Stage> stage = decouple::enum_from_name<decouple::Stage>(s);
       if (!stage)
-        throw decouple::train::TrainError("decouple-train: error: --stages: unknown stage '" + s +
-                                          "' (stages: autoencoder, correlation, finetune)");
+        throw decouple::train::TrainError(
+            decouple::error_at("decouple-train", "--stages: unknown stage '" + s + "' (stages: autoencoder, correlation, finetune)")
+                .message);
       options.stages.push_back(*stage);
     }
     std::string path = config;
     if (!resume.empty()) {
       options.resume = true;
       path = (std::filesystem::path(resume) / "config.yaml").string();
-      if (!std::filesystem::exists(path)) throw decouple::train::TrainError(resume + ": error: not a run folder (no config.yaml)");
+      if (!std::filesystem::exists(path))
+        throw decouple::train::TrainError(decouple::error_at(resume, "not a run folder (no config.yaml)").message);
     }
     decouple::Result<decouple::ExperimentConfig> loaded = decouple::load_experiment(path, sets);
     if (!loaded) throw decouple::train::TrainError(loaded.message());

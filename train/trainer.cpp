@@ -75,7 +75,7 @@ class Run {
     set_threads(config_.run.threads > 0 ? config_.run.threads : 1);
     load_data();
     for (const Stage stage : kStages) load_finished(stage);
-    if (!stacked_) throw TrainError(dir_ + ": error: the run has no fine-tuned model (finetune.pt); train it first");
+    if (!stacked_) throw TrainError(error_at(dir_, "the run has no fine-tuned model (finetune.pt); train it first").message);
     return export_to(output.empty() ? dir_ + "/model.dcm" : output, float16);
   }
 
@@ -94,8 +94,9 @@ class Run {
 
   void setup_folder() {
     if (fs::exists(dir_ + "/config.yaml") && !options_.resume && options_.stages.empty())
-      throw TrainError(dir_ + ": error: the run folder exists; continue it with --resume " + dir_ +
-                       " or choose another name with --set run.name=NAME");
+      throw TrainError(
+          error_at(dir_, "the run folder exists; continue it with --resume " + dir_ + " or choose another name with --set run.name=NAME")
+              .message);
     // Results of stages finished earlier (resume, or a later stage run alone).
     for (const Stage stage : kStages) {
       if (Result<std::string> text = read_file(stage_file(stage, ".metrics"))) {
@@ -117,7 +118,7 @@ class Run {
     neutral_ = prepare(config_.data.neutral);
     unlabeled_ = prepare(config_.data.unlabeled);
     if (neutral_.pose_names != unlabeled_.pose_names)
-      throw TrainError("data: error: the neutral and unlabeled sets have different pose layouts (skeletons)");
+      throw TrainError(error_at("data", "the neutral and unlabeled sets have different pose layouts (skeletons)").message);
     log("data: neutral " + std::to_string(neutral_.frames) + " frames (" + std::to_string(neutral_.test_frames()) + " test), unlabeled " +
         std::to_string(unlabeled_.frames) + " frames (" + std::to_string(unlabeled_.test_frames()) + " test), " +
         json_number(std::chrono::duration<double>(Clock::now() - t0).count()) + " s");
@@ -175,8 +176,9 @@ class Run {
 
   void require(Stage stage, Stage needs) {
     if (!fs::exists(model_path(needs)))
-      throw TrainError(dir_ + ": error: stage '" + enum_name(stage) + "' needs the trained " + enum_name(needs) + " (" + model_path(needs) +
-                       " not found): run stage " + enum_name(needs) + " first");
+      throw TrainError(error_at(dir_, std::string("stage '") + enum_name(stage) + "' needs the trained " + enum_name(needs) + " (" +
+                                          model_path(needs) + " not found): run stage " + enum_name(needs) + " first")
+                           .message);
   }
 
   // The neutral set's features, standardised with the training part's statistics.
@@ -292,8 +294,9 @@ class Run {
       p.module->train();
       const double train_loss = runner.run_epoch(samples);
       if (!std::isfinite(train_loss))
-        throw TrainError(dir_ + ": error: stage " + stage + ", epoch " + std::to_string(epoch) +
-                         ": the training loss is not finite; the last good checkpoint is kept in " + ckpt);
+        throw TrainError(error_at(dir_, "stage " + stage + ", epoch " + std::to_string(epoch) +
+                                            ": the training loss is not finite; the last good checkpoint is kept in " + ckpt)
+                             .message);
       p.module->eval();
       const double val = p.x_val.size(0) ? evaluate(p, p.x_val, p.y_val, s.chunk, false, false) : train_loss;
       const double test = evaluate(p, p.x_test, p.y_test, s.chunk, false, false);
@@ -382,7 +385,7 @@ std::string run_folder(const ExperimentConfig& config) { return (fs::path(config
 
 std::string export_model(const std::string& run_dir, const std::string& output, bool float16) {
   const std::string config_path = run_dir + "/config.yaml";
-  if (!fs::exists(config_path)) throw TrainError(run_dir + ": error: not a run folder (no config.yaml)");
+  if (!fs::exists(config_path)) throw TrainError(error_at(run_dir, "not a run folder (no config.yaml)").message);
   Result<ExperimentConfig> c = load_experiment(config_path);
   if (!c) throw TrainError(c.message());
   ExperimentConfig config = c.value();
@@ -394,7 +397,7 @@ std::string export_model(const std::string& run_dir, const std::string& output, 
   try {
     return Run(config, options).export_only(output, float16);
   } catch (const c10::Error& e) {
-    throw TrainError(run_dir + ": error: LibTorch: " + std::string(e.what_without_backtrace()));
+    throw TrainError(error_at(run_dir, "LibTorch: " + std::string(e.what_without_backtrace())).message);
   }
 }
 
@@ -402,9 +405,9 @@ std::vector<StageResult> run_experiment(const ExperimentConfig& config, const Tr
   try {
     return Run(config, options).execute();
   } catch (const c10::Error& e) {
-    throw TrainError(run_folder(config) + ": error: LibTorch: " + std::string(e.what_without_backtrace()));
+    throw TrainError(error_at(run_folder(config), "LibTorch: " + std::string(e.what_without_backtrace())).message);
   } catch (const fs::filesystem_error& e) {
-    throw TrainError(run_folder(config) + ": error: " + std::string(e.what()));
+    throw TrainError(error_at(run_folder(config), std::string(e.what())).message);
   }
 }
 

@@ -34,8 +34,10 @@ int main(int argc, char** argv) {
         closest = sub->get_name();
       }
     }
-    std::cerr << "decouple: error: unknown command " << decouple::quoted(argv[1])
-              << (closest.empty() ? "" : " (did you mean '" + closest + "'?)") << "; commands: " << names << '\n';
+    std::cerr << decouple::error_at("decouple", "unknown command " + decouple::quoted(argv[1]) +
+                                                    (closest.empty() ? "" : " (did you mean '" + closest + "'?)") + "; commands: " + names)
+                     .message
+              << '\n';
     return 2;
   }
   try {
@@ -44,7 +46,7 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const std::exception& e) {
     // Only programmer errors or resource exhaustion get here; user-input errors are Results.
-    std::cerr << "decouple: error: " << e.what() << '\n';
+    std::cerr << decouple::error_at("decouple", e.what()).message << '\n';
     return 1;
   }
   // Output that never arrived (a full disk, a closed pipe) is a failure, whatever the command did.

@@ -50,10 +50,10 @@ Result<Figure> Figure::make(const std::vector<const Clip*>& clips, const std::ve
 
 Result<Figure> Figure::make_from_poses(const std::vector<const Clip*>& clips, const std::vector<GlobalPoses>& poses,
                                        const std::vector<int>& frames, const RenderOptions& options) {
-  if (clips.empty()) return Error{"render: error: no clips"};
-  if (frames.empty()) return Error{"render: error: no frames"};
+  if (clips.empty()) return error_at("render", "no clips");
+  if (frames.empty()) return error_at("render", "no frames");
   if (options.panel_width < 32 || options.panel_height < 32 || options.panel_width > 4096 || options.panel_height > 4096)
-    return Error{"render: error: panel size must be 32 to 4096 pixels"};
+    return error_at("render", "panel size must be 32 to 4096 pixels");
   // One scale for all: the tallest clip fills 78% of a panel's height; each clip's floor is its
   // lowest point over the whole clip, so every frame of a video shares them.
   double tallest = 1.0;
@@ -197,7 +197,7 @@ Status Figure::write_png(const std::string& path) const {
   const cairo_status_t status = cairo_surface_write_to_png_stream(surface, append_bytes, &png);
   cairo_destroy(cr);
   cairo_surface_destroy(surface);
-  if (status != CAIRO_STATUS_SUCCESS) return Error{path + ": error: cannot encode PNG (" + cairo_status_to_string(status) + ")"};
+  if (status != CAIRO_STATUS_SUCCESS) return error_at(path, std::string("cannot encode PNG (") + cairo_status_to_string(status) + ")");
   return write_file_atomically(path, png);
 }
 
@@ -221,11 +221,10 @@ bool ends_with(const std::string& s, const std::string& tail) {
 }  // namespace
 
 Status write_video(const std::vector<const Clip*>& clips, const RenderOptions& options, const std::string& path) {
-  if (clips.empty()) return Error{"render: error: no clips"};
+  if (clips.empty()) return error_at("render", "no clips");
   const bool gif = ends_with(path, ".gif");
-  if (!gif && !ends_with(path, ".mp4"))
-    return Error{path + ": error: a video's name must end in .mp4 (H.264) or .gif, the two formats written"};
-  if (std::system("command -v ffmpeg > /dev/null 2>&1") != 0) return Error{"render: error: --video needs ffmpeg (apt-get install ffmpeg)"};
+  if (!gif && !ends_with(path, ".mp4")) return error_at(path, "a video's name must end in .mp4 (H.264) or .gif, the two formats written");
+  if (std::system("command -v ffmpeg > /dev/null 2>&1") != 0) return error_at("render", "--video needs ffmpeg (apt-get install ffmpeg)");
   std::vector<GlobalPoses> poses;
   int frames = 0;
   for (const Clip* c : clips) {
@@ -248,7 +247,7 @@ Status write_video(const std::vector<const Clip*>& clips, const RenderOptions& o
                                    : std::string("-pix_fmt yuv420p -c:v libx264 -f mp4 ")) +
                               shell_quoted(temp);
   FILE* pipe = ::popen(command.c_str(), "w");
-  if (!pipe) return Error{path + ": error: cannot start ffmpeg"};
+  if (!pipe) return error_at(path, "cannot start ffmpeg");
   cairo_surface_t* surface = cairo_image_surface_create(CAIRO_FORMAT_ARGB32, w, h);
   bool ok = true;
   for (int f = 0; f < frames && ok; ++f) {
@@ -265,11 +264,11 @@ Status write_video(const std::vector<const Clip*>& clips, const RenderOptions& o
   const int status = ::pclose(pipe);
   if (!ok || status != 0) {
     std::remove(temp.c_str());
-    return Error{path + ": error: ffmpeg failed to encode the video"};
+    return error_at(path, "ffmpeg failed to encode the video");
   }
   if (std::rename(temp.c_str(), path.c_str()) != 0) {
     std::remove(temp.c_str());
-    return Error{path + ": error: cannot rename the encoded video into place"};
+    return error_at(path, "cannot rename the encoded video into place");
   }
   return Status::success();
 }

@@ -22,8 +22,8 @@ Result<Decoupler> Decoupler::from_bytes(std::string_view bytes, const std::strin
   d.reference_error_ = decouple::reference_error(*d.model_, *d.network_);
   const double tolerance = d.model_->storage == WeightStorage::kFloat16 ? 5e-3 : 1e-5;
   if (!(d.reference_error_ <= tolerance))
-    return Error{source + ": error: the model's reference outputs differ from the runtime's by " + std::to_string(d.reference_error_) +
-                 " (more than " + std::to_string(tolerance) + ")"};
+    return error_at(source, "the model's reference outputs differ from the runtime's by " + std::to_string(d.reference_error_) +
+                                " (more than " + std::to_string(tolerance) + ")");
   return d;
 }
 
@@ -48,7 +48,7 @@ Status Decoupler::check_skeleton(const Skeleton& s, const std::string& source) c
   }
   if (count == 0) return Status::success();
   if (count > 8) differences += "; and " + std::to_string(count - 8) + " more";
-  return Error{source + ": error: the clip's skeleton is not the model's: " + differences};
+  return error_at(source, "the clip's skeleton is not the model's: " + differences);
 }
 
 Result<std::vector<Quat>> Decoupler::predict(const Clip& clip, const std::string& source) const {

@@ -8,12 +8,12 @@ namespace decouple {
 Result<LiveDecoupler> LiveDecoupler::create(const Decoupler& model, const Skeleton& skeleton, double frame_time,
                                             std::optional<double> floor_height, const ActivityFilter& filter, const std::string& source) {
   DECOUPLE_RETURN_IF_ERROR(model.check_skeleton(skeleton, source));
-  if (floor_height && !std::isfinite(*floor_height)) return Error{source + ": error: the floor height must be a finite number"};
+  if (floor_height && !std::isfinite(*floor_height)) return error_at(source, "the floor height must be a finite number");
   const ModelData& m = model.model();
   Result<ActorScale> scale = rest_actor_scale(skeleton, m.features);
-  if (!scale) return Error{source + ": " + scale.message()};
+  if (!scale) return located(source, scale.status().error());
   Result<FeatureExtractor> x = FeatureExtractor::create(m.features, skeleton, frame_time, floor_height.value_or(0.0), scale.value());
-  if (!x) return Error{source + ": " + x.message()};
+  if (!x) return located(source, x.status().error());
 
   LiveDecoupler live(model, std::move(x).value());
   live.workspace_ = model.network().make_workspace();

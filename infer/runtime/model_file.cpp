@@ -29,7 +29,7 @@ void put(std::string& out, T v) {
 class Reader : public ByteReader {
  public:
   Reader(std::string_view data, const std::string& source) : ByteReader(data), source_(source) {}
-  Error error(const std::string& what) const { return Error{source_ + ": error: " + what}; }
+  Error error(const std::string& what) const { return error_at(source_, what); }
 
  private:
   std::string source_;

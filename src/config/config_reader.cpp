@@ -90,10 +90,10 @@ Result<ConfigMap> ConfigMap::parse(const std::string& text, const std::string& s
   try {
     root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
-    return Error{where(source, e.mark.line >= 0 ? e.mark.line + 1 : 0) + ": error: invalid YAML: " + e.msg};
+    return decouple::error_at(where(source, e.mark.line >= 0 ? e.mark.line + 1 : 0), "invalid YAML: " + e.msg);
   }
   if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
-  if (!root.IsMap()) return Error{source + ": error: the config must be a mapping of keys to values"};
+  if (!root.IsMap()) return decouple::error_at(source, "the config must be a mapping of keys to values");
   auto shared = std::make_shared<Shared>();
   shared->source = source;
   auto impl = std::make_unique<Impl>();
@@ -116,17 +116,17 @@ const std::string& ConfigMap::source() const { return shared_->source; }
 
 Status ConfigMap::apply_override(const std::string& assignment) {
   const auto eq = assignment.find('=');
-  if (eq == std::string::npos || eq == 0) return Error{"--set: error: '" + assignment + "' is not key.path=value"};
+  if (eq == std::string::npos || eq == 0) return decouple::error_at("--set", "'" + assignment + "' is not key.path=value");
   const std::string path = assignment.substr(0, eq), value = assignment.substr(eq + 1);
   YAML::Node parsed;
   try {
     parsed = YAML::Load(value);
   } catch (const YAML::Exception& e) {
-    return Error{"--set: error: " + path + ": value '" + value + "' is not valid YAML: " + e.msg};
+    return decouple::error_at("--set", path + ": value '" + value + "' is not valid YAML: " + e.msg);
   }
   // An empty value (or YAML's null) would silently mean "the built-in default", neither the
   // file's value nor what was meant; an empty string is written "".
-  if (parsed.IsNull()) return Error{"--set: error: " + path + ": no value after '=' (write key=\"\" for an empty string)"};
+  if (parsed.IsNull()) return decouple::error_at("--set", path + ": no value after '=' (write key=\"\" for an empty string)");
   std::vector<std::string> parts;
   std::stringstream ss(path);
   for (std::string part; std::getline(ss, part, '.');) parts.push_back(part);
@@ -137,7 +137,7 @@ Status ConfigMap::apply_override(const std::string& assignment) {
   for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
     const YAML::Node child = std::as_const(node)[parts[i]];
     if (child.IsDefined() && !child.IsNull() && !child.IsMap())
-      return Error{"--set: error: " + path + ": '" + parts[i] + "' is not a mapping"};
+      return decouple::error_at("--set", path + ": '" + parts[i] + "' is not a mapping");
     if (!child.IsDefined() || child.IsNull()) node[parts[i]] = YAML::Node(YAML::NodeType::Map);
     YAML::Node next = node[parts[i]];
     node.reset(next);
@@ -153,7 +153,7 @@ void ConfigMap::fail(const Error& e) {
 Error ConfigMap::error_at(const std::string& key, const std::string& why) const {
   const YAML::Node n = std::as_const(impl_->node)[key];
   const int line = line_of(n) > 0 ? line_of(n) : line_of(impl_->node);
-  return Error{where(shared_->source, line) + ": error: " + key_path(key) + ": " + why};
+  return decouple::error_at(where(shared_->source, line), key_path(key) + ": " + why);
 }
 
 bool ConfigMap::has(const std::string& key) const {
@@ -268,20 +268,22 @@ Status ConfigMap::finish() const {
     for (const auto& entry : seen->node) {
       // YAML allows lists and mappings as keys ("? [a, b]: 1"); as<std::string>() would throw.
       if (!entry.first.IsScalar())
-        return Error{where(shared_->source, line_of(entry.first)) + ": error: " + (seen->path.empty() ? "" : seen->path + ": ") +
-                     "a key must be a plain name, not a list or a mapping"};
+        return decouple::error_at(where(shared_->source, line_of(entry.first)),
+                                  (seen->path.empty() ? "" : seen->path + ": ") + "a key must be a plain name, not a list or a mapping");
       const std::string key = entry.first.as<std::string>();
       const auto [first, fresh] = first_line.emplace(key, line_of(entry.first));
       if (!fresh)
-        return Error{where(shared_->source, line_of(entry.first)) + ": error: " + (seen->path.empty() ? key : seen->path + "." + key) +
-                     ": given twice (first on line " + std::to_string(first->second) + ")"};
+        return decouple::error_at(
+            where(shared_->source, line_of(entry.first)),
+            (seen->path.empty() ? key : seen->path + "." + key) + ": given twice (first on line " + std::to_string(first->second) + ")");
     }
     for (const auto& entry : seen->node) {
       const std::string key = entry.first.as<std::string>();
       if (seen->asked.count(key)) continue;
       const std::string best = nearest_key(key, seen->asked);
-      return Error{where(shared_->source, line_of(entry.first)) + ": error: " + (seen->path.empty() ? key : seen->path + "." + key) +
-                   ": unknown key" + (best.empty() ? "" : " (did you mean '" + best + "'?)")};
+      return decouple::error_at(
+          where(shared_->source, line_of(entry.first)),
+          (seen->path.empty() ? key : seen->path + "." + key) + ": unknown key" + (best.empty() ? "" : " (did you mean '" + best + "'?)"));
     }
   }
   if (!shared_->first_error.empty()) return Error{shared_->first_error};

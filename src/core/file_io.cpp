@@ -23,7 +23,7 @@ namespace fs = std::filesystem;
 constexpr std::string_view kTempMarker = ".decouple-tmp.";
 
 Error system_error(const std::string& what, const std::string& path, int error_number) {
-  return Error{path + ": error: cannot " + what + " (" + std::strerror(error_number) + ")"};
+  return error_at(path, "cannot " + what + " (" + std::strerror(error_number) + ")");
 }
 
 std::string byte_count(std::size_t n) {
@@ -131,12 +131,12 @@ Result<std::string> read_file(const std::string& path, std::size_t max_bytes) {
   if (fd.get() < 0) return system_error("open", path, errno);
   struct stat st {};
   if (::fstat(fd.get(), &st) != 0) return system_error("read", path, errno);
-  if (S_ISDIR(st.st_mode)) return Error{path + ": error: is a folder, not a file"};
+  if (S_ISDIR(st.st_mode)) return error_at(path, "is a folder, not a file");
   std::string data;
   if (S_ISREG(st.st_mode)) {
     const auto size = static_cast<std::size_t>(st.st_size);
     if (size > max_bytes)
-      return Error{path + ": error: file is " + byte_count(size) + ", larger than the " + byte_count(max_bytes) + " this input may be"};
+      return error_at(path, "file is " + byte_count(size) + ", larger than the " + byte_count(max_bytes) + " this input may be");
     data.reserve(size);
   }
   // Read in chunks rather than trusting the size: pipes and /proc files report 0.
@@ -149,7 +149,7 @@ Result<std::string> read_file(const std::string& path, std::size_t max_bytes) {
     }
     if (n == 0) break;
     if (data.size() + static_cast<std::size_t>(n) > max_bytes)
-      return Error{path + ": error: more than " + byte_count(max_bytes) + " to read, larger than this input may be"};
+      return error_at(path, "more than " + byte_count(max_bytes) + " to read, larger than this input may be");
     data.append(buffer, static_cast<std::size_t>(n));
   }
   return data;
@@ -159,7 +159,7 @@ Status write_file_atomically(const std::string& requested, std::string_view cont
   const std::string path = resolve_links(requested);
   struct stat st {};
   const bool exists = ::stat(path.c_str(), &st) == 0;
-  if (exists && S_ISDIR(st.st_mode)) return Error{requested + ": error: is a folder; give a file name to write"};
+  if (exists && S_ISDIR(st.st_mode)) return error_at(requested, "is a folder; give a file name to write");
   if (exists && !S_ISREG(st.st_mode)) return write_in_place(path, requested, content);
 
   const fs::path parent = fs::path(path).parent_path();
@@ -189,7 +189,7 @@ Status finish_standard_output() {
   std::cout.flush();
   const bool flushed = std::fflush(stdout) == 0;
   if (flushed && !std::ferror(stdout) && std::cout.good()) return Status::success();
-  return Error{std::string("stdout: error: cannot write (") + (errno ? std::strerror(errno) : "write failed") + ")"};
+  return error_at("stdout", std::string("cannot write (") + (errno ? std::strerror(errno) : "write failed") + ")");
 }
 
 bool read_bounded_line(std::istream& in, std::string& line, std::size_t max_length, bool& too_long) {
@@ -218,26 +218,26 @@ Result<StagedFolder> StagedFolder::begin(const std::string& requested, const std
   std::error_code ec;
   const fs::file_status status = fs::status(target, ec);
   if (fs::exists(status)) {
-    if (!fs::is_directory(status)) return Error{requested + ": error: exists and is not a folder"};
+    if (!fs::is_directory(status)) return error_at(requested, "exists and is not a folder");
     for (fs::directory_iterator it(target, ec), end; !ec && it != end; it.increment(ec)) {
       const std::string name = it->path().filename().string();
       bool own = false;
       for (const std::string& n : own_names) own = own || n == name;
       if (!own)
-        return Error{requested + ": error: the folder holds " + decouple::quoted(name) +
-                     ", which this command did not write; give a new or empty folder (it is replaced as a whole)"};
+        return error_at(requested, "the folder holds " + decouple::quoted(name) +
+                                       ", which this command did not write; give a new or empty folder (it is replaced as a whole)");
     }
-    if (ec) return Error{requested + ": error: cannot list the folder (" + ec.message() + ")"};
+    if (ec) return error_at(requested, "cannot list the folder (" + ec.message() + ")");
   }
   const fs::path parent = fs::path(target).parent_path();
   if (!parent.empty()) {
     fs::create_directories(parent, ec);
-    if (ec) return Error{parent.string() + ": error: cannot create folder (" + ec.message() + ")"};
+    if (ec) return error_at(parent.string(), "cannot create folder (" + ec.message() + ")");
   }
   remove_stale_temporaries(parent.string());
   const std::string stage = temporary_path_for(target);
   fs::remove_all(stage, ec);
-  if (!fs::create_directory(stage, ec)) return Error{stage + ": error: cannot create folder (" + ec.message() + ")"};
+  if (!fs::create_directory(stage, ec)) return error_at(stage, "cannot create folder (" + ec.message() + ")");
   return StagedFolder(target, stage);
 }
 

@@ -58,8 +58,9 @@ std::string memory_text(double bytes) {
 Status check_memory_estimate(const std::string& what, double estimated_bytes, const std::string& hint) {
   const std::uint64_t available = available_memory_bytes();
   if (available == 0 || estimated_bytes <= static_cast<double>(available)) return Status::success();
-  return Error{what + ": error: needs about " + memory_text(estimated_bytes) + " of memory, more than the " +
-               memory_text(static_cast<double>(available)) + " this machine has available" + (hint.empty() ? "" : "; " + hint)};
+  return error_at(what, "needs about " + memory_text(estimated_bytes) + " of memory, more than the " +
+                            memory_text(static_cast<double>(available)) + " this machine has available" +
+                            (hint.empty() ? "" : "; " + hint));
 }
 
 }  // namespace decouple

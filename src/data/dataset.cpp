@@ -279,7 +279,7 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
     texts[i].clear();
     texts[i].shrink_to_fit();
   }
-  if (loaded.empty()) return Error{"data: error: data." + spec.name + ": no clips"};
+  if (loaded.empty()) return error_at("data", "data." + spec.name + ": no clips");
 
   PreparedSet set;
   set.name = spec.name;
@@ -296,8 +296,8 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
   // Every clip on one hierarchy before any work, so a stray clip is named as such.
   for (const Loaded& l : loaded)
     if (!l.clip.skeleton.same_hierarchy(reference))
-      return Error{l.source + ": error: skeleton differs from '" + loaded.front().source +
-                   "' (the set's first clip): " + l.clip.skeleton.hierarchy_differences(reference)};
+      return error_at(l.source, "skeleton differs from '" + loaded.front().source +
+                                    "' (the set's first clip): " + l.clip.skeleton.hierarchy_differences(reference));
   for (Loaded& l : loaded) {
     Clip clip = std::move(l.clip);
     const bool trim =
@@ -305,11 +305,11 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
     if (trim && clip.num_frames > 1) clip = drop_first_frame(clip);
     if (std::abs(clip.frame_rate() - spec.frame_rate) > 1e-3 * spec.frame_rate) {
       Result<Clip> r = resample(clip, spec.frame_rate);
-      if (!r) return Error{l.source + ": " + r.message()};
+      if (!r) return located(l.source, r.status().error());
       clip = std::move(r).value();
     }
     Result<ClipFeatures> f = extract_clip_features(clip, features);
-    if (!f) return Error{l.source + ": " + f.message()};
+    if (!f) return located(l.source, f.status().error());
     const std::vector<float> poses = pose_vectors(clip, layout);
     set.clips.push_back({l.source, set.frames, clip.num_frames, clip.frame_rate(), f.value().scale.height, f.value().floor_height});
     set.poses.insert(set.poses.end(), poses.begin(), poses.end());
@@ -320,7 +320,7 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
   if (!cache_path.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(cache_dir, ec);
-    const Status written = ec ? Status(Error{cache_dir + ": error: cannot create cache folder (" + ec.message() + ")"})
+    const Status written = ec ? Status(error_at(cache_dir, "cannot create cache folder (" + ec.message() + ")"))
                               : write_file_atomically(cache_path, encode(set));
     if (!written.ok() && log) log("cache: not written: " + written.message());
   }

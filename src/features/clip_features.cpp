@@ -47,7 +47,7 @@ Result<ActorScale> estimate_actor_scale(const Clip& clip, const FeatureSettings&
   };
   ActorScale scale{high(heights), high(hips_heights)};
   if (!(scale.height > 0.0) || !(scale.hips_height > 0.0))
-    return Error{"features: error: could not measure the actor on the clip (head or hips below the floor)"};
+    return error_at("features", "could not measure the actor on the clip (head or hips below the floor)");
   return scale;
 }
 

@@ -28,16 +28,16 @@ bool ContactFilter::update(bool raw) {
 Result<ActorScale> rest_actor_scale(const Skeleton& skeleton, const FeatureSettings& settings) {
   const RestPoseFacts rest = rest_pose_facts(skeleton, settings.up);
   if (!rest.upright)
-    return Error{
-        "features: error: the skeleton's rest pose (all rotations zero) does not stand upright along the up "
-        "axis, so it cannot give the actor's height"};
+    return error_at("features",
+                    "the skeleton's rest pose (all rotations zero) does not stand upright along the up "
+                    "axis, so it cannot give the actor's height");
   return ActorScale{rest.height, rest.hips_height};
 }
 
 Result<FeatureExtractor> FeatureExtractor::create(const FeatureSettings& settings, const Skeleton& skeleton, double frame_time,
                                                   double floor_height, const ActorScale& scale) {
   DECOUPLE_RETURN_IF_ERROR(settings.validate());
-  if (!(frame_time > 0.0)) return Error{"features: error: frame time must be positive"};
+  if (!(frame_time > 0.0)) return error_at("features", "frame time must be positive");
   FeatureExtractor x;
   x.settings_ = settings;
   x.skeleton_ = skeleton;
@@ -46,7 +46,7 @@ Result<FeatureExtractor> FeatureExtractor::create(const FeatureSettings& setting
   x.dimension_ = settings.dimension();
   auto joint = [&](const std::string& name, const char* key, int& out) -> Status {
     out = skeleton.find(name);
-    if (out < 0) return Error{"features: error: joint '" + name + "' (features.joints." + key + ") is not in the skeleton"};
+    if (out < 0) return error_at("features", "joint '" + name + "' (features.joints." + key + ") is not in the skeleton");
     return Status::success();
   };
   const FeatureJoints& j = settings.joints;
@@ -62,7 +62,7 @@ Result<FeatureExtractor> FeatureExtractor::create(const FeatureSettings& setting
     DECOUPLE_RETURN_IF_ERROR(joint(j.right_toe, "right_toe", x.toe_[1]));
   }
   if (!(scale.height > 0.0) || !(scale.hips_height > 0.0))
-    return Error{"features: error: the actor's height and hips height must be positive"};
+    return error_at("features", "the actor's height and hips height must be positive");
   x.height_ = scale.height;
   x.rest_hips_height_ = scale.hips_height;
   x.window_ = std::max(1, static_cast<int>(std::lround(settings.velocity_window_s / frame_time)));

@@ -233,8 +233,8 @@ class Parser {
 
  private:
   Error error(int line, const std::string& message) const {
-    if (line <= 0) return Error{std::string(name_) + ": error: " + message};
-    return Error{std::string(name_) + ":" + std::to_string(line) + ": error: " + message};
+    if (line <= 0) return error_at(std::string(name_), message);
+    return error_at(std::string(name_) + ":" + std::to_string(line), message);
   }
   static std::string describe(const Token& t) { return t.text.empty() ? "end of file" : quoted(t.text); }
 
@@ -547,7 +547,7 @@ Status BvhLineReader::parse(std::string_view line, Quat* rotations, Eigen::Vecto
   int found = 0;
   std::string why;
   if (!parse_motion_values(line, static_cast<int>(values_.size()), values_.data(), found, why) || found == 0)
-    return Error{source + ":" + std::to_string(line_number) + ": error: " + (why.empty() ? "empty motion line" : why)};
+    return error_at(source + ":" + std::to_string(line_number), (why.empty() ? "empty motion line" : why));
   decode_frame_values(values_.data(), skeleton_, slots_, rotations, translations);
   return Status::success();
 }

@@ -10,7 +10,7 @@ namespace decouple {
 
 Result<Clip> resample(const Clip& clip, double frame_rate) {
   if (!(frame_rate > 0.0) || !std::isfinite(frame_rate))
-    return Error{"resample: error: frame rate must be a positive number, got " + std::to_string(frame_rate)};
+    return error_at("resample", "frame rate must be a positive number, got " + std::to_string(frame_rate));
   const double new_dt = 1.0 / frame_rate;
   // Input frames per output frame. Files store rounded frame times (CMU: 0.0083333 for 1/120 s),
   // so a step within 1e-4 of a whole number is taken as that number: 120 -> 60 Hz then keeps
@@ -22,10 +22,10 @@ Result<Clip> resample(const Clip& clip, double frame_rate) {
   // Bound the output before allocating it: a damaged frame time can ask for billions of frames.
   const double wanted = std::floor((clip.num_frames - 1) / step + kEps) + 1.0;
   if (!(wanted * std::max(1, clip.num_joints()) <= kMaxJointFrames))
-    return Error{"resample: error: " + std::to_string(clip.num_frames) + " frames at " + number_text(clip.frame_rate()) +
-                 " Hz resampled to " + number_text(frame_rate) + " Hz would be " + number_text(wanted) + " frames of " +
-                 std::to_string(clip.num_joints()) + " joints, more than the limit of " +
-                 std::to_string(static_cast<long long>(kMaxJointFrames)) + " joint-frames"};
+    return error_at("resample", std::to_string(clip.num_frames) + " frames at " + number_text(clip.frame_rate()) + " Hz resampled to " +
+                                    number_text(frame_rate) + " Hz would be " + number_text(wanted) + " frames of " +
+                                    std::to_string(clip.num_joints()) + " joints, more than the limit of " +
+                                    std::to_string(static_cast<long long>(kMaxJointFrames)) + " joint-frames");
   const int frames = static_cast<int>(wanted);
   Clip out = Clip::make(clip.skeleton, frames, new_dt);
   const int joints = clip.num_joints();

@@ -109,7 +109,7 @@ Status write_corpus(const CorpusOptions& options, const std::string& dir) {
   std::error_code ec;
   for (const char* sub : {"neutral", "expressive", "truth", "contacts"}) {
     std::filesystem::create_directories(std::filesystem::path(dir) / sub, ec);
-    if (ec) return Error{dir + "/" + sub + ": error: cannot create folder (" + ec.message() + ")"};
+    if (ec) return error_at(dir + "/" + sub, "cannot create folder (" + ec.message() + ")");
   }
   std::string manifest =
       "file\tset\tactor\theight_cm\trest_height_cm\tprogram\tparams\tgestures\tgesture_joints\tframes\tfps\t"
