@@ -65,10 +65,12 @@ if(DECOUPLE_BUILD_TESTS)
   set_tests_properties(layers.refuse-include PROPERTIES WILL_FAIL ON)
   add_test(NAME layers.refuse-include-message
            COMMAND ${CMAKE_COMMAND} -DLAYER=runtime -DFOLDER=${CMAKE_CURRENT_SOURCE_DIR}/layers/runtime_includes_synth -P ${_layers})
+  # CMake wraps its messages at word boundaries where the path length puts them.
   set_tests_properties(layers.refuse-include-message PROPERTIES
-                       PASS_REGULAR_EXPRESSION "uses_the_corpus.cpp: error:[ \n]+the runtime layer may not include \"synth/")
+                       PASS_REGULAR_EXPRESSION "uses_the_corpus.cpp:[ \n]+error:[ \n]+the[ \n]+runtime[ \n]+layer[ \n]+may[ \n]+not[ \n]+include[ \n]+\"synth/")
   add_test(NAME layers.refuse-depends COMMAND ${CMAKE_COMMAND} -DLAYER=runtime "-DDEPENDS=features;synth" -P ${_layers})
-  set_tests_properties(layers.refuse-depends PROPERTIES PASS_REGULAR_EXPRESSION "decouple_runtime: error: may not depend on decouple_synth")
+  set_tests_properties(layers.refuse-depends PROPERTIES PASS_REGULAR_EXPRESSION
+                       "decouple_runtime:[ \n]+error:[ \n]+may[ \n]+not[ \n]+depend[ \n]+on[ \n]+decouple_synth")
 
   # Every public header compiles on its own (design.md example 14): one generated .cpp each.
   set(_headers "")

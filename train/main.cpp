@@ -7,6 +7,7 @@
 //   decouple-train env [--json] [--threads N]
 
 #include "core/file_io.h"
+#include "core/text.h"
 #include "runtime_info.h"
 #include "trainer.h"
 
@@ -126,12 +127,7 @@ int main(int argc, char** argv) {
     options.progress = isatty(STDERR_FILENO);
     options.log = [](const std::string& line) { std::cerr << line << '\n'; };
     const auto results = decouple::train::run_experiment(c, options);
-    auto cell = [](double v, int precision) {
-      if (!std::isfinite(v)) return std::string("-");
-      std::ostringstream s;
-      s << std::setprecision(precision) << v;
-      return s.str();
-    };
+    auto cell = [](double v, int digits) { return std::isfinite(v) ? decouple::number_text(v, digits) : std::string("-"); };
     std::cout
         << "| stage | optimizer | epochs | train MSE | test MSE | test angle error (deg) | seconds |\n|---|---|---|---|---|---|---|\n";
     for (const auto& r : results)

@@ -1,5 +1,7 @@
 #include "run_record.h"
 
+#include "core/text.h"
+
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -9,12 +11,7 @@
 
 namespace decouple::train {
 
-std::string json_number(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
+std::string json_number(double v) { return std::isfinite(v) ? number_text(v, 9) : "null"; }
 
 std::string eta_text(double seconds) {
   char buf[32];
@@ -29,9 +26,7 @@ namespace {
 // null for NaN and infinities.
 nlohmann::ordered_json metric(double v) {
   if (!std::isfinite(v)) return nullptr;
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return std::strtod(buf, nullptr);
+  return std::strtod(number_text(v, 9).c_str(), nullptr);
 }
 
 nlohmann::ordered_json result_json(const StageResult& r) {
