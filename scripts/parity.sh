@@ -31,7 +31,10 @@ a="$out/corpus/$expressive" b="$out/corpus/$neutral"
 "$bin/decouple" split "$model" "$a" --out "$out/split" >/dev/null
 "$bin/decouple" modulate "$model" "$a" --gain 1.5 -o "$out/modulated.bvh" >/dev/null
 "$bin/decouple" mix "$model" --mechanics "$b" --expression "$a" -o "$out/mix.bvh" >/dev/null
-"$bin/decouple" mix "$model" --mechanics "$b" --expression "$a" --length loop -o "$out/mix_loop.bvh" >/dev/null
+# The expression at half the rate: mix resamples it back, and with --length loop repeats it.
+"$bin/decouple" resample "$a" --fps 30 -o "$out/expression_30hz.bvh" >/dev/null
+"$bin/decouple" mix "$model" --mechanics "$b" --expression "$out/expression_30hz.bvh" -o "$out/mix_30hz.bvh" >/dev/null
+"$bin/decouple" mix "$model" --mechanics "$b" --expression "$out/expression_30hz.bvh" --length loop -o "$out/mix_loop.bvh" >/dev/null
 "$bin/decouple" blend "$model" "$b" "$a" --mechanics-window 1:2 --expression-window 2:3 -o "$out/blend.bvh" >/dev/null
 "$bin/decouple" blend "$model" "$b" "$a" --mechanics-window 1:2 --expression-window 2:3 --naive -o "$out/blend_naive.bvh" >/dev/null
 
@@ -39,7 +42,7 @@ a="$out/corpus/$expressive" b="$out/corpus/$neutral"
 command -v jq >/dev/null || { echo "parity.sh: error: jq not found (scripts/setup.sh installs it)" >&2; exit 1; }
 untimed() { jq -S -c 'del(.seconds, .samples_per_second, .stages[]?.seconds, .stages[]?.samples_per_second)' "$1"; }
 cd "$out"
-for f in run/model.dcm run/*.pt split/* modulated.bvh mix.bvh mix_loop.bvh blend.bvh blend_naive.bvh; do
+for f in run/model.dcm run/*.pt split/* modulated.bvh expression_30hz.bvh mix.bvh mix_30hz.bvh mix_loop.bvh blend.bvh blend_naive.bvh; do
   sha256sum "$f"
 done
 for f in run/metrics.jsonl run/summary.json; do
