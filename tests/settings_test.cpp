@@ -12,7 +12,6 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
-#include <regex>
 #include <set>
 #include <sstream>
 
@@ -123,17 +122,17 @@ TEST(Tsv, HeaderRowsAndCrlf) {
 // ---- configs/README.md and the keys configs read ---------------------------------------------
 
 std::set<std::string> documented_keys(const std::string& readme) {
-  // Rows of the generated tables: | `a.{b,c}.d` | ...
+  // Rows of the generated tables: | `a.{b,c}.d` | ... (no std::regex: GCC 12 reports false
+  // "may be used uninitialized" errors inside it under the sanitizers' -O1).
   std::set<std::string> keys;
-  const std::regex row("^\\| `([a-z_.{},]+)` \\|");
   std::istringstream in(readme);
   bool in_block = false;
   for (std::string line; std::getline(in, line);) {
     if (line.rfind("<!-- keys: ", 0) == 0) in_block = true;
     if (line.rfind("<!-- /keys -->", 0) == 0) in_block = false;
-    std::smatch m;
-    if (!in_block || !std::regex_search(line, m, row)) continue;
-    const std::string key = m[1];
+    const std::size_t end = line.find("` |", 3);
+    if (!in_block || line.rfind("| `", 0) != 0 || end == std::string::npos) continue;
+    const std::string key = line.substr(3, end - 3);
     const auto open = key.find('{');
     if (open == std::string::npos) {
       keys.insert(key);

@@ -1,6 +1,9 @@
 #include "test_support.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 
@@ -51,14 +54,31 @@ bool data_is_optional() {
   return !(env && *env && std::string(env) != "0");
 }
 
+namespace {
+
+// The per-process folder of temp_path. It is removed when the process ends with every test
+// passed (CTest runs each test in its own process, so thousands of runs would pile up in /tmp);
+// after a failure it stays, for a look at what the test wrote, and its path is printed.
+struct TestFolder {
+  fs::path path = fs::temp_directory_path() / ("decouple_tests_" + std::to_string(::getpid()));
+  TestFolder() { fs::create_directories(path); }
+  ~TestFolder() {
+    std::error_code ec;
+    const ::testing::UnitTest* run = ::testing::UnitTest::GetInstance();
+    if (run->Failed() || std::getenv("DECOUPLE_KEEP_TEST_FILES")) {
+      std::fprintf(stderr, "test files kept in %s\n", path.c_str());
+      return;
+    }
+    fs::remove_all(path, ec);
+  }
+};
+
+}  // namespace
+
 std::string temp_path(const std::string& name) {
-  static const fs::path dir = [] {
-    fs::path d = fs::temp_directory_path() / ("decouple_tests_" + std::to_string(::getpid()));
-    fs::create_directories(d);
-    return d;
-  }();
+  static const TestFolder folder;
   static int counter = 0;
-  return (dir / (std::to_string(counter++) + "_" + name)).string();
+  return (folder.path / (std::to_string(counter++) + "_" + name)).string();
 }
 
 std::string small_bvh(const std::vector<std::string>& motion_lines, int declared_frames, const std::string& frame_time) {

@@ -28,7 +28,9 @@ std::vector<std::string> real_clips(const std::string& subfolder = "");
 /// a missing data folder fails there instead of skipping.
 bool data_is_optional();
 
-/// A fresh path in a per-process temporary folder (the file does not exist yet).
+/// A fresh path in a per-process temporary folder (the file does not exist yet). The folder is
+/// removed when the process ends with every test passed; after a failure, or with
+/// DECOUPLE_KEEP_TEST_FILES set, it stays and its path is printed.
 std::string temp_path(const std::string& name);
 
 /// A two-joint-chain BVH (Hips with 6 channels -> Chest -> Head with End Site) with the given
