@@ -32,6 +32,18 @@ check usage-error 106 'clip is required' "$bin" info
 check synth 0 '4 neutral \+ 2 expressive' "$bin" synth --out "$tmp/corpus" --neutral 4 --expressive 2 --seconds 2
 check synth-bad-option 1 'synth: error: --fps: must be in \[10, 480\] Hz, found 5' "$bin" synth --out "$tmp/c2" --fps 5
 clip=$(ls "$tmp"/corpus/neutral/*walk*.bvh | head -1)
+# CMU's ASF/AMC: the skeleton found beside the motion (SS.asf for SS_TT.amc) or given.
+mkdir -p "$tmp/amc"
+printf ':units\n  length 0.45\n  angle deg\n:root\n  order TX TY TZ RX RY RZ\n  axis XYZ\n  position 0 0 0\n  orientation 0 0 0\n:bonedata\n  begin\n    name lfemur\n    direction 0 -1 0\n    length 7\n    axis 0 0 20 XYZ\n    dof rx ry rz\n  end\n:hierarchy\n  begin\n    root lfemur\n  end\n' > "$tmp/amc/07.asf"
+printf '1\nroot 0 17 0 0 0 0\nlfemur 10 0 0\n2\nroot 0 17 1 0 0 0\nlfemur 20 0 0\n' > "$tmp/amc/07_01.amc"
+check amc-convert 0 '07_01.bvh: 2 joints, 2 frames at 120.000 Hz' "$bin" convert "$tmp/amc/07_01.amc" -o "$tmp/amc/07_01.bvh"
+check amc-convert-readback 0 'frames +2' "$bin" info "$tmp/amc/07_01.bvh"
+check amc-info-fps 0 'frame rate +60.000 Hz' "$bin" info "$tmp/amc/07_01.amc" --amc-fps 60
+cp "$tmp/amc/07_01.amc" "$tmp/lone.amc"
+check amc-no-asf 1 "lone.amc: error: no ASF skeleton found: looked for .*/07.asf|lone.asf" "$bin" info "$tmp/lone.amc"
+check amc-given-asf 0 'joints +2' "$bin" info "$tmp/lone.amc" --asf "$tmp/amc/07.asf"
+printf '1\nroot 0 17 0 0 0 0\nlfemur 10 0\n' > "$tmp/amc/07_02.amc"
+check amc-bad-values 1 "07_02.amc:3: error: 'lfemur' has 2 values, expected 3" "$bin" convert "$tmp/amc/07_02.amc" -o "$tmp/amc/07_02.bvh"
 check info 0 'frames +120' "$bin" info "$clip"
 check info-json 0 '"joints": 31' "$bin" info "$clip" --json
 check resample 0 '60 frames at 30.000 Hz' "$bin" resample "$clip" --fps 30 -o "$tmp/r.bvh"

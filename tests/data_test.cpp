@@ -292,6 +292,37 @@ TEST(DataSet, TPoseFirstFrameIsTrimmedOnAuto) {
   EXPECT_EQ(prepare_set(spec, FeatureSettings{}, SplitSpec{}, "").value().frames, c.original.num_frames);
 }
 
+TEST(DataSet, AmcGlobsGiveTheDataOfTheirBvhConversions) {
+  const std::string root = testing::data_dir();
+  if (root.empty() || !std::filesystem::exists(root + "/asf-amc/02/02.asf")) {
+    if (testing::data_is_optional()) GTEST_SKIP() << "no ../shared/mocap/asf-amc";
+    FAIL() << "DECOUPLE_REQUIRE_DATA is set but " << root << "/asf-amc is missing";
+  }
+  SetSpec amc, bvh;
+  amc.name = bvh.name = "neutral";
+  amc.files = {root + "/asf-amc/02/02_01.amc", root + "/asf-amc/02/02_02.amc"};
+  bvh.files = {root + "/neutral/02_01.bvh", root + "/neutral/02_02.bvh"};
+  const std::string cache = testing::temp_path("amc_cache");
+  Result<PreparedSet> a = prepare_set(amc, FeatureSettings{}, SplitSpec{}, cache);
+  ASSERT_TRUE(a.ok()) << a.message();
+  Result<PreparedSet> b = prepare_set(bvh, FeatureSettings{}, SplitSpec{}, "");
+  ASSERT_TRUE(b.ok()) << b.message();
+  ASSERT_EQ(a.value().frames, b.value().frames);  // both resampled from 120 to 60 Hz
+  EXPECT_EQ(a.value().pose_names, b.value().pose_names);
+  float worst = 0;
+  for (std::size_t i = 0; i < a.value().poses.size(); ++i) worst = std::max(worst, std::abs(a.value().poses[i] - b.value().poses[i]));
+  EXPECT_LT(worst, 1e-4f) << "largest pose-vector difference";
+  // The AMC frame rate is part of the cache key: another rate is not served the 120 Hz arrays.
+  amc.amc_frame_rate = 60.0;
+  Result<PreparedSet> c = prepare_set(amc, FeatureSettings{}, SplitSpec{}, cache);
+  ASSERT_TRUE(c.ok()) << c.message();
+  EXPECT_FALSE(c.value().from_cache);
+  // At 60 Hz the clips need no resampling to the set's 60 Hz: every AMC frame is a row.
+  int amc_frames = 0;
+  for (const std::string& f : bvh.files) amc_frames += read_bvh(f).value().num_frames;
+  EXPECT_EQ(c.value().frames, amc_frames);
+}
+
 TEST(DataSet, ClipsOnAnotherSkeletonAreRefusedByName) {
   const auto bandai = testing::real_clips("bandai");
   DECOUPLE_REQUIRE_REAL_CLIPS(bandai);

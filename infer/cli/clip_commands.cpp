@@ -98,11 +98,12 @@ void print_info(const std::string& path, const Clip& clip, bool joints) {
 
 struct InfoOptions {
   std::string path;
+  ClipReadOptions read;
   bool joints = false, json = false;
 };
 
 Status run_info(const InfoOptions& o) {
-  Result<Clip> clip = read_bvh(o.path);
+  Result<Clip> clip = read_clip(o.path, o.read);
   if (!clip) return clip.status();
   if (o.json) {
     print_info_json(o.path, clip.value());
@@ -114,11 +115,12 @@ Status run_info(const InfoOptions& o) {
 
 struct ResampleOptions {
   std::string in, out;
+  ClipReadOptions read;
   double fps = 0.0;
 };
 
 Status run_resample(const ResampleOptions& o) {
-  Result<Clip> clip = read_bvh(o.in);
+  Result<Clip> clip = read_clip(o.in, o.read);
   if (!clip) return clip.status();
   Result<Clip> out = resample(clip.value(), o.fps);
   if (!out) return located(o.in, out.status());
@@ -128,8 +130,23 @@ Status run_resample(const ResampleOptions& o) {
   return Status::success();
 }
 
+struct ConvertOptions {
+  std::string in, out;
+  ClipReadOptions read;
+};
+
+Status run_convert(const ConvertOptions& o) {
+  Result<Clip> clip = read_clip(o.in, o.read);
+  if (!clip) return clip.status();
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(clip.value(), o.out));
+  std::cout << o.out << ": " << clip.value().num_joints() << " joints, " << clip.value().num_frames << " frames at "
+            << fixed_text(clip.value().frame_rate(), 3) << " Hz\n";
+  return Status::success();
+}
+
 struct RenderCommandOptions {
   std::vector<std::string> clips, labels;
+  ClipReadOptions read;
   std::vector<int> frames = {0};
   std::string out, video;
   RenderOptions render;
@@ -139,7 +156,7 @@ Status run_render(RenderCommandOptions& o) {
   if (o.out.empty() == o.video.empty()) return error_at("render", "give -o out.png or --video out.mp4 (one of them)");
   std::vector<Clip> clips;
   for (const std::string& path : o.clips) {
-    Result<Clip> c = read_bvh(path);
+    Result<Clip> c = read_clip(path, o.read);
     if (!c) return c.status();
     clips.push_back(std::move(c).value());
   }
@@ -174,7 +191,8 @@ void add_clip_commands(CLI::App& app, Reporter& reporter) {
   {
     auto o = std::make_shared<InfoOptions>();
     CLI::App* cmd = app.add_subcommand("info", "Summarise a BVH clip: skeleton, channels, frames, frame rate, actor height");
-    cmd->add_option("clip", o->path, "BVH file")->required();
+    cmd->add_option("clip", o->path, "Clip file (BVH, or AMC with its ASF)")->required();
+    add_clip_read_options(cmd, o->read);
     cmd->add_flag("--joints", o->joints, "Also print the joint hierarchy with channels");
     cmd->add_flag("--json", o->json, "Print JSON instead of text");
     cmd->callback(reporter.callback([o] { return run_info(*o); }));
@@ -182,15 +200,25 @@ void add_clip_commands(CLI::App& app, Reporter& reporter) {
   {
     auto o = std::make_shared<ResampleOptions>();
     CLI::App* cmd = app.add_subcommand("resample", "Write a clip at another frame rate (slerp rotations, lerp positions)");
-    cmd->add_option("clip", o->in, "BVH file")->required();
+    cmd->add_option("clip", o->in, "Clip file (BVH, or AMC with its ASF)")->required();
+    add_clip_read_options(cmd, o->read);
     cmd->add_option("--fps", o->fps, "Target frame rate in Hz, e.g. 60 or 30")->required()->check(frame_rate());
     cmd->add_option("-o,--output", o->out, "Output BVH file (written atomically)")->required();
     cmd->callback(reporter.callback([o] { return run_resample(*o); }));
   }
   {
+    auto o = std::make_shared<ConvertOptions>();
+    CLI::App* cmd = app.add_subcommand("convert", "Write a clip as BVH: CMU's ASF/AMC (skeleton found beside it or --asf) or another BVH");
+    cmd->add_option("clip", o->in, "Clip file (AMC with its ASF, or BVH)")->required();
+    add_clip_read_options(cmd, o->read);
+    cmd->add_option("-o,--output", o->out, "Output BVH file (written atomically)")->required();
+    cmd->callback(reporter.callback([o] { return run_convert(*o); }));
+  }
+  {
     auto o = std::make_shared<RenderCommandOptions>();
     CLI::App* cmd = app.add_subcommand("render", "Draw clips side by side (same camera and scale) at some frames, as PNG");
-    cmd->add_option("clips", o->clips, "BVH files, one column each")->required();
+    cmd->add_option("clips", o->clips, "Clip files (BVH, or AMC with its ASF), one column each")->required();
+    add_clip_read_options(cmd, o->read);
     cmd->add_option("--frames", o->frames, "Frame indices, one row each, e.g. 0,60,120")->delimiter(',')->capture_default_str();
     cmd->add_option("--labels", o->labels, "A label per clip, comma-separated")->delimiter(',');
     cmd->add_option("--azimuth", o->render.azimuth_deg, "Camera azimuth in degrees from the front")

@@ -69,12 +69,20 @@ CLI::Validator frame_rate() {
       "a frame rate from 1 to 1000 Hz", [](double v) { return v >= 1.0 && v <= 1000.0; }, "HZ");
 }
 
+void add_clip_read_options(CLI::App* cmd, ClipReadOptions& options) {
+  cmd->add_option("--asf", options.asf, "Skeleton of .amc clips (default: SS.asf beside SS_TT.amc)");
+  cmd->add_option("--amc-fps", options.amc_frame_rate, "Frame rate of .amc clips, which carry none")
+      ->capture_default_str()
+      ->check(frame_rate());
+}
+
 void add_model_options(CLI::App* cmd, ModelOptions& o) {
   cmd->add_option("model", o.model, "Model file (.dcm) from decouple-train export")->required();
   cmd->add_option("--activity-gain", o.activity_gain, "g of the activity filter A = clamp((tanh(angle) g)^b, 0, 1)")
       ->capture_default_str()
       ->check(positive_number());
   cmd->add_option("--activity-exponent", o.activity_exponent, "b of the activity filter")->capture_default_str()->check(positive_number());
+  add_clip_read_options(cmd, o.read);
 }
 
 }  // namespace decouple::cli

@@ -5,6 +5,7 @@
 
 #include "core/result.h"
 #include "decoupling/layers.h"
+#include "motion/asf_amc.h"
 
 #include <CLI/CLI.hpp>
 
@@ -38,7 +39,7 @@ CLI::Validator frame_rate();
 /// A whole number of at most 19 digits, no sign (for unsigned options such as seeds).
 CLI::Validator whole_number();
 
-/// `decouple info`, `resample` and `render`: one clip or several, no model.
+/// `decouple info`, `resample`, `convert` and `render`: one clip or several, no model.
 void add_clip_commands(CLI::App& app, Reporter& reporter);
 /// `decouple synth`, `features` and `dataset`: the corpus, the features and the data sets.
 void add_data_commands(CLI::App& app, Reporter& reporter);
@@ -51,9 +52,15 @@ void add_evaluate_command(CLI::App& app, Reporter& reporter);
 /// `decouple view DIR`: the web viewer for DIR's BVH files on localhost.
 void add_view_command(CLI::App& app, Reporter& reporter);
 
-/// Options every command on a model takes: the model file and the activity filter.
+/// Registers how clip files that are not BVH are read: `--asf FILE` (the skeleton of .amc clips;
+/// default SS.asf beside SS_TT.amc) and `--amc-fps HZ` (AMC files carry no frame rate; CMU's 120).
+void add_clip_read_options(CLI::App* cmd, ClipReadOptions& options);
+
+/// Options every command on a model takes: the model file, the activity filter and how clips are
+/// read.
 struct ModelOptions {
   std::string model;
+  ClipReadOptions read;
   double activity_gain = 2.0, activity_exponent = 4.0;
   ActivityFilter filter() const { return ActivityFilter{activity_gain, activity_exponent}; }
 };

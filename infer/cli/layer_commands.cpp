@@ -52,7 +52,7 @@ struct Split {
 Result<Split> load_and_split(const ModelOptions& o, const std::string& path) {
   Result<Decoupler> d = Decoupler::load(o.model);
   if (!d) return d.status().error();
-  Result<Clip> clip = read_bvh(path);
+  Result<Clip> clip = read_clip(path, o.read);
   if (!clip) return clip.status().error();
   Result<ClipLayers> l = d.value().split(clip.value(), path, o.filter());
   if (!l) return l.status().error();
@@ -131,9 +131,9 @@ struct LayerPair {
 Result<LayerPair> load_pair(const ModelOptions& o, const std::string& path_a, const std::string& path_b, bool loop) {
   Result<Decoupler> d = Decoupler::load(o.model);
   if (!d) return d.status().error();
-  Result<Clip> a = read_bvh(path_a);
+  Result<Clip> a = read_clip(path_a, o.read);
   if (!a) return a.status().error();
-  Result<Clip> b = read_bvh(path_b);
+  Result<Clip> b = read_clip(path_b, o.read);
   if (!b) return b.status().error();
   DECOUPLE_RETURN_IF_ERROR(d.value().check_skeleton(a.value().skeleton, path_a));
   DECOUPLE_RETURN_IF_ERROR(d.value().check_skeleton(b.value().skeleton, path_b));
@@ -208,7 +208,7 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
     auto o = std::make_shared<SplitOptions>();
     CLI::App* cmd = app.add_subcommand("split", "Split a clip into body mechanics (B') and expressiveness (E*) BVH files");
     add_model_options(cmd, *o);
-    cmd->add_option("clip", o->clip, "BVH clip on the model's skeleton")->required();
+    cmd->add_option("clip", o->clip, "Clip on the model's skeleton (BVH, or AMC with its ASF)")->required();
     cmd->add_option("--out", o->out, "Output folder: mechanics.bvh, expression.bvh, network.bvh, activity.csv")->required();
     cmd->add_flag("--render", o->render, "Also write split.png: original, body mechanics and expressiveness side by side");
     cmd->callback(reporter.callback([o] { return run_split(*o); }));
@@ -217,7 +217,7 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
     auto o = std::make_shared<ModulateOptions>();
     CLI::App* cmd = app.add_subcommand("modulate", "Scale a clip's expressiveness (E*^gain * B'), keeping its body mechanics");
     add_model_options(cmd, *o);
-    cmd->add_option("clip", o->clip, "BVH clip on the model's skeleton")->required();
+    cmd->add_option("clip", o->clip, "Clip on the model's skeleton (BVH, or AMC with its ASF)")->required();
     cmd->add_option("--gain", o->gain, "Expressiveness scale: 0.5 halves it, 1.5 exaggerates, 1 keeps the clip")
         ->required()
         ->check(number_in(0.0, 4.0));

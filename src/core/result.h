@@ -40,6 +40,12 @@ inline std::string quoted(std::string_view text) {
   return out + (text.size() > kMax ? "...'" : "'");
 }
 
+/// The same for a std::string. Without this overload an unqualified quoted(s) would also find
+/// std::quoted by argument-dependent lookup wherever <iomanip> is included, and fail to compile.
+inline std::string quoted(const std::string& text) { return quoted(std::string_view(text)); }
+inline std::string quoted(std::string& text) { return quoted(std::string_view(text)); }
+inline std::string quoted(const char* text) { return quoted(std::string_view(text)); }
+
 /// The one format of every message: "where: error: what". `where` is a file (with ":line" when
 /// known), a config key or the operation; `what` says what is wrong and, when it helps, what to do.
 Error error_at(std::string_view where, std::string_view what);

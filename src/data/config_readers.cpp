@@ -30,11 +30,14 @@ void SyntheticSource::visit(SettingsVisitor& v) {
 
 void SetSpec::visit(SettingsVisitor& v) {
   v.text_list("clips", files,
-              "BVH files: a glob or a list of globs (relative to data.root); all clips of a set must share one skeleton hierarchy");
+              "clip files (BVH, or AMC with its ASF beside it): a glob or a list of globs (relative to data.root); all clips of a set "
+              "must share one skeleton hierarchy");
   v.optional_section("synthetic", synthetic, SyntheticSource{{}, name == "neutral" ? Take::kNeutral : Take::kAll},
                      "instead of (or besides) clips: the synthetic corpus, generated in memory (src/synth/README.md)");
   v.number("frame_rate", frame_rate, Range::closed(1, 1000), "Hz",
            "clips at another rate are resampled to this (default: 60 for the neutral set, 30 for the unlabeled one, as the paper)");
+  v.number("amc_frame_rate", amc_frame_rate, Range::closed(1, 1000), "Hz",
+           "frame rate of .amc clips (CMU's ASF/AMC, the skeleton SS.asf beside SS_TT.amc), which carry none; CMU captured at 120");
   v.choice("trim_tpose", trim_tpose,
            "drop the first frame when it is a T-pose (all joints but the root within 2 degrees of rest, as some CMU conversions add); "
            "true always drops it, false never");

@@ -3,6 +3,7 @@
 #include "core/bytes.h"
 #include "core/file_io.h"
 #include "core/machine.h"
+#include "motion/asf_amc.h"
 #include "motion/bvh.h"
 #include "motion/resample.h"
 #include "synth/rng.h"
@@ -12,6 +13,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <map>
 #include <numeric>
 
 namespace decouple {
@@ -221,8 +223,8 @@ double estimate_set_bytes(const SetSpec& spec) {
 Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& features, const SplitSpec& split, const std::string& cache_dir,
                                 void (*log)(const std::string&)) {
   // ---- the cache key: every input byte and setting that shapes the arrays ------------------------
-  std::string settings =
-      "prepare/v1 " + features.fingerprint() + " rate=" + std::to_string(spec.frame_rate) + " trim=" + enum_name(spec.trim_tpose);
+  std::string settings = "prepare/v1 " + features.fingerprint() + " rate=" + std::to_string(spec.frame_rate) +
+                         " trim=" + enum_name(spec.trim_tpose) + " amc=" + std::to_string(spec.amc_frame_rate);
   std::uint64_t key = fnv1a(settings.data(), settings.size());
   if (spec.synthetic) {
     const auto& o = spec.synthetic->options;
@@ -233,12 +235,25 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
   }
   DECOUPLE_RETURN_IF_ERROR(
       check_memory_estimate("data." + spec.name, estimate_set_bytes(spec), "use fewer or shorter clips, or a lower frame_rate"));
-  std::vector<std::string> texts;  // clip bytes, kept to parse after hashing
+  std::vector<std::string> texts;                // clip bytes, kept to parse after hashing
+  std::map<std::string, AsfSkeleton> skeletons;  // of the AMC clips, by ASF path
   for (const std::string& path : spec.files) {
     Result<std::string> text = read_file(path);
     if (!text) return Error{text.message()};
     key = fnv1a(path.data(), path.size(), key);
     key = fnv1a(text.value().data(), text.value().size(), key);
+    if (is_amc_path(path)) {
+      // The skeleton is part of what the clip means: its bytes go into the key too.
+      Result<std::string> asf = asf_beside(path);
+      Result<std::string> asf_text = asf ? read_file(asf.value()) : Result<std::string>(asf.status().error());
+      if (!asf_text) return asf_text.status().error();
+      key = fnv1a(asf_text.value().data(), asf_text.value().size(), key);
+      if (!skeletons.count(asf.value())) {
+        Result<AsfSkeleton> parsed = parse_asf(asf_text.value(), asf.value());
+        if (!parsed) return parsed.status().error();
+        skeletons.emplace(asf.value(), std::move(parsed).value());
+      }
+    }
     texts.push_back(std::move(text).value());
   }
   char hex[32];
@@ -273,7 +288,9 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
     }
   }
   for (std::size_t i = 0; i < spec.files.size(); ++i) {
-    Result<Clip> clip = parse_bvh(texts[i], spec.files[i]);
+    Result<Clip> clip = is_amc_path(spec.files[i])
+                            ? parse_amc(texts[i], skeletons.at(asf_beside(spec.files[i]).value()), spec.amc_frame_rate, spec.files[i])
+                            : parse_bvh(texts[i], spec.files[i]);
     if (!clip) return Error{clip.message()};
     loaded.push_back({spec.files[i], std::move(clip).value()});
     texts[i].clear();

@@ -50,6 +50,7 @@ struct SetSpec {
   std::optional<SyntheticSource> synthetic;  ///< instead of (or besides) files
   double frame_rate = 60.0;                  ///< Hz; clips at another rate are resampled
   TrimTpose trim_tpose = TrimTpose::kAuto;
+  double amc_frame_rate = 120.0;  ///< Hz of .amc clips (AMC files carry none; CMU captured at 120)
 
   void visit(SettingsVisitor& v);
 };

@@ -1,0 +1,476 @@
+#include "motion/asf_amc.h"
+
+#include "core/file_io.h"
+#include "motion/bvh.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <sstream>
+
+namespace decouple {
+namespace {
+
+// Caps checked before anything is allocated from what a file says.
+constexpr int kMaxBones = 1024;
+constexpr int kMaxAmcFrames = 1 << 22;
+
+// CMU's bone names as the BVH conversions in ../shared/mocap call them (SOURCES.md).
+const std::map<std::string, std::string>& cmu_names() {
+  static const std::map<std::string, std::string> names = {
+      {"root", "Hips"},          {"lhipjoint", "LHipJoint"},     {"lfemur", "LeftUpLeg"},       {"ltibia", "LeftLeg"},
+      {"lfoot", "LeftFoot"},     {"ltoes", "LeftToeBase"},       {"rhipjoint", "RHipJoint"},    {"rfemur", "RightUpLeg"},
+      {"rtibia", "RightLeg"},    {"rfoot", "RightFoot"},         {"rtoes", "RightToeBase"},     {"lowerback", "LowerBack"},
+      {"upperback", "Spine"},    {"thorax", "Spine1"},           {"lowerneck", "Neck"},         {"upperneck", "Neck1"},
+      {"head", "Head"},          {"lclavicle", "LeftShoulder"},  {"lhumerus", "LeftArm"},       {"lradius", "LeftForeArm"},
+      {"lwrist", "LeftHand"},    {"lhand", "LeftFingerBase"},    {"lfingers", "LeftHandIndex1"}, {"lthumb", "LThumb"},
+      {"rclavicle", "RightShoulder"}, {"rhumerus", "RightArm"},  {"rradius", "RightForeArm"},   {"rwrist", "RightHand"},
+      {"rhand", "RightFingerBase"},   {"rfingers", "RightHandIndex1"}, {"rthumb", "RThumb"}};
+  return names;
+}
+
+// The lines of a text with their numbers, blank lines and '#' comments left out.
+struct Line {
+  int number;
+  std::vector<std::string> words;
+};
+
+std::vector<Line> words_by_line(std::string_view text) {
+  std::vector<Line> lines;
+  std::size_t at = 0;
+  int number = 0;
+  while (at <= text.size()) {
+    const std::size_t end = std::min(text.find('\n', at), text.size());
+    ++number;
+    std::string_view line = text.substr(at, end - at);
+    if (const auto hash = line.find('#'); hash != std::string_view::npos) line = line.substr(0, hash);
+    std::vector<std::string> words;
+    std::size_t i = 0;
+    while (i < line.size()) {
+      while (i < line.size() && std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+      std::size_t j = i;
+      while (j < line.size() && !std::isspace(static_cast<unsigned char>(line[j]))) ++j;
+      if (j > i) words.emplace_back(line.substr(i, j - i));
+      i = j;
+    }
+    if (!words.empty()) lines.push_back({number, std::move(words)});
+    if (end == text.size()) break;
+    at = end + 1;
+  }
+  return lines;
+}
+
+class AsfParser {
+ public:
+  AsfParser(std::string_view text, const std::string& source) : lines_(words_by_line(text)), source_(source) {}
+
+  Result<AsfSkeleton> parse() {
+    for (line_ = 0; line_ < lines_.size();) {
+      const std::string& keyword = word(0);
+      if (keyword == ":units") {
+        DECOUPLE_RETURN_IF_ERROR(units());
+      } else if (keyword == ":root") {
+        DECOUPLE_RETURN_IF_ERROR(root());
+      } else if (keyword == ":bonedata") {
+        DECOUPLE_RETURN_IF_ERROR(bonedata());
+      } else if (keyword == ":hierarchy") {
+        DECOUPLE_RETURN_IF_ERROR(hierarchy());
+      } else {
+        ++line_;  // :version, :name, :documentation and its text
+      }
+    }
+    if (!saw_hierarchy_) return error_at(source_, "no :hierarchy section");
+    return build();
+  }
+
+ private:
+  struct Bone {
+    std::string name;
+    Eigen::Vector3d direction = Eigen::Vector3d::Zero();
+    double length = 0.0;
+    Quat axis = Quat::Identity();
+    std::vector<int> dofs;  // 0..2 = rx ry rz, in the order listed
+    std::vector<std::string> children;
+    int line = 0;
+  };
+
+  const std::string& word(std::size_t i) const {
+    static const std::string kNone;
+    return i < lines_[line_].words.size() ? lines_[line_].words[i] : kNone;
+  }
+  std::size_t words() const { return lines_[line_].words.size(); }
+  bool section_start() const { return word(0)[0] == ':'; }
+  Error error(const std::string& what) const {
+    return error_at(source_ + ":" + std::to_string(line_ < lines_.size() ? lines_[line_].number : lines_.back().number), what);
+  }
+
+  Status number(std::size_t i, double& out) const {
+    if (!parse_bvh_number(word(i), out) || !std::isfinite(out)) return error("expected a number, found " + quoted(word(i)));
+    return Status::success();
+  }
+
+  // "XYZ" style: the order three angles are applied in.
+  Status order(std::size_t i, EulerOrder& out) const {
+    const std::string& o = word(i);
+    if (o.size() != 3) return error("expected an axis order such as XYZ, found " + quoted(o));
+    for (int k = 0; k < 3; ++k) {
+      const char c = static_cast<char>(std::toupper(static_cast<unsigned char>(o[k])));
+      if (c < 'X' || c > 'Z') return error("expected an axis order such as XYZ, found " + quoted(o));
+      // The first letter acts first, so it is the rightmost factor: R = R3 * R2 * R1.
+      out.axes[2 - k] = static_cast<Axis>(c - 'X');
+    }
+    if (!out.valid()) return error("the axis order " + quoted(o) + " repeats an axis");
+    return Status::success();
+  }
+
+  // Three angles and their order from words i..i+3, as a rotation.
+  Status rotation(std::size_t i, Quat& out) const {
+    Eigen::Vector3d angles;
+    for (int k = 0; k < 3; ++k) DECOUPLE_RETURN_IF_ERROR(number(i + k, angles[k]));
+    EulerOrder o;
+    DECOUPLE_RETURN_IF_ERROR(order(i + 3, o));
+    // quat_from_euler takes the angles in the order of its axes.
+    Eigen::Vector3d ordered;
+    for (int k = 0; k < 3; ++k) ordered[k] = angles[static_cast<int>(o.axes[k])] * result_.angle_to_radians;
+    out = quat_from_euler(ordered, o);
+    return Status::success();
+  }
+
+  Status units() {
+    for (++line_; line_ < lines_.size() && !section_start(); ++line_) {
+      double v = 0;
+      if (word(0) == "length") {
+        DECOUPLE_RETURN_IF_ERROR(number(1, v));
+        if (!(v > 0)) return error("length unit must be above 0, found " + quoted(word(1)));
+        result_.length_to_cm = 2.54 / v;
+      } else if (word(0) == "angle") {
+        if (word(1) != "deg" && word(1) != "rad") return error("angle unit must be deg or rad, found " + quoted(word(1)));
+        result_.angle_to_radians = word(1) == "deg" ? kRadiansPerDegree : 1.0;
+      }
+    }
+    return Status::success();
+  }
+
+  Status root() {
+    for (++line_; line_ < lines_.size() && !section_start(); ++line_) {
+      if (word(0) == "order") {
+        result_.root_order.clear();
+        for (std::size_t i = 1; i < words(); ++i) {
+          static const std::map<std::string, int> kinds = {{"TX", 0}, {"TY", 1}, {"TZ", 2}, {"RX", 3}, {"RY", 4}, {"RZ", 5}};
+          std::string w = word(i);
+          std::transform(w.begin(), w.end(), w.begin(), [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
+          const auto kind = kinds.find(w);
+          if (kind == kinds.end()) return error("root order: expected TX TY TZ RX RY RZ, found " + quoted(word(i)));
+          if (std::count(result_.root_order.begin(), result_.root_order.end(), kind->second))
+            return error("root order names " + quoted(word(i)) + " twice");
+          result_.root_order.push_back(kind->second);
+        }
+      } else if (word(0) == "axis") {
+        EulerOrder o;
+        DECOUPLE_RETURN_IF_ERROR(order(1, o));
+        root_axis_ = word(1);
+      } else if (word(0) == "position") {
+        for (int k = 0; k < 3; ++k) DECOUPLE_RETURN_IF_ERROR(number(1 + k, root_position_[k]));
+      } else if (word(0) == "orientation") {
+        for (int k = 0; k < 3; ++k) DECOUPLE_RETURN_IF_ERROR(number(1 + k, root_orientation_[k]));
+      }
+    }
+    return Status::success();
+  }
+
+  Status bone_line(Bone& b) {
+    const std::string& key = word(0);
+    if (key == "id") return Status::success();
+    if (key == "name") {
+      if (words() != 2) return error("expected one bone name");
+      b.name = word(1);
+      return Status::success();
+    }
+    if (key == "direction") {
+      for (int k = 0; k < 3; ++k) DECOUPLE_RETURN_IF_ERROR(number(1 + k, b.direction[k]));
+      return Status::success();
+    }
+    if (key == "length") {
+      DECOUPLE_RETURN_IF_ERROR(number(1, b.length));
+      if (b.length < 0) return error("bone length must not be negative");
+      return Status::success();
+    }
+    if (key == "axis") return rotation(1, b.axis);
+    if (key == "dof") {
+      for (std::size_t i = 1; i < words(); ++i) {
+        static const std::map<std::string, int> axes = {{"rx", 0}, {"ry", 1}, {"rz", 2}};
+        const auto a = axes.find(word(i));
+        if (a == axes.end())
+          return error("dof " + quoted(word(i)) + " is not one this reader takes (rx, ry, rz; bones do not stretch or translate)");
+        if (std::count(b.dofs.begin(), b.dofs.end(), a->second)) return error("dof " + quoted(word(i)) + " is given twice");
+        b.dofs.push_back(a->second);
+      }
+      return Status::success();
+    }
+    if (key == "limits") return limits(b);
+    if (key == "bodymass" || key == "cofmass") return Status::success();
+    return error("unknown bone field " + quoted(key));
+  }
+
+  // One (lo hi) pair per dof, over as many lines as there are dofs.
+  Status limits(const Bone& b) {
+    std::string all;
+    for (std::size_t i = 1; i < words(); ++i) all += word(i) + " ";
+    for (std::size_t pairs = 1; pairs < b.dofs.size() && line_ + 1 < lines_.size() && lines_[line_ + 1].words[0][0] == '('; ++pairs) {
+      ++line_;
+      for (std::size_t i = 0; i < words(); ++i) all += word(i) + " ";
+    }
+    std::replace(all.begin(), all.end(), '(', ' ');
+    std::replace(all.begin(), all.end(), ')', ' ');
+    std::istringstream in(all);
+    std::size_t values = 0;
+    for (std::string v; in >> v; ++values) {
+      double x = 0;
+      const bool infinite = v == "-inf" || v == "inf";
+      if (!infinite && (!parse_bvh_number(v, x) || !std::isfinite(x))) return error("limits: expected numbers, found " + quoted(v));
+    }
+    if (values != 2 * b.dofs.size())
+      return error("limits give " + std::to_string(values) + " values, expected 2 for each of the " + std::to_string(b.dofs.size()) + " dofs");
+    return Status::success();
+  }
+
+  Status bonedata() {
+    for (++line_; line_ < lines_.size() && !section_start();) {
+      if (word(0) != "begin") return error("expected 'begin' of a bone, found " + quoted(word(0)));
+      if (static_cast<int>(bones_.size()) >= kMaxBones) return error("more than " + std::to_string(kMaxBones) + " bones");
+      Bone b;
+      b.line = lines_[line_].number;
+      for (++line_; line_ < lines_.size() && word(0) != "end"; ++line_) {
+        if (section_start()) return error("bone without 'end'");
+        DECOUPLE_RETURN_IF_ERROR(bone_line(b));
+      }
+      if (line_ >= lines_.size()) return error_at(source_, "the last bone has no 'end'");
+      if (b.name.empty()) return error("bone without a name");
+      if (b.name == "root" || index_.count(b.name)) return error("bone " + quoted(b.name) + " is defined twice");
+      const double norm = b.direction.norm();
+      if (b.length > 0 && !(norm > 1e-9)) return error("bone " + quoted(b.name) + " has no direction");
+      if (norm > 0) b.direction /= norm;
+      index_[b.name] = bones_.size();
+      bones_.push_back(std::move(b));
+      ++line_;
+    }
+    return Status::success();
+  }
+
+  Status hierarchy() {
+    saw_hierarchy_ = true;
+    ++line_;
+    if (line_ < lines_.size() && word(0) == "begin") ++line_;
+    for (; line_ < lines_.size() && word(0) != "end"; ++line_) {
+      const std::string& parent = word(0);
+      if (parent != "root" && !index_.count(parent)) return error("hierarchy names the unknown bone " + quoted(parent));
+      for (std::size_t i = 1; i < words(); ++i) {
+        if (!index_.count(word(i))) return error("hierarchy names the unknown bone " + quoted(word(i)));
+        if (parents_.count(word(i))) return error("bone " + quoted(word(i)) + " has two parents");
+        parents_[word(i)] = parent;
+        children_[parent].push_back(word(i));
+      }
+    }
+    if (line_ < lines_.size()) ++line_;
+    return Status::success();
+  }
+
+  // Joints in depth-first order from the root; joint of bone b at the end of its parent bone.
+  Result<AsfSkeleton> build() {
+    if (result_.root_order.empty()) result_.root_order = {0, 1, 2, 3, 4, 5};
+    const double cm = result_.length_to_cm;
+    Joint root;
+    root.name = "Hips";
+    root.offset = root_position_ * cm;
+    root.channels = {Channel::Xposition, Channel::Yposition, Channel::Zposition, Channel::Zrotation, Channel::Yrotation, Channel::Xrotation};
+    result_.skeleton.joints.push_back(root);
+    Quat root_axis = Quat::Identity();
+    {
+      EulerOrder o;
+      std::string order = root_axis_.empty() ? "XYZ" : root_axis_;
+      for (int k = 0; k < 3; ++k) o.axes[2 - k] = static_cast<Axis>(std::toupper(static_cast<unsigned char>(order[k])) - 'X');
+      Eigen::Vector3d ordered;
+      for (int k = 0; k < 3; ++k) ordered[k] = root_orientation_[static_cast<int>(o.axes[k])] * result_.angle_to_radians;
+      root_axis = quat_from_euler(ordered, o);
+    }
+    result_.axis.push_back(root_axis);
+    result_.dof_axes.push_back({});
+    result_.bone_names.push_back("root");
+    // Depth-first, children in the order the hierarchy lists them.
+    std::vector<std::pair<std::string, int>> stack;  // bone, parent joint
+    const auto& top = children_["root"];
+    for (auto it = top.rbegin(); it != top.rend(); ++it) stack.emplace_back(*it, 0);
+    while (!stack.empty()) {
+      const auto [name, parent] = stack.back();
+      stack.pop_back();
+      const Bone& b = bones_[index_[name]];
+      Joint j;
+      const auto cmu = cmu_names().find(name);
+      j.name = cmu == cmu_names().end() ? name : cmu->second;
+      j.parent = parent;
+      const std::string& parent_bone = result_.bone_names[parent];
+      if (parent_bone != "root") {
+        const Bone& p = bones_[index_[parent_bone]];
+        j.offset = p.direction * p.length * cm;
+      }
+      j.channels = {Channel::Zrotation, Channel::Yrotation, Channel::Xrotation};
+      const auto kids = children_.find(name);
+      if (kids == children_.end() || kids->second.empty()) j.end_site = b.direction * b.length * cm;
+      const int index = result_.skeleton.size();
+      result_.skeleton.joints.push_back(j);
+      result_.axis.push_back(b.axis);
+      result_.dof_axes.push_back(b.dofs);
+      result_.bone_names.push_back(name);
+      if (kids != children_.end())
+        for (auto it = kids->second.rbegin(); it != kids->second.rend(); ++it) stack.emplace_back(*it, index);
+    }
+    for (const Bone& b : bones_)
+      if (!parents_.count(b.name)) return error_at(source_ + ":" + std::to_string(b.line), "bone " + quoted(b.name) + " is not in the hierarchy");
+    if (Status s = result_.skeleton.validate(); !s.ok()) return error_at(source_, s.message());
+    return result_;
+  }
+
+  std::vector<Line> lines_;
+  std::string source_;
+  std::size_t line_ = 0;
+  AsfSkeleton result_;
+  std::vector<Bone> bones_;
+  std::map<std::string, std::size_t> index_;
+  std::map<std::string, std::string> parents_;
+  std::map<std::string, std::vector<std::string>> children_;
+  Eigen::Vector3d root_position_ = Eigen::Vector3d::Zero(), root_orientation_ = Eigen::Vector3d::Zero();
+  std::string root_axis_;
+  bool saw_hierarchy_ = false;
+};
+
+// The rotation of `dofs` applied in order (the first acts first) by `values` radians.
+Quat dof_rotation(const std::vector<int>& dofs, const double* values) {
+  Quat q = Quat::Identity();
+  for (std::size_t k = 0; k < dofs.size(); ++k) q = quat_from_axis_angle(static_cast<Axis>(dofs[k]), values[k]) * q;
+  return q;
+}
+
+}  // namespace
+
+Result<AsfSkeleton> parse_asf(std::string_view text, const std::string& source) { return AsfParser(text, source).parse(); }
+
+Result<AsfSkeleton> read_asf(const std::string& path) {
+  Result<std::string> text = read_file(path);
+  if (!text) return text.status().error();
+  return parse_asf(text.value(), path);
+}
+
+Result<Clip> parse_amc(std::string_view text, const AsfSkeleton& asf, double frame_rate, const std::string& source) {
+  if (!(frame_rate >= 1.0 && frame_rate <= 1000.0)) return error_at(source, "frame rate must be 1 to 1000 Hz");
+  const std::vector<Line> lines = words_by_line(text);
+  std::map<std::string, int> joint_of;
+  for (int j = 0; j < static_cast<int>(asf.bone_names.size()); ++j) joint_of[asf.bone_names[j]] = j;
+  // Count the frames first, so the clip is allocated once and within bounds.
+  int frames = 0;
+  for (const Line& l : lines)
+    if (l.words.size() == 1 && std::all_of(l.words[0].begin(), l.words[0].end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); }))
+      ++frames;
+  if (frames == 0) return error_at(source, "no frames (a frame starts with its number on a line of its own)");
+  if (frames > kMaxAmcFrames || static_cast<double>(frames) * asf.skeleton.size() > kMaxJointFrames)
+    return error_at(source, std::to_string(frames) + " frames is more than this reader takes");
+  Clip clip = Clip::make(asf.skeleton, frames, 1.0 / frame_rate);
+  int frame = -1;
+  std::vector<char> seen(asf.skeleton.size());
+  const double cm = asf.length_to_cm, rad = asf.angle_to_radians;
+  // Every bone with dofs (and the root) must be in every frame: a missing one would silently
+  // stand at rest.
+  auto complete = [&](const std::string& where) -> Status {
+    for (int j = 0; j < asf.skeleton.size(); ++j)
+      if (!seen[j] && (j == 0 || !asf.dof_axes[j].empty()))
+        return error_at(where, "frame " + std::to_string(frame + 1) + " has no values for bone " + quoted(asf.bone_names[j]));
+    return Status::success();
+  };
+  for (const Line& l : lines) {
+    const std::string where = source + ":" + std::to_string(l.number);
+    const std::string& first = l.words[0];
+    if (first[0] == ':') continue;  // :FULLY-SPECIFIED, :DEGREES
+    if (l.words.size() == 1 && std::isdigit(static_cast<unsigned char>(first[0]))) {
+      if (frame >= 0) DECOUPLE_RETURN_IF_ERROR(complete(where));
+      if (std::stoll(first.substr(0, 12)) != frame + 2) return error_at(where, "frame " + first + " out of order (expected " + std::to_string(frame + 2) + ")");
+      ++frame;
+      std::fill(seen.begin(), seen.end(), 0);
+      continue;
+    }
+    if (frame < 0) return error_at(where, "expected a frame number before " + quoted(first));
+    const auto joint = joint_of.find(first);
+    if (joint == joint_of.end()) return error_at(where, "unknown bone " + quoted(first) + " (not in the ASF)");
+    const int j = joint->second;
+    if (seen[j]++) return error_at(where, "bone " + quoted(first) + " given twice in frame " + std::to_string(frame + 1));
+    const std::size_t expected = j == 0 ? asf.root_order.size() : asf.dof_axes[j].size();
+    if (l.words.size() - 1 != expected)
+      return error_at(where, quoted(first) + " has " + std::to_string(l.words.size() - 1) + " values, expected " + std::to_string(expected) +
+                                 " (its dof line in the ASF)");
+    double v[6] = {0, 0, 0, 0, 0, 0};
+    for (std::size_t k = 0; k < expected; ++k)
+      if (!parse_bvh_number(l.words[k + 1], v[k]) || !std::isfinite(v[k])) return error_at(where, "expected a number, found " + quoted(l.words[k + 1]));
+    if (j == 0) {
+      Eigen::Vector3d t = asf.skeleton.joints[0].offset;
+      std::vector<int> rotation_axes;
+      std::vector<double> angles;
+      for (std::size_t k = 0; k < expected; ++k) {
+        const int kind = asf.root_order[k];
+        if (kind < 3) {
+          t[kind] = v[k] * cm + asf.skeleton.joints[0].offset[kind];
+        } else {
+          rotation_axes.push_back(kind - 3);
+          angles.push_back(v[k] * rad);
+        }
+      }
+      clip.set_local_translation(frame, 0, t);
+      clip.rotation(frame, 0) = (asf.axis[0] * dof_rotation(rotation_axes, angles.data()) * asf.axis[0].conjugate()).normalized();
+    } else {
+      double angles[3];
+      for (std::size_t k = 0; k < expected; ++k) angles[k] = v[k] * rad;
+      clip.rotation(frame, j) = (asf.axis[j] * dof_rotation(asf.dof_axes[j], angles) * asf.axis[j].conjugate()).normalized();
+    }
+  }
+  DECOUPLE_RETURN_IF_ERROR(complete(source));
+  return clip;
+}
+
+Result<Clip> read_amc(const std::string& path, const AsfSkeleton& skeleton, double frame_rate) {
+  Result<std::string> text = read_file(path);
+  if (!text) return text.status().error();
+  return parse_amc(text.value(), skeleton, frame_rate, path);
+}
+
+Result<std::string> asf_beside(const std::string& amc_path) {
+  namespace fs = std::filesystem;
+  const fs::path amc(amc_path);
+  const std::string stem = amc.stem().string();
+  const fs::path folder = amc.parent_path().empty() ? fs::path(".") : amc.parent_path();
+  const fs::path named = folder / (stem.substr(0, stem.find('_')) + ".asf");
+  std::error_code ec;
+  if (fs::is_regular_file(named, ec)) return (amc.parent_path() / named.filename()).string();
+  std::vector<fs::path> found;
+  for (const auto& e : fs::directory_iterator(folder, ec))
+    if (e.path().extension() == ".asf" || e.path().extension() == ".ASF") found.push_back(e.path());
+  if (found.size() == 1) return found[0].string();
+  return error_at(amc_path, "no ASF skeleton found: looked for " + named.string() +
+                                (found.empty() ? " and any .asf beside it" : " (" + std::to_string(found.size()) + " other .asf files beside it)") +
+                                "; give it with --asf FILE");
+}
+
+bool is_amc_path(const std::string& path) {
+  std::string extension = std::filesystem::path(path).extension().string();
+  std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return extension == ".amc";
+}
+
+Result<Clip> read_clip(const std::string& path, const ClipReadOptions& options) {
+  if (!is_amc_path(path)) return read_bvh(path);
+  Result<std::string> asf_path = options.asf.empty() ? asf_beside(path) : Result<std::string>(options.asf);
+  if (!asf_path) return asf_path.status().error();
+  Result<AsfSkeleton> asf = read_asf(asf_path.value());
+  if (!asf) return asf.status().error();
+  return read_amc(path, asf.value(), options.amc_frame_rate);
+}
+
+}  // namespace decouple

@@ -1,0 +1,142 @@
+// CMU's ASF/AMC files: every trial of ../shared/mocap/asf-amc that ../shared/mocap also holds as a
+// BVH conversion imports to the same joint positions, and malformed files get one-line errors.
+
+#include "core/tsv.h"
+#include "motion/asf_amc.h"
+#include "motion/bvh.h"
+#include "motion/kinematics.h"
+#include "test_support.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+namespace decouple {
+namespace {
+
+// A two-bone ASF: the root, a thigh with three dofs and limits, a shin with one.
+constexpr const char* kAsf = R"(:version 1.10
+:name test
+:units
+  mass 1.0
+  length 0.45
+  angle deg
+:root
+   order TX TY TZ RX RY RZ
+   axis XYZ
+   position 0 0 0
+   orientation 0 0 0
+:bonedata
+  begin
+     id 1
+     name lfemur
+     direction 0 -1 0
+     length 7
+     axis 0 0 20  XYZ
+    dof rx ry rz
+    limits (-160.0 20.0)
+           (-70.0 70.0)
+           (-60.0 70.0)
+  end
+  begin
+     id 2
+     name ltibia
+     direction 0 -1 0
+     length 6
+     axis 0 0 20  XYZ
+    dof rx
+    limits (-10.0 170.0)
+  end
+:hierarchy
+  begin
+    root lfemur
+    lfemur ltibia
+  end
+)";
+
+TEST(AsfAmc, ASmallSkeletonAndTwoFrames) {
+  Result<AsfSkeleton> asf = parse_asf(kAsf, "t.asf");
+  ASSERT_TRUE(asf.ok()) << asf.message();
+  const Skeleton& s = asf.value().skeleton;
+  ASSERT_EQ(s.size(), 3);
+  EXPECT_EQ(s.joints[0].name, "Hips");
+  EXPECT_EQ(s.joints[1].name, "LeftUpLeg");
+  EXPECT_EQ(s.joints[2].name, "LeftLeg");
+  EXPECT_NEAR(s.joints[2].offset.y(), -7 * 2.54 / 0.45, 1e-12);  // the thigh's length, in cm
+  ASSERT_TRUE(s.joints[2].end_site.has_value());
+  Result<Clip> clip = parse_amc(":FULLY-SPECIFIED\n:DEGREES\n1\nroot 1 2 3 0 0 0\nlfemur 0 0 0\nltibia 90\n2\nroot 1 2 3 0 90 0\nlfemur 0 0 0\nltibia 0\n",
+                                asf.value(), 120.0, "t.amc");
+  ASSERT_TRUE(clip.ok()) << clip.message();
+  EXPECT_EQ(clip.value().num_frames, 2);
+  EXPECT_NEAR(clip.value().root_position(0).x(), 2.54 / 0.45, 1e-12);
+  // The knee bends 90 degrees about the bone's own x axis (tilted 20 degrees about z).
+  EXPECT_NEAR(quat_angle(clip.value().rotation(0, 2)), kPi / 2, 1e-12);
+  EXPECT_NEAR(quat_angle(clip.value().rotation(1, 0)), kPi / 2, 1e-12);
+}
+
+TEST(AsfAmc, MalformedFilesNameTheLine) {
+  auto asf_error = [](const std::string& text) {
+    Result<AsfSkeleton> r = parse_asf(text, "t.asf");
+    return r.ok() ? std::string() : r.message();
+  };
+  std::string bad = kAsf;
+  EXPECT_EQ(asf_error(std::string(kAsf).replace(bad.find("dof rx\n"), 7, "dof tx\n")).rfind("t.asf:30: error: dof 'tx' is not one", 0), 0u);
+  EXPECT_EQ(asf_error(std::string(kAsf).replace(bad.find("length 6"), 8, "length x")), "t.asf:28: error: expected a number, found 'x'");
+  EXPECT_EQ(asf_error(std::string(kAsf).replace(bad.find("lfemur ltibia"), 13, "lfemur lknee")),
+            "t.asf:36: error: hierarchy names the unknown bone 'lknee'");
+  EXPECT_EQ(asf_error(std::string(kAsf).replace(bad.find("(-10.0 170.0)"), 13, "(-10.0)")),
+            "t.asf:31: error: limits give 1 values, expected 2 for each of the 1 dofs");
+  EXPECT_EQ(asf_error(std::string(kAsf).substr(0, bad.find(":hierarchy"))), "t.asf: error: no :hierarchy section");
+
+  Result<AsfSkeleton> asf = parse_asf(kAsf, "t.asf");
+  ASSERT_TRUE(asf.ok());
+  auto amc_error = [&](const std::string& text) {
+    Result<Clip> r = parse_amc(text, asf.value(), 120.0, "t.amc");
+    return r.ok() ? std::string() : r.message();
+  };
+  EXPECT_EQ(amc_error("1\nroot 1 2 3 0 0 0\nlfemur 0 0\nltibia 0\n"), "t.amc:3: error: 'lfemur' has 2 values, expected 3 (its dof line in the ASF)");
+  EXPECT_EQ(amc_error("1\nroot 1 2 3 0 0 0\nlfemur 0 0 0\nlknee 0\n"), "t.amc:4: error: unknown bone 'lknee' (not in the ASF)");
+  EXPECT_EQ(amc_error("1\nroot 1 2 3 0 0 0\nlfemur 0 0 0\n"), "t.amc: error: frame 1 has no values for bone 'ltibia'");
+  EXPECT_EQ(amc_error("1\nroot 1 2 3 0 0 0\nlfemur 0 0 0\nltibia 0\n3\n"), "t.amc:5: error: frame 3 out of order (expected 2)");
+  EXPECT_EQ(amc_error("root 1 2 3 0 0 0\n"), "t.amc: error: no frames (a frame starts with its number on a line of its own)");
+  EXPECT_EQ(amc_error("1\nroot 1 2 nan 0 0 0\nlfemur 0 0 0\nltibia 0\n"), "t.amc:2: error: expected a number, found 'nan'");
+}
+
+TEST(AsfAmc, EveryConvertedTrialHasTheJointPositionsOfItsBvh) {
+  // ../shared/mocap holds 66 CMU trials both as ASF/AMC and as BVH conversions (SOURCES.md): the
+  // import must put every joint where the conversion does, in every frame.
+  const std::string root = testing::data_dir();
+  if (root.empty() || !std::filesystem::exists(root + "/asf-amc/MANIFEST.tsv")) {
+    if (testing::data_is_optional()) GTEST_SKIP() << "no ../shared/mocap/asf-amc";
+    FAIL() << "DECOUPLE_REQUIRE_DATA is set but " << root << "/asf-amc is missing";
+  }
+  Result<TsvTable> manifest = read_tsv(root + "/asf-amc/MANIFEST.tsv");
+  ASSERT_TRUE(manifest.ok()) << manifest.message();
+  int compared = 0;
+  double worst = 0.0;
+  for (std::size_t r = 0; r < manifest.value().rows.size(); ++r) {
+    const std::string set = manifest.value().cell(r, "set");
+    if (set.rfind("existing-", 0) != 0) continue;
+    const std::string amc = root + "/asf-amc/" + manifest.value().cell(r, "file");
+    const std::string name = std::filesystem::path(amc).stem().string();
+    const std::string bvh = root + "/" + set.substr(9) + "/" + name + ".bvh";
+    Result<Clip> a = read_clip(amc);
+    ASSERT_TRUE(a.ok()) << a.message();
+    Result<Clip> b = read_bvh(bvh);
+    ASSERT_TRUE(b.ok()) << b.message();
+    ASSERT_TRUE(a.value().skeleton.same_hierarchy(b.value().skeleton)) << name << ": " << a.value().skeleton.hierarchy_differences(b.value().skeleton);
+    ASSERT_EQ(a.value().num_frames, b.value().num_frames) << name;
+    const GlobalPoses ga = forward_kinematics(a.value()), gb = forward_kinematics(b.value());
+    double clip_worst = 0.0;
+    for (int f = 0; f < a.value().num_frames; ++f)
+      for (int j = 0; j < a.value().num_joints(); ++j) clip_worst = std::max(clip_worst, (ga.position(f, j) - gb.position(f, j)).norm());
+    EXPECT_LT(clip_worst, 0.01) << name << " (cm)";
+    worst = std::max(worst, clip_worst);
+    ++compared;
+  }
+  EXPECT_EQ(compared, 66);
+  std::printf("%d trials: largest joint position difference from the BVH conversion %.2e cm\n", compared, worst);
+}
+
+}  // namespace
+}  // namespace decouple
