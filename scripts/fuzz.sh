@@ -18,7 +18,7 @@ if [ $# -lt 2 ]; then sed -n '2,14p' "$0"; exit 2; fi
 target=$1 seconds=$2
 shift 2
 case "$seconds" in ''|*[!0-9]*) echo "fuzz.sh: error: SECONDS must be a whole number, got '$seconds'" >&2; exit 2 ;; esac
-targets=(bvh bvh_stream model config)
+targets=(bvh bvh_stream asf_amc model config)
 if [ "$target" = all ]; then
   for t in "${targets[@]}"; do "$0" "$t" "$seconds" "$@"; done
   exit 0
@@ -60,6 +60,13 @@ case "$target" in
       [ -f "$f" ] || continue
       awk 'BEGIN { m = 0 } /^Frames:/ { print "Frames: 10"; next } { print } /^Frame Time/ { m = 1; n = 0; next } m { if (++n >= 10) exit }' \
         "$f" > "$corpus/seed-$(basename "$f")"
+    done ;;
+  asf_amc)
+    # Real CMU pairs, the motion cut to its first 5 frames.
+    for asf in "$data"/asf-amc/02/02.asf "$data"/asf-amc/49/49.asf; do
+      [ -f "$asf" ] || continue
+      amc=$(ls "$(dirname "$asf")"/*.amc | head -1)
+      { cat "$asf"; echo "%%AMC%%"; awk '/^[0-9]+$/ { if (++n > 5) exit } { print }' "$amc"; } > "$corpus/seed-$(basename "$amc" .amc)"
     done ;;
   model) cp tests/data/*.dcm "$corpus/" ;;
   config)

@@ -1,8 +1,8 @@
 // CMU's ASF/AMC files: every trial of ../shared/mocap/asf-amc that ../shared/mocap also holds as a
 // BVH conversion imports to the same joint positions, and malformed files get one-line errors.
 
-#include "core/tsv.h"
 #include "motion/asf_amc.h"
+#include "core/tsv.h"
 #include "motion/bvh.h"
 #include "motion/kinematics.h"
 #include "test_support.h"
@@ -64,8 +64,9 @@ TEST(AsfAmc, ASmallSkeletonAndTwoFrames) {
   EXPECT_EQ(s.joints[2].name, "LeftLeg");
   EXPECT_NEAR(s.joints[2].offset.y(), -7 * 2.54 / 0.45, 1e-12);  // the thigh's length, in cm
   ASSERT_TRUE(s.joints[2].end_site.has_value());
-  Result<Clip> clip = parse_amc(":FULLY-SPECIFIED\n:DEGREES\n1\nroot 1 2 3 0 0 0\nlfemur 0 0 0\nltibia 90\n2\nroot 1 2 3 0 90 0\nlfemur 0 0 0\nltibia 0\n",
-                                asf.value(), 120.0, "t.amc");
+  Result<Clip> clip =
+      parse_amc(":FULLY-SPECIFIED\n:DEGREES\n1\nroot 1 2 3 0 0 0\nlfemur 0 0 0\nltibia 90\n2\nroot 1 2 3 0 90 0\nlfemur 0 0 0\nltibia 0\n",
+                asf.value(), 120.0, "t.amc");
   ASSERT_TRUE(clip.ok()) << clip.message();
   EXPECT_EQ(clip.value().num_frames, 2);
   EXPECT_NEAR(clip.value().root_position(0).x(), 2.54 / 0.45, 1e-12);
@@ -94,7 +95,8 @@ TEST(AsfAmc, MalformedFilesNameTheLine) {
     Result<Clip> r = parse_amc(text, asf.value(), 120.0, "t.amc");
     return r.ok() ? std::string() : r.message();
   };
-  EXPECT_EQ(amc_error("1\nroot 1 2 3 0 0 0\nlfemur 0 0\nltibia 0\n"), "t.amc:3: error: 'lfemur' has 2 values, expected 3 (its dof line in the ASF)");
+  EXPECT_EQ(amc_error("1\nroot 1 2 3 0 0 0\nlfemur 0 0\nltibia 0\n"),
+            "t.amc:3: error: 'lfemur' has 2 values, expected 3 (its dof line in the ASF)");
   EXPECT_EQ(amc_error("1\nroot 1 2 3 0 0 0\nlfemur 0 0 0\nlknee 0\n"), "t.amc:4: error: unknown bone 'lknee' (not in the ASF)");
   EXPECT_EQ(amc_error("1\nroot 1 2 3 0 0 0\nlfemur 0 0 0\n"), "t.amc: error: frame 1 has no values for bone 'ltibia'");
   EXPECT_EQ(amc_error("1\nroot 1 2 3 0 0 0\nlfemur 0 0 0\nltibia 0\n3\n"), "t.amc:5: error: frame 3 out of order (expected 2)");
@@ -124,7 +126,8 @@ TEST(AsfAmc, EveryConvertedTrialHasTheJointPositionsOfItsBvh) {
     ASSERT_TRUE(a.ok()) << a.message();
     Result<Clip> b = read_bvh(bvh);
     ASSERT_TRUE(b.ok()) << b.message();
-    ASSERT_TRUE(a.value().skeleton.same_hierarchy(b.value().skeleton)) << name << ": " << a.value().skeleton.hierarchy_differences(b.value().skeleton);
+    ASSERT_TRUE(a.value().skeleton.same_hierarchy(b.value().skeleton))
+        << name << ": " << a.value().skeleton.hierarchy_differences(b.value().skeleton);
     ASSERT_EQ(a.value().num_frames, b.value().num_frames) << name;
     const GlobalPoses ga = forward_kinematics(a.value()), gb = forward_kinematics(b.value());
     double clip_worst = 0.0;

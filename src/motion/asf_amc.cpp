@@ -19,15 +19,37 @@ constexpr int kMaxAmcFrames = 1 << 22;
 
 // CMU's bone names as the BVH conversions in ../shared/mocap call them (SOURCES.md).
 const std::map<std::string, std::string>& cmu_names() {
-  static const std::map<std::string, std::string> names = {
-      {"root", "Hips"},          {"lhipjoint", "LHipJoint"},     {"lfemur", "LeftUpLeg"},       {"ltibia", "LeftLeg"},
-      {"lfoot", "LeftFoot"},     {"ltoes", "LeftToeBase"},       {"rhipjoint", "RHipJoint"},    {"rfemur", "RightUpLeg"},
-      {"rtibia", "RightLeg"},    {"rfoot", "RightFoot"},         {"rtoes", "RightToeBase"},     {"lowerback", "LowerBack"},
-      {"upperback", "Spine"},    {"thorax", "Spine1"},           {"lowerneck", "Neck"},         {"upperneck", "Neck1"},
-      {"head", "Head"},          {"lclavicle", "LeftShoulder"},  {"lhumerus", "LeftArm"},       {"lradius", "LeftForeArm"},
-      {"lwrist", "LeftHand"},    {"lhand", "LeftFingerBase"},    {"lfingers", "LeftHandIndex1"}, {"lthumb", "LThumb"},
-      {"rclavicle", "RightShoulder"}, {"rhumerus", "RightArm"},  {"rradius", "RightForeArm"},   {"rwrist", "RightHand"},
-      {"rhand", "RightFingerBase"},   {"rfingers", "RightHandIndex1"}, {"rthumb", "RThumb"}};
+  static const std::map<std::string, std::string> names = {{"root", "Hips"},
+                                                           {"lhipjoint", "LHipJoint"},
+                                                           {"lfemur", "LeftUpLeg"},
+                                                           {"ltibia", "LeftLeg"},
+                                                           {"lfoot", "LeftFoot"},
+                                                           {"ltoes", "LeftToeBase"},
+                                                           {"rhipjoint", "RHipJoint"},
+                                                           {"rfemur", "RightUpLeg"},
+                                                           {"rtibia", "RightLeg"},
+                                                           {"rfoot", "RightFoot"},
+                                                           {"rtoes", "RightToeBase"},
+                                                           {"lowerback", "LowerBack"},
+                                                           {"upperback", "Spine"},
+                                                           {"thorax", "Spine1"},
+                                                           {"lowerneck", "Neck"},
+                                                           {"upperneck", "Neck1"},
+                                                           {"head", "Head"},
+                                                           {"lclavicle", "LeftShoulder"},
+                                                           {"lhumerus", "LeftArm"},
+                                                           {"lradius", "LeftForeArm"},
+                                                           {"lwrist", "LeftHand"},
+                                                           {"lhand", "LeftFingerBase"},
+                                                           {"lfingers", "LeftHandIndex1"},
+                                                           {"lthumb", "LThumb"},
+                                                           {"rclavicle", "RightShoulder"},
+                                                           {"rhumerus", "RightArm"},
+                                                           {"rradius", "RightForeArm"},
+                                                           {"rwrist", "RightHand"},
+                                                           {"rhand", "RightFingerBase"},
+                                                           {"rfingers", "RightHandIndex1"},
+                                                           {"rthumb", "RThumb"}};
   return names;
 }
 
@@ -232,7 +254,8 @@ class AsfParser {
       if (!infinite && (!parse_bvh_number(v, x) || !std::isfinite(x))) return error("limits: expected numbers, found " + quoted(v));
     }
     if (values != 2 * b.dofs.size())
-      return error("limits give " + std::to_string(values) + " values, expected 2 for each of the " + std::to_string(b.dofs.size()) + " dofs");
+      return error("limits give " + std::to_string(values) + " values, expected 2 for each of the " + std::to_string(b.dofs.size()) +
+                   " dofs");
     return Status::success();
   }
 
@@ -284,7 +307,8 @@ class AsfParser {
     Joint root;
     root.name = "Hips";
     root.offset = root_position_ * cm;
-    root.channels = {Channel::Xposition, Channel::Yposition, Channel::Zposition, Channel::Zrotation, Channel::Yrotation, Channel::Xrotation};
+    root.channels = {Channel::Xposition, Channel::Yposition, Channel::Zposition,
+                     Channel::Zrotation, Channel::Yrotation, Channel::Xrotation};
     result_.skeleton.joints.push_back(root);
     Quat root_axis = Quat::Identity();
     {
@@ -327,7 +351,8 @@ class AsfParser {
         for (auto it = kids->second.rbegin(); it != kids->second.rend(); ++it) stack.emplace_back(*it, index);
     }
     for (const Bone& b : bones_)
-      if (!parents_.count(b.name)) return error_at(source_ + ":" + std::to_string(b.line), "bone " + quoted(b.name) + " is not in the hierarchy");
+      if (!parents_.count(b.name))
+        return error_at(source_ + ":" + std::to_string(b.line), "bone " + quoted(b.name) + " is not in the hierarchy");
     if (Status s = result_.skeleton.validate(); !s.ok()) return error_at(source_, s.message());
     return result_;
   }
@@ -370,7 +395,8 @@ Result<Clip> parse_amc(std::string_view text, const AsfSkeleton& asf, double fra
   // Count the frames first, so the clip is allocated once and within bounds.
   int frames = 0;
   for (const Line& l : lines)
-    if (l.words.size() == 1 && std::all_of(l.words[0].begin(), l.words[0].end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); }))
+    if (l.words.size() == 1 &&
+        std::all_of(l.words[0].begin(), l.words[0].end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); }))
       ++frames;
   if (frames == 0) return error_at(source, "no frames (a frame starts with its number on a line of its own)");
   if (frames > kMaxAmcFrames || static_cast<double>(frames) * asf.skeleton.size() > kMaxJointFrames)
@@ -393,7 +419,8 @@ Result<Clip> parse_amc(std::string_view text, const AsfSkeleton& asf, double fra
     if (first[0] == ':') continue;  // :FULLY-SPECIFIED, :DEGREES
     if (l.words.size() == 1 && std::isdigit(static_cast<unsigned char>(first[0]))) {
       if (frame >= 0) DECOUPLE_RETURN_IF_ERROR(complete(where));
-      if (std::stoll(first.substr(0, 12)) != frame + 2) return error_at(where, "frame " + first + " out of order (expected " + std::to_string(frame + 2) + ")");
+      if (std::stoll(first.substr(0, 12)) != frame + 2)
+        return error_at(where, "frame " + first + " out of order (expected " + std::to_string(frame + 2) + ")");
       ++frame;
       std::fill(seen.begin(), seen.end(), 0);
       continue;
@@ -405,11 +432,12 @@ Result<Clip> parse_amc(std::string_view text, const AsfSkeleton& asf, double fra
     if (seen[j]++) return error_at(where, "bone " + quoted(first) + " given twice in frame " + std::to_string(frame + 1));
     const std::size_t expected = j == 0 ? asf.root_order.size() : asf.dof_axes[j].size();
     if (l.words.size() - 1 != expected)
-      return error_at(where, quoted(first) + " has " + std::to_string(l.words.size() - 1) + " values, expected " + std::to_string(expected) +
-                                 " (its dof line in the ASF)");
+      return error_at(where, quoted(first) + " has " + std::to_string(l.words.size() - 1) + " values, expected " +
+                                 std::to_string(expected) + " (its dof line in the ASF)");
     double v[6] = {0, 0, 0, 0, 0, 0};
     for (std::size_t k = 0; k < expected; ++k)
-      if (!parse_bvh_number(l.words[k + 1], v[k]) || !std::isfinite(v[k])) return error_at(where, "expected a number, found " + quoted(l.words[k + 1]));
+      if (!parse_bvh_number(l.words[k + 1], v[k]) || !std::isfinite(v[k]))
+        return error_at(where, "expected a number, found " + quoted(l.words[k + 1]));
     if (j == 0) {
       Eigen::Vector3d t = asf.skeleton.joints[0].offset;
       std::vector<int> rotation_axes;
@@ -453,9 +481,10 @@ Result<std::string> asf_beside(const std::string& amc_path) {
   for (const auto& e : fs::directory_iterator(folder, ec))
     if (e.path().extension() == ".asf" || e.path().extension() == ".ASF") found.push_back(e.path());
   if (found.size() == 1) return found[0].string();
-  return error_at(amc_path, "no ASF skeleton found: looked for " + named.string() +
-                                (found.empty() ? " and any .asf beside it" : " (" + std::to_string(found.size()) + " other .asf files beside it)") +
-                                "; give it with --asf FILE");
+  return error_at(amc_path,
+                  "no ASF skeleton found: looked for " + named.string() +
+                      (found.empty() ? " and any .asf beside it" : " (" + std::to_string(found.size()) + " other .asf files beside it)") +
+                      "; give it with --asf FILE");
 }
 
 bool is_amc_path(const std::string& path) {

@@ -56,7 +56,7 @@ Result<std::string> asf_beside(const std::string& amc_path);
 
 /// How read_clip reads files that are not BVH.
 struct ClipReadOptions {
-  std::string asf;           ///< the ASF of an .amc clip; "" = asf_beside
+  std::string asf;                ///< the ASF of an .amc clip; "" = asf_beside
   double amc_frame_rate = 120.0;  ///< Hz of an .amc clip
 };
 

@@ -11,5 +11,6 @@ endfunction()
 
 decouple_add_fuzzer(fuzz_bvh decouple_motion)
 decouple_add_fuzzer(fuzz_bvh_stream decouple_motion)
+decouple_add_fuzzer(fuzz_asf_amc decouple_motion)
 decouple_add_fuzzer(fuzz_model decouple_runtime)
 decouple_add_fuzzer(fuzz_config decouple_data)
