@@ -33,7 +33,7 @@ if(DECOUPLE_BUILD_TESTS)
   target_compile_definitions(data_tests PRIVATE DECOUPLE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   decouple_add_test(infer_tests SOURCES infer_test.cpp LIBRARIES decouple_runtime decouple_synth)
   decouple_add_test(render_tests SOURCES render_test.cpp LIBRARIES decouple_render decouple_synth PkgConfig::CAIRO)
-  target_compile_definitions(infer_tests PRIVATE DECOUPLE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  target_compile_definitions(infer_tests PRIVATE DECOUPLE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data" DECOUPLE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # Live streams in threads on one model (CI also runs it under ThreadSanitizer).
   decouple_add_test(concurrency_tests SOURCES concurrency_test.cpp LIBRARIES decouple_runtime decouple_synth Threads::Threads)
   target_compile_definitions(concurrency_tests PRIVATE DECOUPLE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")

@@ -18,6 +18,7 @@
 #include <atomic>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <new>
 #include <random>
 #include <utility>
@@ -214,6 +215,31 @@ TEST(ModelFile, RandomEditsBehindAValidChecksumNeverCrash) {
   }
   EXPECT_GT(loaded, 100);   // edits inside weights
   EXPECT_GT(refused, 100);  // edits in sizes, names, shapes, settings
+}
+
+TEST(ShippedModel, LoadsChecksItselfAndSplitsARealClip) {
+  Result<Decoupler> d = Decoupler::load(std::string(DECOUPLE_SOURCE_DIR) + "/models/cmu-neutral-300.dcm");
+  ASSERT_TRUE(d.ok()) << d.message();
+  EXPECT_EQ(d.value().model().storage, WeightStorage::kFloat16);
+  EXPECT_EQ(d.value().model().joint_names.size(), 31u);
+  const std::string clip = testing::data_dir() + "/expressive/05_02.bvh";
+  if (testing::data_dir().empty() || !std::filesystem::exists(clip)) {
+    if (testing::data_is_optional()) GTEST_SKIP() << "no real clips to split";
+    FAIL() << "DECOUPLE_REQUIRE_DATA is set but " << clip << " is missing";
+  }
+  Result<Clip> c = read_bvh(clip);
+  ASSERT_TRUE(c.ok()) << c.message();
+  Result<ClipLayers> l = d.value().split(c.value(), clip, ActivityFilter{});
+  ASSERT_TRUE(l.ok()) << l.message();
+  // E* B' = O on every joint of every frame (the root and hips are O in both layers).
+  const std::vector<int>& global = l.value().global_joints;
+  EXPECT_EQ(global, (std::vector<int>{0}));  // CMU's root is its hips
+  double worst = 0;
+  for (int f = 0; f < c.value().num_frames; ++f)
+    for (int j = 1; j < c.value().num_joints(); ++j)
+      worst = std::max(worst,
+                       angle_between(l.value().expression.rotation(f, j) * l.value().mechanics.rotation(f, j), c.value().rotation(f, j)));
+  EXPECT_LT(worst * kDegreesPerRadian, 1e-6);
 }
 
 TEST(GoldenFile, ModelMadeByTheExporterStillLoads) {

@@ -2,8 +2,10 @@
 
 #include "cli/commands.h"
 
+#include "core/file_io.h"
 #include "core/text.h"
 #include "motion/bvh.h"
+#include "motion/compare.h"
 #include "motion/resample.h"
 #include "motion/rest_pose.h"
 #include "render/renderer.h"
@@ -144,6 +146,33 @@ Status run_convert(const ConvertOptions& o) {
   return Status::success();
 }
 
+struct CompareOptions {
+  std::string a, b, csv;
+  ClipReadOptions read;
+};
+
+Status run_compare(const CompareOptions& o) {
+  Result<Clip> a = read_clip(o.a, o.read);
+  if (!a) return a.status();
+  Result<Clip> b = read_clip(o.b, o.read);
+  if (!b) return b.status();
+  Result<std::vector<JointDifference>> rows = compare_clips(a.value(), b.value(), o.b);
+  if (!rows) return rows.status();
+  std::cout << "| joint | mean angle (deg) | largest angle (deg) | largest distance (file units) |\n|---|---|---|---|\n";
+  std::string csv = "joint,mean_angle_deg,max_angle_deg,max_distance\n";
+  for (const JointDifference& d : rows.value()) {
+    std::cout << "| " << d.joint << " | " << number_text(d.mean_angle_deg, 4) << " | " << number_text(d.max_angle_deg, 4) << " | "
+              << number_text(d.max_distance, 4) << " |\n";
+    csv += d.joint + "," + number_text(d.mean_angle_deg, 9) + "," + number_text(d.max_angle_deg, 9) + "," + number_text(d.max_distance, 9) +
+           "\n";
+  }
+  if (!o.csv.empty()) {
+    DECOUPLE_RETURN_IF_ERROR(write_file_atomically(o.csv, csv));
+    std::cout << "wrote " << o.csv << '\n';
+  }
+  return Status::success();
+}
+
 struct RenderCommandOptions {
   std::vector<std::string> clips, labels;
   ClipReadOptions read;
@@ -213,6 +242,15 @@ void add_clip_commands(CLI::App& app, Reporter& reporter) {
     add_clip_read_options(cmd, o->read);
     cmd->add_option("-o,--output", o->out, "Output BVH file (written atomically)")->required();
     cmd->callback(reporter.callback([o] { return run_convert(*o); }));
+  }
+  {
+    auto o = std::make_shared<CompareOptions>();
+    CLI::App* cmd = app.add_subcommand("compare", "How far apart two takes of one skeleton are, per joint: rotation angles and positions");
+    cmd->add_option("a", o->a, "First clip (BVH, or AMC with its ASF)")->required();
+    cmd->add_option("b", o->b, "Second clip, same skeleton and frame count")->required();
+    add_clip_read_options(cmd, o->read);
+    cmd->add_option("--csv", o->csv, "Also write the table as CSV (joint,mean_angle_deg,max_angle_deg,max_distance)");
+    cmd->callback(reporter.callback([o] { return run_compare(*o); }));
   }
   {
     auto o = std::make_shared<RenderCommandOptions>();

@@ -403,6 +403,7 @@ Result<Clip> parse_amc(std::string_view text, const AsfSkeleton& asf, double fra
     return error_at(source, std::to_string(frames) + " frames is more than this reader takes");
   Clip clip = Clip::make(asf.skeleton, frames, 1.0 / frame_rate);
   int frame = -1;
+  long long first_number = 1;
   std::vector<char> seen(asf.skeleton.size());
   const double cm = asf.length_to_cm, rad = asf.angle_to_radians;
   // Every bone with dofs (and the root) must be in every frame: a missing one would silently
@@ -410,7 +411,7 @@ Result<Clip> parse_amc(std::string_view text, const AsfSkeleton& asf, double fra
   auto complete = [&](const std::string& where) -> Status {
     for (int j = 0; j < asf.skeleton.size(); ++j)
       if (!seen[j] && (j == 0 || !asf.dof_axes[j].empty()))
-        return error_at(where, "frame " + std::to_string(frame + 1) + " has no values for bone " + quoted(asf.bone_names[j]));
+        return error_at(where, "frame " + std::to_string(first_number + frame) + " has no values for bone " + quoted(asf.bone_names[j]));
     return Status::success();
   };
   for (const Line& l : lines) {
@@ -419,8 +420,11 @@ Result<Clip> parse_amc(std::string_view text, const AsfSkeleton& asf, double fra
     if (first[0] == ':') continue;  // :FULLY-SPECIFIED, :DEGREES
     if (l.words.size() == 1 && std::isdigit(static_cast<unsigned char>(first[0]))) {
       if (frame >= 0) DECOUPLE_RETURN_IF_ERROR(complete(where));
-      if (std::stoll(first.substr(0, 12)) != frame + 2)
-        return error_at(where, "frame " + first + " out of order (expected " + std::to_string(frame + 2) + ")");
+      // Numbers count up by one from wherever the take starts (CMU's 32_01 starts at 120).
+      const long long number = std::stoll(first.substr(0, 12));
+      if (frame < 0) first_number = number;
+      if (number != first_number + frame + 1)
+        return error_at(where, "frame " + first + " out of order (expected " + std::to_string(first_number + frame + 1) + ")");
       ++frame;
       std::fill(seen.begin(), seen.end(), 0);
       continue;
