@@ -220,6 +220,39 @@ double estimate_set_bytes(const SetSpec& spec) {
   return bytes;
 }
 
+namespace {
+
+// The bytes of a set's clip files (and of the ASF skeletons of its AMC clips, parsed once each),
+// hashed into `key`: the skeleton is part of what an AMC clip means.
+struct ClipFiles {
+  std::vector<std::string> texts;                // clip bytes, kept to parse after hashing
+  std::map<std::string, AsfSkeleton> skeletons;  // of the AMC clips, by ASF path
+};
+
+Status read_clip_files(const SetSpec& spec, std::uint64_t& key, ClipFiles& out) {
+  for (const std::string& path : spec.files) {
+    Result<std::string> text = read_file(path);
+    if (!text) return text.status();
+    key = fnv1a(path.data(), path.size(), key);
+    key = fnv1a(text.value().data(), text.value().size(), key);
+    if (is_amc_path(path)) {
+      Result<std::string> asf = asf_beside(path);
+      Result<std::string> asf_text = asf ? read_file(asf.value()) : Result<std::string>(asf.status().error());
+      if (!asf_text) return asf_text.status();
+      key = fnv1a(asf_text.value().data(), asf_text.value().size(), key);
+      if (!out.skeletons.count(asf.value())) {
+        Result<AsfSkeleton> parsed = parse_asf(asf_text.value(), asf.value());
+        if (!parsed) return parsed.status();
+        out.skeletons.emplace(asf.value(), std::move(parsed).value());
+      }
+    }
+    out.texts.push_back(std::move(text).value());
+  }
+  return Status::success();
+}
+
+}  // namespace
+
 Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& features, const SplitSpec& split, const std::string& cache_dir,
                                 void (*log)(const std::string&)) {
   // ---- the cache key: every input byte and setting that shapes the arrays ------------------------
@@ -235,27 +268,9 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
   }
   DECOUPLE_RETURN_IF_ERROR(
       check_memory_estimate("data." + spec.name, estimate_set_bytes(spec), "use fewer or shorter clips, or a lower frame_rate"));
-  std::vector<std::string> texts;                // clip bytes, kept to parse after hashing
-  std::map<std::string, AsfSkeleton> skeletons;  // of the AMC clips, by ASF path
-  for (const std::string& path : spec.files) {
-    Result<std::string> text = read_file(path);
-    if (!text) return Error{text.message()};
-    key = fnv1a(path.data(), path.size(), key);
-    key = fnv1a(text.value().data(), text.value().size(), key);
-    if (is_amc_path(path)) {
-      // The skeleton is part of what the clip means: its bytes go into the key too.
-      Result<std::string> asf = asf_beside(path);
-      Result<std::string> asf_text = asf ? read_file(asf.value()) : Result<std::string>(asf.status().error());
-      if (!asf_text) return asf_text.status().error();
-      key = fnv1a(asf_text.value().data(), asf_text.value().size(), key);
-      if (!skeletons.count(asf.value())) {
-        Result<AsfSkeleton> parsed = parse_asf(asf_text.value(), asf.value());
-        if (!parsed) return parsed.status().error();
-        skeletons.emplace(asf.value(), std::move(parsed).value());
-      }
-    }
-    texts.push_back(std::move(text).value());
-  }
+  ClipFiles files;
+  DECOUPLE_RETURN_IF_ERROR(read_clip_files(spec, key, files));
+  std::vector<std::string>& texts = files.texts;
   char hex[32];
   std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(key));
   const std::string cache_path = cache_dir.empty() ? "" : cache_dir + "/" + spec.name + "-" + hex + ".bin";
@@ -289,7 +304,7 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
   }
   for (std::size_t i = 0; i < spec.files.size(); ++i) {
     Result<Clip> clip = is_amc_path(spec.files[i])
-                            ? parse_amc(texts[i], skeletons.at(asf_beside(spec.files[i]).value()), spec.amc_frame_rate, spec.files[i])
+                            ? parse_amc(texts[i], files.skeletons.at(asf_beside(spec.files[i]).value()), spec.amc_frame_rate, spec.files[i])
                             : parse_bvh(texts[i], spec.files[i]);
     if (!clip) return Error{clip.message()};
     loaded.push_back({spec.files[i], std::move(clip).value()});
