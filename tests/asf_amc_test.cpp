@@ -103,6 +103,10 @@ TEST(AsfAmc, MalformedFilesNameTheLine) {
   // A take may start at any frame number (CMU's 32_01 starts at 120), then counts up by one.
   EXPECT_EQ(amc_error("120\nroot 1 2 3 0 0 0\nlfemur 0 0 0\nltibia 0\n121\nroot 1 2 3 0 0 0\nlfemur 0 0 0\nltibia 0\n"), "");
   EXPECT_EQ(amc_error("120\nroot 1 2 3 0 0 0\nlfemur 0 0 0\n"), "t.amc: error: frame 120 has no values for bone 'ltibia'");
+  // A line of one word that is not all digits is not a frame number (found by reading the code:
+  // counting and reading disagreed on it, and the reader wrote past the frames it had made).
+  EXPECT_EQ(amc_error("1\nroot 1 2 3 0 0 0\nlfemur 0 0 0\nltibia 0\n2x\nroot 1 2 3 0 0 0\n"),
+            "t.amc:5: error: unknown bone '2x' (not in the ASF)");
   EXPECT_EQ(amc_error("root 1 2 3 0 0 0\n"), "t.amc: error: no frames (a frame starts with its number on a line of its own)");
   EXPECT_EQ(amc_error("1\nroot 1 2 nan 0 0 0\nlfemur 0 0 0\nltibia 0\n"), "t.amc:2: error: expected a number, found 'nan'");
 }

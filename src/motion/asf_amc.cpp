@@ -125,6 +125,7 @@ class AsfParser {
   std::size_t words() const { return lines_[line_].words.size(); }
   bool section_start() const { return word(0)[0] == ':'; }
   Error error(const std::string& what) const {
+    if (lines_.empty()) return error_at(source_, what);
     return error_at(source_ + ":" + std::to_string(line_ < lines_.size() ? lines_[line_].number : lines_.back().number), what);
   }
 
@@ -370,6 +371,13 @@ class AsfParser {
   bool saw_hierarchy_ = false;
 };
 
+// A line that starts a frame: its number alone. Counting and reading must agree on this, or the
+// reader would write past the frames it allocated.
+bool is_frame_line(const Line& l) {
+  return l.words.size() == 1 &&
+         std::all_of(l.words[0].begin(), l.words[0].end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); });
+}
+
 // The rotation of `dofs` applied in order (the first acts first) by `values` radians.
 Quat dof_rotation(const std::vector<int>& dofs, const double* values) {
   Quat q = Quat::Identity();
@@ -394,10 +402,7 @@ Result<Clip> parse_amc(std::string_view text, const AsfSkeleton& asf, double fra
   for (int j = 0; j < static_cast<int>(asf.bone_names.size()); ++j) joint_of[asf.bone_names[j]] = j;
   // Count the frames first, so the clip is allocated once and within bounds.
   int frames = 0;
-  for (const Line& l : lines)
-    if (l.words.size() == 1 &&
-        std::all_of(l.words[0].begin(), l.words[0].end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); }))
-      ++frames;
+  for (const Line& l : lines) frames += is_frame_line(l) ? 1 : 0;
   if (frames == 0) return error_at(source, "no frames (a frame starts with its number on a line of its own)");
   if (frames > kMaxAmcFrames || static_cast<double>(frames) * asf.skeleton.size() > kMaxJointFrames)
     return error_at(source, std::to_string(frames) + " frames is more than this reader takes");
@@ -418,7 +423,7 @@ Result<Clip> parse_amc(std::string_view text, const AsfSkeleton& asf, double fra
     const std::string where = source + ":" + std::to_string(l.number);
     const std::string& first = l.words[0];
     if (first[0] == ':') continue;  // :FULLY-SPECIFIED, :DEGREES
-    if (l.words.size() == 1 && std::isdigit(static_cast<unsigned char>(first[0]))) {
+    if (is_frame_line(l)) {
       if (frame >= 0) DECOUPLE_RETURN_IF_ERROR(complete(where));
       // Numbers count up by one from wherever the take starts (CMU's 32_01 starts at 120).
       const long long number = std::stoll(first.substr(0, 12));
