@@ -36,6 +36,8 @@ clip=$(ls "$tmp"/corpus/neutral/*walk*.bvh | head -1)
 mkdir -p "$tmp/amc"
 printf ':units\n  length 0.45\n  angle deg\n:root\n  order TX TY TZ RX RY RZ\n  axis XYZ\n  position 0 0 0\n  orientation 0 0 0\n:bonedata\n  begin\n    name lfemur\n    direction 0 -1 0\n    length 7\n    axis 0 0 20 XYZ\n    dof rx ry rz\n  end\n:hierarchy\n  begin\n    root lfemur\n  end\n' > "$tmp/amc/07.asf"
 printf '1\nroot 0 17 0 0 0 0\nlfemur 10 0 0\n2\nroot 0 17 1 0 0 0\nlfemur 20 0 0\n' > "$tmp/amc/07_01.amc"
+check map-cmu 0 '\| LeftUpLeg \| left upper leg \| LeftUpLeg \|' "$bin" map "$src/models/cmu-neutral-300.dcm" "$clip"
+check map-no-legs 1 "bad-rig.bvh: error: cannot map this rig onto the model: no joint found for left upper leg" sh -c "printf 'HIERARCHY\nROOT pelvis\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n  End Site\n  {\n    OFFSET 0 1 0\n  }\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0 0 0 0\n' > '$tmp/bad-rig.bvh' && '$bin' map '$src/models/cmu-neutral-300.dcm' '$tmp/bad-rig.bvh'"
 check amc-convert 0 '07_01.bvh: 2 joints, 2 frames at 120.000 Hz' "$bin" convert "$tmp/amc/07_01.amc" -o "$tmp/amc/07_01.bvh"
 check amc-convert-readback 0 'frames +2' "$bin" info "$tmp/amc/07_01.bvh"
 check amc-info-fps 0 'frame rate +60.000 Hz' "$bin" info "$tmp/amc/07_01.amc" --amc-fps 60

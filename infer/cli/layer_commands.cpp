@@ -7,6 +7,7 @@
 #include "core/file_io.h"
 #include "core/text.h"
 #include "motion/bvh.h"
+#include "motion/joint_map.h"
 #include "motion/resample.h"
 #include "render/renderer.h"
 #include "runtime/decoupler.h"
@@ -39,6 +40,41 @@ Status run_check(const std::string& path) {
   std::cout << "\nreferences   " << m.find("reference.features")->shape[0] << " inputs, largest difference from LibTorch "
             << d.value().reference_error() << ": ok\n";
   if (!m.description.empty()) std::cout << "description  " << m.description << '\n';
+  return Status::success();
+}
+
+struct MapOptions {
+  std::string model, clip;
+  ClipReadOptions read;
+};
+
+// The correspondence skeleton mapping will use (issue 11): printed, not yet applied.
+Status run_map(const MapOptions& o) {
+  Result<Decoupler> d = Decoupler::load(o.model);
+  if (!d) return d.status();
+  Result<Clip> clip = read_clip(o.clip, o.read);
+  if (!clip) return clip.status();
+  const ModelData& m = d.value().model();
+  Skeleton model;
+  for (std::size_t j = 0; j < m.joint_names.size(); ++j) {
+    Joint joint;
+    joint.name = m.joint_names[j];
+    joint.parent = m.joint_parents[j];
+    model.joints.push_back(joint);
+  }
+  Result<JointMap> map = map_joints(model, clip.value().skeleton, o.clip);
+  if (!map) return map.status();
+  const Skeleton& rig = clip.value().skeleton;
+  std::cout << "| model joint | role | " << o.clip << " |\n|---|---|---|\n";
+  for (int j = 0; j < model.size(); ++j) {
+    const int r = map.value().rig_joint[j];
+    std::cout << "| " << model.joints[j].name << " | " << joint_role(model.joints[j].name) << " | "
+              << (r < 0 ? "(none: stays at rest)" : rig.joints[r].name) << " |\n";
+  }
+  std::string rig_only;
+  for (const std::string& name : map.value().rig_only) rig_only += (rig_only.empty() ? "" : ", ") + name;
+  std::cout << map.value().model_only.size() << " model joints without a match; " << map.value().rig_only.size()
+            << " rig joints the model lacks" << (rig_only.empty() ? "" : ": " + rig_only) << '\n';
   return Status::success();
 }
 
@@ -203,6 +239,15 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
     CLI::App* cmd = app.add_subcommand("check", "Load a model, rerun its embedded reference outputs, print its layout and sizes");
     cmd->add_option("model", *model, "Model file (.dcm)")->required();
     cmd->callback(reporter.callback([model] { return run_check(*model); }));
+  }
+  {
+    auto o = std::make_shared<MapOptions>();
+    CLI::App* cmd = app.add_subcommand(
+        "map", "Show which joint of a clip's rig plays each joint of the model's skeleton (the start of skeleton mapping)");
+    cmd->add_option("model", o->model, "Model file (.dcm)")->required();
+    cmd->add_option("clip", o->clip, "Clip on any humanoid rig (BVH, or AMC with its ASF)")->required();
+    add_clip_read_options(cmd, o->read);
+    cmd->callback(reporter.callback([o] { return run_map(*o); }));
   }
   {
     auto o = std::make_shared<SplitOptions>();

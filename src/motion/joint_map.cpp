@@ -1,0 +1,145 @@
+#include "motion/joint_map.h"
+
+#include <algorithm>
+#include <cctype>
+#include <map>
+
+namespace decouple {
+namespace {
+
+// The words of a joint name: split at separators and at lower-to-upper case changes, lower case,
+// after any namespace prefix ("mixamorig7:LeftArm" -> left, arm).
+std::vector<std::string> words_of(std::string name) {
+  if (const auto colon = name.rfind(':'); colon != std::string::npos) name = name.substr(colon + 1);
+  std::vector<std::string> words;
+  std::string word;
+  auto flush = [&] {
+    if (!word.empty()) words.push_back(word);
+    word.clear();
+  };
+  for (std::size_t i = 0; i < name.size(); ++i) {
+    const unsigned char c = static_cast<unsigned char>(name[i]);
+    if (!std::isalnum(c)) {
+      flush();
+      continue;
+    }
+    // "LHipJoint": a capital after a capital that starts a word ("LH") splits only before a
+    // capital followed by a lower-case letter.
+    const bool upper = std::isupper(c) != 0;
+    const bool after_lower = i > 0 && std::islower(static_cast<unsigned char>(name[i - 1]));
+    const bool acronym_end = i > 0 && std::isupper(static_cast<unsigned char>(name[i - 1])) && i + 1 < name.size() &&
+                             std::islower(static_cast<unsigned char>(name[i + 1]));
+    const bool digit_after_alpha = std::isdigit(c) && i > 0 && std::isalpha(static_cast<unsigned char>(name[i - 1]));
+    if ((upper && (after_lower || acronym_end)) || digit_after_alpha) flush();
+    word += static_cast<char>(std::tolower(c));
+  }
+  flush();
+  return words;
+}
+
+// The role of the words left once the side is taken out.
+std::string body_role(const std::string& part) {
+  static const std::map<std::string, std::string> roles = {
+      {"hips", "hips"},        {"pelvis", "hips"},       {"hip", "hips"},          {"root", "root"},
+      {"upleg", "upper leg"},  {"upperleg", "upper leg"}, {"thigh", "upper leg"},   {"femur", "upper leg"},
+      {"leg", "lower leg"},    {"lowerleg", "lower leg"}, {"knee", "lower leg"},    {"shin", "lower leg"},
+      {"calf", "lower leg"},   {"tibia", "lower leg"},    {"foot", "foot"},         {"ankle", "foot"},
+      {"toebase", "toe"},      {"toe", "toe"},            {"toes", "toe"},          {"ball", "toe"},
+      {"shoulder", "shoulder"}, {"clavicle", "shoulder"}, {"collar", "shoulder"},   {"arm", "upper arm"},
+      {"upperarm", "upper arm"}, {"humerus", "upper arm"}, {"forearm", "lower arm"}, {"lowerarm", "lower arm"},
+      {"elbow", "lower arm"},  {"radius", "lower arm"},   {"hand", "hand"},         {"wrist", "hand"},
+      {"hipjoint", "hip joint"}, {"spine", "spine"},      {"chest", "spine"},       {"lowerback", "spine"},
+      {"upperback", "spine"},  {"abdomen", "spine"},      {"torso", "spine"},       {"thorax", "spine"},
+      {"neck", "neck"},        {"head", "head"}};
+  const auto it = roles.find(part);
+  return it == roles.end() ? "" : it->second;
+}
+
+}  // namespace
+
+std::string joint_role(const std::string& name) {
+  std::vector<std::string> words = words_of(name);
+  std::string side;
+  std::vector<std::string> rest;
+  for (const std::string& w : words) {
+    if (side.empty() && (w == "left" || w == "l")) {
+      side = "left ";
+    } else if (side.empty() && (w == "right" || w == "r")) {
+      side = "right ";
+    } else if (std::isdigit(static_cast<unsigned char>(w[0]))) {
+      continue;  // Spine1, Neck1: the chain order tells them apart
+    } else {
+      rest.push_back(w);
+    }
+  }
+  std::string part;
+  for (const std::string& w : rest) part += w;
+  // Hands' fingers and end joints are not matched by role.
+  for (const std::string& w : rest)
+    if (w == "thumb" || w == "index" || w == "middle" || w == "ring" || w == "pinky" || w == "finger" || w == "fingers" || w == "end" ||
+        w == "top")
+      return "";
+  const std::string role = body_role(part);
+  if (role.empty()) return "";
+  const bool sided = role != "hips" && role != "root" && role != "spine" && role != "neck" && role != "head";
+  if (sided != !side.empty()) return role == "hips" && !side.empty() ? side + "upper leg" : "";  // MocapBank's LeftHip
+  return side + role;
+}
+
+Result<JointMap> map_joints(const Skeleton& model, const Skeleton& rig, const std::string& source) {
+  // Roles of the rig's joints; a rig with a collar joint calls its upper arm "shoulder"
+  // (MocapBank: LeftCollar > LeftShoulder > LeftElbow).
+  std::vector<std::string> rig_roles(rig.size());
+  for (int j = 0; j < rig.size(); ++j) rig_roles[j] = joint_role(rig.joints[j].name);
+  for (int j = 0; j < rig.size(); ++j) {
+    const int parent = rig.joints[j].parent;
+    const bool has_collar_parent = parent >= 0 && rig_roles[parent] == rig_roles[j] && rig_roles[j].find("shoulder") != std::string::npos;
+    if (has_collar_parent) rig_roles[j].replace(rig_roles[j].find("shoulder"), 8, "upper arm");
+  }
+  JointMap map;
+  map.rig_joint.assign(model.size(), -1);
+  std::vector<char> used(rig.size(), 0);
+  // Chains (spine, neck): model joints of a role in order from the hips, matched to the rig's
+  // joints of that role in order, evenly when the counts differ.
+  std::vector<std::string> model_roles(model.size());
+  for (int j = 0; j < model.size(); ++j) model_roles[j] = joint_role(model.joints[j].name);
+  std::map<std::string, std::vector<int>> model_by_role, rig_by_role;
+  for (int j = 0; j < model.size(); ++j)
+    if (!model_roles[j].empty()) model_by_role[model_roles[j]].push_back(j);
+  for (int j = 0; j < rig.size(); ++j)
+    if (!rig_roles[j].empty()) rig_by_role[rig_roles[j]].push_back(j);
+  for (const auto& [role, model_joints] : model_by_role) {
+    const auto found = rig_by_role.find(role);
+    if (found == rig_by_role.end()) continue;
+    const std::vector<int>& rig_joints = found->second;
+    const std::size_t m = model_joints.size(), r = rig_joints.size();
+    if (m <= r) {
+      for (std::size_t k = 0; k < m; ++k) map.rig_joint[model_joints[k]] = rig_joints[m == 1 ? 0 : k * (r - 1) / (m - 1)];
+    } else {
+      for (std::size_t k = 0; k < r; ++k) map.rig_joint[model_joints[r == 1 ? 0 : k * (m - 1) / (r - 1)]] = rig_joints[k];
+    }
+  }
+  for (int j = 0; j < model.size(); ++j) {
+    if (map.rig_joint[j] >= 0) {
+      used[map.rig_joint[j]] = 1;
+    } else {
+      map.model_only.push_back(model.joints[j].name);
+    }
+  }
+  for (int j = 0; j < rig.size(); ++j)
+    if (!used[j]) map.rig_only.push_back(rig.joints[j].name);
+  // The body mechanics needs the hips and both legs.
+  std::string missing;
+  for (const char* role : {"hips", "left upper leg", "left lower leg", "left foot", "right upper leg", "right lower leg", "right foot"})
+    if (!rig_by_role.count(role)) missing += (missing.empty() ? "" : ", ") + std::string(role);
+  if (!missing.empty()) {
+    std::string found;
+    for (const auto& [role, joints] : rig_by_role) found += (found.empty() ? "" : ", ") + role + " (" + rig.joints[joints[0]].name + ")";
+    return error_at(source, "cannot map this rig onto the model: no joint found for " + missing + "; found " +
+                                (found.empty() ? "no known joint" : found) +
+                                ". Joint names are read by role (Hips or pelvis, LeftUpLeg or thigh_l, LeftLeg or knee_l, LeftFoot or ankle_l, ...)");
+  }
+  return map;
+}
+
+}  // namespace decouple

@@ -1,0 +1,31 @@
+#pragma once
+// Which joint of a user's rig plays each joint of a model's skeleton: the first step of skeleton
+// mapping (issue 11), shown by `decouple map`. Joints are matched by role, found from their names
+// with the usual synonyms of humanoid rigs (Hips/pelvis, UpLeg/thigh/femur/UpperLeg,
+// ForeArm/LowerArm/elbow, Foot/ankle, ...), a side from Left/Right/L/R in any position, and
+// prefixes such as Mixamo's "mixamorig:" ignored. Chains of several joints (the spine, the neck)
+// are matched by their order from the hips, so a rig with fewer spine joints than the model leaves
+// the rest of the model's at rest.
+
+#include "core/result.h"
+#include "motion/skeleton.h"
+
+#include <string>
+#include <vector>
+
+namespace decouple {
+
+struct JointMap {
+  std::vector<int> rig_joint;           ///< per model joint: the rig's joint that plays it, or -1
+  std::vector<std::string> model_only;  ///< model joints the rig lacks (they stay at the model's rest)
+  std::vector<std::string> rig_only;    ///< rig joints the model lacks (they pass through an edit unchanged)
+};
+
+/// The role a joint name plays ("hips", "left upper leg", "spine", ...), "" when none is known.
+std::string joint_role(const std::string& name);
+
+/// Matches `rig` onto `model` by role. Error naming `source` when the rig has no hips or no two
+/// legs (upper leg, lower leg, foot on each side): it lists the roles found and those missing.
+Result<JointMap> map_joints(const Skeleton& model, const Skeleton& rig, const std::string& source);
+
+}  // namespace decouple
