@@ -7,7 +7,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 formatter=${CLANG_FORMAT:-clang-format}
 command -v "$formatter" >/dev/null || { echo "format.sh: error: $formatter not found (scripts/setup.sh installs clang-format)" >&2; exit 2; }
-mapfile -t files < <(git ls-files '*.cpp' '*.h')
+# Tracked files and new ones not yet added (so a file is formatted before its first commit).
+mapfile -t files < <(git ls-files --cached --others --exclude-standard '*.cpp' '*.h')
 if [ "${1:-}" = --check ]; then
   bad=0
   for f in "${files[@]}"; do

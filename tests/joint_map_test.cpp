@@ -1,8 +1,8 @@
 // Joint correspondence by role: the CMU skeleton onto itself, real rigs of four other kinds onto
 // it, and a rig with no legs refused with what was found.
 
-#include "motion/bvh.h"
 #include "motion/joint_map.h"
+#include "motion/bvh.h"
 #include "synth/actor.h"
 #include "test_support.h"
 
@@ -53,9 +53,16 @@ TEST(JointMap, RealRigsOfOtherKindsFindTheirLegsArmsAndSpine) {
       {"bandai/neutral/dataset-1_dash_normal_001.bvh",
        {{"Hips", "Hips"}, {"LeftUpLeg", "UpperLeg_L"}, {"RightFoot", "Foot_R"}, {"LeftArm", "UpperArm_L"}, {"Spine1", "Chest"}}},
       {"other-rigs/mixamo/Walk-In-Circle.bvh",
-       {{"Hips", "mixamorig7:Hips"}, {"LeftLeg", "mixamorig7:LeftLeg"}, {"Spine1", "mixamorig7:Spine2"}, {"RightHand", "mixamorig7:RightHand"}}},
+       {{"Hips", "mixamorig7:Hips"},
+        {"LeftLeg", "mixamorig7:LeftLeg"},
+        {"Spine1", "mixamorig7:Spine2"},
+        {"RightHand", "mixamorig7:RightHand"}}},
       {"other-rigs/mocapbank/test_mocapbank.bvh",
-       {{"LeftUpLeg", "LeftHip"}, {"LeftLeg", "LeftKnee"}, {"LeftShoulder", "LeftCollar"}, {"LeftArm", "LeftShoulder"}, {"LeftHand", "LeftWrist"}}},
+       {{"LeftUpLeg", "LeftHip"},
+        {"LeftLeg", "LeftKnee"},
+        {"LeftShoulder", "LeftCollar"},
+        {"LeftArm", "LeftShoulder"},
+        {"LeftHand", "LeftWrist"}}},
       {"other-rigs/sfu-affective/AV_8Walk_Meredith_HVHA_Rep1.bvh", {{"LeftToeBase", "LeftToeBase"}, {"RightForeArm", "RightForeArm"}}}};
   int checked = 0;
   for (const auto& [file, want] : expected) {
@@ -96,9 +103,10 @@ TEST(JointMap, ARigWithoutLegsIsRefusedWithWhatWasFound) {
   }
   Result<JointMap> m = map_joints(cmu(), rig, "robot.bvh");
   ASSERT_FALSE(m.ok());
-  EXPECT_EQ(m.message().rfind("robot.bvh: error: cannot map this rig onto the model: no joint found for left upper leg, left lower leg, left foot, "
-                              "right upper leg, right lower leg, right foot; found hips (pelvis), left upper arm (arm_l), spine (spine).",
-                              0),
+  EXPECT_EQ(m.message().rfind(
+                "robot.bvh: error: cannot map this rig onto the model: no joint found for left upper leg, left lower leg, left foot, "
+                "right upper leg, right lower leg, right foot; found hips (pelvis), left upper arm (arm_l), spine (spine).",
+                0),
             0u)
       << m.message();
 }

@@ -39,18 +39,20 @@ std::vector<std::string> words_of(std::string name) {
 
 // The role of the words left once the side is taken out.
 std::string body_role(const std::string& part) {
-  static const std::map<std::string, std::string> roles = {
-      {"hips", "hips"},        {"pelvis", "hips"},       {"hip", "hips"},          {"root", "root"},
-      {"upleg", "upper leg"},  {"upperleg", "upper leg"}, {"thigh", "upper leg"},   {"femur", "upper leg"},
-      {"leg", "lower leg"},    {"lowerleg", "lower leg"}, {"knee", "lower leg"},    {"shin", "lower leg"},
-      {"calf", "lower leg"},   {"tibia", "lower leg"},    {"foot", "foot"},         {"ankle", "foot"},
-      {"toebase", "toe"},      {"toe", "toe"},            {"toes", "toe"},          {"ball", "toe"},
-      {"shoulder", "shoulder"}, {"clavicle", "shoulder"}, {"collar", "shoulder"},   {"arm", "upper arm"},
-      {"upperarm", "upper arm"}, {"humerus", "upper arm"}, {"forearm", "lower arm"}, {"lowerarm", "lower arm"},
-      {"elbow", "lower arm"},  {"radius", "lower arm"},   {"hand", "hand"},         {"wrist", "hand"},
-      {"hipjoint", "hip joint"}, {"spine", "spine"},      {"chest", "spine"},       {"lowerback", "spine"},
-      {"upperback", "spine"},  {"abdomen", "spine"},      {"torso", "spine"},       {"thorax", "spine"},
-      {"neck", "neck"},        {"head", "head"}};
+  static const std::map<std::string, std::string> roles = {{"hips", "hips"},          {"pelvis", "hips"},       {"hip", "hips"},
+                                                           {"root", "root"},          {"upleg", "upper leg"},   {"upperleg", "upper leg"},
+                                                           {"thigh", "upper leg"},    {"femur", "upper leg"},   {"leg", "lower leg"},
+                                                           {"lowerleg", "lower leg"}, {"knee", "lower leg"},    {"shin", "lower leg"},
+                                                           {"calf", "lower leg"},     {"tibia", "lower leg"},   {"foot", "foot"},
+                                                           {"ankle", "foot"},         {"toebase", "toe"},       {"toe", "toe"},
+                                                           {"toes", "toe"},           {"ball", "toe"},          {"shoulder", "shoulder"},
+                                                           {"clavicle", "shoulder"},  {"collar", "shoulder"},   {"arm", "upper arm"},
+                                                           {"upperarm", "upper arm"}, {"humerus", "upper arm"}, {"forearm", "lower arm"},
+                                                           {"lowerarm", "lower arm"}, {"elbow", "lower arm"},   {"radius", "lower arm"},
+                                                           {"hand", "hand"},          {"wrist", "hand"},        {"hipjoint", "hip joint"},
+                                                           {"spine", "spine"},        {"chest", "spine"},       {"lowerback", "spine"},
+                                                           {"upperback", "spine"},    {"abdomen", "spine"},     {"torso", "spine"},
+                                                           {"thorax", "spine"},       {"neck", "neck"},         {"head", "head"}};
   const auto it = roles.find(part);
   return it == roles.end() ? "" : it->second;
 }
@@ -135,9 +137,10 @@ Result<JointMap> map_joints(const Skeleton& model, const Skeleton& rig, const st
   if (!missing.empty()) {
     std::string found;
     for (const auto& [role, joints] : rig_by_role) found += (found.empty() ? "" : ", ") + role + " (" + rig.joints[joints[0]].name + ")";
-    return error_at(source, "cannot map this rig onto the model: no joint found for " + missing + "; found " +
-                                (found.empty() ? "no known joint" : found) +
-                                ". Joint names are read by role (Hips or pelvis, LeftUpLeg or thigh_l, LeftLeg or knee_l, LeftFoot or ankle_l, ...)");
+    return error_at(
+        source, "cannot map this rig onto the model: no joint found for " + missing + "; found " +
+                    (found.empty() ? "no known joint" : found) +
+                    ". Joint names are read by role (Hips or pelvis, LeftUpLeg or thigh_l, LeftLeg or knee_l, LeftFoot or ankle_l, ...)");
   }
   return map;
 }
