@@ -7,8 +7,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 formatter=${CLANG_FORMAT:-clang-format}
 command -v "$formatter" >/dev/null || { echo "format.sh: error: $formatter not found (scripts/setup.sh installs clang-format)" >&2; exit 2; }
-# Tracked files and new ones not yet added (so a file is formatted before its first commit).
-mapfile -t files < <(git ls-files --cached --others --exclude-standard '*.cpp' '*.h')
+# Tracked files and new ones not yet added (so a file is formatted before its first commit). An
+# empty list is an error: a check of no files would pass whatever the tree holds.
+list=$(git ls-files --cached --others --exclude-standard '*.cpp' '*.h') || { echo "format.sh: error: git cannot list the files" >&2; exit 2; }
+mapfile -t files <<< "$list"
+[ -n "$list" ] && [ "${#files[@]}" -gt 0 ] || { echo "format.sh: error: no C++ files found (not a git checkout?)" >&2; exit 2; }
 if [ "${1:-}" = --check ]; then
   bad=0
   for f in "${files[@]}"; do

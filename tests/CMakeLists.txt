@@ -101,11 +101,12 @@ if(DECOUPLE_BUILD_TESTS)
 
   # The tree follows .clang-format (scripts/format.sh applies it).
   find_program(DECOUPLE_CLANG_FORMAT clang-format)
-  if(DECOUPLE_CLANG_FORMAT AND EXISTS ${PROJECT_SOURCE_DIR}/.git)
+  find_program(DECOUPLE_GIT git)
+  if(DECOUPLE_CLANG_FORMAT AND DECOUPLE_GIT AND EXISTS ${PROJECT_SOURCE_DIR}/.git)
     add_test(NAME format.check COMMAND ${CMAKE_COMMAND} -E env CLANG_FORMAT=${DECOUPLE_CLANG_FORMAT} bash
                                        ${PROJECT_SOURCE_DIR}/scripts/format.sh --check)
   elseif(DEFINED ENV{CI})
-    message(FATAL_ERROR "CI needs clang-format and a git checkout for the format.check test (scripts/setup.sh installs clang-format)")
+    message(FATAL_ERROR "CI needs clang-format, git and a git checkout for the format.check test (scripts/setup.sh installs clang-format)")
   endif()
 
   # The command line end to end (exit codes, one-line errors, files written).
