@@ -96,7 +96,7 @@ if(DECOUPLE_BUILD_TESTS)
   # One owner of the message format (design.md example 16): only src/core/result.cpp writes
   # ": error: "; everything else calls error_at() or located().
   add_test(NAME messages.one-builder
-           COMMAND bash -c "! grep -rn --include=*.cpp --include=*.h ': error: ' src infer train | grep -v '^src/core/result' | grep -v '^[^:]*:[0-9]*: *//'"
+           COMMAND bash -c "test -d src/core && test -d infer/runtime && test -d train && ! grep -rn --include=*.cpp --include=*.h ': error: ' src infer train | grep -v '^src/core/result' | grep -v '^[^:]*:[0-9]*: *//'"
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 
   # The tree follows .clang-format (scripts/format.sh applies it).

@@ -89,7 +89,10 @@ TEST(Config, SetOverridesAnyKey) {
   EXPECT_FALSE(m.value().apply_override("data.split.by.deeper=1").ok());
   ConfigMap root = m.value();
   EXPECT_EQ(root.map("data").map("split").text("by", "clip"), "frame");
-  EXPECT_DOUBLE_EQ(read_feature_settings(root.map("features")).contact_speed, 0.5);
+  FeatureSettings features;
+  ConfigMap features_map = root.map("features");
+  read_settings(features_map, features);
+  EXPECT_DOUBLE_EQ(features.contact_speed, 0.5);
 }
 
 TEST(Config, VariablesExpandWithDefaults) {
@@ -130,7 +133,9 @@ std::string write_config(const std::string& yaml) {
 Result<DataConfig> data_config(const std::string& path) {
   Result<ConfigMap> m = ConfigMap::load_file(path);
   if (!m) return Error{m.message()};
-  DataConfig d = read_data_config(m.value().map("data"));
+  DataConfig d;
+  ConfigMap data = m.value().map("data");
+  read_settings(data, d);
   DECOUPLE_RETURN_IF_ERROR(m.value().finish());
   DECOUPLE_RETURN_IF_ERROR(resolve_data_config(m.value().map("data"), d));
   return d;

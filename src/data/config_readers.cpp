@@ -140,18 +140,6 @@ std::string expand_variables(const std::string& text) {
   return out;
 }
 
-FeatureSettings read_feature_settings(ConfigMap m) {
-  FeatureSettings s;
-  read_settings(m, s);
-  return s;
-}
-
-DataConfig read_data_config(ConfigMap data) {
-  DataConfig c;
-  read_settings(data, c);
-  return c;
-}
-
 Status resolve_data_config(ConfigMap data, DataConfig& c) {
   const std::filesystem::path folder = std::filesystem::path(data.source()).parent_path();
   std::string root = c.root.empty() ? folder.string() : expand_variables(c.root);

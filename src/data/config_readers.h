@@ -1,6 +1,7 @@
 #pragma once
-// The `features:` and `data:` sections of an experiment config (keys documented in
-// configs/README.md, declared in FeatureSettings::visit and DataConfig::visit).
+// The `data:` section of an experiment config after reading: its globs resolved against its root.
+// (The data structs' settings tables, DataConfig::visit and the rest, are defined in
+// config_readers.cpp; read_settings in config/config_reader.h reads them.)
 
 #include "config/config_reader.h"
 #include "data/dataset.h"
@@ -10,15 +11,8 @@
 
 namespace decouple {
 
-/// Reads `features:` (all keys optional; defaults in FeatureSettings). Errors go to the map
-/// (ConfigMap::finish); cross-checks are FeatureSettings::validate().
-FeatureSettings read_feature_settings(ConfigMap features);
-
-/// Reads `data:` as written (clip globs unexpanded); errors go to the map (ConfigMap::finish).
-DataConfig read_data_config(ConfigMap data);
-
-/// Resolves what read_data_config read, once the config has no unknown keys (ConfigMap::finish):
-/// `data.root` (default: the config file's folder; a relative root is relative to that folder),
+/// Resolves a `data:` section that read_settings (config/config_reader.h) read as written, once the config has no unknown keys
+/// (ConfigMap::finish): `data.root` (default: the config file's folder; a relative root is relative to that folder),
 /// `${VAR}` and `${VAR:-default}` from the environment, and every set's globs into sorted files
 /// without duplicates. A pattern that matches no file, or a set with no clips, is an error naming
 /// its key and line.

@@ -222,11 +222,16 @@ double estimate_set_bytes(const SetSpec& spec) {
 
 namespace {
 
-// The bytes of a set's clip files (and of the ASF skeletons of its AMC clips, parsed once each),
-// hashed into `key`: the skeleton is part of what an AMC clip means.
+// The bytes of a set's clip files (and of the ASF skeletons of its AMC clips, each read and
+// parsed once), hashed into `key`: the skeleton is part of what an AMC clip means.
 struct ClipFiles {
-  std::vector<std::string> texts;                // clip bytes, kept to parse after hashing
-  std::map<std::string, AsfSkeleton> skeletons;  // of the AMC clips, by ASF path
+  std::vector<std::string> texts;  // clip bytes, kept to parse after hashing
+  struct Skeleton {
+    AsfSkeleton asf;
+    std::uint64_t hash;  // of the ASF's bytes
+  };
+  std::map<std::string, Skeleton> skeletons;    // by ASF path
+  std::vector<const AsfSkeleton*> skeleton_of;  // per file: its ASF, null for BVH
 };
 
 Status read_clip_files(const SetSpec& spec, std::uint64_t& key, ClipFiles& out) {
@@ -235,18 +240,24 @@ Status read_clip_files(const SetSpec& spec, std::uint64_t& key, ClipFiles& out) 
     if (!text) return text.status();
     key = fnv1a(path.data(), path.size(), key);
     key = fnv1a(text.value().data(), text.value().size(), key);
+    const AsfSkeleton* skeleton = nullptr;
     if (is_amc_path(path)) {
       Result<std::string> asf = asf_beside(path);
-      Result<std::string> asf_text = asf ? read_file(asf.value()) : Result<std::string>(asf.status().error());
-      if (!asf_text) return asf_text.status();
-      key = fnv1a(asf_text.value().data(), asf_text.value().size(), key);
-      if (!out.skeletons.count(asf.value())) {
+      if (!asf) return asf.status();
+      auto found = out.skeletons.find(asf.value());
+      if (found == out.skeletons.end()) {
+        Result<std::string> asf_text = read_file(asf.value());
+        if (!asf_text) return asf_text.status();
         Result<AsfSkeleton> parsed = parse_asf(asf_text.value(), asf.value());
         if (!parsed) return parsed.status();
-        out.skeletons.emplace(asf.value(), std::move(parsed).value());
+        const std::uint64_t hash = fnv1a(asf_text.value().data(), asf_text.value().size());
+        found = out.skeletons.emplace(asf.value(), ClipFiles::Skeleton{std::move(parsed).value(), hash}).first;
       }
+      key = fnv1a(&found->second.hash, sizeof found->second.hash, key);
+      skeleton = &found->second.asf;
     }
     out.texts.push_back(std::move(text).value());
+    out.skeleton_of.push_back(skeleton);
   }
   return Status::success();
 }
@@ -303,9 +314,8 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
     }
   }
   for (std::size_t i = 0; i < spec.files.size(); ++i) {
-    Result<Clip> clip = is_amc_path(spec.files[i])
-                            ? parse_amc(texts[i], files.skeletons.at(asf_beside(spec.files[i]).value()), spec.amc_frame_rate, spec.files[i])
-                            : parse_bvh(texts[i], spec.files[i]);
+    Result<Clip> clip = files.skeleton_of[i] ? parse_amc(texts[i], *files.skeleton_of[i], spec.amc_frame_rate, spec.files[i])
+                                             : parse_bvh(texts[i], spec.files[i]);
     if (!clip) return Error{clip.message()};
     loaded.push_back({spec.files[i], std::move(clip).value()});
     texts[i].clear();

@@ -44,7 +44,7 @@ struct SyntheticSource {
 /// One data set (`data.neutral`, `data.unlabeled`).
 struct SetSpec {
   std::string name;  ///< "neutral" or "unlabeled"
-  /// Clip globs as a config lists them; read_data_config resolves them into absolute, sorted
+  /// Clip globs as a config lists them; resolve_data_config resolves them into sorted
   /// paths without duplicates.
   std::vector<std::string> files;
   std::optional<SyntheticSource> synthetic;  ///< instead of (or besides) files

@@ -84,6 +84,14 @@ std::vector<Line> words_by_line(std::string_view text) {
   return lines;
 }
 
+// The rotation of angles about x, y and z (radians, in that order in `xyz`) applied in `order`.
+Quat euler_rotation(const Eigen::Vector3d& xyz, const EulerOrder& order) {
+  // quat_from_euler takes the angles in the order of its axes.
+  Eigen::Vector3d ordered;
+  for (int k = 0; k < 3; ++k) ordered[k] = xyz[static_cast<int>(order.axes[k])];
+  return quat_from_euler(ordered, order);
+}
+
 class AsfParser {
  public:
   AsfParser(std::string_view text, const std::string& source) : lines_(words_by_line(text)), source_(source) {}
@@ -154,10 +162,7 @@ class AsfParser {
     for (int k = 0; k < 3; ++k) DECOUPLE_RETURN_IF_ERROR(number(i + k, angles[k]));
     EulerOrder o;
     DECOUPLE_RETURN_IF_ERROR(order(i + 3, o));
-    // quat_from_euler takes the angles in the order of its axes.
-    Eigen::Vector3d ordered;
-    for (int k = 0; k < 3; ++k) ordered[k] = angles[static_cast<int>(o.axes[k])] * result_.angle_to_radians;
-    out = quat_from_euler(ordered, o);
+    out = euler_rotation(angles * result_.angle_to_radians, o);
     return Status::success();
   }
 
@@ -191,9 +196,7 @@ class AsfParser {
           result_.root_order.push_back(kind->second);
         }
       } else if (word(0) == "axis") {
-        EulerOrder o;
-        DECOUPLE_RETURN_IF_ERROR(order(1, o));
-        root_axis_ = word(1);
+        DECOUPLE_RETURN_IF_ERROR(order(1, root_axis_order_));
       } else if (word(0) == "position") {
         for (int k = 0; k < 3; ++k) DECOUPLE_RETURN_IF_ERROR(number(1 + k, root_position_[k]));
       } else if (word(0) == "orientation") {
@@ -311,16 +314,9 @@ class AsfParser {
     root.channels = {Channel::Xposition, Channel::Yposition, Channel::Zposition,
                      Channel::Zrotation, Channel::Yrotation, Channel::Xrotation};
     result_.skeleton.joints.push_back(root);
-    Quat root_axis = Quat::Identity();
-    {
-      EulerOrder o;
-      std::string order = root_axis_.empty() ? "XYZ" : root_axis_;
-      for (int k = 0; k < 3; ++k) o.axes[2 - k] = static_cast<Axis>(std::toupper(static_cast<unsigned char>(order[k])) - 'X');
-      Eigen::Vector3d ordered;
-      for (int k = 0; k < 3; ++k) ordered[k] = root_orientation_[static_cast<int>(o.axes[k])] * result_.angle_to_radians;
-      root_axis = quat_from_euler(ordered, o);
-    }
-    result_.axis.push_back(root_axis);
+    // The orientation's angles are read before :units may have said rad, so they turn into a
+    // rotation only now.
+    result_.axis.push_back(euler_rotation(root_orientation_ * result_.angle_to_radians, root_axis_order_));
     result_.dof_axes.push_back({});
     result_.bone_names.push_back("root");
     // Depth-first, children in the order the hierarchy lists them.
@@ -367,7 +363,7 @@ class AsfParser {
   std::map<std::string, std::string> parents_;
   std::map<std::string, std::vector<std::string>> children_;
   Eigen::Vector3d root_position_ = Eigen::Vector3d::Zero(), root_orientation_ = Eigen::Vector3d::Zero();
-  std::string root_axis_;
+  EulerOrder root_axis_order_;  // "XYZ" unless the root's axis line says otherwise (axes {Z, Y, X})
   bool saw_hierarchy_ = false;
 };
 
