@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian packages Decouple needs, only those that are missing (Node.js and Chromium
 # serve the web viewer's build and its browser test; ffmpeg encodes `decouple render --video`;
-# clang and its runtime libraries build the libFuzzer targets, scripts/fuzz.sh; clang-format checks
+# clang and its runtime libraries build the libFuzzer targets, scripts/fuzz.sh; clang-format (with
+# git, which lists the files) checks
 # the layout, scripts/format.sh; jq reads run summaries in experiments/).
 #
 #   scripts/setup.sh              everything (training needs LibTorch)
@@ -23,7 +24,7 @@ for arg in "$@"; do
 done
 
 packages=(
-  cmake g++ make pkg-config
+  cmake g++ make pkg-config git
   libeigen3-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libopenblas0-openmp
