@@ -46,10 +46,7 @@ ModelData random_model(int hidden = 8, unsigned seed = 1) {
   const Skeleton s = synth::make_cmu_skeleton(synth::ActorShape{});
   const PoseLayout layout = PoseLayout::for_skeleton(s);
   ModelData m;
-  for (const Joint& j : s.joints) {
-    m.joint_names.push_back(j.name);
-    m.joint_parents.push_back(j.parent);
-  }
+  m.skeleton = s;
   m.pose_joints = layout.joints;
   const int f = m.features.dimension(), p = layout.dimension();
   std::mt19937 rng(seed);
@@ -84,8 +81,20 @@ TEST(ModelFile, RoundTripKeepsEverything) {
   const ModelData m = random_model();
   Result<ModelData> back = decode_model(encode_model(m), "m.dcm");
   ASSERT_TRUE(back.ok()) << back.message();
-  EXPECT_EQ(back.value().joint_names, m.joint_names);
-  EXPECT_EQ(back.value().joint_parents, m.joint_parents);
+  ASSERT_EQ(back.value().skeleton.size(), m.skeleton.size());
+  for (int j = 0; j < m.skeleton.size(); ++j) {
+    const Joint &a = back.value().skeleton.joints[j], &b = m.skeleton.joints[j];
+    EXPECT_EQ(a.name, b.name);
+    EXPECT_EQ(a.parent, b.parent);
+    EXPECT_EQ(a.offset, b.offset);  // shortest round-trip text: bit for bit
+    EXPECT_EQ(a.channels, b.channels);
+    EXPECT_EQ(a.end_site.has_value(), b.end_site.has_value());
+    if (a.end_site && b.end_site) {
+      EXPECT_EQ(*a.end_site, *b.end_site);
+    }
+  }
+  EXPECT_TRUE(back.value().has_rest_pose);
+  EXPECT_EQ(back.value().version, FormatVersion::kV2);
   EXPECT_EQ(back.value().pose_joints, m.pose_joints);
   EXPECT_EQ(back.value().features.fingerprint(), m.features.fingerprint());
   EXPECT_EQ(back.value().activations, m.activations);
@@ -153,8 +162,8 @@ TEST(ModelFile, MalformedFilesGetClearErrors) {
   corrupted[good.size() / 2] ^= 0x40;
   expect_error(corrupted, "checksum mismatch");
   std::string version = good;
-  version[8] = 2;
-  expect_error(version, "format version 2 is not supported");
+  version[8] = 3;
+  expect_error(version, "format version 3 is not supported (this build reads versions 1 and 2)");
   // A tensor count far past the cap, with a valid checksum: refused before allocating.
   std::string counted = good;
   std::uint32_t meta = 0;
@@ -221,7 +230,9 @@ TEST(ShippedModel, LoadsChecksItselfAndSplitsARealClip) {
   Result<Decoupler> d = Decoupler::load(std::string(DECOUPLE_SOURCE_DIR) + "/models/cmu-neutral-300.dcm");
   ASSERT_TRUE(d.ok()) << d.message();
   EXPECT_EQ(d.value().model().storage, WeightStorage::kFloat16);
-  EXPECT_EQ(d.value().model().joint_names.size(), 31u);
+  EXPECT_EQ(d.value().model().skeleton.size(), 31);
+  EXPECT_EQ(d.value().model().version, FormatVersion::kV2);
+  EXPECT_TRUE(d.value().model().has_rest_pose);  // clips on other rigs can be mapped onto it
   const std::string clip = testing::data_dir() + "/expressive/05_02.bvh";
   if (testing::data_dir().empty() || !std::filesystem::exists(clip)) {
     if (testing::data_is_optional()) GTEST_SKIP() << "no real clips to split";
@@ -249,7 +260,9 @@ TEST(GoldenFile, ModelMadeByTheExporterStillLoads) {
   Result<Decoupler> d = Decoupler::load(path);
   ASSERT_TRUE(d.ok()) << d.message();
   EXPECT_LT(d.value().reference_error(), 1e-5);
-  EXPECT_EQ(d.value().model().joint_names.size(), 31u);
+  EXPECT_EQ(d.value().model().skeleton.size(), 31);
+  EXPECT_EQ(d.value().model().version, FormatVersion::kV1);
+  EXPECT_FALSE(d.value().model().has_rest_pose);
   EXPECT_EQ(d.value().model().pose_joints.size(), 30u);
   EXPECT_EQ(d.value().network().input_dim(), 19);
   EXPECT_EQ(d.value().network().output_dim(), 120);

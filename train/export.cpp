@@ -10,8 +10,7 @@ namespace decouple::train {
 ModelData model_data(StackedNet& net, const ExportInfo& info, const torch::Tensor& reference_features) {
   net->eval();
   ModelData m;
-  m.joint_names = info.joint_names;
-  m.joint_parents = info.joint_parents;
+  m.skeleton = info.skeleton;
   m.pose_joints = info.pose_joints;
   m.features = info.features;
   m.description = info.description;
@@ -42,8 +41,7 @@ ModelData model_data(StackedNet& net, const ExportInfo& info, const torch::Tenso
 
 std::string write_model_file(StackedNet& net, const PreparedSet& neutral, const FeatureSettings& features, const std::string& description,
                              const std::string& path, bool float16, const std::function<void(const std::string&)>& log) {
-  ExportInfo info{neutral.skeleton_joints,    neutral.skeleton_parents,     neutral.joint_names, features,
-                  neutral.feature_stats.mean, neutral.feature_stats.stddev, description};
+  ExportInfo info{neutral.skeleton, neutral.joint_names, features, neutral.feature_stats.mean, neutral.feature_stats.stddev, description};
   // References: a few frames spread over the set, raw.
   std::vector<std::int64_t> rows;
   for (int f = 0; f < neutral.frames && rows.size() < 8; f += std::max(1, neutral.frames / 8)) rows.push_back(f);

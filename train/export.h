@@ -15,8 +15,7 @@ namespace decouple::train {
 
 /// What the model file says besides the weights.
 struct ExportInfo {
-  std::vector<std::string> joint_names;
-  std::vector<int> joint_parents;
+  Skeleton skeleton;  ///< the training set's skeleton with its first clip's rest pose
   std::vector<std::string> pose_joints;
   FeatureSettings features;
   std::vector<float> feature_mean, feature_std;  ///< [feature_dim] training statistics

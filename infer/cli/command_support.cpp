@@ -1,5 +1,6 @@
 #include "cli/commands.h"
 
+#include "config/config_reader.h"
 #include "core/text.h"
 
 #include <cmath>
@@ -76,6 +77,32 @@ void add_clip_read_options(CLI::App* cmd, ClipReadOptions& options) {
       ->check(frame_rate());
 }
 
+Result<MapRequest> read_joint_map(const std::string& path) {
+  MapRequest request;
+  if (path.empty()) return request;
+  Result<ConfigMap> loaded = ConfigMap::load_file(path);
+  if (!loaded) return loaded.status().error();
+  ConfigMap& config = loaded.value();
+  ConfigMap joints = config.map("joints");
+  for (const std::string& model_joint : joints.keys()) request.joints.push_back({model_joint, joints.text(model_joint, "")});
+  request.rig.rest = static_cast<RigRest>(config.choice("rest", 0, enum_names<RigRest>()));
+  request.rig.units = config.number("units", 0.0, Range::closed(0.0, 1e4), "model units per rig unit");
+  static const std::vector<const char*> ups = {"auto", "x", "-x", "y", "-y", "z", "-z"};
+  const int up = config.choice("up", 0, ups);
+  if (up > 0) {
+    Eigen::Vector3d v = Eigen::Vector3d::Zero();
+    v[(up - 1) / 2] = up % 2 == 1 ? 1.0 : -1.0;
+    request.rig.up = v;
+  }
+  DECOUPLE_RETURN_IF_ERROR(config.finish());
+  return request;
+}
+
+void add_joint_map_option(CLI::App* cmd, std::string& path) {
+  cmd->add_option("--joint-map", path,
+                  "YAML joint map for clips on another rig: joints (model joint: rig joint), rest, units, up (see models/README.md)");
+}
+
 void add_model_options(CLI::App* cmd, ModelOptions& o) {
   cmd->add_option("model", o.model, "Model file (.dcm) from decouple-train export")->required();
   cmd->add_option("--activity-gain", o.activity_gain, "g of the activity filter A = clamp((tanh(angle) g)^b, 0, 1)")
@@ -83,6 +110,7 @@ void add_model_options(CLI::App* cmd, ModelOptions& o) {
       ->check(positive_number());
   cmd->add_option("--activity-exponent", o.activity_exponent, "b of the activity filter")->capture_default_str()->check(positive_number());
   add_clip_read_options(cmd, o.read);
+  add_joint_map_option(cmd, o.joint_map);
 }
 
 }  // namespace decouple::cli

@@ -6,6 +6,7 @@
 #include "core/result.h"
 #include "decoupling/layers.h"
 #include "motion/asf_amc.h"
+#include "runtime/decoupler.h"
 
 #include <CLI/CLI.hpp>
 
@@ -56,11 +57,21 @@ void add_view_command(CLI::App& app, Reporter& reporter);
 /// default SS.asf beside SS_TT.amc) and `--amc-fps HZ` (AMC files carry no frame rate; CMU's 120).
 void add_clip_read_options(CLI::App* cmd, ClipReadOptions& options);
 
-/// Options every command on a model takes: the model file, the activity filter and how clips are
-/// read.
+/// Reads a joint map (`--joint-map FILE`, YAML): `joints` (model joint: rig joint, "" to leave a
+/// model joint at rest), `rest` (auto, zero-pose, from-motion), `units` (model units per rig unit,
+/// 0 = from the actor's height) and `up` (auto, x, -x, y, -y, z, -z: the rig's world up). Errors
+/// name the file, line and key.
+Result<MapRequest> read_joint_map(const std::string& path);
+
+/// Registers `--joint-map FILE` on `cmd`.
+void add_joint_map_option(CLI::App* cmd, std::string& path);
+
+/// Options every command on a model takes: the model file, the activity filter, how clips are
+/// read and how clips on other rigs are mapped.
 struct ModelOptions {
   std::string model;
   ClipReadOptions read;
+  std::string joint_map;  ///< "" = joints matched by role, rest pose, units and up axis found
   double activity_gain = 2.0, activity_exponent = 4.0;
   ActivityFilter filter() const { return ActivityFilter{activity_gain, activity_exponent}; }
 };

@@ -1,6 +1,7 @@
-// `decouple check`, `split`, `modulate`, `mix` and `blend`: the model, and the editing operations
-// on the two layers. Each reads BVH on the model's skeleton and writes BVH on the input skeleton,
-// atomically.
+// `decouple check`, `map`, `split`, `modulate`, `mix` and `blend`: the model, and the editing
+// operations on the two layers. Each reads clips on the model's skeleton or on any humanoid rig
+// (mapped onto the model's skeleton and back: runtime ModelClip), and writes BVH on the input's
+// rig, atomically.
 
 #include "cli/commands.h"
 
@@ -27,8 +28,10 @@ Status run_check(const std::string& path) {
   if (!d) return d.status();
   const ModelData& m = d.value().model();
   std::error_code ec;
-  std::cout << path << ": Decouple model, format version 1, " << std::filesystem::file_size(path, ec) << " bytes\n"
-            << "skeleton     " << m.joint_names.size() << " joints (root '" << m.joint_names.front() << "')\n"
+  std::cout << path << ": Decouple model, format version " << static_cast<int>(m.version) << ", " << std::filesystem::file_size(path, ec)
+            << " bytes\n"
+            << "skeleton     " << m.skeleton.size() << " joints (root '" << m.skeleton.joints.front().name << "')"
+            << (m.has_rest_pose ? ", with its rest pose" : ", hierarchy only (format 1: clips on other rigs cannot be mapped)") << "\n"
             << "pose layout  " << m.pose_joints.size() << " joints x 4 = " << 4 * m.pose_joints.size() << " values\n"
             << "features     " << m.features.dimension() << " values:";
   for (const std::string& n : m.features.names()) std::cout << ' ' << n;
@@ -44,25 +47,20 @@ Status run_check(const std::string& path) {
 }
 
 struct MapOptions {
-  std::string model, clip;
+  std::string model, clip, joint_map, out;
   ClipReadOptions read;
 };
 
-// The correspondence skeleton mapping will use (issue 11): printed, not yet applied.
+// The correspondence and the mapping the editing commands use for a clip's rig.
 Status run_map(const MapOptions& o) {
   Result<Decoupler> d = Decoupler::load(o.model);
   if (!d) return d.status();
   Result<Clip> clip = read_clip(o.clip, o.read);
   if (!clip) return clip.status();
-  const ModelData& m = d.value().model();
-  Skeleton model;
-  for (std::size_t j = 0; j < m.joint_names.size(); ++j) {
-    Joint joint;
-    joint.name = m.joint_names[j];
-    joint.parent = m.joint_parents[j];
-    model.joints.push_back(joint);
-  }
-  Result<JointMap> map = map_joints(model, clip.value().skeleton, o.clip);
+  Result<MapRequest> request = read_joint_map(o.joint_map);
+  if (!request) return request.status();
+  const Skeleton& model = d.value().model().skeleton;
+  Result<JointMap> map = map_joints(model, clip.value().skeleton, o.clip, request.value().joints);
   if (!map) return map.status();
   const Skeleton& rig = clip.value().skeleton;
   std::cout << "| model joint | role | " << o.clip << " |\n|---|---|---|\n";
@@ -75,24 +73,59 @@ Status run_map(const MapOptions& o) {
   for (const std::string& name : map.value().rig_only) rig_only += (rig_only.empty() ? "" : ", ") + name;
   std::cout << map.value().model_only.size() << " model joints without a match; " << map.value().rig_only.size()
             << " rig joints the model lacks" << (rig_only.empty() ? "" : ": " + rig_only) << '\n';
+  if (!d.value().model().has_rest_pose) {
+    std::cout << "this model file (format 1) has no rest pose: export it again to map clips onto it\n";
+    return Status::success();
+  }
+  Result<RigMapping> mapping =
+      RigMapping::make(model, d.value().model().features.up, map.value(), clip.value(), request.value().rig, o.clip);
+  if (!mapping) return mapping.status();
+  const RigMapping& r = mapping.value();
+  std::cout << "rest pose: "
+            << (r.twist_from_motion() ? "bone twists from the motion (the rig's zero pose is not a standing body)" : "the rig's zero pose")
+            << "; units: " << shortest_text(r.units()) << " model units per rig unit\n";
+  if (!o.out.empty()) {
+    DECOUPLE_RETURN_IF_ERROR(write_bvh(r.to_model(clip.value()), o.out));
+    std::cout << o.out << ": the clip on the model's skeleton\n";
+  }
   return Status::success();
 }
 
-// A model and one clip of its skeleton, split into its layers.
+// A model and what --joint-map asks for.
+struct Model {
+  Decoupler decoupler;
+  MapRequest request;
+};
+
+Result<Model> load_model(const ModelOptions& o) {
+  Result<Decoupler> d = Decoupler::load(o.model);
+  if (!d) return d.status().error();
+  Result<MapRequest> request = read_joint_map(o.joint_map);
+  if (!request) return request.status().error();
+  return Model{std::move(d).value(), std::move(request).value()};
+}
+
+// One clip (on any rig) split into its layers on the model's skeleton.
 struct Split {
-  Decoupler model;
-  Clip clip;
+  Clip clip;         ///< as read
+  ModelClip mapped;  ///< on the model's skeleton
   ClipLayers layers;
 };
 
+Result<Split> split_clip_on(const Model& m, const Clip& clip, const std::string& path, const ActivityFilter& filter) {
+  Result<ModelClip> mapped = m.decoupler.on_model(clip, m.request, path);
+  if (!mapped) return mapped.status().error();
+  Result<ClipLayers> l = m.decoupler.split(mapped.value().clip, path, filter);
+  if (!l) return l.status().error();
+  return Split{clip, std::move(mapped).value(), std::move(l).value()};
+}
+
 Result<Split> load_and_split(const ModelOptions& o, const std::string& path) {
-  Result<Decoupler> d = Decoupler::load(o.model);
-  if (!d) return d.status().error();
+  Result<Model> m = load_model(o);
+  if (!m) return m.status().error();
   Result<Clip> clip = read_clip(path, o.read);
   if (!clip) return clip.status().error();
-  Result<ClipLayers> l = d.value().split(clip.value(), path, o.filter());
-  if (!l) return l.status().error();
-  return Split{std::move(d).value(), std::move(clip).value(), std::move(l).value()};
+  return split_clip_on(m.value(), clip.value(), path, o.filter());
 }
 
 struct SplitOptions : ModelOptions {
@@ -105,18 +138,29 @@ Status run_split(const SplitOptions& o) {
   if (!s) return s.status();
   const Clip& clip = s.value().clip;
   const ClipLayers& l = s.value().layers;
+  const ModelClip& mapped = s.value().mapped;
+  const Clip mechanics = mapped.on_rig(l.mechanics, clip), expression = mapped.on_rig(l.expression, clip),
+             network = mapped.on_rig(l.network, clip);
   // The set is written into a temporary folder and put in place whole, so a failure or a kill
   // never leaves new files beside old ones.
   Result<StagedFolder> staged = StagedFolder::begin(o.out, {"mechanics.bvh", "expression.bvh", "network.bvh", "activity.csv", "split.png"});
   if (!staged) return staged.status();
   StagedFolder& folder = staged.value();
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(l.mechanics, folder.path("mechanics.bvh")));
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(l.expression, folder.path("expression.bvh")));
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(l.network, folder.path("network.bvh")));
-  // Mean activity per joint: where the expressiveness is.
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(mechanics, folder.path("mechanics.bvh")));
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(expression, folder.path("expression.bvh")));
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(network, folder.path("network.bvh")));
+  // Mean activity per joint: where the expressiveness is. On a mapped rig, per rig joint that
+  // plays a model joint (the others have none).
   std::string csv = "joint,mean_activity,max_activity\n";
   std::vector<std::pair<double, std::string>> ranked;
-  for (const JointActivity& a : activity_summary(l)) {
+  const std::vector<JointActivity> activity = activity_summary(l);
+  for (int j = 0; j < static_cast<int>(activity.size()); ++j) {
+    JointActivity a = activity[j];
+    if (mapped.mapping) {
+      const int r = mapped.mapping->rig_joint(j);
+      if (r < 0) continue;
+      a.joint = clip.skeleton.joints[r].name;
+    }
     char row[160];
     std::snprintf(row, sizeof row, "%s,%.4f,%.4f\n", a.joint.c_str(), a.mean, a.max);
     csv += row;
@@ -127,7 +171,7 @@ Status run_split(const SplitOptions& o) {
     const int n = clip.num_frames;
     RenderOptions options;
     options.labels = {"original", "body mechanics B'", "expressiveness E*"};
-    Result<Figure> figure = Figure::make({&clip, &l.mechanics, &l.expression}, {n / 4, n / 2, 3 * n / 4}, options);
+    Result<Figure> figure = Figure::make({&clip, &mechanics, &expression}, {n / 4, n / 2, 3 * n / 4}, options);
     if (!figure) return figure.status();
     DECOUPLE_RETURN_IF_ERROR(figure.value().write_png(folder.path("split.png")));
   }
@@ -152,34 +196,36 @@ struct ModulateOptions : ModelOptions {
 Status run_modulate(const ModulateOptions& o) {
   Result<Split> s = load_and_split(o, o.clip);
   if (!s) return s.status();
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(modulate(s.value().layers, o.gain), o.out));
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(s.value().mapped.on_rig(modulate(s.value().layers, o.gain), s.value().clip), o.out));
   std::cout << o.out << ": expressiveness x" << o.gain << '\n';
   return Status::success();
 }
 
-// Both clips of a mix or blend, on the model's skeleton, at the first clip's rate and a common
-// length, split into their layers.
+// Both clips of a mix or blend (each on the model's skeleton or its own rig), at the first clip's
+// rate and a common length, split into their layers. Results go onto the first clip's rig.
 struct LayerPair {
-  ClipLayers a, b;
+  Split a, b;
   int frames = 0;
 };
 
 Result<LayerPair> load_pair(const ModelOptions& o, const std::string& path_a, const std::string& path_b, bool loop) {
-  Result<Decoupler> d = Decoupler::load(o.model);
-  if (!d) return d.status().error();
+  Result<Model> m = load_model(o);
+  if (!m) return m.status().error();
   Result<Clip> a = read_clip(path_a, o.read);
   if (!a) return a.status().error();
   Result<Clip> b = read_clip(path_b, o.read);
   if (!b) return b.status().error();
-  DECOUPLE_RETURN_IF_ERROR(d.value().check_skeleton(a.value().skeleton, path_a));
-  DECOUPLE_RETURN_IF_ERROR(d.value().check_skeleton(b.value().skeleton, path_b));
+  // Mapping first, so a rig that cannot be mapped is reported before any resampling.
+  for (const auto& [clip, path] : {std::pair<const Clip*, const std::string*>{&a.value(), &path_a}, {&b.value(), &path_b}})
+    if (Result<ModelClip> mapped = m.value().decoupler.on_model(*clip, m.value().request, *path); !mapped) return mapped.status().error();
   Result<std::pair<Clip, Clip>> timed = match_timing(a.value(), b.value(), loop, path_b);
   if (!timed) return timed.status().error();
-  Result<ClipLayers> la = d.value().split(timed.value().first, path_a, o.filter());
+  Result<Split> la = split_clip_on(m.value(), timed.value().first, path_a, o.filter());
   if (!la) return la.status().error();
-  Result<ClipLayers> lb = d.value().split(timed.value().second, path_b, o.filter());
+  Result<Split> lb = split_clip_on(m.value(), timed.value().second, path_b, o.filter());
   if (!lb) return lb.status().error();
-  return LayerPair{std::move(la).value(), std::move(lb).value(), timed.value().first.num_frames};
+  const int frames = timed.value().first.num_frames;
+  return LayerPair{std::move(la).value(), std::move(lb).value(), frames};
 }
 
 struct MixOptions : ModelOptions {
@@ -189,7 +235,8 @@ struct MixOptions : ModelOptions {
 Status run_mix(const MixOptions& o) {
   Result<LayerPair> p = load_pair(o, o.mechanics, o.expression, o.length == "loop");
   if (!p) return p.status();
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(mix(p.value().a, p.value().b), o.out));
+  const Split& a = p.value().a;
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(a.mapped.on_rig(mix(a.layers, p.value().b.layers), a.clip), o.out));
   std::cout << o.out << ": " << p.value().frames << " frames, body mechanics of " << o.mechanics << ", expressiveness of " << o.expression
             << '\n';
   return Status::success();
@@ -221,12 +268,13 @@ Status run_blend(const BlendOptions& o) {
   Result<LayerPair> p = load_pair(o, o.a, o.b, false);
   if (!p) return p.status();
   // A window that opens after the last frame blends nothing: a mistake (frames for seconds?).
-  const double end = (p.value().frames - 1) * p.value().a.mechanics.frame_time;
+  const Split& a = p.value().a;
+  const double end = (p.value().frames - 1) * a.clip.frame_time;
   for (const auto& [name, start] : {std::pair<const char*, double>{"--mechanics-window", m0}, {"--expression-window", o.naive ? 0.0 : e0}})
     if (start > end)
       return error_at("blend", std::string(name) + " opens at " + fixed_text(start, 3) + " s, after the last frame (" + fixed_text(end, 3) +
                                    " s): the blend would never reach clip B");
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(blend(p.value().a, p.value().b, m0, m1, e0, e1, o.naive), o.out));
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(a.mapped.on_rig(blend(a.layers, p.value().b.layers, m0, m1, e0, e1, o.naive), a.clip), o.out));
   std::cout << o.out << ": " << p.value().frames << " frames, " << (o.naive ? "naive blend" : "asynchronous blend") << '\n';
   return Status::success();
 }
@@ -242,18 +290,20 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
   }
   {
     auto o = std::make_shared<MapOptions>();
-    CLI::App* cmd = app.add_subcommand(
-        "map", "Show which joint of a clip's rig plays each joint of the model's skeleton (the start of skeleton mapping)");
+    CLI::App* cmd =
+        app.add_subcommand("map", "Show which joint of a clip's rig plays each joint of the model's skeleton, and how the rig is mapped");
     cmd->add_option("model", o->model, "Model file (.dcm)")->required();
     cmd->add_option("clip", o->clip, "Clip on any humanoid rig (BVH, or AMC with its ASF)")->required();
     add_clip_read_options(cmd, o->read);
+    add_joint_map_option(cmd, o->joint_map);
+    cmd->add_option("-o,--output", o->out, "Also write the clip mapped onto the model's skeleton (BVH)");
     cmd->callback(reporter.callback([o] { return run_map(*o); }));
   }
   {
     auto o = std::make_shared<SplitOptions>();
     CLI::App* cmd = app.add_subcommand("split", "Split a clip into body mechanics (B') and expressiveness (E*) BVH files");
     add_model_options(cmd, *o);
-    cmd->add_option("clip", o->clip, "Clip on the model's skeleton (BVH, or AMC with its ASF)")->required();
+    cmd->add_option("clip", o->clip, "Clip on the model's skeleton or any humanoid rig (BVH, or AMC with its ASF)")->required();
     cmd->add_option("--out", o->out, "Output folder: mechanics.bvh, expression.bvh, network.bvh, activity.csv")->required();
     cmd->add_flag("--render", o->render, "Also write split.png: original, body mechanics and expressiveness side by side");
     cmd->callback(reporter.callback([o] { return run_split(*o); }));
@@ -262,7 +312,7 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
     auto o = std::make_shared<ModulateOptions>();
     CLI::App* cmd = app.add_subcommand("modulate", "Scale a clip's expressiveness (E*^gain * B'), keeping its body mechanics");
     add_model_options(cmd, *o);
-    cmd->add_option("clip", o->clip, "Clip on the model's skeleton (BVH, or AMC with its ASF)")->required();
+    cmd->add_option("clip", o->clip, "Clip on the model's skeleton or any humanoid rig (BVH, or AMC with its ASF)")->required();
     cmd->add_option("--gain", o->gain, "Expressiveness scale: 0.5 halves it, 1.5 exaggerates, 1 keeps the clip")
         ->required()
         ->check(number_in(0.0, 4.0));

@@ -34,21 +34,36 @@ Status Decoupler::check_skeleton(const Skeleton& s, const std::string& source) c
   auto note = [&](const std::string& what) {
     if (count++ < 8) differences += (differences.empty() ? "" : "; ") + what;
   };
-  const int n = std::max<int>(s.size(), static_cast<int>(m.joint_names.size()));
+  const std::vector<Joint>& model = m.skeleton.joints;
+  const int n = std::max<int>(s.size(), m.skeleton.size());
   for (int j = 0; j < n; ++j) {
     if (j >= s.size()) {
-      note("missing " + quoted(m.joint_names[j]));
-    } else if (j >= static_cast<int>(m.joint_names.size())) {
+      note("missing " + quoted(model[j].name));
+    } else if (j >= m.skeleton.size()) {
       note("extra " + quoted(s.joints[j].name));
-    } else if (s.joints[j].name != m.joint_names[j]) {
-      note(quoted(s.joints[j].name) + " where the model has " + quoted(m.joint_names[j]));
-    } else if (s.joints[j].parent != m.joint_parents[j]) {
+    } else if (s.joints[j].name != model[j].name) {
+      note(quoted(s.joints[j].name) + " where the model has " + quoted(model[j].name));
+    } else if (s.joints[j].parent != model[j].parent) {
       note(quoted(s.joints[j].name) + " has another parent");
     }
   }
   if (count == 0) return Status::success();
   if (count > 8) differences += "; and " + std::to_string(count - 8) + " more";
   return error_at(source, "the clip's skeleton is not the model's: " + differences);
+}
+
+Result<ModelClip> Decoupler::on_model(const Clip& clip, const MapRequest& request, const std::string& source) const {
+  if (request.joints.empty() && check_skeleton(clip.skeleton, source).ok()) return ModelClip{clip, std::nullopt};
+  if (!model_->has_rest_pose)
+    return error_at(source,
+                    "the clip is not on the model's skeleton, and this model file (format 1) has no rest pose to map it onto; "
+                    "export the model again (decouple-train export RUN)");
+  Result<JointMap> map = map_joints(model_->skeleton, clip.skeleton, source, request.joints);
+  if (!map) return map.status().error();
+  Result<RigMapping> mapping = RigMapping::make(model_->skeleton, model_->features.up, map.value(), clip, request.rig, source);
+  if (!mapping) return mapping.status().error();
+  ModelClip out{mapping.value().to_model(clip), std::move(mapping).value()};
+  return out;
 }
 
 Result<std::vector<Quat>> Decoupler::predict(const Clip& clip, const std::string& source) const {

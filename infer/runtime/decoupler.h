@@ -3,12 +3,31 @@
 // (decoupling/layers.h). Eigen only: this is what deployment links.
 
 #include "decoupling/layers.h"
+#include "motion/retarget.h"
 #include "runtime/network.h"
 
 #include <memory>
+#include <optional>
 #include <string>
 
 namespace decouple {
+
+/// How a clip on another rig is mapped onto the model's skeleton: the user's corrections to the
+/// joint correspondence (a joint map) and how the rig's rest pose, units and up axis are read.
+struct MapRequest {
+  std::vector<JointPair> joints;
+  RigOptions rig;
+};
+
+/// A clip as the model sees it: the clip itself when it has the model's hierarchy, else the clip
+/// mapped onto the model's skeleton, with the mapping that takes results back to the clip's rig.
+struct ModelClip {
+  Clip clip;                          ///< on the model's skeleton
+  std::optional<RigMapping> mapping;  ///< set when the input is on another rig
+  /// A clip made from `clip` (a layer, an edit; same frames) on the input's rig: itself when the
+  /// input has the model's hierarchy, else mapped back with `input` giving what the model lacks.
+  Clip on_rig(const Clip& layer, const Clip& input) const { return mapping ? mapping->to_rig(layer, input) : layer; }
+};
 
 class Decoupler {
  public:
@@ -29,6 +48,11 @@ class Decoupler {
   /// The network's body mechanics for every frame: [frames * joints] local rotations, unit
   /// quaternions (renormalised), O's rotation for the joints the network does not predict.
   Result<std::vector<Quat>> predict(const Clip& clip, const std::string& source) const;
+
+  /// `clip` ready for predict and split: as it is when it has the model's hierarchy, else mapped
+  /// onto the model's skeleton (motion/retarget.h). Errors name `source`: a rig that cannot be
+  /// mapped, or a format 1 model file (it has no rest pose to map onto).
+  Result<ModelClip> on_model(const Clip& clip, const MapRequest& request, const std::string& source) const;
 
   /// predict, then the layers.
   Result<ClipLayers> split(const Clip& clip, const std::string& source, const ActivityFilter& filter = {}) const;

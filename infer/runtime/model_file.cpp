@@ -155,7 +155,15 @@ class FeatureMetaReader : public SettingsVisitor {
 std::string encode_meta(const ModelData& m) {
   std::ostringstream s;
   s << "description\t" << m.description << "\n";
-  for (std::size_t j = 0; j < m.joint_names.size(); ++j) s << "joint\t" << m.joint_names[j] << "\t" << m.joint_parents[j] << "\n";
+  // Format 2 joint lines: name, parent, OFFSET, channels ("-" for none), End Site when it has one.
+  auto triple = [](const Eigen::Vector3d& v) { return shortest_text(v.x()) + " " + shortest_text(v.y()) + " " + shortest_text(v.z()); };
+  for (const Joint& j : m.skeleton.joints) {
+    std::string channels;
+    for (Channel c : j.channels) channels += (channels.empty() ? "" : " ") + std::string(channel_name(c));
+    s << "joint\t" << j.name << "\t" << j.parent << "\t" << triple(j.offset) << "\t" << (channels.empty() ? "-" : channels);
+    if (j.end_site) s << "\t" << triple(*j.end_site);
+    s << "\n";
+  }
   for (const std::string& j : m.pose_joints) s << "pose_joint\t" << j << "\n";
   for (std::size_t l = 0; l < m.layers.size(); ++l) s << "layer\t" << m.layers[l] << "\t" << m.activations[l] << "\n";
   FeatureSettings f = m.features;
@@ -174,6 +182,55 @@ std::vector<std::string> split_tabs(const std::string& line) {
   return out;
 }
 
+// Three space-separated finite numbers.
+bool read_triple(const std::string& cell, Eigen::Vector3d& v) {
+  std::istringstream in(cell);
+  std::string x, y, z, extra;
+  if (!(in >> x >> y >> z) || (in >> extra)) return false;
+  for (int k = 0; k < 3; ++k) {
+    const std::string& t = k == 0 ? x : k == 1 ? y : z;
+    char* end = nullptr;
+    v[k] = std::strtod(t.c_str(), &end);
+    if (*end != '\0' || !std::isfinite(v[k])) return false;
+  }
+  return true;
+}
+
+// A "joint" line: name and parent (format 1), then OFFSET, channels and End Site (format 2).
+// Format 1 joints get the CMU channel layout (the root translated, every joint rotated Z Y X):
+// only the hierarchy is known.
+bool read_joint_line(const std::vector<std::string>& c, FormatVersion version, Skeleton& skeleton) {
+  const bool v1 = version == FormatVersion::kV1;
+  if (v1 ? c.size() != 3 : (c.size() != 5 && c.size() != 6)) return false;
+  Joint j;
+  j.name = c[1];
+  char* end = nullptr;
+  const long parent = std::strtol(c[2].c_str(), &end, 10);
+  if (c[2].empty() || *end != '\0' || parent < -1 || parent >= static_cast<long>(skeleton.joints.size())) return false;
+  j.parent = static_cast<int>(parent);
+  if (v1) {
+    if (j.parent < 0) j.channels = {Channel::Xposition, Channel::Yposition, Channel::Zposition};
+    for (Channel ch : {Channel::Zrotation, Channel::Yrotation, Channel::Xrotation}) j.channels.push_back(ch);
+  } else {
+    if (!read_triple(c[3], j.offset)) return false;
+    if (c[4] != "-") {
+      std::istringstream in(c[4]);
+      for (std::string name; in >> name;) {
+        const std::optional<Channel> ch = parse_channel(name);
+        if (!ch || j.channels.size() >= 6) return false;
+        j.channels.push_back(*ch);
+      }
+    }
+    if (c.size() == 6) {
+      Eigen::Vector3d e;
+      if (!read_triple(c[5], e)) return false;
+      j.end_site = e;
+    }
+  }
+  skeleton.joints.push_back(std::move(j));
+  return true;
+}
+
 Status decode_meta(std::string_view text, ModelData& m, const Reader& r) {
   std::istringstream in{std::string(text)};
   int line_no = 0;
@@ -190,9 +247,7 @@ Status decode_meta(std::string_view text, ModelData& m, const Reader& r) {
     if (key == "description") {
       m.description = line.size() > 12 ? line.substr(12) : "";
     } else if (key == "joint") {
-      if (c.size() != 3) return bad();
-      m.joint_names.push_back(c[1]);
-      m.joint_parents.push_back(std::atoi(c[2].c_str()));
+      if (!read_joint_line(c, m.version, m.skeleton)) return bad();
     } else if (key == "pose_joint") {
       if (c.size() != 2) return bad();
       m.pose_joints.push_back(c[1]);
@@ -317,8 +372,8 @@ Result<ModelData> decode_model(std::string_view bytes, const std::string& source
   header.get(storage);
   header.get(payload_size);
   header.get(checksum);
-  if (version != static_cast<std::uint32_t>(FormatVersion::kV1))
-    return header.error("format version " + std::to_string(version) + " is not supported (this build reads version 1)");
+  if (version != static_cast<std::uint32_t>(FormatVersion::kV1) && version != static_cast<std::uint32_t>(FormatVersion::kV2))
+    return header.error("format version " + std::to_string(version) + " is not supported (this build reads versions 1 and 2)");
   if (storage > 1) return header.error("unknown weight storage " + std::to_string(storage));
   if (payload_size != header.left())
     return header.error("file is " + std::to_string(bytes.size()) + " bytes but its header says " +
@@ -329,6 +384,8 @@ Result<ModelData> decode_model(std::string_view bytes, const std::string& source
   Reader r(payload, source);
   ModelData m;
   m.storage = static_cast<WeightStorage>(storage);
+  m.version = static_cast<FormatVersion>(version);
+  m.has_rest_pose = m.version != FormatVersion::kV1;
   std::uint32_t meta_size = 0;
   std::string_view meta;
   if (!r.get(meta_size) || meta_size > kMaxMeta || !r.bytes(meta_size, meta)) return r.error("metadata is truncated or too large");
@@ -383,10 +440,8 @@ Result<ModelData> decode_model(std::string_view bytes, const std::string& source
   const int feature_dim = m.features.dimension();
   const std::size_t pose_dim = 4 * m.pose_joints.size();
   if (m.layers.empty()) return r.error("the model has no layers");
-  if (m.joint_names.empty() || m.joint_names.size() != m.joint_parents.size()) return r.error("the model has no skeleton");
-  for (std::size_t j = 0; j < m.joint_parents.size(); ++j)
-    if (m.joint_parents[j] < -1 || m.joint_parents[j] >= static_cast<int>(j) || (j > 0) != (m.joint_parents[j] >= 0))
-      return r.error("joint " + quoted(m.joint_names[j]) + " has an invalid parent index");
+  if (m.skeleton.joints.empty()) return r.error("the model has no skeleton");
+  if (Status valid = m.skeleton.validate(); !valid.ok()) return r.error("the model's skeleton is invalid: " + valid.message());
   std::size_t width = static_cast<std::size_t>(feature_dim);
   for (const std::string& layer : m.layers) {
     const NamedTensor* w = m.find(layer + ".weight");

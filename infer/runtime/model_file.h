@@ -4,6 +4,7 @@
 
 #include "core/result.h"
 #include "features/feature_settings.h"
+#include "motion/skeleton.h"
 
 #include <cstdint>
 #include <string>
@@ -14,8 +15,10 @@ namespace decouple {
 
 /// Format versions. Values are never reused: a changed layout gets a new value and the loader
 /// keeps reading every older one it lists here.
-enum class FormatVersion : std::uint32_t { kV1 = 1 };
-constexpr FormatVersion kCurrentFormat = FormatVersion::kV1;
+/// Version 1 stored the skeleton's joint names and parents; version 2 adds its rest pose (OFFSETs,
+/// channels, End Sites), which skeleton mapping needs.
+enum class FormatVersion : std::uint32_t { kV1 = 1, kV2 = 2 };
+constexpr FormatVersion kCurrentFormat = FormatVersion::kV2;
 
 /// How weights are stored. Reference outputs are always float32.
 enum class WeightStorage : std::uint32_t { kFloat32 = 0, kFloat16 = 1 };
@@ -30,10 +33,15 @@ struct NamedTensor {
 
 /// Everything a model file holds, as plain values.
 struct ModelData {
-  // The skeleton the model was trained on (clips on another hierarchy are refused).
-  std::vector<std::string> joint_names;
-  std::vector<int> joint_parents;
-  std::vector<std::string> pose_joints;  ///< pose layout: joints in order, 4 values each (w x y z)
+  /// The skeleton the model was trained on, with the rest pose of the training set's first clip
+  /// (file units, centimetres for CMU). Clips on this hierarchy are split directly; clips on other
+  /// rigs are mapped onto it (motion/retarget.h).
+  Skeleton skeleton;
+  /// False for format 1 files: their skeleton has names and parents only (zero OFFSETs, the CMU
+  /// channel layout), enough to check a clip's hierarchy but not to map another rig.
+  bool has_rest_pose = true;
+  FormatVersion version = kCurrentFormat;  ///< as read by decode_model (encode_model writes kCurrentFormat)
+  std::vector<std::string> pose_joints;    ///< pose layout: joints in order, 4 values each (w x y z)
   FeatureSettings features;
   /// Layers in order: tensors "<layer>.weight" [out, in] and "<layer>.bias" [out]; activations
   /// "tanh" or "linear", one per layer.

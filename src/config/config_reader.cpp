@@ -261,6 +261,16 @@ ConfigMap ConfigMap::map(const std::string& key) {
   return ConfigMap(shared_, std::move(impl), key_path(key));
 }
 
+std::vector<std::string> ConfigMap::keys() {
+  std::vector<std::string> out;
+  for (const auto& entry : std::as_const(impl_->node))
+    if (entry.first.IsScalar()) {
+      out.push_back(entry.first.Scalar());
+      impl_->seen->asked.insert(out.back());
+    }
+  return out;
+}
+
 Status ConfigMap::finish() const {
   for (const auto& seen : shared_->maps) {
     // YAML parsers keep the first of two equal keys; the second would be silently ignored.

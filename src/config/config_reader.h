@@ -50,6 +50,9 @@ class ConfigMap {
   std::vector<std::string> text_list(const std::string& key);
   /// A nested mapping (empty when absent). Its keys are checked by finish() like the root's.
   ConfigMap map(const std::string& key);
+  /// The scalar keys of this mapping in file order, for mappings whose keys are the user's (a
+  /// joint map's joint names); none of them counts as unknown to finish() afterwards.
+  std::vector<std::string> keys();
 
   /// "data.neutral" for a nested map, "" for the root.
   const std::string& path() const { return path_; }

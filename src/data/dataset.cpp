@@ -19,7 +19,8 @@
 namespace decouple {
 namespace {
 
-constexpr char kCacheMagic[8] = {'D', 'C', 'P', 'R', 'E', 'P', 0, 2};
+// Version 3: the set's skeleton carries its rest pose (OFFSETs, channels, End Sites) for the model file.
+constexpr char kCacheMagic[8] = {'D', 'C', 'P', 'R', 'E', 'P', 0, 3};
 
 // ---- cache file: a flat little-endian record, read back with every size checked -----------------
 class Writer {
@@ -73,11 +74,21 @@ std::string encode(const PreparedSet& s) {
   w.out.append(kCacheMagic, sizeof kCacheMagic);
   w.pod(s.key);
   w.pod(static_cast<std::int32_t>(s.frames));
-  for (const auto* names : {&s.skeleton_joints, &s.joint_names, &s.pose_names, &s.feature_names}) {
+  w.pod(static_cast<std::uint32_t>(s.skeleton.joints.size()));
+  for (const Joint& j : s.skeleton.joints) {
+    w.text(j.name);
+    w.pod(static_cast<std::int32_t>(j.parent));
+    for (int k = 0; k < 3; ++k) w.pod(j.offset[k]);
+    w.pod(static_cast<std::uint8_t>(j.channels.size()));
+    for (Channel c : j.channels) w.pod(static_cast<std::uint8_t>(c));
+    w.pod(static_cast<std::uint8_t>(j.end_site ? 1 : 0));
+    if (j.end_site)
+      for (int k = 0; k < 3; ++k) w.pod((*j.end_site)[k]);
+  }
+  for (const auto* names : {&s.joint_names, &s.pose_names, &s.feature_names}) {
     w.pod(static_cast<std::uint32_t>(names->size()));
     for (const std::string& n : *names) w.text(n);
   }
-  for (int p : s.skeleton_parents) w.pod(static_cast<std::int32_t>(p));
   w.pod(static_cast<std::uint32_t>(s.clips.size()));
   for (const auto& c : s.clips) {
     w.text(c.source);
@@ -102,18 +113,35 @@ std::optional<PreparedSet> decode(const std::string& data, std::uint64_t key) {
   std::int32_t frames;
   if (!r.pod(s.key) || s.key != key || !r.pod(frames) || frames < 0) return std::nullopt;
   s.frames = frames;
-  for (auto* names : {&s.skeleton_joints, &s.joint_names, &s.pose_names, &s.feature_names}) {
+  std::uint32_t joints;
+  if (!r.pod(joints) || joints > 100000) return std::nullopt;
+  s.skeleton.joints.resize(joints);
+  for (Joint& j : s.skeleton.joints) {
+    std::int32_t parent;
+    std::uint8_t channels, end_site;
+    if (!r.text(j.name) || !r.pod(parent) || !r.pod(j.offset[0]) || !r.pod(j.offset[1]) || !r.pod(j.offset[2]) || !r.pod(channels) ||
+        channels > 6)
+      return std::nullopt;
+    j.parent = parent;
+    for (std::uint8_t k = 0; k < channels; ++k) {
+      std::uint8_t c;
+      if (!r.pod(c) || c > static_cast<std::uint8_t>(Channel::Zrotation)) return std::nullopt;
+      j.channels.push_back(static_cast<Channel>(c));
+    }
+    if (!r.pod(end_site) || end_site > 1) return std::nullopt;
+    if (end_site) {
+      Eigen::Vector3d e;
+      if (!r.pod(e[0]) || !r.pod(e[1]) || !r.pod(e[2])) return std::nullopt;
+      j.end_site = e;
+    }
+  }
+  if (!s.skeleton.validate()) return std::nullopt;
+  for (auto* names : {&s.joint_names, &s.pose_names, &s.feature_names}) {
     std::uint32_t n;
     if (!r.pod(n) || n > 100000) return std::nullopt;
     names->resize(n);
     for (std::string& name : *names)
       if (!r.text(name)) return std::nullopt;
-  }
-  s.skeleton_parents.resize(s.skeleton_joints.size());
-  for (int& p : s.skeleton_parents) {
-    std::int32_t v;
-    if (!r.pod(v)) return std::nullopt;
-    p = v;
   }
   std::uint32_t clips;
   if (!r.pod(clips) || clips > 10000000) return std::nullopt;
@@ -330,10 +358,7 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
   const Skeleton reference = loaded.front().clip.skeleton;  // a copy: the clips are moved from below
   const PoseLayout layout = PoseLayout::for_skeleton(reference);
   set.joint_names = layout.joints;
-  for (const Joint& j : reference.joints) {
-    set.skeleton_joints.push_back(j.name);
-    set.skeleton_parents.push_back(j.parent);
-  }
+  set.skeleton = reference;
   set.pose_names = layout.names();
   // Every clip on one hierarchy before any work, so a stray clip is named as such.
   for (const Loaded& l : loaded)

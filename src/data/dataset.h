@@ -82,11 +82,10 @@ struct Normalization {
 
 struct PreparedSet {
   std::string name;
-  std::vector<std::string> skeleton_joints;  ///< every joint of the set's skeleton, in order
-  std::vector<int> skeleton_parents;         ///< their parent indices (-1 for the root)
-  std::vector<std::string> joint_names;      ///< pose layout: joints in order (4 values each, w x y z)
-  std::vector<std::string> pose_names;       ///< "LeftUpLeg.w", ...
-  std::vector<std::string> feature_names;    ///< FeatureSettings::names()
+  Skeleton skeleton;                       ///< the set's skeleton, with its first clip's rest pose
+  std::vector<std::string> joint_names;    ///< pose layout: joints in order (4 values each, w x y z)
+  std::vector<std::string> pose_names;     ///< "LeftUpLeg.w", ...
+  std::vector<std::string> feature_names;  ///< FeatureSettings::names()
   int frames = 0;
   std::vector<float> poses;     ///< [frames * pose_names.size()]
   std::vector<float> features;  ///< [frames * feature_names.size()]

@@ -88,7 +88,7 @@ std::string joint_role(const std::string& name) {
   return side + role;
 }
 
-Result<JointMap> map_joints(const Skeleton& model, const Skeleton& rig, const std::string& source) {
+Result<JointMap> map_joints(const Skeleton& model, const Skeleton& rig, const std::string& source, const std::vector<JointPair>& pairs) {
   // Roles of the rig's joints; a rig with a collar joint calls its upper arm "shoulder"
   // (MocapBank: LeftCollar > LeftShoulder > LeftElbow).
   std::vector<std::string> rig_roles(rig.size());
@@ -121,6 +121,15 @@ Result<JointMap> map_joints(const Skeleton& model, const Skeleton& rig, const st
       for (std::size_t k = 0; k < r; ++k) map.rig_joint[model_joints[r == 1 ? 0 : k * (m - 1) / (r - 1)]] = rig_joints[k];
     }
   }
+  for (const JointPair& p : pairs) {
+    const int j = model.find(p.model), r = p.rig.empty() ? -1 : rig.find(p.rig);
+    if (j < 0) return error_at(source, "the joint map names " + quoted(p.model) + ", which is not a joint of the model");
+    if (!p.rig.empty() && r < 0)
+      return error_at(source, "the joint map names " + quoted(p.rig) + ", which is not a joint of the clip's rig");
+    for (int& other : map.rig_joint)
+      if (r >= 0 && other == r) other = -1;  // a rig joint plays one model joint
+    map.rig_joint[j] = r;
+  }
   for (int j = 0; j < model.size(); ++j) {
     if (map.rig_joint[j] >= 0) {
       used[map.rig_joint[j]] = 1;
@@ -132,15 +141,19 @@ Result<JointMap> map_joints(const Skeleton& model, const Skeleton& rig, const st
     if (!used[j]) map.rig_only.push_back(rig.joints[j].name);
   // The body mechanics needs the hips and both legs.
   std::string missing;
-  for (const char* role : {"hips", "left upper leg", "left lower leg", "left foot", "right upper leg", "right lower leg", "right foot"})
-    if (!rig_by_role.count(role)) missing += (missing.empty() ? "" : ", ") + std::string(role);
+  for (const char* role : {"hips", "left upper leg", "left lower leg", "left foot", "right upper leg", "right lower leg", "right foot"}) {
+    bool played = false;
+    for (int j = 0; j < model.size(); ++j) played = played || (model_roles[j] == role && map.rig_joint[j] >= 0);
+    if (!played) missing += (missing.empty() ? "" : ", ") + std::string(role);
+  }
   if (!missing.empty()) {
     std::string found;
     for (const auto& [role, joints] : rig_by_role) found += (found.empty() ? "" : ", ") + role + " (" + rig.joints[joints[0]].name + ")";
     return error_at(
-        source, "cannot map this rig onto the model: no joint found for " + missing + "; found " +
-                    (found.empty() ? "no known joint" : found) +
-                    ". Joint names are read by role (Hips or pelvis, LeftUpLeg or thigh_l, LeftLeg or knee_l, LeftFoot or ankle_l, ...)");
+        source,
+        "cannot map this rig onto the model: no joint found for " + missing + "; found " + (found.empty() ? "no known joint" : found) +
+            ". Joint names are read by role (Hips or pelvis, LeftUpLeg or thigh_l, LeftLeg or knee_l, LeftFoot or ankle_l, ...); "
+            "name the rest in a joint map, --joint-map map.yaml with 'joints: {LeftUpLeg: my_thigh_l, ...}' (model joint: rig joint)");
   }
   return map;
 }

@@ -24,8 +24,17 @@ struct JointMap {
 /// The role a joint name plays ("hips", "left upper leg", "spine", ...), "" when none is known.
 std::string joint_role(const std::string& name);
 
-/// Matches `rig` onto `model` by role. Error naming `source` when the rig has no hips or no two
-/// legs (upper leg, lower leg, foot on each side): it lists the roles found and those missing.
-Result<JointMap> map_joints(const Skeleton& model, const Skeleton& rig, const std::string& source);
+/// A user's correction to the matching by role: model joint `model` is played by rig joint `rig`,
+/// or by none when `rig` is empty (it then stays at rest).
+struct JointPair {
+  std::string model, rig;
+};
+
+/// Matches `rig` onto `model` by role, then applies `pairs` (a user's joint map), which win over
+/// the roles. Error naming `source` when a pair names a joint neither skeleton has, or when no rig
+/// joint plays the hips or one of the two legs (upper leg, lower leg, foot on each side): it lists
+/// the roles found and those missing, and how to write a joint map.
+Result<JointMap> map_joints(const Skeleton& model, const Skeleton& rig, const std::string& source,
+                            const std::vector<JointPair>& pairs = {});
 
 }  // namespace decouple

@@ -70,10 +70,7 @@ Fixture& fixture(int hidden) {
     (*f.net)->decoder->bias.copy_(mean);
   }
   decouple::train::ExportInfo info;
-  for (const auto& j : f.clip.original.skeleton.joints) {
-    info.joint_names.push_back(j.name);
-    info.joint_parents.push_back(j.parent);
-  }
+  info.skeleton = f.clip.original.skeleton;
   info.pose_joints = decouple::PoseLayout::for_skeleton(f.clip.original.skeleton).joints;
   info.feature_mean.assign(19, 0.0f);
   info.feature_std.assign(19, 1.0f);

@@ -1,0 +1,403 @@
+#include "motion/retarget.h"
+
+#include "core/text.h"
+#include "motion/kinematics.h"
+#include "motion/rest_pose.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+namespace decouple {
+
+template <>
+const std::vector<const char*>& enum_names<RigRest>() {
+  static const std::vector<const char*> names = {"auto", "zero-pose", "from-motion"};
+  return names;
+}
+
+namespace {
+
+using Vec = Eigen::Vector3d;
+
+// Joint positions of the zero pose (every rotation zero, every joint at its OFFSET). In that pose
+// every joint's frame is the world's, so these directions are also each joint's local ones.
+std::vector<Vec> rest_positions(const Skeleton& s) {
+  std::vector<Vec> p(s.size());
+  for (int j = 0; j < s.size(); ++j) p[j] = (s.joints[j].parent < 0 ? Vec::Zero() : p[s.joints[j].parent]) + s.joints[j].offset;
+  return p;
+}
+
+// The rotation taking the frame spanned by (from_primary, from_secondary) onto the one spanned by
+// (to_primary, to_secondary): exact on the primaries, the secondaries fix the twist about them.
+Quat triad(const Vec& from_primary, const Vec& from_secondary, const Vec& to_primary, const Vec& to_secondary) {
+  auto frame = [](const Vec& p, const Vec& s) {
+    Eigen::Matrix3d m;
+    const Vec e1 = p.normalized();
+    const Vec e2 = (s - s.dot(e1) * e1).normalized();
+    m << e1, e2, e1.cross(e2);
+    return m;
+  };
+  return Quat(frame(to_primary, to_secondary) * frame(from_primary, from_secondary).transpose()).normalized();
+}
+
+int side_of(const std::string& name) {
+  const std::string role = joint_role(name);
+  if (role.rfind("left ", 0) == 0) return 1;
+  if (role.rfind("right ", 0) == 0) return -1;
+  return 0;
+}
+
+// Per child of model joint j, the first mapped joint in that child's subtree (preorder): the
+// joints j's bones point at.
+std::vector<int> mapped_targets(const Skeleton& model, const std::vector<int>& rig_joint, int j) {
+  std::vector<int> targets;
+  for (int child : model.children(j)) {
+    std::vector<int> stack{child};
+    while (!stack.empty()) {
+      const int k = stack.back();
+      stack.pop_back();
+      if (rig_joint[k] >= 0) {
+        targets.push_back(k);
+        break;
+      }
+      const std::vector<int> kids = model.children(k);
+      stack.insert(stack.end(), kids.rbegin(), kids.rend());
+    }
+  }
+  return targets;
+}
+
+// The direction of a joint's own bone when no mapped joint lies below it: towards its first child,
+// else its End Site; zero when it has neither.
+Vec own_bone(const Skeleton& s, int j) {
+  const std::vector<int> kids = s.children(j);
+  if (!kids.empty()) return s.joints[kids.front()].offset;
+  return s.joints[j].end_site.value_or(Vec::Zero());
+}
+
+// One joint's bone directions in the zero poses of the model (u) and the rig (v), and the
+// lateral line (left minus right) when the body branches there.
+struct Bones {
+  Vec u = Vec::Zero(), v = Vec::Zero();
+  std::optional<std::pair<Vec, Vec>> lateral;  // model, rig
+  bool usable() const { return u.norm() > 1e-9 && v.norm() > 1e-9; }
+};
+
+Bones bones_of(const Skeleton& model, const std::vector<Vec>& pm, const std::vector<Vec>& pr, const std::vector<int>& rig_joint, int j) {
+  Bones b;
+  const int r = rig_joint[j];
+  auto next_down = [&](int k) {
+    const std::vector<int> below = mapped_targets(model, rig_joint, k);
+    return below.empty() ? -1 : below.front();
+  };
+  std::vector<int> unsided;
+  int left = -1, right = -1;
+  for (int k : mapped_targets(model, rig_joint, j)) {
+    // A target where j is (CMU's LowerBack sits on its Hips) gives no direction: look past it.
+    while (k >= 0 && (pm[k] - pm[j]).norm() < 1e-6) k = next_down(k);
+    if (k < 0) continue;
+    const int side = side_of(model.joints[k].name);
+    if (side == 0) unsided.push_back(k);
+    if (side > 0 && left < 0) left = k;
+    if (side < 0 && right < 0) right = k;
+  }
+  // Left and right targets in one place (CMU's shoulders both sit on the neck) give no line
+  // across: look past both.
+  while (left >= 0 && right >= 0 && (pm[left] - pm[right]).norm() < 1e-6) {
+    left = next_down(left);
+    right = next_down(right);
+  }
+  if (left >= 0 && right >= 0) b.lateral = std::make_pair(Vec(pm[left] - pm[right]), Vec(pr[rig_joint[left]] - pr[rig_joint[right]]));
+  if (!unsided.empty()) {
+    b.u = pm[unsided.front()] - pm[j];
+    b.v = pr[rig_joint[unsided.front()]] - pr[r];
+  } else if (b.lateral) {
+    b.u = b.lateral->first;
+    b.v = b.lateral->second;
+    b.lateral.reset();
+  } else if (const std::vector<int> t = mapped_targets(model, rig_joint, j); !t.empty()) {
+    b.u = pm[t.front()] - pm[j];
+    b.v = pr[rig_joint[t.front()]] - pr[r];
+  } else {
+    return Bones{own_bone(model, j), Vec::Zero(), std::nullopt};  // v filled by the caller
+  }
+  return b;
+}
+
+// The rotation among the 24 that take each axis onto an axis (either sign) closest to `q`.
+Quat nearest_axis_turn(const Quat& q) {
+  const Eigen::Matrix3d r = q.toRotationMatrix();
+  Eigen::Matrix3d best = Eigen::Matrix3d::Identity();
+  double best_score = -1e9;
+  // Each column of a rotation is a unit vector: round it to its largest component's signed axis.
+  for (int x = 0; x < 6; ++x)
+    for (int y = 0; y < 6; ++y) {
+      if (x / 2 == y / 2) continue;
+      Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
+      m(x / 2, 0) = x % 2 ? -1.0 : 1.0;
+      m(y / 2, 1) = y % 2 ? -1.0 : 1.0;
+      m.col(2) = m.col(0).cross(m.col(1));
+      const double score = (m.array() * r.array()).sum();  // trace(m^T r): larger is closer
+      if (score > best_score) {
+        best_score = score;
+        best = m;
+      }
+    }
+  return Quat(best).normalized();
+}
+
+// The twist angle of `q` about the unit `axis` (swing-twist decomposition), with its weight: how
+// well defined it is (0 when q swings the axis by 180 degrees).
+std::pair<double, double> twist_about(const Quat& q, const Vec& axis) {
+  const double along = q.vec().dot(axis);
+  return {2.0 * std::atan2(along, q.w()), std::hypot(along, q.w())};
+}
+
+}  // namespace
+
+Result<RigMapping> RigMapping::make(const Skeleton& model, Axis model_up, const JointMap& map, const Clip& rig_clip,
+                                    const RigOptions& options, const std::string& source) {
+  RigMapping m;
+  m.model_ = model;
+  m.rig_ = rig_clip.skeleton;
+  m.rig_joint_ = map.rig_joint;
+  m.model_of_.assign(m.rig_.size(), -1);
+  for (int j = 0; j < model.size(); ++j)
+    if (map.rig_joint[j] >= 0) m.model_of_[map.rig_joint[j]] = j;
+  if (m.rig_joint_[0] < 0 || joint_role(model.joints[0].name) != "hips")
+    return error_at(source,
+                    "the model's root " + quoted(model.joints[0].name) + " must be its hips and played by a rig joint to map a rig");
+  m.rig_hips_ = m.rig_joint_[0];
+  const std::vector<Vec> pm = rest_positions(model), pr = rest_positions(m.rig_);
+
+  // Bone directions per mapped joint.
+  std::vector<Bones> bones(model.size());
+  for (int j = 0; j < model.size(); ++j) {
+    if (m.rig_joint_[j] < 0) continue;
+    bones[j] = bones_of(model, pm, pr, m.rig_joint_, j);
+    if (bones[j].v.norm() <= 1e-9 && bones[j].u.norm() > 1e-9) bones[j].v = own_bone(m.rig_, m.rig_joint_[j]);
+  }
+  const Bones& hips = bones[0];
+  if (!hips.usable() || !hips.lateral)
+    return error_at(source, "cannot map this rig: its hips " + quoted(m.rig_.joints[m.rig_hips_].name) +
+                                " need a spine joint and both upper legs below them");
+
+  // From a standing zero pose, differences of up to kKeep are kept: every CMU subject's zero pose
+  // differs from the others' by that much (the head's bone by 10 degrees and more) and the model
+  // was trained on each as it is, so only larger differences, another convention (an A-pose's 45
+  // degrees), are turned away, fully from kTurn on and smoothly in between.
+  constexpr double kKeep = 15.0 * kRadiansPerDegree, kTurn = 30.0 * kRadiansPerDegree;
+
+  // The body's axes in both zero poses: up (hips to spine) and left (between the thighs).
+  auto body_axes = [](const Vec& up, const Vec& left) {
+    const Vec u = up.normalized();
+    return std::array<Vec, 2>{u, (left - left.dot(u) * u).normalized()};
+  };
+  const std::array<Vec, 2> body_m = body_axes(hips.u, hips.lateral->first), body_r = body_axes(hips.v, hips.lateral->second);
+  // The rig's body frame onto the model's. Rest poses are built along the axes, so within kKeep
+  // (below) of a turn between axes (none, a Z-up rig's quarter turn, a rig facing another way) the
+  // difference is the actor's own and the axis turn is the whole alignment: identity for a CMU
+  // clip of another subject.
+  Quat body = triad(body_r[0], body_r[1], body_m[0], body_m[1]);
+  if (const Quat snapped = nearest_axis_turn(body); angle_between(snapped, body) < kKeep) body = snapped;
+
+  // Does the rig's zero pose stand like a body? Feet below the hips, and every joint where the
+  // body branches facing the way the hips face.
+  bool standing = true;
+  for (const char* foot : {"left foot", "right foot"})
+    for (int j = 0; j < model.size(); ++j)
+      if (m.rig_joint_[j] >= 0 && joint_role(model.joints[j].name) == foot)
+        standing = standing && (pr[m.rig_joint_[j]] - pr[m.rig_hips_]).normalized().dot(body_r[0]) < -0.75;
+  for (int j = 1; j < model.size(); ++j)
+    if (bones[j].lateral) standing = standing && bones[j].lateral->second.normalized().dot(body_r[1]) > 0.85;
+  m.from_motion_ = options.rest == RigRest::kFromMotion || (options.rest == RigRest::kAuto && !standing);
+
+  // A_j from the zero poses: the rig's bone turned onto the model's, by the children's frame where
+  // the body branches and by the shortest swing elsewhere (differences below kKeep kept).
+  m.align_.assign(model.size(), Quat::Identity());
+  for (int j = 0; j < model.size(); ++j) {
+    if (m.rig_joint_[j] < 0) continue;
+    const Bones& b = bones[j];
+    int a = model.joints[j].parent;
+    while (a >= 0 && m.rig_joint_[a] < 0) a = model.joints[a].parent;
+    if (!b.usable()) {
+      m.align_[j] = a >= 0 ? m.align_[a] : body;  // nothing to aim: keep the parent's relation
+      continue;
+    }
+    const Quat full =
+        b.lateral ? triad(b.v, b.lateral->second, b.u, b.lateral->first) : (Quat::FromTwoVectors(body * b.v, b.u) * body).normalized();
+    if (m.from_motion_) {
+      m.align_[j] = full;
+      continue;
+    }
+    const double x = std::clamp((angle_between(full, body) - kKeep) / (kTurn - kKeep), 0.0, 1.0);
+    m.align_[j] = quat_slerp(body, full, x * x * (3 - 2 * x));
+  }
+
+  // The rig's world: its up axis from the motion (hips to the highest mapped joint of the trunk).
+  const GlobalPoses g = forward_kinematics(rig_clip);
+  Vec up = Vec::Zero();
+  if (options.up) {
+    up = *options.up;
+  } else {
+    int top = -1;
+    for (int j = 0; j < model.size(); ++j) {
+      const std::string role = joint_role(model.joints[j].name);
+      if (m.rig_joint_[j] >= 0 && (role == "head" || role == "neck" || role == "spine")) top = j;  // the last one in order is the highest
+    }
+    Vec mean = Vec::Zero();
+    const int top_rig = top >= 0 ? m.rig_joint_[top] : -1;
+    for (int f = 0; f < g.num_frames && top_rig >= 0; ++f) {
+      const Vec d = g.position(f, top_rig) - g.position(f, m.rig_hips_);
+      if (d.norm() > 1e-9) mean += d.normalized();
+    }
+    if (mean.norm() < 1e-6)
+      return error_at(source, "cannot tell which way is up in this clip; give the rig's up axis in a joint map (up: y)");
+    Eigen::Index axis = 0;
+    mean.cwiseAbs().maxCoeff(&axis);
+    up[axis] = mean[axis] > 0 ? 1.0 : -1.0;
+  }
+  Vec model_up_vec = Vec::Zero();
+  model_up_vec[static_cast<int>(model_up)] = 1.0;
+  m.world_ = Quat::FromTwoVectors(up, model_up_vec).normalized();
+
+  // Twists from the motion: each joint with one bone gets no mean twist against its mapped parent
+  // (parents first, so each correction sees its parent's final frame).
+  if (m.from_motion_) {
+    const int step = std::max(1, g.num_frames / 2000);
+    for (int j = 1; j < model.size(); ++j) {
+      const int r = m.rig_joint_[j];
+      if (r < 0 || bones[j].lateral || !bones[j].usable()) continue;
+      int a = model.joints[j].parent;
+      while (a >= 0 && m.rig_joint_[a] < 0) a = model.joints[a].parent;
+      const Vec axis = bones[j].u.normalized();
+      double s = 0.0, c = 0.0;
+      for (int f = 0; f < g.num_frames; f += step) {
+        const Quat q = m.align_[a] * g.rotation(f, m.rig_joint_[a]).conjugate() * g.rotation(f, r) * m.align_[j].conjugate();
+        const auto [angle, weight] = twist_about(q.normalized(), axis);
+        s += weight * std::sin(angle);
+        c += weight * std::cos(angle);
+      }
+      if (std::hypot(s, c) > 1e-9) m.align_[j] = (Quat(Eigen::AngleAxisd(std::atan2(s, c), axis)) * m.align_[j]).normalized();
+    }
+  }
+
+  // The mapped skeleton: the rig's bones in its rest pose turned by A (the canonical pose), so
+  // every mapped joint sits where the rig's does and the features see the rig actor's body. Model
+  // joints between two mapped ones (CMU's LHipJoint, Spine, Neck1) keep the model's bones scaled
+  // to the rig's stretch, the last one of the stretch reaching the rig's joint; joints below the
+  // last mapped one of a chain (fingers) scale with their parent.
+  auto mapped_parent = [&](int j) {
+    int a = model.joints[j].parent;
+    while (a >= 0 && m.rig_joint_[a] < 0) a = model.joints[a].parent;
+    return a;
+  };
+  m.mapped_ = model;
+  std::vector<double> scale(model.size(), -1.0);
+  for (int j = 1; j < model.size(); ++j) {
+    if (m.rig_joint_[j] < 0) continue;
+    const int a = mapped_parent(j);
+    const Vec bone = m.align_[a] * (pr[m.rig_joint_[j]] - pr[m.rig_joint_[a]]);
+    std::vector<int> path;  // j and the model-only joints above it, up to a
+    for (int p = j; p != a; p = model.joints[p].parent) path.push_back(p);
+    const double lm = (pm[j] - pm[a]).norm(), k = lm > 1e-9 ? bone.norm() / lm : 1.0;
+    Vec reached = Vec::Zero();
+    for (std::size_t i = path.size(); i-- > 1;) {
+      m.mapped_.joints[path[i]].offset = k * model.joints[path[i]].offset;
+      reached += m.mapped_.joints[path[i]].offset;
+      scale[path[i]] = k;
+    }
+    m.mapped_.joints[j].offset = bone - reached;
+    scale[j] = k;
+  }
+  for (int j = 0; j < model.size(); ++j) {
+    Joint& joint = m.mapped_.joints[j];
+    if (scale[j] < 0) {  // the root, or below the last mapped joint of a chain
+      scale[j] = j == 0 ? 1.0 : scale[joint.parent];
+      joint.offset = scale[j] * model.joints[j].offset;
+    }
+    if (joint.end_site) *joint.end_site *= scale[j];
+  }
+  if (options.units > 0) {
+    m.units_ = options.units;
+  } else {
+    // The ratio of common length units that brings the rig actor closest to the model's height.
+    const double hr = rest_pose_facts(m.mapped_, model_up).height, hm = rest_pose_facts(model, model_up).height;
+    if (!(hr > 0) || !(hm > 0))
+      return error_at(source, "cannot measure the rig actor's height; give its units in a joint map (units: 100)");
+    const double unit_mm[] = {1.0, 10.0, 1000.0, 25.4, 304.8};
+    double best = std::numeric_limits<double>::infinity();
+    for (double rig_unit : unit_mm)
+      for (double model_unit : unit_mm) {
+        const double c = rig_unit / model_unit, miss = std::abs(std::log(c * hr / hm));
+        if (miss < best - 1e-12) {
+          best = miss;
+          m.units_ = c;
+        }
+      }
+  }
+  for (Joint& joint : m.mapped_.joints) {
+    joint.offset *= m.units_;
+    if (joint.end_site) *joint.end_site *= m.units_;
+  }
+  return m;
+}
+
+Clip RigMapping::to_model(const Clip& clip) const {
+  assert(clip.skeleton.same_hierarchy(rig_));
+  const GlobalPoses g = forward_kinematics(clip);
+  Clip out = Clip::make(mapped_, clip.num_frames, clip.frame_time);
+  std::vector<Quat> global(mapped_.size());
+  for (int f = 0; f < clip.num_frames; ++f) {
+    for (int j = 0; j < mapped_.size(); ++j) {
+      const int parent = mapped_.joints[j].parent, r = rig_joint_[j];
+      // Model joints the rig lacks stay at rest: their parent's frame.
+      global[j] = r >= 0 ? (world_ * g.rotation(f, r) * align_[j].conjugate()).normalized() : global[parent];
+      out.rotation(f, j) = parent < 0 ? global[j] : (global[parent].conjugate() * global[j]).normalized();
+    }
+    out.set_local_translation(f, 0, units_ * (world_ * g.position(f, rig_hips_)));
+  }
+  return out;
+}
+
+Clip RigMapping::to_rig(const Clip& layer, const Clip& rig_clip) const {
+  assert(layer.num_frames == rig_clip.num_frames && layer.skeleton.same_hierarchy(mapped_));
+  Clip out = rig_clip;
+  out.frame_time = layer.frame_time;
+  const int n = rig_.size();
+  std::vector<Quat> model_global(mapped_.size()), global(n);
+  std::vector<Vec> positions(n);
+  // The joint whose translation carries the hips: the hips themselves, or the nearest ancestor
+  // with position channels (the root).
+  int anchor = rig_hips_;
+  while (anchor >= 0 && out.translation_slot[anchor] < 0) anchor = rig_.joints[anchor].parent;
+  for (int f = 0; f < layer.num_frames; ++f) {
+    for (int j = 0; j < mapped_.size(); ++j) {
+      const int parent = mapped_.joints[j].parent;
+      model_global[j] = parent < 0 ? layer.rotation(f, j) : model_global[parent] * layer.rotation(f, j);
+    }
+    for (int r = 0; r < n; ++r) {
+      const int parent = rig_.joints[r].parent, j = model_of_[r];
+      if (j >= 0) {
+        global[r] = (world_.conjugate() * model_global[j] * align_[j]).normalized();
+        out.rotation(f, r) = parent < 0 ? global[r] : (global[parent].conjugate() * global[r]).normalized();
+      } else {
+        global[r] = parent < 0 ? out.rotation(f, r) : global[parent] * out.rotation(f, r);
+      }
+    }
+    if (anchor < 0) continue;  // nothing carries a translation: the hips stay where the rig has them
+    const Vec target = world_.conjugate() * (layer.root_position(f) / units_);
+    for (int r = 0; r < n; ++r) {
+      const int parent = rig_.joints[r].parent;
+      positions[r] =
+          (parent < 0 ? Vec::Zero() : positions[parent]) + (parent < 0 ? Quat::Identity() : global[parent]) * out.local_translation(f, r);
+    }
+    const int parent = rig_.joints[anchor].parent;
+    const Vec shift = (parent < 0 ? Quat::Identity() : global[parent]).conjugate() * (target - positions[rig_hips_]);
+    out.set_local_translation(f, anchor, out.local_translation(f, anchor) + shift);
+  }
+  return out;
+}
+
+}  // namespace decouple

@@ -1,0 +1,239 @@
+// Skeleton mapping (motion/retarget.h, runtime ModelClip): round trips on every Bandai clip, bones
+// that point where the rig's do, a Mixamo-style rig derived from a CMU clip (prefixed names, an
+// A-pose rest pose, metres) mapped back onto the CMU clip, and split through the shipped model to
+// the same layers as the CMU clip itself.
+
+#include "motion/retarget.h"
+#include "core/quaternion.h"
+#include "motion/bvh.h"
+#include "motion/kinematics.h"
+#include "runtime/decoupler.h"
+#include "test_support.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+namespace decouple {
+namespace {
+
+std::string data_file(const std::string& relative) { return testing::data_dir().empty() ? "" : testing::data_dir() + "/" + relative; }
+
+// The model's skeleton for these tests: a CMU clip's, with its rest pose (as a model file has it).
+Skeleton cmu_model() {
+  Result<Clip> c = read_bvh(data_file("neutral/02_01.bvh"));
+  EXPECT_TRUE(c.ok()) << c.message();
+  return c.ok() ? c.value().skeleton : Skeleton{};
+}
+
+#define REQUIRE_DATA(path)                                                               \
+  if (testing::data_dir().empty() || !std::filesystem::exists(path)) {                   \
+    if (testing::data_is_optional()) GTEST_SKIP() << "no real clips (" << (path) << ")"; \
+    FAIL() << "DECOUPLE_REQUIRE_DATA is set but " << (path) << " is missing";            \
+  }
+
+std::vector<std::string> bandai_clips() {
+  std::vector<std::string> out = testing::real_clips("bandai/neutral");
+  for (const std::string& c : testing::real_clips("bandai/expressive")) out.push_back(c);
+  return out;
+}
+
+RigMapping mapping_for(const Skeleton& model, const Clip& clip, const std::string& source, const RigOptions& options = {}) {
+  Result<JointMap> map = map_joints(model, clip.skeleton, source);
+  EXPECT_TRUE(map.ok()) << map.message();
+  Result<RigMapping> m = RigMapping::make(model, Axis::Y, map.value(), clip, options, source);
+  EXPECT_TRUE(m.ok()) << m.message();
+  return std::move(m).value();
+}
+
+TEST(Retarget, EveryBandaiClipGoesToTheModelAndBackUnchanged) {
+  const std::vector<std::string> clips = bandai_clips();
+  REQUIRE_DATA(clips.empty() ? std::string("bandai/") : clips.front());
+  EXPECT_EQ(clips.size(), 31u);
+  const Skeleton model = cmu_model();
+  for (const std::string& path : clips) {
+    Result<Clip> c = read_bvh(path);
+    ASSERT_TRUE(c.ok()) << c.message();
+    const RigMapping m = mapping_for(model, c.value(), path);
+    EXPECT_TRUE(m.twist_from_motion()) << path;  // Bandai's zero pose lies folded along X
+    EXPECT_DOUBLE_EQ(m.units(), 1.0) << path;    // both in centimetres
+    const Clip back = m.to_rig(m.to_model(c.value()), c.value());
+    double worst = 0, worst_position = 0;
+    for (int f = 0; f < c.value().num_frames; ++f) {
+      for (int j = 0; j < c.value().num_joints(); ++j)
+        worst = std::max(worst, angle_between(back.rotation(f, j), c.value().rotation(f, j)));
+      for (int j = 0; j < c.value().num_joints(); ++j)
+        worst_position = std::max(worst_position, (back.local_translation(f, j) - c.value().local_translation(f, j)).norm());
+    }
+    EXPECT_LT(worst * kDegreesPerRadian, 1e-4) << path;
+    EXPECT_LT(worst_position, 1e-6) << path;  // cm
+  }
+}
+
+// The bone each mapped joint aims along (towards the next mapped joint) points in the model's world
+// where the rig's points in the rig's world: the mapped pose is the rig's pose.
+TEST(Retarget, MappedBonesPointWhereTheRigsDo) {
+  const std::string path = data_file("bandai/expressive/dataset-1_bye_normal_001.bvh");
+  REQUIRE_DATA(path);
+  Result<Clip> c = read_bvh(path);
+  ASSERT_TRUE(c.ok()) << c.message();
+  const Skeleton model = cmu_model();
+  const RigMapping m = mapping_for(model, c.value(), path);
+  const Clip mapped = m.to_model(c.value());
+  const GlobalPoses gm = forward_kinematics(mapped), gr = forward_kinematics(c.value());
+  // Chains of one joint each, model joint -> the next mapped joint down (Bandai's rig has nothing
+  // between them): thighs, shins, upper arms, forearms.
+  const std::vector<std::pair<std::string, std::string>> bones = {{"LeftUpLeg", "LeftLeg"},     {"LeftLeg", "LeftFoot"},
+                                                                  {"RightUpLeg", "RightLeg"},   {"RightLeg", "RightFoot"},
+                                                                  {"LeftArm", "LeftForeArm"},   {"LeftForeArm", "LeftHand"},
+                                                                  {"RightArm", "RightForeArm"}, {"RightForeArm", "RightHand"},
+                                                                  {"LeftShoulder", "LeftArm"},  {"Neck", "Head"}};
+  double worst = 0;
+  for (const auto& [from, to] : bones) {
+    const int a = mapped.skeleton.find(from), b = mapped.skeleton.find(to);
+    ASSERT_GE(a, 0);
+    ASSERT_GE(b, 0);
+    for (int f = 0; f < c.value().num_frames; ++f) {
+      const Eigen::Vector3d dm = (gm.position(f, b) - gm.position(f, a)).normalized();
+      const Eigen::Vector3d dr = (gr.position(f, m.rig_joint(b)) - gr.position(f, m.rig_joint(a))).normalized();
+      worst = std::max(worst, std::acos(std::clamp(dm.dot(dr), -1.0, 1.0)));  // both worlds are Y up
+    }
+  }
+  EXPECT_LT(worst * kDegreesPerRadian, 1e-3);  // rounding of long chains of products only
+  // The hips travel as the rig's do.
+  double worst_hips = 0;
+  for (int f = 0; f < c.value().num_frames; ++f)
+    worst_hips = std::max(worst_hips, (gm.position(f, 0) - gr.position(f, c.value().skeleton.find("Hips"))).norm());
+  EXPECT_LT(worst_hips, 1e-9);
+}
+
+// A Mixamo-style export of a CMU clip: joints renamed with the "mixamorig:" prefix, the arms' rest
+// pose lowered 45 degrees into an A-pose about the body's forward axis, lengths in metres. The same
+// motion: every joint's global pose is the CMU clip's (the rotations re-expressed against the new
+// rest pose).
+Clip derive_mixamo_rig(const Clip& cmu) {
+  const Skeleton& s = cmu.skeleton;
+  // The body's forward axis as the mapping reads it from a standing zero pose: left (between the
+  // thighs) across up (hips to the spine), both from the rest pose.
+  std::vector<Eigen::Vector3d> rest(s.size());
+  for (int j = 0; j < s.size(); ++j)
+    rest[j] = (s.joints[j].parent < 0 ? Eigen::Vector3d::Zero() : rest[s.joints[j].parent]) + s.joints[j].offset;
+  const Eigen::Vector3d up = (rest[s.find("Spine")] - rest[s.find("Hips")]).normalized();
+  Eigen::Vector3d left = rest[s.find("LeftUpLeg")] - rest[s.find("RightUpLeg")];
+  left = (left - left.dot(up) * up).normalized();
+  const Eigen::Vector3d forward = left.cross(up);
+  std::vector<Quat> lower(s.size(), Quat::Identity());  // P_j: the rest pose change of joint j's frame
+  for (int j = 0; j < s.size(); ++j) {
+    const int p = s.joints[j].parent;
+    if (s.joints[j].name == "LeftArm")
+      lower[j] = Quat(Eigen::AngleAxisd(-kPi / 4, forward));
+    else if (s.joints[j].name == "RightArm")
+      lower[j] = Quat(Eigen::AngleAxisd(kPi / 4, forward));
+    else if (p >= 0)
+      lower[j] = lower[p];
+  }
+  Clip out = cmu;
+  for (int j = 0; j < s.size(); ++j) {
+    Joint& joint = out.skeleton.joints[j];
+    const int p = joint.parent;
+    joint.name = "mixamorig:" + joint.name;
+    joint.offset = 0.01 * ((p < 0 ? Quat::Identity() : lower[p]) * s.joints[j].offset);
+    if (joint.end_site) joint.end_site = 0.01 * (lower[j] * *s.joints[j].end_site);
+  }
+  for (int f = 0; f < cmu.num_frames; ++f) {
+    for (int j = 0; j < s.size(); ++j) {
+      const int p = s.joints[j].parent;
+      // G'_j = G_j P_j^-1, so q'_j = P_parent q_j P_j^-1.
+      out.rotation(f, j) = ((p < 0 ? Quat::Identity() : lower[p]) * cmu.rotation(f, j) * lower[j].conjugate()).normalized();
+    }
+    for (int t = 0; t < cmu.num_translated; ++t) out.translations[static_cast<std::size_t>(f) * cmu.num_translated + t] *= 0.01;
+  }
+  return out;
+}
+
+TEST(Retarget, AMixamoStyleRigInMetresWithAnAPoseMapsOntoTheCmuClip) {
+  const std::string path = data_file("expressive/05_02.bvh");
+  REQUIRE_DATA(path);
+  Result<Clip> c = read_bvh(path);
+  ASSERT_TRUE(c.ok()) << c.message();
+  const Clip rig = derive_mixamo_rig(c.value());
+  // The derived clip is the same motion: joint positions (in metres) are the CMU clip's / 100.
+  const GlobalPoses ga = forward_kinematics(c.value()), gb = forward_kinematics(rig);
+  double worst_position = 0;
+  for (std::size_t i = 0; i < ga.positions.size(); ++i)
+    worst_position = std::max(worst_position, (100 * gb.positions[i] - ga.positions[i]).norm());
+  ASSERT_LT(worst_position, 1e-9);
+
+  const RigMapping m = mapping_for(c.value().skeleton, rig, "derived.bvh");
+  EXPECT_FALSE(m.twist_from_motion());  // an A-pose stands
+  EXPECT_DOUBLE_EQ(m.units(), 100.0);
+  const Clip mapped = m.to_model(rig);
+  double worst = 0;
+  for (int f = 0; f < c.value().num_frames; ++f)
+    for (int j = 0; j < c.value().num_joints(); ++j)
+      if (m.rig_joint(j) >= 0) worst = std::max(worst, angle_between(mapped.rotation(f, j), c.value().rotation(f, j)));
+  EXPECT_LT(worst * kDegreesPerRadian, 0.01);  // the A-pose's swing is about the body's forward axis, to rounding
+  for (int j = 0; j < c.value().num_joints(); ++j)
+    EXPECT_LT((mapped.skeleton.joints[j].offset - c.value().skeleton.joints[j].offset).norm(), 1e-9) << c.value().skeleton.joints[j].name;
+  // Round trip on the derived rig too.
+  const Clip back = m.to_rig(mapped, rig);
+  double worst_back = 0;
+  for (int f = 0; f < rig.num_frames; ++f)
+    for (int j = 0; j < rig.num_joints(); ++j) worst_back = std::max(worst_back, angle_between(back.rotation(f, j), rig.rotation(f, j)));
+  EXPECT_LT(worst_back * kDegreesPerRadian, 1e-4);
+}
+
+TEST(Retarget, SplittingTheDerivedRigGivesTheCmuClipsLayers) {
+  const std::string path = data_file("expressive/05_02.bvh");
+  REQUIRE_DATA(path);
+  Result<Decoupler> d = Decoupler::load(std::string(DECOUPLE_SOURCE_DIR) + "/models/cmu-neutral-300.dcm");
+  ASSERT_TRUE(d.ok()) << d.message();
+  Result<Clip> c = read_bvh(path);
+  ASSERT_TRUE(c.ok()) << c.message();
+  Result<ClipLayers> direct = d.value().split(c.value(), path);
+  ASSERT_TRUE(direct.ok()) << direct.message();
+
+  Clip rig = derive_mixamo_rig(c.value());
+  Result<ModelClip> mapped = d.value().on_model(rig, {}, "derived.bvh");
+  ASSERT_TRUE(mapped.ok()) << mapped.message();
+  ASSERT_TRUE(mapped.value().mapping.has_value());
+  Result<ClipLayers> through = d.value().split(mapped.value().clip, "derived.bvh");
+  ASSERT_TRUE(through.ok()) << through.message();
+  // Both layers on the derived rig, against the CMU clip's layers carried to it the same way.
+  for (const auto& [name, cmu_layer, rig_layer] :
+       {std::tuple<const char*, const Clip*, const Clip*>{"E*", &direct.value().expression, &through.value().expression},
+        {"B'", &direct.value().mechanics, &through.value().mechanics}}) {
+    const Clip expected = derive_mixamo_rig(*cmu_layer);
+    const Clip got = mapped.value().on_rig(*rig_layer, rig);
+    double worst = 0;
+    std::string where;
+    for (int j = 0; j < rig.num_joints(); ++j) {
+      if (mapped.value().mapping->rig_joint(j) < 0) continue;  // fingers: not the model's to split
+      for (int f = 0; f < rig.num_frames; ++f) {
+        const double a = angle_between(got.rotation(f, j), expected.rotation(f, j));
+        if (a > worst) {
+          worst = a;
+          where = rig.skeleton.joints[j].name + " frame " + std::to_string(f);
+        }
+      }
+    }
+    EXPECT_LT(worst * kDegreesPerRadian, 0.5) << name << " at " << where;
+    std::printf("[ derived rig ] %s: largest difference %.4f degrees (%s)\n", name, worst * kDegreesPerRadian, where.c_str());
+  }
+}
+
+TEST(Retarget, ARigWithoutLegsIsRefusedWithWhatToDo) {
+  const Skeleton model = cmu_model();
+  if (model.joints.empty()) GTEST_SKIP() << "no real clips";
+  Skeleton rig;
+  rig.joints.push_back(Joint{"pelvis", -1, Eigen::Vector3d::Zero(), {}, std::nullopt});
+  rig.joints.push_back(Joint{"chest", 0, Eigen::Vector3d(0, 20, 0), {}, Eigen::Vector3d(0, 10, 0)});
+  Result<JointMap> map = map_joints(model, rig, "arms.bvh");
+  ASSERT_FALSE(map.ok());
+  EXPECT_NE(map.message().find("arms.bvh: error: cannot map this rig onto the model: no joint found for left upper leg"), std::string::npos)
+      << map.message();
+  EXPECT_NE(map.message().find("--joint-map"), std::string::npos) << map.message();
+}
+
+}  // namespace
+}  // namespace decouple
