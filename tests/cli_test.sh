@@ -102,6 +102,9 @@ check split-other-rig-writes-its-rig 0 'thigh_l' grep -m1 thigh_l "$tmp/rigsplit
 check modulate-other-rig 0 'expressiveness x0.5' "$bin" modulate "$shipped" "$tmp/rig.bvh" --gain 0.5 -o "$tmp/rigmod.bvh"
 check mix-across-rigs 0 'body mechanics of' "$bin" mix "$shipped" --mechanics "$tmp/rig.bvh" --expression "$other" --length loop -o "$tmp/rigmix.bvh"
 check mix-across-rigs-is-on-the-mechanics-rig 0 'calf_r' grep -m1 calf_r "$tmp/rigmix.bvh"
+"$bin" stream "$shipped" --joint-map "$tmp/map.yaml" < "$tmp/rig.bvh" > "$tmp/rigstream.bvh" 2> "$tmp/rigstream.err"
+check stream-other-rig 0 'frames +120' "$bin" info "$tmp/rigstream.bvh"
+check stream-other-rig-is-on-its-rig 0 'thigh_l' grep -m1 thigh_l "$tmp/rigstream.bvh"
 check blend-across-rigs 0 'asynchronous blend' "$bin" blend "$shipped" "$other" "$tmp/rig.bvh" --mechanics-window 0.5:1 --expression-window 1:1.5 -o "$tmp/rigblend.bvh"
 printf 'ROOT pelvis\n' > /dev/null
 "$bin" stream "$model" < "$clip" > "$tmp/stream.bvh" 2> "$tmp/stream.err"

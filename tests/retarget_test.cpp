@@ -222,6 +222,42 @@ TEST(Retarget, SplittingTheDerivedRigGivesTheCmuClipsLayers) {
   }
 }
 
+// The shipped model on a neutral Bandai walk: the rig's zero pose lies folded along X and its End
+// Sites are points, so the mapping matches what the zero pose leaves open to the model's body
+// mechanics. Without that step the toes, hands and head came out 150 to 175 degrees "expressive"
+// (mean E* 38 degrees over the joints); with it the walk is 8.6 (experiments/bandai/results.md).
+TEST(Retarget, TheShippedModelSplitsABandaiWalkAsMostlyMechanics) {
+  const std::string path = data_file("bandai/neutral/dataset-1_walk_normal_001.bvh");
+  REQUIRE_DATA(path);
+  Result<Decoupler> d = Decoupler::load(std::string(DECOUPLE_SOURCE_DIR) + "/models/cmu-neutral-300.dcm");
+  ASSERT_TRUE(d.ok()) << d.message();
+  Result<Clip> c = read_bvh(path);
+  ASSERT_TRUE(c.ok()) << c.message();
+  Result<ModelClip> mapped = d.value().on_model(c.value(), {}, path);
+  ASSERT_TRUE(mapped.ok()) << mapped.message();
+  ASSERT_TRUE(mapped.value().mapping && mapped.value().mapping->twist_from_motion());
+  Result<ClipLayers> l = d.value().split(mapped.value().clip, path);
+  ASSERT_TRUE(l.ok()) << l.message();
+  double sum = 0, worst = 0;
+  int n = 0;
+  for (const JointActivity& a : activity_summary(l.value())) {
+    const int j = mapped.value().clip.skeleton.find(a.joint);
+    if (j <= 0 || mapped.value().mapping->rig_joint(j) < 0) continue;
+    sum += a.mean_angle;
+    worst = std::max(worst, a.mean_angle);
+    ++n;
+  }
+  EXPECT_LT(sum / n * kDegreesPerRadian, 12.0);
+  EXPECT_LT(worst * kDegreesPerRadian, 45.0);  // no joint flipped
+  // And back on the rig, the round trip of the mapping still holds after the matching.
+  const Clip back = mapped.value().on_rig(mapped.value().clip, c.value());
+  double round_trip = 0;
+  for (int f = 0; f < c.value().num_frames; ++f)
+    for (int j = 0; j < c.value().num_joints(); ++j)
+      round_trip = std::max(round_trip, angle_between(back.rotation(f, j), c.value().rotation(f, j)));
+  EXPECT_LT(round_trip * kDegreesPerRadian, 1e-4);
+}
+
 TEST(Retarget, ARigWithoutLegsIsRefusedWithWhatToDo) {
   const Skeleton model = cmu_model();
   if (model.joints.empty()) GTEST_SKIP() << "no real clips";

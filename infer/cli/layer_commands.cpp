@@ -151,7 +151,7 @@ Status run_split(const SplitOptions& o) {
   DECOUPLE_RETURN_IF_ERROR(write_bvh(network, folder.path("network.bvh")));
   // Mean activity per joint: where the expressiveness is. On a mapped rig, per rig joint that
   // plays a model joint (the others have none).
-  std::string csv = "joint,mean_activity,max_activity\n";
+  std::string csv = "joint,mean_activity,max_activity,mean_expression_deg\n";
   std::vector<std::pair<double, std::string>> ranked;
   const std::vector<JointActivity> activity = activity_summary(l);
   for (int j = 0; j < static_cast<int>(activity.size()); ++j) {
@@ -162,7 +162,7 @@ Status run_split(const SplitOptions& o) {
       a.joint = clip.skeleton.joints[r].name;
     }
     char row[160];
-    std::snprintf(row, sizeof row, "%s,%.4f,%.4f\n", a.joint.c_str(), a.mean, a.max);
+    std::snprintf(row, sizeof row, "%s,%.4f,%.4f,%.3f\n", a.joint.c_str(), a.mean, a.max, a.mean_angle * kDegreesPerRadian);
     csv += row;
     ranked.emplace_back(a.mean, a.joint);
   }

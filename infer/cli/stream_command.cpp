@@ -8,6 +8,7 @@
 #include "runtime/decoupler.h"
 #include "runtime/live_decoupler.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -57,37 +58,95 @@ Result<BvhHeader> read_header(std::string& line, int& line_number) {
   return error_at("stdin", "the stream ended before its header did (no 'Frame Time:' line)");
 }
 
+// A stream on another rig is mapped onto the model's skeleton with a mapping fixed from its first
+// second: the up axis, and the twists when the rig's zero pose does not stand, come from motion.
+constexpr double kMappingSeconds = 1.0;
+
 Status run_stream(const StreamOptions& o) {
   Result<Decoupler> d = Decoupler::load(o.model);
   if (!d) return d.status();
+  Result<MapRequest> request = read_joint_map(o.joint_map);
+  if (!request) return request.status();
   std::string line;
   int line_number = 0;
   Result<BvhHeader> header = read_header(line, line_number);
   if (!header) return header.status();
   const Skeleton& skeleton = header.value().skeleton;
   const double frame_time = header.value().frame_time;
-  Result<LiveDecoupler> live = LiveDecoupler::create(
-      d.value(), skeleton, frame_time, std::isnan(o.floor) ? std::nullopt : std::optional<double>(o.floor), o.filter(), "stdin");
-  if (!live) return live.status();
   const int joints = skeleton.size();
   std::vector<Quat> rotations(joints), layer(joints);
   std::vector<Eigen::Vector3d> translations(std::max(1, skeleton.translated_joint_count()));
   const bool mechanics = o.layer == "mechanics";
   BvhFrameWriter writer(skeleton);
   BvhLineReader reader(skeleton);
+  bool too_long = false;
+  auto next_frame = [&](bool& got) -> Status {
+    got = false;
+    while (read_bounded_line(std::cin, line, kMaxLine, too_long)) {
+      ++line_number;
+      if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+      DECOUPLE_RETURN_IF_ERROR(reader.parse(line, rotations.data(), translations.data(), "stdin", line_number));
+      got = true;
+      return Status::success();
+    }
+    return input_status(too_long, line_number);
+  };
+
+  // On another rig: the first second of frames fixes the mapping (they come out a second late).
+  Clip first = Clip::make(skeleton, 0, frame_time);
+  std::optional<RigMapping> mapping;
+  const bool own = request.value().joints.empty() && d.value().check_skeleton(skeleton, "stdin").ok();
+  if (!own) {
+    const int wanted = std::max(1, static_cast<int>(std::ceil(kMappingSeconds / frame_time)));
+    for (bool got = true; got && first.num_frames < wanted;) {
+      DECOUPLE_RETURN_IF_ERROR(next_frame(got));
+      if (!got) break;
+      first.rotations.insert(first.rotations.end(), rotations.begin(), rotations.end());
+      first.translations.insert(first.translations.end(), translations.begin(), translations.begin() + first.num_translated);
+      ++first.num_frames;
+    }
+    if (first.num_frames == 0) return error_at("stdin", "the stream ended before its first frame");
+    Result<ModelClip> mapped = d.value().on_model(first, request.value(), "stdin");
+    if (!mapped) return mapped.status();
+    mapping = std::move(mapped.value().mapping);
+  }
+  const Skeleton& model_skeleton = mapping ? mapping->skeleton() : skeleton;
+  Result<LiveDecoupler> live = LiveDecoupler::create(
+      d.value(), model_skeleton, frame_time, std::isnan(o.floor) ? std::nullopt : std::optional<double>(o.floor), o.filter(), "stdin");
+  if (!live) return live.status();
+  RigMapping::Workspace workspace = mapping ? mapping->make_workspace() : RigMapping::Workspace{};
+  std::vector<Quat> model_rotations(model_skeleton.size()), model_layer(model_skeleton.size());
+  std::vector<Eigen::Vector3d> model_translations(std::max(1, model_skeleton.translated_joint_count()));
+  std::vector<Eigen::Vector3d> out_translations(translations.size());
+  // One frame in `rotations`/`translations` decoupled and written.
+  auto process = [&]() -> Status {
+    if (!mapping) {
+      live.value().push(rotations.data(), translations.data(), mechanics ? layer.data() : nullptr, mechanics ? nullptr : layer.data());
+      std::cout << writer.line(layer.data(), translations.data()) << std::flush;
+      return output_status();
+    }
+    mapping->to_model_frame(rotations.data(), translations.data(), model_rotations.data(), model_translations.data(), workspace);
+    live.value().push(model_rotations.data(), model_translations.data(), mechanics ? model_layer.data() : nullptr,
+                      mechanics ? nullptr : model_layer.data());
+    mapping->to_rig_frame(model_layer.data(), model_translations.data(), rotations.data(), translations.data(), layer.data(),
+                          out_translations.data(), workspace);
+    std::cout << writer.line(layer.data(), out_translations.data()) << std::flush;
+    return output_status();
+  };
   // Each frame is flushed as it is made: a live consumer waits for it.
   std::cout << writer.header(header.value().frames, frame_time) << std::flush;
   DECOUPLE_RETURN_IF_ERROR(output_status());
-  bool too_long = false;
-  while (read_bounded_line(std::cin, line, kMaxLine, too_long)) {
-    ++line_number;
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    DECOUPLE_RETURN_IF_ERROR(reader.parse(line, rotations.data(), translations.data(), "stdin", line_number));
-    live.value().push(rotations.data(), translations.data(), mechanics ? layer.data() : nullptr, mechanics ? nullptr : layer.data());
-    std::cout << writer.line(layer.data(), translations.data()) << std::flush;
-    DECOUPLE_RETURN_IF_ERROR(output_status());
+  for (int f = 0; f < first.num_frames; ++f) {
+    const std::size_t i = static_cast<std::size_t>(f);
+    std::copy_n(&first.rotations[i * joints], joints, rotations.begin());
+    std::copy_n(first.translations.data() + i * first.num_translated, first.num_translated, translations.begin());
+    DECOUPLE_RETURN_IF_ERROR(process());
   }
-  return input_status(too_long, line_number);
+  for (bool got = true;;) {
+    DECOUPLE_RETURN_IF_ERROR(next_frame(got));
+    if (!got) return Status::success();
+    DECOUPLE_RETURN_IF_ERROR(process());
+  }
 }
 
 }  // namespace

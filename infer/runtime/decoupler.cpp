@@ -60,10 +60,35 @@ Result<ModelClip> Decoupler::on_model(const Clip& clip, const MapRequest& reques
                     "export the model again (decouple-train export RUN)");
   Result<JointMap> map = map_joints(model_->skeleton, clip.skeleton, source, request.joints);
   if (!map) return map.status().error();
-  Result<RigMapping> mapping = RigMapping::make(model_->skeleton, model_->features.up, map.value(), clip, request.rig, source);
-  if (!mapping) return mapping.status().error();
-  ModelClip out{mapping.value().to_model(clip), std::move(mapping).value()};
-  return out;
+  Result<RigMapping> made = RigMapping::make(model_->skeleton, model_->features.up, map.value(), clip, request.rig, source);
+  if (!made) return made.status().error();
+  RigMapping& mapping = made.value();
+  Clip mapped = mapping.to_model(clip);
+  if (mapping.twist_from_motion()) {
+    // The rig's zero pose says nothing of how its bones twist (nor, for a joint with no bone to
+    // aim, of its frame at all), so what it leaves open is matched to the model's own body
+    // mechanics: the mean residual B^-1 O of each predicted joint (its twist about the bone, or
+    // the whole rotation) goes. Parents first: a joint's rotation depends on its parent's mapping.
+    Result<std::vector<Quat>> b = predict(mapped, source);
+    if (!b) return b.status().error();
+    const int joints = mapped.num_joints();
+    std::vector<Quat> residual(static_cast<std::size_t>(mapped.num_frames));
+    for (int j = 1; j < joints; ++j) {
+      const RigMapping::Open open = mapping.open(j);
+      if (open == RigMapping::Open::kNothing ||
+          std::find(model_->pose_joints.begin(), model_->pose_joints.end(), mapped.skeleton.joints[j].name) == model_->pose_joints.end())
+        continue;
+      mapped = mapping.to_model(clip);
+      for (int f = 0; f < mapped.num_frames; ++f)
+        residual[f] = b.value()[static_cast<std::size_t>(f) * joints + j].conjugate() * mapped.rotation(f, j);
+      const Eigen::Vector3d& axis = mapping.twist_axis(j);
+      mapping.turn(j, open == RigMapping::Open::kTwist
+                          ? Quat(Eigen::AngleAxisd(mean_twist(residual.data(), mapped.num_frames, 1, axis), axis))
+                          : mean_rotation(residual.data(), mapped.num_frames));
+    }
+    mapped = mapping.to_model(clip);
+  }
+  return ModelClip{std::move(mapped), std::move(made).value()};
 }
 
 Result<std::vector<Quat>> Decoupler::predict(const Clip& clip, const std::string& source) const {

@@ -151,15 +151,19 @@ ClipLayers split_clip(const Clip& o, const std::vector<Quat>& predicted, const s
 std::vector<JointActivity> activity_summary(const ClipLayers& l) {
   const Clip& clip = l.mechanics;
   const int joints = clip.num_joints();
+  const std::vector<char> global = global_mask(joints, l.global_joints);
   std::vector<JointActivity> out;
   for (int j = 0; j < joints; ++j) {
-    double sum = 0, top = 0;
+    double sum = 0, top = 0, angle = 0;
     for (int f = 0; f < clip.num_frames; ++f) {
       const double a = l.activity[static_cast<std::size_t>(f) * joints + j];
       sum += a;
       top = std::max(top, a);
+      // The root and hips carry O in the expression layer, not an expressive residual.
+      if (!global[j]) angle += quat_angle(l.expression.rotation(f, j));
     }
-    out.push_back({clip.skeleton.joints[j].name, sum / clip.num_frames, top});
+    const double n = std::max(1, clip.num_frames);
+    out.push_back({clip.skeleton.joints[j].name, sum / n, top, angle / n});
   }
   return out;
 }

@@ -61,10 +61,13 @@ struct ClipLayers {
 ClipLayers split_clip(const Clip& original, const std::vector<Quat>& predicted, const std::vector<int>& global_joints,
                       const ActivityFilter& filter);
 
-/// How expressive each joint of a split clip is: the mean and the largest activity A over frames.
+/// How expressive each joint of a split clip is: the mean and the largest activity A over frames,
+/// and the mean angle of E* (radians, 0 for the root and hips; on neutral motion it is what the method would wrongly call
+/// expressiveness, so lower is better there).
 struct JointActivity {
   std::string joint;
   double mean = 0.0, max = 0.0;
+  double mean_angle = 0.0;
 };
 /// One entry per joint of `layers`, in skeleton order (root and hips have A = 0).
 std::vector<JointActivity> activity_summary(const ClipLayers& layers);

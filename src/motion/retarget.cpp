@@ -169,6 +169,11 @@ Result<RigMapping> RigMapping::make(const Skeleton& model, Axis model_up, const 
     return error_at(source,
                     "the model's root " + quoted(model.joints[0].name) + " must be its hips and played by a rig joint to map a rig");
   m.rig_hips_ = m.rig_joint_[0];
+  m.rig_slots_ = m.rig_.translation_slots();
+  // The joint whose translation carries the hips: the hips themselves, or the nearest ancestor
+  // with position channels (the root).
+  m.anchor_ = m.rig_hips_;
+  while (m.anchor_ >= 0 && m.rig_slots_[m.anchor_] < 0) m.anchor_ = m.rig_.joints[m.anchor_].parent;
   const std::vector<Vec> pm = rest_positions(model), pr = rest_positions(m.rig_);
 
   // Bone directions per mapped joint.
@@ -212,6 +217,13 @@ Result<RigMapping> RigMapping::make(const Skeleton& model, Axis model_up, const 
   for (int j = 1; j < model.size(); ++j)
     if (bones[j].lateral) standing = standing && bones[j].lateral->second.normalized().dot(body_r[1]) > 0.85;
   m.from_motion_ = options.rest == RigRest::kFromMotion || (options.rest == RigRest::kAuto && !standing);
+  m.twist_axis_.assign(model.size(), Vec::Zero());
+  m.open_.assign(model.size(), Open::kNothing);
+  for (int j = 1; j < model.size() && m.from_motion_; ++j) {
+    if (m.rig_joint_[j] < 0 || bones[j].lateral) continue;
+    m.open_[j] = bones[j].usable() ? Open::kTwist : Open::kAll;
+    if (bones[j].usable()) m.twist_axis_[j] = bones[j].u.normalized();
+  }
 
   // A_j from the zero poses: the rig's bone turned onto the model's, by the children's frame where
   // the body branches and by the shortest swing elsewhere (differences below kKeep kept).
@@ -344,19 +356,90 @@ Result<RigMapping> RigMapping::make(const Skeleton& model, Axis model_up, const 
   return m;
 }
 
+double mean_twist(const Quat* rotations, int count, int stride, const Vec& axis) {
+  double s = 0.0, c = 0.0;
+  for (int i = 0; i < count; ++i) {
+    const auto [angle, weight] = twist_about(rotations[static_cast<std::size_t>(i) * stride].normalized(), axis);
+    s += weight * std::sin(angle);
+    c += weight * std::cos(angle);
+  }
+  return std::hypot(s, c) > 1e-9 ? std::atan2(s, c) : 0.0;
+}
+
+Quat mean_rotation(const Quat* rotations, int count) {
+  Eigen::Vector4d sum = Eigen::Vector4d::Zero();
+  for (int i = 0; i < count; ++i) {
+    const Eigen::Vector4d q = rotations[i].coeffs();
+    sum += q.dot(rotations[0].coeffs()) < 0 ? -q : q;
+  }
+  if (sum.norm() < 1e-12) return Quat::Identity();
+  Quat out;
+  out.coeffs() = sum.normalized();
+  return out;
+}
+
+void RigMapping::turn(int j, const Quat& r) { align_[j] = (r * align_[j]).normalized(); }
+
+RigMapping::Workspace RigMapping::make_workspace() const {
+  Workspace w;
+  w.rig_global.resize(rig_.size());
+  w.rig_position.resize(rig_.size());
+  w.model_global.resize(mapped_.size());
+  return w;
+}
+
+void RigMapping::to_model_frame(const Quat* rotations, const Eigen::Vector3d* translations, Quat* model_rotations,
+                                Eigen::Vector3d* model_translations, Workspace& w) const noexcept {
+  forward_kinematics_local(rig_, rig_slots_, rotations, translations, w.rig_position.data(), w.rig_global.data());
+  for (int j = 0; j < mapped_.size(); ++j) {
+    const int parent = mapped_.joints[j].parent, r = rig_joint_[j];
+    // Model joints the rig lacks stay at rest: their parent's frame.
+    w.model_global[j] = r >= 0 ? (world_ * w.rig_global[r] * align_[j].conjugate()).normalized() : w.model_global[parent];
+    model_rotations[j] = parent < 0 ? w.model_global[j] : (w.model_global[parent].conjugate() * w.model_global[j]).normalized();
+  }
+  // The mapped skeleton translates its root (the hips) alone; the rest are its OFFSETs.
+  model_translations[0] = units_ * (world_ * w.rig_position[rig_hips_]);
+}
+
+void RigMapping::to_rig_frame(const Quat* model_rotations, const Eigen::Vector3d* model_translations, const Quat* rotations,
+                              const Eigen::Vector3d* translations, Quat* rig_rotations, Eigen::Vector3d* rig_translations,
+                              Workspace& w) const noexcept {
+  for (int j = 0; j < mapped_.size(); ++j) {
+    const int parent = mapped_.joints[j].parent;
+    w.model_global[j] = parent < 0 ? model_rotations[j] : w.model_global[parent] * model_rotations[j];
+  }
+  for (int r = 0; r < rig_.size(); ++r) {
+    const int parent = rig_.joints[r].parent, j = model_of_[r];
+    if (j >= 0) {
+      w.rig_global[r] = (world_.conjugate() * w.model_global[j] * align_[j]).normalized();
+      rig_rotations[r] = parent < 0 ? w.rig_global[r] : (w.rig_global[parent].conjugate() * w.rig_global[r]).normalized();
+    } else {
+      rig_rotations[r] = rotations[r];
+      w.rig_global[r] = parent < 0 ? rotations[r] : w.rig_global[parent] * rotations[r];
+    }
+  }
+  const int translated = rig_.translated_joint_count();
+  for (int t = 0; t < translated; ++t) rig_translations[t] = translations[t];
+  if (anchor_ < 0) return;  // nothing carries a translation: the hips stay where the rig has them
+  // The hips go where the model's root is: the anchor's translation moves them rigidly.
+  forward_kinematics_local(rig_, rig_slots_, rig_rotations, rig_translations, w.rig_position.data(), w.rig_global.data());
+  const Eigen::Vector3d target = world_.conjugate() * (model_translations[0] / units_);
+  const int parent = rig_.joints[anchor_].parent;
+  const Quat frame = parent < 0 ? Quat::Identity() : w.rig_global[parent];
+  rig_translations[rig_slots_[anchor_]] += frame.conjugate() * (target - w.rig_position[rig_hips_]);
+}
+
 Clip RigMapping::to_model(const Clip& clip) const {
   assert(clip.skeleton.same_hierarchy(rig_));
-  const GlobalPoses g = forward_kinematics(clip);
   Clip out = Clip::make(mapped_, clip.num_frames, clip.frame_time);
-  std::vector<Quat> global(mapped_.size());
+  Workspace w = make_workspace();
+  std::vector<Eigen::Vector3d> translations(std::max(1, mapped_.translated_joint_count()));
+  const int n = mapped_.size();
   for (int f = 0; f < clip.num_frames; ++f) {
-    for (int j = 0; j < mapped_.size(); ++j) {
-      const int parent = mapped_.joints[j].parent, r = rig_joint_[j];
-      // Model joints the rig lacks stay at rest: their parent's frame.
-      global[j] = r >= 0 ? (world_ * g.rotation(f, r) * align_[j].conjugate()).normalized() : global[parent];
-      out.rotation(f, j) = parent < 0 ? global[j] : (global[parent].conjugate() * global[j]).normalized();
-    }
-    out.set_local_translation(f, 0, units_ * (world_ * g.position(f, rig_hips_)));
+    const std::size_t i = static_cast<std::size_t>(f);
+    to_model_frame(&clip.rotations[i * clip.num_joints()], clip.translations.data() + i * clip.num_translated, &out.rotations[i * n],
+                   translations.data(), w);
+    out.set_local_translation(f, 0, translations[0]);
   }
   return out;
 }
@@ -365,37 +448,13 @@ Clip RigMapping::to_rig(const Clip& layer, const Clip& rig_clip) const {
   assert(layer.num_frames == rig_clip.num_frames && layer.skeleton.same_hierarchy(mapped_));
   Clip out = rig_clip;
   out.frame_time = layer.frame_time;
+  Workspace w = make_workspace();
   const int n = rig_.size();
-  std::vector<Quat> model_global(mapped_.size()), global(n);
-  std::vector<Vec> positions(n);
-  // The joint whose translation carries the hips: the hips themselves, or the nearest ancestor
-  // with position channels (the root).
-  int anchor = rig_hips_;
-  while (anchor >= 0 && out.translation_slot[anchor] < 0) anchor = rig_.joints[anchor].parent;
   for (int f = 0; f < layer.num_frames; ++f) {
-    for (int j = 0; j < mapped_.size(); ++j) {
-      const int parent = mapped_.joints[j].parent;
-      model_global[j] = parent < 0 ? layer.rotation(f, j) : model_global[parent] * layer.rotation(f, j);
-    }
-    for (int r = 0; r < n; ++r) {
-      const int parent = rig_.joints[r].parent, j = model_of_[r];
-      if (j >= 0) {
-        global[r] = (world_.conjugate() * model_global[j] * align_[j]).normalized();
-        out.rotation(f, r) = parent < 0 ? global[r] : (global[parent].conjugate() * global[r]).normalized();
-      } else {
-        global[r] = parent < 0 ? out.rotation(f, r) : global[parent] * out.rotation(f, r);
-      }
-    }
-    if (anchor < 0) continue;  // nothing carries a translation: the hips stay where the rig has them
-    const Vec target = world_.conjugate() * (layer.root_position(f) / units_);
-    for (int r = 0; r < n; ++r) {
-      const int parent = rig_.joints[r].parent;
-      positions[r] =
-          (parent < 0 ? Vec::Zero() : positions[parent]) + (parent < 0 ? Quat::Identity() : global[parent]) * out.local_translation(f, r);
-    }
-    const int parent = rig_.joints[anchor].parent;
-    const Vec shift = (parent < 0 ? Quat::Identity() : global[parent]).conjugate() * (target - positions[rig_hips_]);
-    out.set_local_translation(f, anchor, out.local_translation(f, anchor) + shift);
+    const std::size_t i = static_cast<std::size_t>(f);
+    to_rig_frame(&layer.rotations[i * layer.num_joints()], layer.translations.data() + i * layer.num_translated, &rig_clip.rotations[i * n],
+                 rig_clip.translations.data() + i * rig_clip.num_translated, &out.rotations[i * n],
+                 out.translations.data() + i * out.num_translated, w);
   }
   return out;
 }

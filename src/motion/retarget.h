@@ -51,6 +51,13 @@ struct RigOptions {
   std::optional<Eigen::Vector3d> up;
 };
 
+/// The circular mean of the twist about unit `axis` of `count` rotations `stride` apart (radians,
+/// each weighted by how well its twist is defined).
+double mean_twist(const Quat* rotations, int count, int stride, const Eigen::Vector3d& axis);
+/// The mean of `count` rotations (the normalised sum of their quaternions, signs matched to the
+/// first): close to the rotation nearest them all when they are spread by less than a right angle.
+Quat mean_rotation(const Quat* rotations, int count);
+
 class RigMapping {
  public:
   /// The mapping of clips on `rig_clip`'s skeleton onto `model` (a skeleton with its rest pose,
@@ -69,6 +76,40 @@ class RigMapping {
   /// The rig joint playing model joint `j`, or -1.
   int rig_joint(int j) const { return rig_joint_[j]; }
 
+  /// What the rig's zero pose leaves open about model joint `j`'s frame.
+  enum class Open : std::uint8_t {
+    kNothing,  ///< fixed: unmapped, where the body branches (hips, chest), or the zero pose stands
+    kTwist,    ///< the twist about its bone (twist_axis)
+    kAll,      ///< everything: a rig joint with no bone to aim (an End Site of length 0)
+  };
+  Open open(int j) const { return open_[j]; }
+  /// The bone axis model joint `j` twists about (unit, in the model's rest pose; zero unless
+  /// open(j) is kTwist).
+  const Eigen::Vector3d& twist_axis(int j) const { return twist_axis_[j]; }
+  /// Turns the mapping of joint `j` by `r`: its mapped rotations become q * r^-1 and its
+  /// children's r * q. The round trip stays exact. For what a rig's zero pose leaves open, the
+  /// runtime matches the mapped rotations to the model's body mechanics (Decoupler::on_model).
+  void turn(int j, const Quat& r);
+
+  /// Scratch space for the frame functions, sized for this mapping.
+  struct Workspace {
+    std::vector<Quat> rig_global, model_global;
+    std::vector<Eigen::Vector3d> rig_position;
+  };
+  Workspace make_workspace() const;
+
+  /// One frame onto the model: `rotations` [rig joints] and `translations` [rig joints with
+  /// position channels] in the Clip layout; writes `model_rotations` [skeleton() joints] and
+  /// `model_translations` [1: skeleton()'s root]. Does not allocate (a stream runs it per frame).
+  void to_model_frame(const Quat* rotations, const Eigen::Vector3d* translations, Quat* model_rotations,
+                      Eigen::Vector3d* model_translations, Workspace& w) const noexcept;
+  /// One frame back: `model_rotations`/`model_translations` (a layer on skeleton()) onto the rig,
+  /// with `rotations`/`translations` (the rig's input frame) for what the model lacks. Writes
+  /// `rig_rotations` and `rig_translations` (the rig's layout). Does not allocate.
+  void to_rig_frame(const Quat* model_rotations, const Eigen::Vector3d* model_translations, const Quat* rotations,
+                    const Eigen::Vector3d* translations, Quat* rig_rotations, Eigen::Vector3d* rig_translations,
+                    Workspace& w) const noexcept;
+
   /// `clip` (on the rig's hierarchy) on the model's skeleton().
   Clip to_model(const Clip& clip) const;
   /// `layer` (on skeleton(), `rig_clip`'s frame count) back on the rig: mapped joints from
@@ -82,9 +123,12 @@ class RigMapping {
   std::vector<int> rig_joint_;  // per model joint: its rig joint or -1
   std::vector<int> model_of_;   // per rig joint: the model joint it plays or -1
   std::vector<Quat> align_;     // per model joint: A_j (identity where unmapped)
+  std::vector<Eigen::Vector3d> twist_axis_;
+  std::vector<Open> open_;
   Quat world_ = Quat::Identity();
   double units_ = 1.0;
-  int rig_hips_ = 0;
+  std::vector<int> rig_slots_;  // the rig's translation slots (Skeleton::translation_slots)
+  int rig_hips_ = 0, anchor_ = -1;
   bool from_motion_ = false;
 };
 
