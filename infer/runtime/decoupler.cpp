@@ -52,6 +52,17 @@ Status Decoupler::check_skeleton(const Skeleton& s, const std::string& source) c
   return error_at(source, "the clip's skeleton is not the model's: " + differences);
 }
 
+namespace {
+// Mean angles (radians) below which the model keeps a joint at rest, and above which a rig moves it.
+// (The network puts a joint it never saw move within a degree or two of rest.)
+bool leg_or_hips(const std::string& name) {
+  const std::string role = joint_role(name);
+  return role == "hips" || role.find("upper leg") != std::string::npos || role.find("lower leg") != std::string::npos ||
+         role.find("foot") != std::string::npos;
+}
+constexpr double kModelAtRest = 3.0 * kRadiansPerDegree, kRigMoves = 10.0 * kRadiansPerDegree;
+}  // namespace
+
 Result<ModelClip> Decoupler::on_model(const Clip& clip, const MapRequest& request, const std::string& source) const {
   if (request.joints.empty() && check_skeleton(clip.skeleton, source).ok()) return ModelClip{clip, std::nullopt};
   if (!model_->has_rest_pose)
@@ -62,8 +73,42 @@ Result<ModelClip> Decoupler::on_model(const Clip& clip, const MapRequest& reques
   if (!map) return map.status().error();
   Result<RigMapping> made = RigMapping::make(model_->skeleton, model_->features.up, map.value(), clip, request.rig, source);
   if (!made) return made.status().error();
+  Clip mapped = made.value().to_model(clip);
+
+  // A joint the model keeps at rest (CMU's clavicles never move in its training clips) cannot
+  // take a rig's motion there: the model would call all of it expressive. When the rig moves such
+  // a joint (Mixamo's shoulders carry part of the arm's lift), the model's joint stays at rest and
+  // its child takes the whole turn; the rig's joint passes through edits unchanged. The user's
+  // joint map has the last word.
+  {
+    Result<std::vector<Quat>> b = predict(mapped, source);
+    if (!b) return b.status().error();
+    const int joints = mapped.num_joints();
+    std::vector<JointPair> pairs = request.joints;
+    for (const std::string& name : model_->pose_joints) {
+      const int j = mapped.skeleton.find(name);
+      if (j <= 0 || made.value().rig_joint(j) < 0 || leg_or_hips(name)) continue;  // the mapping needs those
+      if (std::any_of(request.joints.begin(), request.joints.end(), [&](const JointPair& p) { return p.model == name; })) continue;
+      // Only a joint whose child can take the turn (a mapped child joint).
+      const std::vector<int> children = mapped.skeleton.children(j);
+      if (std::none_of(children.begin(), children.end(), [&](int c) { return made.value().rig_joint(c) >= 0; })) continue;
+      double predicted = 0, rig = 0;
+      for (int f = 0; f < mapped.num_frames; ++f) {
+        predicted += quat_angle(b.value()[static_cast<std::size_t>(f) * joints + j]);
+        rig += quat_angle(mapped.rotation(f, j));
+      }
+      const double n = std::max(1, mapped.num_frames);
+      if (predicted / n < kModelAtRest && rig / n > kRigMoves) pairs.push_back({name, ""});
+    }
+    if (pairs.size() > request.joints.size()) {
+      map = map_joints(model_->skeleton, clip.skeleton, source, pairs);
+      if (!map) return map.status().error();
+      made = RigMapping::make(model_->skeleton, model_->features.up, map.value(), clip, request.rig, source);
+      if (!made) return made.status().error();
+      mapped = made.value().to_model(clip);
+    }
+  }
   RigMapping& mapping = made.value();
-  Clip mapped = mapping.to_model(clip);
   if (mapping.twist_from_motion()) {
     // The rig's zero pose says nothing of how its bones twist (nor, for a joint with no bone to
     // aim, of its frame at all), so what it leaves open is matched to the model's own body
