@@ -5,7 +5,8 @@
 # a clip split into its two layers and its expressiveness exaggerated, the recovered layers scored
 # against the corpus's ground truth, footsteps scored against the planned contacts, and the clip
 # inspected, resampled to 30 Hz, written and read back; with ../shared/mocap beside the checkout,
-# real CMU clips (BVH and ASF/AMC) split by the shipped model.
+# real CMU clips (BVH and ASF/AMC) and a Bandai Namco clip (another rig, mapped) split by the
+# shipped model.
 #
 #   scripts/quickstart.sh [clip.bvh]
 #
@@ -54,13 +55,20 @@ name=$(basename "$clip" .bvh)
 build/bin/decouple features "$out/corpus/$clip" --contacts "$out/corpus/contacts/$name.csv" --csv "$out/${name}_features.csv"
 
 # Real motion capture, when ../shared/mocap (or $DECOUPLE_DATA_DIR) is beside the checkout: a CMU
-# dance split by the shipped model, from its BVH conversion and from CMU's own ASF/AMC files.
+# dance split by the shipped model, from its BVH conversion and from CMU's own ASF/AMC files, and a
+# Bandai Namco wave, on another rig, mapped onto the model's skeleton and back.
 data=${DECOUPLE_DATA_DIR:-../shared/mocap}
 if [ -f "$data/expressive/05_02.bvh" ]; then
   echo "== a real CMU clip split by the shipped model (models/README.md)"
   build/bin/decouple split models/cmu-neutral-300.dcm "$data/expressive/05_02.bvh" --out "$out/cmu_05_02"
   if [ -f "$data/asf-amc/05/05_05.amc" ]; then
     build/bin/decouple split models/cmu-neutral-300.dcm "$data/asf-amc/05/05_05.amc" --out "$out/cmu_05_05"
+  fi
+  bandai="$data/bandai/expressive/dataset-1_bye_normal_001.bvh"
+  if [ -f "$bandai" ]; then
+    echo "== a Bandai Namco clip (another rig) split by the shipped model through skeleton mapping"
+    build/bin/decouple map models/cmu-neutral-300.dcm "$bandai" | tail -2
+    build/bin/decouple split models/cmu-neutral-300.dcm "$bandai" --out "$out/bandai_bye"
   fi
 else
   echo "== no real clips in $data: the shipped model's example is skipped"

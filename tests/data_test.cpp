@@ -4,6 +4,7 @@
 #include "config/config_reader.h"
 #include "core/file_io.h"
 #include "data/config_readers.h"
+#include "data/experiment.h"
 #include "motion/bvh.h"
 #include "synth/actor.h"
 #include "test_support.h"
@@ -12,6 +13,7 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <map>
 #include <set>
 
 namespace decouple {
@@ -356,6 +358,63 @@ TEST(DataSet, TheRealCmuSetPrepares) {
   EXPECT_EQ(r.value().frames, expected);
   for (float v : r.value().features) ASSERT_TRUE(std::isfinite(v));
   for (float v : r.value().poses) ASSERT_TRUE(std::isfinite(v));
+}
+
+}  // namespace
+}  // namespace decouple
+
+namespace decouple {
+namespace {
+
+// A set of clips of several subjects, 10 frames each, for the split's bookkeeping alone.
+PreparedSet clips_of_subjects(const std::vector<std::string>& sources) {
+  PreparedSet set;
+  set.pose_names = {"p"};
+  set.feature_names = {"f"};
+  for (const std::string& s : sources) {
+    set.clips.push_back({s, set.frames, 10, 60.0, 170.0, 0.0});
+    set.frames += 10;
+  }
+  set.poses.assign(set.frames, 0.5f);
+  set.features.assign(set.frames, 0.25f);
+  return set;
+}
+
+TEST(Split, BySubjectKeepsEverySubjectOnOneSideAndFoldsCoverEachSubjectOnce) {
+  const std::vector<std::string> sources = {"neutral/02_01.bvh", "neutral/02_02.bvh", "asf-amc/07/07_07.amc", "neutral/07_01.bvh",
+                                            "neutral/08_01.bvh", "neutral/16_11.bvh", "neutral/16_12.bvh",    "neutral/35_01.bvh"};
+  EXPECT_EQ(clip_subject("asf-amc/07/07_07.amc"), "07");
+  EXPECT_EQ(clip_subject("synthetic:walk"), "synthetic:walk");
+  std::map<std::string, int> times_tested;
+  for (int fold = 0; fold < 3; ++fold) {
+    PreparedSet set = clips_of_subjects(sources);
+    SplitSpec split;
+    split.by = SplitBy::kSubject;
+    split.folds = 3;
+    split.fold = fold;
+    split_and_normalize(set, split);
+    std::map<std::string, std::set<int>> sides;
+    for (const auto& c : set.clips) sides[clip_subject(c.source)].insert(set.is_test[c.first_frame]);
+    for (const auto& [subject, side] : sides) {
+      EXPECT_EQ(side.size(), 1u) << subject << " is on both sides in fold " << fold;
+      if (*side.begin()) ++times_tested[subject];
+    }
+  }
+  EXPECT_EQ(times_tested.size(), 5u);                                        // every subject is tested ...
+  for (const auto& [subject, n] : times_tested) EXPECT_EQ(n, 1) << subject;  // ... in exactly one fold
+}
+
+TEST(Split, FoldsAreCheckedWhenTheConfigIsRead) {
+  const std::string base = "data:\n  split: {by: subject, folds: ";
+  for (const auto& [text, message] : std::vector<std::pair<std::string, std::string>>{
+           {base + "1}\n", "data.split.folds: must be 0 (one split by test_fraction) or at least 2, found 1"},
+           {base + "4, fold: 4}\n", "data.split.fold: must be below folds (4), found 4"}}) {
+    Result<ConfigMap> m = ConfigMap::parse(text, "folds.yaml");
+    ASSERT_TRUE(m.ok()) << m.message();
+    Result<ExperimentConfig> c = read_experiment(m.value());
+    ASSERT_FALSE(c.ok());
+    EXPECT_NE(c.message().find(message), std::string::npos) << c.message();
+  }
 }
 
 }  // namespace

@@ -99,6 +99,8 @@ std::string summary_text(const RunFacts& f, const std::vector<std::string>& resu
                                             {"neutral_test_frames", f.neutral_test_frames},
                                             {"unlabeled_frames", f.unlabeled_frames},
                                             {"unlabeled_test_frames", f.unlabeled_test_frames},
+                                            {"neutral_test_clips", f.neutral_test_clips},
+                                            {"unlabeled_test_clips", f.unlabeled_test_clips},
                                             {"pose_dim", f.pose_dim},
                                             {"feature_dim", f.feature_dim}}},
                                           {"stages", stages}};

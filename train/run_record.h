@@ -44,6 +44,7 @@ struct RunFacts {
   int threads = 1;
   std::string runtime_json;  ///< train/runtime_info.h's to_json
   int neutral_frames = 0, neutral_test_frames = 0, unlabeled_frames = 0, unlabeled_test_frames = 0, pose_dim = 0, feature_dim = 0;
+  std::vector<std::string> neutral_test_clips, unlabeled_test_clips;  ///< the clips held out, as the config named them
 };
 /// summary.json (indented): the facts and each finished stage's result_text, in stage order.
 std::string summary_text(const RunFacts& facts, const std::vector<std::string>& results);

@@ -357,10 +357,21 @@ class Run {
     write_or_throw(dir_ + "/metrics.jsonl", out);
   }
 
+  // The clips of `set` in its test part (a clip split by frames is listed when any frame is).
+  static std::vector<std::string> test_clips(const PreparedSet& set) {
+    std::vector<std::string> out;
+    for (const auto& c : set.clips)
+      if (std::any_of(set.is_test.begin() + c.first_frame, set.is_test.begin() + c.first_frame + c.frames,
+                      [](std::uint8_t t) { return t; }))
+        out.push_back(c.source);
+    return out;
+  }
+
   void write_summary() {
-    RunFacts f{config_.source,      config_.run.seed,       threads_,          to_json(runtime_info()),
-               neutral_.frames,     neutral_.test_frames(), unlabeled_.frames, unlabeled_.test_frames(),
-               neutral_.pose_dim(), neutral_.feature_dim()};
+    RunFacts f{config_.source,          config_.run.seed,         threads_,
+               to_json(runtime_info()), neutral_.frames,          neutral_.test_frames(),
+               unlabeled_.frames,       unlabeled_.test_frames(), neutral_.pose_dim(),
+               neutral_.feature_dim(),  test_clips(neutral_),     test_clips(unlabeled_)};
     std::vector<std::string> results;
     for (const Stage stage : kStages)
       if (finished_text_.count(stage)) results.push_back(finished_text_[stage]);

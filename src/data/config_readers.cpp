@@ -19,7 +19,7 @@ const std::vector<const char*>& enum_names<TrimTpose>() {
 }
 template <>
 const std::vector<const char*>& enum_names<SplitBy>() {
-  static const std::vector<const char*> names = {"clip", "frame"};
+  static const std::vector<const char*> names = {"clip", "frame", "subject"};
   return names;
 }
 
@@ -46,8 +46,11 @@ void SetSpec::visit(SettingsVisitor& v) {
 void SplitSpec::visit(SettingsVisitor& v) {
   v.number("test_fraction", test_fraction, Range::closed(0, 0.9), "", "share held out for testing");
   v.choice("by", by,
-           "clip: whole clips go to the test part (no frame of a test clip is seen in training); frame: random frames (the paper's way)");
+           "clip: whole clips go to the test part (no frame of a test clip is seen in training); frame: random frames (the paper's way); "
+           "subject: whole subjects (a clip's subject is its file name up to the first '_', CMU's SS of SS_TT)");
   v.whole("seed", seed, Range::closed(0, 2147483647), "seed of the split's shuffle");
+  v.whole("folds", folds, Range::closed(0, 100), "cross-validation: 0 for one split by test_fraction, else the number of folds");
+  v.whole("fold", fold, Range::closed(0, 99), "with folds: which fold is the test part (0 to folds - 1)");
 }
 
 void DataConfig::visit(SettingsVisitor& v) {

@@ -178,6 +178,11 @@ Clip drop_first_frame(const Clip& c) {
 
 int PreparedSet::test_frames() const { return static_cast<int>(std::count(is_test.begin(), is_test.end(), std::uint8_t{1})); }
 
+std::string clip_subject(const std::string& source) {
+  const std::string name = std::filesystem::path(source).stem().string();
+  return name.substr(0, name.find('_'));
+}
+
 void split_and_normalize(PreparedSet& set, const SplitSpec& split) {
   synth::Rng rng(split.seed * 0x9E3779B97F4A7C15ull + 17);
   set.is_test.assign(set.frames, 0);
@@ -187,18 +192,51 @@ void split_and_normalize(PreparedSet& set, const SplitSpec& split) {
     for (int i = n - 1; i > 0; --i) std::swap(order[i], order[rng.index(i + 1)]);  // Fisher-Yates
     return order;
   };
-  if (split.by == SplitBy::kFrame) {
-    const std::vector<int> order = shuffled(set.frames);
-    const int test = static_cast<int>(std::lround(split.test_fraction * set.frames));
-    for (int i = 0; i < test; ++i) set.is_test[order[i]] = 1;
+  // The units the split deals out: frames, clips, or subjects (each a list of clips).
+  std::vector<std::vector<int>> groups;  // clip indices per unit (empty for frames)
+  if (split.by == SplitBy::kClip) {
+    for (int c = 0; c < static_cast<int>(set.clips.size()); ++c) groups.push_back({c});
+  } else if (split.by == SplitBy::kSubject) {
+    std::map<std::string, int> index;
+    for (int c = 0; c < static_cast<int>(set.clips.size()); ++c) {
+      const std::string subject = clip_subject(set.clips[c].source);
+      const auto [it, fresh] = index.emplace(subject, static_cast<int>(groups.size()));
+      if (fresh) groups.emplace_back();
+      groups[it->second].push_back(c);
+    }
+  }
+  const int units = split.by == SplitBy::kFrame ? set.frames : static_cast<int>(groups.size());
+  const std::vector<int> order = shuffled(units);
+  std::vector<int> test_units;
+  if (split.folds >= 2) {
+    for (int i = 0; i < units; ++i)
+      if (i % split.folds == split.fold) test_units.push_back(order[i]);
   } else {
-    const int n = static_cast<int>(set.clips.size());
-    const std::vector<int> order = shuffled(n);
-    int test = static_cast<int>(std::lround(split.test_fraction * n));
-    if (split.test_fraction > 0.0 && n >= 2) test = std::max(1, std::min(test, n - 1));
-    for (int i = 0; i < test; ++i) {
-      const auto& c = set.clips[order[i]];
-      std::fill(set.is_test.begin() + c.first_frame, set.is_test.begin() + c.first_frame + c.frames, 1);
+    int test = static_cast<int>(std::lround(split.test_fraction * units));
+    if (split.by != SplitBy::kFrame && split.test_fraction > 0.0 && units >= 2) test = std::max(1, std::min(test, units - 1));
+    test_units.assign(order.begin(), order.begin() + test);
+  }
+  if (split.by == SplitBy::kSubject) {
+    // A subject's side comes from its name and the seed alone, so the neutral and the unlabeled
+    // sets (which hold different subjects) hold the same subjects out.
+    test_units.clear();
+    for (int u = 0; u < units; ++u) {
+      const std::string subject = clip_subject(set.clips[groups[u].front()].source);
+      synth::Rng draw(fnv1a(subject.data(), subject.size()) ^ (split.seed * 0x9E3779B97F4A7C15ull));
+      const std::uint64_t h = draw.next_u64();
+      const bool test = split.folds >= 2 ? static_cast<std::int64_t>(h % static_cast<std::uint64_t>(split.folds)) == split.fold
+                                         : static_cast<double>(h >> 11) * 0x1.0p-53 < split.test_fraction;
+      if (test) test_units.push_back(u);
+    }
+  }
+  for (int u : test_units) {
+    if (split.by == SplitBy::kFrame) {
+      set.is_test[u] = 1;
+      continue;
+    }
+    for (int c : groups[u]) {
+      const auto& clip = set.clips[c];
+      std::fill(set.is_test.begin() + clip.first_frame, set.is_test.begin() + clip.first_frame + clip.frames, 1);
     }
   }
   auto stats = [&](const std::vector<float>& data, int dim) {

@@ -24,8 +24,9 @@ enum class Take { kNeutral, kExpressive, kAll };
 /// Whether a set drops a clip's first frame when it is a T-pose: "auto" (when it is one), "true"
 /// (always), "false" (never).
 enum class TrimTpose { kAuto, kAlways, kNever };
-/// How the test part is cut: whole clips ("clip") or random frames ("frame", the paper's way).
-enum class SplitBy { kClip, kFrame };
+/// How the test part is cut: whole clips ("clip"), random frames ("frame", the paper's way) or
+/// whole subjects ("subject": every clip of an actor, CMU's SS of SS_TT, on one side).
+enum class SplitBy { kClip, kFrame, kSubject };
 template <>
 const std::vector<const char*>& enum_names<Take>();
 template <>
@@ -59,6 +60,11 @@ struct SplitSpec {
   double test_fraction = 0.3;
   SplitBy by = SplitBy::kClip;
   std::uint64_t seed = 1;
+  /// Cross-validation: with folds >= 2 the units (clips, frames or subjects) are dealt into `folds`
+  /// folds and fold `fold` is the test part (test_fraction unused). Clips and frames are shuffled
+  /// by the seed and dealt in turn; a subject's fold is drawn from its name and the seed, so every
+  /// set holds the same subjects out (folds may then differ in size).
+  std::int64_t folds = 0, fold = 0;
 
   void visit(SettingsVisitor& v);
 };
@@ -114,6 +120,10 @@ double estimate_set_bytes(const SetSpec& spec);
 /// name the clip that failed. `log` (may be null) receives one line per clip loaded.
 Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& features, const SplitSpec& split, const std::string& cache_dir,
                                 void (*log)(const std::string&) = nullptr);
+
+/// The subject of a clip for `by: subject`: its file name up to the first '_' ("02" for
+/// neutral/02_01.bvh and asf-amc/02/02_01.amc; the whole name when it has none).
+std::string clip_subject(const std::string& source);
 
 /// Marks the test part of `set` (deterministic in split.seed) and recomputes its statistics.
 void split_and_normalize(PreparedSet& set, const SplitSpec& split);

@@ -113,6 +113,11 @@ Result<ExperimentConfig> read_experiment(ConfigMap& root) {
   // Unknown keys first: a misspelled section explains any complaint about what it would hold.
   DECOUPLE_RETURN_IF_ERROR(root.finish());
   DECOUPLE_RETURN_IF_ERROR(located(c.source, c.features.validate()));
+  const SplitSpec& split = c.data.split;
+  ConfigMap split_map = root.map("data").map("split");
+  if (split.folds == 1) return split_map.error_at("folds", "must be 0 (one split by test_fraction) or at least 2, found 1");
+  if (split.folds >= 2 && split.fold >= split.folds)
+    return split_map.error_at("fold", "must be below folds (" + std::to_string(split.folds) + "), found " + std::to_string(split.fold));
   c.run.output = expand_variables(c.run.output);
   if (!root.map("run").has("name")) c.run.name = std::filesystem::path(c.source).stem().string();
   // One plain path component: "..", "." or a slash would put the run beside or above run.output.
