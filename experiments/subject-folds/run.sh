@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # Subject-wise cross-validation of the shipped model's recipe (experiments/pretrained/config.yaml)
-# and of configs/paper.yaml: five folds of CMU subjects (data.split.by: subject), each trained with
+# and of configs/paper.yaml: three folds of CMU subjects (data.split.by: subject), each trained with
 # its subjects held out of both data sets, then every held-out neutral clip split by that fold's
 # model. The mean angle of E* on those clips is noise the method would call expressiveness on
 # subjects it never saw (lower is better). Writes experiments/subject-folds/results.md.
 #
-#   experiments/subject-folds/run.sh     # from the repository root, after scripts/test.sh built it (~20 min on 2 cores)
+#   experiments/subject-folds/run.sh     # from the repository root, after scripts/test.sh built it (about 15 min on 2 cores)
 #
 # Runs go to runs/folds/<config>-fold<k>; an existing run is kept (an interrupted one resumed).
 set -euo pipefail
@@ -13,7 +13,7 @@ cd "$(dirname "$0")/../.."
 bin=build/bin
 [ -x "$bin/decouple-train" ] || { echo "run.sh: error: $bin/decouple-train not found; build first (scripts/test.sh)" >&2; exit 1; }
 command -v jq >/dev/null || { echo "run.sh: error: jq not found (scripts/setup.sh installs it)" >&2; exit 1; }
-folds=5
+folds=3
 rows=runs/folds/rows.tsv
 mkdir -p runs/folds && : > "$rows"
 for config in experiments/pretrained/config.yaml configs/paper.yaml; do

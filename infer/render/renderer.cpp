@@ -104,7 +104,10 @@ Figure Figure::assemble(const std::vector<const Clip*>& clips, const std::vector
   for (std::size_t c = 0; c < clips.size(); ++c) {
     std::vector<PanelProjection> rows;
     for (std::size_t r = 0; r < frames.size(); ++r)
-      rows.emplace_back(options, f.pixels_per_unit_, f.joints_[c][r][0], floors[c], static_cast<int>(c), static_cast<int>(r));
+      // Panels follow the hips, not the root: some rigs (Bandai's) keep their root at the origin
+      // while the body walks away under it.
+      rows.emplace_back(options, f.pixels_per_unit_, f.joints_[c][r][find_hips_joint(clips[c]->skeleton)], floors[c], static_cast<int>(c),
+                        static_cast<int>(r));
     f.projections_.push_back(std::move(rows));
   }
   return f;
@@ -126,7 +129,7 @@ void Figure::draw(void* cairo_context) const {
     const double* colour = kPalette[c % 5];
     for (std::size_t r = 0; r < frames_.size(); ++r) {
       const PanelProjection& p = projections_[c][r];
-      const Eigen::Vector3d centre = joints_[c][r][0];
+      const Eigen::Vector3d centre = joints_[c][r][find_hips_joint(clip.skeleton)];
       cairo_save(cr);  // nothing drawn for a panel spills into its neighbours
       cairo_rectangle(cr, c * options_.panel_width, r * options_.panel_height, options_.panel_width, options_.panel_height);
       cairo_clip(cr);
