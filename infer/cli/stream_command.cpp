@@ -61,6 +61,7 @@ Result<BvhHeader> read_header(std::string& line, int& line_number) {
 // A stream on another rig is mapped onto the model's skeleton with a mapping fixed from its first
 // second: the up axis, and the twists when the rig's zero pose does not stand, come from motion.
 constexpr double kMappingSeconds = 1.0;
+constexpr int kMappingFrames = 480;
 
 Status run_stream(const StreamOptions& o) {
   Result<Decoupler> d = Decoupler::load(o.model);
@@ -97,7 +98,8 @@ Status run_stream(const StreamOptions& o) {
   std::optional<RigMapping> mapping;
   const bool own = request.value().joints.empty() && d.value().check_skeleton(skeleton, "stdin").ok();
   if (!own) {
-    const int wanted = std::max(1, static_cast<int>(std::ceil(kMappingSeconds / frame_time)));
+    // At most kMappingFrames, so a stream at 100 kHz does not buffer 100000 frames first.
+    const int wanted = std::clamp(static_cast<int>(std::ceil(kMappingSeconds / frame_time)), 1, kMappingFrames);
     for (bool got = true; got && first.num_frames < wanted;) {
       DECOUPLE_RETURN_IF_ERROR(next_frame(got));
       if (!got) break;

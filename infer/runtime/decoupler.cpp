@@ -60,6 +60,7 @@ bool leg_or_hips(const std::string& name) {
   return role == "hips" || role.find("upper leg") != std::string::npos || role.find("lower leg") != std::string::npos ||
          role.find("foot") != std::string::npos;
 }
+constexpr int kCalibrationFrames = 2000;
 constexpr double kModelAtRest = 3.0 * kRadiansPerDegree, kRigMoves = 10.0 * kRadiansPerDegree;
 }  // namespace
 
@@ -117,19 +118,26 @@ Result<ModelClip> Decoupler::on_model(const Clip& clip, const MapRequest& reques
     Result<std::vector<Quat>> b = predict(mapped, source);
     if (!b) return b.status().error();
     const int joints = mapped.num_joints();
-    std::vector<Quat> residual(static_cast<std::size_t>(mapped.num_frames));
+    const int step = std::max(1, mapped.num_frames / kCalibrationFrames);
+    std::vector<Quat> residual(static_cast<std::size_t>(mapped.num_frames / step + 1)), frame(joints);
+    std::vector<Eigen::Vector3d> root(1);
+    RigMapping::Workspace workspace = mapping.make_workspace();
     for (int j = 1; j < joints; ++j) {
       const RigMapping::Open open = mapping.open(j);
       if (open == RigMapping::Open::kNothing ||
           std::find(model_->pose_joints.begin(), model_->pose_joints.end(), mapped.skeleton.joints[j].name) == model_->pose_joints.end())
         continue;
-      mapped = mapping.to_model(clip);
-      for (int f = 0; f < mapped.num_frames; ++f)
-        residual[f] = b.value()[static_cast<std::size_t>(f) * joints + j].conjugate() * mapped.rotation(f, j);
+      // At most kCalibrationFrames frames, evenly spread: the means settle long before that.
+      int count = 0;
+      for (int f = 0; f < clip.num_frames; f += step, ++count) {
+        const std::size_t i = static_cast<std::size_t>(f);
+        mapping.to_model_frame(&clip.rotations[i * clip.num_joints()], clip.translations.data() + i * clip.num_translated, frame.data(),
+                               root.data(), workspace);
+        residual[count] = b.value()[i * joints + j].conjugate() * frame[j];
+      }
       const Eigen::Vector3d& axis = mapping.twist_axis(j);
-      mapping.turn(j, open == RigMapping::Open::kTwist
-                          ? Quat(Eigen::AngleAxisd(mean_twist(residual.data(), mapped.num_frames, 1, axis), axis))
-                          : mean_rotation(residual.data(), mapped.num_frames));
+      mapping.turn(j, open == RigMapping::Open::kTwist ? Quat(Eigen::AngleAxisd(mean_twist(residual.data(), count, 1, axis), axis))
+                                                       : mean_rotation(residual.data(), count));
     }
     mapped = mapping.to_model(clip);
   }
