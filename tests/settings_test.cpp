@@ -54,7 +54,7 @@ TEST(Settings, ChoicesAreEnumsAndUnknownNamesAreListed) {
   ASSERT_TRUE(m.ok());
   Result<ExperimentConfig> c = read_experiment(m.value());
   ASSERT_FALSE(c.ok());
-  EXPECT_EQ(c.message(), "exp.yaml:2: error: data.split.by: must be one of clip, frame, found 'clips'");
+  EXPECT_EQ(c.message(), "exp.yaml:2: error: data.split.by: must be one of clip, frame, subject, found 'clips'");
   Result<ConfigMap> ok = ConfigMap::parse("stages:\n  correlation: {optimizer: scg}\ndata: {neutral: {trim_tpose: false}}\n", "exp.yaml");
   Result<ExperimentConfig> read = read_experiment(ok.value());
   ASSERT_TRUE(read.ok()) << read.message();
