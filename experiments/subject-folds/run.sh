@@ -5,9 +5,13 @@
 # model. The mean angle of E* on those clips is noise the method would call expressiveness on
 # subjects it never saw (lower is better). Writes experiments/subject-folds/results.md.
 #
-#   experiments/subject-folds/run.sh     # from the repository root, after scripts/test.sh built it (about 15 min on 2 cores)
+#   experiments/subject-folds/run.sh            # from the repository root, after scripts/test.sh built it
+#   experiments/subject-folds/run.sh --report   # results.md from the folds measured so far
 #
-# Runs go to runs/folds/<config>-fold<k>; an existing run is kept (an interrupted one resumed).
+# A fold trains for 10 to 16 minutes on 2 cores (its correlation and fine-tuning stages run their
+# 1000 epochs), so all six take one to two hours. Runs go to runs/folds/<config>-fold<k>; an
+# existing run is kept (an interrupted one resumed), and each measured fold is a line of
+# runs/folds/rows.tsv.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 bin=build/bin
@@ -15,8 +19,12 @@ bin=build/bin
 command -v jq >/dev/null || { echo "run.sh: error: jq not found (scripts/setup.sh installs it)" >&2; exit 1; }
 folds=3
 rows=runs/folds/rows.tsv
-mkdir -p runs/folds && : > "$rows"
+mkdir -p runs/folds
+report_only=false
+[ "${1:-}" = --report ] && report_only=true
+$report_only || : > "$rows"
 for config in experiments/pretrained/config.yaml configs/paper.yaml; do
+  $report_only && break
   name=$(basename "$(dirname "$config")")
   [ "$name" = configs ] && name=$(basename "$config" .yaml)
   for ((fold = 0; fold < folds; fold++)); do
