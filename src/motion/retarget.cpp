@@ -250,8 +250,8 @@ Result<RigMapping> RigMapping::make(const Skeleton& model, Axis model_up, const 
   // The rig's world: its up axis from the motion (hips to the highest mapped joint of the trunk).
   const GlobalPoses g = forward_kinematics(rig_clip);
   Vec up = Vec::Zero();
-  if (options.up) {
-    up = *options.up;
+  if (!options.up.isZero()) {
+    up = options.up;
   } else {
     int top = -1;
     for (int j = 0; j < model.size(); ++j) {

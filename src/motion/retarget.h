@@ -46,9 +46,9 @@ struct RigOptions {
   /// Model units per rig unit (100 for a rig in metres under a centimetre model); 0 = the ratio of
   /// the common length units (mm, cm, m, in, ft) that best matches the two actors' heights.
   double units = 0.0;
-  /// The rig's world up direction (unit, one of +-X, +-Y, +-Z); nullopt = the mean direction from
+  /// The rig's world up direction (unit, one of +-X, +-Y, +-Z); zero = the mean direction from
   /// its hips to its head over the clip, rounded to the nearest axis.
-  std::optional<Eigen::Vector3d> up;
+  Eigen::Vector3d up = Eigen::Vector3d::Zero();
 };
 
 /// The circular mean of the twist about unit `axis` of `count` rotations `stride` apart (radians,
