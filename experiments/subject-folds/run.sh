@@ -71,9 +71,9 @@ done
   echo "|---|---|---|---|---|---|---|"
   awk -F'\t' '{ printf "| %s | %s | %s | %s | %.4f | %.4f | %s |\n", $1, $2, $3, $4, $5, $6, $7 }' "$rows"
   echo
-  echo "| config | mean over folds: autoencoder test MSE | fine-tuned test MSE | mean E* angle (degrees, weighted by clips) |"
-  echo "|---|---|---|---|"
-  awk -F'\t' '{ n[$1]++; a[$1] += $5; f[$1] += $6; e[$1] += $7 * $4; c[$1] += $4 }
-    END { for (k in n) printf "| %s | %.4f | %.4f | %.2f |\n", k, a[k] / n[k], f[k] / n[k], c[k] ? e[k] / c[k] : 0 }' "$rows" | sort
+  echo "| config | folds measured | mean over them: autoencoder test MSE | fine-tuned test MSE | mean E* angle (degrees, weighted by clips) |"
+  echo "|---|---|---|---|---|"
+  awk -F'\t' -v folds="$folds" '{ n[$1]++; a[$1] += $5; f[$1] += $6; e[$1] += $7 * $4; c[$1] += $4 }
+    END { for (k in n) printf "| %s | %d of %d | %.4f | %.4f | %.2f |\n", k, n[k], folds, a[k] / n[k], f[k] / n[k], c[k] ? e[k] / c[k] : 0 }' "$rows" | sort
 } > experiments/subject-folds/results.md
 echo "experiments/subject-folds/results.md written"
