@@ -7,6 +7,7 @@
 #include "core/quaternion.h"
 #include "motion/bvh.h"
 #include "motion/kinematics.h"
+#include "motion/rest_pose.h"
 #include "runtime/decoupler.h"
 #include "test_support.h"
 
@@ -115,9 +116,7 @@ Clip derive_mixamo_rig(const Clip& cmu) {
   const Skeleton& s = cmu.skeleton;
   // The body's forward axis as the mapping reads it from a standing zero pose: left (between the
   // thighs) across up (hips to the spine), both from the rest pose.
-  std::vector<Eigen::Vector3d> rest(s.size());
-  for (int j = 0; j < s.size(); ++j)
-    rest[j] = (s.joints[j].parent < 0 ? Eigen::Vector3d::Zero() : rest[s.joints[j].parent]) + s.joints[j].offset;
+  const std::vector<Eigen::Vector3d> rest = rest_positions(s);
   const Eigen::Vector3d up = (rest[s.find("Spine")] - rest[s.find("Hips")]).normalized();
   Eigen::Vector3d left = rest[s.find("LeftUpLeg")] - rest[s.find("RightUpLeg")];
   left = (left - left.dot(up) * up).normalized();

@@ -60,32 +60,55 @@ Status run_map(const MapOptions& o) {
   Result<MapRequest> request = read_joint_map(o.joint_map);
   if (!request) return request.status();
   const Skeleton& model = d.value().model().skeleton;
-  Result<JointMap> map = map_joints(model, clip.value().skeleton, o.clip, request.value().joints);
-  if (!map) return map.status();
   const Skeleton& rig = clip.value().skeleton;
+  // The mapping the editing commands use (Decoupler::on_model, with its joints left at rest and its
+  // twists matched); a format 1 model can only show the correspondence by role.
+  std::optional<ModelClip> mapped;
+  std::vector<int> rig_joint;
+  if (d.value().model().has_rest_pose) {
+    Result<ModelClip> m = d.value().on_model(clip.value(), request.value(), o.clip);
+    if (!m) return m.status();
+    mapped = std::move(m).value();
+    for (int j = 0; j < model.size(); ++j) rig_joint.push_back(mapped->mapping ? mapped->mapping->rig_joint(j) : j);
+  } else {
+    Result<JointMap> map = map_joints(model, rig, o.clip, request.value().joints);
+    if (!map) return map.status();
+    rig_joint = map.value().rig_joint;
+  }
   std::cout << "| model joint | role | " << o.clip << " |\n|---|---|---|\n";
+  std::vector<char> plays(rig.size(), 0);
+  int model_only = 0;
   for (int j = 0; j < model.size(); ++j) {
-    const int r = map.value().rig_joint[j];
+    const int r = rig_joint[j];
+    if (r >= 0) plays[r] = 1;
+    model_only += r < 0;
     std::cout << "| " << model.joints[j].name << " | " << joint_role(model.joints[j].name) << " | "
               << (r < 0 ? "(none: stays at rest)" : rig.joints[r].name) << " |\n";
   }
   std::string rig_only;
-  for (const std::string& name : map.value().rig_only) rig_only += (rig_only.empty() ? "" : ", ") + name;
-  std::cout << map.value().model_only.size() << " model joints without a match; " << map.value().rig_only.size()
-            << " rig joints the model lacks" << (rig_only.empty() ? "" : ": " + rig_only) << '\n';
-  if (!d.value().model().has_rest_pose) {
+  int rig_only_count = 0;
+  for (int r = 0; r < rig.size(); ++r)
+    if (!plays[r]) {
+      rig_only += (rig_only.empty() ? "" : ", ") + rig.joints[r].name;
+      ++rig_only_count;
+    }
+  std::cout << model_only << " model joints without a match; " << rig_only_count << " rig joints the model lacks"
+            << (rig_only.empty() ? "" : ": " + rig_only) << '\n';
+  if (!mapped) {
     std::cout << "this model file (format 1) has no rest pose: export it again to map clips onto it\n";
     return Status::success();
   }
-  Result<RigMapping> mapping =
-      RigMapping::make(model, d.value().model().features.up, map.value(), clip.value(), request.value().rig, o.clip);
-  if (!mapping) return mapping.status();
-  const RigMapping& r = mapping.value();
-  std::cout << "rest pose: "
-            << (r.twist_from_motion() ? "bone twists from the motion (the rig's zero pose is not a standing body)" : "the rig's zero pose")
-            << "; units: " << shortest_text(r.units()) << " model units per rig unit\n";
+  if (!mapped->mapping) {
+    std::cout << "the clip is on the model's skeleton: it is split as it is\n";
+  } else {
+    const RigMapping& r = *mapped->mapping;
+    std::cout << "rest pose: "
+              << (r.twist_from_motion() ? "bone twists from the motion (the rig's zero pose is not a standing body)"
+                                        : "the rig's zero pose")
+              << "; units: " << shortest_text(r.units()) << " model units per rig unit\n";
+  }
   if (!o.out.empty()) {
-    DECOUPLE_RETURN_IF_ERROR(write_bvh(r.to_model(clip.value()), o.out));
+    DECOUPLE_RETURN_IF_ERROR(write_bvh(mapped->clip, o.out));
     std::cout << o.out << ": the clip on the model's skeleton\n";
   }
   return Status::success();
@@ -215,9 +238,6 @@ Result<LayerPair> load_pair(const ModelOptions& o, const std::string& path_a, co
   if (!a) return a.status().error();
   Result<Clip> b = read_clip(path_b, o.read);
   if (!b) return b.status().error();
-  // Mapping first, so a rig that cannot be mapped is reported before any resampling.
-  for (const auto& [clip, path] : {std::pair<const Clip*, const std::string*>{&a.value(), &path_a}, {&b.value(), &path_b}})
-    if (Result<ModelClip> mapped = m.value().decoupler.on_model(*clip, m.value().request, *path); !mapped) return mapped.status().error();
   Result<std::pair<Clip, Clip>> timed = match_timing(a.value(), b.value(), loop, path_b);
   if (!timed) return timed.status().error();
   Result<Split> la = split_clip_on(m.value(), timed.value().first, path_a, o.filter());

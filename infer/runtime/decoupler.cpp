@@ -81,9 +81,9 @@ Result<ModelClip> Decoupler::on_model(const Clip& clip, const MapRequest& reques
   // a joint (Mixamo's shoulders carry part of the arm's lift), the model's joint stays at rest and
   // its child takes the whole turn; the rig's joint passes through edits unchanged. The user's
   // joint map has the last word.
+  Result<std::vector<Quat>> b = predict(mapped, source);
+  if (!b) return b.status().error();
   {
-    Result<std::vector<Quat>> b = predict(mapped, source);
-    if (!b) return b.status().error();
     const int joints = mapped.num_joints();
     std::vector<JointPair> pairs = request.joints;
     for (const std::string& name : model_->pose_joints) {
@@ -107,6 +107,8 @@ Result<ModelClip> Decoupler::on_model(const Clip& clip, const MapRequest& reques
       made = RigMapping::make(model_->skeleton, model_->features.up, map.value(), clip, request.rig, source);
       if (!made) return made.status().error();
       mapped = made.value().to_model(clip);
+      b = predict(mapped, source);  // the features may have moved with the joints left at rest
+      if (!b) return b.status().error();
     }
   }
   RigMapping& mapping = made.value();
@@ -115,8 +117,6 @@ Result<ModelClip> Decoupler::on_model(const Clip& clip, const MapRequest& reques
     // aim, of its frame at all), so what it leaves open is matched to the model's own body
     // mechanics: the mean residual B^-1 O of each predicted joint (its twist about the bone, or
     // the whole rotation) goes. Parents first: a joint's rotation depends on its parent's mapping.
-    Result<std::vector<Quat>> b = predict(mapped, source);
-    if (!b) return b.status().error();
     const int joints = mapped.num_joints();
     const int step = std::max(1, mapped.num_frames / kCalibrationFrames);
     std::vector<Quat> residual(static_cast<std::size_t>(mapped.num_frames / step + 1)), frame(joints);

@@ -13,9 +13,18 @@ int find_hips_joint(const Skeleton& skeleton) {
   return 0;
 }
 
+std::vector<Eigen::Vector3d> rest_positions(const Skeleton& skeleton) {
+  std::vector<Eigen::Vector3d> p(skeleton.size());
+  for (int j = 0; j < skeleton.size(); ++j) {
+    const Joint& joint = skeleton.joints[j];
+    p[j] = (joint.parent < 0 ? Eigen::Vector3d::Zero() : p[joint.parent]) + joint.offset;
+  }
+  return p;
+}
+
 RestPoseFacts rest_pose_facts(const Skeleton& skeleton, Axis up) {
   const int a = static_cast<int>(up);
-  std::vector<Eigen::Vector3d> position(skeleton.size());
+  const std::vector<Eigen::Vector3d> position = rest_positions(skeleton);
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector3d hi = -lo;
   auto include = [&](const Eigen::Vector3d& p) {
@@ -24,7 +33,6 @@ RestPoseFacts rest_pose_facts(const Skeleton& skeleton, Axis up) {
   };
   for (int j = 0; j < skeleton.size(); ++j) {
     const Joint& joint = skeleton.joints[j];
-    position[j] = (joint.parent < 0 ? Eigen::Vector3d::Zero() : position[joint.parent]) + joint.offset;
     include(position[j]);
     if (joint.end_site) include(position[j] + *joint.end_site);
   }

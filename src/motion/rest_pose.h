@@ -9,6 +9,8 @@
 
 #include "motion/skeleton.h"
 
+#include <vector>
+
 namespace decouple {
 
 struct RestPoseFacts {
@@ -23,6 +25,11 @@ struct RestPoseFacts {
 /// The hips: the joint named "Hips" when there is one, else the first joint with two or more
 /// children (the pelvis, where legs and spine branch), else the root.
 int find_hips_joint(const Skeleton& skeleton);
+
+/// Joint positions of the zero pose (every rotation zero, every joint at its OFFSET), [joints] in
+/// file units. In that pose every joint's frame is the world's, so differences of these are also
+/// directions in each joint's own frame.
+std::vector<Eigen::Vector3d> rest_positions(const Skeleton& skeleton);
 
 /// Rest-pose facts along the `up` axis (Y for the CMU and Bandai clips).
 RestPoseFacts rest_pose_facts(const Skeleton& skeleton, Axis up = Axis::Y);

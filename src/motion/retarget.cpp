@@ -20,14 +20,6 @@ namespace {
 
 using Vec = Eigen::Vector3d;
 
-// Joint positions of the zero pose (every rotation zero, every joint at its OFFSET). In that pose
-// every joint's frame is the world's, so these directions are also each joint's local ones.
-std::vector<Vec> rest_positions(const Skeleton& s) {
-  std::vector<Vec> p(s.size());
-  for (int j = 0; j < s.size(); ++j) p[j] = (s.joints[j].parent < 0 ? Vec::Zero() : p[s.joints[j].parent]) + s.joints[j].offset;
-  return p;
-}
-
 // The rotation taking the frame spanned by (from_primary, from_secondary) onto the one spanned by
 // (to_primary, to_secondary): exact on the primaries, the secondaries fix the twist about them.
 Quat triad(const Vec& from_primary, const Vec& from_secondary, const Vec& to_primary, const Vec& to_secondary) {
@@ -159,7 +151,6 @@ std::pair<double, double> twist_about(const Quat& q, const Vec& axis) {
 Result<RigMapping> RigMapping::make(const Skeleton& model, Axis model_up, const JointMap& map, const Clip& rig_clip,
                                     const RigOptions& options, const std::string& source) {
   RigMapping m;
-  m.model_ = model;
   m.rig_ = rig_clip.skeleton;
   m.rig_joint_ = map.rig_joint;
   m.model_of_.assign(m.rig_.size(), -1);
@@ -175,6 +166,12 @@ Result<RigMapping> RigMapping::make(const Skeleton& model, Axis model_up, const 
   m.anchor_ = m.rig_hips_;
   while (m.anchor_ >= 0 && m.rig_slots_[m.anchor_] < 0) m.anchor_ = m.rig_.joints[m.anchor_].parent;
   const std::vector<Vec> pm = rest_positions(model), pr = rest_positions(m.rig_);
+  // The nearest ancestor of model joint j that a rig joint plays (the root always is).
+  auto mapped_parent = [&](int j) {
+    int a = model.joints[j].parent;
+    while (a >= 0 && m.rig_joint_[a] < 0) a = model.joints[a].parent;
+    return a;
+  };
 
   // Bone directions per mapped joint.
   std::vector<Bones> bones(model.size());
@@ -231,8 +228,7 @@ Result<RigMapping> RigMapping::make(const Skeleton& model, Axis model_up, const 
   for (int j = 0; j < model.size(); ++j) {
     if (m.rig_joint_[j] < 0) continue;
     const Bones& b = bones[j];
-    int a = model.joints[j].parent;
-    while (a >= 0 && m.rig_joint_[a] < 0) a = model.joints[a].parent;
+    const int a = mapped_parent(j);
     if (!b.usable()) {
       m.align_[j] = a >= 0 ? m.align_[a] : body;  // nothing to aim: keep the parent's relation
       continue;
@@ -248,7 +244,18 @@ Result<RigMapping> RigMapping::make(const Skeleton& model, Axis model_up, const 
   }
 
   // The rig's world: its up axis from the motion (hips to the highest mapped joint of the trunk).
-  const GlobalPoses g = forward_kinematics(rig_clip);
+  // The motion's global poses at most kSampledFrames frames, evenly spread: enough for the means
+  // below, and bounded for a long clip (a whole clip's poses would be gigabytes).
+  constexpr int kSampledFrames = 2000;
+  const int step = std::max(1, rig_clip.num_frames / kSampledFrames);
+  GlobalPoses g;
+  g.num_joints = rig_clip.num_joints();
+  for (int f = 0; f < rig_clip.num_frames; f += step) ++g.num_frames;
+  g.positions.resize(static_cast<std::size_t>(g.num_frames) * g.num_joints);
+  g.rotations.resize(g.positions.size());
+  for (int i = 0; i < g.num_frames; ++i)
+    forward_kinematics_frame(rig_clip, i * step, &g.positions[static_cast<std::size_t>(i) * g.num_joints],
+                             &g.rotations[static_cast<std::size_t>(i) * g.num_joints]);
   Vec up = Vec::Zero();
   if (!options.up.isZero()) {
     up = options.up;
@@ -277,21 +284,16 @@ Result<RigMapping> RigMapping::make(const Skeleton& model, Axis model_up, const 
   // Twists from the motion: each joint with one bone gets no mean twist against its mapped parent
   // (parents first, so each correction sees its parent's final frame).
   if (m.from_motion_) {
-    const int step = std::max(1, g.num_frames / 2000);
+    std::vector<Quat> relative;
     for (int j = 1; j < model.size(); ++j) {
       const int r = m.rig_joint_[j];
       if (r < 0 || bones[j].lateral || !bones[j].usable()) continue;
-      int a = model.joints[j].parent;
-      while (a >= 0 && m.rig_joint_[a] < 0) a = model.joints[a].parent;
+      const int a = mapped_parent(j);
+      relative.clear();
+      for (int f = 0; f < g.num_frames; ++f)
+        relative.push_back(m.align_[a] * g.rotation(f, m.rig_joint_[a]).conjugate() * g.rotation(f, r) * m.align_[j].conjugate());
       const Vec axis = bones[j].u.normalized();
-      double s = 0.0, c = 0.0;
-      for (int f = 0; f < g.num_frames; f += step) {
-        const Quat q = m.align_[a] * g.rotation(f, m.rig_joint_[a]).conjugate() * g.rotation(f, r) * m.align_[j].conjugate();
-        const auto [angle, weight] = twist_about(q.normalized(), axis);
-        s += weight * std::sin(angle);
-        c += weight * std::cos(angle);
-      }
-      if (std::hypot(s, c) > 1e-9) m.align_[j] = (Quat(Eigen::AngleAxisd(std::atan2(s, c), axis)) * m.align_[j]).normalized();
+      m.turn(j, Quat(Eigen::AngleAxisd(mean_twist(relative.data(), static_cast<int>(relative.size()), 1, axis), axis)));
     }
   }
 
@@ -300,11 +302,6 @@ Result<RigMapping> RigMapping::make(const Skeleton& model, Axis model_up, const 
   // joints between two mapped ones (CMU's LHipJoint, Spine, Neck1) keep the model's bones scaled
   // to the rig's stretch, the last one of the stretch reaching the rig's joint; joints below the
   // last mapped one of a chain (fingers) scale with their parent.
-  auto mapped_parent = [&](int j) {
-    int a = model.joints[j].parent;
-    while (a >= 0 && m.rig_joint_[a] < 0) a = model.joints[a].parent;
-    return a;
-  };
   m.mapped_ = model;
   std::vector<double> scale(model.size(), -1.0);
   for (int j = 1; j < model.size(); ++j) {

@@ -119,7 +119,7 @@ class RigMapping {
  private:
   RigMapping() = default;
 
-  Skeleton model_, mapped_, rig_;
+  Skeleton mapped_, rig_;
   std::vector<int> rig_joint_;  // per model joint: its rig joint or -1
   std::vector<int> model_of_;   // per rig joint: the model joint it plays or -1
   std::vector<Quat> align_;     // per model joint: A_j (identity where unmapped)
