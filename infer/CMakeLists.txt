@@ -1,7 +1,7 @@
 # The inference side: Eigen only, never LibTorch. The runtime library (model file, network,
 # decoupler) is what deployment links; the `decouple` command line adds the editing tools.
 decouple_library(runtime
-  SOURCES runtime/decoupler.cpp runtime/live_decoupler.cpp runtime/model_file.cpp runtime/network.cpp
+  SOURCES runtime/decoupler.cpp runtime/foot_fix.cpp runtime/live_decoupler.cpp runtime/model_file.cpp runtime/network.cpp
   DEPENDS decoupling features motion core)
 target_include_directories(decouple_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
@@ -20,12 +20,13 @@ add_executable(decouple
   cli/data_commands.cpp
   cli/evaluate_command.cpp
   cli/layer_commands.cpp
+  cli/metrics_command.cpp
   cli/stream_command.cpp
   cli/view_command.cpp
 )
 set_target_properties(decouple PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_include_directories(decouple PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(decouple PRIVATE decouple_runtime decouple_render decouple_data decouple_config decouple_synth CLI11::CLI11 nlohmann_json::nlohmann_json decouple_settings)
+target_link_libraries(decouple PRIVATE decouple_runtime decouple_metrics decouple_render decouple_data decouple_config decouple_synth CLI11::CLI11 nlohmann_json::nlohmann_json decouple_settings)
 
 # The web viewer: its files and three.js (from the committed package-lock.json) in the build tree.
 set(DECOUPLE_VIEWER_BUILD_DIR ${PROJECT_BINARY_DIR}/viewer)

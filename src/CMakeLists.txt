@@ -7,7 +7,7 @@ target_include_directories(decouple_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_features(decouple_core PUBLIC cxx_std_17)
 
 decouple_library(motion
-  SOURCES motion/asf_amc.cpp motion/bvh.cpp motion/clip.cpp motion/compare.cpp motion/joint_map.cpp motion/kinematics.cpp motion/resample.cpp motion/rest_pose.cpp motion/retarget.cpp motion/skeleton.cpp
+  SOURCES motion/asf_amc.cpp motion/bvh.cpp motion/clip.cpp motion/compare.cpp motion/joint_map.cpp motion/kinematics.cpp motion/resample.cpp motion/rest_pose.cpp motion/retarget.cpp motion/skeleton.cpp motion/two_bone_ik.cpp
   DEPENDS core)
 
 # The synthetic corpus with ground truth (training data and tests; never the runtime).
@@ -21,7 +21,10 @@ decouple_library(features
   DEPENDS motion core)
 
 # E, A, E*, B' and the editing operations.
-decouple_library(decoupling SOURCES decoupling/evaluation.cpp decoupling/layers.cpp DEPENDS motion core)
+decouple_library(decoupling SOURCES decoupling/body_parts.cpp decoupling/evaluation.cpp decoupling/layers.cpp DEPENDS motion core)
+
+# Measures of motion on real clips: foot skate and contacts (experiments, tests and `decouple metrics`).
+decouple_library(metrics SOURCES metrics/foot_metrics.cpp DEPENDS features motion core)
 
 # Strict YAML configs and the settings-table reader.
 find_package(yaml-cpp REQUIRED)

@@ -29,10 +29,10 @@ if(DECOUPLE_BUILD_TESTS)
       asf_amc_test.cpp
       joint_map_test.cpp
     LIBRARIES decouple_motion decouple_synth)
-  decouple_add_test(features_tests SOURCES features_test.cpp LIBRARIES decouple_features decouple_synth)
+  decouple_add_test(features_tests SOURCES features_test.cpp metrics_test.cpp LIBRARIES decouple_features decouple_metrics decouple_synth)
   decouple_add_test(data_tests SOURCES data_test.cpp settings_test.cpp LIBRARIES decouple_data)
   target_compile_definitions(data_tests PRIVATE DECOUPLE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  decouple_add_test(infer_tests SOURCES infer_test.cpp retarget_test.cpp LIBRARIES decouple_runtime decouple_synth)
+  decouple_add_test(infer_tests SOURCES infer_test.cpp body_parts_test.cpp foot_fix_test.cpp retarget_test.cpp LIBRARIES decouple_runtime decouple_synth)
   decouple_add_test(render_tests SOURCES render_test.cpp LIBRARIES decouple_render decouple_synth PkgConfig::CAIRO)
   target_compile_definitions(infer_tests PRIVATE DECOUPLE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data" DECOUPLE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # Live streams in threads on one model (CI also runs it under ThreadSanitizer).
@@ -56,7 +56,7 @@ endif()
 if(DECOUPLE_BUILD_TESTS)
   # The layering of cmake/layers.cmake: the tree follows it, and a break of it is refused.
   set(_layers ${PROJECT_SOURCE_DIR}/cmake/check_layers.cmake)
-  foreach(layer core motion synth features decoupling config data)
+  foreach(layer core motion synth features decoupling metrics config data)
     add_test(NAME layers.${layer} COMMAND ${CMAKE_COMMAND} -DLAYER=${layer} -DFOLDER=${PROJECT_SOURCE_DIR}/src/${layer} -P ${_layers})
   endforeach()
   foreach(layer runtime render cli)
@@ -76,7 +76,7 @@ if(DECOUPLE_BUILD_TESTS)
 
   # Every public header compiles on its own (design.md example 14): one generated .cpp each.
   set(_headers "")
-  foreach(folder src/core src/motion src/synth src/features src/decoupling src/config src/data infer/runtime infer/render infer/cli)
+  foreach(folder src/core src/motion src/synth src/features src/decoupling src/metrics src/config src/data infer/runtime infer/render infer/cli)
     file(GLOB _found RELATIVE ${PROJECT_SOURCE_DIR} CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${folder}/*.h)
     list(APPEND _headers ${_found})
   endforeach()

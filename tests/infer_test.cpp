@@ -587,6 +587,71 @@ TEST(Layers, MixOfAClipWithItselfIsTheInput) {
   EXPECT_LT(max_angle(mix(s.lb, s.lb), s.b.original), 1e-5);
 }
 
+TEST(Layers, ModulatingSomeJointsLeavesTheOthersAsTheyWere) {
+  const SplitFixture s = two_splits();
+  const Skeleton& sk = s.la.mechanics.skeleton;
+  Result<JointControl> c = read_joint_control(sk, s.la.global_joints, "left_arm,head", "1.5", 1.0, 0.0, 4.0);
+  ASSERT_TRUE(c.ok()) << c.message();
+  const Clip part = modulate(s.la, c.value()), whole = modulate(s.la, 1.5);
+  for (int j = 0; j < sk.size(); ++j) {
+    double to_input = 0;
+    bool as_whole = true;
+    for (int f = 0; f < part.num_frames; ++f) {
+      to_input = std::max(to_input, angle_between(part.rotation(f, j), s.a.original.rotation(f, j)));
+      as_whole = as_whole && part.rotation(f, j).coeffs() == whole.rotation(f, j).coeffs();
+    }
+    if (c.value().edited[j]) {
+      EXPECT_TRUE(as_whole) << sk.joints[j].name;  // the same arithmetic as the whole-body edit
+    } else {
+      EXPECT_LT(to_input, 1e-9) << sk.joints[j].name;  // E* B' = O (the CLI then copies O bit for bit)
+    }
+  }
+  // Gains of 1 everywhere are the plain command, bit for bit.
+  Result<JointControl> ones = read_joint_control(sk, s.la.global_joints, "", "arms=1,*=1", 1.0, 0.0, 4.0);
+  ASSERT_TRUE(ones.ok());
+  EXPECT_EQ(modulate(s.la, ones.value()).rotations, modulate(s.la, 1.0).rotations);
+  EXPECT_EQ(mix(s.la, {{&s.lb, 1.0}}, ones.value()).rotations, mix(s.la, s.lb).rotations);
+}
+
+TEST(Layers, MixingSomeJointsKeepsTheMechanicsClipsOwnPoseElsewhere) {
+  const SplitFixture s = two_splits();
+  const Skeleton& sk = s.la.mechanics.skeleton;
+  Result<JointControl> c = read_joint_control(sk, s.la.global_joints, "right_arm", "", 1.0, 0.0, 4.0);
+  ASSERT_TRUE(c.ok()) << c.message();
+  const Clip part = mix(s.la, {{&s.lb, 1.0}}, c.value()), whole = mix(s.la, s.lb);
+  for (int j = 0; j < sk.size(); ++j)
+    for (int f = 0; f < part.num_frames; ++f) {
+      const Quat& want = c.value().edited[j] ? whole.rotation(f, j) : s.a.original.rotation(f, j);
+      ASSERT_LT(angle_between(part.rotation(f, j), want), 1e-9) << sk.joints[j].name << " frame " << f;
+    }
+  // A gain scales the mixed-in expression: 0 leaves B'_a on the edited joints.
+  Result<JointControl> zero = read_joint_control(sk, s.la.global_joints, "right_arm", "0", 1.0, 0.0, 4.0);
+  ASSERT_TRUE(zero.ok());
+  const Clip none = mix(s.la, {{&s.lb, 1.0}}, zero.value());
+  const int elbow = sk.find("RightForeArm");
+  for (int f = 0; f < none.num_frames; ++f) EXPECT_LT(angle_between(none.rotation(f, elbow), s.la.mechanics.rotation(f, elbow)), 1e-12);
+}
+
+TEST(Layers, AWeightedMixOfExpressionSources) {
+  const SplitFixture s = two_splits();
+  const JointControl all = JointControl::all(s.la.mechanics.num_joints(), s.la.global_joints);
+  // Weights 1, 0 are the single-source mix; equal sources give that source's mix.
+  EXPECT_EQ(mix(s.la, {{&s.lb, 1.0}, {&s.la, 0.0}}, all).rotations, mix(s.la, s.lb).rotations);
+  EXPECT_LT(max_angle(mix(s.la, {{&s.lb, 0.5}, {&s.lb, 0.5}}, all), mix(s.la, s.lb)), 1e-12);
+  // 70/30 of two sources: per joint, the expression is the slerp 30% of the way from the first's
+  // E* to the second's.
+  const Clip blended = mix(s.la, {{&s.la, 0.7}, {&s.lb, 0.3}}, all);
+  double worst = 0, moved = 0;
+  for (int f = 0; f < blended.num_frames; ++f)
+    for (int j = 1; j < blended.num_joints(); ++j) {
+      const Quat e = quat_slerp(s.la.expression.rotation(f, j), s.lb.expression.rotation(f, j), 0.3);
+      worst = std::max(worst, angle_between(blended.rotation(f, j), e * s.la.mechanics.rotation(f, j)));
+      moved = std::max(moved, angle_between(blended.rotation(f, j), s.a.original.rotation(f, j)));
+    }
+  EXPECT_LT(worst, 1e-9);
+  EXPECT_GT(moved, 1e-3);
+}
+
 TEST(Layers, BlendWithEqualWindowsIsTheNaiveBlend) {
   const SplitFixture s = two_splits();
   const Clip async = blend(s.la, s.lb, 0.5, 1.5, 0.5, 1.5, false);

@@ -175,6 +175,33 @@ TEST(Quaternion, SlerpEndpointsMidpointAndShortestArc) {
   EXPECT_NEAR(quat_slerp(a, c, 0.5).norm(), 1.0, 1e-15);
 }
 
+TEST(Quaternion, WeightedMeanIsSlerpForTwoAndExactForOneWeight) {
+  const Quat a = quat_from_euler(Eigen::Vector3d(0.3, -0.5, 0.9), EulerOrder{});
+  const Quat b = quat_from_euler(Eigen::Vector3d(-0.4, 0.2, 0.1), EulerOrder{});
+  const Quat both[] = {a, b};
+  for (double t : {0.0, 0.3, 0.5, 0.7}) {
+    const double w[] = {1.0 - t, t};
+    EXPECT_LT(angle_between(quat_mean(both, w, 2), quat_slerp(a, b, t)), 1e-12) << t;
+  }
+  const double first[] = {1.0, 0.0};
+  const Quat m = quat_mean(both, first, 2);
+  EXPECT_EQ(m.coeffs(), a.coeffs());              // bit for bit: no step is taken
+  const Quat same[] = {b, b, Quat(-b.coeffs())};  // a sign flip is the same rotation
+  const double thirds[] = {1.0 / 3, 1.0 / 3, 1.0 / 3};
+  EXPECT_LT(angle_between(quat_mean(same, thirds, 3), b), 1e-14);
+  // Rotations about one axis: the mean angle is the weighted mean of the angles.
+  const Quat about[] = {quat_from_axis_angle(Axis::Y, 0.2), quat_from_axis_angle(Axis::Y, 0.8), quat_from_axis_angle(Axis::Y, -0.4)};
+  const double w3[] = {0.5, 0.3, 0.2};
+  EXPECT_LT(angle_between(quat_mean(about, w3, 3), quat_from_axis_angle(Axis::Y, 0.5 * 0.2 + 0.3 * 0.8 - 0.2 * 0.4)), 1e-13);
+  // Three general rotations: the mean zeroes the weighted sum of logarithms.
+  const Quat c = quat_from_euler(Eigen::Vector3d(1.0, 0.4, -0.6), EulerOrder{});
+  const Quat three[] = {a, b, c};
+  const Quat mean = quat_mean(three, w3, 3);
+  Eigen::Vector3d residual = Eigen::Vector3d::Zero();
+  for (int i = 0; i < 3; ++i) residual += w3[i] * quat_log(mean.conjugate() * three[i]);
+  EXPECT_LT(residual.norm(), 1e-12);
+}
+
 TEST(Quaternion, NormalizeAndDegenerateInput) {
   const Quat q(2.0, 0.0, 0.0, 0.0);
   EXPECT_NEAR(quat_normalize(q).w(), 1.0, 1e-15);

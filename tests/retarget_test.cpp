@@ -221,6 +221,41 @@ TEST(Retarget, SplittingTheDerivedRigGivesTheCmuClipsLayers) {
   }
 }
 
+TEST(Retarget, AnEditOfSomeJointsLeavesEveryOtherJointOfTheRigAsItWas) {
+  const std::string path = data_file("expressive/05_02.bvh");
+  REQUIRE_DATA(path);
+  Result<Decoupler> d = Decoupler::load(std::string(DECOUPLE_SOURCE_DIR) + "/models/cmu-neutral-300.dcm");
+  ASSERT_TRUE(d.ok()) << d.message();
+  Result<Clip> c = read_bvh(path);
+  ASSERT_TRUE(c.ok()) << c.message();
+  const Clip rig = derive_mixamo_rig(c.value());
+  Result<ModelClip> mapped = d.value().on_model(rig, {}, "derived.bvh");
+  ASSERT_TRUE(mapped.ok()) << mapped.message();
+  Result<ClipLayers> l = d.value().split(mapped.value().clip, "derived.bvh");
+  ASSERT_TRUE(l.ok()) << l.message();
+  // The rig's own joint names select joints too.
+  Result<JointControl> control = read_joint_control(mapped.value().clip.skeleton, l.value().global_joints, "left_arm,mixamorig:Head", "1.5",
+                                                    1.0, 0.0, 4.0, mapped.value().rig_names(rig.skeleton));
+  ASSERT_TRUE(control.ok()) << control.message();
+  Clip edit = mapped.value().on_rig(modulate(l.value(), control.value()), rig);
+  mapped.value().keep_unedited(edit, rig, control.value().edited);
+  int changed = 0;
+  for (int r = 0; r < rig.num_joints(); ++r) {
+    const std::string& name = rig.skeleton.joints[r].name;
+    const bool edited = name == "mixamorig:Head" || name.rfind("mixamorig:LeftShoulder", 0) == 0 ||
+                        name.rfind("mixamorig:LeftArm", 0) == 0 || name.rfind("mixamorig:LeftForeArm", 0) == 0 ||
+                        name.rfind("mixamorig:LeftHand", 0) == 0 || name.rfind("mixamorig:LeftFingerBase", 0) == 0 ||
+                        name == "mixamorig:LThumb";
+    bool same = true;
+    for (int f = 0; f < rig.num_frames; ++f) same = same && edit.rotation(f, r).coeffs() == rig.rotation(f, r).coeffs();
+    if (!edited) {
+      EXPECT_TRUE(same) << name;
+    }
+    changed += edited && !same;
+  }
+  EXPECT_GE(changed, 4);  // the arm and the head did change
+}
+
 // The shipped model on a neutral Bandai walk: the rig's zero pose lies folded along X and its End
 // Sites are points, so the mapping matches what the zero pose leaves open to the model's body
 // mechanics. Without that step the toes, hands and head came out 150 to 175 degrees "expressive"

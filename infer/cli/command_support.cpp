@@ -113,4 +113,10 @@ void add_model_options(CLI::App* cmd, ModelOptions& o) {
   add_joint_map_option(cmd, o.joint_map);
 }
 
+void add_foot_fix_option(CLI::App* cmd, bool& no_foot_fix) {
+  cmd->add_flag("--no-foot-fix", no_foot_fix,
+                "Leave the feet as the edit makes them; by default each foot follows the mechanics clip's foot while that one is on the "
+                "ground (two-bone IK on the leg, eased in and out)");
+}
+
 }  // namespace decouple::cli

@@ -50,6 +50,8 @@ void add_layer_commands(CLI::App& app, Reporter& reporter);
 void add_stream_command(CLI::App& app, Reporter& reporter);
 /// `decouple evaluate MODEL CORPUS`: recovered E* against E_true on a synthetic corpus.
 void add_evaluate_command(CLI::App& app, Reporter& reporter);
+/// `decouple metrics CLIP`: foot skate, contacts and contact agreement of clips.
+void add_metrics_command(CLI::App& app, Reporter& reporter);
 /// `decouple view DIR`: the web viewer for DIR's BVH files on localhost.
 void add_view_command(CLI::App& app, Reporter& reporter);
 
@@ -77,5 +79,9 @@ struct ModelOptions {
 };
 /// Registers ModelOptions on `cmd` (the model as the first positional argument).
 void add_model_options(CLI::App* cmd, ModelOptions& options);
+
+/// Registers `--no-foot-fix` on an editing command (the foot clean-up, runtime/foot_fix.h, is on
+/// by default).
+void add_foot_fix_option(CLI::App* cmd, bool& no_foot_fix);
 
 }  // namespace decouple::cli

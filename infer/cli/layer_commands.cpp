@@ -12,6 +12,7 @@
 #include "motion/resample.h"
 #include "render/renderer.h"
 #include "runtime/decoupler.h"
+#include "runtime/foot_fix.h"
 
 #include <algorithm>
 #include <cmath>
@@ -133,6 +134,7 @@ struct Split {
   Clip clip;         ///< as read
   ModelClip mapped;  ///< on the model's skeleton
   ClipLayers layers;
+  FeatureSettings features;  ///< the model's: its footstep detector drives the foot clean-up
 };
 
 Result<Split> split_clip_on(const Model& m, const Clip& clip, const std::string& path, const ActivityFilter& filter) {
@@ -140,7 +142,7 @@ Result<Split> split_clip_on(const Model& m, const Clip& clip, const std::string&
   if (!mapped) return mapped.status().error();
   Result<ClipLayers> l = m.decoupler.split(mapped.value().clip, path, filter);
   if (!l) return l.status().error();
-  return Split{clip, std::move(mapped).value(), std::move(l).value()};
+  return Split{clip, std::move(mapped).value(), std::move(l).value(), m.decoupler.model().features};
 }
 
 Result<Split> load_and_split(const ModelOptions& o, const std::string& path) {
@@ -151,9 +153,34 @@ Result<Split> load_and_split(const ModelOptions& o, const std::string& path) {
   return split_clip_on(m.value(), clip.value(), path, o.filter());
 }
 
+// Which joints an edit touches and by how much (--joints, --gain), on the model's skeleton; rig
+// joint names are accepted for a mapped clip.
+Result<JointControl> joint_control(const Split& s, const std::string& joints, const std::string& gains) {
+  return read_joint_control(s.mapped.clip.skeleton, s.layers.global_joints, joints, gains, 1.0, 0.0, 4.0,
+                            s.mapped.rig_names(s.clip.skeleton));
+}
+
+// The foot clean-up of an edit on the model's skeleton (runtime/foot_fix.h): its feet follow
+// `source`'s while they are down. Only legs the edit touched are fixed: a leg whose thigh, knee
+// and ankle `edited` leaves alone keeps the input's pose.
+Result<Clip> fixed_feet(const FeatureSettings& features, const Clip& edit, const Clip& source, const std::vector<char>& edited,
+                        bool enabled, const std::string& source_name) {
+  if (!enabled) return edit;
+  const FeatureJoints& names = features.joints;
+  FootFixOptions options;
+  const Skeleton& s = edit.skeleton;
+  for (int side = 0; side < 2; ++side) {
+    const int ankle = s.find(side == 0 ? names.left_ankle : names.right_ankle);
+    bool touched = false;
+    for (int j = ankle, k = 0; j >= 0 && k < 3; j = s.joints[j].parent, ++k) touched = touched || edited[j];
+    options.legs[side] = touched;
+  }
+  return fix_feet(edit, source, features, options, source_name);
+}
+
 struct SplitOptions : ModelOptions {
   std::string clip, out;
-  bool render = false;
+  bool render = false, no_foot_fix = false;
 };
 
 Status run_split(const SplitOptions& o) {
@@ -162,7 +189,11 @@ Status run_split(const SplitOptions& o) {
   const Clip& clip = s.value().clip;
   const ClipLayers& l = s.value().layers;
   const ModelClip& mapped = s.value().mapped;
-  const Clip mechanics = mapped.on_rig(l.mechanics, clip), expression = mapped.on_rig(l.expression, clip),
+  // mechanics.bvh is a clip to use: its feet stay where the input's are while they are down.
+  const std::vector<char> all(l.mechanics.num_joints(), 1);
+  Result<Clip> cleaned = fixed_feet(s.value().features, l.mechanics, mapped.clip, all, !o.no_foot_fix, o.clip);
+  if (!cleaned) return cleaned.status();
+  const Clip mechanics = mapped.on_rig(cleaned.value(), clip), expression = mapped.on_rig(l.expression, clip),
              network = mapped.on_rig(l.network, clip);
   // The set is written into a temporary folder and put in place whole, so a failure or a kill
   // never leaves new files beside old ones.
@@ -212,33 +243,42 @@ Status run_split(const SplitOptions& o) {
 }
 
 struct ModulateOptions : ModelOptions {
-  std::string clip, out;
-  double gain = 1.0;
+  std::string clip, out, gain, joints;
+  bool no_foot_fix = false;
 };
 
 Status run_modulate(const ModulateOptions& o) {
   Result<Split> s = load_and_split(o, o.clip);
   if (!s) return s.status();
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(s.value().mapped.on_rig(modulate(s.value().layers, o.gain), s.value().clip), o.out));
-  std::cout << o.out << ": expressiveness x" << o.gain << '\n';
+  const Split& split = s.value();
+  Result<JointControl> control = joint_control(split, o.joints, o.gain);
+  if (!control) return control.status();
+  Result<Clip> fixed = fixed_feet(split.features, modulate(split.layers, control.value()), split.mapped.clip, control.value().edited,
+                                  !o.no_foot_fix, o.clip);
+  if (!fixed) return fixed.status();
+  Clip edit = split.mapped.on_rig(fixed.value(), split.clip);
+  split.mapped.keep_unedited(edit, split.clip, control.value().edited);
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(edit, o.out));
+  std::cout << o.out << ": expressiveness " << (o.gain.find('=') == std::string::npos ? "x" : "by ") << o.gain
+            << (o.joints.empty() ? "" : " on " + o.joints) << '\n';
   return Status::success();
 }
 
-// Both clips of a mix or blend (each on the model's skeleton or its own rig), at the first clip's
-// rate and a common length, split into their layers. Results go onto the first clip's rig.
+// Both clips of a blend (each on the model's skeleton or its own rig), at the first clip's rate
+// and a common length, split into their layers. Results go onto the first clip's rig.
 struct LayerPair {
   Split a, b;
   int frames = 0;
 };
 
-Result<LayerPair> load_pair(const ModelOptions& o, const std::string& path_a, const std::string& path_b, bool loop) {
+Result<LayerPair> load_pair(const ModelOptions& o, const std::string& path_a, const std::string& path_b) {
   Result<Model> m = load_model(o);
   if (!m) return m.status().error();
   Result<Clip> a = read_clip(path_a, o.read);
   if (!a) return a.status().error();
   Result<Clip> b = read_clip(path_b, o.read);
   if (!b) return b.status().error();
-  Result<std::pair<Clip, Clip>> timed = match_timing(a.value(), b.value(), loop, path_b);
+  Result<std::pair<Clip, Clip>> timed = match_timing(a.value(), b.value(), false, path_b);
   if (!timed) return timed.status().error();
   Result<Split> la = split_clip_on(m.value(), timed.value().first, path_a, o.filter());
   if (!la) return la.status().error();
@@ -248,17 +288,84 @@ Result<LayerPair> load_pair(const ModelOptions& o, const std::string& path_a, co
   return LayerPair{std::move(la).value(), std::move(lb).value(), frames};
 }
 
+// One --expression of a mix: "clip.bvh" or "clip.bvh:WEIGHT".
+struct WeightedPath {
+  std::string path;
+  double weight = 1.0;
+  bool weighted = false;
+};
+
+WeightedPath parse_weighted_path(const std::string& text) {
+  // The weight follows the last colon when what follows it is a number (a path may hold colons).
+  if (const auto colon = text.rfind(':'); colon != std::string::npos && colon + 1 < text.size()) {
+    const std::string tail = text.substr(colon + 1);
+    char* end = nullptr;
+    const double w = std::strtod(tail.c_str(), &end);
+    if (*end == '\0' && tail.find_first_not_of("0123456789.eE+-") == std::string::npos) return {text.substr(0, colon), w, true};
+  }
+  return {text, 1.0, false};
+}
+
 struct MixOptions : ModelOptions {
-  std::string mechanics, expression, out, length = "trim";
+  std::string mechanics, out, length = "trim", joints, gain;
+  bool no_foot_fix = false;
+  std::vector<std::string> expression;
 };
 
 Status run_mix(const MixOptions& o) {
-  Result<LayerPair> p = load_pair(o, o.mechanics, o.expression, o.length == "loop");
-  if (!p) return p.status();
-  const Split& a = p.value().a;
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(a.mapped.on_rig(mix(a.layers, p.value().b.layers), a.clip), o.out));
-  std::cout << o.out << ": " << p.value().frames << " frames, body mechanics of " << o.mechanics << ", expressiveness of " << o.expression
-            << '\n';
+  std::vector<WeightedPath> sources;
+  for (const std::string& e : o.expression) sources.push_back(parse_weighted_path(e));
+  const auto weighted = std::count_if(sources.begin(), sources.end(), [](const WeightedPath& w) { return w.weighted; });
+  if (sources.size() > 1 && weighted != static_cast<long>(sources.size()))
+    return error_at("mix", "with several --expression clips give each its weight, e.g. --expression a.bvh:0.7 --expression b.bvh:0.3");
+  double total = 0.0;
+  for (const WeightedPath& w : sources) {
+    if (!(w.weight >= 0.0 && w.weight <= 1.0))
+      return error_at("mix", "--expression " + w.path + ": weight " + number_text(w.weight) + " must be from 0 to 1");
+    total += w.weight;
+  }
+  if (std::abs(total - 1.0) > 1e-6) return error_at("mix", "the --expression weights sum to " + number_text(total) + ", not 1");
+
+  Result<Model> m = load_model(o);
+  if (!m) return m.status();
+  Result<Clip> a = read_clip(o.mechanics, o.read);
+  if (!a) return a.status();
+  // Each expression clip at the mechanics clip's rate; with trim every clip is cut to the
+  // shortest, with loop each expression loops to the mechanics clip's length.
+  std::vector<Clip> expression;
+  int frames = a.value().num_frames;
+  for (const WeightedPath& w : sources) {
+    Result<Clip> b = read_clip(w.path, o.read);
+    if (!b) return b.status();
+    Result<std::pair<Clip, Clip>> timed = match_timing(a.value(), b.value(), o.length == "loop", w.path);
+    if (!timed) return timed.status();
+    frames = std::min(frames, timed.value().first.num_frames);
+    expression.push_back(std::move(timed.value().second));
+  }
+  Result<Split> mechanics = split_clip_on(m.value(), fit_length(a.value(), frames), o.mechanics, o.filter());
+  if (!mechanics) return mechanics.status();
+  std::vector<Split> splits;
+  for (std::size_t i = 0; i < sources.size(); ++i) {
+    Result<Split> s = split_clip_on(m.value(), fit_length(expression[i], frames), sources[i].path, o.filter());
+    if (!s) return s.status();
+    splits.push_back(std::move(s).value());
+  }
+  std::vector<ExpressionSource> layers;
+  for (std::size_t i = 0; i < sources.size(); ++i) layers.push_back({&splits[i].layers, sources[i].weight});
+  const Split& ma = mechanics.value();
+  Result<JointControl> control = joint_control(ma, o.joints, o.gain);
+  if (!control) return control.status();
+  Result<Clip> fixed =
+      fixed_feet(ma.features, mix(ma.layers, layers, control.value()), ma.mapped.clip, control.value().edited, !o.no_foot_fix, o.mechanics);
+  if (!fixed) return fixed.status();
+  Clip edit = ma.mapped.on_rig(fixed.value(), ma.clip);
+  ma.mapped.keep_unedited(edit, ma.clip, control.value().edited);
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(edit, o.out));
+  std::string from;
+  for (const WeightedPath& w : sources)
+    from += (from.empty() ? "" : ", ") + w.path + (sources.size() > 1 ? " x" + number_text(w.weight) : "");
+  std::cout << o.out << ": " << frames << " frames, body mechanics of " << o.mechanics << ", expressiveness of " << from
+            << (o.joints.empty() ? "" : " on " + o.joints) << '\n';
   return Status::success();
 }
 
@@ -276,7 +383,7 @@ bool parse_window(const std::string& text, double& start, double& end) {
 
 struct BlendOptions : ModelOptions {
   std::string a, b, out, mechanics_window, expression_window;
-  bool naive = false;
+  bool naive = false, no_foot_fix = false;
 };
 
 Status run_blend(const BlendOptions& o) {
@@ -285,7 +392,7 @@ Status run_blend(const BlendOptions& o) {
     return error_at("blend", "--mechanics-window must be T0:T1 seconds with 0 <= T0 <= T1, got '" + o.mechanics_window + "'");
   if (!o.naive && !parse_window(o.expression_window, e0, e1))
     return error_at("blend", "--expression-window must be T2:T3 seconds with 0 <= T2 <= T3, got '" + o.expression_window + "'");
-  Result<LayerPair> p = load_pair(o, o.a, o.b, false);
+  Result<LayerPair> p = load_pair(o, o.a, o.b);
   if (!p) return p.status();
   // A window that opens after the last frame blends nothing: a mistake (frames for seconds?).
   const Split& a = p.value().a;
@@ -294,9 +401,25 @@ Status run_blend(const BlendOptions& o) {
     if (start > end)
       return error_at("blend", std::string(name) + " opens at " + fixed_text(start, 3) + " s, after the last frame (" + fixed_text(end, 3) +
                                    " s): the blend would never reach clip B");
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(a.mapped.on_rig(blend(a.layers, p.value().b.layers, m0, m1, e0, e1, o.naive), a.clip), o.out));
+  // The clip that gives a blend its mechanics is the whole-pose blend over the mechanics window:
+  // A before it, B after it.
+  const ClipLayers& la = a.layers;
+  const ClipLayers& lb = p.value().b.layers;
+  const std::vector<char> all(la.mechanics.num_joints(), 1);
+  Result<Clip> fixed = fixed_feet(a.features, blend(la, lb, m0, m1, e0, e1, o.naive), blend(la, lb, m0, m1, m0, m1, true), all,
+                                  !o.no_foot_fix && !o.naive, o.a);
+  if (!fixed) return fixed.status();
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(a.mapped.on_rig(fixed.value(), a.clip), o.out));
   std::cout << o.out << ": " << p.value().frames << " frames, " << (o.naive ? "naive blend" : "asynchronous blend") << '\n';
   return Status::success();
+}
+
+void add_joint_selection_option(CLI::App* cmd, std::string& joints) {
+  std::string parts;
+  for (const std::string& p : body_part_names()) parts += (parts.empty() ? "" : ", ") + p;
+  cmd->add_option("--joints", joints,
+                  "Edit only these body parts and joints (comma-separated; " + parts +
+                      ", or joint names); the others keep the input's pose. Default: every joint");
 }
 
 }  // namespace
@@ -326,6 +449,7 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
     cmd->add_option("clip", o->clip, "Clip on the model's skeleton or any humanoid rig (BVH, or AMC with its ASF)")->required();
     cmd->add_option("--out", o->out, "Output folder: mechanics.bvh, expression.bvh, network.bvh, activity.csv")->required();
     cmd->add_flag("--render", o->render, "Also write split.png: original, body mechanics and expressiveness side by side");
+    add_foot_fix_option(cmd, o->no_foot_fix);
     cmd->callback(reporter.callback([o] { return run_split(*o); }));
   }
   {
@@ -333,21 +457,32 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
     CLI::App* cmd = app.add_subcommand("modulate", "Scale a clip's expressiveness (E*^gain * B'), keeping its body mechanics");
     add_model_options(cmd, *o);
     cmd->add_option("clip", o->clip, "Clip on the model's skeleton or any humanoid rig (BVH, or AMC with its ASF)")->required();
-    cmd->add_option("--gain", o->gain, "Expressiveness scale: 0.5 halves it, 1.5 exaggerates, 1 keeps the clip")
-        ->required()
-        ->check(number_in(0.0, 4.0));
+    cmd->add_option("--gain", o->gain,
+                    "Expressiveness scale, 0 to 4 (0.5 halves it, 1.5 exaggerates, 1 keeps the clip), or per body part and joint: "
+                    "arms=1.5,head=0.5,*=1 (parts not named keep 1)")
+        ->required();
+    add_joint_selection_option(cmd, o->joints);
+    add_foot_fix_option(cmd, o->no_foot_fix);
     cmd->add_option("-o,--output", o->out, "Output BVH")->required();
     cmd->callback(reporter.callback([o] { return run_modulate(*o); }));
   }
   {
     auto o = std::make_shared<MixOptions>();
-    CLI::App* cmd = app.add_subcommand("mix", "Put the expressiveness of one clip onto the body mechanics of another");
+    CLI::App* cmd =
+        app.add_subcommand("mix", "Put the expressiveness of one clip (or a weighted blend of several) onto the body mechanics of another");
     add_model_options(cmd, *o);
     cmd->add_option("--mechanics", o->mechanics, "Clip giving the body mechanics (and the root, length and frame rate)")->required();
-    cmd->add_option("--expression", o->expression, "Clip giving the expressiveness (resampled to the mechanics' rate)")->required();
-    cmd->add_option("--length", o->length, "trim: both cut to the shorter; loop: the expression loops to the mechanics' length")
+    cmd->add_option("--expression", o->expression,
+                    "Clip giving the expressiveness (resampled to the mechanics' rate); repeat with weights summing to 1 to blend "
+                    "several: --expression a.bvh:0.7 --expression b.bvh:0.3")
+        ->required()
+        ->take_all();
+    cmd->add_option("--length", o->length, "trim: every clip cut to the shortest; loop: the expression loops to the mechanics' length")
         ->check(CLI::IsMember({"trim", "loop"}))
         ->capture_default_str();
+    add_joint_selection_option(cmd, o->joints);
+    cmd->add_option("--gain", o->gain, "Scale of the mixed-in expressiveness, 0 to 4, or per body part and joint: arms=1.5,head=0.5,*=1");
+    add_foot_fix_option(cmd, o->no_foot_fix);
     cmd->add_option("-o,--output", o->out, "Output BVH")->required();
     cmd->callback(reporter.callback([o] { return run_mix(*o); }));
   }
@@ -360,6 +495,7 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
     cmd->add_option("--mechanics-window", o->mechanics_window, "T0:T1 seconds over which body mechanics goes from A to B")->required();
     cmd->add_option("--expression-window", o->expression_window, "T2:T3 seconds over which expressiveness goes from A to B");
     cmd->add_flag("--naive", o->naive, "The ordinary whole-pose blend over the mechanics window, to compare against");
+    add_foot_fix_option(cmd, o->no_foot_fix);
     cmd->add_option("-o,--output", o->out, "Output BVH")->required();
     cmd->callback(reporter.callback([o] { return run_blend(*o); }));
   }

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   decouple::cli::add_data_commands(app, reporter);
   decouple::cli::add_layer_commands(app, reporter);
   decouple::cli::add_evaluate_command(app, reporter);
+  decouple::cli::add_metrics_command(app, reporter);
   decouple::cli::add_stream_command(app, reporter);
   decouple::cli::add_view_command(app, reporter);
   // CLI11 reports an unknown command as "A subcommand is required"; name it, and the closest one.

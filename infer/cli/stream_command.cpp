@@ -6,6 +6,7 @@
 #include "core/file_io.h"
 #include "motion/bvh.h"
 #include "runtime/decoupler.h"
+#include "runtime/foot_fix.h"
 #include "runtime/live_decoupler.h"
 
 #include <algorithm>
@@ -22,6 +23,7 @@ namespace {
 
 struct StreamOptions : ModelOptions {
   std::string layer = "mechanics";
+  bool no_foot_fix = false;
   double floor = std::nan("");
 };
 
@@ -116,6 +118,18 @@ Status run_stream(const StreamOptions& o) {
   Result<LiveDecoupler> live = LiveDecoupler::create(
       d.value(), model_skeleton, frame_time, std::isnan(o.floor) ? std::nullopt : std::optional<double>(o.floor), o.filter(), "stdin");
   if (!live) return live.status();
+  // Body mechanics keeps the input's planted feet (runtime/foot_fix.h), causally like the rest.
+  std::optional<FootFix> feet;
+  if (mechanics && !o.no_foot_fix) {
+    Result<FootFix> fix = FootFix::create(model_skeleton, d.value().model().features, frame_time, {}, "stdin");
+    if (!fix) return fix.status();
+    feet = std::move(fix).value();
+  }
+  auto fix_feet_of = [&](Quat* layer_rotations, const Quat* input_rotations, const Eigen::Vector3d* input_translations) {
+    if (feet)
+      feet->push(layer_rotations, input_translations, input_rotations, input_translations,
+                 {live.value().contact(0), live.value().contact(1)});
+  };
   RigMapping::Workspace workspace = mapping ? mapping->make_workspace() : RigMapping::Workspace{};
   std::vector<Quat> model_rotations(model_skeleton.size()), model_layer(model_skeleton.size());
   std::vector<Eigen::Vector3d> model_translations(std::max(1, model_skeleton.translated_joint_count()));
@@ -124,12 +138,14 @@ Status run_stream(const StreamOptions& o) {
   auto process = [&]() -> Status {
     if (!mapping) {
       live.value().push(rotations.data(), translations.data(), mechanics ? layer.data() : nullptr, mechanics ? nullptr : layer.data());
+      fix_feet_of(layer.data(), rotations.data(), translations.data());
       std::cout << writer.line(layer.data(), translations.data()) << std::flush;
       return output_status();
     }
     mapping->to_model_frame(rotations.data(), translations.data(), model_rotations.data(), model_translations.data(), workspace);
     live.value().push(model_rotations.data(), model_translations.data(), mechanics ? model_layer.data() : nullptr,
                       mechanics ? nullptr : model_layer.data());
+    fix_feet_of(model_layer.data(), model_rotations.data(), model_translations.data());
     mapping->to_rig_frame(model_layer.data(), model_translations.data(), rotations.data(), translations.data(), layer.data(),
                           out_translations.data(), workspace);
     std::cout << writer.line(layer.data(), out_translations.data()) << std::flush;
@@ -163,6 +179,7 @@ void add_stream_command(CLI::App& app, Reporter& reporter) {
       ->capture_default_str();
   cmd->add_option("--floor", o->floor, "Floor height along the up axis (default: the lower toe in the first frame)")
       ->check(finite_number());
+  add_foot_fix_option(cmd, o->no_foot_fix);
   cmd->callback(reporter.callback([o] { return run_stream(*o); }));
 }
 

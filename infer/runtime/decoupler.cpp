@@ -4,6 +4,8 @@
 #include "features/clip_features.h"
 
 #include <algorithm>
+#include <cassert>
+#include <utility>
 
 namespace decouple {
 
@@ -172,6 +174,24 @@ Result<ClipLayers> Decoupler::split(const Clip& clip, const std::string& source,
     if (std::find(model_->pose_joints.begin(), model_->pose_joints.end(), clip.skeleton.joints[j].name) == model_->pose_joints.end())
       global.push_back(j);
   return split_clip(clip, b.value(), global, filter);
+}
+
+std::vector<std::pair<std::string, int>> ModelClip::rig_names(const Skeleton& rig) const {
+  std::vector<std::pair<std::string, int>> names;
+  if (!mapping) return names;
+  for (int j = 0; j < clip.num_joints(); ++j)
+    if (const int r = mapping->rig_joint(j); r >= 0) names.emplace_back(rig.joints[r].name, j);
+  return names;
+}
+
+void ModelClip::keep_unedited(Clip& edit, const Clip& input, const std::vector<char>& edited) const {
+  assert(edit.num_frames == input.num_frames && edit.num_joints() == input.num_joints());
+  const int joints = input.num_joints();
+  for (int j = 0; j < static_cast<int>(edited.size()); ++j) {
+    const int r = rig_joint(j);
+    if (edited[j] || r < 0) continue;
+    for (int f = 0; f < input.num_frames; ++f) edit.rotations[static_cast<std::size_t>(f) * joints + r] = input.rotation(f, r);
+  }
 }
 
 }  // namespace decouple

@@ -27,6 +27,14 @@ struct ModelClip {
   /// A clip made from `clip` (a layer, an edit; same frames) on the input's rig: itself when the
   /// input has the model's hierarchy, else mapped back with `input` giving what the model lacks.
   Clip on_rig(const Clip& layer, const Clip& input) const { return mapping ? mapping->to_rig(layer, input) : layer; }
+  /// The rig joint that plays model joint `j` (j itself on the model's skeleton), or -1.
+  int rig_joint(int j) const { return mapping ? mapping->rig_joint(j) : j; }
+  /// The input rig's names for model joints, for options that name joints (rig name, model
+  /// joint); empty on the model's skeleton.
+  std::vector<std::pair<std::string, int>> rig_names(const Skeleton& rig) const;
+  /// `edit` (an edit of `input`, on the input's rig) with every rig joint whose model joint
+  /// `edited` [model joints] leaves out set back to `input`'s own local rotation, bit for bit.
+  void keep_unedited(Clip& edit, const Clip& input, const std::vector<char>& edited) const;
 };
 
 class Decoupler {

@@ -43,6 +43,9 @@ class LiveDecoupler {
   /// The floor in use (file units); before the first push of a stream without a given floor, NaN.
   double floor_height() const { return floor_known_ ? extractor_.floor_height() : std::nan(""); }
   long frames() const { return frames_; }
+  /// Whether foot 0 (left) or 1 (right) was on the ground in the last pushed frame (the
+  /// features' footsteps, filtered): what runtime/foot_fix.h pins a stream's feet by.
+  bool contact(int foot) const { return extractor_.contact(foot); }
 
  private:
   LiveDecoupler(const Decoupler& model, FeatureExtractor extractor) : model_(model), extractor_(std::move(extractor)) {}

@@ -117,6 +117,24 @@ Quat quat_exp(const Eigen::Vector3d& v) {
 
 Quat quat_pow(const Quat& q, double t) { return quat_exp(t * quat_log(q)); }
 
+Quat quat_mean(const Quat* q, const double* w, int count) {
+  if (count <= 0) return Quat::Identity();
+  int heaviest = 0;
+  for (int i = 1; i < count; ++i)
+    if (w[i] > w[heaviest]) heaviest = i;
+  Quat m = q[heaviest];
+  // Gauss-Newton on the tangent space at m: each step moves m by the weighted mean of the
+  // logarithms; it contracts quadratically near the mean, so a handful of steps reach rounding.
+  for (int step = 0; step < 32; ++step) {
+    Eigen::Vector3d v = Eigen::Vector3d::Zero();
+    for (int i = 0; i < count; ++i)
+      if (w[i] != 0.0) v += w[i] * quat_log(m.conjugate() * q[i]);
+    if (v.norm() < 1e-15) break;
+    m = (m * quat_exp(v)).normalized();
+  }
+  return m;
+}
+
 double quat_angle(const Quat& q) { return 2.0 * std::atan2(q.vec().norm(), std::abs(q.w())); }
 
 double angle_between(const Quat& a, const Quat& b) { return quat_angle(a.conjugate() * b); }

@@ -95,6 +95,14 @@ double angle_between(const Quat& a, const Quat& b);
 /// Exact to rounding even for tiny angles; a and b within 1e-9 rad are interpolated linearly.
 Quat quat_slerp(const Quat& a, const Quat& b, double t);
 
+/// Weighted mean of `count` rotations on the sphere of rotations (the Karcher mean: the rotation m
+/// that zeroes sum_i w_i log(m^-1 q_i), which minimises the weighted sum of squared geodesic
+/// angles). `weights` are >= 0 and sum to 1 (callers check). Of two rotations it is the slerp by
+/// the second's weight; sign flips of any q_i do not matter; a weight of 1 gives that rotation.
+/// Starts from the heaviest rotation and converges in a few steps when the rotations lie within
+/// a hemisphere of one another (always for the expression layers it averages).
+Quat quat_mean(const Quat* rotations, const double* weights, int count);
+
 /// q / |q|; a quaternion whose norm is not a positive finite number becomes identity (a network
 /// output of all zeros has no rotation to keep).
 Quat quat_normalize(const Quat& q);

@@ -168,23 +168,49 @@ std::vector<JointActivity> activity_summary(const ClipLayers& l) {
   return out;
 }
 
-Clip modulate(const ClipLayers& l, double gain) {
+Clip modulate(const ClipLayers& l, double gain) { return modulate(l, JointControl::all(l.mechanics.num_joints(), l.global_joints, gain)); }
+
+Clip modulate(const ClipLayers& l, const JointControl& control) {
   Clip out = l.mechanics;
   const int joints = out.num_joints();
   const std::vector<char> global = global_mask(joints, l.global_joints);
   for (int f = 0; f < out.num_frames; ++f)
-    for (int j = 0; j < joints; ++j)
-      if (!global[j]) out.rotation(f, j) = (quat_pow(l.expression.rotation(f, j), gain) * l.mechanics.rotation(f, j)).normalized();
+    for (int j = 0; j < joints; ++j) {
+      if (global[j]) continue;
+      const Quat& e = l.expression.rotation(f, j);
+      out.rotation(f, j) = ((control.edited[j] ? quat_pow(e, control.gain[j]) : e) * l.mechanics.rotation(f, j)).normalized();
+    }
   return out;
 }
 
 Clip mix(const ClipLayers& mechanics, const ClipLayers& expression) {
+  return mix(mechanics, {{&expression, 1.0}}, JointControl::all(mechanics.mechanics.num_joints(), mechanics.global_joints));
+}
+
+Clip mix(const ClipLayers& mechanics, const std::vector<ExpressionSource>& expression, const JointControl& control) {
   Clip out = mechanics.mechanics;
   const int joints = out.num_joints();
   const std::vector<char> global = global_mask(joints, mechanics.global_joints);
+  const int sources = static_cast<int>(expression.size());
+  std::vector<Quat> e(sources);
+  std::vector<double> weights(sources);
+  for (int i = 0; i < sources; ++i) weights[i] = expression[i].weight;
   for (int f = 0; f < out.num_frames; ++f)
-    for (int j = 0; j < joints; ++j)
-      if (!global[j]) out.rotation(f, j) = (expression.expression.rotation(f, j) * mechanics.mechanics.rotation(f, j)).normalized();
+    for (int j = 0; j < joints; ++j) {
+      if (global[j]) continue;
+      const Quat& b = mechanics.mechanics.rotation(f, j);
+      if (!control.edited[j]) {
+        out.rotation(f, j) = (mechanics.expression.rotation(f, j) * b).normalized();
+        continue;
+      }
+      Quat mean = expression[0].layers->expression.rotation(f, j);
+      if (sources > 1) {
+        for (int i = 0; i < sources; ++i) e[i] = expression[i].layers->expression.rotation(f, j);
+        mean = quat_mean(e.data(), weights.data(), sources);
+      }
+      if (control.gain[j] != 1.0) mean = quat_pow(mean, control.gain[j]);
+      out.rotation(f, j) = (mean * b).normalized();
+    }
   return out;
 }
 

@@ -10,6 +10,7 @@
 // O is the original rotation, B the network's (body mechanics) prediction.
 
 #include "core/quaternion.h"
+#include "decoupling/body_parts.h"
 #include "motion/clip.h"
 
 #include <string>
@@ -75,10 +76,24 @@ std::vector<JointActivity> activity_summary(const ClipLayers& layers);
 /// E*^k * B' per joint: expressiveness scaled by `gain` (0.5 halves it, 1.5 exaggerates, 1 gives
 /// back the original). Root and hips from `mechanics`.
 Clip modulate(const ClipLayers& layers, double gain);
+/// The same per joint: E*^k * B' with k = control.gain[j] on the joints `control` edits, and
+/// E* * B' (the original, to rounding) on the others.
+Clip modulate(const ClipLayers& layers, const JointControl& control);
 
 /// E*_b * B'_a: the expression of one clip on the body mechanics of another, frame by frame (both
 /// already the same length and rate, same skeleton). Root and hips from `mechanics`.
 Clip mix(const ClipLayers& mechanics, const ClipLayers& expression);
+
+/// One clip's expression in a mix, and its weight (the weights of a mix sum to 1).
+struct ExpressionSource {
+  const ClipLayers* layers = nullptr;
+  double weight = 1.0;
+};
+/// Mix from several expression sources, per joint: E^k * B'_a where E is the weighted mean
+/// rotation of the sources' E*_i (quat_mean: with weights 1, 0 it is the first source's E*, and
+/// equal sources give that E*) and k = control.gain[j]. Joints `control` leaves out keep the
+/// mechanics clip's own pose, E*_a * B'_a. Every clip the same length, rate and skeleton.
+Clip mix(const ClipLayers& mechanics, const std::vector<ExpressionSource>& expression, const JointControl& control);
 
 /// Asynchronous blend from clip A to clip B (same skeleton, length and rate): body mechanics
 /// crosses over [mechanics_start, mechanics_end] seconds and expressiveness over

@@ -65,12 +65,15 @@ Result<ClipFeatures> extract_clip_features(const Clip& clip, const FeatureSettin
   out.scale = scale.value();
   out.values.resize(static_cast<std::size_t>(out.frames) * out.dimension);
   out.raw_contact.resize(static_cast<std::size_t>(out.frames) * 2);
+  out.contact.resize(static_cast<std::size_t>(out.frames) * 2);
   const int joints = clip.num_joints();
   for (int f = 0; f < clip.num_frames; ++f) {
     const std::size_t fi = static_cast<std::size_t>(f);
     x.push(&clip.rotations[fi * joints], clip.translations.data() + fi * clip.num_translated, &out.values[fi * out.dimension]);
     out.raw_contact[2 * fi] = x.raw_contact(0);
     out.raw_contact[2 * fi + 1] = x.raw_contact(1);
+    out.contact[2 * fi] = x.contact(0);
+    out.contact[2 * fi + 1] = x.contact(1);
   }
   return out;
 }

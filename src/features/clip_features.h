@@ -28,6 +28,7 @@ struct ClipFeatures {
   int dimension = 0;
   std::vector<float> values;              ///< [frames * dimension], names from settings.names()
   std::vector<std::uint8_t> raw_contact;  ///< [frames * 2] the unfiltered Lee et al. test, left/right
+  std::vector<std::uint8_t> contact;      ///< [frames * 2] the filtered footsteps (whether or not the feature is on)
   double floor_height = 0.0;              ///< file units
   ActorScale scale;                       ///< what the features were normalised by
 };

@@ -138,7 +138,9 @@ void FeatureExtractor::push(const Quat* rotations, const Eigen::Vector3d* transl
   }
   hips_history_[frames_ % ring] = hips;
 
-  if (settings_.footsteps || settings_.air_time) {
+  {
+    // Contacts are tracked even when neither footsteps nor air time is a feature: edits pin the
+    // feet during them (runtime/foot_fix.h).
     for (int foot = 0; foot < 2; ++foot) {
       const Eigen::Vector3d& ankle = positions_[ankle_[foot]];
       const Eigen::Vector3d& toe = positions_[toe_[foot]];

@@ -1,0 +1,130 @@
+#include "metrics/foot_metrics.h"
+
+#include "features/clip_features.h"
+#include "motion/joint_map.h"
+#include "motion/kinematics.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace decouple {
+
+double units_per_metre_of(double height) {
+  const double unit_mm[] = {1.0, 10.0, 1000.0, 25.4, 304.8};
+  double best = std::numeric_limits<double>::infinity(), per_metre = 100.0;
+  for (double mm : unit_mm) {
+    const double miss = std::abs(std::log(height * mm / 1700.0));
+    if (miss < best) {
+      best = miss;
+      per_metre = 1000.0 / mm;
+    }
+  }
+  return per_metre;
+}
+
+FeatureJoints joints_by_role(const Skeleton& skeleton, const FeatureJoints& joints) {
+  FeatureJoints out = joints;
+  auto play = [&](std::string& name, const char* role) {
+    if (skeleton.find(name) >= 0) return;
+    for (const Joint& j : skeleton.joints)
+      if (joint_role(j.name) == role) {
+        name = j.name;
+        return;
+      }
+  };
+  play(out.hips, "hips");
+  play(out.head, "head");
+  play(out.left_thigh, "left upper leg");
+  play(out.right_thigh, "right upper leg");
+  play(out.left_ankle, "left foot");
+  play(out.right_ankle, "right foot");
+  play(out.left_toe, "left toe");
+  play(out.right_toe, "right toe");
+  return out;
+}
+
+Result<FootSkate> foot_skate(const Clip& clip, const FeatureSettings& features, const SkateSettings& settings, const std::string& source) {
+  if (clip.num_frames < 2)
+    return error_at(source, "the foot-skate ratio needs at least 2 frames, the clip has " + std::to_string(clip.num_frames));
+  FeatureSettings fs = features;
+  fs.joints = joints_by_role(clip.skeleton, features.joints);
+  FootSkate out;
+  const Skeleton& s = clip.skeleton;
+  const std::string* toes[2] = {&fs.joints.left_toe, &fs.joints.right_toe};
+  const std::string* ankles[2] = {&fs.joints.left_ankle, &fs.joints.right_ankle};
+  for (int side = 0; side < 2; ++side) {
+    out.contact_joint[side] = s.find(*toes[side]) >= 0 ? s.find(*toes[side]) : s.find(*ankles[side]);
+    if (out.contact_joint[side] < 0)
+      return error_at(source, "no " + std::string(side == 0 ? "left" : "right") + " foot found to measure (neither " + quoted(*toes[side]) +
+                                  " nor " + quoted(*ankles[side]) + ", nor a joint whose name reads as one)");
+  }
+  out.floor_height = estimate_floor_height(clip, fs);
+  if (settings.units_per_metre > 0) {
+    out.units_per_metre = settings.units_per_metre;
+  } else {
+    Result<ActorScale> scale = estimate_actor_scale(clip, fs, out.floor_height);
+    if (!scale) return located(source, scale.status()).error();
+    out.units_per_metre = units_per_metre_of(scale.value().height);
+  }
+  const int up = static_cast<int>(fs.up);
+  const double near_floor = settings.contact_height_m * out.units_per_metre;
+  const double too_fast = settings.speed_m_s * out.units_per_metre;  // file units per second
+  const GlobalPoses g = forward_kinematics(clip);
+  const int pairs = clip.num_frames - 1;
+  const int half = std::max(0, settings.average_frames / 2);
+  std::vector<char> skates(static_cast<std::size_t>(pairs) * 2, 0);
+  for (int side = 0; side < 2; ++side) {
+    const int j = out.contact_joint[side];
+    std::vector<Eigen::Vector3d> velocity(pairs);
+    for (int p = 0; p < pairs; ++p) {
+      velocity[p] = (g.position(p + 1, j) - g.position(p, j)) / clip.frame_time;
+      velocity[p][up] = 0.0;
+    }
+    for (int p = 0; p < pairs; ++p) {
+      // The averaged speed is that of the mean velocity: jitter back and forth cancels out.
+      const int lo = std::max(0, p - half), hi = std::min(pairs - 1, p + half);
+      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+      for (int k = lo; k <= hi; ++k) mean += velocity[k];
+      mean /= hi - lo + 1;
+      const bool low = g.position(p, j)[up] - out.floor_height < near_floor && g.position(p + 1, j)[up] - out.floor_height < near_floor;
+      skates[2 * static_cast<std::size_t>(p) + side] = low && velocity[p].norm() > too_fast && mean.norm() > too_fast;
+    }
+  }
+  long either = 0, foot[2] = {0, 0};
+  for (int p = 0; p < pairs; ++p) {
+    const bool l = skates[2 * static_cast<std::size_t>(p)], r = skates[2 * static_cast<std::size_t>(p) + 1];
+    either += l || r;
+    foot[0] += l;
+    foot[1] += r;
+  }
+  out.frame_pairs = pairs;
+  out.ratio = static_cast<double>(either) / pairs;
+  out.foot = {static_cast<double>(foot[0]) / pairs, static_cast<double>(foot[1]) / pairs};
+  return out;
+}
+
+Result<ContactF1> contact_f1(const Clip& reference, const Clip& other, const FeatureSettings& features, const std::string& source) {
+  if (reference.num_frames < 1 || other.num_frames < 1) return error_at(source, "contact agreement needs clips with frames");
+  FeatureSettings fr = features, fo = features;
+  fr.joints = joints_by_role(reference.skeleton, features.joints);
+  fo.joints = joints_by_role(other.skeleton, features.joints);
+  Result<ClipFeatures> a = extract_clip_features(reference, fr);
+  if (!a) return located(source, a.status()).error();
+  Result<ClipFeatures> b = extract_clip_features(other, fo);
+  if (!b) return located(source, b.status()).error();
+  ContactF1 out;
+  out.frames = std::min(reference.num_frames, other.num_frames);
+  for (std::size_t i = 0; i < static_cast<std::size_t>(out.frames) * 2; ++i) {
+    const bool r = a.value().contact[i] != 0, o = b.value().contact[i] != 0;
+    out.reference_contacts += r;
+    out.other_contacts += o;
+    out.both += r && o;
+  }
+  out.precision = out.other_contacts ? static_cast<double>(out.both) / out.other_contacts : (out.reference_contacts ? 0.0 : 1.0);
+  out.recall = out.reference_contacts ? static_cast<double>(out.both) / out.reference_contacts : (out.other_contacts ? 0.0 : 1.0);
+  out.f1 = out.precision + out.recall > 0 ? 2 * out.precision * out.recall / (out.precision + out.recall) : 0.0;
+  return out;
+}
+
+}  // namespace decouple
