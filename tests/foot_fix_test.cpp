@@ -3,6 +3,7 @@
 // adds no sudden joint motion.
 
 #include "runtime/foot_fix.h"
+#include "decoupling/layers.h"
 #include "features/clip_features.h"
 #include "motion/kinematics.h"
 #include "motion/two_bone_ik.h"
@@ -214,6 +215,22 @@ TEST(FootFix, TheLiveFixIsTheOfflineFix) {
                       c.source.translations.data() + i * c.source.num_translated, {c.contact[2 * i] != 0, c.contact[2 * i + 1] != 0});
   }
   EXPECT_EQ(out.rotations, c.fixed.rotations);
+}
+
+TEST(FootFix, ATransitionBetweenAClipAndItselfIsThatClipsFix) {
+  // The source of a blend moves by the weighted motions of its two clips' feet: with the same
+  // clip twice, any weights give the clip's own motion and so the single-source fix.
+  const FootFixCase c = sliding_walk();
+  const Clip twin = c.source;  // another object: the two-clip path
+  std::vector<double> w(c.source.num_frames);
+  for (int f = 0; f < c.source.num_frames; ++f) w[f] = blend_weight(f * c.source.frame_time, 1.0, 3.0);
+  Result<Clip> through = fix_feet(c.edit, c.source, twin, w, c.settings, {}, "walk");
+  ASSERT_TRUE(through.ok()) << through.message();
+  double worst = 0;
+  for (std::size_t i = 0; i < through.value().rotations.size(); ++i)
+    worst = std::max(worst, angle_between(through.value().rotations[i], c.fixed.rotations[i]));
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_FALSE(fix_feet(c.edit, c.source, twin, std::vector<double>(3, 0.0), c.settings, {}, "walk").ok());
 }
 
 TEST(FootFix, ASkeletonWithoutLegsIsRefused) {

@@ -401,13 +401,14 @@ Status run_blend(const BlendOptions& o) {
     if (start > end)
       return error_at("blend", std::string(name) + " opens at " + fixed_text(start, 3) + " s, after the last frame (" + fixed_text(end, 3) +
                                    " s): the blend would never reach clip B");
-  // The clip that gives a blend its mechanics is the whole-pose blend over the mechanics window:
-  // A before it, B after it.
+  // The feet follow A's before the mechanics window, B's after it, and both weighted within it.
   const ClipLayers& la = a.layers;
   const ClipLayers& lb = p.value().b.layers;
-  const std::vector<char> all(la.mechanics.num_joints(), 1);
-  Result<Clip> fixed = fixed_feet(a.features, blend(la, lb, m0, m1, e0, e1, o.naive), blend(la, lb, m0, m1, m0, m1, true), all,
-                                  !o.no_foot_fix && !o.naive, o.a);
+  Clip edit = blend(la, lb, m0, m1, e0, e1, o.naive);
+  std::vector<double> weight(edit.num_frames);
+  for (int f = 0; f < edit.num_frames; ++f) weight[f] = blend_weight(f * edit.frame_time, m0, m1);
+  Result<Clip> fixed = edit;
+  if (!o.no_foot_fix) fixed = fix_feet(edit, a.mapped.clip, p.value().b.mapped.clip, weight, a.features, FootFixOptions{}, o.a);
   if (!fixed) return fixed.status();
   DECOUPLE_RETURN_IF_ERROR(write_bvh(a.mapped.on_rig(fixed.value(), a.clip), o.out));
   std::cout << o.out << ": " << p.value().frames << " frames, " << (o.naive ? "naive blend" : "asynchronous blend") << '\n';

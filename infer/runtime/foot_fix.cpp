@@ -56,28 +56,38 @@ void FootFix::reset() {
   }
 }
 
+std::array<FootFix::FootState, 2> FootFix::feet_of(const Quat* rotations, const Eigen::Vector3d* translations) noexcept {
+  forward_kinematics_local(skeleton_, slot_, rotations, translations, source_positions_.data(), source_globals_.data());
+  std::array<FootState, 2> feet;
+  for (int side = 0; side < 2; ++side) feet[side] = {source_positions_[feet_[side].toe], source_globals_[feet_[side].ankle]};
+  return feet;
+}
+
 void FootFix::push(Quat* rotations, const Eigen::Vector3d* translations, const Quat* source_rotations,
                    const Eigen::Vector3d* source_translations, const std::array<bool, 2>& contact) noexcept {
+  push(rotations, translations, feet_of(source_rotations, source_translations), contact);
+}
+
+void FootFix::push(Quat* rotations, const Eigen::Vector3d* translations, const std::array<FootState, 2>& source_feet,
+                   const std::array<bool, 2>& contact) noexcept {
   forward_kinematics_local(skeleton_, slot_, rotations, translations, positions_.data(), globals_.data());
-  forward_kinematics_local(skeleton_, slot_, source_rotations, source_translations, source_positions_.data(), source_globals_.data());
   const Eigen::Vector3d bend_axis = globals_[hips_] * rest_right_;
   for (int side = 0; side < 2; ++side) {
     Foot& foot = feet_[side];
     const Eigen::Vector3d& free_ankle = positions_[foot.ankle];
     const Eigen::Vector3d& free_point = positions_[foot.toe];
     const Quat& free_orientation = globals_[foot.ankle];
-    const Eigen::Vector3d& source_point = source_positions_[foot.toe];
-    const Quat& source_orientation = source_globals_[foot.ankle];
+    const Eigen::Vector3d& source_point = source_feet[side].point;
+    const Quat& source_orientation = source_feet[side].orientation;
     if (!started_) {
       foot.target = free_point;
       foot.orientation = free_orientation;
     } else {
       // The target moves as the source's foot moves since the last frame.
-      foot.target += source_point - foot.last_source;
-      foot.orientation = (source_orientation * foot.last_source_orientation.conjugate() * foot.orientation).normalized();
+      foot.target += source_point - foot.last_source.point;
+      foot.orientation = (source_orientation * foot.last_source.orientation.conjugate() * foot.orientation).normalized();
     }
-    foot.last_source = source_point;
-    foot.last_source_orientation = source_orientation;
+    foot.last_source = source_feet[side];
     const bool down = contact[side] && options_.legs[side];
     if (down && !foot.active) {
       // A contact starts: the pin starts where the foot is shown now (the edit's own foot, or the
@@ -105,19 +115,48 @@ void FootFix::push(Quat* rotations, const Eigen::Vector3d* translations, const Q
 
 Result<Clip> fix_feet(const Clip& edit, const Clip& source, const FeatureSettings& settings, const FootFixOptions& options,
                       const std::string& source_name) {
-  if (edit.num_frames != source.num_frames || !edit.skeleton.same_hierarchy(source.skeleton))
-    return error_at(source_name, "the foot fix needs the edit and its source on one skeleton with the same frames");
-  Result<ClipFeatures> features = extract_clip_features(source, settings);
-  if (!features) return located(source_name, features.status()).error();
+  return fix_feet(edit, source, source, std::vector<double>(std::max(0, edit.num_frames), 0.0), settings, options, source_name);
+}
+
+Result<Clip> fix_feet(const Clip& edit, const Clip& a, const Clip& b, const std::vector<double>& b_weight, const FeatureSettings& settings,
+                      const FootFixOptions& options, const std::string& source_name) {
+  for (const Clip* c : {&a, &b})
+    if (edit.num_frames != c->num_frames || !edit.skeleton.same_hierarchy(c->skeleton))
+      return error_at(source_name, "the foot fix needs the edit and its sources on one skeleton with the same frames");
+  if (static_cast<int>(b_weight.size()) != edit.num_frames) return error_at(source_name, "the foot fix needs a blend weight per frame");
+  Result<ClipFeatures> fa = extract_clip_features(a, settings);
+  if (!fa) return located(source_name, fa.status()).error();
+  const bool two = &a != &b;
+  Result<ClipFeatures> fb = two ? extract_clip_features(b, settings) : fa;
+  if (!fb) return located(source_name, fb.status()).error();
   Result<FootFix> fix = FootFix::create(edit.skeleton, settings, edit.frame_time, options, source_name);
   if (!fix) return fix.status().error();
+  FootFix& x = fix.value();
   Clip out = edit;
   const int joints = edit.num_joints();
+  std::array<FootFix::FootState, 2> source{}, last_a{}, last_b{};
   for (int f = 0; f < edit.num_frames; ++f) {
     const std::size_t i = static_cast<std::size_t>(f);
-    const std::array<bool, 2> contact{features.value().contact[2 * i] != 0, features.value().contact[2 * i + 1] != 0};
-    fix.value().push(&out.rotations[i * joints], out.translations.data() + i * out.num_translated, &source.rotations[i * joints],
-                     source.translations.data() + i * source.num_translated, contact);
+    const double w = b_weight[i];
+    const std::array<FootFix::FootState, 2> now_a = x.feet_of(&a.rotations[i * joints], a.translations.data() + i * a.num_translated);
+    const std::array<FootFix::FootState, 2> now_b =
+        two ? x.feet_of(&b.rotations[i * joints], b.translations.data() + i * b.num_translated) : now_a;
+    for (int side = 0; side < 2; ++side) {
+      if (f == 0 || !two) {  // one source: its own feet, as a live stream gives them
+        source[side] = now_a[side];
+        continue;
+      }
+      // The transition's foot moves by the weighted motions of the two clips' feet.
+      source[side].point += (1.0 - w) * (now_a[side].point - last_a[side].point) + w * (now_b[side].point - last_b[side].point);
+      const Quat turn_a = now_a[side].orientation * last_a[side].orientation.conjugate();
+      const Quat turn_b = now_b[side].orientation * last_b[side].orientation.conjugate();
+      source[side].orientation = (quat_slerp(turn_a, turn_b, w) * source[side].orientation).normalized();
+    }
+    last_a = now_a;
+    last_b = now_b;
+    const ClipFeatures& c = w < 0.5 ? fa.value() : fb.value();
+    x.push(&out.rotations[i * joints], out.translations.data() + i * out.num_translated, source,
+           {c.contact[2 * i] != 0, c.contact[2 * i + 1] != 0});
   }
   return out;
 }

@@ -36,12 +36,25 @@ class FootFix {
   static Result<FootFix> create(const Skeleton& skeleton, const FeatureSettings& settings, double frame_time, const FootFixOptions& options,
                                 const std::string& source);
 
+  /// Where a foot of the source is in one frame (world, clip units): the point held on the floor
+  /// (the ball of the foot) and the foot's orientation.
+  struct FootState {
+    Eigen::Vector3d point = Eigen::Vector3d::Zero();
+    Quat orientation = Quat::Identity();
+  };
+
   /// One frame. `rotations` [joints] local rotations of the edit, changed in place on the thigh,
   /// knee and ankle of a leg being pinned; `translations` its translations (Clip layout of one
   /// frame). `source_rotations` and `source_translations` are the source's frame, `contact` its
   /// footsteps (left, right). Does not allocate.
   void push(Quat* rotations, const Eigen::Vector3d* translations, const Quat* source_rotations, const Eigen::Vector3d* source_translations,
             const std::array<bool, 2>& contact) noexcept;
+  /// The same with the source's feet given (left, right): for a source that is no single pose,
+  /// such as a transition between two clips. Only their motion from frame to frame is used.
+  void push(Quat* rotations, const Eigen::Vector3d* translations, const std::array<FootState, 2>& source_feet,
+            const std::array<bool, 2>& contact) noexcept;
+  /// The feet of a pose on the skeleton (for the push above). Does not allocate.
+  std::array<FootState, 2> feet_of(const Quat* rotations, const Eigen::Vector3d* translations) noexcept;
   /// The correction's weight on foot 0 (left) or 1 (right) after the last push, in [0, 1].
   double weight(int foot) const { return feet_[foot].weight; }
   /// Forgets the history (the next push starts a take).
@@ -58,8 +71,7 @@ class FootFix {
     double weight = 0.0;
     Eigen::Vector3d target = Eigen::Vector3d::Zero();
     Quat orientation = Quat::Identity();
-    Eigen::Vector3d last_source = Eigen::Vector3d::Zero();
-    Quat last_source_orientation = Quat::Identity();
+    FootState last_source;
   };
   Skeleton skeleton_;
   std::vector<int> slot_;
@@ -78,5 +90,13 @@ class FootFix {
 /// features detect them (floor and actor size from the source clip). Errors name `source_name`.
 Result<Clip> fix_feet(const Clip& edit, const Clip& source, const FeatureSettings& settings, const FootFixOptions& options,
                       const std::string& source_name);
+
+/// The clean-up of a transition from clip `a` to clip `b` (a blend; same skeleton, frames and rate
+/// as `edit`), `b_weight` [frames] how far it is from a (0) to b (1) at each frame. The source's
+/// feet move as a's do times 1 - w plus as b's do times w, so a foot planted in both stays planted
+/// through the transition, where a whole-pose blend of the two slides it; contacts are a's while
+/// w < 0.5 and b's after.
+Result<Clip> fix_feet(const Clip& edit, const Clip& a, const Clip& b, const std::vector<double>& b_weight, const FeatureSettings& settings,
+                      const FootFixOptions& options, const std::string& source_name);
 
 }  // namespace decouple

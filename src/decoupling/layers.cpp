@@ -13,13 +13,6 @@ std::vector<char> global_mask(int joints, const std::vector<int>& global_joints)
   return mask;
 }
 
-// Eased 0 -> 1 over [start, end] seconds (a step at `end` when the window is empty).
-double ramp(double t, double start, double end) {
-  if (end <= start) return t >= end ? 1.0 : 0.0;
-  const double x = std::clamp((t - start) / (end - start), 0.0, 1.0);
-  return x * x * (3.0 - 2.0 * x);
-}
-
 // ---- the per-joint math, a block of joints at a time -----------------------------------------------
 //
 // A live frame splits ~30 joints, and with libm's atan2, tanh and sincos per joint those calls were
@@ -66,6 +59,12 @@ Lanes atan2_first_quadrant(const Lanes& y, const Lanes& x) {
 }
 
 }  // namespace
+
+double blend_weight(double t, double start, double end) {
+  if (end <= start) return t >= end ? 1.0 : 0.0;
+  const double x = std::clamp((t - start) / (end - start), 0.0, 1.0);
+  return x * x * (3.0 - 2.0 * x);
+}
 
 Eigen::Array<double, kSplitBlock, 1> ActivityFilter::activities(const Eigen::Array<double, kSplitBlock, 1>& angle) const {
   // tanh(x) = (1 - e^-2x) / (1 + e^-2x) for x >= 0; its cancellation near 0 costs relative
@@ -220,7 +219,7 @@ Clip blend(const ClipLayers& a, const ClipLayers& b, double m0, double m1, doubl
   const std::vector<char> global = global_mask(joints, a.global_joints);
   for (int f = 0; f < out.num_frames; ++f) {
     const double t = f * out.frame_time;
-    const double wm = ramp(t, m0, m1), we = ramp(t, e0, e1);
+    const double wm = blend_weight(t, m0, m1), we = blend_weight(t, e0, e1);
     for (int j = 0; j < joints; ++j) {
       const Quat oa = (a.expression.rotation(f, j) * a.mechanics.rotation(f, j)).normalized();
       const Quat ob = (b.expression.rotation(f, j) * b.mechanics.rotation(f, j)).normalized();

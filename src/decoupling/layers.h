@@ -101,6 +101,10 @@ Clip mix(const ClipLayers& mechanics, const std::vector<ExpressionSource>& expre
 /// with E*(w) = slerp(E*_a, E*_b, w): equal windows give the naive whole-pose blend exactly, and
 /// between the windows the clip is E*_a * B'_b (or E*_b * B'_a). Root and hips follow the mechanics
 /// window. With `naive`, every joint takes slerp(O_a, O_b, wm).
+/// The eased 0 -> 1 weight of a blend window at time `t` seconds: 0 before `start`, 1 after `end`
+/// (smoothstep between; a step at `end` when the window is empty).
+double blend_weight(double t, double start, double end);
+
 Clip blend(const ClipLayers& a, const ClipLayers& b, double mechanics_start, double mechanics_end, double expression_start,
            double expression_end, bool naive);
 
