@@ -8,7 +8,7 @@ target_include_directories(decouple_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # Pictures of clips (cairo).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET GLOBAL cairo)
-decouple_library(render SOURCES render/renderer.cpp DEPENDS motion core LIBRARIES PkgConfig::CAIRO)
+decouple_library(render SOURCES render/activity_map.cpp render/renderer.cpp DEPENDS motion core LIBRARIES PkgConfig::CAIRO)
 target_include_directories(decouple_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 # The command line: every layer but train/.

@@ -128,6 +128,7 @@ check render-video-frames 0 '^320,200,120$' ffprobe -v error -show_entries strea
 check render-needs-one-output 1 'render: error: give -o out.png or --video' "$bin" render "$clip"
 check split-render 0 'mechanics.bvh' "$bin" split "$model" "$clip" --out "$tmp/split2" --render
 check split-render-png 0 'split.png' ls "$tmp/split2"
+check split-render-activity-png 0 'activity.png' ls "$tmp/split2"
 check evaluate 0 '\| left arm \|' "$bin" evaluate "$model" "$tmp/corpus"
 
 # ---- hardening: what a hostile but realistic user tried (issue 14) ------------------------------

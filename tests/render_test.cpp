@@ -1,5 +1,6 @@
 // Pictures: a known pose lands on the expected pixels, and the PNG has the joints drawn there.
 
+#include "render/activity_map.h"
 #include "render/renderer.h"
 #include "synth/actor.h"
 #include "test_support.h"
@@ -77,6 +78,40 @@ TEST(Render, PngShowsJointsWhereTheyProject) {
   EXPECT_FALSE(dark(Eigen::Vector2d(5, 5)));  // the background is white
   cairo_surface_destroy(img);
   EXPECT_FALSE(f.value().write_png("/nonexistent-dir/x.png").ok());
+}
+
+TEST(Render, TheActivityMapColoursEachJointByItsActivity) {
+  // Two joints over 600 frames: the first fully active for the first half only, the second at 0.5.
+  const int frames = 600, stride = 3;
+  std::vector<float> a(frames * stride, 0.0f);
+  for (int f = 0; f < frames; ++f) {
+    a[f * stride + 2] = f < 300 ? 1.0f : 0.0f;
+    a[f * stride + 1] = 0.5f;
+  }
+  const std::string path = testing::temp_path("activity.png");
+  ASSERT_TRUE(write_activity_map({{"left arm", "LeftArm", 2}, {"head", "Head", 1}}, a, frames, stride, 1.0 / 60, "test", path).ok());
+  cairo_surface_t* img = cairo_image_surface_create_from_png(path.c_str());
+  ASSERT_EQ(cairo_surface_status(img), CAIRO_STATUS_SUCCESS);
+  const unsigned char* data = cairo_image_surface_get_data(img);
+  const int stride_bytes = cairo_image_surface_get_stride(img);
+  auto colour_at = [&](int column, int row) -> Eigen::Vector3d {
+    const unsigned char* px = data + (kActivityMapTop + row * kActivityMapRowHeight + 6) * stride_bytes + 4 * (kActivityMapLeft + column);
+    return Eigen::Vector3d(px[2] / 255.0, px[1] / 255.0, px[0] / 255.0);  // BGRX
+  };
+  auto expected = [](double activity) {
+    double rgb[3];
+    activity_colour(activity, rgb);
+    return Eigen::Vector3d(rgb[0], rgb[1], rgb[2]);
+  };
+  EXPECT_LT((colour_at(100, 0) - expected(1.0)).norm(), 0.01);
+  EXPECT_LT((colour_at(450, 0) - expected(0.0)).norm(), 0.01);
+  EXPECT_LT((colour_at(450, 1) - expected(0.5)).norm(), 0.01);
+  EXPECT_GT((expected(1.0) - expected(0.0)).norm(), 0.5);  // the map tells them apart
+  cairo_surface_destroy(img);
+  EXPECT_FALSE(write_activity_map({}, a, frames, stride, 1.0 / 60, "none", path).ok());
+  const Status outside = write_activity_map({{"x", "X", 3}}, a, frames, stride, 1.0 / 60, "bad", path);
+  ASSERT_FALSE(outside.ok());
+  EXPECT_NE(outside.message().find("activity map row 'X' is outside the frame's joints"), std::string::npos) << outside.message();
 }
 
 TEST(Render, BadOptionsAreErrors) {

@@ -10,6 +10,7 @@
 #include "motion/bvh.h"
 #include "motion/joint_map.h"
 #include "motion/resample.h"
+#include "render/activity_map.h"
 #include "render/renderer.h"
 #include "runtime/decoupler.h"
 #include "runtime/foot_fix.h"
@@ -197,7 +198,8 @@ Status run_split(const SplitOptions& o) {
              network = mapped.on_rig(l.network, clip);
   // The set is written into a temporary folder and put in place whole, so a failure or a kill
   // never leaves new files beside old ones.
-  Result<StagedFolder> staged = StagedFolder::begin(o.out, {"mechanics.bvh", "expression.bvh", "network.bvh", "activity.csv", "split.png"});
+  Result<StagedFolder> staged =
+      StagedFolder::begin(o.out, {"mechanics.bvh", "expression.bvh", "network.bvh", "activity.csv", "split.png", "activity.png"});
   if (!staged) return staged.status();
   StagedFolder& folder = staged.value();
   DECOUPLE_RETURN_IF_ERROR(write_bvh(mechanics, folder.path("mechanics.bvh")));
@@ -228,6 +230,23 @@ Status run_split(const SplitOptions& o) {
     Result<Figure> figure = Figure::make({&clip, &mechanics, &expression}, {n / 4, n / 2, 3 * n / 4}, options);
     if (!figure) return figure.status();
     DECOUPLE_RETURN_IF_ERROR(figure.value().write_png(folder.path("split.png")));
+    // Where in the body and when: A per joint over time, joints grouped by body part (named on
+    // the input's rig).
+    std::vector<ActivityMapRow> rows;
+    const std::vector<std::vector<int>> parts = body_part_joints(l.mechanics.skeleton, l.global_joints);
+    const std::vector<std::string>& part_names = body_part_names();
+    for (const char* part : {"head", "spine", "left_arm", "right_arm", "left_leg", "right_leg"}) {
+      const auto at = std::find(part_names.begin(), part_names.end(), part) - part_names.begin();
+      std::string label = part;
+      std::replace(label.begin(), label.end(), '_', ' ');
+      for (int j : parts[at]) {
+        const int r = mapped.rig_joint(j);
+        if (r >= 0) rows.push_back({label, clip.skeleton.joints[r].name, j});
+      }
+    }
+    DECOUPLE_RETURN_IF_ERROR(write_activity_map(rows, l.activity, l.mechanics.num_frames, l.mechanics.num_joints(), clip.frame_time,
+                                                "activity A of " + std::filesystem::path(o.clip).filename().string(),
+                                                folder.path("activity.png")));
   }
   DECOUPLE_RETURN_IF_ERROR(folder.commit());
   std::sort(ranked.rbegin(), ranked.rend());
@@ -449,7 +468,9 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
     add_model_options(cmd, *o);
     cmd->add_option("clip", o->clip, "Clip on the model's skeleton or any humanoid rig (BVH, or AMC with its ASF)")->required();
     cmd->add_option("--out", o->out, "Output folder: mechanics.bvh, expression.bvh, network.bvh, activity.csv")->required();
-    cmd->add_flag("--render", o->render, "Also write split.png: original, body mechanics and expressiveness side by side");
+    cmd->add_flag(
+        "--render", o->render,
+        "Also write split.png (original, body mechanics and expressiveness side by side) and activity.png (A per joint over time)");
     add_foot_fix_option(cmd, o->no_foot_fix);
     cmd->callback(reporter.callback([o] { return run_split(*o); }));
   }

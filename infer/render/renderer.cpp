@@ -192,16 +192,21 @@ void Figure::draw(void* cairo_context) const {
   }
 }
 
+Status write_cairo_png(void* cairo_surface, const std::string& path) {
+  std::string png;
+  const cairo_status_t status = cairo_surface_write_to_png_stream(static_cast<cairo_surface_t*>(cairo_surface), append_bytes, &png);
+  if (status != CAIRO_STATUS_SUCCESS) return error_at(path, std::string("cannot encode PNG (") + cairo_status_to_string(status) + ")");
+  return write_file_atomically(path, png);
+}
+
 Status Figure::write_png(const std::string& path) const {
   cairo_surface_t* surface = cairo_image_surface_create(CAIRO_FORMAT_RGB24, width(), height());
   cairo_t* cr = cairo_create(surface);
   draw(cr);
-  std::string png;
-  const cairo_status_t status = cairo_surface_write_to_png_stream(surface, append_bytes, &png);
+  const Status written = write_cairo_png(surface, path);
   cairo_destroy(cr);
   cairo_surface_destroy(surface);
-  if (status != CAIRO_STATUS_SUCCESS) return error_at(path, std::string("cannot encode PNG (") + cairo_status_to_string(status) + ")");
-  return write_file_atomically(path, png);
+  return written;
 }
 
 }  // namespace decouple

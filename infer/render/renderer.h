@@ -72,6 +72,10 @@ class Figure {
   std::vector<std::vector<std::vector<Eigen::Vector3d>>> ends_;    // [column][row][end site]
 };
 
+/// Encodes a cairo image surface (cairo_surface_t*) as PNG and writes it to `path` atomically; the
+/// error names `path`. Shared by every picture of this library.
+Status write_cairo_png(void* cairo_surface, const std::string& path);
+
 /// A video of the clips side by side (one row), every frame at the first clip's frame rate, through
 /// ffmpeg (a packaged encoder): H.264 MP4, or an animated GIF when `path` ends in .gif. Written to a
 /// temporary file renamed into place; a clear error when ffmpeg is missing.
