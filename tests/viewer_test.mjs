@@ -1,31 +1,36 @@
 // Browser test of the web viewer: headless Chromium loads `decouple view` on two clips, checks that
 // each skeleton is drawn (its colour is on the canvas), that scrubbing changes the picture, and
-// saves a screenshot.
-//   node tests/viewer_test.mjs BIN_DIR VIEWER_DIR OUTPUT_DIR
+// saves a screenshot; then on a split folder, that the legend shows and E*'s joints take the colour
+// of their activity A at the current frame.
+//   node tests/viewer_test.mjs BIN_DIR VIEWER_DIR OUTPUT_DIR SOURCE_DIR
 import { spawn, execFileSync } from 'node:child_process';
 import { mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { createRequire } from 'node:module';
 
-const [binDir, viewerDir, outputDir] = process.argv.slice(2);
+const [binDir, viewerDir, outputDir, sourceDir] = process.argv.slice(2);
 const require = createRequire(join(viewerDir, 'package.json'));
 const { chromium } = require('playwright-core');
 
 const dir = mkdtempSync(join(tmpdir(), 'decouple-viewer-'));
 execFileSync(join(binDir, 'decouple'), ['synth', '--out', dir, '--neutral', '2', '--expressive', '0', '--seconds', '3']);
-const server = spawn(join(binDir, 'decouple'), ['view', join(dir, 'neutral'), '--port', '0', '--viewer', viewerDir]);
+const servers = [];
+// `decouple view DIR` on a free port; resolves to its address.
+const startViewer = (folder) => new Promise((resolve, reject) => {
+  const server = spawn(join(binDir, 'decouple'), ['view', folder, '--port', '0', '--viewer', viewerDir]);
+  servers.push(server);
+  server.stdout.on('data', (d) => { const m = String(d).match(/http:\/\/127\.0\.0\.1:\d+\//); if (m) resolve(m[0]); });
+  server.on('exit', (code) => reject(new Error(`decouple view exited with ${code}`)));
+  setTimeout(() => reject(new Error('decouple view printed no address')), 10000);
+});
 let passed = 0, failed = 0;
 const check = (name, ok, detail = '') => {
   if (ok) passed++; else { failed++; console.log(`FAILED ${name} ${detail}`); }
 };
 let browser;
 try {
-  const url = await new Promise((resolve, reject) => {
-    server.stdout.on('data', (d) => { const m = String(d).match(/http:\/\/127\.0\.0\.1:\d+\//); if (m) resolve(m[0]); });
-    server.on('exit', (code) => reject(new Error(`decouple view exited with ${code}`)));
-    setTimeout(() => reject(new Error('decouple view printed no address')), 10000);
-  });
+  const url = await startViewer(join(dir, 'neutral'));
   browser = await chromium.launch({
     executablePath: '/usr/bin/chromium',
     args: ['--headless', '--no-sandbox', '--disable-gpu', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--disable-quic',
@@ -63,12 +68,44 @@ try {
   check('scrubbing changes the picture', after.signature !== before.signature);
   check('time follows the scrubber', Math.abs((await page.evaluate(() => window.viewer.time)) - (await page.evaluate(() => window.viewer.duration / 2))) < 1e-6);
   await page.screenshot({ path: join(outputDir, 'viewer_test.png') });
+
+  // A split folder: E* (expression.bvh) comes with its activity per frame and joint.
+  execFileSync(join(binDir, 'decouple'), ['synth', '--out', join(dir, 'x'), '--neutral', '1', '--expressive', '1', '--seconds', '3']);
+  const expressive = join(dir, 'x', 'expressive', execFileSync('ls', [join(dir, 'x', 'expressive')]).toString().split('\n').find((f) => f.endsWith('.bvh')));
+  execFileSync(join(binDir, 'decouple'), ['split', join(sourceDir, 'tests', 'data', 'golden_v1.dcm'), expressive, '--out', join(dir, 'split')]);
+  await page.goto(await startViewer(join(dir, 'split')));
+  await page.waitForFunction(() => window.viewer && (window.viewer.ready || window.viewer.error), null, { timeout: 30000 });
+  check('split loaded', await page.evaluate(() => window.viewer.ready), await page.evaluate(() => window.viewer.error));
+  check('legend shown', await page.evaluate(() => getComputedStyle(document.getElementById('legend')).display !== 'none'));
+  const found = await page.evaluate(() => {
+    const v = window.viewer;
+    const index = v.clips.findIndex((c) => c.name === 'expression.bvh');
+    const c = v.clips[index];
+    if (!c || !c.activity) return null;
+    // A joint whose A changes by more than 0.5 between two frames.
+    for (let column = 0; column < c.activity.joints.length; ++column)
+      for (let f = 1; f < c.activity.rows.length; ++f)
+        if (Math.abs(c.activity.rows[f][column] - c.activity.rows[0][column]) > 0.5)
+          return { index, joint: c.activity.joints[column], frames: [0, f], dt: c.activity.frameTime, balls: c.balls.length };
+    return { index, joint: null, balls: c.balls.length };
+  });
+  check('expression has coloured joints', found && found.balls > 20, JSON.stringify(found));
+  check('a joint whose activity changes', found && found.joint, JSON.stringify(found));
+  if (found && found.joint) {
+    const colours = [];
+    for (const f of found.frames) {
+      await page.evaluate((t) => { window.viewer.playing = false; window.viewer.setTime(t); }, f * found.dt + 1e-4);
+      colours.push(await page.evaluate(([i, j]) => window.viewer.jointColour(i, j), [found.index, found.joint]));
+    }
+    check("a joint's colour follows its activity", colours[0] !== colours[1], JSON.stringify(colours));
+  }
+  await page.screenshot({ path: join(outputDir, 'viewer_activity_test.png') });
 } catch (e) {
   failed++;
   console.log('FAILED', e.message);
 } finally {
   if (browser) await browser.close();
-  server.kill();
+  for (const server of servers) server.kill();
   rmSync(dir, { recursive: true, force: true });
 }
 console.log(`${passed} passed, ${failed} failed`);

@@ -198,8 +198,8 @@ Status run_split(const SplitOptions& o) {
              network = mapped.on_rig(l.network, clip);
   // The set is written into a temporary folder and put in place whole, so a failure or a kill
   // never leaves new files beside old ones.
-  Result<StagedFolder> staged =
-      StagedFolder::begin(o.out, {"mechanics.bvh", "expression.bvh", "network.bvh", "activity.csv", "split.png", "activity.png"});
+  Result<StagedFolder> staged = StagedFolder::begin(
+      o.out, {"mechanics.bvh", "expression.bvh", "network.bvh", "activity.csv", "expression.activity.csv", "split.png", "activity.png"});
   if (!staged) return staged.status();
   StagedFolder& folder = staged.value();
   DECOUPLE_RETURN_IF_ERROR(write_bvh(mechanics, folder.path("mechanics.bvh")));
@@ -223,6 +223,31 @@ Status run_split(const SplitOptions& o) {
     ranked.emplace_back(a.mean, a.joint);
   }
   DECOUPLE_RETURN_IF_ERROR(write_file_atomically(folder.path("activity.csv"), csv));
+  // A per frame and joint, beside the layer it belongs to: `decouple view` colours E*'s joints by it.
+  {
+    std::vector<std::pair<int, std::string>> columns;  // model joint, name on the input's rig
+    const std::vector<char> global = [&] {
+      std::vector<char> g(l.mechanics.num_joints(), 0);
+      for (int j : l.global_joints) g[j] = 1;
+      return g;
+    }();
+    for (int j = 0; j < l.mechanics.num_joints(); ++j)
+      if (const int r = mapped.rig_joint(j); r >= 0 && !global[j]) columns.emplace_back(j, clip.skeleton.joints[r].name);
+    std::string frames = "time_s";
+    for (const auto& c : columns) frames += "," + c.second;
+    frames += '\n';
+    char cell[32];
+    for (int f = 0; f < l.mechanics.num_frames; ++f) {
+      std::snprintf(cell, sizeof cell, "%.5f", f * clip.frame_time);
+      frames += cell;
+      for (const auto& c : columns) {
+        std::snprintf(cell, sizeof cell, ",%.3f", l.activity[static_cast<std::size_t>(f) * l.mechanics.num_joints() + c.first]);
+        frames += cell;
+      }
+      frames += '\n';
+    }
+    DECOUPLE_RETURN_IF_ERROR(write_file_atomically(folder.path("expression.activity.csv"), frames));
+  }
   if (o.render) {
     const int n = clip.num_frames;
     RenderOptions options;
@@ -250,7 +275,7 @@ Status run_split(const SplitOptions& o) {
   }
   DECOUPLE_RETURN_IF_ERROR(folder.commit());
   std::sort(ranked.rbegin(), ranked.rend());
-  std::cout << o.out << ": mechanics.bvh, expression.bvh, network.bvh, activity.csv (" << clip.num_frames
+  std::cout << o.out << ": mechanics.bvh, expression.bvh, network.bvh, activity.csv, expression.activity.csv (" << clip.num_frames
             << " frames); most expressive joints:";
   for (int k = 0; k < 5 && k < static_cast<int>(ranked.size()); ++k) {
     char cell[96];
@@ -467,7 +492,10 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
     CLI::App* cmd = app.add_subcommand("split", "Split a clip into body mechanics (B') and expressiveness (E*) BVH files");
     add_model_options(cmd, *o);
     cmd->add_option("clip", o->clip, "Clip on the model's skeleton or any humanoid rig (BVH, or AMC with its ASF)")->required();
-    cmd->add_option("--out", o->out, "Output folder: mechanics.bvh, expression.bvh, network.bvh, activity.csv")->required();
+    cmd->add_option("--out", o->out,
+                    "Output folder: mechanics.bvh, expression.bvh, network.bvh, activity.csv (per joint), expression.activity.csv "
+                    "(per frame and joint)")
+        ->required();
     cmd->add_flag(
         "--render", o->render,
         "Also write split.png (original, body mechanics and expressiveness side by side) and activity.png (A per joint over time)");

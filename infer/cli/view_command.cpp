@@ -87,7 +87,13 @@ Status run_view(const ViewOptions& o) {
   std::sort(clips.begin(), clips.end());
   if (clips.empty()) return error_at(o.dir, "no .bvh files to show");
   nlohmann::json listing = nlohmann::json::array();
-  for (const std::string& clip : clips) listing.push_back({{"name", clip}, {"url", "/clips/" + clip}});
+  for (const std::string& clip : clips) {
+    nlohmann::json entry = {{"name", clip}, {"url", "/clips/" + clip}};
+    // A clip's activity A per frame and joint (split writes expression.activity.csv) colours its joints.
+    const std::string activity = fs::path(clip).stem().string() + ".activity.csv";
+    if (fs::is_regular_file(fs::path(o.dir) / activity)) entry["activity"] = "/clips/" + activity;
+    listing.push_back(entry);
+  }
   const std::string listing_text = listing.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 
   const int server = ::socket(AF_INET, SOCK_STREAM, 0);

@@ -1,5 +1,7 @@
 // Plays the BVH clips the server lists (/clips.json) side by side, in sync: one clock for all,
-// play/pause, a scrubber, speed, and a label per clip. window.viewer exposes the state for tests.
+// play/pause, a scrubber, speed, and a label per clip. A clip listed with an activity file (split's
+// expression.activity.csv: A per frame and joint) has a ball on each of its joints coloured by A at
+// the current frame, with a legend. window.viewer exposes the state for tests.
 import * as THREE from 'three';
 import { BVHLoader } from 'three/addons/loaders/BVHLoader.js';
 
@@ -16,12 +18,42 @@ scene.add(new THREE.GridHelper(2000, 40, 0xcccccc, 0xe0e0e0));
 const state = { ready: false, clips: [], time: 0, duration: 0, playing: true, speed: 1, error: null };
 window.viewer = state;
 
+// The activity colour map, the same viridis stops as the activity.png split writes
+// (infer/render/activity_map.cpp).
+const viridis = [[0.267, 0.005, 0.329], [0.275, 0.194, 0.496], [0.213, 0.359, 0.552], [0.153, 0.498, 0.558],
+                 [0.122, 0.633, 0.530], [0.288, 0.761, 0.432], [0.626, 0.854, 0.223], [0.993, 0.906, 0.144]];
+function activityColour(a) {
+  const x = Math.min(1, Math.max(0, Number.isFinite(a) ? a : 0)) * 7, i = Math.min(6, Math.floor(x)), t = x - i;
+  return new THREE.Color(...viridis[i].map((v, c) => v + t * (viridis[i + 1][c] - v)));
+}
+
+// "time_s,Joint,..." then a row per frame: the frame time and, per joint, its A.
+function parseActivity(text) {
+  const lines = text.trim().split('\n');
+  const joints = lines[0].split(',').slice(1);
+  const rows = lines.slice(1).map((l) => l.split(',').slice(1).map(Number));
+  const frameTime = rows.length > 1 ? Number(lines[2].split(',')[0]) - Number(lines[1].split(',')[0]) : 1;
+  return { joints, rows, frameTime };
+}
+
+function colourJoints(c) {
+  if (!c.activity) return;
+  const frame = Math.min(c.activity.rows.length - 1, Math.max(0, Math.round(state.time / c.activity.frameTime)));
+  c.balls.forEach((ball) => ball.material.color.copy(activityColour(c.activity.rows[frame][ball.userData.column])));
+}
+// The colour of clip `index`'s joint `name` now, as #rrggbb (for tests).
+state.jointColour = (index, name) => {
+  const ball = state.clips[index].balls.find((b) => b.userData.joint === name);
+  return ball ? '#' + ball.material.color.getHexString() : null;
+};
+
 function setTime(t) {
   state.time = state.duration > 0 ? ((t % state.duration) + state.duration) % state.duration : 0;
   for (const c of state.clips) {
     c.mixer.setTime(Math.min(state.time, c.duration - 1e-6));
     // Follow the hips over the floor so a walking clip stays in its place beside the others.
     c.group.position.set(c.slot - c.root.position.x, 0, -c.root.position.z);
+    colourJoints(c);
   }
   document.getElementById('scrub').value = state.duration > 0 ? state.time / state.duration : 0;
   document.getElementById('time').textContent = state.time.toFixed(2) + ' s';
@@ -50,7 +82,21 @@ async function load() {
     mixer.clipAction(bvh.clip).play();
     mixer.setTime(0);
     tallest = Math.max(tallest, root.position.y * 2);
-    state.clips.push({ name: list[i].name, mixer, duration: bvh.clip.duration, group, root, slot: i * spacing });
+    const clip = { name: list[i].name, mixer, duration: bvh.clip.duration, group, root, slot: i * spacing, balls: [], activity: null };
+    if (list[i].activity) {
+      clip.activity = parseActivity(await (await fetch(list[i].activity)).text());
+      const ballShape = new THREE.SphereGeometry(3.2, 12, 8);
+      clip.activity.joints.forEach((name, column) => {
+        const bone = bvh.skeleton.bones.find((b) => b.name === name);
+        if (!bone) return;
+        const ball = new THREE.Mesh(ballShape, new THREE.MeshBasicMaterial({ color: activityColour(0) }));
+        ball.userData = { joint: name, column };
+        bone.add(ball);
+        clip.balls.push(ball);
+      });
+      document.getElementById('legend').style.display = 'flex';
+    }
+    state.clips.push(clip);
     state.duration = Math.max(state.duration, bvh.clip.duration);
     const label = document.createElement('span');
     label.textContent = list[i].name;
