@@ -168,7 +168,7 @@ check split-first 0 'mechanics.bvh' "$bin" split "$model" "$clip" --out "$tmp/un
 mkdir -p "$tmp/unit.decouple-tmp.999999999" && : > "$tmp/unit/../mechanics.bvh.decouple-tmp.999999999"
 check split-again 0 'mechanics.bvh' "$bin" split "$model" "$other" --out "$tmp/unit"
 check split-stale-temporaries-removed 1 '' test -e "$tmp/unit.decouple-tmp.999999999" -o -e "$tmp/mechanics.bvh.decouple-tmp.999999999"
-check split-set-is-new 0 '^4$' sh -c "ls \"$tmp/unit\" | wc -l"
+check split-set-is-new 0 '^5$' sh -c "ls \"$tmp/unit\" | wc -l"
 : > "$tmp/unit/notes.txt"
 check split-keeps-users-files 1 "unit: error: the folder holds 'notes.txt', which this command did not write" "$bin" split "$model" "$clip" --out "$tmp/unit"
 check split-keeps-users-files-intact 0 'notes.txt' ls "$tmp/unit"
