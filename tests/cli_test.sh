@@ -129,6 +129,7 @@ check render-needs-one-output 1 'render: error: give -o out.png or --video' "$bi
 check split-render 0 'mechanics.bvh' "$bin" split "$model" "$clip" --out "$tmp/split2" --render
 check split-render-png 0 'split.png' ls "$tmp/split2"
 check split-render-activity-png 0 'activity.png' ls "$tmp/split2"
+check split-additive 0 'expression.additive.bvh' sh -c "\"$bin\" split \"$model\" \"$clip\" --out \"$tmp/split3\" --additive > /dev/null && ls \"$tmp/split3\""
 check evaluate 0 '\| left arm \|' "$bin" evaluate "$model" "$tmp/corpus"
 
 # ---- hardening: what a hostile but realistic user tried (issue 14) ------------------------------

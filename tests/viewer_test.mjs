@@ -4,7 +4,7 @@
 // of their activity A at the current frame.
 //   node tests/viewer_test.mjs BIN_DIR VIEWER_DIR OUTPUT_DIR SOURCE_DIR
 import { spawn, execFileSync } from 'node:child_process';
-import { mkdtempSync, rmSync } from 'node:fs';
+import { copyFileSync, mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { createRequire } from 'node:module';
@@ -72,7 +72,8 @@ try {
   // A split folder: E* (expression.bvh) comes with its activity per frame and joint.
   execFileSync(join(binDir, 'decouple'), ['synth', '--out', join(dir, 'x'), '--neutral', '1', '--expressive', '1', '--seconds', '3']);
   const expressive = join(dir, 'x', 'expressive', execFileSync('ls', [join(dir, 'x', 'expressive')]).toString().split('\n').find((f) => f.endsWith('.bvh')));
-  execFileSync(join(binDir, 'decouple'), ['split', join(sourceDir, 'tests', 'data', 'golden_v1.dcm'), expressive, '--out', join(dir, 'split')]);
+  execFileSync(join(binDir, 'decouple'), ['split', join(sourceDir, 'tests', 'data', 'golden_v1.dcm'), expressive, '--out', join(dir, 'split'), '--additive']);
+  copyFileSync(expressive, join(dir, 'split', 'original.bvh'));
   await page.goto(await startViewer(join(dir, 'split')));
   await page.waitForFunction(() => window.viewer && (window.viewer.ready || window.viewer.error), null, { timeout: 30000 });
   check('split loaded', await page.evaluate(() => window.viewer.ready), await page.evaluate(() => window.viewer.error));
@@ -98,6 +99,15 @@ try {
       colours.push(await page.evaluate(([i, j]) => window.viewer.jointColour(i, j), [found.index, found.joint]));
     }
     check("a joint's colour follows its activity", colours[0] !== colours[1], JSON.stringify(colours));
+  }
+  // B' with the additive E* on top, composed live by three.js, is the original clip.
+  const composed = 'mechanics.bvh + expression.additive.bvh';
+  for (const t of [0.5, 1.7]) {
+    await page.evaluate((x) => window.viewer.setTime(x), t);
+    const off = await page.evaluate((n) => window.viewer.jointDistance(n, 'original.bvh'), composed);
+    const mechanics = await page.evaluate(() => window.viewer.jointDistance('mechanics.bvh', 'original.bvh'));
+    check(`composed layers are the original at ${t} s`, off !== null && off < 0.05, `${off} cm`);
+    check(`B' alone is not the original at ${t} s`, mechanics > 1, `${mechanics} cm`);
   }
   await page.screenshot({ path: join(outputDir, 'viewer_activity_test.png') });
 } catch (e) {

@@ -181,8 +181,20 @@ Result<Clip> fixed_feet(const FeatureSettings& features, const Clip& edit, const
 
 struct SplitOptions : ModelOptions {
   std::string clip, out;
-  bool render = false, no_foot_fix = false;
+  bool render = false, no_foot_fix = false, additive = false;
 };
+
+// The additive layer that engines apply on top of a base clip, in the joint's own frame
+// (result = base * D, Blender's NLA Combine and three.js's additive blend mode): per joint
+// D = M^-1 * O, so `mechanics` M composed with it gives the original O exactly, whatever M holds
+// (B' or B' with its feet cleaned). Translations are added, so theirs are O - M. Same rig, frames.
+Clip additive_layer(const Clip& mechanics, const Clip& original) {
+  Clip d = original;
+  for (std::size_t i = 0; i < d.rotations.size(); ++i)
+    d.rotations[i] = (mechanics.rotations[i].conjugate() * original.rotations[i]).normalized();
+  for (std::size_t i = 0; i < d.translations.size(); ++i) d.translations[i] = original.translations[i] - mechanics.translations[i];
+  return d;
+}
 
 Status run_split(const SplitOptions& o) {
   Result<Split> s = load_and_split(o, o.clip);
@@ -198,13 +210,15 @@ Status run_split(const SplitOptions& o) {
              network = mapped.on_rig(l.network, clip);
   // The set is written into a temporary folder and put in place whole, so a failure or a kill
   // never leaves new files beside old ones.
-  Result<StagedFolder> staged = StagedFolder::begin(
-      o.out, {"mechanics.bvh", "expression.bvh", "network.bvh", "activity.csv", "expression.activity.csv", "split.png", "activity.png"});
+  Result<StagedFolder> staged =
+      StagedFolder::begin(o.out, {"mechanics.bvh", "expression.bvh", "network.bvh", "activity.csv", "expression.activity.csv",
+                                  "expression.additive.bvh", "split.png", "activity.png"});
   if (!staged) return staged.status();
   StagedFolder& folder = staged.value();
   DECOUPLE_RETURN_IF_ERROR(write_bvh(mechanics, folder.path("mechanics.bvh")));
   DECOUPLE_RETURN_IF_ERROR(write_bvh(expression, folder.path("expression.bvh")));
   DECOUPLE_RETURN_IF_ERROR(write_bvh(network, folder.path("network.bvh")));
+  if (o.additive) DECOUPLE_RETURN_IF_ERROR(write_bvh(additive_layer(mechanics, clip), folder.path("expression.additive.bvh")));
   // Mean activity per joint: where the expressiveness is. On a mapped rig, per rig joint that
   // plays a model joint (the others have none).
   std::string csv = "joint,mean_activity,max_activity,mean_expression_deg\n";
@@ -500,6 +514,9 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
         "--render", o->render,
         "Also write split.png (original, body mechanics and expressiveness side by side) and activity.png (A per joint over time)");
     add_foot_fix_option(cmd, o->no_foot_fix);
+    cmd->add_flag("--additive", o->additive,
+                  "Also write expression.additive.bvh: the expressiveness as an additive layer on mechanics.bvh (per joint "
+                  "D = B'^-1 O, applied as B' D: Blender's NLA Combine, three.js additive blending)");
     cmd->callback(reporter.callback([o] { return run_split(*o); }));
   }
   {

@@ -41,6 +41,23 @@ function colourJoints(c) {
   const frame = Math.min(c.activity.rows.length - 1, Math.max(0, Math.round(state.time / c.activity.frameTime)));
   c.balls.forEach((ball) => ball.material.color.copy(activityColour(c.activity.rows[frame][ball.userData.column])));
 }
+// The largest distance (clip units) between the joints of two clips, by joint name, each in its own
+// clip's coordinates at the current time (for tests: the composed layers against the original).
+state.jointDistance = (a, b) => {
+  const ca = state.clips.find((c) => c.name === a), cb = state.clips.find((c) => c.name === b);
+  if (!ca || !cb) return null;
+  const p = new THREE.Vector3(), q = new THREE.Vector3();
+  let worst = 0;
+  const named = (bones, name) => bones.filter((o) => o.name === name);
+  for (const bone of ca.bones) {
+    const other = named(cb.bones, bone.name);
+    if (other.length !== 1 || named(ca.bones, bone.name).length !== 1) continue;  // End Sites share a name
+    bone.getWorldPosition(p).sub(ca.group.position);
+    other[0].getWorldPosition(q).sub(cb.group.position);
+    worst = Math.max(worst, p.distanceTo(q));
+  }
+  return worst;
+};
 // The colour of clip `index`'s joint `name` now, as #rrggbb (for tests).
 state.jointColour = (index, name) => {
   const ball = state.clips[index].balls.find((b) => b.userData.joint === name);
@@ -82,7 +99,8 @@ async function load() {
     mixer.clipAction(bvh.clip).play();
     mixer.setTime(0);
     tallest = Math.max(tallest, root.position.y * 2);
-    const clip = { name: list[i].name, mixer, duration: bvh.clip.duration, group, root, slot: i * spacing, balls: [], activity: null };
+    const clip = { name: list[i].name, mixer, duration: bvh.clip.duration, group, root, slot: i * spacing, balls: [], activity: null,
+                   bones: bvh.skeleton.bones };
     if (list[i].activity) {
       clip.activity = parseActivity(await (await fetch(list[i].activity)).text());
       const ballShape = new THREE.SphereGeometry(3.2, 12, 8);
@@ -101,6 +119,43 @@ async function load() {
     const label = document.createElement('span');
     label.textContent = list[i].name;
     label.style.color = '#' + colours[i % colours.length].toString(16).padStart(6, '0');
+    document.getElementById('labels').appendChild(label);
+  }
+  // Engine-style layering, live: mechanics.bvh as the base action and expression.additive.bvh
+  // (split --additive) on top with three.js's additive blend mode (base * D per joint), which
+  // gives back the original clip.
+  const base = list.find((c) => c.name === 'mechanics.bvh'), additive = list.find((c) => c.name === 'expression.additive.bvh');
+  if (base && additive) {
+    const b = loader.parse(await (await fetch(base.url)).text());
+    const d = loader.parse(await (await fetch(additive.url)).text());
+    // The layer's position channels hold the translation to add; BVHLoader adds each joint's
+    // OFFSET to them, which a layer must not add twice.
+    for (const track of d.clip.tracks) {
+      if (!track.name.endsWith('.position')) continue;
+      const bone = d.skeleton.bones.find((o) => o.name === track.name.slice(0, -'.position'.length));
+      for (let k = 0; k < track.values.length; k += 3) {
+        track.values[k] -= bone.position.x;
+        track.values[k + 1] -= bone.position.y;
+        track.values[k + 2] -= bone.position.z;
+      }
+    }
+    const root = b.skeleton.bones[0];
+    const group = new THREE.Group();
+    group.add(root);
+    const helper = new THREE.SkeletonHelper(root);
+    helper.material.linewidth = 3;
+    helper.material.color = new THREE.Color(0x222222);
+    scene.add(group, helper);
+    const mixer = new THREE.AnimationMixer(root);
+    mixer.clipAction(b.clip).play();
+    const layer = mixer.clipAction(d.clip);
+    layer.blendMode = THREE.AdditiveAnimationBlendMode;
+    layer.play();
+    const i = state.clips.length;
+    state.clips.push({ name: 'mechanics.bvh + expression.additive.bvh', mixer, duration: b.clip.duration, group, root,
+                       slot: i * spacing, balls: [], activity: null, bones: b.skeleton.bones });
+    const label = document.createElement('span');
+    label.textContent = 'B\' + additive E*';
     document.getElementById('labels').appendChild(label);
   }
   camera = new THREE.PerspectiveCamera(35, width / height, 1, 10000);
