@@ -240,6 +240,11 @@ TEST(FootFix, ASkeletonWithoutLegsIsRefused) {
   ASSERT_FALSE(fix.ok());
   EXPECT_NE(fix.message().find("odd.bvh: error: the foot fix needs a thigh and a knee above the ankle 'LeftFoot'"), std::string::npos)
       << fix.message();
+  // A thigh that is the root has no parent to take its local rotation against.
+  Skeleton rooted;
+  rooted.joints = {Joint{"LeftUpLeg", -1, {}, {}, {}}, Joint{"LeftLeg", 0, {}, {}, {}}, Joint{"LeftFoot", 1, {}, {}, {}},
+                   Joint{"Hips", 0, {}, {}, {}}};
+  EXPECT_FALSE(FootFix::create(rooted, FeatureSettings{}, 1.0 / 60, {}, "rooted.bvh").ok());
 }
 
 }  // namespace

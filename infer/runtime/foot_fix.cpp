@@ -29,7 +29,7 @@ Result<FootFix> FootFix::create(const Skeleton& skeleton, const FeatureSettings&
     foot.ankle = skeleton.find(*ankles[side]);
     foot.knee = foot.ankle < 0 ? -1 : skeleton.joints[foot.ankle].parent;
     foot.thigh = foot.knee < 0 ? -1 : skeleton.joints[foot.knee].parent;
-    if (foot.thigh < 0 || foot.thigh == x.hips_ || foot.knee == x.hips_)
+    if (foot.thigh < 0 || foot.thigh == x.hips_ || foot.knee == x.hips_ || skeleton.joints[foot.thigh].parent < 0)
       return error_at(source,
                       "the foot fix needs a thigh and a knee above the ankle " + quoted(*ankles[side]) + ", which the skeleton lacks");
     // The point held on the floor is the ball of the foot (the toe joint below the ankle), which

@@ -152,14 +152,13 @@ Result<JointControl> read_joint_control(const Skeleton& skeleton, const std::vec
                                         quoted(text) + (entry == text ? "" : " in " + quoted(entry)));
     return g;
   };
-  const std::vector<std::string> entries = split_list(gains);
   if (!gains.empty() && gains.find('=') == std::string::npos) {
     Result<double> g = parse_gain(gains, gains);
     if (!g) return g.status().error();
     std::fill(gain.begin(), gain.end(), g.value());
   } else if (!gains.empty()) {
     std::vector<std::string> seen;
-    for (const std::string& entry : entries) {
+    for (const std::string& entry : split_list(gains)) {
       const std::size_t eq = entry.find('=');
       if (eq == std::string::npos)
         return error_at(option_gains, "expected a number or NAME=GAIN entries (e.g. arms=1.5,head=0.5,*=1), got " + quoted(entry));

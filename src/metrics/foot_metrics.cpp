@@ -3,6 +3,7 @@
 #include "features/clip_features.h"
 #include "motion/joint_map.h"
 #include "motion/kinematics.h"
+#include "motion/rest_pose.h"
 
 #include <algorithm>
 #include <cmath>
@@ -11,9 +12,8 @@
 namespace decouple {
 
 double units_per_metre_of(double height) {
-  const double unit_mm[] = {1.0, 10.0, 1000.0, 25.4, 304.8};
   double best = std::numeric_limits<double>::infinity(), per_metre = 100.0;
-  for (double mm : unit_mm) {
+  for (double mm : kLengthUnitsMm) {
     const double miss = std::abs(std::log(height * mm / 1700.0));
     if (miss < best) {
       best = miss;

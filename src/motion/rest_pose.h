@@ -31,6 +31,10 @@ int find_hips_joint(const Skeleton& skeleton);
 /// directions in each joint's own frame.
 std::vector<Eigen::Vector3d> rest_positions(const Skeleton& skeleton);
 
+/// The length units rigs come in, in millimetres: mm, cm, m, inches, feet. Guesses of a file's
+/// units (skeleton mapping, the foot metrics) choose among these.
+inline constexpr double kLengthUnitsMm[] = {1.0, 10.0, 1000.0, 25.4, 304.8};
+
 /// Rest-pose facts along the `up` axis (Y for the CMU and Bandai clips).
 RestPoseFacts rest_pose_facts(const Skeleton& skeleton, Axis up = Axis::Y);
 

@@ -335,10 +335,9 @@ Result<RigMapping> RigMapping::make(const Skeleton& model, Axis model_up, const 
     const double hr = rest_pose_facts(m.mapped_, model_up).height, hm = rest_pose_facts(model, model_up).height;
     if (!(hr > 0) || !(hm > 0))
       return error_at(source, "cannot measure the rig actor's height; give its units in a joint map (units: 100)");
-    const double unit_mm[] = {1.0, 10.0, 1000.0, 25.4, 304.8};
     double best = std::numeric_limits<double>::infinity();
-    for (double rig_unit : unit_mm)
-      for (double model_unit : unit_mm) {
+    for (double rig_unit : kLengthUnitsMm)
+      for (double model_unit : kLengthUnitsMm) {
         const double c = rig_unit / model_unit, miss = std::abs(std::log(c * hr / hm));
         if (miss < best - 1e-12) {
           best = miss;
