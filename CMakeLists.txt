@@ -42,14 +42,17 @@ target_compile_options(decouple_settings INTERFACE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wshadow -Wnon-virtual-dtor>
   $<$<AND:$<BOOL:${DECOUPLE_WARNINGS_AS_ERRORS}>,$<CXX_COMPILER_ID:GNU,Clang>>:-Werror>
   # Every project target gets the same flags: Eigen's alignment depends on them, so mixing would
-  # break the one-definition rule. AVX-512 stays off: GCC 12 reports false "may be used
-  # uninitialized" errors inside its AVX-512 intrinsics as Eigen uses them; AVX2 and FMA give the speed.
+  # break the one-definition rule. With AVX-512 Eigen's matrix products use it; runtime/kernels
+  # chooses its own vector unit at run time, so a portable build runs them too.
   # -mtune=generic: Debian 12's GCC 12.2 miscompiles with the tuning -march=native picks on Intel
   # server CPUs (skylake to sapphirerapids tunings): in `for (a...) s + (a == 0 ? "x" : a == 1 ? "y"
   # : "z")` a cmov reads the flags of a later inc, so the feature names came out x, z, z. The
   # instruction set (what the speed needs) stays native; only the scheduling model is generic.
   # FeatureSettings.NamesAndDimensionFollowTheSwitches keeps that loop as a regression test.
-  $<$<AND:$<BOOL:${DECOUPLE_NATIVE}>,$<CXX_COMPILER_ID:GNU,Clang>>:-march=native -mno-avx512f -mtune=generic>)
+  $<$<AND:$<BOOL:${DECOUPLE_NATIVE}>,$<CXX_COMPILER_ID:GNU,Clang>>:-march=native -mtune=generic>
+  # GCC 12's false "may be used uninitialized" inside its own AVX-512 intrinsic headers, muted for
+  # those headers' lines only (cmake/gcc12_avx512_intrinsics.h says how).
+  $<$<AND:$<BOOL:${DECOUPLE_NATIVE}>,$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:SHELL:-include ${CMAKE_CURRENT_SOURCE_DIR}/cmake/gcc12_avx512_intrinsics.h>)
 # Sanitizers go on every target alike (mixing instrumented and plain code of one library hides
 # errors); UBSan findings stop the program so a test fails instead of printing and going on.
 if(DECOUPLE_SANITIZE)

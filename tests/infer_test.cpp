@@ -279,20 +279,79 @@ static_assert(noexcept(forward_kinematics_frame(std::declval<const Clip&>(), 0, 
 
 TEST(Network, StreamingRunDoesNotAllocateAndMatchesBatch) {
   const ModelData m = random_model(300);
-  const auto net = Network::from(m);
-  Network::Workspace ws = net->make_workspace();
-  std::vector<float> in(net->input_dim(), 0.25f), out(net->output_dim());
-  net->run(in.data(), out.data(), ws);  // warm up
-  g_allocations = 0;
-  g_counting = true;
-  for (int i = 0; i < 100; ++i) {
-    in[i % in.size()] += 0.01f;
-    net->run(in.data(), out.data(), ws);
+  for (Precision p : {Precision::kFloat32, Precision::kFloat16, Precision::kBFloat16}) {
+    SCOPED_TRACE(precision_name(p));
+    const auto net = Network::from(m, {p});
+    Network::Workspace ws = net->make_workspace();
+    std::vector<float> in(net->input_dim(), 0.25f), out(net->output_dim());
+    net->run(in.data(), out.data(), ws);  // warm up
+    g_allocations = 0;
+    g_counting = true;
+    for (int i = 0; i < 100; ++i) {
+      in[i % in.size()] += 0.01f;
+      net->run(in.data(), out.data(), ws);
+    }
+    g_counting = false;
+    EXPECT_EQ(g_allocations.load(), 0);
+    const Network::RowMatrix batch = net->run_batch(Eigen::Map<const Network::RowMatrix>(in.data(), 1, net->input_dim()));
+    for (int c = 0; c < net->output_dim(); ++c) EXPECT_NEAR(batch(0, c), out[c], 1e-6);
   }
-  g_counting = false;
-  EXPECT_EQ(g_allocations.load(), 0);
-  const Network::RowMatrix batch = net->run_batch(Eigen::Map<const Network::RowMatrix>(in.data(), 1, net->input_dim()));
-  for (int c = 0; c < net->output_dim(); ++c) EXPECT_NEAR(batch(0, c), out[c], 1e-6);
+}
+
+// Every vector unit and precision this CPU runs: the Eigen float32 path is the reference; float32
+// kernels agree to rounding, float16 and bfloat16 within their documented error; and a batch
+// (groups of four frames and the rest one at a time) gives exactly what the one-frame path gives.
+TEST(Network, EveryVectorUnitAndPrecisionAgreesWithEigen) {
+  int checked = 0;
+  for (int hidden : {5, 37, 300}) {  // widths that fill no register exactly, and the shipped size
+    const ModelData m = random_model(hidden, 7);
+    const auto eigen = Network::from(m, {Precision::kFloat32, VectorUnit::kPortable});
+    ASSERT_EQ(eigen->unit(), VectorUnit::kPortable);
+    std::mt19937 rng(3);
+    std::normal_distribution<float> n(0.0f, 1.0f);
+    Network::RowMatrix x(11, eigen->input_dim());
+    for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] = n(rng);
+    const Network::RowMatrix want = eigen->run_batch(x);
+    const double scale = want.cwiseAbs().maxCoeff();
+    for (VectorUnit unit : {VectorUnit::kAvx2, VectorUnit::kAvx512})
+      for (Precision p : {Precision::kFloat32, Precision::kFloat16, Precision::kBFloat16}) {
+        SCOPED_TRACE(std::to_string(hidden) + " units, " + vector_unit_name(unit) + ", " + precision_name(p));
+        const auto net = Network::from(m, {p, unit});
+        if (net->unit() != unit) continue;  // this CPU lacks the unit
+        if (net->precision() != p) {
+          // Only bfloat16 falls back on a unit that runs float32, and to float32.
+          EXPECT_EQ(p, Precision::kBFloat16);
+          EXPECT_EQ(net->precision(), Precision::kFloat32);
+          EXPECT_FALSE(unit == VectorUnit::kAvx512 && kernels::cpu_features().avx512_bf16);
+          continue;
+        }
+        const Network::RowMatrix got = net->run_batch(x);
+        const double relative = (got - want).cwiseAbs().maxCoeff() / scale;
+        EXPECT_LE(relative, p == Precision::kFloat32 ? 1e-5 : p == Precision::kFloat16 ? 2e-3 : 2e-2);
+        EXPECT_GT(relative, p == Precision::kFloat32 ? -1.0 : 1e-6) << "the reduced precision should show";
+        Network::Workspace ws = net->make_workspace();
+        std::vector<float> out(net->output_dim());
+        for (Eigen::Index r = 0; r < x.rows(); ++r) {
+          net->run(x.row(r).data(), out.data(), ws);
+          for (int c = 0; c < net->output_dim(); ++c) ASSERT_EQ(out[c], got(r, c)) << "frame " << r << ", output " << c;
+        }
+        ++checked;
+      }
+  }
+  std::printf("checked %d (units x precisions x sizes) against the Eigen path\n", checked);
+}
+
+TEST(Network, BFloat16FallsBackToFloat32WithoutItsInstructions) {
+  const ModelData m = random_model(16);
+  const auto avx2 = Network::from(m, {Precision::kBFloat16, VectorUnit::kAvx2});
+  EXPECT_EQ(avx2->precision(), Precision::kFloat32);
+  const auto portable = Network::from(m, {Precision::kFloat16, VectorUnit::kPortable});
+  EXPECT_EQ(portable->precision(), Precision::kFloat32);
+  EXPECT_EQ(portable->unit(), VectorUnit::kPortable);
+  Result<Precision> bad = parse_precision("float64", "--precision");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.message(), "--precision: unknown precision 'float64' (float32, float16 or bfloat16)");
+  EXPECT_EQ(parse_precision("bfloat16", "x").value(), Precision::kBFloat16);
 }
 
 TEST(Network, FeatureExtractorPushDoesNotAllocate) {

@@ -11,7 +11,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
 #include <fstream>
+#include <random>
 #include <set>
 #include <sstream>
 
@@ -35,6 +38,30 @@ TEST(Settings, RangesPrintAsIntervals) {
   EXPECT_EQ(shortest_text(0.3), "0.3");
   EXPECT_EQ(shortest_text(10), "10");
   EXPECT_EQ(std::stod(shortest_text(1.0 / 3.0)), 1.0 / 3.0);
+}
+
+// append_fixed prints what printf's %.*f prints, on its fast path and off it: random values of
+// every size, exact ties (0.0078125 has 7 binary-exact decimals), signs and zeros.
+TEST(Text, AppendFixedIsPrintfExactly) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  std::vector<double> values = {0.0, -0.0, 0.5, 1.5, 2.5, -0.5, 0.0078125, -0.0078125, 1e-7, -1e-7, 123456.0000005, 1e15, 1e300, 5e-324};
+  for (int i = 0; i < 20000; ++i) values.push_back(unit(rng) * std::pow(10.0, static_cast<double>(rng() % 24) - 8.0));
+  for (int i = 0; i < 2000; ++i) values.push_back(static_cast<double>(static_cast<std::int64_t>(rng() % 4000000) - 2000000) / 128.0);
+  char expected[512];
+  for (double v : values)
+    for (int decimals : {0, 3, 5, 6, 9}) {
+      std::snprintf(expected, sizeof expected, "%.*f", decimals, v);
+      std::string got;
+      append_fixed(got, v, decimals, false);
+      ASSERT_EQ(got, expected) << v << " to " << decimals << " decimals";
+    }
+  std::string trimmed;
+  for (double v : {-0.0000001, 2.5, 0.0078125, 100.0, -3.25}) {
+    append_fixed(trimmed, v, 6, true);
+    trimmed += ' ';
+  }
+  EXPECT_EQ(trimmed, "0 2.5 0.007812 100 -3.25 ");
 }
 
 TEST(Settings, ReaderAndValidateUseOneRange) {

@@ -109,8 +109,29 @@ void add_model_options(CLI::App* cmd, ModelOptions& o) {
       ->capture_default_str()
       ->check(positive_number());
   cmd->add_option("--activity-exponent", o.activity_exponent, "b of the activity filter")->capture_default_str()->check(positive_number());
+  add_precision_option(cmd, o.precision);
   add_clip_read_options(cmd, o.read);
   add_joint_map_option(cmd, o.joint_map);
+}
+
+void add_precision_option(CLI::App* cmd, std::string& precision) {
+  cmd->add_option("--precision", precision,
+                  "Arithmetic of the network: float32; float16 (weights rounded to half, float32 sums; needs F16C); bfloat16 "
+                  "(weights and layer inputs rounded to bfloat16, float32 sums; needs AVX-512 BF16). Falls back to float32")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"float32", "float16", "bfloat16"}));
+}
+
+Result<Decoupler> load_decoupler(const std::string& model, const std::string& precision) {
+  Result<Precision> p = parse_precision(precision, "--precision");
+  if (!p) return p.status().error();
+  NetworkOptions options;
+  options.precision = p.value();
+  Result<Decoupler> d = Decoupler::load(model, options);
+  if (d && d.value().network().precision() != p.value())
+    std::cerr << model << ": note: this CPU has no " << (p.value() == Precision::kBFloat16 ? "AVX-512 BF16" : "F16C with AVX2")
+              << " instructions; the network runs in float32\n";
+  return d;
 }
 
 void add_foot_fix_option(CLI::App* cmd, bool& no_foot_fix) {

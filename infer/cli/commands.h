@@ -75,10 +75,17 @@ struct ModelOptions {
   ClipReadOptions read;
   std::string joint_map;  ///< "" = joints matched by role, rest pose, units and up axis found
   double activity_gain = 2.0, activity_exponent = 4.0;
+  std::string precision = "float32";  ///< a precision_name (runtime/network.h)
   ActivityFilter filter() const { return ActivityFilter{activity_gain, activity_exponent}; }
 };
 /// Registers ModelOptions on `cmd` (the model as the first positional argument).
 void add_model_options(CLI::App* cmd, ModelOptions& options);
+/// Registers `--precision float32|float16|bfloat16` (the network's arithmetic) on `cmd`.
+void add_precision_option(CLI::App* cmd, std::string& precision);
+
+/// Loads `model` to run in `precision` (a precision_name). When this CPU lacks the precision's
+/// instructions the network runs in float32, and a one-line note on stderr says so.
+Result<Decoupler> load_decoupler(const std::string& model, const std::string& precision);
 
 /// Registers `--no-foot-fix` on an editing command (the foot clean-up, runtime/foot_fix.h, is on
 /// by default).

@@ -21,7 +21,7 @@ struct EvaluateOptions : ModelOptions {
 };
 
 Status run_evaluate(const EvaluateOptions& o) {
-  Result<Decoupler> d = Decoupler::load(o.model);
+  Result<Decoupler> d = load_decoupler(o.model, o.precision);
   if (!d) return d.status();
   Result<std::vector<synth::CorpusEntry>> manifest = synth::read_corpus_manifest(o.corpus);
   if (!manifest) return manifest.status();

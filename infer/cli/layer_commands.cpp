@@ -14,19 +14,26 @@
 #include "render/renderer.h"
 #include "runtime/decoupler.h"
 #include "runtime/foot_fix.h"
+#include "runtime/take_split.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <memory>
 
 namespace decouple::cli {
 namespace {
 
-Status run_check(const std::string& path) {
-  Result<Decoupler> d = Decoupler::load(path);
+struct CheckOptions {
+  std::string model, precision = "float32";
+};
+
+Status run_check(const CheckOptions& o) {
+  const std::string& path = o.model;
+  Result<Decoupler> d = load_decoupler(path, o.precision);
   if (!d) return d.status();
   const ModelData& m = d.value().model();
   std::error_code ec;
@@ -42,7 +49,10 @@ Status run_check(const std::string& path) {
     const NamedTensor* w = m.find(m.layers[l] + ".weight");
     std::cout << ' ' << m.layers[l] << " " << w->shape[1] << "->" << w->shape[0] << " (" << m.activations[l] << ")";
   }
-  std::cout << "\nreferences   " << m.find("reference.features")->shape[0] << " inputs, largest difference from LibTorch "
+  const Network& network = d.value().network();
+  std::cout << "\nweights      " << (m.storage == WeightStorage::kFloat16 ? "float16" : "float32") << " in the file\n"
+            << "network      " << precision_name(network.precision()) << " on " << vector_unit_name(network.unit()) << "\n"
+            << "references   " << m.find("reference.features")->shape[0] << " inputs, largest difference from LibTorch "
             << d.value().reference_error() << ": ok\n";
   if (!m.description.empty()) std::cout << "description  " << m.description << '\n';
   return Status::success();
@@ -123,7 +133,7 @@ struct Model {
 };
 
 Result<Model> load_model(const ModelOptions& o) {
-  Result<Decoupler> d = Decoupler::load(o.model);
+  Result<Decoupler> d = load_decoupler(o.model, o.precision);
   if (!d) return d.status().error();
   Result<MapRequest> request = read_joint_map(o.joint_map);
   if (!request) return request.status().error();
@@ -181,7 +191,7 @@ Result<Clip> fixed_feet(const FeatureSettings& features, const Clip& edit, const
 
 struct SplitOptions : ModelOptions {
   std::string clip, out;
-  bool render = false, no_foot_fix = false, additive = false;
+  bool render = false, no_foot_fix = false, additive = false, in_memory = false;
 };
 
 // The additive layer that engines apply on top of a base clip, in the joint's own frame
@@ -190,13 +200,81 @@ struct SplitOptions : ModelOptions {
 // (B' or B' with its feet cleaned). Translations are added, so theirs are O - M. Same rig, frames.
 Clip additive_layer(const Clip& mechanics, const Clip& original) {
   Clip d = original;
-  for (std::size_t i = 0; i < d.rotations.size(); ++i)
-    d.rotations[i] = (mechanics.rotations[i].conjugate() * original.rotations[i]).normalized();
+  for (std::size_t i = 0; i < d.rotations.size(); ++i) d.rotations[i] = additive_rotation(mechanics.rotations[i], original.rotations[i]);
   for (std::size_t i = 0; i < d.translations.size(); ++i) d.translations[i] = original.translations[i] - mechanics.translations[i];
   return d;
 }
 
+const std::vector<std::string> kSplitFiles = {"mechanics.bvh",           "expression.bvh",          "network.bvh", "activity.csv",
+                                              "expression.activity.csv", "expression.additive.bvh", "split.png",   "activity.png"};
+
+// activity.csv (mean activity per joint: where the expressiveness is), and the line that reports
+// the split once it is in place; shared by both ways of splitting. `rig_name(j)` names model joint
+// j on the input's rig ("" for none: on a mapped rig only the rig joints that play a model joint
+// have an activity).
+Result<std::string> write_activity_summary(const std::vector<JointActivity>& activity, const std::function<std::string(int)>& rig_name,
+                                           const std::string& path, const SplitOptions& o, int frames) {
+  std::string csv = "joint,mean_activity,max_activity,mean_expression_deg\n";
+  std::vector<std::pair<double, std::string>> ranked;
+  for (int j = 0; j < static_cast<int>(activity.size()); ++j) {
+    JointActivity a = activity[j];
+    a.joint = rig_name(j);
+    if (a.joint.empty()) continue;
+    char row[160];
+    std::snprintf(row, sizeof row, "%s,%.4f,%.4f,%.3f\n", a.joint.c_str(), a.mean, a.max, a.mean_angle * kDegreesPerRadian);
+    csv += row;
+    ranked.emplace_back(a.mean, a.joint);
+  }
+  DECOUPLE_RETURN_IF_ERROR(write_file_atomically(path, csv));
+  std::sort(ranked.rbegin(), ranked.rend());
+  std::string report = o.out + ": mechanics.bvh, expression.bvh, network.bvh, activity.csv, expression.activity.csv (" +
+                       std::to_string(frames) + " frames); most expressive joints:";
+  for (int k = 0; k < 5 && k < static_cast<int>(ranked.size()); ++k) {
+    char cell[96];
+    std::snprintf(cell, sizeof cell, " %s %.2f", ranked[k].second.c_str(), ranked[k].first);
+    report += cell;
+  }
+  return report + '\n';
+}
+
+// A BVH take on the model's own skeleton, split in two streaming passes (runtime/take_split.h):
+// memory does not grow with the take's length.
+Status split_streaming(const SplitOptions& o, const Decoupler& model, BvhFileReader& take) {
+  Result<StagedFolder> staged = StagedFolder::begin(o.out, kSplitFiles);
+  if (!staged) return staged.status();
+  StagedFolder& folder = staged.value();
+  TakeSplitOptions options;
+  options.filter = o.filter();
+  options.foot_fix = !o.no_foot_fix;
+  TakeSplitFiles files;
+  files.mechanics = folder.path("mechanics.bvh");
+  files.expression = folder.path("expression.bvh");
+  files.network = folder.path("network.bvh");
+  if (o.additive) files.additive = folder.path("expression.additive.bvh");
+  files.frame_activity = folder.path("expression.activity.csv");
+  files.shown_folder = o.out;
+  Result<TakeSplit> split = split_take(model, take, options, files);
+  if (!split) return split.status();
+  const Skeleton& skeleton = take.header().skeleton;
+  Result<std::string> report = write_activity_summary(
+      split.value().activity, [&](int j) { return skeleton.joints[j].name; }, folder.path("activity.csv"), o, split.value().frames);
+  if (!report) return report.status();
+  DECOUPLE_RETURN_IF_ERROR(folder.commit());
+  std::cout << report.value();
+  return Status::success();
+}
+
 Status run_split(const SplitOptions& o) {
+  // Long takes need the streaming split; it serves every BVH file on the model's skeleton without
+  // pictures (they show the whole clip) or a joint map (other rigs are mapped from the whole clip).
+  if (!o.in_memory && !o.render && o.joint_map.empty() && !is_amc_path(o.clip) && std::filesystem::is_regular_file(o.clip)) {
+    Result<Model> m = load_model(o);
+    if (!m) return m.status();
+    Result<BvhFileReader> take = BvhFileReader::open(o.clip);
+    if (!take) return take.status();
+    if (take_split_applies(m.value().decoupler, take.value().header(), o.clip).ok())
+      return split_streaming(o, m.value().decoupler, take.value());
+  }
   Result<Split> s = load_and_split(o, o.clip);
   if (!s) return s.status();
   const Clip& clip = s.value().clip;
@@ -210,33 +288,13 @@ Status run_split(const SplitOptions& o) {
              network = mapped.on_rig(l.network, clip);
   // The set is written into a temporary folder and put in place whole, so a failure or a kill
   // never leaves new files beside old ones.
-  Result<StagedFolder> staged =
-      StagedFolder::begin(o.out, {"mechanics.bvh", "expression.bvh", "network.bvh", "activity.csv", "expression.activity.csv",
-                                  "expression.additive.bvh", "split.png", "activity.png"});
+  Result<StagedFolder> staged = StagedFolder::begin(o.out, kSplitFiles);
   if (!staged) return staged.status();
   StagedFolder& folder = staged.value();
   DECOUPLE_RETURN_IF_ERROR(write_bvh(mechanics, folder.path("mechanics.bvh")));
   DECOUPLE_RETURN_IF_ERROR(write_bvh(expression, folder.path("expression.bvh")));
   DECOUPLE_RETURN_IF_ERROR(write_bvh(network, folder.path("network.bvh")));
   if (o.additive) DECOUPLE_RETURN_IF_ERROR(write_bvh(additive_layer(mechanics, clip), folder.path("expression.additive.bvh")));
-  // Mean activity per joint: where the expressiveness is. On a mapped rig, per rig joint that
-  // plays a model joint (the others have none).
-  std::string csv = "joint,mean_activity,max_activity,mean_expression_deg\n";
-  std::vector<std::pair<double, std::string>> ranked;
-  const std::vector<JointActivity> activity = activity_summary(l);
-  for (int j = 0; j < static_cast<int>(activity.size()); ++j) {
-    JointActivity a = activity[j];
-    if (mapped.mapping) {
-      const int r = mapped.mapping->rig_joint(j);
-      if (r < 0) continue;
-      a.joint = clip.skeleton.joints[r].name;
-    }
-    char row[160];
-    std::snprintf(row, sizeof row, "%s,%.4f,%.4f,%.3f\n", a.joint.c_str(), a.mean, a.max, a.mean_angle * kDegreesPerRadian);
-    csv += row;
-    ranked.emplace_back(a.mean, a.joint);
-  }
-  DECOUPLE_RETURN_IF_ERROR(write_file_atomically(folder.path("activity.csv"), csv));
   // A per frame and joint, beside the layer it belongs to: `decouple view` colours E*'s joints by it.
   {
     std::vector<std::pair<int, std::string>> columns;  // model joint, name on the input's rig
@@ -247,19 +305,9 @@ Status run_split(const SplitOptions& o) {
     }();
     for (int j = 0; j < l.mechanics.num_joints(); ++j)
       if (const int r = mapped.rig_joint(j); r >= 0 && !global[j]) columns.emplace_back(j, clip.skeleton.joints[r].name);
-    std::string frames = "time_s";
-    for (const auto& c : columns) frames += "," + c.second;
-    frames += '\n';
-    char cell[32];
-    for (int f = 0; f < l.mechanics.num_frames; ++f) {
-      std::snprintf(cell, sizeof cell, "%.5f", f * clip.frame_time);
-      frames += cell;
-      for (const auto& c : columns) {
-        std::snprintf(cell, sizeof cell, ",%.3f", l.activity[static_cast<std::size_t>(f) * l.mechanics.num_joints() + c.first]);
-        frames += cell;
-      }
-      frames += '\n';
-    }
+    std::string frames = frame_activity_header(columns);
+    for (int f = 0; f < l.mechanics.num_frames; ++f)
+      append_frame_activity(frames, f * clip.frame_time, &l.activity[static_cast<std::size_t>(f) * l.mechanics.num_joints()], columns);
     DECOUPLE_RETURN_IF_ERROR(write_file_atomically(folder.path("expression.activity.csv"), frames));
   }
   if (o.render) {
@@ -287,16 +335,16 @@ Status run_split(const SplitOptions& o) {
                                                 "activity A of " + std::filesystem::path(o.clip).filename().string(),
                                                 folder.path("activity.png")));
   }
+  Result<std::string> report = write_activity_summary(
+      activity_summary(l),
+      [&](int j) {
+        const int r = mapped.rig_joint(j);
+        return r < 0 ? std::string() : clip.skeleton.joints[r].name;
+      },
+      folder.path("activity.csv"), o, clip.num_frames);
+  if (!report) return report.status();
   DECOUPLE_RETURN_IF_ERROR(folder.commit());
-  std::sort(ranked.rbegin(), ranked.rend());
-  std::cout << o.out << ": mechanics.bvh, expression.bvh, network.bvh, activity.csv, expression.activity.csv (" << clip.num_frames
-            << " frames); most expressive joints:";
-  for (int k = 0; k < 5 && k < static_cast<int>(ranked.size()); ++k) {
-    char cell[96];
-    std::snprintf(cell, sizeof cell, " %s %.2f", ranked[k].second.c_str(), ranked[k].first);
-    std::cout << cell;
-  }
-  std::cout << '\n';
+  std::cout << report.value();
   return Status::success();
 }
 
@@ -485,10 +533,11 @@ void add_joint_selection_option(CLI::App* cmd, std::string& joints) {
 
 void add_layer_commands(CLI::App& app, Reporter& reporter) {
   {
-    auto model = std::make_shared<std::string>();
+    auto o = std::make_shared<CheckOptions>();
     CLI::App* cmd = app.add_subcommand("check", "Load a model, rerun its embedded reference outputs, print its layout and sizes");
-    cmd->add_option("model", *model, "Model file (.dcm)")->required();
-    cmd->callback(reporter.callback([model] { return run_check(*model); }));
+    cmd->add_option("model", o->model, "Model file (.dcm)")->required();
+    add_precision_option(cmd, o->precision);
+    cmd->callback(reporter.callback([o] { return run_check(*o); }));
   }
   {
     auto o = std::make_shared<MapOptions>();
@@ -517,6 +566,10 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
     cmd->add_flag("--additive", o->additive,
                   "Also write expression.additive.bvh: the expressiveness as an additive layer on mechanics.bvh (per joint "
                   "D = B'^-1 O, applied as B' D: Blender's NLA Combine, three.js additive blending)");
+    cmd->add_flag("--in-memory", o->in_memory,
+                  "Hold the whole clip in memory. By default a BVH file on the model's skeleton is split in two streaming passes, "
+                  "in memory that does not grow with its length (the same files); AMC files, other rigs and --render always "
+                  "use the whole clip");
     cmd->callback(reporter.callback([o] { return run_split(*o); }));
   }
   {

@@ -66,7 +66,7 @@ constexpr double kMappingSeconds = 1.0;
 constexpr int kMappingFrames = 480;
 
 Status run_stream(const StreamOptions& o) {
-  Result<Decoupler> d = Decoupler::load(o.model);
+  Result<Decoupler> d = load_decoupler(o.model, o.precision);
   if (!d) return d.status();
   Result<MapRequest> request = read_joint_map(o.joint_map);
   if (!request) return request.status();

@@ -9,20 +9,20 @@
 
 namespace decouple {
 
-Result<Decoupler> Decoupler::load(const std::string& path) {
+Result<Decoupler> Decoupler::load(const std::string& path, const NetworkOptions& options) {
   Result<std::string> bytes = read_file(path);
   if (!bytes) return Error{bytes.message()};
-  return from_bytes(bytes.value(), path);
+  return from_bytes(bytes.value(), path, options);
 }
 
-Result<Decoupler> Decoupler::from_bytes(std::string_view bytes, const std::string& source) {
+Result<Decoupler> Decoupler::from_bytes(std::string_view bytes, const std::string& source, const NetworkOptions& options) {
   Result<ModelData> m = decode_model(bytes, source);
   if (!m) return Error{m.message()};
   Decoupler d;
   d.model_ = std::make_shared<const ModelData>(std::move(m).value());
-  d.network_ = Network::from(*d.model_);
+  d.network_ = Network::from(*d.model_, options);
   d.reference_error_ = decouple::reference_error(*d.model_, *d.network_);
-  const double tolerance = d.model_->storage == WeightStorage::kFloat16 ? 5e-3 : 1e-5;
+  const double tolerance = reference_tolerance(d.model_->storage, d.network_->precision());
   if (!(d.reference_error_ <= tolerance))
     return error_at(source, "the model's reference outputs differ from the runtime's by " + std::to_string(d.reference_error_) +
                                 " (more than " + std::to_string(tolerance) + ")");

@@ -39,10 +39,11 @@ struct ModelClip {
 
 class Decoupler {
  public:
-  /// Loads and verifies a model file (its reference outputs must reproduce within `tolerance`;
-  /// float16 files are checked to 5e-3).
-  static Result<Decoupler> load(const std::string& path);
-  static Result<Decoupler> from_bytes(std::string_view bytes, const std::string& source);
+  /// Loads and verifies a model file: its reference outputs must reproduce within
+  /// reference_tolerance (1e-5 for float32, 5e-3 for float16 weights, 3e-2 computed in bfloat16).
+  /// `options` choose the network's precision (network().precision() says what runs).
+  static Result<Decoupler> load(const std::string& path, const NetworkOptions& options = {});
+  static Result<Decoupler> from_bytes(std::string_view bytes, const std::string& source, const NetworkOptions& options = {});
 
   const ModelData& model() const { return *model_; }
   const Network& network() const { return *network_; }

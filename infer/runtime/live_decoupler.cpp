@@ -58,6 +58,16 @@ void LiveDecoupler::layers(const Quat* rotations, const float* pose, Quat* mecha
   }
 }
 
+void LiveDecoupler::network_pose(const Quat* rotations, Quat* out) const noexcept {
+  std::copy_n(rotations, joints_, out);
+  for (std::size_t k = 0; k < pose_joints_.size(); ++k) out[pose_joints_[k]] = quat_normalize(predictions_[k]);
+}
+
+void LiveDecoupler::activity(float* out) const noexcept {
+  std::fill_n(out, joints_, 0.0f);
+  for (std::size_t k = 0; k < pose_joints_.size(); ++k) out[pose_joints_[k]] = static_cast<float>(joint_layers_[k].activity);
+}
+
 void LiveDecoupler::reset() {
   extractor_.reset();
   floor_known_ = fixed_floor_;

@@ -36,6 +36,14 @@ class LiveDecoupler {
   /// Same outputs as push; keeps no state. Does not allocate.
   void layers(const Quat* rotations, const float* pose, Quat* mechanics, Quat* expression) noexcept;
 
+  /// After a push or layers: the network's body mechanics B of the frame, `rotations` (that
+  /// frame's input) with every predicted joint replaced by its prediction, renormalised as
+  /// ClipLayers::network is. `out` [joints]. Does not allocate.
+  void network_pose(const Quat* rotations, Quat* out) const noexcept;
+  /// After a push or layers: the activity A of every joint ([joints]; 0 for the root and hips, as
+  /// ClipLayers::activity holds it). Does not allocate.
+  void activity(float* out) const noexcept;
+
   /// Starts a new take: forgets the feature history (velocities, contacts, air time). A floor
   /// taken from the first frame is taken again from the next one.
   void reset();

@@ -3,6 +3,8 @@
 #include "core/bytes.h"
 #include "core/text.h"
 
+#include <Eigen/Core>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -284,52 +286,11 @@ const NamedTensor* ModelData::find(std::string_view name) const {
   return nullptr;
 }
 
-std::uint16_t float_to_half(float f) {
-  std::uint32_t x;
-  std::memcpy(&x, &f, 4);
-  const std::uint32_t sign = (x >> 16) & 0x8000u;
-  const int exponent = static_cast<int>((x >> 23) & 0xff) - 127 + 15;
-  std::uint32_t mantissa = x & 0x7fffffu;
-  if (((x >> 23) & 0xff) == 0xff) return static_cast<std::uint16_t>(sign | 0x7c00u | (mantissa ? 0x200u : 0));  // inf, nan
-  if (exponent >= 31) return static_cast<std::uint16_t>(sign | 0x7c00u);                                        // overflow
-  if (exponent <= 0) {                                                                                          // subnormal or zero
-    if (exponent < -10) return static_cast<std::uint16_t>(sign);
-    mantissa |= 0x800000u;
-    const int shift = 14 - exponent;
-    std::uint32_t half = mantissa >> shift;
-    const std::uint32_t rest = mantissa & ((1u << shift) - 1), halfway = 1u << (shift - 1);
-    if (rest > halfway || (rest == halfway && (half & 1u))) ++half;
-    return static_cast<std::uint16_t>(sign | half);
-  }
-  std::uint32_t half = sign | (static_cast<std::uint32_t>(exponent) << 10) | (mantissa >> 13);
-  const std::uint32_t rest = mantissa & 0x1fffu;
-  if (rest > 0x1000u || (rest == 0x1000u && (half & 1u))) ++half;  // may carry into the exponent: correct
-  return static_cast<std::uint16_t>(half);
-}
+// Eigen's half rounds to nearest even and keeps infinities and NaN (F16C instructions where the
+// build has them).
+std::uint16_t float_to_half(float f) { return Eigen::numext::bit_cast<std::uint16_t>(Eigen::half(f)); }
 
-float half_to_float(std::uint16_t h) {
-  const std::uint32_t sign = (h & 0x8000u) << 16;
-  std::uint32_t exponent = (h >> 10) & 0x1fu, mantissa = h & 0x3ffu, x;
-  if (exponent == 0) {
-    if (mantissa == 0) {
-      x = sign;
-    } else {  // subnormal: normalise
-      exponent = 127 - 15 + 1;
-      while (!(mantissa & 0x400u)) {
-        mantissa <<= 1;
-        --exponent;
-      }
-      x = sign | (exponent << 23) | ((mantissa & 0x3ffu) << 13);
-    }
-  } else if (exponent == 31) {
-    x = sign | 0x7f800000u | (mantissa << 13);
-  } else {
-    x = sign | ((exponent - 15 + 127) << 23) | (mantissa << 13);
-  }
-  float f;
-  std::memcpy(&f, &x, 4);
-  return f;
-}
+float half_to_float(std::uint16_t h) { return static_cast<float>(Eigen::numext::bit_cast<Eigen::half>(h)); }
 
 std::string encode_model(const ModelData& m, WeightStorage storage) {
   std::string payload;

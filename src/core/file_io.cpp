@@ -10,6 +10,7 @@
 #include <mutex>
 #include <set>
 #include <string>
+#include <utility>
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -276,6 +277,39 @@ Status StagedFolder::commit() {
   }
   fs::remove_all(stage_, ec);
   stage_.clear();
+  return Status::success();
+}
+
+}  // namespace decouple
+
+namespace decouple {
+
+Result<FileWriter> FileWriter::create(const std::string& path, const std::string& shown) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd < 0) return system_error("create", shown, errno);
+  FileWriter w(fd, shown);
+  w.buffer_.reserve(2 * kBlock);
+  return w;
+}
+
+FileWriter::FileWriter(FileWriter&& other) noexcept
+    : fd_(std::exchange(other.fd_, -1)), error_(other.error_), shown_(std::move(other.shown_)), buffer_(std::move(other.buffer_)) {}
+
+FileWriter::~FileWriter() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void FileWriter::flush() {
+  if (!error_ && !buffer_.empty()) error_ = write_all(fd_, buffer_);
+  buffer_.clear();
+}
+
+Status FileWriter::close() {
+  flush();
+  if (!error_ && ::fsync(fd_) != 0) error_ = errno;
+  if (::close(fd_) != 0 && !error_) error_ = errno;
+  fd_ = -1;
+  if (error_) return system_error("write", shown_, error_);
   return Status::success();
 }
 

@@ -56,6 +56,33 @@ Status finish_standard_output();
 /// sets `too_long` (and returns false) for an over-long line.
 bool read_bounded_line(std::istream& in, std::string& line, std::size_t max_length, bool& too_long);
 
+/// A new file written in pieces, for outputs too long to hold whole (a take's layers, frame by
+/// frame), inside a StagedFolder, which puts them in place. Callers append to buffer() and call
+/// flush_if_full(); close() writes the rest, flushes it to disk and reports the first write error
+/// (ENOSPC, ...) with `shown`, the name the user asked for.
+class FileWriter {
+ public:
+  static Result<FileWriter> create(const std::string& path, const std::string& shown);
+  FileWriter(FileWriter&& other) noexcept;
+  FileWriter& operator=(FileWriter&&) = delete;
+  FileWriter(const FileWriter&) = delete;
+  ~FileWriter();
+
+  std::string& buffer() { return buffer_; }
+  /// Writes the buffer out once it holds a block (1 MiB).
+  void flush_if_full() {
+    if (buffer_.size() >= kBlock) flush();
+  }
+  Status close();
+
+ private:
+  static constexpr std::size_t kBlock = std::size_t{1} << 20;
+  FileWriter(int fd, std::string shown) : fd_(fd), shown_(std::move(shown)) {}
+  void flush();
+  int fd_ = -1, error_ = 0;
+  std::string shown_, buffer_;
+};
+
 /// A folder of outputs replaced as a unit: its files are written into a temporary folder beside
 /// the target, and commit() puts that folder in place in one step (an atomic exchange where the
 /// file system allows it), so a failure or a kill while writing leaves the old folder whole, never

@@ -13,8 +13,9 @@ namespace {
 
 int index(Axis a) { return static_cast<int>(a); }
 
-// Wraps `angle` by multiples of 2*pi to lie within pi of `reference`.
-double wrap_near(double angle, double reference) { return angle + 2.0 * kPi * std::round((reference - angle) / (2.0 * kPi)); }
+// Wraps `angle` by multiples of 2*pi to lie within pi of `reference` (nearbyint, a single
+// instruction, where round is a library call; they differ only exactly halfway, pi away).
+double wrap_near(double angle, double reference) { return angle + 2.0 * kPi * std::nearbyint((reference - angle) / (2.0 * kPi)); }
 
 }  // namespace
 
@@ -53,7 +54,8 @@ Eigen::Vector3d euler_from_quat(const Quat& q, const EulerOrder& order) {
   const Eigen::Matrix3d r = q.normalized().toRotationMatrix();
   const int i = index(order.axes[0]), j = index(order.axes[1]), k = index(order.axes[2]);
   const double s = ((j - i + 3) % 3 == 1) ? 1.0 : -1.0;
-  const double cos_b = std::hypot(r(i, i), r(i, j));
+  // |r| <= 1, so the plain root cannot overflow (hypot guards against that, at several times the cost).
+  const double cos_b = std::sqrt(r(i, i) * r(i, i) + r(i, j) * r(i, j));
   const double b = std::atan2(s * r(i, k), cos_b);
   double a, c;
   if (cos_b > 1e-9) {

@@ -1,6 +1,11 @@
 #include "core/text.h"
 
+#include <charconv>
+#include <cmath>
+#include <cstdint>
 #include <cstdlib>
+#include <cstring>
+#include <string_view>
 
 namespace decouple {
 
@@ -18,6 +23,84 @@ std::string shortest_text(double v) {
   }
   if (!fixed.empty()) return fixed;
   return shortest.empty() ? buffer : shortest;  // NaN never reads back equal
+}
+
+void append_fixed(std::string& out, double v, int decimals, bool trim) {
+  static constexpr double kScale[] = {1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17};
+  static constexpr std::uint64_t kPower[] = {1ull,
+                                             10ull,
+                                             100ull,
+                                             1000ull,
+                                             10000ull,
+                                             100000ull,
+                                             1000000ull,
+                                             10000000ull,
+                                             100000000ull,
+                                             1000000000ull,
+                                             10000000000ull,
+                                             100000000000ull,
+                                             1000000000000ull,
+                                             10000000000000ull,
+                                             100000000000000ull,
+                                             1000000000000000ull,
+                                             10000000000000000ull,
+                                             100000000000000000ull};
+  char buf[400];  // %f of 1e308 is 309 digits before the point
+  char* end = nullptr;
+  if (decimals >= 0 && decimals <= 17 && std::isfinite(v)) {
+    // v * 10^d = p + e exactly (e from the fused multiply-add), so rounding p + e to an integer is
+    // rounding the exact value: below 2^50, |e| <= 1/8 and one step from nearbyint(p) suffices.
+    const double s = kScale[decimals];
+    const double p = v * s;
+    if (std::abs(p) < 1125899906842624.0) {
+      const double e = std::fma(v, s, -p);
+      double n = std::nearbyint(p);
+      const double rest = (p - n) + e;
+      if (std::abs(std::abs(rest) - 0.5) > 1e-9) {  // a tie (or near one) goes to to_chars below
+        if (rest > 0.5) n += 1.0;
+        if (rest < -0.5) n -= 1.0;
+        const std::uint64_t u = static_cast<std::uint64_t>(std::abs(n));
+        const std::uint64_t whole = u / kPower[decimals], fraction = u % kPower[decimals];
+        char* at = buf;
+        if (std::signbit(v)) *at++ = '-';
+        at = std::to_chars(at, buf + sizeof buf, whole).ptr;
+        if (decimals > 0) {
+          // Two digits per division, right to left (the division by 100 compiles to a multiply).
+          static constexpr char kPairs[] =
+              "0001020304050607080910111213141516171819202122232425262728293031323334353637383940414243444546474849"
+              "5051525354555657585960616263646566676869707172737475767778798081828384858687888990919293949596979899";
+          *at++ = '.';
+          char* digit = at + decimals;
+          std::uint64_t left = fraction;
+          for (; digit - at >= 2; left /= 100) {
+            digit -= 2;
+            std::memcpy(digit, &kPairs[2 * (left % 100)], 2);
+          }
+          if (digit > at) *--digit = static_cast<char>('0' + left % 10);
+          at += decimals;
+        }
+        end = at;
+      }
+    }
+  }
+  bool fixed = true;
+  if (!end) {
+    auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, decimals);
+    end = ptr;
+    if (ec != std::errc()) {  // a NaN, an infinity or a precision too long: the shortest exact form
+      end = std::to_chars(buf, buf + sizeof buf, v).ptr;
+      fixed = false;
+    }
+  }
+  std::string_view text(buf, end - buf);
+  if (trim && fixed) {
+    if (text.find('.') != std::string_view::npos) {
+      while (text.back() == '0') text.remove_suffix(1);
+      if (text.back() == '.') text.remove_suffix(1);
+    }
+    if (text == "-0") text = "0";
+  }
+  out.append(text);
 }
 
 std::string yaml_quoted(const std::string& text) {

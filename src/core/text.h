@@ -26,6 +26,13 @@ inline std::string fixed_text(double v, int decimals) {
   return buffer;
 }
 
+/// Appends `v` with `decimals` (0 to 17) digits after the point, exactly as printf's %.*f prints
+/// it (the exact binary value rounded to nearest, ties to even; "-0.000" for a small negative).
+/// With `trim`, trailing zeros and a bare point go and a zero prints as "0" (BVH files). Fast, no
+/// printf, when |v| * 10^decimals < 2^50 and the value is not within 1e-9 of a tie; exact always.
+/// Files of many numbers (BVH motion, per-frame CSV) are written with it.
+void append_fixed(std::string& out, double v, int decimals, bool trim);
+
 /// A YAML double-quoted scalar: backslash, quote and control characters escaped, so any path or
 /// name reads back as it was.
 std::string yaml_quoted(const std::string& text);

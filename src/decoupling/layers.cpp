@@ -149,21 +149,32 @@ ClipLayers split_clip(const Clip& o, const std::vector<Quat>& predicted, const s
 
 std::vector<JointActivity> activity_summary(const ClipLayers& l) {
   const Clip& clip = l.mechanics;
-  const int joints = clip.num_joints();
-  const std::vector<char> global = global_mask(joints, l.global_joints);
-  std::vector<JointActivity> out;
-  for (int j = 0; j < joints; ++j) {
-    double sum = 0, top = 0, angle = 0;
-    for (int f = 0; f < clip.num_frames; ++f) {
-      const double a = l.activity[static_cast<std::size_t>(f) * joints + j];
-      sum += a;
-      top = std::max(top, a);
-      // The root and hips carry O in the expression layer, not an expressive residual.
-      if (!global[j]) angle += quat_angle(l.expression.rotation(f, j));
-    }
-    const double n = std::max(1, clip.num_frames);
-    out.push_back({clip.skeleton.joints[j].name, sum / n, top, angle / n});
+  const std::size_t joints = static_cast<std::size_t>(clip.num_joints());
+  ActivitySummary summary(clip.skeleton, l.global_joints);
+  for (int f = 0; f < clip.num_frames; ++f) summary.add(&l.activity[f * joints], &l.expression.rotations[f * joints]);
+  return summary.result();
+}
+
+ActivitySummary::ActivitySummary(const Skeleton& skeleton, const std::vector<int>& global_joints)
+    : global_(global_mask(skeleton.size(), global_joints)), sum_(skeleton.size()), top_(skeleton.size()), angle_(skeleton.size()) {
+  for (const Joint& j : skeleton.joints) names_.push_back(j.name);
+}
+
+void ActivitySummary::add(const float* activity, const Quat* expression) {
+  for (std::size_t j = 0; j < names_.size(); ++j) {
+    const double a = activity[j];
+    sum_[j] += a;
+    top_[j] = std::max(top_[j], a);
+    // The root and hips carry O in the expression layer, not an expressive residual.
+    if (!global_[j]) angle_[j] += quat_angle(expression[j]);
   }
+  ++frames_;
+}
+
+std::vector<JointActivity> ActivitySummary::result() const {
+  std::vector<JointActivity> out;
+  const double n = std::max(1, frames_);
+  for (std::size_t j = 0; j < names_.size(); ++j) out.push_back({names_[j], sum_[j] / n, top_[j], angle_[j] / n});
   return out;
 }
 

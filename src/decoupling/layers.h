@@ -73,6 +73,25 @@ struct JointActivity {
 /// One entry per joint of `layers`, in skeleton order (root and hips have A = 0).
 std::vector<JointActivity> activity_summary(const ClipLayers& layers);
 
+/// activity_summary a frame at a time, for a take split as a stream; the same numbers.
+class ActivitySummary {
+ public:
+  ActivitySummary(const Skeleton& skeleton, const std::vector<int>& global_joints);
+  /// One frame: `activity` [joints] A per joint, `expression` [joints] E*'s local rotations.
+  void add(const float* activity, const Quat* expression);
+  std::vector<JointActivity> result() const;
+
+ private:
+  std::vector<std::string> names_;
+  std::vector<char> global_;
+  std::vector<double> sum_, top_, angle_;
+  int frames_ = 0;
+};
+
+/// The additive layer's rotation of one joint, D = M^-1 O, what engines compose on top of a base
+/// (result = base * D): `mechanics` M composed with it gives the original O.
+inline Quat additive_rotation(const Quat& mechanics, const Quat& original) { return (mechanics.conjugate() * original).normalized(); }
+
 /// E*^k * B' per joint: expressiveness scaled by `gain` (0.5 halves it, 1.5 exaggerates, 1 gives
 /// back the original). Root and hips from `mechanics`.
 Clip modulate(const ClipLayers& layers, double gain);

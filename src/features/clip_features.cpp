@@ -18,6 +18,11 @@ double estimate_floor_height(const Clip& clip, const FeatureSettings& settings) 
     forward_kinematics_frame(clip, f, p.data(), q.data());
     lows[f] = contact.height(p.data());
   }
+  return floor_from_contact_heights(lows);
+}
+
+double floor_from_contact_heights(std::vector<double>& lows) {
+  if (lows.empty()) return 0.0;
   const std::size_t k = lows.size() / 20;  // 5th percentile
   std::nth_element(lows.begin(), lows.begin() + k, lows.end());
   return lows[k];

@@ -16,6 +16,9 @@ namespace decouple {
 /// taken as the 5th percentile over frames of the lower toe joint (robust to the odd glitch; CMU
 /// clips do not all stand on y = 0). File units.
 double estimate_floor_height(const Clip& clip, const FeatureSettings& settings);
+/// The same from the FloorContact height of every frame, in any order (a take read as a stream
+/// keeps these 8 bytes a frame). Reorders `lows`; 0 when it is empty.
+double floor_from_contact_heights(std::vector<double>& lows);
 
 /// The actor's scale for a clip: from the rest pose when it stands upright (rest_actor_scale),
 /// otherwise measured on the clip above `floor_height`: the 95th percentile over frames of the head

@@ -1,10 +1,14 @@
 #include "motion/bvh.h"
 
 #include "core/file_io.h"
+#include "core/text.h"
 
+#include <algorithm>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <unordered_map>
 
 namespace decouple {
@@ -228,7 +232,7 @@ class Parser {
 
     // The parser has checked each joint with its line; this catches anything whole-skeleton.
     if (Status s = skeleton_.validate(); !s.ok()) return error(0, s.message());
-    return BvhHeader{skeleton_, static_cast<int>(frames), frame_time};
+    return BvhHeader{skeleton_, static_cast<int>(frames), frame_time, pos_, line_};
   }
 
  private:
@@ -431,20 +435,6 @@ class Parser {
 };
 
 // Appends `v` with at most `decimals` decimals, trailing zeros dropped ("-0" written as "0").
-void append_fixed(std::string& out, double v, int decimals) {
-  char buf[64];
-  auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, decimals);
-  if (ec != std::errc()) {  // astronomically large: fall back to the shortest exact form
-    ptr = std::to_chars(buf, buf + sizeof buf, v).ptr;
-  } else if (decimals > 0) {
-    while (ptr[-1] == '0') --ptr;
-    if (ptr[-1] == '.') --ptr;
-  }
-  std::string_view s(buf, ptr - buf);
-  if (s == "-0") s = "0";
-  out.append(s);
-}
-
 // Shortest text that reads back as exactly `v` (offsets, frame time).
 void append_exact(std::string& out, double v) {
   char buf[64];
@@ -490,32 +480,54 @@ Result<Clip> read_bvh(const std::string& path) {
   return parse_bvh(text.value(), path);
 }
 
+// How a motion line is written, worked out once per skeleton: the joints with channels in
+// depth-first order (the order of values on a line), each with its channels and Euler order.
+struct BvhLineJoint {
+  int joint = 0;
+  bool euler = false;  // three rotation channels
+  EulerOrder order;
+  std::vector<Channel> channels;
+};
+
 namespace {
 
-// One frame's MOTION values in depth-first joint order, angles continuous with `previous` (the
-// Euler triples of the frame before, per joint; ignored when `first`).
-void append_motion_line(std::string& out, const Skeleton& s, const std::vector<int>& order, const std::vector<int>& slots,
-                        const Quat* rotations, const Eigen::Vector3d* translations, std::vector<Eigen::Vector3d>& previous, bool first) {
-  bool first_value = true;
+std::vector<BvhLineJoint> bvh_line_plan(const Skeleton& s, const std::vector<int>& order) {
+  std::vector<BvhLineJoint> plan;
   for (int j : order) {
     const Joint& joint = s.joints[j];
     if (joint.channels.empty()) continue;
+    BvhLineJoint l;
+    l.joint = j;
+    l.euler = joint.rotation_channel_count() == 3;
+    if (l.euler) l.order = joint.rotation_order();
+    l.channels = joint.channels;
+    plan.push_back(std::move(l));
+  }
+  return plan;
+}
+
+// One frame's MOTION values, angles continuous with `previous` (the Euler triples of the frame
+// before, per joint; ignored when `first`).
+void append_motion_line(std::string& out, const Skeleton& s, const std::vector<BvhLineJoint>& plan, const std::vector<int>& slots,
+                        const Quat* rotations, const Eigen::Vector3d* translations, std::vector<Eigen::Vector3d>& previous, bool first) {
+  bool first_value = true;
+  for (const BvhLineJoint& l : plan) {
+    const int j = l.joint;
     Eigen::Vector3d euler = Eigen::Vector3d::Zero();
-    if (joint.rotation_channel_count() == 3) {
-      const EulerOrder order3 = joint.rotation_order();
-      euler = first ? euler_from_quat(rotations[j], order3) : euler_from_quat_near(rotations[j], order3, previous[j]);
+    if (l.euler) {
+      euler = first ? euler_from_quat(rotations[j], l.order) : euler_from_quat_near(rotations[j], l.order, previous[j]);
       previous[j] = euler;
     }
-    const Eigen::Vector3d& t = slots[j] < 0 ? joint.offset : translations[slots[j]];
+    const Eigen::Vector3d& t = slots[j] < 0 ? s.joints[j].offset : translations[slots[j]];
     int r = 0;
-    for (Channel c : joint.channels) {
+    for (Channel c : l.channels) {
       if (!first_value) out += ' ';
       first_value = false;
       const int axis = static_cast<int>(c) % 3;
       if (c >= Channel::Xrotation)
-        append_fixed(out, euler[r++] * kDegreesPerRadian, 6);
+        append_fixed(out, euler[r++] * kDegreesPerRadian, 6, true);
       else
-        append_fixed(out, t[axis], 6);
+        append_fixed(out, t[axis], 6, true);
     }
   }
   out += '\n';
@@ -533,8 +545,9 @@ std::string format_bvh(const Clip& clip) {
   out += '\n';
   out.reserve(out.size() + static_cast<std::size_t>(clip.num_frames) * s.channel_count() * 10);
   std::vector<Eigen::Vector3d> previous(s.size(), Eigen::Vector3d::Zero());
+  const std::vector<BvhLineJoint> plan = bvh_line_plan(s, order);
   for (int f = 0; f < clip.num_frames; ++f)
-    append_motion_line(out, s, order, clip.translation_slot, &clip.rotations[static_cast<std::size_t>(f) * s.size()],
+    append_motion_line(out, s, plan, clip.translation_slot, &clip.rotations[static_cast<std::size_t>(f) * s.size()],
                        clip.translations.data() + static_cast<std::size_t>(f) * clip.num_translated, previous, f == 0);
   return out;
 }
@@ -552,9 +565,112 @@ Status BvhLineReader::parse(std::string_view line, Quat* rotations, Eigen::Vecto
   return Status::success();
 }
 
+namespace {
+constexpr std::size_t kReadChunk = 1 << 20, kMaxHeader = 64u << 20, kMaxMotionLine = 16u << 20;
+
+Error read_error(const std::string& path) {
+  return error_at(path, std::string("cannot read (") + std::strerror(errno ? errno : EIO) + ")");
+}
+}  // namespace
+
+BvhFileReader::BvhFileReader(std::string path, BvhHeader header)
+    : path_(std::move(path)), header_(std::move(header)), line_reader_(header_.skeleton) {}
+
+Result<BvhFileReader> BvhFileReader::open(const std::string& path) {
+  std::shared_ptr<std::FILE> file(std::fopen(path.c_str(), "rb"), [](std::FILE* f) {
+    if (f) std::fclose(f);
+  });
+  if (!file) return error_at(path, std::string("cannot open (") + std::strerror(errno) + ")");
+  // The header, read until it parses with its frame time line complete (a number cut at the end of
+  // a chunk would parse as another number) or the file or the cap ends.
+  std::string text;
+  bool eof = false;
+  Result<BvhHeader> header = Error{""};
+  while (true) {
+    const std::size_t had = text.size();
+    text.resize(had + kReadChunk);
+    const std::size_t got = std::fread(&text[had], 1, kReadChunk, file.get());
+    text.resize(had + got);
+    if (std::ferror(file.get())) return read_error(path);
+    eof = got < kReadChunk;
+    header = parse_bvh_header(text, path);
+    if (header && (eof || text[header.value().motion_offset - 1] == '\n')) break;
+    if (eof) return header.ok() ? Result<BvhFileReader>(Error{"unreachable"}) : Result<BvhFileReader>(header.status().error());
+    if (text.size() >= kMaxHeader) return error_at(path, "the header (HIERARCHY to Frame Time) is longer than 64 MiB");
+  }
+  if (header.value().frames < 1) return parse_bvh(text, path).status().error();  // read_bvh's message, with the line
+  BvhFileReader r(path, std::move(header).value());
+  r.file_ = std::move(file);
+  r.buffer_.assign(text.begin() + static_cast<std::ptrdiff_t>(r.header_.motion_offset), text.end());
+  r.begin_ = 0;
+  r.end_ = r.buffer_.size();
+  r.eof_ = eof;
+  r.line_ = r.header_.motion_line - 1;
+  return r;
+}
+
+Status BvhFileReader::rewind() {
+  if (std::fseek(file_.get(), static_cast<long>(header_.motion_offset), SEEK_SET) != 0) return read_error(path_);
+  begin_ = end_ = 0;
+  eof_ = false;
+  line_ = header_.motion_line - 1;
+  frames_read_ = 0;
+  return Status::success();
+}
+
+Status BvhFileReader::next_line(std::string_view& line, bool& got) {
+  got = false;
+  while (true) {
+    const char* start = buffer_.data() + begin_;
+    const void* newline = std::memchr(start, '\n', end_ - begin_);
+    if (newline || (eof_ && begin_ < end_)) {
+      const char* stop = newline ? static_cast<const char*>(newline) : buffer_.data() + end_;
+      line = std::string_view(start, static_cast<std::size_t>(stop - start));
+      begin_ = newline ? static_cast<std::size_t>(stop - buffer_.data()) + 1 : end_;
+      ++line_;
+      got = true;
+      return Status::success();
+    }
+    if (eof_) return Status::success();
+    // Keep the partial line, then read the next chunk behind it.
+    std::memmove(buffer_.data(), start, end_ - begin_);
+    end_ -= begin_;
+    begin_ = 0;
+    if (end_ >= kMaxMotionLine) return error_at(path_ + ":" + std::to_string(line_ + 1), "motion line longer than 16 MiB");
+    if (buffer_.size() < end_ + kReadChunk) buffer_.resize(end_ + kReadChunk);
+    const std::size_t n = std::fread(buffer_.data() + end_, 1, kReadChunk, file_.get());
+    if (std::ferror(file_.get())) return read_error(path_);
+    end_ += n;
+    eof_ = n < kReadChunk;
+  }
+}
+
+Status BvhFileReader::next(Quat* rotations, Eigen::Vector3d* translations, bool& got) {
+  got = false;
+  std::string_view line;
+  for (bool more = true;;) {
+    DECOUPLE_RETURN_IF_ERROR(next_line(line, more));
+    if (!more) break;
+    if (std::all_of(line.begin(), line.end(), is_blank)) continue;
+    if (frames_read_ == header_.frames)
+      return error_at(path_ + ":" + std::to_string(line_),
+                      "more motion lines than the " + std::to_string(header_.frames) + " that 'Frames:' declares");
+    DECOUPLE_RETURN_IF_ERROR(line_reader_.parse(line, rotations, translations, path_, line_));
+    ++frames_read_;
+    got = true;
+    return Status::success();
+  }
+  if (frames_read_ < header_.frames)
+    return error_at(path_ + ":" + std::to_string(line_), "file ends after " + std::to_string(frames_read_) + " of the " +
+                                                             std::to_string(header_.frames) +
+                                                             " frames that 'Frames:' declares (truncated file?)");
+  return Status::success();
+}
+
 BvhFrameWriter::BvhFrameWriter(const Skeleton& skeleton) : skeleton_(skeleton), slots_(skeleton.translation_slots()) {
   std::string ignored;
   append_joint(ignored, skeleton_, 0, 0, order_);
+  plan_ = std::make_shared<const std::vector<BvhLineJoint>>(bvh_line_plan(skeleton_, order_));
   previous_.assign(skeleton_.size(), Eigen::Vector3d::Zero());
 }
 
@@ -569,9 +685,13 @@ std::string BvhFrameWriter::header(int frames, double frame_time) const {
 
 std::string BvhFrameWriter::line(const Quat* rotations, const Eigen::Vector3d* translations) {
   std::string out;
-  append_motion_line(out, skeleton_, order_, slots_, rotations, translations, previous_, first_);
-  first_ = false;
+  append_line(out, rotations, translations);
   return out;
+}
+
+void BvhFrameWriter::append_line(std::string& out, const Quat* rotations, const Eigen::Vector3d* translations) {
+  append_motion_line(out, skeleton_, *plan_, slots_, rotations, translations, previous_, first_);
+  first_ = false;
 }
 
 Status write_bvh(const Clip& clip, const std::string& path) { return write_file_atomically(path, format_bvh(clip)); }

@@ -13,8 +13,11 @@
 #include "core/result.h"
 #include "motion/clip.h"
 
+#include <cstdio>
+#include <memory>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace decouple {
 
@@ -29,6 +32,8 @@ struct BvhHeader {
   Skeleton skeleton;
   int frames = 0;
   double frame_time = 0.0;
+  std::size_t motion_offset = 0;  ///< bytes from the start of the text to the first motion line
+  int motion_line = 0;            ///< that line's number (1-based)
 };
 
 /// Parses only HIERARCHY through "Frame Time:" (for live streams, whose frames arrive later), with
@@ -63,6 +68,41 @@ class BvhLineReader {
   std::vector<double> values_;
 };
 
+/// A BVH file read one frame at a time, for takes too long to hold whole: memory is one read
+/// buffer and one line, whatever the take's length. The header is parsed when opened; frames follow
+/// with read_bvh's checks and messages (numbers, channel counts, the declared frame count when the
+/// lines run out or exceed it), so a pass to the end accepts exactly the files read_bvh accepts.
+/// (A file with several faults may be refused for another one: read_bvh counts the lines first.)
+class BvhFileReader {
+ public:
+  /// Opens `path` and parses its header (at most 64 MiB). Errors name `path` and the line.
+  static Result<BvhFileReader> open(const std::string& path);
+
+  const BvhHeader& header() const { return header_; }
+  const std::string& path() const { return path_; }
+  /// The next frame into `rotations` [joints] and `translations` [joints with position channels,
+  /// Clip slot order]; `got` false (with success) after the last one, once the count is checked.
+  Status next(Quat* rotations, Eigen::Vector3d* translations, bool& got);
+  /// Back to the first frame, for another pass.
+  Status rewind();
+
+ private:
+  BvhFileReader(std::string path, BvhHeader header);
+  // The next line of the file in `line`; false at its end. Refuses lines over 16 MiB.
+  Status next_line(std::string_view& line, bool& got);
+
+  std::string path_;
+  BvhHeader header_;
+  BvhLineReader line_reader_;
+  std::shared_ptr<std::FILE> file_;
+  std::vector<char> buffer_;
+  std::size_t begin_ = 0, end_ = 0;  // unread bytes of buffer_
+  bool eof_ = false;
+  int line_ = 0, frames_read_ = 0;
+};
+
+struct BvhLineJoint;  // how one joint's values are written on a motion line (bvh.cpp)
+
 /// Streaming output: a BVH header, then one MOTION line per frame, with the same channel orders and
 /// Euler continuity as format_bvh (it keeps the previous frame's angles).
 class BvhFrameWriter {
@@ -72,10 +112,13 @@ class BvhFrameWriter {
   std::string header(int frames, double frame_time) const;
   /// One frame's values and a newline.
   std::string line(const Quat* rotations, const Eigen::Vector3d* translations);
+  /// The same appended to `out` (no allocation once `out` has grown to a line).
+  void append_line(std::string& out, const Quat* rotations, const Eigen::Vector3d* translations);
 
  private:
   Skeleton skeleton_;
   std::vector<int> slots_, order_;
+  std::shared_ptr<const std::vector<BvhLineJoint>> plan_;  // how a line is written
   std::vector<Eigen::Vector3d> previous_;
   bool first_ = true;
 };

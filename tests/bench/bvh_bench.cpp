@@ -104,6 +104,28 @@ void BM_ReadBvhFile(benchmark::State& state) {
   std::filesystem::remove(path);
 }
 
+// The streaming reader (motion/bvh.h BvhFileReader), frame by frame into one frame's buffers: what
+// each pass of the streaming split costs.
+void BM_StreamBvhFile(benchmark::State& state) {
+  const std::string path = (std::filesystem::temp_directory_path() / "decouple_bench_100k_stream.bvh").string();
+  if (!decouple::write_file_atomically(path, big_bvh()).ok()) state.SkipWithError("cannot write the input file");
+  for (auto _ : state) {
+    decouple::Result<decouple::BvhFileReader> r = decouple::BvhFileReader::open(path);
+    if (!r) {
+      state.SkipWithError(r.message().c_str());
+      break;
+    }
+    const decouple::Skeleton& s = r.value().header().skeleton;
+    std::vector<decouple::Quat> q(s.size());
+    std::vector<Eigen::Vector3d> t(std::max(1, s.translated_joint_count()));
+    for (bool got = true; got;)
+      if (!r.value().next(q.data(), t.data(), got).ok()) state.SkipWithError("read failed");
+    benchmark::DoNotOptimize(q.data());
+  }
+  set_counters(state, big_bvh().size());
+  std::filesystem::remove(path);
+}
+
 void BM_BaselineStrtod(benchmark::State& state) {
   // Numbers only: no hierarchy, no quaternions, no checks.
   const std::string text(motion_text());
@@ -144,6 +166,7 @@ void BM_FormatBvh(benchmark::State& state) {
 
 BENCHMARK(BM_ParseBvh)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_ReadBvhFile)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_StreamBvhFile)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_BaselineStrtod)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_BaselineIstream)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_FormatBvh)->Unit(benchmark::kMillisecond)->MinTime(2.0);
@@ -157,7 +180,8 @@ int main(int argc, char** argv) {
     const double parse = reporter.microseconds("BM_ParseBvh");
     if (parse <= 0.0) return;
     std::printf("\n| benchmark (%d frames, %.1f MB) | ms | time / BM_ParseBvh |\n|---|---|---|\n", kFrames, big_bvh().size() / 1e6);
-    for (const char* name : {"BM_ParseBvh", "BM_ReadBvhFile", "BM_BaselineStrtod", "BM_BaselineIstream", "BM_FormatBvh"}) {
+    for (const char* name :
+         {"BM_ParseBvh", "BM_ReadBvhFile", "BM_StreamBvhFile", "BM_BaselineStrtod", "BM_BaselineIstream", "BM_FormatBvh"}) {
       const double t = reporter.microseconds(name);
       if (t > 0.0) std::printf("| %s | %.1f | %.2f |\n", name, t / 1e3, t / parse);
     }

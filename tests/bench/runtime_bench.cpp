@@ -1,13 +1,16 @@
-// The runtime against LibTorch, for the benchmark hidden sizes 300 / 150 / 50 / 15:
-//  - BM_StreamFrame: one live frame through the Eigen runtime (LiveDecoupler::push): features (FK,
+// The runtime against LibTorch, for the benchmark hidden sizes 300 / 150 / 50 / 15, and for each of
+// the runtime network's variants (the second argument, kVariants): the Eigen path (float32, what
+// CPUs without AVX2 run, the baseline) and runtime/kernels in float32, float16 and bfloat16 on this
+// CPU's widest vector unit (a variant this CPU cannot run falls back to float32 and is left out):
+//  - BM_StreamFrame: one live frame through the runtime (LiveDecoupler::push): features (FK,
 //    contacts, velocities), the network, and the decoupling of every joint (E, activity, E*, B');
 //  - BM_TorchStreamFrame: the same live frame with LibTorch's forward in place of the runtime's
 //    network (like for like with BM_StreamFrame);
 //  - BM_NetworkFrame / BM_TorchFrame: the network alone for one frame, runtime and LibTorch;
-//  - BM_WeightsRead: reading every weight of the network once from cache, no arithmetic. A float32
-//    network evaluated one frame at a time cannot be faster than this (each weight is used once per
-//    frame and the 300-unit weights, 527 KB, live in L2), so LibTorch / BM_WeightsRead is the largest
-//    ratio any float32 runtime could show against LibTorch here;
+//  - BM_WeightsRead: reading every weight of the network once from cache, no arithmetic, at 4 bytes
+//    a weight (float32) and 2 (float16, bfloat16). A network evaluated one frame at a time cannot be
+//    faster than this (each weight is used once per frame and the 300-unit weights, 527 KB in
+//    float32, live in L2), so it is the floor of each precision's network time;
 //  - BM_FeaturesFrame / BM_LayersFrame: the two halves of the stream frame outside the network;
 //  - BM_RuntimeBatch / BM_TorchBatch: 4096 frames at once (frames per second).
 // Run pinned to one core: `taskset -c 1 build/bin/runtime_bench`; a ratio table of the medians of
@@ -32,10 +35,24 @@ namespace {
 
 using decouple::Network;
 
+// The runtime network's variants, by the benchmarks' second argument.
+struct Variant {
+  const char* name;
+  decouple::NetworkOptions options;
+};
+const Variant kVariants[] = {
+    {"float32 (Eigen)", {decouple::Precision::kFloat32, decouple::VectorUnit::kPortable}},
+    {"float32", {decouple::Precision::kFloat32, decouple::VectorUnit::kAvx512}},
+    {"float16", {decouple::Precision::kFloat16, decouple::VectorUnit::kAvx512}},
+    {"bfloat16", {decouple::Precision::kBFloat16, decouple::VectorUnit::kAvx512}},
+};
+constexpr int kVariantCount = 4;
+
 struct Fixture {
   decouple::synth::CorpusClip clip;
   std::shared_ptr<decouple::train::StackedNet> net;
-  std::shared_ptr<decouple::Decoupler> decoupler;
+  std::shared_ptr<decouple::Decoupler> decoupler;  // float32 (kernels where the CPU has them)
+  std::shared_ptr<decouple::Decoupler> variants[kVariantCount];
   torch::Tensor torch_frame, torch_batch;
   Network::RowMatrix batch;
 };
@@ -76,8 +93,11 @@ Fixture& fixture(int hidden) {
   info.feature_std.assign(19, 1.0f);
   const torch::Tensor x = torch::randn({4096, 19});
   const decouple::ModelData m = decouple::train::model_data(*f.net, info, x.slice(0, 0, 8));
-  auto d = decouple::Decoupler::from_bytes(decouple::encode_model(m), "bench.dcm");
-  f.decoupler = std::make_shared<decouple::Decoupler>(std::move(d).value());
+  const std::string bytes = decouple::encode_model(m);
+  for (int v = 0; v < kVariantCount; ++v)
+    f.variants[v] =
+        std::make_shared<decouple::Decoupler>(decouple::Decoupler::from_bytes(bytes, "bench.dcm", kVariants[v].options).value());
+  f.decoupler = f.variants[1];
   f.torch_frame = x.slice(0, 0, 1).clone();
   f.torch_batch = x;
   f.batch = Eigen::Map<const Network::RowMatrix>(x.data_ptr<float>(), 4096, 19);
@@ -92,11 +112,27 @@ decouple::FeatureExtractor extractor_for(const Fixture& f) {
   return decouple::FeatureExtractor::create(settings, clip.skeleton, clip.frame_time, 0.0, scale).value();
 }
 
+// The decoupler of the variant in the benchmark's second argument; null (and the benchmark skipped)
+// when this CPU runs it as another variant.
+const decouple::Decoupler* variant(benchmark::State& state, Fixture& f) {
+  const int v = static_cast<int>(state.range(1));
+  const Network& n = f.variants[v]->network();
+  const bool runs = v == 0 ? n.unit() == decouple::VectorUnit::kPortable
+                           : n.unit() != decouple::VectorUnit::kPortable && n.precision() == kVariants[v].options.precision;
+  if (!runs) {
+    state.SkipWithError("this CPU runs this variant as another");
+    return nullptr;
+  }
+  return f.variants[v].get();
+}
+
 // One live frame through the runtime's public live API, as `decouple stream` runs it.
 void BM_StreamFrame(benchmark::State& state) {
   Fixture& f = fixture(static_cast<int>(state.range(0)));
+  const decouple::Decoupler* d = variant(state, f);
+  if (!d) return;
   const decouple::Clip& clip = f.clip.original;
-  auto live = decouple::LiveDecoupler::create(*f.decoupler, clip.skeleton, clip.frame_time, 0.0, {}, "bench").value();
+  auto live = decouple::LiveDecoupler::create(*d, clip.skeleton, clip.frame_time, 0.0, {}, "bench").value();
   std::vector<decouple::Quat> mechanics(clip.num_joints());
   int frame = 0;
   for (auto _ : state) {
@@ -178,11 +214,13 @@ void BM_LayersFrame(benchmark::State& state) {
 // The network alone, one frame: the like-for-like comparison with BM_TorchFrame.
 void BM_NetworkFrame(benchmark::State& state) {
   Fixture& f = fixture(static_cast<int>(state.range(0)));
-  Network::Workspace ws = f.decoupler->network().make_workspace();
-  std::vector<float> pose(f.decoupler->network().output_dim());
+  const decouple::Decoupler* d = variant(state, f);
+  if (!d) return;
+  Network::Workspace ws = d->network().make_workspace();
+  std::vector<float> pose(d->network().output_dim());
   const float* in = f.torch_frame.data_ptr<float>();
   for (auto _ : state) {
-    f.decoupler->network().run(in, pose.data(), ws);
+    d->network().run(in, pose.data(), ws);
     benchmark::DoNotOptimize(pose.data());
   }
   state.SetItemsProcessed(state.iterations());
@@ -199,14 +237,15 @@ void BM_TorchFrame(benchmark::State& state) {
 }
 
 // Every weight read once with 256-bit loads OR-ed into four accumulators: integer ORs never wait on
-// each other the way a float sum would, so this runs at the cache's read bandwidth.
+// each other the way a float sum would, so this runs at the cache's read bandwidth. The second
+// argument is the bytes per weight (4 or 2).
 void BM_WeightsRead(benchmark::State& state) {
   Fixture& f = fixture(static_cast<int>(state.range(0)));
   std::vector<float> weights;
   for (const decouple::NamedTensor& t : f.decoupler->model().tensors)
     if (t.name.rfind("reference.", 0) != 0 && t.name.rfind("features.", 0) != 0)
       weights.insert(weights.end(), t.data.begin(), t.data.end());
-  weights.resize((weights.size() + 31) / 32 * 32, 0.0f);
+  weights.resize((weights.size() * state.range(1) / 4 + 31) / 32 * 32, 0.0f);
   for (auto _ : state) {
 #ifdef __AVX2__
     __m256i acc[4] = {_mm256_setzero_si256(), _mm256_setzero_si256(), _mm256_setzero_si256(), _mm256_setzero_si256()};
@@ -229,8 +268,10 @@ void BM_WeightsRead(benchmark::State& state) {
 
 void BM_RuntimeBatch(benchmark::State& state) {
   Fixture& f = fixture(static_cast<int>(state.range(0)));
+  const decouple::Decoupler* d = variant(state, f);
+  if (!d) return;
   for (auto _ : state) {
-    Network::RowMatrix y = f.decoupler->network().run_batch(f.batch);
+    Network::RowMatrix y = d->network().run_batch(f.batch);
     benchmark::DoNotOptimize(y.data());
   }
   state.SetItemsProcessed(state.iterations() * f.batch.rows());
@@ -247,35 +288,57 @@ void BM_TorchBatch(benchmark::State& state) {
 }
 
 // Three repetitions each; the table uses their medians (a shared machine has noisy neighbours).
-#define SIZES ->Arg(300)->Arg(150)->Arg(50)->Arg(15)->Repetitions(3)->DisplayAggregatesOnly(true)
-BENCHMARK(BM_StreamFrame) SIZES->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_TorchStreamFrame) SIZES->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_NetworkFrame) SIZES->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_TorchFrame) SIZES->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_WeightsRead) SIZES->Unit(benchmark::kMicrosecond);
+constexpr int kSizes[] = {300, 150, 50, 15};
+void sizes(benchmark::internal::Benchmark* b) {
+  for (int h : kSizes) b->Arg(h);
+  b->Repetitions(3)->DisplayAggregatesOnly(true);
+}
+void sizes_and_variants(benchmark::internal::Benchmark* b) {
+  for (int h : kSizes)
+    for (int v = 0; v < kVariantCount; ++v) b->Args({h, v});
+  b->Repetitions(3)->DisplayAggregatesOnly(true);
+}
+void sizes_and_bytes(benchmark::internal::Benchmark* b) {
+  for (int h : kSizes)
+    for (int bytes : {4, 2}) b->Args({h, bytes});
+  b->Repetitions(3)->DisplayAggregatesOnly(true);
+}
+BENCHMARK(BM_StreamFrame)->Apply(sizes_and_variants)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_TorchStreamFrame)->Apply(sizes)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_NetworkFrame)->Apply(sizes_and_variants)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_TorchFrame)->Apply(sizes)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_WeightsRead)->Apply(sizes_and_bytes)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_FeaturesFrame)->Repetitions(3)->DisplayAggregatesOnly(true)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_LayersFrame)->Repetitions(3)->DisplayAggregatesOnly(true)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_RuntimeBatch) SIZES->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_TorchBatch) SIZES->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RuntimeBatch)->Apply(sizes_and_variants)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TorchBatch)->Apply(sizes)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
 int main(int argc, char** argv) {
   decouple::bench::TimingReporter reporter;
   return decouple::bench::run_benchmarks(argc, argv, reporter, [&] {
+    std::printf("\nVector unit: %s. Ratios are LibTorch's time over the runtime's, measured in this run.\n",
+                decouple::vector_unit_name(fixture(15).decoupler->network().unit()).c_str());
     std::printf(
-        "\n| hidden | stream frame (us) | same with LibTorch's network (us) | ratio | network (us) | LibTorch network (us) | "
-        "ratio | weights read once (us) | LibTorch / read: float32 ceiling | runtime batch (frames/s) | LibTorch batch (frames/s) |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|\n");
-    for (int h : {300, 150, 50, 15}) {
+        "\n| hidden | precision | stream frame (us) | ratio to LibTorch's network in the frame | network (us) | ratio to "
+        "LibTorch's | weights read once (us) | batch (frames/s) | ratio to LibTorch's |\n"
+        "|---|---|---|---|---|---|---|---|---|\n");
+    for (int h : kSizes) {
       const std::string n = "/" + std::to_string(h);
-      const double s = reporter.microseconds("BM_StreamFrame" + n), ts = reporter.microseconds("BM_TorchStreamFrame" + n);
-      const double w = reporter.microseconds("BM_NetworkFrame" + n), t = reporter.microseconds("BM_TorchFrame" + n);
-      const double read = reporter.microseconds("BM_WeightsRead" + n);
-      const double rb = reporter.microseconds("BM_RuntimeBatch" + n), tb = reporter.microseconds("BM_TorchBatch" + n);
-      if (s <= 0 || ts <= 0 || w <= 0 || t <= 0 || read <= 0 || rb <= 0 || tb <= 0) continue;
-      std::printf("| %d | %.2f | %.2f | %.1fx | %.2f | %.2f | %.1fx | %.2f | %.1fx | %.0f | %.0f |\n", h, s, ts, ts / s, w, t, t / w, read,
-                  t / read, 4096.0 / (rb * 1e-6), 4096.0 / (tb * 1e-6));
+      const double ts = reporter.microseconds("BM_TorchStreamFrame" + n), t = reporter.microseconds("BM_TorchFrame" + n);
+      const double tb = reporter.microseconds("BM_TorchBatch" + n);
+      for (int v = 0; v < kVariantCount; ++v) {
+        const std::string a = n + "/" + std::to_string(v);
+        const double s = reporter.microseconds("BM_StreamFrame" + a), w = reporter.microseconds("BM_NetworkFrame" + a);
+        const double rb = reporter.microseconds("BM_RuntimeBatch" + a);
+        const double read = reporter.microseconds("BM_WeightsRead" + n + (v < 2 ? "/4" : "/2"));
+        if (s <= 0 || ts <= 0 || w <= 0 || t <= 0 || read <= 0 || rb <= 0 || tb <= 0) continue;
+        std::printf("| %d | %s | %.2f | %.1fx | %.2f | %.1fx | %.2f | %.0f | %.2fx |\n", h, kVariants[v].name, s, ts / s, w, t / w, read,
+                    4096.0 / (rb * 1e-6), tb / rb);
+      }
+      if (ts > 0 && t > 0 && tb > 0)
+        std::printf("| %d | LibTorch (float32) | %.2f | | %.2f | | | %.0f | |\n", h, ts, t, 4096.0 / (tb * 1e-6));
     }
     const double features = reporter.microseconds("BM_FeaturesFrame"), layers = reporter.microseconds("BM_LayersFrame");
     if (features > 0 && layers > 0)

@@ -1,0 +1,313 @@
+#include "runtime/take_split.h"
+
+#include "core/file_io.h"
+#include "core/text.h"
+#include "features/clip_features.h"
+#include "features/feature_extractor.h"
+#include "motion/kinematics.h"
+#include "runtime/live_decoupler.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+namespace decouple {
+
+Status take_split_applies(const Decoupler& model, const BvhHeader& take, const std::string& source) {
+  DECOUPLE_RETURN_IF_ERROR(model.check_skeleton(take.skeleton, source));
+  Result<ActorScale> scale = rest_actor_scale(take.skeleton, model.model().features);
+  if (!scale) return located(source, scale.status().error());
+  return Status::success();
+}
+
+std::string frame_activity_header(const std::vector<std::pair<int, std::string>>& columns) {
+  std::string header = "time_s";
+  for (const auto& c : columns) header += "," + c.second;
+  return header + '\n';
+}
+
+void append_frame_activity(std::string& out, double time_s, const float* activity,
+                           const std::vector<std::pair<int, std::string>>& columns) {
+  append_fixed(out, time_s, 5, false);
+  for (const auto& c : columns) {
+    out += ',';
+    append_fixed(out, activity[c.first], 3, false);
+  }
+  out += '\n';
+}
+
+namespace {
+
+// One output file of the split, or none.
+struct Output {
+  std::optional<FileWriter> file;
+  std::optional<BvhFrameWriter> bvh;
+};
+
+Status open_output(Output& out, const std::string& path, const TakeSplitFiles& files, const Skeleton& skeleton) {
+  if (path.empty()) return Status::success();
+  const std::string shown = files.shown_folder.empty() ? path : files.shown_folder + "/" + std::filesystem::path(path).filename().string();
+  Result<FileWriter> f = FileWriter::create(path, shown);
+  if (!f) return f.status();
+  out.file.emplace(std::move(f).value());
+  out.bvh.emplace(skeleton);
+  return Status::success();
+}
+
+// A frame held back for the foot fix's look-ahead: its input, its layers and what it asks of the fix.
+struct Held {
+  std::vector<Quat> original, mechanics, expression, network;
+  std::vector<Eigen::Vector3d> translations;
+  std::vector<float> activity;
+  std::array<FootFix::FootState, 2> feet{};
+  std::array<double, 2> wanted{};  // what the source asks for at this frame alone
+};
+
+// Finished frames, a block at a time, for the writer thread: formatting the layers as text (Euler
+// angles and decimals) is about half the work, so it runs on the second core.
+struct Block {
+  static constexpr int kFrames = 256;
+  int frames = 0, first = 0;                                   // count, index of the first frame in the take
+  std::vector<Quat> original, mechanics, expression, network;  // [kFrames * joints]
+  std::vector<Eigen::Vector3d> translations;                   // [kFrames * translated]
+  std::vector<float> activity;                                 // [kFrames * joints]
+};
+
+// Blocks from the split to the writer and back (spent blocks are reused, so at most kInFlight
+// blocks exist whatever the take's length).
+class BlockQueue {
+ public:
+  static constexpr std::size_t kInFlight = 4;
+  BlockQueue(int joints, int translated) {
+    for (std::size_t n = 0; n < kInFlight; ++n) {
+      auto b = std::make_unique<Block>();
+      const std::size_t frames = Block::kFrames;
+      b->original.resize(frames * joints);
+      b->mechanics.resize(frames * joints);
+      b->expression.resize(frames * joints);
+      b->network.resize(frames * joints);
+      b->translations.resize(frames * translated);
+      b->activity.resize(frames * joints);
+      free_.push_back(std::move(b));
+    }
+  }
+  // An empty block to fill (waits for the writer to hand one back).
+  std::unique_ptr<Block> take_free() { return pop(free_); }
+  void give_full(std::unique_ptr<Block> b) { push(full_, std::move(b)); }
+  // The next full block, or null once finish() was called and none is left.
+  std::unique_ptr<Block> take_full() { return pop(full_); }
+  void give_free(std::unique_ptr<Block> b) { push(free_, std::move(b)); }
+  void finish() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    finished_ = true;
+    changed_.notify_all();
+  }
+
+ private:
+  std::unique_ptr<Block> pop(std::deque<std::unique_ptr<Block>>& from) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [&] { return !from.empty() || (&from == &full_ && finished_); });
+    if (from.empty()) return nullptr;
+    std::unique_ptr<Block> b = std::move(from.front());
+    from.pop_front();
+    return b;
+  }
+  void push(std::deque<std::unique_ptr<Block>>& to, std::unique_ptr<Block> b) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    to.push_back(std::move(b));
+    changed_.notify_all();
+  }
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::deque<std::unique_ptr<Block>> free_, full_;
+  bool finished_ = false;
+};
+
+}  // namespace
+
+Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const TakeSplitOptions& options, const TakeSplitFiles& files) {
+  const BvhHeader& header = take.header();
+  const Skeleton& skeleton = header.skeleton;
+  const std::string& source = take.path();
+  DECOUPLE_RETURN_IF_ERROR(take_split_applies(model, header, source));
+  const FeatureSettings& settings = model.model().features;
+  const int joints = skeleton.size();
+  const std::vector<int> slots = skeleton.translation_slots();
+  std::vector<Quat> rotations(joints);
+  std::vector<Eigen::Vector3d> translations(std::max(1, skeleton.translated_joint_count()));
+
+  // Pass 1: the floor, from every frame's contact height (grown as read: the header's frame count
+  // is only checked once the lines run out).
+  TakeSplit result;
+  {
+    std::vector<double> lows;
+    const FloorContact contact(skeleton, settings);
+    std::vector<Eigen::Vector3d> positions(joints);
+    std::vector<Quat> globals(joints);
+    for (bool got = true;;) {
+      DECOUPLE_RETURN_IF_ERROR(take.next(rotations.data(), translations.data(), got));
+      if (!got) break;
+      forward_kinematics_local(skeleton, slots, rotations.data(), translations.data(), positions.data(), globals.data());
+      lows.push_back(contact.height(positions.data()));
+    }
+    result.frames = static_cast<int>(lows.size());
+    result.floor_height = floor_from_contact_heights(lows);
+  }
+  DECOUPLE_RETURN_IF_ERROR(take.rewind());
+
+  // Pass 2: the layers.
+  Result<LiveDecoupler> made = LiveDecoupler::create(model, skeleton, header.frame_time, result.floor_height, options.filter, source);
+  if (!made) return made.status().error();
+  LiveDecoupler& live = made.value();
+  for (int j = 0; j < joints; ++j)
+    if (std::find(model.model().pose_joints.begin(), model.model().pose_joints.end(), skeleton.joints[j].name) ==
+        model.model().pose_joints.end())
+      result.global_joints.push_back(j);
+  std::optional<FootFix> fix;
+  FootFixOptions fix_options;
+  if (options.foot_fix) {
+    Result<FootFix> f = FootFix::create(skeleton, settings, header.frame_time, fix_options, source);
+    if (!f) return f.status().error();
+    fix.emplace(std::move(f).value());
+    fix->set_floor(settings.up, result.floor_height, live.actor_height());
+  }
+  // fix_feet's look-ahead: each frame takes the largest weight wanted over the next ease's frames.
+  const int ahead = fix && fix_options.look_ahead ? static_cast<int>(std::round(fix_options.ease_s / header.frame_time)) : 0;
+
+  Output mechanics_out, expression_out, network_out, additive_out, activity_out;
+  DECOUPLE_RETURN_IF_ERROR(open_output(mechanics_out, files.mechanics, files, skeleton));
+  DECOUPLE_RETURN_IF_ERROR(open_output(expression_out, files.expression, files, skeleton));
+  DECOUPLE_RETURN_IF_ERROR(open_output(network_out, files.network, files, skeleton));
+  DECOUPLE_RETURN_IF_ERROR(open_output(additive_out, files.additive, files, skeleton));
+  DECOUPLE_RETURN_IF_ERROR(open_output(activity_out, files.frame_activity, files, skeleton));
+  for (Output* o : {&mechanics_out, &expression_out, &network_out, &additive_out})
+    if (o->file) o->file->buffer() += o->bvh->header(result.frames, header.frame_time);
+  std::vector<std::pair<int, std::string>> columns;
+  {
+    const std::vector<char> global = [&] {
+      std::vector<char> g(joints, 0);
+      for (int j : result.global_joints) g[j] = 1;
+      return g;
+    }();
+    for (int j = 0; j < joints; ++j)
+      if (!global[j]) columns.emplace_back(j, skeleton.joints[j].name);
+  }
+  if (activity_out.file) activity_out.file->buffer() += frame_activity_header(columns);
+
+  auto write_line = [](Output& o, const Quat* r, const Eigen::Vector3d* t) {
+    if (!o.file) return;
+    o.bvh->append_line(o.file->buffer(), r, t);
+    o.file->flush_if_full();
+  };
+  const std::size_t translated = translations.size();
+  BlockQueue queue(joints, static_cast<int>(translated));
+  // The writer thread: every output line of every finished frame, in order.
+  std::thread writer([&] {
+    const std::vector<Eigen::Vector3d> no_translation(translated, Eigen::Vector3d::Zero());
+    std::vector<Quat> additive(joints);
+    for (std::unique_ptr<Block> b; (b = queue.take_full());) {
+      for (int i = 0; i < b->frames; ++i) {
+        const std::size_t r = static_cast<std::size_t>(i) * joints;
+        const Eigen::Vector3d* t = &b->translations[i * translated];
+        write_line(mechanics_out, &b->mechanics[r], t);
+        if (additive_out.file) {  // O relative to B'; its translations O - B' are zero (B' has O's)
+          for (int j = 0; j < joints; ++j) additive[j] = additive_rotation(b->mechanics[r + j], b->original[r + j]);
+          write_line(additive_out, additive.data(), no_translation.data());
+        }
+        write_line(expression_out, &b->expression[r], t);
+        write_line(network_out, &b->network[r], t);
+        if (activity_out.file) {
+          append_frame_activity(activity_out.file->buffer(), (b->first + i) * header.frame_time, &b->activity[r], columns);
+          activity_out.file->flush_if_full();
+        }
+      }
+      queue.give_free(std::move(b));
+    }
+  });
+  // However pass 2 ends, the writer is told and joined before the outputs close.
+  std::unique_ptr<Block> block = queue.take_free();
+  block->frames = 0;
+  block->first = 0;
+  struct Join {
+    BlockQueue& queue;
+    std::thread& writer;
+    std::unique_ptr<Block>& block;
+    ~Join() {
+      if (!writer.joinable()) return;
+      if (block && block->frames > 0) queue.give_full(std::move(block));
+      queue.finish();
+      writer.join();
+    }
+  } join{queue, writer, block};
+  auto emit = [&](const Held& h) {
+    const std::size_t r = static_cast<std::size_t>(block->frames) * joints;
+    std::copy(h.original.begin(), h.original.end(), block->original.begin() + r);
+    std::copy(h.mechanics.begin(), h.mechanics.end(), block->mechanics.begin() + r);
+    std::copy(h.expression.begin(), h.expression.end(), block->expression.begin() + r);
+    std::copy(h.network.begin(), h.network.end(), block->network.begin() + r);
+    std::copy(h.activity.begin(), h.activity.end(), block->activity.begin() + r);
+    std::copy(h.translations.begin(), h.translations.end(), block->translations.begin() + block->frames * translated);
+    if (++block->frames == Block::kFrames) {
+      const int next = block->first + block->frames;
+      queue.give_full(std::move(block));
+      block = queue.take_free();
+      block->frames = 0;
+      block->first = next;
+    }
+  };
+
+  std::vector<Held> held(static_cast<std::size_t>(ahead + 1));
+  for (Held& h : held) {
+    for (auto* v : {&h.original, &h.mechanics, &h.expression, &h.network}) v->resize(joints);
+    h.translations.resize(translated);
+    h.activity.resize(joints);
+  }
+  // Frame `g`, whose look-ahead frames up to `last` have been read: its feet fixed, then written.
+  auto finish = [&](int g, int last) {
+    Held& h = held[static_cast<std::size_t>(g % (ahead + 1))];
+    if (fix) {
+      std::array<double, 2> wanted = h.wanted;
+      for (int k = g + 1; k <= std::min(g + ahead, last); ++k)
+        for (int side = 0; side < 2; ++side)
+          wanted[side] = std::max(wanted[side], held[static_cast<std::size_t>(k % (ahead + 1))].wanted[side]);
+      fix->push_toward(h.mechanics.data(), h.translations.data(), h.feet, wanted);
+    }
+    emit(h);
+  };
+
+  ActivitySummary summary(skeleton, result.global_joints);
+  int f = 0;
+  for (bool got = true;; ++f) {
+    Held& h = held[static_cast<std::size_t>(f % (ahead + 1))];
+    DECOUPLE_RETURN_IF_ERROR(take.next(h.original.data(), h.translations.data(), got));
+    if (!got) break;
+    if (f >= result.frames) return error_at(source, "the file changed while it was being split");
+    live.push(h.original.data(), h.translations.data(), h.mechanics.data(), h.expression.data());
+    live.network_pose(h.original.data(), h.network.data());
+    live.activity(h.activity.data());
+    summary.add(h.activity.data(), h.expression.data());
+    if (fix) {
+      h.feet = fix->feet_of(h.original.data(), h.translations.data());
+      h.wanted = fix->wanted(h.feet, {live.contact(0), live.contact(1)});
+    }
+    if (f >= ahead) finish(f - ahead, f);
+  }
+  if (f != result.frames) return error_at(source, "the file changed while it was being split");
+  for (int g = std::max(0, f - ahead); g < f; ++g) finish(g, f - 1);
+  if (block->frames > 0) queue.give_full(std::move(block));
+  queue.finish();
+  writer.join();
+  for (Output* o : {&mechanics_out, &expression_out, &network_out, &additive_out, &activity_out})
+    if (o->file) DECOUPLE_RETURN_IF_ERROR(o->file->close());
+  result.activity = summary.result();
+  return result;
+}
+
+}  // namespace decouple

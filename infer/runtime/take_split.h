@@ -1,0 +1,60 @@
+#pragma once
+// Splitting a take too long to hold (a 20-minute capture is 144,000 frames at 120 Hz): two
+// streaming passes over its BVH file, in memory that does not grow with the take's length but for
+// the floor estimate's 8 bytes a frame.
+//  1. The floor: the FloorContact height of every frame, whose 5th percentile is the floor the
+//     whole-clip split estimates (features/clip_features.h).
+//  2. The layers, frame by frame as a live stream computes them (LiveDecoupler, on that floor),
+//     with the foot fix's whole-clip look-ahead (FootFix, FootFixOptions::look_ahead) kept by
+//     holding an ease's worth of frames (0.1 s) back; each layer's BVH line is written as its frame
+//     is done.
+// The files are those of `decouple split` for the same take, to rounding (the tests hold them to
+// 1e-6 against the whole-clip split).
+
+#include "decoupling/layers.h"
+#include "motion/bvh.h"
+#include "runtime/decoupler.h"
+#include "runtime/foot_fix.h"
+
+#include <string>
+#include <vector>
+
+namespace decouple {
+
+struct TakeSplitOptions {
+  ActivityFilter filter;
+  bool foot_fix = true;  ///< mechanics keeps the take's planted feet (runtime/foot_fix.h)
+};
+
+/// Where each output goes (file paths, written new: inside a StagedFolder); "" skips one.
+struct TakeSplitFiles {
+  std::string mechanics, expression, network;  ///< BVH: B', E*, B
+  std::string additive;                        ///< BVH: the additive layer M^-1 O (additive_rotation)
+  std::string frame_activity;                  ///< CSV: A per frame and joint (frame_activity_header)
+  std::string shown_folder;                    ///< the output folder the user named, for messages
+};
+
+struct TakeSplit {
+  int frames = 0;
+  double floor_height = 0.0;            ///< file units
+  std::vector<JointActivity> activity;  ///< per joint, as activity_summary gives it
+  std::vector<int> global_joints;       ///< root and hips: O in every layer
+};
+
+/// Whether `take` can be split by split_take: it is on the model's hierarchy (Decoupler::
+/// check_skeleton) and its rest pose stands upright, which a stream measures the actor on (the
+/// whole-clip split can also measure a crouching rest pose's actor on the motion). The error says
+/// which.
+Status take_split_applies(const Decoupler& model, const BvhHeader& take, const std::string& source);
+
+/// Splits `take` (opened, at its first frame) in the two passes above. Errors name the take's file
+/// and line, or the output file.
+Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const TakeSplitOptions& options, const TakeSplitFiles& files);
+
+/// expression.activity.csv, shared by the whole-clip and the streaming split: the header
+/// "time_s,<name>..." and one row per frame, time in seconds to 5 decimals and A to 3.
+/// `columns` are (joint index into `activity`, name) pairs.
+std::string frame_activity_header(const std::vector<std::pair<int, std::string>>& columns);
+void append_frame_activity(std::string& out, double time_s, const float* activity, const std::vector<std::pair<int, std::string>>& columns);
+
+}  // namespace decouple
