@@ -34,7 +34,7 @@ packages=(
   clang libclang-rt-14-dev clang-format
 )
 if [ "$with_training" = 1 ]; then
-  packages+=(libtorch-dev)
+  packages+=(libtorch-dev libgloo-dev)  # Gloo's headers: LibTorch's distributed layer (train/distributed.cpp)
 fi
 
 missing=()

@@ -119,6 +119,13 @@ if(DECOUPLE_BUILD_BENCHMARKS AND DECOUPLE_BUILD_TRAINING)
   add_executable(runtime_bench bench/runtime_bench.cpp)
   target_link_libraries(runtime_bench PRIVATE decouple_train benchmark::benchmark decouple_settings)
   set_target_properties(runtime_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+  # Training loops against the same loops in PyTorch's Python (tests/bench/train_epoch.py), in one
+  # run. It shares train/'s precompiled <torch/torch.h>.
+  add_executable(train_bench bench/train_bench.cpp)
+  target_link_libraries(train_bench PRIVATE decouple_train benchmark::benchmark decouple_settings nlohmann_json::nlohmann_json)
+  target_compile_definitions(train_bench PRIVATE DECOUPLE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_precompile_headers(train_bench REUSE_FROM decouple_train)
+  set_target_properties(train_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 endif()
 
 # The web viewer in headless Chromium (Debian's chromium; playwright-core from the viewer's lockfile).

@@ -25,8 +25,11 @@
 #include <sstream>
 #include <thread>
 
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netinet/in.h>
 #include <spawn.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -380,6 +383,11 @@ TEST(Config, ErrorsNameTheKey) {
 
 // Runs the real decouple-train binary; returns its pid.
 // The path of the log that spawn() writes its child's output to.
+std::string slurp_log(const std::string& path) {
+  Result<std::string> text = read_file(path);
+  return text.ok() ? text.value() : "(" + path + " unreadable)";
+}
+
 const std::string& spawn_log() {
   static const std::string path = testing::temp_path("train.log");
   return path;
@@ -460,6 +468,135 @@ TEST(Resume, KilledRunResumesToTheSameFinalMetrics) {
   int lines = 0;
   for (std::string l; std::getline(in, l);) ++lines;
   EXPECT_EQ(lines, 45);
+}
+
+// ---- several ranks (train/distributed.h) -----------------------------------------------------------
+
+// A free TCP port on loopback for the ranks to meet on.
+int free_port() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t size = sizeof a;
+  EXPECT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  EXPECT_EQ(getsockname(fd, reinterpret_cast<sockaddr*>(&a), &size), 0);
+  close(fd);
+  return ntohs(a.sin_port);
+}
+
+// Rank `rank` of `world` running `args`, meeting on `port`, its output in `log`.
+pid_t spawn_rank(const std::vector<std::string>& args, int rank, int world, int port, const std::string& log,
+                 const std::vector<std::string>& extra_env = {}) {
+  std::vector<std::string> env = {"WORLD_SIZE=" + std::to_string(world), "RANK=" + std::to_string(rank),
+                                  "LOCAL_WORLD_SIZE=" + std::to_string(world), "MASTER_ADDR=127.0.0.1",
+                                  "MASTER_PORT=" + std::to_string(port)};
+  env.insert(env.end(), extra_env.begin(), extra_env.end());
+  for (char** e = environ; *e; ++e)
+    if (std::string(*e).rfind("PATH=", 0) == 0 || std::string(*e).rfind("HOME=", 0) == 0) env.push_back(*e);
+  std::vector<char*> argv, envp;
+  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  for (const std::string& e : env) envp.push_back(const_cast<char*>(e.c_str()));
+  envp.push_back(nullptr);
+  posix_spawn_file_actions_t files;
+  posix_spawn_file_actions_init(&files);
+  posix_spawn_file_actions_addopen(&files, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&files, 1, 2);
+  pid_t pid = 0;
+  EXPECT_EQ(posix_spawn(&pid, argv[0], &files, nullptr, argv.data(), envp.data()), 0);
+  posix_spawn_file_actions_destroy(&files);
+  return pid;
+}
+
+// Two ranks on localhost, checking after every epoch that they hold the same weights
+// (DECOUPLE_DIST_VERIFY=1 makes a difference an error), reach the one-process run's metrics: for
+// the mini-batch optimiser (gradients summed per batch) and the full-batch ones (losses and
+// gradients summed per evaluation). Only the order of the sums differs from one process.
+TEST(Distributed, TwoRanksHoldIdenticalWeightsAndMatchOneProcess) {
+  const std::string bin = DECOUPLE_TRAIN_BIN;
+  for (const std::string optimizer : {"adam", "scg", "lbfgs"}) {
+    SCOPED_TRACE(optimizer);
+    const std::string dir = testing::temp_path("ranks-" + optimizer);
+    const std::string config = tiny_config(dir, optimizer, 3);
+    ASSERT_EQ(wait_for(spawn({bin, config, "--set", "run.name=one"})), 0) << slurp_log(spawn_log());
+    const int port = free_port();
+    const std::vector<std::string> args = {bin, config, "--set", "run.name=two"};
+    const pid_t r0 = spawn_rank(args, 0, 2, port, dir + "/rank0.log", {"DECOUPLE_DIST_VERIFY=1"});
+    const pid_t r1 = spawn_rank(args, 1, 2, port, dir + "/rank1.log", {"DECOUPLE_DIST_VERIFY=1"});
+    EXPECT_EQ(wait_for(r0), 0) << slurp_log(dir + "/rank0.log");
+    EXPECT_EQ(wait_for(r1), 0) << slurp_log(dir + "/rank1.log");
+    // Rank 0 wrote the run; its metrics are the one-process run's up to the order of the sums.
+    const nlohmann::json one = nlohmann::json::parse(slurp_log(dir + "/one/summary.json"));
+    const nlohmann::json two = nlohmann::json::parse(slurp_log(dir + "/two/summary.json"));
+    ASSERT_EQ(one.at("stages").size(), 3u);
+    ASSERT_EQ(two.at("stages").size(), 3u);
+    double worst = 0.0;
+    for (std::size_t i = 0; i < 3; ++i)
+      for (const char* key : {"train_mse", "test_mse"})
+        worst = std::max(worst, std::abs(one["stages"][i][key].get<double>() - two["stages"][i][key].get<double>()));
+    // L-BFGS's line search turns rounding-level differences into other step lengths (its ranks
+    // still agree bit for bit); the others stay within 1e-4.
+    if (optimizer != "lbfgs") {
+      EXPECT_LE(worst, 1e-4);
+    }
+    std::printf("%s: largest difference from one process %.3g\n", optimizer.c_str(), worst);
+  }
+}
+
+// --nproc starts the ranks itself; the run records them. A process that is a rank already refuses it.
+TEST(Distributed, NprocStartsTheRanksOnThisMachine) {
+  const std::string bin = DECOUPLE_TRAIN_BIN;
+  const std::string dir = testing::temp_path("nproc");
+  const std::string config = tiny_config(dir, "scg", 2);
+  ASSERT_EQ(wait_for(spawn({bin, config, "--nproc", "2"})), 0) << slurp_log(spawn_log());
+  const nlohmann::json summary = nlohmann::json::parse(slurp_log(dir + "/tiny/summary.json"));
+  EXPECT_EQ(summary.at("ranks"), 2);
+  EXPECT_EQ(summary.at("stages").size(), 3u);
+  const int port = free_port();
+  const pid_t pid = spawn_rank({bin, config, "--set", "run.name=again", "--nproc", "2"}, 0, 2, port, dir + "/again.log");
+  const int status = wait_for(pid);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1);
+  EXPECT_NE(slurp_log(dir + "/again.log").find("--nproc: error: WORLD_SIZE is set already"), std::string::npos)
+      << slurp_log(dir + "/again.log");
+}
+
+// A rank that dies stops the others with an error within the timeout, never a hang.
+TEST(Distributed, AKilledRankStopsTheOtherWithAnError) {
+  const std::string bin = DECOUPLE_TRAIN_BIN;
+  const std::string dir = testing::temp_path("ranks-killed");
+  const std::string config = tiny_config(dir, "adam", 100000);  // far longer than the test waits
+  const int port = free_port();
+  const std::vector<std::string> args = {bin, config, "--set", "run.name=killed"};
+  const pid_t r0 = spawn_rank(args, 0, 2, port, dir + "/rank0.log", {"DECOUPLE_DIST_TIMEOUT=20"});
+  const pid_t r1 = spawn_rank(args, 1, 2, port, dir + "/rank1.log", {"DECOUPLE_DIST_TIMEOUT=20"});
+  // Once training runs (rank 0 has written an epoch), rank 1 goes.
+  const std::string metrics = dir + "/killed/metrics.jsonl";
+  for (int waited = 0; waited < 60000 && !fs::exists(metrics); waited += 10) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ASSERT_TRUE(fs::exists(metrics)) << slurp_log(dir + "/rank0.log");
+  kill(r1, SIGKILL);
+  wait_for(r1);
+  const auto start = std::chrono::steady_clock::now();
+  int status = 0;
+  bool ended = false;
+  while (std::chrono::steady_clock::now() - start < std::chrono::seconds(60)) {
+    if (waitpid(r0, &status, WNOHANG) == r0) {
+      ended = true;
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (!ended) {
+    kill(r0, SIGKILL);
+    wait_for(r0);
+  }
+  ASSERT_TRUE(ended) << "rank 0 still ran 60 s after rank 1 was killed";
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) != 0);
+  const std::string log = slurp_log(dir + "/rank0.log");
+  EXPECT_NE(log.find("lost the other ranks"), std::string::npos) << log;
+  std::printf("rank 0 stopped %.1f s after rank 1 was killed: %s",
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+              log.substr(log.rfind('\n', log.size() - 2) + 1).c_str());
 }
 
 // ---- hardening (issue 14) -------------------------------------------------------------------------

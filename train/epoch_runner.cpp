@@ -4,6 +4,7 @@
 #include "optimizers.h"
 
 #include <cmath>
+#include <tuple>
 
 namespace decouple::train {
 
@@ -12,8 +13,10 @@ double evaluate(Problem& p, const torch::Tensor& x, const torch::Tensor& y, std:
   if (n == 0) return std::nan("");
   const double scale = 1.0 / static_cast<double>(n * y.size(1));
   double total = 0.0;
-  for (std::int64_t at = 0; at < n; at += chunk) {
-    const std::int64_t end = std::min(n, at + chunk);
+  std::int64_t first = 0, last = n;
+  if (p.group) std::tie(first, last) = shard(n, p.group->rank(), p.group->world());
+  for (std::int64_t at = first; at < last; at += chunk) {
+    const std::int64_t end = std::min(last, at + chunk);
     const torch::Tensor xs = x.slice(0, at, end), ys = y.slice(0, at, end);
     if (accumulate_gradient) {
       const torch::Tensor sum = (p.forward(xs, training) - ys).pow(2).sum();
@@ -23,6 +26,12 @@ double evaluate(Problem& p, const torch::Tensor& x, const torch::Tensor& y, std:
       torch::NoGradGuard no_grad;
       total += (p.forward(xs, training) - ys).pow(2).sum().item<double>();
     }
+  }
+  if (p.group) {
+    if (accumulate_gradient)
+      sum_gradients(*p.group, *p.module, &total);
+    else
+      total = sum_value(*p.group, total);
   }
   return total * scale;
 }
@@ -38,7 +47,7 @@ namespace {
 // adam and sgd: shuffled mini-batches, fresh corruption in every batch (p.forward with training).
 class MiniBatchRunner : public EpochRunner {
  public:
-  MiniBatchRunner(Problem& p, const StageSettings& s) : p_(p), s_(s) {
+  MiniBatchRunner(Problem& p, const StageSettings& s, const Corruption& corruption) : p_(p), s_(s), corruption_(corruption) {
     if (s.optimizer == Optimizer::kAdam) {
       optimizer_ = std::make_unique<torch::optim::Adam>(p.module->parameters(),
                                                         torch::optim::AdamOptions(s.learning_rate).weight_decay(s.weight_decay));
@@ -54,6 +63,11 @@ class MiniBatchRunner : public EpochRunner {
     for (std::int64_t at = 0; at < n; at += s_.batch_size) {
       const torch::Tensor idx = order.slice(0, at, std::min(n, at + s_.batch_size));
       optimizer_->zero_grad();
+      if (p_.group) {
+        sum += distributed_batch(idx);
+        optimizer_->step();
+        continue;
+      }
       const torch::Tensor loss = torch::mse_loss(p_.forward(p_.x_train.index_select(0, idx), true), p_.y_train.index_select(0, idx));
       loss.backward();
       optimizer_->step();
@@ -67,8 +81,29 @@ class MiniBatchRunner : public EpochRunner {
   void load(torch::serialize::InputArchive& a) override { optimizer_->load(a); }
 
  private:
+  // This rank's share of the global batch `idx`, with the gradient of the whole batch's mean
+  // summed over the ranks; returns the batch's loss times its rows (as one process adds it up).
+  // The corruption is drawn for the whole batch on every rank, as one process draws it, so every
+  // rank's generator stays in step and the noise is the one-process run's.
+  double distributed_batch(const torch::Tensor& idx) {
+    torch::Tensor x = p_.x_train.index_select(0, idx);
+    const torch::Tensor y = p_.y_train.index_select(0, idx);
+    if (p_.corrupted) x = corrupt(x, corruption_);
+    const std::int64_t rows = idx.size(0);
+    const auto [first, last] = shard(rows, p_.group->rank(), p_.group->world());
+    double part = 0.0;
+    if (last > first) {
+      const torch::Tensor squares = (p_.forward(x.slice(0, first, last), false) - y.slice(0, first, last)).pow(2).sum();
+      (squares / static_cast<double>(rows * y.size(1))).backward();
+      part = squares.item<double>();
+    }
+    sum_gradients(*p_.group, *p_.module, &part);
+    return part / static_cast<double>(y.size(1));
+  }
+
   Problem& p_;
   StageSettings s_;
+  Corruption corruption_;
   std::unique_ptr<torch::optim::Optimizer> optimizer_;
 };
 
@@ -163,7 +198,7 @@ std::unique_ptr<EpochRunner> make_epoch_runner(Problem& problem, const StageSett
   switch (settings.optimizer) {
     case Optimizer::kAdam:
     case Optimizer::kSgd:
-      return std::make_unique<MiniBatchRunner>(problem, settings);
+      return std::make_unique<MiniBatchRunner>(problem, settings, corruption);
     case Optimizer::kLbfgs:
       return std::make_unique<LbfgsRunner>(problem, settings, corruption);
     case Optimizer::kScg:

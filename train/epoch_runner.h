@@ -4,6 +4,7 @@
 // Includes LibTorch: train/*.cpp and the training tests only.
 
 #include "data/experiment.h"
+#include "distributed.h"
 
 #include <torch/torch.h>
 
@@ -21,11 +22,15 @@ struct Problem {
   torch::Tensor x_train, y_train, x_val, y_val, x_test, y_test;
   bool pose_targets = true;  ///< outputs are poses (angle errors make sense), not codes
   bool corrupted = false;    ///< the training inputs are corrupted (the autoencoder)
+  /// The ranks training together (train/distributed.h): each evaluates its share of the rows and
+  /// the sums are taken over all. Null for a process on its own.
+  std::shared_ptr<ProcessGroup> group;
 };
 
 /// Mean squared error of `p.forward` over the rows of `x` against `y`, computed `chunk` rows at a
 /// time to bound memory; NaN for no rows. With `accumulate_gradient`, the gradients of that mean
-/// are added to the module's .grad.
+/// are added to the module's .grad. With a process group each rank evaluates its shard of the rows
+/// and the loss (and the gradients, which must hold nothing else) are summed over the ranks.
 double evaluate(Problem& p, const torch::Tensor& x, const torch::Tensor& y, std::int64_t chunk, bool training, bool accumulate_gradient);
 
 /// Mean joint angle error in degrees of `p.forward(x)` against poses `y`; NaN when the outputs are

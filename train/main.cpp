@@ -1,8 +1,8 @@
 // `decouple-train`: trains Decouple's networks. Exceptions from train/ are caught here, once, and
 // printed as one line.
 //
-//   decouple-train CONFIG [--set key=value]... [--stages a,b,c]
-//   decouple-train --resume RUN [--stages ...]
+//   decouple-train CONFIG [--set key=value]... [--stages a,b,c] [--nproc N]
+//   decouple-train --resume RUN [--stages ...] [--nproc N]
 //   decouple-train export RUN [-o model.dcm] [--float16]
 //   decouple-train env [--json] [--threads N]
 //   decouple-train sweep CONFIG --hidden 300,150,50,15 [--set key=value]...
@@ -10,6 +10,8 @@
 
 #include "core/file_io.h"
 #include "core/text.h"
+#include "distributed.h"
+#include "launcher.h"
 #include "runtime_info.h"
 #include "style_classifier.h"
 #include "sweep.h"
@@ -18,6 +20,7 @@
 #include <CLI/CLI.hpp>
 
 #include <cmath>
+#include <cstdlib>
 #include <exception>
 #include <filesystem>
 #include <iomanip>
@@ -69,6 +72,11 @@ int main(int argc, char** argv) {
   app.add_option("--set", sets, "Override a config key, e.g. --set stages.autoencoder.epochs=5");
   app.add_option("--resume", resume, "Continue the run in this folder from its last checkpoint");
   app.add_option("--stages", stages, "Stages to run, comma-separated: autoencoder,correlation,finetune");
+  int nproc = 1;
+  app.add_option("--nproc", nproc,
+                 "Train with N processes on this machine, data parallel (c10d, Gloo); across machines set WORLD_SIZE, RANK, "
+                 "MASTER_ADDR and MASTER_PORT instead (README)")
+      ->check(CLI::Range(1, 256));
 
   bool json = false;
   int threads = 0;
@@ -155,6 +163,21 @@ int main(int argc, char** argv) {
     }
     if (config.empty() && resume.empty())
       throw decouple::train::TrainError(decouple::error_at("decouple-train", "give a CONFIG or --resume RUN (see --help)").message);
+    if (nproc > 1) {
+      if (std::getenv("WORLD_SIZE"))
+        throw decouple::train::TrainError(
+            decouple::error_at("--nproc", "WORLD_SIZE is set already: this process is a rank; start ranks one way, not both").message);
+      return decouple::train::run_local_ranks(argc, argv, nproc);
+    }
+    const decouple::Result<decouple::train::Rendezvous> rendezvous = decouple::train::rendezvous_from_environment();
+    if (!rendezvous) throw decouple::train::TrainError(rendezvous.message());
+    std::shared_ptr<decouple::train::ProcessGroup> group;
+    if (rendezvous.value().world > 1) {
+      decouple::Result<std::shared_ptr<decouple::train::ProcessGroup>> joined = decouple::train::ProcessGroup::join(rendezvous.value());
+      if (!joined) throw decouple::train::TrainError(joined.message());
+      group = joined.value();
+    }
+    const bool lead = !group || group->rank() == 0;
     if (!config.empty() && !resume.empty())
       throw decouple::train::TrainError(
           decouple::error_at("decouple-train", "give a CONFIG or --resume RUN, not both (a run resumes with its own config.yaml)").message);
@@ -183,9 +206,13 @@ int main(int argc, char** argv) {
       c.run.output = folder.parent_path().string();
       c.run.name = folder.filename().string();
     }
-    options.progress = isatty(STDERR_FILENO);
-    options.log = [](const std::string& line) { std::cerr << line << '\n'; };
+    options.progress = lead && isatty(STDERR_FILENO);
+    if (lead) options.log = [](const std::string& line) { std::cerr << line << '\n'; };  // rank 0 speaks for all
+    options.group = group;
+    options.local_ranks = rendezvous.value().local_world;
+    if (group && lead) std::cerr << "decouple-train: " << group->world() << " ranks\n";
     const auto results = decouple::train::run_experiment(c, options);
+    if (!lead) return finish();
     auto cell = [](double v, int digits) { return std::isfinite(v) ? decouple::number_text(v, digits) : std::string("-"); };
     std::cout
         << "| stage | optimizer | epochs | train MSE | test MSE | test angle error (deg) | seconds |\n|---|---|---|---|---|---|---|\n";
@@ -195,7 +222,8 @@ int main(int argc, char** argv) {
                 << " |\n";
     std::cout << "run folder: " << decouple::train::run_folder(c) << '\n';
   } catch (const std::exception& e) {
-    std::cerr << e.what() << '\n';
+    const char* rank = std::getenv("RANK");
+    std::cerr << (std::getenv("WORLD_SIZE") && rank ? std::string("[rank ") + rank + "] " : std::string()) << e.what() << '\n';
     return 1;
   }
   return finish();

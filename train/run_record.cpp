@@ -93,6 +93,7 @@ std::string summary_text(const RunFacts& f, const std::vector<std::string>& resu
   const nlohmann::ordered_json summary = {{"config", f.config},
                                           {"seed", f.seed},
                                           {"threads", f.threads},
+                                          {"ranks", f.ranks},
                                           {"runtime", nlohmann::ordered_json::parse(f.runtime_json, nullptr, false)},
                                           {"data",
                                            {{"neutral_frames", f.neutral_frames},

@@ -41,10 +41,11 @@ Result<StageResult> parse_result(const std::string& text, const std::string& sou
 struct RunFacts {
   std::string config;
   std::uint64_t seed = 1;
-  int threads = 1;
+  int threads = 1;           ///< per rank
   std::string runtime_json;  ///< train/runtime_info.h's to_json
   int neutral_frames = 0, neutral_test_frames = 0, unlabeled_frames = 0, unlabeled_test_frames = 0, pose_dim = 0, feature_dim = 0;
   std::vector<std::string> neutral_test_clips, unlabeled_test_clips;  ///< the clips held out, as the config named them
+  int ranks = 1;                                                      ///< processes training together (train/distributed.h)
 };
 /// summary.json (indented): the facts and each finished stage's result_text, in stage order.
 std::string summary_text(const RunFacts& facts, const std::vector<std::string>& results);

@@ -5,6 +5,7 @@
 #include "core/machine.h"
 #include "core/text.h"
 #include "data_parts.h"
+#include "distributed.h"
 #include "epoch_runner.h"
 #include "export.h"
 #include "modules.h"
@@ -14,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <map>
 #include <sstream>
@@ -47,7 +49,9 @@ class Run {
 
   std::vector<StageResult> execute() {
     setup_folder();
-    const int wanted = config_.run.threads > 0 ? config_.run.threads : usable_cores();
+    // Ranks on one machine share its cores.
+    const int local = options_.group ? std::max(1, options_.local_ranks) : 1;
+    const int wanted = config_.run.threads > 0 ? config_.run.threads : std::max(1, usable_cores() / local);
     threads_ = set_threads(wanted);
     if (threads_ < wanted)
       log("run.threads: " + std::to_string(wanted) + " capped at the " + std::to_string(threads_) + " cores this process may use");
@@ -55,8 +59,10 @@ class Run {
     check_network_memory();
     // The folder and its config.yaml only once the data has loaded: a first start that fails on
     // its data leaves nothing that would refuse the corrected retry under the same name.
-    fs::create_directories(dir_ + "/checkpoints");
-    if (!fs::exists(dir_ + "/config.yaml")) write_or_throw(dir_ + "/config.yaml", config_.to_yaml());
+    if (lead()) {
+      fs::create_directories(dir_ + "/checkpoints");
+      if (!fs::exists(dir_ + "/config.yaml")) write_or_throw(dir_ + "/config.yaml", config_.to_yaml());
+    }
     std::vector<StageResult> results;
     for (const Stage stage : kStages) {
       if (!options_.stages.empty() && std::find(options_.stages.begin(), options_.stages.end(), stage) == options_.stages.end()) {
@@ -65,9 +71,35 @@ class Run {
       }
       results.push_back(run_stage(stage));
     }
+    if (!lead()) return results;
     write_summary();
     if (finished_text_.count(Stage::kFinetune)) log("exported " + export_to(dir_ + "/model.dcm", false));
     return results;
+  }
+
+  static bool verify_every_epoch() {
+    const char* v = std::getenv("DECOUPLE_DIST_VERIFY");
+    return v && std::string(v) == "1";
+  }
+
+  // Rank 0 (or the only process) writes the run folder; the other ranks compute alongside.
+  bool lead() const { return !options_.group || options_.group->rank() == 0; }
+
+  // Stops every rank whose `value` (a decision taken from the run folder: a stage finished, the
+  // epoch resumed from) differs from rank 0's: the ranks must take the same steps.
+  void agree(double value, const std::string& what) {
+    if (!options_.group) return;
+    torch::Tensor t = torch::tensor({value}, torch::kFloat64);
+    options_.group->broadcast(t);
+    if (t.item<double>() != value)
+      throw TrainError(error_at(dir_, "rank " + std::to_string(options_.group->rank()) + " sees another " + what +
+                                          " than rank 0 (resuming needs the run folder on a file system every rank sees)")
+                           .message);
+  }
+
+  // Rank 0's weights on every rank, for the modules a stage starts from.
+  void share_weights(torch::nn::Module& module) {
+    if (options_.group) broadcast_parameters(*options_.group, module);
   }
 
   // Loads a finished run (no training) and writes its model file.
@@ -93,7 +125,7 @@ class Run {
   std::string stage_file(Stage stage, const std::string& suffix) const { return dir_ + "/checkpoints/" + enum_name(stage) + suffix; }
 
   void setup_folder() {
-    if (fs::exists(dir_ + "/config.yaml") && !options_.resume && options_.stages.empty())
+    if (lead() && fs::exists(dir_ + "/config.yaml") && !options_.resume && options_.stages.empty())
       throw TrainError(
           error_at(dir_, "the run folder exists; continue it with --resume " + dir_ + " or choose another name with --set run.name=NAME")
               .message);
@@ -175,7 +207,8 @@ class Run {
   }
 
   void require(Stage stage, Stage needs) {
-    if (!fs::exists(model_path(needs)))
+    // The other ranks may not see rank 0's folder; they get its weights (share_weights).
+    if (lead() && !fs::exists(model_path(needs)))
       throw TrainError(error_at(dir_, std::string("stage '") + enum_name(stage) + "' needs the trained " + enum_name(needs) + " (" +
                                           model_path(needs) + " not found): run stage " + enum_name(needs) + " first")
                            .message);
@@ -202,8 +235,10 @@ class Run {
     const Parts parts = split_rows(unlabeled_, s.validation_fraction, config_.data.split.by, config_.run.seed);
     const torch::Tensor poses = to_tensor(unlabeled_.poses, unlabeled_.frames, unlabeled_.pose_dim());
     DenoisingAutoencoder ae = autoencoder();
+    share_weights(*ae);
     const Corruption corruption = config_.network.corruption;
     p.module = ae.ptr();
+    p.group = options_.group;
     p.forward = [ae, corruption](const torch::Tensor& x, bool training) mutable {
       return ae->forward(training ? corrupt(x, corruption) : x);
     };
@@ -219,6 +254,8 @@ class Run {
     const torch::Tensor poses = to_tensor(neutral_.poses, neutral_.frames, neutral_.pose_dim());
     require(stage, Stage::kAutoencoder);
     load_finished(Stage::kAutoencoder);
+    share_weights(*autoencoder());
+    p.group = options_.group;
     if (stage == Stage::kCorrelation) {
       torch::Tensor codes;
       {
@@ -228,6 +265,7 @@ class Run {
       }
       seed_stage(stage);
       CorrelationNet net = correlation();
+      share_weights(*net);
       p.module = net.ptr();
       p.pose_targets = false;
       p.forward = [net](const torch::Tensor& x, bool) mutable { return net->forward(x); };
@@ -236,6 +274,7 @@ class Run {
     }
     require(stage, Stage::kCorrelation);
     load_finished(Stage::kCorrelation);
+    share_weights(*correlation());
     seed_stage(stage);
     stacked_ = StackedNet(correlation(), autoencoder());
     StackedNet net = stacked_;
@@ -248,6 +287,7 @@ class Run {
   // One stage ---------------------------------------------------------------------------------
   StageResult run_stage(Stage stage) {
     const StageSettings& s = config_.stage(stage);
+    agree(finished_text_.count(stage) && options_.resume ? 1.0 : 0.0, "state of stage " + std::string(enum_name(stage)));
     if (finished_text_.count(stage) && options_.resume) {
       log(std::string(enum_name(stage)) + ": finished earlier, kept");
       load_finished(stage);
@@ -262,6 +302,7 @@ class Run {
     LoopState state;
     if (options_.resume && load_checkpoint(ckpt, *p.module, *runner, state))
       log(std::string(enum_name(stage)) + ": resuming after epoch " + std::to_string(state.epoch));
+    agree(state.epoch, "checkpoint of stage " + std::string(enum_name(stage)));
     metric_lines_[stage] = state.metric_lines;
     const double seconds_before = state.seconds;
     const long samples = run_epochs(p, s, *runner, state, ckpt);
@@ -312,12 +353,19 @@ class Run {
       state.epoch = epoch;
       state.metric_lines.push_back(metrics_line({p.stage, epoch, train_loss, val, test, runner.shown_learning_rate(), seconds}));
       metric_lines_[p.stage] = state.metric_lines;
-      save_checkpoint(ckpt, *p.module, runner, state);
-      write_metrics();
+      if (lead()) {
+        save_checkpoint(ckpt, *p.module, runner, state);
+        write_metrics();
+      }
       show_progress("[" + stage + "] epoch " + std::to_string(epoch) + "/" + std::to_string(s.epochs) + " train " +
                     json_number(train_loss) + " val " + json_number(val) + " test " + json_number(test) + " eta " +
                     eta_text(state.seconds / epoch * (s.epochs - epoch)));
+      // The ranks must hold the same weights: checked at every epoch with DECOUPLE_DIST_VERIFY=1
+      // (the tests), else when the stage ends.
       const bool stalled = state.bad_checks >= s.patience, flat = runner.converged();
+      if (options_.group && (verify_every_epoch() || stalled || flat || epoch == s.epochs) && !same_weights(*options_.group, *p.module))
+        throw TrainError(
+            error_at(dir_, "stage " + stage + ", epoch " + std::to_string(epoch) + ": the ranks hold different weights").message);
       if (stalled || flat) {
         log(stage + ": stopping after epoch " + std::to_string(epoch) +
             (stalled ? " (validation did not improve for " + std::to_string(s.patience) + " checks)" : " (gradient below min_gradient)"));
@@ -336,13 +384,14 @@ class Run {
 
   // The stage's model, then its result: a crash between the two reruns only this stage.
   void finish_stage(Problem& p, const StageResult& result, const LoopState& state, const std::string& ckpt) {
+    finished_text_[p.stage] = result_text(result);
+    if (!lead()) return;
     torch::serialize::OutputArchive a;
     p.module->save(a);
     save_archive_atomically(a, model_path(p.stage));
     std::string lines;
     for (const std::string& l : state.metric_lines) lines += l + "\n";
     write_or_throw(stage_file(p.stage, ".metrics"), lines);
-    finished_text_[p.stage] = result_text(result);
     write_or_throw(stage_file(p.stage, ".result"), finished_text_[p.stage]);
     fs::remove(ckpt);
     log(std::string(enum_name(p.stage)) + ": test MSE " + json_number(result.test_mse) +
@@ -372,6 +421,7 @@ class Run {
                to_json(runtime_info()), neutral_.frames,          neutral_.test_frames(),
                unlabeled_.frames,       unlabeled_.test_frames(), neutral_.pose_dim(),
                neutral_.feature_dim(),  test_clips(neutral_),     test_clips(unlabeled_)};
+    f.ranks = options_.group ? options_.group->world() : 1;
     std::vector<std::string> results;
     for (const Stage stage : kStages)
       if (finished_text_.count(stage)) results.push_back(finished_text_[stage]);

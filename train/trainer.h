@@ -8,6 +8,7 @@
 #include "run_record.h"
 
 #include <functional>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -18,11 +19,18 @@ struct TrainError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+class ProcessGroup;  // train/distributed.h
+
 struct TrainOptions {
   std::vector<Stage> stages;                    ///< the stages to run (each needs the ones before it trained); empty = all
   bool resume = false;                          ///< continue the run folder's last checkpoint
   bool progress = false;                        ///< a live progress line (terminals); plain log lines otherwise
   std::function<void(const std::string&)> log;  ///< one line per event; null = silent
+  /// The ranks training this run together (train/distributed.h); null for one process. Rank 0
+  /// writes the run folder (checkpoints, metrics, models); resuming needs that folder visible to
+  /// every rank (one machine, or a shared file system).
+  std::shared_ptr<ProcessGroup> group;
+  int local_ranks = 1;  ///< ranks on this machine, which share its cores (threads = cores / ranks)
 };
 
 /// Runs `config` into `<output>/<name>/`. Returns the stage results (of the stages run now).

@@ -1,0 +1,129 @@
+#include "launcher.h"
+
+#include <cerrno>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+namespace decouple::train {
+
+namespace {
+
+// A TCP port nobody listens on now (the kernel's choice for port 0); rank 0 binds it a moment
+// later. 0 when none could be had.
+int free_port() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  if (fd < 0) return 0;
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = 0;
+  socklen_t size = sizeof a;
+  int port = 0;
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 && ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &size) == 0)
+    port = ntohs(a.sin_port);
+  ::close(fd);
+  return port;
+}
+
+std::string how_it_ended(int status) {
+  if (WIFEXITED(status)) return "exited with code " + std::to_string(WEXITSTATUS(status));
+  if (WIFSIGNALED(status))
+    return std::string("was killed by signal ") + std::to_string(WTERMSIG(status)) + " (" + strsignal(WTERMSIG(status)) + ")";
+  return "stopped";
+}
+
+}  // namespace
+
+int run_local_ranks(int argc, char** argv, int ranks) {
+  // The same command line without --nproc.
+  std::vector<std::string> args;
+  for (int i = 0; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--nproc") {
+      ++i;
+      continue;
+    }
+    if (a.rfind("--nproc=", 0) == 0) continue;
+    args.push_back(a);
+  }
+  const char* given = std::getenv("MASTER_PORT");
+  const int port = given && *given ? std::atoi(given) : free_port();
+  if (port <= 0) {
+    std::fprintf(stderr, "decouple-train: error: --nproc: no free TCP port on 127.0.0.1 for the ranks to meet (set MASTER_PORT)\n");
+    return 1;
+  }
+  std::vector<pid_t> pids(ranks, -1);
+  for (int r = 0; r < ranks; ++r) {
+    const pid_t pid = ::fork();
+    if (pid < 0) {
+      std::fprintf(stderr, "decouple-train: error: --nproc: cannot start rank %d (%s)\n", r, std::strerror(errno));
+      for (pid_t p : pids)
+        if (p > 0) ::kill(p, SIGTERM);
+      return 1;
+    }
+    if (pid == 0) {
+      ::setenv("WORLD_SIZE", std::to_string(ranks).c_str(), 1);
+      ::setenv("RANK", std::to_string(r).c_str(), 1);
+      ::setenv("LOCAL_WORLD_SIZE", std::to_string(ranks).c_str(), 1);
+      ::setenv("MASTER_ADDR", "127.0.0.1", 1);
+      ::setenv("MASTER_PORT", std::to_string(port).c_str(), 1);
+      std::vector<char*> child;
+      for (std::string& a : args) child.push_back(a.data());
+      child.push_back(nullptr);
+      ::execv("/proc/self/exe", child.data());
+      std::fprintf(stderr, "decouple-train: error: rank %d: cannot start %s (%s)\n", r, args[0].c_str(), std::strerror(errno));
+      ::_exit(127);
+    }
+    pids[r] = pid;
+  }
+  int code = 0, running = ranks;
+  auto deadline = std::chrono::steady_clock::time_point::max();
+  while (running > 0) {
+    int status = 0;
+    const pid_t pid = ::waitpid(-1, &status, deadline == std::chrono::steady_clock::time_point::max() ? 0 : WNOHANG);
+    if (pid < 0) {
+      if (errno == EINTR) continue;
+      break;
+    }
+    if (pid == 0) {  // stopping the others: wait, and after the grace period force them
+      if (std::chrono::steady_clock::now() > deadline)
+        for (pid_t p : pids)
+          if (p > 0) ::kill(p, SIGKILL);
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      continue;
+    }
+    int rank = -1;
+    for (int r = 0; r < ranks; ++r)
+      if (pids[r] == pid) rank = r;
+    if (rank < 0) continue;
+    pids[rank] = -1;
+    --running;
+    const bool failed = !(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+    if (failed && code == 0) {
+      code = WIFEXITED(status) && WEXITSTATUS(status) != 0 ? WEXITSTATUS(status) : 1;
+      if (running > 0) {
+        std::fprintf(stderr, "decouple-train: error: rank %d %s; stopping the other ranks\n", rank, how_it_ended(status).c_str());
+        for (pid_t p : pids)
+          if (p > 0) ::kill(p, SIGTERM);
+        deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+      } else {
+        std::fprintf(stderr, "decouple-train: error: rank %d %s\n", rank, how_it_ended(status).c_str());
+      }
+    }
+  }
+  return code;
+}
+
+}  // namespace decouple::train
