@@ -124,24 +124,27 @@ void broadcast_parameters(ProcessGroup& group, torch::nn::Module& module) {
 
 void sum_gradients(ProcessGroup& group, torch::nn::Module& module, double* loss) {
   torch::NoGradGuard no_grad;
+  // One float32 message: the gradients, then the loss split into a float32 value and its
+  // remainder, so that the loss's sum keeps about double precision without a second message.
   std::vector<torch::Tensor> parts;
   for (const torch::Tensor& p : module.parameters())
     parts.push_back(p.grad().defined() ? p.grad().reshape({-1}) : torch::zeros({p.numel()}, p.options()));
-  // The loss rides along in double, so that its sum is as exact as one process's.
-  torch::Tensor flat = torch::cat(parts).to(torch::kFloat64);
-  if (loss) flat = torch::cat({flat, torch::tensor({*loss}, torch::kFloat64)});
-  flat = flat.contiguous();
+  if (loss) {
+    const float high = static_cast<float>(*loss);
+    parts.push_back(torch::tensor({high, static_cast<float>(*loss - high)}, torch::kFloat32));
+  }
+  torch::Tensor flat = torch::cat(parts).contiguous();
   group.sum(flat);
   std::int64_t at = 0;
   for (torch::Tensor p : module.parameters()) {
-    const torch::Tensor g = flat.slice(0, at, at + p.numel()).view_as(p).to(p.scalar_type());
+    const torch::Tensor g = flat.slice(0, at, at + p.numel()).view_as(p);
     if (p.grad().defined())
       p.mutable_grad().copy_(g);
     else
       p.mutable_grad() = g.clone();
     at += p.numel();
   }
-  if (loss) *loss = flat[at].item<double>();
+  if (loss) *loss = static_cast<double>(flat[at].item<float>()) + static_cast<double>(flat[at + 1].item<float>());
 }
 
 double sum_value(ProcessGroup& group, double value) {

@@ -49,9 +49,9 @@ class Run {
 
   std::vector<StageResult> execute() {
     setup_folder();
-    // Ranks on one machine share its cores.
+    // Ranks on one machine share its cores: run.threads (or the cores) split between them.
     const int local = options_.group ? std::max(1, options_.local_ranks) : 1;
-    const int wanted = config_.run.threads > 0 ? config_.run.threads : std::max(1, usable_cores() / local);
+    const int wanted = std::max(1, (config_.run.threads > 0 ? config_.run.threads : usable_cores()) / local);
     threads_ = set_threads(wanted);
     if (threads_ < wanted)
       log("run.threads: " + std::to_string(wanted) + " capped at the " + std::to_string(threads_) + " cores this process may use");

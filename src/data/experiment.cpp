@@ -63,7 +63,7 @@ void RunSettings::visit(SettingsVisitor& v) {
           "seeds LibTorch for each stage (and the validation split); same seed and thread count give the same metrics");
   v.whole("threads", threads, Range::closed(0, 1024),
           "intra-op threads for LibTorch and OpenBLAS; 0 = one per core; capped at the cores the process may use (its affinity "
-          "mask)");
+          "mask); ranks on one machine (--nproc) split them");
   v.text("output", output, "folder that holds run folders");
   v.text("name", name,
          "the run folder's name under run.output (\"\": the config file's stem); an existing run is never overwritten (continue it "
