@@ -103,8 +103,9 @@ void ProcessGroup::wait(const std::function<c10::intrusive_ptr<c10d::Work>(std::
   try {
     start(tensors)->wait();
   } catch (const std::exception& e) {
-    throw TrainError("rank " + std::to_string(rank()) + " of " + std::to_string(world()) +
-                     ": error: lost the other ranks (one stopped, or none answered within the timeout): " + e.what());
+    throw TrainError(error_at("rank " + std::to_string(rank()) + " of " + std::to_string(world()),
+                              std::string("lost the other ranks (one stopped, or none answered within the timeout): ") + e.what())
+                         .message);
   }
 }
 

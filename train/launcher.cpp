@@ -1,5 +1,7 @@
 #include "launcher.h"
 
+#include "core/result.h"
+
 #include <cerrno>
 #include <chrono>
 #include <csignal>
@@ -37,6 +39,9 @@ int free_port() {
   return port;
 }
 
+// One line on stderr, built as every message is (core/result.h).
+void report(const std::string& where, const std::string& what) { std::fprintf(stderr, "%s\n", error_at(where, what).message.c_str()); }
+
 std::string how_it_ended(int status) {
   if (WIFEXITED(status)) return "exited with code " + std::to_string(WEXITSTATUS(status));
   if (WIFSIGNALED(status))
@@ -61,14 +66,14 @@ int run_local_ranks(int argc, char** argv, int ranks) {
   const char* given = std::getenv("MASTER_PORT");
   const int port = given && *given ? std::atoi(given) : free_port();
   if (port <= 0) {
-    std::fprintf(stderr, "decouple-train: error: --nproc: no free TCP port on 127.0.0.1 for the ranks to meet (set MASTER_PORT)\n");
+    report("--nproc", "no free TCP port on 127.0.0.1 for the ranks to meet (set MASTER_PORT)");
     return 1;
   }
   std::vector<pid_t> pids(ranks, -1);
   for (int r = 0; r < ranks; ++r) {
     const pid_t pid = ::fork();
     if (pid < 0) {
-      std::fprintf(stderr, "decouple-train: error: --nproc: cannot start rank %d (%s)\n", r, std::strerror(errno));
+      report("--nproc", "cannot start rank " + std::to_string(r) + " (" + std::strerror(errno) + ")");
       for (pid_t p : pids)
         if (p > 0) ::kill(p, SIGTERM);
       return 1;
@@ -83,7 +88,7 @@ int run_local_ranks(int argc, char** argv, int ranks) {
       for (std::string& a : args) child.push_back(a.data());
       child.push_back(nullptr);
       ::execv("/proc/self/exe", child.data());
-      std::fprintf(stderr, "decouple-train: error: rank %d: cannot start %s (%s)\n", r, args[0].c_str(), std::strerror(errno));
+      report("rank " + std::to_string(r), "cannot start " + args[0] + " (" + std::strerror(errno) + ")");
       ::_exit(127);
     }
     pids[r] = pid;
@@ -114,12 +119,12 @@ int run_local_ranks(int argc, char** argv, int ranks) {
     if (failed && code == 0) {
       code = WIFEXITED(status) && WEXITSTATUS(status) != 0 ? WEXITSTATUS(status) : 1;
       if (running > 0) {
-        std::fprintf(stderr, "decouple-train: error: rank %d %s; stopping the other ranks\n", rank, how_it_ended(status).c_str());
+        report("decouple-train", "rank " + std::to_string(rank) + " " + how_it_ended(status) + "; stopping the other ranks");
         for (pid_t p : pids)
           if (p > 0) ::kill(p, SIGTERM);
         deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
       } else {
-        std::fprintf(stderr, "decouple-train: error: rank %d %s\n", rank, how_it_ended(status).c_str());
+        report("decouple-train", "rank " + std::to_string(rank) + " " + how_it_ended(status));
       }
     }
   }
