@@ -42,6 +42,30 @@ TEST(FileIo, DiskFullIsReported) {
   EXPECT_EQ(st.message(), "/dev/full: error: cannot write (No space left on device)");
 }
 
+// The piecewise writer of long outputs reports a full disk once, at close, under the name shown.
+TEST(FileIo, FileWriterReportsTheFirstWriteErrorAtClose) {
+  Result<FileWriter> w = FileWriter::create("/dev/full", "out/mechanics.bvh");
+  ASSERT_TRUE(w.ok()) << w.message();
+  for (int i = 0; i < 3000; ++i) {  // past one block, so a write happens before close
+    w.value().buffer() += std::string(1000, 'x');
+    w.value().flush_if_full();
+  }
+  const Status st = w.value().close();
+  ASSERT_FALSE(st.ok());
+  EXPECT_EQ(st.message(), "out/mechanics.bvh: error: cannot write (No space left on device)");
+  const std::string path = testing::temp_path("pieces.txt");
+  Result<FileWriter> ok = FileWriter::create(path, path);
+  ASSERT_TRUE(ok.ok()) << ok.message();
+  ok.value().buffer() += "one\n";
+  ok.value().flush_if_full();
+  ok.value().buffer() += "two\n";
+  ASSERT_TRUE(ok.value().close().ok());
+  EXPECT_EQ(read_file(path).value(), "one\ntwo\n");
+  Result<FileWriter> none = FileWriter::create(testing::temp_path("no/such/folder/f"), "f");
+  ASSERT_FALSE(none.ok());
+  EXPECT_NE(none.message().find("f: error: cannot create"), std::string::npos) << none.message();
+}
+
 TEST(FileIo, DeviceNodesAreWrittenInPlaceNotReplaced) {
   ASSERT_TRUE(write_file_atomically("/dev/null", "discarded").ok());
   struct stat st {};
