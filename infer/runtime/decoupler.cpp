@@ -167,13 +167,16 @@ Result<std::vector<Quat>> Decoupler::predict(const Clip& clip, const std::string
 Result<ClipLayers> Decoupler::split(const Clip& clip, const std::string& source, const ActivityFilter& filter) const {
   Result<std::vector<Quat>> b = predict(clip, source);
   if (!b) return Error{b.message()};
-  // The joints the model does not predict (root and hips, whose transforms are global) are the
-  // ones its file leaves out of the pose layout; they keep O in every layer.
-  std::vector<int> global;
-  for (int j = 0; j < clip.num_joints(); ++j)
-    if (std::find(model_->pose_joints.begin(), model_->pose_joints.end(), clip.skeleton.joints[j].name) == model_->pose_joints.end())
-      global.push_back(j);
+  const std::vector<int> global = global_joints(clip.skeleton);
   return split_clip(clip, b.value(), global, filter);
+}
+
+std::vector<int> Decoupler::global_joints(const Skeleton& skeleton) const {
+  std::vector<int> global;
+  for (int j = 0; j < skeleton.size(); ++j)
+    if (std::find(model_->pose_joints.begin(), model_->pose_joints.end(), skeleton.joints[j].name) == model_->pose_joints.end())
+      global.push_back(j);
+  return global;
 }
 
 std::vector<std::pair<std::string, int>> ModelClip::rig_names(const Skeleton& rig) const {

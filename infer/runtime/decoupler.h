@@ -63,6 +63,10 @@ class Decoupler {
   /// mapped, or a format 1 model file (it has no rest pose to map onto).
   Result<ModelClip> on_model(const Clip& clip, const MapRequest& request, const std::string& source) const;
 
+  /// The joints of `skeleton` the model does not predict (root and hips, whose transforms are
+  /// global): those its pose layout leaves out. They keep O in every layer.
+  std::vector<int> global_joints(const Skeleton& skeleton) const;
+
   /// predict, then the layers.
   Result<ClipLayers> split(const Clip& clip, const std::string& source, const ActivityFilter& filter = {}) const;
 

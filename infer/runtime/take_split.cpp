@@ -166,10 +166,7 @@ Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const 
   Result<LiveDecoupler> made = LiveDecoupler::create(model, skeleton, header.frame_time, result.floor_height, options.filter, source);
   if (!made) return made.status().error();
   LiveDecoupler& live = made.value();
-  for (int j = 0; j < joints; ++j)
-    if (std::find(model.model().pose_joints.begin(), model.model().pose_joints.end(), skeleton.joints[j].name) ==
-        model.model().pose_joints.end())
-      result.global_joints.push_back(j);
+  result.global_joints = model.global_joints(skeleton);
   std::optional<FootFix> fix;
   FootFixOptions fix_options;
   if (options.foot_fix) {
