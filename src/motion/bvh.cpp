@@ -595,7 +595,7 @@ Result<BvhFileReader> BvhFileReader::open(const std::string& path) {
     eof = got < kReadChunk;
     header = parse_bvh_header(text, path);
     if (header && (eof || text[header.value().motion_offset - 1] == '\n')) break;
-    if (eof) return header.ok() ? Result<BvhFileReader>(Error{"unreachable"}) : Result<BvhFileReader>(header.status().error());
+    if (eof) return header.status().error();  // a header that parsed with the file ended broke out above
     if (text.size() >= kMaxHeader) return error_at(path, "the header (HIERARCHY to Frame Time) is longer than 64 MiB");
   }
   if (header.value().frames < 1) return parse_bvh(text, path).status().error();  // read_bvh's message, with the line
