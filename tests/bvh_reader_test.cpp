@@ -232,6 +232,30 @@ TEST(BvhReader, HeaderAloneForLiveStreams) {
   EXPECT_FALSE(parse_bvh_header("HIERARCHY\nROOT\n", "live").ok());
 }
 
+TEST(BvhReader, OnlyJointsReadsTheirPrefixOfALineAndLeavesTheRest) {
+  // The streaming split's first pass wants the legs only: the values up to the last of the wanted
+  // joints' channels are read, the rest of the line neither parsed nor checked.
+  Result<BvhHeader> h = parse_bvh_header(small_bvh({}, 0), "take");
+  ASSERT_TRUE(h.ok()) << h.message();
+  BvhLineReader reader(h.value().skeleton);
+  reader.only_joints({1});
+  Quat rotations[3] = {Quat::Identity(), Quat::Identity(), quat_from_axis_angle(Axis::Y, 0.25)};
+  Eigen::Vector3d translations[1];
+  ASSERT_TRUE(reader.parse("4 5 6 90 0 0 0 30 0 not numbers", rotations, translations, "take", 25).ok());
+  EXPECT_EQ(translations[0], Eigen::Vector3d(4, 5, 6));
+  EXPECT_NEAR(quat_angle(rotations[1]), 30 * kPi / 180, 1e-12);
+  EXPECT_NEAR(quat_angle(rotations[2]), 0.25, 1e-15);  // left as it was
+  // A fault inside the prefix is told as the whole line's.
+  const Status short_line = reader.parse("4 5 6", rotations, translations, "take", 26);
+  EXPECT_EQ(short_line.message(), "take:26: error: motion line has 3 values, expected 12 (the channels the HIERARCHY declares)");
+  // Every joint again: the whole line is checked.
+  reader.only_joints({});
+  const Status tail = reader.parse("4 5 6 90 0 0 0 30 0 not numbers", rotations, translations, "take", 27);
+  EXPECT_EQ(tail.message(), "take:27: error: expected a number, found 'not' (value 10)");
+  ASSERT_TRUE(reader.parse("4 5 6 90 0 0 0 30 0 0 0 -45", rotations, translations, "take", 28).ok());
+  EXPECT_NEAR(quat_angle(rotations[2]), 45 * kPi / 180, 1e-12);
+}
+
 TEST(BvhReaderErrors, BadFrameTime) {
   expect_error(small_bvh({kFrame0}, -1, "0"), 23, "Frame Time must be positive");
   expect_error(small_bvh({kFrame0}, -1, "fast"), 23, "expected a number after 'Frame Time:'");

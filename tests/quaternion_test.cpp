@@ -1,9 +1,15 @@
 #include "core/quaternion.h"
 
+#include "core/lane_math.h"
+
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstring>
 #include <random>
+#include <vector>
 
 namespace decouple {
 namespace {
@@ -83,6 +89,115 @@ TEST(Quaternion, EulerNearPicksTheOtherSolutionWhenCloser) {
   const Quat q = quat_from_euler(other, xyz);
   const Eigen::Vector3d e = euler_from_quat_near(q, xyz, other + Eigen::Vector3d::Constant(0.01));
   EXPECT_LT((e - other).norm(), 1e-9);
+}
+
+// Relative difference in units of the last place (of the larger magnitude; 0 when both are 0).
+double ulps(double got, double want) {
+  const double scale = std::max(std::abs(got), std::abs(want));
+  return scale == 0.0 ? 0.0 : std::abs(got - want) / (scale * 0x1p-52);
+}
+
+TEST(LaneMath, Atan2IsLibmsInEveryQuadrantWithItsSignedZeros) {
+  constexpr int N = 8;
+  std::vector<double> ys, xs;
+  for (int i = -60; i <= 60; ++i)
+    for (int k = -60; k <= 60; ++k) {
+      ys.push_back(std::ldexp(i, -3) * (k % 7 == 0 ? 1e-9 : 1.0));
+      xs.push_back(std::ldexp(k, -3));
+    }
+  for (double y : {0.0, -0.0})
+    for (double x : {0.0, -0.0, 1.0, -1.0}) {
+      ys.push_back(y);
+      xs.push_back(x);
+    }
+  while (ys.size() % N) {
+    ys.push_back(1.0);
+    xs.push_back(1.0);
+  }
+  double worst = 0.0;
+  for (std::size_t at = 0; at < ys.size(); at += N) {
+    const Lanes<N> got = atan2_lanes(Lanes<N>(Eigen::Map<const Lanes<N>>(&ys[at])), Lanes<N>(Eigen::Map<const Lanes<N>>(&xs[at])));
+    for (int i = 0; i < N; ++i) {
+      const double want = std::atan2(ys[at + i], xs[at + i]);
+      ASSERT_EQ(std::signbit(got[i]), std::signbit(want)) << ys[at + i] << ", " << xs[at + i];
+      worst = std::max(worst, ulps(got[i], want));
+    }
+  }
+  EXPECT_LE(worst, 4.0);
+}
+
+TEST(LaneMath, SinCosOfHalfDegreesAreLibmsAndExactOnQuarterTurns) {
+  constexpr int N = 8;
+  std::vector<double> degrees;
+  for (int i = -20000; i <= 20000; ++i) degrees.push_back(i * 0.0731);  // to +-1462 degrees
+  for (int k = -8; k <= 8; ++k) degrees.push_back(180.0 * k);
+  while (degrees.size() % N) degrees.push_back(0.0);
+  double worst = 0.0;
+  for (std::size_t at = 0; at < degrees.size(); at += N) {
+    Lanes<N> s, c;
+    sin_cos_half_degrees(Lanes<N>(Eigen::Map<const Lanes<N>>(&degrees[at])), s, c);
+    for (int i = 0; i < N; ++i) {
+      const double d = degrees[at + i];
+      // Against libm on the same angle reduced exactly (the reduction is the point of the function).
+      const double h = 0.5 * d - 360.0 * std::nearbyint(0.5 * d / 360.0);
+      const double want_s = std::sin(h * kPi / 180.0), want_c = std::cos(h * kPi / 180.0);
+      worst = std::max({worst, std::abs(s[i] - want_s) / 0x1p-52, std::abs(c[i] - want_c) / 0x1p-52});
+      if (std::fmod(d, 180.0) == 0.0) {  // quarter turns of the half-angle: exactly 0 and +-1
+        EXPECT_EQ(std::abs(s[i]) + std::abs(c[i]), 1.0) << d;
+        EXPECT_EQ(std::abs(s[i]) * std::abs(c[i]), 0.0) << d;
+      }
+    }
+  }
+  EXPECT_LE(worst, 4.0);  // absolute, in units of 2^-52
+}
+
+// The angles as euler_from_quat computed them with libm's atan2, before the lanes.
+Eigen::Vector3d libm_euler(const Quat& q, const EulerOrder& order) {
+  const Eigen::Matrix3d r = q.normalized().toRotationMatrix();
+  const int i = static_cast<int>(order.axes[0]), j = static_cast<int>(order.axes[1]), k = static_cast<int>(order.axes[2]);
+  const double s = ((j - i + 3) % 3 == 1) ? 1.0 : -1.0;
+  const double cos_b = std::sqrt(r(i, i) * r(i, i) + r(i, j) * r(i, j));
+  const double b = std::atan2(s * r(i, k), cos_b);
+  if (cos_b <= 1e-9) return {std::atan2(s * r(k, j), r(j, j)), b, 0.0};
+  return {std::atan2(-s * r(j, k), r(k, k)), b, std::atan2(-s * r(i, j), r(i, i))};
+}
+
+TEST(Quaternion, EulerAnglesAreLibmsWithinAFewUnitsInTheLastPlace) {
+  std::mt19937 rng(11);
+  double worst = 0.0;
+  for (const EulerOrder& order : EulerOrder::all())
+    for (int n = 0; n < 5000; ++n) {
+      const Quat q = random_quat(rng);
+      const Eigen::Vector3d got = euler_from_quat(q, order), want = libm_euler(q, order);
+      for (int a = 0; a < 3; ++a) worst = std::max(worst, std::abs(got[a] - want[a]) / 0x1p-52);
+    }
+  EXPECT_LE(worst, 8.0);  // absolute, in units of 2^-52 radians: below 2e-15
+}
+
+TEST(Quaternion, EulerOfManyAtOnceIsEachOneAloneBitForBit) {
+  // A BVH line converts its joints together (32 lanes); one rotation alone takes 8 lanes.
+  std::mt19937 rng(13);
+  const std::array<EulerOrder, 6> orders = EulerOrder::all();
+  const int count = 71;  // two whole blocks of 32 and a part
+  std::vector<Quat> q;
+  std::vector<EulerOrder> o;
+  std::vector<Eigen::Vector3d> previous, together(count), principal(count);
+  std::normal_distribution<double> jitter(0.0, 3.0);
+  for (int n = 0; n < count; ++n) {
+    q.push_back(random_quat(rng));
+    o.push_back(orders[n % 6]);
+    previous.push_back(Eigen::Vector3d(jitter(rng), jitter(rng), jitter(rng)));
+  }
+  q[5] = quat_from_euler(Eigen::Vector3d(0.4, kPi / 2, -0.9), o[5]);  // gimbal lock
+  euler_from_quats(q.data(), o.data(), count, previous.data(), together.data());
+  euler_from_quats(q.data(), o.data(), count, nullptr, principal.data());
+  for (int n = 0; n < count; ++n) {
+    const Eigen::Vector3d alone = euler_from_quat_near(q[n], o[n], previous[n]);
+    EXPECT_EQ(std::memcmp(alone.data(), together[n].data(), sizeof alone), 0) << n;
+    const Eigen::Vector3d principal_alone = euler_from_quat(q[n], o[n]);
+    EXPECT_EQ(std::memcmp(principal_alone.data(), principal[n].data(), sizeof principal_alone), 0) << n;
+    EXPECT_LT(angle_between(q[n], quat_from_euler(together[n], o[n])), 1e-9) << n;
+  }
 }
 
 TEST(Quaternion, CanonicalMapsBothSignsToOneQuaternion) {

@@ -55,6 +55,16 @@ TEST(Text, AppendFixedIsPrintfExactly) {
       std::string got;
       append_fixed(got, v, decimals, false);
       ASSERT_EQ(got, expected) << v << " to " << decimals << " decimals";
+      // Trimmed: printf's text less its trailing zeros and bare point, "-0" as "0".
+      std::string want = expected;
+      if (want.find('.') != std::string::npos) {
+        while (want.back() == '0') want.pop_back();
+        if (want.back() == '.') want.pop_back();
+      }
+      if (want == "-0") want = "0";
+      std::string trimmed;
+      append_fixed(trimmed, v, decimals, true);
+      ASSERT_EQ(trimmed, want) << v << " to " << decimals << " decimals, trimmed";
     }
   std::string trimmed;
   for (double v : {-0.0000001, 2.5, 0.0078125, 100.0, -3.25}) {

@@ -140,8 +140,9 @@ Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const 
   const FeatureSettings& settings = model.model().features;
   const int joints = skeleton.size();
   const std::vector<int> slots = skeleton.translation_slots();
-  std::vector<Quat> rotations(joints);
-  std::vector<Eigen::Vector3d> translations(std::max(1, skeleton.translated_joint_count()));
+  // Pass 1 decodes only some joints; the others keep these values.
+  std::vector<Quat> rotations(joints, Quat::Identity());
+  std::vector<Eigen::Vector3d> translations(std::max(1, skeleton.translated_joint_count()), Eigen::Vector3d::Zero());
 
   // Pass 1: the floor, from every frame's contact height (grown as read: the header's frame count
   // is only checked once the lines run out).
@@ -151,6 +152,9 @@ Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const 
     const FloorContact contact(skeleton, settings);
     std::vector<Eigen::Vector3d> positions(joints);
     std::vector<Quat> globals(joints);
+    // Only the legs are decoded (the toes and the joints above them, at the start of a line on
+    // most rigs); pass 2 reads and checks every value.
+    take.only_joints(contact.joints(skeleton));
     for (bool got = true;;) {
       DECOUPLE_RETURN_IF_ERROR(take.next(rotations.data(), translations.data(), got));
       if (!got) break;
@@ -161,6 +165,7 @@ Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const 
     result.floor_height = floor_from_contact_heights(lows);
   }
   DECOUPLE_RETURN_IF_ERROR(take.rewind());
+  take.only_joints({});
 
   // Pass 2: the layers.
   Result<LiveDecoupler> made = LiveDecoupler::create(model, skeleton, header.frame_time, result.floor_height, options.filter, source);

@@ -293,14 +293,24 @@ Result<FileWriter> FileWriter::create(const std::string& path, const std::string
 }
 
 FileWriter::FileWriter(FileWriter&& other) noexcept
-    : fd_(std::exchange(other.fd_, -1)), error_(other.error_), shown_(std::move(other.shown_)), buffer_(std::move(other.buffer_)) {}
+    : fd_(std::exchange(other.fd_, -1)),
+      error_(other.error_),
+      written_(other.written_),
+      shown_(std::move(other.shown_)),
+      buffer_(std::move(other.buffer_)) {}
 
 FileWriter::~FileWriter() {
   if (fd_ >= 0) ::close(fd_);
 }
 
 void FileWriter::flush() {
-  if (!error_ && !buffer_.empty()) error_ = write_all(fd_, buffer_);
+  if (!error_ && !buffer_.empty()) {
+    error_ = write_all(fd_, buffer_);
+    // Start the disk write of this block now, so that close()'s fsync waits for the last blocks
+    // only, not for the whole file (a hint: its own failure is harmless and ignored).
+    if (!error_) ::sync_file_range(fd_, static_cast<off_t>(written_), static_cast<off_t>(buffer_.size()), SYNC_FILE_RANGE_WRITE);
+    written_ += buffer_.size();
+  }
   buffer_.clear();
 }
 

@@ -80,6 +80,7 @@ class FileWriter {
   FileWriter(int fd, std::string shown) : fd_(fd), shown_(std::move(shown)) {}
   void flush();
   int fd_ = -1, error_ = 0;
+  std::size_t written_ = 0;  // bytes written so far
   std::string shown_, buffer_;
 };
 

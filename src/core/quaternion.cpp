@@ -1,5 +1,8 @@
 #include "core/quaternion.h"
 
+#include "core/lane_math.h"
+
+#include <algorithm>
 #include <cmath>
 
 namespace decouple {
@@ -12,10 +15,6 @@ const std::vector<const char*>& enum_names<Axis>() {
 namespace {
 
 int index(Axis a) { return static_cast<int>(a); }
-
-// Wraps `angle` by multiples of 2*pi to lie within pi of `reference` (nearbyint, a single
-// instruction, where round is a library call; they differ only exactly halfway, pi away).
-double wrap_near(double angle, double reference) { return angle + 2.0 * kPi * std::nearbyint((reference - angle) / (2.0 * kPi)); }
 
 }  // namespace
 
@@ -45,40 +44,86 @@ Quat quat_from_euler(const Eigen::Vector3d& radians, const EulerOrder& order) {
          quat_from_axis_angle(order.axes[2], radians[2]);
 }
 
-Eigen::Vector3d euler_from_quat(const Quat& q, const EulerOrder& order) {
+namespace {
+
+// euler_from_quats on blocks of N rotations (each lane's arithmetic is the same whatever N).
+template <int kBlock>
+void euler_blocks(const Quat* q, const EulerOrder* orders, int count, const Eigen::Vector3d* previous, Eigen::Vector3d* out) {
   // Tait-Bryan decomposition of R = R_i(a) R_j(b) R_k(c) for distinct axes i, j, k. With
   // s = +1 for the cyclic orders (XYZ, YZX, ZXY) and -1 otherwise:
   //   sin b = s R[i][k],  a = atan2(-s R[j][k], R[k][k]),  c = atan2(-s R[i][j], R[i][i]).
   // b uses atan2 with cos b = |(R[i][i], R[i][j])| rather than asin, which loses precision
-  // near +-90 degrees.
-  const Eigen::Matrix3d r = q.normalized().toRotationMatrix();
-  const int i = index(order.axes[0]), j = index(order.axes[1]), k = index(order.axes[2]);
-  const double s = ((j - i + 3) % 3 == 1) ? 1.0 : -1.0;
-  // |r| <= 1, so the plain root cannot overflow (hypot guards against that, at several times the cost).
-  const double cos_b = std::sqrt(r(i, i) * r(i, i) + r(i, j) * r(i, j));
-  const double b = std::atan2(s * r(i, k), cos_b);
-  double a, c;
-  if (cos_b > 1e-9) {
-    a = std::atan2(-s * r(j, k), r(k, k));
-    c = std::atan2(-s * r(i, j), r(i, i));
-  } else {
+  // near +-90 degrees. The matrix entries are gathered per rotation, then every angle of a block
+  // is computed at once (core/lane_math.h).
+  using L = Lanes<kBlock>;
+  for (int at = 0; at < count; at += kBlock) {
+    const int n = std::min(kBlock, count - at);
+    // Spare lanes hold the identity, so that no lane divides zero by zero.
+    L sin_b = L::Zero(), rii = L::Ones(), rij = L::Zero(), rjk = L::Zero(), rkk = L::Ones(), rkj = L::Zero(), rjj = L::Ones();
+    for (int m = 0; m < n; ++m) {
+      const Eigen::Matrix3d r = q[at + m].normalized().toRotationMatrix();
+      const EulerOrder& order = orders[at + m];
+      const int i = index(order.axes[0]), j = index(order.axes[1]), k = index(order.axes[2]);
+      const double s = ((j - i + 3) % 3 == 1) ? 1.0 : -1.0;
+      sin_b[m] = s * r(i, k);
+      rii[m] = r(i, i);
+      rij[m] = -s * r(i, j);
+      rjk[m] = -s * r(j, k);
+      rkk[m] = r(k, k);
+      rkj[m] = s * r(k, j);
+      rjj[m] = r(j, j);
+    }
+    // |r| <= 1, so the plain root cannot overflow (hypot guards against that, at several times the cost).
+    const L cos_b = (rii * rii + rij * rij).sqrt();
     // Gimbal lock: only a + c (or a - c) is defined; put it all in a.
-    a = std::atan2(s * r(k, j), r(j, j));
-    c = 0.0;
+    const auto lock = cos_b <= 1e-9;
+    const L b = atan2_lanes(sin_b, cos_b);
+    const L a = atan2_lanes(L(lock.select(rkj, rjk)), L(lock.select(rjj, rkk)));
+    const L c = atan2_lanes(L(lock.select(L::Zero(), rij)), L(lock.select(L::Ones(), rii)));
+    if (!previous) {
+      for (int m = 0; m < n; ++m) out[at + m] = {a[m], b[m], c[m]};
+      continue;
+    }
+    // The other solution of the same rotation is (a + pi, pi - b, c + pi); each is wrapped by
+    // multiples of 2*pi to within pi of the previous angles, and the nearer of the two is taken.
+    L pa = L::Zero(), pb = L::Zero(), pc = L::Zero();
+    for (int m = 0; m < n; ++m) {
+      pa[m] = previous[at + m][0];
+      pb[m] = previous[at + m][1];
+      pc[m] = previous[at + m][2];
+    }
+    // rint rounds to nearest (a single instruction, where round is a library call; they differ
+    // only exactly halfway, pi away, where either turn is as near).
+    auto wrap = [](const L& angle, const L& reference) -> L { return angle + 2.0 * kPi * ((reference - angle) * (0.5 / kPi)).rint(); };
+    const L a0 = wrap(a, pa), b0 = wrap(b, pb), c0 = wrap(c, pc);
+    const L a1 = wrap(L(a + kPi), pa), b1 = wrap(L(kPi - b), pb), c1 = wrap(L(c + kPi), pc);
+    const auto other = ((a1 - pa).abs() + (b1 - pb).abs() + (c1 - pc).abs()) < ((a0 - pa).abs() + (b0 - pb).abs() + (c0 - pc).abs());
+    const L ea = other.select(a1, a0), eb = other.select(b1, b0), ec = other.select(c1, c0);
+    for (int m = 0; m < n; ++m) out[at + m] = {ea[m], eb[m], ec[m]};
   }
-  return {a, b, c};
+}
+
+}  // namespace
+
+void euler_from_quats(const Quat* q, const EulerOrder* orders, int count, const Eigen::Vector3d* previous, Eigen::Vector3d* out) {
+  // A whole skeleton (~30 joints) in one block of 32 keeps four vectors of independent work in
+  // flight at each step of the polynomials; a single rotation needs no more than 8 lanes.
+  if (count <= 8)
+    euler_blocks<8>(q, orders, count, previous, out);
+  else
+    euler_blocks<32>(q, orders, count, previous, out);
+}
+
+Eigen::Vector3d euler_from_quat(const Quat& q, const EulerOrder& order) {
+  Eigen::Vector3d e;
+  euler_from_quats(&q, &order, 1, nullptr, &e);
+  return e;
 }
 
 Eigen::Vector3d euler_from_quat_near(const Quat& q, const EulerOrder& order, const Eigen::Vector3d& previous) {
-  const Eigen::Vector3d e = euler_from_quat(q, order);
-  // The other solution of the same rotation: (a + pi, pi - b, c + pi).
-  const Eigen::Vector3d alt(e[0] + kPi, kPi - e[1], e[2] + kPi);
-  Eigen::Vector3d best, other;
-  for (int n = 0; n < 3; ++n) {
-    best[n] = wrap_near(e[n], previous[n]);
-    other[n] = wrap_near(alt[n], previous[n]);
-  }
-  return (other - previous).cwiseAbs().sum() < (best - previous).cwiseAbs().sum() ? other : best;
+  Eigen::Vector3d e;
+  euler_from_quats(&q, &order, 1, &previous, &e);
+  return e;
 }
 
 Quat canonical(const Quat& q) {

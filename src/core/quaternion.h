@@ -69,6 +69,12 @@ Eigen::Vector3d euler_from_quat(const Quat& q, const EulerOrder& order);
 /// curves continuous, as animators expect (no 360-degree jumps, no solution flips).
 Eigen::Vector3d euler_from_quat_near(const Quat& q, const EulerOrder& order, const Eigen::Vector3d& previous);
 
+/// euler_from_quat (when `previous` is null) or euler_from_quat_near (previous[i] for q[i]) of
+/// `count` rotations at once, q[i] in orders[i]: out[count], radians. The angles of a whole BVH
+/// line are computed together, as vector arithmetic (core/lane_math.h); one rotation at a time
+/// gives the same bits.
+void euler_from_quats(const Quat* q, const EulerOrder* orders, int count, const Eigen::Vector3d* previous, Eigen::Vector3d* out);
+
 /// The same rotation with w >= 0; when w == 0, the first non-zero of x, y, z is made positive.
 /// Two quaternions of one rotation always map to the same canonical quaternion.
 Quat canonical(const Quat& q);

@@ -25,7 +25,7 @@ std::string shortest_text(double v) {
   return shortest.empty() ? buffer : shortest;  // NaN never reads back equal
 }
 
-void append_fixed(std::string& out, double v, int decimals, bool trim) {
+char* write_fixed(char* at, double v, int decimals, bool trim) {
   static constexpr double kScale[] = {1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17};
   static constexpr std::uint64_t kPower[] = {1ull,
                                              10ull,
@@ -45,8 +45,6 @@ void append_fixed(std::string& out, double v, int decimals, bool trim) {
                                              1000000000000000ull,
                                              10000000000000000ull,
                                              100000000000000000ull};
-  char buf[400];  // %f of 1e308 is 309 digits before the point
-  char* end = nullptr;
   if (decimals >= 0 && decimals <= 17 && std::isfinite(v)) {
     // v * 10^d = p + e exactly (e from the fused multiply-add), so rounding p + e to an integer is
     // rounding the exact value: below 2^50, |e| <= 1/8 and one step from nearbyint(p) suffices.
@@ -60,37 +58,64 @@ void append_fixed(std::string& out, double v, int decimals, bool trim) {
         if (rest > 0.5) n += 1.0;
         if (rest < -0.5) n -= 1.0;
         const std::uint64_t u = static_cast<std::uint64_t>(std::abs(n));
-        const std::uint64_t whole = u / kPower[decimals], fraction = u % kPower[decimals];
-        char* at = buf;
+        // A division by a constant compiles to a multiply; by a table entry it is a slow divide,
+        // so the counts of decimals files use are spelt out.
+        std::uint64_t whole;
+        switch (decimals) {
+          case 3:
+            whole = u / 1000u;
+            break;
+          case 5:
+            whole = u / 100000u;
+            break;
+          case 6:
+            whole = u / 1000000u;
+            break;
+          default:
+            whole = u / kPower[decimals];
+        }
+        std::uint64_t fraction = u - whole * kPower[decimals];
+        int digits = decimals;
+        if (trim) {  // the trailing zeros go before any digit is written
+          if (fraction == 0) digits = 0;
+          for (; digits > 0 && fraction % 10 == 0; --digits) fraction /= 10;
+          if (u == 0) {  // "-0.000" trimmed is "0"
+            *at = '0';
+            return at + 1;
+          }
+        }
         if (std::signbit(v)) *at++ = '-';
-        at = std::to_chars(at, buf + sizeof buf, whole).ptr;
-        if (decimals > 0) {
+        if (whole < 10) {
+          *at++ = static_cast<char>('0' + whole);
+        } else {
+          at = std::to_chars(at, at + 24, whole).ptr;
+        }
+        if (digits > 0) {
           // Two digits per division, right to left (the division by 100 compiles to a multiply).
           static constexpr char kPairs[] =
               "0001020304050607080910111213141516171819202122232425262728293031323334353637383940414243444546474849"
               "5051525354555657585960616263646566676869707172737475767778798081828384858687888990919293949596979899";
           *at++ = '.';
-          char* digit = at + decimals;
-          std::uint64_t left = fraction;
-          for (; digit - at >= 2; left /= 100) {
+          char* digit = at + digits;
+          for (; digit - at >= 2; fraction /= 100) {
             digit -= 2;
-            std::memcpy(digit, &kPairs[2 * (left % 100)], 2);
+            std::memcpy(digit, &kPairs[2 * (fraction % 100)], 2);
           }
-          if (digit > at) *--digit = static_cast<char>('0' + left % 10);
-          at += decimals;
+          if (digit > at) *--digit = static_cast<char>('0' + fraction % 10);
+          at += digits;
         }
-        end = at;
+        return at;
       }
     }
   }
+  char buf[kFixedTextCapacity];
+  char* end = nullptr;
   bool fixed = true;
-  if (!end) {
-    auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, decimals);
-    end = ptr;
-    if (ec != std::errc()) {  // a NaN, an infinity or a precision too long: the shortest exact form
-      end = std::to_chars(buf, buf + sizeof buf, v).ptr;
-      fixed = false;
-    }
+  auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, decimals);
+  end = ptr;
+  if (ec != std::errc()) {  // a NaN, an infinity or a precision too long: the shortest exact form
+    end = std::to_chars(buf, buf + sizeof buf, v).ptr;
+    fixed = false;
   }
   std::string_view text(buf, end - buf);
   if (trim && fixed) {
@@ -100,7 +125,13 @@ void append_fixed(std::string& out, double v, int decimals, bool trim) {
     }
     if (text == "-0") text = "0";
   }
-  out.append(text);
+  std::memcpy(at, text.data(), text.size());
+  return at + text.size();
+}
+
+void append_fixed(std::string& out, double v, int decimals, bool trim) {
+  char buf[kFixedTextCapacity];
+  out.append(buf, write_fixed(buf, v, decimals, trim));
 }
 
 std::string yaml_quoted(const std::string& text) {

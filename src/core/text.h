@@ -26,11 +26,19 @@ inline std::string fixed_text(double v, int decimals) {
   return buffer;
 }
 
-/// Appends `v` with `decimals` (0 to 17) digits after the point, exactly as printf's %.*f prints
-/// it (the exact binary value rounded to nearest, ties to even; "-0.000" for a small negative).
-/// With `trim`, trailing zeros and a bare point go and a zero prints as "0" (BVH files). Fast, no
+/// The most characters write_fixed writes: %f of 1e308 is 309 digits before the point, and a
+/// precision too long for to_chars falls back to the shortest form (at most 24).
+constexpr int kFixedTextCapacity = 400;
+
+/// Writes `v` at `at` with `decimals` (0 to 17) digits after the point, exactly as printf's %.*f
+/// prints it (the exact binary value rounded to nearest, ties to even; "-0.000" for a small
+/// negative), and returns the end; `at` must have kFixedTextCapacity characters of room. With
+/// `trim`, trailing zeros and a bare point go and a zero prints as "0" (BVH files). Fast, no
 /// printf, when |v| * 10^decimals < 2^50 and the value is not within 1e-9 of a tie; exact always.
 /// Files of many numbers (BVH motion, per-frame CSV) are written with it.
+char* write_fixed(char* at, double v, int decimals, bool trim);
+
+/// The same appended to `out`.
 void append_fixed(std::string& out, double v, int decimals, bool trim);
 
 /// A YAML double-quoted scalar: backslash, quote and control characters escaped, so any path or

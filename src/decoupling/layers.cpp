@@ -1,5 +1,7 @@
 #include "decoupling/layers.h"
 
+#include "core/lane_math.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -16,47 +18,9 @@ std::vector<char> global_mask(int joints, const std::vector<int>& global_joints)
 // ---- the per-joint math, a block of joints at a time -----------------------------------------------
 //
 // A live frame splits ~30 joints, and with libm's atan2, tanh and sincos per joint those calls were
-// most of the frame (2.3 us of 8). The same functions on the narrow ranges the split needs are short
-// polynomials, evaluated here in double over a whole block of joints at once, so each step is
-// independent vector arithmetic instead of one long chain per joint. Accuracy: within a few units
-// in the last place of libm (the tests compare them on dense grids).
+// most of the frame (2.3 us of 8); core/lane_math.h computes them over a whole block of joints.
 
-using Lanes = Eigen::Array<double, kSplitBlock, 1>;
-
-constexpr double kTanPi8 = 0.41421356237309504880;  // tan(pi/8) = sqrt(2) - 1
-
-// Taylor coefficients, highest power first for Horner: atan u = u * sum (-1)^k u^2k / (2k + 1) to
-// u^41 (the first term left out, for |u| <= tan(pi/8), is below 0.4143^43 / 43 < 1e-18), and
-// sin x = x * sum (-1)^k x^2k / (2k + 1)!, cos x = sum (-1)^k x^2k / (2k)! to x^21 and x^22 (for
-// x in [0, pi/2] the first terms left out are below 1.3e-18).
-template <int N, class Term>
-constexpr std::array<double, N> coefficients(Term term) {
-  std::array<double, N> c{};
-  for (int k = 0; k < N; ++k) c[N - 1 - k] = term(k);
-  return c;
-}
-constexpr double inverse_factorial(int n) { return n <= 1 ? 1.0 : inverse_factorial(n - 1) / n; }
-constexpr auto kAtan = coefficients<21>([](int k) { return (k % 2 ? -1.0 : 1.0) / (2 * k + 1); });
-constexpr auto kSin = coefficients<11>([](int k) { return (k % 2 ? -1.0 : 1.0) * inverse_factorial(2 * k + 1); });
-constexpr auto kCos = coefficients<12>([](int k) { return (k % 2 ? -1.0 : 1.0) * inverse_factorial(2 * k); });
-
-template <std::size_t N>
-Lanes horner(const std::array<double, N>& c, const Lanes& z) {
-  Lanes p = Lanes::Constant(c[0]);
-  for (std::size_t k = 1; k < N; ++k) p = p * z + c[k];
-  return p;
-}
-
-// atan2(y, x) for y, x >= 0, not both 0: in [0, pi/2]. Reduced to |u| <= tan(pi/8) by
-// atan(t) = pi/2 - atan(1/t) and atan(t) = pi/4 + atan((t - 1) / (t + 1)).
-Lanes atan2_first_quadrant(const Lanes& y, const Lanes& x) {
-  const auto steep = y > x;
-  const Lanes t = steep.select(x / y, y / x);  // in [0, 1]
-  const auto far = t > kTanPi8;
-  const Lanes u = far.select((t - 1.0) / (t + 1.0), t);
-  const Lanes a = u * horner(kAtan, u * u) + far.select(Lanes::Constant(kPi / 4), 0.0);
-  return steep.select(kPi / 2 - a, a);
-}
+using JointLanes = Lanes<kSplitBlock>;
 
 }  // namespace
 
@@ -69,35 +33,34 @@ double blend_weight(double t, double start, double end) {
 Eigen::Array<double, kSplitBlock, 1> ActivityFilter::activities(const Eigen::Array<double, kSplitBlock, 1>& angle) const {
   // tanh(x) = (1 - e^-2x) / (1 + e^-2x) for x >= 0; its cancellation near 0 costs relative
   // accuracy only where A is below 1e-12.
-  const Lanes q = (-2.0 * angle.max(0.0)).exp();
-  const Lanes base = ((1.0 - q) / (1.0 + q) * gain).max(0.0);
-  Lanes a;
+  const JointLanes q = (-2.0 * angle.max(0.0)).exp();
+  const JointLanes base = ((1.0 - q) / (1.0 + q) * gain).max(0.0);
+  JointLanes a;
   if (exponent == std::floor(exponent) && exponent >= 0.0 && exponent <= 16.0) {
-    a = Lanes::Constant(1.0);  // whole exponents (the default 4) by multiplication
+    a = JointLanes::Constant(1.0);  // whole exponents (the default 4) by multiplication
     for (int i = 0; i < static_cast<int>(exponent); ++i) a *= base;
   } else {
     a = base.pow(exponent);
   }
-  return (base >= 1.0).select(Lanes::Constant(1.0), a);  // saturated for any positive exponent
+  return (base >= 1.0).select(JointLanes::Constant(1.0), a);  // saturated for any positive exponent
 }
 
-double ActivityFilter::activity(double angle) const { return activities(Lanes::Constant(angle))[0]; }
+double ActivityFilter::activity(double angle) const { return activities(JointLanes::Constant(angle))[0]; }
 
 void split_joints(const Quat* original, const Quat* predicted, int count, const ActivityFilter& filter, JointLayers* out) noexcept {
   for (int at = 0; at < count; at += kSplitBlock) {
     const int n = std::min(kSplitBlock, count - at);
     Quat e[kSplitBlock];
-    Lanes s = Lanes::Zero(), w = Lanes::Ones();  // spare lanes: the identity
+    JointLanes s = JointLanes::Zero(), w = JointLanes::Ones();  // spare lanes: the identity
     for (int i = 0; i < n; ++i) {
       e[i] = canonical(original[at + i] * predicted[at + i].conjugate());
       s[i] = e[i].vec().norm();
       w[i] = e[i].w();
     }
-    const Lanes angle = 2.0 * atan2_first_quadrant(s, w);  // in [0, pi] on the canonical hemisphere
-    const Lanes activity = filter.activities(angle);
-    const Lanes half = 0.5 * activity * angle;  // in [0, pi/2]
-    const Lanes z = half * half;
-    const Lanes sin_half = half * horner(kSin, z), cos_half = horner(kCos, z);
+    const JointLanes angle = 2.0 * atan2_first_quadrant(s, w);  // in [0, pi] on the canonical hemisphere
+    const JointLanes activity = filter.activities(angle);
+    const JointLanes half = 0.5 * activity * angle;  // in [0, pi/2]
+    const JointLanes sin_half = sin_first_quadrant(half), cos_half = cos_first_quadrant(half);
     for (int i = 0; i < n; ++i) {
       JointLayers& l = out[at + i];
       l.activity = activity[i];

@@ -103,6 +103,16 @@ double FloorContact::height(const Eigen::Vector3d* positions) const {
   return low;
 }
 
+std::vector<int> FloorContact::joints(const Skeleton& skeleton) const {
+  std::vector<char> wanted(skeleton.size(), left_toe_ >= 0 && right_toe_ >= 0 ? 0 : 1);
+  for (int toe : {left_toe_, right_toe_})
+    for (int j = toe; j >= 0 && !wanted[j]; j = skeleton.joints[j].parent) wanted[j] = 1;
+  std::vector<int> out;
+  for (int j = 0; j < skeleton.size(); ++j)
+    if (wanted[j]) out.push_back(j);
+  return out;
+}
+
 double FeatureExtractor::contact_height(const Quat* rotations, const Eigen::Vector3d* translations) noexcept {
   forward_kinematics_local(skeleton_, slot_, rotations, translations, positions_.data(), globals_.data());
   return floor_contact_.height(positions_.data());

@@ -47,6 +47,9 @@ class FloorContact {
   FloorContact(const Skeleton& skeleton, const FeatureSettings& settings);
   /// Its height along the up axis (file units); `positions` [joints] global, from forward kinematics.
   double height(const Eigen::Vector3d* positions) const;
+  /// The joints whose positions height() reads, with their ancestors (every joint without both
+  /// toes): what a pass that only wants the floor must decode. Ascending.
+  std::vector<int> joints(const Skeleton& skeleton) const;
 
  private:
   int left_toe_ = -1, right_toe_ = -1, joints_ = 0, up_ = 1;

@@ -1,6 +1,7 @@
 #include "motion/bvh.h"
 
 #include "core/file_io.h"
+#include "core/lane_math.h"
 #include "core/text.h"
 
 #include <algorithm>
@@ -97,7 +98,8 @@ bool parse_double(std::string_view s, double& out) { return parse_bvh_number(s, 
 
 // The values of one motion line: false with `why` (no location) on a bad token or count.
 // `found` is 0 for a blank line.
-bool parse_motion_values(std::string_view line, int channel_count, double* values, int& found, std::string& why) {
+// With `prefix`, reads the first `channel_count` values and ignores the rest of the line.
+bool parse_motion_values(std::string_view line, int channel_count, double* values, int& found, std::string& why, bool prefix = false) {
   const char* c = line.data();
   const char* end = c + line.size();
   int k = 0;
@@ -105,6 +107,7 @@ bool parse_motion_values(std::string_view line, int channel_count, double* value
     while (c < end && is_blank(*c)) ++c;
     if (c == end || *c == '\n') break;
     if (k == channel_count) {
+      if (prefix) break;
       why = "too many values on a motion line: expected " + std::to_string(channel_count) + " (the channels the HIERARCHY declares)";
       return false;
     }
@@ -138,26 +141,81 @@ bool parse_motion_values(std::string_view line, int channel_count, double* value
   return true;
 }
 
+}  // namespace
+
 // Channel values of one frame -> local rotations [joints] and translations [slots]. Rotation
-// channels compose in file order (R = R_first * R_second * R_third), degrees to radians.
-void decode_frame_values(const double* v, const Skeleton& s, const std::vector<int>& slots, Quat* rotations,
-                         Eigen::Vector3d* translations) {
-  for (int j = 0; j < s.size(); ++j) {
-    const Joint& joint = s.joints[j];
-    Quat q = Quat::Identity();
-    Eigen::Vector3d t = joint.offset;
-    for (Channel c : joint.channels) {
-      const double x = *v++;
-      const int axis = static_cast<int>(c) % 3;
-      if (c >= Channel::Xrotation)
-        q = q * quat_from_axis_angle(static_cast<Axis>(axis), x * kRadiansPerDegree);
-      else
-        t[axis] = x;
-    }
-    rotations[j] = q;
-    if (slots[j] >= 0) translations[slots[j]] = t;
+// channels compose in file order (R = R_first * R_second * R_third), degrees to radians. The
+// half-angles' sines and cosines of a whole line are computed first, together
+// (core/lane_math.h); then each channel turns its joint's rotation about one axis.
+class FrameDecoder {
+ public:
+  explicit FrameDecoder(const Skeleton& s) : skeleton_(s), slots_(s.translation_slots()) {
+    for (const Joint& joint : s.joints)
+      for (Channel c : joint.channels)
+        if (c >= Channel::Xrotation) ++rotation_channels_;
+    const std::size_t lanes = (static_cast<std::size_t>(rotation_channels_) + kBlock - 1) / kBlock * kBlock;
+    degrees_.assign(lanes, 0.0);
+    sin_.resize(lanes);
+    cos_.resize(lanes);
   }
-}
+
+  const Skeleton& skeleton() const { return skeleton_; }
+
+  // Values `v` of the first `joints` joints (all of them for a whole line).
+  void decode(const double* v, int joints, Quat* rotations, Eigen::Vector3d* translations) {
+    const Skeleton& s = skeleton_;
+    std::size_t n = 0;
+    const double* w = v;
+    for (int j = 0; j < joints; ++j)
+      for (Channel c : s.joints[j].channels) {
+        const double x = *w++;
+        if (c >= Channel::Xrotation) degrees_[n++] = x;
+      }
+    for (std::size_t at = 0; at < n; at += kBlock) {
+      Lanes<kBlock> sin_half, cos_half;
+      sin_cos_half_degrees(Lanes<kBlock>(Eigen::Map<const Lanes<kBlock>>(&degrees_[at])), sin_half, cos_half);
+      Eigen::Map<Lanes<kBlock>> sin_out(&sin_[at]), cos_out(&cos_[at]);
+      sin_out = sin_half;
+      cos_out = cos_half;
+    }
+    n = 0;
+    for (int j = 0; j < joints; ++j) {
+      const Joint& joint = s.joints[j];
+      double qw = 1.0, qx = 0.0, qy = 0.0, qz = 0.0;
+      Eigen::Vector3d t = joint.offset;
+      for (Channel c : joint.channels) {
+        const double x = *v++;
+        const int axis = static_cast<int>(c) % 3;
+        if (c < Channel::Xrotation) {
+          t[axis] = x;
+          continue;
+        }
+        // q * (cos + sin * axis): the Hamilton product with a unit axis, its zero terms left out.
+        const double sn = sin_[n], cs = cos_[n];
+        ++n;
+        const double w0 = qw, x0 = qx, y0 = qy, z0 = qz;
+        if (axis == 0) {
+          qw = w0 * cs - x0 * sn, qx = x0 * cs + w0 * sn, qy = y0 * cs + z0 * sn, qz = z0 * cs - y0 * sn;
+        } else if (axis == 1) {
+          qw = w0 * cs - y0 * sn, qx = x0 * cs - z0 * sn, qy = y0 * cs + w0 * sn, qz = z0 * cs + x0 * sn;
+        } else {
+          qw = w0 * cs - z0 * sn, qx = x0 * cs + y0 * sn, qy = y0 * cs - x0 * sn, qz = z0 * cs + w0 * sn;
+        }
+      }
+      rotations[j] = Quat(qw, qx, qy, qz);
+      if (slots_[j] >= 0) translations[slots_[j]] = t;
+    }
+  }
+
+ private:
+  static constexpr int kBlock = 8;
+  Skeleton skeleton_;
+  std::vector<int> slots_;
+  int rotation_channels_ = 0;
+  std::vector<double> degrees_, sin_, cos_;  // per rotation channel, padded to whole blocks
+};
+
+namespace {
 
 struct Token {
   std::string_view text;  // empty at end of input
@@ -405,6 +463,7 @@ class Parser {
     Clip clip = Clip::make(skeleton_, frames, frame_time);
     const int channel_count = skeleton_.channel_count();
     std::vector<double> values(static_cast<std::size_t>(channel_count));
+    FrameDecoder decoder(clip.skeleton);
     std::size_t p = data_start;
     int line = data_line;
     for (int f = 0; f < frames;) {
@@ -414,9 +473,8 @@ class Parser {
       std::string why;
       if (!parse_motion_values(text_.substr(p, e - p), channel_count, values.data(), k, why)) return error(line, why);
       if (k > 0) {
-        decode_frame_values(values.data(), clip.skeleton, clip.translation_slot,
-                            &clip.rotations[static_cast<std::size_t>(f) * clip.num_joints()],
-                            clip.translations.data() + static_cast<std::size_t>(f) * clip.num_translated);
+        decoder.decode(values.data(), clip.skeleton.size(), &clip.rotations[static_cast<std::size_t>(f) * clip.num_joints()],
+                       clip.translations.data() + static_cast<std::size_t>(f) * clip.num_translated);
         ++f;
       }
       p = e + 1;
@@ -480,60 +538,74 @@ Result<Clip> read_bvh(const std::string& path) {
   return parse_bvh(text.value(), path);
 }
 
-// How a motion line is written, worked out once per skeleton: the joints with channels in
-// depth-first order (the order of values on a line), each with its channels and Euler order.
-struct BvhLineJoint {
-  int joint = 0;
-  bool euler = false;  // three rotation channels
-  EulerOrder order;
-  std::vector<Channel> channels;
+// One frame's MOTION line, worked out once per skeleton: the joints with channels in depth-first
+// order (the order of values on a line), each with its channels, and every Euler joint's order.
+// A line computes all its Euler angles at once (euler_from_quats), continuous with the line
+// before, then writes its decimals into a buffer of the longest possible line, so that a line
+// allocates nothing and reaches `out` in one append.
+class BvhLineWriter {
+ public:
+  BvhLineWriter(const Skeleton& s, const std::vector<int>& order) : slots_(s.translation_slots()) {
+    std::size_t values = 0;
+    for (int j : order) {
+      const Joint& joint = s.joints[j];
+      if (joint.channels.empty()) continue;
+      LineJoint l;
+      l.joint = j;
+      l.offset = joint.offset;
+      l.channels = joint.channels;
+      if (joint.rotation_channel_count() == 3) {
+        l.euler = static_cast<int>(orders_.size());
+        orders_.push_back(joint.rotation_order());
+      }
+      values += joint.channels.size();
+      plan_.push_back(std::move(l));
+    }
+    gathered_.resize(orders_.size());
+    angles_.assign(orders_.size(), Eigen::Vector3d::Zero());
+    previous_ = angles_;
+    text_.resize(values * (kFixedTextCapacity + 1) + 1);
+  }
+
+  // Appends the line of local `rotations` [joints] and `translations` [slots] to `out`.
+  void append(std::string& out, const Quat* rotations, const Eigen::Vector3d* translations) {
+    for (const LineJoint& l : plan_)
+      if (l.euler >= 0) gathered_[l.euler] = rotations[l.joint];
+    euler_from_quats(gathered_.data(), orders_.data(), static_cast<int>(orders_.size()), first_ ? nullptr : previous_.data(),
+                     angles_.data());
+    previous_.swap(angles_);  // this line's angles are the next one's reference
+    first_ = false;
+    char* at = text_.data();
+    for (const LineJoint& l : plan_) {
+      const Eigen::Vector3d& t = slots_[l.joint] < 0 ? l.offset : translations[slots_[l.joint]];
+      const Eigen::Vector3d* euler = l.euler >= 0 ? &previous_[l.euler] : nullptr;
+      int r = 0;
+      for (Channel c : l.channels) {
+        const int axis = static_cast<int>(c) % 3;
+        at = write_fixed(at, c >= Channel::Xrotation ? (*euler)[r++] * kDegreesPerRadian : t[axis], 6, true);
+        *at++ = ' ';
+      }
+    }
+    if (at != text_.data()) --at;  // no blank after the last value
+    *at++ = '\n';
+    out.append(text_.data(), at);
+  }
+
+ private:
+  struct LineJoint {
+    int joint = 0;
+    int euler = -1;  // its place in orders_ and the angle arrays; -1 without three rotation channels
+    Eigen::Vector3d offset;
+    std::vector<Channel> channels;
+  };
+  std::vector<int> slots_;
+  std::vector<LineJoint> plan_;
+  std::vector<EulerOrder> orders_;
+  std::vector<Quat> gathered_;
+  std::vector<Eigen::Vector3d> angles_, previous_;  // radians, per Euler joint
+  std::vector<char> text_;
+  bool first_ = true;
 };
-
-namespace {
-
-std::vector<BvhLineJoint> bvh_line_plan(const Skeleton& s, const std::vector<int>& order) {
-  std::vector<BvhLineJoint> plan;
-  for (int j : order) {
-    const Joint& joint = s.joints[j];
-    if (joint.channels.empty()) continue;
-    BvhLineJoint l;
-    l.joint = j;
-    l.euler = joint.rotation_channel_count() == 3;
-    if (l.euler) l.order = joint.rotation_order();
-    l.channels = joint.channels;
-    plan.push_back(std::move(l));
-  }
-  return plan;
-}
-
-// One frame's MOTION values, angles continuous with `previous` (the Euler triples of the frame
-// before, per joint; ignored when `first`).
-void append_motion_line(std::string& out, const Skeleton& s, const std::vector<BvhLineJoint>& plan, const std::vector<int>& slots,
-                        const Quat* rotations, const Eigen::Vector3d* translations, std::vector<Eigen::Vector3d>& previous, bool first) {
-  bool first_value = true;
-  for (const BvhLineJoint& l : plan) {
-    const int j = l.joint;
-    Eigen::Vector3d euler = Eigen::Vector3d::Zero();
-    if (l.euler) {
-      euler = first ? euler_from_quat(rotations[j], l.order) : euler_from_quat_near(rotations[j], l.order, previous[j]);
-      previous[j] = euler;
-    }
-    const Eigen::Vector3d& t = slots[j] < 0 ? s.joints[j].offset : translations[slots[j]];
-    int r = 0;
-    for (Channel c : l.channels) {
-      if (!first_value) out += ' ';
-      first_value = false;
-      const int axis = static_cast<int>(c) % 3;
-      if (c >= Channel::Xrotation)
-        append_fixed(out, euler[r++] * kDegreesPerRadian, 6, true);
-      else
-        append_fixed(out, t[axis], 6, true);
-    }
-  }
-  out += '\n';
-}
-
-}  // namespace
 
 std::string format_bvh(const Clip& clip) {
   const Skeleton& s = clip.skeleton;
@@ -543,25 +615,46 @@ std::string format_bvh(const Clip& clip) {
   out += "MOTION\nFrames: " + std::to_string(clip.num_frames) + "\nFrame Time: ";
   append_exact(out, clip.frame_time);
   out += '\n';
-  out.reserve(out.size() + static_cast<std::size_t>(clip.num_frames) * s.channel_count() * 10);
-  std::vector<Eigen::Vector3d> previous(s.size(), Eigen::Vector3d::Zero());
-  const std::vector<BvhLineJoint> plan = bvh_line_plan(s, order);
+  // Motion values average about 10 characters with their blank; a little more saves a regrowth.
+  out.reserve(out.size() + static_cast<std::size_t>(clip.num_frames) * s.channel_count() * 11);
+  BvhLineWriter writer(s, order);
   for (int f = 0; f < clip.num_frames; ++f)
-    append_motion_line(out, s, plan, clip.translation_slot, &clip.rotations[static_cast<std::size_t>(f) * s.size()],
-                       clip.translations.data() + static_cast<std::size_t>(f) * clip.num_translated, previous, f == 0);
+    writer.append(out, &clip.rotations[static_cast<std::size_t>(f) * s.size()],
+                  clip.translations.data() + static_cast<std::size_t>(f) * clip.num_translated);
   return out;
 }
 
 BvhLineReader::BvhLineReader(const Skeleton& skeleton)
-    : skeleton_(skeleton), slots_(skeleton.translation_slots()), values_(skeleton.channel_count()) {}
+    : decoder_(std::make_unique<FrameDecoder>(skeleton)),
+      values_(skeleton.channel_count()),
+      values_read_(skeleton.channel_count()),
+      joints_read_(skeleton.size()) {}
+
+BvhLineReader::~BvhLineReader() = default;
+BvhLineReader::BvhLineReader(BvhLineReader&&) noexcept = default;
+BvhLineReader& BvhLineReader::operator=(BvhLineReader&&) noexcept = default;
+
+void BvhLineReader::only_joints(const std::vector<int>& joints) {
+  values_read_ = static_cast<int>(values_.size());
+  const Skeleton& skeleton = decoder_->skeleton();
+  joints_read_ = skeleton.size();
+  if (joints.empty()) return;
+  const int last = *std::max_element(joints.begin(), joints.end());
+  values_read_ = 0;
+  for (int j = 0; j <= last; ++j) values_read_ += static_cast<int>(skeleton.joints[j].channels.size());
+  joints_read_ = last + 1;
+}
 
 Status BvhLineReader::parse(std::string_view line, Quat* rotations, Eigen::Vector3d* translations, const std::string& source,
                             int line_number) {
   int found = 0;
   std::string why;
-  if (!parse_motion_values(line, static_cast<int>(values_.size()), values_.data(), found, why) || found == 0)
-    return error_at(source + ":" + std::to_string(line_number), (why.empty() ? "empty motion line" : why));
-  decode_frame_values(values_.data(), skeleton_, slots_, rotations, translations);
+  const int all = static_cast<int>(values_.size());
+  bool read = parse_motion_values(line, values_read_, values_.data(), found, why, values_read_ < all);
+  // A fault in a prefix is told as a whole line's (its count is the whole line's).
+  if (!read && values_read_ < all) read = parse_motion_values(line, all, values_.data(), found, why);
+  if (!read || found == 0) return error_at(source + ":" + std::to_string(line_number), (why.empty() ? "empty motion line" : why));
+  decoder_->decode(values_.data(), joints_read_, rotations, translations);
   return Status::success();
 }
 
@@ -667,12 +760,15 @@ Status BvhFileReader::next(Quat* rotations, Eigen::Vector3d* translations, bool&
   return Status::success();
 }
 
-BvhFrameWriter::BvhFrameWriter(const Skeleton& skeleton) : skeleton_(skeleton), slots_(skeleton.translation_slots()) {
+BvhFrameWriter::BvhFrameWriter(const Skeleton& skeleton) : skeleton_(skeleton) {
   std::string ignored;
   append_joint(ignored, skeleton_, 0, 0, order_);
-  plan_ = std::make_shared<const std::vector<BvhLineJoint>>(bvh_line_plan(skeleton_, order_));
-  previous_.assign(skeleton_.size(), Eigen::Vector3d::Zero());
+  writer_ = std::make_unique<BvhLineWriter>(skeleton_, order_);
 }
+
+BvhFrameWriter::~BvhFrameWriter() = default;
+BvhFrameWriter::BvhFrameWriter(BvhFrameWriter&&) noexcept = default;
+BvhFrameWriter& BvhFrameWriter::operator=(BvhFrameWriter&&) noexcept = default;
 
 std::string BvhFrameWriter::header(int frames, double frame_time) const {
   std::string out = "HIERARCHY\n";
@@ -690,8 +786,7 @@ std::string BvhFrameWriter::line(const Quat* rotations, const Eigen::Vector3d* t
 }
 
 void BvhFrameWriter::append_line(std::string& out, const Quat* rotations, const Eigen::Vector3d* translations) {
-  append_motion_line(out, skeleton_, *plan_, slots_, rotations, translations, previous_, first_);
-  first_ = false;
+  writer_->append(out, rotations, translations);
 }
 
 Status write_bvh(const Clip& clip, const std::string& path) { return write_file_atomically(path, format_bvh(clip)); }

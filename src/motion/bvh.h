@@ -55,17 +55,27 @@ Status write_bvh(const Clip& clip, const std::string& path);
 
 /// Streaming input: MOTION lines of `skeleton`, one at a time, with the same number rules and
 /// messages as read_bvh. Keeps its buffers, so parsing a frame does not allocate.
+class FrameDecoder;  // a line's values -> rotations and translations (bvh.cpp)
+
 class BvhLineReader {
  public:
   explicit BvhLineReader(const Skeleton& skeleton);
+  ~BvhLineReader();
+  BvhLineReader(BvhLineReader&&) noexcept;
+  BvhLineReader& operator=(BvhLineReader&&) noexcept;
   /// One line into local rotations [joints] and translations [joints with position channels, in
   /// Clip slot order]. The error names `source` and `line_number`.
   Status parse(std::string_view line, Quat* rotations, Eigen::Vector3d* translations, const std::string& source, int line_number);
+  /// From now on reads only what `joints` need: the values up to the last of their channels on a
+  /// line. The rest of a line is neither parsed nor checked, and the joints after are left as they
+  /// were in `rotations` and `translations`. For a first pass that wants a few joints of every
+  /// frame (the floor); a later full pass checks every value. Empty: every joint again.
+  void only_joints(const std::vector<int>& joints);
 
  private:
-  Skeleton skeleton_;
-  std::vector<int> slots_;
+  std::unique_ptr<FrameDecoder> decoder_;
   std::vector<double> values_;
+  int values_read_ = 0, joints_read_ = 0;  // the prefix of a line read: its values, the joints they cover
 };
 
 /// A BVH file read one frame at a time, for takes too long to hold whole: memory is one read
@@ -85,6 +95,8 @@ class BvhFileReader {
   Status next(Quat* rotations, Eigen::Vector3d* translations, bool& got);
   /// Back to the first frame, for another pass.
   Status rewind();
+  /// BvhLineReader::only_joints for the frames that follow.
+  void only_joints(const std::vector<int>& joints) { line_reader_.only_joints(joints); }
 
  private:
   BvhFileReader(std::string path, BvhHeader header);
@@ -101,13 +113,16 @@ class BvhFileReader {
   int line_ = 0, frames_read_ = 0;
 };
 
-struct BvhLineJoint;  // how one joint's values are written on a motion line (bvh.cpp)
+class BvhLineWriter;  // how a motion line is written, and its scratch space (bvh.cpp)
 
 /// Streaming output: a BVH header, then one MOTION line per frame, with the same channel orders and
 /// Euler continuity as format_bvh (it keeps the previous frame's angles).
 class BvhFrameWriter {
  public:
   explicit BvhFrameWriter(const Skeleton& skeleton);
+  ~BvhFrameWriter();
+  BvhFrameWriter(BvhFrameWriter&&) noexcept;
+  BvhFrameWriter& operator=(BvhFrameWriter&&) noexcept;
   /// "HIERARCHY ... Frame Time: t\n".
   std::string header(int frames, double frame_time) const;
   /// One frame's values and a newline.
@@ -117,10 +132,8 @@ class BvhFrameWriter {
 
  private:
   Skeleton skeleton_;
-  std::vector<int> slots_, order_;
-  std::shared_ptr<const std::vector<BvhLineJoint>> plan_;  // how a line is written
-  std::vector<Eigen::Vector3d> previous_;
-  bool first_ = true;
+  std::vector<int> order_;
+  std::unique_ptr<BvhLineWriter> writer_;
 };
 
 }  // namespace decouple
