@@ -30,15 +30,19 @@ Result<LiveDecoupler> LiveDecoupler::create(const Decoupler& model, const Skelet
   return live;
 }
 
-void LiveDecoupler::push(const Quat* rotations, const Eigen::Vector3d* translations, Quat* mechanics, Quat* expression) noexcept {
+void LiveDecoupler::features(const Quat* rotations, const Eigen::Vector3d* translations, float* out) noexcept {
   if (!floor_known_) {
     extractor_.set_floor_height(extractor_.contact_height(rotations, translations));
     floor_known_ = true;
   }
-  extractor_.push(rotations, translations, features_.data());
+  extractor_.push(rotations, translations, out);
+  ++frames_;
+}
+
+void LiveDecoupler::push(const Quat* rotations, const Eigen::Vector3d* translations, Quat* mechanics, Quat* expression) noexcept {
+  features(rotations, translations, features_.data());
   model_.network().run(features_.data(), pose_.data(), workspace_);
   layers(rotations, pose_.data(), mechanics, expression);
-  ++frames_;
 }
 
 void LiveDecoupler::layers(const Quat* rotations, const float* pose, Quat* mechanics, Quat* expression) noexcept {

@@ -30,6 +30,12 @@ class LiveDecoupler {
   /// hips are O in both, as in ClipLayers. Does not allocate.
   void push(const Quat* rotations, const Eigen::Vector3d* translations, Quat* mechanics, Quat* expression) noexcept;
 
+  /// The first step of push alone: the features of the next frame of the stream into `out`
+  /// [the network's input size], to run through model.network() elsewhere, e.g. several frames at
+  /// once (Network::run_frames), then given to layers. contact() then tells this frame's feet.
+  /// Does not allocate.
+  void features(const Quat* rotations, const Eigen::Vector3d* translations, float* out) noexcept;
+
   /// The last step of push alone: the layers of one pose from a raw network output `pose`
   /// ([model output size], unnormalised quaternion components in the pose layout) computed
   /// elsewhere, e.g. by another engine running the same network (the benchmark runs LibTorch's).

@@ -145,6 +145,14 @@ void Network::run(const float* features, float* out, Workspace& ws) const noexce
   std::copy_n(in->data(), output_dim(), out);
 }
 
+void Network::run_frames(int frames, const float* const* features, float* const* out, Workspace& ws) const noexcept {
+  if (!packed_.empty()) {
+    run_packed(frames, features, out, ws);
+    return;
+  }
+  for (int f = 0; f < frames; ++f) run(features[f], out[f], ws);
+}
+
 Network::RowMatrix Network::run_batch(const RowMatrix& features) const {
   RowMatrix out(features.rows(), output_dim());
   if (!packed_.empty()) {

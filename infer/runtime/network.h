@@ -67,6 +67,13 @@ class Network {
   /// what run gives for it.
   RowMatrix run_batch(const RowMatrix& features) const;
 
+  /// The most frames run_frames takes at once (the kernels' frames per weight load).
+  static constexpr int kMaxFrames = kernels::kMaxFrames;
+  /// `frames` (1 to kMaxFrames) frames of a stream at once, each `features[f]` and `out[f]` as in
+  /// run, each output equal to what run gives: the weights are read once for them all, so an
+  /// offline pass over a take runs faster than frame by frame. Does not allocate.
+  void run_frames(int frames, const float* const* features, float* const* out, Workspace& workspace) const noexcept;
+
  private:
   // `frames` (1 to kernels::kMaxFrames) frames through the packed layers.
   void run_packed(int frames, const float* const* features, float* const* out, Workspace& workspace) const noexcept;

@@ -265,7 +265,10 @@ Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const 
     }
   };
 
-  std::vector<Held> held(static_cast<std::size_t>(ahead + 1));
+  // The ring holds the look-ahead and a group of frames whose network runs at once.
+  constexpr int kGroup = Network::kMaxFrames;
+  const int ring = ahead + kGroup;
+  std::vector<Held> held(static_cast<std::size_t>(ring));
   for (Held& h : held) {
     for (auto* v : {&h.original, &h.mechanics, &h.expression, &h.network}) v->resize(joints);
     h.translations.resize(translated);
@@ -273,33 +276,54 @@ Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const 
   }
   // Frame `g`, whose look-ahead frames up to `last` have been read: its feet fixed, then written.
   auto finish = [&](int g, int last) {
-    Held& h = held[static_cast<std::size_t>(g % (ahead + 1))];
+    Held& h = held[static_cast<std::size_t>(g % ring)];
     if (fix) {
       std::array<double, 2> wanted = h.wanted;
       for (int k = g + 1; k <= std::min(g + ahead, last); ++k)
-        for (int side = 0; side < 2; ++side)
-          wanted[side] = std::max(wanted[side], held[static_cast<std::size_t>(k % (ahead + 1))].wanted[side]);
+        for (int side = 0; side < 2; ++side) wanted[side] = std::max(wanted[side], held[static_cast<std::size_t>(k % ring)].wanted[side]);
       fix->push_toward(h.mechanics.data(), h.translations.data(), h.feet, wanted);
     }
     emit(h);
   };
 
   ActivitySummary summary(skeleton, result.global_joints);
+  const Network& network = model.network();
+  Network::Workspace workspace = network.make_workspace();
+  std::vector<std::vector<float>> features(kGroup, std::vector<float>(static_cast<std::size_t>(network.input_dim())));
+  std::vector<std::vector<float>> poses(kGroup, std::vector<float>(static_cast<std::size_t>(network.output_dim())));
+  const float* feature_rows[kGroup];
+  float* pose_rows[kGroup];
+  for (int k = 0; k < kGroup; ++k) {
+    feature_rows[k] = features[k].data();
+    pose_rows[k] = poses[k].data();
+  }
+  std::array<std::array<bool, 2>, kGroup> contacts{};
   int f = 0;
-  for (bool got = true;; ++f) {
-    Held& h = held[static_cast<std::size_t>(f % (ahead + 1))];
-    DECOUPLE_RETURN_IF_ERROR(take.next(h.original.data(), h.translations.data(), got));
-    if (!got) break;
-    if (f >= result.frames) return error_at(source, "the file changed while it was being split");
-    live.push(h.original.data(), h.translations.data(), h.mechanics.data(), h.expression.data());
-    live.network_pose(h.original.data(), h.network.data());
-    live.activity(h.activity.data());
-    summary.add(h.activity.data(), h.expression.data());
-    if (fix) {
-      h.feet = fix->feet_of(h.original.data(), h.translations.data());
-      h.wanted = fix->wanted(h.feet, {live.contact(0), live.contact(1)});
+  for (bool got = true; got;) {
+    // A group of frames: their features one by one (the stream's state), the network on all of
+    // them at once (the same outputs as one by one), then each frame's layers in order.
+    int n = 0;
+    for (; n < kGroup; ++n) {
+      Held& h = held[static_cast<std::size_t>((f + n) % ring)];
+      DECOUPLE_RETURN_IF_ERROR(take.next(h.original.data(), h.translations.data(), got));
+      if (!got) break;
+      if (f + n >= result.frames) return error_at(source, "the file changed while it was being split");
+      live.features(h.original.data(), h.translations.data(), features[n].data());
+      contacts[n] = {live.contact(0), live.contact(1)};
     }
-    if (f >= ahead) finish(f - ahead, f);
+    if (n > 0) network.run_frames(n, feature_rows, pose_rows, workspace);
+    for (int k = 0; k < n; ++k, ++f) {
+      Held& h = held[static_cast<std::size_t>(f % ring)];
+      live.layers(h.original.data(), poses[k].data(), h.mechanics.data(), h.expression.data());
+      live.network_pose(h.original.data(), h.network.data());
+      live.activity(h.activity.data());
+      summary.add(h.activity.data(), h.expression.data());
+      if (fix) {
+        h.feet = fix->feet_of(h.original.data(), h.translations.data());
+        h.wanted = fix->wanted(h.feet, {contacts[k][0], contacts[k][1]});
+      }
+      if (f >= ahead) finish(f - ahead, f);
+    }
   }
   if (f != result.frames) return error_at(source, "the file changed while it was being split");
   for (int g = std::max(0, f - ahead); g < f; ++g) finish(g, f - 1);

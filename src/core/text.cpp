@@ -74,36 +74,49 @@ char* write_fixed(char* at, double v, int decimals, bool trim) {
           default:
             whole = u / kPower[decimals];
         }
-        std::uint64_t fraction = u - whole * kPower[decimals];
-        int digits = decimals;
-        if (trim) {  // the trailing zeros go before any digit is written
-          if (fraction == 0) digits = 0;
-          for (; digits > 0 && fraction % 10 == 0; --digits) fraction /= 10;
-          if (u == 0) {  // "-0.000" trimmed is "0"
-            *at = '0';
-            return at + 1;
-          }
+        const std::uint64_t fraction = u - whole * kPower[decimals];
+        if (trim && u == 0) {  // "-0.000" trimmed is "0"
+          *at = '0';
+          return at + 1;
         }
-        if (std::signbit(v)) *at++ = '-';
+        *at = '-';  // kept only for a negative value (no branch on the sign)
+        at += std::signbit(v) ? 1 : 0;
+        static constexpr char kPairs[] =
+            "0001020304050607080910111213141516171819202122232425262728293031323334353637383940414243444546474849"
+            "5051525354555657585960616263646566676869707172737475767778798081828384858687888990919293949596979899";
         if (whole < 10) {
           *at++ = static_cast<char>('0' + whole);
+        } else if (whole < 100) {
+          std::memcpy(at, &kPairs[2 * whole], 2);
+          at += 2;
         } else {
           at = std::to_chars(at, at + 24, whole).ptr;
         }
-        if (digits > 0) {
+        if (decimals == 0) return at;
+        *at++ = '.';
+        if (decimals == 6) {
+          // Three independent pairs: two short division chains instead of one of three.
+          const auto f = static_cast<std::uint32_t>(fraction);
+          const std::uint32_t high = f / 10000u, low4 = f - high * 10000u, middle = low4 / 100u, low = low4 - middle * 100u;
+          std::memcpy(at, &kPairs[2 * high], 2);
+          std::memcpy(at + 2, &kPairs[2 * middle], 2);
+          std::memcpy(at + 4, &kPairs[2 * low], 2);
+        } else {
           // Two digits per division, right to left (the division by 100 compiles to a multiply).
-          static constexpr char kPairs[] =
-              "0001020304050607080910111213141516171819202122232425262728293031323334353637383940414243444546474849"
-              "5051525354555657585960616263646566676869707172737475767778798081828384858687888990919293949596979899";
-          *at++ = '.';
-          char* digit = at + digits;
-          for (; digit - at >= 2; fraction /= 100) {
+          char* digit = at + decimals;
+          std::uint64_t left = fraction;
+          for (; digit - at >= 2; left /= 100) {
             digit -= 2;
-            std::memcpy(digit, &kPairs[2 * (fraction % 100)], 2);
+            std::memcpy(digit, &kPairs[2 * (left % 100)], 2);
           }
-          if (digit > at) *--digit = static_cast<char>('0' + fraction % 10);
-          at += digits;
+          if (digit > at) *--digit = static_cast<char>('0' + left % 10);
         }
+        char* end = at + decimals;
+        if (trim) {  // trailing zeros, then a bare point
+          while (end > at && end[-1] == '0') --end;
+          if (end == at) --end;
+        }
+        at = end;
         return at;
       }
     }
