@@ -75,6 +75,9 @@ add_subdirectory(src)
 add_subdirectory(infer)
 if(DECOUPLE_BUILD_TRAINING)
   find_package(Torch REQUIRED)
+  # Gloo itself (libgloo-dev, which LibTorch's c10d is built on): the mini-batch sums run on its
+  # ring directly, on pairs the training thread polls (train/distributed.cpp).
+  find_package(Gloo REQUIRED)
   add_subdirectory(train)
 endif()
 if(DECOUPLE_BUILD_TESTS OR DECOUPLE_BUILD_BENCHMARKS)

@@ -6,7 +6,7 @@ decouple_library(train FOLDER ${CMAKE_CURRENT_SOURCE_DIR}
           launcher.cpp style_classifier.cpp sweep.cpp trainer.cpp
   DEPENDS data runtime config
   PUBLIC_LIBRARIES torch
-  LIBRARIES ${CMAKE_DL_LIBS} nlohmann_json::nlohmann_json)
+  LIBRARIES ${CMAKE_DL_LIBS} nlohmann_json::nlohmann_json gloo)
 target_include_directories(decouple_train PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_precompile_headers(decouple_train PRIVATE <torch/torch.h>)
 set_source_files_properties(data_parts.cpp launcher.cpp run_record.cpp sweep.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)

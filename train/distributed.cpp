@@ -2,11 +2,17 @@
 
 #include "trainer.h"
 
+#include <gloo/allreduce_ring.h>
+#include <gloo/rendezvous/context.h>
+#include <gloo/rendezvous/prefix_store.h>
+#include <gloo/rendezvous/store.h>
 #include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>
 
+#include <algorithm>
 #include <cstdlib>
 #include <limits>
+#include <thread>
 
 namespace decouple::train {
 
@@ -55,9 +61,44 @@ std::pair<std::int64_t, std::int64_t> shard(std::int64_t n, int rank, int world)
   return {first, first + base + (rank < extra ? 1 : 0)};
 }
 
+namespace {
+
+// The c10d store, as Gloo's own rendezvous reads one.
+class GlooStore : public gloo::rendezvous::Store {
+ public:
+  explicit GlooStore(c10::intrusive_ptr<c10d::Store> store) : store_(std::move(store)) {}
+  void set(const std::string& key, const std::vector<char>& data) override {
+    store_->set(key, std::vector<std::uint8_t>(data.begin(), data.end()));
+  }
+  std::vector<char> get(const std::string& key) override {
+    const std::vector<std::uint8_t> v = store_->get(key);
+    return {v.begin(), v.end()};
+  }
+  void wait(const std::vector<std::string>& keys) override { store_->wait(keys); }
+  void wait(const std::vector<std::string>& keys, const std::chrono::milliseconds& timeout) override { store_->wait(keys, timeout); }
+
+ private:
+  c10::intrusive_ptr<c10d::Store> store_;
+};
+
+// What a collective that failed (a rank gone, the timeout) throws.
+TrainError lost_ranks(int rank, int world, const std::exception& e) {
+  return TrainError(error_at("rank " + std::to_string(rank) + " of " + std::to_string(world),
+                             std::string("lost the other ranks (one stopped, or none answered within the timeout): ") + e.what())
+                        .message);
+}
+
+}  // namespace
+
 struct ProcessGroup::Impl {
   c10::intrusive_ptr<c10d::Store> store;
   c10::intrusive_ptr<c10d::ProcessGroupGloo> group;
+  // The float32 sums of every mini-batch: Gloo's ring on pairs the calling thread polls itself.
+  // Through ProcessGroupGloo each sum hops to its worker thread and back, and on a virtual
+  // machine those wake-ups cost more than the arithmetic of a small batch.
+  std::shared_ptr<gloo::rendezvous::Context> polled;
+  torch::Tensor ring_buffer;  // the ring is bound to one buffer; remade when the size changes
+  std::unique_ptr<gloo::AllreduceRing<float>> ring;
 };
 
 ProcessGroup::ProcessGroup(const Rendezvous& r) : rendezvous_(r), impl_(std::make_unique<Impl>()) {}
@@ -84,6 +125,20 @@ Result<std::shared_ptr<ProcessGroup>> ProcessGroup::join(const Rendezvous& r) {
                                : loopback              ? c10d::ProcessGroupGloo::createDeviceForHostname("127.0.0.1")
                                                        : c10d::ProcessGroupGloo::createDefaultDevice());
     g->impl_->group = c10::make_intrusive<c10d::ProcessGroupGloo>(g->impl_->store, r.rank, r.world, options);
+    if (r.world > 1) {
+      GlooStore store(g->impl_->store);
+      gloo::rendezvous::PrefixStore prefix("decouple-polled", store);
+      auto context = std::make_shared<gloo::rendezvous::Context>(r.rank, r.world);
+      context->setTimeout(r.timeout);
+      context->connectFullMesh(prefix, options->devices.front());
+      // A rank that spins while it waits keeps its core awake (no wake-up at all), which pays
+      // only while every local rank has a core of its own; otherwise the spinning would take
+      // the core from the rank it waits for, and the read blocks instead (one wake-up).
+      const bool spin = static_cast<unsigned>(r.local_world) <= std::max(1u, std::thread::hardware_concurrency());
+      for (int i = 0; i < r.world; ++i)
+        if (i != r.rank) context->getPair(i)->setSync(true, spin);
+      g->impl_->polled = context;
+    }
   } catch (const std::exception& e) {
     return error_at(where, std::string("cannot join the other ranks: ") + e.what());
   }
@@ -91,7 +146,24 @@ Result<std::shared_ptr<ProcessGroup>> ProcessGroup::join(const Rendezvous& r) {
 }
 
 void ProcessGroup::sum(torch::Tensor& flat) {
-  wait([&](std::vector<at::Tensor>& t) { return impl_->group->allreduce(t); }, flat);
+  if (!impl_->polled || flat.scalar_type() != torch::kFloat32) {
+    wait([&](std::vector<at::Tensor>& t) { return impl_->group->allreduce(t); }, flat);
+    return;
+  }
+  try {
+    Impl& m = *impl_;
+    if (!m.ring || m.ring_buffer.numel() != flat.numel()) {
+      m.ring.reset();
+      m.ring_buffer = torch::empty({flat.numel()}, torch::kFloat32);
+      m.ring = std::make_unique<gloo::AllreduceRing<float>>(m.polled, std::vector<float*>{m.ring_buffer.data_ptr<float>()},
+                                                            static_cast<int>(flat.numel()));
+    }
+    m.ring_buffer.copy_(flat.reshape({-1}));
+    m.ring->run();
+    flat.copy_(m.ring_buffer.view_as(flat));
+  } catch (const std::exception& e) {
+    throw lost_ranks(rank(), world(), e);
+  }
 }
 
 void ProcessGroup::broadcast(torch::Tensor& flat) {
@@ -101,11 +173,14 @@ void ProcessGroup::broadcast(torch::Tensor& flat) {
 void ProcessGroup::wait(const std::function<c10::intrusive_ptr<c10d::Work>(std::vector<at::Tensor>&)>& start, torch::Tensor& flat) {
   std::vector<at::Tensor> tensors{flat};
   try {
-    start(tensors)->wait();
+    const c10::intrusive_ptr<c10d::Work> work = start(tensors);
+    // Yielding instead of sleeping keeps this core awake for Gloo's threads, whose wake-ups
+    // otherwise cost more than a small message (a waiting core goes idle; waking it is slow
+    // on a virtual machine). Gloo's timeout completes the work with its error.
+    while (!work->isCompleted()) std::this_thread::yield();
+    work->wait();
   } catch (const std::exception& e) {
-    throw TrainError(error_at("rank " + std::to_string(rank()) + " of " + std::to_string(world()),
-                              std::string("lost the other ranks (one stopped, or none answered within the timeout): ") + e.what())
-                         .message);
+    throw lost_ranks(rank(), world(), e);
   }
 }
 

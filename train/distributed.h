@@ -4,6 +4,9 @@
 // its share of the rows (of a mini-batch, or of the full batch for SCG and L-BFGS), and the
 // gradients and losses are summed over the ranks, so every rank takes the same step. With the same
 // seed and global batch a run on N ranks follows the one-process run up to the order of the sums.
+// The float32 sums (gradients, every mini-batch) run on Gloo's ring directly, on connections the
+// training thread reads itself, without c10d's worker threads: each hop to a thread and back cost
+// more than a small batch's arithmetic here. The rendezvous, broadcasts and float64 sums stay c10d's.
 //
 // Ranks meet through the usual variables: WORLD_SIZE, RANK, MASTER_ADDR, MASTER_PORT (rank 0 serves
 // the rendezvous there). `decouple-train --nproc N` sets them for N processes on this machine.

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Training on two processes against one, on this machine: the autoencoder stage of
 # configs/paper.yaml (all 66 CMU clips) for a fixed number of epochs, with its own SCG and with
-# Adam at batch 128, run by one process with 1 and with 2 threads and by `--nproc 2` (one thread
-# each, the same global batch). Reports epochs per second, the speed-up and how far the final
+# Adam at batches of 128 and 1024, run by one process with 1 and with 2 threads and by
+# `--nproc 2` (one thread each, the same global batch). Reports epochs per second, the speed-up and how far the final
 # metrics are from the one-process run's. Writes experiments/distributed/results.md. About 3 minutes.
 #
 #   experiments/distributed/run.sh [EPOCHS]    # from the repository root; 40 by default
@@ -19,12 +19,15 @@ trap 'rm -rf "$out"' EXIT
 run() {
   local name=$1 optimizer=$2
   shift 2
-  "$bin" configs/paper.yaml --stages autoencoder --set stages.autoencoder.optimizer="$optimizer" \
-    --set stages.autoencoder.epochs="$epochs" --set stages.autoencoder.patience=100000 --set stages.autoencoder.batch_size=128 \
+  "$bin" configs/paper.yaml --stages autoencoder --set stages.autoencoder.optimizer="${optimizer%-*}" \
+    --set stages.autoencoder.epochs="$epochs" --set stages.autoencoder.patience=100000 --set stages.autoencoder.batch_size="$batch" \
     --set run.output="$out" --set run.name="$name" "$@" > /dev/null 2> "$out/$name.log"
 }
 rows=""
-for optimizer in scg adam; do
+# "adam-1024": Adam at batch 1024 (SCG is full batch; its batch size is unused).
+for optimizer in scg adam adam-1024; do
+  batch=128
+  [ "$optimizer" = adam-1024 ] && batch=1024
   run "$optimizer-1" "$optimizer" --set run.threads=1
   run "$optimizer-2t" "$optimizer" --set run.threads=2
   run "$optimizer-np2" "$optimizer" --set run.threads=2 --nproc 2
@@ -41,7 +44,7 @@ done
 {
   echo "# Training on two processes"
   echo
-  echo "The autoencoder stage of \`configs/paper.yaml\` ($(jq '.data.unlabeled_frames' "$out/scg-1/summary.json") poses, $(jq '.data.unlabeled_test_frames' "$out/scg-1/summary.json") of them held out), $epochs epochs, patience off; Adam at batch 128. \`--nproc 2\`: two ranks on loopback (c10d, Gloo), one thread each, the same global batch. Epochs per second from the stage's training time in \`summary.json\`."
+  echo "The autoencoder stage of \`configs/paper.yaml\` ($(jq '.data.unlabeled_frames' "$out/scg-1/summary.json") poses, $(jq '.data.unlabeled_test_frames' "$out/scg-1/summary.json") of them held out), $epochs epochs, patience off; Adam at batch 128 and (adam-1024) 1024. \`--nproc 2\`: two ranks on loopback (c10d for the rendezvous, Gloo's ring for the gradient sums), one thread each, the same global batch. Epochs per second from the stage's training time in \`summary.json\`."
   echo
   echo "| optimizer | epochs/s, 1 process, 1 thread | 1 process, 2 threads | --nproc 2 | speed-up over 1 thread | over 2 threads | largest final MSE difference (from 1 thread / 2 threads) |"
   echo "|---|---|---|---|---|---|---|"
