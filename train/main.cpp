@@ -62,6 +62,7 @@ int finish() {
 
 int main(int argc, char** argv) {
   decouple::train::sleep_idle_threads(argv);
+  decouple::train::keep_freed_memory();
   CLI::App app{"decouple-train: train Decouple's networks (LibTorch)"};
   app.set_version_flag("--version", "decouple-train 0.1.0");
   app.require_subcommand(0, 1);

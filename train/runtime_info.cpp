@@ -10,6 +10,7 @@
 
 #include <dlfcn.h>
 #include <fstream>
+#include <malloc.h>
 #include <sched.h>
 #include <sstream>
 #include <unistd.h>
@@ -91,6 +92,19 @@ int set_threads(int threads) {
   using SetThreadsFn = void (*)(int);
   if (auto set = reinterpret_cast<SetThreadsFn>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) set(threads);
   return threads;
+}
+
+namespace {
+constexpr int kMmapThreshold = 64 << 20, kTrimThreshold = 256 << 20;
+}
+
+void keep_freed_memory() {
+  if (!std::getenv("MALLOC_MMAP_THRESHOLD_")) mallopt(M_MMAP_THRESHOLD, kMmapThreshold);
+  if (!std::getenv("MALLOC_TRIM_THRESHOLD_")) mallopt(M_TRIM_THRESHOLD, kTrimThreshold);
+}
+
+std::string kept_memory_environment() {
+  return "MALLOC_MMAP_THRESHOLD_=" + std::to_string(kMmapThreshold) + " MALLOC_TRIM_THRESHOLD_=" + std::to_string(kTrimThreshold);
 }
 
 void sleep_idle_threads(char** argv) {

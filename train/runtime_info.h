@@ -45,6 +45,17 @@ int set_threads(int threads);
 /// re-execution was needed or it failed (then the program runs on unchanged).
 void sleep_idle_threads(char** argv);
 
+/// The allocator policy of training processes: allocations below 64 MiB come from malloc's heap,
+/// and up to 256 MiB freed at its top stays there (M_MMAP_THRESHOLD, M_TRIM_THRESHOLD). glibc
+/// otherwise maps every block above its threshold (128 KiB until big blocks have been freed, which
+/// raises it) fresh from the kernel and unmaps it when freed, and faulting those pages in again
+/// costs as much as the arithmetic: a full-batch gradient over 20,000 poses took 322 ms that way
+/// and 118 ms from the heap. Fixed values also make the speed independent of what the process
+/// freed before. MALLOC_MMAP_THRESHOLD_ and MALLOC_TRIM_THRESHOLD_ in the environment still win.
+void keep_freed_memory();
+/// The same policy as environment variables, for a child process ("NAME=value NAME=value").
+std::string kept_memory_environment();
+
 /// Single-precision matrix product throughput in GFLOP/s for n x n by n x n, best of `repeats`.
 /// For `decouple-train env`, to show at a glance whether an optimised BLAS is in use.
 double matmul_gflops(int n, int repeats);

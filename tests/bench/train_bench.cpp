@@ -5,7 +5,9 @@
 //    (train/epoch_runner.cpp's MiniBatchRunner; tests/bench/train_epoch.py's loop);
 //  - BM_FullGradient / BM_PythonFullGradient: the loss and gradient over every row in chunks of
 //    4096, the core of an SCG or L-BFGS iteration (train/epoch_runner.cpp's evaluate).
-// Both run on one thread (at batch 128 a second adds nothing). The Python side needs
+// Both run on one thread (at batch 128 a second adds nothing) and with one allocator policy
+// (train/runtime_info.h keep_freed_memory: without it this process's full-batch gradient spent
+// two thirds of its time faulting in freshly mapped pages, 0.62x of Python). The Python side needs
 // python3-torch (`apt-get install python3-torch`); without it those rows are skipped.
 //
 //   taskset -c 1 build/bin/train_bench
@@ -79,10 +81,12 @@ void BM_FullGradient(benchmark::State& state) {
 const nlohmann::json& python() {
   static const nlohmann::json result = [] {
     const char* py = std::getenv("DECOUPLE_PYTHON");
-    const std::string command = std::string(py && *py ? py : "/usr/bin/python3") + " " + DECOUPLE_SOURCE_DIR +
-                                "/tests/bench/train_epoch.py --rows " + std::to_string(kRows) + " --inputs " + std::to_string(kInputs) +
-                                " --hidden " + std::to_string(kHidden) + " --batch " + std::to_string(kBatch) + " --chunk " +
-                                std::to_string(kChunk) + " --threads 1 2>/dev/null";
+    // Python runs with the allocator policy this process has (keep_freed_memory), so that the
+    // two compare their loops, not their malloc settings.
+    const std::string command = kept_memory_environment() + " " + std::string(py && *py ? py : "/usr/bin/python3") + " " +
+                                DECOUPLE_SOURCE_DIR + "/tests/bench/train_epoch.py --rows " + std::to_string(kRows) + " --inputs " +
+                                std::to_string(kInputs) + " --hidden " + std::to_string(kHidden) + " --batch " + std::to_string(kBatch) +
+                                " --chunk " + std::to_string(kChunk) + " --threads 1 2>/dev/null";
     std::FILE* pipe = popen(command.c_str(), "r");
     if (!pipe) return nlohmann::json();
     std::string out;
@@ -113,6 +117,7 @@ BENCHMARK(BM_PythonFullGradient)->Unit(benchmark::kMillisecond)->UseManualTime()
 }  // namespace
 
 int main(int argc, char** argv) {
+  keep_freed_memory();
   set_threads(1);
   const RuntimeInfo info = runtime_info();
   std::printf("LibTorch %s, %s (%d threads), %d intra-op thread\n", info.torch_version.c_str(), info.blas_name.c_str(), info.blas_threads,
