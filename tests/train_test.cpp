@@ -492,8 +492,16 @@ pid_t spawn_rank(const std::vector<std::string>& args, int rank, int world, int 
                                   "LOCAL_WORLD_SIZE=" + std::to_string(world), "MASTER_ADDR=127.0.0.1",
                                   "MASTER_PORT=" + std::to_string(port)};
   env.insert(env.end(), extra_env.begin(), extra_env.end());
-  for (char** e = environ; *e; ++e)
-    if (std::string(*e).rfind("PATH=", 0) == 0 || std::string(*e).rfind("HOME=", 0) == 0) env.push_back(*e);
+  // The rest of this process's environment, as the one-process runs get it: variables such as
+  // OPENBLAS_CORETYPE choose other BLAS kernels, which round otherwise.
+  for (char** e = environ; *e; ++e) {
+    const std::string entry = *e;
+    const std::string name = entry.substr(0, entry.find('='));
+    const bool ours =
+        name == "WORLD_SIZE" || name == "RANK" || name == "LOCAL_WORLD_SIZE" || name == "MASTER_ADDR" || name == "MASTER_PORT";
+    const bool given = std::any_of(extra_env.begin(), extra_env.end(), [&](const std::string& x) { return x.rfind(name + "=", 0) == 0; });
+    if (!ours && !given) env.push_back(entry);
+  }
   std::vector<char*> argv, envp;
   for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
@@ -512,16 +520,22 @@ pid_t spawn_rank(const std::vector<std::string>& args, int rank, int world, int 
 // Two ranks on localhost, checking after every epoch that they hold the same weights
 // (DECOUPLE_DIST_VERIFY=1 makes a difference an error), reach the one-process run's metrics: for
 // the mini-batch optimiser (gradients summed per batch) and the full-batch ones (losses and
-// gradients summed per evaluation). Only the order of the sums differs from one process.
+// gradients summed per evaluation, over chunks of 64 rows so that both ranks take some). The
+// full-batch sums are the one process's to float32 rounding (whole chunks, summed in double).
 TEST(Distributed, TwoRanksHoldIdenticalWeightsAndMatchOneProcess) {
   const std::string bin = DECOUPLE_TRAIN_BIN;
   for (const std::string optimizer : {"adam", "scg", "lbfgs"}) {
     SCOPED_TRACE(optimizer);
     const std::string dir = testing::temp_path("ranks-" + optimizer);
     const std::string config = tiny_config(dir, optimizer, 3);
-    ASSERT_EQ(wait_for(spawn({bin, config, "--set", "run.name=one"})), 0) << slurp_log(spawn_log());
+    const std::vector<std::string> chunks = {"--set", "stages.autoencoder.chunk=64", "--set", "stages.correlation.chunk=64",
+                                             "--set", "stages.finetune.chunk=64"};
+    std::vector<std::string> alone = {bin, config, "--set", "run.name=one"};
+    alone.insert(alone.end(), chunks.begin(), chunks.end());
+    ASSERT_EQ(wait_for(spawn(alone)), 0) << slurp_log(spawn_log());
     const int port = free_port();
-    const std::vector<std::string> args = {bin, config, "--set", "run.name=two"};
+    std::vector<std::string> args = {bin, config, "--set", "run.name=two"};
+    args.insert(args.end(), chunks.begin(), chunks.end());
     const pid_t r0 = spawn_rank(args, 0, 2, port, dir + "/rank0.log", {"DECOUPLE_DIST_VERIFY=1"});
     const pid_t r1 = spawn_rank(args, 1, 2, port, dir + "/rank1.log", {"DECOUPLE_DIST_VERIFY=1"});
     EXPECT_EQ(wait_for(r0), 0) << slurp_log(dir + "/rank0.log");
@@ -535,11 +549,7 @@ TEST(Distributed, TwoRanksHoldIdenticalWeightsAndMatchOneProcess) {
     for (std::size_t i = 0; i < 3; ++i)
       for (const char* key : {"train_mse", "test_mse"})
         worst = std::max(worst, std::abs(one["stages"][i][key].get<double>() - two["stages"][i][key].get<double>()));
-    // L-BFGS's line search turns rounding-level differences into other step lengths (its ranks
-    // still agree bit for bit); the others stay within 1e-4.
-    if (optimizer != "lbfgs") {
-      EXPECT_LE(worst, 1e-4);
-    }
+    EXPECT_LE(worst, 1e-4);
     std::printf("%s: largest difference from one process %.3g\n", optimizer.c_str(), worst);
   }
 }

@@ -223,6 +223,21 @@ void sum_gradients(ProcessGroup& group, torch::nn::Module& module, double* loss)
   if (loss) *loss = static_cast<double>(flat[at].item<float>()) + static_cast<double>(flat[at + 1].item<float>());
 }
 
+void sum_doubles(ProcessGroup& group, std::vector<torch::Tensor>& parts, double* loss) {
+  torch::NoGradGuard no_grad;
+  std::vector<torch::Tensor> flat_parts;
+  for (const torch::Tensor& t : parts) flat_parts.push_back(t.reshape({-1}));
+  flat_parts.push_back(torch::tensor({loss ? *loss : 0.0}, torch::kFloat64));
+  torch::Tensor flat = torch::cat(flat_parts).contiguous();
+  group.sum(flat);
+  std::int64_t at = 0;
+  for (torch::Tensor& t : parts) {
+    t.copy_(flat.slice(0, at, at + t.numel()).view_as(t));
+    at += t.numel();
+  }
+  if (loss) *loss = flat[at].item<double>();
+}
+
 double sum_value(ProcessGroup& group, double value) {
   torch::Tensor t = torch::tensor({value}, torch::kFloat64);
   group.sum(t);

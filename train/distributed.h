@@ -83,6 +83,10 @@ void broadcast_parameters(ProcessGroup& group, torch::nn::Module& module);
 /// are defined after), with `loss` summed too when not null; one message for all of it.
 void sum_gradients(ProcessGroup& group, torch::nn::Module& module, double* loss);
 
+/// Each tensor of `parts` (float64) summed over the ranks in place, with `loss` too when not
+/// null; one message for all of it. For the full-batch gradients, which are summed in double.
+void sum_doubles(ProcessGroup& group, std::vector<torch::Tensor>& parts, double* loss);
+
 /// A value summed over the ranks.
 double sum_value(ProcessGroup& group, double value);
 

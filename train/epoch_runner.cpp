@@ -12,26 +12,46 @@ double evaluate(Problem& p, const torch::Tensor& x, const torch::Tensor& y, std:
   const std::int64_t n = x.size(0);
   if (n == 0) return std::nan("");
   const double scale = 1.0 / static_cast<double>(n * y.size(1));
+  // The rows go in whole chunks of the whole set, the same chunks on any number of ranks (a rank
+  // takes a run of them), and the chunks' gradients are summed in double: then the sum rounds to
+  // the same float32 gradient whatever the order of the additions, and N ranks follow one
+  // process's full-batch optimisation (SCG, L-BFGS, whose line searches turn any difference into
+  // other steps) step for step.
+  const std::int64_t chunks = (n + chunk - 1) / chunk;
+  std::int64_t first = 0, last = chunks;
+  if (p.group) std::tie(first, last) = shard(chunks, p.group->rank(), p.group->world());
+  std::vector<torch::Tensor> parameters, sums;  // sums: each parameter's gradient so far, in double
+  if (accumulate_gradient) {
+    parameters = p.module->parameters();
+    for (torch::Tensor& w : parameters) {
+      sums.push_back(w.grad().defined() ? w.grad().to(torch::kFloat64) : torch::zeros(w.sizes(), torch::kFloat64));
+      w.mutable_grad() = torch::Tensor();
+    }
+  }
   double total = 0.0;
-  std::int64_t first = 0, last = n;
-  if (p.group) std::tie(first, last) = shard(n, p.group->rank(), p.group->world());
-  for (std::int64_t at = first; at < last; at += chunk) {
-    const std::int64_t end = std::min(last, at + chunk);
+  for (std::int64_t k = first; k < last; ++k) {
+    const std::int64_t at = k * chunk, end = std::min(n, at + chunk);
     const torch::Tensor xs = x.slice(0, at, end), ys = y.slice(0, at, end);
     if (accumulate_gradient) {
       const torch::Tensor sum = (p.forward(xs, training) - ys).pow(2).sum();
       (sum * scale).backward();
       total += sum.item<double>();
+      torch::NoGradGuard no_grad;
+      for (std::size_t i = 0; i < parameters.size(); ++i) {
+        if (parameters[i].grad().defined()) sums[i].add_(parameters[i].grad());
+        parameters[i].mutable_grad() = torch::Tensor();
+      }
     } else {
       torch::NoGradGuard no_grad;
       total += (p.forward(xs, training) - ys).pow(2).sum().item<double>();
     }
   }
-  if (p.group) {
-    if (accumulate_gradient)
-      sum_gradients(*p.group, *p.module, &total);
-    else
-      total = sum_value(*p.group, total);
+  if (accumulate_gradient) {
+    if (p.group) sum_doubles(*p.group, sums, &total);
+    torch::NoGradGuard no_grad;
+    for (std::size_t i = 0; i < parameters.size(); ++i) parameters[i].mutable_grad() = sums[i].to(torch::kFloat32);
+  } else if (p.group) {
+    total = sum_value(*p.group, total);
   }
   return total * scale;
 }

@@ -29,8 +29,10 @@ struct Problem {
 
 /// Mean squared error of `p.forward` over the rows of `x` against `y`, computed `chunk` rows at a
 /// time to bound memory; NaN for no rows. With `accumulate_gradient`, the gradients of that mean
-/// are added to the module's .grad. With a process group each rank evaluates its shard of the rows
-/// and the loss (and the gradients, which must hold nothing else) are summed over the ranks.
+/// are added to the module's .grad. The chunks' gradients are summed in double, and with a process
+/// group each rank evaluates a run of the same chunks and the loss (and the gradients) are summed
+/// over the ranks, so any number of ranks gives one process's gradient (to float32 rounding of
+/// a double sum).
 double evaluate(Problem& p, const torch::Tensor& x, const torch::Tensor& y, std::int64_t chunk, bool training, bool accumulate_gradient);
 
 /// Mean joint angle error in degrees of `p.forward(x)` against poses `y`; NaN when the outputs are
