@@ -3,11 +3,13 @@
 // streaming passes over its BVH file, in memory that does not grow with the take's length but for
 // the floor estimate's 8 bytes a frame.
 //  1. The floor: the FloorContact height of every frame, whose 5th percentile is the floor the
-//     whole-clip split estimates (features/clip_features.h).
-//  2. The layers, frame by frame as a live stream computes them (LiveDecoupler, on that floor),
-//     with the foot fix's whole-clip look-ahead (FootFix, FootFixOptions::look_ahead) kept by
-//     holding an ease's worth of frames (0.1 s) back; each layer's BVH line is written as its frame
-//     is done.
+//     whole-clip split estimates (features/clip_features.h). Only the values up to the toes of
+//     each line are read (BvhLineReader::only_joints); pass 2 checks every value.
+//  2. The layers, as a live stream computes them (LiveDecoupler, on that floor): features frame
+//     by frame, the network on four frames at once (Network::run_frames, the same outputs), with
+//     the foot fix's whole-clip look-ahead (FootFix, FootFixOptions::look_ahead) kept by holding
+//     an ease's worth of frames (0.1 s) back. A second thread formats and writes the layers' BVH
+//     lines as their frames are done.
 // The files are those of `decouple split` for the same take, to rounding (the tests hold them to
 // 1e-6 against the whole-clip split).
 
