@@ -4,34 +4,21 @@
 
 namespace decouple {
 
-std::string precision_name(Precision p) {
-  switch (p) {
-    case Precision::kFloat32:
-      return "float32";
-    case Precision::kFloat16:
-      return "float16";
-    case Precision::kBFloat16:
-      return "bfloat16";
-  }
-  return "?";
+template <>
+const std::vector<const char*>& enum_names<Precision>() {
+  static const std::vector<const char*> names = {"float32", "float16", "bfloat16"};
+  return names;
+}
+
+template <>
+const std::vector<const char*>& enum_names<VectorUnit>() {
+  static const std::vector<const char*> names = {"portable (Eigen)", "avx2", "avx512"};
+  return names;
 }
 
 Result<Precision> parse_precision(std::string_view text, const std::string& what) {
-  for (Precision p : {Precision::kFloat32, Precision::kFloat16, Precision::kBFloat16})
-    if (text == precision_name(p)) return p;
+  if (const std::optional<Precision> p = enum_from_name<Precision>(text)) return *p;
   return Error{what + ": unknown precision '" + std::string(text) + "' (float32, float16 or bfloat16)"};
-}
-
-std::string vector_unit_name(VectorUnit unit) {
-  switch (unit) {
-    case VectorUnit::kPortable:
-      return "portable (Eigen)";
-    case VectorUnit::kAvx2:
-      return "avx2";
-    case VectorUnit::kAvx512:
-      return "avx512";
-  }
-  return "?";
 }
 
 namespace {

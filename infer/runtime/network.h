@@ -4,6 +4,7 @@
 // products run in runtime/kernels (chosen at run time, in float32, float16 or bfloat16); elsewhere
 // in Eigen, in float32. Immutable once built, so one Network serves any number of streams.
 
+#include "core/enum_names.h"
 #include "core/result.h"
 #include "runtime/kernels.h"
 #include "runtime/model_file.h"
@@ -23,14 +24,18 @@ namespace decouple {
 /// back to float32 (Network::precision says what runs).
 enum class Precision { kFloat32, kFloat16, kBFloat16 };
 /// "float32", "float16", "bfloat16".
-std::string precision_name(Precision precision);
+template <>
+const std::vector<const char*>& enum_names<Precision>();
+inline std::string precision_name(Precision precision) { return enum_name(precision); }
 /// Parses a precision_name; the error names `what` (an option or key) and lists the names.
 Result<Precision> parse_precision(std::string_view text, const std::string& what);
 
 /// The vector unit the layer products use, widest last.
 enum class VectorUnit { kPortable, kAvx2, kAvx512 };
 /// "portable (Eigen)", "avx2", "avx512".
-std::string vector_unit_name(VectorUnit unit);
+template <>
+const std::vector<const char*>& enum_names<VectorUnit>();
+inline std::string vector_unit_name(VectorUnit unit) { return enum_name(unit); }
 
 struct NetworkOptions {
   Precision precision = Precision::kFloat32;
