@@ -150,10 +150,11 @@ bool parse_motion_values(std::string_view line, int channel_count, double* value
 class FrameDecoder {
  public:
   explicit FrameDecoder(const Skeleton& s) : skeleton_(s), slots_(s.translation_slots()) {
+    std::size_t rotation_channels = 0;
     for (const Joint& joint : s.joints)
       for (Channel c : joint.channels)
-        if (c >= Channel::Xrotation) ++rotation_channels_;
-    const std::size_t lanes = (static_cast<std::size_t>(rotation_channels_) + kBlock - 1) / kBlock * kBlock;
+        if (c >= Channel::Xrotation) ++rotation_channels;
+    const std::size_t lanes = (rotation_channels + kBlock - 1) / kBlock * kBlock;
     degrees_.assign(lanes, 0.0);
     sin_.resize(lanes);
     cos_.resize(lanes);
@@ -211,7 +212,6 @@ class FrameDecoder {
   static constexpr int kBlock = 8;
   Skeleton skeleton_;
   std::vector<int> slots_;
-  int rotation_channels_ = 0;
   std::vector<double> degrees_, sin_, cos_;  // per rotation channel, padded to whole blocks
 };
 
@@ -762,8 +762,9 @@ Status BvhFileReader::next(Quat* rotations, Eigen::Vector3d* translations, bool&
 
 BvhFrameWriter::BvhFrameWriter(const Skeleton& skeleton) : skeleton_(skeleton) {
   std::string ignored;
-  append_joint(ignored, skeleton_, 0, 0, order_);
-  writer_ = std::make_unique<BvhLineWriter>(skeleton_, order_);
+  std::vector<int> order;  // depth-first: the order of values on a motion line
+  append_joint(ignored, skeleton_, 0, 0, order);
+  writer_ = std::make_unique<BvhLineWriter>(skeleton_, order);
 }
 
 BvhFrameWriter::~BvhFrameWriter() = default;

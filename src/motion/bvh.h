@@ -132,7 +132,6 @@ class BvhFrameWriter {
 
  private:
   Skeleton skeleton_;
-  std::vector<int> order_;
   std::unique_ptr<BvhLineWriter> writer_;
 };
 
