@@ -2,7 +2,9 @@
 
 #include "trainer.h"
 
-#include <gloo/allreduce_ring.h>
+#include <gloo/allreduce_ring_chunked.h>
+#include <gloo/broadcast_one_to_all.h>
+#include <gloo/common/error.h>
 #include <gloo/rendezvous/context.h>
 #include <gloo/rendezvous/prefix_store.h>
 #include <gloo/rendezvous/store.h>
@@ -12,7 +14,9 @@
 #include <algorithm>
 #include <cstdlib>
 #include <limits>
+#include <map>
 #include <thread>
+#include <tuple>
 
 namespace decouple::train {
 
@@ -90,15 +94,64 @@ TrainError lost_ranks(int rank, int world, const std::exception& e) {
 
 }  // namespace
 
+namespace {
+
+enum class Collective { kSum, kBroadcast };
+
+// A Gloo collective bound to `data` (`count` values): the sum is the chunked ring, which reduces
+// each chunk along the ring once and then hands the result round, so that every rank ends with
+// the same bits (the plain ring adds in a different order on each rank from three ranks up); the
+// broadcast sends rank 0's values to each other rank.
+template <typename T>
+std::unique_ptr<gloo::Algorithm> make_collective(Collective kind, const std::shared_ptr<gloo::Context>& context, T* data,
+                                                 std::int64_t count) {
+  if (kind == Collective::kSum)
+    return std::make_unique<gloo::AllreduceRingChunked<T>>(context, std::vector<T*>{data}, static_cast<int>(count));
+  return std::make_unique<gloo::BroadcastOneToAll<T>>(context, std::vector<T*>{data}, static_cast<std::size_t>(count), 0, 0);
+}
+
+}  // namespace
+
 struct ProcessGroup::Impl {
   c10::intrusive_ptr<c10d::Store> store;
-  c10::intrusive_ptr<c10d::ProcessGroupGloo> group;
-  // The float32 sums of every mini-batch: Gloo's ring on pairs the calling thread polls itself.
-  // Through ProcessGroupGloo each sum hops to its worker thread and back, and on a virtual
-  // machine those wake-ups cost more than the arithmetic of a small batch.
-  std::shared_ptr<gloo::rendezvous::Context> polled;
-  torch::Tensor ring_buffer;  // the ring is bound to one buffer; remade when the size changes
-  std::unique_ptr<gloo::AllreduceRing<float>> ring;
+  // Every sum and broadcast runs on Gloo's algorithms over pairs that the calling thread polls
+  // itself. Through c10d's ProcessGroupGloo each call hops to a worker thread and back, and on a
+  // virtual machine those wake-ups cost more than the arithmetic of a small batch (570 us for one
+  // value against 30 us here).
+  std::shared_ptr<gloo::rendezvous::Context> context;
+  // Gloo binds an algorithm to one buffer and to slots that every rank numbers alike, so each
+  // (kind, type, length) is made once, in the same order on every rank, and kept: a training run
+  // uses a handful (a stage's gradients, a loss, its weights).
+  struct Bound {
+    torch::Tensor buffer;
+    std::unique_ptr<gloo::Algorithm> algorithm;
+  };
+  std::map<std::tuple<Collective, c10::ScalarType, std::int64_t>, Bound> made;
+
+  // Runs `kind` on `flat` (float32 or float64, any shape, contiguous or not) in place.
+  void run(Collective kind, torch::Tensor& flat) {
+    const c10::ScalarType type = flat.scalar_type();
+    // Gloo's ring counts bytes in an int. Both are the callers' mistakes, never the user's.
+    if ((type != torch::kFloat32 && type != torch::kFloat64) || flat.numel() > std::numeric_limits<int>::max() / 8)
+      throw TrainError(std::string("a sum or broadcast over the ranks takes at most 2^28 float32 or float64 values, not ") +
+                       std::to_string(flat.numel()) + " of " + c10::toString(type));
+    const auto key = std::make_tuple(kind, type, flat.numel());
+    auto it = made.find(key);
+    if (it == made.end()) {
+      // Every rank calls the same sequence of collectives, so a full table is emptied on all of
+      // them at the same call and the slots stay paired.
+      if (made.size() >= 16) made.clear();
+      Bound b;
+      b.buffer = torch::empty({flat.numel()}, flat.options());
+      b.algorithm = type == torch::kFloat32 ? make_collective(kind, context, b.buffer.data_ptr<float>(), flat.numel())
+                                            : make_collective(kind, context, b.buffer.data_ptr<double>(), flat.numel());
+      it = made.emplace(key, std::move(b)).first;
+    }
+    Bound& b = it->second;
+    b.buffer.copy_(flat.reshape({-1}));
+    b.algorithm->run();
+    flat.copy_(b.buffer.view_as(flat));
+  }
 };
 
 ProcessGroup::ProcessGroup(const Rendezvous& r) : rendezvous_(r), impl_(std::make_unique<Impl>()) {}
@@ -108,6 +161,7 @@ Result<std::shared_ptr<ProcessGroup>> ProcessGroup::join(const Rendezvous& r) {
   const std::string where = "rank " + std::to_string(r.rank) + " of " + std::to_string(r.world) + " (MASTER_ADDR " + r.address + ":" +
                             std::to_string(r.port) + ")";
   std::shared_ptr<ProcessGroup> g(new ProcessGroup(r));
+  if (r.world == 1) return g;
   try {
     c10d::TCPStoreOptions o;
     o.port = static_cast<std::uint16_t>(r.port);
@@ -116,70 +170,41 @@ Result<std::shared_ptr<ProcessGroup>> ProcessGroup::join(const Rendezvous& r) {
     o.waitWorkers = true;
     o.timeout = r.timeout;
     g->impl_->store = c10::make_intrusive<c10d::TCPStore>(r.address, o);
-    auto options = c10d::ProcessGroupGloo::Options::create(r.timeout);
-    // The network interface: GLOO_SOCKET_IFNAME when given (as PyTorch reads it), loopback when
-    // every rank is on this machine, else the one this host's name resolves to.
+    // The network interface, chosen as c10d's Gloo backend chooses it: GLOO_SOCKET_IFNAME when
+    // given (as PyTorch reads it), loopback when every rank is on this machine, else the one this
+    // host's name resolves to.
     const char* interface = std::getenv("GLOO_SOCKET_IFNAME");
     const bool loopback = r.address == "localhost" || r.address.rfind("127.", 0) == 0;
-    options->devices.push_back(interface && *interface ? c10d::ProcessGroupGloo::createDeviceForInterface(interface)
-                               : loopback              ? c10d::ProcessGroupGloo::createDeviceForHostname("127.0.0.1")
-                                                       : c10d::ProcessGroupGloo::createDefaultDevice());
-    g->impl_->group = c10::make_intrusive<c10d::ProcessGroupGloo>(g->impl_->store, r.rank, r.world, options);
-    if (r.world > 1) {
-      GlooStore store(g->impl_->store);
-      gloo::rendezvous::PrefixStore prefix("decouple-polled", store);
-      auto context = std::make_shared<gloo::rendezvous::Context>(r.rank, r.world);
-      context->setTimeout(r.timeout);
-      context->connectFullMesh(prefix, options->devices.front());
-      // A rank that spins while it waits keeps its core awake (no wake-up at all), which pays
-      // only while every local rank has a core of its own; otherwise the spinning would take
-      // the core from the rank it waits for, and the read blocks instead (one wake-up).
-      const bool spin = static_cast<unsigned>(r.local_world) <= std::max(1u, std::thread::hardware_concurrency());
-      for (int i = 0; i < r.world; ++i)
-        if (i != r.rank) context->getPair(i)->setSync(true, spin);
-      g->impl_->polled = context;
-    }
+    std::shared_ptr<gloo::transport::Device> device = interface && *interface ? c10d::ProcessGroupGloo::createDeviceForInterface(interface)
+                                                      : loopback              ? c10d::ProcessGroupGloo::createDeviceForHostname("127.0.0.1")
+                                                                              : c10d::ProcessGroupGloo::createDefaultDevice();
+    GlooStore store(g->impl_->store);
+    gloo::rendezvous::PrefixStore prefix("decouple", store);
+    auto context = std::make_shared<gloo::rendezvous::Context>(r.rank, r.world);
+    context->setTimeout(r.timeout);
+    context->connectFullMesh(prefix, device);
+    // A rank that spins while it waits keeps its core awake (no wake-up at all), which pays only
+    // while every local rank has a core of its own; otherwise the spinning would take the core
+    // from the rank it waits for, and the read blocks instead (one wake-up).
+    const bool spin = static_cast<unsigned>(r.local_world) <= std::max(1u, std::thread::hardware_concurrency());
+    for (int i = 0; i < r.world; ++i)
+      if (i != r.rank) context->getPair(i)->setSync(true, spin);
+    g->impl_->context = context;
   } catch (const std::exception& e) {
     return error_at(where, std::string("cannot join the other ranks: ") + e.what());
   }
   return g;
 }
 
-void ProcessGroup::sum(torch::Tensor& flat) {
-  if (!impl_->polled || flat.scalar_type() != torch::kFloat32) {
-    wait([&](std::vector<at::Tensor>& t) { return impl_->group->allreduce(t); }, flat);
-    return;
-  }
-  try {
-    Impl& m = *impl_;
-    if (!m.ring || m.ring_buffer.numel() != flat.numel()) {
-      m.ring.reset();
-      m.ring_buffer = torch::empty({flat.numel()}, torch::kFloat32);
-      m.ring = std::make_unique<gloo::AllreduceRing<float>>(m.polled, std::vector<float*>{m.ring_buffer.data_ptr<float>()},
-                                                            static_cast<int>(flat.numel()));
-    }
-    m.ring_buffer.copy_(flat.reshape({-1}));
-    m.ring->run();
-    flat.copy_(m.ring_buffer.view_as(flat));
-  } catch (const std::exception& e) {
-    throw lost_ranks(rank(), world(), e);
-  }
-}
+void ProcessGroup::sum(torch::Tensor& flat) { collective(false, flat); }
 
-void ProcessGroup::broadcast(torch::Tensor& flat) {
-  wait([&](std::vector<at::Tensor>& t) { return impl_->group->broadcast(t); }, flat);
-}
+void ProcessGroup::broadcast(torch::Tensor& flat) { collective(true, flat); }
 
-void ProcessGroup::wait(const std::function<c10::intrusive_ptr<c10d::Work>(std::vector<at::Tensor>&)>& start, torch::Tensor& flat) {
-  std::vector<at::Tensor> tensors{flat};
+void ProcessGroup::collective(bool broadcast, torch::Tensor& flat) {
+  if (world() == 1) return;
   try {
-    const c10::intrusive_ptr<c10d::Work> work = start(tensors);
-    // Yielding instead of sleeping keeps this core awake for Gloo's threads, whose wake-ups
-    // otherwise cost more than a small message (a waiting core goes idle; waking it is slow
-    // on a virtual machine). Gloo's timeout completes the work with its error.
-    while (!work->isCompleted()) std::this_thread::yield();
-    work->wait();
-  } catch (const std::exception& e) {
+    impl_->run(broadcast ? Collective::kBroadcast : Collective::kSum, flat);
+  } catch (const gloo::Exception& e) {
     throw lost_ranks(rank(), world(), e);
   }
 }

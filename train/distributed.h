@@ -4,9 +4,10 @@
 // its share of the rows (of a mini-batch, or of the full batch for SCG and L-BFGS), and the
 // gradients and losses are summed over the ranks, so every rank takes the same step. With the same
 // seed and global batch a run on N ranks follows the one-process run up to the order of the sums.
-// The float32 sums (gradients, every mini-batch) run on Gloo's ring directly, on connections the
-// training thread reads itself, without c10d's worker threads: each hop to a thread and back cost
-// more than a small batch's arithmetic here. The rendezvous, broadcasts and float64 sums stay c10d's.
+// c10d serves the rendezvous (its TCPStore) and picks the network interface as its Gloo backend
+// does; the sums and broadcasts run on Gloo's algorithms directly, on connections the training
+// thread reads itself, without c10d's worker threads: each hop to a thread and back cost more
+// than a small batch's arithmetic here.
 //
 // Ranks meet through the usual variables: WORLD_SIZE, RANK, MASTER_ADDR, MASTER_PORT (rank 0 serves
 // the rendezvous there). `decouple-train --nproc N` sets them for N processes on this machine.
@@ -23,10 +24,6 @@
 #include <string>
 #include <utility>
 #include <vector>
-
-namespace c10d {
-class Work;
-}
 
 namespace decouple::train {
 
@@ -69,8 +66,8 @@ class ProcessGroup {
  private:
   struct Impl;
   explicit ProcessGroup(const Rendezvous& r);
-  // Starts a collective on `flat` and waits for it; a failure (a rank gone, the timeout) throws.
-  void wait(const std::function<c10::intrusive_ptr<c10d::Work>(std::vector<at::Tensor>&)>& start, torch::Tensor& flat);
+  // A sum or broadcast of `flat` in place; a failure (a rank gone, the timeout) throws TrainError.
+  void collective(bool broadcast, torch::Tensor& flat);
   Rendezvous rendezvous_;
   std::unique_ptr<Impl> impl_;
 };

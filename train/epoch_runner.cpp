@@ -17,6 +17,11 @@ double evaluate(Problem& p, const torch::Tensor& x, const torch::Tensor& y, std:
   // the same float32 gradient whatever the order of the additions, and N ranks follow one
   // process's full-batch optimisation (SCG, L-BFGS, whose line searches turn any difference into
   // other steps) step for step.
+  // At least kPieces pieces (of kMinRows rows or more) however large `chunk` allows them, so that
+  // the ranks' shares are even: the pieces cannot depend on the number of ranks, and a set of one
+  // or two chunks left a rank idle.
+  constexpr std::int64_t kPieces = 32, kMinRows = 64;
+  chunk = std::min(chunk, std::max(kMinRows, (n + kPieces - 1) / kPieces));
   const std::int64_t chunks = (n + chunk - 1) / chunk;
   std::int64_t first = 0, last = chunks;
   if (p.group) std::tie(first, last) = shard(chunks, p.group->rank(), p.group->world());

@@ -27,8 +27,9 @@ struct Problem {
   std::shared_ptr<ProcessGroup> group;
 };
 
-/// Mean squared error of `p.forward` over the rows of `x` against `y`, computed `chunk` rows at a
-/// time to bound memory; NaN for no rows. With `accumulate_gradient`, the gradients of that mean
+/// Mean squared error of `p.forward` over the rows of `x` against `y`, computed at most `chunk`
+/// rows at a time to bound memory, and in at least 32 pieces (of 64 rows or more) so that ranks
+/// share them evenly; NaN for no rows. With `accumulate_gradient`, the gradients of that mean
 /// are added to the module's .grad. The chunks' gradients are summed in double, and with a process
 /// group each rank evaluates a run of the same chunks and the loss (and the gradients) are summed
 /// over the ranks, so any number of ranks gives one process's gradient (to float32 rounding of

@@ -45,7 +45,8 @@ void StageSettings::visit(SettingsVisitor& v) {
            "share of the training part held out for those checks (never the test part): whole clips when data.split.by is clip, "
            "frames otherwise");
   v.whole("chunk", chunk, Range::closed(1, 1 << 24),
-          "frames per piece when full-batch losses and gradients are accumulated, bounding memory");
+          "most frames per piece when full-batch losses and gradients are accumulated, bounding memory (a set is cut into at least "
+          "32 pieces of 64 frames or more, which the ranks of --nproc share)");
   v.number("scg_sigma", scg_sigma, Range::closed(1e-12, 1), "", "scg: finite-difference step for the curvature (scaled by 1/|p|)");
   v.number("scg_lambda", scg_lambda, Range::closed(1e-15, 1), "", "scg: initial scale of the Levenberg-Marquardt term");
   v.number("min_gradient", min_gradient, Range::closed(0, 1), "", "scg, lbfgs: stop when the gradient norm falls below");

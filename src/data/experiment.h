@@ -46,7 +46,7 @@ struct StageSettings {
   int batch_size = 256;              ///< adam, sgd
   int patience = 6;                  ///< stop after this many validation checks without improvement
   double validation_fraction = 0.1;  ///< of the training part, for early stopping (whole clips when the split is by clip)
-  int chunk = 8192;                  ///< frames per gradient chunk in full-batch optimisers (memory bound)
+  int chunk = 8192;                  ///< most frames per piece of a full-batch loss and gradient (memory bound)
   double scg_sigma = 5e-5;           ///< scg: step for the curvature estimate
   double scg_lambda = 5e-7;          ///< scg: initial scale
   double min_gradient = 1e-6;        ///< scg, lbfgs: stop when the gradient norm falls below
