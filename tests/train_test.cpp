@@ -571,21 +571,22 @@ TEST(Distributed, NprocStartsTheRanksOnThisMachine) {
       << slurp_log(dir + "/again.log");
 }
 
-// A rank that dies stops the others with an error within the timeout, never a hang.
-TEST(Distributed, AKilledRankStopsTheOtherWithAnError) {
+// Rank 1 of two sent `signal` once training runs; rank 0 must stop with an error on its own
+// (its timeout is `timeout` seconds) and never hang. Returns rank 0's log.
+std::string rank_0_after_rank_1_gets(int signal, const std::string& name, int timeout) {
   const std::string bin = DECOUPLE_TRAIN_BIN;
-  const std::string dir = testing::temp_path("ranks-killed");
+  const std::string dir = testing::temp_path("ranks-" + name);
   const std::string config = tiny_config(dir, "adam", 100000);  // far longer than the test waits
   const int port = free_port();
-  const std::vector<std::string> args = {bin, config, "--set", "run.name=killed"};
-  const pid_t r0 = spawn_rank(args, 0, 2, port, dir + "/rank0.log", {"DECOUPLE_DIST_TIMEOUT=20"});
-  const pid_t r1 = spawn_rank(args, 1, 2, port, dir + "/rank1.log", {"DECOUPLE_DIST_TIMEOUT=20"});
+  const std::vector<std::string> args = {bin, config, "--set", "run.name=" + name};
+  const std::string env = "DECOUPLE_DIST_TIMEOUT=" + std::to_string(timeout);
+  const pid_t r0 = spawn_rank(args, 0, 2, port, dir + "/rank0.log", {env});
+  const pid_t r1 = spawn_rank(args, 1, 2, port, dir + "/rank1.log", {env});
   // Once training runs (rank 0 has written an epoch), rank 1 goes.
-  const std::string metrics = dir + "/killed/metrics.jsonl";
+  const std::string metrics = dir + "/" + name + "/metrics.jsonl";
   for (int waited = 0; waited < 60000 && !fs::exists(metrics); waited += 10) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  ASSERT_TRUE(fs::exists(metrics)) << slurp_log(dir + "/rank0.log");
-  kill(r1, SIGKILL);
-  wait_for(r1);
+  EXPECT_TRUE(fs::exists(metrics)) << slurp_log(dir + "/rank0.log");
+  kill(r1, signal);
   const auto start = std::chrono::steady_clock::now();
   int status = 0;
   bool ended = false;
@@ -596,17 +597,50 @@ TEST(Distributed, AKilledRankStopsTheOtherWithAnError) {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  kill(r1, SIGKILL);
+  wait_for(r1);
   if (!ended) {
     kill(r0, SIGKILL);
     wait_for(r0);
   }
-  ASSERT_TRUE(ended) << "rank 0 still ran 60 s after rank 1 was killed";
+  EXPECT_TRUE(ended) << "rank 0 still ran 60 s after rank 1 got signal " << signal;
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) != 0);
   const std::string log = slurp_log(dir + "/rank0.log");
   EXPECT_NE(log.find("lost the other ranks"), std::string::npos) << log;
-  std::printf("rank 0 stopped %.1f s after rank 1 was killed: %s",
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+  std::printf("rank 0 stopped %.1f s after rank 1 got signal %d: %s", seconds, signal,
               log.substr(log.rfind('\n', log.size() - 2) + 1).c_str());
+  return log;
+}
+
+// A rank that dies stops the others with an error at once (the connection closes).
+TEST(Distributed, AKilledRankStopsTheOtherWithAnError) { rank_0_after_rank_1_gets(SIGKILL, "killed", 20); }
+
+// A rank that hangs (stopped, its connections open) stops the others at the timeout.
+TEST(Distributed, AFrozenRankStopsTheOtherAtTheTimeout) {
+  const std::string log = rank_0_after_rank_1_gets(SIGSTOP, "frozen", 2);
+  EXPECT_NE(log.find("timeout"), std::string::npos) << log;
+}
+
+// Three ranks, where a ring's sums could differ between the ranks: they hold the same weights at
+// every epoch (DECOUPLE_DIST_VERIFY=1) and end where one process ends.
+TEST(Distributed, ThreeRanksHoldIdenticalWeights) {
+  const std::string bin = DECOUPLE_TRAIN_BIN;
+  const std::string dir = testing::temp_path("ranks-three");
+  const std::string config = tiny_config(dir, "adam", 2);
+  ASSERT_EQ(wait_for(spawn({bin, config, "--set", "run.name=one"})), 0) << slurp_log(spawn_log());
+  const int port = free_port();
+  const std::vector<std::string> args = {bin, config, "--set", "run.name=three"};
+  std::vector<pid_t> ranks;
+  for (int r = 0; r < 3; ++r)
+    ranks.push_back(spawn_rank(args, r, 3, port, dir + "/rank" + std::to_string(r) + ".log", {"DECOUPLE_DIST_VERIFY=1"}));
+  for (int r = 0; r < 3; ++r)
+    EXPECT_EQ(wait_for(ranks[static_cast<std::size_t>(r)]), 0) << slurp_log(dir + "/rank" + std::to_string(r) + ".log");
+  const nlohmann::json one = nlohmann::json::parse(slurp_log(dir + "/one/summary.json"));
+  const nlohmann::json three = nlohmann::json::parse(slurp_log(dir + "/three/summary.json"));
+  ASSERT_EQ(three.at("stages").size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i)
+    EXPECT_NEAR(one["stages"][i]["test_mse"].get<double>(), three["stages"][i]["test_mse"].get<double>(), 1e-4);
 }
 
 // ---- hardening (issue 14) -------------------------------------------------------------------------
