@@ -151,6 +151,34 @@ TEST(LaneMath, SinCosOfHalfDegreesAreLibmsAndExactOnQuarterTurns) {
   EXPECT_LE(worst, 4.0);  // absolute, in units of 2^-52
 }
 
+// Quaternions in lanes: canonical() is canonical() of each lane, signed zeros and all, and the
+// product is Eigen's to rounding; a short load fills the spare lanes with the identity.
+TEST(LaneMath, QuaternionLanesAreCanonicalAndMultiplyAsEigen) {
+  constexpr int N = 8;
+  std::mt19937 rng(5);
+  std::vector<Quat> qs;
+  for (int i = 0; i < 40; ++i) qs.push_back(random_quat(rng));
+  // The hemisphere's edge: w of either zero, and the first non-zero of x, y, z of either sign.
+  for (double w : {0.0, -0.0})
+    for (const Eigen::Vector3d& v : {Eigen::Vector3d(-1, 0, 0), Eigen::Vector3d(0, -1, 0), Eigen::Vector3d(0, 0, -1),
+                                     Eigen::Vector3d(-0.0, 0.6, -0.8), Eigen::Vector3d(0, -0.0, 1), Eigen::Vector3d(0.6, -0.8, 0)})
+      qs.emplace_back(w, v.x(), v.y(), v.z());
+  while (qs.size() % N) qs.push_back(Quat(-1, 0, 0, 0));
+  double worst = 0.0;
+  for (std::size_t at = 0; at < qs.size(); at += N) {
+    const QuatLanes<N> a = QuatLanes<N>::load(&qs[at], N), c = a.canonical();
+    const QuatLanes<N> b = QuatLanes<N>::load(&qs[(at + N) % qs.size()], N), ab = a * b;
+    for (int i = 0; i < N; ++i) {
+      const Quat want = canonical(qs[at + i]);
+      EXPECT_EQ(c.at(i).coeffs(), want.coeffs()) << at + i;
+      worst = std::max(worst, (ab.at(i).coeffs() - (qs[at + i] * qs[(at + N) % qs.size() + i]).coeffs()).cwiseAbs().maxCoeff());
+    }
+  }
+  EXPECT_LE(worst, 4 * 0x1p-52);
+  const QuatLanes<N> few = QuatLanes<N>::load(qs.data(), 3);
+  for (int i = 3; i < N; ++i) EXPECT_EQ(few.at(i).coeffs(), Quat::Identity().coeffs());
+}
+
 // The angles as euler_from_quat computed them with libm's atan2, before the lanes.
 Eigen::Vector3d libm_euler(const Quat& q, const EulerOrder& order) {
   const Eigen::Matrix3d r = q.normalized().toRotationMatrix();

@@ -10,6 +10,7 @@
 #include "core/quaternion.h"
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -53,12 +54,21 @@ Lanes<N> horner(const std::array<double, K>& c, const Lanes<N>& z) {
 template <int N>
 Lanes<N> atan2_first_quadrant(const Lanes<N>& y, const Lanes<N>& x) {
   using namespace lane_math;
-  const auto steep = y > x;
-  const Lanes<N> a = y.min(x), b = y.max(x);
-  const auto far = a > kTanPi8 * b;
-  const Lanes<N> u = far.select(a - b, a) / far.select(a + b, b);
-  const Lanes<N> angle = u * horner(kAtan, Lanes<N>(u * u)) + far.select(Lanes<N>::Constant(kPi / 4), 0.0);
-  return steep.select(kPi / 2 - angle, angle);
+  // Lane loops rather than Eigen's select, which runs one lane at a time with branches in Eigen
+  // 3.4; these the compiler vectorizes.
+  Lanes<N> num, den, offset;
+  for (int i = 0; i < N; ++i) {
+    const double a = std::min(y[i], x[i]), b = std::max(y[i], x[i]);
+    const bool far = a > kTanPi8 * b;
+    num[i] = far ? a - b : a;
+    den[i] = far ? a + b : b;
+    offset[i] = far ? kPi / 4 : 0.0;
+  }
+  const Lanes<N> u = num / den;
+  const Lanes<N> angle = u * horner(kAtan, Lanes<N>(u * u)) + offset;
+  Lanes<N> out;
+  for (int i = 0; i < N; ++i) out[i] = y[i] > x[i] ? kPi / 2 - angle[i] : angle[i];
+  return out;
 }
 
 /// atan2(y, x) in every quadrant, in [-pi, pi], with libm's signs of zero: atan2(+-0, x) is +-0
@@ -86,6 +96,47 @@ Lanes<N> sin_first_quadrant(const Lanes<N>& x) {
 template <int N>
 Lanes<N> cos_first_quadrant(const Lanes<N>& x) {
   return lane_math::horner(lane_math::kCos, Lanes<N>(x * x));
+}
+
+/// N quaternions side by side, each component in its own lanes, so that products and selections
+/// over a block of joints are vector arithmetic.
+template <int N>
+struct QuatLanes {
+  Lanes<N> w, x, y, z;
+
+  /// `count` (at most N) quaternions from `q`; the spare lanes hold the identity.
+  static QuatLanes load(const Quat* q, int count) {
+    QuatLanes l{Lanes<N>::Ones(), Lanes<N>::Zero(), Lanes<N>::Zero(), Lanes<N>::Zero()};
+    for (int i = 0; i < count; ++i) {
+      l.w[i] = q[i].w();
+      l.x[i] = q[i].x();
+      l.y[i] = q[i].y();
+      l.z[i] = q[i].z();
+    }
+    return l;
+  }
+  /// Lane i as a quaternion.
+  Quat at(int i) const { return Quat(w[i], x[i], y[i], z[i]); }
+  QuatLanes conjugate() const { return {w, -x, -y, -z}; }
+  /// The same rotations on the hemisphere core/quaternion's canonical() picks (w > 0, or the first
+  /// non-zero of x, y, z positive when w is 0), lane by lane equal to it.
+  QuatLanes canonical() const {
+    // A loop of branch-free lanes, which the compiler vectorizes (Eigen 3.4's select on a
+    // combined condition runs one lane at a time, with branches).
+    Lanes<N> sign;
+    for (int i = 0; i < N; ++i) {
+      const bool first_negative = (x[i] < 0.0) | ((x[i] == 0.0) & ((y[i] < 0.0) | ((y[i] == 0.0) & (z[i] < 0.0))));
+      sign[i] = ((w[i] < 0.0) | ((w[i] == 0.0) & first_negative)) ? -1.0 : 1.0;
+    }
+    return {sign * w, sign * x, sign * y, sign * z};
+  }
+};
+
+/// The Hamilton product a * b of each lane (core/quaternion.h: a after b).
+template <int N>
+QuatLanes<N> operator*(const QuatLanes<N>& a, const QuatLanes<N>& b) {
+  return {a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z, a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
+          a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x, a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w};
 }
 
 /// sin and cos of half of `degrees` (any finite angle), for quaternions of BVH channels. The

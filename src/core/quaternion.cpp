@@ -202,12 +202,6 @@ Quat quat_slerp(const Quat& a, const Quat& b, double t) {
   return Quat(Eigen::Vector4d(wa * a.coeffs() + wb * bc));
 }
 
-Quat quat_normalize(const Quat& q) {
-  const double n = q.norm();
-  if (!(n > 1e-300) || !std::isfinite(n)) return Quat::Identity();
-  return Quat(q.coeffs() / n);
-}
-
 Quat heading_of(const Quat& global, Axis up_axis, Axis forward_axis) {
   const Eigen::Vector3d up = Eigen::Vector3d::Unit(static_cast<int>(up_axis)),
                         forward = Eigen::Vector3d::Unit(static_cast<int>(forward_axis));

@@ -16,6 +16,7 @@
 #include <Eigen/Geometry>
 
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -114,7 +115,12 @@ Quat quat_slerp(const Quat& a, const Quat& b, double t);
 Quat quat_mean(const Quat* rotations, const double* weights, int count);
 
 /// q / |q|; a quaternion whose norm is not a positive finite number becomes identity (a network
-/// output of all zeros has no rotation to keep).
-Quat quat_normalize(const Quat& q);
+/// output of all zeros has no rotation to keep). Inline: the live frame normalizes every joint's
+/// prediction.
+inline Quat quat_normalize(const Quat& q) {
+  const double n = q.norm();
+  if (!(n > 1e-300) || !std::isfinite(n)) return Quat::Identity();
+  return Quat(q.coeffs() / n);
+}
 
 }  // namespace decouple

@@ -50,27 +50,28 @@ double ActivityFilter::activity(double angle) const { return activities(JointLan
 void split_joints(const Quat* original, const Quat* predicted, int count, const ActivityFilter& filter, JointLayers* out) noexcept {
   for (int at = 0; at < count; at += kSplitBlock) {
     const int n = std::min(kSplitBlock, count - at);
-    Quat e[kSplitBlock];
-    JointLanes s = JointLanes::Zero(), w = JointLanes::Ones();  // spare lanes: the identity
-    for (int i = 0; i < n; ++i) {
-      e[i] = canonical(original[at + i] * predicted[at + i].conjugate());
-      s[i] = e[i].vec().norm();
-      w[i] = e[i].w();
-    }
-    const JointLanes angle = 2.0 * atan2_first_quadrant(s, w);  // in [0, pi] on the canonical hemisphere
+    // Spare lanes are identities on both sides: E = 1, angle 0.
+    const QuatLanes<kSplitBlock> o = QuatLanes<kSplitBlock>::load(original + at, n);
+    const QuatLanes<kSplitBlock> e = (o * QuatLanes<kSplitBlock>::load(predicted + at, n).conjugate()).canonical();
+    const JointLanes s = (e.x * e.x + e.y * e.y + e.z * e.z).sqrt();
+    const JointLanes angle = 2.0 * atan2_first_quadrant(s, e.w);  // in [0, pi] on the canonical hemisphere
     const JointLanes activity = filter.activities(angle);
     const JointLanes half = 0.5 * activity * angle;  // in [0, pi/2]
+    // E* = E where A is 1 or E is the identity, else E^A: the same axis, A times the angle.
     const JointLanes sin_half = sin_first_quadrant(half), cos_half = cos_first_quadrant(half);
+    JointLanes w, scale;  // E*'s w, and the factor of E's axis part (lane loop: see canonical())
+    for (int i = 0; i < kSplitBlock; ++i) {
+      const bool whole = (activity[i] == 1.0) | (s[i] < 1e-15);
+      w[i] = whole ? e.w[i] : cos_half[i];
+      scale[i] = whole ? 1.0 : sin_half[i] / s[i];
+    }
+    const QuatLanes<kSplitBlock> partial{w, e.x * scale, e.y * scale, e.z * scale};
+    const QuatLanes<kSplitBlock> mechanics = partial.conjugate() * o;  // so that E* * B' = O to rounding
     for (int i = 0; i < n; ++i) {
       JointLayers& l = out[at + i];
       l.activity = activity[i];
-      if (l.activity == 1.0 || s[i] < 1e-15) {  // E* = E
-        l.expression = e[i];
-      } else {  // E^A: the same axis, A times the angle
-        const Eigen::Vector3d v = e[i].vec() * (sin_half[i] / s[i]);
-        l.expression = Quat(cos_half[i], v.x(), v.y(), v.z());
-      }
-      l.mechanics = l.expression.conjugate() * original[at + i];  // so that E* * B' = O to rounding
+      l.expression = partial.at(i);
+      l.mechanics = mechanics.at(i);
     }
   }
 }
