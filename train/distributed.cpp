@@ -92,10 +92,6 @@ TrainError lost_ranks(int rank, int world, const std::exception& e) {
                         .message);
 }
 
-}  // namespace
-
-namespace {
-
 enum class Collective { kSum, kBroadcast };
 
 // A Gloo collective bound to `data` (`count` values): the sum is the chunked ring, which reduces
