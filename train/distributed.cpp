@@ -124,8 +124,19 @@ struct ProcessGroup::Impl {
   };
   std::map<std::tuple<Collective, c10::ScalarType, std::int64_t>, Bound> made;
 
-  // Runs `kind` on `flat` (float32 or float64, any shape, contiguous or not) in place.
-  void run(Collective kind, torch::Tensor& flat) {
+  // Runs `kind` on `flat` (float32 or float64, any shape, contiguous or not) in place for rank
+  // `r`; a rank gone or silent for the timeout throws TrainError naming them.
+  void run(Collective kind, torch::Tensor& flat, const Rendezvous& r) {
+    if (r.world == 1) return;
+    try {
+      run_unguarded(kind, flat);
+    } catch (const gloo::Exception& e) {
+      throw lost_ranks(r.rank, r.world, e);
+    }
+  }
+
+ private:
+  void run_unguarded(Collective kind, torch::Tensor& flat) {
     const c10::ScalarType type = flat.scalar_type();
     // Gloo's ring counts bytes in an int. Both are the callers' mistakes, never the user's.
     if ((type != torch::kFloat32 && type != torch::kFloat64) || flat.numel() > std::numeric_limits<int>::max() / 8)
@@ -192,18 +203,9 @@ Result<std::shared_ptr<ProcessGroup>> ProcessGroup::join(const Rendezvous& r) {
   return g;
 }
 
-void ProcessGroup::sum(torch::Tensor& flat) { collective(false, flat); }
+void ProcessGroup::sum(torch::Tensor& flat) { impl_->run(Collective::kSum, flat, rendezvous_); }
 
-void ProcessGroup::broadcast(torch::Tensor& flat) { collective(true, flat); }
-
-void ProcessGroup::collective(bool broadcast, torch::Tensor& flat) {
-  if (world() == 1) return;
-  try {
-    impl_->run(broadcast ? Collective::kBroadcast : Collective::kSum, flat);
-  } catch (const gloo::Exception& e) {
-    throw lost_ranks(rank(), world(), e);
-  }
-}
+void ProcessGroup::broadcast(torch::Tensor& flat) { impl_->run(Collective::kBroadcast, flat, rendezvous_); }
 
 void broadcast_parameters(ProcessGroup& group, torch::nn::Module& module) {
   torch::NoGradGuard no_grad;

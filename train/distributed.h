@@ -19,7 +19,6 @@
 
 #include <chrono>
 #include <cstdint>
-#include <functional>
 #include <memory>
 #include <string>
 #include <utility>
@@ -66,8 +65,6 @@ class ProcessGroup {
  private:
   struct Impl;
   explicit ProcessGroup(const Rendezvous& r);
-  // A sum or broadcast of `flat` in place; a failure (a rank gone, the timeout) throws TrainError.
-  void collective(bool broadcast, torch::Tensor& flat);
   Rendezvous rendezvous_;
   std::unique_ptr<Impl> impl_;
 };

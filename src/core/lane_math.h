@@ -6,6 +6,10 @@
 // short polynomials, evaluated here over a whole block at once, so each step is independent vector
 // arithmetic. Accuracy: within a few units in the last place of libm (tests compare them on dense
 // grids); inputs are radians.
+//
+// Choices between two values per lane are written as plain loops over the lanes with `?:`, which
+// GCC vectorizes into masked blends; Eigen 3.4's `select` on a comparison runs one lane at a time
+// with branches, and it showed as most of the split's time in a profile.
 
 #include "core/quaternion.h"
 
@@ -54,8 +58,6 @@ Lanes<N> horner(const std::array<double, K>& c, const Lanes<N>& z) {
 template <int N>
 Lanes<N> atan2_first_quadrant(const Lanes<N>& y, const Lanes<N>& x) {
   using namespace lane_math;
-  // Lane loops rather than Eigen's select, which runs one lane at a time with branches in Eigen
-  // 3.4; these the compiler vectorizes.
   Lanes<N> num, den, offset;
   for (int i = 0; i < N; ++i) {
     const double a = std::min(y[i], x[i]), b = std::max(y[i], x[i]);
@@ -121,8 +123,6 @@ struct QuatLanes {
   /// The same rotations on the hemisphere core/quaternion's canonical() picks (w > 0, or the first
   /// non-zero of x, y, z positive when w is 0), lane by lane equal to it.
   QuatLanes canonical() const {
-    // A loop of branch-free lanes, which the compiler vectorizes (Eigen 3.4's select on a
-    // combined condition runs one lane at a time, with branches).
     Lanes<N> sign;
     for (int i = 0; i < N; ++i) {
       const bool first_negative = (x[i] < 0.0) | ((x[i] == 0.0) & ((y[i] < 0.0) | ((y[i] == 0.0) & (z[i] < 0.0))));

@@ -59,7 +59,7 @@ void split_joints(const Quat* original, const Quat* predicted, int count, const 
     const JointLanes half = 0.5 * activity * angle;  // in [0, pi/2]
     // E* = E where A is 1 or E is the identity, else E^A: the same axis, A times the angle.
     const JointLanes sin_half = sin_first_quadrant(half), cos_half = cos_first_quadrant(half);
-    JointLanes w, scale;  // E*'s w, and the factor of E's axis part (lane loop: see canonical())
+    JointLanes w, scale;  // E*'s w, and the factor of E's axis part (a lane loop: core/lane_math.h)
     for (int i = 0; i < kSplitBlock; ++i) {
       const bool whole = (activity[i] == 1.0) | (s[i] < 1e-15);
       w[i] = whole ? e.w[i] : cos_half[i];
