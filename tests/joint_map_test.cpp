@@ -93,6 +93,23 @@ TEST(JointMap, RealRigsOfOtherKindsFindTheirLegsArmsAndSpine) {
   EXPECT_EQ(checked, 4);
 }
 
+// Issue 29: joints without a role (fingers) are matched by their exact name, with or without a
+// namespace prefix, before any role rule; a name two prefixes share is left to the roles.
+TEST(JointMap, ExactNamesWithOrWithoutAPrefixComeFirst) {
+  const Skeleton model = cmu();
+  for (const std::string prefix : {"", "mixamorig:", "mixamorig7:", "rig:", "Armature|"}) {
+    Skeleton rig = model;
+    for (Joint& j : rig.joints) j.name = prefix + j.name;
+    Result<JointMap> m = map_joints(model, rig, "rig.bvh");
+    ASSERT_TRUE(m.ok()) << m.message();
+    for (int j = 0; j < model.size(); ++j) EXPECT_EQ(m.value().rig_joint[j], j) << prefix << model.joints[j].name;
+    EXPECT_TRUE(m.value().model_only.empty()) << prefix;
+    EXPECT_TRUE(m.value().rig_only.empty()) << prefix;
+  }
+  EXPECT_EQ(unprefixed_name("Armature|mixamorig:LeftHand"), "LeftHand");
+  EXPECT_EQ(unprefixed_name("LThumb"), "LThumb");
+}
+
 TEST(JointMap, ARigWithoutLegsIsRefusedWithWhatWasFound) {
   Skeleton rig;
   for (const auto& [name, parent] : std::vector<std::pair<std::string, int>>{{"pelvis", -1}, {"spine", 0}, {"arm_l", 1}}) {

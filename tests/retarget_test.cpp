@@ -256,6 +256,139 @@ TEST(Retarget, AnEditOfSomeJointsLeavesEveryOtherJointOfTheRigAsItWas) {
   EXPECT_GE(changed, 4);  // the arm and the head did change
 }
 
+// `clip` with joints in another order (each joint's children visited last to first), names given
+// `prefix`, lengths times `scale`, and, when `extra` is set, a leaf "HeadTop_End" under the head
+// (where the head's End Site was, turning 30 degrees about X): the model's skeleton up to names,
+// order, units and a leaf joint.
+Clip disguised_copy(const Clip& clip, const std::string& prefix, double scale, bool extra) {
+  const Skeleton& s = clip.skeleton;
+  std::vector<int> order, stack{0};
+  while (!stack.empty()) {
+    const int j = stack.back();
+    stack.pop_back();
+    order.push_back(j);
+    for (int c : s.children(j)) stack.push_back(c);  // popped last to first
+  }
+  std::vector<int> new_index(s.size());
+  for (int k = 0; k < s.size(); ++k) new_index[order[k]] = k;
+  Skeleton out;
+  for (int j : order) {
+    Joint joint = s.joints[j];
+    joint.name = prefix + joint.name;
+    joint.parent = joint.parent < 0 ? -1 : new_index[joint.parent];
+    joint.offset *= scale;
+    if (joint.end_site) *joint.end_site *= scale;
+    out.joints.push_back(joint);
+  }
+  const int head = new_index[s.find("Head")];
+  if (extra) {
+    Joint top{prefix + "HeadTop_End", head, *out.joints[head].end_site, out.joints[head].channels, Eigen::Vector3d::Zero()};
+    out.joints[head].end_site.reset();
+    out.joints.insert(out.joints.begin() + head + 1, top);  // right after its parent: parents stay first
+    for (int k = head + 2; k < out.size(); ++k)
+      if (out.joints[k].parent > head) ++out.joints[k].parent;
+  }
+  Clip c = Clip::make(out, clip.num_frames, clip.frame_time);
+  for (int f = 0; f < clip.num_frames; ++f) {
+    for (int k = 0; k < s.size(); ++k) {
+      const int at = extra && k > head ? k + 1 : k;
+      c.rotation(f, at) = clip.rotation(f, order[k]);
+    }
+    if (extra) c.rotation(f, head + 1) = Quat(Eigen::AngleAxisd(kPi / 6, Eigen::Vector3d::UnitX()));
+    c.set_local_translation(f, 0, scale * clip.local_translation(f, 0));
+  }
+  return c;
+}
+
+// Issue 29: a CMU clip after a round trip through another tool (prefixed names, metres, another
+// joint order, one more leaf joint) splits as the clip itself, to 0.01 degrees on every joint;
+// the extra joint is the identity in E* and the input's rotation in B'.
+TEST(Retarget, TheModelsSkeletonInDisguiseSplitsAsItself) {
+  const std::string path = data_file("expressive/05_02.bvh");
+  REQUIRE_DATA(path);
+  Result<Decoupler> d = Decoupler::load(std::string(DECOUPLE_SOURCE_DIR) + "/models/cmu-neutral-300.dcm");
+  ASSERT_TRUE(d.ok()) << d.message();
+  Result<Clip> c = read_bvh(path);
+  ASSERT_TRUE(c.ok()) << c.message();
+  Result<ClipLayers> own = d.value().split(c.value(), path);
+  ASSERT_TRUE(own.ok()) << own.message();
+  struct Case {
+    const char* name;
+    std::string prefix;
+    double scale;
+    bool extra;
+  };
+  for (const Case& k : {Case{"mixamorig: names in metres", "mixamorig:", 0.01, false}, Case{"an extra leaf joint", "", 1.0, true},
+                        Case{"both, Blender's prefix", "Armature|", 0.01, true}}) {
+    const Clip rig = disguised_copy(c.value(), k.prefix, k.scale, k.extra);
+    Result<ModelClip> mapped = d.value().on_model(rig, {}, "copy.bvh");
+    ASSERT_TRUE(mapped.ok()) << mapped.message();
+    ASSERT_TRUE(mapped.value().mapping && mapped.value().mapping->direct()) << k.name;
+    EXPECT_DOUBLE_EQ(mapped.value().mapping->units(), 1.0 / k.scale) << k.name;
+    Result<ClipLayers> l = d.value().split(mapped.value().clip, "copy.bvh");
+    ASSERT_TRUE(l.ok()) << l.message();
+    const Clip mechanics = mapped.value().on_rig(l.value().mechanics, rig);
+    const Clip expression = mapped.value().on_rig(l.value().expression, rig, RigMapping::RigOnly::kIdentity);
+    double worst = 0;
+    std::string where;
+    for (int r = 0; r < rig.num_joints(); ++r) {
+      const std::string name = unprefixed_name(rig.skeleton.joints[r].name);
+      const int j = c.value().skeleton.find(name);
+      for (int f = 0; f < rig.num_frames; ++f) {
+        if (j < 0) {  // the extra joint: the model cannot judge it
+          EXPECT_LT(quat_angle(expression.rotation(f, r)), 1e-9) << name;
+          EXPECT_LT(angle_between(mechanics.rotation(f, r), rig.rotation(f, r)), 1e-9) << name;
+          continue;
+        }
+        for (const auto& [mine, theirs] :
+             {std::pair<const Clip*, const Clip*>{&mechanics, &own.value().mechanics}, {&expression, &own.value().expression}}) {
+          const double a = angle_between(mine->rotation(f, r), theirs->rotation(f, j));
+          if (a > worst) {
+            worst = a;
+            where = name + " frame " + std::to_string(f);
+          }
+        }
+      }
+    }
+    EXPECT_LT(worst * kDegreesPerRadian, 0.01) << k.name << ": at " << where;
+    std::printf("[ disguised ] %s: largest difference %.6f degrees\n", k.name, worst * kDegreesPerRadian);
+  }
+}
+
+// Issue 29: on another rig, joints the model lacks (fingers of an A-pose rig that the model has no
+// names for) hold the identity in E* and the input's rotation in B', so B' * E* = O there too.
+TEST(Retarget, JointsTheModelLacksAreIdentityInTheExpressionAndTheInputInTheMechanics) {
+  const std::string path = data_file("expressive/05_02.bvh");
+  REQUIRE_DATA(path);
+  Result<Decoupler> d = Decoupler::load(std::string(DECOUPLE_SOURCE_DIR) + "/models/cmu-neutral-300.dcm");
+  ASSERT_TRUE(d.ok()) << d.message();
+  Result<Clip> c = read_bvh(path);
+  ASSERT_TRUE(c.ok()) << c.message();
+  Clip rig = derive_mixamo_rig(c.value());
+  for (Joint& j : rig.skeleton.joints)
+    if (j.name == "mixamorig:LThumb" || j.name == "mixamorig:RThumb") j.name += "_Extra";
+  Result<ModelClip> mapped = d.value().on_model(rig, {}, "derived.bvh");
+  ASSERT_TRUE(mapped.ok()) << mapped.message();
+  ASSERT_TRUE(mapped.value().mapping && !mapped.value().mapping->direct());
+  Result<ClipLayers> l = d.value().split(mapped.value().clip, "derived.bvh");
+  ASSERT_TRUE(l.ok()) << l.message();
+  const Clip mechanics = mapped.value().on_rig(l.value().mechanics, rig);
+  const Clip expression = mapped.value().on_rig(l.value().expression, rig, RigMapping::RigOnly::kIdentity);
+  int checked = 0;
+  for (int r = 0; r < rig.num_joints(); ++r) {
+    if (rig.skeleton.joints[r].name.find("_Extra") == std::string::npos) continue;
+    ++checked;
+    double moved = 0;
+    for (int f = 0; f < rig.num_frames; ++f) {
+      EXPECT_LT(quat_angle(expression.rotation(f, r)), 1e-9);
+      EXPECT_LT(angle_between(mechanics.rotation(f, r), rig.rotation(f, r)), 1e-9);
+      moved = std::max(moved, quat_angle(rig.rotation(f, r)));
+    }
+    EXPECT_GT(moved, 0.1) << "the thumb moves in the input";  // so identity and input differ
+  }
+  EXPECT_EQ(checked, 2);
+}
+
 // The shipped model on a neutral Bandai walk: the rig's zero pose lies folded along X and its End
 // Sites are points, so the mapping matches what the zero pose leaves open to the model's body
 // mechanics. Without that step the toes, hands and head came out 150 to 175 degrees "expressive"

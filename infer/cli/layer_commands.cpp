@@ -284,8 +284,8 @@ Status run_split(const SplitOptions& o) {
   const std::vector<char> all(l.mechanics.num_joints(), 1);
   Result<Clip> cleaned = fixed_feet(s.value().features, l.mechanics, mapped.clip, all, !o.no_foot_fix, o.clip);
   if (!cleaned) return cleaned.status();
-  const Clip mechanics = mapped.on_rig(cleaned.value(), clip), expression = mapped.on_rig(l.expression, clip),
-             network = mapped.on_rig(l.network, clip);
+  const Clip mechanics = mapped.on_rig(cleaned.value(), clip),
+             expression = mapped.on_rig(l.expression, clip, RigMapping::RigOnly::kIdentity), network = mapped.on_rig(l.network, clip);
   // The set is written into a temporary folder and put in place whole, so a failure or a kill
   // never leaves new files beside old ones.
   Result<StagedFolder> staged = StagedFolder::begin(o.out, kSplitFiles);

@@ -137,6 +137,9 @@ Status run_stream(const StreamOptions& o) {
   std::vector<Quat> model_rotations(model_skeleton.size()), model_layer(model_skeleton.size());
   std::vector<Eigen::Vector3d> model_translations(std::max(1, model_skeleton.translated_joint_count()));
   std::vector<Eigen::Vector3d> out_translations(translations.size());
+  // The expression of rig joints the model lacks is the identity (to_rig_frame reads the input's
+  // rotations only there).
+  const std::vector<Quat> identity(static_cast<std::size_t>(joints), Quat::Identity());
   // One frame in `rotations`/`translations` decoupled and written.
   auto process = [&]() -> Status {
     if (!mapping) {
@@ -149,8 +152,8 @@ Status run_stream(const StreamOptions& o) {
     live.value().push(model_rotations.data(), model_translations.data(), mechanics ? model_layer.data() : nullptr,
                       mechanics ? nullptr : model_layer.data());
     fix_feet_of(model_layer.data(), model_rotations.data(), model_translations.data());
-    mapping->to_rig_frame(model_layer.data(), model_translations.data(), rotations.data(), translations.data(), layer.data(),
-                          out_translations.data(), workspace);
+    mapping->to_rig_frame(model_layer.data(), model_translations.data(), mechanics ? rotations.data() : identity.data(),
+                          translations.data(), layer.data(), out_translations.data(), workspace);
     std::cout << writer.line(layer.data(), out_translations.data()) << std::flush;
     return output_status();
   };

@@ -83,6 +83,9 @@ Result<ModelClip> Decoupler::on_model(const Clip& clip, const MapRequest& reques
   // a joint (Mixamo's shoulders carry part of the arm's lift), the model's joint stays at rest and
   // its child takes the whole turn; the rig's joint passes through edits unchanged. The user's
   // joint map has the last word.
+  // A rig that is the model's skeleton (up to names, order, units, leaf joints) is the native
+  // path's clip already: nothing below may change its split.
+  if (made.value().direct()) return ModelClip{std::move(mapped), std::move(made).value()};
   Result<std::vector<Quat>> b = predict(mapped, source);
   if (!b) return b.status().error();
   {

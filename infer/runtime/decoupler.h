@@ -25,8 +25,12 @@ struct ModelClip {
   Clip clip;                          ///< on the model's skeleton
   std::optional<RigMapping> mapping;  ///< set when the input is on another rig
   /// A clip made from `clip` (a layer, an edit; same frames) on the input's rig: itself when the
-  /// input has the model's hierarchy, else mapped back with `input` giving what the model lacks.
-  Clip on_rig(const Clip& layer, const Clip& input) const { return mapping ? mapping->to_rig(layer, input) : layer; }
+  /// input has the model's hierarchy, else mapped back with `input` giving the translations and,
+  /// as `rig_only` says, the rotations of the rig joints the model lacks (the input's for body
+  /// mechanics and edits, the identity for the expression).
+  Clip on_rig(const Clip& layer, const Clip& input, RigMapping::RigOnly rig_only = RigMapping::RigOnly::kInput) const {
+    return mapping ? mapping->to_rig(layer, input, rig_only) : layer;
+  }
   /// The rig joint that plays model joint `j` (j itself on the model's skeleton), or -1.
   int rig_joint(int j) const { return mapping ? mapping->rig_joint(j) : j; }
   /// The input rig's names for model joints, for options that name joints (rig name, model

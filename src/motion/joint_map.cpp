@@ -9,8 +9,8 @@ namespace {
 
 // The words of a joint name: split at separators and at lower-to-upper case changes, lower case,
 // after any namespace prefix ("mixamorig7:LeftArm" -> left, arm).
-std::vector<std::string> words_of(std::string name) {
-  if (const auto colon = name.rfind(':'); colon != std::string::npos) name = name.substr(colon + 1);
+std::vector<std::string> words_of(const std::string& full_name) {
+  const std::string name = unprefixed_name(full_name);
   std::vector<std::string> words;
   std::string word;
   auto flush = [&] {
@@ -37,6 +37,35 @@ std::vector<std::string> words_of(std::string name) {
   return words;
 }
 
+// Per model joint, the rig joint with its name: the same name, else the only rig joint whose name
+// without its prefix is it (two "x:Hips" and "y:Hips" leave the hips to the roles). Names mean
+// roles only within one naming: MocapBank's "LeftShoulder" is an upper arm, CMU's a clavicle, and
+// Bandai's "Spine1" sits where CMU's "Spine" does. So names win over roles only on a rig that
+// names every model joint that has a role (CMU's naming, maybe prefixed); elsewhere they match
+// only the joints without a role (fingers, thumbs). Writes `rig_joint` [model joints] and returns
+// per rig joint whether it was taken.
+std::vector<char> exact_name_matches(const Skeleton& model, const Skeleton& rig, const std::vector<std::string>& model_roles,
+                                     std::vector<int>& rig_joint) {
+  std::map<std::string, std::vector<int>> by_name;
+  for (int r = 0; r < rig.size(); ++r) by_name[unprefixed_name(rig.joints[r].name)].push_back(r);
+  std::vector<int> named(model.size(), -1);
+  bool all_roles_named = true;
+  for (int j = 0; j < model.size(); ++j) {
+    named[j] = rig.find(model.joints[j].name);
+    if (const auto it = by_name.find(model.joints[j].name); named[j] < 0 && it != by_name.end() && it->second.size() == 1)
+      named[j] = it->second.front();
+    all_roles_named = all_roles_named && (model_roles[j].empty() || named[j] >= 0);
+  }
+  std::vector<char> taken(rig.size(), 0);
+  for (int j = 0; j < model.size(); ++j) {
+    const int r = named[j];
+    if (r < 0 || taken[r] || (!all_roles_named && !model_roles[j].empty())) continue;
+    rig_joint[j] = r;
+    taken[r] = 1;
+  }
+  return taken;
+}
+
 // The role of the words left once the side is taken out.
 std::string body_role(const std::string& part) {
   static const std::map<std::string, std::string> roles = {{"hips", "hips"},          {"pelvis", "hips"},       {"hip", "hips"},
@@ -58,6 +87,11 @@ std::string body_role(const std::string& part) {
 }
 
 }  // namespace
+
+std::string unprefixed_name(const std::string& name) {
+  const auto cut = name.find_last_of(":|");
+  return cut == std::string::npos ? name : name.substr(cut + 1);
+}
 
 std::string joint_role(const std::string& name) {
   std::vector<std::string> words = words_of(name);
@@ -100,16 +134,18 @@ Result<JointMap> map_joints(const Skeleton& model, const Skeleton& rig, const st
   }
   JointMap map;
   map.rig_joint.assign(model.size(), -1);
+  std::vector<std::string> model_roles(model.size());
+  for (int j = 0; j < model.size(); ++j) model_roles[j] = joint_role(model.joints[j].name);
+  // Names first (exact_name_matches says when); roles match the joints left over.
+  const std::vector<char> named = exact_name_matches(model, rig, model_roles, map.rig_joint);
   std::vector<char> used(rig.size(), 0);
   // Chains (spine, neck): model joints of a role in order from the hips, matched to the rig's
   // joints of that role in order, evenly when the counts differ.
-  std::vector<std::string> model_roles(model.size());
-  for (int j = 0; j < model.size(); ++j) model_roles[j] = joint_role(model.joints[j].name);
   std::map<std::string, std::vector<int>> model_by_role, rig_by_role;
   for (int j = 0; j < model.size(); ++j)
-    if (!model_roles[j].empty()) model_by_role[model_roles[j]].push_back(j);
+    if (!model_roles[j].empty() && map.rig_joint[j] < 0) model_by_role[model_roles[j]].push_back(j);
   for (int j = 0; j < rig.size(); ++j)
-    if (!rig_roles[j].empty()) rig_by_role[rig_roles[j]].push_back(j);
+    if (!rig_roles[j].empty() && !named[j]) rig_by_role[rig_roles[j]].push_back(j);
   for (const auto& [role, model_joints] : model_by_role) {
     const auto found = rig_by_role.find(role);
     if (found == rig_by_role.end()) continue;

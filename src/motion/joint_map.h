@@ -1,6 +1,7 @@
 #pragma once
 // Which joint of a user's rig plays each joint of a model's skeleton: the first step of skeleton
-// mapping (issue 11), shown by `decouple map`. Joints are matched by role, found from their names
+// mapping (issue 11), shown by `decouple map`. A rig joint named as a model joint, with or without
+// a namespace prefix ("mixamorig:", "Armature|"), plays it; the other joints are matched by role, found from their names
 // with the usual synonyms of humanoid rigs (Hips/pelvis, UpLeg/thigh/femur/UpperLeg,
 // ForeArm/LowerArm/elbow, Foot/ankle, ...), a side from Left/Right/L/R in any position, and
 // prefixes such as Mixamo's "mixamorig:" ignored. Chains of several joints (the spine, the neck)
@@ -20,6 +21,10 @@ struct JointMap {
   std::vector<std::string> model_only;  ///< model joints the rig lacks (they stay at the model's rest)
   std::vector<std::string> rig_only;    ///< rig joints the model lacks (they pass through an edit unchanged)
 };
+
+/// `name` without a namespace prefix: what follows the last ':' or '|' ("mixamorig:Hips" and
+/// "Armature|Hips" -> "Hips").
+std::string unprefixed_name(const std::string& name);
 
 /// The role a joint name plays ("hips", "left upper leg", "spine", ...), "" when none is known.
 std::string joint_role(const std::string& name);

@@ -73,6 +73,7 @@ Vec own_bone(const Skeleton& s, int j) {
 struct Bones {
   Vec u = Vec::Zero(), v = Vec::Zero();
   std::optional<std::pair<Vec, Vec>> lateral;  // model, rig
+  bool own = false;                            // the joint's own bone: no mapped joint below it
   bool usable() const { return u.norm() > 1e-9 && v.norm() > 1e-9; }
 };
 
@@ -112,7 +113,7 @@ Bones bones_of(const Skeleton& model, const std::vector<Vec>& pm, const std::vec
     b.u = pm[t.front()] - pm[j];
     b.v = pr[rig_joint[t.front()]] - pr[r];
   } else {
-    return Bones{own_bone(model, j), Vec::Zero(), std::nullopt};  // v filled by the caller
+    return Bones{own_bone(model, j), Vec::Zero(), std::nullopt, true};  // v filled by the caller
   }
   return b;
 }
@@ -146,6 +147,105 @@ std::pair<double, double> twist_about(const Quat& q, const Vec& axis) {
   return {2.0 * std::atan2(along, q.w()), std::hypot(along, q.w())};
 }
 
+// From a standing zero pose, differences of up to kKeep are kept: every CMU subject's zero pose
+// differs from the others' by that much (the head's bone by 10 degrees and more) and the model
+// was trained on each as it is, so only larger differences, another convention (an A-pose's 45
+// degrees), are turned away, fully from kTurn on and smoothly in between.
+constexpr double kKeep = 15.0 * kRadiansPerDegree, kTurn = 30.0 * kRadiansPerDegree;
+
+// The rig's motion at most kSampledFrames frames, evenly spread, as global poses: enough for the
+// means of the mapping (up axis, twists), and bounded for a long clip (a whole clip's poses would
+// be gigabytes).
+GlobalPoses sampled_poses(const Clip& clip) {
+  constexpr int kSampledFrames = 2000;
+  const int step = std::max(1, clip.num_frames / kSampledFrames);
+  GlobalPoses g;
+  g.num_joints = clip.num_joints();
+  for (int f = 0; f < clip.num_frames; f += step) ++g.num_frames;
+  g.positions.resize(static_cast<std::size_t>(g.num_frames) * g.num_joints);
+  g.rotations.resize(g.positions.size());
+  for (int i = 0; i < g.num_frames; ++i)
+    forward_kinematics_frame(clip, i * step, &g.positions[static_cast<std::size_t>(i) * g.num_joints],
+                             &g.rotations[static_cast<std::size_t>(i) * g.num_joints]);
+  return g;
+}
+
+// The rig's world up axis (unit, +-X, +-Y or +-Z): the options', else the mean direction from the
+// hips to the highest mapped joint of the trunk over `g`, rounded to the nearest axis.
+Result<Vec> rig_up(const Skeleton& model, const std::vector<int>& rig_joint, const GlobalPoses& g, const RigOptions& options,
+                   const std::string& source) {
+  if (!options.up.isZero()) return Vec(options.up);
+  int top = -1;
+  for (int j = 0; j < model.size(); ++j) {
+    const std::string role = joint_role(model.joints[j].name);
+    if (rig_joint[j] >= 0 && (role == "head" || role == "neck" || role == "spine")) top = j;  // the last one in order is the highest
+  }
+  Vec mean = Vec::Zero();
+  const int top_rig = top >= 0 ? rig_joint[top] : -1, hips = rig_joint[0];
+  for (int f = 0; f < g.num_frames && top_rig >= 0; ++f) {
+    const Vec d = g.position(f, top_rig) - g.position(f, hips);
+    if (d.norm() > 1e-9) mean += d.normalized();
+  }
+  if (mean.norm() < 1e-6)
+    return error_at(source, "cannot tell which way is up in this clip; give the rig's up axis in a joint map (up: y)");
+  Eigen::Index axis = 0;
+  mean.cwiseAbs().maxCoeff(&axis);
+  Vec up = Vec::Zero();
+  up[axis] = mean[axis] > 0 ? 1.0 : -1.0;
+  return up;
+}
+
+// Model units per rig unit: the options', else the ratio of common length units that brings the
+// rig actor (`mapped`, the model's hierarchy in rig units) closest to the model's height.
+Result<double> rig_units(const Skeleton& mapped, const Skeleton& model, Axis model_up, const RigOptions& options,
+                         const std::string& source) {
+  if (options.units > 0) return options.units;
+  const double hr = rest_pose_facts(mapped, model_up).height, hm = rest_pose_facts(model, model_up).height;
+  if (!(hr > 0) || !(hm > 0)) return error_at(source, "cannot measure the rig actor's height; give its units in a joint map (units: 100)");
+  double best = std::numeric_limits<double>::infinity(), units = 1.0;
+  for (double rig_unit : kLengthUnitsMm)
+    for (double model_unit : kLengthUnitsMm) {
+      const double c = rig_unit / model_unit, miss = std::abs(std::log(c * hr / hm));
+      if (miss < best - 1e-12) {
+        best = miss;
+        units = c;
+      }
+    }
+  return units;
+}
+
+// The end of rig joint r's chain in its rest pose, from r: its End Site, else the tip of its
+// first child the model lacks (a "HeadTop_End" leaf: its OFFSET and End Site), else none.
+std::optional<Vec> rig_chain_end(const Skeleton& rig, const std::vector<int>& model_of, int r) {
+  if (rig.joints[r].end_site) return rig.joints[r].end_site;
+  for (int c : rig.children(r))
+    if (model_of[c] < 0) return Vec(rig.joints[c].offset + rig.joints[c].end_site.value_or(Vec::Zero()));
+  return std::nullopt;
+}
+
+// Whether the rig is the model's skeleton up to names, prefixes, joint order, units and extra leaf
+// joints: every model joint played, the root by the rig's root (with position channels), each
+// other joint's parent by its rig joint's parent (so rig joints the model lacks can only hang
+// below, as leaves), and every bone pointing within kKeep of the model's in the zero poses (what
+// the aligned mapping keeps as the actor's own; an A-pose rig is mapped, not taken as it is).
+bool is_model_skeleton(const Skeleton& model, const std::vector<int>& rig_joint, const std::vector<int>& model_of, const Skeleton& rig) {
+  for (int j = 0; j < model.size(); ++j) {
+    const int r = rig_joint[j], parent = model.joints[j].parent;
+    if (r < 0 || rig.joints[r].parent != (parent < 0 ? -1 : rig_joint[parent])) return false;
+  }
+  if (!rig.joints[rig_joint[0]].has_position_channels()) return false;
+  auto agree = [](const Vec& u, const Vec& v) {
+    return u.norm() < 1e-9 || v.norm() < 1e-9 || std::acos(std::clamp(u.normalized().dot(v.normalized()), -1.0, 1.0)) < kKeep;
+  };
+  for (int j = 0; j < model.size(); ++j) {
+    const Joint& joint = model.joints[j];
+    if (j > 0 && !agree(joint.offset, rig.joints[rig_joint[j]].offset)) return false;
+    const std::optional<Vec> end = rig_chain_end(rig, model_of, rig_joint[j]);
+    if (joint.end_site && end && !agree(*joint.end_site, *end)) return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 Result<RigMapping> RigMapping::make(const Skeleton& model, Axis model_up, const JointMap& map, const Clip& rig_clip,
@@ -165,31 +265,55 @@ Result<RigMapping> RigMapping::make(const Skeleton& model, Axis model_up, const 
   // with position channels (the root).
   m.anchor_ = m.rig_hips_;
   while (m.anchor_ >= 0 && m.rig_slots_[m.anchor_] < 0) m.anchor_ = m.rig_.joints[m.anchor_].parent;
-  const std::vector<Vec> pm = rest_positions(model), pr = rest_positions(m.rig_);
-  // The nearest ancestor of model joint j that a rig joint plays (the root always is).
-  auto mapped_parent = [&](int j) {
-    int a = model.joints[j].parent;
-    while (a >= 0 && m.rig_joint_[a] < 0) a = model.joints[a].parent;
-    return a;
-  };
+  m.twist_axis_.assign(model.size(), Vec::Zero());
+  m.open_.assign(model.size(), Open::kNothing);
+  m.align_.assign(model.size(), Quat::Identity());
+  const GlobalPoses g = sampled_poses(rig_clip);
+  Result<Vec> up = rig_up(model, m.rig_joint_, g, options, source);
+  if (!up) return up.status().error();
+  Vec model_up_vec = Vec::Zero();
+  model_up_vec[static_cast<int>(model_up)] = 1.0;
+  m.world_ = Quat::FromTwoVectors(up.value(), model_up_vec).normalized();
+  m.direct_ = is_model_skeleton(model, m.rig_joint_, m.model_of_, m.rig_);
+  DECOUPLE_RETURN_IF_ERROR(m.direct_ ? m.make_direct(model) : m.make_aligned(model, g, options, source));
+  Result<double> units = rig_units(m.mapped_, model, model_up, options, source);
+  if (!units) return units.status().error();
+  m.units_ = units.value();
+  for (Joint& joint : m.mapped_.joints) {
+    joint.offset *= m.units_;
+    if (joint.end_site) *joint.end_site *= m.units_;
+  }
+  return m;
+}
+
+Status RigMapping::make_direct(const Skeleton& model) {
+  // The model's skeleton as the rig has it: each joint's local frame is its rig joint's (A_j is the
+  // identity), so the mapped clip holds the rig's own local rotations and bones, as the clip would
+  // be on the model's skeleton itself.
+  mapped_ = model;
+  for (int j = 0; j < model.size(); ++j) {
+    const int r = rig_joint_[j];
+    mapped_.joints[j].offset = rig_.joints[r].offset;
+    mapped_.joints[j].end_site = rig_chain_end(rig_, model_of_, r);
+  }
+  return Status::success();
+}
+
+Status RigMapping::make_aligned(const Skeleton& model, const GlobalPoses& g, const RigOptions& options, const std::string& source) {
+  const std::vector<Vec> pm = rest_positions(model), pr = rest_positions(rig_);
+  auto mapped_parent = [&](int j) { return mapped_ancestor(model, j); };
 
   // Bone directions per mapped joint.
   std::vector<Bones> bones(model.size());
   for (int j = 0; j < model.size(); ++j) {
-    if (m.rig_joint_[j] < 0) continue;
-    bones[j] = bones_of(model, pm, pr, m.rig_joint_, j);
-    if (bones[j].v.norm() <= 1e-9 && bones[j].u.norm() > 1e-9) bones[j].v = own_bone(m.rig_, m.rig_joint_[j]);
+    if (rig_joint_[j] < 0) continue;
+    bones[j] = bones_of(model, pm, pr, rig_joint_, j);
+    if (bones[j].v.norm() <= 1e-9 && bones[j].u.norm() > 1e-9) bones[j].v = own_bone(rig_, rig_joint_[j]);
   }
   const Bones& hips = bones[0];
   if (!hips.usable() || !hips.lateral)
-    return error_at(source, "cannot map this rig: its hips " + quoted(m.rig_.joints[m.rig_hips_].name) +
+    return error_at(source, "cannot map this rig: its hips " + quoted(rig_.joints[rig_hips_].name) +
                                 " need a spine joint and both upper legs below them");
-
-  // From a standing zero pose, differences of up to kKeep are kept: every CMU subject's zero pose
-  // differs from the others' by that much (the head's bone by 10 degrees and more) and the model
-  // was trained on each as it is, so only larger differences, another convention (an A-pose's 45
-  // degrees), are turned away, fully from kTurn on and smoothly in between.
-  constexpr double kKeep = 15.0 * kRadiansPerDegree, kTurn = 30.0 * kRadiansPerDegree;
 
   // The body's axes in both zero poses: up (hips to spine) and left (between the thighs).
   auto body_axes = [](const Vec& up, const Vec& left) {
@@ -209,147 +333,100 @@ Result<RigMapping> RigMapping::make(const Skeleton& model, Axis model_up, const 
   bool standing = true;
   for (const char* foot : {"left foot", "right foot"})
     for (int j = 0; j < model.size(); ++j)
-      if (m.rig_joint_[j] >= 0 && joint_role(model.joints[j].name) == foot)
-        standing = standing && (pr[m.rig_joint_[j]] - pr[m.rig_hips_]).normalized().dot(body_r[0]) < -0.75;
+      if (rig_joint_[j] >= 0 && joint_role(model.joints[j].name) == foot)
+        standing = standing && (pr[rig_joint_[j]] - pr[rig_hips_]).normalized().dot(body_r[0]) < -0.75;
   for (int j = 1; j < model.size(); ++j)
     if (bones[j].lateral) standing = standing && bones[j].lateral->second.normalized().dot(body_r[1]) > 0.85;
-  m.from_motion_ = options.rest == RigRest::kFromMotion || (options.rest == RigRest::kAuto && !standing);
-  m.twist_axis_.assign(model.size(), Vec::Zero());
-  m.open_.assign(model.size(), Open::kNothing);
-  for (int j = 1; j < model.size() && m.from_motion_; ++j) {
-    if (m.rig_joint_[j] < 0 || bones[j].lateral) continue;
-    m.open_[j] = bones[j].usable() ? Open::kTwist : Open::kAll;
-    if (bones[j].usable()) m.twist_axis_[j] = bones[j].u.normalized();
+  from_motion_ = options.rest == RigRest::kFromMotion || (options.rest == RigRest::kAuto && !standing);
+  for (int j = 1; j < model.size() && from_motion_; ++j) {
+    if (rig_joint_[j] < 0 || bones[j].lateral) continue;
+    open_[j] = bones[j].usable() ? Open::kTwist : Open::kAll;
+    if (bones[j].usable()) twist_axis_[j] = bones[j].u.normalized();
   }
 
   // A_j from the zero poses: the rig's bone turned onto the model's, by the children's frame where
   // the body branches and by the shortest swing elsewhere (differences below kKeep kept).
-  m.align_.assign(model.size(), Quat::Identity());
   for (int j = 0; j < model.size(); ++j) {
-    if (m.rig_joint_[j] < 0) continue;
+    if (rig_joint_[j] < 0) continue;
     const Bones& b = bones[j];
     const int a = mapped_parent(j);
     if (!b.usable()) {
-      m.align_[j] = a >= 0 ? m.align_[a] : body;  // nothing to aim: keep the parent's relation
+      align_[j] = a >= 0 ? align_[a] : body;  // nothing to aim: keep the parent's relation
       continue;
     }
+    // A bone at the end of a chain (a thumb, a hand with no mapped fingers) swings from its
+    // parent's relation: one bone fixes no twist, and the parent's holds the rest pose's turn (an
+    // A-pose arm's 45 degrees) that the shortest swing from the body would miss.
+    const Quat base = b.own && a >= 0 && !from_motion_ ? align_[a] : body;
     const Quat full =
-        b.lateral ? triad(b.v, b.lateral->second, b.u, b.lateral->first) : (Quat::FromTwoVectors(body * b.v, b.u) * body).normalized();
-    if (m.from_motion_) {
-      m.align_[j] = full;
+        b.lateral ? triad(b.v, b.lateral->second, b.u, b.lateral->first) : (Quat::FromTwoVectors(base * b.v, b.u) * base).normalized();
+    if (from_motion_) {
+      align_[j] = full;
       continue;
     }
-    const double x = std::clamp((angle_between(full, body) - kKeep) / (kTurn - kKeep), 0.0, 1.0);
-    m.align_[j] = quat_slerp(body, full, x * x * (3 - 2 * x));
+    const double x = std::clamp((angle_between(full, base) - kKeep) / (kTurn - kKeep), 0.0, 1.0);
+    align_[j] = quat_slerp(base, full, x * x * (3 - 2 * x));
   }
-
-  // The rig's world: its up axis from the motion (hips to the highest mapped joint of the trunk).
-  // The motion's global poses at most kSampledFrames frames, evenly spread: enough for the means
-  // below, and bounded for a long clip (a whole clip's poses would be gigabytes).
-  constexpr int kSampledFrames = 2000;
-  const int step = std::max(1, rig_clip.num_frames / kSampledFrames);
-  GlobalPoses g;
-  g.num_joints = rig_clip.num_joints();
-  for (int f = 0; f < rig_clip.num_frames; f += step) ++g.num_frames;
-  g.positions.resize(static_cast<std::size_t>(g.num_frames) * g.num_joints);
-  g.rotations.resize(g.positions.size());
-  for (int i = 0; i < g.num_frames; ++i)
-    forward_kinematics_frame(rig_clip, i * step, &g.positions[static_cast<std::size_t>(i) * g.num_joints],
-                             &g.rotations[static_cast<std::size_t>(i) * g.num_joints]);
-  Vec up = Vec::Zero();
-  if (!options.up.isZero()) {
-    up = options.up;
-  } else {
-    int top = -1;
-    for (int j = 0; j < model.size(); ++j) {
-      const std::string role = joint_role(model.joints[j].name);
-      if (m.rig_joint_[j] >= 0 && (role == "head" || role == "neck" || role == "spine")) top = j;  // the last one in order is the highest
-    }
-    Vec mean = Vec::Zero();
-    const int top_rig = top >= 0 ? m.rig_joint_[top] : -1;
-    for (int f = 0; f < g.num_frames && top_rig >= 0; ++f) {
-      const Vec d = g.position(f, top_rig) - g.position(f, m.rig_hips_);
-      if (d.norm() > 1e-9) mean += d.normalized();
-    }
-    if (mean.norm() < 1e-6)
-      return error_at(source, "cannot tell which way is up in this clip; give the rig's up axis in a joint map (up: y)");
-    Eigen::Index axis = 0;
-    mean.cwiseAbs().maxCoeff(&axis);
-    up[axis] = mean[axis] > 0 ? 1.0 : -1.0;
-  }
-  Vec model_up_vec = Vec::Zero();
-  model_up_vec[static_cast<int>(model_up)] = 1.0;
-  m.world_ = Quat::FromTwoVectors(up, model_up_vec).normalized();
 
   // Twists from the motion: each joint with one bone gets no mean twist against its mapped parent
   // (parents first, so each correction sees its parent's final frame).
-  if (m.from_motion_) {
+  if (from_motion_) {
     std::vector<Quat> relative;
     for (int j = 1; j < model.size(); ++j) {
-      const int r = m.rig_joint_[j];
+      const int r = rig_joint_[j];
       if (r < 0 || bones[j].lateral || !bones[j].usable()) continue;
       const int a = mapped_parent(j);
       relative.clear();
       for (int f = 0; f < g.num_frames; ++f)
-        relative.push_back(m.align_[a] * g.rotation(f, m.rig_joint_[a]).conjugate() * g.rotation(f, r) * m.align_[j].conjugate());
+        relative.push_back(align_[a] * g.rotation(f, rig_joint_[a]).conjugate() * g.rotation(f, r) * align_[j].conjugate());
       const Vec axis = bones[j].u.normalized();
-      m.turn(j, Quat(Eigen::AngleAxisd(mean_twist(relative.data(), static_cast<int>(relative.size()), 1, axis), axis)));
+      turn(j, Quat(Eigen::AngleAxisd(mean_twist(relative.data(), static_cast<int>(relative.size()), 1, axis), axis)));
     }
   }
 
+  scale_bones(model, pm, pr);
+  return Status::success();
+}
+
+void RigMapping::scale_bones(const Skeleton& model, const std::vector<Vec>& pm, const std::vector<Vec>& pr) {
+  auto mapped_parent = [&](int j) { return mapped_ancestor(model, j); };
   // The mapped skeleton: the rig's bones in its rest pose turned by A (the canonical pose), so
   // every mapped joint sits where the rig's does and the features see the rig actor's body. Model
   // joints between two mapped ones (CMU's LHipJoint, Spine, Neck1) keep the model's bones scaled
   // to the rig's stretch, the last one of the stretch reaching the rig's joint; joints below the
   // last mapped one of a chain (fingers) scale with their parent.
-  m.mapped_ = model;
+  mapped_ = model;
   std::vector<double> scale(model.size(), -1.0);
   for (int j = 1; j < model.size(); ++j) {
-    if (m.rig_joint_[j] < 0) continue;
+    if (rig_joint_[j] < 0) continue;
     const int a = mapped_parent(j);
-    const Vec bone = m.align_[a] * (pr[m.rig_joint_[j]] - pr[m.rig_joint_[a]]);
+    const Vec bone = align_[a] * (pr[rig_joint_[j]] - pr[rig_joint_[a]]);
     std::vector<int> path;  // j and the model-only joints above it, up to a
     for (int p = j; p != a; p = model.joints[p].parent) path.push_back(p);
     const double lm = (pm[j] - pm[a]).norm(), k = lm > 1e-9 ? bone.norm() / lm : 1.0;
     Vec reached = Vec::Zero();
     for (std::size_t i = path.size(); i-- > 1;) {
-      m.mapped_.joints[path[i]].offset = k * model.joints[path[i]].offset;
-      reached += m.mapped_.joints[path[i]].offset;
+      mapped_.joints[path[i]].offset = k * model.joints[path[i]].offset;
+      reached += mapped_.joints[path[i]].offset;
       scale[path[i]] = k;
     }
-    m.mapped_.joints[j].offset = bone - reached;
+    mapped_.joints[j].offset = bone - reached;
     scale[j] = k;
   }
   for (int j = 0; j < model.size(); ++j) {
-    Joint& joint = m.mapped_.joints[j];
+    Joint& joint = mapped_.joints[j];
     if (scale[j] < 0) {  // the root, or below the last mapped joint of a chain
       scale[j] = j == 0 ? 1.0 : scale[joint.parent];
       joint.offset = scale[j] * model.joints[j].offset;
     }
     if (joint.end_site) *joint.end_site *= scale[j];
   }
-  if (options.units > 0) {
-    m.units_ = options.units;
-  } else {
-    // The ratio of common length units that brings the rig actor closest to the model's height.
-    const double hr = rest_pose_facts(m.mapped_, model_up).height, hm = rest_pose_facts(model, model_up).height;
-    if (!(hr > 0) || !(hm > 0))
-      return error_at(source, "cannot measure the rig actor's height; give its units in a joint map (units: 100)");
-    double best = std::numeric_limits<double>::infinity();
-    for (double rig_unit : kLengthUnitsMm)
-      for (double model_unit : kLengthUnitsMm) {
-        const double c = rig_unit / model_unit, miss = std::abs(std::log(c * hr / hm));
-        if (miss < best - 1e-12) {
-          best = miss;
-          m.units_ = c;
-        }
-      }
-  }
-  for (Joint& joint : m.mapped_.joints) {
-    joint.offset *= m.units_;
-    if (joint.end_site) *joint.end_site *= m.units_;
-  }
-  return m;
+}
+
+int RigMapping::mapped_ancestor(const Skeleton& model, int j) const {
+  int a = model.joints[j].parent;
+  while (a >= 0 && rig_joint_[a] < 0) a = model.joints[a].parent;
+  return a;
 }
 
 double mean_twist(const Quat* rotations, int count, int stride, const Vec& axis) {
@@ -440,15 +517,18 @@ Clip RigMapping::to_model(const Clip& clip) const {
   return out;
 }
 
-Clip RigMapping::to_rig(const Clip& layer, const Clip& rig_clip) const {
+Clip RigMapping::to_rig(const Clip& layer, const Clip& rig_clip, RigOnly rig_only) const {
   assert(layer.num_frames == rig_clip.num_frames && layer.skeleton.same_hierarchy(mapped_));
   Clip out = rig_clip;
   out.frame_time = layer.frame_time;
   Workspace w = make_workspace();
   const int n = rig_.size();
+  // to_rig_frame reads the input's rotations only for the joints the model lacks.
+  const std::vector<Quat> identity(static_cast<std::size_t>(n), Quat::Identity());
   for (int f = 0; f < layer.num_frames; ++f) {
     const std::size_t i = static_cast<std::size_t>(f);
-    to_rig_frame(&layer.rotations[i * layer.num_joints()], layer.translations.data() + i * layer.num_translated, &rig_clip.rotations[i * n],
+    const Quat* input = rig_only == RigOnly::kIdentity ? identity.data() : &rig_clip.rotations[i * n];
+    to_rig_frame(&layer.rotations[i * layer.num_joints()], layer.translations.data() + i * layer.num_translated, input,
                  rig_clip.translations.data() + i * rig_clip.num_translated, &out.rotations[i * n],
                  out.translations.data() + i * out.num_translated, w);
   }

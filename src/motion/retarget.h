@@ -19,12 +19,19 @@
 //     other) the twist that gives the joint no mean twist against its parent over the clip.
 // Bone lengths come from the rig, bone directions from the model: the mapped clip is the model's
 // skeleton with the rig actor's proportions, in the model's units (cm, m, inches and feet are told
-// apart by the actor's height). Model joints the rig lacks stay at rest; rig joints the model lacks
-// and every translation but the hips' come from the rig clip unchanged on the way back.
+// apart by the actor's height). Model joints the rig lacks stay at rest. On the way back rig joints
+// the model lacks hold the input's rotation in the body mechanics and in edits, and the identity in
+// the expression (the model cannot judge them), so B' * E* = O on every joint; every translation
+// but the hips' comes from the rig clip unchanged.
+//
+// A rig that is the model's skeleton up to names, prefixes, joint order, units and extra leaf
+// joints (a CMU clip after a round trip through another tool) is mapped directly: every A_j is the
+// identity and the rig's own bones are used, so it splits exactly as the model's skeleton does.
 
 #include "core/result.h"
 #include "motion/clip.h"
 #include "motion/joint_map.h"
+#include "motion/kinematics.h"
 
 #include <optional>
 #include <string>
@@ -73,6 +80,11 @@ class RigMapping {
   double units() const { return units_; }
   /// Whether the twists came from the motion (the rig's zero pose is not a standing body).
   bool twist_from_motion() const { return from_motion_; }
+  /// Whether the rig is the model's skeleton up to joint names, prefixes, joint order, units and
+  /// extra leaf joints: then each model joint's frame is its rig joint's own (every A_j is the
+  /// identity), so the mapped clip is the clip as it would be on the model's skeleton, and its
+  /// split is that clip's split.
+  bool direct() const { return direct_; }
   /// The rig joint playing model joint `j`, or -1.
   int rig_joint(int j) const { return rig_joint_[j]; }
 
@@ -104,20 +116,35 @@ class RigMapping {
   void to_model_frame(const Quat* rotations, const Eigen::Vector3d* translations, Quat* model_rotations,
                       Eigen::Vector3d* model_translations, Workspace& w) const noexcept;
   /// One frame back: `model_rotations`/`model_translations` (a layer on skeleton()) onto the rig,
-  /// with `rotations`/`translations` (the rig's input frame) for what the model lacks. Writes
-  /// `rig_rotations` and `rig_translations` (the rig's layout). Does not allocate.
+  /// with `rotations`/`translations` (the rig's input frame) for what the model lacks: `rotations`
+  /// is read only at rig joints the model lacks (pass identities there for the expression layer,
+  /// RigOnly::kIdentity). Writes `rig_rotations` and `rig_translations` (the rig's layout). Does
+  /// not allocate.
   void to_rig_frame(const Quat* model_rotations, const Eigen::Vector3d* model_translations, const Quat* rotations,
                     const Eigen::Vector3d* translations, Quat* rig_rotations, Eigen::Vector3d* rig_translations,
                     Workspace& w) const noexcept;
 
   /// `clip` (on the rig's hierarchy) on the model's skeleton().
   Clip to_model(const Clip& clip) const;
+  /// What rig joints the model lacks hold in a layer taken back to the rig.
+  enum class RigOnly : std::uint8_t {
+    kInput,     ///< the input's rotation (body mechanics, edits: they pass through unchanged)
+    kIdentity,  ///< the identity (the expression: the model cannot judge those joints)
+  };
   /// `layer` (on skeleton(), `rig_clip`'s frame count) back on the rig: mapped joints from
-  /// `layer`, the hips' position from `layer`'s root, everything else from `rig_clip`.
-  Clip to_rig(const Clip& layer, const Clip& rig_clip) const;
+  /// `layer`, the hips' position from `layer`'s root, the other translations from `rig_clip`, and
+  /// the rotations of rig joints the model lacks as `rig_only` says.
+  Clip to_rig(const Clip& layer, const Clip& rig_clip, RigOnly rig_only = RigOnly::kInput) const;
 
  private:
   RigMapping() = default;
+  // make()'s two ways to the mapped skeleton and the A_j (before units are applied).
+  Status make_direct(const Skeleton& model);
+  Status make_aligned(const Skeleton& model, const GlobalPoses& g, const RigOptions& options, const std::string& source);
+  // mapped_'s bones from the rig's rest positions `pr` turned by A (model rest positions `pm`).
+  void scale_bones(const Skeleton& model, const std::vector<Eigen::Vector3d>& pm, const std::vector<Eigen::Vector3d>& pr);
+  // The nearest ancestor of model joint j that a rig joint plays (the root always is), or -1.
+  int mapped_ancestor(const Skeleton& model, int j) const;
 
   Skeleton mapped_, rig_;
   std::vector<int> rig_joint_;  // per model joint: its rig joint or -1
@@ -129,7 +156,7 @@ class RigMapping {
   double units_ = 1.0;
   std::vector<int> rig_slots_;  // the rig's translation slots (Skeleton::translation_slots)
   int rig_hips_ = 0, anchor_ = -1;
-  bool from_motion_ = false;
+  bool from_motion_ = false, direct_ = false;
 };
 
 }  // namespace decouple
