@@ -7,6 +7,7 @@
 #include "modules.h"
 #include "motion/bvh.h"
 #include "optimizers.h"
+#include "run_lock.h"
 #include "runtime/decoupler.h"
 #include "runtime_info.h"
 #include "style_classifier.h"
@@ -659,6 +660,78 @@ std::vector<std::string> temporaries_under(const std::string& dir) {
     if (name.find(".tmp") != std::string::npos) out.push_back(it->path().string());
   }
   return out;
+}
+
+// Issue 29: a run folder belongs to one process. The test holds a run's lock the way a training
+// that is still loading its data does; a second training, a resume and an export of that folder
+// are refused with one line (before the lock, the second training ran into the same folder).
+TEST(Hardening, ARunFolderInUseRefusesASecondTraining) {
+  const std::string bin = DECOUPLE_TRAIN_BIN;
+  const std::string dir = testing::temp_path("locked");
+  const std::string config = tiny_config(dir, "adam", 1);
+  {
+    const RunLock held = RunLock::acquire(dir + "/busy");
+    EXPECT_THROW(RunLock::acquire(dir + "/busy"), TrainError);  // a second open of the lock, even in one process
+    const int status = wait_for(spawn({bin, config, "--set", "run.name=busy", "--set", "network.hidden=20"}));
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) != 0);
+    const std::string log = slurp_log(spawn_log());
+    EXPECT_NE(log.find(dir + "/busy: error: another training is running in this run folder (pid " + std::to_string(getpid()) + ")"),
+              std::string::npos)
+        << log;
+    EXPECT_FALSE(fs::exists(dir + "/busy/config.yaml"));
+  }
+  EXPECT_FALSE(fs::exists(dir + "/busy")) << "a folder the lock made and nobody used is removed with it";
+  // A finished run: --resume and export take the same lock.
+  ASSERT_EQ(wait_for(spawn({bin, config, "--set", "run.name=done"})), 0) << slurp_log(spawn_log());
+  const RunLock held = RunLock::acquire(dir + "/done");
+  for (const std::vector<std::string>& args : {std::vector<std::string>{bin, "--resume", dir + "/done"}, {bin, "export", dir + "/done"}}) {
+    const int status = wait_for(spawn(args));
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) != 0) << args[1];
+    EXPECT_NE(slurp_log(spawn_log()).find("another training is running"), std::string::npos) << slurp_log(spawn_log());
+  }
+  EXPECT_TRUE(fs::exists(dir + "/done/config.yaml"));
+}
+
+// The pids of processes whose command line holds `needle` (this test's own excluded).
+std::vector<pid_t> processes_with(const std::string& needle) {
+  std::vector<pid_t> out;
+  for (const fs::directory_entry& e : fs::directory_iterator("/proc")) {
+    const std::string name = e.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos || std::stoi(name) == getpid()) continue;
+    std::ifstream in(e.path() / "cmdline", std::ios::binary);
+    const std::string cmdline((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (cmdline.find(needle) != std::string::npos) out.push_back(std::stoi(name));
+  }
+  return out;
+}
+
+// Issue 29: the ranks of --nproc end with their launcher, whether it is asked to stop (SIGTERM,
+// passed on) or killed (SIGKILL: the ranks' parent-death signal); before, they went on training
+// as orphans and later overwrote a resumed run's files.
+TEST(Distributed, RanksEndWithTheirLauncher) {
+  const std::string bin = DECOUPLE_TRAIN_BIN;
+  const std::string dir = testing::temp_path("launcher");
+  const std::string config = tiny_config(dir, "adam", 100000);  // far longer than the test waits
+  for (const int sig : {SIGTERM, SIGKILL}) {
+    const std::string name = sig == SIGTERM ? "term" : "kill";
+    const pid_t launcher = spawn({bin, config, "--set", "run.name=" + name, "--nproc", "2"});
+    const std::string metrics = dir + "/" + name + "/metrics.jsonl";
+    for (int waited = 0; waited < 60000 && !fs::exists(metrics); waited += 10) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    ASSERT_TRUE(fs::exists(metrics)) << slurp_log(spawn_log());
+    EXPECT_EQ(processes_with("run.name=" + name).size(), 3u);  // the launcher and its two ranks
+    kill(launcher, sig);
+    const int status = wait_for(launcher);
+    if (sig == SIGTERM) {
+      EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 128 + SIGTERM) << slurp_log(spawn_log());
+    }
+    std::vector<pid_t> left = processes_with("run.name=" + name);
+    for (int waited = 0; waited < 20000 && !left.empty(); waited += 20) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      left = processes_with("run.name=" + name);
+    }
+    EXPECT_TRUE(left.empty()) << left.size() << " ranks still run 20 s after the launcher got signal " << sig;
+    for (pid_t p : left) kill(p, SIGKILL);
+  }
 }
 
 TEST(Hardening, RunNameIsOnePlainComponent) {

@@ -14,6 +14,7 @@
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
+#include <sys/prctl.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -49,6 +50,19 @@ std::string how_it_ended(int status) {
   return "stopped";
 }
 
+// The signal that asked the launcher to stop (SIGTERM, SIGINT, SIGHUP), 0 while none has.
+volatile std::sig_atomic_t g_stop_signal = 0;
+extern "C" void on_stop_signal(int sig) { g_stop_signal = sig; }
+
+// The launcher's stop signals interrupt its wait (no SA_RESTART), so it can pass them on.
+void catch_stop_signals() {
+  struct sigaction action {};
+  action.sa_handler = on_stop_signal;
+  sigemptyset(&action.sa_mask);
+  action.sa_flags = 0;
+  for (int sig : {SIGTERM, SIGINT, SIGHUP}) ::sigaction(sig, &action, nullptr);
+}
+
 }  // namespace
 
 int run_local_ranks(int argc, char** argv, int ranks) {
@@ -70,6 +84,8 @@ int run_local_ranks(int argc, char** argv, int ranks) {
     return 1;
   }
   std::vector<pid_t> pids(ranks, -1);
+  catch_stop_signals();
+  const pid_t launcher = ::getpid();
   for (int r = 0; r < ranks; ++r) {
     const pid_t pid = ::fork();
     if (pid < 0) {
@@ -79,6 +95,12 @@ int run_local_ranks(int argc, char** argv, int ranks) {
       return 1;
     }
     if (pid == 0) {
+      // A rank dies with its launcher, however the launcher ends (even SIGKILL, which it cannot
+      // pass on): an orphan would go on writing the run folder. The launcher may have died before
+      // this line: then its parent is another process already.
+      ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+      if (::getppid() != launcher) ::_exit(1);
+      for (int sig : {SIGTERM, SIGINT, SIGHUP}) ::signal(sig, SIG_DFL);
       ::setenv("WORLD_SIZE", std::to_string(ranks).c_str(), 1);
       ::setenv("RANK", std::to_string(r).c_str(), 1);
       ::setenv("LOCAL_WORLD_SIZE", std::to_string(ranks).c_str(), 1);
@@ -95,7 +117,17 @@ int run_local_ranks(int argc, char** argv, int ranks) {
   }
   int code = 0, running = ranks;
   auto deadline = std::chrono::steady_clock::time_point::max();
+  bool forwarded = false;
   while (running > 0) {
+    if (g_stop_signal != 0 && !forwarded) {  // the launcher was asked to stop: so are the ranks
+      forwarded = true;
+      report("decouple-train",
+             std::string("stopped by signal ") + std::to_string(g_stop_signal) + " (" + strsignal(g_stop_signal) + "); stopping the ranks");
+      for (pid_t p : pids)
+        if (p > 0) ::kill(p, g_stop_signal);
+      deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+      code = 128 + g_stop_signal;
+    }
     int status = 0;
     const pid_t pid = ::waitpid(-1, &status, deadline == std::chrono::steady_clock::time_point::max() ? 0 : WNOHANG);
     if (pid < 0) {

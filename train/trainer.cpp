@@ -10,6 +10,7 @@
 #include "export.h"
 #include "modules.h"
 #include "optimizers.h"
+#include "run_lock.h"
 #include "runtime_info.h"
 
 #include <chrono>
@@ -18,6 +19,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <sstream>
 
 namespace decouple::train {
@@ -104,6 +106,7 @@ class Run {
 
   // Loads a finished run (no training) and writes its model file.
   std::string export_only(const std::string& output, bool float16) {
+    lock_ = RunLock::acquire(dir_);  // a run still training would change its files under the export
     set_threads(config_.run.threads > 0 ? config_.run.threads : 1);
     load_data();
     for (const Stage stage : kStages) load_finished(stage);
@@ -125,6 +128,9 @@ class Run {
   std::string stage_file(Stage stage, const std::string& suffix) const { return dir_ + "/checkpoints/" + enum_name(stage) + suffix; }
 
   void setup_folder() {
+    // The lock comes before every look at the folder, so of two runs started together one sees
+    // the other's config.yaml, or waits for none: it is refused.
+    if (lead()) lock_ = RunLock::acquire(dir_);
     if (lead() && fs::exists(dir_ + "/config.yaml") && !options_.resume && options_.stages.empty())
       throw TrainError(
           error_at(dir_, "the run folder exists; continue it with --resume " + dir_ + " or choose another name with --set run.name=NAME")
@@ -431,6 +437,7 @@ class Run {
   ExperimentConfig config_;
   TrainOptions options_;
   std::string dir_;
+  std::optional<RunLock> lock_;  // held by the lead process from setup_folder on
   int threads_ = 1;
   PreparedSet neutral_, unlabeled_;
   DenoisingAutoencoder autoencoder_{nullptr};

@@ -6,18 +6,14 @@
 
 #include "data/experiment.h"
 #include "run_record.h"
+#include "train_error.h"
 
 #include <functional>
 #include <memory>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
 namespace decouple::train {
-
-struct TrainError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
 
 class ProcessGroup;  // train/distributed.h
 
