@@ -107,8 +107,38 @@ TEST(AsfAmc, MalformedFilesNameTheLine) {
   // counting and reading disagreed on it, and the reader wrote past the frames it had made).
   EXPECT_EQ(amc_error("1\nroot 1 2 3 0 0 0\nlfemur 0 0 0\nltibia 0\n2x\nroot 1 2 3 0 0 0\n"),
             "t.amc:5: error: unknown bone '2x' (not in the ASF)");
-  EXPECT_EQ(amc_error("root 1 2 3 0 0 0\n"), "t.amc: error: no frames (a frame starts with its number on a line of its own)");
+  EXPECT_EQ(amc_error("root 1 2 3 0 0 0\n"),
+            "t.amc:1: error: expected a frame number before 'root' (a frame starts with its number on a line of its own)");
+  EXPECT_EQ(amc_error(":FULLY-SPECIFIED\n"), "t.amc: error: no frames (a frame starts with its number on a line of its own)");
+  // Issue 29: a number that overflows once scaled to centimetres, and frame numbers past 12 digits
+  // (they were cut to 12).
+  EXPECT_EQ(amc_error("1\nroot 1e308 2 3 0 0 0\nlfemur 0 0 0\nltibia 0\n"),
+            "t.amc:2: error: root position '1e308' overflows once in centimetres");
+  EXPECT_EQ(amc_error("1234567890123\nroot 1 2 3 0 0 0\n"), "t.amc:1: error: frame number '1234567890123' has more than 12 digits");
   EXPECT_EQ(amc_error("1\nroot 1 2 nan 0 0 0\nlfemur 0 0 0\nltibia 0\n"), "t.amc:2: error: expected a number, found 'nan'");
+}
+
+// Issue 29: 15 MB of bare frame numbers stop at the second line, as they are read (the reader used
+// to count and allocate every frame first: 2.3 GB before the error known at line 2).
+TEST(AsfAmc, AFileOfBareFrameNumbersStopsAtItsFirstFrame) {
+  Result<AsfSkeleton> asf = parse_asf(kAsf, "t.asf");
+  ASSERT_TRUE(asf.ok());
+  std::string text;
+  for (int f = 1; text.size() < 15u << 20; ++f) text += std::to_string(f) + "\n";
+  Result<Clip> r = parse_amc(text, asf.value(), 120.0, "t.amc");
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.message(), "t.amc:2: error: frame 1 has no values for bone 'root'");
+}
+
+// Issue 29: bones whose parents form a loop cannot be reached from the root; they were dropped
+// without a word.
+TEST(AsfAmc, ALoopOfParentsIsNamed) {
+  const std::string three = std::string(kAsf).replace(std::string(kAsf).find(":hierarchy"), std::string::npos,
+                                                      ":hierarchy\n  begin\n    root\n    lfemur ltibia\n    ltibia lfemur\n  end\n");
+  Result<AsfSkeleton> r = parse_asf(three, "t.asf");
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.message(),
+            "t.asf:13: error: bone 'lfemur' cannot be reached from the root: its parents form a loop (lfemur -> ltibia -> lfemur)");
 }
 
 TEST(AsfAmc, EveryConvertedTrialHasTheJointPositionsOfItsBvh) {

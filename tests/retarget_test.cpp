@@ -389,6 +389,35 @@ TEST(Retarget, JointsTheModelLacksAreIdentityInTheExpressionAndTheInputInTheMech
   EXPECT_EQ(checked, 2);
 }
 
+// Issue 29: a rig of zero-length bones on the model's names (or mapped, with a prefix) is refused
+// naming what is missing; it used to split with exit code 0 and layers 42 degrees off (or be read
+// as inches).
+TEST(Retarget, ARigWithoutBoneLengthsIsRefused) {
+  const std::string path = data_file("neutral/02_01.bvh");
+  REQUIRE_DATA(path);
+  Result<Decoupler> d = Decoupler::load(std::string(DECOUPLE_SOURCE_DIR) + "/models/cmu-neutral-300.dcm");
+  ASSERT_TRUE(d.ok()) << d.message();
+  Result<Clip> c = read_bvh(path);
+  ASSERT_TRUE(c.ok()) << c.message();
+  auto error = [&](Clip clip) {
+    Result<ModelClip> m = d.value().on_model(clip, {}, "bad.bvh");
+    return m.ok() ? std::string("mapped") : m.message();
+  };
+  for (const std::string prefix : {"", "mixamorig:"}) {
+    Clip flat = disguised_copy(c.value(), prefix, 1.0, false);
+    for (Joint& j : flat.skeleton.joints) {
+      j.offset.setZero();
+      if (j.end_site) j.end_site->setZero();
+    }
+    EXPECT_NE(error(flat).find("bad.bvh: error: "), std::string::npos) << prefix;
+    EXPECT_NE(error(flat).find("length 0"), std::string::npos) << prefix << error(flat);
+    Clip no_shin = disguised_copy(c.value(), prefix, 1.0, false);
+    no_shin.skeleton.joints[no_shin.skeleton.find(prefix + "LeftFoot")].offset.setZero();
+    EXPECT_EQ(error(no_shin).rfind("bad.bvh: error: the rig's bone to 'LeftFoot' has length 0", 0), 0u) << prefix << error(no_shin);
+  }
+  EXPECT_EQ(error(c.value()), "mapped");
+}
+
 // The shipped model on a neutral Bandai walk: the rig's zero pose lies folded along X and its End
 // Sites are points, so the mapping matches what the zero pose leaves open to the model's body
 // mechanics. Without that step the toes, hands and head came out 150 to 175 degrees "expressive"

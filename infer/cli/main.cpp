@@ -8,7 +8,10 @@
 #include <CLI/CLI.hpp>
 
 #include <exception>
+#include <filesystem>
 #include <iostream>
+#include <new>
+#include <system_error>
 
 int main(int argc, char** argv) {
   CLI::App app{"decouple: split motion capture into body mechanics and expressiveness, and edit the layers"};
@@ -45,6 +48,17 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  } catch (const std::bad_alloc&) {
+    // Inputs are capped before they are allocated, but the caps are generous for a machine with
+    // little memory: say which input it was.
+    std::string inputs;
+    for (int i = 2; i < argc; ++i)
+      if (std::error_code ec; argv[i][0] != '-' && std::filesystem::is_regular_file(argv[i], ec))
+        inputs += (inputs.empty() ? "" : ", ") + std::string(argv[i]);
+    std::cerr
+        << decouple::error_at("decouple", std::string("out of memory (") + argv[1] + (inputs.empty() ? "" : " on " + inputs) + ")").message
+        << '\n';
+    return 1;
   } catch (const std::exception& e) {
     // Only programmer errors or resource exhaustion get here; user-input errors are Results.
     std::cerr << decouple::error_at("decouple", e.what()).message << '\n';

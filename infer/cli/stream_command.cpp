@@ -114,6 +114,7 @@ Status run_stream(const StreamOptions& o) {
     if (!mapped) return mapped.status();
     mapping = std::move(mapped.value().mapping);
   }
+  if (!mapping) DECOUPLE_RETURN_IF_ERROR(d.value().check_body(skeleton, "stdin"));
   const Skeleton& model_skeleton = mapping ? mapping->skeleton() : skeleton;
   Result<LiveDecoupler> live = LiveDecoupler::create(
       d.value(), model_skeleton, frame_time, std::isnan(o.floor) ? std::nullopt : std::optional<double>(o.floor), o.filter(), "stdin");

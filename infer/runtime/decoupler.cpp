@@ -2,9 +2,11 @@
 
 #include "core/file_io.h"
 #include "features/clip_features.h"
+#include "motion/rest_pose.h"
 
 #include <algorithm>
 #include <cassert>
+#include <cmath>
 #include <utility>
 
 namespace decouple {
@@ -63,11 +65,42 @@ bool leg_or_hips(const std::string& name) {
          role.find("foot") != std::string::npos;
 }
 constexpr int kCalibrationFrames = 2000;
+
+}  // namespace
+
+Status Decoupler::check_body(const Skeleton& s, const std::string& source) const {
+  const Axis up = model_->features.up;
+  const RestPoseFacts facts = rest_pose_facts(s, up);
+  if (!(facts.height > 0)) return error_at(source, "the rig's rest pose has no height (its bones have length 0)");
+  const std::vector<Eigen::Vector3d> rest = rest_positions(s);
+  int head = -1;
+  for (int j = 0; j < s.size(); ++j) {
+    const std::string role = joint_role(s.joints[j].name);
+    if (role == "head") head = j;
+    // A lower leg's OFFSET is its thigh, a foot's its shin.
+    const bool leg_bone = role.find("lower leg") != std::string::npos || role.find("foot") != std::string::npos;
+    if (leg_bone && s.joints[j].offset.norm() < 0.02 * facts.height)
+      return error_at(source, "the rig's bone to " + quoted(s.joints[j].name) + " has length " + std::to_string(s.joints[j].offset.norm()) +
+                                  ": a leg needs a thigh and a shin to be read");
+  }
+  if (head >= 0 && (rest[head] - rest[facts.hips_joint]).norm() < 0.1 * facts.height)
+    return error_at(source, "the rig's spine from the hips to " + quoted(s.joints[head].name) + " has no length");
+  if (!facts.upright)
+    return error_at(source, "the rig's rest pose does not stand along the model's up axis (hips " +
+                                std::to_string(static_cast<int>(std::lround(100 * facts.hips_height / facts.height))) +
+                                "% of its height above its lowest point; a standing body has them between its feet and head)");
+  return Status::success();
+}
+
+namespace {
 constexpr double kModelAtRest = 3.0 * kRadiansPerDegree, kRigMoves = 10.0 * kRadiansPerDegree;
 }  // namespace
 
 Result<ModelClip> Decoupler::on_model(const Clip& clip, const MapRequest& request, const std::string& source) const {
-  if (request.joints.empty() && check_skeleton(clip.skeleton, source).ok()) return ModelClip{clip, std::nullopt};
+  if (request.joints.empty() && check_skeleton(clip.skeleton, source).ok()) {
+    DECOUPLE_RETURN_IF_ERROR(check_body(clip.skeleton, source));
+    return ModelClip{clip, std::nullopt};
+  }
   if (!model_->has_rest_pose)
     return error_at(source,
                     "the clip is not on the model's skeleton, and this model file (format 1) has no rest pose to map it onto; "
@@ -76,6 +109,7 @@ Result<ModelClip> Decoupler::on_model(const Clip& clip, const MapRequest& reques
   if (!map) return map.status().error();
   Result<RigMapping> made = RigMapping::make(model_->skeleton, model_->features.up, map.value(), clip, request.rig, source);
   if (!made) return made.status().error();
+  DECOUPLE_RETURN_IF_ERROR(check_body(made.value().skeleton(), source));
   Clip mapped = made.value().to_model(clip);
 
   // A joint the model keeps at rest (CMU's clavicles never move in its training clips) cannot

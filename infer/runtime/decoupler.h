@@ -58,6 +58,11 @@ class Decoupler {
   /// differ). Otherwise the message names `source` and the joints that differ.
   Status check_skeleton(const Skeleton& skeleton, const std::string& source) const;
 
+  /// Success when `skeleton` (on the model's hierarchy) is a body the features can read: a rest
+  /// pose with height that stands along the model's up axis, thighs and shins with length, a
+  /// spine from the hips to the head. Otherwise the message names `source` and what is missing.
+  Status check_body(const Skeleton& skeleton, const std::string& source) const;
+
   /// The network's body mechanics for every frame: [frames * joints] local rotations, unit
   /// quaternions (renormalised), O's rotation for the joints the network does not predict.
   Result<std::vector<Quat>> predict(const Clip& clip, const std::string& source) const;

@@ -22,6 +22,7 @@ namespace decouple {
 
 Status take_split_applies(const Decoupler& model, const BvhHeader& take, const std::string& source) {
   DECOUPLE_RETURN_IF_ERROR(model.check_skeleton(take.skeleton, source));
+  DECOUPLE_RETURN_IF_ERROR(model.check_body(take.skeleton, source));
   Result<ActorScale> scale = rest_actor_scale(take.skeleton, model.model().features);
   if (!scale) return located(source, scale.status().error());
   return Status::success();

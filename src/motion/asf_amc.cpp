@@ -59,28 +59,45 @@ struct Line {
   std::vector<std::string> words;
 };
 
+// A text's lines one at a time (Line reused, so reading allocates only as a line needs).
+class LineReader {
+ public:
+  explicit LineReader(std::string_view text) : text_(text) {}
+  /// The next line with words into `line`; false at the end.
+  bool next(Line& line) {
+    while (!done_) {
+      const std::size_t end = std::min(text_.find('\n', at_), text_.size());
+      ++number_;
+      std::string_view text = text_.substr(at_, end - at_);
+      if (const auto hash = text.find('#'); hash != std::string_view::npos) text = text.substr(0, hash);
+      done_ = end == text_.size();
+      at_ = end + 1;
+      line.number = number_;
+      line.words.clear();
+      std::size_t i = 0;
+      while (i < text.size()) {
+        while (i < text.size() && std::isspace(static_cast<unsigned char>(text[i]))) ++i;
+        std::size_t j = i;
+        while (j < text.size() && !std::isspace(static_cast<unsigned char>(text[j]))) ++j;
+        if (j > i) line.words.emplace_back(text.substr(i, j - i));
+        i = j;
+      }
+      if (!line.words.empty()) return true;
+    }
+    return false;
+  }
+
+ private:
+  std::string_view text_;
+  std::size_t at_ = 0;
+  int number_ = 0;
+  bool done_ = false;
+};
+
 std::vector<Line> words_by_line(std::string_view text) {
   std::vector<Line> lines;
-  std::size_t at = 0;
-  int number = 0;
-  while (at <= text.size()) {
-    const std::size_t end = std::min(text.find('\n', at), text.size());
-    ++number;
-    std::string_view line = text.substr(at, end - at);
-    if (const auto hash = line.find('#'); hash != std::string_view::npos) line = line.substr(0, hash);
-    std::vector<std::string> words;
-    std::size_t i = 0;
-    while (i < line.size()) {
-      while (i < line.size() && std::isspace(static_cast<unsigned char>(line[i]))) ++i;
-      std::size_t j = i;
-      while (j < line.size() && !std::isspace(static_cast<unsigned char>(line[j]))) ++j;
-      if (j > i) words.emplace_back(line.substr(i, j - i));
-      i = j;
-    }
-    if (!words.empty()) lines.push_back({number, std::move(words)});
-    if (end == text.size()) break;
-    at = end + 1;
-  }
+  LineReader reader(text);
+  for (Line l; reader.next(l);) lines.push_back(l);
   return lines;
 }
 
@@ -350,6 +367,21 @@ class AsfParser {
     for (const Bone& b : bones_)
       if (!parents_.count(b.name))
         return error_at(source_ + ":" + std::to_string(b.line), "bone " + quoted(b.name) + " is not in the hierarchy");
+    // Every bone has a parent; one the walk from the root never reached sits on a loop of parents
+    // (a hierarchy line "ltoes lfemur" with "lhipjoint lfemur" gone).
+    for (const Bone& b : bones_) {
+      if (std::find(result_.bone_names.begin(), result_.bone_names.end(), b.name) != result_.bone_names.end()) continue;
+      std::vector<std::string> path{b.name};
+      std::string at = parents_[b.name];
+      while (parents_.count(at) && std::find(path.begin(), path.end(), at) == path.end()) {
+        path.push_back(at);
+        at = parents_[at];
+      }
+      std::string loop;
+      for (const std::string& name : path) loop += name + " -> ";
+      return error_at(source_ + ":" + std::to_string(b.line),
+                      "bone " + quoted(b.name) + " cannot be reached from the root: its parents form a loop (" + loop + at + ")");
+    }
     if (Status s = result_.skeleton.validate(); !s.ok()) return error_at(source_, s.message());
     return result_;
   }
@@ -391,79 +423,100 @@ Result<AsfSkeleton> read_asf(const std::string& path) {
   return parse_asf(text.value(), path);
 }
 
+namespace {
+
+// One AMC bone line's values into frame `frame` of `clip`: the root's translation (file units
+// scaled to the skeleton's, after the ASF's position) and rotation, or a bone's rotation.
+Status set_bone(Clip& clip, const AsfSkeleton& asf, int frame, int j, const Line& l, const std::string& where) {
+  const std::size_t expected = j == 0 ? asf.root_order.size() : asf.dof_axes[j].size();
+  if (l.words.size() - 1 != expected)
+    return error_at(where, quoted(l.words[0]) + " has " + std::to_string(l.words.size() - 1) + " values, expected " +
+                               std::to_string(expected) + " (its dof line in the ASF)");
+  double v[6] = {0, 0, 0, 0, 0, 0};
+  for (std::size_t k = 0; k < expected; ++k)
+    if (!parse_bvh_number(l.words[k + 1], v[k]) || !std::isfinite(v[k]))
+      return error_at(where, "expected a number, found " + quoted(l.words[k + 1]));
+  const double cm = asf.length_to_cm, rad = asf.angle_to_radians;
+  if (j != 0) {
+    double angles[3];
+    for (std::size_t k = 0; k < expected; ++k) angles[k] = v[k] * rad;
+    clip.rotation(frame, j) = (asf.axis[j] * dof_rotation(asf.dof_axes[j], angles) * asf.axis[j].conjugate()).normalized();
+    return Status::success();
+  }
+  Eigen::Vector3d t = asf.skeleton.joints[0].offset;
+  std::vector<int> rotation_axes;
+  std::vector<double> angles;
+  for (std::size_t k = 0; k < expected; ++k) {
+    const int kind = asf.root_order[k];
+    if (kind < 3) {
+      t[kind] = v[k] * cm + asf.skeleton.joints[0].offset[kind];
+      // 1e308 is a number, but not once it is scaled to centimetres.
+      if (!std::isfinite(t[kind])) return error_at(where, "root position " + quoted(l.words[k + 1]) + " overflows once in centimetres");
+    } else {
+      rotation_axes.push_back(kind - 3);
+      angles.push_back(v[k] * rad);
+    }
+  }
+  clip.set_local_translation(frame, 0, t);
+  clip.rotation(frame, 0) = (asf.axis[0] * dof_rotation(rotation_axes, angles.data()) * asf.axis[0].conjugate()).normalized();
+  return Status::success();
+}
+
+}  // namespace
+
 Result<Clip> parse_amc(std::string_view text, const AsfSkeleton& asf, double frame_rate, const std::string& source) {
   if (!(frame_rate >= 1.0 && frame_rate <= 1000.0)) return error_at(source, "frame rate must be 1 to 1000 Hz");
-  const std::vector<Line> lines = words_by_line(text);
   std::map<std::string, int> joint_of;
   for (int j = 0; j < static_cast<int>(asf.bone_names.size()); ++j) joint_of[asf.bone_names[j]] = j;
-  // Count the frames first, so the clip is allocated once and within bounds.
-  int frames = 0;
-  for (const Line& l : lines) frames += is_frame_line(l) ? 1 : 0;
-  if (frames == 0) return error_at(source, "no frames (a frame starts with its number on a line of its own)");
-  if (frames > kMaxAmcFrames || static_cast<double>(frames) * asf.skeleton.size() > kMaxJointFrames)
-    return error_at(source, std::to_string(frames) + " frames is more than this reader takes");
-  Clip clip = Clip::make(asf.skeleton, frames, 1.0 / frame_rate);
+  // One pass that checks each frame before the next one is added: a file of bare frame numbers
+  // stops at its first frame instead of allocating for all of them, and the clip grows only to
+  // the caps.
+  const int joints = asf.skeleton.size();
+  const long long max_frames = std::min<long long>(kMaxAmcFrames, static_cast<long long>(kMaxJointFrames / std::max(1, joints)));
+  Clip clip = Clip::make(asf.skeleton, 0, 1.0 / frame_rate);
+  const Clip one = Clip::make(asf.skeleton, 1, 1.0 / frame_rate);  // a frame at rest, to append
   int frame = -1;
   long long first_number = 1;
-  std::vector<char> seen(asf.skeleton.size());
-  const double cm = asf.length_to_cm, rad = asf.angle_to_radians;
+  std::vector<char> seen(joints);
   // Every bone with dofs (and the root) must be in every frame: a missing one would silently
   // stand at rest.
   auto complete = [&](const std::string& where) -> Status {
-    for (int j = 0; j < asf.skeleton.size(); ++j)
+    for (int j = 0; j < joints; ++j)
       if (!seen[j] && (j == 0 || !asf.dof_axes[j].empty()))
         return error_at(where, "frame " + std::to_string(first_number + frame) + " has no values for bone " + quoted(asf.bone_names[j]));
     return Status::success();
   };
-  for (const Line& l : lines) {
+  LineReader reader(text);
+  for (Line l; reader.next(l);) {
     const std::string where = source + ":" + std::to_string(l.number);
     const std::string& first = l.words[0];
     if (first[0] == ':') continue;  // :FULLY-SPECIFIED, :DEGREES
     if (is_frame_line(l)) {
       if (frame >= 0) DECOUPLE_RETURN_IF_ERROR(complete(where));
       // Numbers count up by one from wherever the take starts (CMU's 32_01 starts at 120).
-      const long long number = std::stoll(first.substr(0, 12));
+      if (first.size() > 12) return error_at(where, "frame number " + quoted(first) + " has more than 12 digits");
+      const long long number = std::stoll(first);
       if (frame < 0) first_number = number;
       if (number != first_number + frame + 1)
         return error_at(where, "frame " + first + " out of order (expected " + std::to_string(first_number + frame + 1) + ")");
+      if (frame + 1 >= max_frames)
+        return error_at(where, "more than " + std::to_string(max_frames) + " frames, more than this reader takes");
       ++frame;
+      clip.rotations.insert(clip.rotations.end(), one.rotations.begin(), one.rotations.end());
+      clip.translations.insert(clip.translations.end(), one.translations.begin(), one.translations.end());
+      ++clip.num_frames;
       std::fill(seen.begin(), seen.end(), 0);
       continue;
     }
-    if (frame < 0) return error_at(where, "expected a frame number before " + quoted(first));
+    if (frame < 0)
+      return error_at(where, "expected a frame number before " + quoted(first) + " (a frame starts with its number on a line of its own)");
     const auto joint = joint_of.find(first);
     if (joint == joint_of.end()) return error_at(where, "unknown bone " + quoted(first) + " (not in the ASF)");
     const int j = joint->second;
     if (seen[j]++) return error_at(where, "bone " + quoted(first) + " given twice in frame " + std::to_string(frame + 1));
-    const std::size_t expected = j == 0 ? asf.root_order.size() : asf.dof_axes[j].size();
-    if (l.words.size() - 1 != expected)
-      return error_at(where, quoted(first) + " has " + std::to_string(l.words.size() - 1) + " values, expected " +
-                                 std::to_string(expected) + " (its dof line in the ASF)");
-    double v[6] = {0, 0, 0, 0, 0, 0};
-    for (std::size_t k = 0; k < expected; ++k)
-      if (!parse_bvh_number(l.words[k + 1], v[k]) || !std::isfinite(v[k]))
-        return error_at(where, "expected a number, found " + quoted(l.words[k + 1]));
-    if (j == 0) {
-      Eigen::Vector3d t = asf.skeleton.joints[0].offset;
-      std::vector<int> rotation_axes;
-      std::vector<double> angles;
-      for (std::size_t k = 0; k < expected; ++k) {
-        const int kind = asf.root_order[k];
-        if (kind < 3) {
-          t[kind] = v[k] * cm + asf.skeleton.joints[0].offset[kind];
-        } else {
-          rotation_axes.push_back(kind - 3);
-          angles.push_back(v[k] * rad);
-        }
-      }
-      clip.set_local_translation(frame, 0, t);
-      clip.rotation(frame, 0) = (asf.axis[0] * dof_rotation(rotation_axes, angles.data()) * asf.axis[0].conjugate()).normalized();
-    } else {
-      double angles[3];
-      for (std::size_t k = 0; k < expected; ++k) angles[k] = v[k] * rad;
-      clip.rotation(frame, j) = (asf.axis[j] * dof_rotation(asf.dof_axes[j], angles) * asf.axis[j].conjugate()).normalized();
-    }
+    DECOUPLE_RETURN_IF_ERROR(set_bone(clip, asf, frame, j, l, where));
   }
+  if (frame < 0) return error_at(source, "no frames (a frame starts with its number on a line of its own)");
   DECOUPLE_RETURN_IF_ERROR(complete(source));
   return clip;
 }

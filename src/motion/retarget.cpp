@@ -268,6 +268,12 @@ Result<RigMapping> RigMapping::make(const Skeleton& model, Axis model_up, const 
   m.twist_axis_.assign(model.size(), Vec::Zero());
   m.open_.assign(model.size(), Open::kNothing);
   m.align_.assign(model.size(), Quat::Identity());
+  {
+    const std::vector<Vec> pr = rest_positions(m.rig_);
+    double extent = 0;
+    for (const Vec& p : pr) extent = std::max(extent, (p - pr[m.rig_hips_]).norm());
+    if (!(extent > 0)) return error_at(source, "the rig's rest pose has no height (its bones have length 0)");
+  }
   const GlobalPoses g = sampled_poses(rig_clip);
   Result<Vec> up = rig_up(model, m.rig_joint_, g, options, source);
   if (!up) return up.status().error();
