@@ -109,7 +109,7 @@ check map-with-a-joint-map 0 '\| Head \| head \| Skull \|' "$bin" map "$shipped"
 check map-writes-the-mapped-clip 0 "the clip on the model's skeleton" "$bin" map "$shipped" "$tmp/rig.bvh" --joint-map "$tmp/map.yaml" -o "$tmp/mapped.bvh"
 check mapped-clip-is-on-the-model 0 "Hips" "$bin" info "$tmp/mapped.bvh"
 printf 'joints:\n  Head: Cranium\n' > "$tmp/badmap.yaml"
-check joint-map-names-a-missing-joint 1 "rig.bvh: error: the joint map names 'Cranium', which is not a joint of the clip's rig" "$bin" map "$shipped" "$tmp/rig.bvh" --joint-map "$tmp/badmap.yaml"
+check joint-map-names-a-missing-joint 1 "badmap.yaml:2: error: the joint map names 'Cranium', which is not a joint of the clip's rig" "$bin" map "$shipped" "$tmp/rig.bvh" --joint-map "$tmp/badmap.yaml"
 printf 'joints:\n  Head: Skull\nrest: sideways\n' > "$tmp/badrest.yaml"
 check joint-map-bad-rest 1 "badrest.yaml:3: error: rest: must be one of auto, zero-pose, from-motion" "$bin" map "$shipped" "$tmp/rig.bvh" --joint-map "$tmp/badrest.yaml"
 check split-other-rig 0 'most expressive joints' "$bin" split "$shipped" "$tmp/rig.bvh" --joint-map "$tmp/map.yaml" --out "$tmp/rigsplit"
@@ -182,6 +182,19 @@ tr '\n' '\r' < "$clip" > "$tmp/cr.bvh"
 check cr-only-message-cut 1 "^$tmp/cr.bvh:1: error: ROOT name 'Hips.{1,200}' is longer than 256 characters" "$bin" info "$tmp/cr.bvh"
 check cr-only-message-short 0 '^[0-9]{2,3}$' sh -c "\"$bin\" info \"$tmp/cr.bvh\" 2>&1 | wc -c"
 # Wording and ranges.
+# Issue 29: output paths as shells write them. A trailing slash and "." name their folder; "-" and
+# /dev/stdout are standard output, a pipe or a file opened for appending (>>), with the command's
+# report on stderr.
+check split-trailing-slash 0 'mechanics.bvh' "$bin" split "$model" "$clip" --out "$tmp/slash/"
+check split-trailing-slash-again 0 'mechanics.bvh' "$bin" split "$model" "$clip" --out "$tmp/slash/"
+check split-trailing-slash-files 0 '^5$' sh -c "ls \"$tmp/slash\" | wc -l"
+mkdir -p "$tmp/here"
+check split-dot 0 'mechanics.bvh' sh -c "cd \"$tmp/here\" && \"$bin\" split \"$model\" \"$clip\" --out . && \"$bin\" split \"$model\" \"$clip\" --out . && ls"
+check modulate-dash 0 '^MOTION$' sh -c "\"$bin\" modulate \"$model\" \"$clip\" --gain 0.5 -o - 2>/dev/null | grep -x MOTION"
+check modulate-dash-report-on-stderr 0 '^-: expressiveness x0.5' sh -c "\"$bin\" modulate \"$model\" \"$clip\" --gain 0.5 -o - 2>&1 >/dev/null"
+check modulate-dev-stdout-pipe 0 '^Frames: 120' sh -c "\"$bin\" modulate \"$model\" \"$clip\" --gain 0.5 -o /dev/stdout 2>/dev/null | cat | grep Frames"
+printf 'kept\n' > "$tmp/appended.bvh"
+check modulate-dev-stdout-appends 0 '^kept$' sh -c "\"$bin\" modulate \"$model\" \"$clip\" --gain 0.5 -o /dev/stdout >> \"$tmp/appended.bvh\" 2>/dev/null && head -1 \"$tmp/appended.bvh\" && grep -c HIERARCHY \"$tmp/appended.bvh\""
 check unknown-command 2 "^decouple: error: unknown command 'spilt' \(did you mean 'split'\?\); commands: info, resample" "$bin" spilt
 check unknown-command-far 2 "^decouple: error: unknown command 'nosuchcmd'; commands:" "$bin" nosuchcmd
 check synth-negative-seed 105 "--seed: must be a whole number \(digits only, no sign\), got '-1'" "$bin" synth --out "$tmp/c3" --seed -1

@@ -110,6 +110,27 @@ TEST(JointMap, ExactNamesWithOrWithoutAPrefixComeFirst) {
   EXPECT_EQ(unprefixed_name("LThumb"), "LThumb");
 }
 
+// Issue 29: a joint map that gives one rig joint twice, or breaks the hierarchy, is refused at its
+// line; the first case used to unmap the first joint silently ("no joint found" for a leg).
+TEST(JointMap, AJointMapIsCheckedAtItsLines) {
+  const Skeleton model = cmu();
+  Skeleton rig = model;
+  for (Joint& j : rig.joints) j.name = "x:" + j.name;
+  auto error = [&](const std::vector<JointPair>& pairs) {
+    Result<JointMap> m = map_joints(model, rig, "rig.bvh", pairs);
+    return m.ok() ? std::string() : m.message();
+  };
+  EXPECT_EQ(
+      error({{"LeftUpLeg", "x:LeftUpLeg", "map.yaml:2"}, {"RightUpLeg", "x:LeftUpLeg", "map.yaml:3"}}),
+      "map.yaml:3: error: the joint map gives 'x:LeftUpLeg' for both 'LeftUpLeg' and 'RightUpLeg'; a rig joint plays one model joint");
+  EXPECT_EQ(error({{"LeftUpLeg", "x:Hips", "map.yaml:4"}}).rfind("map.yaml:4: error: the joint map gives 'x:Hips' for 'LeftUpLeg', but", 0),
+            0u)
+      << error({{"LeftUpLeg", "x:Hips", "map.yaml:4"}});
+  EXPECT_EQ(error({{"LeftUpLeg", "nowhere", "map.yaml:5"}}),
+            "map.yaml:5: error: the joint map names 'nowhere', which is not a joint of the clip's rig");
+  EXPECT_EQ(error({{"LeftUpLeg", "x:LeftUpLeg", "map.yaml:2"}}), "");
+}
+
 TEST(JointMap, ARigWithoutLegsIsRefusedWithWhatWasFound) {
   Skeleton rig;
   for (const auto& [name, parent] : std::vector<std::pair<std::string, int>>{{"pelvis", -1}, {"spine", 0}, {"arm_l", 1}}) {

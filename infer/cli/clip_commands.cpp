@@ -127,8 +127,8 @@ Status run_resample(const ResampleOptions& o) {
   Result<Clip> out = resample(clip.value(), o.fps);
   if (!out) return located(o.in, out.status());
   DECOUPLE_RETURN_IF_ERROR(write_bvh(out.value(), o.out));
-  std::cout << o.out << ": " << out.value().num_frames << " frames at " << fixed_text(o.fps, 3) << " Hz (from " << clip.value().num_frames
-            << " at " << fixed_text(clip.value().frame_rate(), 3) << " Hz)\n";
+  report_stream(o.out) << o.out << ": " << out.value().num_frames << " frames at " << fixed_text(o.fps, 3) << " Hz (from "
+                       << clip.value().num_frames << " at " << fixed_text(clip.value().frame_rate(), 3) << " Hz)\n";
   return Status::success();
 }
 
@@ -141,8 +141,8 @@ Status run_convert(const ConvertOptions& o) {
   Result<Clip> clip = read_clip(o.in, o.read);
   if (!clip) return clip.status();
   DECOUPLE_RETURN_IF_ERROR(write_bvh(clip.value(), o.out));
-  std::cout << o.out << ": " << clip.value().num_joints() << " joints, " << clip.value().num_frames << " frames at "
-            << fixed_text(clip.value().frame_rate(), 3) << " Hz\n";
+  report_stream(o.out) << o.out << ": " << clip.value().num_joints() << " joints, " << clip.value().num_frames << " frames at "
+                       << fixed_text(clip.value().frame_rate(), 3) << " Hz\n";
   return Status::success();
 }
 

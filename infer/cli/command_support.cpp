@@ -1,5 +1,7 @@
 #include "cli/commands.h"
 
+#include "core/file_io.h"
+
 #include "config/config_reader.h"
 #include "core/text.h"
 
@@ -8,6 +10,8 @@
 #include <iostream>
 
 namespace decouple::cli {
+
+std::ostream& report_stream(const std::string& out) { return is_standard_output(out) ? std::cerr : std::cout; }
 
 std::function<void()> Reporter::callback(std::function<Status()> work) {
   return [this, work = std::move(work)] { report(work()); };
@@ -84,7 +88,8 @@ Result<MapRequest> read_joint_map(const std::string& path) {
   if (!loaded) return loaded.status().error();
   ConfigMap& config = loaded.value();
   ConfigMap joints = config.map("joints");
-  for (const std::string& model_joint : joints.keys()) request.joints.push_back({model_joint, joints.text(model_joint, "")});
+  for (const std::string& model_joint : joints.keys())
+    request.joints.push_back({model_joint, joints.text(model_joint, ""), joints.location(model_joint)});
   request.rig.rest = static_cast<RigRest>(config.choice("rest", 0, enum_names<RigRest>()));
   request.rig.units = config.number("units", 0.0, Range::closed(0.0, 1e4), "model units per rig unit");
   static const std::vector<const char*> ups = {"auto", "x", "-x", "y", "-y", "z", "-z"};

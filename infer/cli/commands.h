@@ -11,12 +11,17 @@
 #include <CLI/CLI.hpp>
 
 #include <functional>
+#include <ostream>
 #include <string>
 
 namespace decouple::cli {
 
 /// Reports what commands return: the first failure's message goes to stderr, and the process then
 /// exits with 1.
+/// Where a command reports what it wrote to `out`: stdout, or stderr when `out` is stdout itself
+/// (`-o -`), so the report does not land inside the written clip.
+std::ostream& report_stream(const std::string& out);
+
 class Reporter {
  public:
   /// A CLI11 callback that runs `work` and reports its result.

@@ -121,7 +121,7 @@ Status run_map(const MapOptions& o) {
   }
   if (!o.out.empty()) {
     DECOUPLE_RETURN_IF_ERROR(write_bvh(mapped->clip, o.out));
-    std::cout << o.out << ": the clip on the model's skeleton\n";
+    report_stream(o.out) << o.out << ": the clip on the model's skeleton\n";
   }
   return Status::success();
 }
@@ -365,8 +365,8 @@ Status run_modulate(const ModulateOptions& o) {
   Clip edit = split.mapped.on_rig(fixed.value(), split.clip);
   split.mapped.keep_unedited(edit, split.clip, control.value().edited);
   DECOUPLE_RETURN_IF_ERROR(write_bvh(edit, o.out));
-  std::cout << o.out << ": expressiveness " << (o.gain.find('=') == std::string::npos ? "x" : "by ") << o.gain
-            << (o.joints.empty() ? "" : " on " + o.joints) << '\n';
+  report_stream(o.out) << o.out << ": expressiveness " << (o.gain.find('=') == std::string::npos ? "x" : "by ") << o.gain
+                       << (o.joints.empty() ? "" : " on " + o.joints) << '\n';
   return Status::success();
 }
 
@@ -470,8 +470,8 @@ Status run_mix(const MixOptions& o) {
   std::string from;
   for (const WeightedPath& w : sources)
     from += (from.empty() ? "" : ", ") + w.path + (sources.size() > 1 ? " x" + number_text(w.weight) : "");
-  std::cout << o.out << ": " << frames << " frames, body mechanics of " << o.mechanics << ", expressiveness of " << from
-            << (o.joints.empty() ? "" : " on " + o.joints) << '\n';
+  report_stream(o.out) << o.out << ": " << frames << " frames, body mechanics of " << o.mechanics << ", expressiveness of " << from
+                       << (o.joints.empty() ? "" : " on " + o.joints) << '\n';
   return Status::success();
 }
 
@@ -517,7 +517,7 @@ Status run_blend(const BlendOptions& o) {
   if (!o.no_foot_fix) fixed = fix_feet(edit, a.mapped.clip, p.value().b.mapped.clip, weight, a.features, FootFixOptions{}, o.a);
   if (!fixed) return fixed.status();
   DECOUPLE_RETURN_IF_ERROR(write_bvh(a.mapped.on_rig(fixed.value(), a.clip), o.out));
-  std::cout << o.out << ": " << p.value().frames << " frames, " << (o.naive ? "naive blend" : "asynchronous blend") << '\n';
+  report_stream(o.out) << o.out << ": " << p.value().frames << " frames, " << (o.naive ? "naive blend" : "asynchronous blend") << '\n';
   return Status::success();
 }
 

@@ -138,7 +138,7 @@ Result<ModelClip> Decoupler::on_model(const Clip& clip, const MapRequest& reques
         rig += quat_angle(mapped.rotation(f, j));
       }
       const double n = std::max(1, mapped.num_frames);
-      if (predicted / n < kModelAtRest && rig / n > kRigMoves) pairs.push_back({name, ""});
+      if (predicted / n < kModelAtRest && rig / n > kRigMoves) pairs.push_back({name, "", ""});
     }
     if (pairs.size() > request.joints.size()) {
       map = map_joints(model_->skeleton, clip.skeleton, source, pairs);

@@ -156,6 +156,11 @@ Error ConfigMap::error_at(const std::string& key, const std::string& why) const 
   return decouple::error_at(where(shared_->source, line), key_path(key) + ": " + why);
 }
 
+std::string ConfigMap::location(const std::string& key) const {
+  const YAML::Node n = std::as_const(impl_->node)[key];
+  return where(shared_->source, line_of(n) > 0 ? line_of(n) : line_of(impl_->node));
+}
+
 bool ConfigMap::has(const std::string& key) const {
   impl_->seen->asked.insert(key);
   const YAML::Node n = std::as_const(impl_->node)[key];

@@ -58,6 +58,8 @@ class ConfigMap {
   const std::string& path() const { return path_; }
   /// The file the config came from.
   const std::string& source() const;
+  /// Where `key` of this map is: "file:line" (the map's line when the key is absent).
+  std::string location(const std::string& key) const;
   /// Error for `key` of this map at its line: "file:line: error: path.key: why".
   Error error_at(const std::string& key, const std::string& why) const;
 

@@ -92,6 +92,20 @@ Status write_in_place(const std::string& path, const std::string& shown, std::st
   return Status::success();
 }
 
+// The descriptor an output path names: "-" and /dev/stdout (1), /dev/stderr (2), /dev/fd/N and
+// /proc/self/fd/N. Those are written as descriptors: following their links ends at a pipe that has
+// no path ("pipe:[1234]"), or at the file of a `>>` that a rename would replace instead of append to.
+int descriptor_of(const std::string& path) {
+  if (path == "-" || path == "/dev/stdout") return 1;
+  if (path == "/dev/stderr") return 2;
+  for (const std::string prefix : {"/dev/fd/", "/proc/self/fd/"}) {
+    if (path.rfind(prefix, 0) != 0) continue;
+    const std::string digits = path.substr(prefix.size());
+    if (!digits.empty() && digits.size() <= 6 && digits.find_first_not_of("0123456789") == std::string::npos) return std::stoi(digits);
+  }
+  return -1;
+}
+
 // Flushes a folder's entries (the names of files just written into it) to disk.
 int fsync_folder(const std::string& folder) {
   Descriptor fd(::open(folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
@@ -156,7 +170,16 @@ Result<std::string> read_file(const std::string& path, std::size_t max_bytes) {
   return data;
 }
 
+bool is_standard_output(const std::string& path) { return descriptor_of(path) == 1; }
+
 Status write_file_atomically(const std::string& requested, std::string_view content) {
+  if (const int fd = descriptor_of(requested); fd >= 0) {
+    // What the command printed before comes first.
+    std::cout.flush();
+    std::fflush(stdout);
+    if (const int e = write_all(fd, content)) return system_error("write", requested == "-" ? "stdout" : requested, e);
+    return Status::success();
+  }
   const std::string path = resolve_links(requested);
   struct stat st {};
   const bool exists = ::stat(path.c_str(), &st) == 0;
@@ -215,7 +238,13 @@ bool read_bounded_line(std::istream& in, std::string& line, std::size_t max_leng
 }
 
 Result<StagedFolder> StagedFolder::begin(const std::string& requested, const std::vector<std::string>& own_names) {
-  const std::string target = resolve_links(requested);
+  // "DIR/" (as shell completion writes it), "." and "a/../b" name their folder: made absolute and
+  // normal, so the temporary folder goes beside the target, not into it.
+  std::error_code absolute_error;
+  fs::path normal = fs::absolute(resolve_links(requested), absolute_error).lexically_normal();
+  if (!normal.has_filename() && normal.has_parent_path() && normal != normal.root_path()) normal = normal.parent_path();
+  if (normal == normal.root_path()) return error_at(requested, "is the root folder; give a folder for the output");
+  const std::string target = normal.string();
   std::error_code ec;
   const fs::file_status status = fs::status(target, ec);
   if (fs::exists(status)) {
@@ -257,6 +286,21 @@ std::string StagedFolder::path(const std::string& name) const { return stage_ + 
 Status StagedFolder::commit() {
   if (fsync_folder(stage_) != 0) return system_error("write", stage_, errno);
   std::error_code ec;
+  // The folder this process (and so the user's shell) stands in, or one above it, is kept: its
+  // files are replaced one by one (begin() saw that it holds only this command's files), since
+  // swapping the folder would leave the shell in the removed old one.
+  const fs::path here = fs::current_path(ec);
+  if (!ec && fs::exists(target_, ec) && (here == fs::path(target_) || here.string().rfind(target_ + "/", 0) == 0)) {
+    for (fs::directory_iterator it(stage_, ec), end; !ec && it != end; it.increment(ec)) {
+      const std::string to = target_ + "/" + it->path().filename().string();
+      if (std::rename(it->path().c_str(), to.c_str()) != 0) return system_error("rename the new file onto", to, errno);
+    }
+    if (ec) return error_at(stage_, "cannot list the folder (" + ec.message() + ")");
+    if (fsync_folder(target_) != 0) return system_error("write", target_, errno);
+    fs::remove_all(stage_, ec);
+    stage_.clear();
+    return Status::success();
+  }
   if (!fs::exists(target_, ec)) {
     if (std::rename(stage_.c_str(), target_.c_str()) != 0) return system_error("rename the temporary folder onto", target_, errno);
     stage_.clear();

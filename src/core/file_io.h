@@ -29,11 +29,17 @@ Result<std::string> read_file(const std::string& path, std::size_t max_bytes = k
 ///   rename cannot cross file systems), flushed to disk, and renamed over it, keeping the old
 ///   file's permissions; on any failure the temporary file is removed and `path` is untouched;
 /// - a symbolic link is followed, so the file it points to is replaced as above and the link stays;
-/// - a device node, pipe or socket (`/dev/null`, `/dev/stdout`, a FIFO) is written in place, as
-///   it is: renaming over it would replace the system's node with a plain file;
+/// - `-`, `/dev/stdout`, `/dev/stderr`, `/dev/fd/N` and `/proc/self/fd/N` are written to that
+///   descriptor of this process as it is (a pipe, a terminal, a file opened for `>>` appends);
+/// - a device node, pipe or socket (`/dev/null`, a FIFO) is written in place, as it is: renaming
+///   over it would replace the system's node with a plain file;
 /// - a folder is refused.
 /// Write errors (ENOSPC, EPIPE, ...) are reported with the path and the system's reason.
 Status write_file_atomically(const std::string& path, std::string_view content);
+
+/// Whether write_file_atomically(`path`) writes this process's standard output (`-`,
+/// `/dev/stdout`, `/dev/fd/1`, `/proc/self/fd/1`): a command's own report then goes to stderr.
+bool is_standard_output(const std::string& path);
 
 /// Temporary files and folders this project leaves beside its outputs are named
 /// `NAME.tmp.PID`. Removes those in `folder` whose PID is not a running process (left by a

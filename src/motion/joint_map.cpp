@@ -86,6 +86,29 @@ std::string body_role(const std::string& part) {
   return it == roles.end() ? "" : it->second;
 }
 
+// Each pair's rig joint must lie below the rig joint of the model joint's nearest played ancestor
+// (and above none of its ancestors'): the mapping turns each joint in its parent's frame.
+Status check_pairs_keep_hierarchy(const Skeleton& model, const Skeleton& rig, const std::vector<JointPair>& pairs,
+                                  const std::vector<int>& rig_joint, const std::string& source) {
+  auto below = [&](int r, int ancestor) {
+    for (int a = rig.joints[r].parent; a >= 0; a = rig.joints[a].parent)
+      if (a == ancestor) return true;
+    return false;
+  };
+  for (const JointPair& p : pairs) {
+    const int j = model.find(p.model), r = rig_joint[j];
+    if (r < 0) continue;
+    int a = model.joints[j].parent;
+    while (a >= 0 && rig_joint[a] < 0) a = model.joints[a].parent;
+    if (a < 0 || below(r, rig_joint[a])) continue;
+    return error_at(p.where.empty() ? source : p.where, "the joint map gives " + quoted(p.rig) + " for " + quoted(p.model) +
+                                                            ", but it is not below " + quoted(rig.joints[rig_joint[a]].name) +
+                                                            ", which plays its parent " + quoted(model.joints[a].name) +
+                                                            " (a joint map keeps the hierarchy)");
+  }
+  return Status::success();
+}
+
 }  // namespace
 
 std::string unprefixed_name(const std::string& name) {
@@ -157,15 +180,23 @@ Result<JointMap> map_joints(const Skeleton& model, const Skeleton& rig, const st
       for (std::size_t k = 0; k < r; ++k) map.rig_joint[model_joints[r == 1 ? 0 : k * (m - 1) / (r - 1)]] = rig_joints[k];
     }
   }
-  for (const JointPair& p : pairs) {
+  std::vector<int> given(rig.size(), -1);  // per rig joint: the pair that gave it
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    const JointPair& p = pairs[k];
+    const std::string& where = p.where.empty() ? source : p.where;
     const int j = model.find(p.model), r = p.rig.empty() ? -1 : rig.find(p.rig);
-    if (j < 0) return error_at(source, "the joint map names " + quoted(p.model) + ", which is not a joint of the model");
+    if (j < 0) return error_at(where, "the joint map names " + quoted(p.model) + ", which is not a joint of the model");
     if (!p.rig.empty() && r < 0)
-      return error_at(source, "the joint map names " + quoted(p.rig) + ", which is not a joint of the clip's rig");
+      return error_at(where, "the joint map names " + quoted(p.rig) + ", which is not a joint of the clip's rig");
+    if (r >= 0 && given[r] >= 0 && pairs[given[r]].model != p.model)
+      return error_at(where, "the joint map gives " + quoted(p.rig) + " for both " + quoted(pairs[given[r]].model) + " and " +
+                                 quoted(p.model) + "; a rig joint plays one model joint");
+    if (r >= 0) given[r] = static_cast<int>(k);
     for (int& other : map.rig_joint)
       if (r >= 0 && other == r) other = -1;  // a rig joint plays one model joint
     map.rig_joint[j] = r;
   }
+  DECOUPLE_RETURN_IF_ERROR(check_pairs_keep_hierarchy(model, rig, pairs, map.rig_joint, source));
   for (int j = 0; j < model.size(); ++j) {
     if (map.rig_joint[j] >= 0) {
       used[map.rig_joint[j]] = 1;

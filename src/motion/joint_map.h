@@ -33,10 +33,14 @@ std::string joint_role(const std::string& name);
 /// or by none when `rig` is empty (it then stays at rest).
 struct JointPair {
   std::string model, rig;
+  /// Where the user wrote the pair ("map.yaml:3"), for its errors; "" names the clip instead.
+  std::string where;
 };
 
 /// Matches `rig` onto `model` by role, then applies `pairs` (a user's joint map), which win over
-/// the roles. Error naming `source` when a pair names a joint neither skeleton has, or when no rig
+/// the roles. Error naming the pair's `where` when a pair names a joint the skeleton lacks, gives
+/// one rig joint for two model joints, or breaks the hierarchy (a rig joint for a model joint that
+/// is not below the rig joint of its model parent); error naming `source` when no rig
 /// joint plays the hips or one of the two legs (upper leg, lower leg, foot on each side): it lists
 /// the roles found and those missing, and how to write a joint map.
 Result<JointMap> map_joints(const Skeleton& model, const Skeleton& rig, const std::string& source,
