@@ -1,12 +1,17 @@
 // The foot and pose metrics on constructed cases with known answers.
 
+#include "features/clip_features.h"
 #include "metrics/foot_metrics.h"
 #include "metrics/pose_metrics.h"
+#include "motion/bvh.h"
 #include "motion/resample.h"
 #include "synth/actor.h"
 #include "synth/corpus.h"
+#include "test_support.h"
 
 #include <gtest/gtest.h>
+
+#include <filesystem>
 
 namespace decouple {
 namespace {
@@ -102,6 +107,28 @@ TEST(FootSkate, RigsWithOtherJointNamesAreReadByRole) {
   Result<FootSkate> short_clip = foot_skate(Clip::make(c.skeleton, 1, 0.01), FeatureSettings{}, {}, "one.bvh");
   ASSERT_FALSE(short_clip.ok());
   EXPECT_NE(short_clip.message().find("one.bvh: error: the foot-skate ratio needs at least 2 frames"), std::string::npos);
+}
+
+// Issue 29: a rig without toes (MocapBank's) is measured at its ankles, contacts included; the
+// feature detector used to stop at the missing features.joints.left_toe, a key metrics cannot set.
+TEST(FootSkate, ARigWithoutToesIsMeasuredAtItsAnkles) {
+  const std::string path = testing::data_dir().empty() ? "" : testing::data_dir() + "/other-rigs/mocapbank/test_mocapbank.bvh";
+  if (path.empty() || !std::filesystem::exists(path)) {
+    if (testing::data_is_optional()) GTEST_SKIP() << "no real clips";
+    FAIL() << "DECOUPLE_REQUIRE_DATA is set but " << path << " is missing";
+  }
+  Result<Clip> c = read_bvh(path);
+  ASSERT_TRUE(c.ok()) << c.message();
+  const FeatureJoints joints = joints_by_role(c.value().skeleton);
+  EXPECT_EQ(joints.left_toe, "LeftAnkle");
+  EXPECT_EQ(joints.right_toe, "RightAnkle");
+  FeatureSettings fs;
+  fs.joints = joints;
+  Result<ClipFeatures> f = extract_clip_features(c.value(), fs);
+  ASSERT_TRUE(f.ok()) << f.message();
+  Result<FootSkate> s = foot_skate(c.value(), FeatureSettings{}, {}, path);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_LT(s.value().ratio, 0.1);  // a capture's planted feet
 }
 
 TEST(ContactF1, AClipAgainstItselfIsOneAndAgainstAGliderNearZero) {

@@ -48,6 +48,9 @@ FeatureJoints joints_by_role(const Skeleton& skeleton, const FeatureJoints& join
   play(out.right_ankle, "right foot");
   play(out.left_toe, "left toe");
   play(out.right_toe, "right toe");
+  // A rig without toes (MocapBank's) stands on its ankles: the foot's one contact point.
+  if (skeleton.find(out.left_toe) < 0) out.left_toe = out.left_ankle;
+  if (skeleton.find(out.right_toe) < 0) out.right_toe = out.right_ankle;
   return out;
 }
 

@@ -63,6 +63,7 @@ Result<double> clip_units_per_metre(const Clip& clip, const FeatureSettings& fea
 /// `joints` with every name the skeleton lacks replaced by the joint that plays its role on this
 /// rig (motion/joint_map.h: LeftToeBase by mixamorig:LeftToeBase, LeftToe or toe_l, ...); names
 /// no joint plays stay as they are.
+/// A rig without toe joints gets its ankles as toes, so its feet are measured where it has them.
 FeatureJoints joints_by_role(const Skeleton& skeleton, const FeatureJoints& joints = {});
 
 /// The foot-skate ratio of `clip` (at least 2 frames). `features` gives the joints (read by role
