@@ -337,6 +337,17 @@ TEST(StyleClassifier, AStyleOnTheArmIsRecognisedInUnseenContentAndNoStyleIsChanc
   Result<std::vector<StyleSample>> crlf = read_style_table(dir + "/crlf.tsv");
   ASSERT_TRUE(crlf.ok()) << crlf.message();
   EXPECT_EQ(crlf.value()[0].layer, "O");
+  // Issue 29: one content or one style is refused (they gave NaN, or "100 % (chance 100 %)").
+  std::vector<StyleSample> one_content, one_style;
+  for (const StyleSample& x : samples.value()) {
+    if (x.content == samples.value()[0].content) one_content.push_back(x);
+    if (x.style == samples.value()[0].style) one_style.push_back(x);
+  }
+  for (const auto* few : {&one_content, &one_style}) {
+    Result<std::vector<StyleAccuracy>> refused = style_accuracy(*few, dir, options, nullptr);
+    ASSERT_FALSE(refused.ok());
+    EXPECT_NE(refused.message().find("style recognition needs at least 2 of each"), std::string::npos) << refused.message();
+  }
 }
 
 TEST(Stages, LaterStageAloneNeedsItsParts) {

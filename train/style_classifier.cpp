@@ -118,6 +118,15 @@ Result<std::vector<StyleAccuracy>> style_accuracy(const std::vector<StyleSample>
     if (std::find(layers.begin(), layers.end(), s.layer) == layers.end()) layers.push_back(s.layer);
   }
   std::sort(styles.begin(), styles.end());
+  // Leave-one-content-out needs a content to train on besides the one tested, and recognition
+  // needs a choice: with one content every score is NaN, with one style 100 % at 100 % chance.
+  std::vector<std::string> all_contents;
+  for (const StyleSample& s : samples)
+    if (std::find(all_contents.begin(), all_contents.end(), s.content) == all_contents.end()) all_contents.push_back(s.content);
+  if (all_contents.size() < 2 || styles.size() < 2)
+    return error_at("style", "the table has " + std::to_string(all_contents.size()) + " content(s) and " + std::to_string(styles.size()) +
+                                 " style(s); style recognition needs at least 2 of each (it is trained on the other contents and "
+                                 "tested on each in turn)");
   std::vector<Window> windows;
   std::vector<std::string> names;  // the first clip's joint names: every clip must have them
   std::string first_file;
