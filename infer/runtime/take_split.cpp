@@ -131,6 +131,117 @@ class BlockQueue {
   bool finished_ = false;
 };
 
+// Pass 1 of a split: the frame count and the floor, from every frame's contact height (grown as
+// read: the header's frame count is only checked once the lines run out). Only the legs are
+// decoded (the toes and the joints above them, at the start of a line on most rigs); pass 2 reads
+// and checks every value. `rotations`/`translations` are scratch, [joints] and [translated].
+Status floor_pass(BvhFileReader& take, const FeatureSettings& settings, std::vector<Quat>& rotations,
+                  std::vector<Eigen::Vector3d>& translations, TakeSplit& result) {
+  const Skeleton& skeleton = take.header().skeleton;
+  const std::vector<int> slots = skeleton.translation_slots();
+  std::vector<double> lows;
+  const FloorContact contact(skeleton, settings);
+  std::vector<Eigen::Vector3d> positions(skeleton.size());
+  std::vector<Quat> globals(skeleton.size());
+  take.only_joints(contact.joints(skeleton));
+  for (bool got = true;;) {
+    DECOUPLE_RETURN_IF_ERROR(take.next(rotations.data(), translations.data(), got));
+    if (!got) break;
+    forward_kinematics_local(skeleton, slots, rotations.data(), translations.data(), positions.data(), globals.data());
+    lows.push_back(contact.height(positions.data()));
+  }
+  result.frames = static_cast<int>(lows.size());
+  result.floor_height = floor_from_contact_heights(lows);
+  return Status::success();
+}
+
+// The split's output files, their headers written, and the activity table's columns (model
+// joint, name): every joint but the root and hips.
+struct TakeOutputs {
+  Output mechanics, expression, network, additive, activity;
+  std::vector<std::pair<int, std::string>> columns;
+
+  Status open(const TakeSplitFiles& files, const Skeleton& skeleton, int frames, double frame_time, const std::vector<int>& global_joints) {
+    DECOUPLE_RETURN_IF_ERROR(open_output(mechanics, files.mechanics, files, skeleton));
+    DECOUPLE_RETURN_IF_ERROR(open_output(expression, files.expression, files, skeleton));
+    DECOUPLE_RETURN_IF_ERROR(open_output(network, files.network, files, skeleton));
+    DECOUPLE_RETURN_IF_ERROR(open_output(additive, files.additive, files, skeleton));
+    DECOUPLE_RETURN_IF_ERROR(open_output(activity, files.frame_activity, files, skeleton));
+    for (Output* o : {&mechanics, &expression, &network, &additive})
+      if (o->file) o->file->buffer() += o->bvh->header(frames, frame_time);
+    for (int j = 0; j < skeleton.size(); ++j)
+      if (std::find(global_joints.begin(), global_joints.end(), j) == global_joints.end()) columns.emplace_back(j, skeleton.joints[j].name);
+    if (activity.file) activity.file->buffer() += frame_activity_header(columns);
+    return Status::success();
+  }
+  Status close() {
+    for (Output* o : {&mechanics, &expression, &network, &additive, &activity})
+      if (o->file) DECOUPLE_RETURN_IF_ERROR(o->file->close());
+    return Status::success();
+  }
+};
+
+// The writer thread's work: every output line of every finished block, in order, until the queue
+// finishes. `translated` translations per frame; `frame_time` seconds.
+void write_blocks(BlockQueue& queue, TakeOutputs& out, int joints, std::size_t translated, double frame_time) {
+  auto write_line = [](Output& o, const Quat* r, const Eigen::Vector3d* t) {
+    if (!o.file) return;
+    o.bvh->append_line(o.file->buffer(), r, t);
+    o.file->flush_if_full();
+  };
+  const std::vector<Eigen::Vector3d> no_translation(translated, Eigen::Vector3d::Zero());
+  std::vector<Quat> additive(joints);
+  for (std::unique_ptr<Block> b; (b = queue.take_full());) {
+    for (int i = 0; i < b->frames; ++i) {
+      const std::size_t r = static_cast<std::size_t>(i) * joints;
+      const Eigen::Vector3d* t = &b->translations[i * translated];
+      write_line(out.mechanics, &b->mechanics[r], t);
+      if (out.additive.file) {  // O relative to B'; its translations O - B' are zero (B' has O's)
+        for (int j = 0; j < joints; ++j) additive[j] = additive_rotation(b->mechanics[r + j], b->original[r + j]);
+        write_line(out.additive, additive.data(), no_translation.data());
+      }
+      write_line(out.expression, &b->expression[r], t);
+      write_line(out.network, &b->network[r], t);
+      if (out.activity.file) {
+        append_frame_activity(out.activity.file->buffer(), (b->first + i) * frame_time, &b->activity[r], out.columns);
+        out.activity.file->flush_if_full();
+      }
+    }
+    queue.give_free(std::move(b));
+  }
+}
+
+// The network's input and output rows for a group of frames run at once.
+struct GroupRows {
+  std::vector<std::vector<float>> features, poses;
+  const float* feature_rows[Network::kMaxFrames];
+  float* pose_rows[Network::kMaxFrames];
+  explicit GroupRows(const Network& network)
+      : features(Network::kMaxFrames, std::vector<float>(static_cast<std::size_t>(network.input_dim()))),
+        poses(Network::kMaxFrames, std::vector<float>(static_cast<std::size_t>(network.output_dim()))) {
+    for (int k = 0; k < Network::kMaxFrames; ++k) {
+      feature_rows[k] = features[k].data();
+      pose_rows[k] = poses[k].data();
+    }
+  }
+  GroupRows(const GroupRows&) = delete;  // the row pointers point into this object
+  GroupRows& operator=(const GroupRows&) = delete;
+};
+
+// However pass 2 ends, the writer is given the last block, told to finish and joined before the
+// outputs close.
+struct WriterJoin {
+  BlockQueue& queue;
+  std::thread& writer;
+  std::unique_ptr<Block>& block;
+  ~WriterJoin() {
+    if (!writer.joinable()) return;
+    if (block && block->frames > 0) queue.give_full(std::move(block));
+    queue.finish();
+    writer.join();
+  }
+};
+
 }  // namespace
 
 Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const TakeSplitOptions& options, const TakeSplitFiles& files) {
@@ -140,31 +251,13 @@ Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const 
   DECOUPLE_RETURN_IF_ERROR(take_split_applies(model, header, source));
   const FeatureSettings& settings = model.model().features;
   const int joints = skeleton.size();
-  const std::vector<int> slots = skeleton.translation_slots();
   // Pass 1 decodes only some joints; the others keep these values.
   std::vector<Quat> rotations(joints, Quat::Identity());
   std::vector<Eigen::Vector3d> translations(std::max(1, skeleton.translated_joint_count()), Eigen::Vector3d::Zero());
 
-  // Pass 1: the floor, from every frame's contact height (grown as read: the header's frame count
-  // is only checked once the lines run out).
+  // Pass 1: the floor, from every frame's contact height.
   TakeSplit result;
-  {
-    std::vector<double> lows;
-    const FloorContact contact(skeleton, settings);
-    std::vector<Eigen::Vector3d> positions(joints);
-    std::vector<Quat> globals(joints);
-    // Only the legs are decoded (the toes and the joints above them, at the start of a line on
-    // most rigs); pass 2 reads and checks every value.
-    take.only_joints(contact.joints(skeleton));
-    for (bool got = true;;) {
-      DECOUPLE_RETURN_IF_ERROR(take.next(rotations.data(), translations.data(), got));
-      if (!got) break;
-      forward_kinematics_local(skeleton, slots, rotations.data(), translations.data(), positions.data(), globals.data());
-      lows.push_back(contact.height(positions.data()));
-    }
-    result.frames = static_cast<int>(lows.size());
-    result.floor_height = floor_from_contact_heights(lows);
-  }
+  DECOUPLE_RETURN_IF_ERROR(floor_pass(take, settings, rotations, translations, result));
   DECOUPLE_RETURN_IF_ERROR(take.rewind());
   take.only_joints({});
 
@@ -184,71 +277,14 @@ Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const 
   // fix_feet's look-ahead: each frame takes the largest weight wanted over the next ease's frames.
   const int ahead = fix && fix_options.look_ahead ? static_cast<int>(std::round(fix_options.ease_s / header.frame_time)) : 0;
 
-  Output mechanics_out, expression_out, network_out, additive_out, activity_out;
-  DECOUPLE_RETURN_IF_ERROR(open_output(mechanics_out, files.mechanics, files, skeleton));
-  DECOUPLE_RETURN_IF_ERROR(open_output(expression_out, files.expression, files, skeleton));
-  DECOUPLE_RETURN_IF_ERROR(open_output(network_out, files.network, files, skeleton));
-  DECOUPLE_RETURN_IF_ERROR(open_output(additive_out, files.additive, files, skeleton));
-  DECOUPLE_RETURN_IF_ERROR(open_output(activity_out, files.frame_activity, files, skeleton));
-  for (Output* o : {&mechanics_out, &expression_out, &network_out, &additive_out})
-    if (o->file) o->file->buffer() += o->bvh->header(result.frames, header.frame_time);
-  std::vector<std::pair<int, std::string>> columns;
-  {
-    const std::vector<char> global = [&] {
-      std::vector<char> g(joints, 0);
-      for (int j : result.global_joints) g[j] = 1;
-      return g;
-    }();
-    for (int j = 0; j < joints; ++j)
-      if (!global[j]) columns.emplace_back(j, skeleton.joints[j].name);
-  }
-  if (activity_out.file) activity_out.file->buffer() += frame_activity_header(columns);
-
-  auto write_line = [](Output& o, const Quat* r, const Eigen::Vector3d* t) {
-    if (!o.file) return;
-    o.bvh->append_line(o.file->buffer(), r, t);
-    o.file->flush_if_full();
-  };
+  TakeOutputs outputs;
+  DECOUPLE_RETURN_IF_ERROR(outputs.open(files, skeleton, result.frames, header.frame_time, result.global_joints));
   const std::size_t translated = translations.size();
   BlockQueue queue(joints, static_cast<int>(translated));
-  // The writer thread: every output line of every finished frame, in order.
-  std::thread writer([&] {
-    const std::vector<Eigen::Vector3d> no_translation(translated, Eigen::Vector3d::Zero());
-    std::vector<Quat> additive(joints);
-    for (std::unique_ptr<Block> b; (b = queue.take_full());) {
-      for (int i = 0; i < b->frames; ++i) {
-        const std::size_t r = static_cast<std::size_t>(i) * joints;
-        const Eigen::Vector3d* t = &b->translations[i * translated];
-        write_line(mechanics_out, &b->mechanics[r], t);
-        if (additive_out.file) {  // O relative to B'; its translations O - B' are zero (B' has O's)
-          for (int j = 0; j < joints; ++j) additive[j] = additive_rotation(b->mechanics[r + j], b->original[r + j]);
-          write_line(additive_out, additive.data(), no_translation.data());
-        }
-        write_line(expression_out, &b->expression[r], t);
-        write_line(network_out, &b->network[r], t);
-        if (activity_out.file) {
-          append_frame_activity(activity_out.file->buffer(), (b->first + i) * header.frame_time, &b->activity[r], columns);
-          activity_out.file->flush_if_full();
-        }
-      }
-      queue.give_free(std::move(b));
-    }
-  });
-  // However pass 2 ends, the writer is told and joined before the outputs close.
+  std::thread writer([&] { write_blocks(queue, outputs, joints, translated, header.frame_time); });
   std::unique_ptr<Block> block = queue.take_free();
-  block->frames = 0;
-  block->first = 0;
-  struct Join {
-    BlockQueue& queue;
-    std::thread& writer;
-    std::unique_ptr<Block>& block;
-    ~Join() {
-      if (!writer.joinable()) return;
-      if (block && block->frames > 0) queue.give_full(std::move(block));
-      queue.finish();
-      writer.join();
-    }
-  } join{queue, writer, block};
+  block->frames = block->first = 0;
+  WriterJoin join{queue, writer, block};
   auto emit = [&](const Held& h) {
     const std::size_t r = static_cast<std::size_t>(block->frames) * joints;
     std::copy(h.original.begin(), h.original.end(), block->original.begin() + r);
@@ -290,14 +326,7 @@ Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const 
   ActivitySummary summary(skeleton, result.global_joints);
   const Network& network = model.network();
   Network::Workspace workspace = network.make_workspace();
-  std::vector<std::vector<float>> features(kGroup, std::vector<float>(static_cast<std::size_t>(network.input_dim())));
-  std::vector<std::vector<float>> poses(kGroup, std::vector<float>(static_cast<std::size_t>(network.output_dim())));
-  const float* feature_rows[kGroup];
-  float* pose_rows[kGroup];
-  for (int k = 0; k < kGroup; ++k) {
-    feature_rows[k] = features[k].data();
-    pose_rows[k] = poses[k].data();
-  }
+  GroupRows rows(network);
   std::array<std::array<bool, 2>, kGroup> contacts{};
   int f = 0;
   for (bool got = true; got;) {
@@ -309,13 +338,13 @@ Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const 
       DECOUPLE_RETURN_IF_ERROR(take.next(h.original.data(), h.translations.data(), got));
       if (!got) break;
       if (f + n >= result.frames) return error_at(source, "the file changed while it was being split");
-      live.features(h.original.data(), h.translations.data(), features[n].data());
+      live.features(h.original.data(), h.translations.data(), rows.features[n].data());
       contacts[n] = {live.contact(0), live.contact(1)};
     }
-    if (n > 0) network.run_frames(n, feature_rows, pose_rows, workspace);
+    if (n > 0) network.run_frames(n, rows.feature_rows, rows.pose_rows, workspace);
     for (int k = 0; k < n; ++k, ++f) {
       Held& h = held[static_cast<std::size_t>(f % ring)];
-      live.layers(h.original.data(), poses[k].data(), h.mechanics.data(), h.expression.data());
+      live.layers(h.original.data(), rows.poses[k].data(), h.mechanics.data(), h.expression.data());
       live.network_pose(h.original.data(), h.network.data());
       live.activity(h.activity.data());
       summary.add(h.activity.data(), h.expression.data());
@@ -331,8 +360,7 @@ Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const 
   if (block->frames > 0) queue.give_full(std::move(block));
   queue.finish();
   writer.join();
-  for (Output* o : {&mechanics_out, &expression_out, &network_out, &additive_out, &activity_out})
-    if (o->file) DECOUPLE_RETURN_IF_ERROR(o->file->close());
+  DECOUPLE_RETURN_IF_ERROR(outputs.close());
   result.activity = summary.result();
   return result;
 }
