@@ -2,6 +2,7 @@
 // BVH conversion imports to the same joint positions, and malformed files get one-line errors.
 
 #include "motion/asf_amc.h"
+#include "core/file_io.h"
 #include "core/tsv.h"
 #include "motion/bvh.h"
 #include "motion/kinematics.h"
@@ -139,6 +140,22 @@ TEST(AsfAmc, ALoopOfParentsIsNamed) {
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.message(),
             "t.asf:13: error: bone 'lfemur' cannot be reached from the root: its parents form a loop (lfemur -> ltibia -> lfemur)");
+}
+
+// Issue 29: HDM05 names its skeletons HDM_ACTOR.asf; a folder of several actors finds each clip's
+// own by the longest leading part of the clip's name.
+TEST(AsfAmc, TheAsfOfAClipIsTheLongestPartOfItsName) {
+  const std::string dir = testing::temp_path("asf-beside");
+  std::filesystem::create_directories(dir);
+  for (const char* name : {"HDM_bd.asf", "HDM_bk.asf", "07.asf", "HDM_bk_jog_001_120.amc", "07_01.amc"})
+    ASSERT_TRUE(write_file_atomically(dir + "/" + name, kAsf).ok());
+  Result<std::string> hdm = asf_beside(dir + "/HDM_bk_jog_001_120.amc");
+  ASSERT_TRUE(hdm.ok()) << hdm.message();
+  EXPECT_EQ(std::filesystem::path(hdm.value()).filename(), "HDM_bk.asf");
+  Result<std::string> cmu = asf_beside(dir + "/07_01.amc");
+  ASSERT_TRUE(cmu.ok()) << cmu.message();
+  EXPECT_EQ(std::filesystem::path(cmu.value()).filename(), "07.asf");
+  EXPECT_FALSE(asf_beside(dir + "/HDM_xx_jog_001_120.amc").ok());  // three ASFs, none its own
 }
 
 TEST(AsfAmc, EveryConvertedTrialHasTheJointPositionsOfItsBvh) {

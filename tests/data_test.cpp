@@ -330,6 +330,25 @@ TEST(DataSet, AmcGlobsGiveTheDataOfTheirBvhConversions) {
   EXPECT_EQ(c.value().frames, amc_frames);
 }
 
+// Issue 29: HDM05's actors (HDM_ACTOR.asf beside their clips) as a data set: each clip finds its own
+// ASF, or the set's data.SET.asf gives one for all, as a config would.
+TEST(DataSet, Hdm05ClipsFindTheirActorsSkeletonOrTheSetsAsf) {
+  const std::string root = testing::data_dir();
+  if (root.empty() || !std::filesystem::exists(root + "/hdm05/bd/HDM_bd.asf")) {
+    if (testing::data_is_optional()) GTEST_SKIP() << "no ../shared/mocap/hdm05";
+    FAIL() << "DECOUPLE_REQUIRE_DATA is set but " << root << "/hdm05 is missing";
+  }
+  SetSpec spec;
+  spec.name = "neutral";
+  spec.files = {root + "/hdm05/bd/HDM_bd_jogLeftCircle4StepsRstart_001_120.amc"};
+  Result<PreparedSet> own = prepare_set(spec, FeatureSettings{}, SplitSpec{}, "");
+  ASSERT_TRUE(own.ok()) << own.message();
+  spec.asf = root + "/hdm05/bd/HDM_bd.asf";
+  Result<PreparedSet> given = prepare_set(spec, FeatureSettings{}, SplitSpec{}, "");
+  ASSERT_TRUE(given.ok()) << given.message();
+  EXPECT_EQ(own.value().poses, given.value().poses);
+}
+
 TEST(DataSet, ClipsOnAnotherSkeletonAreRefusedByName) {
   const auto bandai = testing::real_clips("bandai");
   DECOUPLE_REQUIRE_REAL_CLIPS(bandai);

@@ -38,6 +38,10 @@ void SetSpec::visit(SettingsVisitor& v) {
            "clips at another rate are resampled to this (default: 60 for the neutral set, 30 for the unlabeled one, as the paper)");
   v.number("amc_frame_rate", amc_frame_rate, Range::closed(1, 1000), "Hz",
            "frame rate of .amc clips (CMU's ASF/AMC, the skeleton SS.asf beside SS_TT.amc), which carry none; CMU captured at 120");
+  v.text("asf", asf,
+         "ASF skeleton of every .amc clip of the set (relative to data.root); \"\": each clip's own, found beside it (the longest "
+         "leading part of its name before a '_': SS.asf for CMU's SS_TT.amc, HDM_bd.asf for HDM05's HDM_bd_..._120.amc, else the "
+         "folder's only .asf)");
   v.choice("trim_tpose", trim_tpose,
            "drop the first frame when it is a T-pose (all joints but the root within 2 degrees of rest, as some CMU conversions add); "
            "true always drops it, false never");
@@ -116,6 +120,13 @@ Status resolve_clips(ConfigMap set_map, SetSpec& spec, const std::string& root) 
   files.erase(std::unique(files.begin(), files.end()), files.end());
   spec.files = files;
   if (spec.files.empty() && !spec.synthetic) return set_map.error_at("clips", "the set has no clips: give clips (globs) or synthetic");
+  if (!spec.asf.empty()) {
+    std::filesystem::path asf = expand_variables(spec.asf);
+    if (asf.is_relative() && !root.empty()) asf = std::filesystem::path(root) / asf;
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(asf, ec)) return set_map.error_at("asf", "'" + asf.string() + "' is not a file");
+    spec.asf = asf.lexically_normal().string();
+  }
   return Status::success();
 }
 

@@ -310,7 +310,7 @@ Status read_clip_files(const SetSpec& spec, std::uint64_t& key, ClipFiles& out) 
     key = fnv1a(text.value().data(), text.value().size(), key);
     const AsfSkeleton* skeleton = nullptr;
     if (is_amc_path(path)) {
-      Result<std::string> asf = asf_beside(path);
+      Result<std::string> asf = spec.asf.empty() ? asf_beside(path) : Result<std::string>(spec.asf);
       if (!asf) return asf.status();
       auto found = out.skeletons.find(asf.value());
       if (found == out.skeletons.end()) {

@@ -53,6 +53,7 @@ struct SetSpec {
   double frame_rate = 60.0;                  ///< Hz; clips at another rate are resampled
   TrimTpose trim_tpose = TrimTpose::kAuto;
   double amc_frame_rate = 120.0;  ///< Hz of .amc clips (AMC files carry none; CMU captured at 120)
+  std::string asf;                ///< ASF of every .amc clip; "" = each clip's own (asf_beside)
 
   void visit(SettingsVisitor& v);
 };

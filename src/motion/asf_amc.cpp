@@ -534,7 +534,12 @@ Result<std::string> asf_beside(const std::string& amc_path) {
   const fs::path folder = amc.parent_path().empty() ? fs::path(".") : amc.parent_path();
   const fs::path named = folder / (stem.substr(0, stem.find('_')) + ".asf");
   std::error_code ec;
-  if (fs::is_regular_file(named, ec)) return (amc.parent_path() / named.filename()).string();
+  // The longest leading part of the name before a '_' that names an ASF: CMU's 02 of 02_01.amc,
+  // HDM05's HDM_bd of HDM_bd_jog..._001_120.amc (in a folder that holds several actors' ASFs).
+  for (std::size_t cut = stem.rfind('_'); cut != std::string::npos && cut > 0; cut = stem.rfind('_', cut - 1)) {
+    const fs::path candidate = folder / (stem.substr(0, cut) + ".asf");
+    if (fs::is_regular_file(candidate, ec)) return (amc.parent_path() / candidate.filename()).string();
+  }
   std::vector<fs::path> found;
   for (const auto& e : fs::directory_iterator(folder, ec))
     if (e.path().extension() == ".asf" || e.path().extension() == ".ASF") found.push_back(e.path());
@@ -542,7 +547,7 @@ Result<std::string> asf_beside(const std::string& amc_path) {
   return error_at(amc_path,
                   "no ASF skeleton found: looked for " + named.string() +
                       (found.empty() ? " and any .asf beside it" : " (" + std::to_string(found.size()) + " other .asf files beside it)") +
-                      "; give it with --asf FILE");
+                      "; give it with --asf FILE (in a config: data.SET.asf)");
 }
 
 bool is_amc_path(const std::string& path) {

@@ -50,8 +50,10 @@ Result<Clip> parse_amc(std::string_view text, const AsfSkeleton& skeleton, doubl
 /// Reads the AMC file at `path`.
 Result<Clip> read_amc(const std::string& path, const AsfSkeleton& skeleton, double frame_rate);
 
-/// The ASF an AMC file goes with when none is given: `SS.asf` beside `SS_TT.amc` (CMU's naming),
-/// else the only .asf file in the folder; error naming what was looked for otherwise.
+/// The ASF an AMC file goes with when none is given: beside it, the longest leading part of its
+/// name before a '_' with `.asf` (`SS.asf` for CMU's `SS_TT.amc`, `HDM_bd.asf` for HDM05's
+/// `HDM_bd_jog..._001_120.amc`), else the only .asf file in the folder; error naming what was
+/// looked for otherwise.
 Result<std::string> asf_beside(const std::string& amc_path);
 
 /// How read_clip reads files that are not BVH.
