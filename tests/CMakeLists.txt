@@ -110,7 +110,8 @@ if(DECOUPLE_BUILD_TESTS)
   endif()
 
   # The command line end to end (exit codes, one-line errors, files written).
-  add_test(NAME cli.decouple COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+  add_test(NAME cli.decouple COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}
+                                     "${DECOUPLE_DATA_DIR}")
   set_tests_properties(cli.decouple PROPERTIES TIMEOUT 300)
 endif()
 

@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # End-to-end checks of the `decouple` command line: exit codes and one-line errors.
-#   tests/cli_test.sh BIN_DIR SOURCE_DIR
+#   tests/cli_test.sh BIN_DIR SOURCE_DIR [DATA_DIR]
+# DATA_DIR (or DECOUPLE_DATA_DIR): the real clips; without them their checks are skipped, unless
+# DECOUPLE_REQUIRE_DATA is set (CI), which fails instead.
 set -u
 bin=$1/decouple
 src=$2
+data=${DECOUPLE_DATA_DIR:-${3:-}}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 passed=0
@@ -195,6 +198,21 @@ check modulate-dash-report-on-stderr 0 '^-: expressiveness x0.5' sh -c "\"$bin\"
 check modulate-dev-stdout-pipe 0 '^Frames: 120' sh -c "\"$bin\" modulate \"$model\" \"$clip\" --gain 0.5 -o /dev/stdout 2>/dev/null | cat | grep Frames"
 printf 'kept\n' > "$tmp/appended.bvh"
 check modulate-dev-stdout-appends 0 '^kept$' sh -c "\"$bin\" modulate \"$model\" \"$clip\" --gain 0.5 -o /dev/stdout >> \"$tmp/appended.bvh\" 2>/dev/null && head -1 \"$tmp/appended.bvh\" && grep -c HIERARCHY \"$tmp/appended.bvh\""
+# Issue 29: a stream on another rig maps with the mapping made offline (map --save-map, reused by
+# --joint-map, with the offline split's floor) and then equals split; from its first second alone a
+# Mixamo dance's arms differed by up to 36 degrees.
+mixamo="$data/other-rigs/mixamo/Gangnam-Style.bvh"
+if [ -n "$data" ] && [ -f "$mixamo" ]; then
+  shipped_model="$src/models/cmu-neutral-300.dcm"
+  check map-save-map 0 'the mapping, for --joint-map' "$bin" map "$shipped_model" "$mixamo" --save-map "$tmp/gangnam.yaml"
+  check split-gangnam 0 'expression.bvh' "$bin" split "$shipped_model" "$mixamo" --out "$tmp/gangnam" --joint-map "$tmp/gangnam.yaml"
+  check stream-saved-map-says-so 0 "stream: mapping from the joint map's saved mapping" sh -c "\"$bin\" stream \"$shipped_model\" --layer expression --joint-map \"$tmp/gangnam.yaml\" < \"$mixamo\" 2>&1 > \"$tmp/gangnam-stream.bvh\""
+  check stream-saved-map-equals-split 0 '^\| all joints \| [0-9.e+-]+ \| [0-9.]+e-[0-9]+ \|' "$bin" compare "$tmp/gangnam/expression.bvh" "$tmp/gangnam-stream.bvh"
+  check split-saved-map-equals-split 0 '^\| all joints \| [0-9.e+-]+ \| ([0-9.]+e-[0-9]+|0) \|' sh -c "\"$bin\" split \"$shipped_model\" \"$mixamo\" --out \"$tmp/gangnam2\" > /dev/null && \"$bin\" compare \"$tmp/gangnam/expression.bvh\" \"$tmp/gangnam2/expression.bvh\""
+elif [ -n "${DECOUPLE_REQUIRE_DATA:-}" ]; then
+  failed=$((failed + 1))
+  echo "FAILED stream-saved-map: DECOUPLE_REQUIRE_DATA is set but $mixamo is missing"
+fi
 check unknown-command 2 "^decouple: error: unknown command 'spilt' \(did you mean 'split'\?\); commands: info, resample" "$bin" spilt
 check unknown-command-far 2 "^decouple: error: unknown command 'nosuchcmd'; commands:" "$bin" nosuchcmd
 check synth-negative-seed 105 "--seed: must be a whole number \(digits only, no sign\), got '-1'" "$bin" synth --out "$tmp/c3" --seed -1

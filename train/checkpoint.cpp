@@ -1,7 +1,7 @@
 #include "checkpoint.h"
 
 #include "core/file_io.h"
-#include "trainer.h"
+#include "train_error.h"
 
 #include <filesystem>
 #include <sstream>
@@ -10,7 +10,7 @@ namespace decouple::train {
 
 void write_or_throw(const std::string& path, const std::string& content) {
   const Status st = write_file_atomically(path, content);
-  if (!st.ok()) throw TrainError(st.message());
+  throw_if_error(st);
 }
 
 void save_archive_atomically(torch::serialize::OutputArchive& archive, const std::string& path) {

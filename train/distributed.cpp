@@ -1,6 +1,6 @@
 #include "distributed.h"
 
-#include "trainer.h"
+#include "train_error.h"
 
 #include <gloo/allreduce_ring_chunked.h>
 #include <gloo/broadcast_one_to_all.h>

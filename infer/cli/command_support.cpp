@@ -6,6 +6,7 @@
 #include "core/text.h"
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <iostream>
 
@@ -81,6 +82,55 @@ void add_clip_read_options(CLI::App* cmd, ClipReadOptions& options) {
       ->check(frame_rate());
 }
 
+namespace {
+
+// `count` finite numbers from the list at `key` of `map`.
+Result<std::vector<double>> numbers_at(ConfigMap& map, const std::string& key, std::size_t count) {
+  const std::vector<std::string> items = map.text_list(key);
+  std::vector<double> out;
+  for (const std::string& item : items) {
+    char* end = nullptr;
+    const double v = std::strtod(item.c_str(), &end);
+    if (end == item.c_str() || *end != '\0' || !std::isfinite(v)) return map.error_at(key, "expected a number, found '" + item + "'");
+    out.push_back(v);
+  }
+  if (out.size() != count) return map.error_at(key, "expected " + std::to_string(count) + " numbers, found " + std::to_string(out.size()));
+  return out;
+}
+
+// The `mapping:` section of a joint map (joint_map_yaml writes it). Per model joint in `align`
+// and `offset` (and `end_site` where the joint ends a chain); restore() checks that they cover
+// the model.
+Result<FrozenMapping> read_frozen_mapping(ConfigMap& saved) {
+  FrozenMapping f;
+  Result<std::vector<double>> world = numbers_at(saved, "world", 4);
+  if (!world) return world.status().error();
+  f.world = Quat(world.value()[0], world.value()[1], world.value()[2], world.value()[3]);
+  f.units = saved.number("units", 1.0, Range::closed(1e-9, 1e9), "model units per rig unit");
+  f.from_motion = saved.boolean("from_motion", false);
+  f.direct = saved.boolean("direct", false);
+  ConfigMap align = saved.map("align"), offset = saved.map("offset"), end_site = saved.map("end_site");
+  const std::vector<std::string> joints = align.keys();
+  for (const std::string& name : joints) {
+    Result<std::vector<double>> q = numbers_at(align, name, 4), o = numbers_at(offset, name, 3);
+    if (!q) return q.status().error();
+    if (!o) return o.status().error();
+    f.align.emplace_back(q.value()[0], q.value()[1], q.value()[2], q.value()[3]);
+    f.offset.emplace_back(o.value()[0], o.value()[1], o.value()[2]);
+    f.end_site.emplace_back();
+    if (end_site.has(name)) {
+      Result<std::vector<double>> e = numbers_at(end_site, name, 3);
+      if (!e) return e.status().error();
+      f.end_site.back() = Eigen::Vector3d(e.value()[0], e.value()[1], e.value()[2]);
+    }
+  }
+  offset.keys();  // every key read above; extra ones are the model's to refuse (restore)
+  end_site.keys();
+  return f;
+}
+
+}  // namespace
+
 Result<MapRequest> read_joint_map(const std::string& path) {
   MapRequest request;
   if (path.empty()) return request;
@@ -99,8 +149,52 @@ Result<MapRequest> read_joint_map(const std::string& path) {
     v[(up - 1) / 2] = up % 2 == 1 ? 1.0 : -1.0;
     request.rig.up = v;
   }
+  if (config.has("floor")) request.floor = config.number("floor", 0.0, Range::closed(-1e9, 1e9), "model units");
+  if (config.has("mapping")) {
+    ConfigMap saved = config.map("mapping");
+    Result<FrozenMapping> frozen = read_frozen_mapping(saved);
+    DECOUPLE_RETURN_IF_ERROR(config.finish());  // a reader's own error names its key and line first
+    if (!frozen) return frozen.status().error();
+    request.frozen = std::move(frozen).value();
+  }
   DECOUPLE_RETURN_IF_ERROR(config.finish());
   return request;
+}
+
+std::string joint_map_yaml(const Skeleton& model, const Skeleton& rig, const RigMapping& m, double floor, const std::string& clip) {
+  auto number = [](double v) {  // every bit of a double
+    char cell[32];
+    std::snprintf(cell, sizeof cell, "%.17g", v);
+    return std::string(cell);
+  };
+  auto numbers = [&](std::initializer_list<double> values) {
+    std::string out;
+    for (const double v : values) out += (out.empty() ? "[" : ", ") + number(v);
+    return out + "]";
+  };
+  auto quat = [&](const Quat& q) { return numbers({q.w(), q.x(), q.y(), q.z()}); };
+  auto vec = [&](const Eigen::Vector3d& v) { return numbers({v.x(), v.y(), v.z()}); };
+  const FrozenMapping f = m.frozen();
+  std::string y = "# The mapping of " + clip +
+                  "'s rig onto the model, as `decouple map` made it from the whole clip.\n"
+                  "# Give it to any command with --joint-map (stream reuses it instead of deciding from its first second).\n"
+                  "joints:            # model joint: rig joint (\"\" stays at rest)\n";
+  for (int j = 0; j < model.size(); ++j)
+    y += "  " + model.joints[j].name + ": \"" + (m.rig_joint(j) >= 0 ? rig.joints[m.rig_joint(j)].name : std::string()) + "\"\n";
+  y += std::string("rest: ") + (f.from_motion ? "from-motion" : "zero-pose") + "\nunits: " + number(f.units);
+  y += "\nfloor: " + number(floor) + "   # the offline split's floor (model units, along its up axis); streams take it";
+  y += "\nmapping:           # every decision, reused as it is\n  world: " + quat(f.world) +
+       "   # the rig's world onto the model's (w x y z)\n";
+  y += "  units: " + number(f.units);
+  y += std::string("\n  from_motion: ") + (f.from_motion ? "true" : "false") + "\n  direct: " + (f.direct ? "true" : "false") +
+       "\n  align:            # per model joint: A_j, its rig joint's frame onto its own (w x y z)\n";
+  for (int j = 0; j < model.size(); ++j) y += "    " + model.joints[j].name + ": " + quat(f.align[j]) + "\n";
+  y += "  offset:           # per model joint: its bone on the mapped skeleton (model units)\n";
+  for (int j = 0; j < model.size(); ++j) y += "    " + model.joints[j].name + ": " + vec(f.offset[j]) + "\n";
+  y += "  end_site:\n";
+  for (int j = 0; j < model.size(); ++j)
+    if (f.end_site[j]) y += "    " + model.joints[j].name + ": " + vec(*f.end_site[j]) + "\n";
+  return y;
 }
 
 void add_joint_map_option(CLI::App* cmd, std::string& path) {

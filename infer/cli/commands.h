@@ -69,6 +69,10 @@ void add_clip_read_options(CLI::App* cmd, ClipReadOptions& options);
 /// 0 = from the actor's height) and `up` (auto, x, -x, y, -y, z, -z: the rig's world up). Errors
 /// name the file, line and key.
 Result<MapRequest> read_joint_map(const std::string& path);
+/// A joint map that holds all of mapping `m` of a clip (named `clip`) onto `model`: the joints,
+/// its rest, units, the offline split's `floor` (model units), and a `mapping:` section with every
+/// decision (RigMapping::frozen), which read_joint_map gives back as MapRequest::frozen.
+std::string joint_map_yaml(const Skeleton& model, const Skeleton& rig, const RigMapping& m, double floor, const std::string& clip);
 
 /// Registers `--joint-map FILE` on `cmd`.
 void add_joint_map_option(CLI::App* cmd, std::string& path);

@@ -5,6 +5,8 @@
 
 #include "cli/commands.h"
 
+#include "features/clip_features.h"
+
 #include "core/file_io.h"
 #include "core/text.h"
 #include "motion/bvh.h"
@@ -59,7 +61,7 @@ Status run_check(const CheckOptions& o) {
 }
 
 struct MapOptions {
-  std::string model, clip, joint_map, out;
+  std::string model, clip, joint_map, out, save_map;
   ClipReadOptions read;
 };
 
@@ -122,6 +124,12 @@ Status run_map(const MapOptions& o) {
   if (!o.out.empty()) {
     DECOUPLE_RETURN_IF_ERROR(write_bvh(mapped->clip, o.out));
     report_stream(o.out) << o.out << ": the clip on the model's skeleton\n";
+  }
+  if (!o.save_map.empty()) {
+    if (!mapped->mapping) return error_at(o.clip, "the clip is on the model's skeleton: there is no mapping to save");
+    const double floor = estimate_floor_height(mapped->clip, d.value().model().features);
+    DECOUPLE_RETURN_IF_ERROR(write_file_atomically(o.save_map, joint_map_yaml(model, rig, *mapped->mapping, floor, o.clip)));
+    report_stream(o.save_map) << o.save_map << ": the mapping, for --joint-map (stream maps with it as split does)\n";
   }
   return Status::success();
 }
@@ -548,6 +556,9 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
     add_clip_read_options(cmd, o->read);
     add_joint_map_option(cmd, o->joint_map);
     cmd->add_option("-o,--output", o->out, "Also write the clip mapped onto the model's skeleton (BVH)");
+    cmd->add_option("--save-map", o->save_map,
+                    "Also write the mapping as a joint map (YAML) holding every decision, for --joint-map: a stream then maps as "
+                    "the offline split does");
     cmd->callback(reporter.callback([o] { return run_map(*o); }));
   }
   {

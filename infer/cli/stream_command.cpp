@@ -4,6 +4,7 @@
 #include "cli/commands.h"
 
 #include "core/file_io.h"
+#include "core/text.h"
 #include "motion/bvh.h"
 #include "runtime/decoupler.h"
 #include "runtime/foot_fix.h"
@@ -64,6 +65,30 @@ Result<BvhHeader> read_header(std::string& line, int& line_number) {
 // second: the up axis, and the twists when the rig's zero pose does not stand, come from motion.
 constexpr double kMappingSeconds = 1.0;
 constexpr int kMappingFrames = 480;
+// Below this largest turn of any joint (radians) a first second holds too little motion to read
+// twists from.
+constexpr double kStillTurn = 10.0 * kRadiansPerDegree;
+
+// What the stream's mapping decided, on stderr (stdout carries the frames): a user comparing a
+// stream with `split` sees where they part, and a first second too still to decide from is named.
+void report_mapping(const RigMapping& m, const Clip& first, bool saved) {
+  std::string at_rest;
+  for (int j = 0; j < m.skeleton().size(); ++j)
+    if (m.rig_joint(j) < 0) at_rest += (at_rest.empty() ? "" : ", ") + m.skeleton().joints[j].name;
+  std::cerr << "stream: mapping "
+            << (saved ? "from the joint map's saved mapping" : "decided from the first " + std::to_string(first.num_frames) + " frames")
+            << "; rest: " << (m.twist_from_motion() ? "twists from the motion" : "the rig's zero pose")
+            << "; units: " << shortest_text(m.units()) << "; model joints at rest: " << (at_rest.empty() ? "none" : at_rest) << '\n';
+  if (saved || !m.twist_from_motion()) return;
+  // Twists read from the motion need motion: the largest turn of any joint over the first second.
+  double moved = 0;
+  for (int f = 1; f < first.num_frames; ++f)
+    for (int j = 0; j < first.num_joints(); ++j) moved = std::max(moved, angle_between(first.rotation(f, j), first.rotation(0, j)));
+  if (moved < kStillTurn)
+    std::cerr << "stream: warning: the first second barely moves (largest turn " << fixed_text(moved * kDegreesPerRadian, 1)
+              << " degrees), too little to read the rig's twists from; map a take offline (decouple map MODEL take.bvh --save-map "
+                 "map.yaml) and stream with --joint-map map.yaml\n";
+}
 
 Status run_stream(const StreamOptions& o) {
   Result<Decoupler> d = load_decoupler(o.model, o.precision);
@@ -95,11 +120,12 @@ Status run_stream(const StreamOptions& o) {
     return input_status(too_long, line_number);
   };
 
-  // On another rig: the first second of frames fixes the mapping (they come out a second late).
+  // On another rig: a saved mapping, or the first second of frames fixes it (they come out a
+  // second late).
   Clip first = Clip::make(skeleton, 0, frame_time);
   std::optional<RigMapping> mapping;
   const bool own = request.value().joints.empty() && d.value().check_skeleton(skeleton, "stdin").ok();
-  if (!own) {
+  if (!own && !request.value().frozen) {
     // At most kMappingFrames, so a stream at 100 kHz does not buffer 100000 frames first.
     const int wanted = std::clamp(static_cast<int>(std::ceil(kMappingSeconds / frame_time)), 1, kMappingFrames);
     for (bool got = true; got && first.num_frames < wanted;) {
@@ -110,14 +136,18 @@ Status run_stream(const StreamOptions& o) {
       ++first.num_frames;
     }
     if (first.num_frames == 0) return error_at("stdin", "the stream ended before its first frame");
+  }
+  if (!own) {
     Result<ModelClip> mapped = d.value().on_model(first, request.value(), "stdin");
     if (!mapped) return mapped.status();
     mapping = std::move(mapped.value().mapping);
+    report_mapping(*mapping, first, request.value().frozen.has_value());
   }
   if (!mapping) DECOUPLE_RETURN_IF_ERROR(d.value().check_body(skeleton, "stdin"));
   const Skeleton& model_skeleton = mapping ? mapping->skeleton() : skeleton;
-  Result<LiveDecoupler> live = LiveDecoupler::create(
-      d.value(), model_skeleton, frame_time, std::isnan(o.floor) ? std::nullopt : std::optional<double>(o.floor), o.filter(), "stdin");
+  // The floor: --floor, else the saved mapping's (the offline split's), else the first frame's.
+  const std::optional<double> floor = !std::isnan(o.floor) ? std::optional<double>(o.floor) : request.value().floor;
+  Result<LiveDecoupler> live = LiveDecoupler::create(d.value(), model_skeleton, frame_time, floor, o.filter(), "stdin");
   if (!live) return live.status();
   // Body mechanics keeps the input's planted feet (runtime/foot_fix.h), causally like the rest.
   std::optional<FootFix> feet;
@@ -141,11 +171,23 @@ Status run_stream(const StreamOptions& o) {
   // The expression of rig joints the model lacks is the identity (to_rig_frame reads the input's
   // rotations only there).
   const std::vector<Quat> identity(static_cast<std::size_t>(joints), Quat::Identity());
+  // The floor in use, on stderr once it is known (after the first frame when the stream finds it).
+  bool floor_told = false;
+  auto tell_floor = [&] {
+    if (floor_told) return;
+    floor_told = true;
+    std::cerr << "stream: floor at " << fixed_text(live.value().floor_height(), 3) << " (model units, "
+              << (!std::isnan(o.floor) ? "--floor"
+                  : floor              ? "the joint map's, the offline split's"
+                                       : "the first frame's lower toe")
+              << ")\n";
+  };
   // One frame in `rotations`/`translations` decoupled and written.
   auto process = [&]() -> Status {
     if (!mapping) {
       live.value().push(rotations.data(), translations.data(), mechanics ? layer.data() : nullptr, mechanics ? nullptr : layer.data());
       fix_feet_of(layer.data(), rotations.data(), translations.data());
+      tell_floor();
       std::cout << writer.line(layer.data(), translations.data()) << std::flush;
       return output_status();
     }
@@ -153,6 +195,7 @@ Status run_stream(const StreamOptions& o) {
     live.value().push(model_rotations.data(), model_translations.data(), mechanics ? model_layer.data() : nullptr,
                       mechanics ? nullptr : model_layer.data());
     fix_feet_of(model_layer.data(), model_rotations.data(), model_translations.data());
+    tell_floor();
     mapping->to_rig_frame(model_layer.data(), model_translations.data(), mechanics ? rotations.data() : identity.data(),
                           translations.data(), layer.data(), out_translations.data(), workspace);
     std::cout << writer.line(layer.data(), out_translations.data()) << std::flush;

@@ -107,6 +107,13 @@ Result<ModelClip> Decoupler::on_model(const Clip& clip, const MapRequest& reques
                     "export the model again (decouple-train export RUN)");
   Result<JointMap> map = map_joints(model_->skeleton, clip.skeleton, source, request.joints);
   if (!map) return map.status().error();
+  if (request.frozen) {  // made before, on the whole clip: every decision is in it
+    Result<RigMapping> restored = RigMapping::restore(model_->skeleton, map.value(), clip.skeleton, *request.frozen, source);
+    if (!restored) return restored.status().error();
+    DECOUPLE_RETURN_IF_ERROR(check_body(restored.value().skeleton(), source));
+    Clip mapped = restored.value().to_model(clip);
+    return ModelClip{std::move(mapped), std::move(restored).value()};
+  }
   Result<RigMapping> made = RigMapping::make(model_->skeleton, model_->features.up, map.value(), clip, request.rig, source);
   if (!made) return made.status().error();
   DECOUPLE_RETURN_IF_ERROR(check_body(made.value().skeleton(), source));

@@ -17,6 +17,12 @@ namespace decouple {
 struct MapRequest {
   std::vector<JointPair> joints;
   RigOptions rig;
+  /// A mapping saved whole (`decouple map --save-map`): used as it is, nothing decided again;
+  /// `joints` then names the rig joint of every model joint.
+  std::optional<FrozenMapping> frozen;
+  /// The floor the offline split of the clip the mapping was made from used (model units, along the
+  /// model's up axis): a stream takes it instead of its first frame's.
+  std::optional<double> floor;
 };
 
 /// A clip as the model sees it: the clip itself when it has the model's hierarchy, else the clip

@@ -248,26 +248,66 @@ bool is_model_skeleton(const Skeleton& model, const std::vector<int>& rig_joint,
 
 }  // namespace
 
+Status RigMapping::init(const Skeleton& model, const JointMap& map, const Skeleton& rig, const std::string& source) {
+  rig_ = rig;
+  rig_joint_ = map.rig_joint;
+  model_of_.assign(rig_.size(), -1);
+  for (int j = 0; j < model.size(); ++j)
+    if (map.rig_joint[j] >= 0) model_of_[map.rig_joint[j]] = j;
+  if (rig_joint_[0] < 0 || joint_role(model.joints[0].name) != "hips")
+    return error_at(source,
+                    "the model's root " + quoted(model.joints[0].name) + " must be its hips and played by a rig joint to map a rig");
+  rig_hips_ = rig_joint_[0];
+  rig_slots_ = rig_.translation_slots();
+  // The joint whose translation carries the hips: the hips themselves, or the nearest ancestor
+  // with position channels (the root).
+  anchor_ = rig_hips_;
+  while (anchor_ >= 0 && rig_slots_[anchor_] < 0) anchor_ = rig_.joints[anchor_].parent;
+  twist_axis_.assign(model.size(), Vec::Zero());
+  open_.assign(model.size(), Open::kNothing);
+  align_.assign(model.size(), Quat::Identity());
+  return Status::success();
+}
+
+Result<RigMapping> RigMapping::restore(const Skeleton& model, const JointMap& map, const Skeleton& rig, const FrozenMapping& frozen,
+                                       const std::string& source) {
+  const std::size_t n = static_cast<std::size_t>(model.size());
+  if (frozen.align.size() != n || frozen.offset.size() != n || frozen.end_site.size() != n)
+    return error_at(source, "the saved mapping has " + std::to_string(frozen.align.size()) + " joints, the model " + std::to_string(n));
+  if (!(frozen.units > 0) || !std::isfinite(frozen.units)) return error_at(source, "the saved mapping's units must be a positive number");
+  RigMapping m;
+  DECOUPLE_RETURN_IF_ERROR(m.init(model, map, rig, source));
+  m.world_ = frozen.world.normalized();
+  m.units_ = frozen.units;
+  m.from_motion_ = frozen.from_motion;
+  m.direct_ = frozen.direct;
+  m.mapped_ = model;
+  for (std::size_t j = 0; j < n; ++j) {
+    m.align_[j] = frozen.align[j].normalized();
+    m.mapped_.joints[j].offset = frozen.offset[j];
+    m.mapped_.joints[j].end_site = frozen.end_site[j];
+  }
+  return m;
+}
+
+FrozenMapping RigMapping::frozen() const {
+  FrozenMapping f;
+  f.world = world_;
+  f.units = units_;
+  f.from_motion = from_motion_;
+  f.direct = direct_;
+  f.align = align_;
+  for (const Joint& j : mapped_.joints) {
+    f.offset.push_back(j.offset);
+    f.end_site.push_back(j.end_site);
+  }
+  return f;
+}
+
 Result<RigMapping> RigMapping::make(const Skeleton& model, Axis model_up, const JointMap& map, const Clip& rig_clip,
                                     const RigOptions& options, const std::string& source) {
   RigMapping m;
-  m.rig_ = rig_clip.skeleton;
-  m.rig_joint_ = map.rig_joint;
-  m.model_of_.assign(m.rig_.size(), -1);
-  for (int j = 0; j < model.size(); ++j)
-    if (map.rig_joint[j] >= 0) m.model_of_[map.rig_joint[j]] = j;
-  if (m.rig_joint_[0] < 0 || joint_role(model.joints[0].name) != "hips")
-    return error_at(source,
-                    "the model's root " + quoted(model.joints[0].name) + " must be its hips and played by a rig joint to map a rig");
-  m.rig_hips_ = m.rig_joint_[0];
-  m.rig_slots_ = m.rig_.translation_slots();
-  // The joint whose translation carries the hips: the hips themselves, or the nearest ancestor
-  // with position channels (the root).
-  m.anchor_ = m.rig_hips_;
-  while (m.anchor_ >= 0 && m.rig_slots_[m.anchor_] < 0) m.anchor_ = m.rig_.joints[m.anchor_].parent;
-  m.twist_axis_.assign(model.size(), Vec::Zero());
-  m.open_.assign(model.size(), Open::kNothing);
-  m.align_.assign(model.size(), Quat::Identity());
+  DECOUPLE_RETURN_IF_ERROR(m.init(model, map, rig_clip.skeleton, source));
   {
     const std::vector<Vec> pr = rest_positions(m.rig_);
     double extent = 0;

@@ -65,6 +65,18 @@ double mean_twist(const Quat* rotations, int count, int stride, const Eigen::Vec
 /// first): close to the rotation nearest them all when they are spread by less than a right angle.
 Quat mean_rotation(const Quat* rotations, int count);
 
+/// Everything a finished mapping decided, so it can be saved (a joint map's `mapping:` section)
+/// and used again as it is: a stream then maps its frames exactly as the offline split of the
+/// clip it was made from, instead of deciding from its first second.
+struct FrozenMapping {
+  Quat world = Quat::Identity();                         ///< W: the rig's world onto the model's
+  double units = 1.0;                                    ///< model units per rig unit
+  bool from_motion = false, direct = false;              ///< how it was made (reported)
+  std::vector<Quat> align;                               ///< [model joints] A_j (identity where unmapped)
+  std::vector<Eigen::Vector3d> offset;                   ///< [model joints] the mapped skeleton's bones (model units)
+  std::vector<std::optional<Eigen::Vector3d>> end_site;  ///< [model joints] and its End Sites
+};
+
 class RigMapping {
  public:
   /// The mapping of clips on `rig_clip`'s skeleton onto `model` (a skeleton with its rest pose,
@@ -72,6 +84,14 @@ class RigMapping {
   /// the units and, without a standing zero pose, the twists. Errors name `source`.
   static Result<RigMapping> make(const Skeleton& model, Axis model_up, const JointMap& map, const Clip& rig_clip, const RigOptions& options,
                                  const std::string& source);
+
+  /// A mapping as `frozen` holds it, for the rig of `rig_clip` with the correspondence `map`
+  /// (both as when it was made). Errors name `source`: sizes that are not the model's, a root
+  /// not played.
+  static Result<RigMapping> restore(const Skeleton& model, const JointMap& map, const Skeleton& rig, const FrozenMapping& frozen,
+                                    const std::string& source);
+  /// What this mapping decided (restore() gives it back).
+  FrozenMapping frozen() const;
 
   /// The model's hierarchy with the rig actor's bone lengths, in model units.
   const Skeleton& skeleton() const { return mapped_; }
@@ -138,6 +158,8 @@ class RigMapping {
 
  private:
   RigMapping() = default;
+  // The part of make() and restore() that follows from the rig and the correspondence alone.
+  Status init(const Skeleton& model, const JointMap& map, const Skeleton& rig, const std::string& source);
   // make()'s two ways to the mapped skeleton and the A_j (before units are applied).
   Status make_direct(const Skeleton& model);
   Status make_aligned(const Skeleton& model, const GlobalPoses& g, const RigOptions& options, const std::string& source);
