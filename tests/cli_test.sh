@@ -209,6 +209,13 @@ if [ -n "$data" ] && [ -f "$mixamo" ]; then
   check stream-saved-map-says-so 0 "stream: mapping from the joint map's saved mapping" sh -c "\"$bin\" stream \"$shipped_model\" --layer expression --joint-map \"$tmp/gangnam.yaml\" < \"$mixamo\" 2>&1 > \"$tmp/gangnam-stream.bvh\""
   check stream-saved-map-equals-split 0 '^\| all joints \| [0-9.e+-]+ \| [0-9.]+e-[0-9]+ \|' "$bin" compare "$tmp/gangnam/expression.bvh" "$tmp/gangnam-stream.bvh"
   check split-saved-map-equals-split 0 '^\| all joints \| [0-9.e+-]+ \| ([0-9.]+e-[0-9]+|0) \|' sh -c "\"$bin\" split \"$shipped_model\" \"$mixamo\" --out \"$tmp/gangnam2\" > /dev/null && \"$bin\" compare \"$tmp/gangnam/expression.bvh\" \"$tmp/gangnam2/expression.bvh\""
+  # --latency at the foot fix's look-ahead (its 0.1 s ease): the stream's body mechanics is split's,
+  # on the model's skeleton (with split's floor) and on a Mixamo rig (with the saved mapping).
+  # Without it the Mixamo dance's feet were up to 120 cm from split's.
+  cmu="$data/neutral/02_01.bvh"
+  floor=$("$bin" split "$shipped_model" "$cmu" --out "$tmp/cmu-split" | sed -n 's/.*floor at \([-0-9.]*\) model units.*/\1/p')
+  check stream-latency-equals-split 0 '^ok$' sh -c "\"$bin\" stream \"$shipped_model\" --latency 0.1 --floor $floor < \"$cmu\" 2>/dev/null > \"$tmp/cmu-stream.bvh\" && \"$bin\" compare \"$tmp/cmu-split/mechanics.bvh\" \"$tmp/cmu-stream.bvh\" | awk -F'|' '/all joints/ { print (\$4 + 0 < 0.01 && \$5 + 0 < 0.01) ? \"ok\" : \$0 }'"
+  check stream-latency-saved-map-equals-split 0 '^ok$' sh -c "\"$bin\" stream \"$shipped_model\" --latency 0.1 --joint-map \"$tmp/gangnam.yaml\" < \"$mixamo\" 2>/dev/null > \"$tmp/gangnam-mech.bvh\" && \"$bin\" compare \"$tmp/gangnam/mechanics.bvh\" \"$tmp/gangnam-mech.bvh\" | awk -F'|' '/all joints/ { print (\$4 + 0 < 1e-6 && \$5 + 0 < 1e-6) ? \"ok\" : \$0 }'"
 elif [ -n "${DECOUPLE_REQUIRE_DATA:-}" ]; then
   failed=$((failed + 1))
   echo "FAILED stream-saved-map: DECOUPLE_REQUIRE_DATA is set but $mixamo is missing"

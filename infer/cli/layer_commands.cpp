@@ -221,7 +221,7 @@ const std::vector<std::string> kSplitFiles = {"mechanics.bvh",           "expres
 // j on the input's rig ("" for none: on a mapped rig only the rig joints that play a model joint
 // have an activity).
 Result<std::string> write_activity_summary(const std::vector<JointActivity>& activity, const std::function<std::string(int)>& rig_name,
-                                           const std::string& path, const SplitOptions& o, int frames) {
+                                           const std::string& path, const SplitOptions& o, int frames, double floor) {
   std::string csv = "joint,mean_activity,max_activity,mean_expression_deg\n";
   std::vector<std::pair<double, std::string>> ranked;
   for (int j = 0; j < static_cast<int>(activity.size()); ++j) {
@@ -235,8 +235,9 @@ Result<std::string> write_activity_summary(const std::vector<JointActivity>& act
   }
   DECOUPLE_RETURN_IF_ERROR(write_file_atomically(path, csv));
   std::sort(ranked.rbegin(), ranked.rend());
-  std::string report = o.out + ": mechanics.bvh, expression.bvh, network.bvh, activity.csv, expression.activity.csv (" +
-                       std::to_string(frames) + " frames); most expressive joints:";
+  std::string report = o.out + ": mechanics.bvh, expression.bvh, network.bvh, " + (o.additive ? "expression.additive.bvh, " : "") +
+                       "activity.csv, expression.activity.csv (" + std::to_string(frames) + " frames, floor at " + fixed_text(floor, 3) +
+                       " model units); most expressive joints:";
   for (int k = 0; k < 5 && k < static_cast<int>(ranked.size()); ++k) {
     char cell[96];
     std::snprintf(cell, sizeof cell, " %s %.2f", ranked[k].second.c_str(), ranked[k].first);
@@ -265,7 +266,8 @@ Status split_streaming(const SplitOptions& o, const Decoupler& model, BvhFileRea
   if (!split) return split.status();
   const Skeleton& skeleton = take.header().skeleton;
   Result<std::string> report = write_activity_summary(
-      split.value().activity, [&](int j) { return skeleton.joints[j].name; }, folder.path("activity.csv"), o, split.value().frames);
+      split.value().activity, [&](int j) { return skeleton.joints[j].name; }, folder.path("activity.csv"), o, split.value().frames,
+      split.value().floor_height);
   if (!report) return report.status();
   DECOUPLE_RETURN_IF_ERROR(folder.commit());
   std::cout << report.value();
@@ -349,7 +351,7 @@ Status run_split(const SplitOptions& o) {
         const int r = mapped.rig_joint(j);
         return r < 0 ? std::string() : clip.skeleton.joints[r].name;
       },
-      folder.path("activity.csv"), o, clip.num_frames);
+      folder.path("activity.csv"), o, clip.num_frames, estimate_floor_height(mapped.clip, s.value().features));
   if (!report) return report.status();
   DECOUPLE_RETURN_IF_ERROR(folder.commit());
   std::cout << report.value();

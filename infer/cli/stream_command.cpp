@@ -26,6 +26,7 @@ struct StreamOptions : ModelOptions {
   std::string layer = "mechanics";
   bool no_foot_fix = false;
   double floor = std::nan("");
+  double latency = 0.0;  // seconds each frame is held before it is written
 };
 
 // Lines and the header are capped, so endless input without a Frame Time line cannot exhaust memory.
@@ -90,6 +91,105 @@ void report_mapping(const RigMapping& m, const Clip& first, bool saved) {
                  "map.yaml) and stream with --joint-map map.yaml\n";
 }
 
+// The layer a stream writes, frame by frame: each input frame on the rig mapped onto the model
+// (or as it is), decoupled, and held `delay` frames so the foot fix can look up to `ahead` frames
+// ahead (FootFix::push_toward with the largest weight wanted over them, as the offline fix_feet
+// does), then taken back to the rig and written to stdout. All buffers are made once.
+class DelayedLayers {
+ public:
+  DelayedLayers(const Skeleton& rig, const Skeleton& model, const RigMapping* mapping, LiveDecoupler& live, FootFix* feet, bool mechanics,
+                int delay, int ahead, Axis up)
+      : mapping_(mapping),
+        live_(live),
+        feet_(feet),
+        mechanics_(mechanics),
+        delay_(delay),
+        ahead_(ahead),
+        up_(up),
+        writer_(rig),
+        held_(static_cast<std::size_t>(delay + 1)),
+        identity_(rig.size(), Quat::Identity()),
+        out_rotations_(rig.size()),
+        out_translations_(std::max(1, rig.translated_joint_count())) {
+    for (Held& h : held_) {
+      h.rig_rotations.resize(rig.size());
+      h.rig_translations.resize(std::max(1, rig.translated_joint_count()));
+      h.model_rotations.resize(model.size());
+      h.model_translations.resize(std::max(1, model.translated_joint_count()));
+      h.layer.resize(model.size());
+    }
+    if (mapping_) workspace_ = mapping_->make_workspace();
+  }
+
+  /// One input frame on the rig ([rig joints] rotations, translations in the Clip layout).
+  void push(const Quat* rotations, const Eigen::Vector3d* translations) {
+    Held& h = held_[static_cast<std::size_t>(frames_ % held_.size())];
+    std::copy_n(rotations, h.rig_rotations.size(), h.rig_rotations.begin());
+    std::copy_n(translations, h.rig_translations.size(), h.rig_translations.begin());
+    if (mapping_) {
+      mapping_->to_model_frame(rotations, translations, h.model_rotations.data(), h.model_translations.data(), workspace_);
+    } else {
+      h.model_rotations = h.rig_rotations;
+      h.model_translations = h.rig_translations;
+    }
+    live_.push(h.model_rotations.data(), h.model_translations.data(), mechanics_ ? h.layer.data() : nullptr,
+               mechanics_ ? nullptr : h.layer.data());
+    if (feet_) {
+      // The floor a stream learns from its first frame is known from the first push on.
+      feet_->set_floor(up_, live_.floor_height(), live_.actor_height());
+      h.feet = feet_->feet_of(h.model_rotations.data(), h.model_translations.data());
+      h.wanted = feet_->wanted(h.feet, {live_.contact(0), live_.contact(1)});
+    }
+    if (frames_ >= delay_) write(frames_ - delay_, frames_);
+    ++frames_;
+  }
+  /// The frames still held, at the end of the stream.
+  void finish() {
+    for (long g = std::max(0L, frames_ - delay_); g < frames_; ++g) write(g, frames_ - 1);
+  }
+
+ private:
+  struct Held {
+    std::vector<Quat> rig_rotations, model_rotations, layer;
+    std::vector<Eigen::Vector3d> rig_translations, model_translations;
+    std::array<FootFix::FootState, 2> feet{};
+    std::array<double, 2> wanted{};
+  };
+
+  // Frame `g`, whose frames up to `last` have arrived: its feet fixed, then on stdout.
+  void write(long g, long last) {
+    Held& h = held_[static_cast<std::size_t>(g % static_cast<long>(held_.size()))];
+    if (feet_) {
+      std::array<double, 2> wanted = h.wanted;
+      for (long k = g + 1; k <= std::min(g + ahead_, last); ++k)
+        for (int side = 0; side < 2; ++side)
+          wanted[side] = std::max(wanted[side], held_[static_cast<std::size_t>(k % static_cast<long>(held_.size()))].wanted[side]);
+      feet_->push_toward(h.layer.data(), h.model_translations.data(), h.feet, wanted);
+    }
+    if (!mapping_) {
+      std::cout << writer_.line(h.layer.data(), h.rig_translations.data()) << std::flush;
+      return;
+    }
+    // The expression of rig joints the model lacks is the identity (to_rig_frame reads the input's
+    // rotations only there).
+    mapping_->to_rig_frame(h.layer.data(), h.model_translations.data(), mechanics_ ? h.rig_rotations.data() : identity_.data(),
+                           h.rig_translations.data(), out_rotations_.data(), out_translations_.data(), workspace_);
+    std::cout << writer_.line(out_rotations_.data(), out_translations_.data()) << std::flush;
+  }
+
+  const RigMapping* mapping_;
+  LiveDecoupler& live_;
+  FootFix* feet_;
+  bool mechanics_;
+  long delay_, ahead_, frames_ = 0;
+  Axis up_;
+  BvhFrameWriter writer_;
+  std::vector<Held> held_;
+  std::vector<Quat> identity_, out_rotations_;
+  std::vector<Eigen::Vector3d> out_translations_;
+  RigMapping::Workspace workspace_;
+};
+
 Status run_stream(const StreamOptions& o) {
   Result<Decoupler> d = load_decoupler(o.model, o.precision);
   if (!d) return d.status();
@@ -102,10 +202,10 @@ Status run_stream(const StreamOptions& o) {
   const Skeleton& skeleton = header.value().skeleton;
   const double frame_time = header.value().frame_time;
   const int joints = skeleton.size();
-  std::vector<Quat> rotations(joints), layer(joints);
+  std::vector<Quat> rotations(joints);
   std::vector<Eigen::Vector3d> translations(std::max(1, skeleton.translated_joint_count()));
   const bool mechanics = o.layer == "mechanics";
-  BvhFrameWriter writer(skeleton);
+  BvhFrameWriter writer(skeleton);  // the header; DelayedLayers writes the frames
   BvhLineReader reader(skeleton);
   bool too_long = false;
   auto next_frame = [&](bool& got) -> Status {
@@ -149,56 +249,31 @@ Status run_stream(const StreamOptions& o) {
   const std::optional<double> floor = !std::isnan(o.floor) ? std::optional<double>(o.floor) : request.value().floor;
   Result<LiveDecoupler> live = LiveDecoupler::create(d.value(), model_skeleton, frame_time, floor, o.filter(), "stdin");
   if (!live) return live.status();
-  // Body mechanics keeps the input's planted feet (runtime/foot_fix.h), causally like the rest.
+  // Body mechanics keeps the input's planted feet (runtime/foot_fix.h): causally, or looking
+  // --latency seconds ahead as the offline split does.
   std::optional<FootFix> feet;
+  FootFixOptions fix_options;
   if (mechanics && !o.no_foot_fix) {
-    Result<FootFix> fix = FootFix::create(model_skeleton, d.value().model().features, frame_time, {}, "stdin");
+    Result<FootFix> fix = FootFix::create(model_skeleton, d.value().model().features, frame_time, fix_options, "stdin");
     if (!fix) return fix.status();
     feet = std::move(fix).value();
   }
-  auto fix_feet_of = [&](Quat* layer_rotations, const Quat* input_rotations, const Eigen::Vector3d* input_translations) {
-    if (feet) {
-      // The floor a stream learns from its first frame, known from the first push on.
-      feet->set_floor(d.value().model().features.up, live.value().floor_height(), live.value().actor_height());
-      feet->push(layer_rotations, input_translations, input_rotations, input_translations,
-                 {live.value().contact(0), live.value().contact(1)});
-    }
-  };
-  RigMapping::Workspace workspace = mapping ? mapping->make_workspace() : RigMapping::Workspace{};
-  std::vector<Quat> model_rotations(model_skeleton.size()), model_layer(model_skeleton.size());
-  std::vector<Eigen::Vector3d> model_translations(std::max(1, model_skeleton.translated_joint_count()));
-  std::vector<Eigen::Vector3d> out_translations(translations.size());
-  // The expression of rig joints the model lacks is the identity (to_rig_frame reads the input's
-  // rotations only there).
-  const std::vector<Quat> identity(static_cast<std::size_t>(joints), Quat::Identity());
-  // The floor in use, on stderr once it is known (after the first frame when the stream finds it).
+  const int delay = static_cast<int>(std::lround(o.latency / frame_time));
+  const int ahead = feet ? static_cast<int>(std::round(fix_options.ease_s / frame_time)) : 0;
+  if (o.latency > 0) std::cerr << "stream: latency " << delay << " frames; the foot fix looks " << std::min(delay, ahead) << " ahead\n";
+  DelayedLayers out(skeleton, model_skeleton, mapping ? &*mapping : nullptr, live.value(), feet ? &*feet : nullptr, mechanics, delay, ahead,
+                    d.value().model().features.up);
   bool floor_told = false;
-  auto tell_floor = [&] {
-    if (floor_told) return;
-    floor_told = true;
-    std::cerr << "stream: floor at " << fixed_text(live.value().floor_height(), 3) << " (model units, "
-              << (!std::isnan(o.floor) ? "--floor"
-                  : floor              ? "the joint map's, the offline split's"
-                                       : "the first frame's lower toe")
-              << ")\n";
-  };
-  // One frame in `rotations`/`translations` decoupled and written.
   auto process = [&]() -> Status {
-    if (!mapping) {
-      live.value().push(rotations.data(), translations.data(), mechanics ? layer.data() : nullptr, mechanics ? nullptr : layer.data());
-      fix_feet_of(layer.data(), rotations.data(), translations.data());
-      tell_floor();
-      std::cout << writer.line(layer.data(), translations.data()) << std::flush;
-      return output_status();
+    out.push(rotations.data(), translations.data());
+    if (!floor_told) {  // the floor in use, once known (after the first frame when the stream finds it)
+      floor_told = true;
+      std::cerr << "stream: floor at " << fixed_text(live.value().floor_height(), 3) << " (model units, "
+                << (!std::isnan(o.floor) ? "--floor"
+                    : floor              ? "the joint map's, the offline split's"
+                                         : "the first frame's lower toe")
+                << ")\n";
     }
-    mapping->to_model_frame(rotations.data(), translations.data(), model_rotations.data(), model_translations.data(), workspace);
-    live.value().push(model_rotations.data(), model_translations.data(), mechanics ? model_layer.data() : nullptr,
-                      mechanics ? nullptr : model_layer.data());
-    fix_feet_of(model_layer.data(), model_rotations.data(), model_translations.data());
-    tell_floor();
-    mapping->to_rig_frame(model_layer.data(), model_translations.data(), mechanics ? rotations.data() : identity.data(),
-                          translations.data(), layer.data(), out_translations.data(), workspace);
-    std::cout << writer.line(layer.data(), out_translations.data()) << std::flush;
     return output_status();
   };
   // Each frame is flushed as it is made: a live consumer waits for it.
@@ -212,9 +287,11 @@ Status run_stream(const StreamOptions& o) {
   }
   for (bool got = true;;) {
     DECOUPLE_RETURN_IF_ERROR(next_frame(got));
-    if (!got) return Status::success();
+    if (!got) break;
     DECOUPLE_RETURN_IF_ERROR(process());
   }
+  out.finish();
+  return output_status();
 }
 
 }  // namespace
@@ -229,6 +306,11 @@ void add_stream_command(CLI::App& app, Reporter& reporter) {
       ->capture_default_str();
   cmd->add_option("--floor", o->floor, "Floor height along the up axis (default: the lower toe in the first frame)")
       ->check(finite_number());
+  cmd->add_option("--latency", o->latency,
+                  "Seconds each frame waits before it is written, so the foot fix can look ahead as split's does (0.1 s, its ease, "
+                  "is all it uses): with --floor at split's floor the stream then writes what split does")
+      ->capture_default_str()
+      ->check(number_in(0.0, 10.0));
   add_foot_fix_option(cmd, o->no_foot_fix);
   cmd->callback(reporter.callback([o] { return run_stream(*o); }));
 }
