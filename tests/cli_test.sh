@@ -129,6 +129,13 @@ printf 'ROOT pelvis\n' > /dev/null
 check stream-readback 0 'frames +120' "$bin" info "$tmp/stream.bvh"
 check stream-expression 0 'frames +120' sh -c "\"$bin\" stream \"$model\" --layer expression < \"$clip\" > \"$tmp/se.bvh\" && \"$bin\" info \"$tmp/se.bvh\""
 check stream-no-header 1 "stdin: error: the stream ended before its header did" sh -c "\"$bin\" stream \"$model\" < /dev/null"
+# Issue 29: `stream -` is stdin and `stream FILE` a file; a stream cut short still reads back (the
+# header's frame count is made the frames written, in a file).
+check stream-dash 0 'frames +120' sh -c "\"$bin\" stream \"$model\" - < \"$clip\" > \"$tmp/sd.bvh\" 2>/dev/null && \"$bin\" info \"$tmp/sd.bvh\""
+check stream-file 0 'frames +120' sh -c "\"$bin\" stream \"$model\" \"$clip\" > \"$tmp/sf.bvh\" 2>/dev/null && \"$bin\" info \"$tmp/sf.bvh\""
+head -c -300 "$clip" > "$tmp/cut.bvh"
+check stream-cut-short-fails 1 'cut.bvh:[0-9]+: error: motion line has' sh -c "\"$bin\" stream \"$model\" \"$tmp/cut.bvh\" > /dev/null"
+check stream-cut-short-reads-back 0 'frames +11[0-9]' sh -c "\"$bin\" stream \"$model\" \"$tmp/cut.bvh\" > \"$tmp/cut-out.bvh\" 2>/dev/null; \"$bin\" info \"$tmp/cut-out.bvh\""
 check render 0 'r.png: 640x420 pixels' "$bin" render "$clip" "$other" --frames 0,119 --labels a,b --height 210 -o "$tmp/r.png"
 check render-video 0 'v.mp4: written' "$bin" render "$clip" "$other" --video "$tmp/v.mp4" --width 160 --height 200
 check render-video-frames 0 '^320,200,120$' ffprobe -v error -show_entries stream=width,height,nb_frames -of csv=p=0 "$tmp/v.mp4"

@@ -15,10 +15,14 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 namespace decouple::cli {
 namespace {
 
@@ -27,16 +31,17 @@ struct StreamOptions : ModelOptions {
   bool no_foot_fix = false;
   double floor = std::nan("");
   double latency = 0.0;  // seconds each frame is held before it is written
+  std::string input = "-";
 };
 
 // Lines and the header are capped, so endless input without a Frame Time line cannot exhaust memory.
 constexpr std::size_t kMaxLine = std::size_t{1} << 20, kMaxHeader = std::size_t{4} << 20;
 
 // Why reading stdin stopped, if it failed: a line too long or a read error (at `line_number`).
-Status input_status(bool too_long, int line_number) {
-  if (too_long) return error_at("stdin:" + std::to_string(line_number + 1), "line longer than " + std::to_string(kMaxLine) + " bytes");
+Status input_status(bool too_long, int line_number, const std::string& source) {
+  if (too_long) return error_at(source + ":" + std::to_string(line_number + 1), "line longer than " + std::to_string(kMaxLine) + " bytes");
   if (std::ferror(stdin) || std::cin.bad())
-    return error_at("stdin:" + std::to_string(line_number + 1), std::string("cannot read (") + std::strerror(errno) + ")");
+    return error_at(source + ":" + std::to_string(line_number + 1), std::string("cannot read (") + std::strerror(errno) + ")");
   return Status::success();
 }
 
@@ -47,19 +52,19 @@ Status output_status() {
 }
 
 // The header: everything up to the Frame Time line, parsed by the ordinary reader.
-Result<BvhHeader> read_header(std::string& line, int& line_number) {
+Result<BvhHeader> read_header(std::string& line, int& line_number, const std::string& source) {
   std::string header;
   bool too_long = false;
   while (read_bounded_line(std::cin, line, kMaxLine, too_long)) {
     ++line_number;
     header += line + "\n";
-    if (line.find("Frame Time") != std::string::npos) return parse_bvh_header(header, "stdin");
+    if (line.find("Frame Time") != std::string::npos) return parse_bvh_header(header, source);
     if (header.size() > kMaxHeader)
-      return error_at("stdin:" + std::to_string(line_number),
+      return error_at(source + ":" + std::to_string(line_number),
                       "header longer than " + std::to_string(kMaxHeader >> 20) + " MiB without a 'Frame Time:' line");
   }
-  DECOUPLE_RETURN_IF_ERROR(input_status(too_long, line_number));
-  return error_at("stdin", "the stream ended before its header did (no 'Frame Time:' line)");
+  DECOUPLE_RETURN_IF_ERROR(input_status(too_long, line_number, source));
+  return error_at(source, "the stream ended before its header did (no 'Frame Time:' line)");
 }
 
 // A stream on another rig is mapped onto the model's skeleton with a mapping fixed from its first
@@ -89,6 +94,46 @@ void report_mapping(const RigMapping& m, const Clip& first, bool saved) {
     std::cerr << "stream: warning: the first second barely moves (largest turn " << fixed_text(moved * kDegreesPerRadian, 1)
               << " degrees), too little to read the rig's twists from; map a take offline (decouple map MODEL take.bvh --save-map "
                  "map.yaml) and stream with --joint-map map.yaml\n";
+}
+
+// Where the header's frame count sits in stdout, when stdout is a regular file (-1 otherwise).
+struct FramesField {
+  long offset = -1;
+};
+constexpr int kFramesWidth = 12;  // digits and padding: room for any count a stream can reach
+
+// Writes `header` (BvhFrameWriter::header) to stdout, its "Frames: N" padded to kFramesWidth when
+// stdout is a regular file, and says where that count is.
+FramesField write_stream_header(std::string header) {
+  FramesField field;
+  std::cout.flush();
+  struct stat st {};
+  const auto at = header.find("Frames: ");
+  // A file opened to append (>>) cannot be written in place: pwrite appends there.
+  const bool in_place = ::fstat(STDOUT_FILENO, &st) == 0 && S_ISREG(st.st_mode) && (::fcntl(STDOUT_FILENO, F_GETFL) & O_APPEND) == 0;
+  const off_t start = in_place ? ::lseek(STDOUT_FILENO, 0, SEEK_CUR) : -1;
+  if (start >= 0 && at != std::string::npos) {
+    const auto end = header.find('\n', at);
+    const std::size_t digits = end - (at + 8);
+    if (digits < static_cast<std::size_t>(kFramesWidth)) header.insert(end, kFramesWidth - digits, ' ');
+    field.offset = static_cast<long>(start) + static_cast<long>(at) + 8;
+  }
+  std::cout << header << std::flush;
+  return field;
+}
+
+// The header's frame count made `frames` (the frames written), in a file; into a pipe the header
+// went out long ago, so the count stays the input header's and a note says so.
+Status correct_frame_count(const FramesField& field, long frames) {
+  if (field.offset < 0) {
+    std::cerr << "stream: note: " << frames << " frames written, the header says otherwise (stdout is not a file to correct)\n";
+    return Status::success();
+  }
+  std::string count = std::to_string(frames);
+  count.resize(kFramesWidth, ' ');
+  if (::pwrite(STDOUT_FILENO, count.data(), count.size(), static_cast<off_t>(field.offset)) != static_cast<ssize_t>(count.size()))
+    return error_at("stdout", std::string("cannot correct the header's frame count (") + std::strerror(errno) + ")");
+  return Status::success();
 }
 
 // The layer a stream writes, frame by frame: each input frame on the rig mapped onto the model
@@ -143,6 +188,8 @@ class DelayedLayers {
     if (frames_ >= delay_) write(frames_ - delay_, frames_);
     ++frames_;
   }
+  /// Frames pushed so far.
+  long frames() const { return frames_; }
   /// The frames still held, at the end of the stream.
   void finish() {
     for (long g = std::max(0L, frames_ - delay_); g < frames_; ++g) write(g, frames_ - 1);
@@ -190,14 +237,41 @@ class DelayedLayers {
   RigMapping::Workspace workspace_;
 };
 
+// The stream's input: stdin, or a file read through std::cin's buffer (the same reading), put
+// back when this ends.
+class StreamInput {
+ public:
+  StreamInput() = default;
+  StreamInput(const StreamInput&) = delete;
+  StreamInput& operator=(const StreamInput&) = delete;
+  ~StreamInput() {
+    if (saved_) std::cin.rdbuf(saved_);
+  }
+  /// "-" keeps stdin.
+  Status open(const std::string& path) {
+    if (path == "-") return Status::success();
+    file_.open(path, std::ios::binary);
+    if (!file_) return error_at(path, std::string("cannot open (") + std::strerror(errno) + ")");
+    saved_ = std::cin.rdbuf(file_.rdbuf());
+    return Status::success();
+  }
+
+ private:
+  std::ifstream file_;
+  std::streambuf* saved_ = nullptr;
+};
+
 Status run_stream(const StreamOptions& o) {
+  const std::string source = o.input == "-" ? "stdin" : o.input;
+  StreamInput input;
+  DECOUPLE_RETURN_IF_ERROR(input.open(o.input));
   Result<Decoupler> d = load_decoupler(o.model, o.precision);
   if (!d) return d.status();
   Result<MapRequest> request = read_joint_map(o.joint_map);
   if (!request) return request.status();
   std::string line;
   int line_number = 0;
-  Result<BvhHeader> header = read_header(line, line_number);
+  Result<BvhHeader> header = read_header(line, line_number, source);
   if (!header) return header.status();
   const Skeleton& skeleton = header.value().skeleton;
   const double frame_time = header.value().frame_time;
@@ -213,18 +287,18 @@ Status run_stream(const StreamOptions& o) {
     while (read_bounded_line(std::cin, line, kMaxLine, too_long)) {
       ++line_number;
       if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-      DECOUPLE_RETURN_IF_ERROR(reader.parse(line, rotations.data(), translations.data(), "stdin", line_number));
+      DECOUPLE_RETURN_IF_ERROR(reader.parse(line, rotations.data(), translations.data(), source, line_number));
       got = true;
       return Status::success();
     }
-    return input_status(too_long, line_number);
+    return input_status(too_long, line_number, source);
   };
 
   // On another rig: a saved mapping, or the first second of frames fixes it (they come out a
   // second late).
   Clip first = Clip::make(skeleton, 0, frame_time);
   std::optional<RigMapping> mapping;
-  const bool own = request.value().joints.empty() && d.value().check_skeleton(skeleton, "stdin").ok();
+  const bool own = request.value().joints.empty() && d.value().check_skeleton(skeleton, source).ok();
   if (!own && !request.value().frozen) {
     // At most kMappingFrames, so a stream at 100 kHz does not buffer 100000 frames first.
     const int wanted = std::clamp(static_cast<int>(std::ceil(kMappingSeconds / frame_time)), 1, kMappingFrames);
@@ -235,26 +309,26 @@ Status run_stream(const StreamOptions& o) {
       first.translations.insert(first.translations.end(), translations.begin(), translations.begin() + first.num_translated);
       ++first.num_frames;
     }
-    if (first.num_frames == 0) return error_at("stdin", "the stream ended before its first frame");
+    if (first.num_frames == 0) return error_at(source, "the stream ended before its first frame");
   }
   if (!own) {
-    Result<ModelClip> mapped = d.value().on_model(first, request.value(), "stdin");
+    Result<ModelClip> mapped = d.value().on_model(first, request.value(), source);
     if (!mapped) return mapped.status();
     mapping = std::move(mapped.value().mapping);
     report_mapping(*mapping, first, request.value().frozen.has_value());
   }
-  if (!mapping) DECOUPLE_RETURN_IF_ERROR(d.value().check_body(skeleton, "stdin"));
+  if (!mapping) DECOUPLE_RETURN_IF_ERROR(d.value().check_body(skeleton, source));
   const Skeleton& model_skeleton = mapping ? mapping->skeleton() : skeleton;
   // The floor: --floor, else the saved mapping's (the offline split's), else the first frame's.
   const std::optional<double> floor = !std::isnan(o.floor) ? std::optional<double>(o.floor) : request.value().floor;
-  Result<LiveDecoupler> live = LiveDecoupler::create(d.value(), model_skeleton, frame_time, floor, o.filter(), "stdin");
+  Result<LiveDecoupler> live = LiveDecoupler::create(d.value(), model_skeleton, frame_time, floor, o.filter(), source);
   if (!live) return live.status();
   // Body mechanics keeps the input's planted feet (runtime/foot_fix.h): causally, or looking
   // --latency seconds ahead as the offline split does.
   std::optional<FootFix> feet;
   FootFixOptions fix_options;
   if (mechanics && !o.no_foot_fix) {
-    Result<FootFix> fix = FootFix::create(model_skeleton, d.value().model().features, frame_time, fix_options, "stdin");
+    Result<FootFix> fix = FootFix::create(model_skeleton, d.value().model().features, frame_time, fix_options, source);
     if (!fix) return fix.status();
     feet = std::move(fix).value();
   }
@@ -276,22 +350,31 @@ Status run_stream(const StreamOptions& o) {
     }
     return output_status();
   };
-  // Each frame is flushed as it is made: a live consumer waits for it.
-  std::cout << writer.header(header.value().frames, frame_time) << std::flush;
+  // Each frame is flushed as it is made: a live consumer waits for it. Into a file, the header's
+  // frame count is padded, so that the count of frames really written replaces it at the end (a
+  // live header's count is a guess, and a stream may end early).
+  const FramesField frames_field = write_stream_header(writer.header(header.value().frames, frame_time));
   DECOUPLE_RETURN_IF_ERROR(output_status());
-  for (int f = 0; f < first.num_frames; ++f) {
-    const std::size_t i = static_cast<std::size_t>(f);
-    std::copy_n(&first.rotations[i * joints], joints, rotations.begin());
-    std::copy_n(first.translations.data() + i * first.num_translated, first.num_translated, translations.begin());
-    DECOUPLE_RETURN_IF_ERROR(process());
-  }
-  for (bool got = true;;) {
-    DECOUPLE_RETURN_IF_ERROR(next_frame(got));
-    if (!got) break;
-    DECOUPLE_RETURN_IF_ERROR(process());
-  }
+  auto all_frames = [&]() -> Status {
+    for (int f = 0; f < first.num_frames; ++f) {
+      const std::size_t i = static_cast<std::size_t>(f);
+      std::copy_n(&first.rotations[i * joints], joints, rotations.begin());
+      std::copy_n(first.translations.data() + i * first.num_translated, first.num_translated, translations.begin());
+      DECOUPLE_RETURN_IF_ERROR(process());
+    }
+    for (bool got = true;;) {
+      DECOUPLE_RETURN_IF_ERROR(next_frame(got));
+      if (!got) return Status::success();
+      DECOUPLE_RETURN_IF_ERROR(process());
+    }
+  };
+  // However the input ends, the frames held back come out and the header's count is made right,
+  // so what was written reads back.
+  const Status read = all_frames();
   out.finish();
-  return output_status();
+  if (const Status written = output_status(); !written.ok()) return read.ok() ? written : read;
+  if (out.frames() != header.value().frames) DECOUPLE_RETURN_IF_ERROR(correct_frame_count(frames_field, out.frames()));
+  return read;
 }
 
 }  // namespace
@@ -301,6 +384,7 @@ void add_stream_command(CLI::App& app, Reporter& reporter) {
   CLI::App* cmd = app.add_subcommand(
       "stream", "Decouple a live BVH stream: a header then one MOTION line per frame on stdin, decoupled frames on stdout");
   add_model_options(cmd, *o);
+  cmd->add_option("input", o->input, "BVH stream to read: a file, or - for stdin (the default)")->capture_default_str();
   cmd->add_option("--layer", o->layer, "Which layer to write: mechanics (B') or expression (E*)")
       ->check(CLI::IsMember({"mechanics", "expression"}))
       ->capture_default_str();
