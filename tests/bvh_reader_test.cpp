@@ -70,6 +70,21 @@ TEST(BvhReader, AcceptsCrlfTabsScientificNotationAndPlusSigns) {
   EXPECT_NEAR(quat_angle(r.value().rotation(0, 0)), kPi / 2, 1e-12);
 }
 
+// Issue 29: a root declared JOINT (as some exporters write it, and Blender reads) is the root.
+TEST(BvhReader, ARootDeclaredJointIsTheRoot) {
+  const std::string text = small_bvh({kFrame0, kFrame1});
+  Result<Clip> root = parse_bvh(text, "root.bvh");
+  Result<Clip> joint = parse_bvh(replace_once(text, "ROOT ", "JOINT "), "joint.bvh");
+  ASSERT_TRUE(root.ok()) << root.message();
+  ASSERT_TRUE(joint.ok()) << joint.message();
+  EXPECT_TRUE(joint.value().skeleton.same_hierarchy(root.value().skeleton));
+  EXPECT_EQ(joint.value().rotations.size(), root.value().rotations.size());
+  for (std::size_t i = 0; i < root.value().rotations.size(); ++i)
+    EXPECT_EQ(joint.value().rotations[i].coeffs(), root.value().rotations[i].coeffs());
+  // Written back, it is a ROOT again.
+  EXPECT_NE(format_bvh(joint.value()).find("ROOT "), std::string::npos);
+}
+
 TEST(BvhReader, AcceptsBlankLinesAndMissingFinalNewline) {
   std::string text = small_bvh({kFrame0, "", kFrame1});
   text.pop_back();  // no newline after the last frame

@@ -241,8 +241,10 @@ class Parser {
     if (t.text.empty()) return error(t.line, "empty file: expected HIERARCHY");
     if (t.text != "HIERARCHY") return error(t.line, "expected HIERARCHY, found " + quoted(t.text));
     t = next();
-    if (t.text != "ROOT") return error(t.line, "expected ROOT, found " + describe(t));
-    DECOUPLE_RETURN_IF_ERROR(parse_joint(-1, t.line, "ROOT", 0));
+    // Some exporters declare the root as JOINT (one of alinen/bvh-python's samples; Blender reads
+    // such files): the first joint is the root whatever its keyword.
+    if (t.text != "ROOT" && t.text != "JOINT") return error(t.line, "expected ROOT, found " + describe(t));
+    DECOUPLE_RETURN_IF_ERROR(parse_joint(-1, t.line, t.text == "ROOT" ? "ROOT" : "JOINT", 0));
     t = next();
     if (t.text == "ROOT") return error(t.line, "second ROOT " + quoted(rest_of_line()) + ": only one root per file is supported");
     if (t.text != "MOTION") return error(t.line, "expected MOTION after the hierarchy, found " + describe(t));
