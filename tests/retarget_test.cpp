@@ -389,6 +389,61 @@ TEST(Retarget, JointsTheModelLacksAreIdentityInTheExpressionAndTheInputInTheMech
   EXPECT_EQ(checked, 2);
 }
 
+// Issue 29: how much of a folded rig's expressiveness the mapping makes. A CMU walk on a rig whose
+// joint frames are all turned (zero pose no longer standing, as Bandai's: twists read from the
+// motion) should split as the walk itself; what differs is the mapping's, not the actor's.
+TEST(Retarget, AFoldedRigOfACmuWalkSplitsAsTheWalk) {
+  const std::string path = data_file("neutral/07_01.bvh");
+  REQUIRE_DATA(path);
+  Result<Decoupler> d = Decoupler::load(std::string(DECOUPLE_SOURCE_DIR) + "/models/cmu-neutral-300.dcm");
+  ASSERT_TRUE(d.ok()) << d.message();
+  Result<Clip> c = read_bvh(path);
+  ASSERT_TRUE(c.ok()) << c.message();
+  const Skeleton& s = c.value().skeleton;
+  // P_j: each joint's frame turned by its own fixed rotation (G'_j = G_j P_j^-1), about axes
+  // spread over the sphere, 60 to 120 degrees: a rig whose zero pose lies folded.
+  std::vector<Quat> turn(s.size());
+  for (int j = 0; j < s.size(); ++j) {
+    const Eigen::Vector3d axis = Eigen::Vector3d(std::sin(1.7 * j + 0.3), std::cos(2.3 * j), std::sin(0.9 * j + 1.1)).normalized();
+    turn[j] = Quat(Eigen::AngleAxisd((60.0 + 60.0 * ((j * 37) % 11) / 10.0) * kRadiansPerDegree, axis));
+  }
+  Clip rig = c.value();
+  for (int j = 0; j < s.size(); ++j) {
+    Joint& joint = rig.skeleton.joints[j];
+    joint.name = "rig:" + joint.name;
+    const int p = joint.parent;
+    joint.offset = (p < 0 ? Quat::Identity() : turn[p]) * s.joints[j].offset;
+    if (joint.end_site) joint.end_site = turn[j] * *s.joints[j].end_site;
+  }
+  for (int f = 0; f < rig.num_frames; ++f)
+    for (int j = 0; j < s.size(); ++j) {
+      const int p = s.joints[j].parent;
+      rig.rotation(f, j) = ((p < 0 ? Quat::Identity() : turn[p]) * c.value().rotation(f, j) * turn[j].conjugate()).normalized();
+    }
+  Result<ClipLayers> own = d.value().split(c.value(), path);
+  ASSERT_TRUE(own.ok()) << own.message();
+  Result<ModelClip> mapped = d.value().on_model(rig, {}, "folded.bvh");
+  ASSERT_TRUE(mapped.ok()) << mapped.message();
+  ASSERT_TRUE(mapped.value().mapping && mapped.value().mapping->twist_from_motion()) << "the folded zero pose does not stand";
+  Result<ClipLayers> l = d.value().split(mapped.value().clip, "folded.bvh");
+  ASSERT_TRUE(l.ok()) << l.message();
+  const std::vector<JointActivity> a = activity_summary(own.value()), b = activity_summary(l.value());
+  double worst = 0, sum = 0;
+  int n = 0;
+  for (std::size_t j = 0; j < a.size(); ++j) {
+    if (mapped.value().mapping->rig_joint(static_cast<int>(j)) < 0) continue;
+    const double extra = (b[j].mean_angle - a[j].mean_angle) * kDegreesPerRadian;
+    std::printf("[ folded ] %-16s E* %6.2f deg on the walk, %6.2f on the folded rig\n", a[j].joint.c_str(),
+                a[j].mean_angle * kDegreesPerRadian, b[j].mean_angle * kDegreesPerRadian);
+    worst = std::max(worst, std::abs(extra));
+    sum += std::abs(extra);
+    ++n;
+  }
+  std::printf("[ folded ] mean |difference| %.3f deg, largest %.3f deg over %d joints\n", sum / n, worst, n);
+  EXPECT_LT(sum / n, 1.0);  // 34 degrees when the bones were read from the folded zero pose
+  EXPECT_LT(worst, 5.0);    // 118 degrees then (Spine1)
+}
+
 // Issue 29: a rig of zero-length bones on the model's names (or mapped, with a prefix) is refused
 // naming what is missing; it used to split with exit code 0 and layers 42 degrees off (or be read
 // as inches).

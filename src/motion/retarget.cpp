@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 
 namespace decouple {
 
@@ -77,7 +78,11 @@ struct Bones {
   bool usable() const { return u.norm() > 1e-9 && v.norm() > 1e-9; }
 };
 
-Bones bones_of(const Skeleton& model, const std::vector<Vec>& pm, const std::vector<Vec>& pr, const std::vector<int>& rig_joint, int j) {
+// `rig_vec(r, a, b)`: the vector from rig joint b to rig joint a in rig joint r's frame (in the zero
+// pose every frame is the world's, so there it is a difference of rest positions).
+using RigVec = std::function<Vec(int, int, int)>;
+
+Bones bones_of(const Skeleton& model, const std::vector<Vec>& pm, const RigVec& rig_vec, const std::vector<int>& rig_joint, int j) {
   Bones b;
   const int r = rig_joint[j];
   auto next_down = [&](int k) {
@@ -101,21 +106,33 @@ Bones bones_of(const Skeleton& model, const std::vector<Vec>& pm, const std::vec
     left = next_down(left);
     right = next_down(right);
   }
-  if (left >= 0 && right >= 0) b.lateral = std::make_pair(Vec(pm[left] - pm[right]), Vec(pr[rig_joint[left]] - pr[rig_joint[right]]));
+  if (left >= 0 && right >= 0) b.lateral = std::make_pair(Vec(pm[left] - pm[right]), rig_vec(r, rig_joint[left], rig_joint[right]));
   if (!unsided.empty()) {
     b.u = pm[unsided.front()] - pm[j];
-    b.v = pr[rig_joint[unsided.front()]] - pr[r];
+    b.v = rig_vec(r, rig_joint[unsided.front()], r);
   } else if (b.lateral) {
     b.u = b.lateral->first;
     b.v = b.lateral->second;
     b.lateral.reset();
   } else if (const std::vector<int> t = mapped_targets(model, rig_joint, j); !t.empty()) {
     b.u = pm[t.front()] - pm[j];
-    b.v = pr[rig_joint[t.front()]] - pr[r];
+    b.v = rig_vec(r, rig_joint[t.front()], r);
   } else {
     return Bones{own_bone(model, j), Vec::Zero(), std::nullopt, true};  // v filled by the caller
   }
   return b;
+}
+
+// bones_of for every mapped model joint; a joint with no direction to aim at takes its own bone.
+std::vector<Bones> all_bones(const Skeleton& model, const Skeleton& rig, const std::vector<Vec>& pm, const RigVec& rig_vec,
+                             const std::vector<int>& rig_joint) {
+  std::vector<Bones> bones(model.size());
+  for (int j = 0; j < model.size(); ++j) {
+    if (rig_joint[j] < 0) continue;
+    bones[j] = bones_of(model, pm, rig_vec, rig_joint, j);
+    if (bones[j].v.norm() <= 1e-9 && bones[j].u.norm() > 1e-9) bones[j].v = own_bone(rig, rig_joint[j]);
+  }
+  return bones;
 }
 
 // The rotation among the 24 that take each axis onto an axis (either sign) closest to `q`.
@@ -349,13 +366,9 @@ Status RigMapping::make_aligned(const Skeleton& model, const GlobalPoses& g, con
   const std::vector<Vec> pm = rest_positions(model), pr = rest_positions(rig_);
   auto mapped_parent = [&](int j) { return mapped_ancestor(model, j); };
 
-  // Bone directions per mapped joint.
-  std::vector<Bones> bones(model.size());
-  for (int j = 0; j < model.size(); ++j) {
-    if (rig_joint_[j] < 0) continue;
-    bones[j] = bones_of(model, pm, pr, rig_joint_, j);
-    if (bones[j].v.norm() <= 1e-9 && bones[j].u.norm() > 1e-9) bones[j].v = own_bone(rig_, rig_joint_[j]);
-  }
+  // Bone directions per mapped joint, from the zero pose.
+  const RigVec zero_pose = [&](int, int a, int b) { return Vec(pr[a] - pr[b]); };
+  std::vector<Bones> bones = all_bones(model, rig_, pm, zero_pose, rig_joint_);
   const Bones& hips = bones[0];
   if (!hips.usable() || !hips.lateral)
     return error_at(source, "cannot map this rig: its hips " + quoted(rig_.joints[rig_hips_].name) +
@@ -384,6 +397,18 @@ Status RigMapping::make_aligned(const Skeleton& model, const GlobalPoses& g, con
   for (int j = 1; j < model.size(); ++j)
     if (bones[j].lateral) standing = standing && bones[j].lateral->second.normalized().dot(body_r[1]) > 0.85;
   from_motion_ = options.rest == RigRest::kFromMotion || (options.rest == RigRest::kAuto && !standing);
+  if (from_motion_) {
+    // A zero pose that does not stand says nothing of how the rig's joint frames sit against
+    // each other (Bandai's are twisted): each bone and line across the body is read in its joint's
+    // own frame, averaged over the motion (a CMU walk on a rig of turned frames: 34 degrees of
+    // mean E* from the zero pose's world directions).
+    const RigVec moving = [&](int r, int a, int b) {
+      Vec sum = Vec::Zero();
+      for (int f = 0; f < g.num_frames; ++f) sum += g.rotation(f, r).conjugate() * (g.position(f, a) - g.position(f, b));
+      return Vec(sum / std::max(1, g.num_frames));
+    };
+    bones = all_bones(model, rig_, pm, moving, rig_joint_);
+  }
   for (int j = 1; j < model.size() && from_motion_; ++j) {
     if (rig_joint_[j] < 0 || bones[j].lateral) continue;
     open_[j] = bones[j].usable() ? Open::kTwist : Open::kAll;

@@ -16,7 +16,10 @@
 //     hips facing one way: CMU, Mixamo, SFU, A- or T-pose), the body's forward (or up) direction
 //     in that zero pose, so an A-pose arm maps onto a T-pose one by the swing between them alone;
 //   - otherwise (Bandai's zero pose lies folded along X, its joint frames twisted against each
-//     other) the twist that gives the joint no mean twist against its parent over the clip.
+//     other) the bones and the lines across the body are read in each joint's own frame,
+//     averaged over the motion (the zero pose's world directions mix the frames of the joints in
+//     between), and the twist is the one that gives the joint no mean twist against its parent
+//     over the clip.
 // Bone lengths come from the rig, bone directions from the model: the mapped clip is the model's
 // skeleton with the rig actor's proportions, in the model's units (cm, m, inches and feet are told
 // apart by the actor's height). Model joints the rig lacks stay at rest. On the way back rig joints
