@@ -27,6 +27,16 @@ Skeleton cmu_model() {
   return c.ok() ? c.value().skeleton : Skeleton{};
 }
 
+// The shipped model, loaded once for the file (it verifies itself on load).
+const Decoupler& shipped_model() {
+  static const Decoupler model = [] {
+    Result<Decoupler> d = Decoupler::load(std::string(DECOUPLE_SOURCE_DIR) + "/models/cmu-neutral-300.dcm");
+    if (!d) ADD_FAILURE() << d.message();
+    return std::move(d).value();
+  }();
+  return model;
+}
+
 #define REQUIRE_DATA(path)                                                               \
   if (testing::data_dir().empty() || !std::filesystem::exists(path)) {                   \
     if (testing::data_is_optional()) GTEST_SKIP() << "no real clips (" << (path) << ")"; \
@@ -185,18 +195,17 @@ TEST(Retarget, AMixamoStyleRigInMetresWithAnAPoseMapsOntoTheCmuClip) {
 TEST(Retarget, SplittingTheDerivedRigGivesTheCmuClipsLayers) {
   const std::string path = data_file("expressive/05_02.bvh");
   REQUIRE_DATA(path);
-  Result<Decoupler> d = Decoupler::load(std::string(DECOUPLE_SOURCE_DIR) + "/models/cmu-neutral-300.dcm");
-  ASSERT_TRUE(d.ok()) << d.message();
+  const Decoupler& model = shipped_model();
   Result<Clip> c = read_bvh(path);
   ASSERT_TRUE(c.ok()) << c.message();
-  Result<ClipLayers> direct = d.value().split(c.value(), path);
+  Result<ClipLayers> direct = model.split(c.value(), path);
   ASSERT_TRUE(direct.ok()) << direct.message();
 
   Clip rig = derive_mixamo_rig(c.value());
-  Result<ModelClip> mapped = d.value().on_model(rig, {}, "derived.bvh");
+  Result<ModelClip> mapped = model.on_model(rig, {}, "derived.bvh");
   ASSERT_TRUE(mapped.ok()) << mapped.message();
   ASSERT_TRUE(mapped.value().mapping.has_value());
-  Result<ClipLayers> through = d.value().split(mapped.value().clip, "derived.bvh");
+  Result<ClipLayers> through = model.split(mapped.value().clip, "derived.bvh");
   ASSERT_TRUE(through.ok()) << through.message();
   // Both layers on the derived rig, against the CMU clip's layers carried to it the same way.
   for (const auto& [name, cmu_layer, rig_layer] :
@@ -224,14 +233,13 @@ TEST(Retarget, SplittingTheDerivedRigGivesTheCmuClipsLayers) {
 TEST(Retarget, AnEditOfSomeJointsLeavesEveryOtherJointOfTheRigAsItWas) {
   const std::string path = data_file("expressive/05_02.bvh");
   REQUIRE_DATA(path);
-  Result<Decoupler> d = Decoupler::load(std::string(DECOUPLE_SOURCE_DIR) + "/models/cmu-neutral-300.dcm");
-  ASSERT_TRUE(d.ok()) << d.message();
+  const Decoupler& model = shipped_model();
   Result<Clip> c = read_bvh(path);
   ASSERT_TRUE(c.ok()) << c.message();
   const Clip rig = derive_mixamo_rig(c.value());
-  Result<ModelClip> mapped = d.value().on_model(rig, {}, "derived.bvh");
+  Result<ModelClip> mapped = model.on_model(rig, {}, "derived.bvh");
   ASSERT_TRUE(mapped.ok()) << mapped.message();
-  Result<ClipLayers> l = d.value().split(mapped.value().clip, "derived.bvh");
+  Result<ClipLayers> l = model.split(mapped.value().clip, "derived.bvh");
   ASSERT_TRUE(l.ok()) << l.message();
   // The rig's own joint names select joints too.
   Result<JointControl> control = read_joint_control(mapped.value().clip.skeleton, l.value().global_joints, "left_arm,mixamorig:Head", "1.5",
@@ -306,11 +314,10 @@ Clip disguised_copy(const Clip& clip, const std::string& prefix, double scale, b
 TEST(Retarget, TheModelsSkeletonInDisguiseSplitsAsItself) {
   const std::string path = data_file("expressive/05_02.bvh");
   REQUIRE_DATA(path);
-  Result<Decoupler> d = Decoupler::load(std::string(DECOUPLE_SOURCE_DIR) + "/models/cmu-neutral-300.dcm");
-  ASSERT_TRUE(d.ok()) << d.message();
+  const Decoupler& model = shipped_model();
   Result<Clip> c = read_bvh(path);
   ASSERT_TRUE(c.ok()) << c.message();
-  Result<ClipLayers> own = d.value().split(c.value(), path);
+  Result<ClipLayers> own = model.split(c.value(), path);
   ASSERT_TRUE(own.ok()) << own.message();
   struct Case {
     const char* name;
@@ -321,11 +328,11 @@ TEST(Retarget, TheModelsSkeletonInDisguiseSplitsAsItself) {
   for (const Case& k : {Case{"mixamorig: names in metres", "mixamorig:", 0.01, false}, Case{"an extra leaf joint", "", 1.0, true},
                         Case{"both, Blender's prefix", "Armature|", 0.01, true}}) {
     const Clip rig = disguised_copy(c.value(), k.prefix, k.scale, k.extra);
-    Result<ModelClip> mapped = d.value().on_model(rig, {}, "copy.bvh");
+    Result<ModelClip> mapped = model.on_model(rig, {}, "copy.bvh");
     ASSERT_TRUE(mapped.ok()) << mapped.message();
     ASSERT_TRUE(mapped.value().mapping && mapped.value().mapping->direct()) << k.name;
     EXPECT_DOUBLE_EQ(mapped.value().mapping->units(), 1.0 / k.scale) << k.name;
-    Result<ClipLayers> l = d.value().split(mapped.value().clip, "copy.bvh");
+    Result<ClipLayers> l = model.split(mapped.value().clip, "copy.bvh");
     ASSERT_TRUE(l.ok()) << l.message();
     const Clip mechanics = mapped.value().on_rig(l.value().mechanics, rig);
     const Clip expression = mapped.value().on_rig(l.value().expression, rig, RigMapping::RigOnly::kIdentity);
@@ -360,17 +367,16 @@ TEST(Retarget, TheModelsSkeletonInDisguiseSplitsAsItself) {
 TEST(Retarget, JointsTheModelLacksAreIdentityInTheExpressionAndTheInputInTheMechanics) {
   const std::string path = data_file("expressive/05_02.bvh");
   REQUIRE_DATA(path);
-  Result<Decoupler> d = Decoupler::load(std::string(DECOUPLE_SOURCE_DIR) + "/models/cmu-neutral-300.dcm");
-  ASSERT_TRUE(d.ok()) << d.message();
+  const Decoupler& model = shipped_model();
   Result<Clip> c = read_bvh(path);
   ASSERT_TRUE(c.ok()) << c.message();
   Clip rig = derive_mixamo_rig(c.value());
   for (Joint& j : rig.skeleton.joints)
     if (j.name == "mixamorig:LThumb" || j.name == "mixamorig:RThumb") j.name += "_Extra";
-  Result<ModelClip> mapped = d.value().on_model(rig, {}, "derived.bvh");
+  Result<ModelClip> mapped = model.on_model(rig, {}, "derived.bvh");
   ASSERT_TRUE(mapped.ok()) << mapped.message();
   ASSERT_TRUE(mapped.value().mapping && !mapped.value().mapping->direct());
-  Result<ClipLayers> l = d.value().split(mapped.value().clip, "derived.bvh");
+  Result<ClipLayers> l = model.split(mapped.value().clip, "derived.bvh");
   ASSERT_TRUE(l.ok()) << l.message();
   const Clip mechanics = mapped.value().on_rig(l.value().mechanics, rig);
   const Clip expression = mapped.value().on_rig(l.value().expression, rig, RigMapping::RigOnly::kIdentity);
@@ -395,8 +401,7 @@ TEST(Retarget, JointsTheModelLacksAreIdentityInTheExpressionAndTheInputInTheMech
 TEST(Retarget, AFoldedRigOfACmuWalkSplitsAsTheWalk) {
   const std::string path = data_file("neutral/07_01.bvh");
   REQUIRE_DATA(path);
-  Result<Decoupler> d = Decoupler::load(std::string(DECOUPLE_SOURCE_DIR) + "/models/cmu-neutral-300.dcm");
-  ASSERT_TRUE(d.ok()) << d.message();
+  const Decoupler& model = shipped_model();
   Result<Clip> c = read_bvh(path);
   ASSERT_TRUE(c.ok()) << c.message();
   const Skeleton& s = c.value().skeleton;
@@ -420,12 +425,12 @@ TEST(Retarget, AFoldedRigOfACmuWalkSplitsAsTheWalk) {
       const int p = s.joints[j].parent;
       rig.rotation(f, j) = ((p < 0 ? Quat::Identity() : turn[p]) * c.value().rotation(f, j) * turn[j].conjugate()).normalized();
     }
-  Result<ClipLayers> own = d.value().split(c.value(), path);
+  Result<ClipLayers> own = model.split(c.value(), path);
   ASSERT_TRUE(own.ok()) << own.message();
-  Result<ModelClip> mapped = d.value().on_model(rig, {}, "folded.bvh");
+  Result<ModelClip> mapped = model.on_model(rig, {}, "folded.bvh");
   ASSERT_TRUE(mapped.ok()) << mapped.message();
   ASSERT_TRUE(mapped.value().mapping && mapped.value().mapping->twist_from_motion()) << "the folded zero pose does not stand";
-  Result<ClipLayers> l = d.value().split(mapped.value().clip, "folded.bvh");
+  Result<ClipLayers> l = model.split(mapped.value().clip, "folded.bvh");
   ASSERT_TRUE(l.ok()) << l.message();
   const std::vector<JointActivity> a = activity_summary(own.value()), b = activity_summary(l.value());
   double worst = 0, sum = 0;
@@ -450,12 +455,11 @@ TEST(Retarget, AFoldedRigOfACmuWalkSplitsAsTheWalk) {
 TEST(Retarget, ARigWithoutBoneLengthsIsRefused) {
   const std::string path = data_file("neutral/02_01.bvh");
   REQUIRE_DATA(path);
-  Result<Decoupler> d = Decoupler::load(std::string(DECOUPLE_SOURCE_DIR) + "/models/cmu-neutral-300.dcm");
-  ASSERT_TRUE(d.ok()) << d.message();
+  const Decoupler& model = shipped_model();
   Result<Clip> c = read_bvh(path);
   ASSERT_TRUE(c.ok()) << c.message();
   auto error = [&](Clip clip) {
-    Result<ModelClip> m = d.value().on_model(clip, {}, "bad.bvh");
+    Result<ModelClip> m = model.on_model(clip, {}, "bad.bvh");
     return m.ok() ? std::string("mapped") : m.message();
   };
   for (const std::string prefix : {"", "mixamorig:"}) {
@@ -480,14 +484,13 @@ TEST(Retarget, ARigWithoutBoneLengthsIsRefused) {
 TEST(Retarget, TheShippedModelSplitsABandaiWalkAsMostlyMechanics) {
   const std::string path = data_file("bandai/neutral/dataset-1_walk_normal_001.bvh");
   REQUIRE_DATA(path);
-  Result<Decoupler> d = Decoupler::load(std::string(DECOUPLE_SOURCE_DIR) + "/models/cmu-neutral-300.dcm");
-  ASSERT_TRUE(d.ok()) << d.message();
+  const Decoupler& model = shipped_model();
   Result<Clip> c = read_bvh(path);
   ASSERT_TRUE(c.ok()) << c.message();
-  Result<ModelClip> mapped = d.value().on_model(c.value(), {}, path);
+  Result<ModelClip> mapped = model.on_model(c.value(), {}, path);
   ASSERT_TRUE(mapped.ok()) << mapped.message();
   ASSERT_TRUE(mapped.value().mapping && mapped.value().mapping->twist_from_motion());
-  Result<ClipLayers> l = d.value().split(mapped.value().clip, path);
+  Result<ClipLayers> l = model.split(mapped.value().clip, path);
   ASSERT_TRUE(l.ok()) << l.message();
   double sum = 0, worst = 0;
   int n = 0;
