@@ -89,6 +89,8 @@ TEST(AsfAmc, MalformedFilesNameTheLine) {
   EXPECT_EQ(asf_error(std::string(kAsf).replace(bad.find("(-10.0 170.0)"), 13, "(-10.0)")),
             "t.asf:31: error: limits give 1 values, expected 2 for each of the 1 dofs");
   EXPECT_EQ(asf_error(std::string(kAsf).substr(0, bad.find(":hierarchy"))), "t.asf: error: no :hierarchy section");
+  // Issue 29: dof names in any case, as the root's order is read.
+  EXPECT_EQ(asf_error(std::string(kAsf).replace(bad.find("dof rx ry rz"), 12, "dof RX RY RZ")), "");
 
   Result<AsfSkeleton> asf = parse_asf(kAsf, "t.asf");
   ASSERT_TRUE(asf.ok());

@@ -86,6 +86,12 @@ other=$(ls "$tmp"/corpus/neutral/*.bvh | tail -1)
 check mix 0 'body mechanics of' "$bin" mix "$model" --mechanics "$clip" --expression "$other" --length loop -o "$tmp/mix.bvh"
 check mix-two-sources 0 "expressiveness of .*:0.7|expressiveness of .* x0.7, .* x0.3" "$bin" mix "$model" --mechanics "$clip" --expression "$other:0.7" --expression "$clip:0.3" -o "$tmp/mix2.bvh"
 check mix-weights-sum 1 '^mix: error: the --expression weights sum to 1.1, not 1' "$bin" mix "$model" --mechanics "$clip" --expression "$other:0.5" --expression "$clip:0.6" -o "$tmp/mix3.bvh"
+# Issue 29: thirds to four decimals sum to 1 within a thousandth; a weight that is no number is named.
+check mix-thirds 0 'x0.3333' "$bin" mix "$model" --mechanics "$clip" --expression "$other:0.3333" --expression "$clip:0.3333" --expression "$other:0.3333" -o "$tmp/mix5.bvh"
+check mix-weight-nan 1 "^--expression: error: .*: the weight after ':' must be a number from 0 to 1, found 'nan'" "$bin" mix "$model" --mechanics "$clip" --expression "$other:nan" -o "$tmp/mix6.bvh"
+check mix-weight-empty 1 "the weight after ':' must be a number from 0 to 1, found nothing" "$bin" mix "$model" --mechanics "$clip" --expression "$other:" -o "$tmp/mix6.bvh"
+head -c 20 "$model" > "$tmp/tiny.dcm"
+check model-tiny 1 'tiny.dcm: error: file is 20 bytes, shorter than a model file' "$bin" check "$tmp/tiny.dcm"
 check mix-weights-needed 1 '^mix: error: with several --expression clips give each its weight' "$bin" mix "$model" --mechanics "$clip" --expression "$other" --expression "$clip" -o "$tmp/mix3.bvh"
 check mix-joints 0 'on right_arm' "$bin" mix "$model" --mechanics "$clip" --expression "$other" --joints right_arm -o "$tmp/mix4.bvh"
 check metrics 0 'foot skate +[0-9.]+ of 119 frame pairs' "$bin" metrics "$clip"

@@ -745,6 +745,17 @@ TEST(Distributed, RanksEndWithTheirLauncher) {
   }
 }
 
+// Issue 29: "--hidden 30,20," was taken as 30,20.
+TEST(Sweep, ASizeListEndingInACommaIsRefused) {
+  EXPECT_EQ(parse_sizes("30,20"), (std::vector<int>{30, 20}));
+  try {
+    parse_sizes("30,20,");
+    FAIL() << "expected a refusal";
+  } catch (const TrainError& e) {
+    EXPECT_NE(std::string(e.what()).find("--hidden: '30,20,' ends with a comma"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Hardening, RunNameIsOnePlainComponent) {
   const std::string config = tiny_config(testing::temp_path("names"));
   for (const std::string bad : {"..", ".", "a/b", "../escape"}) {

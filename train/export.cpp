@@ -3,7 +3,7 @@
 #include "checkpoint.h"
 #include "run_record.h"
 #include "runtime/decoupler.h"
-#include "trainer.h"
+#include "train_error.h"
 
 namespace decouple::train {
 
@@ -49,11 +49,9 @@ std::string write_model_file(StackedNet& net, const PreparedSet& neutral, const 
       torch::from_blob(const_cast<float*>(neutral.features.data()), {neutral.frames, neutral.feature_dim()}, torch::kFloat32);
   const ModelData m = model_data(net, info, all.index_select(0, torch::tensor(rows, torch::kInt64)));
   const std::string bytes = encode_model(m, float16 ? WeightStorage::kFloat16 : WeightStorage::kFloat32);
-  Result<Decoupler> check = Decoupler::from_bytes(bytes, path);
-  if (!check) throw TrainError(check.message());
+  const Decoupler check = value_or_throw(Decoupler::from_bytes(bytes, path));
   write_or_throw(path, bytes);
-  if (log)
-    log("model " + path + ": " + std::to_string(bytes.size()) + " bytes, reference error " + json_number(check.value().reference_error()));
+  if (log) log("model " + path + ": " + std::to_string(bytes.size()) + " bytes, reference error " + json_number(check.reference_error()));
   return path;
 }
 

@@ -30,16 +30,14 @@ std::string cell(double v, int digits) { return std::isfinite(v) ? number_text(v
 std::vector<StageResult> recorded_stages(const std::string& run) {
   const std::string path = run + "/summary.json";
   if (!fs::exists(path)) return {};
-  Result<std::string> text = read_file(path);
-  if (!text) throw TrainError(text.message());
-  const nlohmann::json j = nlohmann::json::parse(text.value(), nullptr, false);
+  const std::string text = value_or_throw(read_file(path));
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
   if (j.is_discarded() || !j.contains("stages") || !j["stages"].is_array())
     throw TrainError(error_at(path, "not a run summary (no stages list); delete the run to train it again").message);
   std::vector<StageResult> out;
   for (const nlohmann::json& s : j["stages"]) {
-    Result<StageResult> r = parse_result(s.dump(), path);
-    if (!r) throw TrainError(r.message());
-    out.push_back(r.value());
+    const StageResult r = value_or_throw(parse_result(s.dump(), path));
+    out.push_back(r);
   }
   return out;
 }
@@ -89,6 +87,9 @@ Status plot_sweep(const std::vector<SweepRow>& rows, const std::string& png, con
 std::vector<int> parse_sizes(const std::string& text) {
   std::vector<int> sizes;
   std::set<int> seen;
+  // getline drops a last empty item: "30,20," would pass as 30,20.
+  if (!text.empty() && text.back() == ',')
+    throw TrainError(error_at("decouple-train", "--hidden: '" + text + "' ends with a comma (sizes are comma-separated: 300,150)").message);
   std::stringstream list(text);
   for (std::string item; std::getline(list, item, ',');) {
     char* end = nullptr;
@@ -142,9 +143,8 @@ std::string sweep_markdown(const std::vector<SweepRow>& rows, const std::string&
 }
 
 std::string run_sweep(const SweepOptions& o) {
-  Result<ExperimentConfig> base = load_experiment(o.config, o.sets);
-  if (!base) throw TrainError(base.message());
-  const std::string folder = (fs::path(base.value().run.output) / (base.value().run.name + "-sweep")).lexically_normal().string();
+  const ExperimentConfig base = value_or_throw(load_experiment(o.config, o.sets));
+  const std::string folder = (fs::path(base.run.output) / (base.run.name + "-sweep")).lexically_normal().string();
   std::vector<SweepRow> rows;
   for (std::size_t k = 0; k < o.hidden.size(); ++k) {
     const int h = o.hidden[k];
@@ -152,18 +152,16 @@ std::string run_sweep(const SweepOptions& o) {
     for (const std::string& s : {"network.hidden=" + std::to_string(h), "network.correlation_hidden=" + std::to_string(h),
                                  "run.output=" + folder, "run.name=h" + std::to_string(h)})
       sets.push_back(s);
-    Result<ExperimentConfig> c = load_experiment(o.config, sets);
-    if (!c) throw TrainError(c.message());
-    const std::string run = run_folder(c.value());
+    const ExperimentConfig c = value_or_throw(load_experiment(o.config, sets));
+    const std::string run = run_folder(c);
     TrainOptions t;
     t.progress = o.progress;
     t.log = o.log;
     const std::string done_text = " (" + std::to_string(k + 1) + " of " + std::to_string(o.hidden.size()) + ")";
     if (fs::exists(run + "/config.yaml")) {
       // A run of this sweep made before: kept or resumed, but only with the config asked for now.
-      Result<std::string> had = read_file(run + "/config.yaml");
-      if (!had) throw TrainError(had.message());
-      if (had.value() != c.value().to_yaml())
+      const std::string had = value_or_throw(read_file(run + "/config.yaml"));
+      if (had != c.to_yaml())
         throw TrainError(error_at(run,
                                   "this size was trained with another config; delete the folder, or sweep under another "
                                   "--set run.name=NAME")
@@ -171,28 +169,24 @@ std::string run_sweep(const SweepOptions& o) {
       if (recorded_stages(run).size() < 3) {
         if (o.log) o.log("sweep: resuming " + run + done_text);
         t.resume = true;
-        run_experiment(c.value(), t);
+        run_experiment(c, t);
       } else if (o.log) {
         o.log("sweep: " + run + " is trained, kept" + done_text);
       }
     } else {
       if (o.log) o.log("sweep: training " + run + done_text);
-      run_experiment(c.value(), t);
+      run_experiment(c, t);
     }
     rows.push_back({h, run, recorded_stages(run)});
   }
-  auto write = [&](const std::string& name, const std::string& text) {
-    const Status s = write_file_atomically(folder + "/" + name, text);
-    if (!s.ok()) throw TrainError(s.message());
-  };
+  auto write = [&](const std::string& name, const std::string& text) { throw_if_error(write_file_atomically(folder + "/" + name, text)); };
   write("sweep.csv", sweep_csv(rows));
   write("sweep.md", sweep_markdown(rows, o.config));
   if (!o.gnuplot.empty()) {
     if (std::system(("command -v " + o.gnuplot + " > /dev/null 2>&1").c_str()) != 0) {
       if (o.log) o.log("sweep: note: " + o.gnuplot + " not found (apt-get install gnuplot-nox), so no sweep.png");
     } else {
-      const Status s = plot_sweep(rows, folder + "/sweep.png", o.gnuplot);
-      if (!s.ok()) throw TrainError(s.message());
+      throw_if_error(plot_sweep(rows, folder + "/sweep.png", o.gnuplot));
     }
   }
   return folder;

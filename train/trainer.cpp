@@ -149,9 +149,7 @@ class Run {
   void load_data() {
     const auto t0 = Clock::now();
     auto prepare = [&](const SetSpec& spec) {
-      Result<PreparedSet> r = prepare_set(spec, config_.features, config_.data.split, config_.data.cache_dir);
-      if (!r) throw TrainError(r.message());
-      return std::move(r).value();
+      return value_or_throw(prepare_set(spec, config_.features, config_.data.split, config_.data.cache_dir));
     };
     neutral_ = prepare(config_.data.neutral);
     unlabeled_ = prepare(config_.data.unlabeled);
@@ -177,7 +175,7 @@ class Run {
         check_memory_estimate("network", bytes,
                               "hidden " + std::to_string(n.hidden) + " and correlation_hidden " + std::to_string(n.correlation_hidden) +
                                   " make " + number_text(parameters, 3) + " parameters; choose smaller network sizes");
-    if (!fits.ok()) throw TrainError(fits.message());
+    throw_if_error(fits);
   }
 
   // Models ------------------------------------------------------------------------------------
@@ -297,9 +295,7 @@ class Run {
     if (finished_text_.count(stage) && options_.resume) {
       log(std::string(enum_name(stage)) + ": finished earlier, kept");
       load_finished(stage);
-      Result<StageResult> r = parse_result(finished_text_[stage], stage_file(stage, ".result"));
-      if (!r) throw TrainError(r.message());
-      return r.value();
+      return value_or_throw(parse_result(finished_text_[stage], stage_file(stage, ".result")));
     }
     Problem p = stage == Stage::kAutoencoder ? autoencoder_problem(s) : neutral_problem(stage, s);
     const std::string ckpt = stage_file(stage, ".pt");
@@ -454,9 +450,7 @@ std::string run_folder(const ExperimentConfig& config) { return (fs::path(config
 std::string export_model(const std::string& run_dir, const std::string& output, bool float16) {
   const std::string config_path = run_dir + "/config.yaml";
   if (!fs::exists(config_path)) throw TrainError(error_at(run_dir, "not a run folder (no config.yaml)").message);
-  Result<ExperimentConfig> c = load_experiment(config_path);
-  if (!c) throw TrainError(c.message());
-  ExperimentConfig config = c.value();
+  ExperimentConfig config = value_or_throw(load_experiment(config_path));
   const fs::path folder = fs::path(run_dir).lexically_normal();
   config.run.output = folder.parent_path().string();
   config.run.name = folder.filename().string();

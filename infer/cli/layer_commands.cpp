@@ -411,15 +411,21 @@ struct WeightedPath {
   bool weighted = false;
 };
 
-WeightedPath parse_weighted_path(const std::string& text) {
-  // The weight follows the last colon when what follows it is a number (a path may hold colons).
-  if (const auto colon = text.rfind(':'); colon != std::string::npos && colon + 1 < text.size()) {
-    const std::string tail = text.substr(colon + 1);
-    char* end = nullptr;
-    const double w = std::strtod(tail.c_str(), &end);
-    if (*end == '\0' && tail.find_first_not_of("0123456789.eE+-") == std::string::npos) return {text.substr(0, colon), w, true};
-  }
-  return {text, 1.0, false};
+Result<WeightedPath> parse_weighted_path(const std::string& text) {
+  // The weight follows the last colon when what follows it is a number (a path may hold colons);
+  // when the text is no file but the part before the colon is, what follows was meant as a weight.
+  const auto colon = text.rfind(':');
+  if (colon == std::string::npos) return WeightedPath{text, 1.0, false};
+  const std::string tail = text.substr(colon + 1), head = text.substr(0, colon);
+  char* end = nullptr;
+  const double w = std::strtod(tail.c_str(), &end);
+  const bool number = !tail.empty() && *end == '\0' && tail.find_first_not_of("0123456789.eE+-") == std::string::npos;
+  if (number) return WeightedPath{head, w, true};
+  std::error_code ec;
+  if (!std::filesystem::exists(text, ec) && std::filesystem::is_regular_file(head, ec))
+    return error_at("--expression", quoted(text) + ": the weight after ':' must be a number from 0 to 1, found " +
+                                        (tail.empty() ? std::string("nothing") : quoted(tail)));
+  return WeightedPath{text, 1.0, false};
 }
 
 struct MixOptions : ModelOptions {
@@ -430,7 +436,11 @@ struct MixOptions : ModelOptions {
 
 Status run_mix(const MixOptions& o) {
   std::vector<WeightedPath> sources;
-  for (const std::string& e : o.expression) sources.push_back(parse_weighted_path(e));
+  for (const std::string& e : o.expression) {
+    Result<WeightedPath> w = parse_weighted_path(e);
+    if (!w) return w.status();
+    sources.push_back(w.value());
+  }
   const auto weighted = std::count_if(sources.begin(), sources.end(), [](const WeightedPath& w) { return w.weighted; });
   if (sources.size() > 1 && weighted != static_cast<long>(sources.size()))
     return error_at("mix", "with several --expression clips give each its weight, e.g. --expression a.bvh:0.7 --expression b.bvh:0.3");
@@ -440,7 +450,10 @@ Status run_mix(const MixOptions& o) {
       return error_at("mix", "--expression " + w.path + ": weight " + number_text(w.weight) + " must be from 0 to 1");
     total += w.weight;
   }
-  if (std::abs(total - 1.0) > 1e-6) return error_at("mix", "the --expression weights sum to " + number_text(total) + ", not 1");
+  // Weights written to a few decimals (three of 0.3333) sum to 1 within a thousandth; they are
+  // then taken in proportion.
+  if (std::abs(total - 1.0) > 1e-3) return error_at("mix", "the --expression weights sum to " + number_text(total) + ", not 1");
+  for (WeightedPath& w : sources) w.weight /= total;
 
   Result<Model> m = load_model(o);
   if (!m) return m.status();

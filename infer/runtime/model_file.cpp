@@ -323,8 +323,10 @@ std::string encode_model(const ModelData& m, WeightStorage storage) {
 
 Result<ModelData> decode_model(std::string_view bytes, const std::string& source) {
   Reader header(bytes, source);
-  if (bytes.size() < kHeaderSize || std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0)
-    return header.error("not a Decouple model file (bad magic)");
+  if (bytes.size() < kHeaderSize)
+    return header.error("file is " + std::to_string(bytes.size()) + " bytes, shorter than a model file's " + std::to_string(kHeaderSize) +
+                        "-byte header (truncated, or not a model file)");
+  if (std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0) return header.error("not a Decouple model file (bad magic)");
   std::string_view skip;
   header.bytes(sizeof kMagic, skip);
   std::uint32_t version = 0, storage = 0;

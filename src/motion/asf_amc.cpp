@@ -244,7 +244,9 @@ class AsfParser {
     if (key == "dof") {
       for (std::size_t i = 1; i < words(); ++i) {
         static const std::map<std::string, int> axes = {{"rx", 0}, {"ry", 1}, {"rz", 2}};
-        const auto a = axes.find(word(i));
+        std::string dof = word(i);  // any case, as the root's order is read
+        std::transform(dof.begin(), dof.end(), dof.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+        const auto a = axes.find(dof);
         if (a == axes.end())
           return error("dof " + quoted(word(i)) + " is not one this reader takes (rx, ry, rz; bones do not stretch or translate)");
         if (std::count(b.dofs.begin(), b.dofs.end(), a->second)) return error("dof " + quoted(word(i)) + " is given twice");
