@@ -163,6 +163,8 @@ check out-symlink-kept 0 'symbolic link' stat -c '%F' "$tmp/link.bvh"
 check out-symlink-target-written 0 'frames +60' "$bin" info "$tmp/linked-target.bvh"
 check stdout-full-info 1 '^stdout: error: cannot write' sh -c "\"$bin\" info \"$clip\" > /dev/full"
 check stdout-full-stream 1 '^stdout: error: cannot write \(No space left on device\)' sh -c "\"$bin\" stream \"$model\" < \"$clip\" > /dev/full"
+check stdout-full-stream-says-it-once 0 '^1$' sh -c "\"$bin\" stream \"$model\" < \"$clip\" 2>&1 > /dev/full | grep -c 'cannot write'"
+check stdout-full-help 1 '^stdout: error: cannot write' sh -c "\"$bin\" split --help > /dev/full"
 check stdout-full-evaluate 1 '^stdout: error: cannot write' sh -c "\"$bin\" evaluate \"$model\" \"$tmp/corpus\" > /dev/full"
 check stdout-full-dataset 1 '^stdout: error: cannot write' sh -c "\"$bin\" dataset \"$src/configs/quickstart.yaml\" > /dev/full"
 # A failed stdin read is an error, not the end of the stream (perl gives stdin a folder).

@@ -47,7 +47,13 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    const int code = app.exit(e);
+    // --help and --version print to stdout too: a full disk there is a failure, not exit 0.
+    if (const decouple::Status out = decouple::finish_standard_output(); code == 0 && !out.ok()) {
+      std::cerr << out.message() << '\n';
+      return 1;
+    }
+    return code;
   } catch (const std::bad_alloc&) {
     // Inputs are capped before they are allocated, but the caps are generous for a machine with
     // little memory: say which input it was.
@@ -66,7 +72,8 @@ int main(int argc, char** argv) {
   }
   // Output that never arrived (a full disk, a closed pipe) is a failure, whatever the command did.
   if (const decouple::Status out = decouple::finish_standard_output(); !out.ok()) {
-    std::cerr << out.message() << '\n';
+    // A command that failed has said why (a stream stopped by the full disk says it once).
+    if (reporter.exit_code() == 0) std::cerr << out.message() << '\n';
     return 1;
   }
   return reporter.exit_code();
