@@ -101,6 +101,10 @@ TEST(JointControl, MistakesAreRefusedNamingTheOptionAndTheEntry) {
       message("", "arms=1,head").find("--gain: error: expected a number or NAME=GAIN entries (e.g. arms=1.5,head=0.5,*=1), got 'head'"),
       std::string::npos);
   EXPECT_NE(message("", "nan").find("--gain: error: must be a number from 0 to 4, got 'nan'"), std::string::npos);
+  // Issue 29: a gain for a part the edit leaves out was a silent no-op.
+  EXPECT_EQ(message("legs", "arms=1.5"),
+            "--gain: error: 'arms' is not among the joints edited (--joints 'legs'): its gain would change nothing");
+  EXPECT_EQ(message("legs,left_arm", "arms=1.5"), "accepted");
   // A skeleton without hands has no `hands` part to name.
   Skeleton legs_only;
   legs_only.joints = {s.joints[0], s.joints[1], s.joints[2]};

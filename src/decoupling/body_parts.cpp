@@ -177,6 +177,10 @@ Result<JointControl> read_joint_control(const Skeleton& skeleton, const std::vec
         Result<Named> r = resolve(name, option_gains);
         if (!r) return r.status().error();
         named = std::move(r).value();
+        // A gain for joints the edit leaves out would do nothing, without a word.
+        if (std::none_of(named.joints.begin(), named.joints.end(), [&](int j) { return control.edited[j] != 0; }))
+          return error_at(option_gains, quoted(name) + " is not among the joints edited (" + option_joints + " " + quoted(joints) +
+                                            "): its gain would change nothing");
       }
       for (int j : named.joints)
         if (named.rank < rank[j]) {
