@@ -36,7 +36,7 @@ a="$out/corpus/$expressive" b="$out/corpus/$neutral"
 "$bin/decouple" mix "$model" --mechanics "$b" --expression "$out/expression_30hz.bvh" -o "$out/mix_30hz.bvh" >/dev/null
 "$bin/decouple" mix "$model" --mechanics "$b" --expression "$out/expression_30hz.bvh" --length loop -o "$out/mix_loop.bvh" >/dev/null
 "$bin/decouple" blend "$model" "$b" "$a" --mechanics-window 1:2 --expression-window 2:3 -o "$out/blend.bvh" >/dev/null
-"$bin/decouple" blend "$model" "$b" "$a" --mechanics-window 1:2 --expression-window 2:3 --naive -o "$out/blend_naive.bvh" >/dev/null
+"$bin/decouple" blend "$model" "$b" "$a" --mechanics-window 1:2 --naive -o "$out/blend_naive.bvh" >/dev/null
 
 # Wall-clock fields differ between any two runs; drop them before hashing.
 command -v jq >/dev/null || { echo "parity.sh: error: jq not found (scripts/setup.sh installs it)" >&2; exit 1; }

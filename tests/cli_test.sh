@@ -92,6 +92,7 @@ check mix-weight-nan 1 "^--expression: error: .*: the weight after ':' must be a
 check mix-weight-empty 1 "the weight after ':' must be a number from 0 to 1, found nothing" "$bin" mix "$model" --mechanics "$clip" --expression "$other:" -o "$tmp/mix6.bvh"
 head -c 20 "$model" > "$tmp/tiny.dcm"
 check model-tiny 1 'tiny.dcm: error: file is 20 bytes, shorter than a model file' "$bin" check "$tmp/tiny.dcm"
+check blend-naive-with-window 1 '^blend: error: --naive blends whole poses over --mechanics-window alone' "$bin" blend "$model" "$clip" "$other" --mechanics-window 0.5:1 --expression-window 1:1.5 --naive -o "$tmp/bn.bvh"
 check mix-weights-needed 1 '^mix: error: with several --expression clips give each its weight' "$bin" mix "$model" --mechanics "$clip" --expression "$other" --expression "$clip" -o "$tmp/mix3.bvh"
 check mix-joints 0 'on right_arm' "$bin" mix "$model" --mechanics "$clip" --expression "$other" --joints right_arm -o "$tmp/mix4.bvh"
 check metrics 0 'foot skate +[0-9.]+ of 119 frame pairs' "$bin" metrics "$clip"

@@ -519,6 +519,8 @@ Status run_blend(const BlendOptions& o) {
   double m0 = 0, m1 = 0, e0 = 0, e1 = 0;
   if (!parse_window(o.mechanics_window, m0, m1))
     return error_at("blend", "--mechanics-window must be T0:T1 seconds with 0 <= T0 <= T1, got '" + o.mechanics_window + "'");
+  if (o.naive && !o.expression_window.empty())
+    return error_at("blend", "--naive blends whole poses over --mechanics-window alone; leave out --expression-window (or --naive)");
   if (!o.naive && !parse_window(o.expression_window, e0, e1))
     return error_at("blend", "--expression-window must be T2:T3 seconds with 0 <= T2 <= T3, got '" + o.expression_window + "'");
   Result<LayerPair> p = load_pair(o, o.a, o.b);
