@@ -81,7 +81,7 @@ if(DECOUPLE_BUILD_TESTS)
     list(APPEND _headers ${_found})
   endforeach()
   # train/'s headers without LibTorch (those with it cost 30 s each and are compiled by their .cpp).
-  list(APPEND _headers train/data_parts.h train/run_record.h train/trainer.h train/runtime_info.h)
+  list(APPEND _headers train/data_parts.h train/run_record.h train/trainer.h train/runtime_info.h train/run_lock.h train/train_error.h train/launcher.h)
   set(_header_sources "")
   foreach(header ${_headers})
     string(MAKE_C_IDENTIFIER ${header} _name)
