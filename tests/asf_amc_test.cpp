@@ -113,6 +113,7 @@ TEST(AsfAmc, MalformedFilesNameTheLine) {
   EXPECT_EQ(amc_error("root 1 2 3 0 0 0\n"),
             "t.amc:1: error: expected a frame number before 'root' (a frame starts with its number on a line of its own)");
   EXPECT_EQ(amc_error(":FULLY-SPECIFIED\n"), "t.amc: error: no frames (a frame starts with its number on a line of its own)");
+  EXPECT_EQ(amc_error("HIERARCHY\nROOT Hips\n"), "t.amc:1: error: this is a BVH file (it starts with HIERARCHY); name it .bvh");
   // Issue 29: a number that overflows once scaled to centimetres, and frame numbers past 12 digits
   // (they were cut to 12).
   EXPECT_EQ(amc_error("1\nroot 1e308 2 3 0 0 0\nlfemur 0 0 0\nltibia 0\n"),

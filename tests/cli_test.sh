@@ -93,6 +93,7 @@ check mix-weight-empty 1 "the weight after ':' must be a number from 0 to 1, fou
 head -c 20 "$model" > "$tmp/tiny.dcm"
 check model-tiny 1 'tiny.dcm: error: file is 20 bytes, shorter than a model file' "$bin" check "$tmp/tiny.dcm"
 check blend-naive-with-window 1 '^blend: error: --naive blends whole poses over --mechanics-window alone' "$bin" blend "$model" "$clip" "$other" --mechanics-window 0.5:1 --expression-window 1:1.5 --naive -o "$tmp/bn.bvh"
+check render-labels-count 1 '^--labels: error: gives 2 labels for 1 clips' "$bin" render "$clip" --labels a,b -o "$tmp/labels.png"
 check mix-weights-needed 1 '^mix: error: with several --expression clips give each its weight' "$bin" mix "$model" --mechanics "$clip" --expression "$other" --expression "$clip" -o "$tmp/mix3.bvh"
 check mix-joints 0 'on right_arm' "$bin" mix "$model" --mechanics "$clip" --expression "$other" --joints right_arm -o "$tmp/mix4.bvh"
 check metrics 0 'foot skate +[0-9.]+ of 119 frame pairs' "$bin" metrics "$clip"

@@ -201,6 +201,9 @@ Status run_render(RenderCommandOptions& o) {
     if (f < 0 || f >= longest)
       return error_at("render",
                       "--frames " + std::to_string(f) + " is not a frame of the clips (0 to " + std::to_string(longest - 1) + ")");
+  if (!o.labels.empty() && o.labels.size() != o.clips.size())
+    return error_at("--labels", "gives " + std::to_string(o.labels.size()) + " labels for " + std::to_string(o.clips.size()) +
+                                    " clips (one per clip, comma-separated)");
   o.render.labels = o.labels;
   if (!o.video.empty()) {
     DECOUPLE_RETURN_IF_ERROR(write_video(pointers, o.render, o.video));

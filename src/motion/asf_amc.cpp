@@ -510,6 +510,7 @@ Result<Clip> parse_amc(std::string_view text, const AsfSkeleton& asf, double fra
       std::fill(seen.begin(), seen.end(), 0);
       continue;
     }
+    if (frame < 0 && first == "HIERARCHY") return error_at(where, "this is a BVH file (it starts with HIERARCHY); name it .bvh");
     if (frame < 0)
       return error_at(where, "expected a frame number before " + quoted(first) + " (a frame starts with its number on a line of its own)");
     const auto joint = joint_of.find(first);
