@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 
 namespace decouple {
@@ -74,6 +75,18 @@ TEST(AsfAmc, ASmallSkeletonAndTwoFrames) {
   // The knee bends 90 degrees about the bone's own x axis (tilted 20 degrees about z).
   EXPECT_NEAR(quat_angle(clip.value().rotation(0, 2)), kPi / 2, 1e-12);
   EXPECT_NEAR(quat_angle(clip.value().rotation(1, 0)), kPi / 2, 1e-12);
+}
+
+// Issue 29: CR-only line ends (old Mac files) read as lines, and errors still name the right line.
+TEST(AsfAmc, CrOnlyLineEndsAreLines) {
+  std::string cr = kAsf;
+  std::replace(cr.begin(), cr.end(), '\n', '\r');
+  Result<AsfSkeleton> asf = parse_asf(cr, "cr.asf");
+  ASSERT_TRUE(asf.ok()) << asf.message();
+  EXPECT_EQ(asf.value().skeleton.size(), 3);
+  Result<Clip> clip = parse_amc("1\rroot 1 2 3 0 0 0\rlfemur 0 0 0\rltibia 0\r2\rroot 1 2 3 0 0 0\r", asf.value(), 120.0, "cr.amc");
+  ASSERT_FALSE(clip.ok());
+  EXPECT_EQ(clip.message(), "cr.amc: error: frame 2 has no values for bone 'lfemur'");
 }
 
 TEST(AsfAmc, MalformedFilesNameTheLine) {

@@ -16,6 +16,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -237,6 +238,28 @@ class DelayedLayers {
   RigMapping::Workspace workspace_;
 };
 
+// The first second of a stream (at most kMappingFrames) into `first`, for the mapping to decide
+// from; `rotations`/`translations` are where `next_frame` puts each frame. A read error after some
+// frames goes to `early_error`, so the good frames before it still come out.
+Status read_first_second(const std::function<Status(bool&)>& next_frame, const std::vector<Quat>& rotations,
+                         const std::vector<Eigen::Vector3d>& translations, Clip& first, Status& early_error, const std::string& source) {
+  // At most kMappingFrames, so a stream at 100 kHz does not buffer 100000 frames first.
+  const int wanted = std::clamp(static_cast<int>(std::ceil(kMappingSeconds / first.frame_time)), 1, kMappingFrames);
+  for (bool got = true; got && first.num_frames < wanted;) {
+    if (Status read = next_frame(got); !read.ok()) {
+      if (first.num_frames == 0) return read;
+      early_error = read;
+      break;
+    }
+    if (!got) break;
+    first.rotations.insert(first.rotations.end(), rotations.begin(), rotations.end());
+    first.translations.insert(first.translations.end(), translations.begin(), translations.begin() + first.num_translated);
+    ++first.num_frames;
+  }
+  if (first.num_frames == 0) return error_at(source, "the stream ended before its first frame");
+  return Status::success();
+}
+
 // The stream's input: stdin, or a file read through std::cin's buffer (the same reading), put
 // back when this ends.
 class StreamInput {
@@ -297,21 +320,11 @@ Status run_stream(const StreamOptions& o) {
   // On another rig: a saved mapping, or the first second of frames fixes it (they come out a
   // second late).
   Clip first = Clip::make(skeleton, 0, frame_time);
+  Status early_error = Status::success();  // a read error after some frames of the first second
   std::optional<RigMapping> mapping;
-  const bool own = request.value().joints.empty() && d.value().check_skeleton(skeleton, source).ok();
-  if (!own && !request.value().frozen) {
-    // At most kMappingFrames, so a stream at 100 kHz does not buffer 100000 frames first.
-    const int wanted = std::clamp(static_cast<int>(std::ceil(kMappingSeconds / frame_time)), 1, kMappingFrames);
-    for (bool got = true; got && first.num_frames < wanted;) {
-      DECOUPLE_RETURN_IF_ERROR(next_frame(got));
-      if (!got) break;
-      first.rotations.insert(first.rotations.end(), rotations.begin(), rotations.end());
-      first.translations.insert(first.translations.end(), translations.begin(), translations.begin() + first.num_translated);
-      ++first.num_frames;
-    }
-    if (first.num_frames == 0) return error_at(source, "the stream ended before its first frame");
-  }
-  if (!own) {
+  if (!(request.value().joints.empty() && d.value().check_skeleton(skeleton, source).ok())) {
+    if (!request.value().frozen)
+      DECOUPLE_RETURN_IF_ERROR(read_first_second(next_frame, rotations, translations, first, early_error, source));
     Result<ModelClip> mapped = d.value().on_model(first, request.value(), source);
     if (!mapped) return mapped.status();
     mapping = std::move(mapped.value().mapping);
@@ -362,6 +375,7 @@ Status run_stream(const StreamOptions& o) {
       std::copy_n(first.translations.data() + i * first.num_translated, first.num_translated, translations.begin());
       DECOUPLE_RETURN_IF_ERROR(process());
     }
+    if (!early_error.ok()) return early_error;
     for (bool got = true;;) {
       DECOUPLE_RETURN_IF_ERROR(next_frame(got));
       if (!got) return Status::success();

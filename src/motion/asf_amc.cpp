@@ -66,12 +66,13 @@ class LineReader {
   /// The next line with words into `line`; false at the end.
   bool next(Line& line) {
     while (!done_) {
-      const std::size_t end = std::min(text_.find('\n', at_), text_.size());
+      // Lines end in LF, CRLF or a lone CR (old Mac files: one line otherwise, with no hint why).
+      const std::size_t end = std::min(text_.find_first_of("\r\n", at_), text_.size());
       ++number_;
       std::string_view text = text_.substr(at_, end - at_);
       if (const auto hash = text.find('#'); hash != std::string_view::npos) text = text.substr(0, hash);
       done_ = end == text_.size();
-      at_ = end + 1;
+      at_ = end + (end + 1 < text_.size() && text_[end] == '\r' && text_[end + 1] == '\n' ? 2 : 1);
       line.number = number_;
       line.words.clear();
       std::size_t i = 0;
