@@ -127,6 +127,12 @@ TEST(AsfAmc, MalformedFilesNameTheLine) {
             "t.amc:1: error: expected a frame number before 'root' (a frame starts with its number on a line of its own)");
   EXPECT_EQ(amc_error(":FULLY-SPECIFIED\n"), "t.amc: error: no frames (a frame starts with its number on a line of its own)");
   EXPECT_EQ(amc_error("HIERARCHY\nROOT Hips\n"), "t.amc:1: error: this is a BVH file (it starts with HIERARCHY); name it .bvh");
+  // :RADIANS in the motion wins over the ASF's angle deg (the knee turns 1.5 radians, not degrees).
+  Result<Clip> radians = parse_amc(":RADIANS\n1\nroot 1 2 3 0 0 0\nlfemur 0 0 0\nltibia 1.5\n", asf.value(), 120.0, "r.amc");
+  ASSERT_TRUE(radians.ok()) << radians.message();
+  EXPECT_NEAR(quat_angle(radians.value().rotation(0, 2)), 1.5, 1e-12);
+  EXPECT_EQ(asf_error(std::string(kAsf).replace(bad.find("length 0.45"), 11, "length 1e-300")),
+            "t.asf:5: error: length unit must be from 1e-6 to 1e6, found '1e-300'");
   // Issue 29: a number that overflows once scaled to centimetres, and frame numbers past 12 digits
   // (they were cut to 12).
   EXPECT_EQ(amc_error("1\nroot 1e308 2 3 0 0 0\nlfemur 0 0 0\nltibia 0\n"),

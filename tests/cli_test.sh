@@ -230,6 +230,8 @@ if [ -n "$data" ] && [ -f "$mixamo" ]; then
   check stream-saved-map-says-so 0 "stream: mapping from the joint map's saved mapping" sh -c "\"$bin\" stream \"$shipped_model\" --layer expression --joint-map \"$tmp/gangnam.yaml\" < \"$mixamo\" 2>&1 > \"$tmp/gangnam-stream.bvh\""
   check stream-saved-map-equals-split 0 '^\| all joints \| [0-9.e+-]+ \| [0-9.]+e-[0-9]+ \|' "$bin" compare "$tmp/gangnam/expression.bvh" "$tmp/gangnam-stream.bvh"
   check split-saved-map-equals-split 0 '^\| all joints \| [0-9.e+-]+ \| ([0-9.]+e-[0-9]+|0) \|' sh -c "\"$bin\" split \"$shipped_model\" \"$mixamo\" --out \"$tmp/gangnam2\" > /dev/null && \"$bin\" compare \"$tmp/gangnam/expression.bvh\" \"$tmp/gangnam2/expression.bvh\""
+  # Issue 29: --gain 1 gives the clip back; the foot fix moved its legs by 1.6 degrees.
+  check modulate-gain-one-keeps-the-clip 0 '^\| all joints \| ([0-9.]+e-1[0-9]|0) \| ([0-9.]+e-1[0-9]|0) \| ([0-9.]+e-1[0-9]|0) \|' sh -c "\"$bin\" modulate \"$shipped_model\" \"$data/expressive/05_02.bvh\" --gain 1 -o \"$tmp/g1.bvh\" > /dev/null && \"$bin\" compare \"$data/expressive/05_02.bvh\" \"$tmp/g1.bvh\""
   # --latency at the foot fix's look-ahead (its 0.1 s ease): the stream's body mechanics is split's,
   # on the model's skeleton (with split's floor) and on a Mixamo rig (with the saved mapping).
   # Without it the Mixamo dance's feet were up to 120 cm from split's.

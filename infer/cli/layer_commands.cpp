@@ -369,11 +369,15 @@ Status run_modulate(const ModulateOptions& o) {
   const Split& split = s.value();
   Result<JointControl> control = joint_control(split, o.joints, o.gain);
   if (!control) return control.status();
-  Result<Clip> fixed = fixed_feet(split.features, modulate(split.layers, control.value()), split.mapped.clip, control.value().edited,
-                                  !o.no_foot_fix, o.clip);
+  // A gain of 1 gives the clip back (E* B' = O): such joints count as unedited, so neither the
+  // foot fix nor rounding moves them.
+  std::vector<char> changed = control.value().edited;
+  for (std::size_t j = 0; j < changed.size(); ++j) changed[j] = changed[j] && control.value().gain[j] != 1.0;
+  Result<Clip> fixed =
+      fixed_feet(split.features, modulate(split.layers, control.value()), split.mapped.clip, changed, !o.no_foot_fix, o.clip);
   if (!fixed) return fixed.status();
   Clip edit = split.mapped.on_rig(fixed.value(), split.clip);
-  split.mapped.keep_unedited(edit, split.clip, control.value().edited);
+  split.mapped.keep_unedited(edit, split.clip, changed);
   DECOUPLE_RETURN_IF_ERROR(write_bvh(edit, o.out));
   report_stream(o.out) << o.out << ": expressiveness " << (o.gain.find('=') == std::string::npos ? "x" : "by ") << o.gain
                        << (o.joints.empty() ? "" : " on " + o.joints) << '\n';

@@ -189,7 +189,9 @@ class AsfParser {
       double v = 0;
       if (word(0) == "length") {
         DECOUPLE_RETURN_IF_ERROR(number(1, v));
-        if (!(v > 0)) return error("length unit must be above 0, found " + quoted(word(1)));
+        // CMU writes 0.45; a unit a million times off either way is a broken file, and 1e-300
+        // would turn every bone into infinity.
+        if (!(v >= 1e-6 && v <= 1e6)) return error("length unit must be from 1e-6 to 1e6, found " + quoted(word(1)));
         result_.length_to_cm = 2.54 / v;
       } else if (word(0) == "angle") {
         if (word(1) != "deg" && word(1) != "rad") return error("angle unit must be deg or rad, found " + quoted(word(1)));
@@ -430,7 +432,7 @@ namespace {
 
 // One AMC bone line's values into frame `frame` of `clip`: the root's translation (file units
 // scaled to the skeleton's, after the ASF's position) and rotation, or a bone's rotation.
-Status set_bone(Clip& clip, const AsfSkeleton& asf, int frame, int j, const Line& l, const std::string& where) {
+Status set_bone(Clip& clip, const AsfSkeleton& asf, double rad, int frame, int j, const Line& l, const std::string& where) {
   const std::size_t expected = j == 0 ? asf.root_order.size() : asf.dof_axes[j].size();
   if (l.words.size() - 1 != expected)
     return error_at(where, quoted(l.words[0]) + " has " + std::to_string(l.words.size() - 1) + " values, expected " +
@@ -439,7 +441,7 @@ Status set_bone(Clip& clip, const AsfSkeleton& asf, int frame, int j, const Line
   for (std::size_t k = 0; k < expected; ++k)
     if (!parse_bvh_number(l.words[k + 1], v[k]) || !std::isfinite(v[k]))
       return error_at(where, "expected a number, found " + quoted(l.words[k + 1]));
-  const double cm = asf.length_to_cm, rad = asf.angle_to_radians;
+  const double cm = asf.length_to_cm;
   if (j != 0) {
     double angles[3];
     for (std::size_t k = 0; k < expected; ++k) angles[k] = v[k] * rad;
@@ -481,6 +483,7 @@ Result<Clip> parse_amc(std::string_view text, const AsfSkeleton& asf, double fra
   int frame = -1;
   long long first_number = 1;
   std::vector<char> seen(joints);
+  double rad = asf.angle_to_radians;  // radians per motion angle unit, until the AMC says otherwise
   // Every bone with dofs (and the root) must be in every frame: a missing one would silently
   // stand at rest.
   auto complete = [&](const std::string& where) -> Status {
@@ -493,7 +496,11 @@ Result<Clip> parse_amc(std::string_view text, const AsfSkeleton& asf, double fra
   for (Line l; reader.next(l);) {
     const std::string where = source + ":" + std::to_string(l.number);
     const std::string& first = l.words[0];
-    if (first[0] == ':') continue;  // :FULLY-SPECIFIED, :DEGREES
+    if (first[0] == ':') {  // :FULLY-SPECIFIED; :DEGREES or :RADIANS say the motion's angle unit, whatever the ASF's
+      if (first == ":RADIANS") rad = 1.0;
+      if (first == ":DEGREES") rad = kRadiansPerDegree;
+      continue;
+    }
     if (is_frame_line(l)) {
       if (frame >= 0) DECOUPLE_RETURN_IF_ERROR(complete(where));
       // Numbers count up by one from wherever the take starts (CMU's 32_01 starts at 120).
@@ -518,7 +525,7 @@ Result<Clip> parse_amc(std::string_view text, const AsfSkeleton& asf, double fra
     if (joint == joint_of.end()) return error_at(where, "unknown bone " + quoted(first) + " (not in the ASF)");
     const int j = joint->second;
     if (seen[j]++) return error_at(where, "bone " + quoted(first) + " given twice in frame " + std::to_string(frame + 1));
-    DECOUPLE_RETURN_IF_ERROR(set_bone(clip, asf, frame, j, l, where));
+    DECOUPLE_RETURN_IF_ERROR(set_bone(clip, asf, rad, frame, j, l, where));
   }
   if (frame < 0) return error_at(source, "no frames (a frame starts with its number on a line of its own)");
   DECOUPLE_RETURN_IF_ERROR(complete(source));
