@@ -228,7 +228,7 @@ if [ -n "$data" ] && [ -f "$mixamo" ]; then
   check map-save-map 0 'the mapping, for --joint-map' "$bin" map "$shipped_model" "$mixamo" --save-map "$tmp/gangnam.yaml"
   check split-gangnam 0 'expression.bvh' "$bin" split "$shipped_model" "$mixamo" --out "$tmp/gangnam" --joint-map "$tmp/gangnam.yaml"
   check stream-saved-map-says-so 0 "stream: mapping from the joint map's saved mapping" sh -c "\"$bin\" stream \"$shipped_model\" --layer expression --joint-map \"$tmp/gangnam.yaml\" < \"$mixamo\" 2>&1 > \"$tmp/gangnam-stream.bvh\""
-  check stream-saved-map-equals-split 0 '^\| all joints \| [0-9.e+-]+ \| [0-9.]+e-[0-9]+ \|' "$bin" compare "$tmp/gangnam/expression.bvh" "$tmp/gangnam-stream.bvh"
+  check stream-saved-map-equals-split 0 '^\| all joints \| [0-9.e+-]+ \| ([0-9.]+e-[0-9]+|0) \|' "$bin" compare "$tmp/gangnam/expression.bvh" "$tmp/gangnam-stream.bvh"
   check split-saved-map-equals-split 0 '^\| all joints \| [0-9.e+-]+ \| ([0-9.]+e-[0-9]+|0) \|' sh -c "\"$bin\" split \"$shipped_model\" \"$mixamo\" --out \"$tmp/gangnam2\" > /dev/null && \"$bin\" compare \"$tmp/gangnam/expression.bvh\" \"$tmp/gangnam2/expression.bvh\""
   # Issue 29: --gain 1 gives the clip back; the foot fix moved its legs by 1.6 degrees.
   check modulate-gain-one-keeps-the-clip 0 '^\| all joints \| ([0-9.]+e-1[0-9]|0) \| ([0-9.]+e-1[0-9]|0) \| ([0-9.]+e-1[0-9]|0) \|' sh -c "\"$bin\" modulate \"$shipped_model\" \"$data/expressive/05_02.bvh\" --gain 1 -o \"$tmp/g1.bvh\" > /dev/null && \"$bin\" compare \"$data/expressive/05_02.bvh\" \"$tmp/g1.bvh\""

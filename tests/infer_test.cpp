@@ -154,10 +154,10 @@ void expect_error(const std::string& bytes, const std::string& fragment) {
 
 TEST(ModelFile, MalformedFilesGetClearErrors) {
   const std::string good = encode_model(random_model());
-  expect_error("", "bad magic");
+  expect_error("", "file is 0 bytes, shorter than a model file's 32-byte header");
   expect_error("not a model file at all, just text", "bad magic");
   for (std::size_t cut : {std::size_t{8}, std::size_t{31}, std::size_t{40}, good.size() / 2, good.size() - 1})
-    expect_error(good.substr(0, cut), cut < 32 ? "bad magic" : "truncated");
+    expect_error(good.substr(0, cut), cut < 32 ? "shorter than a model file's 32-byte header" : "truncated");
   std::string corrupted = good;
   corrupted[good.size() / 2] ^= 0x40;
   expect_error(corrupted, "checksum mismatch");
