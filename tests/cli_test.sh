@@ -127,6 +127,8 @@ check joint-map-bad-rest 1 "badrest.yaml:3: error: rest: must be one of auto, ze
 awk '/^Frame Time/ { print; body = 1; next } body { n++; if (n == 11) { print "1 2 3"; next } } { print }' "$tmp/rig.bvh" > "$tmp/rig-bad.bvh"
 check stream-first-second-error 1 'rig-bad.bvh:[0-9]+: error: ' sh -c "\"$bin\" stream \"$shipped\" --joint-map \"$tmp/map.yaml\" \"$tmp/rig-bad.bvh\" > \"$tmp/rig-bad-out.bvh\""
 check stream-first-second-frames-out 0 'frames +10$' "$bin" info "$tmp/rig-bad-out.bvh"
+printf 'joints:\n  Head: Skull\nup: z\n' > "$tmp/upz.yaml"
+check joint-map-up-contradicts-the-motion 1 "rig.bvh: error: the joint map's up axis contradicts the motion: the hips-to-head direction is mostly .y" "$bin" map "$shipped" "$tmp/rig.bvh" --joint-map "$tmp/upz.yaml"
 check split-other-rig 0 'most expressive joints' "$bin" split "$shipped" "$tmp/rig.bvh" --joint-map "$tmp/map.yaml" --out "$tmp/rigsplit"
 check split-other-rig-writes-its-rig 0 'thigh_l' grep -m1 thigh_l "$tmp/rigsplit/mechanics.bvh"
 check modulate-other-rig 0 'expressiveness x0.5' "$bin" modulate "$shipped" "$tmp/rig.bvh" --gain 0.5 -o "$tmp/rigmod.bvh"

@@ -191,7 +191,6 @@ GlobalPoses sampled_poses(const Clip& clip) {
 // hips to the highest mapped joint of the trunk over `g`, rounded to the nearest axis.
 Result<Vec> rig_up(const Skeleton& model, const std::vector<int>& rig_joint, const GlobalPoses& g, const RigOptions& options,
                    const std::string& source) {
-  if (!options.up.isZero()) return Vec(options.up);
   int top = -1;
   for (int j = 0; j < model.size(); ++j) {
     const std::string role = joint_role(model.joints[j].name);
@@ -202,6 +201,17 @@ Result<Vec> rig_up(const Skeleton& model, const std::vector<int>& rig_joint, con
   for (int f = 0; f < g.num_frames && top_rig >= 0; ++f) {
     const Vec d = g.position(f, top_rig) - g.position(f, hips);
     if (d.norm() > 1e-9) mean += d.normalized();
+  }
+  if (!options.up.isZero()) {
+    // A given up axis the body contradicts (its head mostly below or beside its hips) is a
+    // mistake that would lay every pose on its side.
+    if (mean.norm() > 1e-6 && mean.normalized().dot(options.up) < 0.5) {
+      Eigen::Index along = 0;
+      mean.cwiseAbs().maxCoeff(&along);
+      return error_at(source, std::string("the joint map's up axis contradicts the motion: the hips-to-head direction is mostly ") +
+                                  (mean[along] > 0 ? "+" : "-") + "xyz"[along] + "; leave up: auto or give that axis");
+    }
+    return Vec(options.up);
   }
   if (mean.norm() < 1e-6)
     return error_at(source, "cannot tell which way is up in this clip; give the rig's up axis in a joint map (up: y)");
