@@ -181,6 +181,10 @@ Status write_file_atomically(const std::string& requested, std::string_view cont
     return Status::success();
   }
   const std::string path = resolve_links(requested);
+  std::error_code link_error;
+  // Still a link after 40 hops: a loop, which a rename would replace with a plain file.
+  if (fs::is_symlink(fs::symlink_status(path, link_error)))
+    return error_at(requested, "is a loop of symbolic links (or more than 40 deep); nothing written");
   struct stat st {};
   const bool exists = ::stat(path.c_str(), &st) == 0;
   if (exists && S_ISDIR(st.st_mode)) return error_at(requested, "is a folder; give a file name to write");
