@@ -98,6 +98,17 @@ ln -s loop-b.bvh "$tmp/loop-a.bvh" && ln -s loop-a.bvh "$tmp/loop-b.bvh"
 check output-symlink-loop 1 'loop-a.bvh: error: is a loop of symbolic links' "$bin" resample "$clip" --fps 30 -o "$tmp/loop-a.bvh"
 check output-symlink-loop-kept 0 'loop-b.bvh' readlink "$tmp/loop-a.bvh"
 check stream-asf-refused 1 '^--asf: error: stream reads BVH' sh -c "\"$bin\" stream \"$model\" --asf x.asf < \"$clip\""
+# Issue 29: out of memory is one line naming the input. Under the smallest address-space limit
+# the program starts with, a 50 MB take cannot be held (sanitizer builds reserve far more: skipped).
+if ! ldd "$bin" 2>/dev/null | grep -q -e libasan -e libtsan; then
+  { sed -n '1,/^Frames:/p' "$clip" | sed '$d'; echo "Frames: 60000"; grep -m1 '^Frame Time' "$clip";
+    body=$(sed '1,/^Frame Time/d' "$clip"); for i in $(seq 500); do printf '%s\n' "$body"; done; } > "$tmp/big.bvh"
+  limit=""
+  for v in 40000 60000 80000 100000 150000 200000; do
+    if (ulimit -v $v; "$bin" --version > /dev/null 2>&1); then limit=$v; break; fi
+  done
+  check out-of-memory-names-the-input 1 "^decouple: error: out of memory \(info on .*big.bvh\)$" sh -c "ulimit -v ${limit:-0}; \"$bin\" info \"$tmp/big.bvh\""
+fi
 check mix-weights-needed 1 '^mix: error: with several --expression clips give each its weight' "$bin" mix "$model" --mechanics "$clip" --expression "$other" --expression "$clip" -o "$tmp/mix3.bvh"
 check mix-joints 0 'on right_arm' "$bin" mix "$model" --mechanics "$clip" --expression "$other" --joints right_arm -o "$tmp/mix4.bvh"
 check metrics 0 'foot skate +[0-9.]+ of 119 frame pairs' "$bin" metrics "$clip"
