@@ -57,6 +57,11 @@ class Run {
     threads_ = set_threads(wanted);
     if (threads_ < wanted)
       log("run.threads: " + std::to_string(wanted) + " capped at the " + std::to_string(threads_) + " cores this process may use");
+    // All cores is the fastest on an idle machine and the slowest on a busy one (two threads
+    // waiting on each other's core cost 3.5x one thread's wall time): say which it is.
+    if (config_.run.threads <= 0 && threads_ > 1)
+      log("run.threads: 0 uses all " + std::to_string(threads_) +
+          " cores; on a machine busy with other work, --set run.threads=1 is faster");
     load_data();
     check_network_memory();
     // The folder and its config.yaml only once the data has loaded: a first start that fails on
