@@ -243,6 +243,9 @@ mixamo="$data/other-rigs/mixamo/Gangnam-Style.bvh"
 if [ -n "$data" ] && [ -f "$mixamo" ]; then
   shipped_model="$src/models/cmu-neutral-300.dcm"
   check map-save-map 0 'the mapping, for --joint-map' "$bin" map "$shipped_model" "$mixamo" --save-map "$tmp/gangnam.yaml"
+  # A saved mapping whose joints are not the model's, in its order, is refused (it would turn the wrong joints).
+  sed 's/^    Hips: \[/    Pelvis: [/' "$tmp/gangnam.yaml" > "$tmp/gangnam-renamed.yaml"
+  check saved-map-other-joints 1 "error: the saved mapping lists 'Pelvis' where the model has 'Hips'" "$bin" split "$shipped_model" "$mixamo" --out "$tmp/gr" --joint-map "$tmp/gangnam-renamed.yaml"
   check split-gangnam 0 'expression.bvh' "$bin" split "$shipped_model" "$mixamo" --out "$tmp/gangnam" --joint-map "$tmp/gangnam.yaml"
   check stream-saved-map-says-so 0 "stream: mapping from the joint map's saved mapping" sh -c "\"$bin\" stream \"$shipped_model\" --layer expression --joint-map \"$tmp/gangnam.yaml\" < \"$mixamo\" 2>&1 > \"$tmp/gangnam-stream.bvh\""
   check stream-saved-map-equals-split 0 '^\| all joints \| [0-9.e+-]+ \| ([0-9.]+e-[0-9]+|0) \|' "$bin" compare "$tmp/gangnam/expression.bvh" "$tmp/gangnam-stream.bvh"

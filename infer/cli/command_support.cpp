@@ -115,6 +115,7 @@ Result<FrozenMapping> read_frozen_mapping(ConfigMap& saved) {
     Result<std::vector<double>> q = numbers_at(align, name, 4), o = numbers_at(offset, name, 3);
     if (!q) return q.status().error();
     if (!o) return o.status().error();
+    f.joints.push_back(name);
     f.align.emplace_back(q.value()[0], q.value()[1], q.value()[2], q.value()[3]);
     f.offset.emplace_back(o.value()[0], o.value()[1], o.value()[2]);
     f.end_site.emplace_back();

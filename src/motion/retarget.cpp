@@ -302,6 +302,12 @@ Result<RigMapping> RigMapping::restore(const Skeleton& model, const JointMap& ma
   if (frozen.align.size() != n || frozen.offset.size() != n || frozen.end_site.size() != n)
     return error_at(source, "the saved mapping has " + std::to_string(frozen.align.size()) + " joints, the model " + std::to_string(n));
   if (!(frozen.units > 0) || !std::isfinite(frozen.units)) return error_at(source, "the saved mapping's units must be a positive number");
+  // The saved vectors are by joint name; in another order (a hand-edited file) they would turn
+  // the wrong joints.
+  for (std::size_t j = 0; j < n; ++j)
+    if (frozen.joints.size() != n || frozen.joints[j] != model.joints[j].name)
+      return error_at(source, "the saved mapping lists " + (j < frozen.joints.size() ? quoted(frozen.joints[j]) : std::string("nothing")) +
+                                  " where the model has " + quoted(model.joints[j].name) + " (it was made for another model?)");
   RigMapping m;
   DECOUPLE_RETURN_IF_ERROR(m.init(model, map, rig, source));
   m.world_ = frozen.world.normalized();
@@ -325,6 +331,7 @@ FrozenMapping RigMapping::frozen() const {
   f.direct = direct_;
   f.align = align_;
   for (const Joint& j : mapped_.joints) {
+    f.joints.push_back(j.name);
     f.offset.push_back(j.offset);
     f.end_site.push_back(j.end_site);
   }

@@ -75,6 +75,7 @@ struct FrozenMapping {
   Quat world = Quat::Identity();                         ///< W: the rig's world onto the model's
   double units = 1.0;                                    ///< model units per rig unit
   bool from_motion = false, direct = false;              ///< how it was made (reported)
+  std::vector<std::string> joints;                       ///< [model joints] the names the vectors below belong to, in order
   std::vector<Quat> align;                               ///< [model joints] A_j (identity where unmapped)
   std::vector<Eigen::Vector3d> offset;                   ///< [model joints] the mapped skeleton's bones (model units)
   std::vector<std::optional<Eigen::Vector3d>> end_site;  ///< [model joints] and its End Sites
