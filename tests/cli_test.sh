@@ -97,7 +97,10 @@ check render-labels-count 1 '^--labels: error: gives 2 labels for 1 clips' "$bin
 ln -s loop-b.bvh "$tmp/loop-a.bvh" && ln -s loop-a.bvh "$tmp/loop-b.bvh"
 check output-symlink-loop 1 'loop-a.bvh: error: is a loop of symbolic links' "$bin" resample "$clip" --fps 30 -o "$tmp/loop-a.bvh"
 check output-symlink-loop-kept 0 'loop-b.bvh' readlink "$tmp/loop-a.bvh"
-check stream-asf-refused 1 '^--asf: error: stream reads BVH' sh -c "\"$bin\" stream \"$model\" --asf x.asf < \"$clip\""
+check stream-asf-refused 105 '^--asf: no input is an .amc clip' sh -c "\"$bin\" stream \"$model\" --asf x.asf < \"$clip\""
+check stream-amc-refused 1 '^--asf: error: stream reads BVH' "$bin" stream "$model" --asf "$tmp/amc/07.asf" "$tmp/lone.amc"
+check asf-with-bvh-refused 105 '^--asf: no input is an .amc clip' "$bin" info "$clip" --asf x.asf
+check asf-with-bvh-mix-refused 105 '^--asf: no input is an .amc clip' "$bin" mix "$model" --mechanics "$clip" --expression "$clip:1" --asf x.asf -o "$tmp/m.bvh"
 # Issue 29: out of memory is one line naming the input. Under the smallest address-space limit
 # the program starts with, a 50 MB take cannot be held (sanitizer builds reserve far more: skipped).
 if ! ldd "$bin" 2>/dev/null | grep -q -e libasan -e libtsan; then

@@ -145,6 +145,13 @@ TEST(Messages, OneBuilderNoDoubledPrefix) {
   EXPECT_TRUE(located("walk.bvh", Status::success()).ok());
 }
 
+TEST(Messages, StayOneLineWhateverTheFileName) {
+  // Any byte but '/' and NUL may be in a file name; the message must still be one line.
+  EXPECT_EQ(error_at("take\n1.bvh", "cannot open").message, "take\\x0a1.bvh: error: cannot open");
+  EXPECT_EQ(error_at("a\rb", "x\ty").message, "a\\x0db: error: x\\x09y");
+  EXPECT_EQ(error_at("gänge.bvh", "bad").message, "gänge.bvh: error: bad");  // UTF-8 names stay readable
+}
+
 TEST(Tsv, HeaderRowsAndCrlf) {
   Result<TsvTable> t = parse_tsv("file\tset\r\na.bvh\tneutral\r\n\nb.bvh\n", "M.tsv");
   ASSERT_TRUE(t.ok()) << t.message();

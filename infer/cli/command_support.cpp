@@ -76,10 +76,19 @@ CLI::Validator frame_rate() {
 }
 
 void add_clip_read_options(CLI::App* cmd, ClipReadOptions& options) {
-  cmd->add_option("--asf", options.asf, "Skeleton of .amc clips (default: SS.asf beside SS_TT.amc)");
+  CLI::Option* asf = cmd->add_option("--asf", options.asf, "Skeleton of .amc clips (default: SS.asf beside SS_TT.amc)");
   cmd->add_option("--amc-fps", options.amc_frame_rate, "Frame rate of .amc clips, which carry none")
       ->capture_default_str()
       ->check(frame_rate());
+  // A skeleton given for BVH clips would be ignored, and the user would believe it was used.
+  cmd->parse_complete_callback([cmd, asf] {
+    if (asf->count() == 0) return;
+    for (const CLI::Option* option : cmd->get_options())
+      for (const std::string& value : option->results())
+        // mix takes "clip.amc:0.7".
+        if (option != asf && (is_amc_path(value) || is_amc_path(value.substr(0, value.rfind(':'))))) return;
+    throw CLI::ValidationError("--asf", "no input is an .amc clip; BVH files carry their own skeleton");
+  });
 }
 
 namespace {

@@ -3,12 +3,31 @@
 namespace decouple {
 namespace {
 constexpr std::string_view kError = ": error: ";
+
+// `text` with control characters written as \xNN: a file name holding a newline (which every
+// file system allows) cannot break the message's one line. Other bytes, UTF-8 names included,
+// stay as they are.
+void append_one_line(std::string& out, std::string_view text) {
+  static const char kHex[] = "0123456789abcdef";
+  for (const char ch : text) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c >= 0x20 && c != 0x7f) {
+      out += ch;
+    } else {
+      out += "\\x";
+      out += kHex[c >> 4];
+      out += kHex[c & 15];
+    }
+  }
+}
+
 }  // namespace
 
 Error error_at(std::string_view where, std::string_view what) {
-  std::string m(where);
+  std::string m;
+  append_one_line(m, where);
   m += kError;
-  m += what;
+  append_one_line(m, what);
   return Error{std::move(m)};
 }
 

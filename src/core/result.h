@@ -48,6 +48,7 @@ inline std::string quoted(const char* text) { return quoted(std::string_view(tex
 
 /// The one format of every message: "where: error: what". `where` is a file (with ":line" when
 /// known), a config key or the operation; `what` says what is wrong and, when it helps, what to do.
+/// Control characters in either (a file name with a newline) are written as \xNN.
 Error error_at(std::string_view where, std::string_view what);
 
 /// `e` placed at `where` (usually the file a lower layer did not know): "features: error: x"
