@@ -14,6 +14,7 @@
 #include "motion/resample.h"
 #include "render/activity_map.h"
 #include "render/renderer.h"
+#include "runtime/clip_split.h"
 #include "runtime/decoupler.h"
 #include "runtime/foot_fix.h"
 #include "runtime/take_split.h"
@@ -148,44 +149,34 @@ Result<Model> load_model(const ModelOptions& o) {
   return Model{std::move(d).value(), std::move(request).value()};
 }
 
-// One clip (on any rig) split into its layers on the model's skeleton.
-struct Split {
-  Clip clip;         ///< as read
-  ModelClip mapped;  ///< on the model's skeleton
-  ClipLayers layers;
-  FeatureSettings features;  ///< the model's: its footstep detector drives the foot clean-up
-};
-
-Result<Split> split_clip_on(const Model& m, const Clip& clip, const std::string& path, const ActivityFilter& filter) {
-  Result<ModelClip> mapped = m.decoupler.on_model(clip, m.request, path);
-  if (!mapped) return mapped.status().error();
-  Result<ClipLayers> l = m.decoupler.split(mapped.value().clip, path, filter);
-  if (!l) return l.status().error();
-  return Split{clip, std::move(mapped).value(), std::move(l).value(), m.decoupler.model().features};
+// One clip (on any rig) split into its layers (runtime/clip_split.h). The editing commands fix
+// the feet of their edit, not of B', so they split without the foot fix.
+Result<ClipSplit> split_clip_on(const Model& m, Clip clip, const std::string& path, const ActivityFilter& filter, bool foot_fix = false) {
+  return split_whole_clip(m.decoupler, std::move(clip), m.request, SplitSettings{filter, foot_fix}, path);
 }
 
-Result<Split> load_and_split(const ModelOptions& o, const std::string& path) {
+Result<ClipSplit> load_and_split(const ModelOptions& o, const std::string& path) {
   Result<Model> m = load_model(o);
   if (!m) return m.status().error();
   Result<Clip> clip = read_clip(path, o.read);
   if (!clip) return clip.status().error();
-  return split_clip_on(m.value(), clip.value(), path, o.filter());
+  return split_clip_on(m.value(), std::move(clip).value(), path, o.filter());
 }
 
 // Which joints an edit touches and by how much (--joints, --gain), on the model's skeleton; rig
 // joint names are accepted for a mapped clip.
-Result<JointControl> joint_control(const Split& s, const std::string& joints, const std::string& gains) {
+Result<JointControl> joint_control(const ClipSplit& s, const std::string& joints, const std::string& gains) {
   return read_joint_control(s.mapped.clip.skeleton, s.layers.global_joints, joints, gains, 1.0, 0.0, 4.0,
-                            s.mapped.rig_names(s.clip.skeleton));
+                            s.mapped.rig_names(s.input.skeleton));
 }
 
-// The foot clean-up of an edit on the model's skeleton (runtime/foot_fix.h): its feet follow
-// `source`'s while they are down. Only legs the edit touched are fixed: a leg whose thigh, knee
-// and ankle `edited` leaves alone keeps the input's pose.
-Result<Clip> fixed_feet(const FeatureSettings& features, const Clip& edit, const Clip& source, const std::vector<char>& edited,
-                        bool enabled, const std::string& source_name) {
+// The foot clean-up of an edit of `source`'s layers on the model's skeleton (runtime/foot_fix.h):
+// its feet follow the source's while they are down. Only legs the edit touched are fixed: a leg
+// whose thigh, knee and ankle `edited` leaves alone keeps the input's pose.
+Result<Clip> fixed_feet(const ClipSplit& source, const Clip& edit, const std::vector<char>& edited, bool enabled,
+                        const std::string& source_name) {
   if (!enabled) return edit;
-  const FeatureJoints& names = features.joints;
+  const FeatureJoints& names = source.settings.joints;
   FootFixOptions options;
   const Skeleton& s = edit.skeleton;
   for (int side = 0; side < 2; ++side) {
@@ -194,7 +185,7 @@ Result<Clip> fixed_feet(const FeatureSettings& features, const Clip& edit, const
     for (int j = ankle, k = 0; j >= 0 && k < 3; j = s.joints[j].parent, ++k) touched = touched || edited[j];
     options.legs[side] = touched;
   }
-  return fix_feet(edit, source, features, options, source_name);
+  return fix_feet(edit, source.mapped.clip, source.features, source.settings, options, source_name);
 }
 
 struct SplitOptions : ModelOptions {
@@ -202,38 +193,15 @@ struct SplitOptions : ModelOptions {
   bool render = false, no_foot_fix = false, additive = false, in_memory = false;
 };
 
-// The additive layer that engines apply on top of a base clip, in the joint's own frame
-// (result = base * D, Blender's NLA Combine and three.js's additive blend mode): per joint
-// D = M^-1 * O, so `mechanics` M composed with it gives the original O exactly, whatever M holds
-// (B' or B' with its feet cleaned). Translations are added, so theirs are O - M. Same rig, frames.
-Clip additive_layer(const Clip& mechanics, const Clip& original) {
-  Clip d = original;
-  for (std::size_t i = 0; i < d.rotations.size(); ++i) d.rotations[i] = additive_rotation(mechanics.rotations[i], original.rotations[i]);
-  for (std::size_t i = 0; i < d.translations.size(); ++i) d.translations[i] = original.translations[i] - mechanics.translations[i];
-  return d;
-}
-
 const std::vector<std::string> kSplitFiles = {"mechanics.bvh",           "expression.bvh",          "network.bvh", "activity.csv",
                                               "expression.activity.csv", "expression.additive.bvh", "split.png",   "activity.png"};
 
-// activity.csv (mean activity per joint: where the expressiveness is), and the line that reports
-// the split once it is in place; shared by both ways of splitting. `rig_name(j)` names model joint
-// j on the input's rig ("" for none: on a mapped rig only the rig joints that play a model joint
-// have an activity).
-Result<std::string> write_activity_summary(const std::vector<JointActivity>& activity, const std::function<std::string(int)>& rig_name,
-                                           const std::string& path, const SplitOptions& o, int frames, double floor) {
-  std::string csv = "joint,mean_activity,max_activity,mean_expression_deg\n";
+// The line that reports a split once it is in place, shared by both ways of splitting: its files,
+// frames and floor, and the most expressive joints of `activity` (named on the input's rig).
+std::string split_report(const std::vector<JointActivity>& activity, const SplitOptions& o, int frames, double floor) {
   std::vector<std::pair<double, std::string>> ranked;
-  for (int j = 0; j < static_cast<int>(activity.size()); ++j) {
-    JointActivity a = activity[j];
-    a.joint = rig_name(j);
-    if (a.joint.empty()) continue;
-    char row[160];
-    std::snprintf(row, sizeof row, "%s,%.4f,%.4f,%.3f\n", a.joint.c_str(), a.mean, a.max, a.mean_angle * kDegreesPerRadian);
-    csv += row;
-    ranked.emplace_back(a.mean, a.joint);
-  }
-  DECOUPLE_RETURN_IF_ERROR(write_file_atomically(path, csv));
+  for (const JointActivity& a : activity)
+    if (!a.joint.empty()) ranked.emplace_back(a.mean, a.joint);
   std::sort(ranked.rbegin(), ranked.rend());
   std::string report = o.out + ": mechanics.bvh, expression.bvh, network.bvh, " + (o.additive ? "expression.additive.bvh, " : "") +
                        "activity.csv, expression.activity.csv (" + std::to_string(frames) + " frames, floor at " + fixed_text(floor, 3) +
@@ -246,6 +214,19 @@ Result<std::string> write_activity_summary(const std::vector<JointActivity>& act
   return report + '\n';
 }
 
+// The files of the split folder in `folder` (kSplitFiles), the additive layer when asked for.
+SplitFiles split_files(const StagedFolder& folder, bool additive) {
+  SplitFiles files;
+  files.mechanics = folder.path("mechanics.bvh");
+  files.expression = folder.path("expression.bvh");
+  files.network = folder.path("network.bvh");
+  if (additive) files.additive = folder.path("expression.additive.bvh");
+  // A per frame and joint, beside the layer it belongs to: `decouple view` colours E*'s joints by it.
+  files.frame_activity = folder.path("expression.activity.csv");
+  files.activity = folder.path("activity.csv");
+  return files;
+}
+
 // A BVH take on the model's own skeleton, split in two streaming passes (runtime/take_split.h):
 // memory does not grow with the take's length.
 Status split_streaming(const SplitOptions& o, const Decoupler& model, BvhFileReader& take) {
@@ -256,21 +237,12 @@ Status split_streaming(const SplitOptions& o, const Decoupler& model, BvhFileRea
   options.filter = o.filter();
   options.foot_fix = !o.no_foot_fix;
   TakeSplitFiles files;
-  files.mechanics = folder.path("mechanics.bvh");
-  files.expression = folder.path("expression.bvh");
-  files.network = folder.path("network.bvh");
-  if (o.additive) files.additive = folder.path("expression.additive.bvh");
-  files.frame_activity = folder.path("expression.activity.csv");
+  static_cast<SplitFiles&>(files) = split_files(folder, o.additive);
   files.shown_folder = o.out;
   Result<TakeSplit> split = split_take(model, take, options, files);
   if (!split) return split.status();
-  const Skeleton& skeleton = take.header().skeleton;
-  Result<std::string> report = write_activity_summary(
-      split.value().activity, [&](int j) { return skeleton.joints[j].name; }, folder.path("activity.csv"), o, split.value().frames,
-      split.value().floor_height);
-  if (!report) return report.status();
   DECOUPLE_RETURN_IF_ERROR(folder.commit());
-  std::cout << report.value();
+  std::cout << split_report(split.value().activity, o, split.value().frames, split.value().floor_height);
   return Status::success();
 }
 
@@ -285,45 +257,28 @@ Status run_split(const SplitOptions& o) {
     if (take_split_applies(m.value().decoupler, take.value().header(), o.clip).ok())
       return split_streaming(o, m.value().decoupler, take.value());
   }
-  Result<Split> s = load_and_split(o, o.clip);
-  if (!s) return s.status();
-  const Clip& clip = s.value().clip;
-  const ClipLayers& l = s.value().layers;
-  const ModelClip& mapped = s.value().mapped;
+  Result<Model> m = load_model(o);
+  if (!m) return m.status();
+  Result<Clip> input = read_clip(o.clip, o.read);
+  if (!input) return input.status();
   // mechanics.bvh is a clip to use: its feet stay where the input's are while they are down.
-  const std::vector<char> all(l.mechanics.num_joints(), 1);
-  Result<Clip> cleaned = fixed_feet(s.value().features, l.mechanics, mapped.clip, all, !o.no_foot_fix, o.clip);
-  if (!cleaned) return cleaned.status();
-  const Clip mechanics = mapped.on_rig(cleaned.value(), clip),
-             expression = mapped.on_rig(l.expression, clip, RigMapping::RigOnly::kIdentity), network = mapped.on_rig(l.network, clip);
+  Result<ClipSplit> s = split_clip_on(m.value(), std::move(input).value(), o.clip, o.filter(), !o.no_foot_fix);
+  if (!s) return s.status();
+  const ClipSplit& split = s.value();
+  const Clip& clip = split.input;
+  const ClipLayers& l = split.layers;
   // The set is written into a temporary folder and put in place whole, so a failure or a kill
   // never leaves new files beside old ones.
   Result<StagedFolder> staged = StagedFolder::begin(o.out, kSplitFiles);
   if (!staged) return staged.status();
   StagedFolder& folder = staged.value();
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(mechanics, folder.path("mechanics.bvh")));
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(expression, folder.path("expression.bvh")));
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(network, folder.path("network.bvh")));
-  if (o.additive) DECOUPLE_RETURN_IF_ERROR(write_bvh(additive_layer(mechanics, clip), folder.path("expression.additive.bvh")));
-  // A per frame and joint, beside the layer it belongs to: `decouple view` colours E*'s joints by it.
-  {
-    std::vector<std::pair<int, std::string>> columns;  // model joint, name on the input's rig
-    const std::vector<char> global = [&] {
-      std::vector<char> g(l.mechanics.num_joints(), 0);
-      for (int j : l.global_joints) g[j] = 1;
-      return g;
-    }();
-    for (int j = 0; j < l.mechanics.num_joints(); ++j)
-      if (const int r = mapped.rig_joint(j); r >= 0 && !global[j]) columns.emplace_back(j, clip.skeleton.joints[r].name);
-    std::string frames = frame_activity_header(columns);
-    for (int f = 0; f < l.mechanics.num_frames; ++f)
-      append_frame_activity(frames, f * clip.frame_time, &l.activity[static_cast<std::size_t>(f) * l.mechanics.num_joints()], columns);
-    DECOUPLE_RETURN_IF_ERROR(write_file_atomically(folder.path("expression.activity.csv"), frames));
-  }
+  Result<std::vector<JointActivity>> activity = write_split_files(split, split_files(folder, o.additive));
+  if (!activity) return activity.status();
   if (o.render) {
     const int n = clip.num_frames;
     RenderOptions options;
     options.labels = {"original", "body mechanics B'", "expressiveness E*"};
+    const Clip mechanics = split.mechanics_on_rig(), expression = split.expression_on_rig();
     Result<Figure> figure = Figure::make({&clip, &mechanics, &expression}, {n / 4, n / 2, 3 * n / 4}, options);
     if (!figure) return figure.status();
     DECOUPLE_RETURN_IF_ERROR(figure.value().write_png(folder.path("split.png")));
@@ -337,24 +292,15 @@ Status run_split(const SplitOptions& o) {
       std::string label = part;
       std::replace(label.begin(), label.end(), '_', ' ');
       for (int j : parts[at]) {
-        const int r = mapped.rig_joint(j);
-        if (r >= 0) rows.push_back({label, clip.skeleton.joints[r].name, j});
+        if (const std::string name = split.rig_name(j); !name.empty()) rows.push_back({label, name, j});
       }
     }
     DECOUPLE_RETURN_IF_ERROR(write_activity_map(rows, l.activity, l.mechanics.num_frames, l.mechanics.num_joints(), clip.frame_time,
                                                 "activity A of " + std::filesystem::path(o.clip).filename().string(),
                                                 folder.path("activity.png")));
   }
-  Result<std::string> report = write_activity_summary(
-      activity_summary(l),
-      [&](int j) {
-        const int r = mapped.rig_joint(j);
-        return r < 0 ? std::string() : clip.skeleton.joints[r].name;
-      },
-      folder.path("activity.csv"), o, clip.num_frames, estimate_floor_height(mapped.clip, s.value().features));
-  if (!report) return report.status();
   DECOUPLE_RETURN_IF_ERROR(folder.commit());
-  std::cout << report.value();
+  std::cout << split_report(activity.value(), o, clip.num_frames, split.floor_height());
   return Status::success();
 }
 
@@ -364,20 +310,19 @@ struct ModulateOptions : ModelOptions {
 };
 
 Status run_modulate(const ModulateOptions& o) {
-  Result<Split> s = load_and_split(o, o.clip);
+  Result<ClipSplit> s = load_and_split(o, o.clip);
   if (!s) return s.status();
-  const Split& split = s.value();
+  const ClipSplit& split = s.value();
   Result<JointControl> control = joint_control(split, o.joints, o.gain);
   if (!control) return control.status();
   // A gain of 1 gives the clip back (E* B' = O): such joints count as unedited, so neither the
   // foot fix nor rounding moves them.
   std::vector<char> changed = control.value().edited;
   for (std::size_t j = 0; j < changed.size(); ++j) changed[j] = changed[j] && control.value().gain[j] != 1.0;
-  Result<Clip> fixed =
-      fixed_feet(split.features, modulate(split.layers, control.value()), split.mapped.clip, changed, !o.no_foot_fix, o.clip);
+  Result<Clip> fixed = fixed_feet(split, modulate(split.layers, control.value()), changed, !o.no_foot_fix, o.clip);
   if (!fixed) return fixed.status();
-  Clip edit = split.mapped.on_rig(fixed.value(), split.clip);
-  split.mapped.keep_unedited(edit, split.clip, changed);
+  Clip edit = split.mapped.on_rig(fixed.value(), split.input);
+  split.mapped.keep_unedited(edit, split.input, changed);
   DECOUPLE_RETURN_IF_ERROR(write_bvh(edit, o.out));
   report_stream(o.out) << o.out << ": expressiveness " << (o.gain.find('=') == std::string::npos ? "x" : "by ") << o.gain
                        << (o.joints.empty() ? "" : " on " + o.joints) << '\n';
@@ -387,7 +332,7 @@ Status run_modulate(const ModulateOptions& o) {
 // Both clips of a blend (each on the model's skeleton or its own rig), at the first clip's rate
 // and a common length, split into their layers. Results go onto the first clip's rig.
 struct LayerPair {
-  Split a, b;
+  ClipSplit a, b;
   int frames = 0;
 };
 
@@ -400,9 +345,9 @@ Result<LayerPair> load_pair(const ModelOptions& o, const std::string& path_a, co
   if (!b) return b.status().error();
   Result<std::pair<Clip, Clip>> timed = match_timing(a.value(), b.value(), false, path_b);
   if (!timed) return timed.status().error();
-  Result<Split> la = split_clip_on(m.value(), timed.value().first, path_a, o.filter());
+  Result<ClipSplit> la = split_clip_on(m.value(), timed.value().first, path_a, o.filter());
   if (!la) return la.status().error();
-  Result<Split> lb = split_clip_on(m.value(), timed.value().second, path_b, o.filter());
+  Result<ClipSplit> lb = split_clip_on(m.value(), timed.value().second, path_b, o.filter());
   if (!lb) return lb.status().error();
   const int frames = timed.value().first.num_frames;
   return LayerPair{std::move(la).value(), std::move(lb).value(), frames};
@@ -475,24 +420,23 @@ Status run_mix(const MixOptions& o) {
     frames = std::min(frames, timed.value().first.num_frames);
     expression.push_back(std::move(timed.value().second));
   }
-  Result<Split> mechanics = split_clip_on(m.value(), fit_length(a.value(), frames), o.mechanics, o.filter());
+  Result<ClipSplit> mechanics = split_clip_on(m.value(), fit_length(a.value(), frames), o.mechanics, o.filter());
   if (!mechanics) return mechanics.status();
-  std::vector<Split> splits;
+  std::vector<ClipSplit> splits;
   for (std::size_t i = 0; i < sources.size(); ++i) {
-    Result<Split> s = split_clip_on(m.value(), fit_length(expression[i], frames), sources[i].path, o.filter());
+    Result<ClipSplit> s = split_clip_on(m.value(), fit_length(expression[i], frames), sources[i].path, o.filter());
     if (!s) return s.status();
     splits.push_back(std::move(s).value());
   }
   std::vector<ExpressionSource> layers;
   for (std::size_t i = 0; i < sources.size(); ++i) layers.push_back({&splits[i].layers, sources[i].weight});
-  const Split& ma = mechanics.value();
+  const ClipSplit& ma = mechanics.value();
   Result<JointControl> control = joint_control(ma, o.joints, o.gain);
   if (!control) return control.status();
-  Result<Clip> fixed =
-      fixed_feet(ma.features, mix(ma.layers, layers, control.value()), ma.mapped.clip, control.value().edited, !o.no_foot_fix, o.mechanics);
+  Result<Clip> fixed = fixed_feet(ma, mix(ma.layers, layers, control.value()), control.value().edited, !o.no_foot_fix, o.mechanics);
   if (!fixed) return fixed.status();
-  Clip edit = ma.mapped.on_rig(fixed.value(), ma.clip);
-  ma.mapped.keep_unedited(edit, ma.clip, control.value().edited);
+  Clip edit = ma.mapped.on_rig(fixed.value(), ma.input);
+  ma.mapped.keep_unedited(edit, ma.input, control.value().edited);
   DECOUPLE_RETURN_IF_ERROR(write_bvh(edit, o.out));
   std::string from;
   for (const WeightedPath& w : sources)
@@ -530,22 +474,24 @@ Status run_blend(const BlendOptions& o) {
   Result<LayerPair> p = load_pair(o, o.a, o.b);
   if (!p) return p.status();
   // A window that opens after the last frame blends nothing: a mistake (frames for seconds?).
-  const Split& a = p.value().a;
-  const double end = (p.value().frames - 1) * a.clip.frame_time;
+  const ClipSplit& a = p.value().a;
+  const ClipSplit& b = p.value().b;
+  const double end = (p.value().frames - 1) * a.input.frame_time;
   for (const auto& [name, start] : {std::pair<const char*, double>{"--mechanics-window", m0}, {"--expression-window", o.naive ? 0.0 : e0}})
     if (start > end)
       return error_at("blend", std::string(name) + " opens at " + fixed_text(start, 3) + " s, after the last frame (" + fixed_text(end, 3) +
                                    " s): the blend would never reach clip B");
   // The feet follow A's before the mechanics window, B's after it, and both weighted within it.
   const ClipLayers& la = a.layers;
-  const ClipLayers& lb = p.value().b.layers;
+  const ClipLayers& lb = b.layers;
   Clip edit = blend(la, lb, m0, m1, e0, e1, o.naive);
   std::vector<double> weight(edit.num_frames);
   for (int f = 0; f < edit.num_frames; ++f) weight[f] = blend_weight(f * edit.frame_time, m0, m1);
   Result<Clip> fixed = edit;
-  if (!o.no_foot_fix) fixed = fix_feet(edit, a.mapped.clip, p.value().b.mapped.clip, weight, a.features, FootFixOptions{}, o.a);
+  if (!o.no_foot_fix)
+    fixed = fix_feet(edit, a.mapped.clip, b.mapped.clip, a.features, b.features, weight, a.settings, FootFixOptions{}, o.a);
   if (!fixed) return fixed.status();
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(a.mapped.on_rig(fixed.value(), a.clip), o.out));
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(a.mapped.on_rig(fixed.value(), a.input), o.out));
   report_stream(o.out) << o.out << ": " << p.value().frames << " frames, " << (o.naive ? "naive blend" : "asynchronous blend") << '\n';
   return Status::success();
 }

@@ -8,7 +8,7 @@
 #include "motion/bvh.h"
 #include "runtime/decoupler.h"
 #include "runtime/foot_fix.h"
-#include "runtime/live_decoupler.h"
+#include "runtime/live_session.h"
 
 #include <algorithm>
 #include <cerrno>
@@ -137,107 +137,6 @@ Status correct_frame_count(const FramesField& field, long frames) {
   return Status::success();
 }
 
-// The layer a stream writes, frame by frame: each input frame on the rig mapped onto the model
-// (or as it is), decoupled, and held `delay` frames so the foot fix can look up to `ahead` frames
-// ahead (FootFix::push_toward with the largest weight wanted over them, as the offline fix_feet
-// does), then taken back to the rig and written to stdout. All buffers are made once.
-class DelayedLayers {
- public:
-  DelayedLayers(const Skeleton& rig, const Skeleton& model, const RigMapping* mapping, LiveDecoupler& live, FootFix* feet, bool mechanics,
-                int delay, int ahead, Axis up)
-      : mapping_(mapping),
-        live_(live),
-        feet_(feet),
-        mechanics_(mechanics),
-        delay_(delay),
-        ahead_(ahead),
-        up_(up),
-        writer_(rig),
-        held_(static_cast<std::size_t>(delay + 1)),
-        identity_(rig.size(), Quat::Identity()),
-        out_rotations_(rig.size()),
-        out_translations_(std::max(1, rig.translated_joint_count())) {
-    for (Held& h : held_) {
-      h.rig_rotations.resize(rig.size());
-      h.rig_translations.resize(std::max(1, rig.translated_joint_count()));
-      h.model_rotations.resize(model.size());
-      h.model_translations.resize(std::max(1, model.translated_joint_count()));
-      h.layer.resize(model.size());
-    }
-    if (mapping_) workspace_ = mapping_->make_workspace();
-  }
-
-  /// One input frame on the rig ([rig joints] rotations, translations in the Clip layout).
-  void push(const Quat* rotations, const Eigen::Vector3d* translations) {
-    Held& h = held_[static_cast<std::size_t>(frames_ % held_.size())];
-    std::copy_n(rotations, h.rig_rotations.size(), h.rig_rotations.begin());
-    std::copy_n(translations, h.rig_translations.size(), h.rig_translations.begin());
-    if (mapping_) {
-      mapping_->to_model_frame(rotations, translations, h.model_rotations.data(), h.model_translations.data(), workspace_);
-    } else {
-      h.model_rotations = h.rig_rotations;
-      h.model_translations = h.rig_translations;
-    }
-    live_.push(h.model_rotations.data(), h.model_translations.data(), mechanics_ ? h.layer.data() : nullptr,
-               mechanics_ ? nullptr : h.layer.data());
-    if (feet_) {
-      // The floor a stream learns from its first frame is known from the first push on.
-      feet_->set_floor(up_, live_.floor_height(), live_.actor_height());
-      h.feet = feet_->feet_of(h.model_rotations.data(), h.model_translations.data());
-      h.wanted = feet_->wanted(h.feet, {live_.contact(0), live_.contact(1)});
-    }
-    if (frames_ >= delay_) write(frames_ - delay_, frames_);
-    ++frames_;
-  }
-  /// Frames pushed so far.
-  long frames() const { return frames_; }
-  /// The frames still held, at the end of the stream.
-  void finish() {
-    for (long g = std::max(0L, frames_ - delay_); g < frames_; ++g) write(g, frames_ - 1);
-  }
-
- private:
-  struct Held {
-    std::vector<Quat> rig_rotations, model_rotations, layer;
-    std::vector<Eigen::Vector3d> rig_translations, model_translations;
-    std::array<FootFix::FootState, 2> feet{};
-    std::array<double, 2> wanted{};
-  };
-
-  // Frame `g`, whose frames up to `last` have arrived: its feet fixed, then on stdout.
-  void write(long g, long last) {
-    Held& h = held_[static_cast<std::size_t>(g % static_cast<long>(held_.size()))];
-    if (feet_) {
-      std::array<double, 2> wanted = h.wanted;
-      for (long k = g + 1; k <= std::min(g + ahead_, last); ++k)
-        for (int side = 0; side < 2; ++side)
-          wanted[side] = std::max(wanted[side], held_[static_cast<std::size_t>(k % static_cast<long>(held_.size()))].wanted[side]);
-      feet_->push_toward(h.layer.data(), h.model_translations.data(), h.feet, wanted);
-    }
-    if (!mapping_) {
-      std::cout << writer_.line(h.layer.data(), h.rig_translations.data()) << std::flush;
-      return;
-    }
-    // The expression of rig joints the model lacks is the identity (to_rig_frame reads the input's
-    // rotations only there).
-    mapping_->to_rig_frame(h.layer.data(), h.model_translations.data(), mechanics_ ? h.rig_rotations.data() : identity_.data(),
-                           h.rig_translations.data(), out_rotations_.data(), out_translations_.data(), workspace_);
-    std::cout << writer_.line(out_rotations_.data(), out_translations_.data()) << std::flush;
-  }
-
-  const RigMapping* mapping_;
-  LiveDecoupler& live_;
-  FootFix* feet_;
-  bool mechanics_;
-  long delay_, ahead_, frames_ = 0;
-  Axis up_;
-  BvhFrameWriter writer_;
-  std::vector<Held> held_;
-  std::vector<Quat> identity_, out_rotations_;
-  std::vector<Eigen::Vector3d> out_translations_;
-  RigMapping::Workspace workspace_;
-};
-
 // The first second of a stream (at most kMappingFrames) into `first`, for the mapping to decide
 // from; `rotations`/`translations` are where `next_frame` puts each frame. A read error after some
 // frames goes to `early_error`, so the good frames before it still come out.
@@ -303,7 +202,7 @@ Status run_stream(const StreamOptions& o) {
   std::vector<Quat> rotations(joints);
   std::vector<Eigen::Vector3d> translations(std::max(1, skeleton.translated_joint_count()));
   const bool mechanics = o.layer == "mechanics";
-  BvhFrameWriter writer(skeleton);  // the header; DelayedLayers writes the frames
+  BvhFrameWriter writer(skeleton);  // the header, and each frame the session gives out
   BvhLineReader reader(skeleton);
   bool too_long = false;
   auto next_frame = [&](bool& got) -> Status {
@@ -323,50 +222,47 @@ Status run_stream(const StreamOptions& o) {
   Clip first = Clip::make(skeleton, 0, frame_time);
   Status early_error = Status::success();  // a read error after some frames of the first second
   std::optional<RigMapping> mapping;
-  if (!(request.value().joints.empty() && d.value().check_skeleton(skeleton, source).ok())) {
+  if (live_needs_mapping(d.value(), skeleton, request.value())) {
     if (!request.value().frozen)
       DECOUPLE_RETURN_IF_ERROR(read_first_second(next_frame, rotations, translations, first, early_error, source));
-    Result<ModelClip> mapped = d.value().on_model(first, request.value(), source);
+    Result<RigMapping> mapped = live_mapping(d.value(), first, request.value(), source);
     if (!mapped) return mapped.status();
-    mapping = std::move(mapped.value().mapping);
+    mapping = std::move(mapped).value();
     report_mapping(*mapping, first, request.value().frozen.has_value());
   }
-  if (!mapping) DECOUPLE_RETURN_IF_ERROR(d.value().check_body(skeleton, source));
-  const Skeleton& model_skeleton = mapping ? mapping->skeleton() : skeleton;
   // The floor: --floor, else the saved mapping's (the offline split's), else the first frame's.
-  const std::optional<double> floor = !std::isnan(o.floor) ? std::optional<double>(o.floor) : request.value().floor;
-  Result<LiveDecoupler> live = LiveDecoupler::create(d.value(), model_skeleton, frame_time, floor, o.filter(), source);
-  if (!live) return live.status();
+  LiveSessionOptions options;
+  options.floor = !std::isnan(o.floor) ? std::optional<double>(o.floor) : request.value().floor;
+  options.filter = o.filter();
   // Body mechanics keeps the input's planted feet (runtime/foot_fix.h): causally, or looking
   // --latency seconds ahead as the offline split does.
-  std::optional<FootFix> feet;
-  FootFixOptions fix_options;
-  if (mechanics && !o.no_foot_fix) {
-    Result<FootFix> fix = FootFix::create(model_skeleton, d.value().model().features, frame_time, fix_options, source);
-    if (!fix) return fix.status();
-    feet = std::move(fix).value();
-  }
-  const int delay = static_cast<int>(std::lround(o.latency / frame_time));
-  const int ahead = feet ? static_cast<int>(std::round(fix_options.ease_s / frame_time)) : 0;
-  if (o.latency > 0) std::cerr << "stream: latency " << delay << " frames; the foot fix looks " << std::min(delay, ahead) << " ahead\n";
-  DelayedLayers out(skeleton, model_skeleton, mapping ? &*mapping : nullptr, live.value(), feet ? &*feet : nullptr, mechanics, delay, ahead,
-                    d.value().model().features.up);
+  options.foot_fix = !o.no_foot_fix;
+  options.latency_frames = static_cast<int>(std::lround(o.latency / frame_time));
+  options.layers = {mechanics, !mechanics, false};
+  // Each frame is flushed as it is made: a live consumer waits for it.
+  auto write_frame = [&](const LiveFrame& f) {
+    std::cout << writer.line(mechanics ? f.mechanics : f.expression, f.translations) << std::flush;
+  };
+  Result<LiveSession> session = LiveSession::create(d.value(), skeleton, frame_time, std::move(mapping), options, write_frame, source);
+  if (!session) return session.status();
+  LiveSession& live = session.value();
+  if (o.latency > 0)
+    std::cerr << "stream: latency " << options.latency_frames << " frames; the foot fix looks " << live.look_ahead() << " ahead\n";
   bool floor_told = false;
   auto process = [&]() -> Status {
-    out.push(rotations.data(), translations.data());
+    live.push(rotations.data(), translations.data());
     if (!floor_told) {  // the floor in use, once known (after the first frame when the stream finds it)
       floor_told = true;
-      std::cerr << "stream: floor at " << fixed_text(live.value().floor_height(), 3) << " (model units, "
+      std::cerr << "stream: floor at " << fixed_text(live.floor_height(), 3) << " (model units, "
                 << (!std::isnan(o.floor) ? "--floor"
-                    : floor              ? "the joint map's, the offline split's"
+                    : options.floor      ? "the joint map's, the offline split's"
                                          : "the first frame's lower toe")
                 << ")\n";
     }
     return output_status();
   };
-  // Each frame is flushed as it is made: a live consumer waits for it. Into a file, the header's
-  // frame count is padded, so that the count of frames really written replaces it at the end (a
-  // live header's count is a guess, and a stream may end early).
+  // Into a file, the header's frame count is padded, so that the count of frames really written
+  // replaces it at the end (a live header's count is a guess, and a stream may end early).
   const FramesField frames_field = write_stream_header(writer.header(header.value().frames, frame_time));
   DECOUPLE_RETURN_IF_ERROR(output_status());
   auto all_frames = [&]() -> Status {
@@ -386,9 +282,10 @@ Status run_stream(const StreamOptions& o) {
   // However the input ends, the frames held back come out and the header's count is made right,
   // so what was written reads back.
   const Status read = all_frames();
-  out.finish();
+  const long written_frames = live.frames_in();
+  live.finish();
   if (const Status written = output_status(); !written.ok()) return read.ok() ? written : read;
-  if (out.frames() != header.value().frames) DECOUPLE_RETURN_IF_ERROR(correct_frame_count(frames_field, out.frames()));
+  if (written_frames != header.value().frames) DECOUPLE_RETURN_IF_ERROR(correct_frame_count(frames_field, written_frames));
   return read;
 }
 

@@ -194,7 +194,15 @@ Result<std::vector<Quat>> Decoupler::predict(const Clip& clip, const std::string
   DECOUPLE_RETURN_IF_ERROR(check_skeleton(clip.skeleton, source));
   Result<ClipFeatures> f = extract_clip_features(clip, model_->features);
   if (!f) return located(source, f.status().error());
-  const Network::RowMatrix x = Eigen::Map<const Network::RowMatrix>(f.value().values.data(), f.value().frames, f.value().dimension);
+  return predict(clip, f.value(), source);
+}
+
+Result<std::vector<Quat>> Decoupler::predict(const Clip& clip, const ClipFeatures& features, const std::string& source) const {
+  DECOUPLE_RETURN_IF_ERROR(check_skeleton(clip.skeleton, source));
+  if (features.frames != clip.num_frames || features.dimension != network_->input_dim())
+    return error_at(source, "the features do not belong to the clip or the model (" + std::to_string(features.frames) + " frames of " +
+                                std::to_string(features.dimension) + " values)");
+  const Network::RowMatrix x = Eigen::Map<const Network::RowMatrix>(features.values.data(), features.frames, features.dimension);
   const Network::RowMatrix y = network_->run_batch(x);
   std::vector<int> index;  // pose layout -> skeleton joint
   for (const std::string& name : model_->pose_joints) index.push_back(clip.skeleton.find(name));

@@ -3,6 +3,7 @@
 // (decoupling/layers.h). Eigen only: this is what deployment links.
 
 #include "decoupling/layers.h"
+#include "features/clip_features.h"
 #include "motion/retarget.h"
 #include "runtime/network.h"
 
@@ -72,6 +73,10 @@ class Decoupler {
   /// The network's body mechanics for every frame: [frames * joints] local rotations, unit
   /// quaternions (renormalised), O's rotation for the joints the network does not predict.
   Result<std::vector<Quat>> predict(const Clip& clip, const std::string& source) const;
+  /// The same from the clip's features, already extracted with the model's settings
+  /// (extract_clip_features(clip, model().features)): a split extracts them once for the network
+  /// and the foot fix.
+  Result<std::vector<Quat>> predict(const Clip& clip, const ClipFeatures& features, const std::string& source) const;
 
   /// `clip` ready for predict and split: as it is when it has the model's hierarchy, else mapped
   /// onto the model's skeleton (motion/retarget.h). Errors name `source`: a rig that cannot be

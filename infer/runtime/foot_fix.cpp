@@ -140,26 +140,45 @@ void FootFix::push_toward(Quat* rotations, const Eigen::Vector3d* translations, 
   started_ = true;
 }
 
+int look_ahead_frames(const FootFixOptions& options, double frame_time) {
+  return options.look_ahead ? static_cast<int>(std::round(options.ease_s / frame_time)) : 0;
+}
+
 Result<Clip> fix_feet(const Clip& edit, const Clip& source, const FeatureSettings& settings, const FootFixOptions& options,
                       const std::string& source_name) {
   return fix_feet(edit, source, source, std::vector<double>(std::max(0, edit.num_frames), 0.0), settings, options, source_name);
 }
 
+Result<Clip> fix_feet(const Clip& edit, const Clip& source, const ClipFeatures& source_features, const FeatureSettings& settings,
+                      const FootFixOptions& options, const std::string& source_name) {
+  return fix_feet(edit, source, source, source_features, source_features, std::vector<double>(std::max(0, edit.num_frames), 0.0), settings,
+                  options, source_name);
+}
+
 Result<Clip> fix_feet(const Clip& edit, const Clip& a, const Clip& b, const std::vector<double>& b_weight, const FeatureSettings& settings,
                       const FootFixOptions& options, const std::string& source_name) {
+  Result<ClipFeatures> fa = extract_clip_features(a, settings);
+  if (!fa) return located(source_name, fa.status()).error();
+  Result<ClipFeatures> fb = &a != &b ? extract_clip_features(b, settings) : fa;
+  if (!fb) return located(source_name, fb.status()).error();
+  return fix_feet(edit, a, b, fa.value(), fb.value(), b_weight, settings, options, source_name);
+}
+
+Result<Clip> fix_feet(const Clip& edit, const Clip& a, const Clip& b, const ClipFeatures& a_features, const ClipFeatures& b_features,
+                      const std::vector<double>& b_weight, const FeatureSettings& settings, const FootFixOptions& options,
+                      const std::string& source_name) {
   for (const Clip* c : {&a, &b})
     if (edit.num_frames != c->num_frames || !edit.skeleton.same_hierarchy(c->skeleton))
       return error_at(source_name, "the foot fix needs the edit and its sources on one skeleton with the same frames");
   if (static_cast<int>(b_weight.size()) != edit.num_frames) return error_at(source_name, "the foot fix needs a blend weight per frame");
-  Result<ClipFeatures> fa = extract_clip_features(a, settings);
-  if (!fa) return located(source_name, fa.status()).error();
+  for (const ClipFeatures* c : {&a_features, &b_features})
+    if (c->frames != edit.num_frames || c->contact.size() != 2 * static_cast<std::size_t>(c->frames))
+      return error_at(source_name, "the foot fix needs the features of every frame of its sources");
   const bool two = &a != &b;
-  Result<ClipFeatures> fb = two ? extract_clip_features(b, settings) : fa;
-  if (!fb) return located(source_name, fb.status()).error();
   Result<FootFix> fix = FootFix::create(edit.skeleton, settings, edit.frame_time, options, source_name);
   if (!fix) return fix.status().error();
   FootFix& x = fix.value();
-  x.set_floor(settings.up, fa.value().floor_height, fa.value().scale.height);
+  x.set_floor(settings.up, a_features.floor_height, a_features.scale.height);
   Clip out = edit;
   const int joints = edit.num_joints();
   const int up = static_cast<int>(settings.up);
@@ -174,7 +193,7 @@ Result<Clip> fix_feet(const Clip& edit, const Clip& a, const Clip& b, const std:
   };
   auto contacts = [&](int f) {
     const std::size_t i = static_cast<std::size_t>(f);
-    const ClipFeatures& c = b_weight[i] < 0.5 ? fa.value() : fb.value();
+    const ClipFeatures& c = b_weight[i] < 0.5 ? a_features : b_features;
     return std::array<bool, 2>{c.contact[2 * i] != 0, c.contact[2 * i + 1] != 0};
   };
   // First pass: the weight the source asks for at each frame, from its contacts and how near the
@@ -188,14 +207,10 @@ Result<Clip> fix_feet(const Clip& edit, const Clip& a, const Clip& b, const std:
     for (int side = 0; side < 2; ++side) feet[side].point = (1.0 - w) * now_a[side].point + w * now_b[side].point;
     wanted[static_cast<std::size_t>(f)] = x.wanted(feet, contacts(f));
   }
-  if (options.look_ahead) {
-    const int ahead = static_cast<int>(std::round(options.ease_s / edit.frame_time));
-    for (int f = 0; f < edit.num_frames; ++f)
-      for (int k = 1; k <= ahead && f + k < edit.num_frames; ++k)
-        for (int side = 0; side < 2; ++side)
-          wanted[static_cast<std::size_t>(f)][side] =
-              std::max(wanted[static_cast<std::size_t>(f)][side], wanted[static_cast<std::size_t>(f + k)][side]);
-  }
+  const int ahead = look_ahead_frames(options, edit.frame_time);
+  for (int f = 0; f < edit.num_frames; ++f)
+    wanted[static_cast<std::size_t>(f)] =
+        wanted_ahead(f, edit.num_frames - 1, ahead, [&](long k) { return wanted[static_cast<std::size_t>(k)]; });
   // Second pass: the fix, frame by frame as a stream would run it.
   std::array<FootFix::FootState, 2> source{}, last_a{}, last_b{};
   for (int f = 0; f < edit.num_frames; ++f) {

@@ -27,9 +27,11 @@
 // expression moves the foot freely. It is causal (each frame needs only that frame and earlier
 // ones), so a live stream runs the same code.
 
+#include "features/clip_features.h"
 #include "features/feature_settings.h"
 #include "motion/clip.h"
 
+#include <algorithm>
 #include <array>
 #include <string>
 #include <vector>
@@ -116,12 +118,34 @@ class FootFix {
   std::vector<Quat> globals_, source_globals_;
 };
 
+/// How many frames ahead a fix looks (FootFixOptions::look_ahead): an ease's worth, 0 without.
+int look_ahead_frames(const FootFixOptions& options, double frame_time);
+
+/// The look-ahead rule, the one place it is written: the weights frame `g` asks of the fix are the
+/// largest each foot's weight `wanted_at(k)` (a std::array<double, 2>) takes over frames g to
+/// min(g + ahead, last), the frames known. A whole clip knows them all; a stream that holds frames
+/// back (runtime/live_session.h) knows as many as it holds.
+template <class WantedAt>
+std::array<double, 2> wanted_ahead(long g, long last, long ahead, const WantedAt& wanted_at) {
+  std::array<double, 2> wanted = wanted_at(g);
+  for (long k = g + 1; k <= g + ahead && k <= last; ++k) {
+    const std::array<double, 2> later = wanted_at(k);
+    for (int side = 0; side < 2; ++side) wanted[side] = std::max(wanted[side], later[side]);
+  }
+  return wanted;
+}
+
 /// The whole-clip clean-up: `edit` with its feet held to those of `source` (same skeleton, frames
 /// and rate) as FootFix does, with the look-ahead a whole clip allows (options.look_ahead).
 /// Contacts are detected on `source` with `settings` as the model's features detect them, and the
 /// floor and actor size come from the source clip. Errors name `source_name`.
 Result<Clip> fix_feet(const Clip& edit, const Clip& source, const FeatureSettings& settings, const FootFixOptions& options,
                       const std::string& source_name);
+
+/// The same with the source's features given (extract_clip_features of `source` with `settings`,
+/// as a split has them already): its contacts, floor and actor height are read from them.
+Result<Clip> fix_feet(const Clip& edit, const Clip& source, const ClipFeatures& source_features, const FeatureSettings& settings,
+                      const FootFixOptions& options, const std::string& source_name);
 
 /// The clean-up of a transition from clip `a` to clip `b` (a blend; same skeleton, frames and rate
 /// as `edit`), `b_weight` [frames] how far it is from a (0) to b (1) at each frame. The source's
@@ -131,5 +155,10 @@ Result<Clip> fix_feet(const Clip& edit, const Clip& source, const FeatureSetting
 /// slides it. Contacts are a's while w < 0.5 and b's after.
 Result<Clip> fix_feet(const Clip& edit, const Clip& a, const Clip& b, const std::vector<double>& b_weight, const FeatureSettings& settings,
                       const FootFixOptions& options, const std::string& source_name);
+/// The same with both clips' features given (`a_features` and `b_features`, which may be one
+/// object when `a` and `b` are).
+Result<Clip> fix_feet(const Clip& edit, const Clip& a, const Clip& b, const ClipFeatures& a_features, const ClipFeatures& b_features,
+                      const std::vector<double>& b_weight, const FeatureSettings& settings, const FootFixOptions& options,
+                      const std::string& source_name);
 
 }  // namespace decouple

@@ -5,7 +5,7 @@
 #include "features/clip_features.h"
 #include "features/feature_extractor.h"
 #include "motion/kinematics.h"
-#include "runtime/live_decoupler.h"
+#include "runtime/live_session.h"
 
 #include <algorithm>
 #include <array>
@@ -28,22 +28,6 @@ Status take_split_applies(const Decoupler& model, const BvhHeader& take, const s
   return Status::success();
 }
 
-std::string frame_activity_header(const std::vector<std::pair<int, std::string>>& columns) {
-  std::string header = "time_s";
-  for (const auto& c : columns) header += "," + c.second;
-  return header + '\n';
-}
-
-void append_frame_activity(std::string& out, double time_s, const float* activity,
-                           const std::vector<std::pair<int, std::string>>& columns) {
-  append_fixed(out, time_s, 5, false);
-  for (const auto& c : columns) {
-    out += ',';
-    append_fixed(out, activity[c.first], 3, false);
-  }
-  out += '\n';
-}
-
 namespace {
 
 // One output file of the split, or none.
@@ -61,15 +45,6 @@ Status open_output(Output& out, const std::string& path, const TakeSplitFiles& f
   out.bvh.emplace(skeleton);
   return Status::success();
 }
-
-// A frame held back for the foot fix's look-ahead: its input, its layers and what it asks of the fix.
-struct Held {
-  std::vector<Quat> original, mechanics, expression, network;
-  std::vector<Eigen::Vector3d> translations;
-  std::vector<float> activity;
-  std::array<FootFix::FootState, 2> feet{};
-  std::array<double, 2> wanted{};  // what the source asks for at this frame alone
-};
 
 // Finished frames, a block at a time, for the writer thread: formatting the layers as text (Euler
 // angles and decimals) is about half the work, so it runs on the second core.
@@ -211,23 +186,6 @@ void write_blocks(BlockQueue& queue, TakeOutputs& out, int joints, std::size_t t
   }
 }
 
-// The network's input and output rows for a group of frames run at once.
-struct GroupRows {
-  std::vector<std::vector<float>> features, poses;
-  const float* feature_rows[Network::kMaxFrames];
-  float* pose_rows[Network::kMaxFrames];
-  explicit GroupRows(const Network& network)
-      : features(Network::kMaxFrames, std::vector<float>(static_cast<std::size_t>(network.input_dim()))),
-        poses(Network::kMaxFrames, std::vector<float>(static_cast<std::size_t>(network.output_dim()))) {
-    for (int k = 0; k < Network::kMaxFrames; ++k) {
-      feature_rows[k] = features[k].data();
-      pose_rows[k] = poses[k].data();
-    }
-  }
-  GroupRows(const GroupRows&) = delete;  // the row pointers point into this object
-  GroupRows& operator=(const GroupRows&) = delete;
-};
-
 // However pass 2 ends, the writer is given the last block, told to finish and joined before the
 // outputs close.
 struct WriterJoin {
@@ -261,22 +219,9 @@ Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const 
   DECOUPLE_RETURN_IF_ERROR(take.rewind());
   take.only_joints({});
 
-  // Pass 2: the layers.
-  Result<LiveDecoupler> made = LiveDecoupler::create(model, skeleton, header.frame_time, result.floor_height, options.filter, source);
-  if (!made) return made.status().error();
-  LiveDecoupler& live = made.value();
+  // Pass 2: the layers, as a live session makes them on that floor, the frames held an ease's
+  // worth for the foot fix's look-ahead and the network run on a group of frames at once.
   result.global_joints = model.global_joints(skeleton);
-  std::optional<FootFix> fix;
-  FootFixOptions fix_options;
-  if (options.foot_fix) {
-    Result<FootFix> f = FootFix::create(skeleton, settings, header.frame_time, fix_options, source);
-    if (!f) return f.status().error();
-    fix.emplace(std::move(f).value());
-    fix->set_floor(settings.up, result.floor_height, live.actor_height());
-  }
-  // fix_feet's look-ahead: each frame takes the largest weight wanted over the next ease's frames.
-  const int ahead = fix && fix_options.look_ahead ? static_cast<int>(std::round(fix_options.ease_s / header.frame_time)) : 0;
-
   TakeOutputs outputs;
   DECOUPLE_RETURN_IF_ERROR(outputs.open(files, skeleton, result.frames, header.frame_time, result.global_joints));
   const std::size_t translated = translations.size();
@@ -285,14 +230,16 @@ Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const 
   std::unique_ptr<Block> block = queue.take_free();
   block->frames = block->first = 0;
   WriterJoin join{queue, writer, block};
-  auto emit = [&](const Held& h) {
+  ActivitySummary summary(skeleton, result.global_joints);
+  auto emit = [&](const LiveFrame& out) {
     const std::size_t r = static_cast<std::size_t>(block->frames) * joints;
-    std::copy(h.original.begin(), h.original.end(), block->original.begin() + r);
-    std::copy(h.mechanics.begin(), h.mechanics.end(), block->mechanics.begin() + r);
-    std::copy(h.expression.begin(), h.expression.end(), block->expression.begin() + r);
-    std::copy(h.network.begin(), h.network.end(), block->network.begin() + r);
-    std::copy(h.activity.begin(), h.activity.end(), block->activity.begin() + r);
-    std::copy(h.translations.begin(), h.translations.end(), block->translations.begin() + block->frames * translated);
+    std::copy_n(out.input, joints, block->original.begin() + r);
+    std::copy_n(out.mechanics, joints, block->mechanics.begin() + r);
+    std::copy_n(out.expression, joints, block->expression.begin() + r);
+    std::copy_n(out.network, joints, block->network.begin() + r);
+    std::copy_n(out.activity, joints, block->activity.begin() + r);
+    std::copy_n(out.translations, translated, block->translations.begin() + block->frames * translated);
+    summary.add(out.activity, out.expression_model);
     if (++block->frames == Block::kFrames) {
       const int next = block->first + block->frames;
       queue.give_full(std::move(block));
@@ -301,67 +248,30 @@ Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const 
       block->first = next;
     }
   };
-
-  // The ring holds the look-ahead and a group of frames whose network runs at once.
-  constexpr int kGroup = Network::kMaxFrames;
-  const int ring = ahead + kGroup;
-  std::vector<Held> held(static_cast<std::size_t>(ring));
-  for (Held& h : held) {
-    for (auto* v : {&h.original, &h.mechanics, &h.expression, &h.network}) v->resize(joints);
-    h.translations.resize(translated);
-    h.activity.resize(joints);
+  LiveSessionOptions session_options;
+  session_options.filter = options.filter;
+  session_options.foot_fix = options.foot_fix;
+  session_options.floor = result.floor_height;
+  session_options.latency_frames = options.foot_fix ? look_ahead_frames(FootFixOptions{}, header.frame_time) : 0;
+  session_options.group = Network::kMaxFrames;
+  session_options.layers = {true, true, true};
+  Result<LiveSession> made = LiveSession::create(model, skeleton, header.frame_time, std::nullopt, session_options, emit, source);
+  if (!made) return made.status().error();
+  LiveSession& session = made.value();
+  for (bool got = true;;) {
+    DECOUPLE_RETURN_IF_ERROR(take.next(rotations.data(), translations.data(), got));
+    if (!got) break;
+    if (session.frames_in() >= result.frames) return error_at(source, "the file changed while it was being split");
+    session.push(rotations.data(), translations.data());
   }
-  // Frame `g`, whose look-ahead frames up to `last` have been read: its feet fixed, then written.
-  auto finish = [&](int g, int last) {
-    Held& h = held[static_cast<std::size_t>(g % ring)];
-    if (fix) {
-      std::array<double, 2> wanted = h.wanted;
-      for (int k = g + 1; k <= std::min(g + ahead, last); ++k)
-        for (int side = 0; side < 2; ++side) wanted[side] = std::max(wanted[side], held[static_cast<std::size_t>(k % ring)].wanted[side]);
-      fix->push_toward(h.mechanics.data(), h.translations.data(), h.feet, wanted);
-    }
-    emit(h);
-  };
-
-  ActivitySummary summary(skeleton, result.global_joints);
-  const Network& network = model.network();
-  Network::Workspace workspace = network.make_workspace();
-  GroupRows rows(network);
-  std::array<std::array<bool, 2>, kGroup> contacts{};
-  int f = 0;
-  for (bool got = true; got;) {
-    // A group of frames: their features one by one (the stream's state), the network on all of
-    // them at once (the same outputs as one by one), then each frame's layers in order.
-    int n = 0;
-    for (; n < kGroup; ++n) {
-      Held& h = held[static_cast<std::size_t>((f + n) % ring)];
-      DECOUPLE_RETURN_IF_ERROR(take.next(h.original.data(), h.translations.data(), got));
-      if (!got) break;
-      if (f + n >= result.frames) return error_at(source, "the file changed while it was being split");
-      live.features(h.original.data(), h.translations.data(), rows.features[n].data());
-      contacts[n] = {live.contact(0), live.contact(1)};
-    }
-    if (n > 0) network.run_frames(n, rows.feature_rows, rows.pose_rows, workspace);
-    for (int k = 0; k < n; ++k, ++f) {
-      Held& h = held[static_cast<std::size_t>(f % ring)];
-      live.layers(h.original.data(), rows.poses[k].data(), h.mechanics.data(), h.expression.data());
-      live.network_pose(h.original.data(), h.network.data());
-      live.activity(h.activity.data());
-      summary.add(h.activity.data(), h.expression.data());
-      if (fix) {
-        h.feet = fix->feet_of(h.original.data(), h.translations.data());
-        h.wanted = fix->wanted(h.feet, {contacts[k][0], contacts[k][1]});
-      }
-      if (f >= ahead) finish(f - ahead, f);
-    }
-  }
-  if (f != result.frames) return error_at(source, "the file changed while it was being split");
-  for (int g = std::max(0, f - ahead); g < f; ++g) finish(g, f - 1);
+  if (session.frames_in() != result.frames) return error_at(source, "the file changed while it was being split");
+  session.finish();
   if (block->frames > 0) queue.give_full(std::move(block));
   queue.finish();
   writer.join();
   DECOUPLE_RETURN_IF_ERROR(outputs.close());
   result.activity = summary.result();
+  if (!files.activity.empty()) DECOUPLE_RETURN_IF_ERROR(write_file_atomically(files.activity, activity_csv(result.activity)));
   return result;
 }
 

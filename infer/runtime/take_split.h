@@ -5,16 +5,16 @@
 //  1. The floor: the FloorContact height of every frame, whose 5th percentile is the floor the
 //     whole-clip split estimates (features/clip_features.h). Only the values up to the toes of
 //     each line are read (BvhLineReader::only_joints); pass 2 checks every value.
-//  2. The layers, as a live stream computes them (LiveDecoupler, on that floor): features frame
-//     by frame, the network on four frames at once (Network::run_frames, the same outputs), with
-//     the foot fix's whole-clip look-ahead (FootFix, FootFixOptions::look_ahead) kept by holding
-//     an ease's worth of frames (0.1 s) back. A second thread formats and writes the layers' BVH
-//     lines as their frames are done.
+//  2. The layers, as a live session computes them (runtime/live_session.h, on that floor):
+//     features frame by frame, the network on four frames at once (the same outputs), with the
+//     foot fix's whole-clip look-ahead kept by holding an ease's worth of frames (0.1 s) back. A
+//     second thread formats and writes the layers' BVH lines as their frames are done.
 // The files are those of `decouple split` for the same take, to rounding (the tests hold them to
 // 1e-6 against the whole-clip split).
 
 #include "decoupling/layers.h"
 #include "motion/bvh.h"
+#include "runtime/clip_split.h"
 #include "runtime/decoupler.h"
 #include "runtime/foot_fix.h"
 
@@ -28,12 +28,10 @@ struct TakeSplitOptions {
   bool foot_fix = true;  ///< mechanics keeps the take's planted feet (runtime/foot_fix.h)
 };
 
-/// Where each output goes (file paths, written new: inside a StagedFolder); "" skips one.
-struct TakeSplitFiles {
-  std::string mechanics, expression, network;  ///< BVH: B', E*, B
-  std::string additive;                        ///< BVH: the additive layer M^-1 O (additive_rotation)
-  std::string frame_activity;                  ///< CSV: A per frame and joint (frame_activity_header)
-  std::string shown_folder;                    ///< the output folder the user named, for messages
+/// Where each output goes: the files of a split folder (runtime/clip_split.h), and the output
+/// folder the user named, for messages.
+struct TakeSplitFiles : SplitFiles {
+  std::string shown_folder;
 };
 
 struct TakeSplit {
@@ -52,11 +50,5 @@ Status take_split_applies(const Decoupler& model, const BvhHeader& take, const s
 /// Splits `take` (opened, at its first frame) in the two passes above. Errors name the take's file
 /// and line, or the output file.
 Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const TakeSplitOptions& options, const TakeSplitFiles& files);
-
-/// expression.activity.csv, shared by the whole-clip and the streaming split: the header
-/// "time_s,<name>..." and one row per frame, time in seconds to 5 decimals and A to 3.
-/// `columns` are (joint index into `activity`, name) pairs.
-std::string frame_activity_header(const std::vector<std::pair<int, std::string>>& columns);
-void append_frame_activity(std::string& out, double time_s, const float* activity, const std::vector<std::pair<int, std::string>>& columns);
 
 }  // namespace decouple

@@ -1,0 +1,113 @@
+#include "runtime/clip_split.h"
+
+#include "core/file_io.h"
+#include "core/text.h"
+#include "motion/bvh.h"
+#include "runtime/foot_fix.h"
+
+#include <algorithm>
+#include <cstdio>
+
+namespace decouple {
+
+std::string ClipSplit::rig_name(int j) const {
+  const int r = mapped.rig_joint(j);
+  return r < 0 ? std::string() : input.skeleton.joints[r].name;
+}
+
+Result<ClipSplit> split_whole_clip(const Decoupler& model, Clip input, const MapRequest& request, const SplitSettings& settings,
+                                   const std::string& source) {
+  Result<ModelClip> mapped = model.on_model(input, request, source);
+  if (!mapped) return mapped.status().error();
+  ClipSplit s;
+  s.input = std::move(input);
+  s.mapped = std::move(mapped).value();
+  s.settings = model.model().features;
+  const Clip& clip = s.mapped.clip;
+  Result<ClipFeatures> features = extract_clip_features(clip, s.settings);
+  if (!features) return located(source, features.status().error());
+  s.features = std::move(features).value();
+  Result<std::vector<Quat>> b = model.predict(clip, s.features, source);
+  if (!b) return b.status().error();
+  s.layers = split_clip(clip, b.value(), model.global_joints(clip.skeleton), settings.filter);
+  if (!settings.foot_fix) {
+    s.mechanics = s.layers.mechanics;
+    return s;
+  }
+  Result<Clip> fixed = fix_feet(s.layers.mechanics, clip, s.features, s.settings, FootFixOptions{}, source);
+  if (!fixed) return fixed.status().error();
+  s.mechanics = std::move(fixed).value();
+  return s;
+}
+
+Clip additive_layer(const Clip& mechanics, const Clip& original) {
+  Clip d = original;
+  for (std::size_t i = 0; i < d.rotations.size(); ++i) d.rotations[i] = additive_rotation(mechanics.rotations[i], original.rotations[i]);
+  for (std::size_t i = 0; i < d.translations.size(); ++i) d.translations[i] = original.translations[i] - mechanics.translations[i];
+  return d;
+}
+
+std::string frame_activity_header(const std::vector<std::pair<int, std::string>>& columns) {
+  std::string header = "time_s";
+  for (const auto& c : columns) header += "," + c.second;
+  return header + '\n';
+}
+
+void append_frame_activity(std::string& out, double time_s, const float* activity,
+                           const std::vector<std::pair<int, std::string>>& columns) {
+  append_fixed(out, time_s, 5, false);
+  for (const auto& c : columns) {
+    out += ',';
+    append_fixed(out, activity[c.first], 3, false);
+  }
+  out += '\n';
+}
+
+std::string activity_csv(const std::vector<JointActivity>& activity) {
+  std::string csv = "joint,mean_activity,max_activity,mean_expression_deg\n";
+  for (const JointActivity& a : activity) {
+    if (a.joint.empty()) continue;
+    char row[160];
+    std::snprintf(row, sizeof row, "%s,%.4f,%.4f,%.3f\n", a.joint.c_str(), a.mean, a.max, a.mean_angle * kDegreesPerRadian);
+    csv += row;
+  }
+  return csv;
+}
+
+namespace {
+
+// A per frame of every model joint a rig joint plays, but the root and hips (A = 0 there): the
+// table `decouple view` colours E*'s joints by.
+std::string frame_activity_table(const ClipSplit& s) {
+  const ClipLayers& l = s.layers;
+  const int joints = l.mechanics.num_joints();
+  std::vector<std::pair<int, std::string>> columns;  // model joint, name on the input's rig
+  for (int j = 0; j < joints; ++j)
+    if (const std::string name = s.rig_name(j);
+        !name.empty() && std::find(l.global_joints.begin(), l.global_joints.end(), j) == l.global_joints.end())
+      columns.emplace_back(j, name);
+  std::string table = frame_activity_header(columns);
+  for (int f = 0; f < l.mechanics.num_frames; ++f)
+    append_frame_activity(table, f * s.input.frame_time, &l.activity[static_cast<std::size_t>(f) * joints], columns);
+  return table;
+}
+
+}  // namespace
+
+Result<std::vector<JointActivity>> write_split_files(const ClipSplit& s, const SplitFiles& files) {
+  if (!files.mechanics.empty() || !files.additive.empty()) {
+    const Clip mechanics = s.mechanics_on_rig();
+    if (!files.mechanics.empty()) DECOUPLE_RETURN_IF_ERROR(write_bvh(mechanics, files.mechanics));
+    if (!files.additive.empty()) DECOUPLE_RETURN_IF_ERROR(write_bvh(additive_layer(mechanics, s.input), files.additive));
+  }
+  if (!files.expression.empty()) DECOUPLE_RETURN_IF_ERROR(write_bvh(s.expression_on_rig(), files.expression));
+  if (!files.network.empty()) DECOUPLE_RETURN_IF_ERROR(write_bvh(s.network_on_rig(), files.network));
+  if (!files.frame_activity.empty()) DECOUPLE_RETURN_IF_ERROR(write_file_atomically(files.frame_activity, frame_activity_table(s)));
+  // On a mapped rig only the rig joints that play a model joint have an activity.
+  std::vector<JointActivity> activity = activity_summary(s.layers);
+  for (int j = 0; j < static_cast<int>(activity.size()); ++j) activity[j].joint = s.rig_name(j);
+  if (!files.activity.empty()) DECOUPLE_RETURN_IF_ERROR(write_file_atomically(files.activity, activity_csv(activity)));
+  return activity;
+}
+
+}  // namespace decouple

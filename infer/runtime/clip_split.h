@@ -1,0 +1,82 @@
+#pragma once
+// The whole-clip split, the one place it is built: a clip on any rig mapped onto the model's
+// skeleton, its dynamics features extracted once (for the network and for the foot fix), the
+// network's body mechanics B, the layers (decoupling/layers.h), the feet of B' held where the
+// input's are (runtime/foot_fix.h), and the layers taken back to the input's rig. `decouple split`,
+// `modulate`, `mix` and `blend` start from it; a take too long to hold is split as a stream instead
+// (runtime/take_split.h), and a live stream frame by frame (runtime/live_session.h), into the
+// same files. Eigen only.
+
+#include "decoupling/layers.h"
+#include "features/clip_features.h"
+#include "runtime/decoupler.h"
+
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace decouple {
+
+/// How a clip is split.
+struct SplitSettings {
+  ActivityFilter filter;
+  bool foot_fix = true;  ///< B' keeps the input's planted feet (the mechanics layer written and edited)
+};
+
+/// A clip's layers, in memory. Rotations follow core/quaternion.h; every clip has the input's
+/// frames and rate.
+struct ClipSplit {
+  Clip input;                ///< the clip as read, on its own rig
+  ModelClip mapped;          ///< the input on the model's skeleton (itself when it has the model's hierarchy)
+  ClipFeatures features;     ///< of mapped.clip, with the model's settings: contacts, floor (model units), actor size
+  ClipLayers layers;         ///< on the model's skeleton: B' (feet not fixed), E*, B, A
+  Clip mechanics;            ///< B' with its feet fixed (SplitSettings::foot_fix), else layers.mechanics; model's skeleton
+  FeatureSettings settings;  ///< the model's features, whose footstep detector drives every edit's foot fix
+
+  /// The layers on the input's rig. Rig joints the model lacks hold the input's rotation in the
+  /// mechanics and network layers and the identity in the expression, so mechanics * expression is
+  /// the input on every joint.
+  Clip mechanics_on_rig() const { return mapped.on_rig(mechanics, input); }
+  Clip expression_on_rig() const { return mapped.on_rig(layers.expression, input, RigMapping::RigOnly::kIdentity); }
+  Clip network_on_rig() const { return mapped.on_rig(layers.network, input); }
+  /// The floor the features and the foot fix used, along the model's up axis, in model units.
+  double floor_height() const { return features.floor_height; }
+  /// The rig's name of model joint `j`, or "" when no rig joint plays it.
+  std::string rig_name(int j) const;
+};
+
+/// Splits `input` (on any rig: `request` says how it is mapped) with `model`. Errors name `source`:
+/// a rig that cannot be mapped, a body the features cannot read.
+Result<ClipSplit> split_whole_clip(const Decoupler& model, Clip input, const MapRequest& request, const SplitSettings& settings,
+                                   const std::string& source);
+
+/// The additive layer that engines apply on top of a base clip, in the joint's own frame (result =
+/// base * D: Blender's NLA Combine, three.js's additive blend mode): per joint D = M^-1 * O, so
+/// `mechanics` M composed with it gives `original` O exactly, whatever M holds. Translations are
+/// added, so theirs are O - M. Same rig and frames.
+Clip additive_layer(const Clip& mechanics, const Clip& original);
+
+/// The files of a split folder; a path "" skips that file. Written new (inside a StagedFolder).
+struct SplitFiles {
+  std::string mechanics, expression, network;  ///< BVH: B' (feet fixed), E*, B
+  std::string additive;                        ///< BVH: the additive layer M^-1 O
+  std::string frame_activity;                  ///< CSV: A per frame and joint (frame_activity_header)
+  std::string activity;                        ///< CSV: mean and largest A and mean E* per joint (activity_csv)
+};
+
+/// Writes `split`'s layers on the input's rig to `files`. Returns the per-joint activity (model
+/// joints, named on the input's rig; joints without a rig joint left out), for a report.
+Result<std::vector<JointActivity>> write_split_files(const ClipSplit& split, const SplitFiles& files);
+
+/// expression.activity.csv, shared by the whole-clip and the streaming split: the header
+/// "time_s,<name>..." and one row per frame, time in seconds to 5 decimals and A to 3.
+/// `columns` are (joint index into `activity`, name) pairs.
+std::string frame_activity_header(const std::vector<std::pair<int, std::string>>& columns);
+void append_frame_activity(std::string& out, double time_s, const float* activity, const std::vector<std::pair<int, std::string>>& columns);
+
+/// activity.csv: "joint,mean_activity,max_activity,mean_expression_deg", one row per entry of
+/// `activity` whose joint name is not empty (A to 4 decimals, E* in degrees to 3).
+std::string activity_csv(const std::vector<JointActivity>& activity);
+
+}  // namespace decouple
