@@ -24,3 +24,11 @@ need() {
 skate() { "$bin" metrics --json "$1" ${2:+--floor "$2"} | jq -r '.foot_skate.ratio'; }
 # floor_of CLIP: the floor decouple metrics finds for CLIP (file units).
 floor_of() { "$bin" metrics --json "$1" | jq -r '.floor_height'; }
+# need_built_data DIR...: stops the study with one line unless build/bin/decouple is built and each
+# DIR is below $data (DECOUPLE_DATA_DIR, default ../shared/mocap).
+need_built_data() {
+  [ -x build/bin/decouple ] || { echo "run.sh: error: build/bin/decouple not found; build first (scripts/test.sh)" >&2; exit 1; }
+  for dir in "$@"; do
+    [ -d "$data/$dir" ] || { echo "run.sh: error: $data/$dir not found (set DECOUPLE_DATA_DIR)" >&2; exit 1; }
+  done
+}

@@ -3,7 +3,7 @@
 # Threads: the streaming split writes its layers on a second thread (runtime/take_split.cpp).
 find_package(Threads REQUIRED)
 decouple_library(runtime
-  SOURCES runtime/clip_split.cpp runtime/decoupler.cpp runtime/foot_fix.cpp runtime/kernels.cpp runtime/live_decoupler.cpp runtime/live_session.cpp runtime/model_file.cpp runtime/network.cpp runtime/take_split.cpp
+  SOURCES runtime/actor.cpp runtime/clip_split.cpp runtime/decoupler.cpp runtime/foot_fix.cpp runtime/kernels.cpp runtime/live_decoupler.cpp runtime/live_session.cpp runtime/model_file.cpp runtime/network.cpp runtime/take_split.cpp
   DEPENDS decoupling features motion core
   PUBLIC_LIBRARIES Threads::Threads)
 target_include_directories(decouple_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -18,6 +18,7 @@ target_include_directories(decouple_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 decouple_check_includes(cli ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 add_executable(decouple
   cli/main.cpp
+  cli/calibrate_command.cpp
   cli/clip_commands.cpp
   cli/command_support.cpp
   cli/data_commands.cpp

@@ -69,6 +69,14 @@ if [ -f "$data/expressive/05_02.bvh" ]; then
     echo "== a Bandai Namco clip (another rig) split by the shipped model through skeleton mapping"
     build/bin/decouple map models/cmu-neutral-300.dcm "$bandai" | tail -2
     build/bin/decouple split models/cmu-neutral-300.dcm "$bandai" --out "$out/bandai_bye"
+    # A person the model never saw: calibrated on one of their neutral walks, so their own posture
+    # leaves E* on their other takes (README.md, "Calibrating to a person").
+    walk="$data/bandai/neutral/dataset-1_walk_normal_001.bvh"
+    if [ -f "$walk" ]; then
+      echo "== the Bandai actor calibrated on one neutral walk, then their wave split with it"
+      build/bin/decouple calibrate models/cmu-neutral-300.dcm "$walk" -o "$out/bandai_actor.yaml" 2>/dev/null | head -6
+      build/bin/decouple split models/cmu-neutral-300.dcm "$bandai" --actor "$out/bandai_actor.yaml" --out "$out/bandai_bye_calibrated"
+    fi
   fi
 else
   echo "== no real clips in $data: the shipped model's example is skipped"

@@ -266,6 +266,32 @@ elif [ -n "${DECOUPLE_REQUIRE_DATA:-}" ]; then
   failed=$((failed + 1))
   echo "FAILED stream-saved-map: DECOUPLE_REQUIRE_DATA is set but $mixamo is missing"
 fi
+# Issue 26: an actor calibration from neutral takes, used by every command that decouples, and
+# refused for another model or rig.
+bandai_walk="$data/bandai/neutral/dataset-1_walk_normal_001.bvh"
+if [ -n "$data" ] && [ -f "$bandai_walk" ] && [ -f "$mixamo" ]; then
+  shipped_model="$src/models/cmu-neutral-300.dcm"
+  other_walk="$data/bandai/neutral/dataset-1_walk_normal_002.bvh"
+  check calibrate-table 0 '^\| RightForeArm \| [0-9.]+ \| [0-9.]+ \|$' "$bin" calibrate "$shipped_model" "$bandai_walk" -o "$tmp/actor.yaml"
+  check calibrate-file 0 '^rig: "22 joints, [0-9a-f]{16}"$' grep '^rig:' "$tmp/actor.yaml"
+  # The other walk of the same person: E* falls (5 to 2 degrees in experiments/calibration).
+  check split-with-actor 0 '^lower$' sh -c "\"$bin\" split \"$shipped_model\" \"$other_walk\" --out \"$tmp/w0\" > /dev/null && \"$bin\" split \"$shipped_model\" \"$other_walk\" --out \"$tmp/w1\" --actor \"$tmp/actor.yaml\" > /dev/null && awk -F, 'FNR > 2 { s[FILENAME] += \$4 } END { print (s[ARGV[2]] < 0.6 * s[ARGV[1]]) ? \"lower\" : \"not lower\" }' \"$tmp/w0/activity.csv\" \"$tmp/w1/activity.csv\""
+  check stream-with-actor 0 'HIERARCHY' sh -c "\"$bin\" stream \"$shipped_model\" --actor \"$tmp/actor.yaml\" < \"$other_walk\" 2>/dev/null | head -1"
+  check modulate-with-actor 0 'expressiveness x1.5' "$bin" modulate "$shipped_model" "$other_walk" --gain 1.5 --actor "$tmp/actor.yaml" -o "$tmp/w2.bvh"
+  check mix-with-actors 0 'expressiveness of' "$bin" mix "$shipped_model" --mechanics "$other_walk" --actor "$tmp/actor.yaml" --expression "$mixamo" -o "$tmp/w3.bvh"
+  check actor-other-rig 1 "actor.yaml: error: was made for another rig \(22 joints, [0-9a-f]+\) than .*Gangnam-Style.bvh's" "$bin" split "$shipped_model" "$mixamo" --out "$tmp/w4" --actor "$tmp/actor.yaml"
+  check actor-mix-expression-rig 1 "was made for another rig" "$bin" mix "$shipped_model" --mechanics "$other_walk" --expression "$mixamo" --expression-actor "$tmp/actor.yaml" -o "$tmp/w5.bvh"
+  check actor-other-model 1 "actor.yaml: error: was made with another model file" "$bin" split "$model" "$other_walk" --out "$tmp/w6" --actor "$tmp/actor.yaml"
+  sed 's/^\(  "Neck": {offset_deg: \)[0-9.]*/\190.000/' "$tmp/actor.yaml" > "$tmp/edited.yaml"
+  check actor-edited-angle 1 "edited.yaml:[0-9]+: error: joints.Neck.offset_deg: 90.000 is not the quaternion's angle" "$bin" split "$shipped_model" "$other_walk" --out "$tmp/w7" --actor "$tmp/edited.yaml"
+  check actor-not-a-calibration 1 "gangnam.yaml: error: not an actor calibration" "$bin" split "$shipped_model" "$other_walk" --out "$tmp/w8" --actor "$tmp/gangnam.yaml"
+  # A take that is not neutral among neutral ones is named.
+  check calibrate-warns-styled-take 0 "calibrate: warning: .*dataset-1_dance-short_normal_001.bvh does not look neutral" "$bin" calibrate "$shipped_model" "$bandai_walk" "$other_walk" "$data/bandai/neutral/dataset-1_walk-left_normal_001.bvh" "$data/bandai/expressive/dataset-1_dance-short_normal_001.bvh" -o "$tmp/actor2.yaml"
+  check calibrate-two-rigs 1 "Gangnam-Style.bvh: error: is on another rig than" "$bin" calibrate "$shipped_model" "$bandai_walk" "$mixamo" -o "$tmp/actor3.yaml"
+elif [ -n "${DECOUPLE_REQUIRE_DATA:-}" ]; then
+  failed=$((failed + 1))
+  echo "FAILED calibrate: DECOUPLE_REQUIRE_DATA is set but $bandai_walk is missing"
+fi
 check unknown-command 2 "^decouple: error: unknown command 'spilt' \(did you mean 'split'\?\); commands: info, resample" "$bin" spilt
 check unknown-command-far 2 "^decouple: error: unknown command 'nosuchcmd'; commands:" "$bin" nosuchcmd
 check synth-negative-seed 105 "--seed: must be a whole number \(digits only, no sign\), got '-1'" "$bin" synth --out "$tmp/c3" --seed -1

@@ -3,6 +3,7 @@
 // model's skeleton and on another rig.
 
 #include "motion/bvh.h"
+#include "runtime/actor.h"
 #include "runtime/clip_split.h"
 #include "runtime/foot_fix.h"
 #include "runtime/live_session.h"
@@ -10,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 namespace decouple {
@@ -78,7 +80,7 @@ TEST(ClipSplit, IsTheSplitThenTheFootFixWithTheFeaturesExtractedOnce) {
   // On the model's skeleton the layers on the rig are the layers.
   EXPECT_EQ(s.value().mechanics_on_rig().rotations, fixed.rotations);
   // Without the foot fix the mechanics are B'.
-  Result<ClipSplit> unfixed = split_whole_clip(model, clip, {}, SplitSettings{{}, false}, clips.front());
+  Result<ClipSplit> unfixed = split_whole_clip(model, clip, {}, SplitSettings{{}, false, {}}, clips.front());
   ASSERT_TRUE(unfixed.ok()) << unfixed.message();
   EXPECT_EQ(unfixed.value().mechanics.rotations, l.mechanics.rotations);
 }
@@ -155,6 +157,83 @@ TEST(LiveSession, RefusesSettingsItCannotRun) {
   options.group = 1;
   options.latency_frames = -1;
   EXPECT_FALSE(LiveSession::create(model, clip.skeleton, clip.frame_time, std::nullopt, options, {}, "take.bvh").ok());
+}
+
+// A made-up actor: a constant turn of 3 to 15 degrees, in the parent's frame (O' = D_j O), on every
+// joint the model splits but those of the legs. The legs' rotations feed the features (the thighs
+// directly, the feet through the contacts), so an offset there changes the network's B itself: a
+// constant removed from the residual cannot undo that (the shipped model's arms then move by up to
+// 45 degrees; the calibration's note in experiments/calibration says what is left).
+bool leg_joint(const std::string& name) {
+  for (const char* part : {"HipJoint", "Leg", "Foot", "Toe"})
+    if (name.find(part) != std::string::npos) return true;
+  return false;
+}
+Clip with_actor(Clip clip, const std::vector<int>& global) {
+  for (int j = 0; j < clip.num_joints(); ++j) {
+    if (std::find(global.begin(), global.end(), j) != global.end() || leg_joint(clip.skeleton.joints[j].name)) continue;
+    const double degrees = 3.0 + 12.0 * std::abs(std::sin(1.7 * j));  // 3 to 15
+    const Eigen::Vector3d axis = Eigen::Vector3d(std::cos(j), std::sin(2.0 * j), 0.5).normalized();
+    const Quat d(Eigen::AngleAxisd(degrees * kRadiansPerDegree, axis));
+    for (int f = 0; f < clip.num_frames; ++f) {
+      Quat& q = clip.rotations[static_cast<std::size_t>(f) * clip.num_joints() + j];
+      q = (d * q).normalized();
+    }
+  }
+  return clip;
+}
+
+TEST(ActorCalibration, RemovesAnActorsConstantPostureFromAnotherTake) {
+  const std::string dir = testing::data_dir();
+  Result<Clip> a = read_bvh(dir + "/neutral/02_01.bvh"), b = read_bvh(dir + "/neutral/02_02.bvh");
+  if ((!a.ok() || !b.ok()) && testing::data_is_optional()) GTEST_SKIP() << a.message();
+  ASSERT_TRUE(a.ok() && b.ok()) << a.message() << b.message();
+  const Decoupler model = shipped_model();
+  const std::vector<int> global = model.global_joints(a.value().skeleton);
+  const Clip actor_a = with_actor(a.value(), global), actor_b = with_actor(b.value(), global);
+  // Calibrated on one take of the actor, a split of the other.
+  const ClipSplit calibration = split_whole_clip(model, actor_a, {}, SplitSettings{{}, false, {}}, "a").value();
+  Result<ActorCalibration> actor = calibrate_actor(model, {calibration}, {"a"}, ActivityFilter{});
+  ASSERT_TRUE(actor.ok()) << actor.message();
+  const ClipSplit calibrated = split_whole_clip(model, actor_b, {}, SplitSettings{{}, true, actor.value().offset}, "b").value();
+  const ClipSplit plain = split_whole_clip(model, actor_b, {}, {}, "b").value();
+  // The original takes, calibrated the same way: the subject's own constant goes there too.
+  const ClipSplit own = split_whole_clip(model, a.value(), {}, SplitSettings{{}, false, {}}, "a").value();
+  Result<ActorCalibration> subject = calibrate_actor(model, {own}, {"a"}, ActivityFilter{});
+  ASSERT_TRUE(subject.ok()) << subject.message();
+  const ClipSplit original = split_whole_clip(model, b.value(), {}, SplitSettings{{}, true, subject.value().offset}, "b").value();
+  // Per joint, the mean E* of the calibrated split is that of the original take's split.
+  const std::vector<JointActivity> want = activity_summary(original.layers), got = activity_summary(calibrated.layers),
+                                   uncalibrated = activity_summary(plain.layers);
+  double worst = 0.0, worst_uncalibrated = 0.0;
+  for (std::size_t j = 0; j < want.size(); ++j) {
+    worst = std::max(worst, std::abs(got[j].mean_angle - want[j].mean_angle));
+    worst_uncalibrated = std::max(worst_uncalibrated, std::abs(uncalibrated[j].mean_angle - want[j].mean_angle));
+  }
+  EXPECT_LT(worst * kDegreesPerRadian, 0.5);
+  EXPECT_GT(worst_uncalibrated * kDegreesPerRadian, 5.0);  // what the calibration removed
+  // The made-up actor leaves the network's input alone: its B is the original take's.
+  EXPECT_LT(largest_difference(calibrated.layers.network, original.layers.network), 1e-9);
+  // The layers still compose to the input on every joint.
+  const Clip& o = calibrated.mapped.clip;
+  double composed = 0.0;
+  for (std::size_t i = 0; i < o.rotations.size(); ++i)
+    if (std::find(global.begin(), global.end(), static_cast<int>(i % o.num_joints())) == global.end())
+      composed = std::max(
+          composed, angle_between(calibrated.layers.expression.rotations[i] * calibrated.layers.mechanics.rotations[i], o.rotations[i]));
+  EXPECT_LT(composed, 1e-9);
+  // A calibration is for one model and one rig.
+  EXPECT_TRUE(check_actor(actor.value(), model, actor_b.skeleton, "actor.yaml", "b.bvh").ok());
+  Skeleton other = actor_b.skeleton;
+  other.joints.back().name += "_renamed";
+  const Status rig = check_actor(actor.value(), model, other, "actor.yaml", "b.bvh");
+  ASSERT_FALSE(rig.ok());
+  EXPECT_EQ(rig.message().rfind("actor.yaml: error: was made for another rig", 0), 0u) << rig.message();
+  ActorCalibration foreign = actor.value();
+  foreign.model_checksum ^= 1;
+  const Status m = check_actor(foreign, model, actor_b.skeleton, "actor.yaml", "b.bvh");
+  ASSERT_FALSE(m.ok());
+  EXPECT_EQ(m.message().rfind("actor.yaml: error: was made with another model file", 0), 0u) << m.message();
 }
 
 }  // namespace

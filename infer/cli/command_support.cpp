@@ -91,9 +91,6 @@ void add_clip_read_options(CLI::App* cmd, ClipReadOptions& options) {
   });
 }
 
-namespace {
-
-// `count` finite numbers from the list at `key` of `map`.
 Result<std::vector<double>> numbers_at(ConfigMap& map, const std::string& key, std::size_t count) {
   const std::vector<std::string> items = map.text_list(key);
   std::vector<double> out;
@@ -106,6 +103,8 @@ Result<std::vector<double>> numbers_at(ConfigMap& map, const std::string& key, s
   if (out.size() != count) return map.error_at(key, "expected " + std::to_string(count) + " numbers, found " + std::to_string(out.size()));
   return out;
 }
+
+namespace {
 
 // The `mapping:` section of a joint map (joint_map_yaml writes it). Per model joint in `align`
 // and `offset` (and `end_site` where the joint ends a chain); restore() checks that they cover

@@ -14,6 +14,11 @@
 #include <ostream>
 #include <string>
 
+namespace decouple {
+class ConfigMap;          // config/config_reader.h
+struct ActorCalibration;  // runtime/actor.h
+}  // namespace decouple
+
 namespace decouple::cli {
 
 /// Reports what commands return: the first failure's message goes to stderr, and the process then
@@ -74,6 +79,22 @@ Result<MapRequest> read_joint_map(const std::string& path);
 /// decision (RigMapping::frozen), which read_joint_map gives back as MapRequest::frozen.
 std::string joint_map_yaml(const Skeleton& model, const Skeleton& rig, const RigMapping& m, double floor, const std::string& clip);
 
+/// `count` finite numbers from the YAML list at `key` of `map`; errors name the file and line.
+Result<std::vector<double>> numbers_at(ConfigMap& map, const std::string& key, std::size_t count);
+
+/// `decouple calibrate MODEL TAKE...`: an actor calibration (runtime/actor.h) from neutral takes.
+void add_calibrate_command(CLI::App& app, Reporter& reporter);
+/// Reads an actor calibration that `decouple calibrate` wrote (YAML: model checksum, rig, per
+/// joint the offset as degrees and a quaternion, its spread, the takes). Errors name the file,
+/// line and key.
+Result<ActorCalibration> read_actor(const std::string& path);
+/// The actor's constant per model joint for a clip on `rig` from the calibration file `path` ("" =
+/// none: empty), checked against `model` and the rig (check_actor); errors name the file.
+Result<std::vector<Quat>> actor_offsets(const std::string& path, const Decoupler& model, const Skeleton& rig, const std::string& clip);
+/// Registers an actor calibration option (`--actor FILE`, or another `name`) on `cmd`.
+void add_actor_option(CLI::App* cmd, std::string& path, const std::string& name = "--actor",
+                      const std::string& what = "the clip's performer");
+
 /// Registers `--joint-map FILE` on `cmd`.
 void add_joint_map_option(CLI::App* cmd, std::string& path);
 
@@ -85,6 +106,7 @@ struct ModelOptions {
   std::string joint_map;  ///< "" = joints matched by role, rest pose, units and up axis found
   double activity_gain = 2.0, activity_exponent = 4.0;
   std::string precision = "float32";  ///< a precision_name (runtime/network.h)
+  std::string actor;                  ///< the clip's performer's calibration (--actor), "" for none
   ActivityFilter filter() const { return ActivityFilter{activity_gain, activity_exponent}; }
 };
 /// Registers ModelOptions on `cmd` (the model as the first positional argument).

@@ -151,8 +151,12 @@ Result<Model> load_model(const ModelOptions& o) {
 
 // One clip (on any rig) split into its layers (runtime/clip_split.h). The editing commands fix
 // the feet of their edit, not of B', so they split without the foot fix.
-Result<ClipSplit> split_clip_on(const Model& m, Clip clip, const std::string& path, const ActivityFilter& filter, bool foot_fix = false) {
-  return split_whole_clip(m.decoupler, std::move(clip), m.request, SplitSettings{filter, foot_fix}, path);
+// `actor` is the performer's calibration file ("" for none).
+Result<ClipSplit> split_clip_on(const Model& m, Clip clip, const std::string& path, const ActivityFilter& filter, const std::string& actor,
+                                bool foot_fix = false) {
+  Result<std::vector<Quat>> offsets = actor_offsets(actor, m.decoupler, clip.skeleton, path);
+  if (!offsets) return offsets.status().error();
+  return split_whole_clip(m.decoupler, std::move(clip), m.request, SplitSettings{filter, foot_fix, std::move(offsets).value()}, path);
 }
 
 Result<ClipSplit> load_and_split(const ModelOptions& o, const std::string& path) {
@@ -160,7 +164,7 @@ Result<ClipSplit> load_and_split(const ModelOptions& o, const std::string& path)
   if (!m) return m.status().error();
   Result<Clip> clip = read_clip(path, o.read);
   if (!clip) return clip.status().error();
-  return split_clip_on(m.value(), std::move(clip).value(), path, o.filter());
+  return split_clip_on(m.value(), std::move(clip).value(), path, o.filter(), o.actor);
 }
 
 // Which joints an edit touches and by how much (--joints, --gain), on the model's skeleton; rig
@@ -236,6 +240,9 @@ Status split_streaming(const SplitOptions& o, const Decoupler& model, BvhFileRea
   TakeSplitOptions options;
   options.filter = o.filter();
   options.foot_fix = !o.no_foot_fix;
+  Result<std::vector<Quat>> actor = actor_offsets(o.actor, model, take.header().skeleton, o.clip);
+  if (!actor) return actor.status();
+  options.actor = std::move(actor).value();
   TakeSplitFiles files;
   static_cast<SplitFiles&>(files) = split_files(folder, o.additive);
   files.shown_folder = o.out;
@@ -262,7 +269,7 @@ Status run_split(const SplitOptions& o) {
   Result<Clip> input = read_clip(o.clip, o.read);
   if (!input) return input.status();
   // mechanics.bvh is a clip to use: its feet stay where the input's are while they are down.
-  Result<ClipSplit> s = split_clip_on(m.value(), std::move(input).value(), o.clip, o.filter(), !o.no_foot_fix);
+  Result<ClipSplit> s = split_clip_on(m.value(), std::move(input).value(), o.clip, o.filter(), o.actor, !o.no_foot_fix);
   if (!s) return s.status();
   const ClipSplit& split = s.value();
   const Clip& clip = split.input;
@@ -336,7 +343,8 @@ struct LayerPair {
   int frames = 0;
 };
 
-Result<LayerPair> load_pair(const ModelOptions& o, const std::string& path_a, const std::string& path_b) {
+// `actor_b` is clip B's performer's calibration (o.actor is clip A's).
+Result<LayerPair> load_pair(const ModelOptions& o, const std::string& path_a, const std::string& path_b, const std::string& actor_b) {
   Result<Model> m = load_model(o);
   if (!m) return m.status().error();
   Result<Clip> a = read_clip(path_a, o.read);
@@ -345,9 +353,9 @@ Result<LayerPair> load_pair(const ModelOptions& o, const std::string& path_a, co
   if (!b) return b.status().error();
   Result<std::pair<Clip, Clip>> timed = match_timing(a.value(), b.value(), false, path_b);
   if (!timed) return timed.status().error();
-  Result<ClipSplit> la = split_clip_on(m.value(), timed.value().first, path_a, o.filter());
+  Result<ClipSplit> la = split_clip_on(m.value(), timed.value().first, path_a, o.filter(), o.actor);
   if (!la) return la.status().error();
-  Result<ClipSplit> lb = split_clip_on(m.value(), timed.value().second, path_b, o.filter());
+  Result<ClipSplit> lb = split_clip_on(m.value(), timed.value().second, path_b, o.filter(), actor_b);
   if (!lb) return lb.status().error();
   const int frames = timed.value().first.num_frames;
   return LayerPair{std::move(la).value(), std::move(lb).value(), frames};
@@ -378,7 +386,7 @@ Result<WeightedPath> parse_weighted_path(const std::string& text) {
 }
 
 struct MixOptions : ModelOptions {
-  std::string mechanics, out, length = "trim", joints, gain;
+  std::string mechanics, out, length = "trim", joints, gain, expression_actor;
   bool no_foot_fix = false;
   std::vector<std::string> expression;
 };
@@ -420,11 +428,11 @@ Status run_mix(const MixOptions& o) {
     frames = std::min(frames, timed.value().first.num_frames);
     expression.push_back(std::move(timed.value().second));
   }
-  Result<ClipSplit> mechanics = split_clip_on(m.value(), fit_length(a.value(), frames), o.mechanics, o.filter());
+  Result<ClipSplit> mechanics = split_clip_on(m.value(), fit_length(a.value(), frames), o.mechanics, o.filter(), o.actor);
   if (!mechanics) return mechanics.status();
   std::vector<ClipSplit> splits;
   for (std::size_t i = 0; i < sources.size(); ++i) {
-    Result<ClipSplit> s = split_clip_on(m.value(), fit_length(expression[i], frames), sources[i].path, o.filter());
+    Result<ClipSplit> s = split_clip_on(m.value(), fit_length(expression[i], frames), sources[i].path, o.filter(), o.expression_actor);
     if (!s) return s.status();
     splits.push_back(std::move(s).value());
   }
@@ -459,7 +467,7 @@ bool parse_window(const std::string& text, double& start, double& end) {
 }
 
 struct BlendOptions : ModelOptions {
-  std::string a, b, out, mechanics_window, expression_window;
+  std::string a, b, out, mechanics_window, expression_window, actor_b;
   bool naive = false, no_foot_fix = false;
 };
 
@@ -471,7 +479,7 @@ Status run_blend(const BlendOptions& o) {
     return error_at("blend", "--naive blends whole poses over --mechanics-window alone; leave out --expression-window (or --naive)");
   if (!o.naive && !parse_window(o.expression_window, e0, e1))
     return error_at("blend", "--expression-window must be T2:T3 seconds with 0 <= T2 <= T3, got '" + o.expression_window + "'");
-  Result<LayerPair> p = load_pair(o, o.a, o.b);
+  Result<LayerPair> p = load_pair(o, o.a, o.b, o.actor_b.empty() ? o.actor : o.actor_b);
   if (!p) return p.status();
   // A window that opens after the last frame blends nothing: a mistake (frames for seconds?).
   const ClipSplit& a = p.value().a;
@@ -537,6 +545,7 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
                     "Output folder: mechanics.bvh, expression.bvh, network.bvh, activity.csv (per joint), expression.activity.csv "
                     "(per frame and joint)")
         ->required();
+    add_actor_option(cmd, o->actor);
     cmd->add_flag(
         "--render", o->render,
         "Also write split.png (original, body mechanics and expressiveness side by side) and activity.png (A per joint over time)");
@@ -560,6 +569,7 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
                     "arms=1.5,head=0.5,*=1 (parts not named keep 1)")
         ->required();
     add_joint_selection_option(cmd, o->joints);
+    add_actor_option(cmd, o->actor);
     add_foot_fix_option(cmd, o->no_foot_fix);
     cmd->add_option("-o,--output", o->out, "Output BVH")->required();
     cmd->callback(reporter.callback([o] { return run_modulate(*o); }));
@@ -580,6 +590,8 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
         ->capture_default_str();
     add_joint_selection_option(cmd, o->joints);
     cmd->add_option("--gain", o->gain, "Scale of the mixed-in expressiveness, 0 to 4, or per body part and joint: arms=1.5,head=0.5,*=1");
+    add_actor_option(cmd, o->actor, "--actor", "the mechanics clip's performer");
+    add_actor_option(cmd, o->expression_actor, "--expression-actor", "the expression clips' performer");
     add_foot_fix_option(cmd, o->no_foot_fix);
     cmd->add_option("-o,--output", o->out, "Output BVH")->required();
     cmd->callback(reporter.callback([o] { return run_mix(*o); }));
@@ -593,6 +605,8 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
     cmd->add_option("--mechanics-window", o->mechanics_window, "T0:T1 seconds over which body mechanics goes from A to B")->required();
     cmd->add_option("--expression-window", o->expression_window, "T2:T3 seconds over which expressiveness goes from A to B");
     cmd->add_flag("--naive", o->naive, "The ordinary whole-pose blend over the mechanics window, to compare against");
+    add_actor_option(cmd, o->actor, "--actor", "the performer of A (and of B unless --actor-b)");
+    add_actor_option(cmd, o->actor_b, "--actor-b", "B's performer");
     add_foot_fix_option(cmd, o->no_foot_fix);
     cmd->add_option("-o,--output", o->out, "Output BVH")->required();
     cmd->callback(reporter.callback([o] { return run_blend(*o); }));

@@ -239,6 +239,9 @@ Status run_stream(const StreamOptions& o) {
   options.foot_fix = !o.no_foot_fix;
   options.latency_frames = static_cast<int>(std::lround(o.latency / frame_time));
   options.layers = {mechanics, !mechanics, false};
+  Result<std::vector<Quat>> actor = actor_offsets(o.actor, d.value(), skeleton, source);
+  if (!actor) return actor.status();
+  options.actor = std::move(actor).value();
   // Each frame is flushed as it is made: a live consumer waits for it.
   auto write_frame = [&](const LiveFrame& f) {
     std::cout << writer.line(mechanics ? f.mechanics : f.expression, f.translations) << std::flush;
@@ -307,6 +310,7 @@ void add_stream_command(CLI::App& app, Reporter& reporter) {
                   "is all it uses): with --floor at split's floor the stream then writes what split does")
       ->capture_default_str()
       ->check(number_in(0.0, 10.0));
+  add_actor_option(cmd, o->actor);
   add_foot_fix_option(cmd, o->no_foot_fix);
   cmd->callback(reporter.callback([o] { return run_stream(*o); }));
 }

@@ -29,7 +29,10 @@ Result<ClipSplit> split_whole_clip(const Decoupler& model, Clip input, const Map
   s.features = std::move(features).value();
   Result<std::vector<Quat>> b = model.predict(clip, s.features, source);
   if (!b) return b.status().error();
-  s.layers = split_clip(clip, b.value(), model.global_joints(clip.skeleton), settings.filter);
+  if (!settings.actor.empty() && static_cast<int>(settings.actor.size()) != clip.num_joints())
+    return error_at(source, "the actor calibration holds " + std::to_string(settings.actor.size()) + " joints, the model " +
+                                std::to_string(clip.num_joints()));
+  s.layers = split_clip(clip, b.value(), model.global_joints(clip.skeleton), settings.filter, settings.actor);
   if (!settings.foot_fix) {
     s.mechanics = s.layers.mechanics;
     return s;

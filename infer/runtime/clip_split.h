@@ -22,6 +22,9 @@ namespace decouple {
 struct SplitSettings {
   ActivityFilter filter;
   bool foot_fix = true;  ///< B' keeps the input's planted feet (the mechanics layer written and edited)
+  /// The actor's constant C_j per model joint (ActorCalibration::offset, runtime/actor.h), removed
+  /// from the residual before the activity filter; empty for none.
+  std::vector<Quat> actor;
 };
 
 /// A clip's layers, in memory. Rotations follow core/quaternion.h; every clip has the input's

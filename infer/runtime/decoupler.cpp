@@ -1,5 +1,6 @@
 #include "runtime/decoupler.h"
 
+#include "core/bytes.h"
 #include "core/file_io.h"
 #include "features/clip_features.h"
 #include "motion/rest_pose.h"
@@ -24,6 +25,7 @@ Result<Decoupler> Decoupler::from_bytes(std::string_view bytes, const std::strin
   d.model_ = std::make_shared<const ModelData>(std::move(m).value());
   d.network_ = Network::from(*d.model_, options);
   d.reference_error_ = decouple::reference_error(*d.model_, *d.network_);
+  d.checksum_ = fnv1a(bytes.data(), bytes.size());
   const double tolerance = reference_tolerance(d.model_->storage, d.network_->precision());
   if (!(d.reference_error_ <= tolerance))
     return error_at(source, "the model's reference outputs differ from the runtime's by " + std::to_string(d.reference_error_) +

@@ -7,6 +7,7 @@
 #include "motion/retarget.h"
 #include "runtime/network.h"
 
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
@@ -60,6 +61,8 @@ class Decoupler {
   const Network& network() const { return *network_; }
   /// Largest difference between the runtime and LibTorch on the embedded references.
   double reference_error() const { return reference_error_; }
+  /// FNV-1a of the model file's bytes: what a calibration (runtime/actor.h) was made with.
+  std::uint64_t checksum() const { return checksum_; }
 
   /// Success when `skeleton` has the model's hierarchy (joint names and parents; bone lengths may
   /// differ). Otherwise the message names `source` and the joints that differ.
@@ -94,6 +97,7 @@ class Decoupler {
   std::shared_ptr<const ModelData> model_;
   std::shared_ptr<const Network> network_;
   double reference_error_ = 0.0;
+  std::uint64_t checksum_ = 0;
 };
 
 }  // namespace decouple

@@ -1,6 +1,7 @@
 #include "runtime/live_decoupler.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 
 namespace decouple {
@@ -30,6 +31,13 @@ Result<LiveDecoupler> LiveDecoupler::create(const Decoupler& model, const Skelet
   return live;
 }
 
+void LiveDecoupler::set_actor(const std::vector<Quat>& actor) {
+  actor_inverse_.clear();
+  if (actor.empty()) return;
+  assert(static_cast<int>(actor.size()) == joints_);
+  for (const int j : pose_joints_) actor_inverse_.push_back(actor[j].conjugate());
+}
+
 void LiveDecoupler::features(const Quat* rotations, const Eigen::Vector3d* translations, float* out) noexcept {
   if (!floor_known_) {
     extractor_.set_floor_height(extractor_.contact_height(rotations, translations));
@@ -52,7 +60,8 @@ void LiveDecoupler::layers(const Quat* rotations, const float* pose, Quat* mecha
     const float* q = &pose[4 * static_cast<std::size_t>(k)];
     predictions_[k] = quat_normalize(Quat(q[0], q[1], q[2], q[3]));  // the network's output is not unit
   }
-  split_joints(originals_.data(), predictions_.data(), n, filter_, joint_layers_.data());
+  split_joints(originals_.data(), predictions_.data(), n, filter_, joint_layers_.data(),
+               actor_inverse_.empty() ? nullptr : actor_inverse_.data());
   // The pose layout is every joint but the root and the hips, which stay O in both layers.
   if (mechanics) std::copy_n(rotations, joints_, mechanics);
   if (expression) std::copy_n(rotations, joints_, expression);

@@ -50,6 +50,10 @@ class LiveDecoupler {
   /// ClipLayers::activity holds it). Does not allocate.
   void activity(float* out) const noexcept;
 
+  /// Removes an actor's constant from every frame's residual before the activity filter
+  /// (split_joints): `actor` [skeleton joints] C_j (runtime/actor.h), or empty for none.
+  void set_actor(const std::vector<Quat>& actor);
+
   /// Starts a new take: forgets the feature history (velocities, contacts, air time). A floor
   /// taken from the first frame is taken again from the next one.
   void reset();
@@ -75,7 +79,7 @@ class LiveDecoupler {
   int joints_ = 0;
   std::vector<int> pose_joints_;  // pose layout entry k -> skeleton joint
   std::vector<float> features_, pose_;
-  std::vector<Quat> originals_, predictions_;
+  std::vector<Quat> originals_, predictions_, actor_inverse_;  // the last [pose joints], or empty
   std::vector<JointLayers> joint_layers_;
 };
 

@@ -38,6 +38,7 @@ struct LiveSessionOptions {
   int latency_frames = 0;  ///< frames held back before they come out (0: each comes out as it goes in)
   int group = 1;           ///< frames whose network runs at once, 1 to Network::kMaxFrames (more latency, same outputs)
   LiveLayers layers;
+  std::vector<Quat> actor;  ///< the actor's constant per model joint (runtime/actor.h), or empty for none
 };
 
 /// One frame's layers as it comes out of a session; the pointers live until the next push.

@@ -255,6 +255,7 @@ Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const 
   session_options.latency_frames = options.foot_fix ? look_ahead_frames(FootFixOptions{}, header.frame_time) : 0;
   session_options.group = Network::kMaxFrames;
   session_options.layers = {true, true, true};
+  session_options.actor = options.actor;
   Result<LiveSession> made = LiveSession::create(model, skeleton, header.frame_time, std::nullopt, session_options, emit, source);
   if (!made) return made.status().error();
   LiveSession& session = made.value();

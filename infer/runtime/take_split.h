@@ -25,7 +25,8 @@ namespace decouple {
 
 struct TakeSplitOptions {
   ActivityFilter filter;
-  bool foot_fix = true;  ///< mechanics keeps the take's planted feet (runtime/foot_fix.h)
+  bool foot_fix = true;     ///< mechanics keeps the take's planted feet (runtime/foot_fix.h)
+  std::vector<Quat> actor;  ///< the actor's constant per joint (runtime/actor.h), or empty for none
 };
 
 /// Where each output goes: the files of a split folder (runtime/clip_split.h), and the output

@@ -41,6 +41,13 @@ char* write_fixed(char* at, double v, int decimals, bool trim);
 /// The same appended to `out`.
 void append_fixed(std::string& out, double v, int decimals, bool trim);
 
+/// `v` as 16 lower-case hexadecimal digits (checksums in files and messages).
+inline std::string hex_text(unsigned long long v) {
+  char buffer[24];
+  std::snprintf(buffer, sizeof buffer, "%016llx", v);
+  return buffer;
+}
+
 /// A YAML double-quoted scalar: backslash, quote and control characters escaped, so any path or
 /// name reads back as it was.
 std::string yaml_quoted(const std::string& text);

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cassert>
 #include <cmath>
 
 namespace decouple {
@@ -47,12 +48,15 @@ Eigen::Array<double, kSplitBlock, 1> ActivityFilter::activities(const Eigen::Arr
 
 double ActivityFilter::activity(double angle) const { return activities(JointLanes::Constant(angle))[0]; }
 
-void split_joints(const Quat* original, const Quat* predicted, int count, const ActivityFilter& filter, JointLayers* out) noexcept {
+void split_joints(const Quat* original, const Quat* predicted, int count, const ActivityFilter& filter, JointLayers* out,
+                  const Quat* actor_inverse) noexcept {
   for (int at = 0; at < count; at += kSplitBlock) {
     const int n = std::min(kSplitBlock, count - at);
     // Spare lanes are identities on both sides: E = 1, angle 0.
     const QuatLanes<kSplitBlock> o = QuatLanes<kSplitBlock>::load(original + at, n);
-    const QuatLanes<kSplitBlock> e = (o * QuatLanes<kSplitBlock>::load(predicted + at, n).conjugate()).canonical();
+    QuatLanes<kSplitBlock> raw = o * QuatLanes<kSplitBlock>::load(predicted + at, n).conjugate();
+    if (actor_inverse) raw = QuatLanes<kSplitBlock>::load(actor_inverse + at, n) * raw;
+    const QuatLanes<kSplitBlock> e = raw.canonical();
     const JointLanes s = (e.x * e.x + e.y * e.y + e.z * e.z).sqrt();
     const JointLanes angle = 2.0 * atan2_first_quadrant(s, e.w);  // in [0, pi] on the canonical hemisphere
     const JointLanes activity = filter.activities(angle);
@@ -83,7 +87,7 @@ JointLayers split_joint(const Quat& original, const Quat& predicted, const Activ
 }
 
 ClipLayers split_clip(const Clip& o, const std::vector<Quat>& predicted, const std::vector<int>& global_joints,
-                      const ActivityFilter& filter) {
+                      const ActivityFilter& filter, const std::vector<Quat>& actor) {
   ClipLayers l{o, o, o, std::vector<float>(o.rotations.size(), 0.0f), global_joints};
   const int joints = o.num_joints();
   const std::vector<char> global = global_mask(joints, global_joints);
@@ -91,7 +95,9 @@ ClipLayers split_clip(const Clip& o, const std::vector<Quat>& predicted, const s
   for (int j = 0; j < joints; ++j)
     if (!global[j]) split.push_back(j);
   const int n = static_cast<int>(split.size());
-  std::vector<Quat> originals(n), predictions(n);
+  assert(actor.empty() || static_cast<int>(actor.size()) == joints);
+  std::vector<Quat> originals(n), predictions(n), actor_inverse;
+  for (int k = 0; k < n && !actor.empty(); ++k) actor_inverse.push_back(actor[split[k]].conjugate());
   std::vector<JointLayers> layers(n);
   for (int f = 0; f < o.num_frames; ++f) {
     const std::size_t base = static_cast<std::size_t>(f) * joints;
@@ -99,7 +105,7 @@ ClipLayers split_clip(const Clip& o, const std::vector<Quat>& predicted, const s
       originals[k] = o.rotations[base + split[k]];
       predictions[k] = predicted[base + split[k]];
     }
-    split_joints(originals.data(), predictions.data(), n, filter, layers.data());
+    split_joints(originals.data(), predictions.data(), n, filter, layers.data(), actor.empty() ? nullptr : actor_inverse.data());
     for (int k = 0; k < n; ++k) {
       const std::size_t i = base + split[k];
       l.mechanics.rotations[i] = layers[k].mechanics;

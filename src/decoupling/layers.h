@@ -45,7 +45,12 @@ JointLayers split_joint(const Quat& original, const Quat& predicted, const Activ
 /// split_joint for `count` joints: out[i] from original[i] and predicted[i]. Faster per joint (the
 /// angle, activity and partial rotation of a block of joints are computed together) and equal to
 /// split_joint on each, which is this with count 1. Does not allocate.
-void split_joints(const Quat* original, const Quat* predicted, int count, const ActivityFilter& filter, JointLayers* out) noexcept;
+/// `actor_inverse` ([count], may be null) removes an actor's constant (runtime/actor.h) before the
+/// activity filter: the residual is C_i^-1 * O * B^-1 with actor_inverse[i] = C_i^-1, so a pose
+/// that differs from B by the actor's constant alone has no expression; B' = E*^-1 O takes the
+/// constant, and E* * B' = O still holds.
+void split_joints(const Quat* original, const Quat* predicted, int count, const ActivityFilter& filter, JointLayers* out,
+                  const Quat* actor_inverse = nullptr) noexcept;
 
 /// Both layers of a whole clip on its skeleton.
 struct ClipLayers {
@@ -58,9 +63,10 @@ struct ClipLayers {
 
 /// Builds the layers of `original` from the per-frame predictions `predicted` ([frames * joints]
 /// local rotations; entries for the root and hips are ignored). `global_joints` lists the joints
-/// copied from O unchanged (the root and the hips).
+/// copied from O unchanged (the root and the hips). `actor` ([joints] the actor's constant C_j, or
+/// empty for none) is removed from the residual as split_joints says.
 ClipLayers split_clip(const Clip& original, const std::vector<Quat>& predicted, const std::vector<int>& global_joints,
-                      const ActivityFilter& filter);
+                      const ActivityFilter& filter, const std::vector<Quat>& actor = {});
 
 /// How expressive each joint of a split clip is: the mean and the largest activity A over frames,
 /// and the mean angle of E* (radians, 0 for the root and hips; on neutral motion it is what the method would wrongly call

@@ -1,0 +1,112 @@
+#!/usr/bin/env bash
+# Actor calibration (decouple calibrate, --actor) on people the shipped model never saw: per clip
+# the mean E* angle over the joints the model splits, without and with the performer's
+# calibration, and how well expressive clips separate from neutral ones (AUC of that score).
+#  - Bandai Namco (one actor, another rig): calibrated on one neutral walk
+#    (bandai/neutral/dataset-1_walk_normal_001.bvh), scored on its other neutral clips (walks in
+#    other directions, a run, a dash: other contents), its expressive clips, and each of the 15
+#    styles of bandai/styles against its normal clips.
+#  - HDM05 (three actors, CMU's ASF/AMC skeleton): each calibrated on its first jog, scored on its
+#    other jogs.
+#  - Bandai again, each neutral clip with a calibration on its six other neutral clips: several
+#    kinds of motion in one calibration.
+# Writes experiments/calibration/results.md (and runs/calibration/rows.tsv).
+#
+#   experiments/calibration/run.sh [MODEL]     # from the repository root, after scripts/test.sh built it
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+. experiments/common.sh
+bin=build/bin/decouple
+model=${1:-models/cmu-neutral-300.dcm}
+data=${DECOUPLE_DATA_DIR:-../shared/mocap}
+need_built_data bandai hdm05
+out=runs/calibration
+rm -rf "$out" && mkdir -p "$out"
+rows="$out/rows.tsv"
+: > "$rows"
+
+# score CLIP [ACTOR]: the clip's mean E* angle (degrees) over the joints the model splits (the hips
+# row, which carries O, left out), as experiments/bandai scores it.
+score() {
+  local dir="$out/split"
+  rm -rf "$dir"
+  "$bin" split "$model" "$1" --out "$dir" ${2:+--actor "$2"} > /dev/null
+  awk -F, 'NR > 2 { n++; s += $4 } END { printf "%.3f\n", s / n }' "$dir/activity.csv"
+}
+# row GROUP SET CLIP ACTOR: one line of rows.tsv: group, set, clip, E* without and with ACTOR.
+row() { printf '%s\t%s\t%s\t%s\t%s\n' "$1" "$2" "$(basename "$3")" "$(score "$3")" "$(score "$3" "$4")" >> "$rows"; }
+
+echo "== Bandai: calibrated on one neutral walk"
+bandai_actor="$out/bandai.yaml"
+calibration_take="$data/bandai/neutral/dataset-1_walk_normal_001.bvh"
+"$bin" calibrate "$model" "$calibration_take" -o "$bandai_actor" > "$out/bandai-calibrate.txt" 2>&1
+for clip in "$data"/bandai/neutral/*.bvh; do
+  [ "$clip" = "$calibration_take" ] || row bandai neutral "$clip" "$bandai_actor"
+done
+for clip in "$data"/bandai/expressive/*.bvh; do row bandai expressive "$clip" "$bandai_actor"; done
+tail -n +2 "$data/bandai/styles/MANIFEST.tsv" | while IFS=$'\t' read -r file content style _; do
+  [ "$file" = "$(basename "$calibration_take")" ] && continue
+  row "bandai-styles" "$style" "$data/bandai/styles/$file" "$bandai_actor"
+done
+
+echo "== Bandai: each neutral clip scored with a calibration on the other six (walks, a run, a dash)"
+for clip in "$data"/bandai/neutral/*.bvh; do
+  others=()
+  for c in "$data"/bandai/neutral/*.bvh; do [ "$c" = "$clip" ] || others+=("$c"); done
+  "$bin" calibrate "$model" "${others[@]}" -o "$out/loo.yaml" > /dev/null 2>&1
+  row bandai-loo neutral "$clip" "$out/loo.yaml"
+done
+
+echo "== HDM05: each actor calibrated on their first jog"
+for dir in "$data"/hdm05/*/; do
+  actor=$(basename "$dir")
+  takes=("$dir"*.amc)
+  "$bin" calibrate "$model" "${takes[0]}" -o "$out/hdm05-$actor.yaml" > "$out/hdm05-$actor-calibrate.txt" 2>&1
+  for clip in "${takes[@]:1}"; do row "hdm05-$actor" neutral "$clip" "$out/hdm05-$actor.yaml"; done
+done
+
+# auc GROUP POSITIVE NEGATIVE COLUMN: the AUC of rows of set POSITIVE against rows of set NEGATIVE in
+# GROUP by the score in COLUMN (4 uncalibrated, 5 calibrated): the chance a positive scores higher.
+auc() {
+  awk -F'\t' -v g="$1" -v p="$2" -v n="$3" -v c="$4" '
+    $1 == g && $2 == p { pos[++np] = $c } $1 == g && $2 == n { neg[++nn] = $c }
+    END { for (i = 1; i <= np; i++) for (j = 1; j <= nn; j++) s += (pos[i] > neg[j]) + 0.5 * (pos[i] == neg[j]); printf "%.3f", s / (np * nn) }' "$rows"
+}
+mean() { awk -F'\t' -v g="$1" -v p="$2" -v c="$3" '$1 ~ g && $2 == p { n++; s += $c } END { printf "%.2f", s / n }' "$rows"; }
+count() { awk -F'\t' -v g="$1" -v p="$2" '$1 ~ g && $2 == p { n++ } END { print n + 0 }' "$rows"; }
+{
+  echo "# Actor calibration on people the model never saw"
+  echo
+  echo "Made by \`experiments/calibration/run.sh\` with \`$model\` on $(date -u +%Y-%m-%d). Score per clip: the mean"
+  echo "angle of E* over the joints the model splits and the frames (degrees; on neutral clips lower is better)."
+  echo "Calibrated: \`decouple calibrate\` on one neutral take of the same person, then \`split --actor\`; the"
+  echo "calibration take itself is never scored."
+  echo
+  echo "| clips | count | mean E* uncalibrated | mean E* calibrated |"
+  echo "|---|---|---|---|"
+  for set in neutral expressive; do echo "| Bandai $set | $(count '^bandai$' $set) | $(mean '^bandai$' $set 4) | $(mean '^bandai$' $set 5) |"; done
+  echo "| Bandai styles (all 15, every content) | $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal"' "$rows" | wc -l) | $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal" { n++; s += $4 } END { printf "%.2f", s / n }' "$rows") | $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal" { n++; s += $5 } END { printf "%.2f", s / n }' "$rows") |"
+  echo "| Bandai styles: normal | $(count '^bandai-styles$' normal) | $(mean '^bandai-styles$' normal 4) | $(mean '^bandai-styles$' normal 5) |"
+  echo "| Bandai neutral, each calibrated on the six others | $(count '^bandai-loo$' neutral) | $(mean '^bandai-loo$' neutral 4) | $(mean '^bandai-loo$' neutral 5) |"
+  echo "| HDM05 neutral jogs (3 actors) | $(count '^hdm05' neutral) | $(mean '^hdm05' neutral 4) | $(mean '^hdm05' neutral 5) |"
+  echo
+  echo "Separation (AUC of the clip score; 0.5 is chance, 1 every styled clip above every neutral one):"
+  echo
+  echo "| positives against negatives | uncalibrated | calibrated |"
+  echo "|---|---|---|"
+  echo "| Bandai expressive against Bandai neutral | $(auc bandai expressive neutral 4) | $(auc bandai expressive neutral 5) |"
+  for style in $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal" { print $2 }' "$rows" | sort -u); do
+    echo "| Bandai $style against normal | $(auc bandai-styles "$style" normal 4) | $(auc bandai-styles "$style" normal 5) |"
+  done
+  echo
+  echo "Per clip (Bandai neutral and expressive, Bandai neutral calibrated on the others (bandai-loo), HDM05):"
+  echo
+  echo "| group | set | clip | E* uncalibrated | E* calibrated |"
+  echo "|---|---|---|---|---|"
+  awk -F'\t' '$1 != "bandai-styles" { printf "| %s | %s | %s | %s | %s |\n", $1, $2, $3, $4, $5 }' "$rows"
+  echo
+  echo "The Bandai calibration (\`decouple calibrate\`'s table):"
+  echo
+  grep '^|' "$out/bandai-calibrate.txt"
+} > experiments/calibration/results.md
+echo "experiments/calibration/results.md: $(wc -l < "$rows") clips scored"

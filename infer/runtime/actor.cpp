@@ -1,0 +1,128 @@
+#include "runtime/actor.h"
+
+#include "core/bytes.h"
+#include "core/text.h"
+
+#include <algorithm>
+
+namespace decouple {
+
+std::string rig_signature(const Skeleton& rig) {
+  std::uint64_t h = fnv1a("rig", 3);
+  for (const Joint& j : rig.joints) {
+    h = fnv1a(j.name.data(), j.name.size(), h);
+    const std::int32_t parent = j.parent;
+    h = fnv1a(&parent, sizeof parent, h);
+  }
+  return std::to_string(rig.size()) + " joints, " + hex_text(h);
+}
+
+namespace {
+
+// The frames of a take that enter the means: every frame, or kCalibrationFramesPerTake of them
+// evenly spread.
+std::vector<int> sampled_frames(int frames) {
+  std::vector<int> out;
+  const int step = std::max(1, (frames + kCalibrationFramesPerTake - 1) / kCalibrationFramesPerTake);
+  for (int f = 0; f < frames; f += step) out.push_back(f);
+  return out;
+}
+
+// The raw residual E = O * B^-1 of joint `j` at frame `f` of a split.
+Quat raw_residual(const ClipSplit& s, int f, int j) { return s.mapped.clip.rotation(f, j) * s.layers.network.rotation(f, j).conjugate(); }
+
+// The median of `values` (not empty).
+double median(std::vector<double> values) {
+  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+  return values[values.size() / 2];
+}
+
+}  // namespace
+
+Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vector<ClipSplit>& splits,
+                                         const std::vector<std::string>& paths, const ActivityFilter& filter) {
+  if (splits.empty() || splits.size() != paths.size()) return error_at("calibrate", "give one or more neutral takes of the person");
+  const Skeleton& skeleton = model.model().skeleton;
+  const int joints = skeleton.size();
+  ActorCalibration a;
+  a.model_checksum = model.checksum();
+  a.rig = rig_signature(splits.front().input.skeleton);
+  for (const Joint& j : skeleton.joints) a.joints.push_back(j.name);
+  for (std::size_t t = 1; t < splits.size(); ++t)
+    if (rig_signature(splits[t].input.skeleton) != a.rig)
+      return error_at(paths[t], "is on another rig than " + paths.front() + " (" + rig_signature(splits[t].input.skeleton) + " against " +
+                                    a.rig + "): calibrate each rig on its own takes");
+  // Judged: joints the network predicts that a rig joint plays (the others hold no residual).
+  a.judged.assign(joints, 0);
+  const std::vector<int> global = model.global_joints(skeleton);
+  for (int j = 0; j < joints; ++j)
+    a.judged[j] = std::find(global.begin(), global.end(), j) == global.end() && splits.front().mapped.rig_joint(j) >= 0;
+  a.offset.assign(joints, Quat::Identity());
+  a.spread_deg.assign(joints, 0.0);
+  std::vector<std::vector<int>> frames;
+  for (const ClipSplit& s : splits) frames.push_back(sampled_frames(s.input.num_frames));
+  std::vector<Quat> residuals;
+  for (int j = 0; j < joints; ++j) {
+    if (!a.judged[j]) continue;
+    residuals.clear();
+    for (std::size_t t = 0; t < splits.size(); ++t)
+      for (const int f : frames[t]) residuals.push_back(raw_residual(splits[t], f, j));
+    if (residuals.empty()) continue;
+    a.offset[j] = mean_rotation(residuals.data(), static_cast<int>(residuals.size()));
+    if (a.offset[j].w() < 0) a.offset[j].coeffs() = -a.offset[j].coeffs();  // one sign in the file: w >= 0
+    double spread = 0.0;
+    for (const Quat& e : residuals) spread += angle_between(e, a.offset[j]);
+    a.spread_deg[j] = spread / static_cast<double>(residuals.size()) * kDegreesPerRadian;
+  }
+  for (std::size_t t = 0; t < splits.size(); ++t) {
+    CalibrationTake take{paths[t], splits[t].input.num_frames};
+    long n = 0;
+    for (const int f : frames[t])
+      for (int j = 0; j < joints; ++j) {
+        if (!a.judged[j]) continue;
+        const double angle = quat_angle(a.offset[j].conjugate() * raw_residual(splits[t], f, j));
+        take.residual_deg += angle * kDegreesPerRadian;
+        take.activity += filter.activity(angle);
+        ++n;
+      }
+    take.residual_deg /= static_cast<double>(std::max(1L, n));
+    take.activity /= static_cast<double>(std::max(1L, n));
+    a.takes.push_back(take);
+  }
+  return a;
+}
+
+Status check_actor(const ActorCalibration& actor, const Decoupler& model, const Skeleton& rig, const std::string& actor_source,
+                   const std::string& clip_source) {
+  if (actor.model_checksum != model.checksum())
+    return error_at(actor_source, "was made with another model file (checksum " + hex_text(actor.model_checksum) + ", this model's " +
+                                      hex_text(model.checksum()) + "): calibrate again with this model");
+  if (actor.rig != rig_signature(rig))
+    return error_at(actor_source, "was made for another rig (" + actor.rig + ") than " + clip_source + "'s (" + rig_signature(rig) +
+                                      "): calibrate on takes of this rig");
+  if (actor.offset.size() != static_cast<std::size_t>(model.model().skeleton.size()))
+    return error_at(actor_source,
+                    "holds " + std::to_string(actor.offset.size()) + " joints, the model " + std::to_string(model.model().skeleton.size()));
+  return Status::success();
+}
+
+std::vector<int> unlike_takes(const ActorCalibration& actor) {
+  std::vector<int> out;
+  const int n = static_cast<int>(actor.takes.size());
+  if (n < 2) return out;
+  for (int t = 0; t < n; ++t) {
+    std::vector<double> residual, activity;
+    for (int u = 0; u < n; ++u)
+      if (u != t) {
+        residual.push_back(actor.takes[u].residual_deg);
+        activity.push_back(actor.takes[u].activity);
+      }
+    const double r = median(residual), a = median(activity);
+    const CalibrationTake& take = actor.takes[t];
+    if ((take.residual_deg > 1.5 * r && take.residual_deg > r + 1.0) || (take.activity > 1.5 * a && take.activity > a + 0.05))
+      out.push_back(t);
+  }
+  return out;
+}
+
+}  // namespace decouple

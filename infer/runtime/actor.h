@@ -1,0 +1,59 @@
+#pragma once
+// Actor calibration: what is constant about one person against the model. A model trained on a
+// few people reads anyone else's own way of standing and moving (a head carried forward, arms held
+// out, a turned-out foot) as expression, on neutral takes as much as on styled ones. Their neutral
+// takes measure it: per model joint the mean of the raw residual E = O * B^-1 over the takes'
+// frames (a rotation mean of unit quaternions), C_j. Splits of that person's other takes then
+// remove it before the activity filter (split_joints): the residual becomes C_j^-1 * O * B^-1, so a
+// neutral take has E* near the identity and a styled take keeps what differs from the person's
+// neutral. C_j goes to B', the body mechanics, and E* * B' = O still holds. Eigen only.
+
+#include "runtime/clip_split.h"
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace decouple {
+
+/// One take a calibration was measured on.
+struct CalibrationTake {
+  std::string path;
+  int frames = 0;
+  double residual_deg = 0.0;  ///< mean angle of C_j^-1 E_j over its frames and the judged joints, degrees
+  double activity = 0.0;      ///< mean activity A of the judged joints once C is removed
+};
+
+struct ActorCalibration {
+  std::uint64_t model_checksum = 0;  ///< Decoupler::checksum of the model it was made with
+  std::string rig;                   ///< rig_signature of the takes' rig
+  std::vector<std::string> joints;   ///< the model's joints, in skeleton order
+  std::vector<Quat> offset;          ///< [model joints] C_j; the identity on joints not judged
+  std::vector<double> spread_deg;    ///< [model joints] mean angle of C_j^-1 E_j over the frames, degrees (0 where not judged)
+  std::vector<char> judged;          ///< [model joints] 1 where a rig joint plays a joint the network predicts
+  std::vector<CalibrationTake> takes;
+};
+
+/// A rig's identity for a calibration: its joint count and a hash of its joint names and parents,
+/// e.g. "31 joints, 9f0c...". Units, offsets and motion do not enter it.
+std::string rig_signature(const Skeleton& rig);
+
+/// The calibration of one person from `splits` (split_whole_clip of their neutral takes, without
+/// an actor; `paths` names them, one per split). Every take must be on one rig. At most
+/// kCalibrationFramesPerTake frames of each take, evenly spread, enter the means, so a long take does
+/// not outweigh the others by more than that. `filter` scores each take's activity.
+Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vector<ClipSplit>& splits,
+                                         const std::vector<std::string>& paths, const ActivityFilter& filter);
+constexpr int kCalibrationFramesPerTake = 4000;
+
+/// Success when `actor` was made with `model` and for `rig`; else one line naming `actor_source`
+/// and what differs (`clip_source` the clip it was to serve).
+Status check_actor(const ActorCalibration& actor, const Decoupler& model, const Skeleton& rig, const std::string& actor_source,
+                   const std::string& clip_source);
+
+/// The takes of a calibration that do not look neutral: a take whose residual or activity is far
+/// above the other takes' (more than 1.5 times their median and at least 1 degree or 0.05 above
+/// it). Indices into actor.takes; empty with one take (nothing to compare with).
+std::vector<int> unlike_takes(const ActorCalibration& actor);
+
+}  // namespace decouple
