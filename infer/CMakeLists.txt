@@ -3,10 +3,14 @@
 # Threads: the streaming split writes its layers on a second thread (runtime/take_split.cpp).
 find_package(Threads REQUIRED)
 decouple_library(runtime
-  SOURCES runtime/actor.cpp runtime/clip_split.cpp runtime/decoupler.cpp runtime/foot_fix.cpp runtime/kernels.cpp runtime/live_decoupler.cpp runtime/live_session.cpp runtime/model_file.cpp runtime/network.cpp runtime/take_split.cpp
+  SOURCES runtime/actor.cpp runtime/clip_split.cpp runtime/decoupler.cpp runtime/edits.cpp runtime/foot_fix.cpp runtime/kernels.cpp runtime/live_decoupler.cpp runtime/live_session.cpp runtime/model_file.cpp runtime/network.cpp runtime/take_split.cpp
   DEPENDS decoupling features motion core
   PUBLIC_LIBRARIES Threads::Threads)
 target_include_directories(decouple_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+# The user's YAML files for the runtime: joint maps and actor calibrations (command line and Python).
+decouple_library(files SOURCES files/user_files.cpp DEPENDS runtime config decoupling features motion core)
+target_include_directories(decouple_files PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 # Pictures of clips (cairo).
 find_package(PkgConfig REQUIRED)
@@ -30,7 +34,7 @@ add_executable(decouple
 )
 set_target_properties(decouple PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_include_directories(decouple PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(decouple PRIVATE decouple_runtime decouple_metrics decouple_render decouple_data decouple_config decouple_synth CLI11::CLI11 nlohmann_json::nlohmann_json decouple_settings)
+target_link_libraries(decouple PRIVATE decouple_files decouple_runtime decouple_metrics decouple_render decouple_data decouple_config decouple_synth CLI11::CLI11 nlohmann_json::nlohmann_json decouple_settings)
 
 # The web viewer: its files and three.js (from the committed package-lock.json) in the build tree.
 set(DECOUPLE_VIEWER_BUILD_DIR ${PROJECT_BINARY_DIR}/viewer)

@@ -5,6 +5,7 @@
 
 #include "core/result.h"
 #include "decoupling/layers.h"
+#include "files/user_files.h"
 #include "motion/asf_amc.h"
 #include "runtime/decoupler.h"
 
@@ -13,11 +14,6 @@
 #include <functional>
 #include <ostream>
 #include <string>
-
-namespace decouple {
-class ConfigMap;          // config/config_reader.h
-struct ActorCalibration;  // runtime/actor.h
-}  // namespace decouple
 
 namespace decouple::cli {
 
@@ -69,28 +65,8 @@ void add_view_command(CLI::App& app, Reporter& reporter);
 /// default SS.asf beside SS_TT.amc) and `--amc-fps HZ` (AMC files carry no frame rate; CMU's 120).
 void add_clip_read_options(CLI::App* cmd, ClipReadOptions& options);
 
-/// Reads a joint map (`--joint-map FILE`, YAML): `joints` (model joint: rig joint, "" to leave a
-/// model joint at rest), `rest` (auto, zero-pose, from-motion), `units` (model units per rig unit,
-/// 0 = from the actor's height) and `up` (auto, x, -x, y, -y, z, -z: the rig's world up). Errors
-/// name the file, line and key.
-Result<MapRequest> read_joint_map(const std::string& path);
-/// A joint map that holds all of mapping `m` of a clip (named `clip`) onto `model`: the joints,
-/// its rest, units, the offline split's `floor` (model units), and a `mapping:` section with every
-/// decision (RigMapping::frozen), which read_joint_map gives back as MapRequest::frozen.
-std::string joint_map_yaml(const Skeleton& model, const Skeleton& rig, const RigMapping& m, double floor, const std::string& clip);
-
-/// `count` finite numbers from the YAML list at `key` of `map`; errors name the file and line.
-Result<std::vector<double>> numbers_at(ConfigMap& map, const std::string& key, std::size_t count);
-
 /// `decouple calibrate MODEL TAKE...`: an actor calibration (runtime/actor.h) from neutral takes.
 void add_calibrate_command(CLI::App& app, Reporter& reporter);
-/// Reads an actor calibration that `decouple calibrate` wrote (YAML: model checksum, rig, per
-/// joint the offset as degrees and a quaternion, its spread, the takes). Errors name the file,
-/// line and key.
-Result<ActorCalibration> read_actor(const std::string& path);
-/// The actor's constant per model joint for a clip on `rig` from the calibration file `path` ("" =
-/// none: empty), checked against `model` and the rig (check_actor); errors name the file.
-Result<std::vector<Quat>> actor_offsets(const std::string& path, const Decoupler& model, const Skeleton& rig, const std::string& clip);
 /// Registers an actor calibration option (`--actor FILE`, or another `name`) on `cmd`.
 void add_actor_option(CLI::App* cmd, std::string& path, const std::string& name = "--actor",
                       const std::string& what = "the clip's performer");

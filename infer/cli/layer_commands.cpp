@@ -16,6 +16,7 @@
 #include "render/renderer.h"
 #include "runtime/clip_split.h"
 #include "runtime/decoupler.h"
+#include "runtime/edits.h"
 #include "runtime/foot_fix.h"
 #include "runtime/take_split.h"
 
@@ -167,31 +168,6 @@ Result<ClipSplit> load_and_split(const ModelOptions& o, const std::string& path)
   return split_clip_on(m.value(), std::move(clip).value(), path, o.filter(), o.actor);
 }
 
-// Which joints an edit touches and by how much (--joints, --gain), on the model's skeleton; rig
-// joint names are accepted for a mapped clip.
-Result<JointControl> joint_control(const ClipSplit& s, const std::string& joints, const std::string& gains) {
-  return read_joint_control(s.mapped.clip.skeleton, s.layers.global_joints, joints, gains, 1.0, 0.0, 4.0,
-                            s.mapped.rig_names(s.input.skeleton));
-}
-
-// The foot clean-up of an edit of `source`'s layers on the model's skeleton (runtime/foot_fix.h):
-// its feet follow the source's while they are down. Only legs the edit touched are fixed: a leg
-// whose thigh, knee and ankle `edited` leaves alone keeps the input's pose.
-Result<Clip> fixed_feet(const ClipSplit& source, const Clip& edit, const std::vector<char>& edited, bool enabled,
-                        const std::string& source_name) {
-  if (!enabled) return edit;
-  const FeatureJoints& names = source.settings.joints;
-  FootFixOptions options;
-  const Skeleton& s = edit.skeleton;
-  for (int side = 0; side < 2; ++side) {
-    const int ankle = s.find(side == 0 ? names.left_ankle : names.right_ankle);
-    bool touched = false;
-    for (int j = ankle, k = 0; j >= 0 && k < 3; j = s.joints[j].parent, ++k) touched = touched || edited[j];
-    options.legs[side] = touched;
-  }
-  return fix_feet(edit, source.mapped.clip, source.features, source.settings, options, source_name);
-}
-
 struct SplitOptions : ModelOptions {
   std::string clip, out;
   bool render = false, no_foot_fix = false, additive = false, in_memory = false;
@@ -320,17 +296,11 @@ Status run_modulate(const ModulateOptions& o) {
   Result<ClipSplit> s = load_and_split(o, o.clip);
   if (!s) return s.status();
   const ClipSplit& split = s.value();
-  Result<JointControl> control = joint_control(split, o.joints, o.gain);
+  Result<JointControl> control = edit_control(split, o.joints, o.gain);
   if (!control) return control.status();
-  // A gain of 1 gives the clip back (E* B' = O): such joints count as unedited, so neither the
-  // foot fix nor rounding moves them.
-  std::vector<char> changed = control.value().edited;
-  for (std::size_t j = 0; j < changed.size(); ++j) changed[j] = changed[j] && control.value().gain[j] != 1.0;
-  Result<Clip> fixed = fixed_feet(split, modulate(split.layers, control.value()), changed, !o.no_foot_fix, o.clip);
-  if (!fixed) return fixed.status();
-  Clip edit = split.mapped.on_rig(fixed.value(), split.input);
-  split.mapped.keep_unedited(edit, split.input, changed);
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(edit, o.out));
+  Result<Clip> edit = modulate_split(split, control.value(), !o.no_foot_fix, o.clip);
+  if (!edit) return edit.status();
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(edit.value(), o.out));
   report_stream(o.out) << o.out << ": expressiveness " << (o.gain.find('=') == std::string::npos ? "x" : "by ") << o.gain
                        << (o.joints.empty() ? "" : " on " + o.joints) << '\n';
   return Status::success();
@@ -436,16 +406,13 @@ Status run_mix(const MixOptions& o) {
     if (!s) return s.status();
     splits.push_back(std::move(s).value());
   }
-  std::vector<ExpressionSource> layers;
-  for (std::size_t i = 0; i < sources.size(); ++i) layers.push_back({&splits[i].layers, sources[i].weight});
-  const ClipSplit& ma = mechanics.value();
-  Result<JointControl> control = joint_control(ma, o.joints, o.gain);
+  std::vector<std::pair<const ClipSplit*, double>> weighted_splits;
+  for (std::size_t i = 0; i < sources.size(); ++i) weighted_splits.emplace_back(&splits[i], sources[i].weight);
+  Result<JointControl> control = edit_control(mechanics.value(), o.joints, o.gain);
   if (!control) return control.status();
-  Result<Clip> fixed = fixed_feet(ma, mix(ma.layers, layers, control.value()), control.value().edited, !o.no_foot_fix, o.mechanics);
-  if (!fixed) return fixed.status();
-  Clip edit = ma.mapped.on_rig(fixed.value(), ma.input);
-  ma.mapped.keep_unedited(edit, ma.input, control.value().edited);
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(edit, o.out));
+  Result<Clip> edit = mix_splits(mechanics.value(), weighted_splits, control.value(), !o.no_foot_fix, o.mechanics);
+  if (!edit) return edit.status();
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(edit.value(), o.out));
   std::string from;
   for (const WeightedPath& w : sources)
     from += (from.empty() ? "" : ", ") + w.path + (sources.size() > 1 ? " x" + number_text(w.weight) : "");
@@ -489,17 +456,9 @@ Status run_blend(const BlendOptions& o) {
     if (start > end)
       return error_at("blend", std::string(name) + " opens at " + fixed_text(start, 3) + " s, after the last frame (" + fixed_text(end, 3) +
                                    " s): the blend would never reach clip B");
-  // The feet follow A's before the mechanics window, B's after it, and both weighted within it.
-  const ClipLayers& la = a.layers;
-  const ClipLayers& lb = b.layers;
-  Clip edit = blend(la, lb, m0, m1, e0, e1, o.naive);
-  std::vector<double> weight(edit.num_frames);
-  for (int f = 0; f < edit.num_frames; ++f) weight[f] = blend_weight(f * edit.frame_time, m0, m1);
-  Result<Clip> fixed = edit;
-  if (!o.no_foot_fix)
-    fixed = fix_feet(edit, a.mapped.clip, b.mapped.clip, a.features, b.features, weight, a.settings, FootFixOptions{}, o.a);
-  if (!fixed) return fixed.status();
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(a.mapped.on_rig(fixed.value(), a.input), o.out));
+  Result<Clip> edit = blend_splits(a, b, m0, m1, e0, e1, o.naive, !o.no_foot_fix, o.a);
+  if (!edit) return edit.status();
+  DECOUPLE_RETURN_IF_ERROR(write_bvh(edit.value(), o.out));
   report_stream(o.out) << o.out << ": " << p.value().frames << " frames, " << (o.naive ? "naive blend" : "asynchronous blend") << '\n';
   return Status::success();
 }
