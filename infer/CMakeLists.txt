@@ -57,3 +57,27 @@ if(DECOUPLE_NPM)
     COMMENT "Building the web viewer (npm ci)")
   add_custom_target(viewer ALL DEPENDS ${DECOUPLE_VIEWER_BUILD_DIR}/node_modules/three/build/three.module.js)
 endif()
+
+# The Python module `decouple` (infer/python), for the system python3 and Debian's Blender, which
+# runs it: build/python/decouple.cpython-*.so. The static libraries it links are built as
+# position-independent code for it.
+if(DECOUPLE_BUILD_PYTHON)
+  # The system python3 (Debian's, which Blender runs), not another one first on the PATH.
+  if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 3.9 REQUIRED COMPONENTS Interpreter Development)
+  find_package(pybind11 2.6 CONFIG REQUIRED)
+  set(DECOUPLE_PYTHON_EXECUTABLE ${Python3_EXECUTABLE} CACHE INTERNAL "the python3 the module is built for (its tests run it)")
+  decouple_check_includes(python ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  pybind11_add_module(decouple_python MODULE NO_EXTRAS python/decouple_module.cpp)
+  set_target_properties(decouple_python PROPERTIES OUTPUT_NAME decouple LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python)
+  target_link_libraries(decouple_python PRIVATE decouple_files decouple_runtime decouple_settings)
+  foreach(lib core motion features decoupling config runtime files)
+    set_property(TARGET decouple_${lib} PROPERTY POSITION_INDEPENDENT_CODE ON)
+  endforeach()
+  # Where Debian's python3 looks for modules under the install prefix (/usr/local by default).
+  set(DECOUPLE_PYTHON_INSTALL_DIR lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages
+      CACHE STRING "Where cmake --install puts the Python module, under the prefix")
+  install(TARGETS decouple_python LIBRARY DESTINATION ${DECOUPLE_PYTHON_INSTALL_DIR})
+endif()

@@ -32,6 +32,8 @@ packages=(
   nodejs chromium
   ffmpeg jq gnuplot-nox
   clang libclang-rt-14-dev clang-format
+  python3-dev pybind11-dev python3-numpy python3-pytest  # the Python module (infer/python) and its tests
+  blender                                                # Debian's Blender 3.4: the module imports in it
 )
 if [ "$with_training" = 1 ]; then
   packages+=(libtorch-dev libgloo-dev)  # Gloo's headers: LibTorch's distributed layer (train/distributed.cpp)

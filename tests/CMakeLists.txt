@@ -113,6 +113,24 @@ if(DECOUPLE_BUILD_TESTS)
   add_test(NAME cli.decouple COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}
                                      "${DECOUPLE_DATA_DIR}")
   set_tests_properties(cli.decouple PROPERTIES TIMEOUT 300)
+
+  # The Python module against the command line (pytest, the system python3 the module is built for).
+  if(DECOUPLE_BUILD_PYTHON)
+    add_test(NAME python.pytest COMMAND ${DECOUPLE_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    set_tests_properties(python.pytest PROPERTIES TIMEOUT 300 ENVIRONMENT
+      "PYTHONPATH=${PROJECT_BINARY_DIR}/python;DECOUPLE_BIN=${PROJECT_BINARY_DIR}/bin/decouple;DECOUPLE_SOURCE_DIR=${PROJECT_SOURCE_DIR};DECOUPLE_DATA_DIR=${DECOUPLE_DATA_DIR}")
+    # Debian's Blender runs the system python3: the module imports there too.
+    find_program(DECOUPLE_BLENDER blender)
+    if(DECOUPLE_BLENDER)
+      add_test(NAME python.blender-import
+               COMMAND ${DECOUPLE_BLENDER} -b --factory-startup --python-exit-code 1 --python-expr
+                       "import decouple; m = decouple.load_model('${PROJECT_SOURCE_DIR}/models/cmu-neutral-300.dcm'); print('decouple in Blender:', m.precision, len(m.joint_names), 'joints')")
+      set_tests_properties(python.blender-import PROPERTIES TIMEOUT 120 ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python"
+                           PASS_REGULAR_EXPRESSION "decouple in Blender: float32 31 joints")
+    elseif(DEFINED ENV{CI})
+      message(FATAL_ERROR "CI needs Debian's blender for the Python module's Blender test (scripts/setup.sh installs it)")
+    endif()
+  endif()
 endif()
 
 if(DECOUPLE_BUILD_BENCHMARKS AND DECOUPLE_BUILD_TRAINING)

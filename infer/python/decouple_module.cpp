@@ -1,0 +1,616 @@
+// The `decouple` Python module: a thin layer over the runtime's pipeline (runtime/clip_split.h,
+// runtime/edits.h, runtime/live_session.h, files/user_files.h), so a script gets what the command
+// line gets, bit for bit. Clips cross as numpy arrays: rotations [frames, joints, 4] unit
+// quaternions (w, x, y, z: core/quaternion.h), translations [frames, translated joints, 3] in the
+// clip's units. Errors raise ValueError (bad input) or OSError (a file that cannot be read or
+// written) with the command line's one-line message; long work releases the GIL.
+
+#include "core/file_io.h"
+#include "core/text.h"
+#include "files/user_files.h"
+#include "motion/asf_amc.h"
+#include "motion/bvh.h"
+#include "motion/resample.h"
+#include "runtime/actor.h"
+#include "runtime/clip_split.h"
+#include "runtime/edits.h"
+#include "runtime/live_session.h"
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace py = pybind11;
+
+namespace decouple::python {
+namespace {
+
+// A failed Result as a Python exception: OSError for files that cannot be opened or written,
+// ValueError for everything else.
+struct FileError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+[[noreturn]] void raise(const std::string& message) {
+  for (const char* io : {"cannot open", "cannot write", "cannot read", "cannot create", "cannot rename", "cannot move"})
+    if (message.find(io) != std::string::npos) throw FileError(message);
+  throw std::invalid_argument(message);  // pybind11 raises ValueError
+}
+template <class T>
+T take(Result<T> r) {
+  if (!r) raise(r.message());
+  return std::move(r).value();
+}
+void check(const Status& s) {
+  if (!s.ok()) raise(s.message());
+}
+
+using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+// Rotations and translations of a clip as numpy arrays (copies: a Clip owns its memory).
+py::array_t<double> rotations_of(const Clip& c) {
+  py::array_t<double> out({static_cast<py::ssize_t>(c.num_frames), static_cast<py::ssize_t>(c.num_joints()), py::ssize_t{4}});
+  double* p = out.mutable_data();
+  for (const Quat& q : c.rotations) {
+    *p++ = q.w();
+    *p++ = q.x();
+    *p++ = q.y();
+    *p++ = q.z();
+  }
+  return out;
+}
+py::array_t<double> translations_of(const Clip& c) {
+  py::array_t<double> out({static_cast<py::ssize_t>(c.num_frames), static_cast<py::ssize_t>(c.num_translated), py::ssize_t{3}});
+  double* p = out.mutable_data();
+  for (const Eigen::Vector3d& t : c.translations)
+    for (int k = 0; k < 3; ++k) *p++ = t[k];
+  return out;
+}
+// `values` [n, 4] (w, x, y, z) into `out` (n quaternions), each normalised; ValueError on a
+// quaternion far from unit length or not finite.
+void read_quaternions(const double* values, std::size_t n, Quat* out, const char* what) {
+  for (std::size_t i = 0; i < n; ++i) {
+    const Quat q(values[4 * i], values[4 * i + 1], values[4 * i + 2], values[4 * i + 3]);
+    const double norm = q.norm();
+    if (!std::isfinite(norm) || std::abs(norm - 1.0) > 1e-3)
+      raise(std::string(what) + ": quaternion " + std::to_string(i) + " is not a unit quaternion (w, x, y, z)");
+    out[i] = std::abs(norm - 1.0) < 1e-12 ? q : q.normalized();  // a unit quaternion keeps every bit
+  }
+}
+
+// A clip made from arrays: joints (names, parents, offsets [J, 3]), rotations [F, J, 4],
+// root_positions [F, 3] (the root's position channels; every other joint rotates only), fps.
+Clip clip_from_arrays(const std::vector<std::string>& names, const std::vector<int>& parents, const Array& offsets, const Array& rotations,
+                      const Array& root_positions, double fps) {
+  const std::size_t joints = names.size();
+  if (joints == 0 || parents.size() != joints) raise("from_arrays: give one name and one parent per joint");
+  if (offsets.ndim() != 2 || offsets.shape(0) != static_cast<py::ssize_t>(joints) || offsets.shape(1) != 3)
+    raise("from_arrays: offsets must be [joints, 3]");
+  if (rotations.ndim() != 3 || rotations.shape(1) != static_cast<py::ssize_t>(joints) || rotations.shape(2) != 4)
+    raise("from_arrays: rotations must be [frames, joints, 4] (w, x, y, z)");
+  const py::ssize_t frames = rotations.shape(0);
+  if (root_positions.ndim() != 2 || root_positions.shape(0) != frames || root_positions.shape(1) != 3)
+    raise("from_arrays: root_positions must be [frames, 3]");
+  if (!(fps >= 1.0 && fps <= 1000.0)) raise("from_arrays: fps must be from 1 to 1000");
+  Skeleton s;
+  for (std::size_t j = 0; j < joints; ++j) {
+    Joint joint;
+    joint.name = names[j];
+    joint.parent = parents[j];
+    joint.offset = Eigen::Vector3d(offsets.at(j, 0), offsets.at(j, 1), offsets.at(j, 2));
+    joint.channels = {Channel::Zrotation, Channel::Yrotation, Channel::Xrotation};
+    if (j == 0) joint.channels.insert(joint.channels.begin(), {Channel::Xposition, Channel::Yposition, Channel::Zposition});
+    s.joints.push_back(std::move(joint));
+  }
+  check(s.validate());
+  Clip c = Clip::make(std::move(s), static_cast<int>(frames), 1.0 / fps);
+  read_quaternions(rotations.data(), c.rotations.size(), c.rotations.data(), "from_arrays");
+  for (py::ssize_t f = 0; f < frames; ++f) {
+    const Eigen::Vector3d p(root_positions.at(f, 0), root_positions.at(f, 1), root_positions.at(f, 2));
+    if (!p.allFinite()) raise("from_arrays: root position of frame " + std::to_string(f) + " is not finite");
+    c.set_local_translation(static_cast<int>(f), 0, p);
+  }
+  return c;
+}
+
+// A clip and the name its errors carry (its file, or "clip" when made from arrays).
+struct PyClip {
+  Clip clip;
+  std::string source = "clip";
+};
+
+// A loaded model with what the command line's options give per call.
+struct Model {
+  Decoupler decoupler;
+  std::string path;
+};
+
+Model load_model(const std::string& path, const std::string& precision) {
+  const Precision p = take(parse_precision(precision, "precision"));
+  NetworkOptions options;
+  options.precision = p;
+  py::gil_scoped_release unlocked;
+  return Model{take(Decoupler::load(path, options)), path};
+}
+
+// The whole-clip split of `clip` as `decouple split` makes it (mapping from `joint_map`, the
+// performer's `actor` file).
+ClipSplit split_of(const Model& m, const Clip& clip, const std::string& actor, bool foot_fix, const std::string& joint_map,
+                   const ActivityFilter& filter, const std::string& source) {
+  const MapRequest request = take(read_joint_map(joint_map));
+  std::vector<Quat> offsets = take(actor_offsets(actor, m.decoupler, clip.skeleton, source));
+  return take(split_whole_clip(m.decoupler, clip, request, SplitSettings{filter, foot_fix, std::move(offsets)}, source));
+}
+
+// A live session for Python: frames pushed one at a time, each frame's layers returned as soon as
+// the session lets them out (at once without latency).
+class Live {
+ public:
+  Live(const Model& m, const Clip& rig, double latency, std::optional<double> floor, const std::string& actor, bool foot_fix,
+       const std::string& joint_map, const ActivityFilter& filter)
+      : joints_(rig.num_joints()), translated_(rig.num_translated), model_joints_(m.decoupler.model().skeleton.size()) {
+    const MapRequest request = take(read_joint_map(joint_map));
+    std::optional<RigMapping> mapping;
+    // On another rig the mapping needs motion to read twists from: the rig clip's frames (a saved
+    // mapping in `joint_map` needs none).
+    if (live_needs_mapping(m.decoupler, rig.skeleton, request)) mapping = take(live_mapping(m.decoupler, rig, request, "rig"));
+    LiveSessionOptions options;
+    options.filter = filter;
+    options.foot_fix = foot_fix;
+    options.floor = floor ? floor : request.floor;
+    options.latency_frames = static_cast<int>(std::lround(latency / rig.frame_time));
+    options.layers = {true, true, false};
+    options.actor = take(actor_offsets(actor, m.decoupler, rig.skeleton, "rig"));
+    session_.emplace(take(LiveSession::create(
+        m.decoupler, rig.skeleton, rig.frame_time, std::move(mapping), options, [this](const LiveFrame& f) { collect(f); }, "rig")));
+    rotations_.resize(joints_);
+    translations_.resize(std::max(1, translated_));
+  }
+
+  py::object push(const Array& rotations, const Array& translations) {
+    if (rotations.ndim() != 2 || rotations.shape(0) != joints_ || rotations.shape(1) != 4)
+      raise("push: rotations must be [" + std::to_string(joints_) + ", 4] (w, x, y, z)");
+    if (translations.size() != 3 * static_cast<py::ssize_t>(translated_))
+      raise("push: translations must be [" + std::to_string(translated_) + ", 3] (the joints with position channels)");
+    read_quaternions(rotations.data(), joints_, rotations_.data(), "push");
+    for (int t = 0; t < translated_; ++t) {
+      translations_[t] = Eigen::Vector3d(translations.data()[3 * t], translations.data()[3 * t + 1], translations.data()[3 * t + 2]);
+      if (!translations_[t].allFinite()) raise("push: translations are not finite");
+    }
+    // A push is a few microseconds: it keeps the GIL (releasing it would cost a tenth of that), so
+    // the frames coming out become Python objects at once.
+    session_->push(rotations_.data(), translations_.data());
+    return pop();
+  }
+  py::list finish() {
+    session_->finish();
+    py::list out;
+    for (py::object f = pop(); !f.is_none(); f = pop()) out.append(f);
+    return out;
+  }
+  long frames_in() const { return session_->frames_in(); }
+  double floor() const { return session_->floor_height(); }
+
+ private:
+  // A quaternion array [n, 4] (w, x, y, z) from `q`.
+  static py::array_t<double> quaternions(const Quat* q, int n) {
+    py::array_t<double> a({static_cast<py::ssize_t>(n), py::ssize_t{4}});
+    double* p = a.mutable_data();
+    for (int j = 0; j < n; ++j, p += 4) {
+      p[0] = q[j].w();
+      p[1] = q[j].x();
+      p[2] = q[j].y();
+      p[3] = q[j].z();
+    }
+    return a;
+  }
+  void collect(const LiveFrame& f) {
+    py::dict d;
+    d["index"] = f.index;
+    d["mechanics"] = quaternions(f.mechanics, joints_);
+    d["expression"] = quaternions(f.expression, joints_);
+    d["activity"] = py::array_t<float>(static_cast<py::ssize_t>(model_joints_), f.activity);
+    ready_.push_back(std::move(d));
+  }
+  py::object pop() {
+    if (ready_.empty()) return py::none();
+    py::object d = std::move(ready_.front());
+    ready_.pop_front();
+    return d;
+  }
+
+  int joints_, translated_, model_joints_;
+  std::optional<LiveSession> session_;
+  std::vector<Quat> rotations_;
+  std::vector<Eigen::Vector3d> translations_;
+  std::deque<py::object> ready_;
+};
+
+// A split's layers on the input's rig, as `decouple split` writes them.
+struct Layers {
+  PyClip mechanics, expression, network, additive, mapped;
+  py::array_t<float> activity;  // [frames, model joints]
+  std::vector<std::string> activity_joints;
+  double floor = 0.0;
+};
+
+Layers layers_of(ClipSplit s, const std::string& source) {
+  Layers l;
+  {
+    py::gil_scoped_release unlocked;
+    l.mechanics = {s.mechanics_on_rig(), source};
+    l.expression = {s.expression_on_rig(), source};
+    l.network = {s.network_on_rig(), source};
+    l.additive = {additive_layer(l.mechanics.clip, s.input), source};
+    l.mapped = {s.mapped.clip, source};
+  }
+  const int frames = s.layers.mechanics.num_frames, joints = s.layers.mechanics.num_joints();
+  l.activity = py::array_t<float>({static_cast<py::ssize_t>(frames), static_cast<py::ssize_t>(joints)}, s.layers.activity.data());
+  for (const Joint& j : s.layers.mechanics.skeleton.joints) l.activity_joints.push_back(j.name);
+  l.floor = s.floor_height();
+  return l;
+}
+
+PyClip read_clip_file(const std::string& path, const std::optional<std::string>& asf, const std::optional<double>& fps) {
+  ClipReadOptions options;
+  if (asf || fps) {
+    if (!is_amc_path(path)) raise(error_at(path, "asf and fps are for .amc clips; a BVH file carries its own skeleton and rate").message);
+    if (asf) options.asf = *asf;
+    if (fps) {
+      if (!(*fps >= 1.0 && *fps <= 1000.0)) raise(error_at(path, "fps must be from 1 to 1000").message);
+      options.amc_frame_rate = *fps;
+    }
+  }
+  py::gil_scoped_release unlocked;
+  return PyClip{take(read_clip(path, options)), path};
+}
+
+void bind_clip(py::module_& m) {
+  py::class_<PyClip>(m, "Clip", "A motion clip: a skeleton and its frames (local rotations, the root's position channels).")
+      .def_property_readonly(
+          "joint_names",
+          [](const PyClip& c) -> std::vector<std::string> {
+            std::vector<std::string> n;
+            for (const Joint& j : c.clip.skeleton.joints) n.push_back(j.name);
+            return n;
+          },
+          "Joint names in skeleton order (parents before children).")
+      .def_property_readonly(
+          "parents",
+          [](const PyClip& c) -> std::vector<int> {
+            std::vector<int> p;
+            for (const Joint& j : c.clip.skeleton.joints) p.push_back(j.parent);
+            return p;
+          },
+          "Parent index of each joint (-1 for the root).")
+      .def_property_readonly(
+          "offsets",
+          [](const PyClip& c) {
+            py::array_t<double> out({static_cast<py::ssize_t>(c.clip.num_joints()), py::ssize_t{3}});
+            for (int j = 0; j < c.clip.num_joints(); ++j)
+              for (int k = 0; k < 3; ++k) out.mutable_at(j, k) = c.clip.skeleton.joints[j].offset[k];
+            return out;
+          },
+          "[joints, 3] rest offsets from each joint's parent, in the clip's units.")
+      .def_property_readonly(
+          "fps", [](const PyClip& c) { return c.clip.frame_rate(); }, "Frames per second.")
+      .def_property_readonly(
+          "frame_time", [](const PyClip& c) { return c.clip.frame_time; }, "Seconds between frames.")
+      .def_property_readonly(
+          "frames", [](const PyClip& c) { return c.clip.num_frames; }, "Number of frames.")
+      .def_property_readonly(
+          "rotations", [](const PyClip& c) { return rotations_of(c.clip); },
+          "[frames, joints, 4] local rotations, unit quaternions (w, x, y, z).")
+      .def_property_readonly(
+          "translations", [](const PyClip& c) { return translations_of(c.clip); },
+          "[frames, translated joints, 3] the position channels (the root's, on most rigs), clip units.")
+      .def_property_readonly(
+          "root_positions",
+          [](const PyClip& c) {
+            py::array_t<double> out({static_cast<py::ssize_t>(c.clip.num_frames), py::ssize_t{3}});
+            for (int f = 0; f < c.clip.num_frames; ++f)
+              for (int k = 0; k < 3; ++k) out.mutable_at(f, k) = c.clip.root_position(f)[k];
+            return out;
+          },
+          "[frames, 3] the root joint's position in each frame, clip units.")
+      .def_static(
+          "from_arrays",
+          [](const std::vector<std::string>& names, const std::vector<int>& parents, const Array& offsets, const Array& rotations,
+             const Array& root_positions,
+             double fps) { return PyClip{clip_from_arrays(names, parents, offsets, rotations, root_positions, fps)}; },
+          py::arg("joint_names"), py::arg("parents"), py::arg("offsets"), py::arg("rotations"), py::arg("root_positions"), py::arg("fps"),
+          "A clip from arrays: joint names, parents (-1 for the root, parents first), offsets [joints, 3], rotations "
+          "[frames, joints, 4] (w, x, y, z), root positions [frames, 3], frames per second. The root has position channels.")
+      .def("__repr__", [](const PyClip& c) {
+        return "<decouple.Clip " + c.source + ": " + std::to_string(c.clip.num_frames) + " frames, " + std::to_string(c.clip.num_joints()) +
+               " joints, " + std::to_string(c.clip.frame_rate()) + " fps>";
+      });
+  m.def("read_clip", &read_clip_file, py::arg("path"), py::arg("asf") = py::none(), py::arg("fps") = py::none(),
+        "Reads a clip: BVH, or CMU's AMC with its ASF (`asf`, default SS.asf beside SS_TT.amc; `fps`, default 120).");
+  m.def(
+      "write_bvh",
+      [](const PyClip& c, const std::string& path) {
+        py::gil_scoped_release unlocked;
+        check(write_bvh(c.clip, path));
+      },
+      py::arg("clip"), py::arg("path"), "Writes a clip as BVH, atomically (a temporary file renamed into place).");
+}
+
+}  // namespace
+}  // namespace decouple::python
+
+namespace decouple::python {
+namespace {
+
+ActivityFilter filter_of(double gain, double exponent) {
+  if (!(gain > 0 && std::isfinite(gain)) || !(exponent > 0 && std::isfinite(exponent)))
+    raise("activity_gain and activity_exponent must be positive numbers");
+  return ActivityFilter{gain, exponent};
+}
+
+// A gain as `modulate --gain` takes it: a number, or text such as "arms=1.5,head=0.5".
+std::string gain_text(const py::object& gain) {
+  if (py::isinstance<py::str>(gain)) return gain.cast<std::string>();
+  return shortest_text(gain.cast<double>());
+}
+
+PyClip modulate_clip(const Model& m, const PyClip& c, const py::object& gain, const std::string& joints, const std::string& actor,
+                     bool foot_fix, const std::string& joint_map) {
+  const std::string gains = gain_text(gain);
+  py::gil_scoped_release unlocked;
+  const ClipSplit s = split_of(m, c.clip, actor, false, joint_map, ActivityFilter{}, c.source);
+  const JointControl control = take(edit_control(s, joints, gains));
+  return PyClip{take(modulate_split(s, control, foot_fix, c.source)), c.source};
+}
+
+// The sources of a mix: a clip (weight 1) or (clip, weight) pairs with weights summing to 1
+// within a thousandth, taken in proportion (as `mix --expression a.bvh:0.7 ...`).
+std::vector<std::pair<PyClip, double>> mix_sources(const py::object& expression) {
+  std::vector<std::pair<PyClip, double>> out;
+  if (py::isinstance<PyClip>(expression)) {
+    out.emplace_back(expression.cast<PyClip>(), 1.0);
+    return out;
+  }
+  double total = 0.0;
+  for (const py::handle item : expression) {
+    const auto pair = item.cast<std::pair<PyClip, double>>();
+    if (!(pair.second >= 0.0 && pair.second <= 1.0))
+      raise(error_at("mix", "weight " + number_text(pair.second) + " must be from 0 to 1").message);
+    total += pair.second;
+    out.push_back(pair);
+  }
+  if (out.empty()) raise(error_at("mix", "give an expression clip, or (clip, weight) pairs").message);
+  if (std::abs(total - 1.0) > 1e-3) raise(error_at("mix", "the expression weights sum to " + number_text(total) + ", not 1").message);
+  for (auto& p : out) p.second /= total;
+  return out;
+}
+
+PyClip mix_clips(const Model& m, const PyClip& mechanics, const py::object& expression, const std::string& joints, const std::string& gain,
+                 const std::string& actor, const std::string& expression_actor, bool foot_fix, const std::string& length,
+                 const std::string& joint_map) {
+  if (length != "trim" && length != "loop") raise(error_at("mix", "length must be 'trim' or 'loop'").message);
+  const std::vector<std::pair<PyClip, double>> sources = mix_sources(expression);
+  py::gil_scoped_release unlocked;
+  std::vector<Clip> timed;
+  int frames = mechanics.clip.num_frames;
+  for (const auto& [clip, weight] : sources) {
+    std::pair<Clip, Clip> t = take(match_timing(mechanics.clip, clip.clip, length == "loop", clip.source));
+    frames = std::min(frames, t.first.num_frames);
+    timed.push_back(std::move(t.second));
+  }
+  const ClipSplit a = split_of(m, fit_length(mechanics.clip, frames), actor, false, joint_map, ActivityFilter{}, mechanics.source);
+  std::vector<ClipSplit> splits;
+  for (std::size_t i = 0; i < sources.size(); ++i)
+    splits.push_back(
+        split_of(m, fit_length(timed[i], frames), expression_actor, false, joint_map, ActivityFilter{}, sources[i].first.source));
+  std::vector<std::pair<const ClipSplit*, double>> weighted;
+  for (std::size_t i = 0; i < sources.size(); ++i) weighted.emplace_back(&splits[i], sources[i].second);
+  const JointControl control = take(edit_control(a, joints, gain));
+  return PyClip{take(mix_splits(a, weighted, control, foot_fix, mechanics.source)), mechanics.source};
+}
+
+PyClip blend_clips(const Model& m, const PyClip& a, const PyClip& b, std::pair<double, double> mechanics_window,
+                   std::optional<std::pair<double, double>> expression_window, bool naive, const std::string& actor,
+                   const std::string& actor_b, bool foot_fix, const std::string& joint_map) {
+  auto valid = [](std::pair<double, double> w) {
+    return std::isfinite(w.first) && std::isfinite(w.second) && w.first >= 0 && w.second >= w.first;
+  };
+  if (!valid(mechanics_window)) raise(error_at("blend", "mechanics_window must be (t0, t1) seconds with 0 <= t0 <= t1").message);
+  if (naive && expression_window)
+    raise(error_at("blend", "naive blends whole poses over mechanics_window alone; leave out expression_window").message);
+  if (!naive && !(expression_window && valid(*expression_window)))
+    raise(error_at("blend", "expression_window must be (t2, t3) seconds with 0 <= t2 <= t3").message);
+  const std::pair<double, double> e = expression_window.value_or(std::pair<double, double>{0.0, 0.0});
+  py::gil_scoped_release unlocked;
+  const std::pair<Clip, Clip> timed = take(match_timing(a.clip, b.clip, false, b.source));
+  const ClipSplit sa = split_of(m, timed.first, actor, false, joint_map, ActivityFilter{}, a.source);
+  const ClipSplit sb = split_of(m, timed.second, actor_b.empty() ? actor : actor_b, false, joint_map, ActivityFilter{}, b.source);
+  const double end = (timed.first.num_frames - 1) * timed.first.frame_time;
+  if (mechanics_window.first > end || (!naive && e.first > end))
+    raise(error_at("blend", "a window opens after the last frame: the blend would never reach clip B").message);
+  return PyClip{take(blend_splits(sa, sb, mechanics_window.first, mechanics_window.second, e.first, e.second, naive, foot_fix, a.source)),
+                a.source};
+}
+
+// The calibration of a person from `clips` (their neutral takes), written to `output` when given;
+// returns its offsets and takes as a dict.
+py::dict calibrate_clips(const Model& m, const std::vector<PyClip>& clips, const std::string& output, const std::string& joint_map) {
+  ActorCalibration a;
+  std::vector<int> unlike;
+  {
+    py::gil_scoped_release unlocked;
+    const MapRequest request = take(read_joint_map(joint_map));
+    std::vector<ClipSplit> splits;
+    std::vector<std::string> names;
+    for (const PyClip& c : clips) {
+      splits.push_back(take(split_whole_clip(m.decoupler, c.clip, request, SplitSettings{ActivityFilter{}, false, {}}, c.source)));
+      names.push_back(c.source);
+    }
+    a = take(calibrate_actor(m.decoupler, splits, names, ActivityFilter{}));
+    if (!output.empty()) check(write_file_atomically(output, actor_yaml(a)));
+    unlike = unlike_takes(a);
+  }
+  py::dict joints;
+  for (std::size_t j = 0; j < a.joints.size(); ++j)
+    if (a.judged[j])
+      joints[py::str(a.joints[j])] =
+          py::dict(py::arg("offset_deg") = quat_angle(a.offset[j]) * kDegreesPerRadian, py::arg("spread_deg") = a.spread_deg[j]);
+  py::list takes, warnings;
+  for (const CalibrationTake& t : a.takes)
+    takes.append(py::dict(py::arg("source") = t.path, py::arg("frames") = t.frames, py::arg("residual_deg") = t.residual_deg,
+                          py::arg("activity") = t.activity));
+  for (const int t : unlike) warnings.append(a.takes[t].path);
+  return py::dict(py::arg("joints") = joints, py::arg("takes") = takes, py::arg("not_neutral") = warnings, py::arg("rig") = a.rig);
+}
+
+// Baselines for tests/bench/python_bench.py, timed in C++ in the same process: the median seconds
+// of `repeats` whole-clip splits with the layers on the rig (what Model.split does, without the
+// arrays), and the mean seconds of one LiveSession push over `pushes` pushes of the clip's frames.
+double bench_split(const Model& m, const PyClip& c, int repeats) {
+  py::gil_scoped_release unlocked;
+  std::vector<double> times;
+  for (int r = 0; r < std::max(1, repeats); ++r) {
+    const auto start = std::chrono::steady_clock::now();
+    ClipSplit s = split_of(m, c.clip, "", true, "", ActivityFilter{}, c.source);
+    const Clip mechanics = s.mechanics_on_rig(), expression = s.expression_on_rig(), network = s.network_on_rig();
+    const Clip additive = additive_layer(mechanics, s.input);
+    times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  }
+  std::nth_element(times.begin(), times.begin() + times.size() / 2, times.end());
+  return times[times.size() / 2];
+}
+double bench_push(const Model& m, const PyClip& c, int pushes) {
+  py::gil_scoped_release unlocked;
+  LiveSessionOptions options;
+  options.layers = {true, true, false};
+  long out = 0;
+  LiveSession s = take(LiveSession::create(
+      m.decoupler, c.clip.skeleton, c.clip.frame_time, std::nullopt, options, [&](const LiveFrame&) { ++out; }, c.source));
+  const int frames = std::max(1, c.clip.num_frames), joints = c.clip.num_joints();
+  const auto start = std::chrono::steady_clock::now();
+  for (int i = 0; i < pushes; ++i) {
+    const int f = i % frames;
+    s.push(&c.clip.rotations[static_cast<std::size_t>(f) * joints], c.clip.translations.data() + f * c.clip.num_translated);
+  }
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / std::max(1, pushes);
+}
+
+void bind_model(py::module_& m) {
+  m.def("_bench_split", &bench_split, py::arg("model"), py::arg("clip"), py::arg("repeats"),
+        "Benchmark baseline: median seconds of the C++ split Model.split runs (tests/bench/python_bench.py).");
+  m.def("_bench_push", &bench_push, py::arg("model"), py::arg("clip"), py::arg("pushes"),
+        "Benchmark baseline: mean seconds of one C++ LiveSession push (tests/bench/python_bench.py).");
+  py::class_<Layers>(m, "Layers", "A split's layers on the input's rig, as `decouple split` writes them.")
+      .def_readonly("mechanics", &Layers::mechanics, "B', the body mechanics (feet fixed unless foot_fix=False): mechanics.bvh")
+      .def_readonly("expression", &Layers::expression, "E*, the expressiveness: expression.bvh")
+      .def_readonly("network", &Layers::network, "B, the network's body mechanics: network.bvh")
+      .def_readonly("additive", &Layers::additive, "the additive layer D = B'^-1 O (B' D = O): expression.additive.bvh")
+      .def_readonly("mapped", &Layers::mapped, "the input on the model's skeleton")
+      .def_readonly("activity", &Layers::activity, "[frames, model joints] activity A (0 for the root and hips), float32")
+      .def_readonly("activity_joints", &Layers::activity_joints, "the model's joint names, the columns of activity")
+      .def_readonly("floor", &Layers::floor, "the floor the features and the foot fix used, model units along the model's up axis");
+  py::class_<Live>(m, "Live", "A live session: push frames, get each frame's layers.")
+      .def("push", &Live::push, py::arg("rotations"), py::arg("translations"),
+           "One frame: rotations [joints, 4] (w, x, y, z), translations [translated joints, 3]. Returns the layers of the frame that comes "
+           "out (a dict: index, mechanics and expression [joints, 4], activity [model joints]), or None while the latency fills.")
+      .def("finish", &Live::finish, "The end of the take: the frames still held, as a list of dicts as push returns.")
+      .def_property_readonly("frames_in", &Live::frames_in, "Frames pushed in this take.")
+      .def_property_readonly("floor", &Live::floor, "The floor in use (model units), NaN before the first push without a given one.");
+  py::class_<Model>(m, "Model", "A Decouple model file, verified against its references.")
+      .def_property_readonly("joint_names",
+                             [](const Model& d) -> std::vector<std::string> {
+                               std::vector<std::string> n;
+                               for (const Joint& j : d.decoupler.model().skeleton.joints) n.push_back(j.name);
+                               return n;
+                             })
+      .def_property_readonly("parents",
+                             [](const Model& d) -> std::vector<int> {
+                               std::vector<int> p;
+                               for (const Joint& j : d.decoupler.model().skeleton.joints) p.push_back(j.parent);
+                               return p;
+                             })
+      .def_property_readonly(
+          "pose_joints", [](const Model& d) -> std::vector<std::string> { return d.decoupler.model().pose_joints; },
+          "Joints the network predicts.")
+      .def_property_readonly("feature_names",
+                             [](const Model& d) -> std::vector<std::string> { return d.decoupler.model().features.names(); })
+      .def_property_readonly(
+          "sizes",
+          [](const Model& d) -> std::vector<int> {
+            return std::vector<int>{d.decoupler.network().input_dim(), d.decoupler.network().output_dim()};
+          },
+          "[features in, pose values out]")
+      .def_property_readonly("precision", [](const Model& d) -> std::string { return precision_name(d.decoupler.network().precision()); })
+      .def_property_readonly("checksum", [](const Model& d) -> std::string { return hex_text(d.decoupler.checksum()); })
+      .def(
+          "split",
+          [](const Model& d, const PyClip& c, const std::string& actor, bool foot_fix, const std::string& joint_map, double gain,
+             double exponent) {
+            const ActivityFilter filter = filter_of(gain, exponent);
+            ClipSplit s = [&] {
+              py::gil_scoped_release unlocked;
+              return split_of(d, c.clip, actor, foot_fix, joint_map, filter, c.source);
+            }();
+            return layers_of(std::move(s), c.source);
+          },
+          py::arg("clip"), py::arg("actor") = "", py::arg("foot_fix") = true, py::arg("joint_map") = "", py::arg("activity_gain") = 2.0,
+          py::arg("activity_exponent") = 4.0, "The clip's layers (`decouple split --in-memory`); actor and joint_map are file paths.")
+      .def("modulate", &modulate_clip, py::arg("clip"), py::arg("gain"), py::arg("joints") = "", py::arg("actor") = "",
+           py::arg("foot_fix") = true, py::arg("joint_map") = "",
+           "Expressiveness scaled (`decouple modulate`): gain 1.5, or 'arms=1.5,head=0.5'.")
+      .def("mix", &mix_clips, py::arg("mechanics"), py::arg("expression"), py::arg("joints") = "", py::arg("gain") = "",
+           py::arg("actor") = "", py::arg("expression_actor") = "", py::arg("foot_fix") = true, py::arg("length") = "trim",
+           py::arg("joint_map") = "",
+           "The expression of a clip, or of (clip, weight) pairs, on the body mechanics of another (`decouple mix`).")
+      .def("blend", &blend_clips, py::arg("a"), py::arg("b"), py::arg("mechanics_window"), py::arg("expression_window") = py::none(),
+           py::arg("naive") = false, py::arg("actor") = "", py::arg("actor_b") = "", py::arg("foot_fix") = true, py::arg("joint_map") = "",
+           "From a to b with separate windows (seconds) for the body mechanics and the expressiveness (`decouple blend`).")
+      .def(
+          "map",
+          [](const Model& d, const PyClip& c, const std::string& joint_map) {
+            py::gil_scoped_release unlocked;
+            return PyClip{take(d.decoupler.on_model(c.clip, take(read_joint_map(joint_map)), c.source)).clip, c.source};
+          },
+          py::arg("clip"), py::arg("joint_map") = "", "The clip on the model's skeleton (`decouple map -o`).")
+      .def("calibrate", &calibrate_clips, py::arg("clips"), py::arg("output") = "", py::arg("joint_map") = "",
+           "An actor calibration from a person's neutral takes (`decouple calibrate`), written to output when given.")
+      .def(
+          "live",
+          [](const Model& d, const PyClip& rig, double latency, std::optional<double> floor, const std::string& actor, bool foot_fix,
+             const std::string& joint_map, double gain, double exponent) {
+            return std::make_unique<Live>(d, rig.clip, latency, floor, actor, foot_fix, joint_map, filter_of(gain, exponent));
+          },
+          py::arg("rig"), py::arg("latency") = 0.0, py::arg("floor") = py::none(), py::arg("actor") = "", py::arg("foot_fix") = true,
+          py::arg("joint_map") = "", py::arg("activity_gain") = 2.0, py::arg("activity_exponent") = 4.0,
+          "A live session for poses on rig's skeleton at its frame rate (`decouple stream`); on another rig rig's frames decide the "
+          "mapping "
+          "unless joint_map holds a saved one. latency in seconds holds frames for the foot fix's look-ahead.");
+  m.def("load_model", &load_model, py::arg("path"), py::arg("precision") = "float32",
+        "Loads and verifies a model file (.dcm); precision float32, float16 or bfloat16.");
+}
+
+}  // namespace
+}  // namespace decouple::python
+
+PYBIND11_MODULE(decouple, m) {
+  m.doc() = "Decouple: split motion capture into body mechanics and expressiveness, and edit the layers.";
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const decouple::python::FileError& e) {
+      PyErr_SetString(PyExc_OSError, e.what());
+    }
+  });
+  decouple::python::bind_clip(m);
+  decouple::python::bind_model(m);
+}

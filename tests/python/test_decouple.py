@@ -1,0 +1,213 @@
+"""The Python module `decouple` against the command line: every function gives the CLI's result bit
+for bit on the same input, a live session runs 10,000 pushes without growing, and bad input raises
+ValueError or OSError with the CLI's one-line message, never a crash.
+
+Run by ctest (python.pytest) with PYTHONPATH=build/python, DECOUPLE_BIN=build/bin/decouple,
+DECOUPLE_SOURCE_DIR and DECOUPLE_DATA_DIR (the real clips; without them those tests are skipped
+unless DECOUPLE_REQUIRE_DATA is set)."""
+
+import os
+import subprocess
+import threading
+
+import numpy as np
+import pytest
+
+import decouple
+
+SOURCE = os.environ.get("DECOUPLE_SOURCE_DIR", os.path.join(os.path.dirname(__file__), "..", ".."))
+BIN = os.environ.get("DECOUPLE_BIN", os.path.join(SOURCE, "build", "bin", "decouple"))
+DATA = os.environ.get("DECOUPLE_DATA_DIR", os.path.join(SOURCE, "..", "shared", "mocap"))
+MODEL = os.path.join(SOURCE, "models", "cmu-neutral-300.dcm")
+
+
+def data(path):
+    full = os.path.join(DATA, path)
+    if not os.path.exists(full):
+        if os.environ.get("DECOUPLE_REQUIRE_DATA"):
+            pytest.fail(f"DECOUPLE_REQUIRE_DATA is set but {full} is missing")
+        pytest.skip(f"no real clips: {full}")
+    return full
+
+
+def cli(*args):
+    subprocess.run([BIN, *args], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def same_file(a, b):
+    with open(a, "rb") as fa, open(b, "rb") as fb:
+        return fa.read() == fb.read()
+
+
+@pytest.fixture(scope="module")
+def model():
+    return decouple.load_model(MODEL)
+
+
+def test_model_and_clip_arrays(model):
+    assert model.precision == "float32"
+    assert len(model.checksum) == 16
+    assert model.joint_names[0] == "Hips" and model.parents[0] == -1
+    clip = decouple.read_clip(data("neutral/02_01.bvh"))
+    r = clip.rotations
+    assert r.shape == (clip.frames, len(clip.joint_names), 4)
+    assert np.allclose(np.linalg.norm(r, axis=2), 1.0)
+    assert clip.translations.shape == (clip.frames, 1, 3)
+    assert np.array_equal(clip.root_positions, clip.translations[:, 0, :])
+    # Made from its own arrays, the clip holds the same motion.
+    again = decouple.Clip.from_arrays(clip.joint_names, clip.parents, clip.offsets, r, clip.root_positions, clip.fps)
+    assert np.array_equal(again.rotations, r)
+    assert np.array_equal(again.root_positions, clip.root_positions)
+    assert np.array_equal(again.offsets, clip.offsets) and again.parents == clip.parents
+
+
+def test_amc_reads_as_the_cli_converts(tmp_path):
+    amc = data("asf-amc/02/02_01.amc")
+    clip = decouple.read_clip(amc)
+    decouple.write_bvh(clip, str(tmp_path / "py.bvh"))
+    cli("convert", amc, "-o", str(tmp_path / "cli.bvh"))
+    assert same_file(tmp_path / "py.bvh", tmp_path / "cli.bvh")
+
+
+@pytest.mark.parametrize("clip_path", ["expressive/05_02.bvh", "other-rigs/mixamo/Gangnam-Style.bvh"])
+def test_split_equals_the_cli(model, tmp_path, clip_path):
+    path = data(clip_path)
+    layers = model.split(decouple.read_clip(path))
+    cli("split", MODEL, path, "--in-memory", "--additive", "--out", str(tmp_path / "cli"))
+    for name in ("mechanics", "expression", "network", "additive"):
+        decouple.write_bvh(getattr(layers, name), str(tmp_path / f"{name}.bvh"))
+        cli_name = "expression.additive" if name == "additive" else name
+        assert same_file(tmp_path / f"{name}.bvh", tmp_path / "cli" / f"{cli_name}.bvh"), name
+    assert layers.activity.shape == (layers.mechanics.frames, len(model.joint_names))
+
+
+def test_edits_equal_the_cli(model, tmp_path):
+    a, b = data("neutral/02_01.bvh"), data("expressive/05_02.bvh")
+    ca, cb = decouple.read_clip(a), decouple.read_clip(b)
+    cases = [
+        (model.modulate(cb, "arms=1.5,head=0.5"), ["modulate", MODEL, b, "--gain", "arms=1.5,head=0.5"]),
+        (model.modulate(cb, 0.5, joints="left_arm"), ["modulate", MODEL, b, "--gain", "0.5", "--joints", "left_arm"]),
+        (model.mix(ca, [(cb, 0.7), (ca, 0.3)]), ["mix", MODEL, "--mechanics", a, "--expression", b + ":0.7", "--expression", a + ":0.3"]),
+        (model.mix(ca, cb, length="loop", gain="arms=2"), ["mix", MODEL, "--mechanics", a, "--expression", b, "--length", "loop", "--gain", "arms=2"]),
+        (model.blend(ca, cb, (1, 2), (2, 2.5)), ["blend", MODEL, a, b, "--mechanics-window", "1:2", "--expression-window", "2:2.5"]),
+        (model.blend(ca, cb, (1, 2), naive=True), ["blend", MODEL, a, b, "--mechanics-window", "1:2", "--naive"]),
+    ]
+    for k, (clip, args) in enumerate(cases):
+        decouple.write_bvh(clip, str(tmp_path / f"py{k}.bvh"))
+        cli(*args, "-o", str(tmp_path / f"cli{k}.bvh"))
+        assert same_file(tmp_path / f"py{k}.bvh", tmp_path / f"cli{k}.bvh"), args[0]
+
+
+def test_map_and_calibrate_equal_the_cli(model, tmp_path):
+    rig = data("other-rigs/mixamo/Gangnam-Style.bvh")
+    decouple.write_bvh(model.map(decouple.read_clip(rig)), str(tmp_path / "py.bvh"))
+    cli("map", MODEL, rig, "-o", str(tmp_path / "cli.bvh"))
+    assert same_file(tmp_path / "py.bvh", tmp_path / "cli.bvh")
+    walks = [data("bandai/neutral/dataset-1_walk_normal_001.bvh"), data("bandai/neutral/dataset-1_walk_normal_002.bvh")]
+    result = model.calibrate([decouple.read_clip(w) for w in walks], output=str(tmp_path / "py.yaml"))
+    cli("calibrate", MODEL, *walks, "-o", str(tmp_path / "cli.yaml"))
+    assert same_file(tmp_path / "py.yaml", tmp_path / "cli.yaml")
+    assert result["joints"]["RightForeArm"]["offset_deg"] > 10
+    # The calibration serves the person's other takes as the CLI's --actor does.
+    other = data("bandai/neutral/dataset-1_walk-left_normal_001.bvh")
+    decouple.write_bvh(model.split(decouple.read_clip(other), actor=str(tmp_path / "py.yaml")).expression, str(tmp_path / "e.bvh"))
+    cli("split", MODEL, other, "--actor", str(tmp_path / "cli.yaml"), "--out", str(tmp_path / "split"))
+    assert same_file(tmp_path / "e.bvh", tmp_path / "split" / "expression.bvh")
+
+
+def test_live_equals_the_stream(model, tmp_path):
+    path = data("neutral/02_01.bvh")
+    clip = decouple.read_clip(path)
+    session = model.live(clip, latency=0.1)
+    frames = []
+    for f in range(clip.frames):
+        out = session.push(clip.rotations[f], clip.translations[f])
+        if out is not None:
+            frames.append(out)
+    frames += session.finish()
+    assert [f["index"] for f in frames] == list(range(clip.frames))
+    mechanics = np.stack([f["mechanics"] for f in frames])
+    decouple.write_bvh(decouple.Clip.from_arrays(clip.joint_names, clip.parents, clip.offsets, mechanics, clip.root_positions, clip.fps),
+                       str(tmp_path / "py.bvh"))
+    with open(path, "rb") as stdin, open(tmp_path / "cli.bvh", "wb") as stdout:
+        subprocess.run([BIN, "stream", MODEL, "--latency", "0.1"], stdin=stdin, stdout=stdout, stderr=subprocess.DEVNULL, check=True)
+    py = decouple.read_clip(str(tmp_path / "py.bvh")).rotations
+    stream = decouple.read_clip(str(tmp_path / "cli.bvh")).rotations
+    # The same numbers, through the files' 6 decimals of Euler angles.
+    dots = np.abs(np.sum(py * stream, axis=2))
+    assert np.degrees(2 * np.arccos(np.clip(dots, -1, 1))).max() < 1e-3
+
+
+def resident_kb():
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    return 0
+
+
+def test_ten_thousand_pushes_do_not_grow(model):
+    clip = decouple.read_clip(data("neutral/02_01.bvh"))
+    session = model.live(clip)
+    rotations, translations = clip.rotations, clip.translations
+    for f in range(1000):
+        session.push(rotations[f % clip.frames], translations[f % clip.frames])
+    before = resident_kb()
+    for f in range(10000):
+        out = session.push(rotations[f % clip.frames], translations[f % clip.frames])
+        assert out is not None and out["index"] == 1000 + f
+    assert resident_kb() - before < 2048  # kB: a leak of 200 bytes a push would show
+
+
+def test_bad_input_raises(model, tmp_path):
+    clip = decouple.read_clip(data("neutral/02_01.bvh"))
+    with pytest.raises(OSError, match="no.such.bvh: error: cannot open"):
+        decouple.read_clip("/no/such.bvh")
+    with pytest.raises(OSError):
+        decouple.load_model("/no/such.dcm")
+    bad = tmp_path / "bad.bvh"
+    bad.write_text("HIERARCHY\nROOT Hips\n{\n  OFSET 0 0 0\n}\n")
+    with pytest.raises(ValueError, match=r"bad.bvh:4: error"):
+        decouple.read_clip(str(bad))
+    with pytest.raises(ValueError, match="asf and fps are for .amc clips"):
+        decouple.read_clip(data("neutral/02_01.bvh"), fps=30)
+    with pytest.raises(ValueError, match="precision"):
+        decouple.load_model(MODEL, precision="float8")
+    with pytest.raises(ValueError, match="--gain"):
+        model.modulate(clip, 9)
+    with pytest.raises(ValueError, match="weights sum to 0.9"):
+        model.mix(clip, [(clip, 0.5), (clip, 0.4)])
+    with pytest.raises(ValueError, match="expression_window"):
+        model.blend(clip, clip, (1, 2))
+    with pytest.raises(OSError, match="actor.yaml: error: cannot open"):
+        model.split(clip, actor=str(tmp_path / "actor.yaml"))
+    with pytest.raises(ValueError, match="rotations must be"):
+        decouple.Clip.from_arrays(clip.joint_names, clip.parents, clip.offsets, np.zeros((3, 2, 4)), np.zeros((3, 3)), 30)
+    with pytest.raises(ValueError, match="not a unit quaternion"):
+        decouple.Clip.from_arrays(clip.joint_names, clip.parents, clip.offsets, np.zeros((3, len(clip.parents), 4)), np.zeros((3, 3)), 30)
+    session = model.live(clip)
+    with pytest.raises(ValueError, match="push: rotations must be"):
+        session.push(np.zeros((2, 4)), np.zeros((1, 3)))
+    nan = np.array(clip.translations[0])
+    nan[0, 0] = np.nan
+    with pytest.raises(ValueError, match="not finite"):
+        session.push(clip.rotations[0], nan)
+
+
+def test_long_work_releases_the_gil(model):
+    clip = decouple.read_clip(data("expressive/05_02.bvh"))
+    ticks = []
+    done = threading.Event()
+
+    def tick():
+        while not done.is_set():
+            ticks.append(1)
+
+    t = threading.Thread(target=tick)
+    t.start()
+    for _ in range(3):
+        model.split(clip)
+    done.set()
+    t.join()
+    # Python code ran beside the splits: the GIL was released while they worked.
+    assert len(ticks) > 1000
