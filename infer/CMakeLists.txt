@@ -61,6 +61,14 @@ endif()
 # The Python module `decouple` (infer/python), for the system python3 and Debian's Blender, which
 # runs it: build/python/decouple.cpython-*.so. The static libraries it links are built as
 # position-independent code for it.
+# An instrumented module cannot load into the uninstrumented interpreter (the sanitizer runtime
+# must come first), so sanitizer and fuzzing builds leave it out; its C++ is the runtime those
+# builds test.
+if(DECOUPLE_BUILD_PYTHON AND (DECOUPLE_SANITIZE OR DECOUPLE_BUILD_FUZZERS))
+  message(STATUS "Python module: not built with DECOUPLE_SANITIZE or DECOUPLE_BUILD_FUZZERS")
+  set(DECOUPLE_BUILD_PYTHON OFF)
+  set(DECOUPLE_BUILD_PYTHON OFF PARENT_SCOPE)
+endif()
 if(DECOUPLE_BUILD_PYTHON)
   # The system python3 (Debian's, which Blender runs), not another one first on the PATH.
   if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
