@@ -287,11 +287,18 @@ if [ -n "$data" ] && [ -f "$bandai_walk" ] && [ -f "$mixamo" ]; then
   check actor-not-a-calibration 1 "gangnam.yaml: error: not an actor calibration" "$bin" split "$shipped_model" "$other_walk" --out "$tmp/w8" --actor "$tmp/gangnam.yaml"
   # A take that is not neutral among neutral ones is named.
   check calibrate-warns-styled-take 0 "calibrate: warning: .*dataset-1_dance-short_normal_001.bvh does not look neutral" "$bin" calibrate "$shipped_model" "$bandai_walk" "$other_walk" "$data/bandai/neutral/dataset-1_walk-left_normal_001.bvh" "$data/bandai/expressive/dataset-1_dance-short_normal_001.bvh" -o "$tmp/actor2.yaml"
+  # The streamed split (a BVH on the model's skeleton) removes the calibration as the whole-clip split does.
+  check calibrate-cmu 0 'the actor.s offsets on 30 joints' "$bin" calibrate "$shipped_model" "$data/neutral/02_01.bvh" -o "$tmp/s2.yaml"
+  check split-actor-streamed-equals-in-memory 0 '^\| all joints \| [0-9.e+-]+ \| ([0-9.]+e-1[0-9]|0) \|' sh -c "\"$bin\" split \"$shipped_model\" \"$data/neutral/02_02.bvh\" --actor \"$tmp/s2.yaml\" --out \"$tmp/st1\" > /dev/null && \"$bin\" split \"$shipped_model\" \"$data/neutral/02_02.bvh\" --actor \"$tmp/s2.yaml\" --in-memory --out \"$tmp/st2\" > /dev/null && \"$bin\" compare \"$tmp/st1/expression.bvh\" \"$tmp/st2/expression.bvh\""
   check calibrate-two-rigs 1 "Gangnam-Style.bvh: error: is on another rig than" "$bin" calibrate "$shipped_model" "$bandai_walk" "$mixamo" -o "$tmp/actor3.yaml"
 elif [ -n "${DECOUPLE_REQUIRE_DATA:-}" ]; then
   failed=$((failed + 1))
   echo "FAILED calibrate: DECOUPLE_REQUIRE_DATA is set but $bandai_walk is missing"
 fi
+# Issue 28: an output named for a format the command cannot write is refused (it wrote BVH text into out.glb).
+check convert-to-glb-refused 1 "out.glb: error: clips are written as BVH, and '.glb' names another format; give a .bvh name" "$bin" convert "$clip" -o "$tmp/out.glb"
+check modulate-to-fbx-refused 1 "out.FBX: error: clips are written as BVH, and '.fbx' names another format" "$bin" modulate "$model" "$clip" --gain 0.5 -o "$tmp/out.FBX"
+check convert-refused-writes-nothing 1 '^absent$' sh -c "test -e \"$tmp/out.glb\" && echo present || echo absent; exit 1"
 check unknown-command 2 "^decouple: error: unknown command 'spilt' \(did you mean 'split'\?\); commands: info, resample" "$bin" spilt
 check unknown-command-far 2 "^decouple: error: unknown command 'nosuchcmd'; commands:" "$bin" nosuchcmd
 check synth-negative-seed 105 "--seed: must be a whole number \(digits only, no sign\), got '-1'" "$bin" synth --out "$tmp/c3" --seed -1

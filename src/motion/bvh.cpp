@@ -5,11 +5,13 @@
 #include "core/text.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <unordered_map>
 
 namespace decouple {
@@ -792,6 +794,26 @@ void BvhFrameWriter::append_line(std::string& out, const Quat* rotations, const 
   writer_->append(out, rotations, translations);
 }
 
-Status write_bvh(const Clip& clip, const std::string& path) { return write_file_atomically(path, format_bvh(clip)); }
+namespace {
+
+// Extensions of formats a reader would take the file for: writing BVH text under them gives a
+// file that no tool reads (a .glb that is text), so they are refused.
+Status check_bvh_name(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  static const char* const kOther[] = {".glb",  ".gltf", ".fbx",  ".amc",   ".asf", ".c3d", ".dae", ".obj", ".usd",
+                                       ".usda", ".usdc", ".usdz", ".blend", ".trc", ".htr", ".npz", ".npy", ".json",
+                                       ".csv",  ".yaml", ".yml",  ".png",   ".mp4", ".gif", ".dcm"};
+  for (const char* other : kOther)
+    if (ext == other) return error_at(path, "clips are written as BVH, and " + quoted(ext) + " names another format; give a .bvh name");
+  return Status::success();
+}
+
+}  // namespace
+
+Status write_bvh(const Clip& clip, const std::string& path) {
+  DECOUPLE_RETURN_IF_ERROR(check_bvh_name(path));
+  return write_file_atomically(path, format_bvh(clip));
+}
 
 }  // namespace decouple

@@ -50,7 +50,9 @@ bool parse_bvh_number(std::string_view token, double& out);
 /// 6 decimals, frame time in its shortest exact form.
 std::string format_bvh(const Clip& clip);
 
-/// format_bvh written to `path` through a temporary file renamed into place.
+/// format_bvh written to `path` through a temporary file renamed into place. A name whose
+/// extension is another format's (.glb, .fbx, .amc, .json, ...) is refused: BVH text under it
+/// would be a broken file of that format.
 Status write_bvh(const Clip& clip, const std::string& path);
 
 /// Streaming input: MOTION lines of `skeleton`, one at a time, with the same number rules and
