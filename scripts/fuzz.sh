@@ -5,7 +5,8 @@
 #   scripts/fuzz.sh all SECONDS        every target in turn, SECONDS each (what CI runs)
 #
 # Targets: bvh (the BVH file reader and writer), bvh_stream (the live stream's header and line
-# readers), model (the .dcm loader), config (YAML configs and --set). Builds build-fuzz/ with
+# readers), model (the .dcm loader), config (YAML configs and --set), user_files (joint maps and
+# actor calibrations). Builds build-fuzz/ with
 # clang (scripts/setup.sh installs it), seeds a working corpus in build-fuzz/corpus/TARGET from the
 # project's own fixtures and ../shared/mocap, runs for SECONDS and prints executions, executions per
 # second and coverage. Exits non-zero when a crash, leak or sanitizer report was found; the input
@@ -18,7 +19,7 @@ if [ $# -lt 2 ]; then sed -n '2,14p' "$0"; exit 2; fi
 target=$1 seconds=$2
 shift 2
 case "$seconds" in ''|*[!0-9]*) echo "fuzz.sh: error: SECONDS must be a whole number, got '$seconds'" >&2; exit 2 ;; esac
-targets=(bvh bvh_stream asf_amc model config)
+targets=(bvh bvh_stream asf_amc model config user_files)
 if [ "$target" = all ]; then
   for t in "${targets[@]}"; do "$0" "$t" "$seconds" "$@"; done
   exit 0
@@ -69,6 +70,18 @@ case "$target" in
       { cat "$asf"; echo "%%AMC%%"; awk '/^[0-9]+$/ { if (++n > 5) exit } { print }' "$amc"; } > "$corpus/seed-$(basename "$amc" .amc)"
     done ;;
   model) cp tests/data/*.dcm "$corpus/" ;;
+  user_files)
+    # A saved mapping of a Mixamo rig, an actor calibration, and a hand-written joint map.
+    build_bin=$(ls build/bin/decouple 2>/dev/null || true)
+    if [ -n "$build_bin" ] && [ -f "$data/other-rigs/mixamo/Gangnam-Style.bvh" ]; then
+      "$build_bin" map models/cmu-neutral-300.dcm "$data/other-rigs/mixamo/Gangnam-Style.bvh" --save-map "$build/seed-map.yaml" > /dev/null
+      { printf 'm'; cat "$build/seed-map.yaml"; } > "$corpus/seed-map"
+    fi
+    if [ -n "$build_bin" ] && [ -f "$data/neutral/02_01.bvh" ]; then
+      "$build_bin" calibrate models/cmu-neutral-300.dcm "$data/neutral/02_01.bvh" -o "$build/seed-actor.yaml" > /dev/null 2>&1
+      { printf 'a'; cat "$build/seed-actor.yaml"; } > "$corpus/seed-actor"
+    fi
+    printf 'mjoints:\n  LeftUpLeg: thigh_l\nrest: auto\nunits: 0\nup: auto\n' > "$corpus/seed-joints" ;;
   config)
     for f in configs/*.yaml experiments/*/config*.yaml; do
       [ -f "$f" ] && { echo "network.hidden=50;run.seed=3"; cat "$f"; } > "$corpus/$(basename "$f")"

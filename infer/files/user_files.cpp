@@ -1,6 +1,7 @@
 #include "files/user_files.h"
 
 #include "config/config_reader.h"
+#include "core/file_io.h"
 #include "core/text.h"
 
 #include <cmath>
@@ -59,9 +60,15 @@ Result<FrozenMapping> read_frozen_mapping(ConfigMap& saved) {
 }  // namespace
 
 Result<MapRequest> read_joint_map(const std::string& path) {
+  if (path.empty()) return MapRequest{};
+  Result<std::string> text = read_file(path);
+  if (!text) return text.status().error();
+  return parse_joint_map(text.value(), path);
+}
+
+Result<MapRequest> parse_joint_map(const std::string& text, const std::string& source) {
   MapRequest request;
-  if (path.empty()) return request;
-  Result<ConfigMap> loaded = ConfigMap::load_file(path);
+  Result<ConfigMap> loaded = ConfigMap::parse(text, source);
   if (!loaded) return loaded.status().error();
   ConfigMap& config = loaded.value();
   ConfigMap joints = config.map("joints");
@@ -180,7 +187,13 @@ Status read_actor_joint(ConfigMap& joints, const std::string& name, int j, Actor
 }  // namespace
 
 Result<ActorCalibration> read_actor(const std::string& path) {
-  Result<ConfigMap> loaded = ConfigMap::load_file(path);
+  Result<std::string> text = read_file(path);
+  if (!text) return text.status().error();
+  return parse_actor(text.value(), path);
+}
+
+Result<ActorCalibration> parse_actor(const std::string& text, const std::string& source) {
+  Result<ConfigMap> loaded = ConfigMap::parse(text, source);
   if (!loaded) return loaded.status().error();
   ConfigMap& config = loaded.value();
   const int format = static_cast<int>(config.whole("format", 0, Range::closed(1, 1e6)));
@@ -188,7 +201,7 @@ Result<ActorCalibration> read_actor(const std::string& path) {
     return config.error_at("format",
                            "format " + std::to_string(format) + " is not one this decouple reads (" + std::to_string(kActorFormat) + ")");
   if (!config.has("model") || !config.has("rig") || !config.has("joints"))
-    return error_at(path, "not an actor calibration (it needs format, model, rig and joints: decouple calibrate writes them)");
+    return error_at(source, "not an actor calibration (it needs format, model, rig and joints: decouple calibrate writes them)");
   ActorCalibration a;
   const std::string checksum = config.text("model", "");
   char* end = nullptr;

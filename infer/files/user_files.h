@@ -19,6 +19,8 @@ class ConfigMap;  // config/config_reader.h
 /// 0 = from the actor's height), `up` (auto, x, -x, y, -y, z, -z: the rig's world up), and what
 /// joint_map_yaml adds. "" gives the empty request (everything found from the rig).
 Result<MapRequest> read_joint_map(const std::string& path);
+/// The same from the file's text (`source` names it in messages).
+Result<MapRequest> parse_joint_map(const std::string& text, const std::string& source);
 /// A joint map that holds all of mapping `m` of a clip (named `clip`) onto `model`: the joints,
 /// its rest, units, the offline split's `floor` (model units), and a `mapping:` section with every
 /// decision (RigMapping::frozen), which read_joint_map gives back as MapRequest::frozen.
@@ -29,6 +31,8 @@ std::string joint_map_yaml(const Skeleton& model, const Skeleton& rig, const Rig
 std::string actor_yaml(const ActorCalibration& actor);
 /// Reads what actor_yaml wrote; joints in the file's order (actor_offsets puts them in the model's).
 Result<ActorCalibration> read_actor(const std::string& path);
+/// The same from the file's text (`source` names it in messages).
+Result<ActorCalibration> parse_actor(const std::string& text, const std::string& source);
 /// The actor's constant per model joint ([model joints] C_j, identity where the file has none) for
 /// a clip named `clip` on `rig`, from the calibration file `path` ("" = none: empty), checked
 /// against `model` and the rig (check_actor).
