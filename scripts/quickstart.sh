@@ -4,7 +4,8 @@
 # quickstart experiment's data sets, the three training stages on them, the exported model checked,
 # a clip split into its two layers and its expressiveness exaggerated, the recovered layers scored
 # against the corpus's ground truth, footsteps scored against the planned contacts, and the clip
-# inspected, resampled to 30 Hz, written and read back; with ../shared/mocap beside the checkout,
+# inspected, resampled to 30 Hz, written and read back, and the split again from Python; with
+# ../shared/mocap beside the checkout,
 # real CMU clips (BVH and ASF/AMC) and a Bandai Namco clip (another rig, mapped) split by the
 # shipped model.
 #
@@ -18,7 +19,7 @@ cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 jobs=$(nproc 2>/dev/null || echo 2)
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build build -j"$jobs" --target decouple decouple-train
+cmake --build build -j"$jobs" --target decouple decouple-train decouple_python
 
 out=runs/quickstart
 mkdir -p "$out"
@@ -46,6 +47,20 @@ build/bin/decouple check "$model"
 echo "== split $clip into body mechanics and expressiveness"
 build/bin/decouple split "$model" "$out/corpus/$clip" --out "$out/split"
 build/bin/decouple modulate "$model" "$out/corpus/$clip" --gain 1.5 -o "$out/split/expressive_x1.5.bvh"
+echo "== the same split from Python (the decouple module in build/python; README.md, \"Python\")"
+# The interpreter the module was built for (the system python3).
+python=$(sed -n 's/^DECOUPLE_PYTHON_EXECUTABLE:INTERNAL=//p' build/CMakeCache.txt)
+build/bin/decouple split "$model" "$out/corpus/$clip" --in-memory --out "$out/split-in-memory" > /dev/null
+PYTHONPATH=build/python "${python:-python3}" - "$model" "$out/corpus/$clip" "$out/split-in-memory/mechanics.bvh" "$out/mechanics_from_python.bvh" <<'PY'
+import sys
+import decouple
+model = decouple.load_model(sys.argv[1])
+layers = model.split(decouple.read_clip(sys.argv[2]))
+decouple.write_bvh(layers.mechanics, sys.argv[4])
+same = open(sys.argv[4], "rb").read() == open(sys.argv[3], "rb").read()
+print(f"   {layers.mechanics.frames} frames; mechanics.bvh from Python {'equals' if same else 'differs from'} split --in-memory's, byte for byte")
+sys.exit(0 if same else 1)
+PY
 echo "== recovered expressiveness against the ground truth of unseen clips (a corpus made with seed 2)"
 build/bin/decouple synth --out "$out/heldout" --seed 2
 build/bin/decouple evaluate "$model" "$out/heldout" --csv "$out/evaluation.csv"
