@@ -3,10 +3,14 @@
 # serve the web viewer's build and its browser test; ffmpeg encodes `decouple render --video`;
 # clang and its runtime libraries build the libFuzzer targets, scripts/fuzz.sh; clang-format (with
 # git, which lists the files) checks
-# the layout, scripts/format.sh; jq reads run summaries in experiments/).
+# the layout, scripts/format.sh; jq reads run summaries in experiments/; python3-dev and
+# pybind11-dev build the Python module, python3-numpy and python3-pytest test it, and Debian's
+# blender checks that it imports there).
 #
 #   scripts/setup.sh              everything (training needs LibTorch)
 #   scripts/setup.sh --no-training  runtime, tools and tests only (no LibTorch)
+#   scripts/setup.sh --no-blender   without Blender (its two packages are 54 MB to download, plus its libraries;
+#                                   its test is then left out, except in CI, which needs it)
 #
 # Idempotent: when everything is installed it only queries dpkg (well under a second).
 # Why OpenBLAS (the OpenMP build): Debian's LibTorch does its matrix products through whatever
@@ -15,10 +19,12 @@
 set -euo pipefail
 
 with_training=1
+with_blender=1
 for arg in "$@"; do
   case "$arg" in
     --no-training) with_training=0 ;;
-    -h|--help) sed -n '2,9p' "$0"; exit 0 ;;
+    --no-blender) with_blender=0 ;;
+    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
     *) echo "setup.sh: error: unknown argument '$arg' (try --help)" >&2; exit 2 ;;
   esac
 done
@@ -33,8 +39,10 @@ packages=(
   ffmpeg jq gnuplot-nox
   clang libclang-rt-14-dev clang-format
   python3-dev pybind11-dev python3-numpy python3-pytest  # the Python module (infer/python) and its tests
-  blender                                                # Debian's Blender 3.4: the module imports in it
 )
+if [ "$with_blender" = 1 ]; then
+  packages+=(blender)  # Debian's Blender 3.4: the Python module imports in it (ctest python.blender-import)
+fi
 if [ "$with_training" = 1 ]; then
   packages+=(libtorch-dev libgloo-dev)  # Gloo's headers: LibTorch's distributed layer (train/distributed.cpp)
 fi
