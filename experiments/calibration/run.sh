@@ -10,6 +10,8 @@
 #    other jogs.
 #  - Bandai again, each neutral clip with a calibration on its six other neutral clips: several
 #    kinds of motion in one calibration.
+#  - Each Bandai style clip calibrated on itself: what an automatic calibration from the clip's own
+#    frames could do at best, and which styles it would erase.
 # Writes experiments/calibration/results.md (and runs/calibration/rows.tsv).
 #
 #   experiments/calibration/run.sh [MODEL]     # from the repository root, after scripts/test.sh built it
@@ -57,6 +59,12 @@ for clip in "$data"/bandai/neutral/*.bvh; do
   row bandai-loo neutral "$clip" "$out/loo.yaml"
 done
 
+echo "== Bandai styles, each clip calibrated on itself (what an automatic --actor could do at best)"
+tail -n +2 "$data/bandai/styles/MANIFEST.tsv" | while IFS=$'\t' read -r file content style _; do
+  "$bin" calibrate "$model" "$data/bandai/styles/$file" -o "$out/self.yaml" > /dev/null 2>&1
+  row "bandai-self" "$style" "$data/bandai/styles/$file" "$out/self.yaml"
+done
+
 echo "== HDM05: each actor calibrated on their first jog"
 for dir in "$data"/hdm05/*/; do
   actor=$(basename "$dir")
@@ -99,11 +107,20 @@ count() { awk -F'\t' -v g="$1" -v p="$2" '$1 ~ g && $2 == p { n++ } END { print 
     echo "| Bandai $style against normal | $(auc bandai-styles "$style" normal 4) | $(auc bandai-styles "$style" normal 5) |"
   done
   echo
+  echo "Each Bandai style clip calibrated on itself (an upper bound for an automatic calibration from the"
+  echo "clip's own frames): the constant part of every style goes with the person's."
+  echo
+  echo "| style | clips | mean E* uncalibrated | calibrated on itself |"
+  echo "|---|---|---|---|"
+  awk -F'\t' '$1 == "bandai-self" { n[$2]++; u[$2] += $4; c[$2] += $5 } END { for (s in n) printf "| %s | %d | %.2f | %.2f |\n", s, n[s], u[s] / n[s], c[s] / n[s] }' "$rows" | sort
+  echo
+  echo "Styles against normal, calibrated on itself: AUC $(awk -F'\t' '$1 == "bandai-self" && $2 == "normal" { neg[++nn] = $5 } $1 == "bandai-self" && $2 != "normal" { pos[++np] = $5 } END { for (i = 1; i <= np; i++) for (j = 1; j <= nn; j++) s += (pos[i] > neg[j]) + 0.5 * (pos[i] == neg[j]); printf "%.3f", s / (np * nn) }' "$rows") (uncalibrated $(awk -F'\t' '$1 == "bandai-self" && $2 == "normal" { neg[++nn] = $4 } $1 == "bandai-self" && $2 != "normal" { pos[++np] = $4 } END { for (i = 1; i <= np; i++) for (j = 1; j <= nn; j++) s += (pos[i] > neg[j]) + 0.5 * (pos[i] == neg[j]); printf "%.3f", s / (np * nn) }' "$rows"))."
+  echo
   echo "Per clip (Bandai neutral and expressive, Bandai neutral calibrated on the others (bandai-loo), HDM05):"
   echo
   echo "| group | set | clip | E* uncalibrated | E* calibrated |"
   echo "|---|---|---|---|---|"
-  awk -F'\t' '$1 != "bandai-styles" { printf "| %s | %s | %s | %s | %s |\n", $1, $2, $3, $4, $5 }' "$rows"
+  awk -F'\t' '$1 != "bandai-styles" && $1 != "bandai-self" { printf "| %s | %s | %s | %s | %s |\n", $1, $2, $3, $4, $5 }' "$rows"
   echo
   echo "The Bandai calibration (\`decouple calibrate\`'s table):"
   echo
