@@ -7,7 +7,7 @@
 #    other directions, a run, a dash: other contents), its expressive clips, and each of the 15
 #    styles of bandai/styles against its normal clips.
 #  - HDM05 (three actors, CMU's ASF/AMC skeleton): each calibrated on its first jog, scored on its
-#    other jogs.
+#    other jogs; CMU's new subject 69 calibrated on one walk, scored on the other.
 #  - Bandai again, each neutral clip with a calibration on its six other neutral clips: several
 #    kinds of motion in one calibration.
 #  - Each Bandai style clip calibrated on itself: what an automatic calibration from the clip's own
@@ -65,6 +65,10 @@ tail -n +2 "$data/bandai/styles/MANIFEST.tsv" | while IFS=$'\t' read -r file con
   row "bandai-self" "$style" "$data/bandai/styles/$file" "$out/self.yaml"
 done
 
+echo "== CMU subject 69 (never trained on): calibrated on walk 69_01, scored on walk 69_02"
+"$bin" calibrate "$model" "$data/asf-amc/69/69_01.amc" -o "$out/cmu69.yaml" > /dev/null 2>&1
+row cmu-69 neutral "$data/asf-amc/69/69_02.amc" "$out/cmu69.yaml"
+
 echo "== HDM05: each actor calibrated on their first jog"
 for dir in "$data"/hdm05/*/; do
   actor=$(basename "$dir")
@@ -96,6 +100,7 @@ count() { awk -F'\t' -v g="$1" -v p="$2" '$1 ~ g && $2 == p { n++ } END { print 
   echo "| Bandai styles (all 15, every content) | $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal"' "$rows" | wc -l) | $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal" { n++; s += $4 } END { printf "%.2f", s / n }' "$rows") | $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal" { n++; s += $5 } END { printf "%.2f", s / n }' "$rows") |"
   echo "| Bandai styles: normal | $(count '^bandai-styles$' normal) | $(mean '^bandai-styles$' normal 4) | $(mean '^bandai-styles$' normal 5) |"
   echo "| Bandai neutral, each calibrated on the six others | $(count '^bandai-loo$' neutral) | $(mean '^bandai-loo$' neutral 4) | $(mean '^bandai-loo$' neutral 5) |"
+  echo "| CMU subject 69's walk 69_02 (calibrated on 69_01) | $(count '^cmu-69$' neutral) | $(mean '^cmu-69$' neutral 4) | $(mean '^cmu-69$' neutral 5) |"
   echo "| HDM05 neutral jogs (3 actors) | $(count '^hdm05' neutral) | $(mean '^hdm05' neutral 4) | $(mean '^hdm05' neutral 5) |"
   echo
   echo "Separation (AUC of the clip score; 0.5 is chance, 1 every styled clip above every neutral one):"
