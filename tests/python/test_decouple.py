@@ -3,8 +3,9 @@ for bit on the same input, a live session runs 10,000 pushes without growing, an
 ValueError or OSError with the CLI's one-line message, never a crash.
 
 Run by ctest (python.pytest) with PYTHONPATH=build/python, DECOUPLE_BIN=build/bin/decouple,
-DECOUPLE_SOURCE_DIR and DECOUPLE_DATA_DIR (the real clips; without them those tests are skipped
-unless DECOUPLE_REQUIRE_DATA is set)."""
+DECOUPLE_SOURCE_DIR and DECOUPLE_DEFAULT_DATA_DIR (the configured real clips; DECOUPLE_DATA_DIR in
+the environment comes first; without clips those tests are skipped unless DECOUPLE_REQUIRE_DATA is
+set)."""
 
 import os
 import subprocess
@@ -17,7 +18,9 @@ import decouple
 
 SOURCE = os.environ.get("DECOUPLE_SOURCE_DIR", os.path.join(os.path.dirname(__file__), "..", ".."))
 BIN = os.environ.get("DECOUPLE_BIN", os.path.join(SOURCE, "build", "bin", "decouple"))
-DATA = os.environ.get("DECOUPLE_DATA_DIR", os.path.join(SOURCE, "..", "shared", "mocap"))
+# The real clips: $DECOUPLE_DATA_DIR, else the folder CMake was configured with (as the C++ tests).
+DATA = (os.environ.get("DECOUPLE_DATA_DIR") or os.environ.get("DECOUPLE_DEFAULT_DATA_DIR")
+        or os.path.join(SOURCE, "..", "shared", "mocap"))
 MODEL = os.path.join(SOURCE, "models", "cmu-neutral-300.dcm")
 
 
