@@ -9,11 +9,11 @@
 #   experiments/bandai/run.sh [MODEL]     # from the repository root, after scripts/test.sh built it
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+. experiments/common.sh
 bin=build/bin/decouple
 model=${1:-models/cmu-neutral-300.dcm}
 data=${DECOUPLE_DATA_DIR:-../shared/mocap}
-[ -x "$bin" ] || { echo "run.sh: error: $bin not found; build first (scripts/test.sh)" >&2; exit 1; }
-[ -d "$data/bandai" ] || { echo "run.sh: error: $data/bandai not found (set DECOUPLE_DATA_DIR)" >&2; exit 1; }
+need_built_data bandai
 out=runs/bandai
 rm -rf "$out" && mkdir -p "$out"
 rows="$out/rows.tsv"

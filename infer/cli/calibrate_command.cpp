@@ -50,16 +50,13 @@ Status run_calibrate(const CalibrateOptions& o) {
   if (!d) return d.status();
   Result<MapRequest> request = read_joint_map(o.joint_map);
   if (!request) return request.status();
-  std::vector<ClipSplit> splits;
+  std::vector<Clip> clips;
   for (const std::string& path : o.takes) {
     Result<Clip> clip = read_clip(path, o.read);
     if (!clip) return clip.status();
-    // The raw residual needs B alone: no foot fix, no actor.
-    Result<ClipSplit> s = split_whole_clip(d.value(), std::move(clip).value(), request.value(), SplitSettings{o.filter(), false, {}}, path);
-    if (!s) return s.status();
-    splits.push_back(std::move(s).value());
+    clips.push_back(std::move(clip).value());
   }
-  Result<ActorCalibration> a = calibrate_actor(d.value(), splits, o.takes, o.filter());
+  Result<ActorCalibration> a = calibrate_clips(d.value(), clips, o.takes, request.value(), o.filter());
   if (!a) return a.status();
   DECOUPLE_RETURN_IF_ERROR(write_file_atomically(o.out, actor_yaml(a.value())));
   report_calibration(a.value(), o.out);
@@ -67,11 +64,6 @@ Status run_calibrate(const CalibrateOptions& o) {
 }
 
 }  // namespace
-
-void add_actor_option(CLI::App* cmd, std::string& path, const std::string& name, const std::string& what) {
-  cmd->add_option(name, path,
-                  "Actor calibration of " + what + " (decouple calibrate): their constant posture is removed before the activity filter");
-}
 
 void add_calibrate_command(CLI::App& app, Reporter& reporter) {
   auto o = std::make_shared<CalibrateOptions>();

@@ -91,6 +91,11 @@ void add_clip_read_options(CLI::App* cmd, ClipReadOptions& options) {
   });
 }
 
+void add_actor_option(CLI::App* cmd, std::string& path, const std::string& name, const std::string& what) {
+  cmd->add_option(name, path,
+                  "Actor calibration of " + what + " (decouple calibrate): their constant posture is removed before the activity filter");
+}
+
 void add_joint_map_option(CLI::App* cmd, std::string& path) {
   cmd->add_option("--joint-map", path,
                   "YAML joint map for clips on another rig: joints (model joint: rig joint), rest, units, up (see models/README.md)");

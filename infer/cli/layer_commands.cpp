@@ -155,9 +155,7 @@ Result<Model> load_model(const ModelOptions& o) {
 // `actor` is the performer's calibration file ("" for none).
 Result<ClipSplit> split_clip_on(const Model& m, Clip clip, const std::string& path, const ActivityFilter& filter, const std::string& actor,
                                 bool foot_fix = false) {
-  Result<std::vector<Quat>> offsets = actor_offsets(actor, m.decoupler, clip.skeleton, path);
-  if (!offsets) return offsets.status().error();
-  return split_whole_clip(m.decoupler, std::move(clip), m.request, SplitSettings{filter, foot_fix, std::move(offsets).value()}, path);
+  return split_with_actor(m.decoupler, std::move(clip), m.request, actor, SplitSettings{filter, foot_fix, {}}, path);
 }
 
 Result<ClipSplit> load_and_split(const ModelOptions& o, const std::string& path) {
@@ -230,18 +228,16 @@ Status split_streaming(const SplitOptions& o, const Decoupler& model, BvhFileRea
 }
 
 Status run_split(const SplitOptions& o) {
+  Result<Model> m = load_model(o);
+  if (!m) return m.status();
   // Long takes need the streaming split; it serves every BVH file on the model's skeleton without
   // pictures (they show the whole clip) or a joint map (other rigs are mapped from the whole clip).
   if (!o.in_memory && !o.render && o.joint_map.empty() && !is_amc_path(o.clip) && std::filesystem::is_regular_file(o.clip)) {
-    Result<Model> m = load_model(o);
-    if (!m) return m.status();
     Result<BvhFileReader> take = BvhFileReader::open(o.clip);
     if (!take) return take.status();
     if (take_split_applies(m.value().decoupler, take.value().header(), o.clip).ok())
       return split_streaming(o, m.value().decoupler, take.value());
   }
-  Result<Model> m = load_model(o);
-  if (!m) return m.status();
   Result<Clip> input = read_clip(o.clip, o.read);
   if (!input) return input.status();
   // mechanics.bvh is a clip to use: its feet stay where the input's are while they are down.
@@ -306,31 +302,6 @@ Status run_modulate(const ModulateOptions& o) {
   return Status::success();
 }
 
-// Both clips of a blend (each on the model's skeleton or its own rig), at the first clip's rate
-// and a common length, split into their layers. Results go onto the first clip's rig.
-struct LayerPair {
-  ClipSplit a, b;
-  int frames = 0;
-};
-
-// `actor_b` is clip B's performer's calibration (o.actor is clip A's).
-Result<LayerPair> load_pair(const ModelOptions& o, const std::string& path_a, const std::string& path_b, const std::string& actor_b) {
-  Result<Model> m = load_model(o);
-  if (!m) return m.status().error();
-  Result<Clip> a = read_clip(path_a, o.read);
-  if (!a) return a.status().error();
-  Result<Clip> b = read_clip(path_b, o.read);
-  if (!b) return b.status().error();
-  Result<std::pair<Clip, Clip>> timed = match_timing(a.value(), b.value(), false, path_b);
-  if (!timed) return timed.status().error();
-  Result<ClipSplit> la = split_clip_on(m.value(), timed.value().first, path_a, o.filter(), o.actor);
-  if (!la) return la.status().error();
-  Result<ClipSplit> lb = split_clip_on(m.value(), timed.value().second, path_b, o.filter(), actor_b);
-  if (!lb) return lb.status().error();
-  const int frames = timed.value().first.num_frames;
-  return LayerPair{std::move(la).value(), std::move(lb).value(), frames};
-}
-
 // One --expression of a mix: "clip.bvh" or "clip.bvh:WEIGHT".
 struct WeightedPath {
   std::string path;
@@ -371,16 +342,15 @@ Status run_mix(const MixOptions& o) {
   const auto weighted = std::count_if(sources.begin(), sources.end(), [](const WeightedPath& w) { return w.weighted; });
   if (sources.size() > 1 && weighted != static_cast<long>(sources.size()))
     return error_at("mix", "with several --expression clips give each its weight, e.g. --expression a.bvh:0.7 --expression b.bvh:0.3");
-  double total = 0.0;
+  std::vector<double> weights;
+  std::vector<std::string> names;
   for (const WeightedPath& w : sources) {
-    if (!(w.weight >= 0.0 && w.weight <= 1.0))
-      return error_at("mix", "--expression " + w.path + ": weight " + number_text(w.weight) + " must be from 0 to 1");
-    total += w.weight;
+    weights.push_back(w.weight);
+    names.push_back("--expression " + w.path);
   }
-  // Weights written to a few decimals (three of 0.3333) sum to 1 within a thousandth; they are
-  // then taken in proportion.
-  if (std::abs(total - 1.0) > 1e-3) return error_at("mix", "the --expression weights sum to " + number_text(total) + ", not 1");
-  for (WeightedPath& w : sources) w.weight /= total;
+  Result<std::vector<double>> normalized = mix_weights(weights, names, "--expression");
+  if (!normalized) return normalized.status();
+  for (std::size_t i = 0; i < sources.size(); ++i) sources[i].weight = normalized.value()[i];
 
   Result<Model> m = load_model(o);
   if (!m) return m.status();
@@ -388,21 +358,26 @@ Status run_mix(const MixOptions& o) {
   if (!a) return a.status();
   // Each expression clip at the mechanics clip's rate; with trim every clip is cut to the
   // shortest, with loop each expression loops to the mechanics clip's length.
-  std::vector<Clip> expression;
-  int frames = a.value().num_frames;
+  std::vector<Clip> read;
   for (const WeightedPath& w : sources) {
     Result<Clip> b = read_clip(w.path, o.read);
     if (!b) return b.status();
-    Result<std::pair<Clip, Clip>> timed = match_timing(a.value(), b.value(), o.length == "loop", w.path);
-    if (!timed) return timed.status();
-    frames = std::min(frames, timed.value().first.num_frames);
-    expression.push_back(std::move(timed.value().second));
+    read.push_back(std::move(b).value());
   }
-  Result<ClipSplit> mechanics = split_clip_on(m.value(), fit_length(a.value(), frames), o.mechanics, o.filter(), o.actor);
+  std::vector<const Clip*> others;
+  std::vector<std::string> paths;
+  for (std::size_t i = 0; i < read.size(); ++i) {
+    others.push_back(&read[i]);
+    paths.push_back(sources[i].path);
+  }
+  Result<std::vector<Clip>> timed = match_timing_all(a.value(), others, o.length == "loop", paths);
+  if (!timed) return timed.status();
+  const int frames = timed.value().front().num_frames;
+  Result<ClipSplit> mechanics = split_clip_on(m.value(), std::move(timed.value()[0]), o.mechanics, o.filter(), o.actor);
   if (!mechanics) return mechanics.status();
   std::vector<ClipSplit> splits;
   for (std::size_t i = 0; i < sources.size(); ++i) {
-    Result<ClipSplit> s = split_clip_on(m.value(), fit_length(expression[i], frames), sources[i].path, o.filter(), o.expression_actor);
+    Result<ClipSplit> s = split_clip_on(m.value(), std::move(timed.value()[i + 1]), sources[i].path, o.filter(), o.expression_actor);
     if (!s) return s.status();
     splits.push_back(std::move(s).value());
   }
@@ -439,27 +414,36 @@ struct BlendOptions : ModelOptions {
 };
 
 Status run_blend(const BlendOptions& o) {
-  double m0 = 0, m1 = 0, e0 = 0, e1 = 0;
-  if (!parse_window(o.mechanics_window, m0, m1))
+  BlendWindows w;
+  w.naive = o.naive;
+  if (!parse_window(o.mechanics_window, w.mechanics_start, w.mechanics_end))
     return error_at("blend", "--mechanics-window must be T0:T1 seconds with 0 <= T0 <= T1, got '" + o.mechanics_window + "'");
   if (o.naive && !o.expression_window.empty())
     return error_at("blend", "--naive blends whole poses over --mechanics-window alone; leave out --expression-window (or --naive)");
-  if (!o.naive && !parse_window(o.expression_window, e0, e1))
+  if (!o.naive && !parse_window(o.expression_window, w.expression_start, w.expression_end))
     return error_at("blend", "--expression-window must be T2:T3 seconds with 0 <= T2 <= T3, got '" + o.expression_window + "'");
-  Result<LayerPair> p = load_pair(o, o.a, o.b, o.actor_b.empty() ? o.actor : o.actor_b);
-  if (!p) return p.status();
+  Result<Model> m = load_model(o);
+  if (!m) return m.status();
+  Result<Clip> a = read_clip(o.a, o.read);
+  if (!a) return a.status();
+  Result<Clip> b = read_clip(o.b, o.read);
+  if (!b) return b.status();
+  // Both at A's rate and the shorter length; results go onto A's rig.
+  Result<std::pair<Clip, Clip>> timed = match_timing(a.value(), b.value(), false, o.b);
+  if (!timed) return timed.status();
+  const int frames = timed.value().first.num_frames;
   // A window that opens after the last frame blends nothing: a mistake (frames for seconds?).
-  const ClipSplit& a = p.value().a;
-  const ClipSplit& b = p.value().b;
-  const double end = (p.value().frames - 1) * a.input.frame_time;
-  for (const auto& [name, start] : {std::pair<const char*, double>{"--mechanics-window", m0}, {"--expression-window", o.naive ? 0.0 : e0}})
-    if (start > end)
-      return error_at("blend", std::string(name) + " opens at " + fixed_text(start, 3) + " s, after the last frame (" + fixed_text(end, 3) +
-                                   " s): the blend would never reach clip B");
-  Result<Clip> edit = blend_splits(a, b, m0, m1, e0, e1, o.naive, !o.no_foot_fix, o.a);
+  DECOUPLE_RETURN_IF_ERROR(
+      check_blend_windows(w, (frames - 1) * timed.value().first.frame_time, "--mechanics-window", "--expression-window"));
+  Result<ClipSplit> sa = split_clip_on(m.value(), std::move(timed.value().first), o.a, o.filter(), o.actor);
+  if (!sa) return sa.status();
+  Result<ClipSplit> sb =
+      split_clip_on(m.value(), std::move(timed.value().second), o.b, o.filter(), o.actor_b.empty() ? o.actor : o.actor_b);
+  if (!sb) return sb.status();
+  Result<Clip> edit = blend_splits(sa.value(), sb.value(), w, !o.no_foot_fix, o.a);
   if (!edit) return edit.status();
   DECOUPLE_RETURN_IF_ERROR(write_bvh(edit.value(), o.out));
-  report_stream(o.out) << o.out << ": " << p.value().frames << " frames, " << (o.naive ? "naive blend" : "asynchronous blend") << '\n';
+  report_stream(o.out) << o.out << ": " << frames << " frames, " << (o.naive ? "naive blend" : "asynchronous blend") << '\n';
   return Status::success();
 }
 

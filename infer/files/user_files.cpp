@@ -248,4 +248,12 @@ Result<std::vector<Quat>> actor_offsets(const std::string& path, const Decoupler
   return a.offset;
 }
 
+Result<ClipSplit> split_with_actor(const Decoupler& model, Clip input, const MapRequest& request, const std::string& actor,
+                                   SplitSettings settings, const std::string& source) {
+  Result<std::vector<Quat>> offsets = actor_offsets(actor, model, input.skeleton, source);
+  if (!offsets) return offsets.status().error();
+  settings.actor = std::move(offsets).value();
+  return split_whole_clip(model, std::move(input), request, settings, source);
+}
+
 }  // namespace decouple

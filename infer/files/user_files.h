@@ -38,6 +38,11 @@ Result<ActorCalibration> parse_actor(const std::string& text, const std::string&
 /// against `model` and the rig (check_actor).
 Result<std::vector<Quat>> actor_offsets(const std::string& path, const Decoupler& model, const Skeleton& rig, const std::string& clip);
 
+/// split_whole_clip with the performer's calibration file `actor` ("" for none) read and checked
+/// for `input`'s rig (actor_offsets); `settings.actor` is replaced by the file's offsets.
+Result<ClipSplit> split_with_actor(const Decoupler& model, Clip input, const MapRequest& request, const std::string& actor,
+                                   SplitSettings settings, const std::string& source);
+
 /// `count` finite numbers from the YAML list at `key` of `map`; errors name the file and line.
 Result<std::vector<double>> numbers_at(ConfigMap& map, const std::string& key, std::size_t count);
 

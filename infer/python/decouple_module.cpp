@@ -28,6 +28,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -143,13 +144,11 @@ Model load_model(const std::string& path, const std::string& precision) {
   return Model{take(Decoupler::load(path, options)), path};
 }
 
-// The whole-clip split of `clip` as `decouple split` makes it (mapping from `joint_map`, the
+// The whole-clip split of `clip` as `decouple split` makes it (mapped as `request` says, the
 // performer's `actor` file).
-ClipSplit split_of(const Model& m, const Clip& clip, const std::string& actor, bool foot_fix, const std::string& joint_map,
+ClipSplit split_of(const Model& m, const Clip& clip, const std::string& actor, bool foot_fix, const MapRequest& request,
                    const ActivityFilter& filter, const std::string& source) {
-  const MapRequest request = take(read_joint_map(joint_map));
-  std::vector<Quat> offsets = take(actor_offsets(actor, m.decoupler, clip.skeleton, source));
-  return take(split_whole_clip(m.decoupler, clip, request, SplitSettings{filter, foot_fix, std::move(offsets)}, source));
+  return take(split_with_actor(m.decoupler, clip, request, actor, SplitSettings{filter, foot_fix, {}}, source));
 }
 
 // A live session for Python: frames pushed one at a time, each frame's layers returned as soon as
@@ -236,24 +235,31 @@ class Live {
   std::deque<py::object> ready_;
 };
 
-// A split's layers on the input's rig, as `decouple split` writes them.
-struct Layers {
+// A split's layers on the input's rig, as `decouple split` writes them: the clips (made without
+// the GIL: no Python object in them) and the arrays (made with it).
+struct LayerClips {
   PyClip mechanics, expression, network, additive, mapped;
+};
+struct Layers : LayerClips {
   py::array_t<float> activity;  // [frames, model joints]
   std::vector<std::string> activity_joints;
   double floor = 0.0;
 };
 
-Layers layers_of(ClipSplit s, const std::string& source) {
+LayerClips layer_clips(const ClipSplit& s, const std::string& source) {
+  LayerClips l;
+  l.mechanics = {s.mechanics_on_rig(), source};
+  l.expression = {s.expression_on_rig(), source};
+  l.network = {s.network_on_rig(), source};
+  l.additive = {additive_layer(l.mechanics.clip, s.input), source};
+  l.mapped = {s.mapped.clip, source};
+  return l;
+}
+
+// `clips` of split `s` with its arrays (needs the GIL).
+Layers layers_of(LayerClips clips, const ClipSplit& s) {
   Layers l;
-  {
-    py::gil_scoped_release unlocked;
-    l.mechanics = {s.mechanics_on_rig(), source};
-    l.expression = {s.expression_on_rig(), source};
-    l.network = {s.network_on_rig(), source};
-    l.additive = {additive_layer(l.mechanics.clip, s.input), source};
-    l.mapped = {s.mapped.clip, source};
-  }
+  static_cast<LayerClips&>(l) = std::move(clips);
   const int frames = s.layers.mechanics.num_frames, joints = s.layers.mechanics.num_joints();
   l.activity = py::array_t<float>({static_cast<py::ssize_t>(frames), static_cast<py::ssize_t>(joints)}, s.layers.activity.data());
   for (const Joint& j : s.layers.mechanics.skeleton.joints) l.activity_joints.push_back(j.name);
@@ -368,7 +374,7 @@ PyClip modulate_clip(const Model& m, const PyClip& c, const py::object& gain, co
                      bool foot_fix, const std::string& joint_map) {
   const std::string gains = gain_text(gain);
   py::gil_scoped_release unlocked;
-  const ClipSplit s = split_of(m, c.clip, actor, false, joint_map, ActivityFilter{}, c.source);
+  const ClipSplit s = split_of(m, c.clip, actor, false, take(read_joint_map(joint_map)), ActivityFilter{}, c.source);
   const JointControl control = take(edit_control(s, joints, gains));
   return PyClip{take(modulate_split(s, control, foot_fix, c.source)), c.source};
 }
@@ -381,17 +387,15 @@ std::vector<std::pair<PyClip, double>> mix_sources(const py::object& expression)
     out.emplace_back(expression.cast<PyClip>(), 1.0);
     return out;
   }
-  double total = 0.0;
+  std::vector<double> weights;
+  std::vector<std::string> names;
   for (const py::handle item : expression) {
-    const auto pair = item.cast<std::pair<PyClip, double>>();
-    if (!(pair.second >= 0.0 && pair.second <= 1.0))
-      raise(error_at("mix", "weight " + number_text(pair.second) + " must be from 0 to 1").message);
-    total += pair.second;
-    out.push_back(pair);
+    out.push_back(item.cast<std::pair<PyClip, double>>());
+    weights.push_back(out.back().second);
+    names.push_back("expression " + out.back().first.source);
   }
-  if (out.empty()) raise(error_at("mix", "give an expression clip, or (clip, weight) pairs").message);
-  if (std::abs(total - 1.0) > 1e-3) raise(error_at("mix", "the expression weights sum to " + number_text(total) + ", not 1").message);
-  for (auto& p : out) p.second /= total;
+  const std::vector<double> normalized = take(mix_weights(weights, names, "expression"));
+  for (std::size_t i = 0; i < out.size(); ++i) out[i].second = normalized[i];
   return out;
 }
 
@@ -401,18 +405,18 @@ PyClip mix_clips(const Model& m, const PyClip& mechanics, const py::object& expr
   if (length != "trim" && length != "loop") raise(error_at("mix", "length must be 'trim' or 'loop'").message);
   const std::vector<std::pair<PyClip, double>> sources = mix_sources(expression);
   py::gil_scoped_release unlocked;
-  std::vector<Clip> timed;
-  int frames = mechanics.clip.num_frames;
+  std::vector<const Clip*> others;
+  std::vector<std::string> names;
   for (const auto& [clip, weight] : sources) {
-    std::pair<Clip, Clip> t = take(match_timing(mechanics.clip, clip.clip, length == "loop", clip.source));
-    frames = std::min(frames, t.first.num_frames);
-    timed.push_back(std::move(t.second));
+    others.push_back(&clip.clip);
+    names.push_back(clip.source);
   }
-  const ClipSplit a = split_of(m, fit_length(mechanics.clip, frames), actor, false, joint_map, ActivityFilter{}, mechanics.source);
+  const std::vector<Clip> timed = take(match_timing_all(mechanics.clip, others, length == "loop", names));
+  const MapRequest request = take(read_joint_map(joint_map));  // read once for every clip
+  const ClipSplit a = split_of(m, timed[0], actor, false, request, ActivityFilter{}, mechanics.source);
   std::vector<ClipSplit> splits;
   for (std::size_t i = 0; i < sources.size(); ++i)
-    splits.push_back(
-        split_of(m, fit_length(timed[i], frames), expression_actor, false, joint_map, ActivityFilter{}, sources[i].first.source));
+    splits.push_back(split_of(m, timed[i + 1], expression_actor, false, request, ActivityFilter{}, sources[i].first.source));
   std::vector<std::pair<const ClipSplit*, double>> weighted;
   for (std::size_t i = 0; i < sources.size(); ++i) weighted.emplace_back(&splits[i], sources[i].second);
   const JointControl control = take(edit_control(a, joints, gain));
@@ -422,24 +426,20 @@ PyClip mix_clips(const Model& m, const PyClip& mechanics, const py::object& expr
 PyClip blend_clips(const Model& m, const PyClip& a, const PyClip& b, std::pair<double, double> mechanics_window,
                    std::optional<std::pair<double, double>> expression_window, bool naive, const std::string& actor,
                    const std::string& actor_b, bool foot_fix, const std::string& joint_map) {
-  auto valid = [](std::pair<double, double> w) {
-    return std::isfinite(w.first) && std::isfinite(w.second) && w.first >= 0 && w.second >= w.first;
-  };
-  if (!valid(mechanics_window)) raise(error_at("blend", "mechanics_window must be (t0, t1) seconds with 0 <= t0 <= t1").message);
   if (naive && expression_window)
     raise(error_at("blend", "naive blends whole poses over mechanics_window alone; leave out expression_window").message);
-  if (!naive && !(expression_window && valid(*expression_window)))
-    raise(error_at("blend", "expression_window must be (t2, t3) seconds with 0 <= t2 <= t3").message);
-  const std::pair<double, double> e = expression_window.value_or(std::pair<double, double>{0.0, 0.0});
+  if (!naive && !expression_window) raise(error_at("blend", "give expression_window (t2, t3) seconds, or naive=True").message);
+  BlendWindows w;
+  w.naive = naive;
+  std::tie(w.mechanics_start, w.mechanics_end) = mechanics_window;
+  if (expression_window) std::tie(w.expression_start, w.expression_end) = *expression_window;
   py::gil_scoped_release unlocked;
   const std::pair<Clip, Clip> timed = take(match_timing(a.clip, b.clip, false, b.source));
-  const ClipSplit sa = split_of(m, timed.first, actor, false, joint_map, ActivityFilter{}, a.source);
-  const ClipSplit sb = split_of(m, timed.second, actor_b.empty() ? actor : actor_b, false, joint_map, ActivityFilter{}, b.source);
-  const double end = (timed.first.num_frames - 1) * timed.first.frame_time;
-  if (mechanics_window.first > end || (!naive && e.first > end))
-    raise(error_at("blend", "a window opens after the last frame: the blend would never reach clip B").message);
-  return PyClip{take(blend_splits(sa, sb, mechanics_window.first, mechanics_window.second, e.first, e.second, naive, foot_fix, a.source)),
-                a.source};
+  check(check_blend_windows(w, (timed.first.num_frames - 1) * timed.first.frame_time, "mechanics_window", "expression_window"));
+  const MapRequest request = take(read_joint_map(joint_map));
+  const ClipSplit sa = split_of(m, timed.first, actor, false, request, ActivityFilter{}, a.source);
+  const ClipSplit sb = split_of(m, timed.second, actor_b.empty() ? actor : actor_b, false, request, ActivityFilter{}, b.source);
+  return PyClip{take(blend_splits(sa, sb, w, foot_fix, a.source)), a.source};
 }
 
 // The calibration of a person from `clips` (their neutral takes), written to `output` when given;
@@ -449,14 +449,13 @@ py::dict calibrate_clips(const Model& m, const std::vector<PyClip>& clips, const
   std::vector<int> unlike;
   {
     py::gil_scoped_release unlocked;
-    const MapRequest request = take(read_joint_map(joint_map));
-    std::vector<ClipSplit> splits;
+    std::vector<Clip> takes;
     std::vector<std::string> names;
     for (const PyClip& c : clips) {
-      splits.push_back(take(split_whole_clip(m.decoupler, c.clip, request, SplitSettings{ActivityFilter{}, false, {}}, c.source)));
+      takes.push_back(c.clip);
       names.push_back(c.source);
     }
-    a = take(calibrate_actor(m.decoupler, splits, names, ActivityFilter{}));
+    a = take(calibrate_clips(m.decoupler, takes, names, take(read_joint_map(joint_map)), ActivityFilter{}));
     if (!output.empty()) check(write_file_atomically(output, actor_yaml(a)));
     unlike = unlike_takes(a);
   }
@@ -481,9 +480,7 @@ double bench_split(const Model& m, const PyClip& c, int repeats) {
   std::vector<double> times;
   for (int r = 0; r < std::max(1, repeats); ++r) {
     const auto start = std::chrono::steady_clock::now();
-    ClipSplit s = split_of(m, c.clip, "", true, "", ActivityFilter{}, c.source);
-    const Clip mechanics = s.mechanics_on_rig(), expression = s.expression_on_rig(), network = s.network_on_rig();
-    const Clip additive = additive_layer(mechanics, s.input);
+    const LayerClips clips = layer_clips(split_of(m, c.clip, "", true, MapRequest{}, ActivityFilter{}, c.source), c.source);
     times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   }
   std::nth_element(times.begin(), times.begin() + times.size() / 2, times.end());
@@ -557,11 +554,14 @@ void bind_model(py::module_& m) {
           [](const Model& d, const PyClip& c, const std::string& actor, bool foot_fix, const std::string& joint_map, double gain,
              double exponent) {
             const ActivityFilter filter = filter_of(gain, exponent);
-            ClipSplit s = [&] {
-              py::gil_scoped_release unlocked;
-              return split_of(d, c.clip, actor, foot_fix, joint_map, filter, c.source);
-            }();
-            return layers_of(std::move(s), c.source);
+            std::optional<ClipSplit> s;
+            LayerClips clips;
+            {
+              py::gil_scoped_release unlocked;  // the whole work: the split and the layers on the rig
+              s = split_of(d, c.clip, actor, foot_fix, take(read_joint_map(joint_map)), filter, c.source);
+              clips = layer_clips(*s, c.source);
+            }
+            return layers_of(std::move(clips), *s);
           },
           py::arg("clip"), py::arg("actor") = "", py::arg("foot_fix") = true, py::arg("joint_map") = "", py::arg("activity_gain") = 2.0,
           py::arg("activity_exponent") = 4.0, "The clip's layers (`decouple split --in-memory`); actor and joint_map are file paths.")

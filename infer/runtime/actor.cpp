@@ -92,6 +92,18 @@ Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vect
   return a;
 }
 
+Result<ActorCalibration> calibrate_clips(const Decoupler& model, const std::vector<Clip>& clips, const std::vector<std::string>& names,
+                                         const MapRequest& request, const ActivityFilter& filter) {
+  if (clips.size() != names.size()) return error_at("calibrate", "give one name per take");
+  std::vector<ClipSplit> splits;
+  for (std::size_t t = 0; t < clips.size(); ++t) {
+    Result<ClipSplit> s = split_whole_clip(model, clips[t], request, SplitSettings{filter, false, {}}, names[t]);
+    if (!s) return s.status().error();
+    splits.push_back(std::move(s).value());
+  }
+  return calibrate_actor(model, splits, names, filter);
+}
+
 Status check_actor(const ActorCalibration& actor, const Decoupler& model, const Skeleton& rig, const std::string& actor_source,
                    const std::string& clip_source) {
   if (actor.model_checksum != model.checksum())
@@ -100,10 +112,7 @@ Status check_actor(const ActorCalibration& actor, const Decoupler& model, const 
   if (actor.rig != rig_signature(rig))
     return error_at(actor_source, "was made for another rig (" + actor.rig + ") than " + clip_source + "'s (" + rig_signature(rig) +
                                       "): calibrate on takes of this rig");
-  if (actor.offset.size() != static_cast<std::size_t>(model.model().skeleton.size()))
-    return error_at(actor_source,
-                    "holds " + std::to_string(actor.offset.size()) + " joints, the model " + std::to_string(model.model().skeleton.size()));
-  return Status::success();
+  return check_actor_size(actor.offset, model.model().skeleton.size(), actor_source);
 }
 
 std::vector<int> unlike_takes(const ActorCalibration& actor) {

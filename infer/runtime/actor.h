@@ -46,6 +46,11 @@ Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vect
                                          const std::vector<std::string>& paths, const ActivityFilter& filter);
 constexpr int kCalibrationFramesPerTake = 4000;
 
+/// calibrate_actor from the takes themselves (`clips`, on any one rig, mapped as `request` says;
+/// `names` names them): each is split without the foot fix, which the raw residual does not need.
+Result<ActorCalibration> calibrate_clips(const Decoupler& model, const std::vector<Clip>& clips, const std::vector<std::string>& names,
+                                         const MapRequest& request, const ActivityFilter& filter);
+
 /// Success when `actor` was made with `model` and for `rig`; else one line naming `actor_source`
 /// and what differs (`clip_source` the clip it was to serve).
 Status check_actor(const ActorCalibration& actor, const Decoupler& model, const Skeleton& rig, const std::string& actor_source,

@@ -15,8 +15,14 @@ std::string ClipSplit::rig_name(int j) const {
   return r < 0 ? std::string() : input.skeleton.joints[r].name;
 }
 
+Status check_actor_size(const std::vector<Quat>& actor, int joints, const std::string& source) {
+  if (actor.empty() || static_cast<int>(actor.size()) == joints) return Status::success();
+  return error_at(source, "the actor calibration holds " + std::to_string(actor.size()) + " joints, the model " + std::to_string(joints));
+}
+
 Result<ClipSplit> split_whole_clip(const Decoupler& model, Clip input, const MapRequest& request, const SplitSettings& settings,
                                    const std::string& source) {
+  DECOUPLE_RETURN_IF_ERROR(check_actor_size(settings.actor, model.model().skeleton.size(), source));
   Result<ModelClip> mapped = model.on_model(input, request, source);
   if (!mapped) return mapped.status().error();
   ClipSplit s;
@@ -29,9 +35,6 @@ Result<ClipSplit> split_whole_clip(const Decoupler& model, Clip input, const Map
   s.features = std::move(features).value();
   Result<std::vector<Quat>> b = model.predict(clip, s.features, source);
   if (!b) return b.status().error();
-  if (!settings.actor.empty() && static_cast<int>(settings.actor.size()) != clip.num_joints())
-    return error_at(source, "the actor calibration holds " + std::to_string(settings.actor.size()) + " joints, the model " +
-                                std::to_string(clip.num_joints()));
   s.layers = split_clip(clip, b.value(), model.global_joints(clip.skeleton), settings.filter, settings.actor);
   if (!settings.foot_fix) {
     s.mechanics = s.layers.mechanics;

@@ -27,6 +27,10 @@ struct SplitSettings {
   std::vector<Quat> actor;
 };
 
+/// Success when `actor` (SplitSettings::actor, LiveSessionOptions::actor) is empty or holds one
+/// offset per model joint (`joints`); else one line naming `source`.
+Status check_actor_size(const std::vector<Quat>& actor, int joints, const std::string& source);
+
 /// A clip's layers, in memory. Rotations follow core/quaternion.h; every clip has the input's
 /// frames and rate.
 struct ClipSplit {

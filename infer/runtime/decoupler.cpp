@@ -1,6 +1,5 @@
 #include "runtime/decoupler.h"
 
-#include "core/bytes.h"
 #include "core/file_io.h"
 #include "features/clip_features.h"
 #include "motion/rest_pose.h"
@@ -25,7 +24,6 @@ Result<Decoupler> Decoupler::from_bytes(std::string_view bytes, const std::strin
   d.model_ = std::make_shared<const ModelData>(std::move(m).value());
   d.network_ = Network::from(*d.model_, options);
   d.reference_error_ = decouple::reference_error(*d.model_, *d.network_);
-  d.checksum_ = fnv1a(bytes.data(), bytes.size());
   const double tolerance = reference_tolerance(d.model_->storage, d.network_->precision());
   if (!(d.reference_error_ <= tolerance))
     return error_at(source, "the model's reference outputs differ from the runtime's by " + std::to_string(d.reference_error_) +
@@ -196,7 +194,7 @@ Result<std::vector<Quat>> Decoupler::predict(const Clip& clip, const std::string
   DECOUPLE_RETURN_IF_ERROR(check_skeleton(clip.skeleton, source));
   Result<ClipFeatures> f = extract_clip_features(clip, model_->features);
   if (!f) return located(source, f.status().error());
-  return predict(clip, f.value(), source);
+  return run_network(clip, f.value());
 }
 
 Result<std::vector<Quat>> Decoupler::predict(const Clip& clip, const ClipFeatures& features, const std::string& source) const {
@@ -204,6 +202,10 @@ Result<std::vector<Quat>> Decoupler::predict(const Clip& clip, const ClipFeature
   if (features.frames != clip.num_frames || features.dimension != network_->input_dim())
     return error_at(source, "the features do not belong to the clip or the model (" + std::to_string(features.frames) + " frames of " +
                                 std::to_string(features.dimension) + " values)");
+  return run_network(clip, features);
+}
+
+std::vector<Quat> Decoupler::run_network(const Clip& clip, const ClipFeatures& features) const {
   const Network::RowMatrix x = Eigen::Map<const Network::RowMatrix>(features.values.data(), features.frames, features.dimension);
   const Network::RowMatrix y = network_->run_batch(x);
   std::vector<int> index;  // pose layout -> skeleton joint

@@ -61,8 +61,9 @@ class Decoupler {
   const Network& network() const { return *network_; }
   /// Largest difference between the runtime and LibTorch on the embedded references.
   double reference_error() const { return reference_error_; }
-  /// FNV-1a of the model file's bytes: what a calibration (runtime/actor.h) was made with.
-  std::uint64_t checksum() const { return checksum_; }
+  /// The model file's checksum (FNV-1a of its payload, infer/FORMAT.md): what a calibration
+  /// (runtime/actor.h) was made with.
+  std::uint64_t checksum() const { return model_->checksum; }
 
   /// Success when `skeleton` has the model's hierarchy (joint names and parents; bone lengths may
   /// differ). Otherwise the message names `source` and the joints that differ.
@@ -94,10 +95,12 @@ class Decoupler {
   Result<ClipLayers> split(const Clip& clip, const std::string& source, const ActivityFilter& filter = {}) const;
 
  private:
+  // predict's work once the clip and its features are checked.
+  std::vector<Quat> run_network(const Clip& clip, const ClipFeatures& features) const;
+
   std::shared_ptr<const ModelData> model_;
   std::shared_ptr<const Network> network_;
   double reference_error_ = 0.0;
-  std::uint64_t checksum_ = 0;
 };
 
 }  // namespace decouple

@@ -1,6 +1,10 @@
 #include "runtime/edits.h"
 
+#include "core/text.h"
 #include "runtime/foot_fix.h"
+
+#include <cassert>
+#include <cmath>
 
 namespace decouple {
 
@@ -48,6 +52,24 @@ Result<Clip> modulate_split(const ClipSplit& split, const JointControl& control,
   return on_rig_keeping(split, fixed.value(), changed);
 }
 
+Result<std::vector<double>> mix_weights(const std::vector<double>& weights, const std::vector<std::string>& names,
+                                        const std::string& what) {
+  assert(names.size() == weights.size());
+  double total = 0.0;
+  for (std::size_t i = 0; i < weights.size(); ++i) {
+    if (!(weights[i] >= 0.0 && weights[i] <= 1.0))
+      return error_at("mix", names[i] + ": weight " + number_text(weights[i]) + " must be from 0 to 1");
+    total += weights[i];
+  }
+  if (weights.empty()) return error_at("mix", "give " + what + " clips to take the expressiveness from");
+  // Weights written to a few decimals (three of 0.3333) sum to 1 within a thousandth; they are
+  // then taken in proportion.
+  if (std::abs(total - 1.0) > 1e-3) return error_at("mix", "the " + what + " weights sum to " + number_text(total) + ", not 1");
+  std::vector<double> out = weights;
+  for (double& w : out) w /= total;
+  return out;
+}
+
 Result<Clip> mix_splits(const ClipSplit& mechanics, const std::vector<std::pair<const ClipSplit*, double>>& expression,
                         const JointControl& control, bool foot_fix, const std::string& source) {
   std::vector<ExpressionSource> layers;
@@ -61,14 +83,27 @@ Result<Clip> mix_splits(const ClipSplit& mechanics, const std::vector<std::pair<
   return on_rig_keeping(mechanics, fixed.value(), control.edited);
 }
 
-Result<Clip> blend_splits(const ClipSplit& a, const ClipSplit& b, double mechanics_start, double mechanics_end, double expression_start,
-                          double expression_end, bool naive, bool foot_fix, const std::string& source) {
+Status check_blend_windows(const BlendWindows& w, double last_frame_s, const std::string& mechanics_name,
+                           const std::string& expression_name) {
+  const std::pair<double, double> mechanics{w.mechanics_start, w.mechanics_end}, expression{w.expression_start, w.expression_end};
+  for (const auto& [name, window] : {std::pair{&mechanics_name, mechanics}, {&expression_name, expression}}) {
+    if (w.naive && name == &expression_name) continue;
+    if (!(std::isfinite(window.first) && std::isfinite(window.second) && window.first >= 0 && window.second >= window.first))
+      return error_at("blend", *name + " must be from T0 to T1 seconds with 0 <= T0 <= T1");
+    if (window.first > last_frame_s)
+      return error_at("blend", *name + " opens at " + fixed_text(window.first, 3) + " s, after the last frame (" +
+                                   fixed_text(last_frame_s, 3) + " s): the blend would never reach clip B");
+  }
+  return Status::success();
+}
+
+Result<Clip> blend_splits(const ClipSplit& a, const ClipSplit& b, const BlendWindows& w, bool foot_fix, const std::string& source) {
   if (a.layers.mechanics.num_frames != b.layers.mechanics.num_frames)
     return error_at(source, "the two clips of a blend need the same frames (match_timing)");
-  const Clip edit = blend(a.layers, b.layers, mechanics_start, mechanics_end, expression_start, expression_end, naive);
+  const Clip edit = blend(a.layers, b.layers, w.mechanics_start, w.mechanics_end, w.expression_start, w.expression_end, w.naive);
   if (!foot_fix) return a.mapped.on_rig(edit, a.input);
   std::vector<double> weight(edit.num_frames);
-  for (int f = 0; f < edit.num_frames; ++f) weight[f] = blend_weight(f * edit.frame_time, mechanics_start, mechanics_end);
+  for (int f = 0; f < edit.num_frames; ++f) weight[f] = blend_weight(f * edit.frame_time, w.mechanics_start, w.mechanics_end);
   Result<Clip> fixed = fix_feet(edit, a.mapped.clip, b.mapped.clip, a.features, b.features, weight, a.settings, FootFixOptions{}, source);
   if (!fixed) return fixed.status().error();
   return a.mapped.on_rig(fixed.value(), a.input);

@@ -25,9 +25,7 @@ Result<LiveSession> LiveSession::create(const Decoupler& model, const Skeleton& 
   const Skeleton& on_model = mapping ? mapping->skeleton() : rig;
   Result<LiveDecoupler> live = LiveDecoupler::create(model, on_model, frame_time, options.floor, options.filter, source);
   if (!live) return live.status().error();
-  if (!options.actor.empty() && static_cast<int>(options.actor.size()) != on_model.size())
-    return error_at(source, "the actor calibration holds " + std::to_string(options.actor.size()) + " joints, the model " +
-                                std::to_string(on_model.size()));
+  DECOUPLE_RETURN_IF_ERROR(check_actor_size(options.actor, on_model.size(), source));
   live.value().set_actor(options.actor);
   LiveSession s(model, std::move(live).value());
   s.options_ = options;

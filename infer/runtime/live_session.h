@@ -12,6 +12,7 @@
 // also run the network on several frames at once (`group`), which changes the speed only: the
 // outputs are those of one frame at a time. Eigen only.
 
+#include "runtime/clip_split.h"
 #include "runtime/decoupler.h"
 #include "runtime/foot_fix.h"
 #include "runtime/live_decoupler.h"

@@ -348,6 +348,7 @@ Result<ModelData> decode_model(std::string_view bytes, const std::string& source
   ModelData m;
   m.storage = static_cast<WeightStorage>(storage);
   m.version = static_cast<FormatVersion>(version);
+  m.checksum = checksum;
   m.has_rest_pose = m.version != FormatVersion::kV1;
   std::uint32_t meta_size = 0;
   std::string_view meta;

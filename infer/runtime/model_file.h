@@ -52,6 +52,7 @@ struct ModelData {
   std::vector<NamedTensor> tensors;
   std::string description;                          ///< free text: run, config, metrics
   WeightStorage storage = WeightStorage::kFloat32;  ///< as read by decode_model (encode_model takes it as an argument)
+  std::uint64_t checksum = 0;                       ///< the file's payload checksum, as read by decode_model (encode_model writes its own)
 
   const NamedTensor* find(std::string_view name) const;
 };

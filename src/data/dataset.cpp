@@ -5,6 +5,7 @@
 #include "core/bytes.h"
 #include "core/file_io.h"
 #include "core/machine.h"
+#include "core/text.h"
 #include "motion/asf_amc.h"
 #include "motion/bvh.h"
 #include "motion/resample.h"
@@ -351,9 +352,7 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
   ClipFiles files;
   DECOUPLE_RETURN_IF_ERROR(read_clip_files(spec, key, files));
   std::vector<std::string>& texts = files.texts;
-  char hex[32];
-  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(key));
-  const std::string cache_path = cache_dir.empty() ? "" : cache_dir + "/" + spec.name + "-" + hex + ".bin";
+  const std::string cache_path = cache_dir.empty() ? "" : cache_dir + "/" + spec.name + "-" + hex_text(key) + ".bin";
   if (!cache_path.empty()) {
     if (Result<std::string> cached = read_file(cache_path)) {
       if (std::optional<PreparedSet> set = decode(cached.value(), key)) {

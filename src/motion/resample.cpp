@@ -3,6 +3,7 @@
 #include "core/text.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <string>
 
@@ -85,6 +86,21 @@ Result<std::pair<Clip, Clip>> match_timing(const Clip& a, const Clip& b, bool lo
   }
   const int frames = loop ? a.num_frames : std::min(a.num_frames, b_timed.num_frames);
   return std::make_pair(fit_length(a, frames), fit_length(b_timed, frames));
+}
+
+Result<std::vector<Clip>> match_timing_all(const Clip& lead, const std::vector<const Clip*>& others, bool loop,
+                                           const std::vector<std::string>& names) {
+  assert(others.size() == names.size());
+  std::vector<Clip> out{lead};
+  int frames = lead.num_frames;
+  for (std::size_t i = 0; i < others.size(); ++i) {
+    Result<std::pair<Clip, Clip>> timed = match_timing(lead, *others[i], loop, names[i]);
+    if (!timed) return timed.status().error();
+    frames = std::min(frames, timed.value().first.num_frames);
+    out.push_back(std::move(timed.value().second));
+  }
+  for (Clip& c : out) c = fit_length(c, frames);
+  return out;
 }
 
 }  // namespace decouple

@@ -31,4 +31,10 @@ Clip fit_length(const Clip& clip, int frames);
 /// or with `loop` `b` looped to `a`'s length. `source_b` names `b` in errors.
 Result<std::pair<Clip, Clip>> match_timing(const Clip& a, const Clip& b, bool loop, const std::string& source_b);
 
+/// match_timing for a mix: every clip of `others` at `lead`'s rate, and all of them, `lead` first,
+/// cut to the shortest (with `loop`, each of `others` looped to `lead`'s length first).
+/// `names[i]` names others[i] in errors.
+Result<std::vector<Clip>> match_timing_all(const Clip& lead, const std::vector<const Clip*>& others, bool loop,
+                                           const std::vector<std::string>& names);
+
 }  // namespace decouple

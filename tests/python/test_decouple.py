@@ -10,6 +10,7 @@ set)."""
 import os
 import subprocess
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -199,18 +200,28 @@ def test_bad_input_raises(model, tmp_path):
 
 def test_long_work_releases_the_gil(model):
     clip = decouple.read_clip(data("expressive/05_02.bvh"))
-    ticks = []
+    model.split(clip)  # warm
+    stamps = []
     done = threading.Event()
 
     def tick():
         while not done.is_set():
-            ticks.append(1)
+            stamps.append(time.perf_counter())
+            time.sleep(0)  # hands the GIL back at once
 
     t = threading.Thread(target=tick)
     t.start()
-    for _ in range(3):
+    ratios = []
+    for _ in range(5):
+        start = time.perf_counter()
         model.split(clip)
+        end = time.perf_counter()
+        inside = [start] + [s for s in stamps if start < s < end] + [end]
+        ratios.append(max(later - earlier for earlier, later in zip(inside, inside[1:])) / (end - start))
     done.set()
     t.join()
-    # Python code ran beside the splits: the GIL was released while they worked.
-    assert len(ticks) > 1000
+    # Python ran all through the splits: the longest stretch of a call without a tick is a small
+    # part of the call (median over the calls, as a busy machine may pause the ticker; measured
+    # about 0.05). A split that kept the GIL leaves no tick in it at all (1.0).
+    ratio = sorted(ratios)[len(ratios) // 2]
+    assert ratio < 0.5, f"no Python ran for {ratio:.0%} of a split"
