@@ -24,6 +24,7 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -90,9 +91,11 @@ void read_quaternions(const double* values, std::size_t n, Quat* out, const char
 }
 
 // A clip made from arrays: joints (names, parents, offsets [J, 3]), rotations [F, J, 4],
-// root_positions [F, 3] (the root's position channels; every other joint rotates only), fps.
+// root_positions [F, 3] (the root's position channels; every other joint rotates only), fps, and
+// optionally end_sites [J, 3]: the "End Site" offset of each joint that ends a chain, a row of NaN
+// for the others (the head's end site is where the features read the top of the head).
 Clip clip_from_arrays(const std::vector<std::string>& names, const std::vector<int>& parents, const Array& offsets, const Array& rotations,
-                      const Array& root_positions, double fps) {
+                      const Array& root_positions, double fps, const std::optional<Array>& end_sites) {
   const std::size_t joints = names.size();
   if (joints == 0 || parents.size() != joints) raise("from_arrays: give one name and one parent per joint");
   if (offsets.ndim() != 2 || offsets.shape(0) != static_cast<py::ssize_t>(joints) || offsets.shape(1) != 3)
@@ -103,6 +106,8 @@ Clip clip_from_arrays(const std::vector<std::string>& names, const std::vector<i
   if (root_positions.ndim() != 2 || root_positions.shape(0) != frames || root_positions.shape(1) != 3)
     raise("from_arrays: root_positions must be [frames, 3]");
   if (!(fps >= 1.0 && fps <= 1000.0)) raise("from_arrays: fps must be from 1 to 1000");
+  if (end_sites && (end_sites->ndim() != 2 || end_sites->shape(0) != static_cast<py::ssize_t>(joints) || end_sites->shape(1) != 3))
+    raise("from_arrays: end_sites must be [joints, 3] (a row of NaN for a joint without one)");
   Skeleton s;
   for (std::size_t j = 0; j < joints; ++j) {
     Joint joint;
@@ -111,6 +116,13 @@ Clip clip_from_arrays(const std::vector<std::string>& names, const std::vector<i
     joint.offset = Eigen::Vector3d(offsets.at(j, 0), offsets.at(j, 1), offsets.at(j, 2));
     joint.channels = {Channel::Zrotation, Channel::Yrotation, Channel::Xrotation};
     if (j == 0) joint.channels.insert(joint.channels.begin(), {Channel::Xposition, Channel::Yposition, Channel::Zposition});
+    if (end_sites) {
+      const Eigen::Vector3d e(end_sites->at(j, 0), end_sites->at(j, 1), end_sites->at(j, 2));
+      if (e.allFinite())
+        joint.end_site = e;
+      else if (!e.array().isNaN().all())
+        raise("from_arrays: end site of joint " + std::to_string(j) + " must be three numbers or three NaN");
+    }
     s.joints.push_back(std::move(joint));
   }
   check(s.validate());
@@ -309,6 +321,18 @@ void bind_clip(py::module_& m) {
           },
           "[joints, 3] rest offsets from each joint's parent, in the clip's units.")
       .def_property_readonly(
+          "end_sites",
+          [](const PyClip& c) {
+            py::array_t<double> out({static_cast<py::ssize_t>(c.clip.num_joints()), py::ssize_t{3}});
+            for (int j = 0; j < c.clip.num_joints(); ++j)
+              for (int k = 0; k < 3; ++k) {
+                const std::optional<Eigen::Vector3d>& e = c.clip.skeleton.joints[j].end_site;
+                out.mutable_at(j, k) = e ? (*e)[k] : std::numeric_limits<double>::quiet_NaN();
+              }
+            return out;
+          },
+          "[joints, 3] the End Site offset of each joint that ends a chain, NaN rows for the others.")
+      .def_property_readonly(
           "fps", [](const PyClip& c) { return c.clip.frame_rate(); }, "Frames per second.")
       .def_property_readonly(
           "frame_time", [](const PyClip& c) { return c.clip.frame_time; }, "Seconds between frames.")
@@ -332,11 +356,14 @@ void bind_clip(py::module_& m) {
       .def_static(
           "from_arrays",
           [](const std::vector<std::string>& names, const std::vector<int>& parents, const Array& offsets, const Array& rotations,
-             const Array& root_positions,
-             double fps) { return PyClip{clip_from_arrays(names, parents, offsets, rotations, root_positions, fps)}; },
+             const Array& root_positions, double fps, const std::optional<Array>& end_sites) {
+            return PyClip{clip_from_arrays(names, parents, offsets, rotations, root_positions, fps, end_sites)};
+          },
           py::arg("joint_names"), py::arg("parents"), py::arg("offsets"), py::arg("rotations"), py::arg("root_positions"), py::arg("fps"),
+          py::arg("end_sites") = py::none(),
           "A clip from arrays: joint names, parents (-1 for the root, parents first), offsets [joints, 3], rotations "
-          "[frames, joints, 4] (w, x, y, z), root positions [frames, 3], frames per second. The root has position channels.")
+          "[frames, joints, 4] (w, x, y, z), root positions [frames, 3], frames per second, and end_sites [joints, 3] (NaN rows "
+          "for joints that do not end a chain; None: no end sites). The root has position channels.")
       .def("__repr__", [](const PyClip& c) {
         return "<decouple.Clip " + c.source + ": " + std::to_string(c.clip.num_frames) + " frames, " + std::to_string(c.clip.num_joints()) +
                " joints, " + std::to_string(c.clip.frame_rate()) + " fps>";

@@ -63,6 +63,25 @@ def test_model_and_clip_arrays(model):
     assert np.array_equal(again.rotations, r)
     assert np.array_equal(again.root_positions, clip.root_positions)
     assert np.array_equal(again.offsets, clip.offsets) and again.parents == clip.parents
+    assert np.isnan(again.end_sites).all()  # none given
+
+
+def test_a_clip_made_with_its_end_sites_splits_as_its_file():
+    # The head's end site is where the features read the top of the head: without it the split
+    # differs, with it the rebuilt clip is the file's clip.
+    clip = decouple.read_clip(data("neutral/02_01.bvh"))
+    ends = clip.end_sites
+    assert np.isfinite(ends).all(axis=1).sum() == 7 and np.isnan(ends[0]).all()  # toes, head, fingers, thumbs
+    again = decouple.Clip.from_arrays(clip.joint_names, clip.parents, clip.offsets, clip.rotations, clip.root_positions, clip.fps,
+                                      end_sites=ends)
+    assert np.array_equal(again.end_sites, ends, equal_nan=True)
+    model = decouple.load_model(MODEL)
+    assert np.array_equal(model.split(again).expression.rotations, model.split(clip).expression.rotations)
+    with pytest.raises(ValueError, match="end site of joint 0"):
+        bad = ends.copy()
+        bad[0] = (1.0, np.nan, 0.0)
+        decouple.Clip.from_arrays(clip.joint_names, clip.parents, clip.offsets, clip.rotations, clip.root_positions, clip.fps,
+                                  end_sites=bad)
 
 
 def test_amc_reads_as_the_cli_converts(tmp_path):
