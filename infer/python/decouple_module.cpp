@@ -7,6 +7,7 @@
 
 #include "core/file_io.h"
 #include "core/text.h"
+#include "decoupling/body_parts.h"
 #include "files/user_files.h"
 #include "motion/asf_amc.h"
 #include "motion/bvh.h"
@@ -93,9 +94,12 @@ void read_quaternions(const double* values, std::size_t n, Quat* out, const char
 // A clip made from arrays: joints (names, parents, offsets [J, 3]), rotations [F, J, 4],
 // root_positions [F, 3] (the root's position channels; every other joint rotates only), fps, and
 // optionally end_sites [J, 3]: the "End Site" offset of each joint that ends a chain, a row of NaN
-// for the others (the head's end site is where the features read the top of the head).
+// for the others (the head's end site is where the features read the top of the head), and
+// joint_positions [F, J, 3]: every joint's local position frame by frame, replacing its offset (rigs
+// such as Bandai's give every joint position channels; row 0, the root, is root_positions').
 Clip clip_from_arrays(const std::vector<std::string>& names, const std::vector<int>& parents, const Array& offsets, const Array& rotations,
-                      const Array& root_positions, double fps, const std::optional<Array>& end_sites) {
+                      const Array& root_positions, double fps, const std::optional<Array>& end_sites,
+                      const std::optional<Array>& joint_positions) {
   const std::size_t joints = names.size();
   if (joints == 0 || parents.size() != joints) raise("from_arrays: give one name and one parent per joint");
   if (offsets.ndim() != 2 || offsets.shape(0) != static_cast<py::ssize_t>(joints) || offsets.shape(1) != 3)
@@ -108,6 +112,9 @@ Clip clip_from_arrays(const std::vector<std::string>& names, const std::vector<i
   if (!(fps >= 1.0 && fps <= 1000.0)) raise("from_arrays: fps must be from 1 to 1000");
   if (end_sites && (end_sites->ndim() != 2 || end_sites->shape(0) != static_cast<py::ssize_t>(joints) || end_sites->shape(1) != 3))
     raise("from_arrays: end_sites must be [joints, 3] (a row of NaN for a joint without one)");
+  if (joint_positions && (joint_positions->ndim() != 3 || joint_positions->shape(0) != rotations.shape(0) ||
+                          joint_positions->shape(1) != static_cast<py::ssize_t>(joints) || joint_positions->shape(2) != 3))
+    raise("from_arrays: joint_positions must be [frames, joints, 3]");
   Skeleton s;
   for (std::size_t j = 0; j < joints; ++j) {
     Joint joint;
@@ -115,7 +122,8 @@ Clip clip_from_arrays(const std::vector<std::string>& names, const std::vector<i
     joint.parent = parents[j];
     joint.offset = Eigen::Vector3d(offsets.at(j, 0), offsets.at(j, 1), offsets.at(j, 2));
     joint.channels = {Channel::Zrotation, Channel::Yrotation, Channel::Xrotation};
-    if (j == 0) joint.channels.insert(joint.channels.begin(), {Channel::Xposition, Channel::Yposition, Channel::Zposition});
+    if (j == 0 || joint_positions)
+      joint.channels.insert(joint.channels.begin(), {Channel::Xposition, Channel::Yposition, Channel::Zposition});
     if (end_sites) {
       const Eigen::Vector3d e(end_sites->at(j, 0), end_sites->at(j, 1), end_sites->at(j, 2));
       if (e.allFinite())
@@ -132,6 +140,12 @@ Clip clip_from_arrays(const std::vector<std::string>& names, const std::vector<i
     const Eigen::Vector3d p(root_positions.at(f, 0), root_positions.at(f, 1), root_positions.at(f, 2));
     if (!p.allFinite()) raise("from_arrays: root position of frame " + std::to_string(f) + " is not finite");
     c.set_local_translation(static_cast<int>(f), 0, p);
+    for (py::ssize_t j = 1; joint_positions && j < static_cast<py::ssize_t>(joints); ++j) {
+      const Eigen::Vector3d t(joint_positions->at(f, j, 0), joint_positions->at(f, j, 1), joint_positions->at(f, j, 2));
+      if (!t.allFinite())
+        raise("from_arrays: position of joint " + std::to_string(j) + " in frame " + std::to_string(f) + " is not finite");
+      c.set_local_translation(static_cast<int>(f), static_cast<int>(j), t);
+    }
   }
   return c;
 }
@@ -345,6 +359,17 @@ void bind_clip(py::module_& m) {
           "translations", [](const PyClip& c) { return translations_of(c.clip); },
           "[frames, translated joints, 3] the position channels (the root's, on most rigs), clip units.")
       .def_property_readonly(
+          "joint_positions",
+          [](const PyClip& c) {
+            py::array_t<double> out(
+                {static_cast<py::ssize_t>(c.clip.num_frames), static_cast<py::ssize_t>(c.clip.num_joints()), py::ssize_t{3}});
+            for (int f = 0; f < c.clip.num_frames; ++f)
+              for (int j = 0; j < c.clip.num_joints(); ++j)
+                for (int k = 0; k < 3; ++k) out.mutable_at(f, j, k) = c.clip.local_translation(f, j)[k];
+            return out;
+          },
+          "[frames, joints, 3] every joint's local position in each frame (its position channels, or its offset), clip units.")
+      .def_property_readonly(
           "root_positions",
           [](const PyClip& c) {
             py::array_t<double> out({static_cast<py::ssize_t>(c.clip.num_frames), py::ssize_t{3}});
@@ -356,14 +381,16 @@ void bind_clip(py::module_& m) {
       .def_static(
           "from_arrays",
           [](const std::vector<std::string>& names, const std::vector<int>& parents, const Array& offsets, const Array& rotations,
-             const Array& root_positions, double fps, const std::optional<Array>& end_sites) {
-            return PyClip{clip_from_arrays(names, parents, offsets, rotations, root_positions, fps, end_sites)};
+             const Array& root_positions, double fps, const std::optional<Array>& end_sites, const std::optional<Array>& joint_positions) {
+            return PyClip{clip_from_arrays(names, parents, offsets, rotations, root_positions, fps, end_sites, joint_positions)};
           },
           py::arg("joint_names"), py::arg("parents"), py::arg("offsets"), py::arg("rotations"), py::arg("root_positions"), py::arg("fps"),
-          py::arg("end_sites") = py::none(),
+          py::arg("end_sites") = py::none(), py::arg("joint_positions") = py::none(),
           "A clip from arrays: joint names, parents (-1 for the root, parents first), offsets [joints, 3], rotations "
           "[frames, joints, 4] (w, x, y, z), root positions [frames, 3], frames per second, and end_sites [joints, 3] (NaN rows "
-          "for joints that do not end a chain; None: no end sites). The root has position channels.")
+          "for joints that do not end a chain; None: no end sites), and joint_positions [frames, joints, 3] (every joint's local "
+          "position frame by frame, as rigs with position channels on every joint give them; None: the offsets). The root has "
+          "position channels.")
       .def("__repr__", [](const PyClip& c) {
         return "<decouple.Clip " + c.source + ": " + std::to_string(c.clip.num_frames) + " frames, " + std::to_string(c.clip.num_joints()) +
                " joints, " + std::to_string(c.clip.frame_rate()) + " fps>";
@@ -499,6 +526,24 @@ py::dict calibrate_clips(const Model& m, const std::vector<PyClip>& clips, const
   return py::dict(py::arg("joints") = joints, py::arg("takes") = takes, py::arg("not_neutral") = warnings, py::arg("rig") = a.rig);
 }
 
+// The body parts `modulate` and `mix` gains name ("arms=1.5"), as the rig joints in each: the rig
+// joint that plays each model joint of the part (joints the model lacks are in none).
+py::dict body_parts_of(const Model& m, const PyClip& c, const std::string& joint_map) {
+  std::vector<std::vector<std::string>> parts;
+  {
+    py::gil_scoped_release unlocked;
+    const ModelClip mapped = take(m.decoupler.on_model(c.clip, take(read_joint_map(joint_map)), c.source));
+    for (const std::vector<int>& joints : body_part_joints(mapped.clip.skeleton, m.decoupler.global_joints(mapped.clip.skeleton))) {
+      parts.emplace_back();
+      for (const int j : joints)
+        if (const int r = mapped.rig_joint(j); r >= 0) parts.back().push_back(c.clip.skeleton.joints[r].name);
+    }
+  }
+  py::dict out;
+  for (std::size_t p = 0; p < parts.size(); ++p) out[py::str(body_part_names()[p])] = parts[p];
+  return out;
+}
+
 // Baselines for tests/bench/python_bench.py, timed in C++ in the same process: the median seconds
 // of `repeats` whole-clip splits with the layers on the rig (what Model.split does, without the
 // arrays), and the mean seconds of one LiveSession push over `pushes` pushes of the clip's frames.
@@ -609,6 +654,9 @@ void bind_model(py::module_& m) {
             return PyClip{take(d.decoupler.on_model(c.clip, take(read_joint_map(joint_map)), c.source)).clip, c.source};
           },
           py::arg("clip"), py::arg("joint_map") = "", "The clip on the model's skeleton (`decouple map -o`).")
+      .def("body_parts", &body_parts_of, py::arg("clip"), py::arg("joint_map") = "",
+           "The body parts gains name (legs, left_leg, ..., hands) as lists of the clip's joint names (the rig's joints that play "
+           "the model's joints of each part; root and hips are in none).")
       .def("calibrate", &calibrate_clips, py::arg("clips"), py::arg("output") = "", py::arg("joint_map") = "",
            "An actor calibration from a person's neutral takes (`decouple calibrate`), written to output when given.")
       .def(

@@ -77,6 +77,12 @@ def test_a_clip_made_with_its_end_sites_splits_as_its_file():
     assert np.array_equal(again.end_sites, ends, equal_nan=True)
     model = decouple.load_model(MODEL)
     assert np.array_equal(model.split(again).expression.rotations, model.split(clip).expression.rotations)
+    # A rig with position channels on every joint (Bandai's) rebuilt with them.
+    bandai = decouple.read_clip(data("bandai/expressive/dataset-1_walk_angry_001.bvh"))
+    rebuilt = decouple.Clip.from_arrays(bandai.joint_names, bandai.parents, bandai.offsets, bandai.rotations, bandai.root_positions,
+                                        bandai.fps, end_sites=bandai.end_sites, joint_positions=bandai.joint_positions)
+    assert np.array_equal(rebuilt.joint_positions, bandai.joint_positions)
+    assert np.array_equal(model.split(rebuilt).mechanics.rotations, model.split(bandai).mechanics.rotations)
     with pytest.raises(ValueError, match="end site of joint 0"):
         bad = ends.copy()
         bad[0] = (1.0, np.nan, 0.0)
@@ -244,3 +250,15 @@ def test_long_work_releases_the_gil(model):
     # about 0.05). A split that kept the GIL leaves no tick in it at all (1.0).
     ratio = sorted(ratios)[len(ratios) // 2]
     assert ratio < 0.5, f"no Python ran for {ratio:.0%} of a split"
+
+
+def test_body_parts_name_the_rigs_joints():
+    model = decouple.load_model(MODEL)
+    parts = model.body_parts(decouple.read_clip(data("neutral/02_01.bvh")))
+    assert list(parts) == ["legs", "left_leg", "right_leg", "spine", "head", "arms", "left_arm", "right_arm", "hands"]
+    assert "LeftUpLeg" in parts["left_leg"] and "LeftUpLeg" in parts["legs"] and "RightUpLeg" not in parts["left_leg"]
+    assert "LeftHand" in parts["hands"] and "Head" in parts["head"] and "Hips" not in sum(parts.values(), [])
+    # On another rig the parts hold that rig's names.
+    other = model.body_parts(decouple.read_clip(data("bandai/neutral/dataset-1_walk-back_normal_001.bvh")))
+    assert other["left_arm"] and all(name in decouple.read_clip(data("bandai/neutral/dataset-1_walk-back_normal_001.bvh")).joint_names
+                                     for name in other["left_arm"])

@@ -1,0 +1,254 @@
+"""The Blender add-on against the command line, headless:
+
+    blender -b --factory-startup --python tests/blender/test_addon.py -- DECOUPLE_BIN DATA_DIR WORK_DIR [ADDON_ZIP]
+
+Imports CMU and Bandai clips as armatures with Blender's BVH importer, splits them with the add-on
+and compares Blender's evaluated pose (world-space bone rotations and heads at sampled frames)
+with the original action and with what `decouple split`, `modulate`, `mix` and `calibrate` write,
+imported the same way. A bad action must report one line and leave the scene as it was. With
+ADDON_ZIP, the zip installs from Blender's preferences and brings its own module and model.
+Exits non-zero on the first failure (Blender's --python-exit-code).
+"""
+
+import builtins
+import math
+import os
+import subprocess
+import sys
+
+import bpy
+import numpy as np
+import io_anim_bvh.import_bvh as bvh_importer
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.join(ROOT, "blender"))
+args = sys.argv[sys.argv.index("--") + 1:]
+DECOUPLE, DATA, WORK = args[:3]
+ZIP = args[3] if len(args) > 3 else ""
+MODEL = os.path.join(ROOT, "models", "cmu-neutral-300.dcm")
+# Blender blends quaternions in float32: Combine raises each key to its influence through
+# acosf(w), which cannot tell a rotation under 0.04 degrees from none (w = cos(angle / 2) rounds to
+# 1 in float32). Bones a layer turns that little come out up to 0.02 degrees off per strip, and a
+# chain of them adds up (0.06 degrees at a thumb at influence 1, 0.09 with the second strip of
+# 1.5). So Blender's evaluated pose is held to that limit, and the keys themselves, composed in
+# float64, to 1e-4 degrees of the command line (expect_keys).
+ANGLE_TOLERANCE_DEG = 0.12
+# On a rig mapped to the model, a rig joint that plays two model joints (Bandai's Head: the
+# model's Neck1 and Head) turns by the product of their powers, not the power of their product,
+# and the strips give the latter; Bake gives modulate's. The other mapped bones agree to 0.01.
+MERGED_JOINTS = {"Head"}  # on the Bandai rig
+MAPPED_TOLERANCE_DEG = 0.01
+POSITION_TOLERANCE = 0.1  # file units (cm on CMU): those rotations along a leg
+
+# Debian's Blender 3.4 BVH importer opens files with mode 'rU', which Python 3.11 refuses: the
+# importer's module gets an open() that drops the 'U' (Blender itself is not changed).
+bvh_importer.open = lambda path, mode="r", *a, **k: builtins.open(path, mode.replace("U", ""), *a, **k)
+
+
+def check(condition, message):
+    if not condition:
+        raise AssertionError(message)
+    print("ok:", message)
+
+
+def import_bvh(path, name):
+    bpy.ops.import_anim.bvh(filepath=path, update_scene_fps=True, update_scene_duration=True)
+    ob = bpy.context.object
+    ob.name = name
+    return ob
+
+
+def run(*command):
+    subprocess.run([DECOUPLE, *command], check=True, stdout=subprocess.DEVNULL)
+
+
+def select(ob):
+    for other in bpy.context.view_layer.objects:
+        other.select_set(other == ob)
+    bpy.context.view_layer.objects.active = ob
+
+
+def poses(ob, frames):
+    """{frame: [(bone, world rotation quaternion, world head)]} as Blender evaluates them."""
+    out = {}
+    for f in frames:
+        bpy.context.scene.frame_set(f)
+        m = ob.matrix_world
+        out[f] = [(pb.name, (m @ pb.matrix).to_quaternion(), m @ pb.head) for pb in ob.pose.bones]
+    return out
+
+
+def angle_between(qa, qb):
+    """Degrees between two rotations, in float64 (mathutils' own angle is float32: 0.04 degrees
+    is its smallest step near the identity)."""
+    a, b = np.array(tuple(qa), dtype=float), np.array(tuple(qb), dtype=float)
+    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
+    if np.dot(a, b) < 0:
+        b = -b
+    return math.degrees(4.0 * math.asin(min(1.0, np.linalg.norm(a - b) / 2.0)))
+
+
+def largest_difference(a, b):
+    """The largest and the median bone rotation difference (degrees), the largest head distance
+    between two pose dicts, and where the largest rotation difference is."""
+    angles, distance, worst = [], 0.0, ""
+    for f in a:
+        for (name, qa, pa), (_, qb, pb) in zip(a[f], b[f]):
+            angles.append(angle_between(qa, qb))
+            if angles[-1] == max(angles):
+                worst = f"{name} at frame {f}"
+            distance = max(distance, (pa - pb).length)
+    return max(angles), float(np.median(angles)), distance, worst
+
+
+def expect_same(a, b, what, angle_tolerance=ANGLE_TOLERANCE_DEG):
+    angle, median, distance, worst = largest_difference(a, b)
+    print(f"  {what}: largest {angle:.4f} degrees ({worst}), median {median:.5f}, heads within {distance:.4f} units")
+    check(angle <= angle_tolerance and median <= angle_tolerance / 3 and distance <= POSITION_TOLERANCE, what)
+    return angle
+
+
+def composed_layers(ob, gain):
+    """The layers' keys composed in float64 at `gain` (X^g B', the root's location g dx + B'), as
+    the clip's local rotations [F, J, 4] and root positions [F, 3]: what the add-on wrote, apart
+    from Blender's float32 blending."""
+    from decouple_layers import layers, quats, rig
+
+    expression, mechanics = layers.layered(ob)
+    space = rig.RigSpace(ob)
+    frames = rig.action_frames(mechanics)
+    x, dx = rig.read_basis(space, expression, frames)
+    b, location = rig.read_basis(space, mechanics, frames)
+    basis = quats.multiply(quats.power(x, gain), b)
+    return space.clip_rotations(basis), space.root_positions(location + gain * dx)
+
+
+def clip_difference(rotations, positions, clip, joints=None, names=None):
+    """The largest local rotation difference (degrees; over `joints`, default all) and root
+    distance from a decouple.Clip; `names` (the joints of `rotations`) match the clip's joints by
+    name, as the armature's bone order need not be the file's."""
+    theirs = clip.rotations
+    if names is not None:
+        theirs = theirs[:, [clip.joint_names.index(n) for n in names]]
+    if joints is not None:
+        rotations, theirs = rotations[:, joints], theirs[:, joints]
+    theirs = np.where(np.sum(rotations * theirs, axis=-1, keepdims=True) < 0, -theirs, theirs)
+    angles = np.degrees(4 * np.arcsin(np.clip(np.linalg.norm(rotations - theirs, axis=-1) / 2, 0.0, 1.0)))
+    angle = angles.max()
+    if angle > 1e-3:
+        where = np.array(names or clip.joint_names)[joints if joints is not None else slice(None)]
+        print(f"  (largest at {where[np.unravel_index(angles.argmax(), angles.shape)[1]]})")
+    return angle, np.abs(positions - clip.root_positions).max()
+
+
+def expect_keys(ob, gain, clip, what, joints=None, tolerance=1e-4):
+    """The add-on's layers at `gain`, composed in float64, equal `clip` (a decouple.Clip: the
+    module's result, the command line's bit for bit, tests/python) within the float32 of
+    Blender's keys: 1e-4 degrees, and 1e-6 of the clip's extent for the root."""
+    angle, distance = clip_difference(*composed_layers(ob, gain), clip, joints)
+    print(f"  {what}: keys composed in float64 within {angle:.2e} degrees, {distance:.2e} units")
+    check(angle < tolerance and distance <= 1e-6 * max(1.0, np.abs(clip.root_positions).max()), what)
+
+
+def expect_baked(ob, baked, clip, what):
+    """The keys of `baked` (a whole pose) equal `clip` within the float32 of the keys."""
+    from decouple_layers import rig
+
+    space = rig.RigSpace(ob)
+    basis, location = rig.read_basis(space, baked, rig.action_frames(baked))
+    angle, distance = clip_difference(space.clip_rotations(basis), space.root_positions(location), clip)
+    print(f"  {what}: keys within {angle:.2e} degrees, {distance:.2e} units")
+    check(angle < 1e-4 and distance <= 1e-6 * max(1.0, np.abs(clip.root_positions).max()), what)
+
+
+def set_gain(ob, gain):
+    ob.decouple.gain = gain
+
+
+def sampled(ob, count=12):
+    start, end = ob.animation_data.action.frame_range
+    return sorted({int(start + (end - start) * i / (count - 1)) for i in range(count)})
+
+
+def split_and_compare(clip, name, foot_fix):
+    """Split `clip` in Blender; compare gains 1, 0 and 1.5 with the input, split and modulate."""
+    ob = import_bvh(clip, name)
+    frames = sampled(ob)
+    original = poses(ob, frames)
+    select(ob)
+    ob.decouple.foot_fix = foot_fix
+    extra = () if foot_fix else ("--no-foot-fix",)
+    action = ob.animation_data.action.name
+    check(bpy.ops.decouple.split() == {"FINISHED"}, f"{name}: Split runs")
+    ad = ob.animation_data
+    check(ad.action.name == action + ".mechanics" and ad.action_blend_type == "COMBINE", f"{name}: <action>.mechanics is the action")
+    strips = [t.strips[0] for t in ad.nla_tracks if t.strips]
+    check(strips and strips[0].action.name == action + ".expression" and strips[0].blend_type == "COMBINE",
+          f"{name}: <action>.expression is an NLA strip in Combine mode")
+    expect_same(poses(ob, frames), original, f"{name}: influence 1 is the imported action")
+    folder = os.path.join(WORK, name)
+    run("split", MODEL, clip, "--out", folder, *extra)
+    run("modulate", MODEL, clip, "--gain", "1.5", "-o", os.path.join(WORK, name + ".1.5.bvh"), *extra)
+    import decouple
+
+    from decouple_layers import pipeline
+
+    model = decouple.load_model(MODEL)
+    # The clip the add-on reads from the armature is the file's, to Blender's float32 keys; the
+    # layers are then checked against the module's results on that clip (the network turns the
+    # float32 rounding of its input into up to 1e-3 degrees).
+    clip_in = pipeline.read_take(ob, pipeline.source_action(ob), pipeline.scene_fps(bpy.context.scene))[1]
+    angle, distance = clip_difference(clip_in.rotations, clip_in.root_positions, decouple.read_clip(clip), names=clip_in.joint_names)
+    print(f"  {name}: the armature's clip is the file's within {angle:.2e} degrees, {distance:.2e} units")
+    check(angle < 1e-4 and distance <= 1e-6 * max(1.0, np.abs(clip_in.root_positions).max()), f"{name}: the armature reads as the file")
+    expect_keys(ob, 1.0, clip_in, f"{name}: the layers at 1 are the input clip")
+    expect_keys(ob, 0.0, model.split(clip_in, foot_fix=foot_fix).mechanics, f"{name}: the layers at 0 are the split's mechanics")
+    modulated = model.modulate(clip_in, 1.5, foot_fix=foot_fix)
+    if foot_fix:
+        # The strips fix the feet at gains 0 and 1 only (the foot fix is not a rotation to raise
+        # to a power); the legs at 1.5 are measured, the rest compared; Bake solves it again.
+        legs = [j for j, n in enumerate(clip_in.joint_names) if n in model.body_parts(clip_in)["legs"]]
+        merged = [j for j, n in enumerate(clip_in.joint_names) if n in MERGED_JOINTS]
+        others = [j for j in range(len(clip_in.joint_names)) if j not in legs + merged]
+        for joints, what in ((legs, "legs (the foot fix)"), (merged, "joints that play two model joints")):
+            if joints:
+                angle = clip_difference(*composed_layers(ob, 1.5), modulated, joints)[0]
+                print(f"  {name}: {what} at 1.5 before Bake differ from modulate's by up to {angle:.2f} degrees")
+        expect_keys(ob, 1.5, modulated, f"{name}: the layers at 1.5 are modulate --gain 1.5 on the other bones", others,
+                    MAPPED_TOLERANCE_DEG)
+        set_gain(ob, 1.5)
+        check(bpy.ops.decouple.bake() == {"FINISHED"}, f"{name}: Bake runs")
+        baked = ob.animation_data.action
+        check(baked.name == action + ".baked" and baked.get("decouple_layer") == "baked", f"{name}: <action>.baked is the action")
+        expect_baked(ob, baked, modulated, f"{name}: the bake at 1.5 is decouple modulate --gain 1.5")
+        expect_same(poses(ob, frames), poses(import_bvh(os.path.join(WORK, name + ".1.5.bvh"), name + "-1.5"), frames),
+                    f"{name}: the bake at 1.5 plays as decouple modulate --gain 1.5")
+        select(ob)
+        check(bpy.ops.decouple.show_layers() == {"FINISHED"} and ob.animation_data.action.name == action + ".mechanics",
+              f"{name}: back to the layers")
+    else:
+        expect_keys(ob, 1.5, modulated, f"{name}: the layers at 1.5 are modulate --gain 1.5")
+    set_gain(ob, 0.0)
+    expect_same(poses(ob, frames), poses(import_bvh(os.path.join(folder, "mechanics.bvh"), name + "-B"), frames),
+                f"{name}: influence 0 is decouple split's mechanics")
+    if not foot_fix:
+        set_gain(ob, 1.5)
+        expect_same(poses(ob, frames), poses(import_bvh(os.path.join(WORK, name + ".1.5.bvh"), name + "-1.5"), frames),
+                    f"{name}: influence 1.5 is decouple modulate --gain 1.5")
+    set_gain(ob, 1.0)
+    return ob, frames, original
+
+
+def test_split():
+    cmu = split_and_compare(os.path.join(DATA, "neutral", "02_01.bvh"), "02_01", False)
+    split_and_compare(os.path.join(DATA, "bandai", "expressive", "dataset-1_walk_angry_001.bvh"), "bandai-angry", True)
+    return cmu
+
+
+if __name__ == "__main__":
+    from decouple_layers import register
+
+    register()
+    os.makedirs(WORK, exist_ok=True)
+    test_split()
+    print("blender add-on: all checks passed")
