@@ -74,6 +74,9 @@ find_package(nlohmann_json 3 REQUIRED)
 include(cmake/layers.cmake)
 add_subdirectory(src)
 add_subdirectory(infer)
+if(DECOUPLE_BUILD_PYTHON)  # the Blender add-on carries the Python module
+  add_subdirectory(blender)
+endif()
 if(DECOUPLE_BUILD_TRAINING)
   find_package(Torch REQUIRED)
   # Gloo itself (libgloo-dev, which LibTorch's c10d is built on): the mini-batch sums run on its

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Lists functions longer than a limit in src/, infer/ and train/ (the project's limit: 120 lines).
+"""Lists functions longer than a limit in src/, infer/ and train/, and in the Python of blender/,
+tests/ and scripts/ (the project's limit: 120 lines).
 
     scripts/function_lengths.py [LIMIT]      default 120; exits 1 when any function is longer
 
@@ -7,8 +8,9 @@ A function is a brace block opened on a line that ends a signature (a ')' before
 if/for/while/switch/catch or a lambda) and is not inside another function. Its length counts from
 the first line of its signature (the lines above the brace up to a blank line, a ';', '{' or '}')
 to the closing brace. Comments, strings and character literals are skipped, so braces in them do
-not count.
+not count. A Python function counts from its `def` (or first decorator) to its last line.
 """
+import ast
 import glob
 import re
 import sys
@@ -41,5 +43,15 @@ for path in files:
                     if length > limit:
                         found += 1
                         print(f"{path}:{first + 1}: {length} lines: {lines[first].strip()[:90]}")
+python = sorted(f for d in ("blender", "tests", "scripts") for f in glob.glob(f"{d}/**/*.py", recursive=True))
+for path in python:
+    for node in ast.walk(ast.parse(open(path, encoding="utf-8").read(), path)):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            first = min([node.lineno] + [d.lineno for d in node.decorator_list])
+            length = node.end_lineno - first + 1
+            if length > limit:
+                found += 1
+                print(f"{path}:{first}: {length} lines: def {node.name}")
+files += python
 print(f"{found} functions over {limit} lines in {len(files)} files")
 sys.exit(1 if found else 0)

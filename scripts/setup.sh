@@ -5,7 +5,7 @@
 # git, which lists the files) checks
 # the layout, scripts/format.sh; jq reads run summaries in experiments/; python3-dev and
 # pybind11-dev build the Python module, python3-numpy and python3-pytest test it, and Debian's
-# blender checks that it imports there).
+# blender runs the add-on's tests and checks that the module imports there).
 #
 #   scripts/setup.sh              everything (training needs LibTorch)
 #   scripts/setup.sh --no-training  runtime, tools and tests only (no LibTorch)
@@ -41,7 +41,7 @@ packages=(
   python3-dev pybind11-dev python3-numpy python3-pytest  # the Python module (infer/python) and its tests
 )
 if [ "$with_blender" = 1 ]; then
-  packages+=(blender)  # Debian's Blender 3.4: the Python module imports in it (ctest python.blender-import)
+  packages+=(blender)  # Debian's Blender 3.4: the module imports in it, the add-on's tests run in it (ctest -R blender)
 fi
 if [ "$with_training" = 1 ]; then
   packages+=(libtorch-dev libgloo-dev)  # Gloo's headers: LibTorch's distributed layer (train/distributed.cpp)

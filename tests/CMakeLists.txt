@@ -127,6 +127,24 @@ if(DECOUPLE_BUILD_TESTS)
                        "import decouple; m = decouple.load_model('${PROJECT_SOURCE_DIR}/models/cmu-neutral-300.dcm'); print('decouple in Blender:', m.precision, len(m.joint_names), 'joints')")
       set_tests_properties(python.blender-import PROPERTIES TIMEOUT 120 ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python"
                            PASS_REGULAR_EXPRESSION "decouple in Blender: float32 31 joints")
+      # The add-on against the command line (CMU and Bandai clips imported as armatures), and its
+      # zip installed from Blender's preferences into an empty scripts folder.
+      add_test(NAME blender.addon
+               COMMAND ${DECOUPLE_BLENDER} -b --factory-startup --python-exit-code 1 --python ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_addon.py
+                       -- ${PROJECT_BINARY_DIR}/bin/decouple "${DECOUPLE_DATA_DIR}" ${CMAKE_CURRENT_BINARY_DIR}/blender-addon)
+      set_tests_properties(blender.addon PROPERTIES TIMEOUT 600 ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python"
+                           PASS_REGULAR_EXPRESSION "blender add-on: all checks passed")
+      set(scripts ${CMAKE_CURRENT_BINARY_DIR}/blender-scripts)
+      add_test(NAME blender.install
+               COMMAND ${CMAKE_COMMAND} -E env --unset=PYTHONPATH --unset=DECOUPLE_MODEL BLENDER_USER_SCRIPTS=${scripts}
+                       ${DECOUPLE_BLENDER} -b --factory-startup --python-exit-code 1 --python ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_install.py
+                       -- ${PROJECT_BINARY_DIR}/decouple_layers.zip "${DECOUPLE_DATA_DIR}/neutral/02_01.bvh")
+      add_test(NAME blender.install-clean COMMAND ${CMAKE_COMMAND} -E rm -rf ${scripts})
+      add_test(NAME blender.install-folder COMMAND ${CMAKE_COMMAND} -E make_directory ${scripts})
+      set_tests_properties(blender.install-clean PROPERTIES FIXTURES_SETUP blender_scripts)
+      set_tests_properties(blender.install-folder PROPERTIES FIXTURES_SETUP blender_scripts DEPENDS blender.install-clean)
+      set_tests_properties(blender.install PROPERTIES TIMEOUT 120 FIXTURES_REQUIRED blender_scripts
+                           PASS_REGULAR_EXPRESSION "blender add-on zip: all checks passed")
     elseif(DEFINED ENV{CI})
       message(FATAL_ERROR "CI needs Debian's blender for the Python module's Blender test (scripts/setup.sh installs it)")
     endif()

@@ -53,6 +53,8 @@ class DecoupleSettings(bpy.types.PropertyGroup):
                                           description="The armature whose action's expression to mix in")
     mix_weight: bpy.props.FloatProperty(name="Weight", description="How much of the other action's expression (the rest is "
                                         "this action's own)", default=1.0, min=0.0, max=1.0)
+    joint_map: bpy.props.StringProperty(name="Joint map", subtype="FILE_PATH", description="For a rig whose joints Decouple cannot "
+                                        "name by itself: a YAML joint map (decouple map --save-map, or joints by hand)")
     gain_legs: bpy.props.FloatProperty(name="Legs", default=1.0, min=0.0, max=3.0)
     gain_spine: bpy.props.FloatProperty(name="Spine", default=1.0, min=0.0, max=3.0)
     gain_head: bpy.props.FloatProperty(name="Head", default=1.0, min=0.0, max=3.0)
@@ -199,6 +201,8 @@ class DECOUPLE_PT_panel(bpy.types.Panel):
         row = col.row(align=True)
         row.operator("decouple.split", icon="MOD_ARRAY")
         row.prop(s, "foot_fix", toggle=True)
+        col.label(text="Joint map (other rigs, optional):")
+        col.prop(s, "joint_map", text="")
         if mechanics:
             col.prop(s, "gain", slider=True)
             box = col.box()
@@ -217,7 +221,8 @@ class DECOUPLE_PT_panel(bpy.types.Panel):
         box.operator("decouple.mix")
         box = col.box()
         box.label(text="Performer")
-        box.prop(s, "calibration_action")
+        box.label(text="Neutral action:")
+        box.prop(s, "calibration_action", text="")
         box.operator("decouple.calibrate")
         sub = box.row()
         sub.enabled = bool(s.actor_yaml)

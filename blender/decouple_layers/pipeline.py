@@ -98,7 +98,8 @@ def clip_of(space, action, frames, basis, location, fps):
     locations = rig.read_locations(space, action, frames)
     positions = None if locations is None else space.joint_positions(locations)
     return call(module().Clip.from_arrays, space.names, space.parents, space.offsets(), space.clip_rotations(basis),
-                space.root_positions(location), fps, end_sites=space.end_sites(), joint_positions=positions)
+                space.root_positions(location), fps, end_sites=space.end_sites(), joint_positions=positions,
+                name=f"{space.object.name}/{action.name}")
 
 
 def call(function, *args, **kwargs):
@@ -147,6 +148,13 @@ def all_or_nothing(ob):
         raise
 
 
+def joint_map(ob):
+    """The armature's joint map file (decouple map --save-map, or joints by hand), '' for none."""
+    import bpy
+
+    return bpy.path.abspath(ob.decouple.joint_map) if ob.decouple.joint_map else ""
+
+
 def part_gains(ob, space, parts):
     """Per bone of `space`, the gain of the finest body part it is in ({part: gain}, 1 elsewhere)."""
     settings = ob.decouple
@@ -167,10 +175,10 @@ def split(ob, scene, model_path, progress=None):
     model = load_model(model_path)
     space, clip, frames, basis, location = read_take(ob, source, scene_fps(scene), progress)
     with actor_file(settings.actor_yaml if settings.use_actor else "") as actor:
-        result = call(model.split, clip, actor=actor, foot_fix=settings.foot_fix)
+        result = call(model.split, clip, actor=actor, foot_fix=settings.foot_fix, joint_map=joint_map(ob))
     mech_basis = space.basis_rotations(result.mechanics.rotations)
     mech_location = space.root_location(result.mechanics.root_positions)
-    gains = part_gains(ob, space, call(model.body_parts, clip))
+    gains = part_gains(ob, space, call(model.body_parts, clip, joint_map=joint_map(ob)))
     with all_or_nothing(ob):
         mechanics = layers.mechanics_action(space, source, frames, mech_basis, mech_location)
         expression = layers.expression_action(space, source.name + ".expression", frames, basis, location, mech_basis, mech_location,
@@ -205,7 +213,7 @@ def rekey_parts(ob, scene, model_path):
     basis, location = rig.read_basis(space, target, frames, modes)
     mech_basis, mech_location = rig.read_basis(space, mechanics, frames)
     clip = clip_of(space, target, frames, basis, location, scene_fps(scene))
-    gains = part_gains(ob, space, call(model.body_parts, clip))
+    gains = part_gains(ob, space, call(model.body_parts, clip, joint_map=joint_map(ob)))
     with all_or_nothing(ob):
         name = expression.name
         keyed = layers.expression_action(space, name + ".new", frames, basis, location, mech_basis, mech_location, gains)
@@ -237,7 +245,7 @@ def mix(ob, other, scene, model_path, progress=None):
     w = settings.mix_weight
     sources = other_clip if w >= 1.0 else [(clip, 1.0 - w), (other_clip, w)]
     with actor_file(settings.actor_yaml if settings.use_actor else "") as actor:
-        mixed = call(model.mix, clip, sources, actor=actor, foot_fix=settings.foot_fix)
+        mixed = call(model.mix, clip, sources, actor=actor, foot_fix=settings.foot_fix, joint_map=joint_map(ob))
     if not layers.layered(ob)[1]:
         split(ob, scene, model_path)
     expression, mechanics = _layers_of(ob)
@@ -248,7 +256,7 @@ def mix(ob, other, scene, model_path, progress=None):
         result = layers.mechanics_action(space, source, frames, target_basis, target_location, name=source.name + ".mix")
         result["decouple_layer"] = "mix"
         keyed = layers.expression_action(space, source.name + ".expression.mix", frames, target_basis, target_location, mech_basis,
-                                         mech_location, part_gains(ob, space, call(model.body_parts, clip)))
+                                         mech_location, part_gains(ob, space, call(model.body_parts, clip, joint_map=joint_map(ob))))
         keyed["decouple_target"] = result.name
         for track in ob.animation_data.nla_tracks:
             if track.name in (layers.TRACK, layers.BOOST) and track.strips:
@@ -265,7 +273,7 @@ def calibrate(ob, action, scene, model_path):
     clip = read_take(ob, action, scene_fps(scene))[1]
     with tempfile.TemporaryDirectory(prefix="decouple-") as folder:
         path = os.path.join(folder, "actor.yaml")
-        summary = call(model.calibrate, [clip], output=path)
+        summary = call(model.calibrate, [clip], output=path, joint_map=joint_map(ob))
         with open(path) as f:
             text = f.read()
     ob.decouple.actor_yaml = text
@@ -297,9 +305,9 @@ def bake(ob, scene, model_path, progress=None):
     model = load_model(model_path)
     source = source_action(ob)
     space, clip, frames, _, _ = read_take(ob, source, scene_fps(scene), progress)
-    gains = gain_text(ob, call(model.body_parts, clip), settings.gain)
+    gains = gain_text(ob, call(model.body_parts, clip, joint_map=joint_map(ob)), settings.gain)
     with actor_file(settings.actor_yaml if settings.use_actor else "") as actor:
-        edited = call(model.modulate, clip, gains, actor=actor, foot_fix=settings.foot_fix)
+        edited = call(model.modulate, clip, gains, actor=actor, foot_fix=settings.foot_fix, joint_map=joint_map(ob))
     basis = space.basis_rotations(edited.rotations)
     location = space.root_location(edited.root_positions)
     with all_or_nothing(ob):

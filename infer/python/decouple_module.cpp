@@ -381,16 +381,17 @@ void bind_clip(py::module_& m) {
       .def_static(
           "from_arrays",
           [](const std::vector<std::string>& names, const std::vector<int>& parents, const Array& offsets, const Array& rotations,
-             const Array& root_positions, double fps, const std::optional<Array>& end_sites, const std::optional<Array>& joint_positions) {
-            return PyClip{clip_from_arrays(names, parents, offsets, rotations, root_positions, fps, end_sites, joint_positions)};
+             const Array& root_positions, double fps, const std::optional<Array>& end_sites, const std::optional<Array>& joint_positions,
+             const std::string& name) {
+            return PyClip{clip_from_arrays(names, parents, offsets, rotations, root_positions, fps, end_sites, joint_positions), name};
           },
           py::arg("joint_names"), py::arg("parents"), py::arg("offsets"), py::arg("rotations"), py::arg("root_positions"), py::arg("fps"),
-          py::arg("end_sites") = py::none(), py::arg("joint_positions") = py::none(),
+          py::arg("end_sites") = py::none(), py::arg("joint_positions") = py::none(), py::arg("name") = "clip",
           "A clip from arrays: joint names, parents (-1 for the root, parents first), offsets [joints, 3], rotations "
           "[frames, joints, 4] (w, x, y, z), root positions [frames, 3], frames per second, and end_sites [joints, 3] (NaN rows "
           "for joints that do not end a chain; None: no end sites), and joint_positions [frames, joints, 3] (every joint's local "
-          "position frame by frame, as rigs with position channels on every joint give them; None: the offsets). The root has "
-          "position channels.")
+          "position frame by frame, as rigs with position channels on every joint give them; None: the offsets); name is what "
+          "errors about the clip call it. The root has position channels.")
       .def("__repr__", [](const PyClip& c) {
         return "<decouple.Clip " + c.source + ": " + std::to_string(c.clip.num_frames) + " frames, " + std::to_string(c.clip.num_joints()) +
                " joints, " + std::to_string(c.clip.frame_rate()) + " fps>";

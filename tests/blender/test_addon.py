@@ -241,8 +241,151 @@ def split_and_compare(clip, name, foot_fix):
 
 def test_split():
     cmu = split_and_compare(os.path.join(DATA, "neutral", "02_01.bvh"), "02_01", False)
+    test_parts_and_restore(*cmu)  # before another import sets the scene's frame rate to its own
     split_and_compare(os.path.join(DATA, "bandai", "expressive", "dataset-1_walk_angry_001.bvh"), "bandai-angry", True)
-    return cmu
+
+
+def scene_state():
+    """What an operator could change: actions and their curves, each armature's action, blend
+    type, NLA tracks, rotation modes and Decouple settings."""
+    state = {"actions": sorted((a.name, len(a.fcurves)) for a in bpy.data.actions)}
+    for ob in bpy.data.objects:
+        if ob.type != "ARMATURE":
+            continue
+        ad = ob.animation_data
+        state[ob.name] = (ad.action.name if ad and ad.action else None, ad.action_blend_type if ad else None,
+                          [(t.name, t.mute, [st.action.name for st in t.strips]) for t in ad.nla_tracks] if ad else [],
+                          [pb.rotation_mode for pb in ob.pose.bones], ob.decouple.actor_yaml, ob.get("decouple_rotation_modes"))
+    return state
+
+
+def expect_refused(operator, message, what):
+    """`operator` raises Blender's one-line report containing `message` and changes nothing."""
+    before = scene_state()
+    try:
+        operator()
+    except RuntimeError as e:
+        text = str(e).strip()
+        print(f"  {what}: {text}")
+        check(message in text and "\n" not in text, f"{what}: reports one line")
+    else:
+        raise AssertionError(f"{what}: the operator did not fail")
+    check(scene_state() == before, f"{what}: the scene is as it was")
+
+
+def test_bad_input():
+    ob = import_bvh(os.path.join(DATA, "neutral", "02_02.bvh"), "bad")
+    arm_only = bpy.data.actions.new("arm only")
+    for i, v in enumerate((1.0, 0.0, 0.0)):
+        fc = arm_only.fcurves.new(rig_path("LeftArm", "rotation_euler"), index=i)
+        fc.keyframe_points.insert(1, v)
+        fc.keyframe_points.insert(20, -v)
+    ob.animation_data.action = arm_only
+    select(ob)
+    expect_refused(bpy.ops.decouple.split, "no keys on 'Hips'", "an action without the hips")
+    expect_refused(bpy.ops.decouple.restore, "no Decouple layers", "Restore before a split")
+    expect_refused(bpy.ops.decouple.mix, "choose another armature", "Mix without a source")
+    # A rig with no hips to map: a chain of three bones with no names a body's joints have.
+    data = bpy.data.armatures.new("chain")
+    chain = bpy.data.objects.new("chain", data)
+    bpy.context.scene.collection.objects.link(chain)
+    select(chain)
+    bpy.ops.object.mode_set(mode="EDIT")
+    parent = None
+    for i in range(3):
+        bone = data.edit_bones.new(f"segment{i}")
+        bone.head, bone.tail = (0, 0, i), (0, 0, i + 1)
+        bone.parent = parent
+        parent = bone
+    bpy.ops.object.mode_set(mode="OBJECT")
+    chain.animation_data_create()
+    swing = bpy.data.actions.new("swing")
+    for f in (1, 30):
+        for i in range(3):
+            fc = swing.fcurves.find(rig_path("segment0", "location"), index=i) or swing.fcurves.new(rig_path("segment0", "location"), index=i)
+            fc.keyframe_points.insert(f, f * 0.01 * (i == 0))
+    chain.animation_data.action = swing
+    expect_refused(bpy.ops.decouple.split, "chain/swing: error: cannot map this rig onto the model: no joint found for hips",
+                   "a rig without hips")
+
+
+def rig_path(bone, prop):
+    from decouple_layers import rig
+
+    return rig.bone_path(bone, prop)
+
+
+def test_parts_and_restore(ob, frames, original):
+    """Arms at 0 by part gain: the arms are the mechanics', the rest the original's; Restore
+    brings back the original action and rotation modes."""
+    import decouple
+    from decouple_layers import pipeline
+
+    select(ob)
+    ob.decouple.gain_arms = 0.0
+    check(bpy.ops.decouple.apply_parts() == {"FINISHED"}, "part gains apply")
+    clip_in = pipeline.read_take(ob, pipeline.source_action(ob), pipeline.scene_fps(bpy.context.scene))[1]
+    model = decouple.load_model(MODEL)
+    # Each slider is its part's gain: hands keep theirs (1) inside arms at 0, as modulate's most specific entry.
+    expect_keys(ob, 1.0, model.modulate(clip_in, "arms=0,hands=1", foot_fix=ob.decouple.foot_fix), "arms at 0 are modulate --gain arms=0,hands=1")
+    ob.decouple.gain_arms = 1.0
+    modes = {pb.rotation_mode for pb in ob.pose.bones}
+    check(modes == {"QUATERNION"}, "split bones rotate by quaternion (Combine composes them)")
+    check(bpy.ops.decouple.restore() == {"FINISHED"}, "Restore runs")
+    check(ob.animation_data.action.name == "02_01" and not [t for t in ob.animation_data.nla_tracks if t.name.startswith("Decouple")],
+          "Restore: the original action, no Decouple tracks")
+    check({pb.rotation_mode for pb in ob.pose.bones} == {"ZYX"}, "Restore: the importer's Euler ZYX again")
+    expect_same(poses(ob, frames), original, "Restore: the original pose")
+
+
+def test_mix_and_calibrate():
+    """Mix the expression of an expressive clip onto a neutral walk; calibrate on one walk of a
+    subject and split another; both against the module (the CLI's bit for bit) and the CLI's files."""
+    import decouple
+    from decouple_layers import pipeline
+
+    model = decouple.load_model(MODEL)
+    walk = import_bvh(os.path.join(DATA, "neutral", "02_02.bvh"), "walk")
+    other = import_bvh(os.path.join(DATA, "expressive", "05_02.bvh"), "dance")
+    frames = sampled(walk)
+    select(walk)
+    walk.decouple.mix_source = other
+    walk.decouple.mix_weight = 1.0
+    check(bpy.ops.decouple.mix() == {"FINISHED"}, "Mix runs")
+    fps = pipeline.scene_fps(bpy.context.scene)
+    clip_walk = pipeline.read_take(walk, pipeline.source_action(walk), fps)[1]
+    clip_other = pipeline.read_take(other, pipeline.source_action(other), fps)[1]
+    expect_keys(walk, 1.0, model.mix(clip_walk, clip_other), "the mixed layers at 1 are decouple mix")
+    out = os.path.join(WORK, "mix.bvh")
+    run("mix", MODEL, "--mechanics", os.path.join(DATA, "neutral", "02_02.bvh"), "--expression", os.path.join(DATA, "expressive", "05_02.bvh"),
+        "-o", out)
+    expect_same(poses(walk, frames), poses(import_bvh(out, "mix-cli"), frames), "the mix plays as decouple mix")
+
+    # Calibrate on 02_03's action (the same subject, on this armature), split 02_02 with it.
+    calibration = import_bvh(os.path.join(DATA, "neutral", "02_03.bvh"), "calibration")
+    select(walk)
+    walk.decouple.calibration_action = calibration.animation_data.action
+    check(bpy.ops.decouple.calibrate() == {"FINISHED"} and walk.decouple.use_actor, "Calibrate runs")
+    actor = os.path.join(WORK, "actor.yaml")
+    run("calibrate", MODEL, os.path.join(DATA, "neutral", "02_03.bvh"), "-o", actor)
+    check(bpy.ops.decouple.split() == {"FINISHED"}, "Split with the calibration runs")
+    with open(actor) as f:
+        cli_yaml = f.read()
+    path = os.path.join(WORK, "blender-actor.yaml")
+    with open(path, "w") as f:
+        f.write(walk.decouple.actor_yaml)
+    expect_keys(walk, 0.0, model.split(clip_walk, actor=path).mechanics, "calibrated layers at 0 are split --actor's mechanics")
+    folder = os.path.join(WORK, "calibrated")
+    run("split", MODEL, os.path.join(DATA, "neutral", "02_02.bvh"), "--actor", actor, "--out", folder)
+    walk.decouple.gain = 0.0
+    expect_same(poses(walk, frames), poses(import_bvh(os.path.join(folder, "mechanics.bvh"), "calibrated-cli"), frames),
+                "calibrated influence 0 plays as decouple split --actor's mechanics")
+    def fields(text):  # the model, the rig and each joint's offset (degrees, three decimals)
+        return [line.split("quaternion")[0] if "offset_deg" in line else line for line in text.splitlines()
+                if line.startswith(("model:", "rig:")) or "offset_deg" in line]
+
+    check(fields(cli_yaml) == fields(walk.decouple.actor_yaml) and len(fields(cli_yaml)) > 20,
+          "the stored calibration is decouple calibrate's: model, rig and offsets")
 
 
 if __name__ == "__main__":
@@ -251,4 +394,6 @@ if __name__ == "__main__":
     register()
     os.makedirs(WORK, exist_ok=True)
     test_split()
+    test_bad_input()
+    test_mix_and_calibrate()
     print("blender add-on: all checks passed")
