@@ -107,7 +107,8 @@ def call(function, *args, **kwargs):
     try:
         return function(*args, **kwargs)
     except (ValueError, OSError) as e:
-        raise rig.RigError(str(e)) from None
+        # The runtime's messages name the command line's option; here it is the panel's field.
+        raise rig.RigError(str(e).replace("--joint-map map.yaml", "the panel's Joint map (a YAML file)")) from None
 
 
 @contextmanager

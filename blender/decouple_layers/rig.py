@@ -1,14 +1,15 @@
 """An armature's action as a Decouple clip, and a clip's motion back as keys on the rig's own bones.
 
 The clip follows Decouple's conventions (infer/FORMAT.md, design.md): joints parents first, the zero
-pose is the armature's rest pose, offsets, end sites and root positions in a Y-up world (Blender's
-Z-up world turned -90 degrees about X, which undoes the BVH importer's axis conversion), in Blender
-units times the object's scale. A bone's pose rotation B_j (its F-curves, in the bone's rest frame)
+pose is the armature's rest pose, offsets, end sites and root positions in the armature's own
+space made Y-up (Blender's Z-up turned -90 degrees about X, which undoes the BVH importer's axis
+conversion), in Blender units times the object's scale. A bone's pose rotation B_j (its F-curves, in the bone's rest frame)
 becomes the clip's local rotation
 
     R_j = P_j B_j P_j^-1,    P_j = W Q_j,
 
-with Q_j the bone's rest orientation in armature space and W the object's world turn: the clip's
+with Q_j the bone's rest orientation in armature space and W the turn that stands the armature's
+space upright (the object's place and facing in the scene do not count): the clip's
 joint frames are all aligned with the world at rest, as a BVH file's are. Writing back inverts this
 exactly, so the rig's rest pose is never touched.
 
@@ -19,7 +20,7 @@ constraints and drivers), and `write_*` build new actions the caller hangs into 
 import math
 
 import numpy as np
-from mathutils import Euler, Matrix, Quaternion
+from mathutils import Euler, Matrix, Quaternion, Vector
 
 from . import quats
 
@@ -59,10 +60,15 @@ class RigSpace:
         for b in self.bones[1:]:
             if not b.use_inherit_rotation:
                 raise RigError(f"bone '{b.name}' does not inherit its parent's rotation; Decouple needs a plain chain")
-        world = Z_UP_TO_Y_UP @ ob.matrix_world
-        loc, turn, scale = world.decompose()
+        _, rotation, scale = ob.matrix_world.decompose()
         if max(scale) - min(scale) > 1e-4 * max(scale) or min(scale) <= 0.0:
             raise RigError(f"object '{ob.name}' is scaled unevenly ({scale.x:g}, {scale.y:g}, {scale.z:g}); apply its scale first")
+        # W: the armature's space stood upright, in the object's units. Where the object stands
+        # and which way it faces in the scene is not the motion's: only its tilt (an FBX import's
+        # 90 degrees about X, which makes the armature's Y the world's up) is undone.
+        up = rotation.inverted() @ Vector((0.0, 0.0, 1.0))
+        turn = Z_UP_TO_Y_UP.to_quaternion() @ up.rotation_difference(Vector((0.0, 0.0, 1.0)))
+        world = turn.to_matrix().to_4x4() @ Matrix.Scale(scale.x, 4)
         self.world = np.array(world)  # 4 x 4, armature space -> Decouple's world
         self.turn = np.array(turn)  # W as (w, x, y, z)
         rest = [Quaternion(b.matrix_local.to_quaternion()) for b in self.bones]

@@ -33,10 +33,12 @@ MODEL = os.path.join(ROOT, "models", "cmu-neutral-300.dcm")
 # 1.5). So Blender's evaluated pose is held to that limit, and the keys themselves, composed in
 # float64, to 1e-4 degrees of the command line (expect_keys).
 ANGLE_TOLERANCE_DEG = 0.12
-# On a rig mapped to the model, a rig joint that plays two model joints (Bandai's Head: the
-# model's Neck1 and Head) turns by the product of their powers, not the power of their product,
-# and the strips give the latter; Bake gives modulate's. The other mapped bones agree to 0.01.
-MERGED_JOINTS = {"Head"}  # on the Bandai rig
+# On a rig mapped to the model, the strips raise each rig bone's expression to the gain, while
+# modulate raises each model joint's and maps the result back. The two agree wherever the mapping
+# is a change of frame; they differ where it is not: a rig joint that plays two model joints
+# (Bandai's Head: the model's Neck1 and Head, 0.05 degrees at 1.5) or that ends a chain the model
+# continues (Mixamo's index fingers, up to 5 degrees). Bake gives modulate's; the other mapped
+# bones agree to 0.01 degrees.
 MAPPED_TOLERANCE_DEG = 0.01
 POSITION_TOLERANCE = 0.1  # file units (cm on CMU): those rotations along a leg
 
@@ -170,7 +172,7 @@ def sampled(ob, count=12):
     return sorted({int(start + (end - start) * i / (count - 1)) for i in range(count)})
 
 
-def split_and_compare(clip, name, foot_fix):
+def split_and_compare(clip, name, foot_fix, not_frame_changes=()):
     """Split `clip` in Blender; compare gains 1, 0 and 1.5 with the input, split and modulate."""
     ob = import_bvh(clip, name)
     frames = sampled(ob)
@@ -208,9 +210,9 @@ def split_and_compare(clip, name, foot_fix):
         # The strips fix the feet at gains 0 and 1 only (the foot fix is not a rotation to raise
         # to a power); the legs at 1.5 are measured, the rest compared; Bake solves it again.
         legs = [j for j, n in enumerate(clip_in.joint_names) if n in model.body_parts(clip_in)["legs"]]
-        merged = [j for j, n in enumerate(clip_in.joint_names) if n in MERGED_JOINTS]
+        merged = [j for j, n in enumerate(clip_in.joint_names) if n in not_frame_changes]
         others = [j for j in range(len(clip_in.joint_names)) if j not in legs + merged]
-        for joints, what in ((legs, "legs (the foot fix)"), (merged, "joints that play two model joints")):
+        for joints, what in ((legs, "legs (the foot fix)"), (merged, "joints the mapping does not just turn")):
             if joints:
                 angle = clip_difference(*composed_layers(ob, 1.5), modulated, joints)[0]
                 print(f"  {name}: {what} at 1.5 before Bake differ from modulate's by up to {angle:.2f} degrees")
@@ -242,7 +244,9 @@ def split_and_compare(clip, name, foot_fix):
 def test_split():
     cmu = split_and_compare(os.path.join(DATA, "neutral", "02_01.bvh"), "02_01", False)
     test_parts_and_restore(*cmu)  # before another import sets the scene's frame rate to its own
-    split_and_compare(os.path.join(DATA, "bandai", "expressive", "dataset-1_walk_angry_001.bvh"), "bandai-angry", True)
+    split_and_compare(os.path.join(DATA, "bandai", "expressive", "dataset-1_walk_angry_001.bvh"), "bandai-angry", True, {"Head"})
+    split_and_compare(os.path.join(DATA, "other-rigs", "mixamo", "Walk-In-Circle.bvh"), "mixamo-walk", True,
+                      {"mixamorig7:RightHandIndex1", "mixamorig7:LeftHandIndex1"})
 
 
 def scene_state():
@@ -271,6 +275,37 @@ def expect_refused(operator, message, what):
     else:
         raise AssertionError(f"{what}: the operator did not fail")
     check(scene_state() == before, f"{what}: the scene is as it was")
+
+
+def test_same_motion_any_units_and_place():
+    """The same clip imported in metres (global scale 0.01), moved and turned about the vertical by
+    its object, or with its armature lying in its own space (Y up, as FBX imports are) and stood
+    up by its object: the same layers, in the bones' own frames."""
+    from decouple_layers import layers, rig
+
+    clip = os.path.join(DATA, "neutral", "02_03.bvh")
+    a = import_bvh(clip, "centimetres")
+    select(a)
+    bpy.ops.decouple.split()
+    frames = rig.action_frames(layers.layered(a)[1])
+    cases = (("metres, moved, turned 70 degrees", dict(global_scale=0.01), (3.0, -2.0, 0.5), (0.0, 0.0, 70.0)),
+             ("Y up in the armature, stood up by its object", dict(axis_forward="Y", axis_up="Z"), (0.0, 0.0, 0.0), (90.0, 0.0, 30.0)))
+    for what, options, location, rotation in cases:
+        bpy.ops.import_anim.bvh(filepath=clip, **options)
+        b = bpy.context.object
+        b.location = location
+        b.rotation_euler = tuple(math.radians(r) for r in rotation)
+        bpy.context.view_layer.update()
+        select(b)
+        bpy.ops.decouple.split()
+        worst = 0.0
+        for layer_a, layer_b in zip(layers.layered(a), layers.layered(b)):
+            qa = rig.read_basis(rig.RigSpace(a), layer_a, frames)[0]
+            qb = rig.read_basis(rig.RigSpace(b), layer_b, frames)[0]
+            dot = np.abs(np.sum(qa * qb, axis=-1))
+            worst = max(worst, float(np.degrees(2 * np.arccos(np.clip(dot, 0.0, 1.0))).max()))
+        print(f"  {what}: layers within {worst:.4f} degrees of the clip's in centimetres at the origin")
+        check(worst < 0.01, f"the same layers whatever the units and place: {what}")
 
 
 def test_bad_input():
@@ -394,6 +429,7 @@ if __name__ == "__main__":
     register()
     os.makedirs(WORK, exist_ok=True)
     test_split()
+    test_same_motion_any_units_and_place()
     test_bad_input()
     test_mix_and_calibrate()
     print("blender add-on: all checks passed")
