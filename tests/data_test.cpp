@@ -423,6 +423,31 @@ TEST(Split, BySubjectKeepsEverySubjectOnOneSideAndFoldsCoverEachSubjectOnce) {
   for (const auto& [subject, n] : times_tested) EXPECT_EQ(n, 1) << subject;  // ... in exactly one fold
 }
 
+TEST(Split, TestSubjectsAreExactlyTheTestPart) {
+  const std::vector<std::string> sources = {"neutral/02_01.bvh", "neutral/02_02.bvh", "neutral/07_01.bvh", "neutral/08_01.bvh"};
+  PreparedSet set = clips_of_subjects(sources);
+  SplitSpec split;
+  split.by = SplitBy::kSubject;
+  split.folds = 2;  // unused with test_subjects
+  split.test_subjects = {"02", "08"};
+  split_and_normalize(set, split);
+  for (const auto& c : set.clips) {
+    const std::string subject = clip_subject(c.source);
+    EXPECT_EQ(set.is_test[c.first_frame], subject == "02" || subject == "08") << c.source;
+  }
+}
+
+TEST(Split, AnAmcClipIsItsAsfsPerson) {
+  // HDM05's three actors share the name part before the first '_' ("HDM"): their ASF tells them apart.
+  const std::string root = testing::data_dir();
+  if (root.empty() || !std::filesystem::exists(root + "/hdm05/bd/HDM_bd.asf")) {
+    if (testing::data_is_optional()) GTEST_SKIP() << "no hdm05 clips";
+    FAIL() << "DECOUPLE_REQUIRE_DATA is set but " << root << "/hdm05 is missing";
+  }
+  EXPECT_EQ(clip_subject(root + "/hdm05/bd/HDM_bd_jogLeftCircle4StepsRstart_001_120.amc"), "HDM_bd");
+  EXPECT_EQ(clip_subject(root + "/asf-amc/07/07_07.amc"), "07");
+}
+
 TEST(Split, FoldsAreCheckedWhenTheConfigIsRead) {
   const std::string base = "data:\n  split: {by: subject, folds: ";
   for (const auto& [text, message] : std::vector<std::pair<std::string, std::string>>{

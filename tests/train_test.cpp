@@ -4,6 +4,8 @@
 
 #include "core/file_io.h"
 #include "core/text.h"
+#include "cross_validation.h"
+#include "data/dataset.h"
 #include "modules.h"
 #include "motion/bvh.h"
 #include "optimizers.h"
@@ -23,6 +25,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -279,7 +282,7 @@ TEST(Sweep, OneRunPerSizeThenTheTableAndAFinishedRunIsKept) {
     run_sweep(o);
     ADD_FAILURE() << "a run made with another config was reused";
   } catch (const TrainError& e) {
-    EXPECT_NE(std::string(e.what()).find("/tiny-sweep/h12: error: this size was trained with another config"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("/tiny-sweep/h12: error: this run was trained with another config"), std::string::npos)
         << e.what();
   }
   EXPECT_THROW(parse_sizes("300,,15"), TrainError);
@@ -746,6 +749,101 @@ TEST(Distributed, RanksEndWithTheirLauncher) {
 }
 
 // Issue 29: "--hidden 30,20," was taken as 30,20.
+TEST(CrossValidation, AucCountsPairsAndTiesHalf) {
+  EXPECT_DOUBLE_EQ(auc({3, 4}, {1, 2}), 1.0);
+  EXPECT_DOUBLE_EQ(auc({1, 2}, {3, 4}), 0.0);
+  EXPECT_DOUBLE_EQ(auc({2}, {2}), 0.5);
+  EXPECT_DOUBLE_EQ(auc({1, 3}, {2}), 0.5);
+  EXPECT_DOUBLE_EQ(auc({}, {1}), -1);
+}
+
+// Real clips of four people (02, 06, 07, 08; 06 with expressive clips too), tiny networks.
+std::string real_cv_config(const std::string& dir, const std::string& root) {
+  std::ostringstream y;
+  y << "data:\n  root: '" << root << "'\n  cache_dir: ''\n  split: {by: clip, seed: 3}\n"
+    << "  neutral:\n    frame_rate: 30\n    clips: [neutral/02_*.bvh, neutral/06_*.bvh, neutral/07_*.bvh, neutral/08_*.bvh]\n"
+    << "  unlabeled:\n    frame_rate: 15\n    clips: [neutral/02_*.bvh, neutral/06_*.bvh, neutral/07_*.bvh, neutral/08_*.bvh, "
+       "expressive/06_*.bvh]\n"
+    << "network: {hidden: 16, correlation_hidden: 16, corruption: {kind: mask, level: 0.1}}\nstages:\n";
+  for (const char* s : {"autoencoder", "correlation", "finetune"})
+    y << "  " << s << ": {optimizer: adam, learning_rate: 0.01, epochs: 2, batch_size: 64, patience: 100}\n";
+  y << "run: {seed: 4, threads: 1, output: '" << dir << "', name: people}\n";
+  fs::create_directories(dir);
+  EXPECT_TRUE(write_file_atomically(dir + "/people.yaml", y.str()).ok());
+  return dir + "/people.yaml";
+}
+
+TEST(CrossValidation, EveryPersonIsHeldOutOnceAndScoredByAModelThatNeverSawThem) {
+  const std::vector<std::string> clips = testing::real_clips("neutral");
+  DECOUPLE_REQUIRE_REAL_CLIPS(clips);
+  const std::string dir = testing::temp_path("cv");
+  CvOptions o;
+  o.config = real_cv_config(dir, testing::data_dir());
+  o.folds = 3;
+  o.gnuplot = "";
+  const std::string folder = run_cv(o);
+  EXPECT_EQ(folder, dir + "/people-cv");
+  const nlohmann::json j = nlohmann::json::parse(std::ifstream(folder + "/cv.json"));
+  ASSERT_EQ(j.at("per_fold").size(), 3u);
+  std::multiset<std::string> held_out;
+  for (const nlohmann::json& f : j.at("per_fold")) {
+    const std::vector<std::string> subjects = f.at("subjects").get<std::vector<std::string>>();
+    EXPECT_FALSE(subjects.empty());
+    held_out.insert(subjects.begin(), subjects.end());
+    // The fold's run trained with exactly these people held out, and scores only their clips.
+    const ExperimentConfig c = load(f.at("run").get<std::string>() + "/config.yaml");
+    EXPECT_EQ(c.data.split.by, SplitBy::kSubject);
+    EXPECT_EQ(c.data.split.test_subjects, subjects);
+    for (const nlohmann::json& clip : f.at("clips")) {
+      const std::string subject = clip.at("subject").get<std::string>();
+      EXPECT_EQ(subject, clip_subject(clip.at("clip").get<std::string>()));
+      EXPECT_NE(std::find(subjects.begin(), subjects.end(), subject), subjects.end()) << clip.dump();
+      EXPECT_GT(clip.at("e_deg").get<double>(), 0.0);
+      const std::string on = clip.at("calibrated_on").get<std::string>();
+      if (on.empty()) continue;
+      EXPECT_NE(on, clip.at("clip").get<std::string>()) << "a clip calibrated on itself";
+      EXPECT_EQ(clip_subject(on), subject) << "calibrated on another person";
+      EXPECT_TRUE(clip.at("e_calibrated_deg").is_number());
+    }
+  }
+  EXPECT_EQ(held_out, (std::multiset<std::string>{"02", "06", "07", "08"}));
+  // 06's expressive clips are scored (and calibrated on 06's one neutral clip) in 06's fold.
+  bool expressive = false;
+  for (const nlohmann::json& f : j.at("per_fold"))
+    for (const nlohmann::json& clip : f.at("clips"))
+      if (clip.at("expressive").get<bool>()) {
+        expressive = true;
+        EXPECT_EQ(clip.at("subject"), "06");
+        EXPECT_EQ(fs::path(clip.at("calibrated_on").get<std::string>()).filename(), "06_01.bvh");
+      }
+  EXPECT_TRUE(expressive);
+  EXPECT_TRUE(j.at("pooled").at("auc").is_number());
+  std::ifstream md(folder + "/cv.md");
+  const std::string table((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
+  EXPECT_NE(table.find("| all | | "), std::string::npos) << table;
+  // Again: every fold's run is kept, and the scores are the same.
+  const auto before = fs::last_write_time(folder + "/fold0/summary.json");
+  run_cv(o);
+  EXPECT_EQ(fs::last_write_time(folder + "/fold0/summary.json"), before);
+  EXPECT_EQ(nlohmann::json::parse(std::ifstream(folder + "/cv.json")).at("pooled"), j.at("pooled"));
+  // More folds than people, or the synthetic corpus (no people), are refused with one line.
+  o.folds = 5;
+  try {
+    run_cv(o);
+    ADD_FAILURE() << "5 folds of 4 people ran";
+  } catch (const TrainError& e) {
+    EXPECT_NE(std::string(e.what()).find("--folds 5: the config's clips hold only 4 people"), std::string::npos) << e.what();
+  }
+  o.config = tiny_config(dir);
+  o.folds = 2;
+  try {
+    run_cv(o);
+    ADD_FAILURE() << "cv ran on the synthetic corpus";
+  } catch (const TrainError& e) {
+    EXPECT_NE(std::string(e.what()).find("data.neutral.synthetic: cv holds people out"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Sweep, ASizeListEndingInACommaIsRefused) {
   EXPECT_EQ(parse_sizes("30,20"), (std::vector<int>{30, 20}));
   try {

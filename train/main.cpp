@@ -6,10 +6,12 @@
 //   decouple-train export RUN [-o model.dcm] [--float16]
 //   decouple-train env [--json] [--threads N]
 //   decouple-train sweep CONFIG --hidden 300,150,50,15 [--set key=value]...
+//   decouple-train cv CONFIG [--folds 4] [--set key=value]...
 //   decouple-train style TABLE.tsv [--window S] [--hop S] [--json FILE]
 
 #include "core/file_io.h"
 #include "core/text.h"
+#include "cross_validation.h"
 #include "distributed.h"
 #include "launcher.h"
 #include "runtime_info.h"
@@ -69,13 +71,16 @@ struct Args {
   bool float16 = false;
   std::string sweep_config, sweep_sizes;
   std::vector<std::string> sweep_sets;
+  std::string cv_config;
+  std::vector<std::string> cv_sets;
+  int cv_folds = 4;
   std::string style_table, style_json_path;
   decouple::train::StyleOptions style_options;
   int style_threads = 1;
 };
 
 struct Commands {
-  CLI::App *env, *exporter, *sweep, *style;
+  CLI::App *env, *exporter, *sweep, *cv, *style;
 };
 
 Commands add_options(CLI::App& app, Args& a) {
@@ -102,6 +107,15 @@ Commands add_options(CLI::App& app, Args& a) {
   c.sweep->add_option("--hidden", a.sweep_sizes, "Sizes, comma-separated (network.hidden and network.correlation_hidden of each run)")
       ->required();
   c.sweep->add_option("--set", a.sweep_sets, "Override a config key in every run, e.g. --set data.split.by=frame");
+  c.cv = app.add_subcommand("cv",
+                            "Subject-wise cross-validation: train CONFIG once per fold of people held out, score their clips "
+                            "(mean E* of neutral clips, calibrated and not; AUC of expressive against neutral), write cv.md, cv.json "
+                            "and cv.png in one folder");
+  c.cv->add_option("config", a.cv_config, "Experiment config (YAML) with clip files")->required();
+  c.cv->add_option("--folds", a.cv_folds, "Folds: every person of the config's clips is held out in exactly one")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 64));
+  c.cv->add_option("--set", a.cv_sets, "Override a config key in every fold, e.g. --set stages.finetune.epochs=200");
   CLI::App* style = c.style = app.add_subcommand(
       "style", "Style recognition accuracy of each layer in TABLE.tsv (file, content, style, layer), leave-one-content-out");
   decouple::train::StyleOptions& so = a.style_options;
@@ -144,6 +158,20 @@ int run_sweep_command(const Args& a) {
   const decouple::Result<std::string> table = decouple::read_file(folder + "/sweep.md");
   if (table) std::cout << table.value();
   std::cout << "sweep folder: " << folder << '\n';
+  return finish();
+}
+
+int run_cv_command(const Args& a) {
+  train::CvOptions o;
+  o.config = a.cv_config;
+  o.sets = a.cv_sets;
+  o.folds = a.cv_folds;
+  o.progress = isatty(STDERR_FILENO);
+  o.log = [](const std::string& line) { std::cerr << line << '\n'; };
+  const std::string folder = train::run_cv(o);
+  const decouple::Result<std::string> table = decouple::read_file(folder + "/cv.md");
+  if (table) std::cout << table.value();
+  std::cout << "cv folder: " << folder << '\n';
   return finish();
 }
 
@@ -230,6 +258,7 @@ int main(int argc, char** argv) {
     }
     if (commands.style->parsed()) return run_style(a);
     if (commands.sweep->parsed()) return run_sweep_command(a);
+    if (commands.cv->parsed()) return run_cv_command(a);
     if (commands.exporter->parsed()) {
       std::cout << train::export_model(a.export_run, a.export_output, a.float16) << '\n';
       return finish();

@@ -1,5 +1,7 @@
 #include "sweep.h"
 
+#include "study_runs.h"
+
 #include "core/enum_names.h"
 #include "core/file_io.h"
 #include "core/text.h"
@@ -26,32 +28,10 @@ const StageResult* find_stage(const SweepRow& row, Stage stage) {
 
 std::string cell(double v, int digits) { return std::isfinite(v) ? number_text(v, digits) : std::string(); }
 
-// The stage results a finished (or partly finished) run recorded in its summary.json.
-std::vector<StageResult> recorded_stages(const std::string& run) {
-  const std::string path = run + "/summary.json";
-  if (!fs::exists(path)) return {};
-  const std::string text = value_or_throw(read_file(path));
-  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
-  if (j.is_discarded() || !j.contains("stages") || !j["stages"].is_array())
-    throw TrainError(error_at(path, "not a run summary (no stages list); delete the run to train it again").message);
-  std::vector<StageResult> out;
-  for (const nlohmann::json& s : j["stages"]) {
-    const StageResult r = value_or_throw(parse_result(s.dump(), path));
-    out.push_back(r);
-  }
-  return out;
-}
-
-// Test MSE of every stage against size on log-log axes, through gnuplot (its script on stdin, the
-// data inline), written beside `png` and renamed into place.
+// Test MSE of every stage against size on log-log axes (the data inline).
 Status plot_sweep(const std::vector<SweepRow>& rows, const std::string& png, const std::string& gnuplot) {
-  const std::string temp = temporary_path_for(png);
-  std::string quoted;  // a gnuplot single-quoted string writes ' as ''
-  for (char ch : temp) quoted += ch == '\'' ? std::string("''") : std::string(1, ch);
   std::ostringstream script;
-  script << "set terminal pngcairo size 800,520 font 'sans,11'\n"
-         << "set output '" << quoted << "'\n"
-         << "set title 'Test MSE against autoencoder size'\n"
+  script << "set title 'Test MSE against autoencoder size'\n"
          << "set xlabel 'hidden units'\nset ylabel 'test MSE'\nset logscale xy\nset grid\nset key top right\n"
          << "$data << EOD\n";
   for (const SweepRow& row : rows) {
@@ -66,20 +46,7 @@ Status plot_sweep(const std::vector<SweepRow>& rows, const std::string& png, con
          << "plot $data using 1:2 with linespoints lw 2 pt 7 title 'autoencoder', "
          << "$data using 1:3 with linespoints lw 2 pt 5 title 'correlation (code units)', "
          << "$data using 1:4 with linespoints lw 2 pt 9 title 'fine-tuned'\n";
-  FILE* pipe = ::popen((gnuplot + " 2>&1").c_str(), "w");
-  if (!pipe) return error_at(png, "cannot start " + gnuplot);
-  const std::string text = script.str();
-  const bool written = std::fwrite(text.data(), 1, text.size(), pipe) == text.size();
-  const int status = ::pclose(pipe);
-  if (!written || status != 0 || !fs::exists(temp)) {
-    std::remove(temp.c_str());
-    return error_at(png, gnuplot + " failed to draw the plot");
-  }
-  if (std::rename(temp.c_str(), png.c_str()) != 0) {
-    std::remove(temp.c_str());
-    return error_at(png, "cannot rename the plot into place");
-  }
-  return Status::success();
+  return draw_plot(script.str(), png, gnuplot);
 }
 
 }  // namespace
@@ -157,33 +124,14 @@ std::string run_sweep(const SweepOptions& o) {
     TrainOptions t;
     t.progress = o.progress;
     t.log = o.log;
-    const std::string done_text = " (" + std::to_string(k + 1) + " of " + std::to_string(o.hidden.size()) + ")";
-    if (fs::exists(run + "/config.yaml")) {
-      // A run of this sweep made before: kept or resumed, but only with the config asked for now.
-      const std::string had = value_or_throw(read_file(run + "/config.yaml"));
-      if (had != c.to_yaml())
-        throw TrainError(error_at(run,
-                                  "this size was trained with another config; delete the folder, or sweep under another "
-                                  "--set run.name=NAME")
-                             .message);
-      if (recorded_stages(run).size() < 3) {
-        if (o.log) o.log("sweep: resuming " + run + done_text);
-        t.resume = true;
-        run_experiment(c, t);
-      } else if (o.log) {
-        o.log("sweep: " + run + " is trained, kept" + done_text);
-      }
-    } else {
-      if (o.log) o.log("sweep: training " + run + done_text);
-      run_experiment(c, t);
-    }
+    train_or_keep(c, t, "size " + std::to_string(h) + " (" + std::to_string(k + 1) + " of " + std::to_string(o.hidden.size()) + ")");
     rows.push_back({h, run, recorded_stages(run)});
   }
   auto write = [&](const std::string& name, const std::string& text) { throw_if_error(write_file_atomically(folder + "/" + name, text)); };
   write("sweep.csv", sweep_csv(rows));
   write("sweep.md", sweep_markdown(rows, o.config));
   if (!o.gnuplot.empty()) {
-    if (std::system(("command -v " + o.gnuplot + " > /dev/null 2>&1").c_str()) != 0) {
+    if (!have_program(o.gnuplot)) {
       if (o.log) o.log("sweep: note: " + o.gnuplot + " not found (apt-get install gnuplot-nox), so no sweep.png");
     } else {
       throw_if_error(plot_sweep(rows, folder + "/sweep.png", o.gnuplot));

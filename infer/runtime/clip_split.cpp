@@ -80,6 +80,19 @@ std::string activity_csv(const std::vector<JointActivity>& activity) {
   return csv;
 }
 
+double mean_expression_deg(const ClipSplit& s) {
+  const std::vector<JointActivity> activity = activity_summary(s.layers);
+  const std::vector<int>& global = s.layers.global_joints;
+  double sum = 0.0;
+  int joints = 0;
+  for (int j = 0; j < static_cast<int>(activity.size()); ++j)
+    if (!s.rig_name(j).empty() && std::find(global.begin(), global.end(), j) == global.end()) {
+      sum += activity[j].mean_angle;
+      ++joints;
+    }
+  return joints ? sum / joints * kDegreesPerRadian : 0.0;
+}
+
 namespace {
 
 // A per frame of every model joint a rig joint plays, but the root and hips (A = 0 there): the

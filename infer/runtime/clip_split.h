@@ -82,6 +82,11 @@ Result<std::vector<JointActivity>> write_split_files(const ClipSplit& split, con
 std::string frame_activity_header(const std::vector<std::pair<int, std::string>>& columns);
 void append_frame_activity(std::string& out, double time_s, const float* activity, const std::vector<std::pair<int, std::string>>& columns);
 
+/// The mean angle of E* over a split's frames and the joints activity.csv lists (every model joint
+/// a rig joint plays, but the root and hips), in degrees: how much of the clip the split calls
+/// expressive. On neutral motion it is noise; the studies and `decouple-train cv` score by it.
+double mean_expression_deg(const ClipSplit& s);
+
 /// activity.csv: "joint,mean_activity,max_activity,mean_expression_deg", one row per entry of
 /// `activity` whose joint name is not empty (A to 4 decimals, E* in degrees to 3).
 std::string activity_csv(const std::vector<JointActivity>& activity);

@@ -55,6 +55,9 @@ void SplitSpec::visit(SettingsVisitor& v) {
   v.whole("seed", seed, Range::closed(0, 2147483647), "seed of the split's shuffle");
   v.whole("folds", folds, Range::closed(0, 100), "cross-validation: 0 for one split by test_fraction, else the number of folds");
   v.whole("fold", fold, Range::closed(0, 99), "with folds: which fold is the test part (0 to folds - 1)");
+  v.text_list("test_subjects", test_subjects,
+              "with by: subject: exactly these subjects are the test part (folds and test_fraction unused); empty: drawn from "
+              "each subject's name and the seed");
 }
 
 void DataConfig::visit(SettingsVisitor& v) {

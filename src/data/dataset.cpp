@@ -182,6 +182,10 @@ Clip drop_first_frame(const Clip& c) {
 int PreparedSet::test_frames() const { return static_cast<int>(std::count(is_test.begin(), is_test.end(), std::uint8_t{1})); }
 
 std::string clip_subject(const std::string& source) {
+  // An AMC clip is its ASF's person (HDM05's HDM_bd_... clips all go with HDM_bd.asf, where the
+  // name up to the first '_' would make its three actors one "HDM").
+  if (is_amc_path(source))
+    if (const Result<std::string> asf = asf_beside(source); asf) return std::filesystem::path(asf.value()).stem().string();
   const std::string name = std::filesystem::path(source).stem().string();
   return name.substr(0, name.find('_'));
 }
@@ -220,11 +224,16 @@ void split_and_normalize(PreparedSet& set, const SplitSpec& split) {
     test_units.assign(order.begin(), order.begin() + test);
   }
   if (split.by == SplitBy::kSubject) {
-    // A subject's side comes from its name and the seed alone, so the neutral and the unlabeled
-    // sets (which hold different subjects) hold the same subjects out.
+    // A subject's side comes from its name and the seed alone (or from test_subjects), so the
+    // neutral and the unlabeled sets (which hold different subjects) hold the same subjects out.
     test_units.clear();
     for (int u = 0; u < units; ++u) {
       const std::string subject = clip_subject(set.clips[groups[u].front()].source);
+      if (!split.test_subjects.empty()) {
+        if (std::find(split.test_subjects.begin(), split.test_subjects.end(), subject) != split.test_subjects.end())
+          test_units.push_back(u);
+        continue;
+      }
       synth::Rng draw(fnv1a(subject.data(), subject.size()) ^ (split.seed * 0x9E3779B97F4A7C15ull));
       const std::uint64_t h = draw.next_u64();
       const bool test = split.folds >= 2 ? static_cast<std::int64_t>(h % static_cast<std::uint64_t>(split.folds)) == split.fold

@@ -67,6 +67,9 @@ struct SplitSpec {
   /// by the seed and dealt in turn; a subject's fold is drawn from its name and the seed, so every
   /// set holds the same subjects out (folds may then differ in size).
   std::int64_t folds = 0, fold = 0;
+  /// With by: subject, when not empty: exactly these subjects (clip_subject) are the test part,
+  /// whatever folds and test_fraction say (`decouple-train cv` deals its folds this way).
+  std::vector<std::string> test_subjects = {};
 
   void visit(SettingsVisitor& v);
 };
@@ -123,8 +126,9 @@ double estimate_set_bytes(const SetSpec& spec);
 Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& features, const SplitSpec& split, const std::string& cache_dir,
                                 void (*log)(const std::string&) = nullptr);
 
-/// The subject of a clip for `by: subject`: its file name up to the first '_' ("02" for
-/// neutral/02_01.bvh and asf-amc/02/02_01.amc; the whole name when it has none).
+/// The subject of a clip for `by: subject`: for an AMC clip its ASF's name (asf_beside: "02" for
+/// asf-amc/02/02_01.amc, "HDM_bd" for HDM05's HDM_bd_..._120.amc), else its file name up to the
+/// first '_' ("02" for neutral/02_01.bvh; the whole name when it has none).
 std::string clip_subject(const std::string& source);
 
 /// Marks the test part of `set` (deterministic in split.seed) and recomputes its statistics.

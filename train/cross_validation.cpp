@@ -1,0 +1,300 @@
+#include "cross_validation.h"
+
+#include "study_runs.h"
+
+#include "core/enum_names.h"
+#include "core/file_io.h"
+#include "core/text.h"
+#include "data/dataset.h"
+#include "motion/asf_amc.h"
+#include "runtime/actor.h"
+#include "runtime/clip_split.h"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <map>
+#include <random>
+#include <set>
+#include <sstream>
+
+namespace decouple::train {
+namespace fs = std::filesystem;
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+// Every person the config's clips hold (both sets), dealt into `folds` folds: sorted, shuffled by
+// `seed` (Fisher-Yates on mt19937_64, the same on every platform) and dealt in turn, so folds
+// differ in size by at most one person and none is empty.
+std::vector<std::vector<std::string>> deal_subjects(const ExperimentConfig& c, int folds) {
+  std::set<std::string> unique;
+  for (const SetSpec* set : {&c.data.neutral, &c.data.unlabeled}) {
+    if (set->synthetic)
+      throw TrainError(
+          error_at(c.source, "data." + set->name + ".synthetic: cv holds people out, and the synthetic corpus names none; give clip files")
+              .message);
+    for (const std::string& f : set->files) unique.insert(clip_subject(f));
+  }
+  std::vector<std::string> subjects(unique.begin(), unique.end());
+  if (static_cast<int>(subjects.size()) < folds)
+    throw TrainError(error_at("decouple-train cv", "--folds " + std::to_string(folds) + ": the config's clips hold only " +
+                                                       std::to_string(subjects.size()) + " people")
+                         .message);
+  std::mt19937_64 rng(c.data.split.seed);
+  for (std::size_t i = subjects.size() - 1; i > 0; --i) std::swap(subjects[i], subjects[rng() % (i + 1)]);
+  std::vector<std::vector<std::string>> out(folds);
+  for (std::size_t i = 0; i < subjects.size(); ++i) out[i % folds].push_back(subjects[i]);
+  for (auto& f : out) std::sort(f.begin(), f.end());
+  return out;
+}
+
+std::vector<std::string> string_list(const nlohmann::json& j, const char* key, const std::string& path) {
+  if (!j.contains("data") || !j["data"].contains(key) || !j["data"][key].is_array())
+    throw TrainError(error_at(path, std::string("no data.") + key + " list; delete the run to train it again").message);
+  return j["data"][key].get<std::vector<std::string>>();
+}
+
+// The held-out clips of a finished fold run: its neutral test clips, then the unlabeled test clips
+// that are not neutral ones (the held-out people's expressive clips).
+std::vector<CvClip> held_out_clips(const std::string& run) {
+  const std::string path = run + "/summary.json";
+  const nlohmann::json j = nlohmann::json::parse(value_or_throw(read_file(path)), nullptr, false);
+  if (j.is_discarded()) throw TrainError(error_at(path, "not a run summary").message);
+  const std::vector<std::string> neutral = string_list(j, "neutral_test_clips", path);
+  std::vector<CvClip> out;
+  for (const std::string& s : neutral) out.push_back({s, clip_subject(s), false});
+  for (const std::string& s : string_list(j, "unlabeled_test_clips", path))
+    if (std::find(neutral.begin(), neutral.end(), s) == neutral.end()) out.push_back({s, clip_subject(s), true});
+  return out;
+}
+
+ClipSplit split_of(const Decoupler& model, const Clip& clip, const std::vector<Quat>& actor, const std::string& source) {
+  return value_or_throw(split_whole_clip(model, clip, MapRequest{}, SplitSettings{ActivityFilter{}, false, actor}, source));
+}
+
+// Scores `clips` with the fold's model: each split as it is, then with a calibration of its person
+// from another of their held-out neutral clips (the next one in order for a neutral clip, the first
+// for an expressive one), never from the clip scored.
+void score_clips(const ExperimentConfig& c, const std::string& run, std::vector<CvClip>& clips,
+                 const std::function<void(const std::string&)>& log) {
+  const Decoupler model = value_or_throw(Decoupler::load(run + "/model.dcm"));
+  std::vector<ClipSplit> splits;
+  for (CvClip& clip : clips) {
+    const SetSpec& set = clip.expressive ? c.data.unlabeled : c.data.neutral;
+    const Clip input = value_or_throw(read_clip(clip.source, ClipReadOptions{set.asf, set.amc_frame_rate}));
+    splits.push_back(split_of(model, input, {}, clip.source));
+    clip.e_deg = mean_expression_deg(splits.back());
+  }
+  std::map<std::string, std::vector<int>> neutral_of;  // a person's neutral clips, in order
+  for (int i = 0; i < static_cast<int>(clips.size()); ++i)
+    if (!clips[i].expressive) neutral_of[clips[i].subject].push_back(i);
+  for (int i = 0; i < static_cast<int>(clips.size()); ++i) {
+    const std::vector<int>& own = neutral_of[clips[i].subject];
+    int other = -1;
+    if (clips[i].expressive && !own.empty()) other = own.front();
+    if (!clips[i].expressive && own.size() >= 2) other = own[(std::find(own.begin(), own.end(), i) - own.begin() + 1) % own.size()];
+    if (other < 0) continue;
+    const ActorCalibration actor = value_or_throw(calibrate_actor(model, {splits[other]}, {clips[other].source}, ActivityFilter{}));
+    clips[i].e_calibrated_deg = mean_expression_deg(split_of(model, splits[i].input, actor.offset, clips[i].source));
+    clips[i].calibrated_on = clips[other].source;
+    if (log && (i + 1) % 10 == 0) log("cv: " + run + ": calibrated " + std::to_string(i + 1) + " of " + std::to_string(clips.size()));
+  }
+}
+
+}  // namespace
+
+double auc(const std::vector<double>& positive, const std::vector<double>& negative) {
+  if (positive.empty() || negative.empty()) return -1;
+  double wins = 0.0;
+  for (double p : positive)
+    for (double n : negative) wins += p > n ? 1.0 : p == n ? 0.5 : 0.0;
+  return wins / (static_cast<double>(positive.size()) * static_cast<double>(negative.size()));
+}
+
+CvScore cv_score(const std::vector<CvClip>& clips) {
+  CvScore s;
+  std::vector<double> neutral, expressive, neutral_cal, expressive_cal;
+  for (const CvClip& c : clips) {
+    (c.expressive ? expressive : neutral).push_back(c.e_deg);
+    if (c.e_calibrated_deg >= 0) (c.expressive ? expressive_cal : neutral_cal).push_back(c.e_calibrated_deg);
+  }
+  auto mean = [](const std::vector<double>& v) {
+    double sum = 0.0;
+    for (double x : v) sum += x;
+    return v.empty() ? -1.0 : sum / static_cast<double>(v.size());
+  };
+  s.neutral = static_cast<int>(neutral.size());
+  s.expressive = static_cast<int>(expressive.size());
+  s.calibrated = static_cast<int>(neutral_cal.size());
+  s.neutral_e_deg = std::max(0.0, mean(neutral));
+  s.neutral_e_calibrated_deg = mean(neutral_cal);
+  s.auc = auc(expressive, neutral);
+  s.auc_calibrated = auc(expressive_cal, neutral_cal);
+  return s;
+}
+
+namespace {
+
+// A number for the tables: `digits` decimals, "-" for the -1 of "none".
+std::string shown(double v, int digits) { return v < 0 ? std::string("-") : fixed_text(v, digits); }
+nlohmann::ordered_json optional_number(double v) { return v < 0 ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(v); }
+
+double stage_mse(const CvFold& f, Stage stage) {
+  for (const StageResult& r : f.stages)
+    if (r.stage == stage) return r.test_mse;
+  return -1;
+}
+
+nlohmann::ordered_json score_json(const CvScore& s) {
+  return {{"neutral_clips", s.neutral},
+          {"expressive_clips", s.expressive},
+          {"calibrated_neutral_clips", s.calibrated},
+          {"neutral_e_deg", s.neutral_e_deg},
+          {"neutral_e_calibrated_deg", optional_number(s.neutral_e_calibrated_deg)},
+          {"auc", optional_number(s.auc)},
+          {"auc_calibrated", optional_number(s.auc_calibrated)}};
+}
+
+std::vector<CvClip> pooled(const std::vector<CvFold>& folds) {
+  std::vector<CvClip> all;
+  for (const CvFold& f : folds) all.insert(all.end(), f.clips.begin(), f.clips.end());
+  return all;
+}
+
+// Per fold, the mean E* of held-out neutral clips with and without calibration, and of the
+// expressive ones, against the fold.
+Status plot_cv(const std::vector<CvFold>& folds, const std::string& png, const std::string& gnuplot) {
+  std::ostringstream script;
+  script << "set title 'Held-out people: mean E* per fold'\nset xlabel 'fold'\nset ylabel 'mean E* (degrees)'\n"
+         << "set grid\nset key top left\nset xtics 1\nset yrange [0:*]\nset datafile missing 'NaN'\n$data << EOD\n";
+  for (const CvFold& f : folds) {
+    const CvScore s = cv_score(f.clips);
+    std::vector<double> expressive;
+    for (const CvClip& c : f.clips)
+      if (c.expressive) expressive.push_back(c.e_deg);
+    double mean = 0.0;
+    for (double e : expressive) mean += e / static_cast<double>(expressive.size());
+    auto cell = [](double v) { return v < 0 ? std::string("NaN") : number_text(v, 6); };
+    script << f.fold << ' ' << cell(s.neutral_e_deg) << ' ' << cell(s.neutral_e_calibrated_deg) << ' '
+           << (expressive.empty() ? std::string("NaN") : number_text(mean, 6)) << '\n';
+  }
+  script << "EOD\nplot $data using 1:2 with linespoints lw 2 pt 7 title 'neutral', "
+         << "$data using 1:3 with linespoints lw 2 pt 5 title 'neutral, calibrated', "
+         << "$data using 1:4 with linespoints lw 2 pt 9 title 'expressive'\n";
+  return draw_plot(script.str(), png, gnuplot);
+}
+
+}  // namespace
+
+std::string cv_json(const std::vector<CvFold>& folds, const std::string& config, const std::vector<std::string>& sets) {
+  nlohmann::ordered_json out = {{"config", config}, {"sets", sets}, {"folds", folds.size()}};
+  nlohmann::ordered_json per_fold = nlohmann::ordered_json::array();
+  for (const CvFold& f : folds) {
+    nlohmann::ordered_json stages = nlohmann::ordered_json::array();
+    for (const StageResult& r : f.stages)
+      stages.push_back({{"stage", enum_name(r.stage)}, {"test_mse", r.test_mse}, {"epochs", r.epochs}, {"seconds", r.seconds}});
+    nlohmann::ordered_json clips = nlohmann::ordered_json::array();
+    for (const CvClip& c : f.clips)
+      clips.push_back({{"clip", c.source},
+                       {"subject", c.subject},
+                       {"expressive", c.expressive},
+                       {"e_deg", c.e_deg},
+                       {"e_calibrated_deg", optional_number(c.e_calibrated_deg)},
+                       {"calibrated_on", c.calibrated_on}});
+    per_fold.push_back({{"fold", f.fold},
+                        {"run", f.run},
+                        {"subjects", f.subjects},
+                        {"stages", stages},
+                        {"score", score_json(cv_score(f.clips))},
+                        {"train_seconds", f.train_seconds},
+                        {"score_seconds", f.score_seconds},
+                        {"clips", clips}});
+  }
+  out["per_fold"] = per_fold;
+  out["pooled"] = score_json(cv_score(pooled(folds)));
+  return out.dump(2) + "\n";
+}
+
+std::string cv_markdown(const std::vector<CvFold>& folds, const std::string& config) {
+  std::string md = "# Subject-wise cross-validation of " + config +
+                   "\n\nEach fold holds its people out of both data sets and is scored on their clips: mean E* (degrees, over "
+                   "the joints the model splits and the frames, then over clips) of their neutral clips as they are and "
+                   "calibrated (an actor calibration from another neutral clip of the same person, never the clip scored), "
+                   "and the AUC of their expressive clips against their neutral ones by that score (0.5 is chance). Test MSE "
+                   "over the held-out people's frames; seconds of training and of scoring.\n\n"
+                   "| fold | people | neutral clips | expressive clips | autoencoder test MSE | fine-tuned test MSE | mean E* | "
+                   "calibrated | AUC | AUC calibrated | train s | score s |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  double train = 0.0, score = 0.0;
+  for (const CvFold& f : folds) {
+    const CvScore s = cv_score(f.clips);
+    std::string people;
+    for (const std::string& p : f.subjects) people += (people.empty() ? "" : " ") + p;
+    md += "| " + std::to_string(f.fold) + " | " + people + " | " + std::to_string(s.neutral) + " | " + std::to_string(s.expressive) +
+          " | " + shown(stage_mse(f, Stage::kAutoencoder), 4) + " | " + shown(stage_mse(f, Stage::kFinetune), 4) + " | " +
+          shown(s.neutral_e_deg, 2) + " | " + shown(s.neutral_e_calibrated_deg, 2) + " (" + std::to_string(s.calibrated) + ") | " +
+          shown(s.auc, 3) + " | " + shown(s.auc_calibrated, 3) + " | " + fixed_text(f.train_seconds, 0) + " | " +
+          fixed_text(f.score_seconds, 1) + " |\n";
+    train += f.train_seconds;
+    score += f.score_seconds;
+  }
+  const CvScore p = cv_score(pooled(folds));
+  md += "| all | | " + std::to_string(p.neutral) + " | " + std::to_string(p.expressive) + " | | | " + shown(p.neutral_e_deg, 2) + " | " +
+        shown(p.neutral_e_calibrated_deg, 2) + " (" + std::to_string(p.calibrated) + ") | " + shown(p.auc, 3) + " | " +
+        shown(p.auc_calibrated, 3) + " | " + fixed_text(train, 0) + " | " + fixed_text(score, 1) + " |\n\n" +
+        "The last row pools every fold's clips (AUCs over the pooled scores); calibrated means count the clips in brackets, "
+        "those whose person has another neutral clip held out.\n";
+  return md;
+}
+
+std::string run_cv(const CvOptions& o) {
+  if (o.folds < 2 || o.folds > 64) throw TrainError(error_at("decouple-train cv", "--folds must be from 2 to 64").message);
+  const ExperimentConfig base = value_or_throw(load_experiment(o.config, o.sets));
+  const std::string folder = (fs::path(base.run.output) / (base.run.name + "-cv")).lexically_normal().string();
+  const std::vector<std::vector<std::string>> dealt = deal_subjects(base, o.folds);
+  std::vector<CvFold> folds;
+  for (int k = 0; k < o.folds; ++k) {
+    ExperimentConfig c = base;
+    c.data.split.by = SplitBy::kSubject;
+    c.data.split.test_subjects = dealt[k];
+    c.data.split.folds = 0;
+    c.run.output = folder;
+    c.run.name = "fold" + std::to_string(k);
+    TrainOptions t;
+    t.progress = o.progress;
+    t.log = o.log;
+    train_or_keep(c, t, "fold " + std::to_string(k + 1) + " of " + std::to_string(o.folds));
+    CvFold f;
+    f.fold = k;
+    f.run = run_folder(c);
+    f.subjects = dealt[k];
+    f.stages = recorded_stages(f.run);
+    for (const StageResult& r : f.stages) f.train_seconds += r.seconds;
+    f.clips = held_out_clips(f.run);
+    const Clock::time_point start = Clock::now();
+    score_clips(c, f.run, f.clips, o.log);
+    f.score_seconds = seconds_since(start);
+    if (o.log) {
+      const CvScore s = cv_score(f.clips);
+      o.log("cv: fold " + std::to_string(k) + ": mean E* " + shown(s.neutral_e_deg, 2) + " degrees on " + std::to_string(s.neutral) +
+            " neutral clips, " + shown(s.neutral_e_calibrated_deg, 2) + " calibrated; AUC " + shown(s.auc, 3));
+    }
+    folds.push_back(std::move(f));
+    // Written after every fold, so an interrupted study shows what it measured.
+    throw_if_error(write_file_atomically(folder + "/cv.json", cv_json(folds, o.config, o.sets)));
+    throw_if_error(write_file_atomically(folder + "/cv.md", cv_markdown(folds, o.config)));
+  }
+  if (!o.gnuplot.empty()) {
+    if (!have_program(o.gnuplot)) {
+      if (o.log) o.log("cv: note: " + o.gnuplot + " not found (apt-get install gnuplot-nox), so no cv.png");
+    } else {
+      throw_if_error(plot_cv(folds, folder + "/cv.png", o.gnuplot));
+    }
+  }
+  return folder;
+}
+
+}  // namespace decouple::train
