@@ -28,6 +28,7 @@ if(DECOUPLE_BUILD_TESTS)
       synth_test.cpp
       asf_amc_test.cpp
       joint_map_test.cpp
+      mirror_test.cpp
     LIBRARIES decouple_motion decouple_synth)
   decouple_add_test(features_tests SOURCES features_test.cpp metrics_test.cpp LIBRARIES decouple_features decouple_metrics decouple_synth)
   decouple_add_test(data_tests SOURCES data_test.cpp settings_test.cpp LIBRARIES decouple_data)

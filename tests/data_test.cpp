@@ -204,6 +204,33 @@ TEST(DataSet, SyntheticSourceSplitByClipKeepsClipsWhole) {
   EXPECT_NE(other.value().is_test, s.is_test);
 }
 
+TEST(DataSet, MirrorAddsEachClipsMirrorImageOnItsClipsSide) {
+  SetSpec spec = synthetic_spec(6, 30.0);
+  Result<PreparedSet> plain = prepare_set(spec, FeatureSettings{}, SplitSpec{}, "");
+  spec.mirror = true;
+  Result<PreparedSet> both = prepare_set(spec, FeatureSettings{}, SplitSpec{}, "");
+  ASSERT_TRUE(plain.ok() && both.ok()) << plain.message() << both.message();
+  const PreparedSet& p = plain.value();
+  const PreparedSet& b = both.value();
+  ASSERT_EQ(b.clips.size(), 2 * p.clips.size());
+  EXPECT_EQ(b.frames, 2 * p.frames);
+  EXPECT_NE(b.key, p.key);  // a cached set without mirror images is not reused
+  std::map<std::string, int> side;
+  for (const auto& c : b.clips) {
+    const int test = b.is_test[c.first_frame];
+    const auto [it, fresh] = side.emplace(clip_file(c.source), test);
+    EXPECT_TRUE(fresh || it->second == test) << c.source << " is not on its clip's side";
+  }
+  EXPECT_EQ(b.clips[p.clips.size()].source, p.clips[0].source + "#mirrored");
+  EXPECT_EQ(clip_subject(b.clips[p.clips.size()].source), clip_subject(p.clips[0].source));
+  // The mirror image is another motion: its pose rows differ from its clip's.
+  const std::size_t row = b.pose_names.size();
+  const std::vector<float> first(b.poses.begin(), b.poses.begin() + row);
+  const std::size_t at = static_cast<std::size_t>(b.clips[p.clips.size()].first_frame) * row;
+  const std::vector<float> image(b.poses.begin() + at, b.poses.begin() + at + row);
+  EXPECT_NE(first, image);
+}
+
 TEST(DataSet, SplitByFrameTakesExactlyThirtyPercent) {
   Result<PreparedSet> r = prepare_set(synthetic_spec(3, 30.0), FeatureSettings{}, SplitSpec{0.3, SplitBy::kFrame, 4}, "");
   ASSERT_TRUE(r.ok()) << r.message();

@@ -65,10 +65,11 @@ std::vector<CvClip> held_out_clips(const std::string& run) {
   const nlohmann::json j = nlohmann::json::parse(value_or_throw(read_file(path)), nullptr, false);
   if (j.is_discarded()) throw TrainError(error_at(path, "not a run summary").message);
   const std::vector<std::string> neutral = string_list(j, "neutral_test_clips", path);
-  std::vector<CvClip> out;
-  for (const std::string& s : neutral) out.push_back({s, clip_subject(s), false});
+  std::vector<CvClip> out;  // the clips as people captured them: not the mirror images of data.*.mirror
+  for (const std::string& s : neutral)
+    if (clip_file(s) == s) out.push_back({s, clip_subject(s), false});
   for (const std::string& s : string_list(j, "unlabeled_test_clips", path))
-    if (std::find(neutral.begin(), neutral.end(), s) == neutral.end()) out.push_back({s, clip_subject(s), true});
+    if (clip_file(s) == s && std::find(neutral.begin(), neutral.end(), s) == neutral.end()) out.push_back({s, clip_subject(s), true});
   return out;
 }
 

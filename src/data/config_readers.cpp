@@ -42,6 +42,9 @@ void SetSpec::visit(SettingsVisitor& v) {
          "ASF skeleton of every .amc clip of the set (relative to data.root); \"\": each clip's own, found beside it (the longest "
          "leading part of its name before a '_': SS.asf for CMU's SS_TT.amc, HDM_bd.asf for HDM05's HDM_bd_..._120.amc, else the "
          "folder's only .asf)");
+  v.flag("mirror", mirror,
+         "also each clip's mirror image (left and right swapped, reflected through the body's side plane), named SOURCE#mirrored; "
+         "it goes with its clip to the same side of every split (but by: frame)");
   v.choice("trim_tpose", trim_tpose,
            "drop the first frame when it is a T-pose (all joints but the root within 2 degrees of rest, as some CMU conversions add); "
            "true always drops it, false never");

@@ -8,6 +8,7 @@
 #include "core/text.h"
 #include "motion/asf_amc.h"
 #include "motion/bvh.h"
+#include "motion/mirror.h"
 #include "motion/resample.h"
 #include "synth/rng.h"
 
@@ -181,7 +182,10 @@ Clip drop_first_frame(const Clip& c) {
 
 int PreparedSet::test_frames() const { return static_cast<int>(std::count(is_test.begin(), is_test.end(), std::uint8_t{1})); }
 
-std::string clip_subject(const std::string& source) {
+std::string clip_file(const std::string& source) { return source.substr(0, source.find('#')); }
+
+std::string clip_subject(const std::string& source_or_copy) {
+  const std::string source = clip_file(source_or_copy);
   // An AMC clip is its ASF's person (HDM05's HDM_bd_... clips all go with HDM_bd.asf, where the
   // name up to the first '_' would make its three actors one "HDM").
   if (is_amc_path(source))
@@ -202,7 +206,13 @@ void split_and_normalize(PreparedSet& set, const SplitSpec& split) {
   // The units the split deals out: frames, clips, or subjects (each a list of clips).
   std::vector<std::vector<int>> groups;  // clip indices per unit (empty for frames)
   if (split.by == SplitBy::kClip) {
-    for (int c = 0; c < static_cast<int>(set.clips.size()); ++c) groups.push_back({c});
+    // A clip's mirror image goes where the clip goes: it is the same motion.
+    std::map<std::string, int> index;
+    for (int c = 0; c < static_cast<int>(set.clips.size()); ++c) {
+      const auto [it, fresh] = index.emplace(clip_file(set.clips[c].source), static_cast<int>(groups.size()));
+      if (fresh) groups.emplace_back();
+      groups[it->second].push_back(c);
+    }
   } else if (split.by == SplitBy::kSubject) {
     std::map<std::string, int> index;
     for (int c = 0; c < static_cast<int>(set.clips.size()); ++c) {
@@ -295,7 +305,7 @@ double estimate_set_bytes(const SetSpec& spec) {
     // frame in memory), then the prepared rows.
     if (!ec) bytes += 2.0 * static_cast<double>(size) + static_cast<double>(size) * kPreparedFrame / kLoadedFrame;
   }
-  return bytes;
+  return spec.mirror ? 2.0 * bytes : bytes;  // every clip twice
 }
 
 namespace {
@@ -347,7 +357,7 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
   // ---- the cache key: every input byte and setting that shapes the arrays ------------------------
   std::string settings = "prepare/v1 code=" DECOUPLE_PREPARE_SOURCE_HASH " " + features.fingerprint() +
                          " rate=" + std::to_string(spec.frame_rate) + " trim=" + enum_name(spec.trim_tpose) +
-                         " amc=" + std::to_string(spec.amc_frame_rate);
+                         " amc=" + std::to_string(spec.amc_frame_rate) + (spec.mirror ? " mirror" : "");
   std::uint64_t key = fnv1a(settings.data(), settings.size());
   if (spec.synthetic) {
     const auto& o = spec.synthetic->options;
@@ -399,6 +409,14 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
     texts[i].shrink_to_fit();
   }
   if (loaded.empty()) return error_at("data", "data." + spec.name + ": no clips");
+  if (spec.mirror) {
+    const std::size_t originals = loaded.size();
+    for (std::size_t i = 0; i < originals; ++i) {
+      Result<Clip> m = mirrored(loaded[i].clip, loaded[i].source);
+      if (!m) return Error{m.message()};
+      loaded.push_back({loaded[i].source + "#mirrored", std::move(m).value()});
+    }
+  }
 
   PreparedSet set;
   set.name = spec.name;

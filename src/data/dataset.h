@@ -54,6 +54,9 @@ struct SetSpec {
   TrimTpose trim_tpose = TrimTpose::kAuto;
   double amc_frame_rate = 120.0;  ///< Hz of .amc clips (AMC files carry none; CMU captured at 120)
   std::string asf;                ///< ASF of every .amc clip; "" = each clip's own (asf_beside)
+  /// Also each clip's mirror image (motion/mirror.h), as "SOURCE#mirrored": it goes with its clip
+  /// to the same side of every split but a split by frames.
+  bool mirror = false;
 
   void visit(SettingsVisitor& v);
 };
@@ -130,6 +133,9 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
 /// asf-amc/02/02_01.amc, "HDM_bd" for HDM05's HDM_bd_..._120.amc), else its file name up to the
 /// first '_' ("02" for neutral/02_01.bvh; the whole name when it has none).
 std::string clip_subject(const std::string& source);
+
+/// The clip file a set's clip comes from: `source` up to a '#' ("x.bvh#mirrored" -> "x.bvh").
+std::string clip_file(const std::string& source);
 
 /// Marks the test part of `set` (deterministic in split.seed) and recomputes its statistics.
 void split_and_normalize(PreparedSet& set, const SplitSpec& split);
