@@ -7,7 +7,7 @@ target_include_directories(decouple_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_features(decouple_core PUBLIC cxx_std_17)
 
 decouple_library(motion
-  SOURCES motion/asf_amc.cpp motion/bvh.cpp motion/clip.cpp motion/compare.cpp motion/joint_map.cpp motion/kinematics.cpp motion/mirror.cpp motion/resample.cpp motion/rest_pose.cpp motion/retarget.cpp motion/skeleton.cpp motion/two_bone_ik.cpp
+  SOURCES motion/asf_amc.cpp motion/bvh.cpp motion/clip.cpp motion/compare.cpp motion/joint_map.cpp motion/kinematics.cpp motion/mirror.cpp motion/proportions.cpp motion/resample.cpp motion/rest_pose.cpp motion/retarget.cpp motion/skeleton.cpp motion/two_bone_ik.cpp
   DEPENDS core)
 
 # The synthetic corpus with ground truth (training data and tests; never the runtime).

@@ -231,6 +231,35 @@ TEST(DataSet, MirrorAddsEachClipsMirrorImageOnItsClipsSide) {
   EXPECT_NE(first, image);
 }
 
+TEST(DataSet, ProportionCopiesAreOtherBodiesOnTheirClipsSide) {
+  SetSpec spec = synthetic_spec(4, 30.0);
+  Result<PreparedSet> plain = prepare_set(spec, FeatureSettings{}, SplitSpec{}, "");
+  spec.mirror = true;
+  spec.proportion_copies = 2;
+  spec.proportion_spread = 0.2;
+  Result<PreparedSet> more = prepare_set(spec, FeatureSettings{}, SplitSpec{}, "");
+  ASSERT_TRUE(plain.ok() && more.ok()) << plain.message() << more.message();
+  const std::size_t n = plain.value().clips.size();
+  const PreparedSet& m = more.value();
+  ASSERT_EQ(m.clips.size(), n * 2 * 3);  // each clip and its mirror image, each on three bodies
+  std::set<std::string> names;
+  std::map<std::string, int> side;
+  for (const auto& c : m.clips) {
+    names.insert(c.source);
+    const auto [it, fresh] = side.emplace(clip_file(c.source), m.is_test[c.first_frame]);
+    EXPECT_TRUE(fresh || it->second == m.is_test[c.first_frame]) << c.source;
+  }
+  const std::string first = plain.value().clips[0].source;
+  for (const std::string& copy : {first + "#proportions1", first + "#proportions2", first + "#mirrored#proportions1"})
+    EXPECT_EQ(names.count(copy), 1u) << copy;
+  // Another body: same angles (pose rows), other features (positions and speeds).
+  const auto& copy = *std::find_if(m.clips.begin(), m.clips.end(), [&](const auto& c) { return c.source == first + "#proportions1"; });
+  const std::size_t pose = m.pose_names.size(), feature = m.feature_names.size();
+  EXPECT_TRUE(std::equal(m.poses.begin(), m.poses.begin() + pose, m.poses.begin() + copy.first_frame * pose));
+  EXPECT_FALSE(std::equal(m.features.begin(), m.features.begin() + feature, m.features.begin() + copy.first_frame * feature));
+  EXPECT_NE(copy.actor_height, m.clips[0].actor_height);
+}
+
 TEST(DataSet, SplitByFrameTakesExactlyThirtyPercent) {
   Result<PreparedSet> r = prepare_set(synthetic_spec(3, 30.0), FeatureSettings{}, SplitSpec{0.3, SplitBy::kFrame, 4}, "");
   ASSERT_TRUE(r.ok()) << r.message();

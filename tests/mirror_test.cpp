@@ -4,6 +4,7 @@
 #include "motion/mirror.h"
 #include "motion/bvh.h"
 #include "motion/kinematics.h"
+#include "motion/proportions.h"
 #include "test_support.h"
 
 #include <gtest/gtest.h>
@@ -86,6 +87,30 @@ TEST(Mirror, AWalkMirroredIsItsMirrorImageAndMirroredTwiceItself) {
       const Eigen::Matrix3d got = a.rotations[static_cast<std::size_t>(f) * c.skeleton.size() + p[j]].toRotationMatrix();
       EXPECT_LT((want - got).norm(), 1e-9) << c.skeleton.joints[j].name << " frame " << f;
     }
+}
+
+TEST(Proportions, OneScaleForEveryBoneIsTheWholeMotionScaled) {
+  const Clip c = walk();
+  if (c.num_frames == 0) {
+    if (testing::data_is_optional()) GTEST_SKIP() << "no real clips";
+    FAIL() << "DECOUPLE_REQUIRE_DATA is set but neutral/02_01.bvh is missing";
+  }
+  // Every bone 1.2 times as long: every joint 1.2 times as far from the origin, the same angles.
+  const Clip big = with_proportions(c, std::vector<double>(c.num_joints(), 1.2));
+  const GlobalPoses a = forward_kinematics(c), b = forward_kinematics(big);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < a.positions.size(); ++i) worst = std::max(worst, (b.positions[i] - 1.2 * a.positions[i]).norm());
+  EXPECT_LT(worst, 1e-9);
+  EXPECT_EQ(big.rotations, c.rotations);
+  // Longer legs only: the root's path grows with them, the arms keep their length.
+  std::vector<double> legs(c.num_joints(), 1.0);
+  for (const char* name :
+       {"LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg", "RightFoot", "RightToeBase", "LHipJoint", "RHipJoint"})
+    legs[c.skeleton.find(name)] = 1.1;
+  const Clip tall = with_proportions(c, legs);
+  EXPECT_NEAR((tall.root_position(10) - 1.1 * c.root_position(10)).norm(), 0.0, 1e-9);
+  const int arm = c.skeleton.find("LeftForeArm");
+  EXPECT_EQ(tall.skeleton.joints[arm].offset, c.skeleton.joints[arm].offset);
 }
 
 }  // namespace

@@ -45,6 +45,12 @@ void SetSpec::visit(SettingsVisitor& v) {
   v.flag("mirror", mirror,
          "also each clip's mirror image (left and right swapped, reflected through the body's side plane), named SOURCE#mirrored; "
          "it goes with its clip to the same side of every split (but by: frame)");
+  v.whole("proportion_copies", proportion_copies, Range::closed(0, 8),
+          "also this many copies of each clip (and mirror image) on bodies with other segment lengths, named SOURCE#proportionsK, on "
+          "their clip's side of every split: the motion's angles on another body, its features computed there");
+  v.number("proportion_spread", proportion_spread, Range::closed(0, 0.5), "",
+           "with proportion_copies: each bone's length is scaled by a factor drawn from [1 - spread, 1 + spread] (a bone and its "
+           "left/right partner alike), the root's path by the legs' ratio");
   v.choice("trim_tpose", trim_tpose,
            "drop the first frame when it is a T-pose (all joints but the root within 2 degrees of rest, as some CMU conversions add); "
            "true always drops it, false never");

@@ -9,6 +9,7 @@
 #include "motion/asf_amc.h"
 #include "motion/bvh.h"
 #include "motion/mirror.h"
+#include "motion/proportions.h"
 #include "motion/resample.h"
 #include "synth/rng.h"
 
@@ -305,7 +306,7 @@ double estimate_set_bytes(const SetSpec& spec) {
     // frame in memory), then the prepared rows.
     if (!ec) bytes += 2.0 * static_cast<double>(size) + static_cast<double>(size) * kPreparedFrame / kLoadedFrame;
   }
-  return spec.mirror ? 2.0 * bytes : bytes;  // every clip twice
+  return bytes * (spec.mirror ? 2.0 : 1.0) * static_cast<double>(1 + spec.proportion_copies);  // every copy
 }
 
 namespace {
@@ -350,14 +351,41 @@ Status read_clip_files(const SetSpec& spec, std::uint64_t& key, ClipFiles& out) 
   return Status::success();
 }
 
+// A clip of a set as loaded, before its arrays are made.
+struct Loaded {
+  std::string source;
+  Clip clip;
+};
+
+// spec.proportion_copies copies of every loaded clip on other bodies (SOURCE#proportionsK): each
+// bone's factor drawn from the copy's own stream (the clip file's name and K), partners alike.
+void add_proportion_copies(const SetSpec& spec, std::vector<Loaded>& loaded) {
+  const std::size_t originals = loaded.size();
+  for (std::size_t i = 0; i < originals; ++i)
+    for (std::int64_t k = 1; k <= spec.proportion_copies; ++k) {
+      const Clip& clip = loaded[i].clip;
+      const Result<std::vector<int>> partners = mirror_partners(clip.skeleton, loaded[i].source);
+      const std::string stream = clip_file(loaded[i].source) + "#proportions" + std::to_string(k);
+      synth::Rng rng(fnv1a(stream.data(), stream.size()));
+      std::vector<double> scale(clip.num_joints(), 1.0);
+      for (int j = 1; j < clip.num_joints(); ++j) {
+        const int partner = partners ? partners.value()[j] : j;
+        scale[j] = partner < j ? scale[partner] : rng.uniform(1.0 - spec.proportion_spread, 1.0 + spec.proportion_spread);
+      }
+      loaded.push_back({loaded[i].source + "#proportions" + std::to_string(k), with_proportions(clip, scale)});
+    }
+}
+
 }  // namespace
 
 Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& features, const SplitSpec& split, const std::string& cache_dir,
                                 void (*log)(const std::string&)) {
   // ---- the cache key: every input byte and setting that shapes the arrays ------------------------
-  std::string settings = "prepare/v1 code=" DECOUPLE_PREPARE_SOURCE_HASH " " + features.fingerprint() +
-                         " rate=" + std::to_string(spec.frame_rate) + " trim=" + enum_name(spec.trim_tpose) +
-                         " amc=" + std::to_string(spec.amc_frame_rate) + (spec.mirror ? " mirror" : "");
+  std::string settings =
+      "prepare/v1 code=" DECOUPLE_PREPARE_SOURCE_HASH " " + features.fingerprint() + " rate=" + std::to_string(spec.frame_rate) +
+      " trim=" + enum_name(spec.trim_tpose) + " amc=" + std::to_string(spec.amc_frame_rate) + (spec.mirror ? " mirror" : "") +
+      (spec.proportion_copies ? " proportions=" + std::to_string(spec.proportion_copies) + "x" + std::to_string(spec.proportion_spread)
+                              : std::string());
   std::uint64_t key = fnv1a(settings.data(), settings.size());
   if (spec.synthetic) {
     const auto& o = spec.synthetic->options;
@@ -385,10 +413,6 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
   }
 
   // ---- load every clip ------------------------------------------------------------------------
-  struct Loaded {
-    std::string source;
-    Clip clip;
-  };
   std::vector<Loaded> loaded;
   if (spec.synthetic) {
     const auto& o = spec.synthetic->options;
@@ -417,6 +441,7 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
       loaded.push_back({loaded[i].source + "#mirrored", std::move(m).value()});
     }
   }
+  add_proportion_copies(spec, loaded);
 
   PreparedSet set;
   set.name = spec.name;

@@ -57,6 +57,11 @@ struct SetSpec {
   /// Also each clip's mirror image (motion/mirror.h), as "SOURCE#mirrored": it goes with its clip
   /// to the same side of every split but a split by frames.
   bool mirror = false;
+  /// Also `proportion_copies` copies of each clip (and mirror image) on bodies with other segment
+  /// lengths (motion/proportions.h): every bone scaled by a factor drawn from [1 - spread,
+  /// 1 + spread], a bone and its mirror partner alike, as "SOURCE#proportionsK"; on the clip's side.
+  std::int64_t proportion_copies = 0;
+  double proportion_spread = 0.15;
 
   void visit(SettingsVisitor& v);
 };
