@@ -6,6 +6,7 @@
 #include "core/text.h"
 #include "cross_validation.h"
 #include "data/dataset.h"
+#include "data_parts.h"
 #include "modules.h"
 #include "motion/bvh.h"
 #include "optimizers.h"
@@ -243,6 +244,48 @@ TEST(Stages, SameSeedSameMetrics) {
     EXPECT_EQ(ra[i].test_mse, rb[i].test_mse) << enum_name(ra[i].stage);
     EXPECT_EQ(ra[i].train_mse, rb[i].train_mse) << enum_name(ra[i].stage);
   }
+}
+
+TEST(BalanceSubjects, EveryPersonsRowsWeighAlike) {
+  PreparedSet set;
+  set.frames = 40;
+  set.clips.push_back({"neutral/02_01.bvh", 0, 10, 30.0, 1.7, 0.0});
+  set.clips.push_back({"neutral/16_01.bvh", 10, 20, 30.0, 1.7, 0.0});
+  set.clips.push_back({"neutral/16_02.bvh", 30, 10, 30.0, 1.7, 0.0});
+  std::vector<std::int64_t> rows(40);
+  for (int i = 0; i < 40; ++i) rows[i] = i;
+  const std::vector<float> w = subject_weights(set, rows);
+  // 10 rows of 02 and 30 of 16: each person's rows sum to 20, the mean weight is 1.
+  EXPECT_FLOAT_EQ(w[0], 2.0f);
+  EXPECT_FLOAT_EQ(w[15], 40.0f / 60.0f);
+  EXPECT_FLOAT_EQ(w[35], 40.0f / 60.0f);
+  double sum = 0.0;
+  for (float x : w) sum += x;
+  EXPECT_NEAR(sum / 40.0, 1.0, 1e-6);
+}
+
+TEST(BalanceSubjects, OnePersonsDataTrainsAsWithout) {
+  // The synthetic corpus is one "person" to clip_subject: every weight is 1 and the runs agree
+  // bit for bit, with a mini-batch and a full-batch optimiser.
+  for (const std::string optimizer : {"adam", "scg"}) {
+    const std::string a = testing::temp_path("balance_off_" + optimizer), b = testing::temp_path("balance_on_" + optimizer);
+    const auto off = run_experiment(load(tiny_config(a, optimizer, 3)), TrainOptions{});
+    const auto on = run_experiment(load(tiny_config(b, optimizer, 3), {"data.balance_subjects=true"}), TrainOptions{});
+    ASSERT_EQ(off.size(), on.size());
+    for (std::size_t i = 0; i < off.size(); ++i) EXPECT_EQ(off[i].test_mse, on[i].test_mse) << optimizer << " " << enum_name(off[i].stage);
+  }
+}
+
+std::string real_cv_config(const std::string& dir, const std::string& root);
+
+TEST(BalanceSubjects, OnPeopleOfUnequalDataTheWeightsChangeTheTraining) {
+  const std::vector<std::string> clips = testing::real_clips("neutral");
+  DECOUPLE_REQUIRE_REAL_CLIPS(clips);
+  const std::string a = testing::temp_path("people_off"), b = testing::temp_path("people_on");
+  const auto off = run_experiment(load(real_cv_config(a, testing::data_dir())), TrainOptions{});
+  const auto on = run_experiment(load(real_cv_config(b, testing::data_dir()), {"data.balance_subjects=true"}), TrainOptions{});
+  ASSERT_EQ(off.size(), on.size());
+  for (std::size_t i = 0; i < off.size(); ++i) EXPECT_NE(off[i].train_mse, on[i].train_mse) << enum_name(off[i].stage);
 }
 
 TEST(Sweep, OneRunPerSizeThenTheTableAndAFinishedRunIsKept) {

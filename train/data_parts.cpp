@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <string>
 
 namespace decouple::train {
 
@@ -14,16 +16,26 @@ Parts split_rows(const PreparedSet& set, double validation_fraction, SplitBy by,
     for (std::size_t i = v.size(); i > 1; --i) std::swap(v[i - 1], v[rng.index(static_cast<int>(i))]);
   };
   if (by == SplitBy::kClip) {
-    std::vector<std::int64_t> clips;  // training clips
-    for (std::size_t c = 0; c < set.clips.size(); ++c)
-      if (!set.is_test[set.clips[c].first_frame]) clips.push_back(static_cast<std::int64_t>(c));
-    shuffle(clips);
+    // Training clips, a clip with its copies (mirror image, other bodies: SOURCE#...) as one, so
+    // early stopping never sees a copy of a clip it trains on.
+    std::vector<std::vector<std::int64_t>> clips;
+    std::map<std::string, std::size_t> index;
+    for (std::size_t c = 0; c < set.clips.size(); ++c) {
+      if (set.is_test[set.clips[c].first_frame]) continue;
+      const auto [it, fresh] = index.emplace(clip_file(set.clips[c].source), clips.size());
+      if (fresh) clips.emplace_back();
+      clips[it->second].push_back(static_cast<std::int64_t>(c));
+    }
+    std::vector<std::int64_t> order(clips.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<std::int64_t>(i);
+    shuffle(order);
     std::size_t n_val = static_cast<std::size_t>(std::lround(validation_fraction * clips.size()));
     if (validation_fraction > 0.0 && clips.size() >= 2) n_val = std::max<std::size_t>(1, std::min(n_val, clips.size() - 1));
-    for (std::size_t i = 0; i < clips.size(); ++i) {
-      const auto& c = set.clips[clips[i]];
-      for (int f = c.first_frame; f < c.first_frame + c.frames; ++f) (i < n_val ? p.validation : p.train).push_back(f);
-    }
+    for (std::size_t i = 0; i < order.size(); ++i)
+      for (const std::int64_t clip : clips[order[i]]) {
+        const auto& c = set.clips[clip];
+        for (int f = c.first_frame; f < c.first_frame + c.frames; ++f) (i < n_val ? p.validation : p.train).push_back(f);
+      }
     for (int f = 0; f < set.frames; ++f)
       if (set.is_test[f]) p.test.push_back(f);
   } else {
@@ -36,6 +48,23 @@ Parts split_rows(const PreparedSet& set, double validation_fraction, SplitBy by,
   std::sort(p.train.begin(), p.train.end());
   std::sort(p.validation.begin(), p.validation.end());
   return p;
+}
+
+std::vector<float> subject_weights(const PreparedSet& set, const std::vector<std::int64_t>& rows) {
+  std::vector<int> subject_of_row(set.frames, 0);
+  std::map<std::string, int> ids;
+  for (const auto& c : set.clips) {
+    const int id = ids.emplace(clip_subject(c.source), static_cast<int>(ids.size())).first->second;
+    std::fill(subject_of_row.begin() + c.first_frame, subject_of_row.begin() + c.first_frame + c.frames, id);
+  }
+  std::vector<std::int64_t> count(ids.size(), 0);
+  for (const std::int64_t r : rows) ++count[subject_of_row[r]];
+  const double people = static_cast<double>(std::count_if(count.begin(), count.end(), [](std::int64_t n) { return n > 0; }));
+  std::vector<float> w;
+  w.reserve(rows.size());
+  for (const std::int64_t r : rows)
+    w.push_back(static_cast<float>(static_cast<double>(rows.size()) / (people * static_cast<double>(count[subject_of_row[r]]))));
+  return w;
 }
 
 }  // namespace decouple::train

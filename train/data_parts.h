@@ -20,4 +20,9 @@ struct Parts {
 /// project's own RNG from `seed`, so that it does not depend on LibTorch's generator state.
 Parts split_rows(const PreparedSet& set, double validation_fraction, SplitBy by, std::uint64_t seed);
 
+/// Per row of `rows` (indices into `set`), the weight that makes every person's rows weigh alike:
+/// rows / (people * that person's rows), people and rows counted within `rows` (clip_subject of
+/// each clip). Their mean is 1, so a weighted mean squared error keeps the unweighted one's scale.
+std::vector<float> subject_weights(const PreparedSet& set, const std::vector<std::int64_t>& rows);
+
 }  // namespace decouple::train

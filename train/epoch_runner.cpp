@@ -8,7 +8,8 @@
 
 namespace decouple::train {
 
-double evaluate(Problem& p, const torch::Tensor& x, const torch::Tensor& y, std::int64_t chunk, bool training, bool accumulate_gradient) {
+double evaluate(Problem& p, const torch::Tensor& x, const torch::Tensor& y, std::int64_t chunk, bool training, bool accumulate_gradient,
+                const torch::Tensor& weights) {
   const std::int64_t n = x.size(0);
   if (n == 0) return std::nan("");
   const double scale = 1.0 / static_cast<double>(n * y.size(1));
@@ -37,8 +38,12 @@ double evaluate(Problem& p, const torch::Tensor& x, const torch::Tensor& y, std:
   for (std::int64_t k = first; k < last; ++k) {
     const std::int64_t at = k * chunk, end = std::min(n, at + chunk);
     const torch::Tensor xs = x.slice(0, at, end), ys = y.slice(0, at, end);
+    auto squares = [&](const torch::Tensor& out) {
+      const torch::Tensor s = (out - ys).pow(2);
+      return weights.defined() ? (s * weights.slice(0, at, end)).sum() : s.sum();
+    };
     if (accumulate_gradient) {
-      const torch::Tensor sum = (p.forward(xs, training) - ys).pow(2).sum();
+      const torch::Tensor sum = squares(p.forward(xs, training));
       (sum * scale).backward();
       total += sum.item<double>();
       torch::NoGradGuard no_grad;
@@ -48,7 +53,7 @@ double evaluate(Problem& p, const torch::Tensor& x, const torch::Tensor& y, std:
       }
     } else {
       torch::NoGradGuard no_grad;
-      total += (p.forward(xs, training) - ys).pow(2).sum().item<double>();
+      total += squares(p.forward(xs, training)).item<double>();
     }
   }
   if (accumulate_gradient) {
@@ -93,7 +98,9 @@ class MiniBatchRunner : public EpochRunner {
         optimizer_->step();
         continue;
       }
-      const torch::Tensor loss = torch::mse_loss(p_.forward(p_.x_train.index_select(0, idx), true), p_.y_train.index_select(0, idx));
+      const torch::Tensor out = p_.forward(p_.x_train.index_select(0, idx), true), y = p_.y_train.index_select(0, idx);
+      const torch::Tensor loss =
+          p_.w_train.defined() ? ((out - y).pow(2) * p_.w_train.index_select(0, idx)).mean() : torch::mse_loss(out, y);
       loss.backward();
       optimizer_->step();
       sum += loss.item<double>() * idx.size(0);
@@ -118,7 +125,8 @@ class MiniBatchRunner : public EpochRunner {
     const auto [first, last] = shard(rows, p_.group->rank(), p_.group->world());
     double part = 0.0;
     if (last > first) {
-      const torch::Tensor squares = (p_.forward(x.slice(0, first, last), false) - y.slice(0, first, last)).pow(2).sum();
+      torch::Tensor squares = (p_.forward(x.slice(0, first, last), false) - y.slice(0, first, last)).pow(2);
+      squares = (p_.w_train.defined() ? squares * p_.w_train.index_select(0, idx).slice(0, first, last) : squares).sum();
       (squares / static_cast<double>(rows * y.size(1))).backward();
       part = squares.item<double>();
     }
@@ -152,7 +160,7 @@ class LbfgsRunner : public EpochRunner {
   double run_epoch(long& samples) override {
     auto closure = [&]() {
       optimizer_.zero_grad();
-      return torch::tensor(evaluate(p_, x_, p_.y_train, chunk_, false, true));
+      return torch::tensor(evaluate(p_, x_, p_.y_train, chunk_, false, true, p_.w_train));
     };
     samples += p_.x_train.size(0);
     return optimizer_.step(closure).item<double>();
@@ -191,7 +199,7 @@ class ScgRunner : public EpochRunner {
             [this, chunk = static_cast<std::int64_t>(s.chunk)](const torch::Tensor& w, torch::Tensor* gradient) {
               set_flat_parameters(*p_.module, w);
               p_.module->zero_grad();
-              const double loss = evaluate(p_, x_, p_.y_train, chunk, false, gradient != nullptr);
+              const double loss = evaluate(p_, x_, p_.y_train, chunk, false, gradient != nullptr, p_.w_train);
               if (gradient) *gradient = flat_gradients(*p_.module);
               return loss;
             },

@@ -20,6 +20,9 @@ struct Problem {
   std::shared_ptr<torch::nn::Module> module;
   std::function<torch::Tensor(const torch::Tensor&, bool training)> forward;
   torch::Tensor x_train, y_train, x_val, y_val, x_test, y_test;
+  /// [training rows, 1] each training row's weight in the loss (data.balance_subjects), mean 1;
+  /// undefined: every row alike.
+  torch::Tensor w_train;
   bool pose_targets = true;  ///< outputs are poses (angle errors make sense), not codes
   bool corrupted = false;    ///< the training inputs are corrupted (the autoencoder)
   /// The ranks training together (train/distributed.h): each evaluates its share of the rows and
@@ -33,8 +36,9 @@ struct Problem {
 /// are added to the module's .grad. The chunks' gradients are summed in double, and with a process
 /// group each rank evaluates a run of the same chunks and the loss (and the gradients) are summed
 /// over the ranks, so any number of ranks gives one process's gradient (to float32 rounding of
-/// a double sum).
-double evaluate(Problem& p, const torch::Tensor& x, const torch::Tensor& y, std::int64_t chunk, bool training, bool accumulate_gradient);
+/// a double sum). `weights` [rows, 1] (undefined: none) weigh each row's squared error.
+double evaluate(Problem& p, const torch::Tensor& x, const torch::Tensor& y, std::int64_t chunk, bool training, bool accumulate_gradient,
+                const torch::Tensor& weights = {});
 
 /// Mean joint angle error in degrees of `p.forward(x)` against poses `y`; NaN when the outputs are
 /// not poses or there are no rows.

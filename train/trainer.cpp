@@ -32,8 +32,9 @@ torch::Tensor to_tensor(const std::vector<float>& data, int64_t rows, int64_t co
   return torch::from_blob(const_cast<float*>(data.data()), {rows, cols}, torch::kFloat32).clone();
 }
 
-// Inputs and targets of every part, by row.
-void assign(Problem& p, const torch::Tensor& x, const torch::Tensor& y, const Parts& parts) {
+// Inputs and targets of every part, by row; with `set`, the training rows' weights that make every
+// person weigh alike (data.balance_subjects).
+void assign(Problem& p, const torch::Tensor& x, const torch::Tensor& y, const Parts& parts, const PreparedSet* balanced) {
   auto rows = [](const std::vector<std::int64_t>& v) { return torch::tensor(v, torch::kInt64); };
   const torch::Tensor train = rows(parts.train), validation = rows(parts.validation), test = rows(parts.test);
   p.x_train = x.index_select(0, train);
@@ -42,6 +43,10 @@ void assign(Problem& p, const torch::Tensor& x, const torch::Tensor& y, const Pa
   p.y_train = y.index_select(0, train);
   p.y_val = y.index_select(0, validation);
   p.y_test = y.index_select(0, test);
+  if (balanced) {
+    const std::vector<float> w = subject_weights(*balanced, parts.train);
+    p.w_train = torch::tensor(w, torch::kFloat32).unsqueeze(1);
+  }
 }
 
 // One run folder: its stages in order, each from its checkpoint when resumed.
@@ -252,7 +257,7 @@ class Run {
       return ae->forward(training ? corrupt(x, corruption) : x);
     };
     p.corrupted = corruption.kind != CorruptionKind::kNone && corruption.level > 0.0;
-    assign(p, poses, poses, parts);
+    assign(p, poses, poses, parts, config_.data.balance_subjects ? &unlabeled_ : nullptr);
     return p;
   }
 
@@ -278,7 +283,7 @@ class Run {
       p.module = net.ptr();
       p.pose_targets = false;
       p.forward = [net](const torch::Tensor& x, bool) mutable { return net->forward(x); };
-      assign(p, normalized_features(), codes, parts);
+      assign(p, normalized_features(), codes, parts, config_.data.balance_subjects ? &neutral_ : nullptr);
       return p;
     }
     require(stage, Stage::kCorrelation);
@@ -289,7 +294,7 @@ class Run {
     StackedNet net = stacked_;
     p.module = net.ptr();
     p.forward = [net](const torch::Tensor& x, bool) mutable { return net->forward(x); };
-    assign(p, normalized_features(), poses, parts);
+    assign(p, normalized_features(), poses, parts, config_.data.balance_subjects ? &neutral_ : nullptr);
     return p;
   }
 

@@ -60,7 +60,8 @@ void SplitSpec::visit(SettingsVisitor& v) {
   v.number("test_fraction", test_fraction, Range::closed(0, 0.9), "", "share held out for testing");
   v.choice("by", by,
            "clip: whole clips go to the test part (no frame of a test clip is seen in training); frame: random frames (the paper's way); "
-           "subject: whole subjects (a clip's subject is its file name up to the first '_', CMU's SS of SS_TT)");
+           "subject: whole subjects (a clip's subject: its ASF's name for an AMC clip, HDM05's HDM_bd; else its file name up to the first "
+           "'_', CMU's SS of SS_TT)");
   v.whole("seed", seed, Range::closed(0, 2147483647), "seed of the split's shuffle");
   v.whole("folds", folds, Range::closed(0, 100), "cross-validation: 0 for one split by test_fraction, else the number of folds");
   v.whole("fold", fold, Range::closed(0, 99), "with folds: which fold is the test part (0 to folds - 1)");
@@ -78,6 +79,9 @@ void DataConfig::visit(SettingsVisitor& v) {
          "stale entry is never used), "
          "relative to the working folder; \"\" turns the cache off");
   v.section("split", split, "how the test part is held out");
+  v.flag("balance_subjects", balance_subjects,
+         "weigh every person's training frames alike in every stage's loss (a frame's weight: the training frames over the people "
+         "times that person's frames), so a person with many clips does not outweigh the others");
   v.section("neutral", neutral, "the neutral set: dynamics features -> poses, for the correlation network and fine-tuning");
   v.section("unlabeled", unlabeled, "the unlabeled set: poses, for the autoencoder");
 }

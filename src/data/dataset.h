@@ -87,6 +87,7 @@ struct DataConfig {
   std::string root;                      ///< folder relative globs start from; "" = the config file's folder
   std::string cache_dir = "runs/cache";  ///< "" disables the cache
   SplitSpec split;
+  bool balance_subjects = false;  ///< every person's training frames weigh alike in the losses (train/data_parts.h)
   SetSpec neutral = named_set("neutral", 60.0), unlabeled = named_set("unlabeled", 30.0);
 
   void visit(SettingsVisitor& v);
