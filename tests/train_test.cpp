@@ -288,6 +288,23 @@ TEST(BalanceSubjects, OnPeopleOfUnequalDataTheWeightsChangeTheTraining) {
   for (std::size_t i = 0; i < off.size(); ++i) EXPECT_NE(off[i].train_mse, on[i].train_mse) << enum_name(off[i].stage);
 }
 
+TEST(Stages, MinImprovementStopsAValidationLossThatOnlyCreepsDown) {
+  const std::string a = testing::temp_path("creep_any"), b = testing::temp_path("creep_half");
+  const std::vector<std::string> patience = {"stages.autoencoder.patience=2", "stages.correlation.patience=2",
+                                             "stages.finetune.patience=2"};
+  const auto any = run_experiment(load(tiny_config(a, "adam", 12), patience), TrainOptions{});
+  std::vector<std::string> half = patience;
+  for (const char* s : {"autoencoder", "correlation", "finetune"}) half.push_back(std::string("stages.") + s + ".min_improvement=0.5");
+  const auto strict = run_experiment(load(tiny_config(b, "adam", 12), half), TrainOptions{});
+  ASSERT_EQ(any.size(), strict.size());
+  for (std::size_t i = 0; i < any.size(); ++i) {
+    // Halving the best loss is rare after the first epoch: a stage then stops two checks later.
+    EXPECT_LE(strict[i].epochs, any[i].epochs) << enum_name(strict[i].stage);
+    EXPECT_LT(strict[i].epochs, 12) << enum_name(strict[i].stage);
+  }
+  EXPECT_LT(strict[0].epochs, any[0].epochs);
+}
+
 TEST(Sweep, OneRunPerSizeThenTheTableAndAFinishedRunIsKept) {
   const std::string dir = testing::temp_path("sweep");
   SweepOptions o;

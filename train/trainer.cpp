@@ -355,13 +355,14 @@ class Run {
       const double test = evaluate(p, p.x_test, p.y_test, s.chunk, false, false);
       const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
       state.seconds += seconds;
+      // A check below the best is kept; it resets patience only when it beats the best by
+      // min_improvement (0: any decrease), so a validation loss that creeps down still stops.
+      const bool improved = val < state.best_validation * (1.0 - s.min_improvement);
       if (val < state.best_validation) {
         state.best_validation = val;
-        state.bad_checks = 0;
         state.best_weights = flat_parameters(*p.module);
-      } else {
-        ++state.bad_checks;
       }
+      state.bad_checks = improved ? 0 : state.bad_checks + 1;
       state.epoch = epoch;
       state.metric_lines.push_back(metrics_line({p.stage, epoch, train_loss, val, test, runner.shown_learning_rate(), seconds}));
       metric_lines_[p.stage] = state.metric_lines;
@@ -380,7 +381,9 @@ class Run {
             error_at(dir_, "stage " + stage + ", epoch " + std::to_string(epoch) + ": the ranks hold different weights").message);
       if (stalled || flat) {
         log(stage + ": stopping after epoch " + std::to_string(epoch) +
-            (stalled ? " (validation did not improve for " + std::to_string(s.patience) + " checks)" : " (gradient below min_gradient)"));
+            (stalled ? " (validation did not improve" + std::string(s.min_improvement > 0 ? " by min_improvement" : "") + " for " +
+                           std::to_string(s.patience) + " checks)"
+                     : " (gradient below min_gradient)"));
         break;
       }
     }

@@ -41,6 +41,10 @@ void StageSettings::visit(SettingsVisitor& v) {
   v.whole("patience", patience, Range::closed(1, 1000000),
           "stop after this many validation checks (one per epoch) without improvement; the best weights are kept (MATLAB's "
           "max_fail is 6)");
+  v.number("min_improvement", min_improvement, Range::closed(0, 0.5), "",
+           "a validation check counts as an improvement for patience only when it is below the best so far by this share (0: any "
+           "decrease, MATLAB's rule); the best weights are kept either way. 0.001 stops a stage whose validation creeps down by less "
+           "than 0.1 % per epoch for `patience` epochs");
   v.number("validation_fraction", validation_fraction, Range::closed(0, 0.5), "",
            "share of the training part held out for those checks (never the test part): whole clips when data.split.by is clip, "
            "frames otherwise");

@@ -45,6 +45,7 @@ struct StageSettings {
   int epochs = 30;                   ///< passes over the data (mini-batch) or iterations (full batch)
   int batch_size = 256;              ///< adam, sgd
   int patience = 6;                  ///< stop after this many validation checks without improvement
+  double min_improvement = 0.0;      ///< a check improves only when it beats the best by this share
   double validation_fraction = 0.1;  ///< of the training part, for early stopping (whole clips when the split is by clip)
   int chunk = 8192;                  ///< most frames per piece of a full-batch loss and gradient (memory bound)
   double scg_sigma = 5e-5;           ///< scg: step for the curvature estimate
