@@ -99,6 +99,12 @@ class _DecoupleOperator(bpy.types.Operator):
         except rig.RigError as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
+        except Exception as e:  # a defect, not the user's input: one line here, the trace on the console
+            import traceback
+
+            traceback.print_exc()
+            self.report({"ERROR"}, f"{self.bl_label} failed ({type(e).__name__}: {e}); the scene is as it was")
+            return {"CANCELLED"}
         finally:
             wm.progress_end()
         self.report({"INFO"}, message)

@@ -21,6 +21,7 @@ from . import quats, rig
 
 TRACK = "Decouple expression"
 BOOST = "Decouple expression above 1"
+NEW = " (new)"  # a track's name while an install makes it
 MAX_GAIN = 3.0
 
 
@@ -30,14 +31,33 @@ def _remove_tracks(ob):
         ad.nla_tracks.remove(track)
 
 
+REPLACED = "decouple_replaced"  # marks an earlier layer a new one replaces, until the operation succeeds
+
+
 def _replace_action(name, make):
-    """A new action called `name` from make(); an earlier one of that name made by Decouple goes."""
+    """A new action called `name` from make(). An earlier one of that name made by Decouple steps
+    aside (renamed, marked): finish_replacing() drops it once the operation succeeded, and
+    undo_replacing() brings it back when it failed."""
     old = bpy_data().actions.get(name)
     if old is not None and old.get("decouple_layer"):
-        bpy_data().actions.remove(old)
+        old.name = name + ".replaced"
+        old[REPLACED] = name
     action = make()
     action.name = name
     return action
+
+
+def finish_replacing():
+    """Drops the layers that new ones replaced."""
+    for a in [a for a in bpy_data().actions if a.get(REPLACED)]:
+        bpy_data().actions.remove(a)
+
+
+def undo_replacing():
+    """Brings back, under their names, the layers that new ones were to replace."""
+    for a in [a for a in bpy_data().actions if a.get(REPLACED)]:
+        a.name = a[REPLACED]
+        del a[REPLACED]
 
 
 def bpy_data():
@@ -102,14 +122,25 @@ def install(ob, space, source, mechanics, expression, gain):
         ob.pose.bones[name].rotation_mode = "QUATERNION"
     source.use_fake_user = True  # no longer the active action: kept in the file for Restore
     ad = ob.animation_data
-    _remove_tracks(ob)
     start = mechanics.frame_range[0]
-    _strip(ob, TRACK, expression, start, min(gain, 1.0))
-    _strip(ob, BOOST, expression, start, max(gain - 1.0, 0.0)).mute = gain <= 1.0
+    # The new tracks first, under names of their own: the old ones go only once these are made.
+    _strip(ob, TRACK + NEW, expression, start, min(gain, 1.0))
+    _strip(ob, BOOST + NEW, expression, start, max(gain - 1.0, 0.0)).mute = gain <= 1.0
     ad.action = mechanics
     ad.action_blend_type = "COMBINE"
     ad.action_influence = 1.0
     ad.action_extrapolation = "HOLD"
+    _remove_tracks(ob)
+    for track in ad.nla_tracks:
+        if track.name.endswith(NEW):
+            track.name = track.name[: -len(NEW)]
+
+
+def remove_new_tracks(ob):
+    """The tracks an install that failed half way had made."""
+    ad = ob.animation_data
+    for track in [t for t in ad.nla_tracks if t.name.endswith(NEW)] if ad else []:
+        ad.nla_tracks.remove(track)
 
 
 def set_gain(ob, gain):

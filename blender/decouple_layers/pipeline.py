@@ -126,22 +126,33 @@ def actor_file(text):
 
 @contextmanager
 def all_or_nothing(ob):
-    """Actions and tracks made inside go again if the block fails; the object's action and blend
-    settings are put back."""
+    """Actions and tracks made inside go again if the block fails, the layers they were to replace
+    come back, and the object's action, blend setting, strips' actions and rotation modes are put
+    back."""
     import bpy
 
     actions = set(bpy.data.actions)
     ad = ob.animation_data
+    strips = [(t, t.strips[0].action) for t in ad.nla_tracks if t.strips] if ad else []
     before = (ad.action, ad.action_blend_type) if ad else None
     modes = {pb.name: pb.rotation_mode for pb in ob.pose.bones}
     had_modes = ob.get("decouple_rotation_modes")
     try:
         yield
+        layers.finish_replacing()
     except Exception:
         for a in set(bpy.data.actions) - actions:
             bpy.data.actions.remove(a)
+        layers.undo_replacing()
+        layers.remove_new_tracks(ob)
         if ad and before:
             ad.action, ad.action_blend_type = before
+            for track, action in strips:
+                try:
+                    if track.strips and action is not None:
+                        track.strips[0].action = action
+                except ReferenceError:  # a track the block removed
+                    pass
         for name, mode in modes.items():
             ob.pose.bones[name].rotation_mode = mode
         if had_modes is None and "decouple_rotation_modes" in ob:

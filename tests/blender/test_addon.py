@@ -342,6 +342,24 @@ def test_bad_input():
     chain.animation_data.action = swing
     expect_refused(bpy.ops.decouple.split, "chain/swing: error: cannot map this rig onto the model: no joint found for hips",
                    "a rig without hips")
+    # A failure half way through writing the layers (made here by breaking the last step) leaves
+    # the earlier split as it was: its actions, tracks and rotation modes.
+    from decouple_layers import layers
+
+    again = import_bvh(os.path.join(DATA, "neutral", "02_02.bvh"), "resplit")
+    select(again)
+    check(bpy.ops.decouple.split() == {"FINISHED"}, "a first split")
+    keep = layers._remove_tracks
+
+    def broken(ob):
+        raise RuntimeError("made to fail")
+
+    layers._remove_tracks = broken
+    try:
+        expect_refused(bpy.ops.decouple.split, "Split failed (RuntimeError: made to fail); the scene is as it was",
+                       "a split failing half way")
+    finally:
+        layers._remove_tracks = keep
 
 
 def rig_path(bone, prop):
