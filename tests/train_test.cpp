@@ -305,6 +305,22 @@ TEST(Stages, MinImprovementStopsAValidationLossThatOnlyCreepsDown) {
   EXPECT_LT(strict[0].epochs, any[0].epochs);
 }
 
+TEST(Stages, DropoutChangesMiniBatchTrainingAndNeedsAMiniBatchOptimiser) {
+  const std::string a = testing::temp_path("dropout_off"), b = testing::temp_path("dropout_on");
+  const auto off = run_experiment(load(tiny_config(a, "adam", 3)), TrainOptions{});
+  const auto on = run_experiment(load(tiny_config(b, "adam", 3), {"network.dropout=0.3"}), TrainOptions{});
+  EXPECT_EQ(off[0].test_mse, on[0].test_mse);  // the autoencoder has no dropout
+  EXPECT_NE(off[1].test_mse, on[1].test_mse);
+  EXPECT_NE(off[2].test_mse, on[2].test_mse);
+  // The model file is the same network either way (inference uses every unit).
+  EXPECT_EQ(load(b + "/tiny/config.yaml").network.dropout, 0.3);
+  Result<ExperimentConfig> scg = load_experiment(tiny_config(testing::temp_path("dropout_scg"), "scg", 3), {"network.dropout=0.3"});
+  ASSERT_FALSE(scg.ok());
+  EXPECT_NE(scg.message().find("network.dropout: needs a mini-batch optimiser (adam, sgd) in the correlation stage, which uses scg"),
+            std::string::npos)
+      << scg.message();
+}
+
 TEST(Sweep, OneRunPerSizeThenTheTableAndAFinishedRunIsKept) {
   const std::string dir = testing::temp_path("sweep");
   SweepOptions o;

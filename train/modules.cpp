@@ -30,6 +30,9 @@ CorrelationNetImpl::CorrelationNetImpl(const CorrelationOptions& o) : options(o)
 }
 
 torch::Tensor CorrelationNetImpl::forward(const torch::Tensor& features) { return torch::tanh(hidden(torch::tanh(input(features)))); }
+torch::Tensor CorrelationNetImpl::forward_dropping(const torch::Tensor& features, double dropout) {
+  return torch::tanh(hidden(torch::dropout(torch::tanh(input(features)), dropout, true)));
+}
 
 namespace {
 torch::nn::Linear copy_of(const torch::nn::Linear& from) {
@@ -48,6 +51,9 @@ StackedNetImpl::StackedNetImpl(const CorrelationNet& correlation, const Denoisin
 }
 
 torch::Tensor StackedNetImpl::forward(const torch::Tensor& features) { return decoder(torch::tanh(hidden(torch::tanh(input(features))))); }
+torch::Tensor StackedNetImpl::forward_dropping(const torch::Tensor& features, double dropout) {
+  return decoder(torch::tanh(hidden(torch::dropout(torch::tanh(input(features)), dropout, true))));
+}
 
 double mean_joint_angle_error_deg(const torch::Tensor& predicted, const torch::Tensor& truth) {
   torch::NoGradGuard no_grad;

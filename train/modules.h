@@ -46,6 +46,9 @@ struct CorrelationOptions {
 struct CorrelationNetImpl : torch::nn::Module {
   explicit CorrelationNetImpl(const CorrelationOptions& options);
   torch::Tensor forward(const torch::Tensor& features);
+  /// forward in training: a share `dropout` of the hidden units zeroed (the rest scaled by
+  /// 1 / (1 - dropout)), drawn from LibTorch's generator.
+  torch::Tensor forward_dropping(const torch::Tensor& features, double dropout);
 
   CorrelationOptions options;
   torch::nn::Linear input{nullptr}, hidden{nullptr};
@@ -58,6 +61,8 @@ TORCH_MODULE(CorrelationNet);
 struct StackedNetImpl : torch::nn::Module {
   StackedNetImpl(const CorrelationNet& correlation, const DenoisingAutoencoder& autoencoder);
   torch::Tensor forward(const torch::Tensor& features);
+  /// forward with the correlation part's hidden units dropped, as CorrelationNet's.
+  torch::Tensor forward_dropping(const torch::Tensor& features, double dropout);
 
   torch::nn::Linear input{nullptr}, hidden{nullptr}, decoder{nullptr};
 };

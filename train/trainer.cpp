@@ -282,7 +282,9 @@ class Run {
       share_weights(*net);
       p.module = net.ptr();
       p.pose_targets = false;
-      p.forward = [net](const torch::Tensor& x, bool) mutable { return net->forward(x); };
+      p.forward = [net, dropout = config_.network.dropout](const torch::Tensor& x, bool training) mutable {
+        return training && dropout > 0.0 ? net->forward_dropping(x, dropout) : net->forward(x);
+      };
       assign(p, normalized_features(), codes, parts, config_.data.balance_subjects ? &neutral_ : nullptr);
       return p;
     }
@@ -293,7 +295,9 @@ class Run {
     stacked_ = StackedNet(correlation(), autoencoder());
     StackedNet net = stacked_;
     p.module = net.ptr();
-    p.forward = [net](const torch::Tensor& x, bool) mutable { return net->forward(x); };
+    p.forward = [net, dropout = config_.network.dropout](const torch::Tensor& x, bool training) mutable {
+      return training && dropout > 0.0 ? net->forward_dropping(x, dropout) : net->forward(x);
+    };
     assign(p, normalized_features(), poses, parts, config_.data.balance_subjects ? &neutral_ : nullptr);
     return p;
   }
@@ -477,6 +481,9 @@ std::string export_model(const std::string& run_dir, const std::string& output, 
 }
 
 std::vector<StageResult> run_experiment(const ExperimentConfig& config, const TrainOptions& options) {
+  // The ranks of a distributed batch would each need the one process's dropout mask.
+  if (options.group && options.group->world() > 1 && config.network.dropout > 0.0)
+    throw TrainError(error_at(config.source, "network.dropout: trains on one process only (not with --nproc or WORLD_SIZE)").message);
   try {
     return Run(config, options).execute();
   } catch (const c10::Error& e) {

@@ -61,6 +61,9 @@ void NetworkSettings::visit(SettingsVisitor& v) {
   v.whole("correlation_hidden", correlation_hidden, Range::closed(1, 100000),
           "hidden layer of the correlation network (features -> hidden -> code)");
   v.section("corruption", corruption, "how the autoencoder's inputs are corrupted in training");
+  v.number("dropout", dropout, Range::closed(0, 0.9), "",
+           "share of the correlation network's hidden units dropped in each training batch of the correlation and fine-tuning stages "
+           "(needs a mini-batch optimiser there: adam or sgd); 0: none. Not in the model file: inference uses every unit");
 }
 
 void RunSettings::visit(SettingsVisitor& v) {
@@ -123,6 +126,12 @@ Result<ExperimentConfig> read_experiment(ConfigMap& root) {
   if (split.folds == 1) return split_map.error_at("folds", "must be 0 (one split by test_fraction) or at least 2, found 1");
   if (split.folds >= 2 && split.fold >= split.folds)
     return split_map.error_at("fold", "must be below folds (" + std::to_string(split.folds) + "), found " + std::to_string(split.fold));
+  if (c.network.dropout > 0.0)
+    for (const Stage stage : {Stage::kCorrelation, Stage::kFinetune})
+      if (const Optimizer o = c.stage(stage).optimizer; o == Optimizer::kScg || o == Optimizer::kLbfgs)
+        return root.map("network").error_at("dropout", std::string("needs a mini-batch optimiser (adam, sgd) in the ") + enum_name(stage) +
+                                                           " stage, which uses " + enum_name(o) +
+                                                           " (a full-batch optimiser's line search needs the same loss at every step)");
   c.run.output = expand_variables(c.run.output);
   if (!root.map("run").has("name")) c.run.name = std::filesystem::path(c.source).stem().string();
   // One plain path component: "..", "." or a slash would put the run beside or above run.output.

@@ -60,6 +60,7 @@ struct NetworkSettings {
   int hidden = 300;              ///< autoencoder code size
   int correlation_hidden = 300;  ///< correlation network hidden layer
   Corruption corruption;
+  double dropout = 0.0;  ///< share of the correlation network's hidden units dropped in mini-batch training
 
   void visit(SettingsVisitor& v);
 };
