@@ -31,8 +31,10 @@ void train_or_keep(const ExperimentConfig& config, const TrainOptions& options, 
     return;
   }
   // A run of this study made before: kept or resumed, but only with the config asked for now.
-  const std::string had = value_or_throw(read_file(run + "/config.yaml"));
-  if (had != config.to_yaml())
+  // The saved config is read again, so keys added since (each defaulting to the old behaviour)
+  // do not make a finished run look like another recipe.
+  Result<ExperimentConfig> saved = load_experiment(run + "/config.yaml", {});
+  if (!saved || saved.value().to_yaml() != config.to_yaml())
     throw TrainError(error_at(run,
                               "this run was trained with another config; delete the folder, or run the study under another "
                               "--set run.name=NAME")
