@@ -160,6 +160,19 @@ nlohmann::ordered_json score_json(const CvScore& s) {
           {"auc_calibrated", optional_number(s.auc_calibrated)}};
 }
 
+// The mean over the folds that have both kinds of clips of each fold's own AUC (each from one
+// model), -1 when none has: pooling clips scored by different models mixes their scales.
+std::pair<double, double> within_fold_auc(const std::vector<CvFold>& folds) {
+  double sum = 0.0, sum_calibrated = 0.0;
+  int n = 0, n_calibrated = 0;
+  for (const CvFold& f : folds) {
+    const CvScore s = cv_score(f.clips);
+    if (s.auc >= 0) sum += s.auc, ++n;
+    if (s.auc_calibrated >= 0) sum_calibrated += s.auc_calibrated, ++n_calibrated;
+  }
+  return {n ? sum / n : -1.0, n_calibrated ? sum_calibrated / n_calibrated : -1.0};
+}
+
 std::vector<CvClip> pooled(const std::vector<CvFold>& folds) {
   std::vector<CvClip> all;
   for (const CvFold& f : folds) all.insert(all.end(), f.clips.begin(), f.clips.end());
@@ -217,6 +230,9 @@ std::string cv_json(const std::vector<CvFold>& folds, const std::string& config,
   }
   out["per_fold"] = per_fold;
   out["pooled"] = score_json(cv_score(pooled(folds)));
+  const auto [within, within_calibrated] = within_fold_auc(folds);
+  out["pooled"]["auc_within_folds"] = optional_number(within);
+  out["pooled"]["auc_within_folds_calibrated"] = optional_number(within_calibrated);
   return out.dump(2) + "\n";
 }
 
@@ -247,7 +263,9 @@ std::string cv_markdown(const std::vector<CvFold>& folds, const std::string& con
         shown(p.neutral_e_calibrated_deg, 2) + " (" + std::to_string(p.calibrated) + ") | " + shown(p.auc, 3) + " | " +
         shown(p.auc_calibrated, 3) + " | " + fixed_text(train, 0) + " | " + fixed_text(score, 1) + " |\n\n" +
         "The last row pools every fold's clips (AUCs over the pooled scores); calibrated means count the clips in brackets, "
-        "those whose person has another neutral clip held out.\n";
+        "those whose person has another neutral clip held out. Within folds (each fold's own model, the mean over the folds "
+        "that hold both kinds of clips) the AUC is " +
+        shown(within_fold_auc(folds).first, 3) + ", calibrated " + shown(within_fold_auc(folds).second, 3) + ".\n";
   return md;
 }
 
