@@ -895,8 +895,11 @@ TEST(CrossValidation, EveryPersonIsHeldOutOnceAndScoredByAModelThatNeverSawThem)
   EXPECT_TRUE(expressive);
   EXPECT_TRUE(j.at("pooled").at("auc").is_number());
   // Only 06's fold holds both kinds: the within-fold AUC is that fold's.
-  for (const nlohmann::json& f : j.at("per_fold"))
-    if (f.at("score").at("auc").is_number()) EXPECT_EQ(j.at("pooled").at("auc_within_folds"), f.at("score").at("auc"));
+  for (const nlohmann::json& f : j.at("per_fold")) {
+    if (f.at("score").at("auc").is_number()) {
+      EXPECT_EQ(j.at("pooled").at("auc_within_folds"), f.at("score").at("auc"));
+    }
+  }
   std::ifstream md(folder + "/cv.md");
   const std::string table((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
   EXPECT_NE(table.find("| all | | "), std::string::npos) << table;
