@@ -93,14 +93,18 @@ void score_clips(const ExperimentConfig& c, const std::string& run, std::vector<
   std::map<std::string, std::vector<int>> neutral_of;  // a person's neutral clips, in order
   for (int i = 0; i < static_cast<int>(clips.size()); ++i)
     if (!clips[i].expressive) neutral_of[clips[i].subject].push_back(i);
+  std::map<int, ActorCalibration> calibrations;  // by the clip made from
   for (int i = 0; i < static_cast<int>(clips.size()); ++i) {
     const std::vector<int>& own = neutral_of[clips[i].subject];
     int other = -1;
     if (clips[i].expressive && !own.empty()) other = own.front();
     if (!clips[i].expressive && own.size() >= 2) other = own[(std::find(own.begin(), own.end(), i) - own.begin() + 1) % own.size()];
     if (other < 0) continue;
-    const ActorCalibration actor = value_or_throw(calibrate_actor(model, {splits[other]}, {clips[other].source}, ActivityFilter{}));
-    clips[i].e_calibrated_deg = mean_expression_deg(split_of(model, splits[i].input, actor.offset, clips[i].source));
+    auto made = calibrations.find(other);  // a person's expressive clips share one calibration
+    if (made == calibrations.end())
+      made = calibrations.emplace(other, value_or_throw(calibrate_actor(model, {splits[other]}, {clips[other].source}, ActivityFilter{})))
+                 .first;
+    clips[i].e_calibrated_deg = mean_expression_deg(split_of(model, splits[i].input, made->second.offset, clips[i].source));
     clips[i].calibrated_on = clips[other].source;
     if (log && (i + 1) % 10 == 0) log("cv: " + run + ": calibrated " + std::to_string(i + 1) + " of " + std::to_string(clips.size()));
   }
@@ -259,13 +263,14 @@ std::string cv_markdown(const std::vector<CvFold>& folds, const std::string& con
     score += f.score_seconds;
   }
   const CvScore p = cv_score(pooled(folds));
+  const std::pair<double, double> within = within_fold_auc(folds);
   md += "| all | | " + std::to_string(p.neutral) + " | " + std::to_string(p.expressive) + " | | | " + shown(p.neutral_e_deg, 2) + " | " +
         shown(p.neutral_e_calibrated_deg, 2) + " (" + std::to_string(p.calibrated) + ") | " + shown(p.auc, 3) + " | " +
         shown(p.auc_calibrated, 3) + " | " + fixed_text(train, 0) + " | " + fixed_text(score, 1) + " |\n\n" +
         "The last row pools every fold's clips (AUCs over the pooled scores); calibrated means count the clips in brackets, "
         "those whose person has another neutral clip held out. Within folds (each fold's own model, the mean over the folds "
         "that hold both kinds of clips) the AUC is " +
-        shown(within_fold_auc(folds).first, 3) + ", calibrated " + shown(within_fold_auc(folds).second, 3) + ".\n";
+        shown(within.first, 3) + ", calibrated " + shown(within.second, 3) + ".\n";
   return md;
 }
 
@@ -306,13 +311,9 @@ std::string run_cv(const CvOptions& o) {
     throw_if_error(write_file_atomically(folder + "/cv.json", cv_json(folds, o.config, o.sets)));
     throw_if_error(write_file_atomically(folder + "/cv.md", cv_markdown(folds, o.config)));
   }
-  if (!o.gnuplot.empty()) {
-    if (!have_program(o.gnuplot)) {
-      if (o.log) o.log("cv: note: " + o.gnuplot + " not found (apt-get install gnuplot-nox), so no cv.png");
-    } else {
-      throw_if_error(plot_cv(folds, folder + "/cv.png", o.gnuplot));
-    }
-  }
+  const std::string png = folder + "/cv.png";
+  plot_or_note(
+      o.gnuplot, png, [&] { return plot_cv(folds, png, o.gnuplot); }, o.log);
   return folder;
 }
 

@@ -147,6 +147,14 @@ int run_style(const Args& a) {
   return finish();
 }
 
+// A finished study's table (FOLDER/NAME.md) and where it is, on stdout.
+int show_study(const std::string& folder, const std::string& name) {
+  const decouple::Result<std::string> table = decouple::read_file(folder + "/" + name + ".md");
+  if (table) std::cout << table.value();
+  std::cout << name << " folder: " << folder << '\n';
+  return finish();
+}
+
 int run_sweep_command(const Args& a) {
   train::SweepOptions so;
   so.config = a.sweep_config;
@@ -154,11 +162,7 @@ int run_sweep_command(const Args& a) {
   so.hidden = train::parse_sizes(a.sweep_sizes);
   so.progress = isatty(STDERR_FILENO);
   so.log = [](const std::string& line) { std::cerr << line << '\n'; };
-  const std::string folder = train::run_sweep(so);
-  const decouple::Result<std::string> table = decouple::read_file(folder + "/sweep.md");
-  if (table) std::cout << table.value();
-  std::cout << "sweep folder: " << folder << '\n';
-  return finish();
+  return show_study(train::run_sweep(so), "sweep");
 }
 
 int run_cv_command(const Args& a) {
@@ -168,11 +172,7 @@ int run_cv_command(const Args& a) {
   o.folds = a.cv_folds;
   o.progress = isatty(STDERR_FILENO);
   o.log = [](const std::string& line) { std::cerr << line << '\n'; };
-  const std::string folder = train::run_cv(o);
-  const decouple::Result<std::string> table = decouple::read_file(folder + "/cv.md");
-  if (table) std::cout << table.value();
-  std::cout << "cv folder: " << folder << '\n';
-  return finish();
+  return show_study(train::run_cv(o), "cv");
 }
 
 // The stages of --stages, in the order given.

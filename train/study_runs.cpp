@@ -49,7 +49,15 @@ void train_or_keep(const ExperimentConfig& config, const TrainOptions& options, 
   }
 }
 
-bool have_program(const std::string& program) { return std::system(("command -v " + program + " > /dev/null 2>&1").c_str()) == 0; }
+void plot_or_note(const std::string& gnuplot, const std::string& png, const std::function<Status()>& draw,
+                  const std::function<void(const std::string&)>& log) {
+  if (gnuplot.empty()) return;
+  if (std::system(("command -v " + gnuplot + " > /dev/null 2>&1").c_str()) != 0) {
+    if (log) log("note: " + gnuplot + " not found (apt-get install gnuplot-nox), so no " + fs::path(png).filename().string());
+    return;
+  }
+  throw_if_error(draw());
+}
 
 Status draw_plot(const std::string& script, const std::string& png, const std::string& gnuplot) {
   const std::string temp = temporary_path_for(png);

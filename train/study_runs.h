@@ -20,8 +20,10 @@ std::vector<StageResult> recorded_stages(const std::string& run);
 /// "fold 2 of 4") goes into the log lines.
 void train_or_keep(const ExperimentConfig& config, const TrainOptions& options, const std::string& what);
 
-/// True when `program` is on the PATH.
-bool have_program(const std::string& program);
+/// Draws a study's plot `png` with `draw` when `gnuplot` is on the PATH; without it (or with
+/// gnuplot ""), a note on `log` that the study has no plot. Throws TrainError when drawing fails.
+void plot_or_note(const std::string& gnuplot, const std::string& png, const std::function<Status()>& draw,
+                  const std::function<void(const std::string&)>& log);
 
 /// Draws `script` (gnuplot commands after the terminal and output lines, which this adds: an
 /// 800 x 520 PNG) into `png`, written beside it and renamed into place.

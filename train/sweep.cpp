@@ -130,13 +130,9 @@ std::string run_sweep(const SweepOptions& o) {
   auto write = [&](const std::string& name, const std::string& text) { throw_if_error(write_file_atomically(folder + "/" + name, text)); };
   write("sweep.csv", sweep_csv(rows));
   write("sweep.md", sweep_markdown(rows, o.config));
-  if (!o.gnuplot.empty()) {
-    if (!have_program(o.gnuplot)) {
-      if (o.log) o.log("sweep: note: " + o.gnuplot + " not found (apt-get install gnuplot-nox), so no sweep.png");
-    } else {
-      throw_if_error(plot_sweep(rows, folder + "/sweep.png", o.gnuplot));
-    }
-  }
+  const std::string png = folder + "/sweep.png";
+  plot_or_note(
+      o.gnuplot, png, [&] { return plot_sweep(rows, png, o.gnuplot); }, o.log);
   return folder;
 }
 

@@ -25,10 +25,22 @@ NEW = " (new)"  # a track's name while an install makes it
 MAX_GAIN = 3.0
 
 
-def _remove_tracks(ob):
+def expression_tracks(ob):
+    """The expression's NLA tracks on `ob` (the strip up to gain 1, and the one above), a list."""
     ad = ob.animation_data
-    for track in [t for t in ad.nla_tracks if t.name in (TRACK, BOOST)]:
-        ad.nla_tracks.remove(track)
+    return [t for t in ad.nla_tracks if t.name in (TRACK, BOOST)] if ad else []
+
+
+def set_expression_action(ob, action):
+    """`action` as the expression strips' action (the gain stays as it is)."""
+    for track in expression_tracks(ob):
+        if track.strips:
+            track.strips[0].action = action
+
+
+def _remove_tracks(ob):
+    for track in expression_tracks(ob):
+        ob.animation_data.nla_tracks.remove(track)
 
 
 REPLACED = "decouple_replaced"  # marks an earlier layer a new one replaces, until the operation succeeds
@@ -47,15 +59,19 @@ def _replace_action(name, make):
     return action
 
 
+def _replaced():
+    return [a for a in bpy_data().actions if a.get(REPLACED)]
+
+
 def finish_replacing():
     """Drops the layers that new ones replaced."""
-    for a in [a for a in bpy_data().actions if a.get(REPLACED)]:
+    for a in _replaced():
         bpy_data().actions.remove(a)
 
 
 def undo_replacing():
     """Brings back, under their names, the layers that new ones were to replace."""
-    for a in [a for a in bpy_data().actions if a.get(REPLACED)]:
+    for a in _replaced():
         a.name = a[REPLACED]
         del a[REPLACED]
 
@@ -146,8 +162,8 @@ def remove_new_tracks(ob):
 def set_gain(ob, gain):
     """The expression gain g (0 to MAX_GAIN) as the strips' influences."""
     gain = min(max(gain, 0.0), MAX_GAIN)
-    for track in ob.animation_data.nla_tracks if ob.animation_data else []:
-        if track.name not in (TRACK, BOOST) or not track.strips:
+    for track in expression_tracks(ob):
+        if not track.strips:
             continue
         value = min(gain, 1.0) if track.name == TRACK else max(gain - 1.0, 0.0)
         strip = track.strips[0]
@@ -175,16 +191,21 @@ def layered(ob, baked_too=False):
     return None, None
 
 
+def _play(ob, action, baked):
+    """`action` as the armature's action: a bake alone (Replace, the strips muted), or the
+    mechanics over the strips (Combine)."""
+    for track in expression_tracks(ob):
+        track.mute = baked
+    ob.animation_data.action = action
+    ob.animation_data.action_blend_type = "REPLACE" if baked else "COMBINE"
+
+
 def show_baked(ob, baked):
-    """`baked` as the armature's action (Replace), the layers kept under it, muted."""
+    """`baked` as the armature's action, the layers kept under it, muted."""
     ad = ob.animation_data
     baked["decouple_mechanics"] = ad.action.name if ad.action.get("decouple_layer") == "mechanics" else ad.action.get(
         "decouple_mechanics", "")
-    for track in ad.nla_tracks:
-        if track.name in (TRACK, BOOST):
-            track.mute = True
-    ad.action = baked
-    ad.action_blend_type = "REPLACE"
+    _play(ob, baked, True)
 
 
 def show_layers(ob):
@@ -193,11 +214,7 @@ def show_layers(ob):
     mechanics = bpy_data().actions.get(ad.action.get("decouple_mechanics", "")) if ad.action else None
     if mechanics is None:
         raise rig.RigError(f"'{ob.name}' shows no bake of its layers")
-    for track in ad.nla_tracks:
-        if track.name in (TRACK, BOOST):
-            track.mute = False
-    ad.action = mechanics
-    ad.action_blend_type = "COMBINE"
+    _play(ob, mechanics, False)
 
 
 def restore(ob):

@@ -190,7 +190,7 @@ def split(ob, scene, model_path, progress=None):
         result = call(model.split, clip, actor=actor, foot_fix=settings.foot_fix, joint_map=joint_map(ob))
     mech_basis = space.basis_rotations(result.mechanics.rotations)
     mech_location = space.root_location(result.mechanics.root_positions)
-    gains = part_gains(ob, space, call(model.body_parts, clip, joint_map=joint_map(ob)))
+    gains = part_gains(ob, space, result.body_parts)
     with all_or_nothing(ob):
         mechanics = layers.mechanics_action(space, source, frames, mech_basis, mech_location)
         expression = layers.expression_action(space, source.name + ".expression", frames, basis, location, mech_basis, mech_location,
@@ -230,9 +230,7 @@ def rekey_parts(ob, scene, model_path):
         name = expression.name
         keyed = layers.expression_action(space, name + ".new", frames, basis, location, mech_basis, mech_location, gains)
         keyed["decouple_target"] = target.name
-        for track in ob.animation_data.nla_tracks:
-            if track.name in (layers.TRACK, layers.BOOST) and track.strips:
-                track.strips[0].action = keyed
+        layers.set_expression_action(ob, keyed)
         bpy.data.actions.remove(expression)
         keyed.name = name
     parts = ", ".join(f"{p} {getattr(ob.decouple, 'gain_' + p):g}" for p in PARTS)
@@ -270,9 +268,7 @@ def mix(ob, other, scene, model_path, progress=None):
         keyed = layers.expression_action(space, source.name + ".expression.mix", frames, target_basis, target_location, mech_basis,
                                          mech_location, part_gains(ob, space, call(model.body_parts, clip, joint_map=joint_map(ob))))
         keyed["decouple_target"] = result.name
-        for track in ob.animation_data.nla_tracks:
-            if track.name in (layers.TRACK, layers.BOOST) and track.strips:
-                track.strips[0].action = keyed
+        layers.set_expression_action(ob, keyed)
     return f"mixed {w:g} of the expression of '{other_source.name}' onto '{source.name}'"
 
 

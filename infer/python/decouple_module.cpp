@@ -266,10 +266,28 @@ class Live {
 struct LayerClips {
   PyClip mechanics, expression, network, additive, mapped;
 };
+// Per body part (body_part_names() order), the rig joints that play the model's joints of the part.
+using BodyParts = std::vector<std::vector<std::string>>;
+BodyParts rig_body_parts(const ModelClip& mapped, const std::vector<int>& global_joints, const Skeleton& rig) {
+  BodyParts parts;
+  for (const std::vector<int>& joints : body_part_joints(mapped.clip.skeleton, global_joints)) {
+    parts.emplace_back();
+    for (const int j : joints)
+      if (const int r = mapped.rig_joint(j); r >= 0) parts.back().push_back(rig.joints[r].name);
+  }
+  return parts;
+}
+py::dict parts_dict(const BodyParts& parts) {
+  py::dict out;
+  for (std::size_t p = 0; p < parts.size(); ++p) out[py::str(body_part_names()[p])] = parts[p];
+  return out;
+}
+
 struct Layers : LayerClips {
   py::array_t<float> activity;  // [frames, model joints]
   std::vector<std::string> activity_joints;
   double floor = 0.0;
+  py::dict body_parts;  // Model.body_parts of the clip, from the split's own mapping
 };
 
 LayerClips layer_clips(const ClipSplit& s, const std::string& source) {
@@ -290,6 +308,7 @@ Layers layers_of(LayerClips clips, const ClipSplit& s) {
   l.activity = py::array_t<float>({static_cast<py::ssize_t>(frames), static_cast<py::ssize_t>(joints)}, s.layers.activity.data());
   for (const Joint& j : s.layers.mechanics.skeleton.joints) l.activity_joints.push_back(j.name);
   l.floor = s.floor_height();
+  l.body_parts = parts_dict(rig_body_parts(s.mapped, s.layers.global_joints, s.input.skeleton));
   return l;
 }
 
@@ -530,19 +549,13 @@ py::dict calibrate_clips(const Model& m, const std::vector<PyClip>& clips, const
 // The body parts `modulate` and `mix` gains name ("arms=1.5"), as the rig joints in each: the rig
 // joint that plays each model joint of the part (joints the model lacks are in none).
 py::dict body_parts_of(const Model& m, const PyClip& c, const std::string& joint_map) {
-  std::vector<std::vector<std::string>> parts;
+  BodyParts parts;
   {
     py::gil_scoped_release unlocked;
     const ModelClip mapped = take(m.decoupler.on_model(c.clip, take(read_joint_map(joint_map)), c.source));
-    for (const std::vector<int>& joints : body_part_joints(mapped.clip.skeleton, m.decoupler.global_joints(mapped.clip.skeleton))) {
-      parts.emplace_back();
-      for (const int j : joints)
-        if (const int r = mapped.rig_joint(j); r >= 0) parts.back().push_back(c.clip.skeleton.joints[r].name);
-    }
+    parts = rig_body_parts(mapped, m.decoupler.global_joints(mapped.clip.skeleton), c.clip.skeleton);
   }
-  py::dict out;
-  for (std::size_t p = 0; p < parts.size(); ++p) out[py::str(body_part_names()[p])] = parts[p];
-  return out;
+  return parts_dict(parts);
 }
 
 // Baselines for tests/bench/python_bench.py, timed in C++ in the same process: the median seconds
@@ -588,7 +601,8 @@ void bind_model(py::module_& m) {
       .def_readonly("mapped", &Layers::mapped, "the input on the model's skeleton")
       .def_readonly("activity", &Layers::activity, "[frames, model joints] activity A (0 for the root and hips), float32")
       .def_readonly("activity_joints", &Layers::activity_joints, "the model's joint names, the columns of activity")
-      .def_readonly("floor", &Layers::floor, "the floor the features and the foot fix used, model units along the model's up axis");
+      .def_readonly("floor", &Layers::floor, "the floor the features and the foot fix used, model units along the model's up axis")
+      .def_readonly("body_parts", &Layers::body_parts, "Model.body_parts of the clip, from this split's mapping (no second one)");
   py::class_<Live>(m, "Live", "A live session: push frames, get each frame's layers.")
       .def("push", &Live::push, py::arg("rotations"), py::arg("translations"),
            "One frame: rotations [joints, 4] (w, x, y, z), translations [translated joints, 3]. Returns the layers of the frame that comes "

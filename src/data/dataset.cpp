@@ -361,10 +361,10 @@ struct Loaded {
 // bone's factor drawn from the copy's own stream (the clip file's name and K), partners alike.
 void add_proportion_copies(const SetSpec& spec, std::vector<Loaded>& loaded) {
   const std::size_t originals = loaded.size();
-  for (std::size_t i = 0; i < originals; ++i)
+  for (std::size_t i = 0; i < originals && spec.proportion_copies > 0; ++i) {
+    const Result<std::vector<int>> partners = mirror_partners(loaded[i].clip.skeleton, loaded[i].source);
     for (std::int64_t k = 1; k <= spec.proportion_copies; ++k) {
-      const Clip& clip = loaded[i].clip;
-      const Result<std::vector<int>> partners = mirror_partners(clip.skeleton, loaded[i].source);
+      const Clip& clip = loaded[i].clip;  // again each copy: push_back moves the clips
       const std::string stream = clip_file(loaded[i].source) + "#proportions" + std::to_string(k);
       synth::Rng rng(fnv1a(stream.data(), stream.size()));
       std::vector<double> scale(clip.num_joints(), 1.0);
@@ -374,6 +374,7 @@ void add_proportion_copies(const SetSpec& spec, std::vector<Loaded>& loaded) {
       }
       loaded.push_back({loaded[i].source + "#proportions" + std::to_string(k), with_proportions(clip, scale)});
     }
+  }
 }
 
 }  // namespace

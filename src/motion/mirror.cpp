@@ -41,8 +41,9 @@ Result<std::vector<int>> mirror_partners(const Skeleton& skeleton, const std::st
     }
     const int other = skeleton.find(full.substr(0, full.size() - bare.size()) + swapped);
     // A name that only looks sided (an "L" that is not a side) with no partner is its own.
-    if (other < 0 && !joint_role(full).empty() && joint_role(full).find("left") == std::string::npos &&
-        joint_role(full).find("right") == std::string::npos) {
+    const std::string role = joint_role(full);
+    const bool sided_role = role.rfind("left", 0) == 0 || role.rfind("right", 0) == 0;
+    if (other < 0 && !role.empty() && !sided_role) {
       partner[j] = j;
       continue;
     }

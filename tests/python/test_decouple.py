@@ -258,7 +258,9 @@ def test_body_parts_name_the_rigs_joints():
     assert list(parts) == ["legs", "left_leg", "right_leg", "spine", "head", "arms", "left_arm", "right_arm", "hands"]
     assert "LeftUpLeg" in parts["left_leg"] and "LeftUpLeg" in parts["legs"] and "RightUpLeg" not in parts["left_leg"]
     assert "LeftHand" in parts["hands"] and "Head" in parts["head"] and "Hips" not in sum(parts.values(), [])
+    assert model.split(decouple.read_clip(data("neutral/02_01.bvh"))).body_parts == parts  # the split's own mapping
     # On another rig the parts hold that rig's names.
     other = model.body_parts(decouple.read_clip(data("bandai/neutral/dataset-1_walk-back_normal_001.bvh")))
+    assert model.split(decouple.read_clip(data("bandai/neutral/dataset-1_walk-back_normal_001.bvh"))).body_parts == other
     assert other["left_arm"] and all(name in decouple.read_clip(data("bandai/neutral/dataset-1_walk-back_normal_001.bvh")).joint_names
                                      for name in other["left_arm"])
