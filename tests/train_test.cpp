@@ -264,6 +264,48 @@ TEST(BalanceSubjects, EveryPersonsRowsWeighAlike) {
   EXPECT_NEAR(sum / 40.0, 1.0, 1e-6);
 }
 
+TEST(ValidationPart, IsCutTheWayTheTestPartWas) {
+  // Five people, two clips each (one with its mirror copy), 10 frames a clip; 02's clips are the
+  // test part. By subject the validation part is whole people: every clip of a person on one
+  // side. By clip it is whole clips with their copies. By frame it is a share of the frames.
+  PreparedSet set;
+  int frame = 0;
+  for (const std::string person : {"02", "07", "08", "13", "16"})
+    for (const std::string take : {"_01.bvh", "_02.bvh", "_02.bvh#mirrored"}) {
+      set.clips.push_back({"neutral/" + person + take, frame, 10, 30.0, 1.7, 0.0});
+      frame += 10;
+    }
+  set.frames = frame;
+  set.is_test.assign(frame, false);
+  std::fill(set.is_test.begin(), set.is_test.begin() + 30, true);
+  const auto side_of = [&set](const Parts& p, std::size_t clip) {
+    const std::int64_t first = set.clips[clip].first_frame;
+    const bool in_validation = std::binary_search(p.validation.begin(), p.validation.end(), first);
+    const bool in_train = std::binary_search(p.train.begin(), p.train.end(), first);
+    EXPECT_NE(in_validation, in_train) << set.clips[clip].source;
+    return in_validation;
+  };
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    const Parts people = split_rows(set, 0.25, SplitBy::kSubject, seed);
+    EXPECT_EQ(people.test.size(), 30u);
+    EXPECT_EQ(people.validation.size(), 30u) << "one of four people (0.25 of them), all three clips";
+    for (std::size_t c = 3; c < set.clips.size(); c += 3) {
+      EXPECT_EQ(side_of(people, c), side_of(people, c + 1)) << set.clips[c].source;
+      EXPECT_EQ(side_of(people, c + 1), side_of(people, c + 2)) << set.clips[c].source;
+    }
+    const Parts clips = split_rows(set, 0.25, SplitBy::kClip, seed);
+    EXPECT_EQ(clips.test.size(), 30u);
+    std::size_t validation_clips = 0;
+    for (std::size_t c = 3; c < set.clips.size(); ++c) validation_clips += side_of(clips, c) ? 1 : 0;
+    for (std::size_t c = 4; c < set.clips.size(); c += 3) EXPECT_EQ(side_of(clips, c), side_of(clips, c + 1)) << "a copy with its clip";
+    EXPECT_GE(validation_clips, 2u);
+    EXPECT_LE(validation_clips, 4u) << "2 of the 8 clips, each with its copy or not";
+    const Parts frames = split_rows(set, 0.25, SplitBy::kFrame, seed);
+    EXPECT_EQ(frames.validation.size(), 30u) << "a quarter of the 120 training frames";
+    EXPECT_EQ(frames.train.size() + frames.validation.size(), 120u);
+  }
+}
+
 TEST(BalanceSubjects, OnePersonsDataTrainsAsWithout) {
   // The synthetic corpus is one "person" to clip_subject: every weight is 1 and the runs agree
   // bit for bit, with a mini-batch and a full-batch optimiser.

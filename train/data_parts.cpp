@@ -15,24 +15,28 @@ Parts split_rows(const PreparedSet& set, double validation_fraction, SplitBy by,
   auto shuffle = [&rng](std::vector<std::int64_t>& v) {
     for (std::size_t i = v.size(); i > 1; --i) std::swap(v[i - 1], v[rng.index(static_cast<int>(i))]);
   };
-  if (by == SplitBy::kClip) {
-    // Training clips, a clip with its copies (mirror image, other bodies: SOURCE#...) as one, so
-    // early stopping never sees a copy of a clip it trains on.
-    std::vector<std::vector<std::int64_t>> clips;
+  if (by != SplitBy::kFrame) {
+    // Training clips in groups: a clip with its copies (mirror image, other bodies: SOURCE#...),
+    // or every clip of a person when the test part holds people out, so that early stopping
+    // judges what the test judges (a split by subject validated on frames of the people it
+    // trains on kept improving for 1000 epochs while held-out people's error rose).
+    std::vector<std::vector<std::int64_t>> groups;
     std::map<std::string, std::size_t> index;
     for (std::size_t c = 0; c < set.clips.size(); ++c) {
       if (set.is_test[set.clips[c].first_frame]) continue;
-      const auto [it, fresh] = index.emplace(clip_file(set.clips[c].source), clips.size());
-      if (fresh) clips.emplace_back();
-      clips[it->second].push_back(static_cast<std::int64_t>(c));
+      const std::string& source = set.clips[c].source;
+      const std::string key = by == SplitBy::kSubject ? clip_subject(source) : clip_file(source);
+      const auto [it, fresh] = index.emplace(key, groups.size());
+      if (fresh) groups.emplace_back();
+      groups[it->second].push_back(static_cast<std::int64_t>(c));
     }
-    std::vector<std::int64_t> order(clips.size());
+    std::vector<std::int64_t> order(groups.size());
     for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<std::int64_t>(i);
     shuffle(order);
-    std::size_t n_val = static_cast<std::size_t>(std::lround(validation_fraction * clips.size()));
-    if (validation_fraction > 0.0 && clips.size() >= 2) n_val = std::max<std::size_t>(1, std::min(n_val, clips.size() - 1));
+    std::size_t n_val = static_cast<std::size_t>(std::lround(validation_fraction * groups.size()));
+    if (validation_fraction > 0.0 && groups.size() >= 2) n_val = std::max<std::size_t>(1, std::min(n_val, groups.size() - 1));
     for (std::size_t i = 0; i < order.size(); ++i)
-      for (const std::int64_t clip : clips[order[i]]) {
+      for (const std::int64_t clip : groups[order[i]]) {
         const auto& c = set.clips[clip];
         for (int f = c.first_frame; f < c.first_frame + c.frames; ++f) (i < n_val ? p.validation : p.train).push_back(f);
       }

@@ -15,8 +15,9 @@ struct Parts {
 };
 
 /// The parts of `set`. The validation part is a deterministic share `validation_fraction` of the
-/// training part, cut the way the test part was (whole clips when `by` is kClip, so early stopping
-/// sees unseen clips as the test does; at least one clip when there are two), drawn with the
+/// training part, cut the way the test part was (whole clips when `by` is kClip, every clip of a
+/// person when kSubject, so early stopping sees unseen clips or people as the test does; at least
+/// one clip or person when there are two; a share of the clips or people, not of the frames), drawn with the
 /// project's own RNG from `seed`, so that it does not depend on LibTorch's generator state.
 Parts split_rows(const PreparedSet& set, double validation_fraction, SplitBy by, std::uint64_t seed);
 

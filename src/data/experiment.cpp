@@ -47,7 +47,7 @@ void StageSettings::visit(SettingsVisitor& v) {
            "than 0.1 % per epoch for `patience` epochs");
   v.number("validation_fraction", validation_fraction, Range::closed(0, 0.5), "",
            "share of the training part held out for those checks (never the test part): whole clips when data.split.by is clip, "
-           "frames otherwise");
+           "whole people (all their clips) when subject, frames when frame");
   v.whole("chunk", chunk, Range::closed(1, 1 << 24),
           "most frames per piece when full-batch losses and gradients are accumulated, bounding memory (a set is cut into at least "
           "32 pieces of 64 frames or more, which the ranks of --nproc share)");
