@@ -304,6 +304,16 @@ TEST(ValidationPart, IsCutTheWayTheTestPartWas) {
     EXPECT_EQ(frames.validation.size(), 30u) << "a quarter of the 120 training frames";
     EXPECT_EQ(frames.train.size() + frames.validation.size(), 120u);
   }
+  // data.split.validation_by: "test" follows the test part's cut, the others name their own.
+  SplitSpec split;
+  EXPECT_EQ(split.validation(), SplitBy::kClip);
+  split.by = SplitBy::kSubject;
+  EXPECT_EQ(split.validation(), SplitBy::kSubject);
+  split.validation_by = ValidationBy::kFrame;
+  EXPECT_EQ(split.validation(), SplitBy::kFrame);
+  split.by = SplitBy::kClip;
+  split.validation_by = ValidationBy::kSubject;
+  EXPECT_EQ(split.validation(), SplitBy::kSubject);
 }
 
 TEST(BalanceSubjects, OnePersonsDataTrainsAsWithout) {

@@ -246,7 +246,7 @@ class Run {
     Problem p;
     p.stage = Stage::kAutoencoder;
     seed_stage(p.stage);
-    const Parts parts = split_rows(unlabeled_, s.validation_fraction, config_.data.split.by, config_.run.seed);
+    const Parts parts = split_rows(unlabeled_, s.validation_fraction, config_.data.split.validation(), config_.run.seed);
     const torch::Tensor poses = to_tensor(unlabeled_.poses, unlabeled_.frames, unlabeled_.pose_dim());
     DenoisingAutoencoder ae = autoencoder();
     share_weights(*ae);
@@ -264,7 +264,7 @@ class Run {
   Problem neutral_problem(Stage stage, const StageSettings& s) {
     Problem p;
     p.stage = stage;
-    const Parts parts = split_rows(neutral_, s.validation_fraction, config_.data.split.by, config_.run.seed + 1);
+    const Parts parts = split_rows(neutral_, s.validation_fraction, config_.data.split.validation(), config_.run.seed + 1);
     const torch::Tensor poses = to_tensor(neutral_.poses, neutral_.frames, neutral_.pose_dim());
     require(stage, Stage::kAutoencoder);
     load_finished(Stage::kAutoencoder);

@@ -22,6 +22,25 @@ const std::vector<const char*>& enum_names<SplitBy>() {
   static const std::vector<const char*> names = {"clip", "frame", "subject"};
   return names;
 }
+template <>
+const std::vector<const char*>& enum_names<ValidationBy>() {
+  static const std::vector<const char*> names = {"test", "clip", "frame", "subject"};
+  return names;
+}
+
+SplitBy SplitSpec::validation() const {
+  switch (validation_by) {
+    case ValidationBy::kClip:
+      return SplitBy::kClip;
+    case ValidationBy::kFrame:
+      return SplitBy::kFrame;
+    case ValidationBy::kSubject:
+      return SplitBy::kSubject;
+    case ValidationBy::kTest:
+      break;
+  }
+  return by;
+}
 
 void SyntheticSource::visit(SettingsVisitor& v) {
   options.visit(v);
@@ -68,6 +87,10 @@ void SplitSpec::visit(SettingsVisitor& v) {
   v.text_list("test_subjects", test_subjects,
               "with by: subject: exactly these subjects are the test part (folds and test_fraction unused); empty: drawn from "
               "each subject's name and the seed");
+  v.choice("validation_by", validation_by,
+           "how the stages' validation part (early stopping) is cut from the training part: test (as the test part is), clip, "
+           "frame or subject (whole people: stopping judges people the stage does not train on, as a model shipped to new "
+           "people meets them)");
 }
 
 void DataConfig::visit(SettingsVisitor& v) {

@@ -28,12 +28,17 @@ enum class TrimTpose { kAuto, kAlways, kNever };
 /// How the test part is cut: whole clips ("clip"), random frames ("frame", the paper's way) or
 /// whole subjects ("subject": every clip of an actor, CMU's SS of SS_TT, on one side).
 enum class SplitBy { kClip, kFrame, kSubject };
+/// How the validation part (early stopping's) is cut from the training part: as the test part
+/// was ("test"), or by clip, frame or subject whatever the test part's cut.
+enum class ValidationBy { kTest, kClip, kFrame, kSubject };
 template <>
 const std::vector<const char*>& enum_names<Take>();
 template <>
 const std::vector<const char*>& enum_names<TrimTpose>();
 template <>
 const std::vector<const char*>& enum_names<SplitBy>();
+template <>
+const std::vector<const char*>& enum_names<ValidationBy>();
 
 /// A set's `synthetic:` section: the corpus generated in memory.
 struct SyntheticSource {
@@ -78,8 +83,12 @@ struct SplitSpec {
   /// With by: subject, when not empty: exactly these subjects (clip_subject) are the test part,
   /// whatever folds and test_fraction say (`decouple-train cv` deals its folds this way).
   std::vector<std::string> test_subjects = {};
+  /// How early stopping's validation part is cut (train/data_parts.h); validation() resolves it.
+  ValidationBy validation_by = ValidationBy::kTest;
 
   void visit(SettingsVisitor& v);
+  /// The cut of the validation part: `by` when validation_by is kTest, else validation_by's own.
+  SplitBy validation() const;
 };
 
 /// The `data:` section.

@@ -46,8 +46,8 @@ void StageSettings::visit(SettingsVisitor& v) {
            "decrease, MATLAB's rule); the best weights are kept either way. 0.001 stops a stage whose validation creeps down by less "
            "than 0.1 % per epoch for `patience` epochs");
   v.number("validation_fraction", validation_fraction, Range::closed(0, 0.5), "",
-           "share of the training part held out for those checks (never the test part): whole clips when data.split.by is clip, "
-           "whole people (all their clips) when subject, frames when frame");
+           "share of the training part held out for those checks (never the test part): cut as data.split.validation_by says (by "
+           "default as the test part is: whole clips, whole people or frames)");
   v.whole("chunk", chunk, Range::closed(1, 1 << 24),
           "most frames per piece when full-batch losses and gradients are accumulated, bounding memory (a set is cut into at least "
           "32 pieces of 64 frames or more, which the ranks of --nproc share)");
