@@ -4,21 +4,22 @@
 # lists what that layer may depend on, directly or not; decouple_library() refuses any other
 # dependency, and decouple_check_includes() refuses an #include "<folder>/..." of a layer that is
 # not on the list (an include path alone would let a header of `synth` into the runtime).
-set(DECOUPLE_LAYERS core motion synth features decoupling metrics config data runtime files render cli python train)
+set(DECOUPLE_LAYERS core motion formats synth features decoupling metrics config data runtime files render cli python train)
 set(DECOUPLE_LAYER_core "")
 set(DECOUPLE_LAYER_motion core)
+set(DECOUPLE_LAYER_formats motion core)
 set(DECOUPLE_LAYER_synth motion core)
 set(DECOUPLE_LAYER_features motion core)
 set(DECOUPLE_LAYER_decoupling motion core)
 set(DECOUPLE_LAYER_metrics features motion core)
 set(DECOUPLE_LAYER_config core)
 set(DECOUPLE_LAYER_data config features synth motion core)
-set(DECOUPLE_LAYER_runtime decoupling features motion core)
-set(DECOUPLE_LAYER_files runtime config decoupling features motion core)
+set(DECOUPLE_LAYER_runtime decoupling features formats motion core)
+set(DECOUPLE_LAYER_files runtime config decoupling features formats motion core)
 set(DECOUPLE_LAYER_render motion core)
-set(DECOUPLE_LAYER_cli files runtime render data config synth metrics decoupling features motion core)
-set(DECOUPLE_LAYER_python files runtime config decoupling features motion core)
-set(DECOUPLE_LAYER_train data runtime config synth metrics decoupling features motion core)
+set(DECOUPLE_LAYER_cli files runtime render data config synth metrics decoupling features formats motion core)
+set(DECOUPLE_LAYER_python files runtime config decoupling features formats motion core)
+set(DECOUPLE_LAYER_train data runtime config synth metrics decoupling features formats motion core)
 
 # decouple_check_includes(LAYER FOLDER): every #include "x/..." in FOLDER's .h and .cpp files
 # names LAYER itself or a layer it may depend on. Used at configure time and by the layers.check

@@ -34,7 +34,7 @@ add_executable(decouple
 )
 set_target_properties(decouple PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_include_directories(decouple PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(decouple PRIVATE decouple_files decouple_runtime decouple_metrics decouple_render decouple_data decouple_config decouple_synth CLI11::CLI11 nlohmann_json::nlohmann_json decouple_settings)
+target_link_libraries(decouple PRIVATE decouple_files decouple_formats decouple_runtime decouple_metrics decouple_render decouple_data decouple_config decouple_synth CLI11::CLI11 nlohmann_json::nlohmann_json decouple_settings)
 
 # The web viewer: its files and three.js (from the committed package-lock.json) in the build tree.
 set(DECOUPLE_VIEWER_BUILD_DIR ${PROJECT_BINARY_DIR}/viewer)

@@ -10,6 +10,11 @@ decouple_library(motion
   SOURCES motion/asf_amc.cpp motion/bvh.cpp motion/clip.cpp motion/compare.cpp motion/joint_map.cpp motion/kinematics.cpp motion/mirror.cpp motion/proportions.cpp motion/resample.cpp motion/rest_pose.cpp motion/retarget.cpp motion/skeleton.cpp motion/two_bone_ik.cpp
   DEPENDS core)
 
+# Clip files of other tools: glTF 2.0 (tinygltf, which keeps a character's meshes, skins,
+# materials and textures as they are when its animations are replaced) and FBX (assimp).
+find_package(TinyGLTF REQUIRED)
+decouple_library(formats SOURCES formats/clip_files.cpp formats/gltf.cpp DEPENDS motion core LIBRARIES TinyGLTF::TinyGLTF)
+
 # The synthetic corpus with ground truth (training data and tests; never the runtime).
 decouple_library(synth
   SOURCES synth/actor.cpp synth/body_mechanics.cpp synth/corpus.cpp synth/gestures.cpp

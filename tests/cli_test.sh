@@ -296,9 +296,12 @@ elif [ -n "${DECOUPLE_REQUIRE_DATA:-}" ]; then
   echo "FAILED calibrate: DECOUPLE_REQUIRE_DATA is set but $bandai_walk is missing"
 fi
 # Issue 28: an output named for a format the command cannot write is refused (it wrote BVH text into out.glb).
-check convert-to-glb-refused 1 "out.glb: error: clips are written as BVH, and '.glb' names another format; give a .bvh name" "$bin" convert "$clip" -o "$tmp/out.glb"
-check modulate-to-fbx-refused 1 "out.FBX: error: clips are written as BVH, and '.fbx' names another format" "$bin" modulate "$model" "$clip" --gain 0.5 -o "$tmp/out.FBX"
-check convert-refused-writes-nothing 1 '^absent$' sh -c "test -e \"$tmp/out.glb\" && echo present || echo absent; exit 1"
+check convert-to-glb 0 "out.glb: [0-9]+ joints" "$bin" convert "$clip" -o "$tmp/out.glb"
+check convert-from-glb 0 "back.bvh: [0-9]+ joints" "$bin" convert "$tmp/out.glb" -o "$tmp/back.bvh"
+check convert-glb-round-trip 0 '^\| all joints \| [0-9.e+-]+ \| ([0-9.]+e-0[5-9]|0) \|' "$bin" compare "$clip" "$tmp/back.bvh"
+check glb-missing-animation 1 "out.glb: error: has no animation 'run'" "$bin" info "$tmp/out.glb" --animation run
+check modulate-to-fbx-refused 1 "out.FBX: error: clips are written as BVH \\(\\.bvh\\) or glTF \\(\\.glb, \\.gltf\\), and '.fbx' names another format" "$bin" modulate "$model" "$clip" --gain 0.5 -o "$tmp/out.FBX"
+check convert-refused-writes-nothing 1 '^absent$' sh -c "test -e \"$tmp/out.FBX\" && echo present || echo absent; exit 1"
 check unknown-command 2 "^decouple: error: unknown command 'spilt' \(did you mean 'split'\?\); commands: info, resample" "$bin" spilt
 check unknown-command-far 2 "^decouple: error: unknown command 'nosuchcmd'; commands:" "$bin" nosuchcmd
 check synth-negative-seed 105 "--seed: must be a whole number \(digits only, no sign\), got '-1'" "$bin" synth --out "$tmp/c3" --seed -1

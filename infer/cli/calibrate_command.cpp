@@ -52,7 +52,7 @@ Status run_calibrate(const CalibrateOptions& o) {
   if (!request) return request.status();
   std::vector<Clip> clips;
   for (const std::string& path : o.takes) {
-    Result<Clip> clip = read_clip(path, o.read);
+    Result<Clip> clip = read_clip_file(path, o.read);
     if (!clip) return clip.status();
     clips.push_back(std::move(clip).value());
   }

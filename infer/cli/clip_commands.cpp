@@ -100,12 +100,12 @@ void print_info(const std::string& path, const Clip& clip, bool joints) {
 
 struct InfoOptions {
   std::string path;
-  ClipReadOptions read;
+  ClipFileOptions read;
   bool joints = false, json = false;
 };
 
 Status run_info(const InfoOptions& o) {
-  Result<Clip> clip = read_clip(o.path, o.read);
+  Result<Clip> clip = read_clip_file(o.path, o.read);
   if (!clip) return clip.status();
   if (o.json) {
     print_info_json(o.path, clip.value());
@@ -117,16 +117,16 @@ Status run_info(const InfoOptions& o) {
 
 struct ResampleOptions {
   std::string in, out;
-  ClipReadOptions read;
+  ClipFileOptions read;
   double fps = 0.0;
 };
 
 Status run_resample(const ResampleOptions& o) {
-  Result<Clip> clip = read_clip(o.in, o.read);
+  Result<Clip> clip = read_clip_file(o.in, o.read);
   if (!clip) return clip.status();
   Result<Clip> out = resample(clip.value(), o.fps);
   if (!out) return located(o.in, out.status());
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(out.value(), o.out));
+  DECOUPLE_RETURN_IF_ERROR(write_clip_file(out.value(), o.out, character_of(o.in)));
   report_stream(o.out) << o.out << ": " << out.value().num_frames << " frames at " << fixed_text(o.fps, 3) << " Hz (from "
                        << clip.value().num_frames << " at " << fixed_text(clip.value().frame_rate(), 3) << " Hz)\n";
   return Status::success();
@@ -134,13 +134,13 @@ Status run_resample(const ResampleOptions& o) {
 
 struct ConvertOptions {
   std::string in, out;
-  ClipReadOptions read;
+  ClipFileOptions read;
 };
 
 Status run_convert(const ConvertOptions& o) {
-  Result<Clip> clip = read_clip(o.in, o.read);
+  Result<Clip> clip = read_clip_file(o.in, o.read);
   if (!clip) return clip.status();
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(clip.value(), o.out));
+  DECOUPLE_RETURN_IF_ERROR(write_clip_file(clip.value(), o.out, character_of(o.in)));
   report_stream(o.out) << o.out << ": " << clip.value().num_joints() << " joints, " << clip.value().num_frames << " frames at "
                        << fixed_text(clip.value().frame_rate(), 3) << " Hz\n";
   return Status::success();
@@ -148,13 +148,13 @@ Status run_convert(const ConvertOptions& o) {
 
 struct CompareOptions {
   std::string a, b, csv;
-  ClipReadOptions read;
+  ClipFileOptions read;
 };
 
 Status run_compare(const CompareOptions& o) {
-  Result<Clip> a = read_clip(o.a, o.read);
+  Result<Clip> a = read_clip_file(o.a, o.read);
   if (!a) return a.status();
-  Result<Clip> b = read_clip(o.b, o.read);
+  Result<Clip> b = read_clip_file(o.b, o.read);
   if (!b) return b.status();
   Result<std::vector<JointDifference>> rows = compare_clips(a.value(), b.value(), o.b);
   if (!rows) return rows.status();
@@ -175,7 +175,7 @@ Status run_compare(const CompareOptions& o) {
 
 struct RenderCommandOptions {
   std::vector<std::string> clips, labels;
-  ClipReadOptions read;
+  ClipFileOptions read;
   std::vector<int> frames = {0};
   std::string out, video;
   RenderOptions render;
@@ -185,7 +185,7 @@ Status run_render(RenderCommandOptions& o) {
   if (o.out.empty() == o.video.empty()) return error_at("render", "give -o out.png or --video out.mp4 (one of them)");
   std::vector<Clip> clips;
   for (const std::string& path : o.clips) {
-    Result<Clip> c = read_clip(path, o.read);
+    Result<Clip> c = read_clip_file(path, o.read);
     if (!c) return c.status();
     clips.push_back(std::move(c).value());
   }
@@ -232,16 +232,18 @@ void add_clip_commands(CLI::App& app, Reporter& reporter) {
   {
     auto o = std::make_shared<ResampleOptions>();
     CLI::App* cmd = app.add_subcommand("resample", "Write a clip at another frame rate (slerp rotations, lerp positions)");
-    cmd->add_option("clip", o->in, "Clip file (BVH, or AMC with its ASF)")->required();
-    add_clip_read_options(cmd, o->read);
+    cmd->add_option("clip", o->in, "Clip file (BVH, AMC with its ASF, or glTF)")->required();
+    add_clip_read_options(cmd, o->read, false);
     cmd->add_option("--fps", o->fps, "Target frame rate in Hz, e.g. 60 or 30")->required()->check(frame_rate());
     cmd->add_option("-o,--output", o->out, "Output BVH file (written atomically)")->required();
     cmd->callback(reporter.callback([o] { return run_resample(*o); }));
   }
   {
     auto o = std::make_shared<ConvertOptions>();
-    CLI::App* cmd = app.add_subcommand("convert", "Write a clip as BVH: CMU's ASF/AMC (skeleton found beside it or --asf) or another BVH");
-    cmd->add_option("clip", o->in, "Clip file (AMC with its ASF, or BVH)")->required();
+    CLI::App* cmd = app.add_subcommand("convert",
+                                       "Write a clip as BVH or glTF (-o out.glb): from CMU's ASF/AMC (skeleton found beside it or --asf), "
+                                       "BVH or glTF (a character keeps its meshes)");
+    cmd->add_option("clip", o->in, "Clip file (BVH, AMC with its ASF, or glTF)")->required();
     add_clip_read_options(cmd, o->read);
     cmd->add_option("-o,--output", o->out, "Output BVH file (written atomically)")->required();
     cmd->callback(reporter.callback([o] { return run_convert(*o); }));

@@ -75,11 +75,15 @@ CLI::Validator frame_rate() {
       "a frame rate from 1 to 1000 Hz", [](double v) { return v >= 1.0 && v <= 1000.0; }, "HZ");
 }
 
-void add_clip_read_options(CLI::App* cmd, ClipReadOptions& options) {
-  CLI::Option* asf = cmd->add_option("--asf", options.asf, "Skeleton of .amc clips (default: SS.asf beside SS_TT.amc)");
-  cmd->add_option("--amc-fps", options.amc_frame_rate, "Frame rate of .amc clips, which carry none")
+void add_clip_read_options(CLI::App* cmd, ClipFileOptions& options, bool sampling_rate) {
+  CLI::Option* asf = cmd->add_option("--asf", options.amc.asf, "Skeleton of .amc clips (default: SS.asf beside SS_TT.amc)");
+  cmd->add_option("--amc-fps", options.amc.amc_frame_rate, "Frame rate of .amc clips, which carry none")
       ->capture_default_str()
       ->check(frame_rate());
+  cmd->add_option("--animation", options.gltf.animation, "The animation of .glb/.gltf clips: its name or index (default: the first)");
+  if (sampling_rate)
+    cmd->add_option("--fps", options.gltf.fps, "Frame rate .glb/.gltf animations are sampled at (default: their keys' own rate)")
+        ->check(frame_rate());
   // A skeleton given for BVH clips would be ignored, and the user would believe it was used.
   cmd->parse_complete_callback([cmd, asf] {
     if (asf->count() == 0) return;

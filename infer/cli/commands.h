@@ -6,6 +6,7 @@
 #include "core/result.h"
 #include "decoupling/layers.h"
 #include "files/user_files.h"
+#include "formats/clip_files.h"
 #include "motion/asf_amc.h"
 #include "runtime/decoupler.h"
 
@@ -63,7 +64,7 @@ void add_view_command(CLI::App& app, Reporter& reporter);
 
 /// Registers how clip files that are not BVH are read: `--asf FILE` (the skeleton of .amc clips;
 /// default SS.asf beside SS_TT.amc) and `--amc-fps HZ` (AMC files carry no frame rate; CMU's 120).
-void add_clip_read_options(CLI::App* cmd, ClipReadOptions& options);
+void add_clip_read_options(CLI::App* cmd, ClipFileOptions& options, bool sampling_rate = true);
 
 /// `decouple calibrate MODEL TAKE...`: an actor calibration (runtime/actor.h) from neutral takes.
 void add_calibrate_command(CLI::App& app, Reporter& reporter);
@@ -78,7 +79,7 @@ void add_joint_map_option(CLI::App* cmd, std::string& path);
 /// read and how clips on other rigs are mapped.
 struct ModelOptions {
   std::string model;
-  ClipReadOptions read;
+  ClipFileOptions read;
   std::string joint_map;  ///< "" = joints matched by role, rest pose, units and up axis found
   double activity_gain = 2.0, activity_exponent = 4.0;
   std::string precision = "float32";  ///< a precision_name (runtime/network.h)

@@ -48,7 +48,7 @@ Result<ExperimentConfig> read_config(const std::string& config, const std::vecto
 
 struct FeaturesOptions {
   std::string clip, csv, config, contacts;
-  ClipReadOptions read;
+  ClipFileOptions read;
   std::vector<std::string> sets;
   double fps = 0.0;
 };
@@ -75,7 +75,7 @@ Status run_features(const FeaturesOptions& o) {
   Result<ExperimentConfig> config = read_config(o.config, o.sets);
   if (!config) return config.status();
   const FeatureSettings& settings = config.value().features;
-  Result<Clip> clip = read_clip(o.clip, o.read);
+  Result<Clip> clip = read_clip_file(o.clip, o.read);
   if (!clip) return clip.status();
   if (o.fps > 0.0) {
     Result<Clip> r = resample(clip.value(), o.fps);
@@ -204,8 +204,8 @@ void add_data_commands(CLI::App& app, Reporter& reporter) {
   {
     auto o = std::make_shared<FeaturesOptions>();
     CLI::App* cmd = app.add_subcommand("features", "Compute the dynamics features of a clip, frame by frame");
-    cmd->add_option("clip", o->clip, "Clip file (BVH, or AMC with its ASF)")->required();
-    add_clip_read_options(cmd, o->read);
+    cmd->add_option("clip", o->clip, "Clip file (BVH, AMC with its ASF, or glTF)")->required();
+    add_clip_read_options(cmd, o->read, false);
     cmd->add_option("--csv", o->csv, "Write every frame's features (and raw contact flags) to this CSV file");
     cmd->add_option("--config", o->config, "Experiment config whose features: section to use (default settings otherwise)");
     cmd->add_option("--set", o->sets, "Override a config key, e.g. --set features.contact_speed=0.3");

@@ -64,14 +64,14 @@ Status run_check(const CheckOptions& o) {
 
 struct MapOptions {
   std::string model, clip, joint_map, out, save_map;
-  ClipReadOptions read;
+  ClipFileOptions read;
 };
 
 // The correspondence and the mapping the editing commands use for a clip's rig.
 Status run_map(const MapOptions& o) {
   Result<Decoupler> d = Decoupler::load(o.model);
   if (!d) return d.status();
-  Result<Clip> clip = read_clip(o.clip, o.read);
+  Result<Clip> clip = read_clip_file(o.clip, o.read);
   if (!clip) return clip.status();
   Result<MapRequest> request = read_joint_map(o.joint_map);
   if (!request) return request.status();
@@ -124,7 +124,7 @@ Status run_map(const MapOptions& o) {
               << "; units: " << shortest_text(r.units()) << " model units per rig unit\n";
   }
   if (!o.out.empty()) {
-    DECOUPLE_RETURN_IF_ERROR(write_bvh(mapped->clip, o.out));
+    DECOUPLE_RETURN_IF_ERROR(write_clip_file(mapped->clip, o.out));
     report_stream(o.out) << o.out << ": the clip on the model's skeleton\n";
   }
   if (!o.save_map.empty()) {
@@ -161,7 +161,7 @@ Result<ClipSplit> split_clip_on(const Model& m, Clip clip, const std::string& pa
 Result<ClipSplit> load_and_split(const ModelOptions& o, const std::string& path) {
   Result<Model> m = load_model(o);
   if (!m) return m.status().error();
-  Result<Clip> clip = read_clip(path, o.read);
+  Result<Clip> clip = read_clip_file(path, o.read);
   if (!clip) return clip.status().error();
   return split_clip_on(m.value(), std::move(clip).value(), path, o.filter(), o.actor);
 }
@@ -238,7 +238,7 @@ Status run_split(const SplitOptions& o) {
     if (take_split_applies(m.value().decoupler, take.value().header(), o.clip).ok())
       return split_streaming(o, m.value().decoupler, take.value());
   }
-  Result<Clip> input = read_clip(o.clip, o.read);
+  Result<Clip> input = read_clip_file(o.clip, o.read);
   if (!input) return input.status();
   // mechanics.bvh is a clip to use: its feet stay where the input's are while they are down.
   Result<ClipSplit> s = split_clip_on(m.value(), std::move(input).value(), o.clip, o.filter(), o.actor, !o.no_foot_fix);
@@ -296,7 +296,7 @@ Status run_modulate(const ModulateOptions& o) {
   if (!control) return control.status();
   Result<Clip> edit = modulate_split(split, control.value(), !o.no_foot_fix, o.clip);
   if (!edit) return edit.status();
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(edit.value(), o.out));
+  DECOUPLE_RETURN_IF_ERROR(write_clip_file(edit.value(), o.out, character_of(o.clip)));
   report_stream(o.out) << o.out << ": expressiveness " << (o.gain.find('=') == std::string::npos ? "x" : "by ") << o.gain
                        << (o.joints.empty() ? "" : " on " + o.joints) << '\n';
   return Status::success();
@@ -354,13 +354,13 @@ Status run_mix(const MixOptions& o) {
 
   Result<Model> m = load_model(o);
   if (!m) return m.status();
-  Result<Clip> a = read_clip(o.mechanics, o.read);
+  Result<Clip> a = read_clip_file(o.mechanics, o.read);
   if (!a) return a.status();
   // Each expression clip at the mechanics clip's rate; with trim every clip is cut to the
   // shortest, with loop each expression loops to the mechanics clip's length.
   std::vector<Clip> read;
   for (const WeightedPath& w : sources) {
-    Result<Clip> b = read_clip(w.path, o.read);
+    Result<Clip> b = read_clip_file(w.path, o.read);
     if (!b) return b.status();
     read.push_back(std::move(b).value());
   }
@@ -387,7 +387,7 @@ Status run_mix(const MixOptions& o) {
   if (!control) return control.status();
   Result<Clip> edit = mix_splits(mechanics.value(), weighted_splits, control.value(), !o.no_foot_fix, o.mechanics);
   if (!edit) return edit.status();
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(edit.value(), o.out));
+  DECOUPLE_RETURN_IF_ERROR(write_clip_file(edit.value(), o.out, character_of(o.mechanics)));
   std::string from;
   for (const WeightedPath& w : sources)
     from += (from.empty() ? "" : ", ") + w.path + (sources.size() > 1 ? " x" + number_text(w.weight) : "");
@@ -424,9 +424,9 @@ Status run_blend(const BlendOptions& o) {
     return error_at("blend", "--expression-window must be T2:T3 seconds with 0 <= T2 <= T3, got '" + o.expression_window + "'");
   Result<Model> m = load_model(o);
   if (!m) return m.status();
-  Result<Clip> a = read_clip(o.a, o.read);
+  Result<Clip> a = read_clip_file(o.a, o.read);
   if (!a) return a.status();
-  Result<Clip> b = read_clip(o.b, o.read);
+  Result<Clip> b = read_clip_file(o.b, o.read);
   if (!b) return b.status();
   // Both at A's rate and the shorter length; results go onto A's rig.
   Result<std::pair<Clip, Clip>> timed = match_timing(a.value(), b.value(), false, o.b);
@@ -442,7 +442,7 @@ Status run_blend(const BlendOptions& o) {
   if (!sb) return sb.status();
   Result<Clip> edit = blend_splits(sa.value(), sb.value(), w, !o.no_foot_fix, o.a);
   if (!edit) return edit.status();
-  DECOUPLE_RETURN_IF_ERROR(write_bvh(edit.value(), o.out));
+  DECOUPLE_RETURN_IF_ERROR(write_clip_file(edit.value(), o.out, character_of(o.a)));
   report_stream(o.out) << o.out << ": " << frames << " frames, " << (o.naive ? "naive blend" : "asynchronous blend") << '\n';
   return Status::success();
 }

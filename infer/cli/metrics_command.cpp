@@ -22,7 +22,7 @@ namespace {
 
 struct MetricsOptions {
   std::string clip, against, frames;  // frames: per-pair CSV path, or empty
-  ClipReadOptions read;
+  ClipFileOptions read;
   SkateSettings skate;
   bool json = false;
 };
@@ -59,7 +59,7 @@ std::string skate_frames_csv(const FootSkate& s, double frame_time) {
 }
 
 Status run_metrics(const MetricsOptions& o) {
-  Result<Clip> clip = read_clip(o.clip, o.read);
+  Result<Clip> clip = read_clip_file(o.clip, o.read);
   if (!clip) return clip.status();
   Result<FootSkate> skate = foot_skate(clip.value(), FeatureSettings{}, o.skate, o.clip);
   if (!skate) return skate.status();
@@ -68,7 +68,7 @@ Status run_metrics(const MetricsOptions& o) {
   std::optional<ContactF1> f1;
   std::optional<PoseDistance> pose;
   if (!o.against.empty()) {
-    Result<Clip> other = read_clip(o.against, o.read);
+    Result<Clip> other = read_clip_file(o.against, o.read);
     if (!other) return other.status();
     // Frame by frame at the first clip's rate, over the shorter.
     Result<std::pair<Clip, Clip>> timed = match_timing(clip.value(), other.value(), false, o.against);

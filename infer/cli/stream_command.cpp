@@ -185,7 +185,7 @@ class StreamInput {
 
 Status run_stream(const StreamOptions& o) {
   const std::string source = o.input == "-" ? "stdin" : o.input;
-  if (!o.read.asf.empty()) return error_at("--asf", "stream reads BVH (a header, then a frame per line); --asf is for .amc clips");
+  if (!o.read.amc.asf.empty()) return error_at("--asf", "stream reads BVH (a header, then a frame per line); --asf is for .amc clips");
   StreamInput input;
   DECOUPLE_RETURN_IF_ERROR(input.open(o.input));
   Result<Decoupler> d = load_decoupler(o.model, o.precision);

@@ -11,18 +11,6 @@
 
 namespace decouple {
 
-double units_per_metre_of(double height) {
-  double best = std::numeric_limits<double>::infinity(), per_metre = 100.0;
-  for (double mm : kLengthUnitsMm) {
-    const double miss = std::abs(std::log(height * mm / 1700.0));
-    if (miss < best) {
-      best = miss;
-      per_metre = 1000.0 / mm;
-    }
-  }
-  return per_metre;
-}
-
 Result<double> clip_units_per_metre(const Clip& clip, const FeatureSettings& features, const std::string& source, double floor_height) {
   const double floor = std::isnan(floor_height) ? estimate_floor_height(clip, features) : floor_height;
   Result<ActorScale> scale = estimate_actor_scale(clip, features, floor);

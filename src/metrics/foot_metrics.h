@@ -16,6 +16,7 @@
 #include "core/result.h"
 #include "features/feature_settings.h"
 #include "motion/clip.h"
+#include "motion/rest_pose.h"
 
 #include <array>
 #include <limits>
@@ -50,10 +51,6 @@ struct FootSkate {
   std::array<int, 2> contact_joint{-1, -1};        ///< the joint measured per foot
   std::array<std::vector<FootSample>, 2> samples;  ///< [foot][frame pair]: where each skate is, and why
 };
-
-/// The common length unit (mm, cm, m, inches, feet) under which an actor `height` file units tall
-/// is closest to 1.7 m: its count per metre (100 for centimetres).
-double units_per_metre_of(double height);
 
 /// The length units per metre of `clip`: units_per_metre_of its actor's height, measured above
 /// `floor_height` (file units; NaN = the clip's own floor). Errors name `source`.

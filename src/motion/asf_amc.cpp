@@ -568,6 +568,12 @@ bool is_amc_path(const std::string& path) {
 }
 
 Result<Clip> read_clip(const std::string& path, const ClipReadOptions& options) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (ext == ".glb" || ext == ".gltf" || ext == ".fbx")
+    return error_at(path,
+                    "only the decouple command reads glTF and FBX; data sets and the Python module read BVH and AMC (decouple convert " +
+                        std::filesystem::path(path).filename().string() + " -o clip.bvh)");
   if (!is_amc_path(path)) return read_bvh(path);
   Result<std::string> asf_path = options.asf.empty() ? asf_beside(path) : Result<std::string>(options.asf);
   if (!asf_path) return asf_path.status().error();

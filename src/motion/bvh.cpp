@@ -805,7 +805,8 @@ Status check_bvh_name(const std::string& path) {
                                        ".usda", ".usdc", ".usdz", ".blend", ".trc", ".htr", ".npz", ".npy", ".json",
                                        ".csv",  ".yaml", ".yml",  ".png",   ".mp4", ".gif", ".dcm"};
   for (const char* other : kOther)
-    if (ext == other) return error_at(path, "clips are written as BVH, and " + quoted(ext) + " names another format; give a .bvh name");
+    if (ext == other)
+      return error_at(path, "clips are written as BVH (.bvh) or glTF (.glb, .gltf), and " + quoted(ext) + " names another format");
   return Status::success();
 }
 

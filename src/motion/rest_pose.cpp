@@ -1,6 +1,7 @@
 #include "motion/rest_pose.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <vector>
 
@@ -43,6 +44,18 @@ RestPoseFacts rest_pose_facts(const Skeleton& skeleton, Axis up) {
   const double width = std::max(hi[(a + 1) % 3] - lo[(a + 1) % 3], hi[(a + 2) % 3] - lo[(a + 2) % 3]);
   facts.upright = facts.height > 0.5 * width && facts.hips_height > 0.2 * facts.height && facts.hips_height < 0.8 * facts.height;
   return facts;
+}
+
+double units_per_metre_of(double height) {
+  double best = std::numeric_limits<double>::infinity(), per_metre = 100.0;
+  for (double mm : kLengthUnitsMm) {
+    const double miss = std::abs(std::log(height * mm / 1700.0));
+    if (miss < best) {
+      best = miss;
+      per_metre = 1000.0 / mm;
+    }
+  }
+  return per_metre;
 }
 
 }  // namespace decouple

@@ -35,6 +35,10 @@ std::vector<Eigen::Vector3d> rest_positions(const Skeleton& skeleton);
 /// units (skeleton mapping, the foot metrics) choose among these.
 inline constexpr double kLengthUnitsMm[] = {1.0, 10.0, 1000.0, 25.4, 304.8};
 
+/// The common length unit (mm, cm, m, inches, feet) under which an actor `height` file units tall
+/// is closest to 1.7 m: its count per metre (100 for centimetres).
+double units_per_metre_of(double height);
+
 /// Rest-pose facts along the `up` axis (Y for the CMU and Bandai clips).
 RestPoseFacts rest_pose_facts(const Skeleton& skeleton, Axis up = Axis::Y);
 

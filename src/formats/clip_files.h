@@ -1,0 +1,34 @@
+#pragma once
+// Every clip file the command line reads and writes, chosen by the file name's extension (any
+// case): BVH, CMU's ASF/AMC (in), glTF 2.0 (.gltf, .glb). Training data sets read BVH and AMC
+// only (motion/asf_amc.h).
+
+#include "core/result.h"
+#include "formats/gltf.h"
+#include "motion/asf_amc.h"
+#include "motion/clip.h"
+
+#include <string>
+
+namespace decouple {
+
+/// How clip files are read: AMC's skeleton and rate, glTF's animation and rate.
+struct ClipFileOptions {
+  ClipReadOptions amc;
+  GltfReadOptions gltf;
+};
+
+/// The clip in `path`: BVH, AMC (with its ASF) or glTF, by extension.
+Result<Clip> read_clip_file(const std::string& path, const ClipFileOptions& options = {});
+
+/// Writes `clip` to `path` as the extension says: .bvh (or any name that is not another format's)
+/// as BVH, .glb and .gltf as glTF (one animation named `animation`, or after the file when
+/// empty). `character`: the glTF file the clip's skeleton came from, whose meshes, skin and
+/// materials a glTF output keeps ("" for none; ignored for BVH). Through a temporary file renamed
+/// into place.
+Status write_clip_file(const Clip& clip, const std::string& path, const std::string& character = "", const std::string& animation = "");
+
+/// `path` when it names a glTF file (a character whose meshes glTF outputs keep), else "".
+std::string character_of(const std::string& path);
+
+}  // namespace decouple
