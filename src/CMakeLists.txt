@@ -12,7 +12,6 @@ decouple_library(motion
 
 # Clip files of other tools: glTF 2.0 (tinygltf, which keeps a character's meshes, skins,
 # materials and textures as they are when its animations are replaced) and FBX (assimp).
-find_package(TinyGLTF REQUIRED)
 decouple_library(formats SOURCES formats/clip_files.cpp formats/gltf.cpp DEPENDS motion core LIBRARIES TinyGLTF::TinyGLTF)
 
 # The synthetic corpus with ground truth (training data and tests; never the runtime).

@@ -30,7 +30,7 @@ if(DECOUPLE_BUILD_TESTS)
       joint_map_test.cpp
       mirror_test.cpp
     LIBRARIES decouple_motion decouple_synth)
-  decouple_add_test(formats_tests SOURCES gltf_test.cpp LIBRARIES decouple_formats nlohmann_json::nlohmann_json)
+  decouple_add_test(formats_tests SOURCES gltf_test.cpp LIBRARIES decouple_formats TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
   decouple_add_test(features_tests SOURCES features_test.cpp metrics_test.cpp LIBRARIES decouple_features decouple_metrics decouple_synth)
   decouple_add_test(data_tests SOURCES data_test.cpp settings_test.cpp LIBRARIES decouple_data)
   target_compile_definitions(data_tests PRIVATE DECOUPLE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <tiny_gltf.h>
 
 #include <cmath>
 #include <cstring>
@@ -251,6 +252,86 @@ TEST(Gltf, DamagedFilesGetOneLineNamingTheElement) {
     Result<Clip> cut = read_clip_file(glb);
     ASSERT_FALSE(cut.ok());
     EXPECT_EQ(cut.status().message().find(glb + ": error: "), 0u) << cut.status().message();
+  }
+}
+
+// The hand-made rig with a skinned triangle (positions, joints, weights), a material and a
+// PNG texture in a buffer view of its own: a character.
+std::string character(const std::string& name) {
+  return hand_made(name, [](nlohmann::json& j) {
+    std::string data;
+    // The buffer of hand_made, then at 144: 3 positions (36 bytes), 3 joint quads (12 bytes),
+    // 3 weights (48 bytes), and an image's bytes (8: enough for the test, not decoded).
+    const std::string base = j["buffers"][0]["uri"].get<std::string>();
+    data += floats({0, 0, 0, 0.1f, 0, 0, 0, 0, 1.5f});
+    const unsigned char joints[12] = {0, 0, 0, 0, 0, 1, 0, 0, 1, 0, 0, 0};
+    data += std::string(reinterpret_cast<const char*>(joints), 12);
+    data += floats({1, 0, 0, 0, 0.5f, 0.5f, 0, 0, 1, 0, 0, 0});
+    data += "\x89PNG\r\n\x1a\n";
+    j["buffers"].push_back({{"byteLength", data.size()}, {"uri", "data:application/octet-stream;base64," + base64(data)}});
+    j["bufferViews"].push_back({{"buffer", 1}, {"byteOffset", 0}, {"byteLength", 36}});
+    j["bufferViews"].push_back({{"buffer", 1}, {"byteOffset", 36}, {"byteLength", 12}});
+    j["bufferViews"].push_back({{"buffer", 1}, {"byteOffset", 48}, {"byteLength", 48}});
+    j["bufferViews"].push_back({{"buffer", 1}, {"byteOffset", 96}, {"byteLength", 8}});
+    j["accessors"].push_back(
+        {{"bufferView", 4}, {"componentType", 5126}, {"count", 3}, {"type", "VEC3"}, {"min", {0, 0, 0}}, {"max", {0.1, 0, 1.5}}});
+    j["accessors"].push_back({{"bufferView", 5}, {"componentType", 5121}, {"count", 3}, {"type", "VEC4"}});
+    j["accessors"].push_back({{"bufferView", 6}, {"componentType", 5126}, {"count", 3}, {"type", "VEC4"}});
+    j["images"] = {{{"bufferView", 7}, {"mimeType", "image/png"}}};
+    j["textures"] = {{{"source", 0}}};
+    j["materials"] = {{{"name", "skin"}, {"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}}};
+    nlohmann::json primitive = {{"attributes", {{"POSITION", 4}, {"JOINTS_0", 5}, {"WEIGHTS_0", 6}}}, {"material", 0}};
+    nlohmann::json mesh = {{"name", "body"}, {"primitives", nlohmann::json::array({primitive})}};
+    j["meshes"] = nlohmann::json::array({mesh});
+    j["nodes"].push_back({{"name", "Body"}, {"mesh", 0}, {"skin", 0}});
+    j["scenes"][0]["nodes"].push_back(4);
+  });
+}
+
+TEST(Gltf, ACharacterKeepsItsMeshSkinAndTexturesAndGetsTheNewAnimation) {
+  const std::string in = character("character");
+  GltfReadOptions options;
+  options.fps = 10.0;
+  Clip clip = read_gltf(in, options).value();
+  // An edit: the head turned 30 degrees more in every frame.
+  for (int f = 0; f < clip.num_frames; ++f)
+    clip.rotation(f, 1) = clip.rotation(f, 1) * Quat(Eigen::AngleAxisd(kPi / 6, Eigen::Vector3d::UnitY()));
+  for (const char* ext : {".glb", ".gltf"}) {
+    const std::string out = testing::temp_path(std::string("edited") + ext);
+    ASSERT_TRUE(write_clip_file(clip, out, character_of(in), "edited").ok());
+    Result<std::vector<std::string>> names = gltf_animation_names(out);
+    ASSERT_TRUE(names.ok()) << names.status().message();
+    EXPECT_EQ(names.value(), (std::vector<std::string>{"wave", "edited"})) << "the character's own animation is kept";
+    // The edited animation reads back as the clip, in the character's frames (the Armature's
+    // scale and turn undone on the way out, done again on the way in).
+    GltfReadOptions edited;
+    edited.animation = "edited";
+    Result<Clip> back = read_gltf(out, edited);
+    ASSERT_TRUE(back.ok()) << back.status().message();
+    EXPECT_LT(compare_clips(clip, back.value(), out).value().back().max_angle_deg, 1e-4) << ext;
+    EXPECT_LT((back.value().root_position(5) - clip.root_position(5)).norm(), 1e-6) << ext;
+    // Mesh, skin, material and texture are all there, the image's bytes as they were.
+    tinygltf::Model m;
+    tinygltf::TinyGLTF loader;
+    std::string err, warn;
+    loader.SetImageLoader(
+        [](tinygltf::Image* image, const int, std::string*, std::string*, int, int, const unsigned char* bytes, int size, void*) {
+          image->image.assign(bytes, bytes + size);
+          return true;
+        },
+        nullptr);
+    const bool ok =
+        std::string(ext) == ".glb" ? loader.LoadBinaryFromFile(&m, &err, &warn, out) : loader.LoadASCIIFromFile(&m, &err, &warn, out);
+    ASSERT_TRUE(ok) << err;
+    ASSERT_EQ(m.meshes.size(), 1u);
+    EXPECT_EQ(m.accessors[m.meshes[0].primitives[0].attributes.at("POSITION")].count, 3u);
+    EXPECT_EQ(m.skins.size(), 1u);
+    EXPECT_EQ(m.skins[0].joints, (std::vector<int>{1, 2}));
+    ASSERT_EQ(m.materials.size(), 1u);
+    EXPECT_EQ(m.materials[0].name, "skin");
+    ASSERT_EQ(m.images.size(), 1u);
+    EXPECT_EQ(std::string(m.images[0].image.begin(), m.images[0].image.end()), "\x89PNG\r\n\x1a\n");
+    EXPECT_EQ(m.buffers.size(), 1u) << "one buffer: the .glb's binary chunk";
   }
 }
 
