@@ -299,6 +299,10 @@ fi
 check convert-to-glb 0 "out.glb: [0-9]+ joints" "$bin" convert "$clip" -o "$tmp/out.glb"
 check convert-from-glb 0 "back.bvh: [0-9]+ joints" "$bin" convert "$tmp/out.glb" -o "$tmp/back.bvh"
 check convert-glb-round-trip 0 '^\| all joints \| [0-9.e+-]+ \| ([0-9.]+e-0[5-9]|0) \|' "$bin" compare "$clip" "$tmp/back.bvh"
+check split-glb 0 'layers.glb \(original, mechanics, expression, network\)' "$bin" split "$model" "$clip" --format glb --out "$tmp/sg"
+check split-glb-mechanics-as-bvh 0 '^\| all joints \| [0-9.e+-]+ \| ([0-9.]+e-(0[5-9]|[1-9][0-9])|0) \|' sh -c "\"$bin\" split \"$model\" \"$clip\" --out \"$tmp/sb\" > /dev/null && \"$bin\" convert \"$tmp/sg/layers.glb\" --animation mechanics -o \"$tmp/sgm.bvh\" > /dev/null && \"$bin\" compare \"$tmp/sb/mechanics.bvh\" \"$tmp/sgm.bvh\""
+check split-glb-input 0 "sgg: mechanics.bvh" "$bin" split "$model" "$tmp/out.glb" --out "$tmp/sgg"
+check split-format-unknown 105 "--format: fbx not in" "$bin" split "$model" "$clip" --format fbx --out "$tmp/sx"
 check glb-missing-animation 1 "out.glb: error: has no animation 'run'" "$bin" info "$tmp/out.glb" --animation run
 check modulate-to-fbx-refused 1 "out.FBX: error: clips are written as BVH \\(\\.bvh\\) or glTF \\(\\.glb, \\.gltf\\), and '.fbx' names another format" "$bin" modulate "$model" "$clip" --gain 0.5 -o "$tmp/out.FBX"
 check convert-refused-writes-nothing 1 '^absent$' sh -c "test -e \"$tmp/out.FBX\" && echo present || echo absent; exit 1"

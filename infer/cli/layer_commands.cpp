@@ -169,10 +169,12 @@ Result<ClipSplit> load_and_split(const ModelOptions& o, const std::string& path)
 struct SplitOptions : ModelOptions {
   std::string clip, out;
   bool render = false, no_foot_fix = false, additive = false, in_memory = false;
+  std::string format = "bvh";  ///< "bvh": a file per layer; "glb": layers.glb, an animation per layer
 };
 
-const std::vector<std::string> kSplitFiles = {"mechanics.bvh",           "expression.bvh",          "network.bvh", "activity.csv",
-                                              "expression.activity.csv", "expression.additive.bvh", "split.png",   "activity.png"};
+const std::vector<std::string> kSplitFiles = {
+    "mechanics.bvh",           "expression.bvh", "network.bvh",  "activity.csv", "expression.activity.csv",
+    "expression.additive.bvh", "split.png",      "activity.png", "layers.glb"};
 
 // The line that reports a split once it is in place, shared by both ways of splitting: its files,
 // frames and floor, and the most expressive joints of `activity` (named on the input's rig).
@@ -181,9 +183,11 @@ std::string split_report(const std::vector<JointActivity>& activity, const Split
   for (const JointActivity& a : activity)
     if (!a.joint.empty()) ranked.emplace_back(a.mean, a.joint);
   std::sort(ranked.rbegin(), ranked.rend());
-  std::string report = o.out + ": mechanics.bvh, expression.bvh, network.bvh, " + (o.additive ? "expression.additive.bvh, " : "") +
-                       "activity.csv, expression.activity.csv (" + std::to_string(frames) + " frames, floor at " + fixed_text(floor, 3) +
-                       " model units); most expressive joints:";
+  const std::string layers =
+      o.format == "glb" ? std::string("layers.glb (original, mechanics, expression, network") + (o.additive ? ", additive), " : "), ")
+                        : std::string("mechanics.bvh, expression.bvh, network.bvh, ") + (o.additive ? "expression.additive.bvh, " : "");
+  std::string report = o.out + ": " + layers + "activity.csv, expression.activity.csv (" + std::to_string(frames) + " frames, floor at " +
+                       fixed_text(floor, 3) + " model units); most expressive joints:";
   for (int k = 0; k < 5 && k < static_cast<int>(ranked.size()); ++k) {
     char cell[96];
     std::snprintf(cell, sizeof cell, " %s %.2f", ranked[k].second.c_str(), ranked[k].first);
@@ -192,13 +196,16 @@ std::string split_report(const std::vector<JointActivity>& activity, const Split
   return report + '\n';
 }
 
-// The files of the split folder in `folder` (kSplitFiles), the additive layer when asked for.
-SplitFiles split_files(const StagedFolder& folder, bool additive) {
+// The files of the split folder in `folder` (kSplitFiles), the additive layer when asked for;
+// with `layer_files` false, only the tables (the layers go into layers.glb).
+SplitFiles split_files(const StagedFolder& folder, bool additive, bool layer_files = true) {
   SplitFiles files;
-  files.mechanics = folder.path("mechanics.bvh");
-  files.expression = folder.path("expression.bvh");
-  files.network = folder.path("network.bvh");
-  if (additive) files.additive = folder.path("expression.additive.bvh");
+  if (layer_files) {
+    files.mechanics = folder.path("mechanics.bvh");
+    files.expression = folder.path("expression.bvh");
+    files.network = folder.path("network.bvh");
+    if (additive) files.additive = folder.path("expression.additive.bvh");
+  }
   // A per frame and joint, beside the layer it belongs to: `decouple view` colours E*'s joints by it.
   files.frame_activity = folder.path("expression.activity.csv");
   files.activity = folder.path("activity.csv");
@@ -232,7 +239,8 @@ Status run_split(const SplitOptions& o) {
   if (!m) return m.status();
   // Long takes need the streaming split; it serves every BVH file on the model's skeleton without
   // pictures (they show the whole clip) or a joint map (other rigs are mapped from the whole clip).
-  if (!o.in_memory && !o.render && o.joint_map.empty() && !is_amc_path(o.clip) && std::filesystem::is_regular_file(o.clip)) {
+  if (!o.in_memory && !o.render && o.format == "bvh" && o.joint_map.empty() && !is_amc_path(o.clip) && !is_gltf_path(o.clip) &&
+      std::filesystem::is_regular_file(o.clip)) {
     Result<BvhFileReader> take = BvhFileReader::open(o.clip);
     if (!take) return take.status();
     if (take_split_applies(m.value().decoupler, take.value().header(), o.clip).ok())
@@ -251,8 +259,19 @@ Status run_split(const SplitOptions& o) {
   Result<StagedFolder> staged = StagedFolder::begin(o.out, kSplitFiles);
   if (!staged) return staged.status();
   StagedFolder& folder = staged.value();
-  Result<std::vector<JointActivity>> activity = write_split_files(split, split_files(folder, o.additive));
+  const bool glb = o.format == "glb";
+  Result<std::vector<JointActivity>> activity = write_split_files(split, split_files(folder, o.additive, !glb));
   if (!activity) return activity.status();
+  if (glb) {
+    // One file for an engine: the layers as named animations of the input's rig (of the
+    // character itself, meshes and all, when the input was a glTF character).
+    const Clip mechanics = split.mechanics_on_rig(), expression = split.expression_on_rig(), network = split.network_on_rig();
+    const Clip additive = o.additive ? additive_layer(mechanics, clip) : Clip{};
+    std::vector<GltfAnimation> animations = {
+        {"original", &clip}, {"mechanics", &mechanics}, {"expression", &expression}, {"network", &network}};
+    if (o.additive) animations.push_back({"additive", &additive});
+    DECOUPLE_RETURN_IF_ERROR(write_gltf(animations, folder.path("layers.glb"), character_of(o.clip)));
+  }
   if (o.render) {
     const int n = clip.num_frames;
     RenderOptions options;
@@ -483,11 +502,16 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
     auto o = std::make_shared<SplitOptions>();
     CLI::App* cmd = app.add_subcommand("split", "Split a clip into body mechanics (B') and expressiveness (E*) BVH files");
     add_model_options(cmd, *o);
-    cmd->add_option("clip", o->clip, "Clip on the model's skeleton or any humanoid rig (BVH, or AMC with its ASF)")->required();
+    cmd->add_option("clip", o->clip, "Clip on the model's skeleton or any humanoid rig (BVH, AMC with its ASF, or glTF)")->required();
     cmd->add_option("--out", o->out,
-                    "Output folder: mechanics.bvh, expression.bvh, network.bvh, activity.csv (per joint), expression.activity.csv "
-                    "(per frame and joint)")
+                    "Output folder: mechanics.bvh, expression.bvh, network.bvh (or layers.glb), activity.csv (per joint), "
+                    "expression.activity.csv (per frame and joint)")
         ->required();
+    cmd->add_option("--format", o->format,
+                    "bvh: a BVH file per layer; glb: layers.glb, the layers as animations named original, mechanics, expression, "
+                    "network (and additive) of the input's rig, or of the input character with its meshes when it is glTF")
+        ->check(CLI::IsMember({"bvh", "glb"}))
+        ->capture_default_str();
     add_actor_option(cmd, o->actor);
     cmd->add_flag(
         "--render", o->render,
