@@ -5,7 +5,8 @@
 #   scripts/fuzz.sh all SECONDS        every target in turn, SECONDS each (what CI runs)
 #
 # Targets: bvh (the BVH file reader and writer), bvh_stream (the live stream's header and line
-# readers), model (the .dcm loader), config (YAML configs and --set), user_files (joint maps and
+# readers), asf_amc (CMU's skeleton and motion files), gltf (the glTF reader and writer), model
+# (the .dcm loader), config (YAML configs and --set), user_files (joint maps and
 # actor calibrations). Builds build-fuzz/ with
 # clang (scripts/setup.sh installs it), seeds a working corpus in build-fuzz/corpus/TARGET from the
 # project's own fixtures and ../shared/mocap, runs for SECONDS and prints executions, executions per
@@ -19,7 +20,7 @@ if [ $# -lt 2 ]; then sed -n '2,14p' "$0"; exit 2; fi
 target=$1 seconds=$2
 shift 2
 case "$seconds" in ''|*[!0-9]*) echo "fuzz.sh: error: SECONDS must be a whole number, got '$seconds'" >&2; exit 2 ;; esac
-targets=(bvh bvh_stream asf_amc model config user_files)
+targets=(bvh bvh_stream asf_amc gltf model config user_files)
 if [ "$target" = all ]; then
   for t in "${targets[@]}"; do "$0" "$t" "$seconds" "$@"; done
   exit 0
@@ -68,6 +69,16 @@ case "$target" in
       [ -f "$asf" ] || continue
       amc=$(ls "$(dirname "$asf")"/*.amc | head -1)
       { cat "$asf"; echo "%%AMC%%"; awk '/^[0-9]+$/ { if (++n > 5) exit } { print }' "$amc"; } > "$corpus/seed-$(basename "$amc" .amc)"
+    done ;;
+  gltf)
+    # Real clips cut to 10 frames, written as .glb and .gltf by the tool itself.
+    build_bin=$(ls build/bin/decouple 2>/dev/null || true)
+    for f in "$data"/neutral/02_01.bvh "$data"/bandai/neutral/dataset-1_dash_normal_001.bvh; do
+      [ -n "$build_bin" ] && [ -f "$f" ] || continue
+      awk 'BEGIN { m = 0 } /^Frames:/ { print "Frames: 10"; next } { print } /^Frame Time/ { m = 1; n = 0; next } m { if (++n >= 10) exit }' \
+        "$f" > "$build/seed-gltf.bvh"
+      "$build_bin" convert "$build/seed-gltf.bvh" -o "$corpus/seed-$(basename "$f" .bvh).glb" > /dev/null
+      "$build_bin" convert "$build/seed-gltf.bvh" -o "$corpus/seed-$(basename "$f" .bvh).gltf" > /dev/null
     done ;;
   model) cp tests/data/*.dcm "$corpus/" ;;
   user_files)

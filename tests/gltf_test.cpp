@@ -199,6 +199,8 @@ TEST(Gltf, DamagedFilesGetOneLineNamingTheElement) {
       {"huge_count", [](nlohmann::json& j) { j["accessors"][0]["count"] = 2000000000; }, "has 2000000000 elements"},
       {"bad_interpolation", [](nlohmann::json& j) { j["animations"][0]["samplers"][1]["interpolation"] = "SMOOTH"; }, ""},
       {"cycle", [](nlohmann::json& j) { j["nodes"][3]["children"] = {1}; }, ""},
+      // An accessor without a buffer view is all zeros: rotations of length 0.
+      {"zero_rotation", [](nlohmann::json& j) { j["accessors"][2].erase("bufferView"); }, "channel 1: key 0 is no rotation (length 0)"},
       {"uneven_scale",
        [](nlohmann::json& j) {
          j["nodes"][0]["scale"] = {0.01, 0.02, 0.01};

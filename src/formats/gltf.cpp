@@ -62,7 +62,11 @@ bool keep_image_bytes(tinygltf::Image* image, const int, std::string*, std::stri
 }
 
 // External buffers and images through the project's capped reader.
-bool read_whole_file(std::vector<unsigned char>* out, std::string* err, const std::string& path, void*) {
+bool read_whole_file(std::vector<unsigned char>* out, std::string* err, const std::string& path, void* user) {
+  if (user != nullptr) {  // parsed from memory: nothing beside it to read
+    if (err) *err = "refers to the external file " + quoted(path) + ", and a glTF read from memory has none";
+    return false;
+  }
   Result<std::string> bytes = read_file(path);
   if (!bytes) {
     if (err) *err = bytes.status().message();
@@ -72,17 +76,17 @@ bool read_whole_file(std::vector<unsigned char>* out, std::string* err, const st
   return true;
 }
 
-Result<tinygltf::Model> load_model(const std::string& path) {
-  Result<std::string> bytes = read_file(path);
-  if (!bytes) return bytes.status().error();
-  const std::string& data = bytes.value();
+// The document in `data` (a .glb or .gltf file's bytes) named `path` in messages; external
+// buffers and images are read relative to `base` ("" : none may be external).
+Result<tinygltf::Model> parse_model(const std::string& data, const std::string& path, const std::string& base) {
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(keep_image_bytes, nullptr);
-  tinygltf::FsCallbacks callbacks{&tinygltf::FileExists, &tinygltf::ExpandFilePath, &read_whole_file, &tinygltf::WriteWholeFile, nullptr};
+  static int in_memory = 0;
+  tinygltf::FsCallbacks callbacks{&tinygltf::FileExists, &tinygltf::ExpandFilePath, &read_whole_file, &tinygltf::WriteWholeFile,
+                                  base.empty() ? static_cast<void*>(&in_memory) : nullptr};
   loader.SetFsCallbacks(callbacks);
   tinygltf::Model model;
   std::string err, warn;
-  const std::string base = fs::path(path).parent_path().string();
   const bool binary = data.size() >= 4 && std::memcmp(data.data(), "glTF", 4) == 0;
   if (data.size() > static_cast<std::size_t>(std::numeric_limits<unsigned int>::max()))
     return error_at(path, "too large for a glTF file (" + std::to_string(data.size()) + " bytes)");
@@ -93,6 +97,12 @@ Result<tinygltf::Model> load_model(const std::string& path) {
   if (model.nodes.size() > kMaxNodes)
     return error_at(path, std::to_string(model.nodes.size()) + " nodes, more than the " + std::to_string(kMaxNodes) + " read");
   return model;
+}
+
+Result<tinygltf::Model> load_model(const std::string& path) {
+  Result<std::string> bytes = read_file(path);
+  if (!bytes) return bytes.status().error();
+  return parse_model(bytes.value(), path, fs::path(path).parent_path().string());
 }
 
 // A node's local transform with uniform scale (all this module represents).
@@ -399,7 +409,11 @@ Eigen::Vector4d Track::at(double t) const {
     const double s2 = s * s, s3 = s2 * s;
     Eigen::Vector4d v = (2 * s3 - 3 * s2 + 1) * value(k, 1) + (s3 - 2 * s2 + s) * dt * value(k, 2) + (-2 * s3 + 3 * s2) * value(k + 1, 1) +
                         (s3 - s2) * dt * value(k + 1, 0);
-    if (rotation) v.normalize();
+    if (rotation) {
+      // Tangents that cancel the keys leave no rotation to normalise: hold the nearer key.
+      if (v.norm() < 1e-9) return value(s < 0.5 ? k : k + 1, 1).normalized();
+      v.normalize();
+    }
     return v;
   }
   if (!rotation) return (1 - s) * value(k, 0) + s * value(k + 1, 0);
@@ -439,6 +453,15 @@ Result<Track> read_track(const tinygltf::Model& model, const tinygltf::Animation
   const std::size_t expected = track.times.size() * (track.kind == Track::kCubic ? 3 : 1) * track.width;
   if (track.values.size() != expected)
     return where(std::to_string(track.values.size() / track.width) + " values for " + std::to_string(track.times.size()) + " key times");
+  if (rotation) {
+    // A key of length zero is no rotation (normalising it would make NaNs of every joint below).
+    const int per_key = track.kind == Track::kCubic ? 3 : 1, mid = track.kind == Track::kCubic ? 1 : 0;
+    for (std::size_t k = 0; k < track.times.size(); ++k) {
+      const double* q = &track.values[(k * per_key + mid) * 4];
+      if (std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]) < 1e-6)
+        return where("key " + std::to_string(k) + " is no rotation (length 0)");
+    }
+  }
   return track;
 }
 
@@ -569,10 +592,9 @@ Result<Skeleton> skeleton_of(const tinygltf::Model& model, const SkeletonNodes& 
 
 }  // namespace
 
-Result<Clip> read_gltf(const std::string& path, const GltfReadOptions& options) {
-  Result<tinygltf::Model> loaded = load_model(path);
-  if (!loaded) return loaded.status().error();
-  const tinygltf::Model& model = loaded.value();
+namespace {
+
+Result<Clip> clip_of(const tinygltf::Model& model, const std::string& path, const GltfReadOptions& options) {
   Result<int> animation = pick_animation(model, options.animation, path);
   if (!animation) return animation.status().error();
   Result<SkeletonNodes> found = find_skeleton(model, animation.value(), path);
@@ -621,7 +643,30 @@ Result<Clip> read_gltf(const std::string& path, const GltfReadOptions& options) 
       }
     }
   }
+  // Scales multiply down the tree: lengths past float32 (what glTF stores) are no body's.
+  constexpr double kMaxLength = 1e30;
+  for (const Eigen::Vector3d& t : clip.translations)
+    if (!(t.cwiseAbs().maxCoeff() <= kMaxLength))
+      return error_at(path, "the node scales make a joint translation of " + number_text(t.norm()) + ", past any body");
+  for (const Joint& joint : clip.skeleton.joints)
+    if (!(joint.offset.cwiseAbs().maxCoeff() <= kMaxLength) || (joint.end_site && !(joint.end_site->cwiseAbs().maxCoeff() <= kMaxLength)))
+      return error_at(
+          path, "the node scales make the offset of " + quoted(joint.name) + " " + number_text(joint.offset.norm()) + ", past any body");
   return clip;
+}
+
+}  // namespace
+
+Result<Clip> read_gltf(const std::string& path, const GltfReadOptions& options) {
+  Result<tinygltf::Model> model = load_model(path);
+  if (!model) return model.status().error();
+  return clip_of(model.value(), path, options);
+}
+
+Result<Clip> parse_gltf(const std::string& bytes, const std::string& source_name, const GltfReadOptions& options) {
+  Result<tinygltf::Model> model = parse_model(bytes, source_name, "");
+  if (!model) return model.status().error();
+  return clip_of(model.value(), source_name, options);
 }
 
 namespace {
@@ -683,7 +728,7 @@ struct Targets {
 
 // One animation of `clip` into `model`: a LINEAR rotation channel per joint, a translation
 // channel per joint with position channels, values in the target nodes' own frames.
-void add_animation(tinygltf::Model& model, BufferWriter& writer, const std::string& name, const Clip& clip, const Targets& to) {
+Status add_animation(tinygltf::Model& model, BufferWriter& writer, const std::string& name, const Clip& clip, const Targets& to) {
   tinygltf::Animation anim;
   anim.name = name;
   anim.extras = extras_with({{"frame_time", tinygltf::Value(clip.frame_time)}});
@@ -722,10 +767,14 @@ void add_animation(tinygltf::Model& model, BufferWriter& writer, const std::stri
       const Eigen::Vector3d local =
           j == 0 ? Eigen::Vector3d(below.t + below.s * (below.r * world)) : Eigen::Vector3d(world / to.parent_scale[j]);
       t.insert(t.end(), {static_cast<float>(local.x()), static_cast<float>(local.y()), static_cast<float>(local.z())});
+      if (!std::isfinite(t.back()) || !std::isfinite(t[t.size() - 2]) || !std::isfinite(t[t.size() - 3]))
+        return Error{"the translation of " + quoted(clip.skeleton.joints[j].name) + " at frame " + std::to_string(f) +
+                     " does not fit glTF's 32-bit floats"};
     }
     channel(j, "translation", t, TINYGLTF_TYPE_VEC3, 3);
   }
   model.animations.push_back(std::move(anim));
+  return Status::success();
 }
 
 std::string channels_text(const Joint& joint) {
@@ -879,7 +928,8 @@ Status write_gltf(const std::vector<GltfAnimation>& animations, const std::strin
     to = skeleton_model(model, writer, first.skeleton);
   }
   model.asset.generator = "Decouple";
-  for (const GltfAnimation& a : animations) add_animation(model, writer, a.name, *a.clip, to);
+  for (const GltfAnimation& a : animations)
+    if (Status s = add_animation(model, writer, a.name, *a.clip, to); !s.ok()) return located(path, s.error());
   model.buffers[0].uri.clear();
   std::ostringstream out;
   tinygltf::TinyGLTF gltf;

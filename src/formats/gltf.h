@@ -46,6 +46,10 @@ bool is_gltf_path(const std::string& path);
 /// allocated.
 Result<Clip> read_gltf(const std::string& path, const GltfReadOptions& options = {});
 
+/// read_gltf on a file's bytes (`source_name` in messages); a document that refers to external
+/// buffers or images is refused, since there is nothing beside it to read.
+Result<Clip> parse_gltf(const std::string& bytes, const std::string& source_name, const GltfReadOptions& options = {});
+
 /// The names of the animations in the glTF file at `path`, in file order.
 Result<std::vector<std::string>> gltf_animation_names(const std::string& path);
 
