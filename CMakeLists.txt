@@ -71,6 +71,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(TinyGLTF REQUIRED)  # glTF 2.0 (src/formats; Debian: libtinygltf-dev)
+find_package(assimp 5 REQUIRED)  # FBX in (src/formats; Debian: libassimp-dev)
 
 include(cmake/layers.cmake)
 add_subdirectory(src)

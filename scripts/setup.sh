@@ -33,6 +33,7 @@ packages=(
   cmake g++ make pkg-config git
   libeigen3-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libtinygltf-dev  # glTF 2.0 in and out (src/formats): keeps a character's meshes, skins and textures as they are
+  libassimp-dev    # FBX in (src/formats/fbx.cpp): read by assimp, handed to the glTF reader
   libgtest-dev libgmock-dev libbenchmark-dev
   libopenblas0-openmp
   libcairo2-dev

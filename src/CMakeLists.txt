@@ -12,7 +12,7 @@ decouple_library(motion
 
 # Clip files of other tools: glTF 2.0 (tinygltf, which keeps a character's meshes, skins,
 # materials and textures as they are when its animations are replaced) and FBX (assimp).
-decouple_library(formats SOURCES formats/clip_files.cpp formats/gltf.cpp DEPENDS motion core LIBRARIES TinyGLTF::TinyGLTF)
+decouple_library(formats SOURCES formats/clip_files.cpp formats/fbx.cpp formats/gltf.cpp DEPENDS motion core LIBRARIES TinyGLTF::TinyGLTF assimp::assimp)
 
 # The synthetic corpus with ground truth (training data and tests; never the runtime).
 decouple_library(synth

@@ -136,6 +136,12 @@ if(DECOUPLE_BUILD_TESTS)
                        -- ${PROJECT_BINARY_DIR}/bin/decouple "${DECOUPLE_DATA_DIR}" ${CMAKE_CURRENT_BINARY_DIR}/blender-addon)
       set_tests_properties(blender.addon PROPERTIES TIMEOUT 600 ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python"
                            PASS_REGULAR_EXPRESSION "blender add-on: all checks passed")
+      # glTF and FBX from Blender's own exporters read back, and a skinned character split into
+      # layers.glb imported back into Blender (issue 28).
+      add_test(NAME blender.exports
+               COMMAND ${DECOUPLE_BLENDER} -b --factory-startup --python-exit-code 1 --python ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_exports.py
+                       -- ${PROJECT_BINARY_DIR}/bin/decouple "${DECOUPLE_DATA_DIR}" ${CMAKE_CURRENT_BINARY_DIR}/blender-exports)
+      set_tests_properties(blender.exports PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESSION "blender exports: all checks passed")
       set(scripts ${CMAKE_CURRENT_BINARY_DIR}/blender-scripts)
       add_test(NAME blender.install
                COMMAND ${CMAKE_COMMAND} -E env --unset=PYTHONPATH --unset=DECOUPLE_MODEL BLENDER_USER_SCRIPTS=${scripts}

@@ -303,6 +303,8 @@ check split-glb 0 'layers.glb \(original, mechanics, expression, network\)' "$bi
 check split-glb-mechanics-as-bvh 0 '^\| all joints \| [0-9.e+-]+ \| ([0-9.]+e-(0[5-9]|[1-9][0-9])|0) \|' sh -c "\"$bin\" split \"$model\" \"$clip\" --out \"$tmp/sb\" > /dev/null && \"$bin\" convert \"$tmp/sg/layers.glb\" --animation mechanics -o \"$tmp/sgm.bvh\" > /dev/null && \"$bin\" compare \"$tmp/sb/mechanics.bvh\" \"$tmp/sgm.bvh\""
 check split-glb-input 0 "sgg: mechanics.bvh" "$bin" split "$model" "$tmp/out.glb" --out "$tmp/sgg"
 check split-format-unknown 105 "--format: fbx not in" "$bin" split "$model" "$clip" --format fbx --out "$tmp/sx"
+printf 'Kaydara FBX Binary  \0\x1a\0broken' > "$tmp/broken.fbx"
+check fbx-broken 1 "broken.fbx: error: not a readable FBX file" "$bin" info "$tmp/broken.fbx"
 check glb-missing-animation 1 "out.glb: error: has no animation 'run'" "$bin" info "$tmp/out.glb" --animation run
 check modulate-to-fbx-refused 1 "out.FBX: error: clips are written as BVH \\(\\.bvh\\) or glTF \\(\\.glb, \\.gltf\\), and '.fbx' names another format" "$bin" modulate "$model" "$clip" --gain 0.5 -o "$tmp/out.FBX"
 check convert-refused-writes-nothing 1 '^absent$' sh -c "test -e \"$tmp/out.FBX\" && echo present || echo absent; exit 1"

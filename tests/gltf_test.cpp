@@ -151,19 +151,23 @@ TEST(Gltf, SamplersAndTheTransformAboveTheSkeletonAreRead) {
   ASSERT_EQ(c.num_joints(), 2);
   EXPECT_EQ(c.skeleton.joints[1].name, "Head");
   ASSERT_TRUE(c.skeleton.joints[1].end_site.has_value());
-  // Armature: centimetres to metres and Z up to Y up, folded into the root.
-  EXPECT_NEAR((c.skeleton.joints[1].offset - Eigen::Vector3d(0, 0, 0.6)).norm(), 0.0, 1e-9);
-  EXPECT_NEAR((*c.skeleton.joints[1].end_site - Eigen::Vector3d(0, 0, 0.2)).norm(), 0.0, 1e-9);
+  // Armature: centimetres to metres and Z up to Y up, folded into the root; offsets are in the
+  // world's directions at rest (the zero pose is the rest pose, as in BVH): the head above the
+  // hips, its end above it.
+  EXPECT_NEAR((c.skeleton.joints[1].offset - Eigen::Vector3d(0, 0.6, 0)).norm(), 0.0, 1e-9);
+  EXPECT_NEAR((*c.skeleton.joints[1].end_site - Eigen::Vector3d(0, 0.2, 0)).norm(), 0.0, 1e-9);
   // CUBICSPLINE: from 0 (out tangent 200 cm/s) to 100 cm; at s = 0.5 the Hermite basis gives
   // 0.125 * 200 + 0.5 * 100 = 75 cm along the rig's X, which the Armature leaves on X.
   EXPECT_NEAR(c.root_position(1).x(), 0.75, 1e-6);
   EXPECT_NEAR(c.root_position(2).x(), 1.0, 1e-6);
   EXPECT_NEAR(c.root_position(0).norm(), 0.0, 1e-6);
-  // LINEAR rotation of Hips: identity to 90 degrees about Z, halfway 45 degrees, after the
-  // Armature's -90 degrees about X.
+  // LINEAR rotation of Hips: identity to 90 degrees about the rig's Z, halfway 45 degrees, as a
+  // turn from the rest pose in the world: about the world's Y (the Armature's -90 degrees about X
+  // takes the rig's Z there).
   const Quat armature(Eigen::AngleAxisd(-kPi / 2, Eigen::Vector3d::UnitX()));
   const Quat half(Eigen::AngleAxisd(kPi / 4, Eigen::Vector3d::UnitZ()));
-  EXPECT_LT(angle_between(c.rotation(1, 0), armature * half) * kDegreesPerRadian, 1e-4);
+  EXPECT_LT(angle_between(c.rotation(1, 0), armature * half * armature.conjugate()) * kDegreesPerRadian, 1e-4);
+  EXPECT_LT(angle_between(c.rotation(1, 0), Quat(Eigen::AngleAxisd(kPi / 4, Eigen::Vector3d::UnitY()))) * kDegreesPerRadian, 1e-4);
   // STEP rotation of Head: the first key until the second.
   EXPECT_LT(angle_between(c.rotation(1, 1), Quat::Identity()) * kDegreesPerRadian, 1e-6);
   EXPECT_LT(angle_between(c.rotation(2, 1), Quat(Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitX()))) * kDegreesPerRadian, 1e-4);

@@ -1,5 +1,6 @@
 #include "formats/clip_files.h"
 
+#include "formats/fbx.h"
 #include "motion/bvh.h"
 
 #include <filesystem>
@@ -8,6 +9,7 @@ namespace decouple {
 
 Result<Clip> read_clip_file(const std::string& path, const ClipFileOptions& options) {
   if (is_gltf_path(path)) return read_gltf(path, options.gltf);
+  if (is_fbx_path(path)) return read_fbx(path, options.gltf);
   return read_clip(path, options.amc);
 }
 

@@ -1,7 +1,7 @@
 #pragma once
 // Every clip file the command line reads and writes, chosen by the file name's extension (any
-// case): BVH, CMU's ASF/AMC (in), glTF 2.0 (.gltf, .glb). Training data sets read BVH and AMC
-// only (motion/asf_amc.h).
+// case): BVH, CMU's ASF/AMC (in), glTF 2.0 (.gltf, .glb), FBX (in). Training data sets read BVH
+// and AMC only (motion/asf_amc.h).
 
 #include "core/result.h"
 #include "formats/gltf.h"
@@ -18,7 +18,7 @@ struct ClipFileOptions {
   GltfReadOptions gltf;
 };
 
-/// The clip in `path`: BVH, AMC (with its ASF) or glTF, by extension.
+/// The clip in `path`: BVH, AMC (with its ASF), glTF or FBX, by extension.
 Result<Clip> read_clip_file(const std::string& path, const ClipFileOptions& options = {});
 
 /// Writes `clip` to `path` as the extension says: .bvh (or any name that is not another format's)

@@ -64,6 +64,13 @@ bool keep_image_bytes(tinygltf::Image* image, const int, std::string*, std::stri
 // External buffers and images through the project's capped reader.
 bool read_whole_file(std::vector<unsigned char>* out, std::string* err, const std::string& path, void* user) {
   if (user != nullptr) {  // parsed from memory: nothing beside it to read
+    // An external texture is not needed for a clip (FBX scenes handed over from memory name
+    // theirs): it reads as empty. A missing buffer is refused.
+    const std::string ext = lower_extension(path);
+    if (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".webp" || ext == ".ktx2" || ext == ".tga" || ext == ".bmp") {
+      out->clear();
+      return true;
+    }
     if (err) *err = "refers to the external file " + quoted(path) + ", and a glTF read from memory has none";
     return false;
   }
@@ -261,6 +268,10 @@ struct SkeletonNodes {
   std::vector<double> scale;       ///< world scale of each node's frame (its own scale included)
   std::vector<int> end_site;       ///< node of each joint's End Site, or -1
   Trs above;                       ///< world transform of the root's parent
+  /// Each node's world rotation at rest (its own rest rotation and those above it included).
+  std::vector<Quat> rest_world;
+  /// The rest world rotation of joint j's parent frame (the transform above, for the root).
+  Quat parent_rest(std::size_t j) const { return j == 0 ? above.r : rest_world[parent[j]]; }
 };
 
 // The animation `options` names: its index, -1 when the file has none.
@@ -279,6 +290,43 @@ Result<int> pick_animation(const tinygltf::Model& model, const std::string& name
   std::string names;
   for (std::size_t i = 0; i < model.animations.size() && i < 8; ++i) names += (i ? ", " : "") + quoted(model.animations[i].name);
   return error_at(path, "has no animation " + quoted(name) + " (it has " + std::to_string(model.animations.size()) + ": " + names + ")");
+}
+
+// Whether `node` keeps one pose through `anim`: every key of every channel on it equal (a
+// channel that cannot be read counts as moving; its error comes when the clip is read).
+bool holds_still(const tinygltf::Model& model, const tinygltf::Animation& anim, int node) {
+  for (std::size_t c = 0; c < anim.channels.size(); ++c) {
+    const tinygltf::AnimationChannel& ch = anim.channels[c];
+    if (ch.target_node != node) continue;
+    if (ch.sampler < 0 || ch.sampler >= static_cast<int>(anim.samplers.size())) return false;
+    const int width = ch.target_path == "rotation" ? 4 : ch.target_path == "weights" ? 0 : 3;
+    if (width == 0) continue;
+    Result<std::vector<double>> v = read_accessor(model, anim.samplers[ch.sampler].output, width, At{"", ""});
+    if (!v) return false;
+    for (std::size_t k = width; k < v.value().size(); ++k)
+      if (std::abs(v.value()[k] - v.value()[k % width]) > 1e-6 * (1.0 + std::abs(v.value()[k % width]))) return false;
+  }
+  return true;
+}
+
+// The pose a node above the skeleton holds in `anim` (holds_still: its keys are all alike), in
+// place of its rest transform.
+void held_pose(const tinygltf::Model& model, const tinygltf::Animation& anim, int node, Trs& trs) {
+  for (const auto& ch : anim.channels) {
+    if (ch.target_node != node || ch.sampler < 0 || ch.sampler >= static_cast<int>(anim.samplers.size())) continue;
+    const bool rotation = ch.target_path == "rotation", translation = ch.target_path == "translation", scale = ch.target_path == "scale";
+    if (!rotation && !translation && !scale) continue;
+    Result<std::vector<double>> v = read_accessor(model, anim.samplers[ch.sampler].output, rotation ? 4 : 3, At{"", ""});
+    if (!v) continue;
+    const std::vector<double>& k = v.value();
+    const std::size_t first = anim.samplers[ch.sampler].interpolation == "CUBICSPLINE" ? (rotation ? 4 : 3) : 0;  // skip the in-tangent
+    if (rotation && Eigen::Vector4d(k[first], k[first + 1], k[first + 2], k[first + 3]).norm() > 1e-6)
+      trs.r = Quat(k[first + 3], k[first], k[first + 1], k[first + 2]).normalized();
+    if (translation) trs.t = Eigen::Vector3d(k[first], k[first + 1], k[first + 2]);
+    if (scale && k[first] > 0.0 && std::abs(k[first] - k[first + 1]) <= 1e-5 * k[first] &&
+        std::abs(k[first] - k[first + 2]) <= 1e-5 * k[first])
+      trs.s = k[first];
+  }
 }
 
 // The nodes the skeleton is made of: the largest skin's joints, else the animation's targets;
@@ -319,11 +367,22 @@ Result<std::vector<int>> skeleton_members(const tinygltf::Model& model, int anim
                                 " are in different trees");
     common.resize(k);
   }
-  const int root = common.back();
+  int root = common.back();
   std::vector<char> member(n, 0);
   member[root] = 1;
   for (const int s : seeds)
     for (int p = s; p != root; p = parent[p]) member[p] = 1;
+  // Without a skin, an object node over the bones (FBX's and Blender's armature) is keyed as
+  // they are; while the top node holds still above a single child, it is the transform above
+  // the skeleton, not a joint.
+  while (!skin && animation >= 0 && holds_still(model, model.animations[animation], root)) {
+    int only = -1, count = 0;
+    for (const int c : model.nodes[root].children)
+      if (member[c]) only = c, ++count;
+    if (count != 1) break;
+    member[root] = 0;
+    root = only;
+  }
   // Depth-first from the root, parents before children, in the file's order of children.
   std::vector<int> order, stack{root};
   while (!stack.empty()) {
@@ -352,6 +411,11 @@ Result<SkeletonNodes> find_skeleton(const tinygltf::Model& model, int animation,
   for (int p = parent[s.nodes[0]]; p != -1; p = parent[p]) {
     Result<Trs> t = node_trs(model.nodes[p], node_where(path, p, model));
     if (!t) return t.status().error();
+    if (animation >= 0) {
+      if (!holds_still(model, model.animations[animation], p))
+        return node_where(path, p, model)("moves in the animation, above the skeleton's root; key its motion on the root joint");
+      held_pose(model, model.animations[animation], p, t.value());
+    }
     s.above = t.value().then(s.above);
   }
   std::map<std::string, int> used;
@@ -362,6 +426,7 @@ Result<SkeletonNodes> find_skeleton(const tinygltf::Model& model, int animation,
     s.rest.push_back(t.value());
     s.parent.push_back(j == 0 ? -1 : index.at(parent[node]));
     s.scale.push_back((j == 0 ? s.above.s : s.scale[s.parent[j]]) * t.value().s);
+    s.rest_world.push_back((s.parent_rest(j) * t.value().r).normalized());
     std::string name = model.nodes[node].name.empty() ? "node" + std::to_string(node) : model.nodes[node].name;
     if (used.count(name)) name += "_" + std::to_string(node);
     used[name] = node;
@@ -528,12 +593,33 @@ Result<double> frame_time_of(const JointTracks& jt, double fps, const tinygltf::
       if (longest->times[k] - longest->times[k - 1] > 1e-6) steps.push_back(longest->times[k] - longest->times[k - 1]);
   if (steps.empty()) return 1.0 / 30.0;
   std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
-  const double rate = 1.0 / steps[steps.size() / 2];
+  double step = steps[steps.size() / 2];
+  // Evenly keyed (the median step spans the track to within 1 %): the span over the count is
+  // exact to float32's rounding of one time, where single steps are off by one rounding each.
+  const double span = longest->times.back() - longest->times.front();
+  const double keys = static_cast<double>(longest->times.size() - 1);
+  if (std::abs(step * keys - span) <= 0.01 * span) step = span / keys;
+  // A whole rate only when the keys are that rate: 120.00048 Hz (a BVH's 0.0083333 s) stays,
+  // or the last frames would drift off their keys.
+  const double rate = 1.0 / step;
   const double whole = std::round(rate);
-  const double frame_time = std::abs(rate - whole) <= 1e-3 * rate && whole >= 1.0 ? 1.0 / whole : 1.0 / rate;
+  const double frame_time = std::abs(rate - whole) <= 1e-6 * rate && whole >= 1.0 ? 1.0 / whole : step;
   if (!(frame_time >= kMinFrameTime && frame_time <= kMaxFrameTime))
     return error_at(path, "key interval " + number_text(1.0 / rate) + " s is not a frame time (1e-5 to 60 s)");
   return frame_time;
+}
+
+// Whether a translation track leaves `rest` by more than `size` * 1e-5 (exporters key every
+// bone's translation, most of them constant up to their float noise, which grows with the
+// skeleton's size: those joints keep their OFFSET and get no position channels).
+bool moves_from(const Track& track, const Eigen::Vector3d& rest, double size) {
+  const double tolerance = 1e-5 * size;
+  const int per_key = track.kind == Track::kCubic ? 3 : 1, mid = track.kind == Track::kCubic ? 1 : 0;
+  for (std::size_t k = 0; k < track.times.size(); ++k) {
+    const double* v = &track.values[(k * per_key + mid) * 3];
+    if ((Eigen::Vector3d(v[0], v[1], v[2]) - rest).norm() > tolerance) return true;
+  }
+  return false;
 }
 
 // The BVH channels a joint gets: those this module wrote, else positions where the file
@@ -570,6 +656,8 @@ namespace {
 // transform above it), channels, End Sites; lengths multiplied by `unit`.
 Result<Skeleton> skeleton_of(const tinygltf::Model& model, const SkeletonNodes& s, const JointTracks& jt, double unit,
                              const std::string& path) {
+  double size = 0.0;  // the longest bone, the scale of the skeleton's own rounding
+  for (const Trs& rest : s.rest) size = std::max(size, rest.t.norm());
   Skeleton sk;
   for (std::size_t j = 0; j < s.nodes.size(); ++j) {
     const tinygltf::Node& node = model.nodes[s.nodes[j]];
@@ -577,12 +665,13 @@ Result<Skeleton> skeleton_of(const tinygltf::Model& model, const SkeletonNodes& 
     joint.name = s.names[j];
     joint.parent = s.parent[j];
     const double above = j == 0 ? 1.0 : s.scale[s.parent[j]];
-    joint.offset = unit * (j == 0 ? s.above.then(s.rest[0]).t : above * s.rest[j].t);
-    joint.channels = channels_of(node, j == 0, jt.translation[j] != nullptr);
+    // In the world's directions at rest, as BVH has them (see read_gltf's comment).
+    joint.offset = unit * (j == 0 ? s.above.then(s.rest[0]).t : Eigen::Vector3d(above * (s.parent_rest(j) * s.rest[j].t)));
+    joint.channels = channels_of(node, j == 0, jt.translation[j] != nullptr && moves_from(*jt.translation[j], s.rest[j].t, size));
     if (s.end_site[j] >= 0) {
       Result<Trs> e = node_trs(model.nodes[s.end_site[j]], node_where(path, s.end_site[j], model));
       if (!e) return e.status().error();
-      joint.end_site = unit * s.scale[j] * e.value().t;
+      joint.end_site = unit * s.scale[j] * (s.rest_world[j] * e.value().t);
     }
     sk.joints.push_back(std::move(joint));
   }
@@ -633,13 +722,14 @@ Result<Clip> clip_of(const tinygltf::Model& model, const std::string& path, cons
         local.r = Quat(q[3], q[0], q[1], q[2]).normalized();
       }
       if (jt.translation[j]) local.t = jt.translation[j]->at(t).head<3>();
+      // The rotation from the rest pose, in the parent's rest frame: L = P r R^-1 with P the
+      // parent's rest world rotation and R this joint's, so all-zero rotations are the rest pose.
+      const Quat parent = s.parent_rest(j);
+      clip.rotation(f, j) = (parent * local.r * s.rest_world[j].conjugate()).normalized();
       if (j == 0) {
-        const Trs world = s.above.then(local);
-        clip.rotation(f, 0) = world.r;
-        if (clip.translation_slot[0] >= 0) clip.set_local_translation(f, 0, unit * world.t);
-      } else {
-        clip.rotation(f, j) = local.r;
-        if (clip.translation_slot[j] >= 0) clip.set_local_translation(f, j, unit * s.scale[s.parent[j]] * local.t);
+        if (clip.translation_slot[0] >= 0) clip.set_local_translation(f, 0, unit * s.above.then(local).t);
+      } else if (clip.translation_slot[j] >= 0) {
+        clip.set_local_translation(f, j, unit * s.scale[s.parent[j]] * (parent * local.t));
       }
     }
   }
@@ -723,6 +813,9 @@ struct Targets {
   std::vector<int> node;
   Trs above;
   std::vector<double> parent_scale;
+  /// Per joint, the rest world rotations of its parent's frame and its own (identity for a
+  /// skeleton written from a clip): a clip's rotations are from the rest pose.
+  std::vector<Quat> parent_rest, rest_world;
   double unit = 1.0;
 };
 
@@ -753,7 +846,8 @@ Status add_animation(tinygltf::Model& model, BufferWriter& writer, const std::st
     q.reserve(static_cast<std::size_t>(clip.num_frames) * 4);
     Quat previous = Quat::Identity();
     for (int f = 0; f < clip.num_frames; ++f) {
-      Quat r = j == 0 ? (below.r * clip.rotation(f, 0)).normalized() : clip.rotation(f, j);
+      // Back into the node's own frame: r = P^-1 L R (read_gltf's L = P r R^-1).
+      Quat r = (to.parent_rest[j].conjugate() * clip.rotation(f, j) * to.rest_world[j]).normalized();
       if (r.dot(previous) < 0.0) r.coeffs() = -r.coeffs();  // the same rotation, so slerp takes the short way
       previous = r;
       q.insert(q.end(), {static_cast<float>(r.x()), static_cast<float>(r.y()), static_cast<float>(r.z()), static_cast<float>(r.w())});
@@ -764,8 +858,8 @@ Status add_animation(tinygltf::Model& model, BufferWriter& writer, const std::st
     t.reserve(static_cast<std::size_t>(clip.num_frames) * 3);
     for (int f = 0; f < clip.num_frames; ++f) {
       const Eigen::Vector3d world = clip.local_translation(f, j) / to.unit;
-      const Eigen::Vector3d local =
-          j == 0 ? Eigen::Vector3d(below.t + below.s * (below.r * world)) : Eigen::Vector3d(world / to.parent_scale[j]);
+      const Eigen::Vector3d local = j == 0 ? Eigen::Vector3d(below.t + below.s * (below.r * world))
+                                           : Eigen::Vector3d(to.parent_rest[j].conjugate() * world / to.parent_scale[j]);
       t.insert(t.end(), {static_cast<float>(local.x()), static_cast<float>(local.y()), static_cast<float>(local.z())});
       if (!std::isfinite(t.back()) || !std::isfinite(t[t.size() - 2]) || !std::isfinite(t[t.size() - 3]))
         return Error{"the translation of " + quoted(clip.skeleton.joints[j].name) + " at frame " + std::to_string(f) +
@@ -813,6 +907,8 @@ Targets skeleton_model(tinygltf::Model& model, BufferWriter& writer, const Skele
     inverse_bind.insert(inverse_bind.end(), m, m + 16);
     to.node.push_back(j);
     to.parent_scale.push_back(1.0);
+    to.parent_rest.push_back(Quat::Identity());
+    to.rest_world.push_back(Quat::Identity());
   }
   for (int j = 0; j < joints; ++j) {
     if (!sk.joints[j].end_site) continue;
@@ -891,6 +987,8 @@ Result<Targets> character_targets(const tinygltf::Model& model, const Clip& clip
                       "the clip's root " + quoted(clip.skeleton.joints[0].name) + " is not the character's root " + quoted(s.names[0]));
     to.node.push_back(s.nodes[k]);
     to.parent_scale.push_back(k == 0 ? 1.0 : s.scale[s.parent[k]]);
+    to.parent_rest.push_back(s.parent_rest(k));
+    to.rest_world.push_back(s.rest_world[k]);
   }
   return to;
 }

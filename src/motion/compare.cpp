@@ -7,8 +7,12 @@
 namespace decouple {
 
 Result<std::vector<JointDifference>> compare_clips(const Clip& a, const Clip& b, const std::string& source_b) {
-  if (!a.skeleton.same_hierarchy(b.skeleton))
-    return error_at(source_b, "not the same skeleton: " + a.skeleton.hierarchy_differences(b.skeleton));
+  // The same joints in the same tree: channel orders may differ (a file's Euler order is its own
+  // layout; the rotations are compared as rotations, positions through the hierarchy).
+  bool same = a.num_joints() == b.num_joints();
+  for (int j = 0; same && j < a.num_joints(); ++j)
+    same = a.skeleton.joints[j].name == b.skeleton.joints[j].name && a.skeleton.joints[j].parent == b.skeleton.joints[j].parent;
+  if (!same) return error_at(source_b, "not the same skeleton: " + a.skeleton.hierarchy_differences(b.skeleton));
   if (a.num_frames != b.num_frames)
     return error_at(source_b, std::to_string(b.num_frames) + " frames where the first clip has " + std::to_string(a.num_frames));
   const GlobalPoses ga = forward_kinematics(a), gb = forward_kinematics(b);

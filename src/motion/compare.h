@@ -18,7 +18,7 @@ struct JointDifference {
 };
 
 /// Per joint of `a`, in skeleton order, then a last row "all joints". Error (naming `source_b`)
-/// when the clips differ in hierarchy or frame count.
+/// when the clips differ in joint names, parents or frame count (channel orders may differ).
 Result<std::vector<JointDifference>> compare_clips(const Clip& a, const Clip& b, const std::string& source_b);
 
 }  // namespace decouple
