@@ -178,8 +178,12 @@ find_program(DECOUPLE_CHROMIUM chromium)
 find_program(DECOUPLE_NODE node)
 if(DECOUPLE_BUILD_TESTS AND DECOUPLE_NPM AND DECOUPLE_NODE AND DECOUPLE_CHROMIUM)
   add_test(NAME viewer.browser COMMAND ${DECOUPLE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/viewer_test.mjs ${PROJECT_BINARY_DIR}/bin
-                                       ${PROJECT_BINARY_DIR}/viewer ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+                                       ${PROJECT_BINARY_DIR}/viewer ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
+                                       ${CMAKE_CURRENT_BINARY_DIR}/blender-exports/character-split/layers.glb)
   set_tests_properties(viewer.browser PROPERTIES TIMEOUT 180)
+  if(TEST blender.exports)
+    set_tests_properties(viewer.browser PROPERTIES DEPENDS blender.exports)  # it leaves the character's layers.glb
+  endif()
 elseif(DECOUPLE_BUILD_TESTS AND DEFINED ENV{CI})
   message(FATAL_ERROR "CI needs node, npm and chromium for the viewer's browser test (scripts/setup.sh installs them)")
 endif()

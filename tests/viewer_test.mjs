@@ -2,14 +2,16 @@
 // each skeleton is drawn (its colour is on the canvas), that scrubbing changes the picture, and
 // saves a screenshot; then on a split folder, that the legend shows and E*'s joints take the colour
 // of their activity A at the current frame.
-//   node tests/viewer_test.mjs BIN_DIR VIEWER_DIR OUTPUT_DIR SOURCE_DIR
+// Then split --format glb: layers.glb's animations play beside mechanics.bvh and match it; and a
+// skinned character's layers.glb (blender.exports leaves one) is drawn with its mesh.
+//   node tests/viewer_test.mjs BIN_DIR VIEWER_DIR OUTPUT_DIR SOURCE_DIR [CHARACTER_LAYERS_GLB]
 import { spawn, execFileSync } from 'node:child_process';
-import { copyFileSync, mkdtempSync, rmSync } from 'node:fs';
+import { copyFileSync, existsSync, mkdirSync, mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { createRequire } from 'node:module';
 
-const [binDir, viewerDir, outputDir, sourceDir] = process.argv.slice(2);
+const [binDir, viewerDir, outputDir, sourceDir, characterLayers] = process.argv.slice(2);
 const require = createRequire(join(viewerDir, 'package.json'));
 const { chromium } = require('playwright-core');
 
@@ -110,6 +112,56 @@ try {
     check(`B' alone is not the original at ${t} s`, mechanics > 1, `${mechanics} cm`);
   }
   await page.screenshot({ path: join(outputDir, 'viewer_activity_test.png') });
+
+  // The same split as one layers.glb: an animation per layer, beside the BVH mechanics.
+  execFileSync(join(binDir, 'decouple'), ['split', join(sourceDir, 'tests', 'data', 'golden_v1.dcm'), expressive, '--out', join(dir, 'glb'), '--format', 'glb']);
+  copyFileSync(join(dir, 'split', 'mechanics.bvh'), join(dir, 'glb', 'mechanics.bvh'));
+  await page.goto(await startViewer(join(dir, 'glb')));
+  await page.waitForFunction(() => window.viewer && (window.viewer.ready || window.viewer.error), null, { timeout: 30000 });
+  check('layers.glb loaded', await page.evaluate(() => window.viewer.ready), await page.evaluate(() => window.viewer.error));
+  const names = await page.evaluate(() => window.viewer.clips.map((c) => c.name));
+  check('an entry per layer', ['original', 'mechanics', 'expression', 'network'].every((n) => names.includes(`layers.glb: ${n}`)), JSON.stringify(names));
+  check("layers.glb's expression has coloured joints", await page.evaluate(() => window.viewer.clips.find((c) => c.name === 'layers.glb: expression').balls.length > 20));
+  for (const t of [0.5, 1.7]) {
+    await page.evaluate((x) => { window.viewer.playing = false; window.viewer.setTime(x); }, t);
+    const off = await page.evaluate(() => window.viewer.jointDistance('layers.glb: mechanics', 'mechanics.bvh'));
+    check(`layers.glb's mechanics is mechanics.bvh at ${t} s`, off !== null && off < 0.05, `${off} cm`);
+  }
+  await page.screenshot({ path: join(outputDir, 'viewer_glb_test.png') });
+
+  // A skinned character (made by Blender in blender.exports): its mesh is drawn and animates.
+  if (characterLayers && existsSync(characterLayers)) {
+    const folder = join(dir, 'character');
+    mkdirSync(folder);
+    copyFileSync(characterLayers, join(folder, 'layers.glb'));
+    await page.goto(await startViewer(folder));
+    await page.waitForFunction(() => window.viewer && (window.viewer.ready || window.viewer.error), null, { timeout: 30000 });
+    check('character loaded', await page.evaluate(() => window.viewer.ready), await page.evaluate(() => window.viewer.error));
+    const meshes = await page.evaluate(() => { let n = 0; window.viewer.clips[0].group.traverse((o) => { if (o.isSkinnedMesh) n++; }); return n; });
+    check('the character has its skinned mesh', meshes === 1, `${meshes}`);
+    const shaded = () => page.evaluate(() => {
+      const gl = document.querySelector('canvas');
+      const c = document.createElement('canvas');
+      c.width = gl.width; c.height = gl.height;
+      const ctx = c.getContext('2d');
+      ctx.drawImage(gl, 0, 0);
+      const d = ctx.getImageData(0, 0, c.width, c.height).data;
+      let grey = 0, signature = 0;  // the mesh's lit grey (neither white background nor a skeleton's colour)
+      for (let i = 0; i < d.length; i += 4) {
+        if (Math.abs(d[i] - d[i + 1]) < 12 && Math.abs(d[i + 1] - d[i + 2]) < 12 && d[i] < 235 && d[i] > 40) { grey++; signature = (signature * 31 + i) % 1000000007; }
+      }
+      return { grey, signature };
+    });
+    await page.evaluate(() => { window.viewer.playing = false; window.viewer.setTime(0); });
+    const a = await shaded();
+    await page.evaluate(() => window.viewer.setTime(window.viewer.duration / 2));
+    const b = await shaded();
+    check('the mesh is drawn', a.grey > 500, JSON.stringify(a));
+    check('the mesh moves with the animation', a.signature !== b.signature);
+    await page.screenshot({ path: join(outputDir, 'viewer_character_test.png') });
+  } else if (characterLayers) {
+    console.log(`(no character: ${characterLayers} not found; blender.exports makes it)`);
+  }
 } catch (e) {
   failed++;
   console.log('FAILED', e.message);

@@ -1,4 +1,4 @@
-// `decouple view DIR`: serves the web viewer and the BVH files of DIR on localhost.
+// `decouple view DIR`: serves the web viewer and the BVH and glTF (.glb) files of DIR on localhost.
 //
 // A deliberately small HTTP/1.0 server: loopback only, GET only, one request at a time, files
 // from two roots (the built viewer and DIR), no paths with "..".
@@ -31,6 +31,7 @@ std::string content_type(const std::string& path) {
   if (ext == ".js") return "text/javascript; charset=utf-8";
   if (ext == ".json") return "application/json";
   if (ext == ".css") return "text/css";
+  if (ext == ".glb") return "model/gltf-binary";
   return "text/plain; charset=utf-8";
 }
 
@@ -83,16 +84,29 @@ Status run_view(const ViewOptions& o) {
     return error_at("view", "the viewer is not built in '" + o.viewer + "' (cmake --build build --target viewer)");
   std::vector<std::string> clips;
   for (const auto& e : fs::directory_iterator(o.dir))
-    if (e.is_regular_file() && e.path().extension() == ".bvh") clips.push_back(e.path().filename().string());
+    if (e.is_regular_file() && (e.path().extension() == ".bvh" || e.path().extension() == ".glb"))
+      clips.push_back(e.path().filename().string());
   std::sort(clips.begin(), clips.end());
-  if (clips.empty()) return error_at(o.dir, "no .bvh files to show");
+  if (clips.empty()) return error_at(o.dir, "no .bvh or .glb files to show");
   nlohmann::json listing = nlohmann::json::array();
-  for (const std::string& clip : clips) {
-    nlohmann::json entry = {{"name", clip}, {"url", "/clips/" + clip}};
-    // A clip's activity A per frame and joint (split writes expression.activity.csv) colours its joints.
-    const std::string activity = fs::path(clip).stem().string() + ".activity.csv";
+  // A clip's activity A per frame and joint (split writes expression.activity.csv) colours its joints.
+  auto with_activity = [&o](nlohmann::json entry, const std::string& layer) {
+    const std::string activity = layer + ".activity.csv";
     if (fs::is_regular_file(fs::path(o.dir) / activity)) entry["activity"] = "/clips/" + activity;
-    listing.push_back(entry);
+    return entry;
+  };
+  for (const std::string& clip : clips) {
+    if (fs::path(clip).extension() == ".bvh") {
+      listing.push_back(with_activity({{"name", clip}, {"url", "/clips/" + clip}}, fs::path(clip).stem().string()));
+      continue;
+    }
+    // A .glb shows each of its animations (split --format glb: one per layer), the mesh with it.
+    Result<std::vector<std::string>> animations = gltf_animation_names((fs::path(o.dir) / clip).string());
+    if (!animations) return animations.status();
+    for (std::size_t a = 0; a < animations.value().size(); ++a) {
+      const std::string& name = animations.value()[a];
+      listing.push_back(with_activity({{"name", clip + ": " + name}, {"url", "/clips/" + clip}, {"gltf", true}, {"animation", a}}, name));
+    }
   }
   const std::string listing_text = listing.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 
@@ -121,8 +135,11 @@ Status run_view(const ViewOptions& o) {
 
 void add_view_command(CLI::App& app, Reporter& reporter) {
   auto o = std::make_shared<ViewOptions>();
-  CLI::App* cmd = app.add_subcommand("view", "Serve the web viewer for the BVH files of a folder on localhost (e.g. a split's output)");
-  cmd->add_option("dir", o->dir, "Folder whose .bvh files to show side by side")->required()->check(CLI::ExistingDirectory);
+  CLI::App* cmd =
+      app.add_subcommand("view", "Serve the web viewer for the BVH and .glb files of a folder on localhost (e.g. a split's output)");
+  cmd->add_option("dir", o->dir, "Folder whose .bvh files and .glb animations to show side by side")
+      ->required()
+      ->check(CLI::ExistingDirectory);
   cmd->add_option("--port", o->port, "Port on 127.0.0.1 (0 picks a free one)")->capture_default_str()->check(CLI::Range(0, 65535));
   cmd->add_option("--viewer", o->viewer, "The built viewer (index.html, viewer.js, node_modules/three)")->capture_default_str();
   cmd->callback(reporter.callback([o] { return run_view(*o); }));

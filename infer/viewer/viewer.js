@@ -1,9 +1,11 @@
-// Plays the BVH clips the server lists (/clips.json) side by side, in sync: one clock for all,
+// Plays the BVH clips and .glb animations the server lists (/clips.json) side by side, in sync: one clock for all,
 // play/pause, a scrubber, speed, and a label per clip. A clip listed with an activity file (split's
 // expression.activity.csv: A per frame and joint) has a ball on each of its joints coloured by A at
 // the current frame, with a legend. window.viewer exposes the state for tests.
 import * as THREE from 'three';
 import { BVHLoader } from 'three/addons/loaders/BVHLoader.js';
+import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
+import * as SkeletonUtils from 'three/addons/utils/SkeletonUtils.js';
 
 const colours = [0x2a70bf, 0xd95f00, 0x29a04c, 0x9467bd, 0xd62728];
 const view = document.getElementById('view');
@@ -14,6 +16,11 @@ renderer.setClearColor(0xffffff);
 view.appendChild(renderer.domElement);
 const scene = new THREE.Scene();
 scene.add(new THREE.GridHelper(2000, 40, 0xcccccc, 0xe0e0e0));
+// Light for the meshes of glTF characters (skeletons are lines and need none).
+scene.add(new THREE.HemisphereLight(0xffffff, 0x888888, 1.2));
+const sun = new THREE.DirectionalLight(0xffffff, 0.8);
+sun.position.set(300, 600, 400);
+scene.add(sun);
 
 const state = { ready: false, clips: [], time: 0, duration: 0, playing: true, speed: 1, error: null };
 window.viewer = state;
@@ -64,12 +71,15 @@ state.jointColour = (index, name) => {
   return ball ? '#' + ball.material.color.getHexString() : null;
 };
 
+const hips = new THREE.Vector3();
 function setTime(t) {
   state.time = state.duration > 0 ? ((t % state.duration) + state.duration) % state.duration : 0;
   for (const c of state.clips) {
     c.mixer.setTime(Math.min(state.time, c.duration - 1e-6));
     // Follow the hips over the floor so a walking clip stays in its place beside the others.
-    c.group.position.set(c.slot - c.root.position.x, 0, -c.root.position.z);
+    c.group.updateMatrixWorld(true);
+    c.root.getWorldPosition(hips).sub(c.group.position);
+    c.group.position.set(c.slot - hips.x, 0, -hips.z);
     colourJoints(c);
   }
   document.getElementById('scrub').value = state.duration > 0 ? state.time / state.duration : 0;
@@ -78,6 +88,44 @@ function setTime(t) {
 }
 state.setTime = setTime;
 
+// Centimetres per file unit for a body `height` units tall: the common unit (mm, cm, m, inch,
+// foot) that makes it closest to 1.7 m, as the skeleton mapping guesses a rig's units
+// (exporters differ: Blender writes a BVH's centimetres as glTF metres).
+function centimetresPerUnit(height) {
+  let best = 100, miss = Infinity;
+  for (const cm of [0.1, 1, 100, 2.54, 30.48]) {
+    const m = Math.abs(Math.log((height * cm) / 170));
+    if (height > 0 && m < miss) { miss = m; best = cm; }
+  }
+  return best;
+}
+
+// One animation of a .glb (a skinned character or a skeleton): a copy of its scene per animation,
+// scaled to the viewer's centimetres (the file's own units when Decouple wrote it, else guessed
+// from the body's height at rest).
+const gltfFiles = new Map();
+async function loadGltf(entry) {
+  if (!gltfFiles.has(entry.url)) gltfFiles.set(entry.url, new GLTFLoader().loadAsync(entry.url));
+  const gltf = await gltfFiles.get(entry.url);
+  const model = SkeletonUtils.clone(gltf.scene);
+  const clip = gltf.animations[entry.animation];
+  const bones = [];
+  model.traverse((o) => { if (o.isBone) bones.push(o); });
+  const root = bones.find((b) => !b.parent || !b.parent.isBone) || model;
+  const ours = root.userData && root.userData.decouple;
+  const group = new THREE.Group();
+  group.add(model);
+  let scale = ours && ours.units_per_metre ? ours.units_per_metre : 0;
+  if (!scale) {
+    group.updateMatrixWorld(true);
+    const box = new THREE.Box3();
+    for (const b of bones) box.expandByPoint(b.getWorldPosition(new THREE.Vector3()));
+    scale = centimetresPerUnit(box.max.y - box.min.y);
+  }
+  group.scale.setScalar(scale);
+  return { group, root, bones, clip, mixerRoot: model };
+}
+
 let camera;
 async function load() {
   const list = await (await fetch('/clips.json')).json();
@@ -85,27 +133,37 @@ async function load() {
   const spacing = 150;  // cm between skeletons
   let tallest = 100;
   for (let i = 0; i < list.length; ++i) {
-    const text = await (await fetch(list[i].url)).text();
-    const bvh = loader.parse(text);
-    const root = bvh.skeleton.bones[0];
-    const group = new THREE.Group();
-    group.add(root);
-    const helper = new THREE.SkeletonHelper(root);
+    let root, group, bones, animation, mixerRoot;
+    if (list[i].gltf) {
+      ({ group, root, bones, clip: animation, mixerRoot } = await loadGltf(list[i]));
+    } else {
+      const bvh = loader.parse(await (await fetch(list[i].url)).text());
+      root = bvh.skeleton.bones[0];
+      bones = bvh.skeleton.bones;
+      animation = bvh.clip;
+      mixerRoot = root;
+      group = new THREE.Group();
+      group.add(root);
+    }
+    const helper = new THREE.SkeletonHelper(list[i].gltf ? group : root);
     helper.material.linewidth = 3;
     helper.material.color = new THREE.Color(colours[i % colours.length]);
     helper.material.vertexColors = false;
+    helper.material.depthTest = false;  // drawn over a character's mesh
     scene.add(group, helper);
-    const mixer = new THREE.AnimationMixer(root);
-    mixer.clipAction(bvh.clip).play();
+    const mixer = new THREE.AnimationMixer(mixerRoot);
+    mixer.clipAction(animation).play();
     mixer.setTime(0);
-    tallest = Math.max(tallest, root.position.y * 2);
-    const clip = { name: list[i].name, mixer, duration: bvh.clip.duration, group, root, slot: i * spacing, balls: [], activity: null,
-                   bones: bvh.skeleton.bones };
+    group.updateMatrixWorld(true);
+    tallest = Math.max(tallest, root.getWorldPosition(new THREE.Vector3()).y * 2);
+    const clip = { name: list[i].name, mixer, duration: animation.duration, group, root, slot: i * spacing, balls: [], activity: null,
+                   bones };
     if (list[i].activity) {
       clip.activity = parseActivity(await (await fetch(list[i].activity)).text());
-      const ballShape = new THREE.SphereGeometry(3.2, 12, 8);
+      // 3.2 cm whatever the clip's units (a glTF character's group is scaled to centimetres).
+      const ballShape = new THREE.SphereGeometry(3.2 / group.scale.x, 12, 8);
       clip.activity.joints.forEach((name, column) => {
-        const bone = bvh.skeleton.bones.find((b) => b.name === name);
+        const bone = bones.find((b) => b.name === name);
         if (!bone) return;
         const ball = new THREE.Mesh(ballShape, new THREE.MeshBasicMaterial({ color: activityColour(0) }));
         ball.userData = { joint: name, column };
@@ -115,7 +173,7 @@ async function load() {
       document.getElementById('legend').style.display = 'flex';
     }
     state.clips.push(clip);
-    state.duration = Math.max(state.duration, bvh.clip.duration);
+    state.duration = Math.max(state.duration, animation.duration);
     const label = document.createElement('span');
     label.textContent = list[i].name;
     label.style.color = '#' + colours[i % colours.length].toString(16).padStart(6, '0');
@@ -158,7 +216,7 @@ async function load() {
     label.textContent = 'B\' + additive E*';
     document.getElementById('labels').appendChild(label);
   }
-  camera = new THREE.PerspectiveCamera(35, width / height, 1, 10000);
+  camera = new THREE.PerspectiveCamera(35, width / height, 1, 100000);
   const middle = (list.length - 1) * spacing / 2;
   camera.position.set(middle, tallest * 0.6, tallest * 1.2 + list.length * spacing * 0.9);
   camera.lookAt(middle, tallest * 0.45, 0);
