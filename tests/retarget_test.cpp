@@ -5,6 +5,7 @@
 
 #include "motion/retarget.h"
 #include "core/quaternion.h"
+#include "decoupling/body_parts.h"
 #include "motion/bvh.h"
 #include "motion/kinematics.h"
 #include "motion/rest_pose.h"
@@ -397,9 +398,12 @@ TEST(Retarget, JointsTheModelLacksAreIdentityInTheExpressionAndTheInputInTheMech
 
 // Issue 29: how much of a folded rig's expressiveness the mapping makes. A CMU walk on a rig whose
 // joint frames are all turned (zero pose no longer standing, as Bandai's: twists read from the
-// motion) should split as the walk itself; what differs is the mapping's, not the actor's.
+// motion) should split as the walk itself; what differs is the mapping's, not the actor's. The
+// walk is of the subject whose skeleton the shipped model holds (02, its first training clip's),
+// so that the bones the folded rig's motion gives are that skeleton's and no actor's difference
+// enters.
 TEST(Retarget, AFoldedRigOfACmuWalkSplitsAsTheWalk) {
-  const std::string path = data_file("neutral/07_01.bvh");
+  const std::string path = data_file("neutral/02_01.bvh");
   REQUIRE_DATA(path);
   const Decoupler& model = shipped_model();
   Result<Clip> c = read_bvh(path);
@@ -433,10 +437,15 @@ TEST(Retarget, AFoldedRigOfACmuWalkSplitsAsTheWalk) {
   Result<ClipLayers> l = model.split(mapped.value().clip, "folded.bvh");
   ASSERT_TRUE(l.ok()) << l.message();
   const std::vector<JointActivity> a = activity_summary(own.value()), b = activity_summary(l.value());
+  // The hands (wrists, fingers, thumbs) are left out: their E* is the model's noise, 8-12 degrees
+  // on walks it trained on, and a hand's twist read from the motion moves it by as much.
+  const std::vector<std::string>& parts = body_part_names();
+  const auto hands = body_part_joints(s, {})[std::find(parts.begin(), parts.end(), "hands") - parts.begin()];
   double worst = 0, sum = 0;
   int n = 0;
   for (std::size_t j = 0; j < a.size(); ++j) {
     if (mapped.value().mapping->rig_joint(static_cast<int>(j)) < 0) continue;
+    if (std::find(hands.begin(), hands.end(), static_cast<int>(j)) != hands.end()) continue;
     const double extra = (b[j].mean_angle - a[j].mean_angle) * kDegreesPerRadian;
     std::printf("[ folded ] %-16s E* %6.2f deg on the walk, %6.2f on the folded rig\n", a[j].joint.c_str(),
                 a[j].mean_angle * kDegreesPerRadian, b[j].mean_angle * kDegreesPerRadian);

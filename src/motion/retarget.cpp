@@ -164,11 +164,11 @@ std::pair<double, double> twist_about(const Quat& q, const Vec& axis) {
   return {2.0 * std::atan2(along, q.w()), std::hypot(along, q.w())};
 }
 
-// From a standing zero pose, differences of up to kKeep are kept: every CMU subject's zero pose
-// differs from the others' by that much (the head's bone by 10 degrees and more) and the model
-// was trained on each as it is, so only larger differences, another convention (an A-pose's 45
-// degrees), are turned away, fully from kTurn on and smoothly in between.
-constexpr double kKeep = 15.0 * kRadiansPerDegree, kTurn = 30.0 * kRadiansPerDegree;
+// From a standing zero pose, differences of up to kKeep are kept: CMU's subjects' zero poses
+// differ from each other's by up to 23.6 degrees (the head's bone, 05 against 09; the arms' by
+// 11) and the model was trained on each as it is, so only larger differences, another convention
+// (an A-pose's 45 degrees), are turned away, fully from kTurn on and smoothly in between.
+constexpr double kKeep = 25.0 * kRadiansPerDegree, kTurn = 40.0 * kRadiansPerDegree;
 
 // The rig's motion at most kSampledFrames frames, evenly spread, as global poses: enough for the
 // means of the mapping (up axis, twists), and bounded for a long clip (a whole clip's poses would
@@ -254,7 +254,8 @@ std::optional<Vec> rig_chain_end(const Skeleton& rig, const std::vector<int>& mo
 // joints: every model joint played, the root by the rig's root (with position channels), each
 // other joint's parent by its rig joint's parent (so rig joints the model lacks can only hang
 // below, as leaves), and every bone pointing within kKeep of the model's in the zero poses (what
-// the aligned mapping keeps as the actor's own; an A-pose rig is mapped, not taken as it is).
+// the aligned mapping keeps as the actor's own: another CMU subject's clip under other names is
+// the model's skeleton; an A-pose rig's arms, 45 degrees off, are mapped, not taken as they are).
 bool is_model_skeleton(const Skeleton& model, const std::vector<int>& rig_joint, const std::vector<int>& model_of, const Skeleton& rig) {
   for (int j = 0; j < model.size(); ++j) {
     const int r = rig_joint[j], parent = model.joints[j].parent;
