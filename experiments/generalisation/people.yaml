@@ -2,8 +2,11 @@
 # (decouple-train cv): CMU's 123 ASF/AMC trials (11 people, subject 69 among them; the BVH files in
 # neutral/ and expressive/ are conversions of 66 of these trials, so they are left out rather than
 # counted twice) and HDM05's three actors (HDM_bd, HDM_bk, HDM_dg: jogs, each with its own ASF).
-# Otherwise the shipped model's recipe (experiments/pretrained/config.yaml). HDM05 is CC BY-SA 3.0:
-# a model trained on it and shipped must say so (../shared/mocap/SOURCES.md section 5).
+# Otherwise the paper's recipe: the study's baseline, each lever of run.sh set on top of it (the
+# shipped model, experiments/pretrained/config.yaml, is this with mirroring, on CMU's people
+# only). decouple-train cv splits by subject, so early stopping is judged on held-out people.
+# HDM05 is CC BY-SA 3.0: a model trained on it and shipped must say so (../shared/mocap/SOURCES.md
+# section 5).
 data:
   root: ${DECOUPLE_DATA_DIR:-../../../shared/mocap}
   cache_dir: runs/cache

@@ -4,13 +4,16 @@
 # train-time generalisation off (the baseline) or on, one at a time. Writes
 # experiments/generalisation/results.md from the cv.json files, and copies the baseline's cv.png.
 #
-#   experiments/generalisation/run.sh                    # the baseline (about 75 minutes on 2 cores)
+#   experiments/generalisation/run.sh                    # the baseline (about 3 minutes on 2 cores)
 #   experiments/generalisation/run.sh baseline mirror    # the baseline and the mirroring lever
 #   experiments/generalisation/run.sh --report           # results.md from the runs made so far
 #
 # Levers: mirror (data.*.mirror), proportions (data.*.proportion_copies), balance
-# (data.balance_subjects). network.dropout needs a mini-batch optimiser in the correlation and
-# fine-tuning stages, so it is not a lever of this SCG recipe. Runs go to
+# (data.balance_subjects); clip-validation and frame-validation (data.split.validation_by: early
+# stopping judged on unseen clips of the people trained on, or on their frames, instead of unseen
+# people); noise-LEVEL (network.corruption.level, the autoencoder's denoising mask, 0.1 in the
+# recipe); correlation-UNITS (network.correlation_hidden, 300 in the recipe). network.dropout and weight_decay need a mini-batch optimiser in the correlation and
+# fine-tuning stages, so they are not levers of this SCG recipe. Runs go to
 # runs/generalisation/<lever>-cv; a finished fold is kept, an interrupted one resumed.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -27,17 +30,34 @@ for a in "$@"; do
 done
 [ ${#levers[@]} -gt 0 ] || levers=(baseline)
 
-sets_of() {
+# The --set options of one lever, without the run's name.
+lever_sets() {
   case "$1" in
-    baseline) echo "--set run.name=people" ;;
-    mirror) echo "--set run.name=mirror --set data.neutral.mirror=true --set data.unlabeled.mirror=true" ;;
-    proportions) echo "--set run.name=proportions --set data.neutral.proportion_copies=2 --set data.unlabeled.proportion_copies=1" ;;
-    balance) echo "--set run.name=balance --set data.balance_subjects=true" ;;
-    *) echo "run.sh: error: unknown lever '$1' (baseline, mirror, proportions, balance)" >&2; exit 1 ;;
+    baseline) ;;
+    mirror) echo "--set data.neutral.mirror=true --set data.unlabeled.mirror=true" ;;
+    proportions) echo "--set data.neutral.proportion_copies=2 --set data.unlabeled.proportion_copies=1" ;;
+    balance) echo "--set data.balance_subjects=true" ;;
+    clip-validation) echo "--set data.split.validation_by=clip" ;;
+    frame-validation) echo "--set data.split.validation_by=frame" ;;
+    validation-*) for s in autoencoder correlation finetune; do echo "--set stages.$s.validation_fraction=${1#validation-}"; done ;;
+    noise-*) echo "--set network.corruption.level=${1#noise-}" ;;
+    correlation-*) echo "--set network.correlation_hidden=${1#correlation-}" ;;
+    *) echo "run.sh: error: unknown lever '$1' (baseline, mirror, proportions, balance, clip-validation, frame-validation, validation-SHARE, noise-LEVEL, correlation-UNITS)" >&2; return 1 ;;
   esac
 }
 
+# The options of a run: levers joined by '+' (mirror+noise-0.2) all on, named after them; the
+# baseline's run is "people".
+sets_of() {
+  local name=$1 part
+  [ "$name" = baseline ] && name=people
+  echo "--set run.name=$name"
+  IFS=+ read -ra parts <<< "$1"
+  for part in "${parts[@]}"; do lever_sets "$part" || return 1; done
+}
+
 if ! $report_only; then
+  for lever in "${levers[@]}"; do sets_of "$lever" > /dev/null || exit 1; done
   for lever in "${levers[@]}"; do
     # shellcheck disable=SC2046
     "$bin/decouple-train" cv "$config" --folds 4 $(sets_of "$lever")
@@ -63,10 +83,10 @@ fi
     jq -r --arg name "$name" '.pooled as $p | ([.per_fold[].train_seconds] | add / 60) as $m |
       "| \($name) | \($p.neutral_clips) | \($p.neutral_e_deg * 100 | round / 100) | \($p.neutral_e_calibrated_deg * 100 | round / 100) | \($p.auc_within_folds // "-" | if type == "number" then (. * 1000 | round / 1000) else . end) | \($p.auc_within_folds_calibrated // "-" | if type == "number" then (. * 1000 | round / 1000) else . end) | \($p.auc * 1000 | round / 1000) | \($m | round) |"' "$cv"
   done
-  base=runs/generalisation/people-cv/cv.json
+  base=runs/generalisation/mirror-cv/cv.json  # the shipped recipe: the baseline with mirroring
   if [ -f "$base" ]; then
     echo
-    echo "The baseline per person (neutral clips: count, mean E*, calibrated; expressive clips: count, mean E*):"
+    echo "The shipped recipe (mirror) per person (neutral clips: count, mean E*, calibrated; expressive clips: count, mean E*):"
     echo
     echo "| person | fold | neutral | mean E* | calibrated | expressive | mean E* |"
     echo "|---|---|---|---|---|---|---|"
@@ -74,19 +94,24 @@ fi
       (map(select(.expressive | not))) as $n | (map(select(.expressive))) as $e |
       ($n | map(.e_calibrated_deg | select(. != null))) as $c |
       "| \(.[0].subject) | \($f) | \($n | length) | \(if ($n | length) > 0 then ($n | map(.e_deg) | add / length * 100 | round / 100) else "-" end) | \(if ($c | length) > 0 then ($c | add / length * 100 | round / 100) else "-" end) | \($e | length) | \(if ($e | length) > 0 then ($e | map(.e_deg) | add / length * 100 | round / 100) else "-" end) |"' "$base"
-    cp runs/generalisation/people-cv/cv.png "$out/baseline.png"
+    cp runs/generalisation/mirror-cv/cv.png "$out/recipe.png"
   fi
   echo
-  echo "Reading (the baseline, 2026-12-20). Against the issue's targets (neutral E* at most 3.5 degrees"
-  echo "uncalibrated and 2.0 calibrated, AUC at least 0.97): 8.95 and 7.63 degrees, AUC 0.957 within folds. Three"
-  echo "folds of four are far better than the 7.41 of the older three-fold study (experiments/subject-folds), but"
-  echo "the fold that holds subject 16 out loses 53 of the 92 neutral trials, and its people score 10.6 degrees;"
-  echo "49 (a dancer, 19.5 degrees neutral) and 09 (14.2) lead the rest. Calibration on one other neutral clip"
-  echo "helps most people (HDM_bk 6.87 to 2.34, HDM_dg 5.26 to 2.48, 07 4.48 to 1.91) and hurts three whose"
-  echo "two clips differ in content (09, 13, HDM_bd): one take of a kind does not carry to another, as the issue"
-  echo "warned. 05 and 06 have a single neutral clip, so no calibrated score."
+  echo "Reading (2026-12-21). The baseline is the shipped model's former recipe with early stopping judged on people the"
+  echo "stage does not train on (data.split.validation_by: subject, what a split by subject now does). Judged on random"
+  echo "frames of the people it trains on (frame-validation, the code before 2026-12-21), the correlation and fine-tuning"
+  echo "stages ran all 1000 epochs while the held-out people's error rose after 50-130 and 1-9: 8.95 degrees against 5.40,"
+  echo "7.63 against 3.38 calibrated, in 72 minutes against 2. Unseen clips of the trained people (clip-validation) stop"
+  echo "early too but keep more people in training, and generalise worse (5.90). Of the levers, mirroring every clip helps"
+  echo "every fold (4.64, 2.57 calibrated, AUC 0.980 within folds); body-proportion copies and subject-balanced weights do"
+  echo "not (5.36, 5.19, within the folds' spread); the denoising mask (0 or 0.2 against 0.1), a smaller correlation"
+  echo "network (100 units) and one validation person instead of two neither, alone or with mirroring. The shipped recipe"
+  echo "is therefore the baseline with mirroring. Against the issue's targets (3.5 and 2.0 degrees, AUC 0.97 calibrated"
+  echo "and not): AUC met uncalibrated (0.980), not calibrated (0.940); E* not met. Calibration on one other neutral clip"
+  echo "helps most people and hurts those whose two clips differ in content (HDM_bd's jogs, 09), as the issue warned."
+  echo "Training minutes other than the baseline's were measured while other work ran on the machine."
   echo
-  echo "![Mean E* of the baseline's held-out people per fold](baseline.png)"
+  echo "![Mean E* of the shipped recipe's held-out people per fold](recipe.png)"
   echo
   echo "$(machine runs/generalisation/people-cv/fold0/summary.json)"
 } > "$out/results.md.part"

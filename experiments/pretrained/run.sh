@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The shipped model: trains experiments/pretrained/config.yaml (every CMU clip in ../shared/mocap,
-# no Bandai clip), exports it as float32 and float16, measures what float16 costs on the layers of
+# The shipped model: trains experiments/pretrained/config.yaml (every CMU person in ../shared/mocap
+# in their ASF/AMC trials, mirrored; no Bandai or HDM05 clip), exports it as float32 and float16,
+# measures what float16 costs on the layers of
 # test clips, writes experiments/pretrained/results.md and puts the float16 model in
 # models/cmu-neutral-300.dcm.
 #
@@ -48,8 +49,9 @@ cp "$run/model-float16.dcm" models/cmu-neutral-300.dcm.tmp && mv models/cmu-neut
   echo "# The shipped model: models/cmu-neutral-300.dcm"
   echo
   echo "Made by \`experiments/pretrained/run.sh\` on $(date -u +%Y-%m-%d) from \`experiments/pretrained/config.yaml\`: $(jq -r '.data.neutral_frames' "$run/summary.json") neutral frames at 60 Hz"
-  echo "(62 CMU clips: the 44 BVH conversions and 18 neutral ASF/AMC trials) for the body mechanics,"
-  echo "$(jq -r '.data.unlabeled_frames' "$run/summary.json") frames at 30 Hz (all 93 CMU clips) for the autoencoder; 70/30 split by clip; scaled conjugate gradient; $(jq -r '.runtime.blas' "$run/summary.json"), $(jq -r '.threads' "$run/summary.json") threads."
+  echo "(CMU's 92 neutral ASF/AMC trials of 11 people, each also mirrored) for the body mechanics,"
+  echo "$(jq -r '.data.unlabeled_frames' "$run/summary.json") frames at 30 Hz (all 123 trials, mirrored too) for the autoencoder; 70/30 test split by clip; early stopping on"
+  echo "people each stage does not train on (data.split.validation_by: subject); scaled conjugate gradient; $(jq -r '.runtime.blas' "$run/summary.json"), $(jq -r '.threads' "$run/summary.json") threads."
   echo
   echo "| stage | iterations | train MSE | test MSE | test angle error (deg) | seconds |"
   echo "|---|---|---|---|---|---|"
