@@ -23,10 +23,12 @@ for b in "$bin" "$train"; do [ -x "$b" ] || { echo "run.sh: error: $b not found;
 need jq gnuplot
 
 
-# analyse MODEL OUT: every style clip split by MODEL, the mixes, the classifier; OUT/section.md
-# holds the model's tables and OUT/style.json the accuracies.
+# analyse MODEL OUT [ACTOR]: every style clip split by MODEL (with the actor calibration ACTOR
+# when given), the mixes, the classifier; OUT/section.md holds the model's tables and
+# OUT/style.json the accuracies.
 analyse() {
-  local model=$1 out=$2
+  local model=$1 out=$2 actor=()
+  [ -n "${3:-}" ] && actor=(--actor "$3")
   local table=$out/style.tsv rows=$out/rows.tsv mixes=$out/mixes.tsv
   local neutral_walk="" file content style clip name dir f angle entry nf cc sc apart
   local walk_of_style=()
@@ -38,7 +40,7 @@ analyse() {
     clip=$styles/$file
     name=$(basename "$file" .bvh)
     dir=$out/split/$name
-    "$bin" split "$model" "$clip" --out "$dir" > /dev/null
+    "$bin" split "$model" "$clip" "${actor[@]}" --out "$dir" > /dev/null
     printf '%s\t%s\t%s\tO\n%s\t%s\t%s\tB'"'"'\n%s\t%s\t%s\tE*\n' "$(realpath "$clip")" "$content" "$style" \
       "$(realpath "$dir/mechanics.bvh")" "$content" "$style" "$(realpath "$dir/expression.bvh")" "$content" "$style" >> "$table"
     f=$(floor_of "$clip")
@@ -55,7 +57,8 @@ analyse() {
   nf=$(floor_of "$neutral_walk")
   for entry in "${walk_of_style[@]}"; do
     style=${entry%%=*} clip=${entry#*=}
-    "$bin" mix "$model" --mechanics "$neutral_walk" --expression "$clip" --length loop -o "$out/mix/$style.bvh" > /dev/null
+    "$bin" mix "$model" --mechanics "$neutral_walk" --expression "$clip" --length loop "${actor[@]}" \
+      ${3:+--expression-actor "$3"} -o "$out/mix/$style.bvh" > /dev/null
     printf '%s\twalk\t%s\tmix\n' "$(realpath "$out/mix/$style.bvh")" "$style" >> "$table"
     cc=$("$bin" metrics --json "$out/mix/$style.bvh" --against "$neutral_walk" | jq -r '.against.pose_distance_m')
     sc=$("$bin" metrics --json "$out/mix/$style.bvh" --against "$clip" | jq -r '.against.pose_distance_m')
@@ -91,6 +94,10 @@ analyse() {
 }
 
 analyse models/cmu-neutral-300.dcm runs/styles/cmu
+# The same, calibrated to the Bandai actor on one neutral walk (experiments/calibration's take).
+mkdir -p runs/styles
+"$bin" calibrate models/cmu-neutral-300.dcm "$data/bandai/neutral/dataset-1_walk_normal_001.bvh" -o runs/styles/bandai_actor.yaml > /dev/null
+analyse models/cmu-neutral-300.dcm runs/styles/cmu-calibrated runs/styles/bandai_actor.yaml
 # The Bandai model: trained once (kept when its run is finished, resumed when interrupted).
 bandai_run=runs/train/bandai-styles
 if [ ! -f "$bandai_run/model.dcm" ]; then
@@ -118,6 +125,13 @@ s=$bandai_run/summary.json
   echo "## The shipped CMU model (\`models/cmu-neutral-300.dcm\`), through the skeleton mapping"
   echo
   cat runs/styles/cmu/section.md
+  echo
+  echo "## The shipped CMU model calibrated to the Bandai actor"
+  echo
+  echo "\`decouple calibrate\` on one neutral walk (\`bandai/neutral/dataset-1_walk_normal_001.bvh\`), then every split and mix"
+  echo "with \`--actor\` (and \`--expression-actor\`): the actor's constant posture removed before the activity filter."
+  echo
+  cat runs/styles/cmu-calibrated/section.md
   echo
   echo "## A model of Bandai's own neutral clips (\`experiments/styles/bandai.yaml\`)"
   echo

@@ -85,7 +85,9 @@ Status Decoupler::check_body(const Skeleton& s, const std::string& source) const
   }
   if (head >= 0 && (rest[head] - rest[facts.hips_joint]).norm() < 0.1 * facts.height)
     return error_at(source, "the rig's spine from the hips to " + quoted(s.joints[head].name) + " has no length");
-  if (!facts.upright)
+  // A model trained on a rig whose zero pose lies folded (experiments/styles' Bandai model) read
+  // its training clips that way: only a model whose own rest pose stands asks it of a clip.
+  if (!facts.upright && rest_pose_facts(model_->skeleton, up).upright)
     return error_at(source, "the rig's rest pose does not stand along the model's up axis (hips " +
                                 std::to_string(static_cast<int>(std::lround(100 * facts.hips_height / facts.height))) +
                                 "% of its height above its lowest point; a standing body has them between its feet and head)");
