@@ -4,8 +4,9 @@ Run by ctest (blender.exports):
     blender -b --factory-startup --python tests/blender/test_exports.py -- DECOUPLE DATA_DIR WORK_DIR
 
 1. A CMU clip and a Mixamo-rig capture are imported with Blender's BVH importer and exported with
-   Blender's own glTF and FBX exporters; `decouple convert` reads each back, and every joint's
-   position in every frame must be within 0.01 cm of the BVH's.
+   Blender's own glTF and FBX exporters (the Mixamo one also as FBX with Z up, in metres, and in
+   FBX's own unit scale); `decouple convert` reads each back, and every joint's position in every
+   frame must be within 0.01 cm of the BVH's.
    The exporters' conventions, which the readers undo: Blender takes one BVH unit as one Blender
    unit (a metre to glTF, 100 FBX centimetres with UnitScaleFactor 1), turns Y up into Z up on
    import and back into Y up on export (glTF by its axes, FBX by GlobalSettings' UpAxis). So the
@@ -67,14 +68,24 @@ def import_bvh(path):
     return bpy.context.object
 
 
-def exported_clips_read_back(name, bvh):
+# FBX files as Blender writes them with other axis and unit settings: the readers must undo each
+# file's GlobalSettings (Z up instead of Y, metres instead of centimetres, FBX's own unit scale).
+FBX_VARIANTS = {"": {}, "_zup": {"axis_up": "Z", "axis_forward": "Y"}, "_metres": {"apply_unit_scale": False},
+                "_fbx_units": {"apply_scale_options": "FBX_SCALE_UNITS"}}
+
+
+def exported_clips_read_back(name, bvh, variants=("",)):
     fresh_scene()
     import_bvh(bvh)
-    glb, fbx = os.path.join(WORK, name + ".glb"), os.path.join(WORK, name + ".fbx")
+    glb = os.path.join(WORK, name + ".glb")
     bpy.ops.export_scene.gltf(filepath=glb, export_format="GLB", export_animations=True)
-    # Baked without simplification: Blender's default (factor 1) thins the keys lossily.
-    bpy.ops.export_scene.fbx(filepath=fbx, bake_anim=True, add_leaf_bones=False, bake_anim_simplify_factor=0.0)
-    for exported in (glb, fbx):
+    exports = [glb]
+    for v in variants:
+        exports.append(os.path.join(WORK, name + v + ".fbx"))
+        # Baked without simplification: Blender's default (factor 1) thins the keys lossily.
+        bpy.ops.export_scene.fbx(filepath=exports[-1], bake_anim=True, add_leaf_bones=False, bake_anim_simplify_factor=0.0,
+                                 **FBX_VARIANTS[v])
+    for exported in exports:
         back = exported + ".bvh"
         run("convert", exported, "-o", back)
         d = largest_distance(bvh, back)
@@ -165,6 +176,6 @@ def skinned_character(bvh):
 
 
 exported_clips_read_back("cmu_02_01", os.path.join(DATA, "neutral", "02_01.bvh"))
-exported_clips_read_back("mixamo_walk", os.path.join(DATA, "other-rigs", "mixamo", "Walk-In-Circle.bvh"))
+exported_clips_read_back("mixamo_walk", os.path.join(DATA, "other-rigs", "mixamo", "Walk-In-Circle.bvh"), tuple(FBX_VARIANTS))
 skinned_character(os.path.join(DATA, "neutral", "02_01.bvh"))
 print("blender exports: all checks passed")
