@@ -2,23 +2,27 @@
 // glTF 2.0 clips in and out (`.gltf` with its buffers, `.glb`), through Debian's tinygltf.
 //
 // Reading. The skeleton is the joints of the file's largest skin, or, without a skin, the node
-// tree under the animated nodes' common ancestor. Each joint's OFFSET is its node's rest
-// translation; its rotation per frame is the node's local rotation (rest rotation included, as a
-// BVH joint's rotation is), sampled from the chosen animation at a fixed rate. LINEAR (slerp for
-// rotations), STEP and CUBICSPLINE samplers are read; scale and morph-weight channels are not
-// (a clip has no place for them). glTF is in metres with Y up: the clip is in metres, Y up, with
-// the transform of the nodes above the skeleton (an "Armature" node's scale of 0.01, a Z-up
-// turn) folded into the root, so joint positions are where the file puts them in the world.
-// Files this module wrote carry their clip's own units and BVH channel layout in extras and read
-// back as the clip they came from.
+// tree under the animated nodes' common ancestor (an object node holding still above a single
+// child, as FBX's armature, is the transform above it). The clip is in BVH's convention, where
+// the zero pose is the rest pose: with P the rest world rotation of a joint's parent frame and R
+// its own, its OFFSET is P t_rest and its rotation per frame L = P r R^-1 (r the node's local
+// rotation sampled from the chosen animation at a fixed rate), so a rig whose bones carry rest
+// rotations (Blender's, Mixamo's) stands in its zero pose. LINEAR (slerp for rotations), STEP
+// and CUBICSPLINE samplers are read; scale and morph-weight channels are not (a clip has no place
+// for them). glTF is in metres with Y up: the clip is in metres, Y up, with the transform of the
+// nodes above the skeleton (an "Armature" node's scale of 0.01, a Z-up turn) folded into the
+// root, so joint positions are where the file puts them in the world. Files this module wrote
+// carry their clip's own units, frame time and BVH channel layout in extras and read back as the
+// clip they came from.
 //
 // Writing. Every joint is a node with its OFFSET as translation and no rest rotation (a BVH
 // clip's zero pose), under a skin with that pose's inverse bind matrices; each clip becomes one
 // named animation: a LINEAR rotation channel per joint, a translation channel per joint with
 // position channels. Lengths are written in metres (the clip's units guessed from its actor's
 // size). With a `character` (a .gltf or .glb the clip's skeleton came from), the output is that
-// file with its meshes, skin, materials and textures kept byte for byte, the animations added
-// (replacing any of the same name) and set in the character's own node frames and units.
+// file with its meshes, skin, materials and textures kept byte for byte (its buffers merged into
+// one, its external images moved into it), the animations added (replacing any of the same name)
+// and set in the character's own node frames and units (r = P^-1 L R).
 
 #include "core/result.h"
 #include "motion/clip.h"
