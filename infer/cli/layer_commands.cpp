@@ -240,7 +240,7 @@ Status run_split(const SplitOptions& o) {
   // Long takes need the streaming split; it serves every BVH file on the model's skeleton without
   // pictures (they show the whole clip) or a joint map (other rigs are mapped from the whole clip).
   if (!o.in_memory && !o.render && o.format == "bvh" && o.joint_map.empty() && !is_amc_path(o.clip) && !is_gltf_path(o.clip) &&
-      std::filesystem::is_regular_file(o.clip)) {
+      !is_fbx_path(o.clip) && std::filesystem::is_regular_file(o.clip)) {
     Result<BvhFileReader> take = BvhFileReader::open(o.clip);
     if (!take) return take.status();
     if (take_split_applies(m.value().decoupler, take.value().header(), o.clip).ok())

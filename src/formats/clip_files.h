@@ -4,6 +4,7 @@
 // and AMC only (motion/asf_amc.h).
 
 #include "core/result.h"
+#include "formats/fbx.h"
 #include "formats/gltf.h"
 #include "motion/asf_amc.h"
 #include "motion/clip.h"

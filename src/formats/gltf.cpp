@@ -398,6 +398,31 @@ Result<std::vector<int>> skeleton_members(const tinygltf::Model& model, int anim
   return order;
 }
 
+// A skin's bind pose, where it has one for every joint: the rest rotations become the joints'
+// world rotations at bind (inverse bind matrices, in the frame above the skeleton), so the zero
+// pose is the pose the mesh was bound in even when the nodes' own transforms are another (an FBX
+// character's nodes hold the pose it was saved in). Bones keep their nodes' translations.
+void bind_rest(const tinygltf::Model& model, const std::map<int, int>& index, SkeletonNodes& s) {
+  const tinygltf::Skin* skin = nullptr;
+  for (const auto& k : model.skins)
+    if (!skin || k.joints.size() > skin->joints.size()) skin = &k;
+  if (!skin || skin->inverseBindMatrices < 0 || skin->joints.size() != s.nodes.size()) return;
+  Result<std::vector<double>> m = read_accessor(model, skin->inverseBindMatrices, 16, At{"", ""});
+  if (!m || m.value().size() != 16 * skin->joints.size()) return;
+  std::vector<Quat> bind(s.nodes.size());
+  for (std::size_t k = 0; k < skin->joints.size(); ++k) {
+    const auto at = index.find(skin->joints[k]);
+    if (at == index.end()) return;
+    Eigen::Matrix4d inverse_bind;
+    for (int i = 0; i < 16; ++i) inverse_bind(i % 4, i / 4) = m.value()[16 * k + i];
+    const Eigen::Matrix3d a = inverse_bind.inverse().topLeftCorner<3, 3>();
+    const double scale = std::cbrt(a.determinant());
+    if (!(scale > 0.0) || !((a / scale).transpose() * (a / scale)).isApprox(Eigen::Matrix3d::Identity(), 1e-4)) return;
+    bind[at->second] = (s.above.r * Quat(Eigen::Matrix3d(a / scale))).normalized();
+  }
+  s.rest_world = bind;
+}
+
 Result<SkeletonNodes> find_skeleton(const tinygltf::Model& model, int animation, const std::string& path) {
   Result<std::vector<int>> parents = node_parents(model, path);
   if (!parents) return parents.status().error();
@@ -436,6 +461,7 @@ Result<SkeletonNodes> find_skeleton(const tinygltf::Model& model, int animation,
     for (const int c : model.nodes[node].children)
       if (!index.count(c) && model.nodes[c].children.empty() && model.nodes[c].mesh < 0 && s.end_site.back() < 0) s.end_site.back() = c;
   }
+  bind_rest(model, index, s);
   return s;
 }
 

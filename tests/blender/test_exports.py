@@ -53,10 +53,16 @@ def run(*command):
     return subprocess.run([DECOUPLE, *command], check=True, capture_output=True, text=True).stdout
 
 
-def largest_distance(a, b):
-    """The largest distance between the same joint of two clips in any frame (decouple compare)."""
+def differences(a, b):
+    """The largest angle (degrees, local rotations) and distance (positions) between the same
+    joint of two clips in any frame (decouple compare)."""
     rows = run("compare", a, b).splitlines()
-    return float([r for r in rows if r.startswith("| all joints")][0].split("|")[4])
+    cells = [r for r in rows if r.startswith("| all joints")][0].split("|")
+    return float(cells[3]), float(cells[4])
+
+
+def largest_distance(a, b):
+    return differences(a, b)[1]
 
 
 def fresh_scene():
@@ -145,6 +151,15 @@ def skinned_character(bvh):
     bpy.ops.object.parent_set(type="ARMATURE_AUTO")
     character = os.path.join(WORK, "character.glb")
     bpy.ops.export_scene.gltf(filepath=character, export_format="GLB", export_animations=True, export_skins=True)
+    character_fbx = os.path.join(WORK, "character.fbx")
+    bpy.ops.export_scene.fbx(filepath=character_fbx, bake_anim=True, add_leaf_bones=False, bake_anim_simplify_factor=0.0)
+    # A skinned character's zero pose is the pose its mesh was bound in (the skin's inverse bind
+    # matrices; an FBX's nodes hold the pose it was saved in), so its rotations are the BVH's own.
+    for exported in (character, character_fbx):
+        run("convert", exported, "-o", exported + ".bvh")
+        angle, distance = differences(bvh, exported + ".bvh")
+        check(angle < 1e-3 and distance < TOLERANCE,
+              f"{os.path.basename(exported)}: rotations from the bind pose are the BVH's ({angle:.2g} degrees, {distance:.2g} units)")
     out = os.path.join(WORK, "character-split")
     run("split", MODEL, character, "--format", "glb", "--out", out)
     run("split", MODEL, character, "--out", out + "-bvh")
