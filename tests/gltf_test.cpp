@@ -238,12 +238,9 @@ TEST(Gltf, DamagedFilesGetOneLineNamingTheElement) {
               std::string::npos)
         << r.status().message();
   }
-  // A skin without joints and no animation to read a skeleton from: the nodes' first tree.
-  Result<Clip> empty_skin = read_gltf(hand_made("empty_skin", [](nlohmann::json& j) {
-    j["skins"][0]["joints"] = nlohmann::json::array();
-    j.erase("animations");
-  }));
-  EXPECT_FALSE(empty_skin.ok() && empty_skin.value().num_joints() == 0);
+  // A skin without joints (glTF asks for at least one).
+  const std::string empty_skin = hand_made("empty_skin", [](nlohmann::json& j) { j["skins"][0]["joints"] = nlohmann::json::array(); });
+  EXPECT_EQ(read_gltf(empty_skin).status().message(), empty_skin + ": error: skin 0 has no joints");
   // Not glTF at all, and a .glb cut short.
   const std::string text = testing::temp_path("text.glb");
   write_text(text, "HIERARCHY\nROOT Hips\n");

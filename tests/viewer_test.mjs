@@ -39,6 +39,17 @@ try {
            '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync'],
   });
   const page = await browser.newPage({ viewport: { width: 900, height: 600 } });
+  // The viewer's canvas as RGBA bytes, in every page the test opens (the pixel checks below).
+  await page.addInitScript(() => {
+    window.canvasPixels = () => {
+      const gl = document.querySelector('canvas');
+      const c = document.createElement('canvas');
+      c.width = gl.width; c.height = gl.height;
+      const ctx = c.getContext('2d');
+      ctx.drawImage(gl, 0, 0);
+      return ctx.getImageData(0, 0, c.width, c.height).data;
+    };
+  });
   page.on('pageerror', (e) => console.log('page error:', e.message));
   await page.goto(url);
   await page.waitForFunction(() => window.viewer && (window.viewer.ready || window.viewer.error), null, { timeout: 30000 });
@@ -46,12 +57,7 @@ try {
   check('two clips', (await page.evaluate(() => window.viewer.clips.length)) === 2);
   // Pixels of each clip's colour on the canvas, at time 0 and half way.
   const colourCounts = () => page.evaluate(() => {
-    const gl = document.querySelector('canvas');
-    const c = document.createElement('canvas');
-    c.width = gl.width; c.height = gl.height;
-    const ctx = c.getContext('2d');
-    ctx.drawImage(gl, 0, 0);
-    const d = ctx.getImageData(0, 0, c.width, c.height).data;
+    const d = window.canvasPixels();
     const targets = [[0x2a, 0x70, 0xbf], [0xd9, 0x5f, 0x00]];
     const counts = targets.map(() => 0);
     let signature = 0;
@@ -140,12 +146,7 @@ try {
     const meshes = await page.evaluate(() => { let n = 0; window.viewer.clips[0].group.traverse((o) => { if (o.isSkinnedMesh) n++; }); return n; });
     check('the character has its skinned mesh', meshes === 1, `${meshes}`);
     const shaded = () => page.evaluate(() => {
-      const gl = document.querySelector('canvas');
-      const c = document.createElement('canvas');
-      c.width = gl.width; c.height = gl.height;
-      const ctx = c.getContext('2d');
-      ctx.drawImage(gl, 0, 0);
-      const d = ctx.getImageData(0, 0, c.width, c.height).data;
+      const d = window.canvasPixels();
       let grey = 0, signature = 0;  // the mesh's lit grey (neither white background nor a skeleton's colour)
       for (let i = 0; i < d.length; i += 4) {
         if (Math.abs(d[i] - d[i + 1]) < 12 && Math.abs(d[i + 1] - d[i + 2]) < 12 && d[i] < 235 && d[i] > 40) { grey++; signature = (signature * 31 + i) % 1000000007; }

@@ -1,5 +1,6 @@
 #include "core/file_io.h"
 
+#include <cctype>
 #include <cerrno>
 #include <csignal>
 #include <cstdio>
@@ -369,6 +370,12 @@ Status FileWriter::close() {
   fd_ = -1;
   if (error_) return system_error("write", shown_, error_);
   return Status::success();
+}
+
+std::string lowercase_extension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext;
 }
 
 }  // namespace decouple

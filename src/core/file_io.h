@@ -24,6 +24,10 @@ inline constexpr std::size_t kMaxInputBytes = std::size_t{1} << 30;
 /// the path and the system's reason.
 Result<std::string> read_file(const std::string& path, std::size_t max_bytes = kMaxInputBytes);
 
+/// The extension of `path` in lower case, with its dot (".glb" for "Hero.GLB"; "" for none): how
+/// every reader and writer tells a file's format.
+std::string lowercase_extension(const std::string& path);
+
 /// Writes `content` to `path` without ever leaving a half-written file there:
 /// - a regular file (or a new one) is written to a temporary file beside it (same folder, so the
 ///   rename cannot cross file systems), flushed to disk, and renamed over it, keeping the old

@@ -52,11 +52,7 @@ void to_gltf_frame(aiScene& scene) {
 
 }  // namespace
 
-bool is_fbx_path(const std::string& path) {
-  std::string ext = std::filesystem::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return ext == ".fbx";
-}
+bool is_fbx_path(const std::string& path) { return lowercase_extension(path) == ".fbx"; }
 
 Result<Clip> read_fbx(const std::string& path, const GltfReadOptions& options) {
   Result<std::string> bytes = read_file(path);

@@ -30,12 +30,6 @@ constexpr std::size_t kMaxKeys = std::size_t{1} << 24;
 // The extras this module writes and reads back: the clip's units, frame time and BVH channels.
 const char* const kExtras = "decouple";
 
-std::string lower_extension(const std::string& path) {
-  std::string ext = fs::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return ext;
-}
-
 // tinygltf's messages may span lines; the project's are one line.
 std::string one_line(std::string text) {
   while (!text.empty() && (text.back() == '\n' || text.back() == '\r' || text.back() == ' ')) text.pop_back();
@@ -66,7 +60,7 @@ bool read_whole_file(std::vector<unsigned char>* out, std::string* err, const st
   if (user != nullptr) {  // parsed from memory: nothing beside it to read
     // An external texture is not needed for a clip (FBX scenes handed over from memory name
     // theirs): it reads as empty. A missing buffer is refused.
-    const std::string ext = lower_extension(path);
+    const std::string ext = lowercase_extension(path);
     if (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".webp" || ext == ".ktx2" || ext == ".tga" || ext == ".bmp") {
       out->clear();
       return true;
@@ -335,9 +329,12 @@ Result<std::vector<int>> skeleton_members(const tinygltf::Model& model, int anim
                                           const std::string& path) {
   std::vector<int> seeds;
   const tinygltf::Skin* skin = nullptr;
-  for (const auto& s : model.skins)
-    if (!skin || s.joints.size() > skin->joints.size()) skin = &s;
-  if (skin && !skin->joints.empty()) {
+  for (std::size_t k = 0; k < model.skins.size(); ++k) {
+    // glTF requires at least one joint: a skin without is a damaged file, not a skeleton to guess.
+    if (model.skins[k].joints.empty()) return error_at(path, "skin " + std::to_string(k) + " has no joints");
+    if (!skin || model.skins[k].joints.size() > skin->joints.size()) skin = &model.skins[k];
+  }
+  if (skin) {
     seeds = skin->joints;
   } else if (animation >= 0) {
     for (const auto& c : model.animations[animation].channels) seeds.push_back(c.target_node);
@@ -475,6 +472,8 @@ struct Track {
 
   // The value at time `t` (held before the first key and after the last).
   Eigen::Vector4d at(double t) const;
+  // Key k's value (`width` numbers; a CUBICSPLINE key's middle part, not its tangents).
+  const double* key(std::size_t k) const { return &values[(kind == kCubic ? 3 * k + 1 : k) * width]; }
 };
 
 Eigen::Vector4d Track::at(double t) const {
@@ -546,9 +545,8 @@ Result<Track> read_track(const tinygltf::Model& model, const tinygltf::Animation
     return where(std::to_string(track.values.size() / track.width) + " values for " + std::to_string(track.times.size()) + " key times");
   if (rotation) {
     // A key of length zero is no rotation (normalising it would make NaNs of every joint below).
-    const int per_key = track.kind == Track::kCubic ? 3 : 1, mid = track.kind == Track::kCubic ? 1 : 0;
     for (std::size_t k = 0; k < track.times.size(); ++k) {
-      const double* q = &track.values[(k * per_key + mid) * 4];
+      const double* q = track.key(k);
       if (std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]) < 1e-6)
         return where("key " + std::to_string(k) + " is no rotation (length 0)");
     }
@@ -640,9 +638,8 @@ Result<double> frame_time_of(const JointTracks& jt, double fps, const tinygltf::
 // skeleton's size: those joints keep their OFFSET and get no position channels).
 bool moves_from(const Track& track, const Eigen::Vector3d& rest, double size) {
   const double tolerance = 1e-5 * size;
-  const int per_key = track.kind == Track::kCubic ? 3 : 1, mid = track.kind == Track::kCubic ? 1 : 0;
   for (std::size_t k = 0; k < track.times.size(); ++k) {
-    const double* v = &track.values[(k * per_key + mid) * 3];
+    const double* v = track.key(k);
     if ((Eigen::Vector3d(v[0], v[1], v[2]) - rest).norm() > tolerance) return true;
   }
   return false;
@@ -664,7 +661,7 @@ std::vector<Channel> channels_of(const tinygltf::Node& node, bool root, bool tra
 }  // namespace
 
 bool is_gltf_path(const std::string& path) {
-  const std::string ext = lower_extension(path);
+  const std::string ext = lowercase_extension(path);
   return ext == ".gltf" || ext == ".glb";
 }
 
@@ -974,7 +971,7 @@ void merge_buffers(tinygltf::Model& model) {
   }
   for (auto& image : model.images) {
     if (image.bufferView < 0 && image.as_is && !image.image.empty()) {
-      const std::string ext = lower_extension(image.uri);
+      const std::string ext = lowercase_extension(image.uri);
       if (image.mimeType.empty()) image.mimeType = ext == ".png" || image.uri.rfind("data:image/png", 0) == 0 ? "image/png" : "image/jpeg";
       while (merged.size() % 8 != 0) merged.push_back(0);
       tinygltf::BufferView view;
@@ -1022,7 +1019,7 @@ Result<Targets> character_targets(const tinygltf::Model& model, const Clip& clip
 }  // namespace
 
 Status write_gltf(const std::vector<GltfAnimation>& animations, const std::string& path, const std::string& character) {
-  const std::string ext = lower_extension(path);
+  const std::string ext = lowercase_extension(path);
   if (ext != ".glb" && ext != ".gltf") return error_at(path, "a glTF file's name ends in .glb or .gltf");
   if (animations.empty()) return error_at(path, "nothing to write");
   const Clip& first = *animations[0].clip;

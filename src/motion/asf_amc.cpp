@@ -561,15 +561,10 @@ Result<std::string> asf_beside(const std::string& amc_path) {
                       "; give it with --asf FILE (in a config: data.SET.asf)");
 }
 
-bool is_amc_path(const std::string& path) {
-  std::string extension = std::filesystem::path(path).extension().string();
-  std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return extension == ".amc";
-}
+bool is_amc_path(const std::string& path) { return lowercase_extension(path) == ".amc"; }
 
 Result<Clip> read_clip(const std::string& path, const ClipReadOptions& options) {
-  std::string ext = std::filesystem::path(path).extension().string();
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const std::string ext = lowercase_extension(path);
   if (ext == ".glb" || ext == ".gltf" || ext == ".fbx")
     return error_at(path,
                     "only the decouple command reads glTF and FBX; data sets and the Python module read BVH and AMC (decouple convert " +

@@ -799,8 +799,7 @@ namespace {
 // Extensions of formats a reader would take the file for: writing BVH text under them gives a
 // file that no tool reads (a .glb that is text), so they are refused.
 Status check_bvh_name(const std::string& path) {
-  std::string ext = std::filesystem::path(path).extension().string();
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const std::string ext = lowercase_extension(path);
   static const char* const kOther[] = {".glb",  ".gltf", ".fbx",  ".amc",   ".asf", ".c3d", ".dae", ".obj", ".usd",
                                        ".usda", ".usdc", ".usdz", ".blend", ".trc", ".htr", ".npz", ".npy", ".json",
                                        ".csv",  ".yaml", ".yml",  ".png",   ".mp4", ".gif", ".dcm"};
