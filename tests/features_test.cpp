@@ -336,6 +336,27 @@ TEST(RealClipFeatures, OfflineEqualsStreamingToTheBitOnEveryClip) {
   }
 }
 
+TEST(RealClipFeatures, AClipWithoutEndSitesMeasuresAsTall) {
+  // glTF has no End Sites and Blender's exporters drop the BVH's: the same clip read from a .glb
+  // must normalise its features by about the same height, or every layer of its split moves.
+  const auto clips = testing::real_clips("neutral");
+  DECOUPLE_REQUIRE_REAL_CLIPS(clips);
+  for (const std::string& path : clips) {
+    Result<Clip> r = read_bvh(path);
+    ASSERT_TRUE(r.ok()) << r.message();
+    Clip bare = r.value();
+    for (Joint& j : bare.skeleton.joints) j.end_site.reset();
+    const FeatureSettings s;
+    const double with = rest_actor_scale(r.value().skeleton, s).value().height;
+    const ActorScale without = rest_actor_scale(bare.skeleton, s).value();
+    EXPECT_NEAR(without.height / with, 1.0, 0.01) << path;
+    EXPECT_EQ(without.hips_height, rest_actor_scale(r.value().skeleton, s).value().hips_height) << path;
+    Result<ActorScale> measured = estimate_actor_scale(bare, s, estimate_floor_height(bare, s));
+    ASSERT_TRUE(measured.ok()) << measured.message();
+    EXPECT_EQ(measured.value().height, without.height) << path;
+  }
+}
+
 TEST(RealClipFeatures, WalkingClipsLookLikeWalking) {
   const auto clips = testing::real_clips("neutral");
   DECOUPLE_REQUIRE_REAL_CLIPS(clips);

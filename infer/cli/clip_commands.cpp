@@ -4,6 +4,7 @@
 
 #include "core/file_io.h"
 #include "core/text.h"
+#include "features/feature_extractor.h"
 #include "motion/bvh.h"
 #include "motion/compare.h"
 #include "motion/resample.h"
@@ -45,6 +46,13 @@ std::string typical_channels(const Skeleton& s) {
   return best_count == 0 ? "" : best + " (" + std::to_string(best_count) + " of " + std::to_string(s.size() - 1) + ")";
 }
 
+// The height the dynamics features are normalised by (rest_actor_scale with the default joint
+// names), so a .glb without the BVH's End Sites reports what the split will use.
+double standing_height(const Skeleton& s, const RestPoseFacts& rest) {
+  const Result<ActorScale> scale = rest_actor_scale(s, FeatureSettings{});
+  return scale ? scale.value().height : rest.height;
+}
+
 void print_info_json(const std::string& path, const Clip& clip) {
   const Skeleton& s = clip.skeleton;
   const RestPoseFacts rest = rest_pose_facts(s);
@@ -57,7 +65,7 @@ void print_info_json(const std::string& path, const Clip& clip) {
                               {"frame_rate_hz", clip.frame_rate()},
                               {"duration_s", clip.duration()},
                               {"rest_pose_upright", rest.upright},
-                              {"actor_height", rest.height},
+                              {"actor_height", standing_height(s, rest)},
                               {"hips_joint", s.joints[rest.hips_joint].name},
                               {"hips_height", rest.hips_height}};
   nlohmann::ordered_json list = nlohmann::ordered_json::array();
@@ -81,7 +89,7 @@ void print_info(const std::string& path, const Clip& clip, bool joints) {
             << "frame rate    " << fixed_text(clip.frame_rate(), 3) << " Hz (frame time " << clip.frame_time << " s)\n"
             << "duration      " << fixed_text(clip.duration(), 3) << " s\n";
   if (rest.upright) {
-    std::cout << "actor height  " << fixed_text(rest.height, 1) << " (file units, rest pose, Y up)\n"
+    std::cout << "actor height  " << fixed_text(standing_height(s, rest), 1) << " (file units, rest pose, Y up)\n"
               << "hips height   " << fixed_text(rest.hips_height, 1) << " ('" << s.joints[rest.hips_joint].name
               << "' above the lowest rest-pose point)\n";
   } else {

@@ -35,8 +35,7 @@ Result<ActorScale> estimate_actor_scale(const Clip& clip, const FeatureSettings&
   const int head = clip.skeleton.find(settings.joints.head), hips = clip.skeleton.find(settings.joints.hips);
   if (head < 0 || hips < 0)
     return Error{rest.message() + ", and the clip has no '" + settings.joints.head + "' (features.joints.head) to measure"};
-  const Joint& head_joint = clip.skeleton.joints[head];
-  const Eigen::Vector3d top = head_joint.end_site ? *head_joint.end_site : Eigen::Vector3d::Zero();
+  const Eigen::Vector3d top = head_top(clip.skeleton, head);
   std::vector<double> heights(clip.num_frames), hips_heights(clip.num_frames);
   std::vector<Eigen::Vector3d> p(clip.num_joints());
   std::vector<Quat> q(clip.num_joints());

@@ -22,7 +22,7 @@ double floor_from_contact_heights(std::vector<double>& lows);
 
 /// The actor's scale for a clip: from the rest pose when it stands upright (rest_actor_scale),
 /// otherwise measured on the clip above `floor_height`: the 95th percentile over frames of the head
-/// joint's height (plus its End Site) and of the hips height, i.e. the body standing tall.
+/// joint's height (plus head_top) and of the hips height, i.e. the body standing tall.
 /// Error when neither works (no upright rest pose and no head joint).
 Result<ActorScale> estimate_actor_scale(const Clip& clip, const FeatureSettings& settings, double floor_height);
 

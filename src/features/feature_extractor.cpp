@@ -25,13 +25,31 @@ bool ContactFilter::update(bool raw) {
   return state_;
 }
 
+Eigen::Vector3d head_top(const Skeleton& skeleton, int head) {
+  const Joint& joint = skeleton.joints[head];
+  if (joint.end_site) return *joint.end_site;
+  // glTF has no End Sites and Blender's exporters drop the BVH's; without this the same clip
+  // read from a .glb measures 6 % shorter (CMU 02_01: 144.8 units against 154.0), and every
+  // feature normalised by the height moves with it. Only the head is continued: a toe continued
+  // along its bone would dip below the floor.
+  if (joint.parent >= 0 && skeleton.children(head).empty()) return joint.offset;
+  return Eigen::Vector3d::Zero();
+}
+
 Result<ActorScale> rest_actor_scale(const Skeleton& skeleton, const FeatureSettings& settings) {
   const RestPoseFacts rest = rest_pose_facts(skeleton, settings.up);
   if (!rest.upright)
     return error_at("features",
                     "the skeleton's rest pose (all rotations zero) does not stand upright along the up "
                     "axis, so it cannot give the actor's height");
-  return ActorScale{rest.height, rest.hips_height};
+  ActorScale scale{rest.height, rest.hips_height};
+  if (const int head = skeleton.find(settings.joints.head); head >= 0) {
+    const int up = static_cast<int>(settings.up);
+    const std::vector<Eigen::Vector3d> p = rest_positions(skeleton);
+    const double lowest = p[rest.hips_joint][up] - rest.hips_height;
+    scale.height = std::max(scale.height, (p[head] + head_top(skeleton, head))[up] - lowest);
+  }
+  return scale;
 }
 
 Result<FeatureExtractor> FeatureExtractor::create(const FeatureSettings& settings, const Skeleton& skeleton, double frame_time,

@@ -34,7 +34,12 @@ struct ActorScale {
   double hips_height = 0.0;  ///< hips above the floor when standing (T-pose)
 };
 
+/// Where the top of the head is from the joint `head` in its rest frame (file units): its End
+/// Site, or, when the chain ends at the head without one (glTF, FBX), its own bone continued.
+Eigen::Vector3d head_top(const Skeleton& skeleton, int head);
+
 /// The actor's scale from the rest pose, when it stands upright along the up axis (CMU: yes);
+/// the height reaches at least the top of the head (head_top of features.joints.head);
 /// an error otherwise (Bandai's zero pose lies along X): see estimate_actor_scale for clips.
 Result<ActorScale> rest_actor_scale(const Skeleton& skeleton, const FeatureSettings& settings);
 

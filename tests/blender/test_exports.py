@@ -11,7 +11,8 @@ Run by ctest (blender.exports):
    unit (a metre to glTF, 100 FBX centimetres with UnitScaleFactor 1), turns Y up into Z up on
    import and back into Y up on export (glTF by its axes, FBX by GlobalSettings' UpAxis). So the
    clips Decouple reads are in the BVH's own numbers: CMU's actors stand 150-180 units tall, about
-   centimetres, so 0.01 cm is taken as 0.01 units.
+   centimetres, so 0.01 cm is taken as 0.01 units. The CMU clip's .glb, which has no End Sites,
+   also splits as the BVH does (mean angle under 0.02 degrees, joints within 0.5 units).
 2. A skinned character: a mesh bound to the CMU clip's armature (automatic weights), exported as
    glTF and split by `decouple split --format glb`. layers.glb must hold the same mesh, skin and
    vertex count, and its "mechanics" animation imported back into Blender must put every bone's
@@ -80,7 +81,22 @@ FBX_VARIANTS = {"": {}, "_zup": {"axis_up": "Z", "axis_forward": "Y"}, "_metres"
                 "_fbx_units": {"apply_scale_options": "FBX_SCALE_UNITS"}}
 
 
-def exported_clips_read_back(name, bvh, variants=("",)):
+def splits_alike(bvh, exported):
+    """The same motion splits alike from the BVH and from Blender's .glb of it, though the .glb
+    has no End Sites (the head's is estimated, so the actor measures as tall)."""
+    layers = {}
+    for source in (bvh, exported):
+        layers[source] = os.path.join(WORK, os.path.basename(source) + "-split")
+        run("split", MODEL, source, "--out", layers[source])
+    for layer in ("mechanics", "expression"):
+        rows = run("compare", os.path.join(layers[bvh], layer + ".bvh"), os.path.join(layers[exported], layer + ".bvh"))
+        cells = [r for r in rows.splitlines() if r.startswith("| all joints")][0].split("|")
+        mean, distance = float(cells[2]), float(cells[4])
+        check(mean < 0.02 and distance < 0.5,
+              f"{os.path.basename(exported)} splits as the BVH does: {layer} {mean:.2g} degrees mean, {distance:.2g} units")
+
+
+def exported_clips_read_back(name, bvh, variants=("",), split=False):
     fresh_scene()
     import_bvh(bvh)
     glb = os.path.join(WORK, name + ".glb")
@@ -96,6 +112,8 @@ def exported_clips_read_back(name, bvh, variants=("",)):
         run("convert", exported, "-o", back)
         d = largest_distance(bvh, back)
         check(d < TOLERANCE, f"{os.path.basename(exported)}: every joint within {TOLERANCE} of {os.path.basename(bvh)} ({d:.2g})")
+    if split:
+        splits_alike(bvh, glb)
 
 
 def gltf_json(path):
@@ -190,7 +208,7 @@ def skinned_character(bvh):
     check(worst < TOLERANCE, f"layers.glb's mechanics within {TOLERANCE} of mechanics.bvh in Blender ({worst:.2g}, {len(frames)} frames)")
 
 
-exported_clips_read_back("cmu_02_01", os.path.join(DATA, "neutral", "02_01.bvh"))
+exported_clips_read_back("cmu_02_01", os.path.join(DATA, "neutral", "02_01.bvh"), split=True)
 exported_clips_read_back("mixamo_walk", os.path.join(DATA, "other-rigs", "mixamo", "Walk-In-Circle.bvh"), tuple(FBX_VARIANTS))
 skinned_character(os.path.join(DATA, "neutral", "02_01.bvh"))
 print("blender exports: all checks passed")
