@@ -305,6 +305,9 @@ check split-glb-input 0 "sgg: mechanics.bvh" "$bin" split "$model" "$tmp/out.glb
 check split-format-unknown 105 "--format: fbx not in" "$bin" split "$model" "$clip" --format fbx --out "$tmp/sx"
 printf 'Kaydara FBX Binary  \0\x1a\0broken' > "$tmp/broken.fbx"
 check fbx-broken 1 "broken.fbx: error: not a readable FBX file" "$bin" info "$tmp/broken.fbx"
+check rest-frame-glb-refused 1 "out.glb: error: --rest-frame: a glTF file's rest pose is its nodes'" "$bin" convert "$tmp/out.glb" --rest-frame 0 -o "$tmp/rf.bvh"
+check rest-frame-past-the-end 1 "error: --rest-frame 99999: the clip has frames 0 to [0-9]+" "$bin" convert "$clip" --rest-frame 99999 -o "$tmp/rf.bvh"
+check rest-frame-bvh 0 "rf.bvh: [0-9]+ joints" "$bin" convert "$clip" --rest-frame 10 -o "$tmp/rf.bvh"
 check glb-missing-animation 1 "out.glb: error: has no animation 'run'" "$bin" info "$tmp/out.glb" --animation run
 check modulate-to-fbx-refused 1 "out.FBX: error: clips are written as BVH \\(\\.bvh\\) or glTF \\(\\.glb, \\.gltf\\), and '.fbx' names another format" "$bin" modulate "$model" "$clip" --gain 0.5 -o "$tmp/out.FBX"
 check convert-refused-writes-nothing 1 '^absent$' sh -c "test -e \"$tmp/out.FBX\" && echo present || echo absent; exit 1"

@@ -1,5 +1,6 @@
 #include "motion/kinematics.h"
 #include "motion/bvh.h"
+#include "motion/rest_pose.h"
 #include "test_support.h"
 
 #include <gtest/gtest.h>
@@ -38,6 +39,48 @@ TEST(Kinematics, FrameFunctionMatchesBatch) {
     EXPECT_EQ(p[j], g.position(1, j));
     EXPECT_EQ(q[j].coeffs(), g.rotation(1, j).coeffs());
   }
+}
+
+// Largest distance between the same joint of two clips of one skeleton in any frame.
+double largest_position_difference(const Clip& a, const Clip& b) {
+  const GlobalPoses ga = forward_kinematics(a), gb = forward_kinematics(b);
+  double worst = 0.0;
+  for (int f = 0; f < a.num_frames; ++f)
+    for (int j = 0; j < a.num_joints(); ++j) worst = std::max(worst, (ga.position(f, j) - gb.position(f, j)).norm());
+  for (std::size_t e = 0; e < ga.end_sites.size(); ++e) worst = std::max(worst, (ga.end_sites[e] - gb.end_sites[e]).norm());
+  return worst;
+}
+
+TEST(RestAtFrame, ASavedPoseIsUndoneByTheFrameThatStandsInTheRest) {
+  // An FBX without its mesh holds the pose it was saved in as its rest: made here from a CMU clip
+  // (and a Bandai one, with a translation channel on every joint) whose frame 0 is put in the
+  // rest pose, re-rested at a walking frame. --rest-frame 0 must give the clip back.
+  const std::vector<std::string> cmu = testing::real_clips("neutral"), bandai = testing::real_clips("bandai");
+  DECOUPLE_REQUIRE_REAL_CLIPS(cmu);
+  DECOUPLE_REQUIRE_REAL_CLIPS(bandai);
+  const std::vector<std::string> clips = {cmu.front(), bandai.front()};
+  for (const std::string& path : clips) {
+    Result<Clip> read = read_bvh(path);
+    ASSERT_TRUE(read.ok()) << read.message();
+    Clip clip = read.value();
+    for (int j = 0; j < clip.num_joints(); ++j) clip.rotation(0, j) = Quat::Identity();
+    for (int j = 1; j < clip.num_joints(); ++j)
+      if (clip.translation_slot[j] >= 0) clip.set_local_translation(0, j, clip.skeleton.joints[j].offset);
+    Result<Clip> saved = with_rest_at_frame(clip, 40, path);
+    ASSERT_TRUE(saved.ok()) << saved.message();
+    EXPECT_LT(largest_position_difference(clip, saved.value()), 1e-9) << path;
+    for (int j = 0; j < clip.num_joints(); ++j) EXPECT_LT(angle_between(saved.value().rotation(40, j), Quat::Identity()), 1e-9);
+    EXPECT_GT(testing::compare_clips(clip, saved.value()).max_angle_deg, 10.0) << path << ": the saved pose is not the rest";
+    Result<Clip> back = with_rest_at_frame(saved.value(), 0, path);
+    ASSERT_TRUE(back.ok()) << back.message();
+    const testing::ClipDifference d = testing::compare_clips(clip, back.value());
+    EXPECT_LT(d.max_angle_deg, 1e-6) << path;
+    EXPECT_LT(d.max_translation, 1e-9) << path;
+  }
+  Result<Clip> beyond = with_rest_at_frame(read_bvh(clips[0]).value(), 100000, "clip.fbx");
+  ASSERT_FALSE(beyond.ok());
+  EXPECT_NE(beyond.message().find("clip.fbx"), std::string::npos) << beyond.message();
+  EXPECT_NE(beyond.message().find("--rest-frame 100000"), std::string::npos) << beyond.message();
 }
 
 }  // namespace

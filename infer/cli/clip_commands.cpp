@@ -240,20 +240,21 @@ void add_clip_commands(CLI::App& app, Reporter& reporter) {
   {
     auto o = std::make_shared<ResampleOptions>();
     CLI::App* cmd = app.add_subcommand("resample", "Write a clip at another frame rate (slerp rotations, lerp positions)");
-    cmd->add_option("clip", o->in, "Clip file (BVH, AMC with its ASF, or glTF)")->required();
+    cmd->add_option("clip", o->in, "Clip file (BVH, AMC with its ASF, glTF or FBX)")->required();
     add_clip_read_options(cmd, o->read, false);
     cmd->add_option("--fps", o->fps, "Target frame rate in Hz, e.g. 60 or 30")->required()->check(frame_rate());
-    cmd->add_option("-o,--output", o->out, "Output BVH file (written atomically)")->required();
+    cmd->add_option("-o,--output", o->out, "Output clip: BVH, or glTF when it ends in .glb or .gltf (written atomically)")->required();
     cmd->callback(reporter.callback([o] { return run_resample(*o); }));
   }
   {
     auto o = std::make_shared<ConvertOptions>();
-    CLI::App* cmd = app.add_subcommand("convert",
-                                       "Write a clip as BVH or glTF (-o out.glb): from CMU's ASF/AMC (skeleton found beside it or --asf), "
-                                       "BVH or glTF (a character keeps its meshes)");
-    cmd->add_option("clip", o->in, "Clip file (BVH, AMC with its ASF, or glTF)")->required();
+    CLI::App* cmd =
+        app.add_subcommand("convert",
+                           "Write a clip as BVH or glTF (-o out.glb): from CMU's ASF/AMC (skeleton found beside it or --asf), FBX, "
+                           "BVH or glTF (a character keeps its meshes)");
+    cmd->add_option("clip", o->in, "Clip file (BVH, AMC with its ASF, glTF or FBX)")->required();
     add_clip_read_options(cmd, o->read);
-    cmd->add_option("-o,--output", o->out, "Output BVH file (written atomically)")->required();
+    cmd->add_option("-o,--output", o->out, "Output clip: BVH, or glTF when it ends in .glb or .gltf (written atomically)")->required();
     cmd->callback(reporter.callback([o] { return run_convert(*o); }));
   }
   {

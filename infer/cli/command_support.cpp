@@ -84,6 +84,11 @@ void add_clip_read_options(CLI::App* cmd, ClipFileOptions& options, bool samplin
   if (sampling_rate)
     cmd->add_option("--fps", options.gltf.fps, "Frame rate .glb/.gltf animations are sampled at (default: their keys' own rate)")
         ->check(frame_rate());
+  cmd->add_option("--rest-frame", options.rest_frame,
+                  "A frame of the input clips that stands in the rig's rest pose (T-pose), for FBX, BVH or AMC files whose zero "
+                  "pose is not one (an FBX without its mesh holds the pose it was saved in)")
+      ->check(CLI::NonNegativeNumber);
+  options.warn = [](const std::string& line) { std::cerr << "warning: " << line << '\n'; };
   // A skeleton given for BVH clips would be ignored, and the user would believe it was used.
   cmd->parse_complete_callback([cmd, asf] {
     if (asf->count() == 0) return;

@@ -204,7 +204,7 @@ void add_data_commands(CLI::App& app, Reporter& reporter) {
   {
     auto o = std::make_shared<FeaturesOptions>();
     CLI::App* cmd = app.add_subcommand("features", "Compute the dynamics features of a clip, frame by frame");
-    cmd->add_option("clip", o->clip, "Clip file (BVH, AMC with its ASF, or glTF)")->required();
+    cmd->add_option("clip", o->clip, "Clip file (BVH, AMC with its ASF, glTF or FBX)")->required();
     add_clip_read_options(cmd, o->read, false);
     cmd->add_option("--csv", o->csv, "Write every frame's features (and raw contact flags) to this CSV file");
     cmd->add_option("--config", o->config, "Experiment config whose features: section to use (default settings otherwise)");

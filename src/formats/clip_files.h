@@ -9,14 +9,22 @@
 #include "motion/asf_amc.h"
 #include "motion/clip.h"
 
+#include <functional>
 #include <string>
 
 namespace decouple {
 
-/// How clip files are read: AMC's skeleton and rate, glTF's animation and rate.
+/// How clip files are read: AMC's skeleton and rate, glTF's animation and rate, and which frame
+/// stands in the rest pose.
 struct ClipFileOptions {
   ClipReadOptions amc;
   GltfReadOptions gltf;
+  /// A frame of the clip that stands in the rig's rest pose (with_rest_at_frame), for files whose
+  /// zero pose is not one; -1 = the file's own. Refused for glTF, whose rest is its nodes' by
+  /// definition (or its skin's bind pose) and whose character outputs are written against it.
+  int rest_frame = -1;
+  /// Told, one line each, what a reader had to assume (an FBX without a bind pose); may be empty.
+  std::function<void(const std::string&)> warn;
 };
 
 /// The clip in `path`: BVH, AMC (with its ASF), glTF or FBX, by extension.

@@ -54,7 +54,7 @@ void to_gltf_frame(aiScene& scene) {
 
 bool is_fbx_path(const std::string& path) { return lowercase_extension(path) == ".fbx"; }
 
-Result<Clip> read_fbx(const std::string& path, const GltfReadOptions& options) {
+Result<Clip> read_fbx(const std::string& path, const GltfReadOptions& options, bool* bind_pose) {
   Result<std::string> bytes = read_file(path);
   if (!bytes) return bytes.status().error();
   Assimp::Importer importer;
@@ -68,6 +68,10 @@ Result<Clip> read_fbx(const std::string& path, const GltfReadOptions& options) {
     std::string why = importer.GetErrorString();
     why = why.substr(0, why.find('\n'));
     return error_at(path, "not a readable FBX file" + (why.empty() ? std::string() : " (" + why + ")"));
+  }
+  if (bind_pose != nullptr) {
+    *bind_pose = false;
+    for (unsigned m = 0; m < scene->mNumMeshes; ++m) *bind_pose = *bind_pose || scene->mMeshes[m]->mNumBones > 0;
   }
   to_gltf_frame(*scene);
   Assimp::Exporter exporter;

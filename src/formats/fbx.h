@@ -19,7 +19,9 @@ namespace decouple {
 bool is_fbx_path(const std::string& path);
 
 /// The clip in the FBX file at `path`: `options` pick and sample the animation as for glTF.
-/// Errors name the file; assimp's own reason is kept to one line.
-Result<Clip> read_fbx(const std::string& path, const GltfReadOptions& options = {});
+/// Errors name the file; assimp's own reason is kept to one line. `bind_pose`, when given, is
+/// set to whether a skinned mesh gave the skeleton its rest (its bind pose); without one the
+/// rest is what the nodes hold, the pose the file was saved in (Blender: the current frame's).
+Result<Clip> read_fbx(const std::string& path, const GltfReadOptions& options = {}, bool* bind_pose = nullptr);
 
 }  // namespace decouple

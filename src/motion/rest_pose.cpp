@@ -1,5 +1,7 @@
 #include "motion/rest_pose.h"
 
+#include "motion/kinematics.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -56,6 +58,33 @@ double units_per_metre_of(double height) {
     }
   }
   return per_metre;
+}
+
+Result<Clip> with_rest_at_frame(const Clip& clip, int frame, const std::string& source) {
+  if (frame < 0 || frame >= clip.num_frames)
+    return error_at(source, "--rest-frame " + std::to_string(frame) + ": the clip has frames 0 to " + std::to_string(clip.num_frames - 1));
+  const int n = clip.num_joints();
+  std::vector<Eigen::Vector3d> p(n);
+  std::vector<Quat> rest(n), g(n);
+  forward_kinematics_frame(clip, frame, p.data(), rest.data());
+  auto parent_rest = [&](int j) { return clip.skeleton.joints[j].parent < 0 ? Quat::Identity() : rest[clip.skeleton.joints[j].parent]; };
+  Clip out = clip;
+  for (int j = 0; j < n; ++j) {
+    Joint& joint = out.skeleton.joints[j];
+    joint.offset = parent_rest(j) * joint.offset;
+    if (joint.end_site) *joint.end_site = rest[j] * *joint.end_site;
+  }
+  for (int f = 0; f < clip.num_frames; ++f) {
+    forward_kinematics_frame(clip, f, p.data(), g.data());
+    for (int j = 0; j < n; ++j) {
+      g[j] = (g[j] * rest[j].conjugate()).normalized();
+      const int parent = clip.skeleton.joints[j].parent;
+      out.rotation(f, j) = parent < 0 ? g[j] : (g[parent].conjugate() * g[j]).normalized();
+      // A translation channel is in the parent's frame, which the new rest has turned.
+      if (clip.translation_slot[j] >= 0 && parent >= 0) out.set_local_translation(f, j, rest[parent] * clip.local_translation(f, j));
+    }
+  }
+  return out;
 }
 
 }  // namespace decouple

@@ -7,6 +7,8 @@
 // standing (the Bandai one lies along X) give meaningless numbers here; RestPoseFacts::upright
 // says so.
 
+#include "core/result.h"
+#include "motion/clip.h"
 #include "motion/skeleton.h"
 
 #include <vector>
@@ -41,5 +43,13 @@ double units_per_metre_of(double height);
 
 /// Rest-pose facts along the `up` axis (Y for the CMU and Bandai clips).
 RestPoseFacts rest_pose_facts(const Skeleton& skeleton, Axis up = Axis::Y);
+
+/// `clip` with the pose of its frame `frame` as its rest pose, for files whose zero pose is not
+/// one (an FBX without a skinned mesh holds the pose it was saved in): every OFFSET and End Site
+/// is turned by its parent's (its own) global rotation at that frame, and every rotation becomes
+/// the turn from that pose (global G' = G G_frame^-1, so `frame` is all identity). Joint
+/// positions in every frame are unchanged. Error when `frame` is not one of the clip's
+/// (`source` names the file).
+Result<Clip> with_rest_at_frame(const Clip& clip, int frame, const std::string& source);
 
 }  // namespace decouple

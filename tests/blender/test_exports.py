@@ -13,6 +13,9 @@ Run by ctest (blender.exports):
    clips Decouple reads are in the BVH's own numbers: CMU's actors stand 150-180 units tall, about
    centimetres, so 0.01 cm is taken as 0.01 units. The CMU clip's .glb, which has no End Sites,
    also splits as the BVH does (mean angle under 0.02 degrees, joints within 0.5 units).
+   An FBX without a mesh holds the pose it was saved in where its rest should be: read as it is
+   it warns, and with --rest-frame 0 (a rest keyframe put before the clip) it reads and splits as
+   the glTF of the same scene.
 2. A skinned character: a mesh bound to the CMU clip's armature (automatic weights), exported as
    glTF and split by `decouple split --format glb`. layers.glb must hold the same mesh, skin and
    vertex count, and its "mechanics" animation imported back into Blender must put every bone's
@@ -81,19 +84,20 @@ FBX_VARIANTS = {"": {}, "_zup": {"axis_up": "Z", "axis_forward": "Y"}, "_metres"
                 "_fbx_units": {"apply_scale_options": "FBX_SCALE_UNITS"}}
 
 
-def splits_alike(bvh, exported):
+def splits_alike(bvh, exported, *options):
     """The same motion splits alike from the BVH and from Blender's .glb of it, though the .glb
-    has no End Sites (the head's is estimated, so the actor measures as tall)."""
+    has no End Sites (the head's is estimated, so the actor measures as tall). `options` are
+    given to the split of `exported`."""
     layers = {}
-    for source in (bvh, exported):
+    for source, extra in ((bvh, ()), (exported, options)):
         layers[source] = os.path.join(WORK, os.path.basename(source) + "-split")
-        run("split", MODEL, source, "--out", layers[source])
+        run("split", MODEL, source, "--out", layers[source], *extra)
     for layer in ("mechanics", "expression"):
         rows = run("compare", os.path.join(layers[bvh], layer + ".bvh"), os.path.join(layers[exported], layer + ".bvh"))
         cells = [r for r in rows.splitlines() if r.startswith("| all joints")][0].split("|")
         mean, distance = float(cells[2]), float(cells[4])
         check(mean < 0.02 and distance < 0.5,
-              f"{os.path.basename(exported)} splits as the BVH does: {layer} {mean:.2g} degrees mean, {distance:.2g} units")
+              f"{os.path.basename(exported)} splits as {os.path.basename(bvh)} does: {layer} {mean:.2g} degrees mean, {distance:.2g} units")
 
 
 def exported_clips_read_back(name, bvh, variants=("",), split=False):
@@ -114,6 +118,37 @@ def exported_clips_read_back(name, bvh, variants=("",), split=False):
         check(d < TOLERANCE, f"{os.path.basename(exported)}: every joint within {TOLERANCE} of {os.path.basename(bvh)} ({d:.2g})")
     if split:
         splits_alike(bvh, glb)
+
+
+def saved_pose_fbx(bvh):
+    """An FBX without a mesh holds the pose it was saved in (Blender: the current frame's) where
+    its rest should be. A rest keyframe is put before the clip's first, the FBX saved at a walking
+    frame: read as it is, it is off by the walking pose (and decouple says so); with --rest-frame 0
+    it reads as the glTF of the same scene, whose nodes hold the armature's real rest."""
+    fresh_scene()
+    rig = import_bvh(bvh)
+    scene = bpy.context.scene
+    scene.frame_start = 0
+    for pb in rig.pose.bones:
+        pb.location = (0.0, 0.0, 0.0)
+        pb.rotation_euler = (0.0, 0.0, 0.0)
+        pb.rotation_quaternion = (1.0, 0.0, 0.0, 0.0)
+        pb.keyframe_insert("location", frame=0)
+        pb.keyframe_insert("rotation_quaternion" if pb.rotation_mode == "QUATERNION" else "rotation_euler", frame=0)
+    scene.frame_set(40)
+    fbx, glb = os.path.join(WORK, "saved_pose.fbx"), os.path.join(WORK, "saved_pose.glb")
+    bpy.ops.export_scene.fbx(filepath=fbx, bake_anim=True, add_leaf_bones=False, bake_anim_simplify_factor=0.0)
+    bpy.ops.export_scene.gltf(filepath=glb, export_format="GLB", export_animations=True)
+    run("convert", glb, "-o", glb + ".bvh")
+    plain = subprocess.run([DECOUPLE, "convert", fbx, "-o", fbx + ".plain.bvh"], check=True, capture_output=True, text=True)
+    check("no bind pose" in plain.stderr and "--rest-frame" in plain.stderr, "an FBX without a mesh is read with a warning: " + plain.stderr.strip())
+    angle, _ = differences(glb + ".bvh", fbx + ".plain.bvh")
+    check(angle > 5.0, f"read as it is, its rotations are off by the saved pose ({angle:.3g} degrees)")
+    run("convert", fbx, "--rest-frame", "0", "-o", fbx + ".bvh")
+    angle, distance = differences(glb + ".bvh", fbx + ".bvh")
+    check(angle < 1e-3 and distance < TOLERANCE,
+          f"with --rest-frame 0 its rotations are the glTF's ({angle:.2g} degrees, {distance:.2g} units)")
+    splits_alike(glb, fbx, "--rest-frame", "0")
 
 
 def gltf_json(path):
@@ -210,5 +245,6 @@ def skinned_character(bvh):
 
 exported_clips_read_back("cmu_02_01", os.path.join(DATA, "neutral", "02_01.bvh"), split=True)
 exported_clips_read_back("mixamo_walk", os.path.join(DATA, "other-rigs", "mixamo", "Walk-In-Circle.bvh"), tuple(FBX_VARIANTS))
+saved_pose_fbx(os.path.join(DATA, "neutral", "02_01.bvh"))
 skinned_character(os.path.join(DATA, "neutral", "02_01.bvh"))
 print("blender exports: all checks passed")
