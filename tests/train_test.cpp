@@ -952,9 +952,23 @@ TEST(CrossValidation, EveryPersonIsHeldOutOnceAndScoredByAModelThatNeverSawThem)
       EXPECT_EQ(j.at("pooled").at("auc_within_folds"), f.at("score").at("auc"));
     }
   }
+  // Where the E* is: per joint, largest first, and their mean is the clips' (every clip has the
+  // model's joints, so the mean over joints of the means over clips is the mean over clips).
+  const nlohmann::json& joints = j.at("pooled").at("neutral_joints");
+  ASSERT_GT(joints.size(), 20u);
+  double sum = 0.0;
+  for (std::size_t k = 0; k < joints.size(); ++k) {
+    sum += joints[k].at("e_deg").get<double>();
+    if (k > 0) {
+      EXPECT_LE(joints[k].at("e_deg").get<double>(), joints[k - 1].at("e_deg").get<double>());
+    }
+    EXPECT_TRUE(joints[k].at("e_calibrated_deg").is_number());
+  }
+  EXPECT_NEAR(sum / static_cast<double>(joints.size()), j.at("pooled").at("neutral_e_deg").get<double>(), 1e-9);
   std::ifstream md(folder + "/cv.md");
   const std::string table((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
   EXPECT_NE(table.find("| all | | "), std::string::npos) << table;
+  EXPECT_NE(table.find("| joint | mean E* | calibrated |"), std::string::npos) << table;
   // Again: every fold's run is kept, and the scores are the same.
   const auto before = fs::last_write_time(folder + "/fold0/summary.json");
   run_cv(o);

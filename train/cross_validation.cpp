@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <filesystem>
 #include <map>
@@ -89,6 +90,7 @@ void score_clips(const ExperimentConfig& c, const std::string& run, std::vector<
     const Clip input = value_or_throw(read_clip(clip.source, ClipReadOptions{set.asf, set.amc_frame_rate}));
     splits.push_back(split_of(model, input, {}, clip.source));
     clip.e_deg = mean_expression_deg(splits.back());
+    clip.joints = joint_expression_deg(splits.back());
   }
   std::map<std::string, std::vector<int>> neutral_of;  // a person's neutral clips, in order
   for (int i = 0; i < static_cast<int>(clips.size()); ++i)
@@ -104,7 +106,9 @@ void score_clips(const ExperimentConfig& c, const std::string& run, std::vector<
     if (made == calibrations.end())
       made = calibrations.emplace(other, value_or_throw(calibrate_actor(model, {splits[other]}, {clips[other].source}, ActivityFilter{})))
                  .first;
-    clips[i].e_calibrated_deg = mean_expression_deg(split_of(model, splits[i].input, made->second.offset, clips[i].source));
+    const ClipSplit calibrated = split_of(model, splits[i].input, made->second.offset, clips[i].source);
+    clips[i].e_calibrated_deg = mean_expression_deg(calibrated);
+    clips[i].joints_calibrated = joint_expression_deg(calibrated);
     clips[i].calibrated_on = clips[other].source;
     if (log && (i + 1) % 10 == 0) log("cv: " + run + ": calibrated " + std::to_string(i + 1) + " of " + std::to_string(clips.size()));
   }
@@ -140,6 +144,26 @@ CvScore cv_score(const std::vector<CvClip>& clips) {
   s.auc = auc(expressive, neutral);
   s.auc_calibrated = auc(expressive_cal, neutral_cal);
   return s;
+}
+
+std::vector<CvJoint> cv_joints(const std::vector<CvClip>& clips) {
+  std::map<std::string, std::array<double, 4>> sums;  // sum and count as they are, then calibrated
+  std::vector<std::string> order;
+  for (const CvClip& c : clips) {
+    if (c.expressive) continue;
+    for (const auto& [joint, e] : c.joints) {
+      if (!sums.count(joint)) order.push_back(joint);
+      sums[joint][0] += e, sums[joint][1] += 1;
+    }
+    for (const auto& [joint, e] : c.joints_calibrated) sums[joint][2] += e, sums[joint][3] += 1;
+  }
+  std::vector<CvJoint> out;
+  for (const std::string& j : order) {
+    const std::array<double, 4>& s = sums[j];
+    out.push_back({j, s[0] / s[1], s[3] > 0 ? s[2] / s[3] : -1.0});
+  }
+  std::stable_sort(out.begin(), out.end(), [](const CvJoint& a, const CvJoint& b) { return a.e_deg > b.e_deg; });
+  return out;
 }
 
 namespace {
@@ -237,6 +261,10 @@ std::string cv_json(const std::vector<CvFold>& folds, const std::string& config,
   const auto [within, within_calibrated] = within_fold_auc(folds);
   out["pooled"]["auc_within_folds"] = optional_number(within);
   out["pooled"]["auc_within_folds_calibrated"] = optional_number(within_calibrated);
+  nlohmann::ordered_json joints = nlohmann::ordered_json::array();
+  for (const CvJoint& j : cv_joints(pooled(folds)))
+    joints.push_back({{"joint", j.joint}, {"e_deg", j.e_deg}, {"e_calibrated_deg", optional_number(j.e_calibrated_deg)}});
+  out["pooled"]["neutral_joints"] = joints;
   return out.dump(2) + "\n";
 }
 
@@ -271,6 +299,12 @@ std::string cv_markdown(const std::vector<CvFold>& folds, const std::string& con
         "those whose person has another neutral clip held out. Within folds (each fold's own model, the mean over the folds "
         "that hold both kinds of clips) the AUC is " +
         shown(within.first, 3) + ", calibrated " + shown(within.second, 3) + ".\n";
+  const std::vector<CvJoint> joints = cv_joints(pooled(folds));
+  md += "\nWhere the held-out neutral clips' E* is (every fold pooled; the " + std::to_string(std::min<std::size_t>(10, joints.size())) +
+        " joints of largest mean E*, degrees; the mean above is over all " + std::to_string(joints.size()) +
+        "):\n\n| joint | mean E* | calibrated |\n|---|---|---|\n";
+  for (std::size_t j = 0; j < std::min<std::size_t>(10, joints.size()); ++j)
+    md += "| " + joints[j].joint + " | " + shown(joints[j].e_deg, 2) + " | " + shown(joints[j].e_calibrated_deg, 2) + " |\n";
   return md;
 }
 

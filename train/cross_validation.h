@@ -31,6 +31,8 @@ struct CvClip {
   double e_deg = 0.0;              ///< mean_expression_deg of its split (runtime/clip_split.h)
   double e_calibrated_deg = -1;    ///< the same with the calibration, or -1 when its person has no other neutral clip
   std::string calibrated_on = {};  ///< the neutral clip the calibration was made from ("" without one)
+  /// Per joint (joint_expression_deg): E* in degrees as it is and calibrated (empty without one).
+  std::vector<std::pair<std::string, double>> joints = {}, joints_calibrated = {};
 };
 
 /// One fold: its run and its held-out clips.
@@ -54,6 +56,14 @@ struct CvScore {
 
 /// The score of `clips` (one fold's, or every fold's pooled).
 CvScore cv_score(const std::vector<CvClip>& clips);
+
+/// Where the neutral clips' E* is: per joint, its mean over `clips`' neutral ones as they are and
+/// over the calibrated ones (-1 without any), largest first.
+struct CvJoint {
+  std::string joint;
+  double e_deg = 0.0, e_calibrated_deg = -1;
+};
+std::vector<CvJoint> cv_joints(const std::vector<CvClip>& clips);
 
 /// The probability that a random `positive` value exceeds a random `negative` one (ties count
 /// half): the area under the ROC curve of telling them apart by the value. -1 when either is empty.

@@ -14,7 +14,10 @@
 # people); noise-LEVEL (network.corruption.level, the autoencoder's denoising mask, 0.1 in the
 # recipe); correlation-UNITS (network.correlation_hidden, 300 in the recipe). network.dropout and weight_decay need a mini-batch optimiser in the correlation and
 # fine-tuning stages, so they are not levers of this SCG recipe. Runs go to
-# runs/generalisation/<lever>-cv; a finished fold is kept, an interrupted one resumed.
+# runs/generalisation/<lever>-cv; a finished fold is kept, an interrupted one resumed. Two studies
+# beside it, read in results.md: posture.py (how much of each joint is the person's own posture)
+# and feature_offsets.py (calibration by an offset that follows the dynamics features; after
+# run.sh mirror), each run with PYTHONPATH=build/python.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source experiments/common.sh
@@ -95,6 +98,14 @@ fi
       ($n | map(.e_calibrated_deg | select(. != null))) as $c |
       "| \(.[0].subject) | \($f) | \($n | length) | \(if ($n | length) > 0 then ($n | map(.e_deg) | add / length * 100 | round / 100) else "-" end) | \(if ($c | length) > 0 then ($c | add / length * 100 | round / 100) else "-" end) | \($e | length) | \(if ($e | length) > 0 then ($e | map(.e_deg) | add / length * 100 | round / 100) else "-" end) |"' "$base"
     cp runs/generalisation/mirror-cv/cv.png "$out/recipe.png"
+    if jq -e '.pooled.neutral_joints' "$base" > /dev/null; then
+      echo
+      echo "Where the shipped recipe's held-out neutral E* is (every fold pooled; the 10 joints of largest mean E*, degrees):"
+      echo
+      echo "| joint | mean E* | calibrated |"
+      echo "|---|---|---|"
+      jq -r '.pooled.neutral_joints[:10][] | "| \(.joint) | \(.e_deg * 100 | round / 100) | \(.e_calibrated_deg // "-" | if type == "number" then (. * 100 | round / 100) else . end) |"' "$base"
+    fi
   fi
   echo
   echo "Reading (2026-12-21). The baseline is the shipped model's former recipe with early stopping judged on people the"
@@ -110,6 +121,18 @@ fi
   echo "and not): AUC met uncalibrated (0.980), not calibrated (0.940); E* not met. Calibration on one other neutral clip"
   echo "helps most people and hurts those whose two clips differ in content (HDM_bd's jogs, 09), as the issue warned."
   echo "Training minutes other than the baseline's were measured while other work ran on the machine."
+  echo
+  echo "Where the error is (2026-12-21). Per joint, the four finger and thumb joints hold 15-16 degrees of held-out"
+  echo "neutral E* each, 2.06 of the 4.64 mean over 30 joints: without them the mean is 2.98. They are posture, not"
+  echo "motion: in the neutral takes they stray 4 degrees from their mean within a take, 5-9 between a person's takes,"
+  echo "and 20-23 between people ([posture.md](posture.md), \`posture.py\`), so no model of motion can predict them"
+  echo "for someone it never saw; calibrated, the left ones fall to 2.5, the right ones (whose take means vary more"
+  echo "within a person) to 7.5-8. The arms (upper arm, forearm, hand: 8-11 degrees, 7-9 calibrated) are the rest of"
+  echo "the excess: posture too (13-20 degrees between people) and arm swing that calibration by a constant cannot"
+  echo "take out. An offset that follows the dynamics features (per joint, log E = c + W f by ridge regression on the"
+  echo "calibration take, [feature_offsets.md](feature_offsets.md)) calibrates to 2.33 degrees at lambda 1000"
+  echo "against 2.57 for the constant, with the same AUC (0.935 against 0.934), and worse at lambda 100 (2.85); lambda"
+  echo "was chosen on these same folds, so the gain is at most that, and it is not in the product."
   echo
   echo "![Mean E* of the shipped recipe's held-out people per fold](recipe.png)"
   echo

@@ -80,17 +80,21 @@ std::string activity_csv(const std::vector<JointActivity>& activity) {
   return csv;
 }
 
-double mean_expression_deg(const ClipSplit& s) {
+std::vector<std::pair<std::string, double>> joint_expression_deg(const ClipSplit& s) {
   const std::vector<JointActivity> activity = activity_summary(s.layers);
   const std::vector<int>& global = s.layers.global_joints;
-  double sum = 0.0;
-  int joints = 0;
+  std::vector<std::pair<std::string, double>> out;
   for (int j = 0; j < static_cast<int>(activity.size()); ++j)
-    if (!s.rig_name(j).empty() && std::find(global.begin(), global.end(), j) == global.end()) {
-      sum += activity[j].mean_angle;
-      ++joints;
-    }
-  return joints ? sum / joints * kDegreesPerRadian : 0.0;
+    if (!s.rig_name(j).empty() && std::find(global.begin(), global.end(), j) == global.end())
+      out.emplace_back(s.layers.mechanics.skeleton.joints[j].name, activity[j].mean_angle * kDegreesPerRadian);
+  return out;
+}
+
+double mean_expression_deg(const ClipSplit& s) {
+  const std::vector<std::pair<std::string, double>> joints = joint_expression_deg(s);
+  double sum = 0.0;
+  for (const auto& j : joints) sum += j.second;
+  return joints.empty() ? 0.0 : sum / static_cast<double>(joints.size());
 }
 
 namespace {

@@ -86,6 +86,9 @@ void append_frame_activity(std::string& out, double time_s, const float* activit
 /// a rig joint plays, but the root and hips), in degrees: how much of the clip the split calls
 /// expressive. On neutral motion it is noise; the studies and `decouple-train cv` score by it.
 double mean_expression_deg(const ClipSplit& s);
+/// The same per joint: (model joint name, mean angle of E* over the frames in degrees) for each
+/// joint mean_expression_deg averages, in skeleton order.
+std::vector<std::pair<std::string, double>> joint_expression_deg(const ClipSplit& s);
 
 /// activity.csv: "joint,mean_activity,max_activity,mean_expression_deg", one row per entry of
 /// `activity` whose joint name is not empty (A to 4 decimals, E* in degrees to 3).

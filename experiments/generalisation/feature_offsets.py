@@ -1,0 +1,169 @@
+#!/usr/bin/env python3
+"""Does an actor's offset that follows the motion calibrate better than a constant one?
+
+Issue 26 asks whether what is constant about a person depends on the dynamics features (speed,
+gait). On every fold of the shipped recipe's cross-validation (runs/generalisation/mirror-cv, made
+by run.sh mirror), each held-out clip is split by its fold's model; its raw residual E = O B^-1
+per joint is calibrated on another neutral clip of the same person (as decouple-train cv pairs
+them) in two ways:
+
+- constant: per joint, the mean of log E over the calibration take (a rotation vector);
+- linear: per joint, log E = c + W f, f the take's dynamics features (decouple features with the
+  fold's config), fitted by ridge regression (penalty LAMBDA on W, features standardised on the
+  calibration take), for LAMBDA in 100, 1000, 10000.
+
+Each residual E exp(-prediction) then goes through the activity filter of design.md (g = 2,
+b = 4: E* = E^A) and is scored as the cv scores: mean angle of E* over the joints and frames,
+then over clips; AUC of expressive against neutral clips within each fold. Writes
+experiments/generalisation/feature_offsets.md.
+
+    PYTHONPATH=build/python python3 experiments/generalisation/feature_offsets.py   # after run.sh mirror
+"""
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from datetime import datetime, timezone
+
+import numpy
+
+import decouple
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.join(HERE, "..", "..")
+CV = os.path.join(ROOT, "runs", "generalisation", "mirror-cv")
+BIN = os.path.join(ROOT, "build", "bin", "decouple")
+LAMBDAS = (100.0, 1000.0, 10000.0)
+
+
+def qmul(a, b):
+    w1, x1, y1, z1 = numpy.moveaxis(a, -1, 0)
+    w2, x2, y2, z2 = numpy.moveaxis(b, -1, 0)
+    return numpy.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], -1)
+
+
+def conjugate(q):
+    return q * numpy.array([1.0, -1.0, -1.0, -1.0])
+
+
+def log(q):
+    """Unit quaternions [..., 4] to rotation vectors [..., 3] (radians), shortest way round."""
+    q = q * numpy.where(q[..., :1] < 0, -1.0, 1.0)
+    s = numpy.linalg.norm(q[..., 1:], axis=-1, keepdims=True)
+    angle = 2 * numpy.arctan2(s, q[..., :1])
+    return q[..., 1:] * numpy.where(s > 1e-12, angle / numpy.maximum(s, 1e-12), 2.0)
+
+
+def exp(r):
+    a = numpy.linalg.norm(r, axis=-1, keepdims=True)
+    axis = numpy.where(a > 1e-12, r / numpy.maximum(a, 1e-12), 0.0)
+    return numpy.concatenate([numpy.cos(a / 2), axis * numpy.sin(a / 2)], -1)
+
+
+def filtered_angle(q):
+    """The mean angle (degrees) of E* = E^A, A = clamp((tanh(angle) 2)^4, 0, 1) (design.md)."""
+    theta = 2 * numpy.arccos(numpy.clip(numpy.abs(q[..., 0]), 0, 1))
+    activity = numpy.clip((numpy.tanh(theta) * 2.0) ** 4, 0, 1)
+    return float(numpy.degrees(activity * theta).mean())
+
+
+def residual(source, run, work):
+    """E [frames, joints, 4] of `source` split by the run's model (root and hips left out), and its
+    dynamics features [frames, dimension]."""
+    out = os.path.join(work, os.path.basename(source))
+    subprocess.run([BIN, "split", os.path.join(run, "model.dcm"), source, "--out", out], check=True, capture_output=True)
+    csv = out + ".features.csv"
+    subprocess.run([BIN, "features", source, "--config", os.path.join(run, "config.yaml"), "--csv", csv], check=True,
+                   capture_output=True)
+    clip, network = decouple.read_clip(source), decouple.read_clip(os.path.join(out, "network.bvh"))
+    names = list(network.joint_names)
+    index = list(clip.joint_names)
+    o = numpy.asarray(clip.rotations)[:, [index.index(n) for n in names]]
+    b = numpy.asarray(network.rotations)
+    frames = min(len(o), len(b))
+    keep = [j for j, n in enumerate(names) if j != 0 and n != "Hips"]
+    e = qmul(o[:frames], conjugate(b[:frames]))[:, keep]
+    features = numpy.genfromtxt(csv, delimiter=",", skip_header=1)[:frames, 2:]
+    return e, features
+
+
+def design(features, mean, scale):
+    return numpy.concatenate([numpy.ones((len(features), 1)), (features - mean) / scale], 1)
+
+
+def fit(e, features, penalty):
+    """Per joint, log E = X w by ridge regression; `penalty` None = the constant alone."""
+    mean, scale = features.mean(0), features.std(0) + 1e-6
+    x = design(features, mean, scale) if penalty is not None else numpy.ones((len(features), 1))
+    ridge = numpy.diag([0.0] + [penalty or 0.0] * (x.shape[1] - 1))
+    r = log(e)
+    w = numpy.stack([numpy.linalg.solve(x.T @ x + ridge, x.T @ r[:, j]) for j in range(e.shape[1])])
+    return w, mean, scale, penalty is not None
+
+
+def calibrated(e, features, model):
+    w, mean, scale, linear = model
+    x = design(features, mean, scale) if linear else numpy.ones((len(features), 1))
+    return qmul(e, conjugate(exp(numpy.einsum("fk,jkd->fjd", x, w))))
+
+
+def auc(positive, negative):
+    if not positive or not negative:
+        return None
+    return float(numpy.mean([(p > n) + 0.5 * (p == n) for p in positive for n in negative]))
+
+
+def main():
+    path = os.path.join(CV, "cv.json")
+    if not os.path.exists(path):
+        sys.exit(f"feature_offsets.py: error: {path} not found; run experiments/generalisation/run.sh mirror first")
+    with open(path) as f:
+        cv = json.load(f)
+    ways = [("as it is", "none")] + [("constant", None)] + [(f"linear, lambda {p:g}", p) for p in LAMBDAS]
+    scores = {name: {"neutral": [], "auc": []} for name, _ in ways}
+    with tempfile.TemporaryDirectory() as work:
+        for fold in cv["per_fold"]:
+            run = os.path.join(ROOT, fold["run"])
+            clips = {c["clip"]: c for c in fold["clips"]}
+            data = {s: residual(os.path.join(ROOT, s), run, work) for s in clips}
+            print(f"fold {fold['fold']}: {len(clips)} clips split", flush=True)
+            for name, penalty in ways:
+                neutral, expressive = [], []
+                for source, c in clips.items():
+                    if not c["calibrated_on"]:
+                        continue
+                    e, features = data[source]
+                    if penalty != "none":
+                        e = calibrated(e, features, fit(*data[c["calibrated_on"]], penalty))
+                    (expressive if c["expressive"] else neutral).append(filtered_angle(e))
+                scores[name]["neutral"] += neutral
+                if (a := auc(expressive, neutral)) is not None:
+                    scores[name]["auc"].append(a)
+    lines = [
+        "# Calibration by a constant, or by an offset that follows the dynamics features",
+        "",
+        f"Made by `experiments/generalisation/feature_offsets.py` on {datetime.now(timezone.utc):%Y-%m-%d} from the folds of",
+        "`runs/generalisation/mirror-cv` (the shipped recipe): every held-out clip with another neutral clip of its person",
+        "to calibrate on (the pairs decouple-train cv uses). Mean E* (degrees) of the neutral ones, and the AUC of",
+        "expressive against neutral clips averaged over the folds that hold both.",
+        "",
+        "| calibration | neutral clips | mean E* | AUC within folds |",
+        "|---|---|---|---|",
+    ]
+    for name, _ in ways:
+        s = scores[name]
+        a = f"{numpy.mean(s['auc']):.3f}" if s["auc"] else "-"
+        lines.append(f"| {name} | {len(s['neutral'])} | {numpy.mean(s['neutral']):.2f} | {a} |")
+    out = os.path.join(HERE, "feature_offsets.md")
+    with open(out + ".part", "w") as f:
+        f.write("\n".join(lines) + "\n")
+    os.replace(out + ".part", out)
+    print(f"wrote {out}")
+    print("\n".join(lines[-len(ways) - 2:]))
+
+
+if __name__ == "__main__":
+    main()
