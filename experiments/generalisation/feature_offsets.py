@@ -10,7 +10,9 @@ them) in two ways:
 - constant: per joint, the mean of log E over the calibration take (a rotation vector);
 - linear: per joint, log E = c + W f, f the take's dynamics features (decouple features with the
   fold's config), fitted by ridge regression (penalty LAMBDA on W, features standardised on the
-  calibration take), for LAMBDA in 100, 1000, 10000.
+  calibration take), for LAMBDA in 100, 1000, 10000;
+- auto (what `--actor auto` would do, no calibration take): per joint, the mean of log E over
+  the clip's own quietest quarter of 1 s windows (those where E changes least).
 
 Each residual E exp(-prediction) then goes through the activity filter of design.md (g = 2,
 b = 4: E* = E^A) and is scored as the cv scores: mean angle of E* over the joints and frames,
@@ -87,7 +89,7 @@ def residual(source, run, work):
     keep = [j for j, n in enumerate(names) if j != 0 and n != "Hips"]
     e = qmul(o[:frames], conjugate(b[:frames]))[:, keep]
     features = numpy.genfromtxt(csv, delimiter=",", skip_header=1)[:frames, 2:]
-    return e, features
+    return e, features, clip.fps
 
 
 def design(features, mean, scale):
@@ -110,6 +112,17 @@ def calibrated(e, features, model):
     return qmul(e, conjugate(exp(numpy.einsum("fk,jkd->fjd", x, w))))
 
 
+def self_calibrated(e, fps, share=0.25):
+    """E less its own mean over the `share` of 1 s windows in which it changes least."""
+    r = log(e)
+    window = max(2, int(round(fps)))
+    count = max(1, len(r) // window)
+    change = [numpy.linalg.norm(numpy.diff(r[i * window:(i + 1) * window], axis=0), axis=-1).mean() for i in range(count)]
+    quiet = numpy.argsort(change)[:max(1, int(round(share * count)))]
+    frames = numpy.concatenate([numpy.arange(i * window, min(len(r), (i + 1) * window)) for i in quiet])
+    return qmul(e, conjugate(exp(r[frames].mean(0)[None])))
+
+
 def auc(positive, negative):
     if not positive or not negative:
         return None
@@ -122,8 +135,9 @@ def main():
         sys.exit(f"feature_offsets.py: error: {path} not found; run experiments/generalisation/run.sh mirror first")
     with open(path) as f:
         cv = json.load(f)
-    ways = [("as it is", "none")] + [("constant", None)] + [(f"linear, lambda {p:g}", p) for p in LAMBDAS]
-    scores = {name: {"neutral": [], "auc": []} for name, _ in ways}
+    ways = ([("as it is", "none")] + [("constant", None)] + [(f"linear, lambda {p:g}", p) for p in LAMBDAS] +
+            [("auto: the clip's own quietest quarter", "auto")])
+    scores = {name: {"neutral": [], "expressive": [], "auc": []} for name, _ in ways}
     with tempfile.TemporaryDirectory() as work:
         for fold in cv["per_fold"]:
             run = os.path.join(ROOT, fold["run"])
@@ -135,11 +149,14 @@ def main():
                 for source, c in clips.items():
                     if not c["calibrated_on"]:
                         continue
-                    e, features = data[source]
-                    if penalty != "none":
-                        e = calibrated(e, features, fit(*data[c["calibrated_on"]], penalty))
+                    e, features, fps = data[source]
+                    if penalty == "auto":
+                        e = self_calibrated(e, fps)
+                    elif penalty != "none":
+                        e = calibrated(e, features, fit(*data[c["calibrated_on"]][:2], penalty))
                     (expressive if c["expressive"] else neutral).append(filtered_angle(e))
                 scores[name]["neutral"] += neutral
+                scores[name]["expressive"] += expressive
                 if (a := auc(expressive, neutral)) is not None:
                     scores[name]["auc"].append(a)
     lines = [
@@ -148,15 +165,16 @@ def main():
         f"Made by `experiments/generalisation/feature_offsets.py` on {datetime.now(timezone.utc):%Y-%m-%d} from the folds of",
         "`runs/generalisation/mirror-cv` (the shipped recipe): every held-out clip with another neutral clip of its person",
         "to calibrate on (the pairs decouple-train cv uses). Mean E* (degrees) of the neutral ones, and the AUC of",
-        "expressive against neutral clips averaged over the folds that hold both.",
+        "expressive against neutral clips averaged over the folds that hold both, and the mean E* of the expressive ones.",
         "",
-        "| calibration | neutral clips | mean E* | AUC within folds |",
-        "|---|---|---|---|",
+        "| calibration | neutral clips | mean E* | expressive clips | mean E* | AUC within folds |",
+        "|---|---|---|---|---|---|",
     ]
     for name, _ in ways:
         s = scores[name]
         a = f"{numpy.mean(s['auc']):.3f}" if s["auc"] else "-"
-        lines.append(f"| {name} | {len(s['neutral'])} | {numpy.mean(s['neutral']):.2f} | {a} |")
+        lines.append(f"| {name} | {len(s['neutral'])} | {numpy.mean(s['neutral']):.2f} | {len(s['expressive'])} | "
+                     f"{numpy.mean(s['expressive']):.2f} | {a} |")
     out = os.path.join(HERE, "feature_offsets.md")
     with open(out + ".part", "w") as f:
         f.write("\n".join(lines) + "\n")

@@ -132,7 +132,10 @@ fi
   echo "take out. An offset that follows the dynamics features (per joint, log E = c + W f by ridge regression on the"
   echo "calibration take, [feature_offsets.md](feature_offsets.md)) calibrates to 2.33 degrees at lambda 1000"
   echo "against 2.57 for the constant, with the same AUC (0.935 against 0.934), and worse at lambda 100 (2.85); lambda"
-  echo "was chosen on these same folds, so the gain is at most that, and it is not in the product."
+  echo "was chosen on these same folds, so the gain is at most that, and it is not in the product. What \`--actor auto\`"
+  echo "would do, calibrate each clip on its own quietest quarter of 1 s windows with no calibration take, brings"
+  echo "neutral clips to 1.37 degrees but expressive ones from 18.8 to 11.0, and the AUC within folds from 0.979 to"
+  echo "0.886: it erases held styles, as the issue feared, so there is no \`--actor auto\`."
   echo
   echo "![Mean E* of the shipped recipe's held-out people per fold](recipe.png)"
   echo
