@@ -40,6 +40,17 @@ TEST(BodyParts, TheCmuSkeletonsPartsFollowItsJointNamesAndHierarchy) {
   EXPECT_FALSE(in[0]);
 }
 
+TEST(BodyParts, FingersAreTheHandsBelowTheWrists) {
+  const Skeleton s = synth::make_cmu_skeleton(synth::ActorShape{});
+  using V = std::vector<std::string>;
+  EXPECT_EQ(names_of(s, finger_joints(s, {0})),
+            (V{"LeftFingerBase", "LeftHandIndex1", "LThumb", "RightFingerBase", "RightHandIndex1", "RThumb"}));
+  // A rig whose hands end at the wrist has no fingers.
+  Skeleton wrists = s;
+  wrists.joints.resize(s.find("LeftFingerBase"));
+  EXPECT_TRUE(finger_joints(wrists, {0}).empty());
+}
+
 TEST(BodyParts, APrefixedRigHasTheSameParts) {
   Skeleton s = synth::make_cmu_skeleton(synth::ActorShape{});
   const Skeleton cmu = s;

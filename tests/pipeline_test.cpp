@@ -2,6 +2,7 @@
 // made of, and the live session (runtime/live_session.h) against the whole-clip split, on the
 // model's skeleton and on another rig.
 
+#include "decoupling/body_parts.h"
 #include "motion/bvh.h"
 #include "runtime/actor.h"
 #include "runtime/clip_split.h"
@@ -234,6 +235,49 @@ TEST(ActorCalibration, RemovesAnActorsConstantPostureFromAnotherTake) {
   const Status m = check_actor(foreign, model, actor_b.skeleton, "actor.yaml", "b.bvh");
   ASSERT_FALSE(m.ok());
   EXPECT_EQ(m.message().rfind("actor.yaml: error: was made with another model file", 0), 0u) << m.message();
+}
+
+TEST(FingerPosture, TheFingersConstantIsTheTakesOwnAndNothingElseMoves) {
+  // CMU's finger channels are posture (experiments/generalisation/posture.md): a take of another
+  // person is this one with other constant finger turns. With --finger-posture take those leave
+  // E* alone; every other joint splits exactly as without the option.
+  const std::vector<std::string> clips = testing::real_clips("neutral");
+  DECOUPLE_REQUIRE_REAL_CLIPS(clips);
+  const Decoupler model = shipped_model();
+  const Clip clip = read_bvh(clips.front()).value();
+  const std::vector<int> fingers = finger_joints(clip.skeleton, model.global_joints(clip.skeleton));
+  ASSERT_EQ(fingers.size(), 6u);
+  Clip other = clip;
+  for (const int j : fingers) {
+    const Quat d(Eigen::AngleAxisd((10 + (3 * j) % 7) * kRadiansPerDegree, Eigen::Vector3d(1.0, 0.5 * j, -0.3).normalized()));
+    for (int f = 0; f < other.num_frames; ++f) other.rotation(f, j) = (d * other.rotation(f, j)).normalized();
+  }
+  SplitSettings take;
+  take.finger_posture_from_take = true;
+  const ClipSplit mine = split_whole_clip(model, clip, {}, take, "a").value();
+  const ClipSplit theirs = split_whole_clip(model, other, {}, take, "b").value();
+  const ClipSplit plain = split_whole_clip(model, other, {}, {}, "b").value();
+  const std::vector<JointActivity> a = activity_summary(mine.layers), b = activity_summary(theirs.layers),
+                                   without = activity_summary(plain.layers);
+  for (const int j : fingers) {
+    EXPECT_LT(std::abs(a[j].mean_angle - b[j].mean_angle) * kDegreesPerRadian, 0.5) << clip.skeleton.joints[j].name;
+    EXPECT_LT(b[j].mean_angle * kDegreesPerRadian, 1.0) << clip.skeleton.joints[j].name << ": the take's own posture is left in B'";
+  }
+  double finger_plain = 0.0;
+  for (const int j : fingers) finger_plain = std::max(finger_plain, without[j].mean_angle * kDegreesPerRadian);
+  EXPECT_GT(finger_plain, 5.0) << "without the option the turned fingers fill E*";
+  for (int j = 0; j < clip.num_joints(); ++j) {
+    if (std::find(fingers.begin(), fingers.end(), j) != fingers.end()) continue;
+    EXPECT_EQ(b[j].mean_angle, without[j].mean_angle) << clip.skeleton.joints[j].name;
+  }
+  // The layers still compose to the input on every joint the model splits.
+  const std::vector<int> global = model.global_joints(clip.skeleton);
+  double composed = 0.0;
+  for (std::size_t i = 0; i < other.rotations.size(); ++i)
+    if (std::find(global.begin(), global.end(), static_cast<int>(i % other.num_joints())) == global.end())
+      composed = std::max(composed, angle_between(theirs.layers.expression.rotations[i] * theirs.layers.mechanics.rotations[i],
+                                                  theirs.mapped.clip.rotations[i]));
+  EXPECT_LT(composed, 1e-9);
 }
 
 }  // namespace

@@ -153,9 +153,11 @@ Result<Model> load_model(const ModelOptions& o) {
 // One clip (on any rig) split into its layers (runtime/clip_split.h). The editing commands fix
 // the feet of their edit, not of B', so they split without the foot fix.
 // `actor` is the performer's calibration file ("" for none).
-Result<ClipSplit> split_clip_on(const Model& m, Clip clip, const std::string& path, const ActivityFilter& filter, const std::string& actor,
+Result<ClipSplit> split_clip_on(const Model& m, Clip clip, const std::string& path, const ModelOptions& o, const std::string& actor,
                                 bool foot_fix = false) {
-  return split_with_actor(m.decoupler, std::move(clip), m.request, actor, SplitSettings{filter, foot_fix, {}}, path);
+  SplitSettings settings{o.filter(), foot_fix, {}};
+  settings.finger_posture_from_take = o.finger_posture == "take";
+  return split_with_actor(m.decoupler, std::move(clip), m.request, actor, settings, path);
 }
 
 Result<ClipSplit> load_and_split(const ModelOptions& o, const std::string& path) {
@@ -163,7 +165,7 @@ Result<ClipSplit> load_and_split(const ModelOptions& o, const std::string& path)
   if (!m) return m.status().error();
   Result<Clip> clip = read_clip_file(path, o.read);
   if (!clip) return clip.status().error();
-  return split_clip_on(m.value(), std::move(clip).value(), path, o.filter(), o.actor);
+  return split_clip_on(m.value(), std::move(clip).value(), path, o, o.actor);
 }
 
 struct SplitOptions : ModelOptions {
@@ -238,9 +240,10 @@ Status run_split(const SplitOptions& o) {
   Result<Model> m = load_model(o);
   if (!m) return m.status();
   // Long takes need the streaming split; it serves every BVH file on the model's skeleton without
-  // pictures (they show the whole clip) or a joint map (other rigs are mapped from the whole clip).
-  if (!o.in_memory && !o.render && o.format == "bvh" && o.joint_map.empty() && !is_amc_path(o.clip) && !is_gltf_path(o.clip) &&
-      !is_fbx_path(o.clip) && std::filesystem::is_regular_file(o.clip)) {
+  // pictures (they show the whole clip), a joint map (other rigs are mapped from the whole clip)
+  // or the fingers' posture from the take (its mean over the whole take).
+  if (!o.in_memory && !o.render && o.format == "bvh" && o.joint_map.empty() && o.finger_posture == "model" && !is_amc_path(o.clip) &&
+      !is_gltf_path(o.clip) && !is_fbx_path(o.clip) && std::filesystem::is_regular_file(o.clip)) {
     Result<BvhFileReader> take = BvhFileReader::open(o.clip);
     if (!take) return take.status();
     if (take_split_applies(m.value().decoupler, take.value().header(), o.clip).ok())
@@ -249,7 +252,7 @@ Status run_split(const SplitOptions& o) {
   Result<Clip> input = read_clip_file(o.clip, o.read);
   if (!input) return input.status();
   // mechanics.bvh is a clip to use: its feet stay where the input's are while they are down.
-  Result<ClipSplit> s = split_clip_on(m.value(), std::move(input).value(), o.clip, o.filter(), o.actor, !o.no_foot_fix);
+  Result<ClipSplit> s = split_clip_on(m.value(), std::move(input).value(), o.clip, o, o.actor, !o.no_foot_fix);
   if (!s) return s.status();
   const ClipSplit& split = s.value();
   const Clip& clip = split.input;
@@ -392,11 +395,11 @@ Status run_mix(const MixOptions& o) {
   Result<std::vector<Clip>> timed = match_timing_all(a.value(), others, o.length == "loop", paths);
   if (!timed) return timed.status();
   const int frames = timed.value().front().num_frames;
-  Result<ClipSplit> mechanics = split_clip_on(m.value(), std::move(timed.value()[0]), o.mechanics, o.filter(), o.actor);
+  Result<ClipSplit> mechanics = split_clip_on(m.value(), std::move(timed.value()[0]), o.mechanics, o, o.actor);
   if (!mechanics) return mechanics.status();
   std::vector<ClipSplit> splits;
   for (std::size_t i = 0; i < sources.size(); ++i) {
-    Result<ClipSplit> s = split_clip_on(m.value(), std::move(timed.value()[i + 1]), sources[i].path, o.filter(), o.expression_actor);
+    Result<ClipSplit> s = split_clip_on(m.value(), std::move(timed.value()[i + 1]), sources[i].path, o, o.expression_actor);
     if (!s) return s.status();
     splits.push_back(std::move(s).value());
   }
@@ -454,10 +457,9 @@ Status run_blend(const BlendOptions& o) {
   // A window that opens after the last frame blends nothing: a mistake (frames for seconds?).
   DECOUPLE_RETURN_IF_ERROR(
       check_blend_windows(w, (frames - 1) * timed.value().first.frame_time, "--mechanics-window", "--expression-window"));
-  Result<ClipSplit> sa = split_clip_on(m.value(), std::move(timed.value().first), o.a, o.filter(), o.actor);
+  Result<ClipSplit> sa = split_clip_on(m.value(), std::move(timed.value().first), o.a, o, o.actor);
   if (!sa) return sa.status();
-  Result<ClipSplit> sb =
-      split_clip_on(m.value(), std::move(timed.value().second), o.b, o.filter(), o.actor_b.empty() ? o.actor : o.actor_b);
+  Result<ClipSplit> sb = split_clip_on(m.value(), std::move(timed.value().second), o.b, o, o.actor_b.empty() ? o.actor : o.actor_b);
   if (!sb) return sb.status();
   Result<Clip> edit = blend_splits(sa.value(), sb.value(), w, !o.no_foot_fix, o.a);
   if (!edit) return edit.status();
@@ -513,6 +515,7 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
         ->check(CLI::IsMember({"bvh", "glb"}))
         ->capture_default_str();
     add_actor_option(cmd, o->actor);
+    add_finger_posture_option(cmd, o->finger_posture);
     cmd->add_flag(
         "--render", o->render,
         "Also write split.png (original, body mechanics and expressiveness side by side) and activity.png (A per joint over time)");
@@ -537,6 +540,7 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
         ->required();
     add_joint_selection_option(cmd, o->joints);
     add_actor_option(cmd, o->actor);
+    add_finger_posture_option(cmd, o->finger_posture);
     add_foot_fix_option(cmd, o->no_foot_fix);
     cmd->add_option("-o,--output", o->out, "Output BVH")->required();
     cmd->callback(reporter.callback([o] { return run_modulate(*o); }));
@@ -558,6 +562,7 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
     add_joint_selection_option(cmd, o->joints);
     cmd->add_option("--gain", o->gain, "Scale of the mixed-in expressiveness, 0 to 4, or per body part and joint: arms=1.5,head=0.5,*=1");
     add_actor_option(cmd, o->actor, "--actor", "the mechanics clip's performer");
+    add_finger_posture_option(cmd, o->finger_posture);
     add_actor_option(cmd, o->expression_actor, "--expression-actor", "the expression clips' performer");
     add_foot_fix_option(cmd, o->no_foot_fix);
     cmd->add_option("-o,--output", o->out, "Output BVH")->required();
@@ -573,6 +578,7 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
     cmd->add_option("--expression-window", o->expression_window, "T2:T3 seconds over which expressiveness goes from A to B");
     cmd->add_flag("--naive", o->naive, "The ordinary whole-pose blend over the mechanics window, to compare against");
     add_actor_option(cmd, o->actor, "--actor", "the performer of A (and of B unless --actor-b)");
+    add_finger_posture_option(cmd, o->finger_posture);
     add_actor_option(cmd, o->actor_b, "--actor-b", "B's performer");
     add_foot_fix_option(cmd, o->no_foot_fix);
     cmd->add_option("-o,--output", o->out, "Output BVH")->required();

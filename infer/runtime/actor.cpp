@@ -37,7 +37,20 @@ double median(std::vector<double> values) {
   return values[values.size() / 2];
 }
 
+// Their mean rotation, with one sign in the file: w >= 0.
+Quat positive_mean(const std::vector<Quat>& residuals) {
+  Quat m = mean_rotation(residuals.data(), static_cast<int>(residuals.size()));
+  if (m.w() < 0) m.coeffs() = -m.coeffs();
+  return m;
+}
+
 }  // namespace
+
+Quat take_mean_residual(const ClipSplit& split, int joint) {
+  std::vector<Quat> residuals;
+  for (const int f : sampled_frames(split.input.num_frames)) residuals.push_back(raw_residual(split, f, joint));
+  return residuals.empty() ? Quat::Identity() : positive_mean(residuals);
+}
 
 Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vector<ClipSplit>& splits,
                                          const std::vector<std::string>& paths, const ActivityFilter& filter) {
@@ -68,8 +81,7 @@ Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vect
     for (std::size_t t = 0; t < splits.size(); ++t)
       for (const int f : frames[t]) residuals.push_back(raw_residual(splits[t], f, j));
     if (residuals.empty()) continue;
-    a.offset[j] = mean_rotation(residuals.data(), static_cast<int>(residuals.size()));
-    if (a.offset[j].w() < 0) a.offset[j].coeffs() = -a.offset[j].coeffs();  // one sign in the file: w >= 0
+    a.offset[j] = positive_mean(residuals);
     double spread = 0.0;
     for (const Quat& e : residuals) spread += angle_between(e, a.offset[j]);
     a.spread_deg[j] = spread / static_cast<double>(residuals.size()) * kDegreesPerRadian;

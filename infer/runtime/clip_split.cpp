@@ -2,7 +2,9 @@
 
 #include "core/file_io.h"
 #include "core/text.h"
+#include "decoupling/body_parts.h"
 #include "motion/bvh.h"
+#include "runtime/actor.h"
 #include "runtime/foot_fix.h"
 
 #include <algorithm>
@@ -35,7 +37,14 @@ Result<ClipSplit> split_whole_clip(const Decoupler& model, Clip input, const Map
   s.features = std::move(features).value();
   Result<std::vector<Quat>> b = model.predict(clip, s.features, source);
   if (!b) return b.status().error();
-  s.layers = split_clip(clip, b.value(), model.global_joints(clip.skeleton), settings.filter, settings.actor);
+  const std::vector<int> global = model.global_joints(clip.skeleton);
+  s.layers = split_clip(clip, b.value(), global, settings.filter, settings.actor);
+  if (settings.finger_posture_from_take) {
+    std::vector<Quat> actor = settings.actor;
+    actor.resize(clip.num_joints(), Quat::Identity());
+    for (const int j : finger_joints(clip.skeleton, global)) actor[j] = take_mean_residual(s, j);
+    s.layers = split_clip(clip, b.value(), global, settings.filter, actor);
+  }
   if (!settings.foot_fix) {
     s.mechanics = s.layers.mechanics;
     return s;

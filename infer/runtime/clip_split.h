@@ -25,6 +25,11 @@ struct SplitSettings {
   /// The actor's constant C_j per model joint (ActorCalibration::offset, runtime/actor.h), removed
   /// from the residual before the activity filter; empty for none.
   std::vector<Quat> actor;
+  /// The fingers' and thumbs' posture is the take's own: their constant is the take's mean
+  /// residual (over the whole clip), whatever `actor` holds for them. Measured as posture, not
+  /// motion (experiments/generalisation/posture.md): 4 degrees of spread within a take, 20-23
+  /// between people. Needs the whole take, so offline only.
+  bool finger_posture_from_take = false;
 };
 
 /// Success when `actor` (SplitSettings::actor, LiveSessionOptions::actor) is empty or holds one

@@ -83,6 +83,15 @@ std::vector<std::vector<int>> body_part_joints(const Skeleton& skeleton, const s
   return out;
 }
 
+std::vector<int> finger_joints(const Skeleton& skeleton, const std::vector<int>& global_joints) {
+  const std::vector<int> hands = body_part_joints(skeleton, global_joints)[kHands];
+  std::vector<int> out;
+  for (const int j : hands)
+    if (const int parent = skeleton.joints[j].parent; parent >= 0 && std::find(hands.begin(), hands.end(), parent) != hands.end())
+      out.push_back(j);
+  return out;
+}
+
 JointControl JointControl::all(int joints, const std::vector<int>& global_joints, double gain) {
   JointControl c{std::vector<char>(joints, 1), std::vector<double>(joints, gain)};
   for (int j : global_joints) {

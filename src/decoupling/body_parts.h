@@ -31,6 +31,10 @@ const std::vector<std::string>& body_part_names();
 /// `global_joints` (root and hips) are in none.
 std::vector<std::vector<int>> body_part_joints(const Skeleton& skeleton, const std::vector<int>& global_joints);
 
+/// The joints of the `hands` part below a hand: fingers and thumbs, not the wrists. In skeleton
+/// order; empty for a rig without finger joints.
+std::vector<int> finger_joints(const Skeleton& skeleton, const std::vector<int>& global_joints);
+
 /// What an edit does per joint of a skeleton.
 struct JointControl {
   std::vector<char> edited;  ///< [joints] 1 where the edit applies; elsewhere the joint keeps its input pose
