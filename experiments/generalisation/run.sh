@@ -87,6 +87,16 @@ fi
       "| \($name) | \($p.neutral_clips) | \($p.neutral_e_deg * 100 | round / 100) | \($p.neutral_e_calibrated_deg * 100 | round / 100) | \($p.auc_within_folds // "-" | if type == "number" then (. * 1000 | round / 1000) else . end) | \($p.auc_within_folds_calibrated // "-" | if type == "number" then (. * 1000 | round / 1000) else . end) | \($p.auc * 1000 | round / 1000) | \($m | round) |"' "$cv"
   done
   base=runs/generalisation/mirror-cv/cv.json  # the shipped recipe: the baseline with mirroring
+  if [ -f "$base" ] && jq -e '.finger_posture_from_take' "$base" > /dev/null; then
+    echo
+    echo "The shipped recipe (mirror) with the fingers' and thumbs' posture from the model (as above) and from each clip"
+    echo "itself (\`--finger-posture take\`):"
+    echo
+    echo "| fingers' posture | mean E* | calibrated | AUC within folds | calibrated | AUC pooled | calibrated |"
+    echo "|---|---|---|---|---|---|---|"
+    jq -r 'def r(d): if type == "number" then (. * d | round / d) else "-" end;
+      (.pooled, .finger_posture_from_take) as $s | "| \(if $s == .pooled then "model" else "take" end) | \($s.neutral_e_deg | r(100)) | \($s.neutral_e_calibrated_deg | r(100)) | \($s.auc_within_folds | r(1000)) | \($s.auc_within_folds_calibrated | r(1000)) | \($s.auc | r(1000)) | \($s.auc_calibrated | r(1000)) |"' "$base"
+  fi
   if [ -f "$base" ]; then
     echo
     echo "The shipped recipe (mirror) per person (neutral clips: count, mean E*, calibrated; expressive clips: count, mean E*):"
@@ -135,7 +145,10 @@ fi
   echo "was chosen on these same folds, so the gain is at most that, and it is not in the product. What \`--actor auto\`"
   echo "would do, calibrate each clip on its own quietest quarter of 1 s windows with no calibration take, brings"
   echo "neutral clips to 1.37 degrees but expressive ones from 18.8 to 11.0, and the AUC within folds from 0.979 to"
-  echo "0.886: it erases held styles, as the issue feared, so there is no \`--actor auto\`."
+  echo "0.886: it erases held styles, as the issue feared, so there is no \`--actor auto\`. Taking only the fingers'"
+  echo "and thumbs' constant from the clip itself (\`--finger-posture take\`, the table above) is the automatic part"
+  echo "that measures as posture: 2.75 degrees uncalibrated (target 3.5) and 2.05 calibrated (2.0), AUC within folds"
+  echo "0.972 (0.97) and 0.963 calibrated (0.97), pooled 0.986 and 0.984."
   echo
   echo "![Mean E* of the shipped recipe's held-out people per fold](recipe.png)"
   echo
