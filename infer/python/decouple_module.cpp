@@ -172,9 +172,14 @@ Model load_model(const std::string& path, const std::string& precision) {
 
 // The whole-clip split of `clip` as `decouple split` makes it (mapped as `request` says, the
 // performer's `actor` file).
+// `finger_posture` is `--finger-posture`: "model" or "take" (SplitSettings::finger_posture_from_take).
 ClipSplit split_of(const Model& m, const Clip& clip, const std::string& actor, bool foot_fix, const MapRequest& request,
-                   const ActivityFilter& filter, const std::string& source) {
-  return take(split_with_actor(m.decoupler, clip, request, actor, SplitSettings{filter, foot_fix, {}}, source));
+                   const ActivityFilter& filter, const std::string& source, const std::string& finger_posture) {
+  if (finger_posture != "model" && finger_posture != "take")
+    raise(error_at("finger_posture", "must be 'model' or 'take', got '" + finger_posture + "'").message);
+  SplitSettings settings{filter, foot_fix, {}};
+  settings.finger_posture_from_take = finger_posture == "take";
+  return take(split_with_actor(m.decoupler, clip, request, actor, settings, source));
 }
 
 // A live session for Python: frames pushed one at a time, each frame's layers returned as soon as
@@ -445,10 +450,10 @@ std::string gain_text(const py::object& gain) {
 }
 
 PyClip modulate_clip(const Model& m, const PyClip& c, const py::object& gain, const std::string& joints, const std::string& actor,
-                     bool foot_fix, const std::string& joint_map) {
+                     bool foot_fix, const std::string& joint_map, const std::string& finger_posture) {
   const std::string gains = gain_text(gain);
   py::gil_scoped_release unlocked;
-  const ClipSplit s = split_of(m, c.clip, actor, false, take(read_joint_map(joint_map)), ActivityFilter{}, c.source);
+  const ClipSplit s = split_of(m, c.clip, actor, false, take(read_joint_map(joint_map)), ActivityFilter{}, c.source, finger_posture);
   const JointControl control = take(edit_control(s, joints, gains));
   return PyClip{take(modulate_split(s, control, foot_fix, c.source)), c.source};
 }
@@ -475,7 +480,7 @@ std::vector<std::pair<PyClip, double>> mix_sources(const py::object& expression)
 
 PyClip mix_clips(const Model& m, const PyClip& mechanics, const py::object& expression, const std::string& joints, const std::string& gain,
                  const std::string& actor, const std::string& expression_actor, bool foot_fix, const std::string& length,
-                 const std::string& joint_map) {
+                 const std::string& joint_map, const std::string& finger_posture) {
   if (length != "trim" && length != "loop") raise(error_at("mix", "length must be 'trim' or 'loop'").message);
   const std::vector<std::pair<PyClip, double>> sources = mix_sources(expression);
   py::gil_scoped_release unlocked;
@@ -487,10 +492,11 @@ PyClip mix_clips(const Model& m, const PyClip& mechanics, const py::object& expr
   }
   const std::vector<Clip> timed = take(match_timing_all(mechanics.clip, others, length == "loop", names));
   const MapRequest request = take(read_joint_map(joint_map));  // read once for every clip
-  const ClipSplit a = split_of(m, timed[0], actor, false, request, ActivityFilter{}, mechanics.source);
+  const ClipSplit a = split_of(m, timed[0], actor, false, request, ActivityFilter{}, mechanics.source, finger_posture);
   std::vector<ClipSplit> splits;
   for (std::size_t i = 0; i < sources.size(); ++i)
-    splits.push_back(split_of(m, timed[i + 1], expression_actor, false, request, ActivityFilter{}, sources[i].first.source));
+    splits.push_back(
+        split_of(m, timed[i + 1], expression_actor, false, request, ActivityFilter{}, sources[i].first.source, finger_posture));
   std::vector<std::pair<const ClipSplit*, double>> weighted;
   for (std::size_t i = 0; i < sources.size(); ++i) weighted.emplace_back(&splits[i], sources[i].second);
   const JointControl control = take(edit_control(a, joints, gain));
@@ -499,7 +505,7 @@ PyClip mix_clips(const Model& m, const PyClip& mechanics, const py::object& expr
 
 PyClip blend_clips(const Model& m, const PyClip& a, const PyClip& b, std::pair<double, double> mechanics_window,
                    std::optional<std::pair<double, double>> expression_window, bool naive, const std::string& actor,
-                   const std::string& actor_b, bool foot_fix, const std::string& joint_map) {
+                   const std::string& actor_b, bool foot_fix, const std::string& joint_map, const std::string& finger_posture) {
   if (naive && expression_window)
     raise(error_at("blend", "naive blends whole poses over mechanics_window alone; leave out expression_window").message);
   if (!naive && !expression_window) raise(error_at("blend", "give expression_window (t2, t3) seconds, or naive=True").message);
@@ -511,8 +517,9 @@ PyClip blend_clips(const Model& m, const PyClip& a, const PyClip& b, std::pair<d
   const std::pair<Clip, Clip> timed = take(match_timing(a.clip, b.clip, false, b.source));
   check(check_blend_windows(w, (timed.first.num_frames - 1) * timed.first.frame_time, "mechanics_window", "expression_window"));
   const MapRequest request = take(read_joint_map(joint_map));
-  const ClipSplit sa = split_of(m, timed.first, actor, false, request, ActivityFilter{}, a.source);
-  const ClipSplit sb = split_of(m, timed.second, actor_b.empty() ? actor : actor_b, false, request, ActivityFilter{}, b.source);
+  const ClipSplit sa = split_of(m, timed.first, actor, false, request, ActivityFilter{}, a.source, finger_posture);
+  const ClipSplit sb =
+      split_of(m, timed.second, actor_b.empty() ? actor : actor_b, false, request, ActivityFilter{}, b.source, finger_posture);
   return PyClip{take(blend_splits(sa, sb, w, foot_fix, a.source)), a.source};
 }
 
@@ -566,7 +573,7 @@ double bench_split(const Model& m, const PyClip& c, int repeats) {
   std::vector<double> times;
   for (int r = 0; r < std::max(1, repeats); ++r) {
     const auto start = std::chrono::steady_clock::now();
-    const LayerClips clips = layer_clips(split_of(m, c.clip, "", true, MapRequest{}, ActivityFilter{}, c.source), c.source);
+    const LayerClips clips = layer_clips(split_of(m, c.clip, "", true, MapRequest{}, ActivityFilter{}, c.source, "model"), c.source);
     times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   }
   std::nth_element(times.begin(), times.begin() + times.size() / 2, times.end());
@@ -639,28 +646,31 @@ void bind_model(py::module_& m) {
       .def(
           "split",
           [](const Model& d, const PyClip& c, const std::string& actor, bool foot_fix, const std::string& joint_map, double gain,
-             double exponent) {
+             double exponent, const std::string& finger_posture) {
             const ActivityFilter filter = filter_of(gain, exponent);
             std::optional<ClipSplit> s;
             LayerClips clips;
             {
               py::gil_scoped_release unlocked;  // the whole work: the split and the layers on the rig
-              s = split_of(d, c.clip, actor, foot_fix, take(read_joint_map(joint_map)), filter, c.source);
+              s = split_of(d, c.clip, actor, foot_fix, take(read_joint_map(joint_map)), filter, c.source, finger_posture);
               clips = layer_clips(*s, c.source);
             }
             return layers_of(std::move(clips), *s);
           },
           py::arg("clip"), py::arg("actor") = "", py::arg("foot_fix") = true, py::arg("joint_map") = "", py::arg("activity_gain") = 2.0,
-          py::arg("activity_exponent") = 4.0, "The clip's layers (`decouple split --in-memory`); actor and joint_map are file paths.")
+          py::arg("activity_exponent") = 4.0, py::arg("finger_posture") = "model",
+          "The clip's layers (`decouple split --in-memory`); actor and joint_map are file paths; finger_posture 'take' leaves "
+          "each clip's own finger posture in the mechanics (`--finger-posture take`).")
       .def("modulate", &modulate_clip, py::arg("clip"), py::arg("gain"), py::arg("joints") = "", py::arg("actor") = "",
-           py::arg("foot_fix") = true, py::arg("joint_map") = "",
+           py::arg("foot_fix") = true, py::arg("joint_map") = "", py::arg("finger_posture") = "model",
            "Expressiveness scaled (`decouple modulate`): gain 1.5, or 'arms=1.5,head=0.5'.")
       .def("mix", &mix_clips, py::arg("mechanics"), py::arg("expression"), py::arg("joints") = "", py::arg("gain") = "",
            py::arg("actor") = "", py::arg("expression_actor") = "", py::arg("foot_fix") = true, py::arg("length") = "trim",
-           py::arg("joint_map") = "",
+           py::arg("joint_map") = "", py::arg("finger_posture") = "model",
            "The expression of a clip, or of (clip, weight) pairs, on the body mechanics of another (`decouple mix`).")
       .def("blend", &blend_clips, py::arg("a"), py::arg("b"), py::arg("mechanics_window"), py::arg("expression_window") = py::none(),
            py::arg("naive") = false, py::arg("actor") = "", py::arg("actor_b") = "", py::arg("foot_fix") = true, py::arg("joint_map") = "",
+           py::arg("finger_posture") = "model",
            "From a to b with separate windows (seconds) for the body mechanics and the expressiveness (`decouple blend`).")
       .def(
           "map",

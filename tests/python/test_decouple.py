@@ -110,6 +110,22 @@ def test_split_equals_the_cli(model, tmp_path, clip_path):
     assert layers.activity.shape == (layers.mechanics.frames, len(model.joint_names))
 
 
+def test_finger_posture_from_the_take_equals_the_cli(model, tmp_path):
+    path = data("neutral/06_01.bvh")
+    clip = decouple.read_clip(path)
+    layers = model.split(clip, finger_posture="take")
+    cli("split", MODEL, path, "--finger-posture", "take", "--out", str(tmp_path / "cli"))
+    decouple.write_bvh(layers.expression, str(tmp_path / "expression.bvh"))
+    assert same_file(tmp_path / "expression.bvh", tmp_path / "cli" / "expression.bvh")
+    plain = model.split(clip)
+    assert not np.array_equal(np.asarray(plain.expression.rotations), np.asarray(layers.expression.rotations))
+    decouple.write_bvh(model.modulate(clip, 0.5, finger_posture="take"), str(tmp_path / "py.bvh"))
+    cli("modulate", MODEL, path, "--gain", "0.5", "--finger-posture", "take", "-o", str(tmp_path / "cli.bvh"))
+    assert same_file(tmp_path / "py.bvh", tmp_path / "cli.bvh")
+    with pytest.raises(ValueError, match="finger_posture: error: must be 'model' or 'take'"):
+        model.split(clip, finger_posture="hands")
+
+
 def test_edits_equal_the_cli(model, tmp_path):
     a, b = data("neutral/02_01.bvh"), data("expressive/05_02.bvh")
     ca, cb = decouple.read_clip(a), decouple.read_clip(b)
