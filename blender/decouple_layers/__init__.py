@@ -45,6 +45,10 @@ class DecoupleSettings(bpy.types.PropertyGroup):
     foot_fix: bpy.props.BoolProperty(name="Foot fix", description="Keep planted feet planted in the body mechanics", default=True)
     use_actor: bpy.props.BoolProperty(name="Use calibration", description="Remove the performer's constant posture (Calibrate) "
                                       "before splitting", default=False)
+    finger_posture_take: bpy.props.BoolProperty(name="Hands' posture from the take",
+                                                description="The fingers' and thumbs' constant posture is this take's own and stays "
+                                                "in the body mechanics (decouple split --finger-posture take): on a capture it is "
+                                                "the performer's hand posture, not motion", default=False)
     actor_yaml: bpy.props.StringProperty(name="Calibration", description="The performer's calibration (decouple calibrate's YAML)")
     actor_action: bpy.props.StringProperty(name="Calibrated on")
     calibration_action: bpy.props.PointerProperty(name="Neutral action", type=bpy.types.Action,
@@ -233,6 +237,7 @@ class DECOUPLE_PT_panel(bpy.types.Panel):
         sub = box.row()
         sub.enabled = bool(s.actor_yaml)
         sub.prop(s, "use_actor", text=f"Use calibration ({s.actor_action})" if s.actor_yaml else "Use calibration")
+        box.prop(s, "finger_posture_take")
         if mechanics:
             col.operator("decouple.restore", icon="LOOP_BACK")
 

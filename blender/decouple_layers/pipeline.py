@@ -178,6 +178,11 @@ def part_gains(ob, space, parts):
     return gain
 
 
+def finger_posture(settings):
+    """The module's finger_posture for an armature's settings: 'take' or 'model'."""
+    return "take" if settings.finger_posture_take else "model"
+
+
 def split(ob, scene, model_path, progress=None):
     """Splits the armature's action into mechanics and expression layers (the NLA above).
     Returns a one-line report."""
@@ -187,7 +192,8 @@ def split(ob, scene, model_path, progress=None):
     model = load_model(model_path)
     space, clip, frames, basis, location = read_take(ob, source, scene_fps(scene), progress)
     with actor_file(settings.actor_yaml if settings.use_actor else "") as actor:
-        result = call(model.split, clip, actor=actor, foot_fix=settings.foot_fix, joint_map=joint_map(ob))
+        result = call(model.split, clip, actor=actor, foot_fix=settings.foot_fix, joint_map=joint_map(ob),
+                      finger_posture=finger_posture(settings))
     mech_basis = space.basis_rotations(result.mechanics.rotations)
     mech_location = space.root_location(result.mechanics.root_positions)
     gains = part_gains(ob, space, result.body_parts)
@@ -255,7 +261,8 @@ def mix(ob, other, scene, model_path, progress=None):
     w = settings.mix_weight
     sources = other_clip if w >= 1.0 else [(clip, 1.0 - w), (other_clip, w)]
     with actor_file(settings.actor_yaml if settings.use_actor else "") as actor:
-        mixed = call(model.mix, clip, sources, actor=actor, foot_fix=settings.foot_fix, joint_map=joint_map(ob))
+        mixed = call(model.mix, clip, sources, actor=actor, foot_fix=settings.foot_fix, joint_map=joint_map(ob),
+                     finger_posture=finger_posture(settings))
     if not layers.layered(ob)[1]:
         split(ob, scene, model_path)
     expression, mechanics = _layers_of(ob)
@@ -315,7 +322,8 @@ def bake(ob, scene, model_path, progress=None):
     space, clip, frames, _, _ = read_take(ob, source, scene_fps(scene), progress)
     gains = gain_text(ob, call(model.body_parts, clip, joint_map=joint_map(ob)), settings.gain)
     with actor_file(settings.actor_yaml if settings.use_actor else "") as actor:
-        edited = call(model.modulate, clip, gains, actor=actor, foot_fix=settings.foot_fix, joint_map=joint_map(ob))
+        edited = call(model.modulate, clip, gains, actor=actor, foot_fix=settings.foot_fix, joint_map=joint_map(ob),
+                      finger_posture=finger_posture(settings))
     basis = space.basis_rotations(edited.rotations)
     location = space.root_location(edited.root_positions)
     with all_or_nothing(ob):

@@ -249,6 +249,26 @@ def test_split():
                       {"mixamorig7:RightHandIndex1", "mixamorig7:LeftHandIndex1"})
 
 
+def test_finger_posture_from_the_take():
+    """With "Hands' posture from the take" the layers are decouple split --finger-posture take's."""
+    import decouple
+
+    from decouple_layers import pipeline
+
+    ob = import_bvh(os.path.join(DATA, "neutral", "06_01.bvh"), "06_01-hands")
+    select(ob)
+    ob.decouple.foot_fix = False
+    ob.decouple.finger_posture_take = True
+    check(bpy.ops.decouple.split() == {"FINISHED"}, "06_01: Split runs with the hands' posture from the take")
+    model = decouple.load_model(MODEL)
+    clip_in = pipeline.read_take(ob, pipeline.source_action(ob), pipeline.scene_fps(bpy.context.scene))[1]
+    take = model.split(clip_in, foot_fix=False, finger_posture="take").mechanics
+    expect_keys(ob, 0.0, take, "06_01: the layers at 0 are the mechanics of split --finger-posture take")
+    plain = model.split(clip_in, foot_fix=False).mechanics
+    angle, _ = clip_difference(take.rotations, take.root_positions, plain)
+    check(angle > 5.0, f"06_01: which differ from the default split's ({angle:.1f} degrees on the fingers)")
+
+
 def scene_state():
     """What an operator could change: actions and their curves, each armature's action, blend
     type, NLA tracks, rotation modes and Decouple settings."""
@@ -447,6 +467,7 @@ if __name__ == "__main__":
     register()
     os.makedirs(WORK, exist_ok=True)
     test_split()
+    test_finger_posture_from_the_take()
     test_same_motion_any_units_and_place()
     test_bad_input()
     test_mix_and_calibrate()
