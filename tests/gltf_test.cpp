@@ -205,6 +205,9 @@ TEST(Gltf, DamagedFilesGetOneLineNamingTheElement) {
       {"cycle", [](nlohmann::json& j) { j["nodes"][3]["children"] = {1}; }, ""},
       // An accessor without a buffer view is all zeros: rotations of length 0.
       {"zero_rotation", [](nlohmann::json& j) { j["accessors"][2].erase("bufferView"); }, "channel 1: key 0 is no rotation (length 0)"},
+      // A bind pose that cannot be read is a damaged file, not a skin without one.
+      {"inverse_bind_missing", [](nlohmann::json& j) { j["skins"][0]["inverseBindMatrices"] = 9; },
+       "error: skin 0, inverse bind matrices: accessor 9 does not exist"},
       {"uneven_scale",
        [](nlohmann::json& j) {
          j["nodes"][0]["scale"] = {0.01, 0.02, 0.01};

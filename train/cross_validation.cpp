@@ -215,6 +215,12 @@ std::pair<double, double> within_fold_auc(const std::vector<CvFold>& folds) {
   return {n ? sum / n : -1.0, n_calibrated ? sum_calibrated / n_calibrated : -1.0};
 }
 
+// The folds scored as with `--finger-posture take` (with_finger_posture_from_take).
+std::vector<CvFold> with_finger_posture_from_take(std::vector<CvFold> folds) {
+  for (CvFold& f : folds) f.clips = with_finger_posture_from_take(std::move(f.clips));
+  return folds;
+}
+
 std::vector<CvClip> pooled(const std::vector<CvFold>& folds) {
   std::vector<CvClip> all;
   for (const CvFold& f : folds) all.insert(all.end(), f.clips.begin(), f.clips.end());
@@ -282,8 +288,7 @@ std::string cv_json(const std::vector<CvFold>& folds, const std::string& config,
   for (const CvJoint& j : cv_joints(pooled(folds)))
     joints.push_back({{"joint", j.joint}, {"e_deg", j.e_deg}, {"e_calibrated_deg", optional_number(j.e_calibrated_deg)}});
   out["pooled"]["neutral_joints"] = joints;
-  std::vector<CvFold> take = folds;
-  for (CvFold& f : take) f.clips = with_finger_posture_from_take(f.clips);
+  const std::vector<CvFold> take = with_finger_posture_from_take(folds);
   out["finger_posture_from_take"] = score_json(cv_score(pooled(take)));
   const auto [take_within, take_within_calibrated] = within_fold_auc(take);
   out["finger_posture_from_take"]["auc_within_folds"] = optional_number(take_within);
@@ -322,8 +327,7 @@ std::string cv_markdown(const std::vector<CvFold>& folds, const std::string& con
         "those whose person has another neutral clip held out. Within folds (each fold's own model, the mean over the folds "
         "that hold both kinds of clips) the AUC is " +
         shown(within.first, 3) + ", calibrated " + shown(within.second, 3) + ".\n";
-  std::vector<CvFold> take = folds;
-  for (CvFold& f : take) f.clips = with_finger_posture_from_take(f.clips);
+  const std::vector<CvFold> take = with_finger_posture_from_take(folds);
   const CvScore t = cv_score(pooled(take));
   const std::pair<double, double> take_within = within_fold_auc(take);
   md += "\nWith the fingers' and thumbs' posture taken from each clip itself (`--finger-posture take`): mean E* " +

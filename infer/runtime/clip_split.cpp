@@ -38,13 +38,12 @@ Result<ClipSplit> split_whole_clip(const Decoupler& model, Clip input, const Map
   Result<std::vector<Quat>> b = model.predict(clip, s.features, source);
   if (!b) return b.status().error();
   const std::vector<int> global = model.global_joints(clip.skeleton);
-  s.layers = split_clip(clip, b.value(), global, settings.filter, settings.actor);
+  std::vector<Quat> actor = settings.actor;
   if (settings.finger_posture_from_take) {
-    std::vector<Quat> actor = settings.actor;
     actor.resize(clip.num_joints(), Quat::Identity());
-    for (const int j : finger_joints(clip.skeleton, global)) actor[j] = take_mean_residual(s, j);
-    s.layers = split_clip(clip, b.value(), global, settings.filter, actor);
+    for (const int j : finger_joints(clip.skeleton, global)) actor[j] = take_mean_residual(clip, b.value(), j);
   }
+  s.layers = split_clip(clip, b.value(), global, settings.filter, actor);
   if (!settings.foot_fix) {
     s.mechanics = s.layers.mechanics;
     return s;

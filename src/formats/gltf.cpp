@@ -323,17 +323,23 @@ void held_pose(const tinygltf::Model& model, const tinygltf::Animation& anim, in
   }
 }
 
+// The skin with the most joints, which the skeleton is read from; null without skins.
+const tinygltf::Skin* largest_skin(const tinygltf::Model& model) {
+  const tinygltf::Skin* skin = nullptr;
+  for (const auto& k : model.skins)
+    if (!skin || k.joints.size() > skin->joints.size()) skin = &k;
+  return skin;
+}
+
 // The nodes the skeleton is made of: the largest skin's joints, else the animation's targets;
 // with every node on the way from their common ancestor to each.
 Result<std::vector<int>> skeleton_members(const tinygltf::Model& model, int animation, const std::vector<int>& parent,
                                           const std::string& path) {
   std::vector<int> seeds;
-  const tinygltf::Skin* skin = nullptr;
-  for (std::size_t k = 0; k < model.skins.size(); ++k) {
-    // glTF requires at least one joint: a skin without is a damaged file, not a skeleton to guess.
+  // glTF requires at least one joint: a skin without is a damaged file, not a skeleton to guess.
+  for (std::size_t k = 0; k < model.skins.size(); ++k)
     if (model.skins[k].joints.empty()) return error_at(path, "skin " + std::to_string(k) + " has no joints");
-    if (!skin || model.skins[k].joints.size() > skin->joints.size()) skin = &model.skins[k];
-  }
+  const tinygltf::Skin* skin = largest_skin(model);
   if (skin) {
     seeds = skin->joints;
   } else if (animation >= 0) {
@@ -398,26 +404,32 @@ Result<std::vector<int>> skeleton_members(const tinygltf::Model& model, int anim
 // A skin's bind pose, where it has one for every joint: the rest rotations become the joints'
 // world rotations at bind (inverse bind matrices, in the frame above the skeleton), so the zero
 // pose is the pose the mesh was bound in even when the nodes' own transforms are another (an FBX
-// character's nodes hold the pose it was saved in). Bones keep their nodes' translations.
-void bind_rest(const tinygltf::Model& model, const std::map<int, int>& index, SkeletonNodes& s) {
-  const tinygltf::Skin* skin = nullptr;
-  for (const auto& k : model.skins)
-    if (!skin || k.joints.size() > skin->joints.size()) skin = &k;
-  if (!skin || skin->inverseBindMatrices < 0 || skin->joints.size() != s.nodes.size()) return;
-  Result<std::vector<double>> m = read_accessor(model, skin->inverseBindMatrices, 16, At{"", ""});
-  if (!m || m.value().size() != 16 * skin->joints.size()) return;
+// character's nodes hold the pose it was saved in). Bones keep their nodes' translations. A bind
+// that is not a rotation and a uniform scale (sheared, mirrored) leaves the nodes' rest; matrices
+// that cannot be read, or not as many as the joints, are a damaged file.
+Status bind_rest(const tinygltf::Model& model, const std::map<int, int>& index, SkeletonNodes& s, const std::string& path) {
+  const tinygltf::Skin* skin = largest_skin(model);
+  if (!skin || skin->inverseBindMatrices < 0) return Status::success();
+  const At where{path, "skin " + std::to_string(skin - model.skins.data()) + ", inverse bind matrices"};
+  Result<std::vector<double>> m = read_accessor(model, skin->inverseBindMatrices, 16, where);
+  if (!m) return m.status().error();
+  if (m.value().size() != 16 * skin->joints.size())
+    return where(std::to_string(m.value().size() / 16) + " matrices for " + std::to_string(skin->joints.size()) + " joints");
+  if (skin->joints.size() != s.nodes.size()) return Status::success();
   std::vector<Quat> bind(s.nodes.size());
   for (std::size_t k = 0; k < skin->joints.size(); ++k) {
     const auto at = index.find(skin->joints[k]);
-    if (at == index.end()) return;
+    if (at == index.end()) return Status::success();
     Eigen::Matrix4d inverse_bind;
     for (int i = 0; i < 16; ++i) inverse_bind(i % 4, i / 4) = m.value()[16 * k + i];
     const Eigen::Matrix3d a = inverse_bind.inverse().topLeftCorner<3, 3>();
+    if (!a.allFinite()) return where("the matrix of joint " + std::to_string(k) + " cannot be inverted");
     const double scale = std::cbrt(a.determinant());
-    if (!(scale > 0.0) || !((a / scale).transpose() * (a / scale)).isApprox(Eigen::Matrix3d::Identity(), 1e-4)) return;
+    if (!(scale > 0.0) || !((a / scale).transpose() * (a / scale)).isApprox(Eigen::Matrix3d::Identity(), 1e-4)) return Status::success();
     bind[at->second] = (s.above.r * Quat(Eigen::Matrix3d(a / scale))).normalized();
   }
   s.rest_world = bind;
+  return Status::success();
 }
 
 Result<SkeletonNodes> find_skeleton(const tinygltf::Model& model, int animation, const std::string& path) {
@@ -458,7 +470,7 @@ Result<SkeletonNodes> find_skeleton(const tinygltf::Model& model, int animation,
     for (const int c : model.nodes[node].children)
       if (!index.count(c) && model.nodes[c].children.empty() && model.nodes[c].mesh < 0 && s.end_site.back() < 0) s.end_site.back() = c;
   }
-  bind_rest(model, index, s);
+  DECOUPLE_RETURN_IF_ERROR(bind_rest(model, index, s, path));
   return s;
 }
 

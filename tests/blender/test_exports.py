@@ -57,12 +57,17 @@ def run(*command):
     return subprocess.run([DECOUPLE, *command], check=True, capture_output=True, text=True).stdout
 
 
-def differences(a, b):
-    """The largest angle (degrees, local rotations) and distance (positions) between the same
-    joint of two clips in any frame (decouple compare)."""
+def compared(a, b):
+    """decouple compare's "all joints" row: the mean and largest angle (degrees, local rotations)
+    and the largest distance (positions) between the same joint of two clips."""
     rows = run("compare", a, b).splitlines()
     cells = [r for r in rows if r.startswith("| all joints")][0].split("|")
-    return float(cells[3]), float(cells[4])
+    return float(cells[2]), float(cells[3]), float(cells[4])
+
+
+def differences(a, b):
+    """The largest angle and distance between the same joint of two clips in any frame."""
+    return compared(a, b)[1:]
 
 
 def largest_distance(a, b):
@@ -93,9 +98,7 @@ def splits_alike(bvh, exported, *options):
         layers[source] = os.path.join(WORK, os.path.basename(source) + "-split")
         run("split", MODEL, source, "--out", layers[source], *extra)
     for layer in ("mechanics", "expression"):
-        rows = run("compare", os.path.join(layers[bvh], layer + ".bvh"), os.path.join(layers[exported], layer + ".bvh"))
-        cells = [r for r in rows.splitlines() if r.startswith("| all joints")][0].split("|")
-        mean, distance = float(cells[2]), float(cells[4])
+        mean, _, distance = compared(os.path.join(layers[bvh], layer + ".bvh"), os.path.join(layers[exported], layer + ".bvh"))
         check(mean < 0.02 and distance < 0.5,
               f"{os.path.basename(exported)} splits as {os.path.basename(bvh)} does: {layer} {mean:.2g} degrees mean, {distance:.2g} units")
 
