@@ -4,6 +4,7 @@
 
 #include "decoupling/body_parts.h"
 #include "motion/bvh.h"
+#include "motion/retarget.h"
 #include "runtime/actor.h"
 #include "runtime/clip_split.h"
 #include "runtime/foot_fix.h"
@@ -68,7 +69,9 @@ TEST(ClipSplit, IsTheSplitThenTheFootFixWithTheFeaturesExtractedOnce) {
   DECOUPLE_REQUIRE_REAL_CLIPS(clips);
   const Decoupler model = shipped_model();
   const Clip clip = read_bvh(clips.front()).value();
-  Result<ClipSplit> s = split_whole_clip(model, clip, {}, {}, clips.front());
+  SplitSettings model_fingers;  // Decoupler::split leaves the fingers' posture to the model
+  model_fingers.finger_posture_from_take = false;
+  Result<ClipSplit> s = split_whole_clip(model, clip, {}, model_fingers, clips.front());
   ASSERT_TRUE(s.ok()) << s.message();
   // The steps one by one, each extracting the features itself: the same numbers, bit for bit.
   const ClipLayers l = model.split(clip, clips.front()).value();
@@ -81,7 +84,8 @@ TEST(ClipSplit, IsTheSplitThenTheFootFixWithTheFeaturesExtractedOnce) {
   // On the model's skeleton the layers on the rig are the layers.
   EXPECT_EQ(s.value().mechanics_on_rig().rotations, fixed.rotations);
   // Without the foot fix the mechanics are B'.
-  Result<ClipSplit> unfixed = split_whole_clip(model, clip, {}, SplitSettings{{}, false, {}}, clips.front());
+  model_fingers.foot_fix = false;
+  Result<ClipSplit> unfixed = split_whole_clip(model, clip, {}, model_fingers, clips.front());
   ASSERT_TRUE(unfixed.ok()) << unfixed.message();
   EXPECT_EQ(unfixed.value().mechanics.rotations, l.mechanics.rotations);
 }
@@ -239,8 +243,8 @@ TEST(ActorCalibration, RemovesAnActorsConstantPostureFromAnotherTake) {
 
 TEST(FingerPosture, TheFingersConstantIsTheTakesOwnAndNothingElseMoves) {
   // CMU's finger channels are posture (experiments/generalisation/posture.md): a take of another
-  // person is this one with other constant finger turns. With --finger-posture take those leave
-  // E* alone; every other joint splits exactly as without the option.
+  // person is this one with other constant finger turns. With --finger-posture take (the default)
+  // those leave E* alone; every other joint splits exactly as with --finger-posture model.
   const std::vector<std::string> clips = testing::real_clips("neutral");
   DECOUPLE_REQUIRE_REAL_CLIPS(clips);
   const Decoupler model = shipped_model();
@@ -252,11 +256,13 @@ TEST(FingerPosture, TheFingersConstantIsTheTakesOwnAndNothingElseMoves) {
     const Quat d(Eigen::AngleAxisd((10 + (3 * j) % 7) * kRadiansPerDegree, Eigen::Vector3d(1.0, 0.5 * j, -0.3).normalized()));
     for (int f = 0; f < other.num_frames; ++f) other.rotation(f, j) = (d * other.rotation(f, j)).normalized();
   }
-  SplitSettings take;
-  take.finger_posture_from_take = true;
+  const SplitSettings take;
+  EXPECT_TRUE(take.finger_posture_from_take) << "the default";
+  SplitSettings predicted;
+  predicted.finger_posture_from_take = false;
   const ClipSplit mine = split_whole_clip(model, clip, {}, take, "a").value();
   const ClipSplit theirs = split_whole_clip(model, other, {}, take, "b").value();
-  const ClipSplit plain = split_whole_clip(model, other, {}, {}, "b").value();
+  const ClipSplit plain = split_whole_clip(model, other, {}, predicted, "b").value();
   const std::vector<JointActivity> a = activity_summary(mine.layers), b = activity_summary(theirs.layers),
                                    without = activity_summary(plain.layers);
   for (const int j : fingers) {
@@ -278,6 +284,37 @@ TEST(FingerPosture, TheFingersConstantIsTheTakesOwnAndNothingElseMoves) {
       composed = std::max(composed, angle_between(theirs.layers.expression.rotations[i] * theirs.layers.mechanics.rotations[i],
                                                   theirs.mapped.clip.rotations[i]));
   EXPECT_LT(composed, 1e-9);
+}
+
+TEST(FingerPosture, EachFramesConstantIsTheMeanOfTheTakeSoFar) {
+  // The running mean makes the offline split causal, so a stream gives the same layers: at frame
+  // f a finger's constant is the mean of its raw residual over frames 0..f. Split the first f + 1
+  // frames with that mean as an actor constant and the finger's E* at f is the same.
+  const std::vector<std::string> clips = testing::real_clips("expressive");
+  DECOUPLE_REQUIRE_REAL_CLIPS(clips);
+  const Decoupler model = shipped_model();
+  const Clip clip = read_bvh(clips.front()).value();
+  const ClipSplit running = split_whole_clip(model, clip, {}, SplitSettings{}, "a").value();
+  const std::vector<int> fingers = finger_joints(clip.skeleton, model.global_joints(clip.skeleton));
+  ASSERT_FALSE(fingers.empty());
+  const std::vector<int> global = model.global_joints(clip.skeleton);
+  for (const int f : {0, 37, clip.num_frames - 1}) {
+    std::vector<Quat> actor(clip.num_joints(), Quat::Identity());
+    for (const int j : fingers) {
+      std::vector<Quat> residuals;
+      for (int k = 0; k <= f; ++k) residuals.push_back(raw_residual(clip.rotation(k, j), running.layers.network.rotation(k, j)));
+      actor[j] = mean_rotation(residuals.data(), static_cast<int>(residuals.size()));
+    }
+    const ClipLayers fixed = split_clip(clip, running.layers.network.rotations, global, ActivityFilter{}, actor);
+    for (const int j : fingers) {
+      EXPECT_LT(angle_between(fixed.expression.rotation(f, j), running.layers.expression.rotation(f, j)), 1e-9)
+          << "frame " << f << ", " << clip.skeleton.joints[j].name;
+    }
+    if (f == 0) {
+      for (const int j : fingers)
+        EXPECT_LT(quat_angle(running.layers.expression.rotation(0, j)), 1e-9) << "the first frame is its own mean";
+    }
+  }
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include "core/file_io.h"
 #include "features/clip_features.h"
 #include "motion/bvh.h"
+#include "runtime/clip_split.h"
 #include "runtime/decoupler.h"
 #include "runtime/foot_fix.h"
 #include "test_support.h"
@@ -52,10 +53,12 @@ TEST(TakeSplit, EqualsTheWholeClipSplitOnRealClips) {
   ASSERT_TRUE(d.ok()) << d.message();
   for (std::size_t i = 0; i < std::min<std::size_t>(3, clips.size()); ++i) {
     SCOPED_TRACE(clips[i]);
-    // The whole-clip split, as `decouple split` ran it before takes were streamed.
+    // The whole-clip split, as `decouple split` runs it on a clip it holds (the fingers' posture
+    // from the take so far, the default of both).
     const Clip clip = read_bvh(clips[i]).value();
-    const ClipLayers l = d.value().split(clip, clips[i]).value();
-    const Clip fixed = fix_feet(l.mechanics, clip, d.value().model().features, FootFixOptions{}, clips[i]).value();
+    const ClipSplit whole = split_whole_clip(d.value(), clip, {}, SplitSettings{}, clips[i]).value();
+    const ClipLayers& l = whole.layers;
+    const Clip& fixed = whole.mechanics;
     // The streaming split.
     Result<BvhFileReader> take = BvhFileReader::open(clips[i]);
     ASSERT_TRUE(take.ok()) << take.message();

@@ -965,9 +965,10 @@ TEST(CrossValidation, EveryPersonIsHeldOutOnceAndScoredByAModelThatNeverSawThem)
     EXPECT_TRUE(joints[k].at("e_calibrated_deg").is_number());
   }
   EXPECT_NEAR(sum / static_cast<double>(joints.size()), j.at("pooled").at("neutral_e_deg").get<double>(), 1e-9);
-  // With the fingers' posture from each clip: scored beside, never above the plain split's fingers.
-  EXPECT_TRUE(j.at("finger_posture_from_take").at("neutral_e_deg").is_number());
-  EXPECT_LE(j.at("finger_posture_from_take").at("neutral_e_deg").get<double>(), j.at("pooled").at("neutral_e_deg").get<double>());
+  // With the fingers' posture the model's: scored beside, never below the default's, which takes
+  // each clip's own.
+  EXPECT_TRUE(j.at("finger_posture_model").at("neutral_e_deg").is_number());
+  EXPECT_GE(j.at("finger_posture_model").at("neutral_e_deg").get<double>(), j.at("pooled").at("neutral_e_deg").get<double>());
   std::ifstream md(folder + "/cv.md");
   const std::string table((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
   EXPECT_NE(table.find("| all | | "), std::string::npos) << table;

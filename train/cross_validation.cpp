@@ -75,7 +75,7 @@ std::vector<CvClip> held_out_clips(const std::string& run) {
 }
 
 ClipSplit split_of(const Decoupler& model, const Clip& clip, const std::vector<Quat>& actor, const std::string& source,
-                   bool finger_posture_from_take = false) {
+                   bool finger_posture_from_take = true) {
   SplitSettings settings{ActivityFilter{}, false, actor};
   settings.finger_posture_from_take = finger_posture_from_take;
   return value_or_throw(split_whole_clip(model, clip, MapRequest{}, settings, source));
@@ -94,7 +94,7 @@ void score_clips(const ExperimentConfig& c, const std::string& run, std::vector<
     splits.push_back(split_of(model, input, {}, clip.source));
     clip.e_deg = mean_expression_deg(splits.back());
     clip.joints = joint_expression_deg(splits.back());
-    clip.e_finger_take_deg = mean_expression_deg(split_of(model, input, {}, clip.source, true));
+    clip.e_finger_model_deg = mean_expression_deg(split_of(model, input, {}, clip.source, false));
   }
   std::map<std::string, std::vector<int>> neutral_of;  // a person's neutral clips, in order
   for (int i = 0; i < static_cast<int>(clips.size()); ++i)
@@ -113,8 +113,8 @@ void score_clips(const ExperimentConfig& c, const std::string& run, std::vector<
     const ClipSplit calibrated = split_of(model, splits[i].input, made->second.offset, clips[i].source);
     clips[i].e_calibrated_deg = mean_expression_deg(calibrated);
     clips[i].joints_calibrated = joint_expression_deg(calibrated);
-    clips[i].e_finger_take_calibrated_deg =
-        mean_expression_deg(split_of(model, splits[i].input, made->second.offset, clips[i].source, true));
+    clips[i].e_finger_model_calibrated_deg =
+        mean_expression_deg(split_of(model, splits[i].input, made->second.offset, clips[i].source, false));
     clips[i].calibrated_on = clips[other].source;
     if (log && (i + 1) % 10 == 0) log("cv: " + run + ": calibrated " + std::to_string(i + 1) + " of " + std::to_string(clips.size()));
   }
@@ -152,10 +152,10 @@ CvScore cv_score(const std::vector<CvClip>& clips) {
   return s;
 }
 
-std::vector<CvClip> with_finger_posture_from_take(std::vector<CvClip> clips) {
+std::vector<CvClip> with_finger_posture_from_model(std::vector<CvClip> clips) {
   for (CvClip& c : clips) {
-    c.e_deg = c.e_finger_take_deg;
-    c.e_calibrated_deg = c.e_finger_take_calibrated_deg;
+    c.e_deg = c.e_finger_model_deg;
+    c.e_calibrated_deg = c.e_finger_model_calibrated_deg;
   }
   return clips;
 }
@@ -215,9 +215,9 @@ std::pair<double, double> within_fold_auc(const std::vector<CvFold>& folds) {
   return {n ? sum / n : -1.0, n_calibrated ? sum_calibrated / n_calibrated : -1.0};
 }
 
-// The folds scored as with `--finger-posture take` (with_finger_posture_from_take).
-std::vector<CvFold> with_finger_posture_from_take(std::vector<CvFold> folds) {
-  for (CvFold& f : folds) f.clips = with_finger_posture_from_take(std::move(f.clips));
+// The folds scored as with `--finger-posture model` (with_finger_posture_from_model).
+std::vector<CvFold> with_finger_posture_from_model(std::vector<CvFold> folds) {
+  for (CvFold& f : folds) f.clips = with_finger_posture_from_model(std::move(f.clips));
   return folds;
 }
 
@@ -267,14 +267,14 @@ std::string cv_json(const std::vector<CvFold>& folds, const std::string& config,
                        {"e_deg", c.e_deg},
                        {"e_calibrated_deg", optional_number(c.e_calibrated_deg)},
                        {"calibrated_on", c.calibrated_on},
-                       {"e_finger_take_deg", c.e_finger_take_deg},
-                       {"e_finger_take_calibrated_deg", optional_number(c.e_finger_take_calibrated_deg)}});
+                       {"e_finger_model_deg", c.e_finger_model_deg},
+                       {"e_finger_model_calibrated_deg", optional_number(c.e_finger_model_calibrated_deg)}});
     per_fold.push_back({{"fold", f.fold},
                         {"run", f.run},
                         {"subjects", f.subjects},
                         {"stages", stages},
                         {"score", score_json(cv_score(f.clips))},
-                        {"score_finger_posture_from_take", score_json(cv_score(with_finger_posture_from_take(f.clips)))},
+                        {"score_finger_posture_model", score_json(cv_score(with_finger_posture_from_model(f.clips)))},
                         {"train_seconds", f.train_seconds},
                         {"score_seconds", f.score_seconds},
                         {"clips", clips}});
@@ -288,11 +288,11 @@ std::string cv_json(const std::vector<CvFold>& folds, const std::string& config,
   for (const CvJoint& j : cv_joints(pooled(folds)))
     joints.push_back({{"joint", j.joint}, {"e_deg", j.e_deg}, {"e_calibrated_deg", optional_number(j.e_calibrated_deg)}});
   out["pooled"]["neutral_joints"] = joints;
-  const std::vector<CvFold> take = with_finger_posture_from_take(folds);
-  out["finger_posture_from_take"] = score_json(cv_score(pooled(take)));
-  const auto [take_within, take_within_calibrated] = within_fold_auc(take);
-  out["finger_posture_from_take"]["auc_within_folds"] = optional_number(take_within);
-  out["finger_posture_from_take"]["auc_within_folds_calibrated"] = optional_number(take_within_calibrated);
+  const std::vector<CvFold> model = with_finger_posture_from_model(folds);
+  out["finger_posture_model"] = score_json(cv_score(pooled(model)));
+  const auto [model_within, model_within_calibrated] = within_fold_auc(model);
+  out["finger_posture_model"]["auc_within_folds"] = optional_number(model_within);
+  out["finger_posture_model"]["auc_within_folds_calibrated"] = optional_number(model_within_calibrated);
   return out.dump(2) + "\n";
 }
 
@@ -327,13 +327,15 @@ std::string cv_markdown(const std::vector<CvFold>& folds, const std::string& con
         "those whose person has another neutral clip held out. Within folds (each fold's own model, the mean over the folds "
         "that hold both kinds of clips) the AUC is " +
         shown(within.first, 3) + ", calibrated " + shown(within.second, 3) + ".\n";
-  const std::vector<CvFold> take = with_finger_posture_from_take(folds);
-  const CvScore t = cv_score(pooled(take));
-  const std::pair<double, double> take_within = within_fold_auc(take);
-  md += "\nWith the fingers' and thumbs' posture taken from each clip itself (`--finger-posture take`): mean E* " +
-        shown(t.neutral_e_deg, 2) + ", calibrated " + shown(t.neutral_e_calibrated_deg, 2) + "; AUC within folds " +
-        shown(take_within.first, 3) + ", calibrated " + shown(take_within.second, 3) + "; pooled " + shown(t.auc, 3) + ", calibrated " +
-        shown(t.auc_calibrated, 3) + ".\n";
+  const std::vector<CvFold> model = with_finger_posture_from_model(folds);
+  const CvScore t = cv_score(pooled(model));
+  const std::pair<double, double> model_within = within_fold_auc(model);
+  md +=
+      "\nThe splits above take the fingers' and thumbs' posture from each clip (the default, `--finger-posture take`). "
+      "With the model's prediction for them (`--finger-posture model`): mean E* " +
+      shown(t.neutral_e_deg, 2) + ", calibrated " + shown(t.neutral_e_calibrated_deg, 2) + "; AUC within folds " +
+      shown(model_within.first, 3) + ", calibrated " + shown(model_within.second, 3) + "; pooled " + shown(t.auc, 3) + ", calibrated " +
+      shown(t.auc_calibrated, 3) + ".\n";
   const std::vector<CvJoint> joints = cv_joints(pooled(folds));
   md += "\nWhere the held-out neutral clips' E* is (every fold pooled; the " + std::to_string(std::min<std::size_t>(10, joints.size())) +
         " joints of largest mean E*, degrees; the mean above is over all " + std::to_string(joints.size()) +

@@ -33,14 +33,14 @@ struct CvClip {
   std::string calibrated_on = {};  ///< the neutral clip the calibration was made from ("" without one)
   /// Per joint (joint_expression_deg): E* in degrees as it is and calibrated (empty without one).
   std::vector<std::pair<std::string, double>> joints = {}, joints_calibrated = {};
-  /// e_deg and e_calibrated_deg with the fingers' posture taken from the clip itself
-  /// (SplitSettings::finger_posture_from_take, `--finger-posture take`).
-  double e_finger_take_deg = 0.0, e_finger_take_calibrated_deg = -1;
+  /// e_deg and e_calibrated_deg with the fingers' posture the model's prediction (`--finger-posture
+  /// model`); the others take it from the clip, as split does by default (SplitSettings).
+  double e_finger_model_deg = 0.0, e_finger_model_calibrated_deg = -1;
 };
 
-/// `clips` scored as with `--finger-posture take`: each clip's e_deg and e_calibrated_deg are its
-/// e_finger_take_deg and e_finger_take_calibrated_deg, so cv_score and the AUCs read them.
-std::vector<CvClip> with_finger_posture_from_take(std::vector<CvClip> clips);
+/// `clips` scored as with `--finger-posture model`: each clip's e_deg and e_calibrated_deg are its
+/// e_finger_model_deg and e_finger_model_calibrated_deg, so cv_score and the AUCs read them.
+std::vector<CvClip> with_finger_posture_from_model(std::vector<CvClip> clips);
 
 /// One fold: its run and its held-out clips.
 struct CvFold {

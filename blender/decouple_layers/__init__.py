@@ -48,7 +48,7 @@ class DecoupleSettings(bpy.types.PropertyGroup):
     finger_posture_take: bpy.props.BoolProperty(name="Hands' posture from the take",
                                                 description="The fingers' and thumbs' constant posture is this take's own and stays "
                                                 "in the body mechanics (decouple split --finger-posture take): on a capture it is "
-                                                "the performer's hand posture, not motion", default=False)
+                                                "the performer's hand posture, not motion", default=True)
     actor_yaml: bpy.props.StringProperty(name="Calibration", description="The performer's calibration (decouple calibrate's YAML)")
     actor_action: bpy.props.StringProperty(name="Calibrated on")
     calibration_action: bpy.props.PointerProperty(name="Neutral action", type=bpy.types.Action,

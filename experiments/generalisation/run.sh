@@ -87,15 +87,15 @@ fi
       "| \($name) | \($p.neutral_clips) | \($p.neutral_e_deg * 100 | round / 100) | \($p.neutral_e_calibrated_deg * 100 | round / 100) | \($p.auc_within_folds // "-" | if type == "number" then (. * 1000 | round / 1000) else . end) | \($p.auc_within_folds_calibrated // "-" | if type == "number" then (. * 1000 | round / 1000) else . end) | \($p.auc * 1000 | round / 1000) | \($m | round) |"' "$cv"
   done
   base=runs/generalisation/mirror-cv/cv.json  # the shipped recipe: the baseline with mirroring
-  if [ -f "$base" ] && jq -e '.finger_posture_from_take' "$base" > /dev/null; then
+  if [ -f "$base" ] && jq -e '.finger_posture_model' "$base" > /dev/null; then
     echo
-    echo "The shipped recipe (mirror) with the fingers' and thumbs' posture from the model (as above) and from each clip"
-    echo "itself (\`--finger-posture take\`):"
+    echo "The shipped recipe (mirror) with the fingers' and thumbs' posture from each clip itself (the default,"
+    echo "\`--finger-posture take\`, as above) and from the model (\`--finger-posture model\`):"
     echo
     echo "| fingers' posture | mean E* | calibrated | AUC within folds | calibrated | AUC pooled | calibrated |"
     echo "|---|---|---|---|---|---|---|"
     jq -r 'def r(d): if type == "number" then (. * d | round / d) else "-" end;
-      (.pooled, .finger_posture_from_take) as $s | "| \(if $s == .pooled then "model" else "take" end) | \($s.neutral_e_deg | r(100)) | \($s.neutral_e_calibrated_deg | r(100)) | \($s.auc_within_folds | r(1000)) | \($s.auc_within_folds_calibrated | r(1000)) | \($s.auc | r(1000)) | \($s.auc_calibrated | r(1000)) |"' "$base"
+      (.pooled, .finger_posture_model) as $s | "| \(if $s == .pooled then "take (default)" else "model" end) | \($s.neutral_e_deg | r(100)) | \($s.neutral_e_calibrated_deg | r(100)) | \($s.auc_within_folds | r(1000)) | \($s.auc_within_folds_calibrated | r(1000)) | \($s.auc | r(1000)) | \($s.auc_calibrated | r(1000)) |"' "$base"
   fi
   if [ -f "$base" ]; then
     echo

@@ -102,11 +102,11 @@ void add_clip_read_options(CLI::App* cmd, ClipFileOptions& options, bool samplin
 
 void add_finger_posture_option(CLI::App* cmd, std::string& posture) {
   cmd->add_option("--finger-posture", posture,
-                  "Whose the fingers' and thumbs' posture is: model (what the model predicts, the rest is E*) or take (each "
-                  "clip's own mean, left in B': CMU's finger channels are posture, about 4 degrees within a take and 20 "
-                  "between people)")
+                  "Whose the fingers' and thumbs' posture is: take (the clip's own, its mean so far frame by frame, left in "
+                  "B': CMU's finger channels are posture, about 4 degrees within a take and 20 between people) or model "
+                  "(what the model predicts; the rest is E*)")
       ->capture_default_str()
-      ->check(CLI::IsMember({"model", "take"}));
+      ->check(CLI::IsMember({"take", "model"}));
 }
 
 void add_actor_option(CLI::App* cmd, std::string& path, const std::string& name, const std::string& what) {

@@ -82,13 +82,13 @@ struct ModelOptions {
   ClipFileOptions read;
   std::string joint_map;  ///< "" = joints matched by role, rest pose, units and up axis found
   double activity_gain = 2.0, activity_exponent = 4.0;
-  std::string precision = "float32";     ///< a precision_name (runtime/network.h)
-  std::string actor;                     ///< the clip's performer's calibration (--actor), "" for none
-  std::string finger_posture = "model";  ///< --finger-posture: "take" takes it from each clip (SplitSettings)
+  std::string precision = "float32";    ///< a precision_name (runtime/network.h)
+  std::string actor;                    ///< the clip's performer's calibration (--actor), "" for none
+  std::string finger_posture = "take";  ///< --finger-posture: "take" from each clip, "model" predicted (SplitSettings)
   ActivityFilter filter() const { return ActivityFilter{activity_gain, activity_exponent}; }
 };
-/// Registers `--finger-posture model|take` (SplitSettings::finger_posture_from_take) on a command
-/// that splits whole clips.
+/// Registers `--finger-posture take|model` (SplitSettings::finger_posture_from_take) on a command
+/// that splits clips.
 void add_finger_posture_option(CLI::App* cmd, std::string& posture);
 /// Registers ModelOptions on `cmd` (the model as the first positional argument).
 void add_model_options(CLI::App* cmd, ModelOptions& options);

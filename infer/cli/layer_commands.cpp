@@ -226,6 +226,7 @@ Status split_streaming(const SplitOptions& o, const Decoupler& model, BvhFileRea
   Result<std::vector<Quat>> actor = actor_offsets(o.actor, model, take.header().skeleton, o.clip);
   if (!actor) return actor.status();
   options.actor = std::move(actor).value();
+  options.finger_posture_from_take = o.finger_posture == "take";
   TakeSplitFiles files;
   static_cast<SplitFiles&>(files) = split_files(folder, o.additive);
   files.shown_folder = o.out;
@@ -240,10 +241,9 @@ Status run_split(const SplitOptions& o) {
   Result<Model> m = load_model(o);
   if (!m) return m.status();
   // Long takes need the streaming split; it serves every BVH file on the model's skeleton without
-  // pictures (they show the whole clip), a joint map (other rigs are mapped from the whole clip)
-  // or the fingers' posture from the take (its mean over the whole take).
-  if (!o.in_memory && !o.render && o.format == "bvh" && o.joint_map.empty() && o.finger_posture == "model" && !is_amc_path(o.clip) &&
-      !is_gltf_path(o.clip) && !is_fbx_path(o.clip) && std::filesystem::is_regular_file(o.clip)) {
+  // pictures (they show the whole clip) or a joint map (other rigs are mapped from the whole clip).
+  if (!o.in_memory && !o.render && o.format == "bvh" && o.joint_map.empty() && !is_amc_path(o.clip) && !is_gltf_path(o.clip) &&
+      !is_fbx_path(o.clip) && std::filesystem::is_regular_file(o.clip)) {
     Result<BvhFileReader> take = BvhFileReader::open(o.clip);
     if (!take) return take.status();
     if (take_split_applies(m.value().decoupler, take.value().header(), o.clip).ok())

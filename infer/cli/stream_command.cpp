@@ -242,6 +242,7 @@ Status run_stream(const StreamOptions& o) {
   Result<std::vector<Quat>> actor = actor_offsets(o.actor, d.value(), skeleton, source);
   if (!actor) return actor.status();
   options.actor = std::move(actor).value();
+  options.finger_posture_from_take = o.finger_posture == "take";
   // Each frame is flushed as it is made: a live consumer waits for it.
   auto write_frame = [&](const LiveFrame& f) {
     std::cout << writer.line(mechanics ? f.mechanics : f.expression, f.translations) << std::flush;
@@ -311,6 +312,7 @@ void add_stream_command(CLI::App& app, Reporter& reporter) {
       ->capture_default_str()
       ->check(number_in(0.0, 10.0));
   add_actor_option(cmd, o->actor);
+  add_finger_posture_option(cmd, o->finger_posture);
   add_foot_fix_option(cmd, o->no_foot_fix);
   cmd->callback(reporter.callback([o] { return run_stream(*o); }));
 }

@@ -172,13 +172,17 @@ Model load_model(const std::string& path, const std::string& precision) {
 
 // The whole-clip split of `clip` as `decouple split` makes it (mapped as `request` says, the
 // performer's `actor` file).
-// `finger_posture` is `--finger-posture`: "model" or "take" (SplitSettings::finger_posture_from_take).
-ClipSplit split_of(const Model& m, const Clip& clip, const std::string& actor, bool foot_fix, const MapRequest& request,
-                   const ActivityFilter& filter, const std::string& source, const std::string& finger_posture) {
+// `finger_posture` is `--finger-posture`: "take" or "model" (SplitSettings::finger_posture_from_take).
+bool finger_posture_from_take(const std::string& finger_posture) {
   if (finger_posture != "model" && finger_posture != "take")
     raise(error_at("finger_posture", "must be 'model' or 'take', got '" + finger_posture + "'").message);
+  return finger_posture == "take";
+}
+
+ClipSplit split_of(const Model& m, const Clip& clip, const std::string& actor, bool foot_fix, const MapRequest& request,
+                   const ActivityFilter& filter, const std::string& source, const std::string& finger_posture) {
   SplitSettings settings{filter, foot_fix, {}};
-  settings.finger_posture_from_take = finger_posture == "take";
+  settings.finger_posture_from_take = finger_posture_from_take(finger_posture);
   return take(split_with_actor(m.decoupler, clip, request, actor, settings, source));
 }
 
@@ -187,7 +191,7 @@ ClipSplit split_of(const Model& m, const Clip& clip, const std::string& actor, b
 class Live {
  public:
   Live(const Model& m, const Clip& rig, double latency, std::optional<double> floor, const std::string& actor, bool foot_fix,
-       const std::string& joint_map, const ActivityFilter& filter)
+       const std::string& joint_map, const ActivityFilter& filter, const std::string& finger_posture)
       : joints_(rig.num_joints()), translated_(rig.num_translated), model_joints_(m.decoupler.model().skeleton.size()) {
     const MapRequest request = take(read_joint_map(joint_map));
     std::optional<RigMapping> mapping;
@@ -201,6 +205,7 @@ class Live {
     options.latency_frames = static_cast<int>(std::lround(latency / rig.frame_time));
     options.layers = {true, true, false};
     options.actor = take(actor_offsets(actor, m.decoupler, rig.skeleton, "rig"));
+    options.finger_posture_from_take = finger_posture_from_take(finger_posture);
     session_.emplace(take(LiveSession::create(
         m.decoupler, rig.skeleton, rig.frame_time, std::move(mapping), options, [this](const LiveFrame& f) { collect(f); }, "rig")));
     rotations_.resize(joints_);
@@ -573,7 +578,7 @@ double bench_split(const Model& m, const PyClip& c, int repeats) {
   std::vector<double> times;
   for (int r = 0; r < std::max(1, repeats); ++r) {
     const auto start = std::chrono::steady_clock::now();
-    const LayerClips clips = layer_clips(split_of(m, c.clip, "", true, MapRequest{}, ActivityFilter{}, c.source, "model"), c.source);
+    const LayerClips clips = layer_clips(split_of(m, c.clip, "", true, MapRequest{}, ActivityFilter{}, c.source, "take"), c.source);
     times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   }
   std::nth_element(times.begin(), times.begin() + times.size() / 2, times.end());
@@ -658,19 +663,19 @@ void bind_model(py::module_& m) {
             return layers_of(std::move(clips), *s);
           },
           py::arg("clip"), py::arg("actor") = "", py::arg("foot_fix") = true, py::arg("joint_map") = "", py::arg("activity_gain") = 2.0,
-          py::arg("activity_exponent") = 4.0, py::arg("finger_posture") = "model",
-          "The clip's layers (`decouple split --in-memory`); actor and joint_map are file paths; finger_posture 'take' leaves "
-          "each clip's own finger posture in the mechanics (`--finger-posture take`).")
+          py::arg("activity_exponent") = 4.0, py::arg("finger_posture") = "take",
+          "The clip's layers (`decouple split --in-memory`); actor and joint_map are file paths; finger_posture 'take' (the "
+          "default) leaves each clip's own finger posture in the mechanics, 'model' the model's (`--finger-posture`).")
       .def("modulate", &modulate_clip, py::arg("clip"), py::arg("gain"), py::arg("joints") = "", py::arg("actor") = "",
-           py::arg("foot_fix") = true, py::arg("joint_map") = "", py::arg("finger_posture") = "model",
+           py::arg("foot_fix") = true, py::arg("joint_map") = "", py::arg("finger_posture") = "take",
            "Expressiveness scaled (`decouple modulate`): gain 1.5, or 'arms=1.5,head=0.5'.")
       .def("mix", &mix_clips, py::arg("mechanics"), py::arg("expression"), py::arg("joints") = "", py::arg("gain") = "",
            py::arg("actor") = "", py::arg("expression_actor") = "", py::arg("foot_fix") = true, py::arg("length") = "trim",
-           py::arg("joint_map") = "", py::arg("finger_posture") = "model",
+           py::arg("joint_map") = "", py::arg("finger_posture") = "take",
            "The expression of a clip, or of (clip, weight) pairs, on the body mechanics of another (`decouple mix`).")
       .def("blend", &blend_clips, py::arg("a"), py::arg("b"), py::arg("mechanics_window"), py::arg("expression_window") = py::none(),
            py::arg("naive") = false, py::arg("actor") = "", py::arg("actor_b") = "", py::arg("foot_fix") = true, py::arg("joint_map") = "",
-           py::arg("finger_posture") = "model",
+           py::arg("finger_posture") = "take",
            "From a to b with separate windows (seconds) for the body mechanics and the expressiveness (`decouple blend`).")
       .def(
           "map",
@@ -687,11 +692,12 @@ void bind_model(py::module_& m) {
       .def(
           "live",
           [](const Model& d, const PyClip& rig, double latency, std::optional<double> floor, const std::string& actor, bool foot_fix,
-             const std::string& joint_map, double gain, double exponent) {
-            return std::make_unique<Live>(d, rig.clip, latency, floor, actor, foot_fix, joint_map, filter_of(gain, exponent));
+             const std::string& joint_map, double gain, double exponent, const std::string& finger_posture) {
+            return std::make_unique<Live>(d, rig.clip, latency, floor, actor, foot_fix, joint_map, filter_of(gain, exponent),
+                                          finger_posture);
           },
           py::arg("rig"), py::arg("latency") = 0.0, py::arg("floor") = py::none(), py::arg("actor") = "", py::arg("foot_fix") = true,
-          py::arg("joint_map") = "", py::arg("activity_gain") = 2.0, py::arg("activity_exponent") = 4.0,
+          py::arg("joint_map") = "", py::arg("activity_gain") = 2.0, py::arg("activity_exponent") = 4.0, py::arg("finger_posture") = "take",
           "A live session for poses on rig's skeleton at its frame rate (`decouple stream`); on another rig rig's frames decide the "
           "mapping "
           "unless joint_map holds a saved one. latency in seconds holds frames for the foot fix's look-ahead.");

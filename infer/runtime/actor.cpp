@@ -46,16 +46,6 @@ Quat positive_mean(const std::vector<Quat>& residuals) {
 
 }  // namespace
 
-Quat take_mean_residual(const Clip& original, const std::vector<Quat>& predicted, int joint) {
-  std::vector<Quat> residuals;
-  for (const int f : sampled_frames(original.num_frames)) {
-    // B as the split's network layer holds it (normalised), so this is calibrate_actor's mean.
-    const Quat b = quat_normalize(predicted[static_cast<std::size_t>(f) * original.num_joints() + joint]);
-    residuals.push_back(original.rotation(f, joint) * b.conjugate());
-  }
-  return residuals.empty() ? Quat::Identity() : positive_mean(residuals);
-}
-
 Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vector<ClipSplit>& splits,
                                          const std::vector<std::string>& paths, const ActivityFilter& filter) {
   if (splits.empty() || splits.size() != paths.size()) return error_at("calibrate", "give one or more neutral takes of the person");

@@ -46,11 +46,6 @@ Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vect
                                          const std::vector<std::string>& paths, const ActivityFilter& filter);
 constexpr int kCalibrationFramesPerTake = 4000;
 
-/// The mean raw residual E = O B^-1 of model joint `joint` over a take's frames (at most
-/// kCalibrationFramesPerTake of them, evenly spread, as calibrate_actor takes them), w >= 0.
-/// `original` is the take on the model's skeleton, `predicted` the network's B [frames * joints].
-Quat take_mean_residual(const Clip& original, const std::vector<Quat>& predicted, int joint);
-
 /// calibrate_actor from the takes themselves (`clips`, on any one rig, mapped as `request` says;
 /// `names` names them): each is split without the foot fix, which the raw residual does not need.
 Result<ActorCalibration> calibrate_clips(const Decoupler& model, const std::vector<Clip>& clips, const std::vector<std::string>& names,

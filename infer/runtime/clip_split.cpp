@@ -38,12 +38,8 @@ Result<ClipSplit> split_whole_clip(const Decoupler& model, Clip input, const Map
   Result<std::vector<Quat>> b = model.predict(clip, s.features, source);
   if (!b) return b.status().error();
   const std::vector<int> global = model.global_joints(clip.skeleton);
-  std::vector<Quat> actor = settings.actor;
-  if (settings.finger_posture_from_take) {
-    actor.resize(clip.num_joints(), Quat::Identity());
-    for (const int j : finger_joints(clip.skeleton, global)) actor[j] = take_mean_residual(clip, b.value(), j);
-  }
-  s.layers = split_clip(clip, b.value(), global, settings.filter, actor);
+  const std::vector<int> posture = settings.finger_posture_from_take ? finger_joints(clip.skeleton, global) : std::vector<int>{};
+  s.layers = split_clip(clip, b.value(), global, settings.filter, settings.actor, posture);
   if (!settings.foot_fix) {
     s.mechanics = s.layers.mechanics;
     return s;

@@ -25,11 +25,14 @@ struct SplitSettings {
   /// The actor's constant C_j per model joint (ActorCalibration::offset, runtime/actor.h), removed
   /// from the residual before the activity filter; empty for none.
   std::vector<Quat> actor;
-  /// The fingers' and thumbs' posture is the take's own: their constant is the take's mean
-  /// residual (over the whole clip), whatever `actor` holds for them. Measured as posture, not
-  /// motion (experiments/generalisation/posture.md): 4 degrees of spread within a take, 20-23
-  /// between people. Needs the whole take, so offline only.
-  bool finger_posture_from_take = false;
+  /// The fingers' and thumbs' posture is the take's own: their constant is the mean of their
+  /// residual over the take's frames so far, this one included (split_clip's posture_joints), in
+  /// place of what `actor` holds for them. Measured as posture, not motion (experiments/
+  /// generalisation/posture.md): 4 degrees of spread within a take, 20-23 between people, which
+  /// no model of motion predicts for a person it never saw. Frame by frame, so a stream
+  /// (LiveSessionOptions) splits a take as this does. Off: `--finger-posture model`, the model's
+  /// prediction, whose rest is E*.
+  bool finger_posture_from_take = true;
 };
 
 /// Success when `actor` (SplitSettings::actor, LiveSessionOptions::actor) is empty or holds one

@@ -91,7 +91,9 @@ class Decoupler {
   /// global): those its pose layout leaves out. They keep O in every layer.
   std::vector<int> global_joints(const Skeleton& skeleton) const;
 
-  /// predict, then the layers.
+  /// predict, then the layers (split_clip), every joint's residual from the model's B: the
+  /// fingers' posture too, as `--finger-posture model`. The commands run split_whole_clip
+  /// (runtime/clip_split.h), whose SplitSettings take the fingers' posture from the take.
   Result<ClipLayers> split(const Clip& clip, const std::string& source, const ActivityFilter& filter = {}) const;
 
  private:

@@ -33,9 +33,19 @@ Result<LiveDecoupler> LiveDecoupler::create(const Decoupler& model, const Skelet
 
 void LiveDecoupler::set_actor(const std::vector<Quat>& actor) {
   actor_inverse_.clear();
+  if (actor.empty() && posture_.empty()) return;
+  actor_inverse_.assign(pose_joints_.size(), Quat::Identity());
   if (actor.empty()) return;
   assert(static_cast<int>(actor.size()) == joints_);
-  for (const int j : pose_joints_) actor_inverse_.push_back(actor[j].conjugate());
+  for (std::size_t k = 0; k < pose_joints_.size(); ++k) actor_inverse_[k] = actor[pose_joints_[k]].conjugate();
+}
+
+void LiveDecoupler::set_posture_joints(const std::vector<int>& joints) {
+  posture_.clear();
+  for (int k = 0; k < static_cast<int>(pose_joints_.size()); ++k)
+    if (std::find(joints.begin(), joints.end(), pose_joints_[k]) != joints.end()) posture_.push_back(k);
+  posture_means_.assign(posture_.size(), RunningRotationMean());
+  if (!posture_.empty() && actor_inverse_.empty()) actor_inverse_.assign(pose_joints_.size(), Quat::Identity());
 }
 
 void LiveDecoupler::features(const Quat* rotations, const Eigen::Vector3d* translations, float* out) noexcept {
@@ -60,6 +70,8 @@ void LiveDecoupler::layers(const Quat* rotations, const float* pose, Quat* mecha
     const float* q = &pose[4 * static_cast<std::size_t>(k)];
     predictions_[k] = quat_normalize(Quat(q[0], q[1], q[2], q[3]));  // the network's output is not unit
   }
+  for (std::size_t p = 0; p < posture_.size(); ++p)
+    actor_inverse_[posture_[p]] = posture_means_[p].push(raw_residual(originals_[posture_[p]], predictions_[posture_[p]])).conjugate();
   split_joints(originals_.data(), predictions_.data(), n, filter_, joint_layers_.data(),
                actor_inverse_.empty() ? nullptr : actor_inverse_.data());
   // The pose layout is every joint but the root and the hips, which stay O in both layers.
@@ -83,6 +95,7 @@ void LiveDecoupler::activity(float* out) const noexcept {
 
 void LiveDecoupler::reset() {
   extractor_.reset();
+  for (RunningRotationMean& m : posture_means_) m.reset();
   floor_known_ = fixed_floor_;
   frames_ = 0;
 }

@@ -39,7 +39,8 @@ class LiveDecoupler {
   /// The last step of push alone: the layers of one pose from a raw network output `pose`
   /// ([model output size], unnormalised quaternion components in the pose layout) computed
   /// elsewhere, e.g. by another engine running the same network (the benchmark runs LibTorch's).
-  /// Same outputs as push; keeps no state. Does not allocate.
+  /// Same outputs as push; frames go in their order, since the posture joints' running means
+  /// (set_posture_joints) take each one in. Does not allocate.
   void layers(const Quat* rotations, const float* pose, Quat* mechanics, Quat* expression) noexcept;
 
   /// After a push or layers: the network's body mechanics B of the frame, `rotations` (that
@@ -53,9 +54,14 @@ class LiveDecoupler {
   /// Removes an actor's constant from every frame's residual before the activity filter
   /// (split_joints): `actor` [skeleton joints] C_j (runtime/actor.h), or empty for none.
   void set_actor(const std::vector<Quat>& actor);
+  /// Joints (skeleton indices; the root and hips are ignored) whose constant is the take's own
+  /// posture: the running mean of their raw residual over the frames so far, this one included,
+  /// in place of the actor's (split_clip's `posture_joints`, so a stream and the whole-clip split
+  /// agree). Empty for none; reset() starts the means again.
+  void set_posture_joints(const std::vector<int>& joints);
 
-  /// Starts a new take: forgets the feature history (velocities, contacts, air time). A floor
-  /// taken from the first frame is taken again from the next one.
+  /// Starts a new take: forgets the feature history (velocities, contacts, air time) and the
+  /// posture joints' means. A floor taken from the first frame is taken again from the next one.
   void reset();
 
   /// The floor in use (file units); before the first push of a stream without a given floor, NaN.
@@ -80,6 +86,8 @@ class LiveDecoupler {
   std::vector<int> pose_joints_;  // pose layout entry k -> skeleton joint
   std::vector<float> features_, pose_;
   std::vector<Quat> originals_, predictions_, actor_inverse_;  // the last [pose joints], or empty
+  std::vector<int> posture_;                                   // pose layout entries of the posture joints
+  std::vector<RunningRotationMean> posture_means_;             // one per posture_ entry
   std::vector<JointLayers> joint_layers_;
 };
 

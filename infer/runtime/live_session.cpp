@@ -1,5 +1,7 @@
 #include "runtime/live_session.h"
 
+#include "decoupling/body_parts.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -26,6 +28,7 @@ Result<LiveSession> LiveSession::create(const Decoupler& model, const Skeleton& 
   Result<LiveDecoupler> live = LiveDecoupler::create(model, on_model, frame_time, options.floor, options.filter, source);
   if (!live) return live.status().error();
   DECOUPLE_RETURN_IF_ERROR(check_actor_size(options.actor, on_model.size(), source));
+  if (options.finger_posture_from_take) live.value().set_posture_joints(finger_joints(on_model, model.global_joints(on_model)));
   live.value().set_actor(options.actor);
   LiveSession s(model, std::move(live).value());
   s.options_ = options;

@@ -40,6 +40,8 @@ struct LiveSessionOptions {
   int group = 1;           ///< frames whose network runs at once, 1 to Network::kMaxFrames (more latency, same outputs)
   LiveLayers layers;
   std::vector<Quat> actor;  ///< the actor's constant per model joint (runtime/actor.h), or empty for none
+  /// The fingers' posture from the take so far (SplitSettings::finger_posture_from_take).
+  bool finger_posture_from_take = true;
 };
 
 /// One frame's layers as it comes out of a session; the pointers live until the next push.

@@ -256,6 +256,7 @@ Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const 
   session_options.group = Network::kMaxFrames;
   session_options.layers = {true, true, true};
   session_options.actor = options.actor;
+  session_options.finger_posture_from_take = options.finger_posture_from_take;
   Result<LiveSession> made = LiveSession::create(model, skeleton, header.frame_time, std::nullopt, session_options, emit, source);
   if (!made) return made.status().error();
   LiveSession& session = made.value();

@@ -25,8 +25,9 @@ namespace decouple {
 
 struct TakeSplitOptions {
   ActivityFilter filter;
-  bool foot_fix = true;     ///< mechanics keeps the take's planted feet (runtime/foot_fix.h)
-  std::vector<Quat> actor;  ///< the actor's constant per joint (runtime/actor.h), or empty for none
+  bool foot_fix = true;                  ///< mechanics keeps the take's planted feet (runtime/foot_fix.h)
+  std::vector<Quat> actor;               ///< the actor's constant per joint (runtime/actor.h), or empty for none
+  bool finger_posture_from_take = true;  ///< SplitSettings::finger_posture_from_take
 };
 
 /// Where each output goes: the files of a split folder (runtime/clip_split.h), and the output

@@ -123,4 +123,34 @@ inline Quat quat_normalize(const Quat& q) {
   return Quat(q.coeffs() / n);
 }
 
+/// The mean of a growing set of rotations, one at a time: after pushing q_1..q_n, value() is the
+/// normalised sum of their quaternions with signs matched to q_1 (mean_rotation, motion/retarget.h,
+/// is this over a whole array). Close to the rotation nearest them all when they are spread by less
+/// than a right angle. What a stream knows of a take's mean at frame n, so the whole-clip split can
+/// compute the same thing frame by frame and agree with it to the bit. Does not allocate.
+class RunningRotationMean {
+ public:
+  /// Adds `q` (a unit quaternion) and returns the mean so far.
+  Quat push(const Quat& q) {
+    const Eigen::Vector4d c = q.coeffs();
+    if (count_ == 0) first_ = c;
+    sum_ += c.dot(first_) < 0 ? -c : c;
+    ++count_;
+    return value();
+  }
+  /// The mean of the rotations pushed since the last reset; identity before any.
+  Quat value() const {
+    if (sum_.norm() < 1e-12) return Quat::Identity();
+    Quat out;
+    out.coeffs() = sum_.normalized();
+    return out;
+  }
+  long count() const { return count_; }
+  void reset() { *this = RunningRotationMean(); }
+
+ private:
+  Eigen::Vector4d sum_ = Eigen::Vector4d::Zero(), first_ = Eigen::Vector4d::Zero();
+  long count_ = 0;
+};
+
 }  // namespace decouple

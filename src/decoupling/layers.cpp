@@ -48,6 +48,8 @@ Eigen::Array<double, kSplitBlock, 1> ActivityFilter::activities(const Eigen::Arr
 
 double ActivityFilter::activity(double angle) const { return activities(JointLanes::Constant(angle))[0]; }
 
+Quat raw_residual(const Quat& original, const Quat& predicted) { return quat_normalize(original) * quat_normalize(predicted).conjugate(); }
+
 void split_joints(const Quat* original, const Quat* predicted, int count, const ActivityFilter& filter, JointLayers* out,
                   const Quat* actor_inverse) noexcept {
   for (int at = 0; at < count; at += kSplitBlock) {
@@ -87,7 +89,7 @@ JointLayers split_joint(const Quat& original, const Quat& predicted, const Activ
 }
 
 ClipLayers split_clip(const Clip& o, const std::vector<Quat>& predicted, const std::vector<int>& global_joints,
-                      const ActivityFilter& filter, const std::vector<Quat>& actor) {
+                      const ActivityFilter& filter, const std::vector<Quat>& actor, const std::vector<int>& posture_joints) {
   ClipLayers l{o, o, o, std::vector<float>(o.rotations.size(), 0.0f), global_joints};
   const int joints = o.num_joints();
   const std::vector<char> global = global_mask(joints, global_joints);
@@ -97,7 +99,12 @@ ClipLayers split_clip(const Clip& o, const std::vector<Quat>& predicted, const s
   const int n = static_cast<int>(split.size());
   assert(actor.empty() || static_cast<int>(actor.size()) == joints);
   std::vector<Quat> originals(n), predictions(n), actor_inverse;
-  for (int k = 0; k < n && !actor.empty(); ++k) actor_inverse.push_back(actor[split[k]].conjugate());
+  if (!actor.empty() || !posture_joints.empty()) actor_inverse.assign(n, Quat::Identity());
+  for (int k = 0; k < n && !actor.empty(); ++k) actor_inverse[k] = actor[split[k]].conjugate();
+  std::vector<int> posture;  // entries of `split` whose constant is their running mean
+  for (int k = 0; k < n; ++k)
+    if (std::find(posture_joints.begin(), posture_joints.end(), split[k]) != posture_joints.end()) posture.push_back(k);
+  std::vector<RunningRotationMean> means(posture.size());
   std::vector<JointLayers> layers(n);
   for (int f = 0; f < o.num_frames; ++f) {
     const std::size_t base = static_cast<std::size_t>(f) * joints;
@@ -105,7 +112,9 @@ ClipLayers split_clip(const Clip& o, const std::vector<Quat>& predicted, const s
       originals[k] = o.rotations[base + split[k]];
       predictions[k] = predicted[base + split[k]];
     }
-    split_joints(originals.data(), predictions.data(), n, filter, layers.data(), actor.empty() ? nullptr : actor_inverse.data());
+    for (std::size_t p = 0; p < posture.size(); ++p)
+      actor_inverse[posture[p]] = means[p].push(raw_residual(originals[posture[p]], predictions[posture[p]])).conjugate();
+    split_joints(originals.data(), predictions.data(), n, filter, layers.data(), actor_inverse.empty() ? nullptr : actor_inverse.data());
     for (int k = 0; k < n; ++k) {
       const std::size_t i = base + split[k];
       l.mechanics.rotations[i] = layers[k].mechanics;

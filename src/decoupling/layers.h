@@ -52,6 +52,10 @@ JointLayers split_joint(const Quat& original, const Quat& predicted, const Activ
 void split_joints(const Quat* original, const Quat* predicted, int count, const ActivityFilter& filter, JointLayers* out,
                   const Quat* actor_inverse = nullptr) noexcept;
 
+/// The raw residual E = O * B^-1 of one joint, of `original` O and `predicted` B normalised (a
+/// network's B is not unit): what an actor's constant and a take's posture are means of.
+Quat raw_residual(const Quat& original, const Quat& predicted);
+
 /// Both layers of a whole clip on its skeleton.
 struct ClipLayers {
   Clip mechanics;                  ///< B': every joint B' except the root and hips, which keep O (their global transform)
@@ -64,9 +68,13 @@ struct ClipLayers {
 /// Builds the layers of `original` from the per-frame predictions `predicted` ([frames * joints]
 /// local rotations; entries for the root and hips are ignored). `global_joints` lists the joints
 /// copied from O unchanged (the root and the hips). `actor` ([joints] the actor's constant C_j, or
-/// empty for none) is removed from the residual as split_joints says.
+/// empty for none) is removed from the residual as split_joints says. Each of `posture_joints`
+/// (joint indices) takes as its constant, in place of `actor`'s, the running mean of its own raw
+/// residual over the frames so far, this one included (RunningRotationMean): a posture the take
+/// holds (the fingers', SplitSettings::finger_posture). Frame by frame, so a stream
+/// (LiveDecoupler::set_posture_joints) computes the same layers.
 ClipLayers split_clip(const Clip& original, const std::vector<Quat>& predicted, const std::vector<int>& global_joints,
-                      const ActivityFilter& filter, const std::vector<Quat>& actor = {});
+                      const ActivityFilter& filter, const std::vector<Quat>& actor = {}, const std::vector<int>& posture_joints = {});
 
 /// How expressive each joint of a split clip is: the mean and the largest activity A over frames,
 /// and the mean angle of E* (radians, 0 for the root and hips; on neutral motion it is what the method would wrongly call

@@ -529,15 +529,9 @@ double mean_twist(const Quat* rotations, int count, int stride, const Vec& axis)
 }
 
 Quat mean_rotation(const Quat* rotations, int count) {
-  Eigen::Vector4d sum = Eigen::Vector4d::Zero();
-  for (int i = 0; i < count; ++i) {
-    const Eigen::Vector4d q = rotations[i].coeffs();
-    sum += q.dot(rotations[0].coeffs()) < 0 ? -q : q;
-  }
-  if (sum.norm() < 1e-12) return Quat::Identity();
-  Quat out;
-  out.coeffs() = sum.normalized();
-  return out;
+  RunningRotationMean mean;
+  for (int i = 0; i < count; ++i) mean.push(rotations[i]);
+  return mean.value();
 }
 
 void RigMapping::turn(int j, const Quat& r) { align_[j] = (r * align_[j]).normalized(); }

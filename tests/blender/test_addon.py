@@ -250,7 +250,8 @@ def test_split():
 
 
 def test_finger_posture_from_the_take():
-    """With "Hands' posture from the take" the layers are decouple split --finger-posture take's."""
+    """"Hands' posture from the take" (on by default) gives decouple split's layers; off, those of
+    split --finger-posture model."""
     import decouple
 
     from decouple_layers import pipeline
@@ -258,14 +259,15 @@ def test_finger_posture_from_the_take():
     ob = import_bvh(os.path.join(DATA, "neutral", "06_01.bvh"), "06_01-hands")
     select(ob)
     ob.decouple.foot_fix = False
-    ob.decouple.finger_posture_take = True
-    check(bpy.ops.decouple.split() == {"FINISHED"}, "06_01: Split runs with the hands' posture from the take")
+    check(ob.decouple.finger_posture_take, "06_01: the hands' posture is the take's by default")
+    ob.decouple.finger_posture_take = False
+    check(bpy.ops.decouple.split() == {"FINISHED"}, "06_01: Split runs with the hands' posture from the model")
     model = decouple.load_model(MODEL)
     clip_in = pipeline.read_take(ob, pipeline.source_action(ob), pipeline.scene_fps(bpy.context.scene))[1]
-    take = model.split(clip_in, foot_fix=False, finger_posture="take").mechanics
-    expect_keys(ob, 0.0, take, "06_01: the layers at 0 are the mechanics of split --finger-posture take")
-    plain = model.split(clip_in, foot_fix=False).mechanics
-    angle, _ = clip_difference(take.rotations, take.root_positions, plain)
+    predicted = model.split(clip_in, foot_fix=False, finger_posture="model").mechanics
+    expect_keys(ob, 0.0, predicted, "06_01: the layers at 0 are the mechanics of split --finger-posture model")
+    take = model.split(clip_in, foot_fix=False).mechanics
+    angle, _ = clip_difference(predicted.rotations, predicted.root_positions, take)
     check(angle > 5.0, f"06_01: which differ from the default split's ({angle:.1f} degrees on the fingers)")
 
 

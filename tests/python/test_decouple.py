@@ -110,20 +110,24 @@ def test_split_equals_the_cli(model, tmp_path, clip_path):
     assert layers.activity.shape == (layers.mechanics.frames, len(model.joint_names))
 
 
-def test_finger_posture_from_the_take_equals_the_cli(model, tmp_path):
+def test_finger_posture_equals_the_cli(model, tmp_path):
     path = data("neutral/06_01.bvh")
     clip = decouple.read_clip(path)
-    layers = model.split(clip, finger_posture="take")
-    cli("split", MODEL, path, "--finger-posture", "take", "--out", str(tmp_path / "cli"))
-    decouple.write_bvh(layers.expression, str(tmp_path / "expression.bvh"))
+    layers = model.split(clip)  # the default: the fingers' posture from the take, as the CLI's
+    assert np.array_equal(np.asarray(layers.expression.rotations),
+                          np.asarray(model.split(clip, finger_posture="take").expression.rotations))
+    predicted = model.split(clip, finger_posture="model")
+    cli("split", MODEL, path, "--finger-posture", "model", "--out", str(tmp_path / "cli"))
+    decouple.write_bvh(predicted.expression, str(tmp_path / "expression.bvh"))
     assert same_file(tmp_path / "expression.bvh", tmp_path / "cli" / "expression.bvh")
-    plain = model.split(clip)
-    assert not np.array_equal(np.asarray(plain.expression.rotations), np.asarray(layers.expression.rotations))
-    decouple.write_bvh(model.modulate(clip, 0.5, finger_posture="take"), str(tmp_path / "py.bvh"))
-    cli("modulate", MODEL, path, "--gain", "0.5", "--finger-posture", "take", "-o", str(tmp_path / "cli.bvh"))
+    assert not np.array_equal(np.asarray(predicted.expression.rotations), np.asarray(layers.expression.rotations))
+    decouple.write_bvh(model.modulate(clip, 0.5, finger_posture="model"), str(tmp_path / "py.bvh"))
+    cli("modulate", MODEL, path, "--gain", "0.5", "--finger-posture", "model", "-o", str(tmp_path / "cli.bvh"))
     assert same_file(tmp_path / "py.bvh", tmp_path / "cli.bvh")
     with pytest.raises(ValueError, match="finger_posture: error: must be 'model' or 'take'"):
         model.split(clip, finger_posture="hands")
+    with pytest.raises(ValueError, match="finger_posture: error: must be 'model' or 'take'"):
+        model.live(clip, finger_posture="hands")
 
 
 def test_edits_equal_the_cli(model, tmp_path):
