@@ -293,6 +293,11 @@ if [ -n "$data" ] && [ -f "$bandai_walk" ] && [ -f "$mixamo" ]; then
   # The streamed split (a BVH on the model's skeleton) removes the calibration as the whole-clip split does.
   check calibrate-cmu 0 'the actor.s offsets on 30 joints' "$bin" calibrate "$shipped_model" "$data/neutral/02_01.bvh" -o "$tmp/s2.yaml"
   check split-actor-streamed-equals-in-memory 0 '^\| all joints \| [0-9.e+-]+ \| ([0-9.]+e-1[0-9]|0) \|' sh -c "\"$bin\" split \"$shipped_model\" \"$data/neutral/02_02.bvh\" --actor \"$tmp/s2.yaml\" --out \"$tmp/st1\" > /dev/null && \"$bin\" split \"$shipped_model\" \"$data/neutral/02_02.bvh\" --actor \"$tmp/s2.yaml\" --in-memory --out \"$tmp/st2\" > /dev/null && \"$bin\" compare \"$tmp/st1/expression.bvh\" \"$tmp/st2/expression.bvh\""
+  # HDM_bd's first jog holds its left hand half a turn off for the whole take: named, and left out.
+  hdm_bd="$data/hdm05/bd"
+  check calibrate-leaves-out-a-flipped-segment 0 "calibrate: warning: .*HDM_bd_jogLeftCircle4StepsRstart_001_120.amc: LeftHand is more than 90 degrees" "$bin" calibrate "$shipped_model" "$hdm_bd/HDM_bd_jogLeftCircle4StepsRstart_001_120.amc" --asf "$hdm_bd/HDM_bd.asf" -o "$tmp/bd.yaml"
+  check calibrate-left-out-in-the-file 0 'left_out: \["LeftHand"\]' cat "$tmp/bd.yaml"
+  check calibrate-left-out-reads-back 0 "bd1: mechanics.bvh" "$bin" split "$shipped_model" "$hdm_bd/HDM_bd_jogLeftCircle4StepsRstart_002_120.amc" --asf "$hdm_bd/HDM_bd.asf" --actor "$tmp/bd.yaml" --out "$tmp/bd1"
   check calibrate-two-rigs 1 "Gangnam-Style.bvh: error: is on another rig than" "$bin" calibrate "$shipped_model" "$bandai_walk" "$mixamo" -o "$tmp/actor3.yaml"
 elif [ -n "${DECOUPLE_REQUIRE_DATA:-}" ]; then
   failed=$((failed + 1))

@@ -241,6 +241,37 @@ TEST(ActorCalibration, RemovesAnActorsConstantPostureFromAnotherTake) {
   EXPECT_EQ(m.message().rfind("actor.yaml: error: was made with another model file", 0), 0u) << m.message();
 }
 
+TEST(ActorCalibration, LeavesOutAJointFlippedForAWholeTake) {
+  // HDM_bd's first jog holds its left hand half a turn about the bone for the whole take, which no
+  // posture is: that take's frames stay out of LeftHand's offset, and the other take's make it.
+  const std::string dir = testing::data_dir();
+  Result<Clip> a = read_bvh(dir + "/neutral/02_01.bvh"), b = read_bvh(dir + "/neutral/02_02.bvh");
+  if ((!a.ok() || !b.ok()) && testing::data_is_optional()) GTEST_SKIP() << a.message();
+  ASSERT_TRUE(a.ok() && b.ok()) << a.message() << b.message();
+  const Decoupler model = shipped_model();
+  const int hand = a.value().skeleton.find("LeftHand");
+  ASSERT_GE(hand, 0);
+  Clip flipped = a.value();
+  const Quat half(Eigen::AngleAxisd(165.0 * kRadiansPerDegree, Eigen::Vector3d::UnitX()));
+  for (int f = 0; f < flipped.num_frames; ++f) flipped.rotation(f, hand) = (half * flipped.rotation(f, hand)).normalized();
+  const SplitSettings plain{{}, false, {}};
+  const ClipSplit sa = split_whole_clip(model, flipped, {}, plain, "a").value(),
+                  sb = split_whole_clip(model, b.value(), {}, plain, "b").value();
+  const ActorCalibration both = calibrate_actor(model, {sa, sb}, {"a", "b"}, ActivityFilter{}).value();
+  ASSERT_EQ(both.takes.size(), 2u);
+  EXPECT_EQ(both.takes[0].left_out, std::vector<std::string>{"LeftHand"});
+  EXPECT_TRUE(both.takes[1].left_out.empty());
+  const ActorCalibration only_b = calibrate_actor(model, {sb}, {"b"}, ActivityFilter{}).value();
+  EXPECT_LT(angle_between(both.offset[hand], only_b.offset[hand]), 1e-12) << "LeftHand's offset is b's alone";
+  for (int j = 0; j < static_cast<int>(both.offset.size()); ++j)
+    if (j != hand && both.judged[j]) {
+      EXPECT_GT(angle_between(both.offset[j], only_b.offset[j]), 0.0) << "both takes make the others";
+    }
+  const ActorCalibration only_a = calibrate_actor(model, {sa}, {"a"}, ActivityFilter{}).value();
+  EXPECT_EQ(only_a.offset[hand].coeffs(), Quat::Identity().coeffs()) << "no take is left for it";
+  EXPECT_TRUE(only_a.judged[hand]);
+}
+
 TEST(FingerPosture, TheFingersConstantIsTheTakesOwnAndNothingElseMoves) {
   // CMU's finger channels are posture (experiments/generalisation/posture.md): a take of another
   // person is this one with other constant finger turns. With --finger-posture take (the default)

@@ -297,6 +297,9 @@ def calibrate(ob, action, scene, model_path):
     largest = sorted(summary["joints"].items(), key=lambda kv: -kv[1]["offset_deg"])[:3]
     joints = ", ".join(f"{name} {v['offset_deg']:.1f}" for name, v in largest)
     warning = "; it does not look neutral" if summary["not_neutral"] else ""
+    left_out = [joint for take in summary["takes"] for joint in take["left_out"]]
+    if left_out:  # more than any posture off for the whole action: a flipped segment
+        warning += f"; {', '.join(left_out)} left out (turned more than 90 degrees throughout)"
     return f"calibrated on '{action.name}': largest offsets {joints} degrees{warning}"
 
 

@@ -38,6 +38,12 @@ void report_calibration(const ActorCalibration& a, const std::string& out) {
   for (std::size_t k = 0; k < order.size() && k < 8; ++k)
     o << "| " << a.joints[order[k]] << " | " << fixed_text(quat_angle(a.offset[order[k]]) * kDegreesPerRadian, 2) << " | "
       << fixed_text(a.spread_deg[order[k]], 2) << " |\n";
+  for (const CalibrationTake& t : a.takes)
+    for (const std::string& joint : t.left_out)
+      std::cerr << "calibrate: warning: " << t.path << ": " << joint << " is more than " << fixed_text(kMaxPostureDeg, 0)
+                << " degrees from the model's prediction throughout the take, which no neutral posture is (a flipped or "
+                   "mislabelled segment, or a take that is not neutral); left out of "
+                << joint << "'s offset\n";
   for (const int t : unlike_takes(a))
     std::cerr << "calibrate: warning: " << a.takes[t].path << " does not look neutral (residual " << fixed_text(a.takes[t].residual_deg, 1)
               << " degrees, activity " << fixed_text(a.takes[t].activity, 2)

@@ -157,10 +157,19 @@ std::string actor_yaml(const ActorCalibration& a) {
          exact(q.w()) + ", " + exact(q.x()) + ", " + exact(q.y()) + ", " + exact(q.z()) +
          "], spread_deg: " + fixed_text(a.spread_deg[j], 3) + "}\n";
   }
-  y += "# per take: its frames, and its mean residual (degrees) and activity once the offsets are removed\ntakes:\n";
-  for (const CalibrationTake& t : a.takes)
+  y += "# per take: its frames, and its mean residual (degrees) and activity once the offsets are removed;\n"
+       "# left_out: joints whose frames of this take were not used (a mean residual past " +
+       fixed_text(kMaxPostureDeg, 0) + " degrees: a flipped segment, not a posture)\ntakes:\n";
+  for (const CalibrationTake& t : a.takes) {
     y += "  " + yaml_quoted(t.path) + ": {frames: " + std::to_string(t.frames) + ", residual_deg: " + fixed_text(t.residual_deg, 3) +
-         ", activity: " + fixed_text(t.activity, 4) + "}\n";
+         ", activity: " + fixed_text(t.activity, 4);
+    if (!t.left_out.empty()) {
+      y += ", left_out: [";
+      for (std::size_t k = 0; k < t.left_out.size(); ++k) y += (k ? ", " : "") + yaml_quoted(t.left_out[k]);
+      y += "]";
+    }
+    y += "}\n";
+  }
   return y;
 }
 
@@ -220,7 +229,8 @@ Result<ActorCalibration> parse_actor(const std::string& text, const std::string&
   for (const std::string& take : takes.keys()) {
     ConfigMap t = takes.map(take);
     a.takes.push_back({take, static_cast<int>(t.whole("frames", 0, Range::closed(0, 1e12))),
-                       t.number("residual_deg", 0.0, Range::closed(0, 180)), t.number("activity", 0.0, Range::closed(0, 1))});
+                       t.number("residual_deg", 0.0, Range::closed(0, 180)), t.number("activity", 0.0, Range::closed(0, 1)),
+                       t.has("left_out") ? t.text_list("left_out") : std::vector<std::string>{}});
   }
   DECOUPLE_RETURN_IF_ERROR(config.finish());
   return a;

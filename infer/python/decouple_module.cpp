@@ -553,7 +553,7 @@ py::dict calibrate_clips(const Model& m, const std::vector<PyClip>& clips, const
   py::list takes, warnings;
   for (const CalibrationTake& t : a.takes)
     takes.append(py::dict(py::arg("source") = t.path, py::arg("frames") = t.frames, py::arg("residual_deg") = t.residual_deg,
-                          py::arg("activity") = t.activity));
+                          py::arg("activity") = t.activity, py::arg("left_out") = t.left_out));
   for (const int t : unlike) warnings.append(a.takes[t].path);
   return py::dict(py::arg("joints") = joints, py::arg("takes") = takes, py::arg("not_neutral") = warnings, py::arg("rig") = a.rig);
 }

@@ -68,12 +68,20 @@ Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vect
   a.spread_deg.assign(joints, 0.0);
   std::vector<std::vector<int>> frames;
   for (const ClipSplit& s : splits) frames.push_back(sampled_frames(s.input.num_frames));
-  std::vector<Quat> residuals;
+  for (std::size_t t = 0; t < splits.size(); ++t) a.takes.push_back(CalibrationTake{paths[t], splits[t].input.num_frames});
+  std::vector<Quat> residuals, take_residuals;
   for (int j = 0; j < joints; ++j) {
     if (!a.judged[j]) continue;
     residuals.clear();
-    for (std::size_t t = 0; t < splits.size(); ++t)
-      for (const int f : frames[t]) residuals.push_back(raw_residual(splits[t], f, j));
+    for (std::size_t t = 0; t < splits.size(); ++t) {
+      take_residuals.clear();
+      for (const int f : frames[t]) take_residuals.push_back(raw_residual(splits[t], f, j));
+      if (!take_residuals.empty() && quat_angle(positive_mean(take_residuals)) * kDegreesPerRadian > kMaxPostureDeg) {
+        a.takes[t].left_out.push_back(skeleton.joints[j].name);
+        continue;
+      }
+      residuals.insert(residuals.end(), take_residuals.begin(), take_residuals.end());
+    }
     if (residuals.empty()) continue;
     a.offset[j] = positive_mean(residuals);
     double spread = 0.0;
@@ -81,7 +89,7 @@ Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vect
     a.spread_deg[j] = spread / static_cast<double>(residuals.size()) * kDegreesPerRadian;
   }
   for (std::size_t t = 0; t < splits.size(); ++t) {
-    CalibrationTake take{paths[t], splits[t].input.num_frames};
+    CalibrationTake& take = a.takes[t];
     long n = 0;
     for (const int f : frames[t])
       for (int j = 0; j < joints; ++j) {
@@ -93,7 +101,6 @@ Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vect
       }
     take.residual_deg /= static_cast<double>(std::max(1L, n));
     take.activity /= static_cast<double>(std::max(1L, n));
-    a.takes.push_back(take);
   }
   return a;
 }

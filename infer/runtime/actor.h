@@ -22,7 +22,17 @@ struct CalibrationTake {
   int frames = 0;
   double residual_deg = 0.0;  ///< mean angle of C_j^-1 E_j over its frames and the judged joints, degrees
   double activity = 0.0;      ///< mean activity A of the judged joints once C is removed
+  /// Model joints whose frames of this take were left out of the offsets: the take's own mean
+  /// residual there is more than kMaxPostureDeg: a segment flipped or mislabelled in the capture,
+  /// or a take that is not neutral (Bandai's musical walk holds its arms up throughout).
+  std::vector<std::string> left_out = {};
 };
+
+/// The largest mean residual of one joint over a take that a calibration takes as posture,
+/// degrees. Of 109 neutral takes of 15 people (CMU's, HDM05's, Bandai's), every joint's take mean
+/// is under 60 degrees but three, at 130-168: a hand twisted half a turn about its bone for a
+/// whole take (HDM_bd's first jog) and finger segments of 08_10 and 49_05, which no person holds.
+constexpr double kMaxPostureDeg = 90.0;
 
 struct ActorCalibration {
   std::uint64_t model_checksum = 0;  ///< Decoupler::checksum of the model it was made with
@@ -41,7 +51,9 @@ std::string rig_signature(const Skeleton& rig);
 /// The calibration of one person from `splits` (split_whole_clip of their neutral takes, without
 /// an actor; `paths` names them, one per split). Every take must be on one rig. At most
 /// kCalibrationFramesPerTake frames of each take, evenly spread, enter the means, so a long take does
-/// not outweigh the others by more than that. `filter` scores each take's activity.
+/// not outweigh the others by more than that. `filter` scores each take's activity. A take whose
+/// own mean residual at a joint exceeds kMaxPostureDeg is left out of that joint's offset
+/// (CalibrationTake::left_out); a joint no take is left for keeps the identity.
 Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vector<ClipSplit>& splits,
                                          const std::vector<std::string>& paths, const ActivityFilter& filter);
 constexpr int kCalibrationFramesPerTake = 4000;

@@ -157,6 +157,11 @@ def test_map_and_calibrate_equal_the_cli(model, tmp_path):
     cli("calibrate", MODEL, *walks, "-o", str(tmp_path / "cli.yaml"))
     assert same_file(tmp_path / "py.yaml", tmp_path / "cli.yaml")
     assert result["joints"]["RightForeArm"]["offset_deg"] > 10
+    assert [t["left_out"] for t in result["takes"]] == [[], []]
+    bd = data("hdm05/bd/HDM_bd_jogLeftCircle4StepsRstart_001_120.amc")
+    flipped = model.calibrate([decouple.read_clip(bd, asf=data("hdm05/bd/HDM_bd.asf"))])
+    assert flipped["takes"][0]["left_out"] == ["LeftHand"]  # half a turn off for the whole take
+    assert flipped["joints"]["LeftHand"]["offset_deg"] == 0
     # The calibration serves the person's other takes as the CLI's --actor does.
     other = data("bandai/neutral/dataset-1_walk-left_normal_001.bvh")
     decouple.write_bvh(model.split(decouple.read_clip(other), actor=str(tmp_path / "py.yaml")).expression, str(tmp_path / "e.bvh"))
