@@ -16,6 +16,7 @@
 // Run pinned to one core: `taskset -c 1 build/bin/runtime_bench`; a ratio table of the medians of
 // three repetitions follows.
 
+#include "decoupling/body_parts.h"
 #include "export.h"
 #include "features/clip_features.h"
 #include "runtime/decoupler.h"
@@ -195,10 +196,17 @@ void BM_FeaturesFrame(benchmark::State& state) {
   }
 }
 
+// Argument 0: every joint's constant the actor's; 1: the fingers' and thumbs' the take's running
+// mean (LiveDecoupler::set_posture_joints, the default of a LiveSession).
 void BM_LayersFrame(benchmark::State& state) {
   Fixture& f = fixture(300);
   const decouple::Clip& clip = f.clip.original;
   auto live = decouple::LiveDecoupler::create(*f.decoupler, clip.skeleton, clip.frame_time, 0.0, {}, "bench").value();
+  if (state.range(0) == 1) {
+    const std::vector<int> fingers = decouple::finger_joints(clip.skeleton, f.decoupler->global_joints(clip.skeleton));
+    if (fingers.empty()) return state.SkipWithError("the clip has no finger joints");
+    live.set_posture_joints(fingers);
+  }
   std::vector<float> pose(f.decoupler->network().output_dim());
   Network::Workspace ws = f.decoupler->network().make_workspace();
   f.decoupler->network().run(f.torch_frame.data_ptr<float>(), pose.data(), ws);
@@ -309,7 +317,7 @@ BENCHMARK(BM_NetworkFrame)->Apply(sizes_and_variants)->Unit(benchmark::kMicrosec
 BENCHMARK(BM_TorchFrame)->Apply(sizes)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_WeightsRead)->Apply(sizes_and_bytes)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_FeaturesFrame)->Repetitions(3)->DisplayAggregatesOnly(true)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_LayersFrame)->Repetitions(3)->DisplayAggregatesOnly(true)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_LayersFrame)->Arg(0)->Arg(1)->Repetitions(3)->DisplayAggregatesOnly(true)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_RuntimeBatch)->Apply(sizes_and_variants)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_TorchBatch)->Apply(sizes)->Unit(benchmark::kMillisecond);
 
@@ -340,8 +348,12 @@ int main(int argc, char** argv) {
       if (ts > 0 && t > 0 && tb > 0)
         std::printf("| %d | LibTorch (float32) | %.2f | | %.2f | | | %.0f | |\n", h, ts, t, 4096.0 / (tb * 1e-6));
     }
-    const double features = reporter.microseconds("BM_FeaturesFrame"), layers = reporter.microseconds("BM_LayersFrame");
+    const double features = reporter.microseconds("BM_FeaturesFrame"), layers = reporter.microseconds("BM_LayersFrame/0");
+    const double posture = reporter.microseconds("BM_LayersFrame/1");
     if (features > 0 && layers > 0)
       std::printf("\nOutside the network, every size: features %.2f us, layers (E, A, E*, B' of every joint) %.2f us.\n", features, layers);
+    if (layers > 0 && posture > 0)
+      std::printf("Layers with the fingers' posture from the take so far (the default): %.2f us, %.2fx the layers without.\n", posture,
+                  posture / layers);
   });
 }
