@@ -7,6 +7,7 @@
 #   experiments/generalisation/run.sh                    # the baseline (about 3 minutes on 2 cores)
 #   experiments/generalisation/run.sh baseline mirror    # the baseline and the mirroring lever
 #   experiments/generalisation/run.sh --report           # results.md from the runs made so far
+#   experiments/generalisation/run.sh --folds 7 mirror   # 7 folds (two people each), run "mirror-7folds"
 #
 # Levers: mirror (data.*.mirror), proportions (data.*.proportion_copies), balance
 # (data.balance_subjects); clip-validation and frame-validation (data.split.validation_by: early
@@ -27,9 +28,15 @@ bin=build/bin
 config=experiments/generalisation/people.yaml
 out=experiments/generalisation
 report_only=false
+folds=4
 levers=()
-for a in "$@"; do
-  case "$a" in --report) report_only=true ;; *) levers+=("$a") ;; esac
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --report) report_only=true ;;
+    --folds) folds=${2:?run.sh: error: --folds needs a number}; shift ;;
+    *) levers+=("$1") ;;
+  esac
+  shift
 done
 [ ${#levers[@]} -gt 0 ] || levers=(baseline)
 
@@ -54,6 +61,7 @@ lever_sets() {
 sets_of() {
   local name=$1 part
   [ "$name" = baseline ] && name=people
+  [ "$folds" = 4 ] || name="$name-${folds}folds"
   echo "--set run.name=$name"
   IFS=+ read -ra parts <<< "$1"
   for part in "${parts[@]}"; do lever_sets "$part" || return 1; done
@@ -63,14 +71,15 @@ if ! $report_only; then
   for lever in "${levers[@]}"; do sets_of "$lever" > /dev/null || exit 1; done
   for lever in "${levers[@]}"; do
     # shellcheck disable=SC2046
-    "$bin/decouple-train" cv "$config" --folds 4 $(sets_of "$lever")
+    "$bin/decouple-train" cv "$config" --folds "$folds" $(sets_of "$lever")
   done
 fi
 
 {
   echo "# Generalisation across people: subject-wise folds of every person in ../shared/mocap"
   echo
-  echo "Made by \`experiments/generalisation/run.sh\` on $(date -u +%Y-%m-%d) from \`decouple-train cv $config --folds 4\`:"
+  echo "Made by \`experiments/generalisation/run.sh\` on $(date -u +%Y-%m-%d) from \`decouple-train cv $config --folds 4\`"
+  echo "(a row named LEVER-Nfolds: \`--folds N\`, \`run.sh --folds N LEVER\`):"
   echo "14 people (CMU's 11 in their ASF/AMC trials, HDM05's 3), each held out in exactly one fold, the shipped"
   echo "model's recipe otherwise. Mean E* in degrees over the held-out people's neutral clips (lower is better:"
   echo "they have no expression), as they are and calibrated on another neutral clip of the same person; AUC of"
@@ -133,7 +142,11 @@ fi
   echo "2.81, 2.01, AUC 0.991 and 0.983: differences of 0.1 degree and, over the two folds that hold expressive clips"
   echo "(31 clips), of 0.01-0.02 in AUC, inside what these folds resolve, so the shipped recipe stays the baseline with"
   echo "mirroring. Against the issue's targets (3.5 and 2.0 degrees, AUC 0.97 calibrated and not) it meets three:"
-  echo "2.74, 1.99 and 0.972; calibrated AUC is 0.966. Calibration on one other neutral clip helps most people and hurts"
+  echo "2.74, 1.99 and 0.972; calibrated AUC is 0.966. With 7 folds of two people each (\`run.sh --folds 7 mirror\`:"
+  echo "every person still held out once, each fold trains on 12 people instead of 10 or 11, and three folds hold"
+  echo "expressive clips instead of two) the same recipe scores 2.85, 1.99, AUC 0.974 and 0.979 calibrated, every"
+  echo "target; that run was made after the 4-fold figures, so it shows how far the fold count moves them, not a"
+  echo "choice made on it. Calibration on one other neutral clip helps most people and hurts"
   echo "those whose two clips differ in content (09, 13's squats, 49's leaps), as the issue warned. Training minutes"
   echo "other than the baseline's were measured while other work ran on the machine."
   echo
