@@ -943,6 +943,9 @@ TEST(CrossValidation, EveryPersonIsHeldOutOnceAndScoredByAModelThatNeverSawThem)
         expressive = true;
         EXPECT_EQ(clip.at("subject"), "06");
         EXPECT_EQ(fs::path(clip.at("calibrated_on").get<std::string>()).filename(), "06_01.bvh");
+        // 06 has one neutral clip: calibrated on every other one is calibrated on it.
+        EXPECT_EQ(clip.at("calibrated_on_every"), 1);
+        EXPECT_EQ(clip.at("e_calibrated_every_deg"), clip.at("e_calibrated_deg"));
       }
   EXPECT_TRUE(expressive);
   EXPECT_TRUE(j.at("pooled").at("auc").is_number());
@@ -965,6 +968,7 @@ TEST(CrossValidation, EveryPersonIsHeldOutOnceAndScoredByAModelThatNeverSawThem)
     EXPECT_TRUE(joints[k].at("e_calibrated_deg").is_number());
   }
   EXPECT_NEAR(sum / static_cast<double>(joints.size()), j.at("pooled").at("neutral_e_deg").get<double>(), 1e-9);
+  EXPECT_TRUE(j.at("calibrated_on_every_other_take").at("neutral_e_calibrated_deg").is_number());
   // With the fingers' posture the model's: scored beside, never below the default's, which takes
   // each clip's own.
   EXPECT_TRUE(j.at("finger_posture_model").at("neutral_e_deg").is_number());

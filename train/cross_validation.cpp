@@ -116,6 +116,15 @@ void score_clips(const ExperimentConfig& c, const std::string& run, std::vector<
     clips[i].e_finger_model_calibrated_deg =
         mean_expression_deg(split_of(model, splits[i].input, made->second.offset, clips[i].source, false));
     clips[i].calibrated_on = clips[other].source;
+    // Calibrated on every other neutral clip of the person (all of them for an expressive clip):
+    // what a user who calibrates on several takes gets.
+    std::vector<const ClipSplit*> every;
+    std::vector<std::string> names;
+    for (const int k : own)
+      if (k != i) every.push_back(&splits[k]), names.push_back(clips[k].source);
+    const ActorCalibration all = value_or_throw(calibrate_actor(model, every, names, ActivityFilter{}));
+    clips[i].e_calibrated_every_deg = mean_expression_deg(split_of(model, splits[i].input, all.offset, clips[i].source));
+    clips[i].calibrated_on_every = static_cast<int>(every.size());
     if (log && (i + 1) % 10 == 0) log("cv: " + run + ": calibrated " + std::to_string(i + 1) + " of " + std::to_string(clips.size()));
   }
 }
@@ -150,6 +159,11 @@ CvScore cv_score(const std::vector<CvClip>& clips) {
   s.auc = auc(expressive, neutral);
   s.auc_calibrated = auc(expressive_cal, neutral_cal);
   return s;
+}
+
+std::vector<CvClip> with_calibration_on_every_other_take(std::vector<CvClip> clips) {
+  for (CvClip& c : clips) c.e_calibrated_deg = c.e_calibrated_every_deg;
+  return clips;
 }
 
 std::vector<CvClip> with_finger_posture_from_model(std::vector<CvClip> clips) {
@@ -215,9 +229,9 @@ std::pair<double, double> within_fold_auc(const std::vector<CvFold>& folds) {
   return {n ? sum / n : -1.0, n_calibrated ? sum_calibrated / n_calibrated : -1.0};
 }
 
-// The folds scored as with `--finger-posture model` (with_finger_posture_from_model).
-std::vector<CvFold> with_finger_posture_from_model(std::vector<CvFold> folds) {
-  for (CvFold& f : folds) f.clips = with_finger_posture_from_model(std::move(f.clips));
+// The folds with each clip's scores changed by `change` (with_finger_posture_from_model, ...).
+std::vector<CvFold> with_clips(std::vector<CvFold> folds, std::vector<CvClip> (*change)(std::vector<CvClip>)) {
+  for (CvFold& f : folds) f.clips = change(std::move(f.clips));
   return folds;
 }
 
@@ -267,6 +281,8 @@ std::string cv_json(const std::vector<CvFold>& folds, const std::string& config,
                        {"e_deg", c.e_deg},
                        {"e_calibrated_deg", optional_number(c.e_calibrated_deg)},
                        {"calibrated_on", c.calibrated_on},
+                       {"e_calibrated_every_deg", optional_number(c.e_calibrated_every_deg)},
+                       {"calibrated_on_every", c.calibrated_on_every},
                        {"e_finger_model_deg", c.e_finger_model_deg},
                        {"e_finger_model_calibrated_deg", optional_number(c.e_finger_model_calibrated_deg)}});
     per_fold.push_back({{"fold", f.fold},
@@ -288,11 +304,17 @@ std::string cv_json(const std::vector<CvFold>& folds, const std::string& config,
   for (const CvJoint& j : cv_joints(pooled(folds)))
     joints.push_back({{"joint", j.joint}, {"e_deg", j.e_deg}, {"e_calibrated_deg", optional_number(j.e_calibrated_deg)}});
   out["pooled"]["neutral_joints"] = joints;
-  const std::vector<CvFold> model = with_finger_posture_from_model(folds);
+  const std::vector<CvFold> model = with_clips(folds, with_finger_posture_from_model);
   out["finger_posture_model"] = score_json(cv_score(pooled(model)));
   const auto [model_within, model_within_calibrated] = within_fold_auc(model);
   out["finger_posture_model"]["auc_within_folds"] = optional_number(model_within);
   out["finger_posture_model"]["auc_within_folds_calibrated"] = optional_number(model_within_calibrated);
+  const std::vector<CvFold> every = with_clips(folds, with_calibration_on_every_other_take);
+  const CvScore e = cv_score(pooled(every));
+  out["calibrated_on_every_other_take"] = {{"calibrated_neutral_clips", e.calibrated},
+                                           {"neutral_e_calibrated_deg", optional_number(e.neutral_e_calibrated_deg)},
+                                           {"auc_calibrated", optional_number(e.auc_calibrated)},
+                                           {"auc_within_folds_calibrated", optional_number(within_fold_auc(every).second)}};
   return out.dump(2) + "\n";
 }
 
@@ -327,7 +349,7 @@ std::string cv_markdown(const std::vector<CvFold>& folds, const std::string& con
         "those whose person has another neutral clip held out. Within folds (each fold's own model, the mean over the folds "
         "that hold both kinds of clips) the AUC is " +
         shown(within.first, 3) + ", calibrated " + shown(within.second, 3) + ".\n";
-  const std::vector<CvFold> model = with_finger_posture_from_model(folds);
+  const std::vector<CvFold> model = with_clips(folds, with_finger_posture_from_model);
   const CvScore t = cv_score(pooled(model));
   const std::pair<double, double> model_within = within_fold_auc(model);
   md +=
@@ -336,6 +358,11 @@ std::string cv_markdown(const std::vector<CvFold>& folds, const std::string& con
       shown(t.neutral_e_deg, 2) + ", calibrated " + shown(t.neutral_e_calibrated_deg, 2) + "; AUC within folds " +
       shown(model_within.first, 3) + ", calibrated " + shown(model_within.second, 3) + "; pooled " + shown(t.auc, 3) + ", calibrated " +
       shown(t.auc_calibrated, 3) + ".\n";
+  const std::vector<CvFold> every = with_clips(folds, with_calibration_on_every_other_take);
+  const CvScore e = cv_score(pooled(every));
+  md += "\nCalibrated on every other neutral clip of the person instead of one (all of them for an expressive clip): mean E* " +
+        shown(e.neutral_e_calibrated_deg, 2) + " (" + std::to_string(e.calibrated) + " clips); AUC within folds " +
+        shown(within_fold_auc(every).second, 3) + ", pooled " + shown(e.auc_calibrated, 3) + ".\n";
   const std::vector<CvJoint> joints = cv_joints(pooled(folds));
   md += "\nWhere the held-out neutral clips' E* is (every fold pooled; the " + std::to_string(std::min<std::size_t>(10, joints.size())) +
         " joints of largest mean E*, degrees; the mean above is over all " + std::to_string(joints.size()) +

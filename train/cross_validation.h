@@ -31,12 +31,19 @@ struct CvClip {
   double e_deg = 0.0;              ///< mean_expression_deg of its split (runtime/clip_split.h)
   double e_calibrated_deg = -1;    ///< the same with the calibration, or -1 when its person has no other neutral clip
   std::string calibrated_on = {};  ///< the neutral clip the calibration was made from ("" without one)
+  /// e_calibrated_deg with a calibration from every other held-out neutral clip of the person
+  /// (all of them for an expressive clip), and how many that was; -1 and 0 without one.
+  double e_calibrated_every_deg = -1;
+  int calibrated_on_every = 0;
   /// Per joint (joint_expression_deg): E* in degrees as it is and calibrated (empty without one).
   std::vector<std::pair<std::string, double>> joints = {}, joints_calibrated = {};
   /// e_deg and e_calibrated_deg with the fingers' posture the model's prediction (`--finger-posture
   /// model`); the others take it from the clip, as split does by default (SplitSettings).
   double e_finger_model_deg = 0.0, e_finger_model_calibrated_deg = -1;
 };
+
+/// `clips` with e_calibrated_deg their e_calibrated_every_deg, so cv_score and the AUCs read it.
+std::vector<CvClip> with_calibration_on_every_other_take(std::vector<CvClip> clips);
 
 /// `clips` scored as with `--finger-posture model`: each clip's e_deg and e_calibrated_deg are its
 /// e_finger_model_deg and e_finger_model_calibrated_deg, so cv_score and the AUCs read them.

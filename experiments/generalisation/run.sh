@@ -106,6 +106,17 @@ fi
     jq -r 'def r(d): if type == "number" then (. * d | round / d) else "-" end;
       (.pooled, .finger_posture_model) as $s | "| \(if $s == .pooled then "take (default)" else "model" end) | \($s.neutral_e_deg | r(100)) | \($s.neutral_e_calibrated_deg | r(100)) | \($s.auc_within_folds | r(1000)) | \($s.auc_within_folds_calibrated | r(1000)) | \($s.auc | r(1000)) | \($s.auc_calibrated | r(1000)) |"' "$base"
   fi
+  if [ -f "$base" ] && jq -e '.calibrated_on_every_other_take' "$base" > /dev/null; then
+    echo
+    echo "The shipped recipe (mirror) calibrated on one other neutral clip of the person (as above) and on every other"
+    echo "one (all of them for an expressive clip; \`decouple calibrate\` takes several takes):"
+    echo
+    echo "| calibrated on | neutral clips | mean E* | AUC within folds | AUC pooled |"
+    echo "|---|---|---|---|---|"
+    jq -r 'def r(d): if type == "number" then (. * d | round / d) else "-" end;
+      "| one other clip | \(.pooled.calibrated_neutral_clips) | \(.pooled.neutral_e_calibrated_deg | r(100)) | \(.pooled.auc_within_folds_calibrated | r(1000)) | \(.pooled.auc_calibrated | r(1000)) |",
+      "| every other clip | \(.calibrated_on_every_other_take.calibrated_neutral_clips) | \(.calibrated_on_every_other_take.neutral_e_calibrated_deg | r(100)) | \(.calibrated_on_every_other_take.auc_within_folds_calibrated | r(1000)) | \(.calibrated_on_every_other_take.auc_calibrated | r(1000)) |"' "$base"
+  fi
   if [ -f "$base" ]; then
     echo
     echo "The shipped recipe (mirror) per person (neutral clips: count, mean E*, calibrated; expressive clips: count, mean E*):"
@@ -146,7 +157,10 @@ fi
   echo "every person still held out once, each fold trains on 12 people instead of 10 or 11, and three folds hold"
   echo "expressive clips instead of two) the same recipe scores 2.85, 1.99, AUC 0.974 and 0.979 calibrated, every"
   echo "target; that run was made after the 4-fold figures, so it shows how far the fold count moves them, not a"
-  echo "choice made on it. Calibration on one other neutral clip helps most people and hurts"
+  echo "choice made on it. Calibrated on every other neutral clip of the person instead of one (the table above), the"
+  echo "neutral clips score higher (2.20 degrees: the offset is a mean over contents, and the next clip is often the"
+  echo "same content) and the expressive ones stand further apart (AUC 0.986 within folds). Calibration on one other"
+  echo "neutral clip helps most people and hurts"
   echo "those whose two clips differ in content (09, 13's squats, 49's leaps), as the issue warned. Training minutes"
   echo "other than the baseline's were measured while other work ran on the machine."
   echo

@@ -46,36 +46,36 @@ Quat positive_mean(const std::vector<Quat>& residuals) {
 
 }  // namespace
 
-Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vector<ClipSplit>& splits,
+Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vector<const ClipSplit*>& splits,
                                          const std::vector<std::string>& paths, const ActivityFilter& filter) {
   if (splits.empty() || splits.size() != paths.size()) return error_at("calibrate", "give one or more neutral takes of the person");
   const Skeleton& skeleton = model.model().skeleton;
   const int joints = skeleton.size();
   ActorCalibration a;
   a.model_checksum = model.checksum();
-  a.rig = rig_signature(splits.front().input.skeleton);
+  a.rig = rig_signature(splits.front()->input.skeleton);
   for (const Joint& j : skeleton.joints) a.joints.push_back(j.name);
   for (std::size_t t = 1; t < splits.size(); ++t)
-    if (rig_signature(splits[t].input.skeleton) != a.rig)
-      return error_at(paths[t], "is on another rig than " + paths.front() + " (" + rig_signature(splits[t].input.skeleton) + " against " +
+    if (rig_signature(splits[t]->input.skeleton) != a.rig)
+      return error_at(paths[t], "is on another rig than " + paths.front() + " (" + rig_signature(splits[t]->input.skeleton) + " against " +
                                     a.rig + "): calibrate each rig on its own takes");
   // Judged: joints the network predicts that a rig joint plays (the others hold no residual).
   a.judged.assign(joints, 0);
   const std::vector<int> global = model.global_joints(skeleton);
   for (int j = 0; j < joints; ++j)
-    a.judged[j] = std::find(global.begin(), global.end(), j) == global.end() && splits.front().mapped.rig_joint(j) >= 0;
+    a.judged[j] = std::find(global.begin(), global.end(), j) == global.end() && splits.front()->mapped.rig_joint(j) >= 0;
   a.offset.assign(joints, Quat::Identity());
   a.spread_deg.assign(joints, 0.0);
   std::vector<std::vector<int>> frames;
-  for (const ClipSplit& s : splits) frames.push_back(sampled_frames(s.input.num_frames));
-  for (std::size_t t = 0; t < splits.size(); ++t) a.takes.push_back(CalibrationTake{paths[t], splits[t].input.num_frames});
+  for (const ClipSplit* s : splits) frames.push_back(sampled_frames(s->input.num_frames));
+  for (std::size_t t = 0; t < splits.size(); ++t) a.takes.push_back(CalibrationTake{paths[t], splits[t]->input.num_frames});
   std::vector<Quat> residuals, take_residuals;
   for (int j = 0; j < joints; ++j) {
     if (!a.judged[j]) continue;
     residuals.clear();
     for (std::size_t t = 0; t < splits.size(); ++t) {
       take_residuals.clear();
-      for (const int f : frames[t]) take_residuals.push_back(raw_residual(splits[t], f, j));
+      for (const int f : frames[t]) take_residuals.push_back(raw_residual(*splits[t], f, j));
       if (!take_residuals.empty() && quat_angle(positive_mean(take_residuals)) * kDegreesPerRadian > kMaxPostureDeg) {
         a.takes[t].left_out.push_back(skeleton.joints[j].name);
         continue;
@@ -94,7 +94,7 @@ Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vect
     for (const int f : frames[t])
       for (int j = 0; j < joints; ++j) {
         if (!a.judged[j]) continue;
-        const double angle = quat_angle(a.offset[j].conjugate() * raw_residual(splits[t], f, j));
+        const double angle = quat_angle(a.offset[j].conjugate() * raw_residual(*splits[t], f, j));
         take.residual_deg += angle * kDegreesPerRadian;
         take.activity += filter.activity(angle);
         ++n;
@@ -103,6 +103,13 @@ Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vect
     take.activity /= static_cast<double>(std::max(1L, n));
   }
   return a;
+}
+
+Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vector<ClipSplit>& splits,
+                                         const std::vector<std::string>& paths, const ActivityFilter& filter) {
+  std::vector<const ClipSplit*> held;
+  for (const ClipSplit& s : splits) held.push_back(&s);
+  return calibrate_actor(model, held, paths, filter);
 }
 
 Result<ActorCalibration> calibrate_clips(const Decoupler& model, const std::vector<Clip>& clips, const std::vector<std::string>& names,

@@ -56,6 +56,10 @@ std::string rig_signature(const Skeleton& rig);
 /// (CalibrationTake::left_out); a joint no take is left for keeps the identity.
 Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vector<ClipSplit>& splits,
                                          const std::vector<std::string>& paths, const ActivityFilter& filter);
+/// The same from splits held elsewhere (none null), so a study can calibrate on many subsets of
+/// its splits without copying them.
+Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vector<const ClipSplit*>& splits,
+                                         const std::vector<std::string>& paths, const ActivityFilter& filter);
 constexpr int kCalibrationFramesPerTake = 4000;
 
 /// calibrate_actor from the takes themselves (`clips`, on any one rig, mapped as `request` says;
