@@ -19,9 +19,17 @@ b = 4: E* = E^A) and is scored as the cv scores: mean angle of E* over the joint
 then over clips; AUC of expressive against neutral clips within each fold. Writes
 experiments/generalisation/feature_offsets.md.
 
+With --bandai, the same calibrations of the shipped model on Bandai's actor (another rig, mapped
+with decouple map): calibrated on one neutral walk (the issue's protocol) and on several contents
+(each neutral clip on the six others, each expressive clip on all seven), with the offset
+constant, following the hips' velocity alone, or following every feature. Writes
+experiments/generalisation/feature_offsets_bandai.md.
+
     PYTHONPATH=build/python python3 experiments/generalisation/feature_offsets.py   # after run.sh mirror
+    PYTHONPATH=build/python python3 experiments/generalisation/feature_offsets.py --bandai
 """
 
+import glob
 import json
 import os
 import subprocess
@@ -72,13 +80,14 @@ def filtered_angle(q):
     return float(numpy.degrees(activity * theta).mean())
 
 
-def residual(source, run, work):
+def residual(source, run, work, model=None, config=None):
     """E [frames, joints, 4] of `source` split by the run's model (root and hips left out), and its
-    dynamics features [frames, dimension]."""
+    dynamics features [frames, dimension]; `model` and `config` name them when they are not the
+    run folder's model.dcm and config.yaml."""
     out = os.path.join(work, os.path.basename(source))
-    subprocess.run([BIN, "split", os.path.join(run, "model.dcm"), source, "--out", out], check=True, capture_output=True)
+    subprocess.run([BIN, "split", model or os.path.join(run, "model.dcm"), source, "--out", out], check=True, capture_output=True)
     csv = out + ".features.csv"
-    subprocess.run([BIN, "features", source, "--config", os.path.join(run, "config.yaml"), "--csv", csv], check=True,
+    subprocess.run([BIN, "features", source, "--config", config or os.path.join(run, "config.yaml"), "--csv", csv], check=True,
                    capture_output=True)
     clip, network = decouple.read_clip(source), decouple.read_clip(os.path.join(out, "network.bvh"))
     names = list(network.joint_names)
@@ -183,5 +192,55 @@ def main():
     print("\n".join(lines[-len(ways) - 2:]))
 
 
+def bandai():
+    """The calibrations above on Bandai's actor with the shipped model (module docstring)."""
+    data_dir = os.environ.get("DECOUPLE_DATA_DIR", os.path.join(ROOT, "..", "shared", "mocap"))
+    model, config = os.path.join(ROOT, "models", "cmu-neutral-300.dcm"), os.path.join(ROOT, "experiments", "pretrained", "config.yaml")
+    neutral = sorted(glob.glob(os.path.join(data_dir, "bandai", "neutral", "*.bvh")))
+    expressive = sorted(glob.glob(os.path.join(data_dir, "bandai", "expressive", "*.bvh")))
+    walk = [s for s in neutral if os.path.basename(s) == "dataset-1_walk_normal_001.bvh"]
+    if not walk or not expressive:
+        sys.exit(f"feature_offsets.py: error: no Bandai clips in {data_dir}/bandai (neutral/dataset-1_walk_normal_001.bvh, expressive/)")
+    with tempfile.TemporaryDirectory() as work:
+        os.makedirs(os.path.join(work, "mapped"))
+        data = {}
+        for s in neutral + expressive:  # on the model's skeleton, so the features and E line up
+            mapped = os.path.join(work, "mapped", os.path.basename(s))
+            subprocess.run([BIN, "map", model, s, "-o", mapped], check=True, capture_output=True)
+            data[s] = residual(mapped, None, work, model, config)
+    speed = slice(0, 6)  # hips_velocity and hips_velocity_average (decouple features' first columns)
+    ways = [("constant", None, None), ("hips' velocity, lambda 1000", 1000.0, speed), ("every feature, lambda 1000", 1000.0, None)]
+    lines = [
+        "# Bandai's actor: calibration by a constant, or by an offset that follows the dynamics features", "",
+        f"Made by `experiments/generalisation/feature_offsets.py --bandai` on {datetime.now(timezone.utc):%Y-%m-%d}: the shipped",
+        "model on Bandai's 7 neutral and 24 expressive clips, mapped onto its skeleton. Mean E* (degrees, over the model's",
+        "joints but the root and hips: those the rig lacks stand at rest in the mapped clip, and every calibration here takes",
+        "their constant away) and the AUC of expressive against neutral clips. One walk: every clip calibrated on",
+        "`dataset-1_walk_normal_001` (that walk not scored). Several contents: each neutral clip on the six others (walks in",
+        "four directions, a run, a dash), each expressive clip on all seven.", "",
+        "| calibration | one walk: neutral | expressive | AUC | several contents: neutral | dash, run | expressive | AUC |",
+        "|---|---|---|---|---|---|---|---|"]
+
+    def score(sources, target, penalty, columns):
+        cut = (lambda f: f[:, columns]) if columns else (lambda f: f)
+        fitted = fit(numpy.concatenate([data[s][0] for s in sources]), cut(numpy.concatenate([data[s][1] for s in sources])), penalty)
+        return filtered_angle(calibrated(data[target][0], cut(data[target][1]), fitted))
+
+    for name, penalty, columns in ways:
+        one_n = [score(walk, s, penalty, columns) for s in neutral if s != walk[0]]
+        one_e = [score(walk, s, penalty, columns) for s in expressive]
+        loo = {s: score([n for n in neutral if n != s], s, penalty, columns) for s in neutral}
+        all_e = [score(neutral, s, penalty, columns) for s in expressive]
+        fast = ", ".join(f"{v:.1f}" for s, v in loo.items() if "_run_" in s or "_dash_" in s)  # sorted: dash first
+        lines.append(f"| {name} | {numpy.mean(one_n):.2f} | {numpy.mean(one_e):.2f} | {auc(one_e, one_n):.3f} | "
+                     f"{numpy.mean(list(loo.values())):.2f} | {fast} | {numpy.mean(all_e):.2f} | {auc(all_e, list(loo.values())):.3f} |")
+    out = os.path.join(HERE, "feature_offsets_bandai.md")
+    with open(out + ".part", "w") as f:
+        f.write("\n".join(lines) + "\n")
+    os.replace(out + ".part", out)
+    print(f"wrote {out}")
+    print("\n".join(lines[-len(ways) - 2:]))
+
+
 if __name__ == "__main__":
-    main()
+    bandai() if sys.argv[1:] == ["--bandai"] else main()

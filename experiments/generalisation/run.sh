@@ -182,7 +182,11 @@ fi
   echo "same folds, so the gain is at most that, and it is not in the product. What \`--actor auto\` would do, calibrate"
   echo "each clip on its own quietest quarter of 1 s windows with no calibration take, brings neutral clips to 1.37"
   echo "degrees but expressive ones from 18.8 to 11.0, and the AUC within folds from 0.979 to 0.886: it erases held"
-  echo "styles, as the issue feared, so there is no \`--actor auto\`."
+  echo "styles, as the issue feared, so there is no \`--actor auto\`. On Bandai's actor (another lab and rig,"
+  echo "[feature_offsets_bandai.md](feature_offsets_bandai.md), \`feature_offsets.py --bandai\`) an offset that follows"
+  echo "the hips' velocity or every feature does not separate the styles better either: AUC 0.694-0.701 against 0.701"
+  echo "for the constant from one walk, 0.750 against 0.738 from several contents. Its actor runs with straighter elbows"
+  echo "than CMU's people (47-61 degrees against 87-121 at the same speed), which the model's B does not follow."
   echo
   echo "![Mean E* of the shipped recipe's held-out people per fold](recipe.png)"
   echo
