@@ -154,4 +154,11 @@ std::vector<int> unlike_takes(const ActorCalibration& actor) {
   return out;
 }
 
+std::vector<int> busy_takes(const ActorCalibration& actor) {
+  std::vector<int> out;
+  for (int t = 0; t < static_cast<int>(actor.takes.size()); ++t)
+    if (actor.takes[t].activity > kMaxNeutralActivity) out.push_back(t);
+  return out;
+}
+
 }  // namespace decouple

@@ -77,4 +77,14 @@ Status check_actor(const ActorCalibration& actor, const Decoupler& model, const 
 /// it). Indices into actor.takes; empty with one take (nothing to compare with).
 std::vector<int> unlike_takes(const ActorCalibration& actor);
 
+/// The mean activity (CalibrationTake::activity) above which a take does not look neutral on its
+/// own, with nothing to compare it with. Of 109 neutral takes of 15 people (CMU's, HDM05's,
+/// Bandai's) 105 stay under 0.07 (median 0.019); the four above, 0.13-0.18, are leaps (49_04,
+/// 49_05), squats (13_30) and Bandai's dash. Of 46 expressive takes (CMU's, Bandai's) 30 are above.
+constexpr double kMaxNeutralActivity = 0.1;
+
+/// Takes whose activity once the offsets are removed exceeds kMaxNeutralActivity: indices into
+/// actor.takes.
+std::vector<int> busy_takes(const ActorCalibration& actor);
+
 }  // namespace decouple

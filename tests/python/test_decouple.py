@@ -162,6 +162,8 @@ def test_map_and_calibrate_equal_the_cli(model, tmp_path):
     flipped = model.calibrate([decouple.read_clip(bd, asf=data("hdm05/bd/HDM_bd.asf"))])
     assert flipped["takes"][0]["left_out"] == ["LeftHand"]  # half a turn off for the whole take
     assert flipped["joints"]["LeftHand"]["offset_deg"] == 0
+    dance = data("bandai/expressive/dataset-1_dance-short_normal_001.bvh")
+    assert model.calibrate([decouple.read_clip(dance)])["not_neutral"] == [dance]  # too active, even alone
     # The calibration serves the person's other takes as the CLI's --actor does.
     other = data("bandai/neutral/dataset-1_walk-left_normal_001.bvh")
     decouple.write_bvh(model.split(decouple.read_clip(other), actor=str(tmp_path / "py.yaml")).expression, str(tmp_path / "e.bvh"))
