@@ -290,6 +290,9 @@ if [ -n "$data" ] && [ -f "$bandai_walk" ] && [ -f "$mixamo" ]; then
   check actor-not-a-calibration 1 "gangnam.yaml: error: not an actor calibration" "$bin" split "$shipped_model" "$other_walk" --out "$tmp/w8" --actor "$tmp/gangnam.yaml"
   # A take that is not neutral among neutral ones is named.
   check calibrate-warns-styled-take 0 "calibrate: warning: .*dataset-1_dance-short_normal_001.bvh does not look neutral" "$bin" calibrate "$shipped_model" "$bandai_walk" "$other_walk" "$data/bandai/neutral/dataset-1_walk-left_normal_001.bvh" "$data/bandai/expressive/dataset-1_dance-short_normal_001.bvh" -o "$tmp/actor2.yaml"
+  # The styled take pulls the offsets its way, but only it is named: the neutral ones are judged
+  # about their own offsets.
+  check calibrate-names-only-the-styled-take 0 '^1$' sh -c "\"$bin\" calibrate \"$shipped_model\" \"$bandai_walk\" \"$other_walk\" \"$data/bandai/neutral/dataset-1_walk-left_normal_001.bvh\" \"$data/bandai/expressive/dataset-1_dance-short_normal_001.bvh\" -o \"$tmp/actor2b.yaml\" 2>&1 >/dev/null | grep -c warning"
   # One take alone that is far too active for a neutral one is named too; a neutral walk is not.
   check calibrate-warns-one-busy-take 0 "calibrate: warning: .*dataset-1_dance-short_normal_001.bvh does not look neutral \(activity 0.[0-9]+ once the offsets are removed" "$bin" calibrate "$shipped_model" "$data/bandai/expressive/dataset-1_dance-short_normal_001.bvh" -o "$tmp/actor4.yaml"
   check calibrate-one-neutral-take-no-warning 0 '^none$' sh -c "\"$bin\" calibrate \"$shipped_model\" \"$bandai_walk\" -o \"$tmp/actor5.yaml\" 2>&1 >/dev/null | grep -c warning | sed 's/^0$/none/'"

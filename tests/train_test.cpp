@@ -834,15 +834,17 @@ TEST(Hardening, ARunFolderInUseRefusesASecondTraining) {
   EXPECT_TRUE(fs::exists(dir + "/done/config.yaml"));
 }
 
-// The pids of processes whose command line holds `needle` (this test's own excluded).
-std::vector<pid_t> processes_with(const std::string& needle) {
+// The pids of processes that have `argument` as one of their arguments (this test's own excluded).
+std::vector<pid_t> processes_with(const std::string& argument) {
   std::vector<pid_t> out;
   for (const fs::directory_entry& e : fs::directory_iterator("/proc")) {
     const std::string name = e.path().filename().string();
     if (name.find_first_not_of("0123456789") != std::string::npos || std::stoi(name) == getpid()) continue;
     std::ifstream in(e.path() / "cmdline", std::ios::binary);
-    const std::string cmdline((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    if (cmdline.find(needle) != std::string::npos) out.push_back(std::stoi(name));
+    // Whole arguments (NUL-separated): "run.name=kill" must not match another test's
+    // "run.name=killed", which ctest -j2 may run at the same time.
+    const std::string cmdline = std::string(1, '\0') + std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (cmdline.find('\0' + argument + '\0') != std::string::npos) out.push_back(std::stoi(name));
   }
   return out;
 }

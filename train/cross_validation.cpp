@@ -74,16 +74,24 @@ std::vector<CvClip> held_out_clips(const std::string& run) {
   return out;
 }
 
-ClipSplit split_of(const Decoupler& model, const Clip& clip, const std::vector<Quat>& actor, const std::string& source,
-                   bool finger_posture_from_take = true) {
+SplitSettings cv_settings(const std::vector<Quat>& actor, bool finger_posture_from_take) {
   SplitSettings settings{ActivityFilter{}, false, actor};
   settings.finger_posture_from_take = finger_posture_from_take;
-  return value_or_throw(split_whole_clip(model, clip, MapRequest{}, settings, source));
+  return settings;
+}
+
+// The mean E* of `split` split again with `actor` and the fingers' posture from the take or the
+// model (resplit: the mapping, features and B are the split's).
+double e_again(const ClipSplit& split, const std::vector<Quat>& actor, bool finger_posture_from_take, const std::string& source,
+               std::vector<std::pair<std::string, double>>* joints = nullptr) {
+  const ClipSplit s = value_or_throw(resplit(split, cv_settings(actor, finger_posture_from_take), source));
+  if (joints) *joints = joint_expression_deg(s);
+  return mean_expression_deg(s);
 }
 
 // Scores `clips` with the fold's model: each split as it is, then with a calibration of its person
 // from another of their held-out neutral clips (the next one in order for a neutral clip, the first
-// for an expressive one), never from the clip scored.
+// for an expressive one), never from the clip scored, and from every other one.
 void score_clips(const ExperimentConfig& c, const std::string& run, std::vector<CvClip>& clips,
                  const std::function<void(const std::string&)>& log) {
   const Decoupler model = value_or_throw(Decoupler::load(run + "/model.dcm"));
@@ -91,39 +99,40 @@ void score_clips(const ExperimentConfig& c, const std::string& run, std::vector<
   for (CvClip& clip : clips) {
     const SetSpec& set = clip.expressive ? c.data.unlabeled : c.data.neutral;
     const Clip input = value_or_throw(read_clip(clip.source, ClipReadOptions{set.asf, set.amc_frame_rate}));
-    splits.push_back(split_of(model, input, {}, clip.source));
+    splits.push_back(value_or_throw(split_whole_clip(model, input, MapRequest{}, cv_settings({}, true), clip.source)));
     clip.e_deg = mean_expression_deg(splits.back());
     clip.joints = joint_expression_deg(splits.back());
-    clip.e_finger_model_deg = mean_expression_deg(split_of(model, input, {}, clip.source, false));
+    clip.e_finger_model_deg = e_again(splits.back(), {}, false, clip.source);
   }
   std::map<std::string, std::vector<int>> neutral_of;  // a person's neutral clips, in order
   for (int i = 0; i < static_cast<int>(clips.size()); ++i)
     if (!clips[i].expressive) neutral_of[clips[i].subject].push_back(i);
-  std::map<int, ActorCalibration> calibrations;  // by the clip made from
+  // Calibrations by the clips made from, so a person's expressive clips share theirs.
+  std::map<std::vector<int>, ActorCalibration> calibrations;
+  auto calibration = [&](const std::vector<int>& from) -> const ActorCalibration& {
+    auto made = calibrations.find(from);
+    if (made != calibrations.end()) return made->second;
+    std::vector<const ClipSplit*> takes;
+    std::vector<std::string> names;
+    for (const int k : from) takes.push_back(&splits[k]), names.push_back(clips[k].source);
+    return calibrations.emplace(from, value_or_throw(calibrate_actor(model, takes, names, ActivityFilter{}))).first->second;
+  };
   for (int i = 0; i < static_cast<int>(clips.size()); ++i) {
     const std::vector<int>& own = neutral_of[clips[i].subject];
     int other = -1;
     if (clips[i].expressive && !own.empty()) other = own.front();
     if (!clips[i].expressive && own.size() >= 2) other = own[(std::find(own.begin(), own.end(), i) - own.begin() + 1) % own.size()];
     if (other < 0) continue;
-    auto made = calibrations.find(other);  // a person's expressive clips share one calibration
-    if (made == calibrations.end())
-      made = calibrations.emplace(other, value_or_throw(calibrate_actor(model, {splits[other]}, {clips[other].source}, ActivityFilter{})))
-                 .first;
-    const ClipSplit calibrated = split_of(model, splits[i].input, made->second.offset, clips[i].source);
-    clips[i].e_calibrated_deg = mean_expression_deg(calibrated);
-    clips[i].joints_calibrated = joint_expression_deg(calibrated);
-    clips[i].e_finger_model_calibrated_deg =
-        mean_expression_deg(split_of(model, splits[i].input, made->second.offset, clips[i].source, false));
+    const std::vector<Quat>& offset = calibration({other}).offset;
+    clips[i].e_calibrated_deg = e_again(splits[i], offset, true, clips[i].source, &clips[i].joints_calibrated);
+    clips[i].e_finger_model_calibrated_deg = e_again(splits[i], offset, false, clips[i].source);
     clips[i].calibrated_on = clips[other].source;
     // Calibrated on every other neutral clip of the person (all of them for an expressive clip):
     // what a user who calibrates on several takes gets.
-    std::vector<const ClipSplit*> every;
-    std::vector<std::string> names;
+    std::vector<int> every;
     for (const int k : own)
-      if (k != i) every.push_back(&splits[k]), names.push_back(clips[k].source);
-    const ActorCalibration all = value_or_throw(calibrate_actor(model, every, names, ActivityFilter{}));
-    clips[i].e_calibrated_every_deg = mean_expression_deg(split_of(model, splits[i].input, all.offset, clips[i].source));
+      if (k != i) every.push_back(k);
+    clips[i].e_calibrated_every_deg = e_again(splits[i], calibration(every).offset, true, clips[i].source);
     clips[i].calibrated_on_every = static_cast<int>(every.size());
     if (log && (i + 1) % 10 == 0) log("cv: " + run + ": calibrated " + std::to_string(i + 1) + " of " + std::to_string(clips.size()));
   }

@@ -138,6 +138,17 @@ def auc(positive, negative):
     return float(numpy.mean([(p > n) + 0.5 * (p == n) for p in positive for n in negative]))
 
 
+def write_report(name, lines, rows):
+    """Writes `lines` to `name` beside this script (whole, or not at all) and prints its last table's
+    `rows` rows with their header."""
+    out = os.path.join(HERE, name)
+    with open(out + ".part", "w") as f:
+        f.write("\n".join(lines) + "\n")
+    os.replace(out + ".part", out)
+    print(f"wrote {out}")
+    print("\n".join(lines[-rows - 2:]))
+
+
 def main():
     path = os.path.join(CV, "cv.json")
     if not os.path.exists(path):
@@ -184,12 +195,7 @@ def main():
         a = f"{numpy.mean(s['auc']):.3f}" if s["auc"] else "-"
         lines.append(f"| {name} | {len(s['neutral'])} | {numpy.mean(s['neutral']):.2f} | {len(s['expressive'])} | "
                      f"{numpy.mean(s['expressive']):.2f} | {a} |")
-    out = os.path.join(HERE, "feature_offsets.md")
-    with open(out + ".part", "w") as f:
-        f.write("\n".join(lines) + "\n")
-    os.replace(out + ".part", out)
-    print(f"wrote {out}")
-    print("\n".join(lines[-len(ways) - 2:]))
+    write_report("feature_offsets.md", lines, len(ways))
 
 
 def bandai():
@@ -234,12 +240,7 @@ def bandai():
         fast = ", ".join(f"{v:.1f}" for s, v in loo.items() if "_run_" in s or "_dash_" in s)  # sorted: dash first
         lines.append(f"| {name} | {numpy.mean(one_n):.2f} | {numpy.mean(one_e):.2f} | {auc(one_e, one_n):.3f} | "
                      f"{numpy.mean(list(loo.values())):.2f} | {fast} | {numpy.mean(all_e):.2f} | {auc(all_e, list(loo.values())):.3f} |")
-    out = os.path.join(HERE, "feature_offsets_bandai.md")
-    with open(out + ".part", "w") as f:
-        f.write("\n".join(lines) + "\n")
-    os.replace(out + ".part", out)
-    print(f"wrote {out}")
-    print("\n".join(lines[-len(ways) - 2:]))
+    write_report("feature_offsets_bandai.md", lines, len(ways))
 
 
 if __name__ == "__main__":

@@ -44,16 +44,16 @@ void report_calibration(const ActorCalibration& a, const std::string& out) {
                 << " degrees from the model's prediction throughout the take, which no neutral posture is (a flipped or "
                    "mislabelled segment, or a take that is not neutral); left out of "
                 << joint << "'s offset\n";
-  const std::vector<int> unlike = unlike_takes(a);
-  for (const int t : unlike)
-    std::cerr << "calibrate: warning: " << a.takes[t].path << " does not look neutral (residual " << fixed_text(a.takes[t].residual_deg, 1)
-              << " degrees, activity " << fixed_text(a.takes[t].activity, 2)
-              << ", far above the other takes'): calibrate on neutral takes only (walks, stands, turns)\n";
-  for (const int t : busy_takes(a))
-    if (std::find(unlike.begin(), unlike.end(), t) == unlike.end())
-      std::cerr << "calibrate: warning: " << a.takes[t].path << " does not look neutral (activity " << fixed_text(a.takes[t].activity, 2)
-                << " once the offsets are removed; neutral takes stay under " << fixed_text(kMaxNeutralActivity, 2)
-                << "): calibrate on neutral takes only (walks, stands, turns)\n";
+  for (const NotNeutralTake& n : not_neutral_takes(a)) {
+    const CalibrationTake& t = a.takes[n.take];
+    std::cerr << "calibrate: warning: " << t.path << " does not look neutral (activity " << fixed_text(t.activity, 2)
+              << " once the offsets are removed, residual " << fixed_text(t.residual_deg, 1) << " degrees"
+              << (n.unlike_others ? ", far above the other takes'" : "")
+              << (n.too_active ? "; about its own offsets " + fixed_text(t.own_activity, 2) + ", where neutral takes stay under " +
+                                     fixed_text(kMaxNeutralActivity, 2)
+                               : std::string())
+              << "): calibrate on neutral takes only (walks, stands, turns)\n";
+  }
   if (a.takes.size() == 1) std::cerr << "calibrate: note: one take; with two or more, a take unlike the others is named too\n";
 }
 

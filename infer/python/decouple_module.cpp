@@ -543,9 +543,7 @@ py::dict calibrate_clips(const Model& m, const std::vector<PyClip>& clips, const
     }
     a = take(calibrate_clips(m.decoupler, takes, names, take(read_joint_map(joint_map)), ActivityFilter{}));
     if (!output.empty()) check(write_file_atomically(output, actor_yaml(a)));
-    unlike = unlike_takes(a);
-    for (const int t : busy_takes(a))  // too active on its own, with or without others to compare
-      if (std::find(unlike.begin(), unlike.end(), t) == unlike.end()) unlike.push_back(t);
+    for (const NotNeutralTake& n : not_neutral_takes(a)) unlike.push_back(n.take);
   }
   py::dict joints;
   for (std::size_t j = 0; j < a.joints.size(); ++j)

@@ -44,6 +44,20 @@ Quat positive_mean(const std::vector<Quat>& residuals) {
   return m;
 }
 
+// The sum, in order, of the activities of `angles` (radians): ActivityFilter::activities on
+// kSplitBlock of them at a time, lane by lane ActivityFilter::activity's value, at a block's cost.
+double activity_sum(const ActivityFilter& filter, const std::vector<double>& angles) {
+  double sum = 0.0;
+  for (std::size_t at = 0; at < angles.size(); at += kSplitBlock) {
+    const std::size_t n = std::min<std::size_t>(kSplitBlock, angles.size() - at);
+    Eigen::Array<double, kSplitBlock, 1> block = Eigen::Array<double, kSplitBlock, 1>::Zero();
+    for (std::size_t i = 0; i < n; ++i) block[static_cast<Eigen::Index>(i)] = angles[at + i];
+    const Eigen::Array<double, kSplitBlock, 1> activity = filter.activities(block);
+    for (std::size_t i = 0; i < n; ++i) sum += activity[static_cast<Eigen::Index>(i)];
+  }
+  return sum;
+}
+
 }  // namespace
 
 Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vector<const ClipSplit*>& splits,
@@ -70,13 +84,17 @@ Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vect
   for (const ClipSplit* s : splits) frames.push_back(sampled_frames(s->input.num_frames));
   for (std::size_t t = 0; t < splits.size(); ++t) a.takes.push_back(CalibrationTake{paths[t], splits[t]->input.num_frames});
   std::vector<Quat> residuals, take_residuals;
+  // Each take's own mean residual per joint: what it would be calibrated to alone, which
+  // CalibrationTake::own_activity is measured about.
+  std::vector<std::vector<Quat>> own(splits.size(), std::vector<Quat>(joints, Quat::Identity()));
   for (int j = 0; j < joints; ++j) {
     if (!a.judged[j]) continue;
     residuals.clear();
     for (std::size_t t = 0; t < splits.size(); ++t) {
       take_residuals.clear();
       for (const int f : frames[t]) take_residuals.push_back(raw_residual(*splits[t], f, j));
-      if (!take_residuals.empty() && quat_angle(positive_mean(take_residuals)) * kDegreesPerRadian > kMaxPostureDeg) {
+      if (!take_residuals.empty()) own[t][j] = positive_mean(take_residuals);
+      if (quat_angle(own[t][j]) * kDegreesPerRadian > kMaxPostureDeg) {
         a.takes[t].left_out.push_back(skeleton.joints[j].name);
         continue;
       }
@@ -88,19 +106,23 @@ Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vect
     for (const Quat& e : residuals) spread += angle_between(e, a.offset[j]);
     a.spread_deg[j] = spread / static_cast<double>(residuals.size()) * kDegreesPerRadian;
   }
+  std::vector<double> angles, own_angles;  // of one take, frame by frame and joint by joint
   for (std::size_t t = 0; t < splits.size(); ++t) {
     CalibrationTake& take = a.takes[t];
-    long n = 0;
+    angles.clear();
+    own_angles.clear();
     for (const int f : frames[t])
       for (int j = 0; j < joints; ++j) {
         if (!a.judged[j]) continue;
-        const double angle = quat_angle(a.offset[j].conjugate() * raw_residual(*splits[t], f, j));
-        take.residual_deg += angle * kDegreesPerRadian;
-        take.activity += filter.activity(angle);
-        ++n;
+        const Quat e = raw_residual(*splits[t], f, j);
+        angles.push_back(quat_angle(a.offset[j].conjugate() * e));
+        own_angles.push_back(quat_angle(own[t][j].conjugate() * e));
+        take.residual_deg += angles.back() * kDegreesPerRadian;
       }
-    take.residual_deg /= static_cast<double>(std::max(1L, n));
-    take.activity /= static_cast<double>(std::max(1L, n));
+    const double n = static_cast<double>(std::max<std::size_t>(1, angles.size()));
+    take.residual_deg /= n;
+    take.activity = activity_sum(filter, angles) / n;
+    take.own_activity = activity_sum(filter, own_angles) / n;
   }
   return a;
 }
@@ -154,10 +176,14 @@ std::vector<int> unlike_takes(const ActorCalibration& actor) {
   return out;
 }
 
-std::vector<int> busy_takes(const ActorCalibration& actor) {
-  std::vector<int> out;
-  for (int t = 0; t < static_cast<int>(actor.takes.size()); ++t)
-    if (actor.takes[t].activity > kMaxNeutralActivity) out.push_back(t);
+std::vector<NotNeutralTake> not_neutral_takes(const ActorCalibration& actor) {
+  const std::vector<int> unlike = unlike_takes(actor);
+  std::vector<NotNeutralTake> out;
+  for (int t = 0; t < static_cast<int>(actor.takes.size()); ++t) {
+    const NotNeutralTake n{t, std::find(unlike.begin(), unlike.end(), t) != unlike.end(),
+                           actor.takes[t].own_activity > kMaxNeutralActivity};
+    if (n.unlike_others || n.too_active) out.push_back(n);
+  }
   return out;
 }
 

@@ -26,6 +26,11 @@ struct CalibrationTake {
   /// residual there is more than kMaxPostureDeg: a segment flipped or mislabelled in the capture,
   /// or a take that is not neutral (Bandai's musical walk holds its arms up throughout).
   std::vector<std::string> left_out = {};
+  /// Mean activity like `activity`, but about the take's own mean residual per joint (what it
+  /// alone calibrates to): how still the take is, whatever other takes the offsets were made
+  /// with, which a styled take among neutral ones would otherwise raise for all of them.
+  /// Measured when calibrating; not kept in the file (0 when read back).
+  double own_activity = 0.0;
 };
 
 /// The largest mean residual of one joint over a take that a calibration takes as posture,
@@ -77,14 +82,20 @@ Status check_actor(const ActorCalibration& actor, const Decoupler& model, const 
 /// it). Indices into actor.takes; empty with one take (nothing to compare with).
 std::vector<int> unlike_takes(const ActorCalibration& actor);
 
-/// The mean activity (CalibrationTake::activity) above which a take does not look neutral on its
-/// own, with nothing to compare it with. Of 109 neutral takes of 15 people (CMU's, HDM05's,
+/// The mean activity about a take's own offsets (CalibrationTake::own_activity) above which it
+/// does not look neutral on its own, with nothing to compare it with. Of 109 neutral takes of 15 people (CMU's, HDM05's,
 /// Bandai's) 105 stay under 0.07 (median 0.019); the four above, 0.13-0.18, are leaps (49_04,
 /// 49_05), squats (13_30) and Bandai's dash. Of 46 expressive takes (CMU's, Bandai's) 30 are above.
 constexpr double kMaxNeutralActivity = 0.1;
 
-/// Takes whose activity once the offsets are removed exceeds kMaxNeutralActivity: indices into
-/// actor.takes.
-std::vector<int> busy_takes(const ActorCalibration& actor);
+/// A take of a calibration that does not look neutral, and why: far above the other takes
+/// (unlike_takes), or too active on its own (own_activity above kMaxNeutralActivity), or both.
+struct NotNeutralTake {
+  int take = 0;  ///< index into actor.takes
+  bool unlike_others = false, too_active = false;
+};
+/// Every take that does not look neutral, in take order: what `calibrate` warns about and Python's
+/// not_neutral lists.
+std::vector<NotNeutralTake> not_neutral_takes(const ActorCalibration& actor);
 
 }  // namespace decouple

@@ -22,6 +22,28 @@ Status check_actor_size(const std::vector<Quat>& actor, int joints, const std::s
   return error_at(source, "the actor calibration holds " + std::to_string(actor.size()) + " joints, the model " + std::to_string(joints));
 }
 
+namespace {
+
+// The layers of `s` (input, mapping and features in place) from the network's B ([frames *
+// joints] on the model's skeleton), then the foot fix: the part of a split that its settings
+// change.
+Status layer(ClipSplit& s, const std::vector<Quat>& b, const std::vector<int>& global, const SplitSettings& settings,
+             const std::string& source) {
+  const Clip& clip = s.mapped.clip;
+  const std::vector<int> posture = settings.finger_posture_from_take ? finger_joints(clip.skeleton, global) : std::vector<int>{};
+  s.layers = split_clip(clip, b, global, settings.filter, settings.actor, posture);
+  if (!settings.foot_fix) {
+    s.mechanics = s.layers.mechanics;
+    return Status::success();
+  }
+  Result<Clip> fixed = fix_feet(s.layers.mechanics, clip, s.features, s.settings, FootFixOptions{}, source);
+  if (!fixed) return fixed.status().error();
+  s.mechanics = std::move(fixed).value();
+  return Status::success();
+}
+
+}  // namespace
+
 Result<ClipSplit> split_whole_clip(const Decoupler& model, Clip input, const MapRequest& request, const SplitSettings& settings,
                                    const std::string& source) {
   DECOUPLE_RETURN_IF_ERROR(check_actor_size(settings.actor, model.model().skeleton.size(), source));
@@ -37,16 +59,18 @@ Result<ClipSplit> split_whole_clip(const Decoupler& model, Clip input, const Map
   s.features = std::move(features).value();
   Result<std::vector<Quat>> b = model.predict(clip, s.features, source);
   if (!b) return b.status().error();
-  const std::vector<int> global = model.global_joints(clip.skeleton);
-  const std::vector<int> posture = settings.finger_posture_from_take ? finger_joints(clip.skeleton, global) : std::vector<int>{};
-  s.layers = split_clip(clip, b.value(), global, settings.filter, settings.actor, posture);
-  if (!settings.foot_fix) {
-    s.mechanics = s.layers.mechanics;
-    return s;
-  }
-  Result<Clip> fixed = fix_feet(s.layers.mechanics, clip, s.features, s.settings, FootFixOptions{}, source);
-  if (!fixed) return fixed.status().error();
-  s.mechanics = std::move(fixed).value();
+  DECOUPLE_RETURN_IF_ERROR(layer(s, b.value(), model.global_joints(clip.skeleton), settings, source));
+  return s;
+}
+
+Result<ClipSplit> resplit(const ClipSplit& split, const SplitSettings& settings, const std::string& source) {
+  DECOUPLE_RETURN_IF_ERROR(check_actor_size(settings.actor, split.mapped.clip.num_joints(), source));
+  ClipSplit s;  // what the settings do not change; the layers are made anew
+  s.input = split.input;
+  s.mapped = split.mapped;
+  s.features = split.features;
+  s.settings = split.settings;
+  DECOUPLE_RETURN_IF_ERROR(layer(s, split.layers.network.rotations, split.layers.global_joints, settings, source));
   return s;
 }
 

@@ -66,6 +66,12 @@ struct ClipSplit {
 Result<ClipSplit> split_whole_clip(const Decoupler& model, Clip input, const MapRequest& request, const SplitSettings& settings,
                                    const std::string& source);
 
+/// `split` (split_whole_clip's) split again with other `settings` (actor, fingers' posture,
+/// filter, foot fix) from its mapping, features and network B, which no setting changes: one
+/// clip scored several ways without mapping it or running the network again. Equal to
+/// split_whole_clip with those settings to rounding (B enters renormalised). Errors name `source`.
+Result<ClipSplit> resplit(const ClipSplit& split, const SplitSettings& settings, const std::string& source);
+
 /// The additive layer that engines apply on top of a base clip, in the joint's own frame (result =
 /// base * D: Blender's NLA Combine, three.js's additive blend mode): per joint D = M^-1 * O, so
 /// `mechanics` M composed with it gives `original` O exactly, whatever M holds. Translations are
