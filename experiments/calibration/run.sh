@@ -38,6 +38,17 @@ score() {
 # row GROUP SET CLIP ACTOR: one line of rows.tsv: group, set, clip, E* without and with ACTOR.
 row() { printf '%s\t%s\t%s\t%s\t%s\n' "$1" "$2" "$(basename "$3")" "$(score "$3")" "$(score "$3" "$4")" >> "$rows"; }
 
+# bandai_speed CLIP: how fast a Bandai take travels (m/s): the path of the hips over the floor in
+# steps of 5 frames, over the take's length. Bandai's files are in centimetres; joint_Root never
+# turns, and it carries the travel in some takes, Hips in the others, so their positions add.
+bandai_speed() {
+  awk '/^Frame Time/ { dt = $3; m = 1; next }
+    m { n++; x[n] = $1 + $7; z[n] = $3 + $9 }
+    END { for (i = 6; i <= n; i++) d += sqrt((x[i] - x[i - 5]) ^ 2 + (z[i] - z[i - 5]) ^ 2) / 5; printf "%.2f", d / 100 / (dt * (n - 1)) }' "$1"
+}
+speeds="$out/speeds.tsv"  # clip, content, speed of every Bandai style clip scored
+: > "$speeds"
+
 echo "== Bandai: calibrated on one neutral walk"
 bandai_actor="$out/bandai.yaml"
 calibration_take="$data/bandai/neutral/dataset-1_walk_normal_001.bvh"
@@ -47,8 +58,9 @@ for clip in "$data"/bandai/neutral/*.bvh; do
 done
 for clip in "$data"/bandai/expressive/*.bvh; do row bandai expressive "$clip" "$bandai_actor"; done
 tail -n +2 "$data/bandai/styles/MANIFEST.tsv" | while IFS=$'\t' read -r file content style _; do
-  [ "$file" = "$(basename "$calibration_take")" ] && continue
+  [ "$(basename "$file")" = "$(basename "$calibration_take")" ] && continue  # normal's are listed as ../neutral/...
   row "bandai-styles" "$style" "$data/bandai/styles/$file" "$bandai_actor"
+  printf '%s\t%s\t%s\n' "$(basename "$file")" "$content" "$(bandai_speed "$data/bandai/styles/$file")" >> "$speeds"
 done
 
 echo "== Bandai: each neutral clip scored with a calibration on the other six (walks, a run, a dash)"
@@ -86,6 +98,37 @@ auc() {
 }
 mean() { awk -F'\t' -v g="$1" -v p="$2" -v c="$3" '$1 ~ g && $2 == p { n++; s += $c } END { printf "%.2f", s / n }' "$rows"; }
 count() { awk -F'\t' -v g="$1" -v p="$2" '$1 ~ g && $2 == p { n++ } END { print n + 0 }' "$rows"; }
+# The styles against the normal take of the same content (walk, walk-back, run, dash): whether a
+# style lifts E* where the motion is the same, and whether the score follows how fast a take goes.
+content_section() {
+  echo "Styles against the normal take of the same content (each styled clip against the normal clip(s)"
+  echo "of its content; speed: how fast the take travels, from the hips' path). The pooled figures above mix"
+  echo "contents, and a normal dash scores above most styled walks."
+  echo
+  echo "| content | styled clips | normal speed (m/s) | styled faster | normal E* uncalibrated / calibrated | styled above normal, uncalibrated | calibrated | AUC uncalibrated / calibrated |"
+  echo "|---|---|---|---|---|---|---|---|"
+  awk -F'\t' 'FNR == NR { speed[$1] = $3; next }
+    $1 == "bandai-styles" { split($3, p, "_"); c = p[2]; k = ++n[c]; st[c, k] = $2; u[c, k] = $4; v[c, k] = $5; sp[c, k] = speed[$3] }
+    END {
+      for (c in n) {
+        line = ""; styled = faster = 0; pu = pv = 0; pairs = 0; nu = nv = ns = ""; nn = 0
+        for (i = 1; i <= n[c]; i++) if (st[c, i] == "normal") { nn++; nu = nu (nn > 1 ? ", " : "") u[c, i]; nv = nv (nn > 1 ? ", " : "") v[c, i]; ns = ns (nn > 1 ? ", " : "") sp[c, i] }
+        for (i = 1; i <= n[c]; i++) {
+          if (st[c, i] == "normal") continue
+          styled++
+          for (j = 1; j <= n[c]; j++) {
+            if (st[c, j] != "normal") continue
+            pairs++; faster += sp[c, i] > sp[c, j]
+            pu += (u[c, i] > u[c, j]) + 0.5 * (u[c, i] == u[c, j]); pv += (v[c, i] > v[c, j]) + 0.5 * (v[c, i] == v[c, j])
+          }
+        }
+        all_pairs += pairs; all_u += pu; all_v += pv
+        printf "| %s | %d | %s | %d of %d | %s / %s | %d of %d | %d of %d | %.3f / %.3f |\n", c, styled, ns, faster, pairs, nu, nv, pu, pairs, pv, pairs, pu / pairs, pv / pairs
+      }
+      printf "| every content | | | | | %d of %d | %d of %d | %.3f / %.3f |\n", all_u, all_pairs, all_v, all_pairs, all_u / all_pairs, all_v / all_pairs
+    }' "$speeds" "$rows" | sort -t'|' -k2,2 | awk '/every content/ { last = $0; next } { print } END { print last }'
+}
+
 {
   echo "# Actor calibration on people the model never saw"
   echo
@@ -111,6 +154,8 @@ count() { awk -F'\t' -v g="$1" -v p="$2" '$1 ~ g && $2 == p { n++ } END { print 
   for style in $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal" { print $2 }' "$rows" | sort -u); do
     echo "| Bandai $style against normal | $(auc bandai-styles "$style" normal 4) | $(auc bandai-styles "$style" normal 5) |"
   done
+  echo
+  content_section
   echo
   echo "Each Bandai style clip calibrated on itself (an upper bound for an automatic calibration from the"
   echo "clip's own frames): the constant part of every style goes with the person's."
