@@ -9,6 +9,8 @@
 #include "motion/bvh.h"
 #include "motion/kinematics.h"
 #include "motion/rest_pose.h"
+#include "runtime/actor.h"
+#include "runtime/clip_split.h"
 #include "runtime/decoupler.h"
 #include "test_support.h"
 
@@ -229,6 +231,54 @@ TEST(Retarget, SplittingTheDerivedRigGivesTheCmuClipsLayers) {
     EXPECT_LT(worst * kDegreesPerRadian, 0.5) << name << " at " << where;
     std::printf("[ derived rig ] %s: largest difference %.4f degrees (%s)\n", name, worst * kDegreesPerRadian, where.c_str());
   }
+}
+
+// Issue 26 asks whether a person's calibration serves their captures on another rig. The same
+// takes of CMU subject 02 on the derived rig (other names, an A-pose, metres) calibrate to the same
+// offsets, and split with them to the same E*: what a calibration holds is the person's, not the
+// rig's. The file still names its rig and is refused on another (one calibrates each rig on its own
+// takes), since a mapping that is not exact would shift every residual.
+TEST(Retarget, ACalibrationOnTheDerivedRigIsTheCmuRigs) {
+  const std::string path_a = data_file("neutral/02_01.bvh"), path_b = data_file("neutral/02_02.bvh");
+  REQUIRE_DATA(path_a);
+  const Decoupler& model = shipped_model();
+  Result<Clip> a = read_bvh(path_a), b = read_bvh(path_b);
+  ASSERT_TRUE(a.ok() && b.ok()) << a.message() << b.message();
+  const Clip rig_a = derive_mixamo_rig(a.value()), rig_b = derive_mixamo_rig(b.value());
+  Result<ClipSplit> cmu = split_whole_clip(model, a.value(), {}, {}, "a.bvh"),
+                    derived = split_whole_clip(model, rig_a, {}, {}, "a-rig.bvh");
+  ASSERT_TRUE(cmu.ok() && derived.ok()) << cmu.message() << derived.message();
+  ASSERT_TRUE(derived.value().mapped.mapping.has_value());
+  Result<ActorCalibration> on_cmu = calibrate_actor(model, {cmu.value()}, {"a.bvh"}, ActivityFilter{});
+  Result<ActorCalibration> on_rig = calibrate_actor(model, {derived.value()}, {"a-rig.bvh"}, ActivityFilter{});
+  ASSERT_TRUE(on_cmu.ok() && on_rig.ok()) << on_cmu.message() << on_rig.message();
+  double worst_offset = 0.0, largest = 0.0;
+  for (std::size_t j = 0; j < on_cmu.value().offset.size(); ++j) {
+    EXPECT_EQ(on_cmu.value().judged[j], on_rig.value().judged[j]) << on_cmu.value().joints[j];
+    worst_offset = std::max(worst_offset, angle_between(on_cmu.value().offset[j], on_rig.value().offset[j]));
+    largest = std::max(largest, quat_angle(on_cmu.value().offset[j]));
+  }
+  EXPECT_LT(worst_offset * kDegreesPerRadian, 0.01);
+  EXPECT_GT(largest * kDegreesPerRadian, 5.0);  // the person's offsets are there to compare
+  // Each rig's calibration on the other take of that rig: the same E*, joint by joint.
+  SplitSettings settings;
+  settings.actor = on_cmu.value().offset;
+  Result<ClipSplit> split_cmu = split_whole_clip(model, b.value(), {}, settings, "b.bvh");
+  settings.actor = on_rig.value().offset;
+  Result<ClipSplit> split_rig = split_whole_clip(model, rig_b, {}, settings, "b-rig.bvh");
+  ASSERT_TRUE(split_cmu.ok() && split_rig.ok()) << split_cmu.message() << split_rig.message();
+  const std::vector<JointActivity> want = activity_summary(split_cmu.value().layers), got = activity_summary(split_rig.value().layers);
+  ASSERT_EQ(want.size(), got.size());
+  double worst_e = 0.0;
+  for (std::size_t j = 0; j < want.size(); ++j) worst_e = std::max(worst_e, std::abs(want[j].mean_angle - got[j].mean_angle));
+  EXPECT_LT(worst_e * kDegreesPerRadian, 0.01);
+  std::printf("[ derived rig ] calibration offsets within %.4f degrees, calibrated E* per joint within %.4f\n",
+              worst_offset * kDegreesPerRadian, worst_e * kDegreesPerRadian);
+  // Each file is for its own rig.
+  const Status refused = check_actor(on_cmu.value(), model, rig_b.skeleton, "actor.yaml", "b-rig.bvh");
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.message().rfind("actor.yaml: error: was made for another rig", 0), 0u) << refused.message();
+  EXPECT_TRUE(check_actor(on_rig.value(), model, rig_b.skeleton, "actor.yaml", "b-rig.bvh").ok());
 }
 
 TEST(Retarget, AnEditOfSomeJointsLeavesEveryOtherJointOfTheRigAsItWas) {
