@@ -86,6 +86,8 @@ struct ModelOptions {
   std::string actor;                    ///< the clip's performer's calibration (--actor), "" for none
   std::string finger_posture = "take";  ///< --finger-posture: "take" from each clip, "model" predicted (SplitSettings)
   ActivityFilter filter() const { return ActivityFilter{activity_gain, activity_exponent}; }
+  /// SplitSettings::finger_posture_from_take as --finger-posture (checked to be take or model) says.
+  bool finger_posture_from_take() const { return finger_posture == "take"; }
 };
 /// Registers `--finger-posture take|model` (SplitSettings::finger_posture_from_take) on a command
 /// that splits clips.

@@ -156,7 +156,7 @@ Result<Model> load_model(const ModelOptions& o) {
 Result<ClipSplit> split_clip_on(const Model& m, Clip clip, const std::string& path, const ModelOptions& o, const std::string& actor,
                                 bool foot_fix = false) {
   SplitSettings settings{o.filter(), foot_fix, {}};
-  settings.finger_posture_from_take = o.finger_posture == "take";
+  settings.finger_posture_from_take = o.finger_posture_from_take();
   return split_with_actor(m.decoupler, std::move(clip), m.request, actor, settings, path);
 }
 
@@ -226,7 +226,7 @@ Status split_streaming(const SplitOptions& o, const Decoupler& model, BvhFileRea
   Result<std::vector<Quat>> actor = actor_offsets(o.actor, model, take.header().skeleton, o.clip);
   if (!actor) return actor.status();
   options.actor = std::move(actor).value();
-  options.finger_posture_from_take = o.finger_posture == "take";
+  options.finger_posture_from_take = o.finger_posture_from_take();
   TakeSplitFiles files;
   static_cast<SplitFiles&>(files) = split_files(folder, o.additive);
   files.shown_folder = o.out;

@@ -242,7 +242,7 @@ Status run_stream(const StreamOptions& o) {
   Result<std::vector<Quat>> actor = actor_offsets(o.actor, d.value(), skeleton, source);
   if (!actor) return actor.status();
   options.actor = std::move(actor).value();
-  options.finger_posture_from_take = o.finger_posture == "take";
+  options.finger_posture_from_take = o.finger_posture_from_take();
   // Each frame is flushed as it is made: a live consumer waits for it.
   auto write_frame = [&](const LiveFrame& f) {
     std::cout << writer.line(mechanics ? f.mechanics : f.expression, f.translations) << std::flush;
