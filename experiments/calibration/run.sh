@@ -5,7 +5,9 @@
 #  - Bandai Namco (one actor, another rig): calibrated on one neutral walk
 #    (bandai/neutral/dataset-1_walk_normal_001.bvh), scored on its other neutral clips (walks in
 #    other directions, a run, a dash: other contents), its expressive clips, and each of the 15
-#    styles of bandai/styles against its normal clips.
+#    styles of bandai/styles against its normal clips, pooled and within each content (walk,
+#    walk-back, run, dash), with how fast each take travels; the walks again calibrated on the
+#    other normal walk.
 #  - HDM05 (three actors, CMU's ASF/AMC skeleton): each calibrated on its first jog, scored on its
 #    other jogs; CMU's new subject 69 calibrated on one walk, scored on the other.
 #  - Bandai again, each neutral clip with a calibration on its six other neutral clips: several
@@ -61,6 +63,14 @@ tail -n +2 "$data/bandai/styles/MANIFEST.tsv" | while IFS=$'\t' read -r file con
   [ "$(basename "$file")" = "$(basename "$calibration_take")" ] && continue  # normal's are listed as ../neutral/...
   row "bandai-styles" "$style" "$data/bandai/styles/$file" "$bandai_actor"
   printf '%s\t%s\t%s\n' "$(basename "$file")" "$content" "$(bandai_speed "$data/bandai/styles/$file")" >> "$speeds"
+done
+
+echo "== Bandai walks again, calibrated on the other normal walk (the long one is then scored)"
+other_walk="$data/bandai/neutral/dataset-1_walk_normal_002.bvh"
+"$bin" calibrate "$model" "$other_walk" -o "$out/bandai-walk2.yaml" > /dev/null 2>&1
+tail -n +2 "$data/bandai/styles/MANIFEST.tsv" | while IFS=$'\t' read -r file content style _; do
+  [ "$content" = walk ] && [ "$(basename "$file")" != "$(basename "$other_walk")" ] || continue
+  row "bandai-walks2" "$style" "$data/bandai/styles/$file" "$out/bandai-walk2.yaml"
 done
 
 echo "== Bandai: each neutral clip scored with a calibration on the other six (walks, a run, a dash)"
@@ -127,6 +137,11 @@ content_section() {
       }
       printf "| every content | | | | | %d of %d | %d of %d | %.3f / %.3f |\n", all_u, all_pairs, all_v, all_pairs, all_u / all_pairs, all_v / all_pairs
     }' "$speeds" "$rows" | sort -t'|' -k2,2 | awk '/every content/ { last = $0; next } { print } END { print last }'
+  echo
+  echo "The walks once more with the roles of the two normal walks swapped (calibrated on the short"
+  echo "\`dataset-1_walk_normal_002\`, 31 frames, against the long \`_001\`, 195 frames): styled walks above the"
+  echo "normal one, $(awk -F'\t' '$1 == "bandai-walks2" && $2 == "normal" { nu = $4; nv = $5 } $1 == "bandai-walks2" && $2 != "normal" { n++; u[n] = $4; v[n] = $5 }
+    END { for (i = 1; i <= n; i++) { a += u[i] > nu; b += v[i] > nv } printf "%d of %d uncalibrated (AUC %.3f), %d of %d calibrated (AUC %.3f)", a, n, a / n, b, n, b / n }' "$rows")."
 }
 
 {
@@ -170,7 +185,7 @@ content_section() {
   echo
   echo "| group | set | clip | E* uncalibrated | E* calibrated |"
   echo "|---|---|---|---|---|"
-  awk -F'\t' '$1 != "bandai-styles" && $1 != "bandai-self" { printf "| %s | %s | %s | %s | %s |\n", $1, $2, $3, $4, $5 }' "$rows"
+  awk -F'\t' '$1 != "bandai-styles" && $1 != "bandai-self" && $1 != "bandai-walks2" { printf "| %s | %s | %s | %s | %s |\n", $1, $2, $3, $4, $5 }' "$rows"
   echo
   echo "The Bandai calibration (\`decouple calibrate\`'s table):"
   echo
