@@ -18,7 +18,8 @@
 # runs/generalisation/<lever>-cv; a finished fold is kept, an interrupted one resumed. Two studies
 # beside it, read in results.md: posture.py (how much of each joint is the person's own posture)
 # and feature_offsets.py (calibration by an offset that follows the dynamics features; after
-# run.sh mirror), each run with PYTHONPATH=build/python.
+# run.sh mirror), each run with PYTHONPATH=build/python; contents.py (calibration within and
+# across kinds of motion) enters results.md.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source experiments/common.sh
@@ -136,6 +137,11 @@ fi
       echo "|---|---|---|"
       jq -r '.pooled.neutral_joints[:10][] | "| \(.joint) | \(.e_deg * 100 | round / 100) | \(.e_calibrated_deg // "-" | if type == "number" then (. * 100 | round / 100) else . end) |"' "$base"
     fi
+    echo
+    echo "Calibration within and across kinds of motion (\`contents.py\`): the shipped recipe's held-out neutral clips by"
+    echo "their kind and that of the clip they were calibrated on (from asf-amc's MANIFEST; HDM05's are jogs):"
+    echo
+    python3 experiments/generalisation/contents.py "$base"
   fi
   echo
   echo "Reading (2026-12-21, scored with the fingers' and thumbs' posture from each clip, the split's default since"
@@ -161,7 +167,9 @@ fi
   echo "neutral clips score higher (2.20 degrees: the offset is a mean over contents, and the next clip is often the"
   echo "same content) and the expressive ones stand further apart (AUC 0.986 within folds). Calibration on one other"
   echo "neutral clip helps most people and hurts"
-  echo "those whose two clips differ in content (09, 13's squats, 49's leaps), as the issue warned. Training minutes"
+  echo "those whose two clips differ in content (09, 13's squats, 49's leaps), as the issue warned: by kind of motion"
+  echo "(the table above) a walk calibrated on a walk goes from 1.64 to 0.75 degrees and a run on a run from 4.16 to"
+  echo "2.45, but a walk calibrated on a run from 1.13 to 4.35 and a run on a walk only from 6.54 to 6.32. Training minutes"
   echo "other than the baseline's were measured while other work ran on the machine."
   echo
   echo "Where the error is (2026-12-21). With the fingers' posture from the model, the four finger and thumb joints held"
