@@ -22,7 +22,9 @@ experiments/generalisation/feature_offsets.md.
 With --bandai, the same calibrations of the shipped model on Bandai's actor (another rig, mapped
 with decouple map): calibrated on one neutral walk (the issue's protocol) and on several contents
 (each neutral clip on the six others, each expressive clip on all seven), with the offset
-constant, following the hips' velocity alone, or following every feature. Writes
+constant, following the hips' velocity alone, or following every feature; and, from several
+takes, each frame's constant as the takes' constants weighted by how near the frame's hips
+velocity is to each take's (a Gaussian of one standard deviation, fixed before measuring). Writes
 experiments/generalisation/feature_offsets_bandai.md.
 
     PYTHONPATH=build/python python3 experiments/generalisation/feature_offsets.py   # after run.sh mirror
@@ -223,7 +225,9 @@ def bandai():
         "joints but the root and hips: those the rig lacks stand at rest in the mapped clip, and every calibration here takes",
         "their constant away) and the AUC of expressive against neutral clips. One walk: every clip calibrated on",
         "`dataset-1_walk_normal_001` (that walk not scored). Several contents: each neutral clip on the six others (walks in",
-        "four directions, a run, a dash), each expressive clip on all seven.", "",
+        "four directions, a run, a dash), each expressive clip on all seven. The last row: each frame's constant is the",
+        "takes' constants weighted by how near the frame's hips velocity is to each take's mean (a Gaussian of one standard",
+        "deviation, fixed before measuring); from one take it is that take's constant.", "",
         "| calibration | one walk: neutral | expressive | AUC | several contents: neutral | dash, run | expressive | AUC |",
         "|---|---|---|---|---|---|---|---|"]
 
@@ -232,11 +236,29 @@ def bandai():
         fitted = fit(numpy.concatenate([data[s][0] for s in sources]), cut(numpy.concatenate([data[s][1] for s in sources])), penalty)
         return filtered_angle(calibrated(data[target][0], cut(data[target][1]), fitted))
 
+    def nearest(sources, target, columns, width=1.0):
+        """Each frame's constant: the takes' constants (mean log E) weighted by a Gaussian of width
+        `width` on how far the frame's features are from each take's mean (standardised on the
+        takes). With one take it is that take's constant."""
+        pooled = numpy.concatenate([data[s][1][:, columns] for s in sources])
+        mean, scale = pooled.mean(0), pooled.std(0) + 1e-6
+        centres = numpy.stack([((data[s][1][:, columns] - mean) / scale).mean(0) for s in sources])
+        constants = numpy.stack([log(data[s][0]).mean(0) for s in sources])  # [takes, joints, 3]
+        x = (data[target][1][:, columns] - mean) / scale
+        d2 = ((x[:, None, :] - centres[None]) ** 2).sum(-1)  # [frames, takes]
+        w = numpy.exp(-0.5 * (d2 - d2.min(1, keepdims=True)) / width**2)
+        w /= w.sum(1, keepdims=True)
+        return filtered_angle(qmul(data[target][0], conjugate(exp(numpy.einsum("ft,tjd->fjd", w, constants)))))
+
+    def calibrate(sources, target, penalty, columns):
+        return nearest(sources, target, columns) if penalty == "nearest" else score(sources, target, penalty, columns)
+
+    ways.append(("the nearest takes' constants by hips' velocity", "nearest", speed))
     for name, penalty, columns in ways:
-        one_n = [score(walk, s, penalty, columns) for s in neutral if s != walk[0]]
-        one_e = [score(walk, s, penalty, columns) for s in expressive]
-        loo = {s: score([n for n in neutral if n != s], s, penalty, columns) for s in neutral}
-        all_e = [score(neutral, s, penalty, columns) for s in expressive]
+        one_n = [calibrate(walk, s, penalty, columns) for s in neutral if s != walk[0]]
+        one_e = [calibrate(walk, s, penalty, columns) for s in expressive]
+        loo = {s: calibrate([n for n in neutral if n != s], s, penalty, columns) for s in neutral}
+        all_e = [calibrate(neutral, s, penalty, columns) for s in expressive]
         fast = ", ".join(f"{v:.1f}" for s, v in loo.items() if "_run_" in s or "_dash_" in s)  # sorted: dash first
         lines.append(f"| {name} | {numpy.mean(one_n):.2f} | {numpy.mean(one_e):.2f} | {auc(one_e, one_n):.3f} | "
                      f"{numpy.mean(list(loo.values())):.2f} | {fast} | {numpy.mean(all_e):.2f} | {auc(all_e, list(loo.values())):.3f} |")

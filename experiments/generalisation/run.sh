@@ -194,7 +194,10 @@ fi
   echo "[feature_offsets_bandai.md](feature_offsets_bandai.md), \`feature_offsets.py --bandai\`) an offset that follows"
   echo "the hips' velocity or every feature does not separate the styles better either: AUC 0.694-0.701 against 0.701"
   echo "for the constant from one walk, 0.750 against 0.738 from several contents. Its actor runs with straighter elbows"
-  echo "than CMU's people (47-61 degrees against 87-121 at the same speed), which the model's B does not follow."
+  echo "than CMU's people (47-61 degrees against 87-121 at the same speed), which the model's B does not follow. From"
+  echo "several contents, giving each frame the constants of the takes whose hips' velocity is nearest its own (a"
+  echo "Gaussian of one standard deviation, fixed before measuring) does better: neutral clips 3.24 to 2.30 degrees, the"
+  echo "dash 10.8 to 5.9, expressive ones kept (6.00), AUC 0.738 to 0.810. It is a study, not yet in \`calibrate\`."
   echo
   echo "![Mean E* of the shipped recipe's held-out people per fold](recipe.png)"
   echo
