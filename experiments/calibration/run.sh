@@ -99,11 +99,12 @@ for dir in "$data"/hdm05/*/; do
   for clip in "${takes[@]:1}"; do row "hdm05-$actor" neutral "$clip" "$out/hdm05-$actor.yaml"; done
 done
 
-# auc GROUP POSITIVE NEGATIVE COLUMN: the AUC of rows of set POSITIVE against rows of set NEGATIVE in
-# GROUP by the score in COLUMN (4 uncalibrated, 5 calibrated): the chance a positive scores higher.
+# auc GROUP POSITIVE NEGATIVE COLUMN: the AUC of rows of set POSITIVE (or of every set but NEGATIVE,
+# for "others") against rows of set NEGATIVE in GROUP by the score in COLUMN (4 uncalibrated, 5
+# calibrated): the chance a positive scores higher.
 auc() {
   awk -F'\t' -v g="$1" -v p="$2" -v n="$3" -v c="$4" '
-    $1 == g && $2 == p { pos[++np] = $c } $1 == g && $2 == n { neg[++nn] = $c }
+    $1 == g && ($2 == p || (p == "others" && $2 != n)) { pos[++np] = $c } $1 == g && $2 == n { neg[++nn] = $c }
     END { for (i = 1; i <= np; i++) for (j = 1; j <= nn; j++) s += (pos[i] > neg[j]) + 0.5 * (pos[i] == neg[j]); printf "%.3f", s / (np * nn) }' "$rows"
 }
 mean() { awk -F'\t' -v g="$1" -v p="$2" -v c="$3" '$1 ~ g && $2 == p { n++; s += $c } END { printf "%.2f", s / n }' "$rows"; }
@@ -140,8 +141,7 @@ content_section() {
   echo
   echo "The walks once more with the roles of the two normal walks swapped (calibrated on the short"
   echo "\`dataset-1_walk_normal_002\`, 31 frames, against the long \`_001\`, 195 frames): styled walks above the"
-  echo "normal one, $(awk -F'\t' '$1 == "bandai-walks2" && $2 == "normal" { nu = $4; nv = $5 } $1 == "bandai-walks2" && $2 != "normal" { n++; u[n] = $4; v[n] = $5 }
-    END { for (i = 1; i <= n; i++) { a += u[i] > nu; b += v[i] > nv } printf "%d of %d uncalibrated (AUC %.3f), %d of %d calibrated (AUC %.3f)", a, n, a / n, b, n, b / n }' "$rows")."
+  echo "normal one (AUC against one take: the share of the $(awk -F'\t' '$1 == "bandai-walks2" && $2 != "normal"' "$rows" | wc -l) styled walks above it): $(auc bandai-walks2 others normal 4) uncalibrated, $(auc bandai-walks2 others normal 5) calibrated."
 }
 
 {
@@ -179,7 +179,7 @@ content_section() {
   echo "|---|---|---|---|"
   awk -F'\t' '$1 == "bandai-self" { n[$2]++; u[$2] += $4; c[$2] += $5 } END { for (s in n) printf "| %s | %d | %.2f | %.2f |\n", s, n[s], u[s] / n[s], c[s] / n[s] }' "$rows" | sort
   echo
-  echo "Styles against normal, calibrated on itself: AUC $(awk -F'\t' '$1 == "bandai-self" && $2 == "normal" { neg[++nn] = $5 } $1 == "bandai-self" && $2 != "normal" { pos[++np] = $5 } END { for (i = 1; i <= np; i++) for (j = 1; j <= nn; j++) s += (pos[i] > neg[j]) + 0.5 * (pos[i] == neg[j]); printf "%.3f", s / (np * nn) }' "$rows") (uncalibrated $(awk -F'\t' '$1 == "bandai-self" && $2 == "normal" { neg[++nn] = $4 } $1 == "bandai-self" && $2 != "normal" { pos[++np] = $4 } END { for (i = 1; i <= np; i++) for (j = 1; j <= nn; j++) s += (pos[i] > neg[j]) + 0.5 * (pos[i] == neg[j]); printf "%.3f", s / (np * nn) }' "$rows"))."
+  echo "Styles against normal, calibrated on itself: AUC $(auc bandai-self others normal 5) (uncalibrated $(auc bandai-self others normal 4))."
   echo
   echo "Per clip (Bandai neutral and expressive, Bandai neutral calibrated on the others (bandai-loo), HDM05):"
   echo
