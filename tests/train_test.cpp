@@ -915,6 +915,8 @@ TEST(CrossValidation, EveryPersonIsHeldOutOnceAndScoredByAModelThatNeverSawThem)
   EXPECT_EQ(folder, dir + "/people-cv");
   const nlohmann::json j = nlohmann::json::parse(std::ifstream(folder + "/cv.json"));
   ASSERT_EQ(j.at("per_fold").size(), 3u);
+  EXPECT_EQ(j.at("folds"), 3);  // every fold scored, as many as asked for: a finished study
+  EXPECT_EQ(j.at("folds_planned"), 3);
   std::multiset<std::string> held_out;
   for (const nlohmann::json& f : j.at("per_fold")) {
     const std::vector<std::string> subjects = f.at("subjects").get<std::vector<std::string>>();

@@ -275,8 +275,8 @@ Status plot_cv(const std::vector<CvFold>& folds, const std::string& png, const s
 
 }  // namespace
 
-std::string cv_json(const std::vector<CvFold>& folds, const std::string& config, const std::vector<std::string>& sets) {
-  nlohmann::ordered_json out = {{"config", config}, {"sets", sets}, {"folds", folds.size()}};
+std::string cv_json(const std::vector<CvFold>& folds, int planned, const std::string& config, const std::vector<std::string>& sets) {
+  nlohmann::ordered_json out = {{"config", config}, {"sets", sets}, {"folds", folds.size()}, {"folds_planned", planned}};
   nlohmann::ordered_json per_fold = nlohmann::ordered_json::array();
   for (const CvFold& f : folds) {
     nlohmann::ordered_json stages = nlohmann::ordered_json::array();
@@ -415,7 +415,7 @@ std::string run_cv(const CvOptions& o) {
     }
     folds.push_back(std::move(f));
     // Written after every fold, so an interrupted study shows what it measured.
-    throw_if_error(write_file_atomically(folder + "/cv.json", cv_json(folds, o.config, o.sets)));
+    throw_if_error(write_file_atomically(folder + "/cv.json", cv_json(folds, o.folds, o.config, o.sets)));
     throw_if_error(write_file_atomically(folder + "/cv.md", cv_markdown(folds, o.config)));
   }
   const std::string png = folder + "/cv.png";

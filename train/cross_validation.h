@@ -83,8 +83,10 @@ std::vector<CvJoint> cv_joints(const std::vector<CvClip>& clips);
 /// half): the area under the ROC curve of telling them apart by the value. -1 when either is empty.
 double auc(const std::vector<double>& positive, const std::vector<double>& negative);
 
-/// cv.json and cv.md of the folds (per fold and pooled), for `config`.
-std::string cv_json(const std::vector<CvFold>& folds, const std::string& config, const std::vector<std::string>& sets);
+/// cv.json and cv.md of the folds (per fold and pooled), for `config`. cv.json's "folds" counts
+/// the folds scored and "folds_planned" those asked for (`planned`; --folds): both files are
+/// written after every fold, so a reader tells a study still running by "folds" < "folds_planned".
+std::string cv_json(const std::vector<CvFold>& folds, int planned, const std::string& config, const std::vector<std::string>& sets);
 std::string cv_markdown(const std::vector<CvFold>& folds, const std::string& config);
 
 /// Runs the cross-validation into `<run.output>/<run.name>-cv/`: a run folder `foldK` per fold (a

@@ -46,18 +46,9 @@ def mean(values):
     return sum(values) / len(values) if values else float("nan")
 
 
-def main():
-    if len(sys.argv) not in (2, 3):
-        sys.exit(__doc__)
-    cv_json = sys.argv[1]
-    manifest = sys.argv[2] if len(sys.argv) == 3 else os.path.join(os.environ.get("DECOUPLE_DATA_DIR", "../shared/mocap"), "asf-amc",
-                                                                   "MANIFEST.tsv")
-    try:
-        with open(cv_json) as f:
-            cv = json.load(f)
-        descriptions = kinds(manifest)
-    except (OSError, ValueError, KeyError) as e:
-        sys.exit(f"contents.py: error: {e}")
+def pairs(cv, descriptions):
+    """The calibrated neutral clips of cv.json's folds by group ("walk on walk", ...), and those
+    calibrated on a clip of another kind with both kinds."""
     groups = collections.defaultdict(list)
     across = []
     for fold in cv["per_fold"]:
@@ -75,6 +66,25 @@ def main():
             groups[key].append(clip)
             if scored != calibration:
                 across.append((clip, scored, calibration))
+    return groups, across
+
+
+def main():
+    if len(sys.argv) not in (2, 3):
+        sys.exit(__doc__)
+    cv_json = sys.argv[1]
+    manifest = sys.argv[2] if len(sys.argv) == 3 else os.path.join(os.environ.get("DECOUPLE_DATA_DIR", "../shared/mocap"), "asf-amc",
+                                                                   "MANIFEST.tsv")
+    try:
+        with open(cv_json) as f:
+            cv = json.load(f)
+        descriptions = kinds(manifest)
+    except (OSError, ValueError, KeyError) as e:
+        sys.exit(f"contents.py: error: {e}")
+    try:
+        groups, across = pairs(cv, descriptions)
+    except (KeyError, TypeError, AttributeError) as e:  # a file that is not what cv writes
+        sys.exit(f"contents.py: error: {cv_json}: not a decouple-train cv result (no field {e})")
     order = ["walk on walk", "run on run", "walk on run", "run on walk", "a jump, squats or a navigation take on either side"]
     print("| scored clip on calibration clip | clips | mean E* uncalibrated | calibrated |")
     print("|---|---|---|---|")

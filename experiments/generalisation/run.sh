@@ -13,7 +13,9 @@
 # (data.balance_subjects); clip-validation and frame-validation (data.split.validation_by: early
 # stopping judged on unseen clips of the people trained on, or on their frames, instead of unseen
 # people); noise-LEVEL (network.corruption.level, the autoencoder's denoising mask, 0.1 in the
-# recipe); correlation-UNITS (network.correlation_hidden, 300 in the recipe). network.dropout and weight_decay need a mini-batch optimiser in the correlation and
+# recipe); correlation-UNITS (network.correlation_hidden, 300 in the recipe); seed-N (the seed that
+# deals the people into folds and starts training, data.split.seed and run.seed, 1 in the recipe:
+# how much the figures move with the folds' draw, not a lever). network.dropout and weight_decay need a mini-batch optimiser in the correlation and
 # fine-tuning stages, so they are not levers of this SCG recipe. Runs go to
 # runs/generalisation/<lever>-cv; a finished fold is kept, an interrupted one resumed. Two studies
 # beside it, read in results.md: posture.py (how much of each joint is the person's own posture)
@@ -53,7 +55,8 @@ lever_sets() {
     validation-*) for s in autoencoder correlation finetune; do echo "--set stages.$s.validation_fraction=${1#validation-}"; done ;;
     noise-*) echo "--set network.corruption.level=${1#noise-}" ;;
     correlation-*) echo "--set network.correlation_hidden=${1#correlation-}" ;;
-    *) echo "run.sh: error: unknown lever '$1' (baseline, mirror, proportions, balance, clip-validation, frame-validation, validation-SHARE, noise-LEVEL, correlation-UNITS)" >&2; return 1 ;;
+    seed-*) echo "--set data.split.seed=${1#seed-} --set run.seed=${1#seed-}" ;;
+    *) echo "run.sh: error: unknown lever '$1' (baseline, mirror, proportions, balance, clip-validation, frame-validation, validation-SHARE, noise-LEVEL, correlation-UNITS, seed-N)" >&2; return 1 ;;
   esac
 }
 
@@ -92,11 +95,40 @@ fi
   for cv in runs/generalisation/*-cv/cv.json; do
     [ -f "$cv" ] || continue
     name=$(basename "$(dirname "$cv")" -cv)
+    case "$name" in *seed-*) continue ;; esac  # draws of the folds: their own table below
     [ "$name" = people ] && name=baseline
     jq -r --arg name "$name" '.pooled as $p | ([.per_fold[].train_seconds] | add / 60) as $m |
       "| \($name) | \($p.neutral_clips) | \($p.neutral_e_deg * 100 | round / 100) | \($p.neutral_e_calibrated_deg * 100 | round / 100) | \($p.auc_within_folds // "-" | if type == "number" then (. * 1000 | round / 1000) else . end) | \($p.auc_within_folds_calibrated // "-" | if type == "number" then (. * 1000 | round / 1000) else . end) | \($p.auc * 1000 | round / 1000) | \($m | round) |"' "$cv"
   done
   base=runs/generalisation/mirror-cv/cv.json  # the shipped recipe: the baseline with mirroring
+  # draws RECIPE: one row per finished draw of the folds of RECIPE (seed 1: its own run, seed N:
+  # RECIPE+seed-N), then their mean and range.
+  draws() {
+    local cv seed
+    for cv in "runs/generalisation/$1-cv/cv.json" runs/generalisation/"$1"+seed-*-cv/cv.json; do
+      [ -f "$cv" ] || continue
+      jq -e '.folds == (.folds_planned // .folds)' "$cv" > /dev/null || continue  # a draw still running
+      seed=$(basename "$(dirname "$cv")" -cv)
+      seed=${seed#"$1"}
+      seed=${seed#+seed-}
+      jq -r --arg seed "${seed:-1}" '[$seed, ([.per_fold[] | select(.score.auc != null and .score.auc >= 0)] | length),
+        .pooled.neutral_e_deg, .pooled.neutral_e_calibrated_deg, .pooled.auc_within_folds, .pooled.auc_within_folds_calibrated, .pooled.auc] | @tsv' "$cv"
+    done | awk -F'\t' -v recipe="$1" '{ printf "| %s | %s | %d | %.2f | %.2f | %.3f | %.3f | %.3f |\n", recipe, $1, $2, $3, $4, $5, $6, $7; n++
+        for (i = 3; i <= 7; i++) { s[i] += $i; if (n == 1 || $i < lo[i]) lo[i] = $i; if (n == 1 || $i > hi[i]) hi[i] = $i } }
+      END { if (n < 2) exit
+        printf "| %s | **mean of %d** | | **%.2f** | **%.2f** | **%.3f** | **%.3f** | **%.3f** |\n", recipe, n, s[3] / n, s[4] / n, s[5] / n, s[6] / n, s[7] / n
+        printf "| %s | range | | %.2f-%.2f | %.2f-%.2f | %.3f-%.3f | %.3f-%.3f | %.3f-%.3f |\n", recipe, lo[3], hi[3], lo[4], hi[4], lo[5], hi[5], lo[6], hi[6], lo[7], hi[7] }'
+  }
+  if compgen -G "runs/generalisation/mirror+seed-*-cv/cv.json" > /dev/null; then
+    echo
+    echo "Draws of the folds (\`run.sh RECIPE+seed-N\`: the seed that deals the 14 people into 4 folds and starts"
+    echo "training; seed 1 is the rows above). Only 05, 06 and 49 have expressive clips, so which folds hold both kinds,"
+    echo "and with it the AUC within folds, changes with the draw:"
+    echo
+    echo "| recipe | seed | folds with both kinds | mean E* | calibrated | AUC within folds | calibrated | AUC pooled |"
+    echo "|---|---|---|---|---|---|---|---|"
+    for recipe in mirror mirror+correlation-100; do draws "$recipe"; done
+  fi
   if [ -f "$base" ] && jq -e '.finger_posture_model' "$base" > /dev/null; then
     echo
     echo "The shipped recipe (mirror) with the fingers' and thumbs' posture from each clip itself (the default,"
