@@ -34,7 +34,7 @@ if(DECOUPLE_BUILD_TESTS)
   decouple_add_test(features_tests SOURCES features_test.cpp metrics_test.cpp LIBRARIES decouple_features decouple_metrics decouple_synth)
   decouple_add_test(data_tests SOURCES data_test.cpp settings_test.cpp LIBRARIES decouple_data)
   target_compile_definitions(data_tests PRIVATE DECOUPLE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  decouple_add_test(infer_tests SOURCES infer_test.cpp body_parts_test.cpp foot_fix_test.cpp retarget_test.cpp take_split_test.cpp pipeline_test.cpp LIBRARIES decouple_runtime decouple_synth)
+  decouple_add_test(infer_tests SOURCES infer_test.cpp body_parts_test.cpp foot_fix_test.cpp retarget_test.cpp take_split_test.cpp pipeline_test.cpp LIBRARIES decouple_runtime decouple_files decouple_synth)
   decouple_add_test(render_tests SOURCES render_test.cpp LIBRARIES decouple_render decouple_synth PkgConfig::CAIRO)
   target_compile_definitions(infer_tests PRIVATE DECOUPLE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data" DECOUPLE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # Live streams in threads on one model (CI also runs it under ThreadSanitizer).

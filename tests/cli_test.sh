@@ -296,6 +296,14 @@ if [ -n "$data" ] && [ -f "$bandai_walk" ] && [ -f "$mixamo" ]; then
   # One take alone that is far too active for a neutral one is named too; a neutral walk is not.
   check calibrate-warns-one-busy-take 0 "calibrate: warning: .*dataset-1_dance-short_normal_001.bvh does not look neutral \(activity 0.[0-9]+ once the offsets are removed" "$bin" calibrate "$shipped_model" "$data/bandai/expressive/dataset-1_dance-short_normal_001.bvh" -o "$tmp/actor4.yaml"
   check calibrate-one-neutral-take-no-warning 0 '^none$' sh -c "\"$bin\" calibrate \"$shipped_model\" \"$bandai_walk\" -o \"$tmp/actor5.yaml\" 2>&1 >/dev/null | grep -c warning | sed 's/^0$/none/'"
+  # Several takes: the file keeps each take's motion and constants, which the split follows; a
+  # file edited out of shape is refused naming the key.
+  check calibrate-motion-keys 0 '^motion_features: \["hips_velocity.x"' grep '^motion_features:' "$tmp/actor2b.yaml"
+  check split-follows-motion 0 'mechanics.bvh' "$bin" split "$shipped_model" "$data/bandai/neutral/dataset-1_run_normal_001.bvh" --actor "$tmp/actor2b.yaml" --out "$tmp/w9"
+  sed 's/^motion_scale: \[[0-9.e-]*/motion_scale: [0/' "$tmp/actor2b.yaml" > "$tmp/scale0.yaml"
+  check actor-motion-scale-zero 1 "scale0.yaml:[0-9]+: error: motion_scale: every standard deviation must be above 0" "$bin" split "$shipped_model" "$other_walk" --out "$tmp/w10" --actor "$tmp/scale0.yaml"
+  awk '/^takes:/ { t = 1 } !(t && /^      "Head": \[/ && !done++)' "$tmp/actor2b.yaml" > "$tmp/nohead.yaml"
+  check actor-motion-offset-missing 1 "nohead.yaml:[0-9]+: error: takes.*offsets: has no offset for joint 'Head'" "$bin" split "$shipped_model" "$other_walk" --out "$tmp/w11" --actor "$tmp/nohead.yaml"
   # The streamed split (a BVH on the model's skeleton) removes the calibration as the whole-clip split does.
   check calibrate-cmu 0 'the actor.s offsets on 30 joints' "$bin" calibrate "$shipped_model" "$data/neutral/02_01.bvh" -o "$tmp/s2.yaml"
   check split-actor-streamed-equals-in-memory 0 '^\| all joints \| [0-9.e+-]+ \| ([0-9.]+e-1[0-9]|0) \|' sh -c "\"$bin\" split \"$shipped_model\" \"$data/neutral/02_02.bvh\" --actor \"$tmp/s2.yaml\" --out \"$tmp/st1\" > /dev/null && \"$bin\" split \"$shipped_model\" \"$data/neutral/02_02.bvh\" --actor \"$tmp/s2.yaml\" --in-memory --out \"$tmp/st2\" > /dev/null && \"$bin\" compare \"$tmp/st1/expression.bvh\" \"$tmp/st2/expression.bvh\""

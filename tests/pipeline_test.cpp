@@ -2,7 +2,9 @@
 // made of, and the live session (runtime/live_session.h) against the whole-clip split, on the
 // model's skeleton and on another rig.
 
+#include "core/file_io.h"
 #include "decoupling/body_parts.h"
+#include "files/user_files.h"
 #include "motion/bvh.h"
 #include "motion/retarget.h"
 #include "runtime/actor.h"
@@ -174,11 +176,12 @@ bool leg_joint(const std::string& name) {
     if (name.find(part) != std::string::npos) return true;
   return false;
 }
-Clip with_actor(Clip clip, const std::vector<int>& global) {
+// `phase` gives another actor, or the same actor in another kind of motion.
+Clip with_actor(Clip clip, const std::vector<int>& global, double phase = 0.0) {
   for (int j = 0; j < clip.num_joints(); ++j) {
     if (std::find(global.begin(), global.end(), j) != global.end() || leg_joint(clip.skeleton.joints[j].name)) continue;
-    const double degrees = 3.0 + 12.0 * std::abs(std::sin(1.7 * j));  // 3 to 15
-    const Eigen::Vector3d axis = Eigen::Vector3d(std::cos(j), std::sin(2.0 * j), 0.5).normalized();
+    const double degrees = 3.0 + 12.0 * std::abs(std::sin(1.7 * j + phase));  // 3 to 15
+    const Eigen::Vector3d axis = Eigen::Vector3d(std::cos(j + phase), std::sin(2.0 * j), 0.5).normalized();
     const Quat d(Eigen::AngleAxisd(degrees * kRadiansPerDegree, axis));
     for (int f = 0; f < clip.num_frames; ++f) {
       Quat& q = clip.rotations[static_cast<std::size_t>(f) * clip.num_joints() + j];
@@ -200,13 +203,15 @@ TEST(ActorCalibration, RemovesAnActorsConstantPostureFromAnotherTake) {
   const ClipSplit calibration = split_whole_clip(model, actor_a, {}, SplitSettings{{}, false, {}}, "a").value();
   Result<ActorCalibration> actor = calibrate_actor(model, {calibration}, {"a"}, ActivityFilter{});
   ASSERT_TRUE(actor.ok()) << actor.message();
-  const ClipSplit calibrated = split_whole_clip(model, actor_b, {}, SplitSettings{{}, true, actor.value().offset}, "b").value();
+  const ClipSplit calibrated =
+      split_whole_clip(model, actor_b, {}, SplitSettings{{}, true, actor_constants(actor.value(), model)}, "b").value();
   const ClipSplit plain = split_whole_clip(model, actor_b, {}, {}, "b").value();
   // The original takes, calibrated the same way: the subject's own constant goes there too.
   const ClipSplit own = split_whole_clip(model, a.value(), {}, SplitSettings{{}, false, {}}, "a").value();
   Result<ActorCalibration> subject = calibrate_actor(model, {own}, {"a"}, ActivityFilter{});
   ASSERT_TRUE(subject.ok()) << subject.message();
-  const ClipSplit original = split_whole_clip(model, b.value(), {}, SplitSettings{{}, true, subject.value().offset}, "b").value();
+  const ClipSplit original =
+      split_whole_clip(model, b.value(), {}, SplitSettings{{}, true, actor_constants(subject.value(), model)}, "b").value();
   // Per joint, the mean E* of the calibrated split is that of the original take's split.
   const std::vector<JointActivity> want = activity_summary(original.layers), got = activity_summary(calibrated.layers),
                                    uncalibrated = activity_summary(plain.layers);
@@ -270,6 +275,98 @@ TEST(ActorCalibration, LeavesOutAJointFlippedForAWholeTake) {
   const ActorCalibration only_a = calibrate_actor(model, {sa}, {"a"}, ActivityFilter{}).value();
   EXPECT_EQ(only_a.offset[hand].coeffs(), Quat::Identity().coeffs()) << "no take is left for it";
   EXPECT_TRUE(only_a.judged[hand]);
+}
+
+// Issue 26: a person's constant carries within a kind of motion, not across kinds. A made-up actor
+// whose constant differs between walking and running (with_actor's two phases), calibrated on a
+// walk and a run of CMU's subject 16: each frame of another walk and another run takes the
+// constants of the takes it moves like, so both split close to how the subject's own takes split
+// with the subject's own calibration on the same two takes, per joint: the run within 0.5 degrees
+// (0.11 found), the walk within 2 (1.55: the motion features are scaled by their spread over both
+// takes, so a walking frame sits about two standard deviations from the run and keeps some of its
+// constant). One constant for both, the mean over both takes' frames, is nearly the walk's: the run
+// misses by 36.
+TEST(ActorCalibration, OnAWalkAndARunFollowsTheKindOfMotion) {
+  const std::string dir = testing::data_dir();
+  const std::vector<std::string> names = {"16_15", "16_36", "16_21", "16_45"};  // walk, run; another walk, run
+  std::vector<Clip> takes;
+  for (const std::string& n : names) {
+    Result<Clip> c = read_bvh(dir + "/neutral/" + n + ".bvh");
+    if (!c.ok() && testing::data_is_optional()) GTEST_SKIP() << c.message();
+    ASSERT_TRUE(c.ok()) << c.message();
+    takes.push_back(std::move(c).value());
+  }
+  const Decoupler model = shipped_model();
+  const std::vector<int> global = model.global_joints(takes[0].skeleton);
+  const SplitSettings plain{{}, false, {}};
+  auto calibrated_on = [&](const Clip& walk, const Clip& run) {
+    const std::vector<ClipSplit> s = {split_whole_clip(model, walk, {}, plain, "walk").value(),
+                                      split_whole_clip(model, run, {}, plain, "run").value()};
+    return calibrate_actor(model, s, {"walk", "run"}, ActivityFilter{}).value();
+  };
+  const ActorCalibration actor = calibrated_on(with_actor(takes[0], global, 0.0), with_actor(takes[1], global, 2.0));
+  const ActorCalibration subject = calibrated_on(takes[0], takes[1]);
+  ASSERT_EQ(actor.motion_features, actor_motion_features());
+  ASSERT_EQ(actor.takes.size(), 2u);
+  ASSERT_EQ(actor.takes[0].motion.size(), actor_motion_features().size());
+  const ActorConstants follows = actor_constants(actor, model), constant{actor.offset, {}};
+  ASSERT_FALSE(follows.motion.empty());
+  double worst_one = 0.0;  // over both takes: the mean constant sits nearer the take with more frames
+  for (int k = 2; k < 4; ++k) {
+    const double phase = k == 2 ? 0.0 : 2.0;
+    auto joints = [&](const Clip& clip, const ActorConstants& a) {
+      return activity_summary(split_whole_clip(model, clip, {}, SplitSettings{{}, true, a}, names[k]).value().layers);
+    };
+    const Clip disguised = with_actor(takes[k], global, phase);
+    const std::vector<JointActivity> want = joints(takes[k], actor_constants(subject, model)), got = joints(disguised, follows),
+                                     one = joints(disguised, constant);
+    double worst = 0.0;
+    for (std::size_t j = 0; j < want.size(); ++j) {
+      worst = std::max(worst, std::abs(got[j].mean_angle - want[j].mean_angle));
+      worst_one = std::max(worst_one, std::abs(one[j].mean_angle - want[j].mean_angle));
+    }
+    std::printf("[ motion ] %s: worst joint %.3f degrees off\n", names[k].c_str(), worst * kDegreesPerRadian);
+    EXPECT_LT(worst * kDegreesPerRadian, k == 2 ? 2.0 : 0.5) << names[k];
+  }
+  EXPECT_GT(worst_one * kDegreesPerRadian, 3.0) << "one constant for both kinds";
+  // The file keeps what the split follows: written and read back, the same constants every frame.
+  const std::string path = testing::temp_path("actor-motion.yaml");
+  ASSERT_TRUE(write_file_atomically(path, actor_yaml(actor)).ok());
+  Result<ActorConstants> read = load_actor(path, model, takes[2].skeleton, names[2]);
+  ASSERT_TRUE(read.ok()) << read.message();
+  const ClipFeatures features = split_whole_clip(model, takes[2], {}, plain, names[2]).value().features;
+  const std::vector<Quat> a = actor_per_frame(follows, features.values, features.frames, features.dimension),
+                          b = actor_per_frame(read.value(), features.values, features.frames, features.dimension);
+  ASSERT_EQ(a.size(), b.size());
+  double differs = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) differs = std::max(differs, angle_between(a[i], b[i]));
+  EXPECT_LT(differs, 1e-12);
+}
+
+// The blend itself: a frame at a take's motion takes that take's constants, one between two takes
+// at equal distance takes their mean, and a calibration without motion keys its one constant.
+TEST(ActorCalibration, EachFrameTakesTheConstantsOfTheTakesItMovesLike) {
+  const Quat a(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitX())), b(Eigen::AngleAxisd(-0.4, Eigen::Vector3d::UnitX()));
+  ActorConstants actor;
+  actor.offset = {Quat::Identity(), Quat::Identity()};
+  actor.motion.columns = {1};
+  actor.motion.scale = {0.5};
+  actor.motion.centre = {{0.0}, {4.0}};  // 8 standard deviations apart
+  actor.motion.offset = {{Quat::Identity(), a}, {Quat::Identity(), b}};
+  std::vector<double> weights(2);
+  std::vector<Quat> out(2);
+  auto at = [&](float x) {
+    const float features[2] = {123.0f, x};  // column 0 is not a motion feature: never read
+    actor_at(actor, features, weights.data(), out.data());
+    return out[1];
+  };
+  EXPECT_LT(angle_between(at(0.0f), a), 1e-9);
+  EXPECT_LT(angle_between(at(4.0f), b), 1e-9);
+  EXPECT_LT(angle_between(at(2.0f), Quat::Identity()), 1e-9);  // halfway: the mean of a and b
+  EXPECT_LT(angle_between(at(1.0f), a), 0.4 * 1e-3);           // 2 sd from a, 6 from b: exp(-16) of b
+  EXPECT_EQ(out[0].coeffs(), Quat::Identity().coeffs());
+  actor.motion = {};
+  EXPECT_EQ(at(4.0f).coeffs(), Quat::Identity().coeffs()) << "without keys, the overall constant";
 }
 
 TEST(FingerPosture, TheFingersConstantIsTheTakesOwnAndNothingElseMoves) {

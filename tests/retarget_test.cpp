@@ -262,9 +262,9 @@ TEST(Retarget, ACalibrationOnTheDerivedRigIsTheCmuRigs) {
   EXPECT_GT(largest * kDegreesPerRadian, 5.0);  // the person's offsets are there to compare
   // Each rig's calibration on the other take of that rig: the same E*, joint by joint.
   SplitSettings settings;
-  settings.actor = on_cmu.value().offset;
+  settings.actor = actor_constants(on_cmu.value(), model);
   Result<ClipSplit> split_cmu = split_whole_clip(model, b.value(), {}, settings, "b.bvh");
-  settings.actor = on_rig.value().offset;
+  settings.actor = actor_constants(on_rig.value(), model);
   Result<ClipSplit> split_rig = split_whole_clip(model, rig_b, {}, settings, "b-rig.bvh");
   ASSERT_TRUE(split_cmu.ok() && split_rig.ok()) << split_cmu.message() << split_rig.message();
   const std::vector<JointActivity> want = activity_summary(split_cmu.value().layers), got = activity_summary(split_rig.value().layers);

@@ -74,7 +74,7 @@ std::vector<CvClip> held_out_clips(const std::string& run) {
   return out;
 }
 
-SplitSettings cv_settings(const std::vector<Quat>& actor, bool finger_posture_from_take) {
+SplitSettings cv_settings(const ActorConstants& actor, bool finger_posture_from_take) {
   SplitSettings settings{ActivityFilter{}, false, actor};
   settings.finger_posture_from_take = finger_posture_from_take;
   return settings;
@@ -82,7 +82,7 @@ SplitSettings cv_settings(const std::vector<Quat>& actor, bool finger_posture_fr
 
 // The mean E* of `split` split again with `actor` and the fingers' posture from the take or the
 // model (resplit: the mapping, features and B are the split's).
-double e_again(const ClipSplit& split, const std::vector<Quat>& actor, bool finger_posture_from_take, const std::string& source,
+double e_again(const ClipSplit& split, const ActorConstants& actor, bool finger_posture_from_take, const std::string& source,
                std::vector<std::pair<std::string, double>>* joints = nullptr) {
   const ClipSplit s = value_or_throw(resplit(split, cv_settings(actor, finger_posture_from_take), source));
   if (joints) *joints = joint_expression_deg(s);
@@ -123,7 +123,7 @@ void score_clips(const ExperimentConfig& c, const std::string& run, std::vector<
     if (clips[i].expressive && !own.empty()) other = own.front();
     if (!clips[i].expressive && own.size() >= 2) other = own[(std::find(own.begin(), own.end(), i) - own.begin() + 1) % own.size()];
     if (other < 0) continue;
-    const std::vector<Quat>& offset = calibration({other}).offset;
+    const ActorConstants offset = actor_constants(calibration({other}), model);  // one take: one constant
     clips[i].e_calibrated_deg = e_again(splits[i], offset, true, clips[i].source, &clips[i].joints_calibrated);
     clips[i].e_finger_model_calibrated_deg = e_again(splits[i], offset, false, clips[i].source);
     clips[i].calibrated_on = clips[other].source;
@@ -132,7 +132,7 @@ void score_clips(const ExperimentConfig& c, const std::string& run, std::vector<
     std::vector<int> every;
     for (const int k : own)
       if (k != i) every.push_back(k);
-    clips[i].e_calibrated_every_deg = e_again(splits[i], calibration(every).offset, true, clips[i].source);
+    clips[i].e_calibrated_every_deg = e_again(splits[i], actor_constants(calibration(every), model), true, clips[i].source);
     clips[i].calibrated_on_every = static_cast<int>(every.size());
     if (log && (i + 1) % 10 == 0) log("cv: " + run + ": calibrated " + std::to_string(i + 1) + " of " + std::to_string(clips.size()));
   }

@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 
@@ -38,6 +39,14 @@ void report_calibration(const ActorCalibration& a, const std::string& out) {
   for (std::size_t k = 0; k < order.size() && k < 8; ++k)
     o << "| " << a.joints[order[k]] << " | " << fixed_text(quat_angle(a.offset[order[k]]) * kDegreesPerRadian, 2) << " | "
       << fixed_text(a.spread_deg[order[k]], 2) << " |\n";
+  if (!a.motion_features.empty()) {
+    o << "Each frame will remove the takes' own offsets, weighted by how near its motion is to each take's "
+         "(the hips' mean speed in actor heights a second:";
+    for (const CalibrationTake& t : a.takes)  // hips_velocity_average, the last three motion features
+      o << " " << std::filesystem::path(t.path).filename().string() << " "
+        << fixed_text(Eigen::Vector3d(t.motion[3], t.motion[4], t.motion[5]).norm(), 2);
+    o << ")\n";
+  }
   for (const CalibrationTake& t : a.takes)
     for (const std::string& joint : t.left_out)
       std::cerr << "calibrate: warning: " << t.path << ": " << joint << " is more than " << fixed_text(kMaxPostureDeg, 0)

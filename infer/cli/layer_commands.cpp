@@ -223,7 +223,7 @@ Status split_streaming(const SplitOptions& o, const Decoupler& model, BvhFileRea
   TakeSplitOptions options;
   options.filter = o.filter();
   options.foot_fix = !o.no_foot_fix;
-  Result<std::vector<Quat>> actor = actor_offsets(o.actor, model, take.header().skeleton, o.clip);
+  Result<ActorConstants> actor = load_actor(o.actor, model, take.header().skeleton, o.clip);
   if (!actor) return actor.status();
   options.actor = std::move(actor).value();
   options.finger_posture_from_take = o.finger_posture_from_take();

@@ -239,7 +239,7 @@ Status run_stream(const StreamOptions& o) {
   options.foot_fix = !o.no_foot_fix;
   options.latency_frames = static_cast<int>(std::lround(o.latency / frame_time));
   options.layers = {mechanics, !mechanics, false};
-  Result<std::vector<Quat>> actor = actor_offsets(o.actor, d.value(), skeleton, source);
+  Result<ActorConstants> actor = load_actor(o.actor, d.value(), skeleton, source);
   if (!actor) return actor.status();
   options.actor = std::move(actor).value();
   options.finger_posture_from_take = o.finger_posture_from_take();

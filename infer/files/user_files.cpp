@@ -133,10 +133,47 @@ std::string joint_map_yaml(const Skeleton& model, const Skeleton& rig, const Rig
 
 namespace {
 
-constexpr int kActorFormat = 1;
+// Format 2 adds the motion keys of a calibration on several takes; 1 (one constant per joint)
+// is still written when there are none, so such files read in older versions too.
+constexpr int kActorFormat = 2;
 
 // Every bit of a double, for numbers read back.
 std::string exact(double v) { return shortest_text(v); }
+
+std::string exact_list(const std::vector<double>& values) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < values.size(); ++i) out += (i ? ", " : "") + exact(values[i]);
+  return out + "]";
+}
+
+std::string exact_quaternion(const Quat& q) { return exact_list({q.w(), q.x(), q.y(), q.z()}); }
+
+// The `takes:` section: one line per take, or a block with its motion and constants.
+std::string actor_takes_yaml(const ActorCalibration& a) {
+  std::string y;
+  const bool keyed = !a.motion_features.empty();
+  for (const CalibrationTake& t : a.takes) {
+    y += "  " + yaml_quoted(t.path) + ": {frames: " + std::to_string(t.frames) + ", residual_deg: " + fixed_text(t.residual_deg, 3) +
+         ", activity: " + fixed_text(t.activity, 4);
+    if (!t.left_out.empty()) {
+      y += ", left_out: [";
+      for (std::size_t k = 0; k < t.left_out.size(); ++k) y += (k ? ", " : "") + yaml_quoted(t.left_out[k]);
+      y += "]";
+    }
+    if (keyed) {
+      y += ",\n    motion: " + exact_list(t.motion) + ",\n    offsets: {";
+      bool first = true;
+      for (std::size_t j = 0; j < a.joints.size(); ++j) {
+        if (!a.judged[j]) continue;
+        y += std::string(first ? "" : ",") + "\n      " + yaml_quoted(a.joints[j]) + ": " + exact_quaternion(t.offset[j]);
+        first = false;
+      }
+      y += "}";
+    }
+    y += "}\n";
+  }
+  return y;
+}
 
 }  // namespace
 
@@ -146,7 +183,7 @@ std::string actor_yaml(const ActorCalibration& a) {
       "# model, per model joint the mean residual E = O * B^-1 over the person's neutral takes. Every\n"
       "# command that decouples removes it before the activity filter: --actor THIS_FILE.\n"
       "format: " +
-      std::to_string(kActorFormat) + "\nmodel: " + yaml_quoted(hex_text(a.model_checksum)) +
+      std::to_string(a.motion_features.empty() ? 1 : kActorFormat) + "\nmodel: " + yaml_quoted(hex_text(a.model_checksum)) +
       "  # checksum of the model file\nrig: " + yaml_quoted(a.rig) + "\n";
   y += "# offset_deg: the angle of the offset C_j; quaternion: C_j (w, x, y, z), what is removed;\n"
        "# spread_deg: the mean angle of the residual about C_j over the takes' frames.\njoints:\n";
@@ -157,20 +194,19 @@ std::string actor_yaml(const ActorCalibration& a) {
          exact(q.w()) + ", " + exact(q.x()) + ", " + exact(q.y()) + ", " + exact(q.z()) +
          "], spread_deg: " + fixed_text(a.spread_deg[j], 3) + "}\n";
   }
+  if (!a.motion_features.empty()) {
+    std::string names;
+    for (std::size_t k = 0; k < a.motion_features.size(); ++k) names += (k ? ", " : "") + yaml_quoted(a.motion_features[k]);
+    y += "# Several takes: each frame removes the takes' own offsets (their `offsets` below), weighted by how\n"
+         "# near the frame's motion features are to each take's mean (`motion`), in standard deviations of\n"
+         "# them over the takes' frames (motion_scale): a Gaussian of width 1.\n"
+         "motion_features: [" +
+         names + "]\nmotion_scale: " + exact_list(a.motion_scale) + "\n";
+  }
   y += "# per take: its frames, and its mean residual (degrees) and activity once the offsets are removed;\n"
        "# left_out: joints whose frames of this take were not used (a mean residual past " +
        fixed_text(kMaxPostureDeg, 0) + " degrees: a flipped segment, not a posture)\ntakes:\n";
-  for (const CalibrationTake& t : a.takes) {
-    y += "  " + yaml_quoted(t.path) + ": {frames: " + std::to_string(t.frames) + ", residual_deg: " + fixed_text(t.residual_deg, 3) +
-         ", activity: " + fixed_text(t.activity, 4);
-    if (!t.left_out.empty()) {
-      y += ", left_out: [";
-      for (std::size_t k = 0; k < t.left_out.size(); ++k) y += (k ? ", " : "") + yaml_quoted(t.left_out[k]);
-      y += "]";
-    }
-    y += "}\n";
-  }
-  return y;
+  return y + actor_takes_yaml(a);
 }
 
 namespace {
@@ -193,6 +229,25 @@ Status read_actor_joint(ConfigMap& joints, const std::string& name, int j, Actor
   return Status::success();
 }
 
+// One take's motion keys (its `motion` and `offsets`, for every joint of `joints:`) into `take`.
+Status read_take_motion(ConfigMap& t, const ActorCalibration& a, CalibrationTake& take) {
+  Result<std::vector<double>> motion = numbers_at(t, "motion", a.motion_features.size());
+  if (!motion) return motion.status();
+  take.motion = motion.value();
+  ConfigMap offsets = t.map("offsets");
+  take.offset.assign(a.joints.size(), Quat::Identity());
+  for (std::size_t j = 0; j < a.joints.size(); ++j) {
+    if (!offsets.has(a.joints[j])) return t.error_at("offsets", "has no offset for joint " + quoted(a.joints[j]) + " of joints:");
+    Result<std::vector<double>> q = numbers_at(offsets, a.joints[j], 4);
+    if (!q) return q.status();
+    const Quat c(q.value()[0], q.value()[1], q.value()[2], q.value()[3]);
+    if (std::abs(c.norm() - 1.0) > 1e-6)
+      return offsets.error_at(a.joints[j], "is not a unit quaternion (norm " + number_text(c.norm()) + ")");
+    take.offset[j] = c.normalized();
+  }
+  return Status::success();
+}
+
 }  // namespace
 
 Result<ActorCalibration> read_actor(const std::string& path) {
@@ -206,9 +261,9 @@ Result<ActorCalibration> parse_actor(const std::string& text, const std::string&
   if (!loaded) return loaded.status().error();
   ConfigMap& config = loaded.value();
   const int format = static_cast<int>(config.whole("format", 0, Range::closed(1, 1e6)));
-  if (config.has("format") && format != kActorFormat)
-    return config.error_at("format",
-                           "format " + std::to_string(format) + " is not one this decouple reads (" + std::to_string(kActorFormat) + ")");
+  if (config.has("format") && format > kActorFormat)
+    return config.error_at(
+        "format", "format " + std::to_string(format) + " is not one this decouple reads (1 to " + std::to_string(kActorFormat) + ")");
   if (!config.has("model") || !config.has("rig") || !config.has("joints"))
     return error_at(source, "not an actor calibration (it needs format, model, rig and joints: decouple calibrate writes them)");
   ActorCalibration a;
@@ -220,24 +275,37 @@ Result<ActorCalibration> parse_actor(const std::string& text, const std::string&
   a.rig = config.text("rig", "");
   ConfigMap joints = config.map("joints");
   const std::vector<std::string> names = joints.keys();
-  a.joints = names;  // the model's order is restored by actor_offsets
+  a.joints = names;  // the model's order is restored by load_actor
   a.offset.assign(names.size(), Quat::Identity());
   a.spread_deg.assign(names.size(), 0.0);
   a.judged.assign(names.size(), 0);
   for (std::size_t j = 0; j < names.size(); ++j) DECOUPLE_RETURN_IF_ERROR(read_actor_joint(joints, names[j], static_cast<int>(j), a));
+  if (config.has("motion_features")) {
+    a.motion_features = config.text_list("motion_features");
+    if (a.motion_features != actor_motion_features())
+      return config.error_at("motion_features", "expected the hips' velocity features decouple calibrate writes");
+    Result<std::vector<double>> scale = numbers_at(config, "motion_scale", a.motion_features.size());
+    if (!scale) return scale.status().error();
+    for (const double v : scale.value())
+      if (!(v > 0.0)) return config.error_at("motion_scale", "every standard deviation must be above 0, found " + number_text(v));
+    a.motion_scale = scale.value();
+  }
   ConfigMap takes = config.map("takes");
   for (const std::string& take : takes.keys()) {
     ConfigMap t = takes.map(take);
     a.takes.push_back({take, static_cast<int>(t.whole("frames", 0, Range::closed(0, 1e12))),
                        t.number("residual_deg", 0.0, Range::closed(0, 180)), t.number("activity", 0.0, Range::closed(0, 1)),
                        t.has("left_out") ? t.text_list("left_out") : std::vector<std::string>{}});
+    if (!a.motion_features.empty()) DECOUPLE_RETURN_IF_ERROR(read_take_motion(t, a, a.takes.back()));
   }
+  if (!a.motion_features.empty() && a.takes.size() < 2)
+    return config.error_at("motion_features", "a calibration that follows the motion needs two or more takes");
   DECOUPLE_RETURN_IF_ERROR(config.finish());
   return a;
 }
 
-Result<std::vector<Quat>> actor_offsets(const std::string& path, const Decoupler& model, const Skeleton& rig, const std::string& clip) {
-  if (path.empty()) return std::vector<Quat>{};
+Result<ActorConstants> load_actor(const std::string& path, const Decoupler& model, const Skeleton& rig, const std::string& clip) {
+  if (path.empty()) return ActorConstants{};
   Result<ActorCalibration> read = read_actor(path);
   if (!read) return read.status().error();
   // Into the model's joint order; a joint the model lacks is a file for another model.
@@ -248,21 +316,25 @@ Result<std::vector<Quat>> actor_offsets(const std::string& path, const Decoupler
   a.spread_deg.assign(skeleton.size(), 0.0);
   a.judged.assign(skeleton.size(), 0);
   for (const Joint& j : skeleton.joints) a.joints.push_back(j.name);
+  for (CalibrationTake& t : a.takes)
+    if (!t.offset.empty()) t.offset.assign(skeleton.size(), Quat::Identity());
   for (std::size_t k = 0; k < read.value().joints.size(); ++k) {
     const int j = skeleton.find(read.value().joints[k]);
     if (j < 0) return error_at(path, "joint " + quoted(read.value().joints[k]) + " is not the model's: the file is for another model");
     a.offset[j] = read.value().offset[k];
     a.judged[j] = 1;
+    for (std::size_t t = 0; t < a.takes.size(); ++t)
+      if (!a.takes[t].offset.empty()) a.takes[t].offset[j] = read.value().takes[t].offset[k];
   }
   DECOUPLE_RETURN_IF_ERROR(check_actor(a, model, rig, path, clip));
-  return a.offset;
+  return actor_constants(a, model);
 }
 
 Result<ClipSplit> split_with_actor(const Decoupler& model, Clip input, const MapRequest& request, const std::string& actor,
                                    SplitSettings settings, const std::string& source) {
-  Result<std::vector<Quat>> offsets = actor_offsets(actor, model, input.skeleton, source);
-  if (!offsets) return offsets.status().error();
-  settings.actor = std::move(offsets).value();
+  Result<ActorConstants> constants = load_actor(actor, model, input.skeleton, source);
+  if (!constants) return constants.status().error();
+  settings.actor = std::move(constants).value();
   return split_whole_clip(model, std::move(input), request, settings, source);
 }
 

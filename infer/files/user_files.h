@@ -29,17 +29,18 @@ std::string joint_map_yaml(const Skeleton& model, const Skeleton& rig, const Rig
 /// The YAML text of an actor calibration: model checksum, rig, per judged joint the offset in
 /// degrees and as a quaternion (w, x, y, z, every bit) with its spread, and the takes.
 std::string actor_yaml(const ActorCalibration& actor);
-/// Reads what actor_yaml wrote; joints in the file's order (actor_offsets puts them in the model's).
+/// Reads what actor_yaml wrote; joints in the file's order (load_actor puts them in the model's).
 Result<ActorCalibration> read_actor(const std::string& path);
 /// The same from the file's text (`source` names it in messages).
 Result<ActorCalibration> parse_actor(const std::string& text, const std::string& source);
-/// The actor's constant per model joint ([model joints] C_j, identity where the file has none) for
-/// a clip named `clip` on `rig`, from the calibration file `path` ("" = none: empty), checked
-/// against `model` and the rig (check_actor).
-Result<std::vector<Quat>> actor_offsets(const std::string& path, const Decoupler& model, const Skeleton& rig, const std::string& clip);
+/// What a split removes of the actor for a clip named `clip` on `rig`, from the calibration file
+/// `path` ("" = none: empty): per model joint C_j (identity where the file has none) and, from a
+/// calibration on several takes, the takes' keys (runtime/actor_constants.h); checked against
+/// `model` and the rig (check_actor).
+Result<ActorConstants> load_actor(const std::string& path, const Decoupler& model, const Skeleton& rig, const std::string& clip);
 
 /// split_whole_clip with the performer's calibration file `actor` ("" for none) read and checked
-/// for `input`'s rig (actor_offsets); `settings.actor` is replaced by the file's offsets.
+/// for `input`'s rig (load_actor); `settings.actor` is replaced by the file's constants.
 Result<ClipSplit> split_with_actor(const Decoupler& model, Clip input, const MapRequest& request, const std::string& actor,
                                    SplitSettings settings, const std::string& source);
 

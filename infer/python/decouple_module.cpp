@@ -204,7 +204,7 @@ class Live {
     options.floor = floor ? floor : request.floor;
     options.latency_frames = static_cast<int>(std::lround(latency / rig.frame_time));
     options.layers = {true, true, false};
-    options.actor = take(actor_offsets(actor, m.decoupler, rig.skeleton, "rig"));
+    options.actor = take(load_actor(actor, m.decoupler, rig.skeleton, "rig"));
     options.finger_posture_from_take = finger_posture_from_take(finger_posture);
     session_.emplace(take(LiveSession::create(
         m.decoupler, rig.skeleton, rig.frame_time, std::move(mapping), options, [this](const LiveFrame& f) { collect(f); }, "rig")));

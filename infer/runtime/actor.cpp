@@ -4,6 +4,7 @@
 #include "core/text.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace decouple {
 
@@ -58,7 +59,78 @@ double activity_sum(const ActivityFilter& filter, const std::vector<double>& ang
   return sum;
 }
 
+// The feature indices of actor_motion_features() in `settings`' vector; empty when the model
+// lacks any of them.
+std::vector<int> motion_columns(const FeatureSettings& settings) {
+  const std::vector<std::string> names = settings.names();
+  std::vector<int> out;
+  for (const std::string& f : actor_motion_features()) {
+    const auto at = std::find(names.begin(), names.end(), f);
+    if (at == names.end()) return {};
+    out.push_back(static_cast<int>(at - names.begin()));
+  }
+  return out;
+}
+
+// A calibration on several takes keyed by their motion: each take's mean of the motion features
+// over `frames[t]`, its own constants `own[t]` (the overall offset where it was left out), and the
+// features' standard deviation over every take's frames (at least kMinMotionScale, so takes that
+// barely differ are not told apart by noise).
+void add_motion_keys(ActorCalibration& a, const std::vector<const ClipSplit*>& splits, const std::vector<std::vector<int>>& frames,
+                     const std::vector<std::vector<Quat>>& own, const FeatureSettings& settings) {
+  constexpr double kMinMotionScale = 0.01;  // 1/s per actor height: 1.7 cm/s for a person of 1.7 m
+  const std::vector<int> columns = motion_columns(settings);
+  if (splits.size() < 2 || columns.empty()) return;
+  const std::size_t k = columns.size();
+  std::vector<double> sum(k, 0.0), squares(k, 0.0);
+  long count = 0;
+  for (std::size_t t = 0; t < splits.size(); ++t) {
+    const ClipFeatures& features = splits[t]->features;
+    std::vector<double> mean(k, 0.0);
+    for (const int f : frames[t])
+      for (std::size_t i = 0; i < k; ++i) {
+        const double x = features.values[static_cast<std::size_t>(f) * features.dimension + columns[i]];
+        mean[i] += x;
+        sum[i] += x;
+        squares[i] += x * x;
+      }
+    for (double& m : mean) m /= static_cast<double>(std::max<std::size_t>(1, frames[t].size()));
+    count += static_cast<long>(frames[t].size());
+    CalibrationTake& take = a.takes[t];
+    take.motion = mean;
+    take.offset = own[t];
+    for (const std::string& name : take.left_out) {
+      const auto j = static_cast<std::size_t>(std::find(a.joints.begin(), a.joints.end(), name) - a.joints.begin());
+      take.offset[j] = a.offset[j];
+    }
+  }
+  a.motion_features = actor_motion_features();
+  for (std::size_t i = 0; i < k; ++i) {
+    const double mean = sum[i] / static_cast<double>(count);
+    a.motion_scale.push_back(std::max(kMinMotionScale, std::sqrt(std::max(0.0, squares[i] / static_cast<double>(count) - mean * mean))));
+  }
+}
+
 }  // namespace
+
+const std::vector<std::string>& actor_motion_features() {
+  static const std::vector<std::string> names = {"hips_velocity.x",         "hips_velocity.y",         "hips_velocity.z",
+                                                 "hips_velocity_average.x", "hips_velocity_average.y", "hips_velocity_average.z"};
+  return names;
+}
+
+ActorConstants actor_constants(const ActorCalibration& actor, const Decoupler& model) {
+  ActorConstants out{actor.offset, {}};
+  const std::vector<int> columns = motion_columns(model.model().features);
+  if (actor.motion_features != actor_motion_features() || columns.empty()) return out;
+  out.motion.columns = columns;
+  out.motion.scale = actor.motion_scale;
+  for (const CalibrationTake& t : actor.takes) {
+    out.motion.centre.push_back(t.motion);
+    out.motion.offset.push_back(t.offset);
+  }
+  return out;
+}
 
 Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vector<const ClipSplit*>& splits,
                                          const std::vector<std::string>& paths, const ActivityFilter& filter) {
@@ -124,6 +196,7 @@ Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vect
     take.activity = activity_sum(filter, angles) / n;
     take.own_activity = activity_sum(filter, own_angles) / n;
   }
+  add_motion_keys(a, splits, frames, own, model.model().features);
   return a;
 }
 
@@ -154,24 +227,27 @@ Status check_actor(const ActorCalibration& actor, const Decoupler& model, const 
   if (actor.rig != rig_signature(rig))
     return error_at(actor_source, "was made for another rig (" + actor.rig + ") than " + clip_source + "'s (" + rig_signature(rig) +
                                       "): calibrate on takes of this rig");
-  return check_actor_size(actor.offset, model.model().skeleton.size(), actor_source);
+  return check_actor_size(actor_constants(actor, model), model.model().skeleton.size(), actor_source);
 }
 
 std::vector<int> unlike_takes(const ActorCalibration& actor) {
   std::vector<int> out;
   const int n = static_cast<int>(actor.takes.size());
   if (n < 2) return out;
+  // A calibration that follows the motion gives each take its own constants, so a run among walks
+  // is judged about those (own_activity), not about the walks' constant.
+  const bool own = !actor.motion_features.empty();
   for (int t = 0; t < n; ++t) {
     std::vector<double> residual, activity;
     for (int u = 0; u < n; ++u)
       if (u != t) {
         residual.push_back(actor.takes[u].residual_deg);
-        activity.push_back(actor.takes[u].activity);
+        activity.push_back(own ? actor.takes[u].own_activity : actor.takes[u].activity);
       }
     const double r = median(residual), a = median(activity);
     const CalibrationTake& take = actor.takes[t];
-    if ((take.residual_deg > 1.5 * r && take.residual_deg > r + 1.0) || (take.activity > 1.5 * a && take.activity > a + 0.05))
-      out.push_back(t);
+    const double act = own ? take.own_activity : take.activity;
+    if ((!own && take.residual_deg > 1.5 * r && take.residual_deg > r + 1.0) || (act > 1.5 * a && act > a + 0.05)) out.push_back(t);
   }
   return out;
 }

@@ -31,7 +31,17 @@ struct CalibrationTake {
   /// with, which a styled take among neutral ones would otherwise raise for all of them.
   /// Measured when calibrating; not kept in the file (0 when read back).
   double own_activity = 0.0;
+  /// In a calibration that follows the motion (ActorCalibration::motion_features): the take's mean
+  /// of those features and its own constants [model joints] (C_j where it was left out, the
+  /// identity on joints not judged); else empty.
+  std::vector<double> motion = {};
+  std::vector<Quat> offset = {};
 };
+
+/// The features a calibration on several takes follows: the hips' velocity now and over the
+/// features' window, per actor height, in the heading frame (a stand, a walk, a run, a dash and a
+/// walk backwards sit apart in them on any rig).
+const std::vector<std::string>& actor_motion_features();
 
 /// The largest mean residual of one joint over a take that a calibration takes as posture,
 /// degrees. Of 109 neutral takes of 15 people (CMU's, HDM05's, Bandai's), every joint's take mean
@@ -47,7 +57,17 @@ struct ActorCalibration {
   std::vector<double> spread_deg;    ///< [model joints] mean angle of C_j^-1 E_j over the frames, degrees (0 where not judged)
   std::vector<char> judged;          ///< [model joints] 1 where a rig joint plays a joint the network predicts
   std::vector<CalibrationTake> takes;
+  /// From two or more takes, when the model computes them: actor_motion_features(), and their
+  /// standard deviation over the takes' frames (each take's mean and constants are in `takes`).
+  /// A split then removes C_j(f), the takes' constants weighted by how near frame f's motion is to
+  /// each take's (runtime/actor_constants.h). Empty: `offset` on every frame.
+  std::vector<std::string> motion_features;
+  std::vector<double> motion_scale;
 };
+
+/// What a split removes of `actor` (made with `model`, joints in the model's order): its offsets,
+/// and its takes' keys when it follows the motion.
+ActorConstants actor_constants(const ActorCalibration& actor, const Decoupler& model);
 
 /// A rig's identity for a calibration: its joint count and a hash of its joint names and parents,
 /// e.g. "31 joints, 9f0c...". Units, offsets and motion do not enter it.
@@ -79,7 +99,8 @@ Status check_actor(const ActorCalibration& actor, const Decoupler& model, const 
 
 /// The takes of a calibration that do not look neutral: a take whose residual or activity is far
 /// above the other takes' (more than 1.5 times their median and at least 1 degree or 0.05 above
-/// it). Indices into actor.takes; empty with one take (nothing to compare with).
+/// it); in a calibration that follows the motion, whose activity about its own constants
+/// (own_activity) is. Indices into actor.takes; empty with one take (nothing to compare with).
 std::vector<int> unlike_takes(const ActorCalibration& actor);
 
 /// The mean activity about a take's own offsets (CalibrationTake::own_activity) above which it

@@ -17,9 +17,13 @@ std::string ClipSplit::rig_name(int j) const {
   return r < 0 ? std::string() : input.skeleton.joints[r].name;
 }
 
-Status check_actor_size(const std::vector<Quat>& actor, int joints, const std::string& source) {
-  if (actor.empty() || static_cast<int>(actor.size()) == joints) return Status::success();
-  return error_at(source, "the actor calibration holds " + std::to_string(actor.size()) + " joints, the model " + std::to_string(joints));
+Status check_actor_size(const ActorConstants& actor, int joints, const std::string& source) {
+  if (actor.empty()) return Status::success();
+  std::size_t held = actor.offset.size();  // the first size that is not the model's, if any
+  for (const std::vector<Quat>& take : actor.motion.offset)
+    if (held == static_cast<std::size_t>(joints)) held = take.size();
+  if (static_cast<int>(held) == joints) return Status::success();
+  return error_at(source, "the actor calibration holds " + std::to_string(held) + " joints, the model " + std::to_string(joints));
 }
 
 namespace {
@@ -31,7 +35,10 @@ Status layer(ClipSplit& s, const std::vector<Quat>& b, const std::vector<int>& g
              const std::string& source) {
   const Clip& clip = s.mapped.clip;
   const std::vector<int> posture = settings.finger_posture_from_take ? finger_joints(clip.skeleton, global) : std::vector<int>{};
-  s.layers = split_clip(clip, b, global, settings.filter, settings.actor, posture);
+  const ActorConstants& actor = settings.actor;
+  s.layers = split_clip(
+      clip, b, global, settings.filter,
+      actor.motion.empty() ? actor.offset : actor_per_frame(actor, s.features.values, s.features.frames, s.features.dimension), posture);
   if (!settings.foot_fix) {
     s.mechanics = s.layers.mechanics;
     return Status::success();

@@ -9,6 +9,7 @@
 
 #include "decoupling/layers.h"
 #include "features/clip_features.h"
+#include "runtime/actor_constants.h"
 #include "runtime/decoupler.h"
 
 #include <functional>
@@ -22,9 +23,10 @@ namespace decouple {
 struct SplitSettings {
   ActivityFilter filter;
   bool foot_fix = true;  ///< B' keeps the input's planted feet (the mechanics layer written and edited)
-  /// The actor's constant C_j per model joint (ActorCalibration::offset, runtime/actor.h), removed
-  /// from the residual before the activity filter; empty for none.
-  std::vector<Quat> actor;
+  /// The actor's constant C_j per model joint (ActorCalibration, runtime/actor.h), removed from
+  /// the residual before the activity filter; following the motion frame by frame when it was
+  /// calibrated on several takes (runtime/actor_constants.h); empty for none.
+  ActorConstants actor;
   /// The fingers' and thumbs' posture is the take's own: their constant is the mean of their
   /// residual over the take's frames so far, this one included (split_clip's posture_joints), in
   /// place of what `actor` holds for them. Measured as posture, not motion (experiments/
@@ -36,8 +38,8 @@ struct SplitSettings {
 };
 
 /// Success when `actor` (SplitSettings::actor, LiveSessionOptions::actor) is empty or holds one
-/// offset per model joint (`joints`); else one line naming `source`.
-Status check_actor_size(const std::vector<Quat>& actor, int joints, const std::string& source);
+/// offset per model joint (`joints`), for itself and each of its takes; else one line naming `source`.
+Status check_actor_size(const ActorConstants& actor, int joints, const std::string& source);
 
 /// A clip's layers, in memory. Rotations follow core/quaternion.h; every clip has the input's
 /// frames and rate.

@@ -31,13 +31,16 @@ Result<LiveDecoupler> LiveDecoupler::create(const Decoupler& model, const Skelet
   return live;
 }
 
-void LiveDecoupler::set_actor(const std::vector<Quat>& actor) {
+void LiveDecoupler::set_actor(const ActorConstants& actor) {
   actor_inverse_.clear();
+  actor_ = actor.motion.empty() ? ActorConstants{} : actor;
+  actor_frame_.assign(actor_.empty() ? 0 : joints_, Quat::Identity());
+  actor_weights_.assign(actor_.motion.offset.size(), 0.0);
   if (actor.empty() && posture_.empty()) return;
   actor_inverse_.assign(pose_joints_.size(), Quat::Identity());
   if (actor.empty()) return;
-  assert(static_cast<int>(actor.size()) == joints_);
-  for (std::size_t k = 0; k < pose_joints_.size(); ++k) actor_inverse_[k] = actor[pose_joints_[k]].conjugate();
+  assert(static_cast<int>(actor.offset.size()) == joints_);
+  for (std::size_t k = 0; k < pose_joints_.size(); ++k) actor_inverse_[k] = actor.offset[pose_joints_[k]].conjugate();
 }
 
 void LiveDecoupler::set_posture_joints(const std::vector<int>& joints) {
@@ -60,15 +63,20 @@ void LiveDecoupler::features(const Quat* rotations, const Eigen::Vector3d* trans
 void LiveDecoupler::push(const Quat* rotations, const Eigen::Vector3d* translations, Quat* mechanics, Quat* expression) noexcept {
   features(rotations, translations, features_.data());
   model_.network().run(features_.data(), pose_.data(), workspace_);
-  layers(rotations, pose_.data(), mechanics, expression);
+  layers(rotations, pose_.data(), mechanics, expression, features_.data());
 }
 
-void LiveDecoupler::layers(const Quat* rotations, const float* pose, Quat* mechanics, Quat* expression) noexcept {
+void LiveDecoupler::layers(const Quat* rotations, const float* pose, Quat* mechanics, Quat* expression,
+                           const float* frame_features) noexcept {
   const int n = static_cast<int>(pose_joints_.size());
+  const bool follows = !actor_.empty();
+  assert(!follows || frame_features);
+  if (follows) actor_at(actor_, frame_features, actor_weights_.data(), actor_frame_.data());
   for (int k = 0; k < n; ++k) {
     originals_[k] = rotations[pose_joints_[k]];
     const float* q = &pose[4 * static_cast<std::size_t>(k)];
     predictions_[k] = quat_normalize(Quat(q[0], q[1], q[2], q[3]));  // the network's output is not unit
+    if (follows) actor_inverse_[k] = actor_frame_[pose_joints_[k]].conjugate();
   }
   for (std::size_t p = 0; p < posture_.size(); ++p)
     actor_inverse_[posture_[p]] = posture_means_[p].push(raw_residual(originals_[posture_[p]], predictions_[posture_[p]])).conjugate();

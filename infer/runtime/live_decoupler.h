@@ -4,6 +4,7 @@
 // tool) uses directly. Eigen only.
 
 #include "features/feature_extractor.h"
+#include "runtime/actor_constants.h"
 #include "runtime/decoupler.h"
 
 #include <cmath>
@@ -40,8 +41,10 @@ class LiveDecoupler {
   /// ([model output size], unnormalised quaternion components in the pose layout) computed
   /// elsewhere, e.g. by another engine running the same network (the benchmark runs LibTorch's).
   /// Same outputs as push; frames go in their order, since the posture joints' running means
-  /// (set_posture_joints) take each one in. Does not allocate.
-  void layers(const Quat* rotations, const float* pose, Quat* mechanics, Quat* expression) noexcept;
+  /// (set_posture_joints) take each one in. `frame_features` are the frame's features (from
+  /// features()), which an actor calibrated on several takes follows (set_actor); without such an
+  /// actor they may be null. Does not allocate.
+  void layers(const Quat* rotations, const float* pose, Quat* mechanics, Quat* expression, const float* frame_features = nullptr) noexcept;
 
   /// After a push or layers: the network's body mechanics B of the frame, `rotations` (that
   /// frame's input) with every predicted joint replaced by its prediction, renormalised as
@@ -52,8 +55,9 @@ class LiveDecoupler {
   void activity(float* out) const noexcept;
 
   /// Removes an actor's constant from every frame's residual before the activity filter
-  /// (split_joints): `actor` [skeleton joints] C_j (runtime/actor.h), or empty for none.
-  void set_actor(const std::vector<Quat>& actor);
+  /// (split_joints): `actor` C_j per skeleton joint (runtime/actor_constants.h: frame by frame from
+  /// the frame's features when it follows the motion), or empty for none.
+  void set_actor(const ActorConstants& actor);
   /// Joints (skeleton indices; the root and hips are ignored) whose constant is the take's own
   /// posture: the running mean of their raw residual over the frames so far, this one included,
   /// in place of the actor's (split_clip's `posture_joints`, so a stream and the whole-clip split
@@ -86,6 +90,9 @@ class LiveDecoupler {
   std::vector<int> pose_joints_;  // pose layout entry k -> skeleton joint
   std::vector<float> features_, pose_;
   std::vector<Quat> originals_, predictions_, actor_inverse_;  // the last [pose joints], or empty
+  ActorConstants actor_;                                       // when it follows the motion (else in actor_inverse_)
+  std::vector<Quat> actor_frame_;                              // [skeleton joints] its C_j of the frame
+  std::vector<double> actor_weights_;                          // [takes] actor_at's scratch
   std::vector<int> posture_;                                   // pose layout entries of the posture joints
   std::vector<RunningRotationMean> posture_means_;             // one per posture_ entry
   std::vector<JointLayers> joint_layers_;

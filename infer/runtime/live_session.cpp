@@ -106,7 +106,7 @@ void LiveSession::run_pending() {
   if (fix_) fix_->set_floor(up_, live_.floor_height(), live_.actor_height());  // known from the first frame on
   for (int k = 0; k < n; ++k, ++processed_) {
     Held& h = at(processed_);
-    live_.layers(h.model_rotations.data(), h.pose.data(), h.mechanics.data(), h.expression.data());
+    live_.layers(h.model_rotations.data(), h.pose.data(), h.mechanics.data(), h.expression.data(), h.features.data());
     if (options_.layers.network) live_.network_pose(h.model_rotations.data(), h.network.data());
     live_.activity(h.activity.data());
     if (fix_) {

@@ -39,7 +39,7 @@ struct LiveSessionOptions {
   int latency_frames = 0;  ///< frames held back before they come out (0: each comes out as it goes in)
   int group = 1;           ///< frames whose network runs at once, 1 to Network::kMaxFrames (more latency, same outputs)
   LiveLayers layers;
-  std::vector<Quat> actor;  ///< the actor's constant per model joint (runtime/actor.h), or empty for none
+  ActorConstants actor;  ///< the actor's constant per model joint (runtime/actor_constants.h), or empty for none
   /// The fingers' posture from the take so far (SplitSettings::finger_posture_from_take).
   bool finger_posture_from_take = true;
 };

@@ -26,7 +26,7 @@ namespace decouple {
 struct TakeSplitOptions {
   ActivityFilter filter;
   bool foot_fix = true;                  ///< mechanics keeps the take's planted feet (runtime/foot_fix.h)
-  std::vector<Quat> actor;               ///< the actor's constant per joint (runtime/actor.h), or empty for none
+  ActorConstants actor;                  ///< the actor's constant per joint (runtime/actor_constants.h), or empty for none
   bool finger_posture_from_take = true;  ///< SplitSettings::finger_posture_from_take
 };
 

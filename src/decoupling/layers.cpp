@@ -97,10 +97,11 @@ ClipLayers split_clip(const Clip& o, const std::vector<Quat>& predicted, const s
   for (int j = 0; j < joints; ++j)
     if (!global[j]) split.push_back(j);
   const int n = static_cast<int>(split.size());
-  assert(actor.empty() || static_cast<int>(actor.size()) == joints);
+  const bool per_frame = !actor.empty() && actor.size() != static_cast<std::size_t>(joints);
+  assert(actor.empty() || static_cast<int>(actor.size()) == joints || actor.size() == o.rotations.size());
   std::vector<Quat> originals(n), predictions(n), actor_inverse;
   if (!actor.empty() || !posture_joints.empty()) actor_inverse.assign(n, Quat::Identity());
-  for (int k = 0; k < n && !actor.empty(); ++k) actor_inverse[k] = actor[split[k]].conjugate();
+  for (int k = 0; k < n && !actor.empty() && !per_frame; ++k) actor_inverse[k] = actor[split[k]].conjugate();
   std::vector<int> posture;  // entries of `split` whose constant is their running mean
   for (int k = 0; k < n; ++k)
     if (std::find(posture_joints.begin(), posture_joints.end(), split[k]) != posture_joints.end()) posture.push_back(k);
@@ -111,6 +112,7 @@ ClipLayers split_clip(const Clip& o, const std::vector<Quat>& predicted, const s
     for (int k = 0; k < n; ++k) {
       originals[k] = o.rotations[base + split[k]];
       predictions[k] = predicted[base + split[k]];
+      if (per_frame) actor_inverse[k] = actor[base + split[k]].conjugate();
     }
     for (std::size_t p = 0; p < posture.size(); ++p)
       actor_inverse[posture[p]] = means[p].push(raw_residual(originals[posture[p]], predictions[posture[p]])).conjugate();

@@ -67,8 +67,9 @@ struct ClipLayers {
 
 /// Builds the layers of `original` from the per-frame predictions `predicted` ([frames * joints]
 /// local rotations; entries for the root and hips are ignored). `global_joints` lists the joints
-/// copied from O unchanged (the root and the hips). `actor` ([joints] the actor's constant C_j, or
-/// empty for none) is removed from the residual as split_joints says. Each of `posture_joints`
+/// copied from O unchanged (the root and the hips). `actor` ([joints] the actor's constant C_j,
+/// [frames * joints] one per frame (a calibration that follows the motion), or empty for none) is
+/// removed from the residual as split_joints says. Each of `posture_joints`
 /// (joint indices) takes as its constant, in place of `actor`'s, the running mean of its own raw
 /// residual over the frames so far, this one included (RunningRotationMean): a posture the take
 /// holds (the fingers', SplitSettings::finger_posture). Frame by frame, so a stream

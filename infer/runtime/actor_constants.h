@@ -1,0 +1,48 @@
+#pragma once
+// What a split removes of an actor (a calibration, runtime/actor.h): one constant C_j per model
+// joint, or, from a calibration on several takes, each take's own constants blended frame by
+// frame by how near the frame's motion is to each take's. A person's constant carries within a
+// kind of motion and not across kinds (experiments/generalisation: a walk calibrated on a walk
+// 1.64 -> 0.75 degrees, on a run 1.13 -> 4.35), so a calibration on a walk and a run should
+// remove the walk's constant from walking frames and the run's from running ones. The motion is
+// the hips' velocity features (now and over the features' window, per actor height), which tell
+// a stand, a walk, a run and a dash apart on any rig. Eigen only.
+
+#include "core/quaternion.h"
+
+#include <vector>
+
+namespace decouple {
+
+/// Each take's constants and where its motion sits, for a calibration on several takes.
+struct ActorMotion {
+  std::vector<int> columns;                 ///< [K] indices into the model's feature vector of the motion features
+  std::vector<double> scale;                ///< [K] each one's standard deviation over the takes' frames (features' units)
+  std::vector<std::vector<double>> centre;  ///< [takes][K] each take's mean of them
+  std::vector<std::vector<Quat>> offset;    ///< [takes][model joints] each take's own constants (the overall C_j where a take was left out)
+  bool empty() const { return offset.empty(); }
+};
+
+/// What a split removes of an actor.
+struct ActorConstants {
+  std::vector<Quat> offset;  ///< [model joints] C_j over all the takes; empty for no actor
+  ActorMotion motion;        ///< empty: C_j on every frame; else C_j(f) follows the motion (actor_at)
+  bool empty() const { return offset.empty(); }
+};
+
+/// The width of the Gaussian that weighs the takes, in standard deviations of the motion features.
+/// Fixed before it was measured (experiments/generalisation/feature_offsets.py), not tuned.
+constexpr double kActorMotionWidth = 1.0;
+
+/// C_j(f) of one frame into `out` [model joints]: per joint the takes' constants averaged (the
+/// normalised sum of their quaternions, signs matched to C_j) with weights exp(-d_t^2 / 2) over
+/// the takes, d_t the distance of the frame's motion features from take t's mean in their
+/// standard deviations (kActorMotionWidth). Without motion keys, C_j itself. `features` is the
+/// frame's feature vector as the model computes it (ClipFeatures::values, LiveDecoupler::features);
+/// `weights` is scratch of at least one entry per take. Does not allocate.
+void actor_at(const ActorConstants& actor, const float* features, double* weights, Quat* out) noexcept;
+
+/// actor_at for every frame: [frames * joints] from `features` [frames * dimension] (ClipFeatures).
+std::vector<Quat> actor_per_frame(const ActorConstants& actor, const std::vector<float>& features, int frames, int dimension);
+
+}  // namespace decouple
