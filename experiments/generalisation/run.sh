@@ -112,21 +112,24 @@ fi
       seed=${seed#"$1"}
       seed=${seed#+seed-}
       jq -r --arg seed "${seed:-1}" '[$seed, ([.per_fold[] | select(.score.auc != null and .score.auc >= 0)] | length),
-        .pooled.neutral_e_deg, .pooled.neutral_e_calibrated_deg, .pooled.auc_within_folds, .pooled.auc_within_folds_calibrated, .pooled.auc] | @tsv' "$cv"
-    done | awk -F'\t' -v recipe="$1" '{ printf "| %s | %s | %d | %.2f | %.2f | %.3f | %.3f | %.3f |\n", recipe, $1, $2, $3, $4, $5, $6, $7; n++
-        for (i = 3; i <= 7; i++) { s[i] += $i; if (n == 1 || $i < lo[i]) lo[i] = $i; if (n == 1 || $i > hi[i]) hi[i] = $i } }
+        .pooled.neutral_e_deg, .pooled.neutral_e_calibrated_deg, .pooled.auc_within_folds, .pooled.auc_within_folds_calibrated, .pooled.auc,
+        .calibrated_on_every_other_take.neutral_e_calibrated_deg, .calibrated_on_every_other_take.auc_within_folds_calibrated] | @tsv' "$cv"
+    done | awk -F'\t' -v recipe="$1" '{ printf "| %s | %s | %d | %.2f | %.2f | %.3f | %.3f | %.3f | %.2f | %.3f |\n", recipe, $1, $2, $3, $4, $5, $6, $7, $8, $9; n++
+        for (i = 3; i <= 9; i++) { s[i] += $i; if (n == 1 || $i < lo[i]) lo[i] = $i; if (n == 1 || $i > hi[i]) hi[i] = $i } }
       END { if (n < 2) exit
-        printf "| %s | **mean of %d** | | **%.2f** | **%.2f** | **%.3f** | **%.3f** | **%.3f** |\n", recipe, n, s[3] / n, s[4] / n, s[5] / n, s[6] / n, s[7] / n
-        printf "| %s | range | | %.2f-%.2f | %.2f-%.2f | %.3f-%.3f | %.3f-%.3f | %.3f-%.3f |\n", recipe, lo[3], hi[3], lo[4], hi[4], lo[5], hi[5], lo[6], hi[6], lo[7], hi[7] }'
+        printf "| %s | **mean of %d** | | **%.2f** | **%.2f** | **%.3f** | **%.3f** | **%.3f** | **%.2f** | **%.3f** |\n", recipe, n, s[3] / n, s[4] / n, s[5] / n, s[6] / n, s[7] / n, s[8] / n, s[9] / n
+        printf "| %s | range | | %.2f-%.2f | %.2f-%.2f | %.3f-%.3f | %.3f-%.3f | %.3f-%.3f | %.2f-%.2f | %.3f-%.3f |\n", recipe, lo[3], hi[3], lo[4], hi[4], lo[5], hi[5], lo[6], hi[6], lo[7], hi[7], lo[8], hi[8], lo[9], hi[9] }'
   }
   if compgen -G "runs/generalisation/mirror+seed-*-cv/cv.json" > /dev/null; then
     echo
     echo "Draws of the folds (\`run.sh RECIPE+seed-N\`: the seed that deals the 14 people into 4 folds and starts"
     echo "training; seed 1 is the rows above). Only 05, 06 and 49 have expressive clips, so which folds hold both kinds,"
-    echo "and with it the AUC within folds, changes with the draw:"
+    echo "and with it the AUC within folds, changes with the draw. Calibrated: on one other neutral clip of the person;"
+    echo "on every other: all their other neutral clips, the calibration following the motion (each frame the constants"
+    echo "of the takes it moves like, \`decouple calibrate\` on several takes), all of them for an expressive clip:"
     echo
-    echo "| recipe | seed | folds with both kinds | mean E* | calibrated | AUC within folds | calibrated | AUC pooled |"
-    echo "|---|---|---|---|---|---|---|---|"
+    echo "| recipe | seed | folds with both kinds | mean E* | calibrated | AUC within folds | calibrated | AUC pooled | calibrated on every other | AUC within folds |"
+    echo "|---|---|---|---|---|---|---|---|---|---|"
     for recipe in mirror mirror+correlation-100; do draws "$recipe"; done
   fi
   if [ -f "$base" ] && jq -e '.finger_posture_model' "$base" > /dev/null; then
