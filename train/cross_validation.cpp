@@ -128,7 +128,8 @@ void score_clips(const ExperimentConfig& c, const std::string& run, std::vector<
     clips[i].e_finger_model_calibrated_deg = e_again(splits[i], offset, false, clips[i].source);
     clips[i].calibrated_on = clips[other].source;
     // Calibrated on every other neutral clip of the person (all of them for an expressive clip):
-    // what a user who calibrates on several takes gets.
+    // what a user who calibrates on several takes gets, following the motion when there are two
+    // or more (runtime/actor_constants.h).
     std::vector<int> every;
     for (const int k : own)
       if (k != i) every.push_back(k);
@@ -369,7 +370,8 @@ std::string cv_markdown(const std::vector<CvFold>& folds, const std::string& con
       shown(t.auc_calibrated, 3) + ".\n";
   const std::vector<CvFold> every = with_clips(folds, with_calibration_on_every_other_take);
   const CvScore e = cv_score(pooled(every));
-  md += "\nCalibrated on every other neutral clip of the person instead of one (all of them for an expressive clip): mean E* " +
+  md += "\nCalibrated on every other neutral clip of the person instead of one (all of them for an expressive clip; from two or "
+        "more, each frame takes the constants of the takes it moves like, as `decouple calibrate` on several takes does): mean E* " +
         shown(e.neutral_e_calibrated_deg, 2) + " (" + std::to_string(e.calibrated) + " clips); AUC within folds " +
         shown(within_fold_auc(every).second, 3) + ", pooled " + shown(e.auc_calibrated, 3) + ".\n";
   const std::vector<CvJoint> joints = cv_joints(pooled(folds));

@@ -32,7 +32,8 @@ struct CvClip {
   double e_calibrated_deg = -1;    ///< the same with the calibration, or -1 when its person has no other neutral clip
   std::string calibrated_on = {};  ///< the neutral clip the calibration was made from ("" without one)
   /// e_calibrated_deg with a calibration from every other held-out neutral clip of the person
-  /// (all of them for an expressive clip), and how many that was; -1 and 0 without one.
+  /// (all of them for an expressive clip; following the motion from two or more), and how many
+  /// that was; -1 and 0 without one.
   double e_calibrated_every_deg = -1;
   int calibrated_on_every = 0;
   /// Per joint (joint_expression_deg): E* in degrees as it is and calibrated (empty without one).

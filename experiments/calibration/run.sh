@@ -10,8 +10,8 @@
 #    other normal walk.
 #  - HDM05 (three actors, CMU's ASF/AMC skeleton): each calibrated on its first jog, scored on its
 #    other jogs; CMU's new subject 69 calibrated on one walk, scored on the other.
-#  - Bandai again, each neutral clip with a calibration on its six other neutral clips: several
-#    kinds of motion in one calibration.
+#  - Bandai again, each neutral clip with a calibration on its six other neutral clips, each
+#    expressive one on all seven: several kinds of motion in one calibration, which follows them.
 #  - Each Bandai style clip calibrated on itself: what an automatic calibration from the clip's own
 #    frames could do at best, and which styles it would erase.
 # Writes experiments/calibration/results.md (and runs/calibration/rows.tsv).
@@ -80,6 +80,10 @@ for clip in "$data"/bandai/neutral/*.bvh; do
   "$bin" calibrate "$model" "${others[@]}" -o "$out/loo.yaml" > /dev/null 2>&1
   row bandai-loo neutral "$clip" "$out/loo.yaml"
 done
+# ... and each expressive clip with one on all seven: several kinds of motion, which the
+# calibration follows frame by frame.
+"$bin" calibrate "$model" "$data"/bandai/neutral/*.bvh -o "$out/seven.yaml" > /dev/null 2>&1
+for clip in "$data"/bandai/expressive/*.bvh; do row bandai-loo expressive "$clip" "$out/seven.yaml"; done
 
 echo "== Bandai styles, each clip calibrated on itself (what an automatic --actor could do at best)"
 tail -n +2 "$data/bandai/styles/MANIFEST.tsv" | while IFS=$'\t' read -r file content style _; do
@@ -158,6 +162,7 @@ content_section() {
   echo "| Bandai styles (all 15, every content) | $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal"' "$rows" | wc -l) | $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal" { n++; s += $4 } END { printf "%.2f", s / n }' "$rows") | $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal" { n++; s += $5 } END { printf "%.2f", s / n }' "$rows") |"
   echo "| Bandai styles: normal | $(count '^bandai-styles$' normal) | $(mean '^bandai-styles$' normal 4) | $(mean '^bandai-styles$' normal 5) |"
   echo "| Bandai neutral, each calibrated on the six others | $(count '^bandai-loo$' neutral) | $(mean '^bandai-loo$' neutral 4) | $(mean '^bandai-loo$' neutral 5) |"
+  echo "| Bandai expressive, calibrated on all seven neutral clips | $(count '^bandai-loo$' expressive) | $(mean '^bandai-loo$' expressive 4) | $(mean '^bandai-loo$' expressive 5) |"
   echo "| CMU subject 69's walk 69_02 (calibrated on 69_01) | $(count '^cmu-69$' neutral) | $(mean '^cmu-69$' neutral 4) | $(mean '^cmu-69$' neutral 5) |"
   echo "| HDM05 neutral jogs (3 actors) | $(count '^hdm05' neutral) | $(mean '^hdm05' neutral 4) | $(mean '^hdm05' neutral 5) |"
   echo
@@ -166,6 +171,7 @@ content_section() {
   echo "| positives against negatives | uncalibrated | calibrated |"
   echo "|---|---|---|"
   echo "| Bandai expressive against Bandai neutral | $(auc bandai expressive neutral 4) | $(auc bandai expressive neutral 5) |"
+  echo "| the same, calibrated on several contents (expressive on all seven neutral clips, neutral on the six others) | $(auc bandai-loo expressive neutral 4) | $(auc bandai-loo expressive neutral 5) |"
   for style in $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal" { print $2 }' "$rows" | sort -u); do
     echo "| Bandai $style against normal | $(auc bandai-styles "$style" normal 4) | $(auc bandai-styles "$style" normal 5) |"
   done
