@@ -307,6 +307,9 @@ if [ -n "$data" ] && [ -f "$bandai_walk" ] && [ -f "$mixamo" ]; then
   # The streamed split (a BVH on the model's skeleton) removes the calibration as the whole-clip split does.
   check calibrate-cmu 0 'the actor.s offsets on 30 joints' "$bin" calibrate "$shipped_model" "$data/neutral/02_01.bvh" -o "$tmp/s2.yaml"
   check split-actor-streamed-equals-in-memory 0 '^\| all joints \| [0-9.e+-]+ \| ([0-9.]+e-1[0-9]|0) \|' sh -c "\"$bin\" split \"$shipped_model\" \"$data/neutral/02_02.bvh\" --actor \"$tmp/s2.yaml\" --out \"$tmp/st1\" > /dev/null && \"$bin\" split \"$shipped_model\" \"$data/neutral/02_02.bvh\" --actor \"$tmp/s2.yaml\" --in-memory --out \"$tmp/st2\" > /dev/null && \"$bin\" compare \"$tmp/st1/expression.bvh\" \"$tmp/st2/expression.bvh\""
+  # ... and one that follows the motion (two takes: a walk and a run of subject 16) the same way.
+  check calibrate-cmu-two-kinds 0 'Each frame will remove the takes. own offsets' "$bin" calibrate "$shipped_model" "$data/neutral/16_15.bvh" "$data/neutral/16_36.bvh" -o "$tmp/s3.yaml"
+  check split-motion-actor-streamed-equals-in-memory 0 '^\| all joints \| [0-9.e+-]+ \| ([0-9.]+e-1[0-9]|0) \|' sh -c "\"$bin\" split \"$shipped_model\" \"$data/neutral/16_45.bvh\" --actor \"$tmp/s3.yaml\" --out \"$tmp/st3\" > /dev/null && \"$bin\" split \"$shipped_model\" \"$data/neutral/16_45.bvh\" --actor \"$tmp/s3.yaml\" --in-memory --out \"$tmp/st4\" > /dev/null && \"$bin\" compare \"$tmp/st3/expression.bvh\" \"$tmp/st4/expression.bvh\""
   # HDM_bd's first jog holds its left hand half a turn off for the whole take: named, and left out.
   hdm_bd="$data/hdm05/bd"
   check calibrate-leaves-out-a-flipped-segment 0 "calibrate: warning: .*HDM_bd_jogLeftCircle4StepsRstart_001_120.amc: LeftHand is more than 90 degrees" "$bin" calibrate "$shipped_model" "$hdm_bd/HDM_bd_jogLeftCircle4StepsRstart_001_120.amc" --asf "$hdm_bd/HDM_bd.asf" -o "$tmp/bd.yaml"

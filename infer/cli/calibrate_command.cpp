@@ -93,7 +93,10 @@ void add_calibrate_command(CLI::App& app, Reporter& reporter) {
                          "Measure what is constant about one person against the model, from their neutral takes (walks, stands, "
                          "turns), for --actor");
   add_model_options(cmd, *o);
-  cmd->add_option("takes", o->takes, "Neutral takes of the person (BVH or AMC, one rig)")->required();
+  cmd->add_option("takes", o->takes,
+                  "Neutral takes of the person (BVH or AMC, one rig); of several kinds (a walk, a run), each frame of a split "
+                  "removes the constants of the takes it moves like")
+      ->required();
   cmd->add_option("-o,--output", o->out, "Calibration file to write (YAML)")->required();
   cmd->callback(reporter.callback([o] { return run_calibrate(*o); }));
 }

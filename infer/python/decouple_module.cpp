@@ -551,11 +551,17 @@ py::dict calibrate_clips(const Model& m, const std::vector<PyClip>& clips, const
       joints[py::str(a.joints[j])] =
           py::dict(py::arg("offset_deg") = quat_angle(a.offset[j]) * kDegreesPerRadian, py::arg("spread_deg") = a.spread_deg[j]);
   py::list takes, warnings;
-  for (const CalibrationTake& t : a.takes)
-    takes.append(py::dict(py::arg("source") = t.path, py::arg("frames") = t.frames, py::arg("residual_deg") = t.residual_deg,
-                          py::arg("activity") = t.activity, py::arg("left_out") = t.left_out));
+  const bool follows = !a.motion_features.empty();
+  for (const CalibrationTake& t : a.takes) {
+    py::dict take_dict(py::arg("source") = t.path, py::arg("frames") = t.frames, py::arg("residual_deg") = t.residual_deg,
+                       py::arg("activity") = t.activity, py::arg("left_out") = t.left_out);
+    // The hips' mean speed over the features' window (the last three motion features), per actor height a second.
+    if (follows) take_dict["speed"] = Eigen::Vector3d(t.motion[3], t.motion[4], t.motion[5]).norm();
+    takes.append(take_dict);
+  }
   for (const int t : unlike) warnings.append(a.takes[t].path);
-  return py::dict(py::arg("joints") = joints, py::arg("takes") = takes, py::arg("not_neutral") = warnings, py::arg("rig") = a.rig);
+  return py::dict(py::arg("joints") = joints, py::arg("takes") = takes, py::arg("not_neutral") = warnings, py::arg("rig") = a.rig,
+                  py::arg("follows_motion") = follows);
 }
 
 // The body parts `modulate` and `mix` gains name ("arms=1.5"), as the rig joints in each: the rig
@@ -688,7 +694,10 @@ void bind_model(py::module_& m) {
            "The body parts gains name (legs, left_leg, ..., hands) as lists of the clip's joint names (the rig's joints that play "
            "the model's joints of each part; root and hips are in none).")
       .def("calibrate", &calibrate_clips, py::arg("clips"), py::arg("output") = "", py::arg("joint_map") = "",
-           "An actor calibration from a person's neutral takes (`decouple calibrate`), written to output when given.")
+           "An actor calibration from a person's neutral takes (`decouple calibrate`), written to output when given: "
+           "joints (offset_deg, spread_deg), takes (source, frames, residual_deg, activity, left_out; speed in actor heights "
+           "a second when it follows the motion), not_neutral, rig, and follows_motion (two or more takes: each frame of a "
+           "split removes the constants of the takes it moves like).")
       .def(
           "live",
           [](const Model& d, const PyClip& rig, double latency, std::optional<double> floor, const std::string& actor, bool foot_fix,

@@ -69,14 +69,14 @@ void LiveDecoupler::push(const Quat* rotations, const Eigen::Vector3d* translati
 void LiveDecoupler::layers(const Quat* rotations, const float* pose, Quat* mechanics, Quat* expression,
                            const float* frame_features) noexcept {
   const int n = static_cast<int>(pose_joints_.size());
-  const bool follows = !actor_.empty();
-  assert(!follows || frame_features);
+  // Without the frame's features, the actor's overall constant.
+  const bool follows = !actor_.empty() && frame_features;
   if (follows) actor_at(actor_, frame_features, actor_weights_.data(), actor_frame_.data());
   for (int k = 0; k < n; ++k) {
     originals_[k] = rotations[pose_joints_[k]];
     const float* q = &pose[4 * static_cast<std::size_t>(k)];
     predictions_[k] = quat_normalize(Quat(q[0], q[1], q[2], q[3]));  // the network's output is not unit
-    if (follows) actor_inverse_[k] = actor_frame_[pose_joints_[k]].conjugate();
+    if (!actor_.empty()) actor_inverse_[k] = (follows ? actor_frame_[pose_joints_[k]] : actor_.offset[pose_joints_[k]]).conjugate();
   }
   for (std::size_t p = 0; p < posture_.size(); ++p)
     actor_inverse_[posture_[p]] = posture_means_[p].push(raw_residual(originals_[posture_[p]], predictions_[posture_[p]])).conjugate();

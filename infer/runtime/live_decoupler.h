@@ -42,8 +42,8 @@ class LiveDecoupler {
   /// elsewhere, e.g. by another engine running the same network (the benchmark runs LibTorch's).
   /// Same outputs as push; frames go in their order, since the posture joints' running means
   /// (set_posture_joints) take each one in. `frame_features` are the frame's features (from
-  /// features()), which an actor calibrated on several takes follows (set_actor); without such an
-  /// actor they may be null. Does not allocate.
+  /// features()), which an actor calibrated on several takes follows (set_actor); null: that
+  /// actor's overall constant on this frame, as for an actor of one take. Does not allocate.
   void layers(const Quat* rotations, const float* pose, Quat* mechanics, Quat* expression, const float* frame_features = nullptr) noexcept;
 
   /// After a push or layers: the network's body mechanics B of the frame, `rotations` (that

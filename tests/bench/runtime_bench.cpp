@@ -11,7 +11,9 @@
 //    a weight (float32) and 2 (float16, bfloat16). A network evaluated one frame at a time cannot be
 //    faster than this (each weight is used once per frame and the 300-unit weights, 527 KB in
 //    float32, live in L2), so it is the floor of each precision's network time;
-//  - BM_FeaturesFrame / BM_LayersFrame: the two halves of the stream frame outside the network;
+//  - BM_FeaturesFrame / BM_LayersFrame: the two halves of the stream frame outside the network
+//    (the layers also with the fingers' posture from the take, and with an actor that follows the
+//    motion);
 //  - BM_RuntimeBatch / BM_TorchBatch: 4096 frames at once (frames per second).
 // Run pinned to one core: `taskset -c 1 build/bin/runtime_bench`; a ratio table of the medians of
 // three repetitions follows.
@@ -196,24 +198,48 @@ void BM_FeaturesFrame(benchmark::State& state) {
   }
 }
 
+// An actor calibrated on `takes` takes that follows the motion (runtime/actor_constants.h): made-up
+// constants of a few degrees and take centres spread over the hips' velocity features (the first
+// six), as decouple calibrate would write them.
+decouple::ActorConstants made_up_actor(int joints, int takes) {
+  decouple::ActorConstants a;
+  auto turn = [](double degrees, int k) {
+    return decouple::Quat(
+        Eigen::AngleAxisd(degrees * decouple::kRadiansPerDegree, Eigen::Vector3d(std::sin(k), std::cos(2.0 * k), 0.5).normalized()));
+  };
+  for (int j = 0; j < joints; ++j) a.offset.push_back(turn(5.0, j));
+  a.motion.columns = {0, 1, 2, 3, 4, 5};
+  a.motion.scale.assign(6, 0.3);
+  for (int t = 0; t < takes; ++t) {
+    a.motion.centre.push_back(std::vector<double>(6, 0.2 * t));
+    std::vector<decouple::Quat> offsets;
+    for (int j = 0; j < joints; ++j) offsets.push_back(turn(3.0 + t, j + 7 * t));
+    a.motion.offset.push_back(offsets);
+  }
+  return a;
+}
+
 // Argument 0: every joint's constant the actor's; 1: the fingers' and thumbs' the take's running
-// mean (LiveDecoupler::set_posture_joints, the default of a LiveSession).
+// mean (LiveDecoupler::set_posture_joints, the default of a LiveSession); 2: that and an actor
+// calibrated on 7 takes whose constants follow the frame's motion.
 void BM_LayersFrame(benchmark::State& state) {
   Fixture& f = fixture(300);
   const decouple::Clip& clip = f.clip.original;
   auto live = decouple::LiveDecoupler::create(*f.decoupler, clip.skeleton, clip.frame_time, 0.0, {}, "bench").value();
-  if (state.range(0) == 1) {
+  if (state.range(0) >= 1) {
     const std::vector<int> fingers = decouple::finger_joints(clip.skeleton, f.decoupler->global_joints(clip.skeleton));
     if (fingers.empty()) return state.SkipWithError("the clip has no finger joints");
     live.set_posture_joints(fingers);
   }
+  if (state.range(0) == 2) live.set_actor(made_up_actor(clip.num_joints(), 7));
+  const float* features = f.torch_frame.data_ptr<float>();
   std::vector<float> pose(f.decoupler->network().output_dim());
   Network::Workspace ws = f.decoupler->network().make_workspace();
   f.decoupler->network().run(f.torch_frame.data_ptr<float>(), pose.data(), ws);
   std::vector<decouple::Quat> mechanics(clip.num_joints());
   int frame = 0;
   for (auto _ : state) {
-    live.layers(&clip.rotations[static_cast<std::size_t>(frame) * clip.num_joints()], pose.data(), mechanics.data(), nullptr);
+    live.layers(&clip.rotations[static_cast<std::size_t>(frame) * clip.num_joints()], pose.data(), mechanics.data(), nullptr, features);
     benchmark::DoNotOptimize(mechanics.data());
     if (++frame == clip.num_frames) frame = 0;
   }
@@ -317,7 +343,7 @@ BENCHMARK(BM_NetworkFrame)->Apply(sizes_and_variants)->Unit(benchmark::kMicrosec
 BENCHMARK(BM_TorchFrame)->Apply(sizes)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_WeightsRead)->Apply(sizes_and_bytes)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_FeaturesFrame)->Repetitions(3)->DisplayAggregatesOnly(true)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_LayersFrame)->Arg(0)->Arg(1)->Repetitions(3)->DisplayAggregatesOnly(true)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_LayersFrame)->Arg(0)->Arg(1)->Arg(2)->Repetitions(3)->DisplayAggregatesOnly(true)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_RuntimeBatch)->Apply(sizes_and_variants)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_TorchBatch)->Apply(sizes)->Unit(benchmark::kMillisecond);
 
@@ -349,11 +375,14 @@ int main(int argc, char** argv) {
         std::printf("| %d | LibTorch (float32) | %.2f | | %.2f | | | %.0f | |\n", h, ts, t, 4096.0 / (tb * 1e-6));
     }
     const double features = reporter.microseconds("BM_FeaturesFrame"), layers = reporter.microseconds("BM_LayersFrame/0");
-    const double posture = reporter.microseconds("BM_LayersFrame/1");
+    const double posture = reporter.microseconds("BM_LayersFrame/1"), motion = reporter.microseconds("BM_LayersFrame/2");
     if (features > 0 && layers > 0)
       std::printf("\nOutside the network, every size: features %.2f us, layers (E, A, E*, B' of every joint) %.2f us.\n", features, layers);
     if (layers > 0 && posture > 0)
       std::printf("Layers with the fingers' posture from the take so far (the default): %.2f us, %.2fx the layers without.\n", posture,
                   posture / layers);
+    if (posture > 0 && motion > 0)
+      std::printf("With that and an actor calibrated on 7 takes that follows the motion: %.2f us, %.2fx the default.\n", motion,
+                  motion / posture);
   });
 }

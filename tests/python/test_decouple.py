@@ -158,6 +158,7 @@ def test_map_and_calibrate_equal_the_cli(model, tmp_path):
     assert same_file(tmp_path / "py.yaml", tmp_path / "cli.yaml")
     assert result["joints"]["RightForeArm"]["offset_deg"] > 10
     assert [t["left_out"] for t in result["takes"]] == [[], []]
+    assert result["follows_motion"] and all(0.5 < t["speed"] < 1.5 for t in result["takes"])  # two walks
     bd = data("hdm05/bd/HDM_bd_jogLeftCircle4StepsRstart_001_120.amc")
     flipped = model.calibrate([decouple.read_clip(bd, asf=data("hdm05/bd/HDM_bd.asf"))])
     assert flipped["takes"][0]["left_out"] == ["LeftHand"]  # half a turn off for the whole take
