@@ -370,10 +370,11 @@ std::string cv_markdown(const std::vector<CvFold>& folds, const std::string& con
       shown(t.auc_calibrated, 3) + ".\n";
   const std::vector<CvFold> every = with_clips(folds, with_calibration_on_every_other_take);
   const CvScore e = cv_score(pooled(every));
-  md += "\nCalibrated on every other neutral clip of the person instead of one (all of them for an expressive clip; from two or "
-        "more, each frame takes the constants of the takes it moves like, as `decouple calibrate` on several takes does): mean E* " +
-        shown(e.neutral_e_calibrated_deg, 2) + " (" + std::to_string(e.calibrated) + " clips); AUC within folds " +
-        shown(within_fold_auc(every).second, 3) + ", pooled " + shown(e.auc_calibrated, 3) + ".\n";
+  md +=
+      "\nCalibrated on every other neutral clip of the person instead of one (all of them for an expressive clip; from two or "
+      "more, each frame takes the constants of the takes it moves like, as `decouple calibrate` on several takes does): mean E* " +
+      shown(e.neutral_e_calibrated_deg, 2) + " (" + std::to_string(e.calibrated) + " clips); AUC within folds " +
+      shown(within_fold_auc(every).second, 3) + ", pooled " + shown(e.auc_calibrated, 3) + ".\n";
   const std::vector<CvJoint> joints = cv_joints(pooled(folds));
   md += "\nWhere the held-out neutral clips' E* is (every fold pooled; the " + std::to_string(std::min<std::size_t>(10, joints.size())) +
         " joints of largest mean E*, degrees; the mean above is over all " + std::to_string(joints.size()) +
