@@ -82,7 +82,7 @@ case "$target" in
     done ;;
   model) cp tests/data/*.dcm "$corpus/" ;;
   user_files)
-    # A saved mapping of a Mixamo rig, an actor calibration, and a hand-written joint map.
+    # A saved mapping of a Mixamo rig, actor calibrations of one take and of two, and a hand-written joint map.
     build_bin=$(ls build/bin/decouple 2>/dev/null || true)
     if [ -n "$build_bin" ] && [ -f "$data/other-rigs/mixamo/Gangnam-Style.bvh" ]; then
       "$build_bin" map models/cmu-neutral-300.dcm "$data/other-rigs/mixamo/Gangnam-Style.bvh" --save-map "$build/seed-map.yaml" > /dev/null
@@ -91,6 +91,9 @@ case "$target" in
     if [ -n "$build_bin" ] && [ -f "$data/neutral/02_01.bvh" ]; then
       "$build_bin" calibrate models/cmu-neutral-300.dcm "$data/neutral/02_01.bvh" -o "$build/seed-actor.yaml" > /dev/null 2>&1
       { printf 'a'; cat "$build/seed-actor.yaml"; } > "$corpus/seed-actor"
+      # Two takes: the format that follows the motion (motion_features, each take's motion and offsets).
+      "$build_bin" calibrate models/cmu-neutral-300.dcm "$data/neutral/02_01.bvh" "$data/neutral/02_02.bvh" -o "$build/seed-actor2.yaml" > /dev/null 2>&1
+      { printf 'a'; cat "$build/seed-actor2.yaml"; } > "$corpus/seed-actor2"
     fi
     printf 'mjoints:\n  LeftUpLeg: thigh_l\nrest: auto\nunits: 0\nup: auto\n' > "$corpus/seed-joints" ;;
   config)
