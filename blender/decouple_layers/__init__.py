@@ -36,6 +36,12 @@ def _is_armature(_settings, ob):
     return ob.type == "ARMATURE"
 
 
+class DecoupleAction(bpy.types.PropertyGroup):
+    """One more neutral action to calibrate on."""
+
+    action: bpy.props.PointerProperty(name="Action", type=bpy.types.Action)
+
+
 class DecoupleSettings(bpy.types.PropertyGroup):
     """Per armature: the split's options and the layers' controls."""
 
@@ -53,6 +59,9 @@ class DecoupleSettings(bpy.types.PropertyGroup):
     actor_action: bpy.props.StringProperty(name="Calibrated on")
     calibration_action: bpy.props.PointerProperty(name="Neutral action", type=bpy.types.Action,
                                                   description="A neutral take of this performer on this armature")
+    calibration_more: bpy.props.CollectionProperty(type=DecoupleAction, name="Also calibrate on",
+                                                   description="More neutral actions of this performer, of other kinds (a run, a "
+                                                   "turn): each frame of a split then removes the constants of the takes it moves like")
     mix_source: bpy.props.PointerProperty(name="From", type=bpy.types.Object, poll=_is_armature,
                                           description="The armature whose action's expression to mix in")
     mix_weight: bpy.props.FloatProperty(name="Weight", description="How much of the other action's expression (the rest is "
@@ -170,14 +179,52 @@ class DECOUPLE_OT_mix(_DecoupleOperator):
 
 
 class DECOUPLE_OT_calibrate(_DecoupleOperator):
-    """Calibrate to this performer from one of their neutral actions"""
+    """Calibrate to this performer from their neutral action, and the ones added to it"""
 
     bl_idname = "decouple.calibrate"
     bl_label = "Calibrate"
 
     def run(self, context, progress):
         ob = context.object
-        return pipeline.calibrate(ob, ob.decouple.calibration_action, context.scene, model_path(context))
+        more = [item.action for item in ob.decouple.calibration_more]
+        return pipeline.calibrate(ob, [ob.decouple.calibration_action] + more, context.scene, model_path(context))
+
+
+class DECOUPLE_OT_calibration_add(bpy.types.Operator):
+    """Keep the chosen neutral action for the calibration and choose another (of another kind: a run, a turn)"""
+
+    bl_idname = "decouple.calibration_add"
+    bl_label = "Add"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        ob = context.object
+        return ob is not None and ob.type == "ARMATURE" and ob.decouple.calibration_action is not None
+
+    def execute(self, context):
+        s = context.object.decouple
+        if all(item.action != s.calibration_action for item in s.calibration_more):
+            s.calibration_more.add().action = s.calibration_action
+        s.calibration_action = None
+        return {"FINISHED"}
+
+
+class DECOUPLE_OT_calibration_clear(bpy.types.Operator):
+    """Forget the actions added to the calibration"""
+
+    bl_idname = "decouple.calibration_clear"
+    bl_label = "Clear"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        ob = context.object
+        return ob is not None and ob.type == "ARMATURE" and len(ob.decouple.calibration_more) > 0
+
+    def execute(self, context):
+        context.object.decouple.calibration_more.clear()
+        return {"FINISHED"}
 
 
 class DECOUPLE_OT_restore(_DecoupleOperator):
@@ -232,7 +279,13 @@ class DECOUPLE_PT_panel(bpy.types.Panel):
         box = col.box()
         box.label(text="Performer")
         box.label(text="Neutral action:")
-        box.prop(s, "calibration_action", text="")
+        row = box.row(align=True)
+        row.prop(s, "calibration_action", text="")
+        row.operator("decouple.calibration_add", text="", icon="ADD")
+        if len(s.calibration_more):
+            row = box.row(align=True)
+            row.label(text="Also: " + ", ".join(item.action.name for item in s.calibration_more if item.action))
+            row.operator("decouple.calibration_clear", text="", icon="X")
         box.operator("decouple.calibrate")
         sub = box.row()
         sub.enabled = bool(s.actor_yaml)
@@ -242,8 +295,9 @@ class DECOUPLE_PT_panel(bpy.types.Panel):
             col.operator("decouple.restore", icon="LOOP_BACK")
 
 
-classes = (DecoupleSettings, DecouplePreferences, DECOUPLE_OT_split, DECOUPLE_OT_apply_parts, DECOUPLE_OT_bake,
-           DECOUPLE_OT_show_layers, DECOUPLE_OT_mix, DECOUPLE_OT_calibrate, DECOUPLE_OT_restore, DECOUPLE_PT_panel)
+classes = (DecoupleAction, DecoupleSettings, DecouplePreferences, DECOUPLE_OT_split, DECOUPLE_OT_apply_parts, DECOUPLE_OT_bake,
+           DECOUPLE_OT_show_layers, DECOUPLE_OT_mix, DECOUPLE_OT_calibrate, DECOUPLE_OT_calibration_add, DECOUPLE_OT_calibration_clear,
+           DECOUPLE_OT_restore, DECOUPLE_PT_panel)
 
 
 def register():

@@ -279,28 +279,38 @@ def mix(ob, other, scene, model_path, progress=None):
     return f"mixed {w:g} of the expression of '{other_source.name}' onto '{source.name}'"
 
 
-def calibrate(ob, action, scene, model_path):
-    """A calibration of the performer from a neutral `action` of this armature, stored on the
-    object (ob.decouple.actor_yaml) for later splits. Returns a one-line report."""
-    if action is None:
+def calibrate(ob, actions, scene, model_path):
+    """A calibration of the performer from neutral `actions` of this armature (None entries and
+    repeats skipped; of several kinds, it follows the motion as `decouple calibrate` on several
+    takes does), stored on the object (ob.decouple.actor_yaml) for later splits. Returns a
+    one-line report."""
+    chosen = []
+    for action in actions:
+        if action is not None and action not in chosen:
+            chosen.append(action)
+    if not chosen:
         raise rig.RigError("choose a neutral action of this performer to calibrate from")
     model = load_model(model_path)
-    clip = read_take(ob, action, scene_fps(scene))[1]
+    clips = [read_take(ob, action, scene_fps(scene))[1] for action in chosen]
     with tempfile.TemporaryDirectory(prefix="decouple-") as folder:
         path = os.path.join(folder, "actor.yaml")
-        summary = call(model.calibrate, [clip], output=path, joint_map=joint_map(ob))
+        summary = call(model.calibrate, clips, output=path, joint_map=joint_map(ob))
         with open(path) as f:
             text = f.read()
+    names = ", ".join(f"'{action.name}'" for action in chosen)
     ob.decouple.actor_yaml = text
-    ob.decouple.actor_action = action.name
+    ob.decouple.actor_action = ", ".join(action.name for action in chosen)
     ob.decouple.use_actor = True
     largest = sorted(summary["joints"].items(), key=lambda kv: -kv[1]["offset_deg"])[:3]
     joints = ", ".join(f"{name} {v['offset_deg']:.1f}" for name, v in largest)
-    warning = "; it does not look neutral" if summary["not_neutral"] else ""
+    warning = "; it does not look neutral" if summary["not_neutral"] and len(chosen) == 1 else ""
+    if summary["not_neutral"] and len(chosen) > 1:
+        warning = "; not neutral: " + ", ".join(summary["not_neutral"])
     left_out = [joint for take in summary["takes"] for joint in take["left_out"]]
     if left_out:  # more than any posture off for the whole action: a flipped segment
         warning += f"; {', '.join(left_out)} left out (turned more than 90 degrees throughout)"
-    return f"calibrated on '{action.name}': largest offsets {joints} degrees{warning}"
+    follows = "; each frame takes the constants of the actions it moves like" if summary["follows_motion"] else ""
+    return f"calibrated on {names}: largest offsets {joints} degrees{follows}{warning}"
 
 
 def gain_text(ob, parts, overall):

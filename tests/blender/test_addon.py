@@ -462,6 +462,24 @@ def test_mix_and_calibrate():
     check(fields(cli_yaml) == fields(walk.decouple.actor_yaml) and len(fields(cli_yaml)) > 20,
           "the stored calibration is decouple calibrate's: model, rig and offsets")
 
+    # Calibrate on 02_01, a walk, and, added before it, 02_03, a run: two kinds of motion, so the
+    # calibration follows the motion, as decouple calibrate's on the same two takes.
+    walking = import_bvh(os.path.join(DATA, "neutral", "02_01.bvh"), "walk-calibration")
+    select(walk)
+    walk.decouple.calibration_action = calibration.animation_data.action
+    check(bpy.ops.decouple.calibration_add() == {"FINISHED"} and len(walk.decouple.calibration_more) == 1
+          and walk.decouple.calibration_action is None, "Add keeps the run for the calibration")
+    walk.decouple.calibration_action = walking.animation_data.action
+    check(bpy.ops.decouple.calibrate() == {"FINISHED"}, "Calibrate on two actions runs")
+    both = os.path.join(WORK, "actor-both.yaml")
+    run("calibrate", MODEL, os.path.join(DATA, "neutral", "02_01.bvh"), os.path.join(DATA, "neutral", "02_03.bvh"), "-o", both)
+    with open(both) as f:
+        cli_both = f.read()
+    check("motion_features:" in walk.decouple.actor_yaml and fields(cli_both) == fields(walk.decouple.actor_yaml),
+          "the calibration on two actions follows the motion and is decouple calibrate's on both takes")
+    check(bpy.ops.decouple.calibration_clear() == {"FINISHED"} and len(walk.decouple.calibration_more) == 0,
+          "Clear forgets the added actions")
+
 
 if __name__ == "__main__":
     from decouple_layers import register
