@@ -60,9 +60,9 @@ for clip in "$data"/bandai/neutral/*.bvh; do
 done
 for clip in "$data"/bandai/expressive/*.bvh; do row bandai expressive "$clip" "$bandai_actor"; done
 tail -n +2 "$data/bandai/styles/MANIFEST.tsv" | while IFS=$'\t' read -r file content style _; do
+  printf '%s\t%s\t%s\n' "$(basename "$file")" "$content" "$(bandai_speed "$data/bandai/styles/$file")" >> "$speeds"
   [ "$(basename "$file")" = "$(basename "$calibration_take")" ] && continue  # normal's are listed as ../neutral/...
   row "bandai-styles" "$style" "$data/bandai/styles/$file" "$bandai_actor"
-  printf '%s\t%s\t%s\n' "$(basename "$file")" "$content" "$(bandai_speed "$data/bandai/styles/$file")" >> "$speeds"
 done
 
 echo "== Bandai walks again, calibrated on the other normal walk (the long one is then scored)"
@@ -84,6 +84,17 @@ done
 # calibration follows frame by frame.
 "$bin" calibrate "$model" "$data"/bandai/neutral/*.bvh -o "$out/seven.yaml" > /dev/null 2>&1
 for clip in "$data"/bandai/expressive/*.bvh; do row bandai-loo expressive "$clip" "$out/seven.yaml"; done
+# ... and the styles likewise: each styled clip on all seven, each normal one on the six others.
+tail -n +2 "$data/bandai/styles/MANIFEST.tsv" | while IFS=$'\t' read -r file content style _; do
+  actor="$out/seven.yaml"
+  if [ "$style" = normal ]; then
+    others=()
+    for c in "$data"/bandai/neutral/*.bvh; do [ "$(basename "$c")" = "$(basename "$file")" ] || others+=("$c"); done
+    "$bin" calibrate "$model" "${others[@]}" -o "$out/loo-style.yaml" > /dev/null 2>&1
+    actor="$out/loo-style.yaml"
+  fi
+  row "bandai-styles7" "$style" "$data/bandai/styles/$file" "$actor"
+done
 
 echo "== Bandai styles, each clip calibrated on itself (what an automatic --actor could do at best)"
 tail -n +2 "$data/bandai/styles/MANIFEST.tsv" | while IFS=$'\t' read -r file content style _; do
@@ -115,15 +126,12 @@ mean() { awk -F'\t' -v g="$1" -v p="$2" -v c="$3" '$1 ~ g && $2 == p { n++; s +=
 count() { awk -F'\t' -v g="$1" -v p="$2" '$1 ~ g && $2 == p { n++ } END { print n + 0 }' "$rows"; }
 # The styles against the normal take of the same content (walk, walk-back, run, dash): whether a
 # style lifts E* where the motion is the same, and whether the score follows how fast a take goes.
-content_section() {
-  echo "Styles against the normal take of the same content (each styled clip against the normal clip(s)"
-  echo "of its content; speed: how fast the take travels, from the hips' path). The pooled figures above mix"
-  echo "contents, and a normal dash scores above most styled walks."
-  echo
+# content_table GROUP: GROUP's styled clips against the normal clip(s) of the same content.
+content_table() {
   echo "| content | styled clips | normal speed (m/s) | styled faster | normal E* uncalibrated / calibrated | styled above normal, uncalibrated | calibrated | AUC uncalibrated / calibrated |"
   echo "|---|---|---|---|---|---|---|---|"
-  awk -F'\t' 'FNR == NR { speed[$1] = $3; next }
-    $1 == "bandai-styles" { split($3, p, "_"); c = p[2]; k = ++n[c]; st[c, k] = $2; u[c, k] = $4; v[c, k] = $5; sp[c, k] = speed[$3] }
+  awk -F'\t' -v group="$1" 'FNR == NR { speed[$1] = $3; next }
+    $1 == group { split($3, p, "_"); c = p[2]; k = ++n[c]; st[c, k] = $2; u[c, k] = $4; v[c, k] = $5; sp[c, k] = speed[$3] }
     END {
       for (c in n) {
         line = ""; styled = faster = 0; pu = pv = 0; pairs = 0; nu = nv = ns = ""; nn = 0
@@ -142,6 +150,13 @@ content_section() {
       }
       printf "| every content | | | | | %d of %d | %d of %d | %.3f / %.3f |\n", all_u, all_pairs, all_v, all_pairs, all_u / all_pairs, all_v / all_pairs
     }' "$speeds" "$rows" | sort -t'|' -k2,2 | awk '/every content/ { last = $0; next } { print } END { print last }'
+}
+content_section() {
+  echo "Styles against the normal take of the same content (each styled clip against the normal clip(s)"
+  echo "of its content; speed: how fast the take travels, from the hips' path). The pooled figures above mix"
+  echo "contents, and a normal dash scores above most styled walks."
+  echo
+  content_table bandai-styles
   echo
   echo "The walks once more with the roles of the two normal walks swapped (calibrated on the short"
   echo "\`dataset-1_walk_normal_002\`, 31 frames, against the long \`_001\`, 195 frames): styled walks above the"
@@ -172,11 +187,17 @@ content_section() {
   echo "|---|---|---|"
   echo "| Bandai expressive against Bandai neutral | $(auc bandai expressive neutral 4) | $(auc bandai expressive neutral 5) |"
   echo "| the same, calibrated on several contents (expressive on all seven neutral clips, neutral on the six others) | $(auc bandai-loo expressive neutral 4) | $(auc bandai-loo expressive neutral 5) |"
+  echo "| Bandai styles against normal, calibrated on several contents (styled on all seven, normal on the six others) | $(auc bandai-styles7 others normal 4) | $(auc bandai-styles7 others normal 5) |"
   for style in $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal" { print $2 }' "$rows" | sort -u); do
     echo "| Bandai $style against normal | $(auc bandai-styles "$style" normal 4) | $(auc bandai-styles "$style" normal 5) |"
   done
   echo
   content_section
+  echo
+  echo "The same calibrated on several contents (each styled clip on all seven neutral clips, each normal"
+  echo "one on the six others): the calibration follows the motion, so a dash takes the normal dash's constant."
+  echo
+  content_table bandai-styles7
   echo
   echo "Each Bandai style clip calibrated on itself (an upper bound for an automatic calibration from the"
   echo "clip's own frames): the constant part of every style goes with the person's."
