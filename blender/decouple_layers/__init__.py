@@ -190,41 +190,59 @@ class DECOUPLE_OT_calibrate(_DecoupleOperator):
         return pipeline.calibrate(ob, [ob.decouple.calibration_action] + more, context.scene, model_path(context))
 
 
-class DECOUPLE_OT_calibration_add(bpy.types.Operator):
+class _CalibrationActionsOperator(bpy.types.Operator):
+    """Edits the active armature's list of neutral actions to calibrate on (instant, undoable)."""
+
+    bl_options = {"REGISTER", "UNDO"}
+
+    @staticmethod
+    def applies(settings):
+        raise NotImplementedError
+
+    @staticmethod
+    def edit(settings):
+        raise NotImplementedError
+
+    @classmethod
+    def poll(cls, context):
+        ob = context.object
+        return ob is not None and ob.type == "ARMATURE" and cls.applies(ob.decouple)
+
+    def execute(self, context):
+        self.edit(context.object.decouple)
+        return {"FINISHED"}
+
+
+class DECOUPLE_OT_calibration_add(_CalibrationActionsOperator):
     """Keep the chosen neutral action for the calibration and choose another (of another kind: a run, a turn)"""
 
     bl_idname = "decouple.calibration_add"
     bl_label = "Add"
-    bl_options = {"REGISTER", "UNDO"}
 
-    @classmethod
-    def poll(cls, context):
-        ob = context.object
-        return ob is not None and ob.type == "ARMATURE" and ob.decouple.calibration_action is not None
+    @staticmethod
+    def applies(settings):
+        return settings.calibration_action is not None
 
-    def execute(self, context):
-        s = context.object.decouple
-        if all(item.action != s.calibration_action for item in s.calibration_more):
-            s.calibration_more.add().action = s.calibration_action
-        s.calibration_action = None
-        return {"FINISHED"}
+    @staticmethod
+    def edit(settings):
+        if all(item.action != settings.calibration_action for item in settings.calibration_more):
+            settings.calibration_more.add().action = settings.calibration_action
+        settings.calibration_action = None
 
 
-class DECOUPLE_OT_calibration_clear(bpy.types.Operator):
+class DECOUPLE_OT_calibration_clear(_CalibrationActionsOperator):
     """Forget the actions added to the calibration"""
 
     bl_idname = "decouple.calibration_clear"
     bl_label = "Clear"
-    bl_options = {"REGISTER", "UNDO"}
 
-    @classmethod
-    def poll(cls, context):
-        ob = context.object
-        return ob is not None and ob.type == "ARMATURE" and len(ob.decouple.calibration_more) > 0
+    @staticmethod
+    def applies(settings):
+        return len(settings.calibration_more) > 0
 
-    def execute(self, context):
-        context.object.decouple.calibration_more.clear()
-        return {"FINISHED"}
+    @staticmethod
+    def edit(settings):
+        settings.calibration_more.clear()
 
 
 class DECOUPLE_OT_restore(_DecoupleOperator):

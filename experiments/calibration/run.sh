@@ -74,11 +74,12 @@ tail -n +2 "$data/bandai/styles/MANIFEST.tsv" | while IFS=$'\t' read -r file con
 done
 
 echo "== Bandai: each neutral clip scored with a calibration on the other six (walks, a run, a dash)"
+mkdir -p "$out/loo"  # loo/NAME.yaml: the calibration on every neutral clip but NAME (the styles' normal takes reuse it)
 for clip in "$data"/bandai/neutral/*.bvh; do
   others=()
   for c in "$data"/bandai/neutral/*.bvh; do [ "$c" = "$clip" ] || others+=("$c"); done
-  "$bin" calibrate "$model" "${others[@]}" -o "$out/loo.yaml" > /dev/null 2>&1
-  row bandai-loo neutral "$clip" "$out/loo.yaml"
+  "$bin" calibrate "$model" "${others[@]}" -o "$out/loo/$(basename "$clip" .bvh).yaml" > /dev/null 2>&1
+  row bandai-loo neutral "$clip" "$out/loo/$(basename "$clip" .bvh).yaml"
 done
 # ... and each expressive clip with one on all seven: several kinds of motion, which the
 # calibration follows frame by frame.
@@ -87,12 +88,7 @@ for clip in "$data"/bandai/expressive/*.bvh; do row bandai-loo expressive "$clip
 # ... and the styles likewise: each styled clip on all seven, each normal one on the six others.
 tail -n +2 "$data/bandai/styles/MANIFEST.tsv" | while IFS=$'\t' read -r file content style _; do
   actor="$out/seven.yaml"
-  if [ "$style" = normal ]; then
-    others=()
-    for c in "$data"/bandai/neutral/*.bvh; do [ "$(basename "$c")" = "$(basename "$file")" ] || others+=("$c"); done
-    "$bin" calibrate "$model" "${others[@]}" -o "$out/loo-style.yaml" > /dev/null 2>&1
-    actor="$out/loo-style.yaml"
-  fi
+  [ "$style" = normal ] && actor="$out/loo/$(basename "$file" .bvh).yaml"  # normal's are ../neutral/...
   row "bandai-styles7" "$style" "$data/bandai/styles/$file" "$actor"
 done
 

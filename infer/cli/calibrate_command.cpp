@@ -42,9 +42,8 @@ void report_calibration(const ActorCalibration& a, const std::string& out) {
   if (!a.motion_features.empty()) {
     o << "Each frame will remove the takes' own offsets, weighted by how near its motion is to each take's "
          "(the hips' mean speed in actor heights a second:";
-    for (const CalibrationTake& t : a.takes)  // hips_velocity_average, the last three motion features
-      o << " " << std::filesystem::path(t.path).filename().string() << " "
-        << fixed_text(Eigen::Vector3d(t.motion[3], t.motion[4], t.motion[5]).norm(), 2);
+    for (const CalibrationTake& t : a.takes)
+      o << " " << std::filesystem::path(t.path).filename().string() << " " << fixed_text(take_speed(t), 2);
     o << ")\n";
   }
   for (const CalibrationTake& t : a.takes)
@@ -53,14 +52,18 @@ void report_calibration(const ActorCalibration& a, const std::string& out) {
                 << " degrees from the model's prediction throughout the take, which no neutral posture is (a flipped or "
                    "mislabelled segment, or a take that is not neutral); left out of "
                 << joint << "'s offset\n";
+  // A calibration that follows the motion compares takes about their own offsets (unlike_takes).
+  const bool follows = !a.motion_features.empty();
   for (const NotNeutralTake& n : not_neutral_takes(a)) {
     const CalibrationTake& t = a.takes[n.take];
+    std::string own;
+    if (n.too_active || (follows && n.unlike_others))
+      own = "; about its own offsets " + fixed_text(t.own_activity, 2) +
+            (follows && n.unlike_others ? ", far above the other takes'" : "") +
+            (n.too_active ? ", where neutral takes stay under " + fixed_text(kMaxNeutralActivity, 2) : "");
     std::cerr << "calibrate: warning: " << t.path << " does not look neutral (activity " << fixed_text(t.activity, 2)
               << " once the offsets are removed, residual " << fixed_text(t.residual_deg, 1) << " degrees"
-              << (n.unlike_others ? ", far above the other takes'" : "")
-              << (n.too_active ? "; about its own offsets " + fixed_text(t.own_activity, 2) + ", where neutral takes stay under " +
-                                     fixed_text(kMaxNeutralActivity, 2)
-                               : std::string())
+              << (!follows && n.unlike_others ? ", far above the other takes'" : "") << own
               << "): calibrate on neutral takes only (walks, stands, turns)\n";
   }
   if (a.takes.size() == 1) std::cerr << "calibrate: note: one take; with two or more, a take unlike the others is named too\n";

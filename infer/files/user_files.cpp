@@ -5,7 +5,6 @@
 #include "core/text.h"
 
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
 
 namespace decouple {
@@ -24,6 +23,26 @@ Result<std::vector<double>> numbers_at(ConfigMap& map, const std::string& key, s
 }
 
 namespace {
+
+// Every bit of a double, for numbers read back (joint maps' saved mappings, calibrations).
+std::string exact(double v) { return shortest_text(v); }
+
+std::string exact_list(const std::vector<double>& values) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < values.size(); ++i) out += (i ? ", " : "") + exact(values[i]);
+  return out + "]";
+}
+
+std::string exact_quaternion(const Quat& q) { return exact_list({q.w(), q.x(), q.y(), q.z()}); }
+
+// A unit quaternion (w, x, y, z) from the list at `key` of `map`; errors name the file and line.
+Result<Quat> unit_quaternion_at(ConfigMap& map, const std::string& key) {
+  Result<std::vector<double>> q = numbers_at(map, key, 4);
+  if (!q) return q.status().error();
+  const Quat c(q.value()[0], q.value()[1], q.value()[2], q.value()[3]);
+  if (std::abs(c.norm() - 1.0) > 1e-6) return map.error_at(key, "is not a unit quaternion (norm " + number_text(c.norm()) + ")");
+  return c.normalized();
+}
 
 // The `mapping:` section of a joint map (joint_map_yaml writes it). Per model joint in `align`
 // and `offset` (and `end_site` where the joint ends a chain); restore() checks that they cover
@@ -96,18 +115,9 @@ Result<MapRequest> parse_joint_map(const std::string& text, const std::string& s
 }
 
 std::string joint_map_yaml(const Skeleton& model, const Skeleton& rig, const RigMapping& m, double floor, const std::string& clip) {
-  auto number = [](double v) {  // every bit of a double
-    char cell[32];
-    std::snprintf(cell, sizeof cell, "%.17g", v);
-    return std::string(cell);
-  };
-  auto numbers = [&](std::initializer_list<double> values) {
-    std::string out;
-    for (const double v : values) out += (out.empty() ? "[" : ", ") + number(v);
-    return out + "]";
-  };
-  auto quat = [&](const Quat& q) { return numbers({q.w(), q.x(), q.y(), q.z()}); };
-  auto vec = [&](const Eigen::Vector3d& v) { return numbers({v.x(), v.y(), v.z()}); };
+  const auto number = exact;
+  const auto quat = exact_quaternion;
+  auto vec = [](const Eigen::Vector3d& v) { return exact_list({v.x(), v.y(), v.z()}); };
   const FrozenMapping f = m.frozen();
   std::string y = "# The mapping of " + clip +
                   "'s rig onto the model, as `decouple map` made it from the whole clip.\n"
@@ -136,17 +146,6 @@ namespace {
 // Format 2 adds the motion keys of a calibration on several takes; 1 (one constant per joint)
 // is still written when there are none, so such files read in older versions too.
 constexpr int kActorFormat = 2;
-
-// Every bit of a double, for numbers read back.
-std::string exact(double v) { return shortest_text(v); }
-
-std::string exact_list(const std::vector<double>& values) {
-  std::string out = "[";
-  for (std::size_t i = 0; i < values.size(); ++i) out += (i ? ", " : "") + exact(values[i]);
-  return out + "]";
-}
-
-std::string exact_quaternion(const Quat& q) { return exact_list({q.w(), q.x(), q.y(), q.z()}); }
 
 // The `takes:` section: one line per take, or a block with its motion and constants.
 std::string actor_takes_yaml(const ActorCalibration& a) {
@@ -190,9 +189,8 @@ std::string actor_yaml(const ActorCalibration& a) {
   for (std::size_t j = 0; j < a.joints.size(); ++j) {
     if (!a.judged[j]) continue;
     const Quat& q = a.offset[j];
-    y += "  " + yaml_quoted(a.joints[j]) + ": {offset_deg: " + fixed_text(quat_angle(q) * kDegreesPerRadian, 3) + ", quaternion: [" +
-         exact(q.w()) + ", " + exact(q.x()) + ", " + exact(q.y()) + ", " + exact(q.z()) +
-         "], spread_deg: " + fixed_text(a.spread_deg[j], 3) + "}\n";
+    y += "  " + yaml_quoted(a.joints[j]) + ": {offset_deg: " + fixed_text(quat_angle(q) * kDegreesPerRadian, 3) +
+         ", quaternion: " + exact_quaternion(q) + ", spread_deg: " + fixed_text(a.spread_deg[j], 3) + "}\n";
   }
   if (!a.motion_features.empty()) {
     std::string names;
@@ -214,16 +212,15 @@ namespace {
 // One joint of the file's `joints:` into `a`.
 Status read_actor_joint(ConfigMap& joints, const std::string& name, int j, ActorCalibration& a) {
   ConfigMap entry = joints.map(name);
-  Result<std::vector<double>> q = numbers_at(entry, "quaternion", 4);
+  Result<Quat> q = unit_quaternion_at(entry, "quaternion");
   if (!q) return q.status();
-  const Quat c(q.value()[0], q.value()[1], q.value()[2], q.value()[3]);
-  if (std::abs(c.norm() - 1.0) > 1e-6) return entry.error_at("quaternion", "is not a unit quaternion (norm " + number_text(c.norm()) + ")");
+  const Quat c = q.value();
   const double degrees = entry.number("offset_deg", 0.0, Range::closed(0.0, 180.0), "degrees");
   // The quaternion is what is removed; an angle edited by hand without it would be ignored.
   if (std::abs(degrees - quat_angle(c) * kDegreesPerRadian) > 0.01)
     return entry.error_at("offset_deg", fixed_text(degrees, 3) + " is not the quaternion's angle (" +
                                             fixed_text(quat_angle(c) * kDegreesPerRadian, 3) + "): edit both or neither");
-  a.offset[j] = c.normalized();
+  a.offset[j] = c;
   a.spread_deg[j] = entry.number("spread_deg", 0.0, Range::closed(0.0, 180.0), "degrees");
   a.judged[j] = 1;
   return Status::success();
@@ -238,12 +235,9 @@ Status read_take_motion(ConfigMap& t, const ActorCalibration& a, CalibrationTake
   take.offset.assign(a.joints.size(), Quat::Identity());
   for (std::size_t j = 0; j < a.joints.size(); ++j) {
     if (!offsets.has(a.joints[j])) return t.error_at("offsets", "has no offset for joint " + quoted(a.joints[j]) + " of joints:");
-    Result<std::vector<double>> q = numbers_at(offsets, a.joints[j], 4);
+    Result<Quat> q = unit_quaternion_at(offsets, a.joints[j]);
     if (!q) return q.status();
-    const Quat c(q.value()[0], q.value()[1], q.value()[2], q.value()[3]);
-    if (std::abs(c.norm() - 1.0) > 1e-6)
-      return offsets.error_at(a.joints[j], "is not a unit quaternion (norm " + number_text(c.norm()) + ")");
-    take.offset[j] = c.normalized();
+    take.offset[j] = q.value();
   }
   return Status::success();
 }

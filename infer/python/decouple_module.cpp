@@ -555,8 +555,7 @@ py::dict calibrate_clips(const Model& m, const std::vector<PyClip>& clips, const
   for (const CalibrationTake& t : a.takes) {
     py::dict take_dict(py::arg("source") = t.path, py::arg("frames") = t.frames, py::arg("residual_deg") = t.residual_deg,
                        py::arg("activity") = t.activity, py::arg("left_out") = t.left_out);
-    // The hips' mean speed over the features' window (the last three motion features), per actor height a second.
-    if (follows) take_dict["speed"] = Eigen::Vector3d(t.motion[3], t.motion[4], t.motion[5]).norm();
+    if (follows) take_dict["speed"] = take_speed(t);
     takes.append(take_dict);
   }
   for (const int t : unlike) warnings.append(a.takes[t].path);

@@ -119,6 +119,11 @@ const std::vector<std::string>& actor_motion_features() {
   return names;
 }
 
+double take_speed(const CalibrationTake& take) {
+  if (take.motion.size() != actor_motion_features().size()) return 0.0;
+  return Eigen::Vector3d(take.motion[3], take.motion[4], take.motion[5]).norm();
+}
+
 ActorConstants actor_constants(const ActorCalibration& actor, const Decoupler& model) {
   ActorConstants out{actor.offset, {}};
   const std::vector<int> columns = motion_columns(model.model().features);

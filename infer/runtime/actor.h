@@ -43,6 +43,11 @@ struct CalibrationTake {
 /// walk backwards sit apart in them on any rig).
 const std::vector<std::string>& actor_motion_features();
 
+/// How fast a take of a calibration that follows the motion moves: the length of its mean
+/// hips_velocity_average (CalibrationTake::motion's last three), in actor heights a second; 0 for
+/// a take without motion.
+double take_speed(const CalibrationTake& take);
+
 /// The largest mean residual of one joint over a take that a calibration takes as posture,
 /// degrees. Of 109 neutral takes of 15 people (CMU's, HDM05's, Bandai's), every joint's take mean
 /// is under 60 degrees but three, at 130-168: a hand twisted half a turn about its bone for a

@@ -19,11 +19,12 @@ std::string ClipSplit::rig_name(int j) const {
 
 Status check_actor_size(const ActorConstants& actor, int joints, const std::string& source) {
   if (actor.empty()) return Status::success();
-  std::size_t held = actor.offset.size();  // the first size that is not the model's, if any
-  for (const std::vector<Quat>& take : actor.motion.offset)
-    if (held == static_cast<std::size_t>(joints)) held = take.size();
-  if (static_cast<int>(held) == joints) return Status::success();
-  return error_at(source, "the actor calibration holds " + std::to_string(held) + " joints, the model " + std::to_string(joints));
+  std::vector<std::size_t> sizes = {actor.offset.size()};  // the calibration's, then each take's
+  for (const std::vector<Quat>& take : actor.motion.offset) sizes.push_back(take.size());
+  for (const std::size_t held : sizes)
+    if (static_cast<int>(held) != joints)
+      return error_at(source, "the actor calibration holds " + std::to_string(held) + " joints, the model " + std::to_string(joints));
+  return Status::success();
 }
 
 namespace {
