@@ -310,6 +310,14 @@ if [ -n "$data" ] && [ -f "$bandai_walk" ] && [ -f "$mixamo" ]; then
   # ... and one that follows the motion (two takes: a walk and a run of subject 16) the same way.
   check calibrate-cmu-two-kinds 0 'Each frame will remove the takes. own offsets' "$bin" calibrate "$shipped_model" "$data/neutral/16_15.bvh" "$data/neutral/16_36.bvh" -o "$tmp/s3.yaml"
   check split-motion-actor-streamed-equals-in-memory 0 '^\| all joints \| [0-9.e+-]+ \| ([0-9.]+e-1[0-9]|0) \|' sh -c "\"$bin\" split \"$shipped_model\" \"$data/neutral/16_45.bvh\" --actor \"$tmp/s3.yaml\" --out \"$tmp/st3\" > /dev/null && \"$bin\" split \"$shipped_model\" \"$data/neutral/16_45.bvh\" --actor \"$tmp/s3.yaml\" --in-memory --out \"$tmp/st4\" > /dev/null && \"$bin\" compare \"$tmp/st3/expression.bvh\" \"$tmp/st4/expression.bvh\""
+  # A clip unlike every calibration take is told, in every way of splitting it: subject 16's run on
+  # a calibration from its walk; not its other walk, nor the run on the walk-and-run calibration.
+  check calibrate-keeps-speed 0 '16_15.bvh": \{frames: [0-9]+, .*speed: 0\.[0-9]+' sh -c "\"$bin\" calibrate \"$shipped_model\" \"$data/neutral/16_15.bvh\" -o \"$tmp/walk16.yaml\" > /dev/null 2>&1 && cat \"$tmp/walk16.yaml\""
+  check split-unlike-every-take 0 "warning: .*16_45.bvh moves at [0-9.]+ actor heights a second, unlike every take the actor was calibrated on \(0\.[0-9]+\)" "$bin" split "$shipped_model" "$data/neutral/16_45.bvh" --actor "$tmp/walk16.yaml" --out "$tmp/u1"
+  check split-in-memory-unlike-every-take 0 "warning: .*16_45.bvh moves at [0-9.]+ actor heights a second, unlike every take" "$bin" split "$shipped_model" "$data/neutral/16_45.bvh" --actor "$tmp/walk16.yaml" --in-memory --out "$tmp/u2"
+  check stream-unlike-every-take 0 "stream: warning: .*16_45.bvh moves at [0-9.]+ actor heights a second, unlike every take" sh -c "\"$bin\" stream \"$shipped_model\" \"$data/neutral/16_45.bvh\" --actor \"$tmp/walk16.yaml\" > /dev/null"
+  check split-like-a-take-no-warning 0 '^none$' sh -c "\"$bin\" split \"$shipped_model\" \"$data/neutral/16_21.bvh\" --actor \"$tmp/walk16.yaml\" --out \"$tmp/u3\" 2>&1 >/dev/null | grep -c warning | sed 's/^0$/none/'"
+  check split-like-one-of-the-takes-no-warning 0 '^none$' sh -c "\"$bin\" split \"$shipped_model\" \"$data/neutral/16_45.bvh\" --actor \"$tmp/s3.yaml\" --out \"$tmp/u4\" 2>&1 >/dev/null | grep -c warning | sed 's/^0$/none/'"
   # HDM_bd's first jog holds its left hand half a turn off for the whole take: named, and left out.
   hdm_bd="$data/hdm05/bd"
   check calibrate-leaves-out-a-flipped-segment 0 "calibrate: warning: .*HDM_bd_jogLeftCircle4StepsRstart_001_120.amc: LeftHand is more than 90 degrees" "$bin" calibrate "$shipped_model" "$hdm_bd/HDM_bd_jogLeftCircle4StepsRstart_001_120.amc" --asf "$hdm_bd/HDM_bd.asf" -o "$tmp/bd.yaml"

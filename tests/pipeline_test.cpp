@@ -309,7 +309,7 @@ TEST(ActorCalibration, OnAWalkAndARunFollowsTheKindOfMotion) {
   ASSERT_EQ(actor.motion_features, actor_motion_features());
   ASSERT_EQ(actor.takes.size(), 2u);
   ASSERT_EQ(actor.takes[0].motion.size(), actor_motion_features().size());
-  const ActorConstants follows = actor_constants(actor, model), constant{actor.offset, {}};
+  const ActorConstants follows = actor_constants(actor, model), constant{actor.offset, {}, {}};
   ASSERT_FALSE(follows.motion.empty());
   double worst_one = 0.0;  // over both takes: the mean constant sits nearer the take with more frames
   for (int k = 2; k < 4; ++k) {
@@ -341,6 +341,69 @@ TEST(ActorCalibration, OnAWalkAndARunFollowsTheKindOfMotion) {
   double differs = 0.0;
   for (std::size_t i = 0; i < a.size(); ++i) differs = std::max(differs, angle_between(a[i], b[i]));
   EXPECT_LT(differs, 1e-12);
+}
+
+// A split tells a clip that moves unlike every calibration take (issue 26: a walk calibrated on a
+// run went from 1.13 to 4.35 degrees on the subject folds): calibrated on subject 16's walk 16_15,
+// its run 16_45 warns, naming the clip and both speeds, and its walk 16_21 does not; calibrated on
+// the walk and the run 16_36, neither does. The takes' speeds survive the file.
+TEST(ActorCalibration, ASplitOfAClipUnlikeEveryTakeWarns) {
+  const std::string dir = testing::data_dir();
+  const std::vector<std::string> names = {"16_15", "16_36", "16_21", "16_45"};  // walk, run; another walk, run
+  std::vector<Clip> takes;
+  for (const std::string& n : names) {
+    Result<Clip> c = read_bvh(dir + "/neutral/" + n + ".bvh");
+    if (!c.ok() && testing::data_is_optional()) GTEST_SKIP() << c.message();
+    ASSERT_TRUE(c.ok()) << c.message();
+    takes.push_back(std::move(c).value());
+  }
+  const Decoupler model = shipped_model();
+  const SplitSettings plain{{}, false, {}};
+  auto file_of = [&](const std::vector<int>& on, const std::string& name) {
+    std::vector<ClipSplit> s;
+    std::vector<std::string> paths;
+    for (const int k : on) s.push_back(split_whole_clip(model, takes[k], {}, plain, names[k]).value()), paths.push_back(names[k]);
+    const ActorCalibration a = calibrate_actor(model, s, paths, ActivityFilter{}).value();
+    const std::string path = testing::temp_path(name);
+    EXPECT_TRUE(write_file_atomically(path, actor_yaml(a)).ok());
+    const ActorCalibration read = read_actor(path).value();
+    for (std::size_t t = 0; t < a.takes.size(); ++t) {
+      EXPECT_GT(a.takes[t].speed, 0.0);
+      EXPECT_NEAR(read.takes[t].speed, a.takes[t].speed, 1e-4) << "the file keeps each take's speed";
+    }
+    return path;
+  };
+  auto warning = [&](const std::string& actor, int k) {
+    std::string said;
+    const Result<ClipSplit> s =
+        split_with_actor(model, takes[k], {}, actor, plain, names[k], [&](const std::string& line) { said += line; });
+    EXPECT_TRUE(s.ok()) << s.message();
+    return said;
+  };
+  const std::string walk = file_of({0}, "actor-walk.yaml"), both = file_of({0, 1}, "actor-walk-run.yaml");
+  const std::string run_on_walk = warning(walk, 3);
+  EXPECT_NE(run_on_walk.find("16_45 moves at "), std::string::npos) << run_on_walk;
+  EXPECT_NE(run_on_walk.find("unlike every take"), std::string::npos) << run_on_walk;
+  EXPECT_EQ(warning(walk, 2), "") << "a walk calibrated on a walk";
+  EXPECT_EQ(warning(both, 3), "") << "a run calibrated on a walk and a run";
+  EXPECT_EQ(warning(both, 2), "") << "a walk calibrated on a walk and a run";
+}
+
+// Unlike means apart by both the ratio and the margin, from every take.
+TEST(ActorCalibration, UnlikeEveryTakeNeedsTheRatioAndTheMarginFromEach) {
+  ActorConstants actor;
+  actor.offset = {Quat::Identity()};
+  actor.take_speeds = {0.8};
+  EXPECT_EQ(unlike_every_take(actor, 1.5), "");  // within the ratio
+  EXPECT_NE(unlike_every_take(actor, 1.7), "");  // 2.1 times and 0.9 faster
+  EXPECT_NE(unlike_every_take(actor, 0.3), "");  // 2.7 times slower, by 0.5
+  actor.take_speeds = {0.1};
+  EXPECT_EQ(unlike_every_take(actor, 0.3), "") << "three times, but within the margin: both stand";
+  actor.take_speeds = {0.8, 2.0};
+  EXPECT_EQ(unlike_every_take(actor, 3.5), "") << "like the second take";
+  EXPECT_NE(unlike_every_take(actor, 4.5).find("(0.80, 2.00)"), std::string::npos) << "names every take's speed";
+  actor.take_speeds = {};
+  EXPECT_EQ(unlike_every_take(actor, 4.0), "") << "speeds not known";
 }
 
 // The blend itself: a frame at a take's motion takes that take's constants, one between two takes

@@ -936,6 +936,11 @@ TEST(CrossValidation, EveryPersonIsHeldOutOnceAndScoredByAModelThatNeverSawThem)
       EXPECT_NE(on, clip.at("clip").get<std::string>()) << "a clip calibrated on itself";
       EXPECT_EQ(clip_subject(on), subject) << "calibrated on another person";
       EXPECT_TRUE(clip.at("e_calibrated_deg").is_number());
+      // The clip that moves most like it: another of the same person's, never itself.
+      const std::string alike = clip.at("calibrated_on_alike").get<std::string>();
+      EXPECT_NE(alike, clip.at("clip").get<std::string>()) << "a clip calibrated on itself";
+      EXPECT_EQ(clip_subject(alike), subject) << "calibrated on another person";
+      EXPECT_TRUE(clip.at("e_calibrated_alike_deg").is_number());
     }
   }
   EXPECT_EQ(held_out, (std::multiset<std::string>{"02", "06", "07", "08"}));
@@ -950,6 +955,8 @@ TEST(CrossValidation, EveryPersonIsHeldOutOnceAndScoredByAModelThatNeverSawThem)
         // 06 has one neutral clip: calibrated on every other one is calibrated on it.
         EXPECT_EQ(clip.at("calibrated_on_every"), 1);
         EXPECT_EQ(clip.at("e_calibrated_every_deg"), clip.at("e_calibrated_deg"));
+        EXPECT_EQ(clip.at("calibrated_on_alike"), clip.at("calibrated_on"));
+        EXPECT_EQ(clip.at("e_calibrated_alike_deg"), clip.at("e_calibrated_deg"));
       }
   EXPECT_TRUE(expressive);
   EXPECT_TRUE(j.at("pooled").at("auc").is_number());
@@ -973,6 +980,7 @@ TEST(CrossValidation, EveryPersonIsHeldOutOnceAndScoredByAModelThatNeverSawThem)
   }
   EXPECT_NEAR(sum / static_cast<double>(joints.size()), j.at("pooled").at("neutral_e_deg").get<double>(), 1e-9);
   EXPECT_TRUE(j.at("calibrated_on_every_other_take").at("neutral_e_calibrated_deg").is_number());
+  EXPECT_TRUE(j.at("calibrated_on_the_most_alike_take").at("neutral_e_calibrated_deg").is_number());
   // With the fingers' posture the model's: scored beside, never below the default's, which takes
   // each clip's own.
   EXPECT_TRUE(j.at("finger_posture_model").at("neutral_e_deg").is_number());

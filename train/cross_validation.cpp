@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <map>
 #include <random>
@@ -89,9 +90,24 @@ double e_again(const ClipSplit& split, const ActorConstants& actor, bool finger_
   return mean_expression_deg(s);
 }
 
+// The index in `candidates` (not `self`) whose motion is nearest `motion[self]` (Euclidean, actor
+// heights a second; the first of equals), -1 when there is none.
+int most_alike(const std::vector<std::vector<double>>& motion, const std::vector<int>& candidates, int self) {
+  int best = -1;
+  double best_d2 = 0.0;
+  for (const int k : candidates) {
+    if (k == self) continue;
+    double d2 = 0.0;
+    for (std::size_t i = 0; i < motion[self].size() && i < motion[k].size(); ++i) d2 += std::pow(motion[self][i] - motion[k][i], 2);
+    if (best < 0 || d2 < best_d2) best = k, best_d2 = d2;
+  }
+  return best;
+}
+
 // Scores `clips` with the fold's model: each split as it is, then with a calibration of its person
 // from another of their held-out neutral clips (the next one in order for a neutral clip, the first
-// for an expressive one), never from the clip scored, and from every other one.
+// for an expressive one), never from the clip scored; from the one that moves most like it; and
+// from every other one.
 void score_clips(const ExperimentConfig& c, const std::string& run, std::vector<CvClip>& clips,
                  const std::function<void(const std::string&)>& log) {
   const Decoupler model = value_or_throw(Decoupler::load(run + "/model.dcm"));
@@ -103,6 +119,11 @@ void score_clips(const ExperimentConfig& c, const std::string& run, std::vector<
     clip.e_deg = mean_expression_deg(splits.back());
     clip.joints = joint_expression_deg(splits.back());
     clip.e_finger_model_deg = e_again(splits.back(), {}, false, clip.source);
+  }
+  std::vector<std::vector<double>> motion;
+  for (std::size_t i = 0; i < splits.size(); ++i) {
+    motion.push_back(take_motion(splits[i], model));
+    clips[i].speed = motion_speed(motion.back());
   }
   std::map<std::string, std::vector<int>> neutral_of;  // a person's neutral clips, in order
   for (int i = 0; i < static_cast<int>(clips.size()); ++i)
@@ -127,6 +148,9 @@ void score_clips(const ExperimentConfig& c, const std::string& run, std::vector<
     clips[i].e_calibrated_deg = e_again(splits[i], offset, true, clips[i].source, &clips[i].joints_calibrated);
     clips[i].e_finger_model_calibrated_deg = e_again(splits[i], offset, false, clips[i].source);
     clips[i].calibrated_on = clips[other].source;
+    const int alike = most_alike(motion, own, i);
+    clips[i].e_calibrated_alike_deg = e_again(splits[i], actor_constants(calibration({alike}), model), true, clips[i].source);
+    clips[i].calibrated_on_alike = clips[alike].source;
     // Calibrated on every other neutral clip of the person (all of them for an expressive clip):
     // what a user who calibrates on several takes gets, following the motion when there are two
     // or more (runtime/actor_constants.h).
@@ -173,6 +197,11 @@ CvScore cv_score(const std::vector<CvClip>& clips) {
 
 std::vector<CvClip> with_calibration_on_every_other_take(std::vector<CvClip> clips) {
   for (CvClip& c : clips) c.e_calibrated_deg = c.e_calibrated_every_deg;
+  return clips;
+}
+
+std::vector<CvClip> with_calibration_on_the_most_alike_take(std::vector<CvClip> clips) {
+  for (CvClip& c : clips) c.e_calibrated_deg = c.e_calibrated_alike_deg;
   return clips;
 }
 
@@ -251,6 +280,15 @@ std::vector<CvClip> pooled(const std::vector<CvFold>& folds) {
   return all;
 }
 
+// What `folds` show calibrated, for another way of calibrating (with_calibration_on_...).
+nlohmann::ordered_json calibrated_json(const std::vector<CvFold>& folds) {
+  const CvScore s = cv_score(pooled(folds));
+  return {{"calibrated_neutral_clips", s.calibrated},
+          {"neutral_e_calibrated_deg", optional_number(s.neutral_e_calibrated_deg)},
+          {"auc_calibrated", optional_number(s.auc_calibrated)},
+          {"auc_within_folds_calibrated", optional_number(within_fold_auc(folds).second)}};
+}
+
 // Per fold, the mean E* of held-out neutral clips with and without calibration, and of the
 // expressive ones, against the fold.
 Status plot_cv(const std::vector<CvFold>& folds, const std::string& png, const std::string& gnuplot) {
@@ -288,9 +326,12 @@ std::string cv_json(const std::vector<CvFold>& folds, int planned, const std::st
       clips.push_back({{"clip", c.source},
                        {"subject", c.subject},
                        {"expressive", c.expressive},
+                       {"speed", c.speed},
                        {"e_deg", c.e_deg},
                        {"e_calibrated_deg", optional_number(c.e_calibrated_deg)},
                        {"calibrated_on", c.calibrated_on},
+                       {"e_calibrated_alike_deg", optional_number(c.e_calibrated_alike_deg)},
+                       {"calibrated_on_alike", c.calibrated_on_alike},
                        {"e_calibrated_every_deg", optional_number(c.e_calibrated_every_deg)},
                        {"calibrated_on_every", c.calibrated_on_every},
                        {"e_finger_model_deg", c.e_finger_model_deg},
@@ -319,12 +360,8 @@ std::string cv_json(const std::vector<CvFold>& folds, int planned, const std::st
   const auto [model_within, model_within_calibrated] = within_fold_auc(model);
   out["finger_posture_model"]["auc_within_folds"] = optional_number(model_within);
   out["finger_posture_model"]["auc_within_folds_calibrated"] = optional_number(model_within_calibrated);
-  const std::vector<CvFold> every = with_clips(folds, with_calibration_on_every_other_take);
-  const CvScore e = cv_score(pooled(every));
-  out["calibrated_on_every_other_take"] = {{"calibrated_neutral_clips", e.calibrated},
-                                           {"neutral_e_calibrated_deg", optional_number(e.neutral_e_calibrated_deg)},
-                                           {"auc_calibrated", optional_number(e.auc_calibrated)},
-                                           {"auc_within_folds_calibrated", optional_number(within_fold_auc(every).second)}};
+  out["calibrated_on_the_most_alike_take"] = calibrated_json(with_clips(folds, with_calibration_on_the_most_alike_take));
+  out["calibrated_on_every_other_take"] = calibrated_json(with_clips(folds, with_calibration_on_every_other_take));
   return out.dump(2) + "\n";
 }
 
@@ -368,6 +405,13 @@ std::string cv_markdown(const std::vector<CvFold>& folds, const std::string& con
       shown(t.neutral_e_deg, 2) + ", calibrated " + shown(t.neutral_e_calibrated_deg, 2) + "; AUC within folds " +
       shown(model_within.first, 3) + ", calibrated " + shown(model_within.second, 3) + "; pooled " + shown(t.auc, 3) + ", calibrated " +
       shown(t.auc_calibrated, 3) + ".\n";
+  const std::vector<CvFold> alike = with_clips(folds, with_calibration_on_the_most_alike_take);
+  const CvScore a = cv_score(pooled(alike));
+  md +=
+      "\nCalibrated on the other neutral clip of the person that moves most like the clip scored (the nearest mean of the "
+      "hips' velocity features) instead of the next one in order: mean E* " +
+      shown(a.neutral_e_calibrated_deg, 2) + " (" + std::to_string(a.calibrated) + " clips); AUC within folds " +
+      shown(within_fold_auc(alike).second, 3) + ", pooled " + shown(a.auc_calibrated, 3) + ".\n";
   const std::vector<CvFold> every = with_clips(folds, with_calibration_on_every_other_take);
   const CvScore e = cv_score(pooled(every));
   md +=

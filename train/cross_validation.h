@@ -28,6 +28,7 @@ struct CvClip {
   std::string source;   ///< its file
   std::string subject;  ///< clip_subject(source)
   bool expressive = false;
+  double speed = 0.0;              ///< how fast it moves: motion_speed of its take_motion (runtime/actor.h), actor heights a second
   double e_deg = 0.0;              ///< mean_expression_deg of its split (runtime/clip_split.h)
   double e_calibrated_deg = -1;    ///< the same with the calibration, or -1 when its person has no other neutral clip
   std::string calibrated_on = {};  ///< the neutral clip the calibration was made from ("" without one)
@@ -36,6 +37,11 @@ struct CvClip {
   /// that was; -1 and 0 without one.
   double e_calibrated_every_deg = -1;
   int calibrated_on_every = 0;
+  /// e_calibrated_deg with a calibration from the other held-out neutral clip of the person that
+  /// moves most like this one (nearest take_motion: what a user told to calibrate on takes like the
+  /// ones they split does with one take), and that clip; -1 and "" without one.
+  double e_calibrated_alike_deg = -1;
+  std::string calibrated_on_alike = {};
   /// Per joint (joint_expression_deg): E* in degrees as it is and calibrated (empty without one).
   std::vector<std::pair<std::string, double>> joints = {}, joints_calibrated = {};
   /// e_deg and e_calibrated_deg with the fingers' posture the model's prediction (`--finger-posture
@@ -45,6 +51,9 @@ struct CvClip {
 
 /// `clips` with e_calibrated_deg their e_calibrated_every_deg, so cv_score and the AUCs read it.
 std::vector<CvClip> with_calibration_on_every_other_take(std::vector<CvClip> clips);
+
+/// `clips` with e_calibrated_deg their e_calibrated_alike_deg, so cv_score and the AUCs read it.
+std::vector<CvClip> with_calibration_on_the_most_alike_take(std::vector<CvClip> clips);
 
 /// `clips` scored as with `--finger-posture model`: each clip's e_deg and e_calibrated_deg are its
 /// e_finger_model_deg and e_finger_model_calibrated_deg, so cv_score and the AUCs read them.

@@ -21,6 +21,8 @@ if "bpy" in locals():  # Blender's script reload: pick up edited submodules
     for _m in (quats, rig, layers, pipeline):
         importlib.reload(_m)
 
+import warnings
+
 import bpy
 
 from . import layers, pipeline, rig
@@ -108,7 +110,10 @@ class _DecoupleOperator(bpy.types.Operator):
         wm = context.window_manager
         wm.progress_begin(0, 100)
         try:
-            message = self.run(context, lambda fraction: wm.progress_update(int(100 * fraction)))
+            # The module's warnings (a clip unlike every calibration take) go to the status bar too.
+            with warnings.catch_warnings(record=True) as said:
+                warnings.simplefilter("always", UserWarning)
+                message = self.run(context, lambda fraction: wm.progress_update(int(100 * fraction)))
         except rig.RigError as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
@@ -120,6 +125,8 @@ class _DecoupleOperator(bpy.types.Operator):
             return {"CANCELLED"}
         finally:
             wm.progress_end()
+        for w in said:
+            self.report({"WARNING"}, str(w.message))
         self.report({"INFO"}, message)
         return {"FINISHED"}
 

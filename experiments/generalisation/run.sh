@@ -113,23 +113,33 @@ fi
       seed=${seed#+seed-}
       jq -r --arg seed "${seed:-1}" '[$seed, ([.per_fold[] | select(.score.auc != null and .score.auc >= 0)] | length),
         .pooled.neutral_e_deg, .pooled.neutral_e_calibrated_deg, .pooled.auc_within_folds, .pooled.auc_within_folds_calibrated, .pooled.auc,
+        (.calibrated_on_the_most_alike_take.neutral_e_calibrated_deg // -1), (.calibrated_on_the_most_alike_take.auc_within_folds_calibrated // -1),
         .calibrated_on_every_other_take.neutral_e_calibrated_deg, .calibrated_on_every_other_take.auc_within_folds_calibrated] | @tsv' "$cv"
-    done | awk -F'\t' -v recipe="$1" '{ printf "| %s | %s | %d | %.2f | %.2f | %.3f | %.3f | %.3f | %.2f | %.3f |\n", recipe, $1, $2, $3, $4, $5, $6, $7, $8, $9; n++
-        for (i = 3; i <= 9; i++) { s[i] += $i; if (n == 1 || $i < lo[i]) lo[i] = $i; if (n == 1 || $i > hi[i]) hi[i] = $i } }
+    done | awk -F'\t' -v recipe="$1" '
+      # Columns 3-11 with their decimals; "-" for a figure the draw did not measure (-1: cv.json from before it).
+      function cell(v, i) { return v < 0 ? "-" : sprintf(i == 3 || i == 4 || i == 8 || i == 10 ? "%.2f" : "%.3f", v) }
+      { row = "| " recipe " | " $1 " | " $2; for (i = 3; i <= 11; i++) row = row " | " cell($i, i); print row " |"; n++
+        for (i = 3; i <= 11; i++) { if ($i < 0) missing[i] = 1; s[i] += $i; if (n == 1 || $i < lo[i]) lo[i] = $i; if (n == 1 || $i > hi[i]) hi[i] = $i } }
       END { if (n < 2) exit
-        printf "| %s | **mean of %d** | | **%.2f** | **%.2f** | **%.3f** | **%.3f** | **%.3f** | **%.2f** | **%.3f** |\n", recipe, n, s[3] / n, s[4] / n, s[5] / n, s[6] / n, s[7] / n, s[8] / n, s[9] / n
-        printf "| %s | range | | %.2f-%.2f | %.2f-%.2f | %.3f-%.3f | %.3f-%.3f | %.3f-%.3f | %.2f-%.2f | %.3f-%.3f |\n", recipe, lo[3], hi[3], lo[4], hi[4], lo[5], hi[5], lo[6], hi[6], lo[7], hi[7], lo[8], hi[8], lo[9], hi[9] }'
+        mean = "| " recipe " | **mean of " n "** |"; range = "| " recipe " | range |"
+        for (i = 3; i <= 11; i++) {
+          mean = mean " | " (missing[i] ? "-" : "**" cell(s[i] / n, i) "**")
+          range = range " | " (missing[i] ? "-" : cell(lo[i], i) "-" cell(hi[i], i)) }
+        print mean " |"; print range " |" }'
   }
   if compgen -G "runs/generalisation/mirror+seed-*-cv/cv.json" > /dev/null; then
     echo
     echo "Draws of the folds (\`run.sh RECIPE+seed-N\`: the seed that deals the 14 people into 4 folds and starts"
     echo "training; seed 1 is the rows above). Only 05, 06 and 49 have expressive clips, so which folds hold both kinds,"
-    echo "and with it the AUC within folds, changes with the draw. Calibrated: on one other neutral clip of the person;"
-    echo "on every other: all their other neutral clips, the calibration following the motion (each frame the constants"
-    echo "of the takes it moves like, \`decouple calibrate\` on several takes), all of them for an expressive clip:"
+    echo "and with it the AUC within folds, changes with the draw. Calibrated: on one other neutral clip of the person"
+    echo "(the next in order; the first for an expressive clip); on the most alike: on the other neutral clip whose mean"
+    echo "hips' velocity features are nearest the scored clip's (one take, chosen as the README tells a user: like the"
+    echo "takes they split); on every other: all their other neutral clips, the calibration following the motion (each"
+    echo "frame the constants of the takes it moves like, \`decouple calibrate\` on several takes), all of them for an"
+    echo "expressive clip. \"-\": a draw scored before that column existed:"
     echo
-    echo "| recipe | seed | folds with both kinds | mean E* | calibrated | AUC within folds | calibrated | AUC pooled | calibrated on every other | AUC within folds |"
-    echo "|---|---|---|---|---|---|---|---|---|---|"
+    echo "| recipe | seed | folds with both kinds | mean E* | calibrated | AUC within folds | calibrated | AUC pooled | calibrated on the most alike | AUC within folds | calibrated on every other | AUC within folds |"
+    echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
     for recipe in mirror mirror+correlation-100; do draws "$recipe"; done
   fi
   if [ -f "$base" ] && jq -e '.finger_posture_model' "$base" > /dev/null; then

@@ -42,8 +42,7 @@ void report_calibration(const ActorCalibration& a, const std::string& out) {
   if (!a.motion_features.empty()) {
     o << "Each frame will remove the takes' own offsets, weighted by how near its motion is to each take's "
          "(the hips' mean speed in actor heights a second:";
-    for (const CalibrationTake& t : a.takes)
-      o << " " << std::filesystem::path(t.path).filename().string() << " " << fixed_text(take_speed(t), 2);
+    for (const CalibrationTake& t : a.takes) o << " " << std::filesystem::path(t.path).filename().string() << " " << fixed_text(t.speed, 2);
     o << ")\n";
   }
   for (const CalibrationTake& t : a.takes)

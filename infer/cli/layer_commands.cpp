@@ -157,7 +157,7 @@ Result<ClipSplit> split_clip_on(const Model& m, Clip clip, const std::string& pa
                                 bool foot_fix = false) {
   SplitSettings settings{o.filter(), foot_fix, {}};
   settings.finger_posture_from_take = o.finger_posture_from_take();
-  return split_with_actor(m.decoupler, std::move(clip), m.request, actor, settings, path);
+  return split_with_actor(m.decoupler, std::move(clip), m.request, actor, settings, path, o.read.warn);
 }
 
 Result<ClipSplit> load_and_split(const ModelOptions& o, const std::string& path) {
@@ -233,6 +233,8 @@ Status split_streaming(const SplitOptions& o, const Decoupler& model, BvhFileRea
   Result<TakeSplit> split = split_take(model, take, options, files);
   if (!split) return split.status();
   DECOUPLE_RETURN_IF_ERROR(folder.commit());
+  const std::string unlike = unlike_every_take(options.actor, split.value().speed);
+  if (!unlike.empty() && o.read.warn) o.read.warn(o.clip + " " + unlike);
   std::cout << split_report(split.value().activity, o, split.value().frames, split.value().floor_height);
   return Status::success();
 }

@@ -6,6 +6,7 @@
 #include "core/file_io.h"
 #include "core/text.h"
 #include "motion/bvh.h"
+#include "runtime/actor.h"
 #include "runtime/decoupler.h"
 #include "runtime/foot_fix.h"
 #include "runtime/live_session.h"
@@ -244,8 +245,10 @@ Status run_stream(const StreamOptions& o) {
   options.actor = std::move(actor).value();
   options.finger_posture_from_take = o.finger_posture_from_take();
   // Each frame is flushed as it is made: a live consumer waits for it.
+  MotionMean motion(d.value().model().features);
   auto write_frame = [&](const LiveFrame& f) {
     std::cout << writer.line(mechanics ? f.mechanics : f.expression, f.translations) << std::flush;
+    motion.add(f.features);
   };
   Result<LiveSession> session = LiveSession::create(d.value(), skeleton, frame_time, std::move(mapping), options, write_frame, source);
   if (!session) return session.status();
@@ -288,6 +291,8 @@ Status run_stream(const StreamOptions& o) {
   const Status read = all_frames();
   const long written_frames = live.frames_in();
   live.finish();
+  if (const std::string unlike = unlike_every_take(options.actor, motion.speed()); !unlike.empty())
+    std::cerr << "stream: warning: " << source << " " << unlike << '\n';
   if (const Status written = output_status(); !written.ok()) return read.ok() ? written : read;
   if (written_frames != header.value().frames) DECOUPLE_RETURN_IF_ERROR(correct_frame_count(frames_field, written_frames));
   return read;

@@ -154,6 +154,7 @@ std::string actor_takes_yaml(const ActorCalibration& a) {
   for (const CalibrationTake& t : a.takes) {
     y += "  " + yaml_quoted(t.path) + ": {frames: " + std::to_string(t.frames) + ", residual_deg: " + fixed_text(t.residual_deg, 3) +
          ", activity: " + fixed_text(t.activity, 4);
+    if (t.speed >= 0) y += ", speed: " + fixed_text(t.speed, 4);
     if (!t.left_out.empty()) {
       y += ", left_out: [";
       for (std::size_t k = 0; k < t.left_out.size(); ++k) y += (k ? ", " : "") + yaml_quoted(t.left_out[k]);
@@ -202,6 +203,7 @@ std::string actor_yaml(const ActorCalibration& a) {
          names + "]\nmotion_scale: " + exact_list(a.motion_scale) + "\n";
   }
   y += "# per take: its frames, and its mean residual (degrees) and activity once the offsets are removed;\n"
+       "# speed: how fast it moves (the hips, actor heights a second), so a split of a clip unlike every take warns;\n"
        "# left_out: joints whose frames of this take were not used (a mean residual past " +
        fixed_text(kMaxPostureDeg, 0) + " degrees: a flipped segment, not a posture)\ntakes:\n";
   return y + actor_takes_yaml(a);
@@ -291,6 +293,11 @@ Result<ActorCalibration> parse_actor(const std::string& text, const std::string&
                        t.number("residual_deg", 0.0, Range::closed(0, 180)), t.number("activity", 0.0, Range::closed(0, 1)),
                        t.has("left_out") ? t.text_list("left_out") : std::vector<std::string>{}});
     if (!a.motion_features.empty()) DECOUPLE_RETURN_IF_ERROR(read_take_motion(t, a, a.takes.back()));
+    CalibrationTake& read = a.takes.back();
+    if (t.has("speed"))
+      read.speed = t.number("speed", 0.0, Range::closed(0, 100), "actor heights a second");
+    else if (!read.motion.empty())
+      read.speed = motion_speed(read.motion);  // a file from before speeds were kept
   }
   if (!a.motion_features.empty() && a.takes.size() < 2)
     return config.error_at("motion_features", "a calibration that follows the motion needs two or more takes");
@@ -325,11 +332,16 @@ Result<ActorConstants> load_actor(const std::string& path, const Decoupler& mode
 }
 
 Result<ClipSplit> split_with_actor(const Decoupler& model, Clip input, const MapRequest& request, const std::string& actor,
-                                   SplitSettings settings, const std::string& source) {
+                                   SplitSettings settings, const std::string& source, const std::function<void(const std::string&)>& warn) {
   Result<ActorConstants> constants = load_actor(actor, model, input.skeleton, source);
   if (!constants) return constants.status().error();
   settings.actor = std::move(constants).value();
-  return split_whole_clip(model, std::move(input), request, settings, source);
+  Result<ClipSplit> split = split_whole_clip(model, std::move(input), request, settings, source);
+  if (split && warn) {
+    const std::string unlike = unlike_every_take(settings.actor, motion_speed(take_motion(split.value(), model)));
+    if (!unlike.empty()) warn(source + " " + unlike);
+  }
+  return split;
 }
 
 }  // namespace decouple

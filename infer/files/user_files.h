@@ -7,6 +7,7 @@
 #include "runtime/actor.h"
 #include "runtime/decoupler.h"
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -40,9 +41,12 @@ Result<ActorCalibration> parse_actor(const std::string& text, const std::string&
 Result<ActorConstants> load_actor(const std::string& path, const Decoupler& model, const Skeleton& rig, const std::string& clip);
 
 /// split_whole_clip with the performer's calibration file `actor` ("" for none) read and checked
-/// for `input`'s rig (load_actor); `settings.actor` is replaced by the file's constants.
+/// for `input`'s rig (load_actor); `settings.actor` is replaced by the file's constants. When the
+/// clip moves unlike every calibration take (unlike_every_take), `warn` (if set) gets one line
+/// naming `source`.
 Result<ClipSplit> split_with_actor(const Decoupler& model, Clip input, const MapRequest& request, const std::string& actor,
-                                   SplitSettings settings, const std::string& source);
+                                   SplitSettings settings, const std::string& source,
+                                   const std::function<void(const std::string&)>& warn = nullptr);
 
 /// `count` finite numbers from the YAML list at `key` of `map`; errors name the file and line.
 Result<std::vector<double>> numbers_at(ConfigMap& map, const std::string& key, std::size_t count);

@@ -183,7 +183,13 @@ ClipSplit split_of(const Model& m, const Clip& clip, const std::string& actor, b
                    const ActivityFilter& filter, const std::string& source, const std::string& finger_posture) {
   SplitSettings settings{filter, foot_fix, {}};
   settings.finger_posture_from_take = finger_posture_from_take(finger_posture);
-  return take(split_with_actor(m.decoupler, clip, request, actor, settings, source));
+  // A clip unlike every calibration take is a Python UserWarning; the split runs without the
+  // interpreter's lock, which the warning needs.
+  auto warn = [](const std::string& line) {
+    py::gil_scoped_acquire held;
+    if (PyErr_WarnEx(PyExc_UserWarning, line.c_str(), 1) < 0) throw py::error_already_set();
+  };
+  return take(split_with_actor(m.decoupler, clip, request, actor, settings, source, warn));
 }
 
 // A live session for Python: frames pushed one at a time, each frame's layers returned as soon as
@@ -555,7 +561,7 @@ py::dict calibrate_clips(const Model& m, const std::vector<PyClip>& clips, const
   for (const CalibrationTake& t : a.takes) {
     py::dict take_dict(py::arg("source") = t.path, py::arg("frames") = t.frames, py::arg("residual_deg") = t.residual_deg,
                        py::arg("activity") = t.activity, py::arg("left_out") = t.left_out);
-    if (follows) take_dict["speed"] = take_speed(t);
+    if (t.speed >= 0) take_dict["speed"] = t.speed;
     takes.append(take_dict);
   }
   for (const int t : unlike) warnings.append(a.takes[t].path);

@@ -59,17 +59,14 @@ double activity_sum(const ActivityFilter& filter, const std::vector<double>& ang
   return sum;
 }
 
-// The feature indices of actor_motion_features() in `settings`' vector; empty when the model
-// lacks any of them.
-std::vector<int> motion_columns(const FeatureSettings& settings) {
-  const std::vector<std::string> names = settings.names();
-  std::vector<int> out;
-  for (const std::string& f : actor_motion_features()) {
-    const auto at = std::find(names.begin(), names.end(), f);
-    if (at == names.end()) return {};
-    out.push_back(static_cast<int>(at - names.begin()));
-  }
-  return out;
+// The mean of the feature columns `columns` over `frames` of `features`.
+std::vector<double> column_means(const ClipFeatures& features, const std::vector<int>& frames, const std::vector<int>& columns) {
+  std::vector<double> mean(columns.size(), 0.0);
+  for (const int f : frames)
+    for (std::size_t i = 0; i < columns.size(); ++i)
+      mean[i] += features.values[static_cast<std::size_t>(f) * features.dimension + columns[i]];
+  for (double& m : mean) m /= static_cast<double>(std::max<std::size_t>(1, frames.size()));
+  return mean;
 }
 
 // A calibration on several takes keyed by their motion: each take's mean of the motion features
@@ -79,25 +76,22 @@ std::vector<int> motion_columns(const FeatureSettings& settings) {
 void add_motion_keys(ActorCalibration& a, const std::vector<const ClipSplit*>& splits, const std::vector<std::vector<int>>& frames,
                      const std::vector<std::vector<Quat>>& own, const FeatureSettings& settings) {
   constexpr double kMinMotionScale = 0.01;  // 1/s per actor height: 1.7 cm/s for a person of 1.7 m
-  const std::vector<int> columns = motion_columns(settings);
+  const std::vector<int> columns = actor_motion_columns(settings);
   if (splits.size() < 2 || columns.empty()) return;
   const std::size_t k = columns.size();
   std::vector<double> sum(k, 0.0), squares(k, 0.0);
   long count = 0;
   for (std::size_t t = 0; t < splits.size(); ++t) {
     const ClipFeatures& features = splits[t]->features;
-    std::vector<double> mean(k, 0.0);
     for (const int f : frames[t])
       for (std::size_t i = 0; i < k; ++i) {
         const double x = features.values[static_cast<std::size_t>(f) * features.dimension + columns[i]];
-        mean[i] += x;
         sum[i] += x;
         squares[i] += x * x;
       }
-    for (double& m : mean) m /= static_cast<double>(std::max<std::size_t>(1, frames[t].size()));
     count += static_cast<long>(frames[t].size());
     CalibrationTake& take = a.takes[t];
-    take.motion = mean;
+    take.motion = column_means(features, frames[t], columns);
     take.offset = own[t];
     for (const std::string& name : take.left_out) {
       const auto j = static_cast<std::size_t>(std::find(a.joints.begin(), a.joints.end(), name) - a.joints.begin());
@@ -119,14 +113,41 @@ const std::vector<std::string>& actor_motion_features() {
   return names;
 }
 
-double take_speed(const CalibrationTake& take) {
-  if (take.motion.size() != actor_motion_features().size()) return 0.0;
-  return Eigen::Vector3d(take.motion[3], take.motion[4], take.motion[5]).norm();
+std::vector<int> actor_motion_columns(const FeatureSettings& settings) {
+  const std::vector<std::string> names = settings.names();
+  std::vector<int> out;
+  for (const std::string& f : actor_motion_features()) {
+    const auto at = std::find(names.begin(), names.end(), f);
+    if (at == names.end()) return {};
+    out.push_back(static_cast<int>(at - names.begin()));
+  }
+  return out;
+}
+
+double MotionMean::speed() const {
+  std::vector<double> mean = sum_;
+  for (double& m : mean) m /= static_cast<double>(std::max(1L, frames_));
+  return motion_speed(mean);
+}
+
+std::vector<double> take_motion(const ClipSplit& split, const Decoupler& model) {
+  const std::vector<int> columns = actor_motion_columns(model.model().features);
+  if (columns.empty()) return {};
+  std::vector<int> frames(static_cast<std::size_t>(split.features.frames));
+  for (std::size_t f = 0; f < frames.size(); ++f) frames[f] = static_cast<int>(f);
+  return column_means(split.features, frames, columns);
+}
+
+double motion_speed(const std::vector<double>& motion) {
+  if (motion.size() != actor_motion_features().size()) return 0.0;
+  return Eigen::Vector3d(motion[3], motion[4], motion[5]).norm();
 }
 
 ActorConstants actor_constants(const ActorCalibration& actor, const Decoupler& model) {
-  ActorConstants out{actor.offset, {}};
-  const std::vector<int> columns = motion_columns(model.model().features);
+  ActorConstants out{actor.offset, {}, {}};
+  for (const CalibrationTake& t : actor.takes) out.take_speeds.push_back(t.speed);
+  if (std::any_of(actor.takes.begin(), actor.takes.end(), [](const CalibrationTake& t) { return t.speed < 0; })) out.take_speeds.clear();
+  const std::vector<int> columns = actor_motion_columns(model.model().features);
   if (actor.motion_features != actor_motion_features() || columns.empty()) return out;
   out.motion.columns = columns;
   out.motion.scale = actor.motion_scale;
@@ -201,6 +222,9 @@ Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vect
     take.activity = activity_sum(filter, angles) / n;
     take.own_activity = activity_sum(filter, own_angles) / n;
   }
+  const std::vector<int> columns = actor_motion_columns(model.model().features);
+  if (!columns.empty())
+    for (std::size_t t = 0; t < splits.size(); ++t) a.takes[t].speed = motion_speed(column_means(splits[t]->features, frames[t], columns));
   add_motion_keys(a, splits, frames, own, model.model().features);
   return a;
 }

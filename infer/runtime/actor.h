@@ -31,6 +31,10 @@ struct CalibrationTake {
   /// with, which a styled take among neutral ones would otherwise raise for all of them.
   /// Measured when calibrating; not kept in the file (0 when read back).
   double own_activity = 0.0;
+  /// How fast the take moves: motion_speed of its mean motion features, actor heights a second;
+  /// -1 when not known (a file written before calibrations kept it, or a model without those
+  /// features). A split warns when its clip moves unlike every take (unlike_every_take).
+  double speed = -1;
   /// In a calibration that follows the motion (ActorCalibration::motion_features): the take's mean
   /// of those features and its own constants [model joints] (C_j where it was left out, the
   /// identity on joints not judged); else empty.
@@ -43,10 +47,38 @@ struct CalibrationTake {
 /// walk backwards sit apart in them on any rig).
 const std::vector<std::string>& actor_motion_features();
 
-/// How fast a take of a calibration that follows the motion moves: the length of its mean
-/// hips_velocity_average (CalibrationTake::motion's last three), in actor heights a second; 0 for
-/// a take without motion.
-double take_speed(const CalibrationTake& take);
+/// The indices of actor_motion_features() in the feature vector of `settings` (ClipFeatures'
+/// columns); empty when the model lacks any of them.
+std::vector<int> actor_motion_columns(const FeatureSettings& settings);
+
+/// take_motion's speed of frames given one at a time (a stream's, a streamed split's): the mean
+/// of actor_motion_features() over them, for motion_speed.
+class MotionMean {
+ public:
+  explicit MotionMean(const FeatureSettings& settings) : columns_(actor_motion_columns(settings)), sum_(columns_.size(), 0.0) {}
+  /// One frame's feature vector ([model features], one row of ClipFeatures::values).
+  void add(const float* features) noexcept {
+    for (std::size_t k = 0; k < columns_.size(); ++k) sum_[k] += features[columns_[k]];
+    ++frames_;
+  }
+  /// motion_speed of the mean so far, actor heights a second (0 before any frame).
+  double speed() const;
+
+ private:
+  std::vector<int> columns_;
+  std::vector<double> sum_;
+  long frames_ = 0;
+};
+
+/// How fast a take moves from its mean of actor_motion_features() ([6]; take_motion,
+/// CalibrationTake::motion): the length of the mean hips_velocity_average (the last three), actor
+/// heights a second; 0 for an empty vector.
+double motion_speed(const std::vector<double>& motion);
+
+/// Where a split's motion sits: the mean of actor_motion_features() over all its frames ([6]:
+/// the hips' velocity now and over the features' window, actor heights a second, heading frame),
+/// what a calibration on several takes keys each take by. Empty when `model` lacks them.
+std::vector<double> take_motion(const ClipSplit& split, const Decoupler& model);
 
 /// The largest mean residual of one joint over a take that a calibration takes as posture,
 /// degrees. Of 109 neutral takes of 15 people (CMU's, HDM05's, Bandai's), every joint's take mean

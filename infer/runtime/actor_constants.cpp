@@ -1,5 +1,7 @@
 #include "runtime/actor_constants.h"
 
+#include "core/text.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -38,6 +40,18 @@ void actor_at(const ActorConstants& actor, const float* features, double* weight
     out[j] = actor.offset[j];
     if (n > 1e-12) out[j].coeffs() = sum / n;
   }
+}
+
+std::string unlike_every_take(const ActorConstants& actor, double speed) {
+  if (actor.empty() || actor.take_speeds.empty()) return "";
+  std::string takes;
+  for (const double s : actor.take_speeds) {
+    const double slower = std::min(s, speed), faster = std::max(s, speed);
+    if (faster - slower <= kUnlikeSpeedMargin || faster <= kUnlikeSpeedRatio * slower) return "";
+    takes += (takes.empty() ? "" : ", ") + fixed_text(s, 2);
+  }
+  return "moves at " + fixed_text(speed, 2) + " actor heights a second, unlike every take the actor was calibrated on (" + takes +
+         "): a person's constant carries within a kind of motion, not across kinds; calibrate on a take like this one too";
 }
 
 std::vector<Quat> actor_per_frame(const ActorConstants& actor, const std::vector<float>& features, int frames, int dimension) {

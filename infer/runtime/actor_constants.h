@@ -10,6 +10,7 @@
 
 #include "core/quaternion.h"
 
+#include <string>
 #include <vector>
 
 namespace decouple {
@@ -27,6 +28,9 @@ struct ActorMotion {
 struct ActorConstants {
   std::vector<Quat> offset;  ///< [model joints] C_j over all the takes; empty for no actor
   ActorMotion motion;        ///< empty: C_j on every frame; else C_j(f) follows the motion (actor_at)
+  /// [takes] how fast each calibration take moved (CalibrationTake::speed, actor heights a
+  /// second), to warn about a clip unlike them all; empty when not known.
+  std::vector<double> take_speeds;
   bool empty() const { return offset.empty(); }
 };
 
@@ -41,6 +45,19 @@ constexpr double kActorMotionWidth = 1.0;
 /// frame's feature vector as the model computes it (ClipFeatures::values, LiveDecoupler::features);
 /// `weights` is scratch of at least one entry per take. Does not allocate.
 void actor_at(const ActorConstants& actor, const float* features, double* weights, Quat* out) noexcept;
+
+/// A clip moves unlike a calibration take when its speed and the take's differ by both this
+/// factor and kUnlikeSpeedMargin. On the shipped recipe's subject folds (seed 1), the 13 of 100
+/// held-out neutral clips calibrated on such a take lost by it (4.16 to 5.04 degrees, 9 worse),
+/// the 87 others gained (2.58 to 1.53, 4 worse; experiments/generalisation/results.md).
+constexpr double kUnlikeSpeedRatio = 2.0;
+constexpr double kUnlikeSpeedMargin = 0.25;  ///< actor heights a second: 0.43 m/s for a person of 1.7 m
+
+/// The warning for a clip that moves at `speed` (motion_speed, actor heights a second) when it
+/// moves unlike every take `actor` was calibrated on (kUnlikeSpeedRatio): a person's constant
+/// carries within a kind of motion, not across kinds. "" when it moves like one of them, for no
+/// actor, or when the takes' speeds are not known.
+std::string unlike_every_take(const ActorConstants& actor, double speed);
 
 /// actor_at for every frame: [frames * joints] from `features` [frames * dimension] (ClipFeatures).
 std::vector<Quat> actor_per_frame(const ActorConstants& actor, const std::vector<float>& features, int frames, int dimension);

@@ -130,6 +130,7 @@ void LiveSession::release(long g, long last) {
   out.input = h.rig_rotations.data();
   out.activity = h.activity.data();
   out.expression_model = h.expression.data();
+  out.features = h.features.data();
   const LiveLayers& wanted = options_.layers;
   if (!mapping_) {
     out.translations = h.rig_translations.data();

@@ -54,6 +54,7 @@ struct LiveFrame {
   const Quat* network = nullptr;                  ///< [rig joints] B; null unless LiveLayers::network
   const float* activity = nullptr;                ///< [model joints] A (0 for the root and hips)
   const Quat* expression_model = nullptr;         ///< [model joints] E* on the model's skeleton (for summaries)
+  const float* features = nullptr;                ///< [model features] the frame's features (one row of ClipFeatures::values)
 };
 
 /// Whether poses on `rig` go through a mapping before a live session can split them: the rig is

@@ -5,6 +5,7 @@
 #include "features/clip_features.h"
 #include "features/feature_extractor.h"
 #include "motion/kinematics.h"
+#include "runtime/actor.h"
 #include "runtime/live_session.h"
 
 #include <algorithm>
@@ -231,7 +232,9 @@ Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const 
   block->frames = block->first = 0;
   WriterJoin join{queue, writer, block};
   ActivitySummary summary(skeleton, result.global_joints);
+  MotionMean motion(settings);
   auto emit = [&](const LiveFrame& out) {
+    motion.add(out.features);
     const std::size_t r = static_cast<std::size_t>(block->frames) * joints;
     std::copy_n(out.input, joints, block->original.begin() + r);
     std::copy_n(out.mechanics, joints, block->mechanics.begin() + r);
@@ -273,6 +276,7 @@ Result<TakeSplit> split_take(const Decoupler& model, BvhFileReader& take, const 
   writer.join();
   DECOUPLE_RETURN_IF_ERROR(outputs.close());
   result.activity = summary.result();
+  result.speed = motion.speed();
   if (!files.activity.empty()) DECOUPLE_RETURN_IF_ERROR(write_file_atomically(files.activity, activity_csv(result.activity)));
   return result;
 }

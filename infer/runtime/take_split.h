@@ -41,6 +41,7 @@ struct TakeSplit {
   double floor_height = 0.0;            ///< file units
   std::vector<JointActivity> activity;  ///< per joint, as activity_summary gives it
   std::vector<int> global_joints;       ///< root and hips: O in every layer
+  double speed = 0.0;                   ///< how fast it moves: motion_speed of its mean motion features (runtime/actor.h)
 };
 
 /// Whether `take` can be split by split_take: it is on the model's hierarchy (Decoupler::

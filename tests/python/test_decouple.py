@@ -11,6 +11,7 @@ import os
 import subprocess
 import threading
 import time
+import warnings
 
 import numpy as np
 import pytest
@@ -170,6 +171,19 @@ def test_map_and_calibrate_equal_the_cli(model, tmp_path):
     decouple.write_bvh(model.split(decouple.read_clip(other), actor=str(tmp_path / "py.yaml")).expression, str(tmp_path / "e.bvh"))
     cli("split", MODEL, other, "--actor", str(tmp_path / "cli.yaml"), "--out", str(tmp_path / "split"))
     assert same_file(tmp_path / "e.bvh", tmp_path / "split" / "expression.bvh")
+
+
+def test_a_split_unlike_every_calibration_take_warns(model, tmp_path):
+    # Subject 16's run split with a calibration from its walk: a UserWarning naming the clip, as the
+    # CLI's warning line; its other walk splits without one.
+    walk, run, other_walk = data("neutral/16_15.bvh"), data("neutral/16_45.bvh"), data("neutral/16_21.bvh")
+    actor = str(tmp_path / "walk.yaml")
+    assert 0.5 < model.calibrate([decouple.read_clip(walk)], output=actor)["takes"][0]["speed"] < 1.0
+    with pytest.warns(UserWarning, match=r"16_45.bvh moves at [0-9.]+ actor heights a second, unlike every take"):
+        model.split(decouple.read_clip(run), actor=actor)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        model.split(decouple.read_clip(other_walk), actor=actor)
 
 
 def test_live_equals_the_stream(model, tmp_path):
