@@ -5,7 +5,8 @@ The issue warns that a constant taken from one kind of motion (a jog) may not ca
 run, a sneak). cv calibrates each held-out neutral clip on another neutral clip of the same person
 (cv.json: `calibrated_on`), so its clips fall into pairs of the same kind (a walk calibrated on a
 walk) and of different kinds (a walk on a run). This prints, as Markdown, the mean E* of each
-group uncalibrated and calibrated, and every pair across kinds.
+group uncalibrated and calibrated, every pair across kinds, and the clips by whether their
+calibration clip moves unlike them (the speed rule by which a split warns).
 
 A clip's kind comes from the first words of its description in ../shared/mocap/asf-amc's
 MANIFEST.tsv ("walk", "slow walk", "run/jog", ...): walk, run (runs and jogs; HDM05's clips are
@@ -69,6 +70,38 @@ def pairs(cv, descriptions):
     return groups, across
 
 
+# A clip moves unlike a take when their speeds differ by both this factor and this margin (actor
+# heights a second): kUnlikeSpeedRatio and kUnlikeSpeedMargin of infer/runtime/actor_constants.h,
+# the rule by which a split warns.
+UNLIKE_RATIO, UNLIKE_MARGIN = 2.0, 0.25
+
+
+def unlike(a, b):
+    slower, faster = sorted((a, b))
+    return faster - slower > UNLIKE_MARGIN and faster > UNLIKE_RATIO * slower
+
+
+def by_speed(cv):
+    """Rows (calibration, like or unlike, clips, mean E* uncalibrated, calibrated, how many worse)
+    of the calibrated neutral clips by whether their calibration clip moves unlike them, for the
+    next clip in order and the most alike one (cv.json from before clip speeds: no rows)."""
+    rows = []
+    for name, on, score in (("the next other clip", "calibrated_on", "e_calibrated_deg"),
+                            ("the most alike other clip", "calibrated_on_alike", "e_calibrated_alike_deg")):
+        groups = {"like": [], "unlike": []}
+        for fold in cv["per_fold"]:
+            speed = {c["clip"]: c.get("speed") for c in fold["clips"]}
+            for c in fold["clips"]:
+                if c["expressive"] or c.get(score) is None or speed.get(c["clip"]) is None:
+                    continue
+                groups["unlike" if unlike(speed[c["clip"]], speed[c[on]]) else "like"].append((c["e_deg"], c[score]))
+        for key in ("like", "unlike"):
+            g = groups[key]
+            if g:
+                rows.append((name, key, len(g), mean([e for e, _ in g]), mean([e for _, e in g]), sum(e > u for u, e in g)))
+    return rows
+
+
 def main():
     if len(sys.argv) not in (2, 3):
         sys.exit(__doc__)
@@ -100,6 +133,16 @@ def main():
     for clip, scored, calibration in across:
         print(f"| {os.path.basename(clip['clip'])} | {scored} | {os.path.basename(clip['calibrated_on'])} | {calibration} | "
               f"{clip['e_deg']:.2f} | {clip['e_calibrated_deg']:.2f} |")
+    rows = by_speed(cv)
+    if rows:
+        print()
+        print("By speed (how fast the hips travel, actor heights a second): a calibration clip unlike the clip scored moves")
+        print(f"more than {UNLIKE_RATIO:g} times faster or slower and by more than {UNLIKE_MARGIN:g}, the rule by which a split warns:")
+        print()
+        print("| calibrated on | its speed | clips | mean E* uncalibrated | calibrated | clips worse calibrated |")
+        print("|---|---|---|---|---|---|")
+        for name, key, n, before, after, worse in rows:
+            print(f"| {name} | {key} the clip's | {n} | {before:.2f} | {after:.2f} | {worse} |")
 
 
 if __name__ == "__main__":

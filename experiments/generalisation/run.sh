@@ -154,13 +154,15 @@ fi
   fi
   if [ -f "$base" ] && jq -e '.calibrated_on_every_other_take' "$base" > /dev/null; then
     echo
-    echo "The shipped recipe (mirror) calibrated on one other neutral clip of the person (as above) and on every other"
-    echo "one (all of them for an expressive clip; \`decouple calibrate\` takes several takes):"
+    echo "The shipped recipe (mirror) calibrated on one other neutral clip of the person (the next in order, as above),"
+    echo "on the one that moves most like the clip scored, and on every other one (all of them for an expressive clip;"
+    echo "\`decouple calibrate\` takes several takes):"
     echo
     echo "| calibrated on | neutral clips | mean E* | AUC within folds | AUC pooled |"
     echo "|---|---|---|---|---|"
     jq -r 'def r(d): if type == "number" then (. * d | round / d) else "-" end;
       "| one other clip | \(.pooled.calibrated_neutral_clips) | \(.pooled.neutral_e_calibrated_deg | r(100)) | \(.pooled.auc_within_folds_calibrated | r(1000)) | \(.pooled.auc_calibrated | r(1000)) |",
+      (.calibrated_on_the_most_alike_take // empty | "| the most alike other clip | \(.calibrated_neutral_clips) | \(.neutral_e_calibrated_deg | r(100)) | \(.auc_within_folds_calibrated | r(1000)) | \(.auc_calibrated | r(1000)) |"),
       "| every other clip | \(.calibrated_on_every_other_take.calibrated_neutral_clips) | \(.calibrated_on_every_other_take.neutral_e_calibrated_deg | r(100)) | \(.calibrated_on_every_other_take.auc_within_folds_calibrated | r(1000)) | \(.calibrated_on_every_other_take.auc_calibrated | r(1000)) |"' "$base"
   fi
   if [ -f "$base" ]; then
@@ -229,6 +231,21 @@ fi
   echo "frames, fixed before measuring). With one constant over every other clip the seed-1 figures were 2.20 degrees and"
   echo "AUC 0.986; following the motion 1.77 and 0.969. The smaller correlation network (mirror+correlation-100) scores the"
   echo "same over five draws (1.92 degrees, AUC 0.989, uncalibrated 2.98 against 2.92): the shipped recipe stays."
+  echo
+  echo "One take of the clip's kind, and a warning when there is none (2026-12-21, later). The next clip in order is"
+  echo "often of another kind. Calibrated instead on the other neutral clip of the person whose mean hips' velocity"
+  echo "features are nearest the clip's (one take still, chosen as the README tells a user to: like the takes they"
+  echo "split), the five draws score 1.96 degrees (1.77-2.43) and AUC 0.989 within folds (0.978-0.999): both targets on"
+  echo "average, and on every draw but seed 4 (2.43, subject 16 held out with 02 and 09 again). The draws retrained"
+  echo "for it reproduce every earlier figure to the digit. By speed (the last table above, seed 1): 13 of the 100 clips"
+  echo "were calibrated on a clip that moves more than twice as fast or as slow (and by more than 0.25 actor heights a"
+  echo "second) and lost by it, 4.16 to 5.04 degrees, 9 of them worse; the other 87 gained, 2.58 to 1.53, 4 worse. The"
+  echo "rule was read off seed 1 and holds on the other draws (seed 2: 13 clips 3.86 to 4.52, 87 clips 2.59 to 1.49;"
+  echo "seed 3: 4.26 to 5.18 and 2.62 to 1.70). So every split now warns when its clip moves unlike every take of its"
+  echo "calibration (\`split\`, streamed or not, \`modulate\`, \`mix\`, \`blend\`, \`stream\`, Python, Blender). On"
+  echo "Bandai's actor a calibration on its walk (0.93 heights a second) warns for its run (1.95) and dash (3.08), the two"
+  echo "it cannot serve, and not for its forward and sideways walks; its backward walk (the same speed, the other way)"
+  echo "is not told, though its constant does not carry either."
   echo
   echo "Where the error is (2026-12-21). With the fingers' posture from the model, the four finger and thumb joints held"
   echo "15-16 degrees of held-out neutral E* each, 2.06 of the 4.64 mean over 30 joints. They are posture, not motion:"
