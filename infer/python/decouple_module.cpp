@@ -212,6 +212,8 @@ class Live {
     options.layers = {true, true, false};
     options.actor = take(load_actor(actor, m.decoupler, rig.skeleton, "rig"));
     options.finger_posture_from_take = finger_posture_from_take(finger_posture);
+    actor_ = options.actor;
+    motion_.emplace(m.decoupler.model().features);
     session_.emplace(take(LiveSession::create(
         m.decoupler, rig.skeleton, rig.frame_time, std::move(mapping), options, [this](const LiveFrame& f) { collect(f); }, "rig")));
     rotations_.resize(joints_);
@@ -233,10 +235,14 @@ class Live {
     session_->push(rotations_.data(), translations_.data());
     return pop();
   }
+  /// The frames held back; a UserWarning, as `decouple stream` warns, when the session moved
+  /// unlike every take of its calibration.
   py::list finish() {
     session_->finish();
     py::list out;
     for (py::object f = pop(); !f.is_none(); f = pop()) out.append(f);
+    const std::string unlike = unlike_every_take(actor_, motion_->speed());
+    if (!unlike.empty() && PyErr_WarnEx(PyExc_UserWarning, ("the live session " + unlike).c_str(), 1) < 0) throw py::error_already_set();
     return out;
   }
   long frames_in() const { return session_->frames_in(); }
@@ -262,6 +268,7 @@ class Live {
     d["expression"] = quaternions(f.expression, joints_);
     d["activity"] = py::array_t<float>(static_cast<py::ssize_t>(model_joints_), f.activity);
     ready_.push_back(std::move(d));
+    motion_->add(f.features);
   }
   py::object pop() {
     if (ready_.empty()) return py::none();
@@ -272,6 +279,8 @@ class Live {
 
   int joints_, translated_, model_joints_;
   std::optional<LiveSession> session_;
+  ActorConstants actor_;
+  std::optional<MotionMean> motion_;  // of the frames out so far, for finish()'s warning
   std::vector<Quat> rotations_;
   std::vector<Eigen::Vector3d> translations_;
   std::deque<py::object> ready_;

@@ -184,6 +184,13 @@ def test_a_split_unlike_every_calibration_take_warns(model, tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         model.split(decouple.read_clip(other_walk), actor=actor)
+    # A live session says it when it finishes, as decouple stream does.
+    clip = decouple.read_clip(run)
+    session = model.live(clip, actor=actor)
+    for f in range(clip.frames):
+        session.push(clip.rotations[f], clip.translations[f])
+    with pytest.warns(UserWarning, match=r"the live session moves at [0-9.]+ actor heights a second, unlike every take"):
+        session.finish()
 
 
 def test_live_equals_the_stream(model, tmp_path):
