@@ -313,6 +313,7 @@ if [ -n "$data" ] && [ -f "$bandai_walk" ] && [ -f "$mixamo" ]; then
   # A clip unlike every calibration take is told, in every way of splitting it: subject 16's run on
   # a calibration from its walk; not its other walk, nor the run on the walk-and-run calibration.
   check calibrate-keeps-speed 0 '16_15.bvh": \{frames: [0-9]+, .*speed: 0\.[0-9]+' sh -c "\"$bin\" calibrate \"$shipped_model\" \"$data/neutral/16_15.bvh\" -o \"$tmp/walk16.yaml\" > /dev/null 2>&1 && cat \"$tmp/walk16.yaml\""
+  check calibrate-one-take-speed 0 'The take moves at 0\.[0-9]+ actor heights a second' "$bin" calibrate "$shipped_model" "$data/neutral/16_15.bvh" -o "$tmp/walk16b.yaml"
   check split-unlike-every-take 0 "warning: .*16_45.bvh moves at [0-9.]+ actor heights a second, unlike every take the actor was calibrated on \(0\.[0-9]+\)" "$bin" split "$shipped_model" "$data/neutral/16_45.bvh" --actor "$tmp/walk16.yaml" --out "$tmp/u1"
   check split-in-memory-unlike-every-take 0 "warning: .*16_45.bvh moves at [0-9.]+ actor heights a second, unlike every take" "$bin" split "$shipped_model" "$data/neutral/16_45.bvh" --actor "$tmp/walk16.yaml" --in-memory --out "$tmp/u2"
   check stream-unlike-every-take 0 "stream: warning: .*16_45.bvh moves at [0-9.]+ actor heights a second, unlike every take" sh -c "\"$bin\" stream \"$shipped_model\" \"$data/neutral/16_45.bvh\" --actor \"$tmp/walk16.yaml\" > /dev/null"

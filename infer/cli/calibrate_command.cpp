@@ -44,6 +44,10 @@ void report_calibration(const ActorCalibration& a, const std::string& out) {
          "(the hips' mean speed in actor heights a second:";
     for (const CalibrationTake& t : a.takes) o << " " << std::filesystem::path(t.path).filename().string() << " " << fixed_text(t.speed, 2);
     o << ")\n";
+  } else if (a.takes.size() == 1 && a.takes.front().speed >= 0) {
+    o << "The take moves at " << fixed_text(a.takes.front().speed, 2)
+      << " actor heights a second (the hips' mean speed); a split of a clip more than " << fixed_text(kUnlikeSpeedRatio, 0)
+      << " times as fast or as slow warns: calibrate on takes of each kind you will split\n";
   }
   for (const CalibrationTake& t : a.takes)
     for (const std::string& joint : t.left_out)
