@@ -11,10 +11,13 @@ Exits non-zero on the first failure (Blender's --python-exit-code).
 """
 
 import builtins
+import ctypes
 import math
 import os
+import re
 import subprocess
 import sys
+import tempfile
 
 import bpy
 import numpy as np
@@ -481,6 +484,42 @@ def test_mix_and_calibrate():
           "Clear forgets the added actions")
 
 
+def reported(call):
+    """call()'s result and what Blender printed meanwhile: a background Blender prints each
+    operator report ("Warning: ...") from C, so the process's own stdout and stderr are caught."""
+    libc = ctypes.CDLL(None)
+    with tempfile.TemporaryFile() as caught:
+        libc.fflush(None)
+        saved = [os.dup(1), os.dup(2)]
+        os.dup2(caught.fileno(), 1)
+        os.dup2(caught.fileno(), 2)
+        try:
+            result = call()
+        finally:
+            libc.fflush(None)
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            for fd in saved:
+                os.close(fd)
+        caught.seek(0)
+        return result, caught.read().decode(errors="replace")
+
+
+def test_warns_unlike_every_calibration_take():
+    """Calibrated on subject 16's walk, a split of its run says in the status bar that the run moves
+    unlike every calibration take, as decouple split warns; its other walk splits without a word."""
+    calibration = import_bvh(os.path.join(DATA, "neutral", "16_15.bvh"), "walk-16")
+    for name, warns in (("16_45", True), ("16_21", False)):
+        ob = import_bvh(os.path.join(DATA, "neutral", name + ".bvh"), name)
+        select(ob)
+        ob.decouple.calibration_action = calibration.animation_data.action
+        check(bpy.ops.decouple.calibrate() == {"FINISHED"}, f"Calibrate on 16_15 runs for {name}")
+        result, text = reported(lambda: bpy.ops.decouple.split())
+        check(result == {"FINISHED"}, f"Split of {name} runs")
+        said = re.search(r"Warning: .*moves at [0-9.]+ actor heights a second, unlike every take", text) is not None
+        check(said == warns, f"{name}: {'a warning' if warns else 'no warning'} that it moves unlike the calibration ({text.strip()!r})")
+
+
 if __name__ == "__main__":
     from decouple_layers import register
 
@@ -491,4 +530,5 @@ if __name__ == "__main__":
     test_same_motion_any_units_and_place()
     test_bad_input()
     test_mix_and_calibrate()
+    test_warns_unlike_every_calibration_take()
     print("blender add-on: all checks passed")
