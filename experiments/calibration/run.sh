@@ -30,14 +30,21 @@ rows="$out/rows.tsv"
 : > "$rows"
 
 # score CLIP [ACTOR]: the clip's mean E* angle (degrees) over the joints the model splits (the hips
-# row, which carries O, left out), as experiments/bandai scores it.
+# row, which carries O, left out), as experiments/bandai scores it; with ACTOR, then a tab and 1 when
+# the split warned that CLIP moves unlike every take of the calibration (0 when it did not).
 score() {
   local dir="$out/split"
   rm -rf "$dir"
-  "$bin" split "$model" "$1" --out "$dir" ${2:+--actor "$2"} > /dev/null
-  awk -F, 'NR > 2 { n++; s += $4 } END { printf "%.3f\n", s / n }' "$dir/activity.csv"
+  if ! "$bin" split "$model" "$1" --out "$dir" ${2:+--actor "$2"} > /dev/null 2> "$out/split.err"; then
+    cat "$out/split.err" >&2
+    return 1
+  fi
+  awk -F, 'NR > 2 { n++; s += $4 } END { printf "%.3f", s / n }' "$dir/activity.csv"
+  if [ -n "${2:-}" ]; then printf '\t%d' "$(grep -c 'unlike every take' "$out/split.err" || true)"; fi
+  echo
 }
-# row GROUP SET CLIP ACTOR: one line of rows.tsv: group, set, clip, E* without and with ACTOR.
+# row GROUP SET CLIP ACTOR: one line of rows.tsv: group, set, clip, E* without and with ACTOR, and
+# whether the calibrated split warned (score).
 row() { printf '%s\t%s\t%s\t%s\t%s\n' "$1" "$2" "$(basename "$3")" "$(score "$3")" "$(score "$3" "$4")" >> "$rows"; }
 
 # bandai_speed CLIP: how fast a Bandai take travels (m/s): the path of the hips over the floor in
@@ -110,16 +117,23 @@ for dir in "$data"/hdm05/*/; do
   for clip in "${takes[@]:1}"; do row "hdm05-$actor" neutral "$clip" "$out/hdm05-$actor.yaml"; done
 done
 
-# auc GROUP POSITIVE NEGATIVE COLUMN: the AUC of rows of set POSITIVE (or of every set but NEGATIVE,
-# for "others") against rows of set NEGATIVE in GROUP by the score in COLUMN (4 uncalibrated, 5
-# calibrated): the chance a positive scores higher.
+# auc GROUP POSITIVE NEGATIVE COLUMN [unwarned]: the AUC of rows of set POSITIVE (or of every set
+# but NEGATIVE, for "others") against rows of set NEGATIVE in GROUP by the score in COLUMN (4
+# uncalibrated, 5 calibrated): the chance a positive scores higher. With "unwarned", only the clips
+# whose calibrated split did not warn that they move unlike the calibration.
 auc() {
-  awk -F'\t' -v g="$1" -v p="$2" -v n="$3" -v c="$4" '
+  awk -F'\t' -v g="$1" -v p="$2" -v n="$3" -v c="$4" -v only="${5:-}" '
+    only == "unwarned" && $6 != 0 { next }
     $1 == g && ($2 == p || (p == "others" && $2 != n)) { pos[++np] = $c } $1 == g && $2 == n { neg[++nn] = $c }
     END { for (i = 1; i <= np; i++) for (j = 1; j <= nn; j++) s += (pos[i] > neg[j]) + 0.5 * (pos[i] == neg[j]); printf "%.3f", s / (np * nn) }' "$rows"
 }
 mean() { awk -F'\t' -v g="$1" -v p="$2" -v c="$3" '$1 ~ g && $2 == p { n++; s += $c } END { printf "%.2f", s / n }' "$rows"; }
 count() { awk -F'\t' -v g="$1" -v p="$2" '$1 ~ g && $2 == p { n++ } END { print n + 0 }' "$rows"; }
+# warned GROUP SET FLAG: how many rows of set SET (every set but normal for "others") in GROUP have the
+# warning flag FLAG (1: the calibrated split warned the clip moves unlike the calibration).
+warned() {
+  awk -F'\t' -v g="$1" -v p="$2" -v w="$3" '$1 == g && ($2 == p || (p == "others" && $2 != "normal")) && $6 == w { n++ } END { print n + 0 }' "$rows"
+}
 # The styles against the normal take of the same content (walk, walk-back, run, dash): whether a
 # style lifts E* where the motion is the same, and whether the score follows how fast a take goes.
 # content_table GROUP: GROUP's styled clips against the normal clip(s) of the same content.
@@ -182,6 +196,9 @@ content_section() {
   echo "| positives against negatives | uncalibrated | calibrated |"
   echo "|---|---|---|"
   echo "| Bandai expressive against Bandai neutral | $(auc bandai expressive neutral 4) | $(auc bandai expressive neutral 5) |"
+  echo "| the same, only the clips the walk's calibration serves (no warning that they move unlike it: $(warned bandai neutral 0) of $(count '^bandai$' neutral) neutral, $(warned bandai expressive 0) of $(count '^bandai$' expressive) expressive) | $(auc bandai expressive neutral 4 unwarned) | $(auc bandai expressive neutral 5 unwarned) |"
+  echo "| Bandai styles against normal, every style pooled, one walk | $(auc bandai-styles others normal 4) | $(auc bandai-styles others normal 5) |"
+  echo "| the same, only the clips the walk's calibration serves ($(warned bandai-styles others 0) of $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal"' "$rows" | wc -l) styled, $(warned bandai-styles normal 0) of $(count '^bandai-styles$' normal) normal) | $(auc bandai-styles others normal 4 unwarned) | $(auc bandai-styles others normal 5 unwarned) |"
   echo "| the same, calibrated on several contents (expressive on all seven neutral clips, neutral on the six others) | $(auc bandai-loo expressive neutral 4) | $(auc bandai-loo expressive neutral 5) |"
   echo "| Bandai styles against normal, calibrated on several contents (styled on all seven, normal on the six others) | $(auc bandai-styles7 others normal 4) | $(auc bandai-styles7 others normal 5) |"
   for style in $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal" { print $2 }' "$rows" | sort -u); do
