@@ -685,7 +685,9 @@ void bind_model(py::module_& m) {
           py::arg("clip"), py::arg("actor") = "", py::arg("foot_fix") = true, py::arg("joint_map") = "", py::arg("activity_gain") = 2.0,
           py::arg("activity_exponent") = 4.0, py::arg("finger_posture") = "take",
           "The clip's layers (`decouple split --in-memory`); actor and joint_map are file paths; finger_posture 'take' (the "
-          "default) leaves each clip's own finger posture in the mechanics, 'model' the model's (`--finger-posture`).")
+          "default) leaves each clip's own finger posture in the mechanics, 'model' the model's (`--finger-posture`). A "
+          "UserWarning when the clip moves unlike every take the actor was calibrated on (as split warns; modulate, mix "
+          "and blend too).")
       .def("modulate", &modulate_clip, py::arg("clip"), py::arg("gain"), py::arg("joints") = "", py::arg("actor") = "",
            py::arg("foot_fix") = true, py::arg("joint_map") = "", py::arg("finger_posture") = "take",
            "Expressiveness scaled (`decouple modulate`): gain 1.5, or 'arms=1.5,head=0.5'.")
@@ -709,8 +711,8 @@ void bind_model(py::module_& m) {
            "the model's joints of each part; root and hips are in none).")
       .def("calibrate", &calibrate_clips, py::arg("clips"), py::arg("output") = "", py::arg("joint_map") = "",
            "An actor calibration from a person's neutral takes (`decouple calibrate`), written to output when given: "
-           "joints (offset_deg, spread_deg), takes (source, frames, residual_deg, activity, left_out; speed in actor heights "
-           "a second when it follows the motion), not_neutral, rig, and follows_motion (two or more takes: each frame of a "
+           "joints (offset_deg, spread_deg), takes (source, frames, residual_deg, activity, left_out, speed: the hips' mean "
+           "speed in actor heights a second), not_neutral, rig, and follows_motion (two or more takes: each frame of a "
            "split removes the constants of the takes it moves like).")
       .def(
           "live",
@@ -723,7 +725,8 @@ void bind_model(py::module_& m) {
           py::arg("joint_map") = "", py::arg("activity_gain") = 2.0, py::arg("activity_exponent") = 4.0, py::arg("finger_posture") = "take",
           "A live session for poses on rig's skeleton at its frame rate (`decouple stream`); on another rig rig's frames decide the "
           "mapping "
-          "unless joint_map holds a saved one. latency in seconds holds frames for the foot fix's look-ahead.");
+          "unless joint_map holds a saved one. latency in seconds holds frames for the foot fix's look-ahead. finish() gives "
+          "the frames held back, with a UserWarning when the session moved unlike every take the actor was calibrated on.");
   m.def("load_model", &load_model, py::arg("path"), py::arg("precision") = "float32",
         "Loads and verifies a model file (.dcm); precision float32, float16 or bfloat16.");
 }
