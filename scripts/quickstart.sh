@@ -85,12 +85,16 @@ if [ -f "$data/expressive/05_02.bvh" ]; then
     build/bin/decouple map models/cmu-neutral-300.dcm "$bandai" | tail -2
     build/bin/decouple split models/cmu-neutral-300.dcm "$bandai" --out "$out/bandai_bye"
     # A person the model never saw: calibrated on one of their neutral walks, so their own posture
-    # leaves E* on their other takes (README.md, "Calibrating to a person").
+    # leaves E* on their other walks, neutral or styled (README.md, "Calibrating to a person": a
+    # calibration serves takes like its own, and a split warns for one unlike them, such as the wave).
     walk="$data/bandai/neutral/dataset-1_walk_normal_001.bvh"
-    if [ -f "$walk" ]; then
-      echo "== the Bandai actor calibrated on one neutral walk, then their wave split with it"
+    other_walk="$data/bandai/neutral/dataset-1_walk_normal_002.bvh"
+    musical_walk="$data/bandai/styles/dataset-1_walk_musical_001.bvh"
+    if [ -f "$walk" ] && [ -f "$other_walk" ] && [ -f "$musical_walk" ]; then
+      echo "== the Bandai actor calibrated on one neutral walk, then their other neutral walk and a musical walk split with it"
       build/bin/decouple calibrate models/cmu-neutral-300.dcm "$walk" -o "$out/bandai_actor.yaml" 2>/dev/null | head -6
-      build/bin/decouple split models/cmu-neutral-300.dcm "$bandai" --actor "$out/bandai_actor.yaml" --out "$out/bandai_bye_calibrated"
+      build/bin/decouple split models/cmu-neutral-300.dcm "$other_walk" --actor "$out/bandai_actor.yaml" --out "$out/bandai_walk_calibrated"
+      build/bin/decouple split models/cmu-neutral-300.dcm "$musical_walk" --actor "$out/bandai_actor.yaml" --out "$out/bandai_musical_walk_calibrated"
     fi
   fi
 else
