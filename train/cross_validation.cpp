@@ -289,12 +289,12 @@ nlohmann::ordered_json calibrated_json(const std::vector<CvFold>& folds) {
           {"auc_within_folds_calibrated", optional_number(within_fold_auc(folds).second)}};
 }
 
-// Per fold, the mean E* of held-out neutral clips with and without calibration, and of the
-// expressive ones, against the fold.
+// Per fold, the mean E* of held-out neutral clips without calibration, calibrated on the next clip
+// and on the most alike one, and of the expressive ones, against the fold.
 Status plot_cv(const std::vector<CvFold>& folds, const std::string& png, const std::string& gnuplot) {
   std::ostringstream script;
   script << "set title 'Held-out people: mean E* per fold'\nset xlabel 'fold'\nset ylabel 'mean E* (degrees)'\n"
-         << "set grid\nset key top left\nset xtics 1\nset yrange [0:*]\nset datafile missing 'NaN'\n$data << EOD\n";
+         << "set grid\nset key below\nset xtics 1\nset yrange [0:*]\nset datafile missing 'NaN'\n$data << EOD\n";
   for (const CvFold& f : folds) {
     const CvScore s = cv_score(f.clips);
     std::vector<double> expressive;
@@ -303,11 +303,13 @@ Status plot_cv(const std::vector<CvFold>& folds, const std::string& png, const s
     double mean = 0.0;
     for (double e : expressive) mean += e / static_cast<double>(expressive.size());
     auto cell = [](double v) { return v < 0 ? std::string("NaN") : number_text(v, 6); };
+    const CvScore alike = cv_score(with_calibration_on_the_most_alike_take(f.clips));
     script << f.fold << ' ' << cell(s.neutral_e_deg) << ' ' << cell(s.neutral_e_calibrated_deg) << ' '
-           << (expressive.empty() ? std::string("NaN") : number_text(mean, 6)) << '\n';
+           << (expressive.empty() ? std::string("NaN") : number_text(mean, 6)) << ' ' << cell(alike.neutral_e_calibrated_deg) << '\n';
   }
   script << "EOD\nplot $data using 1:2 with linespoints lw 2 pt 7 title 'neutral', "
-         << "$data using 1:3 with linespoints lw 2 pt 5 title 'neutral, calibrated', "
+         << "$data using 1:3 with linespoints lw 2 pt 5 title 'neutral, calibrated on the next clip', "
+         << "$data using 1:5 with linespoints lw 2 pt 13 title 'neutral, calibrated on the most alike clip', "
          << "$data using 1:4 with linespoints lw 2 pt 9 title 'expressive'\n";
   return draw_plot(script.str(), png, gnuplot);
 }
