@@ -277,6 +277,22 @@ TEST(ActorCalibration, LeavesOutAJointFlippedForAWholeTake) {
   EXPECT_TRUE(only_a.judged[hand]);
 }
 
+// Subject 16's walk and run, and another walk and run: the clips of kWalksAndRunsOf16, or none
+// with `missing` the reading error when the real clips are not there.
+const std::vector<std::string> kWalksAndRunsOf16 = {"16_15", "16_36", "16_21", "16_45"};
+std::vector<Clip> walks_and_runs_of_16(std::string& missing) {
+  std::vector<Clip> takes;
+  for (const std::string& n : kWalksAndRunsOf16) {
+    Result<Clip> c = read_bvh(testing::data_dir() + "/neutral/" + n + ".bvh");
+    if (!c.ok()) {
+      missing = c.message();
+      return {};
+    }
+    takes.push_back(std::move(c).value());
+  }
+  return takes;
+}
+
 // Issue 26: a person's constant carries within a kind of motion, not across kinds. A made-up actor
 // whose constant differs between walking and running (with_actor's two phases), calibrated on a
 // walk and a run of CMU's subject 16: each frame of another walk and another run takes the
@@ -287,15 +303,11 @@ TEST(ActorCalibration, LeavesOutAJointFlippedForAWholeTake) {
 // constant). One constant for both, the mean over both takes' frames, is nearly the walk's: the run
 // misses by 36.
 TEST(ActorCalibration, OnAWalkAndARunFollowsTheKindOfMotion) {
-  const std::string dir = testing::data_dir();
-  const std::vector<std::string> names = {"16_15", "16_36", "16_21", "16_45"};  // walk, run; another walk, run
-  std::vector<Clip> takes;
-  for (const std::string& n : names) {
-    Result<Clip> c = read_bvh(dir + "/neutral/" + n + ".bvh");
-    if (!c.ok() && testing::data_is_optional()) GTEST_SKIP() << c.message();
-    ASSERT_TRUE(c.ok()) << c.message();
-    takes.push_back(std::move(c).value());
-  }
+  std::string missing;
+  const std::vector<Clip> takes = walks_and_runs_of_16(missing);
+  if (takes.empty() && testing::data_is_optional()) GTEST_SKIP() << missing;
+  ASSERT_FALSE(takes.empty()) << missing;
+  const std::vector<std::string>& names = kWalksAndRunsOf16;
   const Decoupler model = shipped_model();
   const std::vector<int> global = model.global_joints(takes[0].skeleton);
   const SplitSettings plain{{}, false, {}};
@@ -348,15 +360,11 @@ TEST(ActorCalibration, OnAWalkAndARunFollowsTheKindOfMotion) {
 // its run 16_45 warns, naming the clip and both speeds, and its walk 16_21 does not; calibrated on
 // the walk and the run 16_36, neither does. The takes' speeds survive the file.
 TEST(ActorCalibration, ASplitOfAClipUnlikeEveryTakeWarns) {
-  const std::string dir = testing::data_dir();
-  const std::vector<std::string> names = {"16_15", "16_36", "16_21", "16_45"};  // walk, run; another walk, run
-  std::vector<Clip> takes;
-  for (const std::string& n : names) {
-    Result<Clip> c = read_bvh(dir + "/neutral/" + n + ".bvh");
-    if (!c.ok() && testing::data_is_optional()) GTEST_SKIP() << c.message();
-    ASSERT_TRUE(c.ok()) << c.message();
-    takes.push_back(std::move(c).value());
-  }
+  std::string missing;
+  const std::vector<Clip> takes = walks_and_runs_of_16(missing);
+  if (takes.empty() && testing::data_is_optional()) GTEST_SKIP() << missing;
+  ASSERT_FALSE(takes.empty()) << missing;
+  const std::vector<std::string>& names = kWalksAndRunsOf16;
   const Decoupler model = shipped_model();
   const SplitSettings plain{{}, false, {}};
   auto file_of = [&](const std::vector<int>& on, const std::string& name) {
@@ -394,16 +402,16 @@ TEST(ActorCalibration, UnlikeEveryTakeNeedsTheRatioAndTheMarginFromEach) {
   ActorConstants actor;
   actor.offset = {Quat::Identity()};
   actor.take_speeds = {0.8};
-  EXPECT_EQ(unlike_every_take(actor, 1.5), "");  // within the ratio
-  EXPECT_NE(unlike_every_take(actor, 1.7), "");  // 2.1 times and 0.9 faster
-  EXPECT_NE(unlike_every_take(actor, 0.3), "");  // 2.7 times slower, by 0.5
+  EXPECT_EQ(unlike_every_take(actor, 1.5, "clip"), "");  // within the ratio
+  EXPECT_NE(unlike_every_take(actor, 1.7, "clip"), "");  // 2.1 times and 0.9 faster
+  EXPECT_NE(unlike_every_take(actor, 0.3, "clip"), "");  // 2.7 times slower, by 0.5
   actor.take_speeds = {0.1};
-  EXPECT_EQ(unlike_every_take(actor, 0.3), "") << "three times, but within the margin: both stand";
+  EXPECT_EQ(unlike_every_take(actor, 0.3, "clip"), "") << "three times, but within the margin: both stand";
   actor.take_speeds = {0.8, 2.0};
-  EXPECT_EQ(unlike_every_take(actor, 3.5), "") << "like the second take";
-  EXPECT_NE(unlike_every_take(actor, 4.5).find("(0.80, 2.00)"), std::string::npos) << "names every take's speed";
+  EXPECT_EQ(unlike_every_take(actor, 3.5, "clip"), "") << "like the second take";
+  EXPECT_NE(unlike_every_take(actor, 4.5, "clip").find("(0.80, 2.00)"), std::string::npos) << "names every take's speed";
   actor.take_speeds = {};
-  EXPECT_EQ(unlike_every_take(actor, 4.0), "") << "speeds not known";
+  EXPECT_EQ(unlike_every_take(actor, 4.0, "clip"), "") << "speeds not known";
 }
 
 // The blend itself: a frame at a take's motion takes that take's constants, one between two takes

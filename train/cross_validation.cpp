@@ -289,6 +289,13 @@ nlohmann::ordered_json calibrated_json(const std::vector<CvFold>& folds) {
           {"auc_within_folds_calibrated", optional_number(within_fold_auc(folds).second)}};
 }
 
+// cv.md's line for another way of calibrating: `how`, then what `folds` show calibrated.
+std::string calibrated_sentence(const std::vector<CvFold>& folds, const std::string& how) {
+  const CvScore s = cv_score(pooled(folds));
+  return "\n" + how + ": mean E* " + shown(s.neutral_e_calibrated_deg, 2) + " (" + std::to_string(s.calibrated) +
+         " clips); AUC within folds " + shown(within_fold_auc(folds).second, 3) + ", pooled " + shown(s.auc_calibrated, 3) + ".\n";
+}
+
 // Per fold, the mean E* of held-out neutral clips without calibration, calibrated on the next clip
 // and on the most alike one, and of the expressive ones, against the fold.
 Status plot_cv(const std::vector<CvFold>& folds, const std::string& png, const std::string& gnuplot) {
@@ -407,20 +414,13 @@ std::string cv_markdown(const std::vector<CvFold>& folds, const std::string& con
       shown(t.neutral_e_deg, 2) + ", calibrated " + shown(t.neutral_e_calibrated_deg, 2) + "; AUC within folds " +
       shown(model_within.first, 3) + ", calibrated " + shown(model_within.second, 3) + "; pooled " + shown(t.auc, 3) + ", calibrated " +
       shown(t.auc_calibrated, 3) + ".\n";
-  const std::vector<CvFold> alike = with_clips(folds, with_calibration_on_the_most_alike_take);
-  const CvScore a = cv_score(pooled(alike));
-  md +=
-      "\nCalibrated on the other neutral clip of the person that moves most like the clip scored (the nearest mean of the "
-      "hips' velocity features) instead of the next one in order: mean E* " +
-      shown(a.neutral_e_calibrated_deg, 2) + " (" + std::to_string(a.calibrated) + " clips); AUC within folds " +
-      shown(within_fold_auc(alike).second, 3) + ", pooled " + shown(a.auc_calibrated, 3) + ".\n";
-  const std::vector<CvFold> every = with_clips(folds, with_calibration_on_every_other_take);
-  const CvScore e = cv_score(pooled(every));
-  md +=
-      "\nCalibrated on every other neutral clip of the person instead of one (all of them for an expressive clip; from two or "
-      "more, each frame takes the constants of the takes it moves like, as `decouple calibrate` on several takes does): mean E* " +
-      shown(e.neutral_e_calibrated_deg, 2) + " (" + std::to_string(e.calibrated) + " clips); AUC within folds " +
-      shown(within_fold_auc(every).second, 3) + ", pooled " + shown(e.auc_calibrated, 3) + ".\n";
+  md += calibrated_sentence(with_clips(folds, with_calibration_on_the_most_alike_take),
+                            "Calibrated on the other neutral clip of the person that moves most like the clip scored (the nearest "
+                            "mean of the hips' velocity features) instead of the next one in order");
+  md += calibrated_sentence(with_clips(folds, with_calibration_on_every_other_take),
+                            "Calibrated on every other neutral clip of the person instead of one (all of them for an expressive "
+                            "clip; from two or more, each frame takes the constants of the takes it moves like, as `decouple "
+                            "calibrate` on several takes does)");
   const std::vector<CvJoint> joints = cv_joints(pooled(folds));
   md += "\nWhere the held-out neutral clips' E* is (every fold pooled; the " + std::to_string(std::min<std::size_t>(10, joints.size())) +
         " joints of largest mean E*, degrees; the mean above is over all " + std::to_string(joints.size()) +

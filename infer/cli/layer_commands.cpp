@@ -233,8 +233,8 @@ Status split_streaming(const SplitOptions& o, const Decoupler& model, BvhFileRea
   Result<TakeSplit> split = split_take(model, take, options, files);
   if (!split) return split.status();
   DECOUPLE_RETURN_IF_ERROR(folder.commit());
-  const std::string unlike = unlike_every_take(options.actor, split.value().speed);
-  if (!unlike.empty() && o.read.warn) o.read.warn(o.clip + " " + unlike);
+  const std::string unlike = unlike_every_take(options.actor, split.value().speed, o.clip);
+  if (!unlike.empty() && o.read.warn) o.read.warn(unlike);
   std::cout << split_report(split.value().activity, o, split.value().frames, split.value().floor_height);
   return Status::success();
 }

@@ -338,8 +338,8 @@ Result<ClipSplit> split_with_actor(const Decoupler& model, Clip input, const Map
   settings.actor = std::move(constants).value();
   Result<ClipSplit> split = split_whole_clip(model, std::move(input), request, settings, source);
   if (split && warn) {
-    const std::string unlike = unlike_every_take(settings.actor, motion_speed(take_motion(split.value(), model)));
-    if (!unlike.empty()) warn(source + " " + unlike);
+    const std::string unlike = unlike_every_take(settings.actor, motion_speed(take_motion(split.value(), model)), source);
+    if (!unlike.empty()) warn(unlike);
   }
   return split;
 }

@@ -241,8 +241,8 @@ class Live {
     session_->finish();
     py::list out;
     for (py::object f = pop(); !f.is_none(); f = pop()) out.append(f);
-    const std::string unlike = unlike_every_take(actor_, motion_->speed());
-    if (!unlike.empty() && PyErr_WarnEx(PyExc_UserWarning, ("the live session " + unlike).c_str(), 1) < 0) throw py::error_already_set();
+    const std::string unlike = unlike_every_take(actor_, motion_->speed(), "the live session");
+    if (!unlike.empty() && PyErr_WarnEx(PyExc_UserWarning, unlike.c_str(), 1) < 0) throw py::error_already_set();
     return out;
   }
   long frames_in() const { return session_->frames_in(); }

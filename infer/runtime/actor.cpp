@@ -59,22 +59,13 @@ double activity_sum(const ActivityFilter& filter, const std::vector<double>& ang
   return sum;
 }
 
-// The mean of the feature columns `columns` over `frames` of `features`.
-std::vector<double> column_means(const ClipFeatures& features, const std::vector<int>& frames, const std::vector<int>& columns) {
-  std::vector<double> mean(columns.size(), 0.0);
-  for (const int f : frames)
-    for (std::size_t i = 0; i < columns.size(); ++i)
-      mean[i] += features.values[static_cast<std::size_t>(f) * features.dimension + columns[i]];
-  for (double& m : mean) m /= static_cast<double>(std::max<std::size_t>(1, frames.size()));
-  return mean;
-}
-
 // A calibration on several takes keyed by their motion: each take's mean of the motion features
-// over `frames[t]`, its own constants `own[t]` (the overall offset where it was left out), and the
-// features' standard deviation over every take's frames (at least kMinMotionScale, so takes that
-// barely differ are not told apart by noise).
+// over `frames[t]` (`means[t]`), its own constants `own[t]` (the overall offset where it was left
+// out), and the features' standard deviation over every take's frames (at least kMinMotionScale,
+// so takes that barely differ are not told apart by noise).
 void add_motion_keys(ActorCalibration& a, const std::vector<const ClipSplit*>& splits, const std::vector<std::vector<int>>& frames,
-                     const std::vector<std::vector<Quat>>& own, const FeatureSettings& settings) {
+                     const std::vector<std::vector<double>>& means, const std::vector<std::vector<Quat>>& own,
+                     const FeatureSettings& settings) {
   constexpr double kMinMotionScale = 0.01;  // 1/s per actor height: 1.7 cm/s for a person of 1.7 m
   const std::vector<int> columns = actor_motion_columns(settings);
   if (splits.size() < 2 || columns.empty()) return;
@@ -91,7 +82,7 @@ void add_motion_keys(ActorCalibration& a, const std::vector<const ClipSplit*>& s
       }
     count += static_cast<long>(frames[t].size());
     CalibrationTake& take = a.takes[t];
-    take.motion = column_means(features, frames[t], columns);
+    take.motion = means[t];
     take.offset = own[t];
     for (const std::string& name : take.left_out) {
       const auto j = static_cast<std::size_t>(std::find(a.joints.begin(), a.joints.end(), name) - a.joints.begin());
@@ -124,18 +115,19 @@ std::vector<int> actor_motion_columns(const FeatureSettings& settings) {
   return out;
 }
 
-double MotionMean::speed() const {
-  std::vector<double> mean = sum_;
-  for (double& m : mean) m /= static_cast<double>(std::max(1L, frames_));
-  return motion_speed(mean);
+std::vector<double> MotionMean::mean() const {
+  std::vector<double> out = sum_;
+  for (double& m : out) m /= static_cast<double>(std::max(1L, frames_));
+  return out;
 }
 
+double MotionMean::speed() const { return motion_speed(mean()); }
+
 std::vector<double> take_motion(const ClipSplit& split, const Decoupler& model) {
-  const std::vector<int> columns = actor_motion_columns(model.model().features);
-  if (columns.empty()) return {};
-  std::vector<int> frames(static_cast<std::size_t>(split.features.frames));
-  for (std::size_t f = 0; f < frames.size(); ++f) frames[f] = static_cast<int>(f);
-  return column_means(split.features, frames, columns);
+  MotionMean motion(model.model().features);
+  for (int f = 0; f < split.features.frames; ++f)
+    motion.add(split.features.values.data() + static_cast<std::size_t>(f) * split.features.dimension);
+  return motion.mean();
 }
 
 double motion_speed(const std::vector<double>& motion) {
@@ -222,10 +214,17 @@ Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vect
     take.activity = activity_sum(filter, angles) / n;
     take.own_activity = activity_sum(filter, own_angles) / n;
   }
-  const std::vector<int> columns = actor_motion_columns(model.model().features);
-  if (!columns.empty())
-    for (std::size_t t = 0; t < splits.size(); ++t) a.takes[t].speed = motion_speed(column_means(splits[t]->features, frames[t], columns));
-  add_motion_keys(a, splits, frames, own, model.model().features);
+  // Each take's mean motion over the frames its offsets were measured on: its speed, and its key
+  // in a calibration that follows the motion.
+  std::vector<std::vector<double>> means;
+  for (std::size_t t = 0; t < splits.size(); ++t) {
+    MotionMean motion(model.model().features);
+    const ClipFeatures& features = splits[t]->features;
+    for (const int f : frames[t]) motion.add(features.values.data() + static_cast<std::size_t>(f) * features.dimension);
+    means.push_back(motion.mean());
+    if (!means.back().empty()) a.takes[t].speed = motion_speed(means.back());
+  }
+  add_motion_keys(a, splits, frames, means, own, model.model().features);
   return a;
 }
 

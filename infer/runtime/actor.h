@@ -51,8 +51,8 @@ const std::vector<std::string>& actor_motion_features();
 /// columns); empty when the model lacks any of them.
 std::vector<int> actor_motion_columns(const FeatureSettings& settings);
 
-/// take_motion's speed of frames given one at a time (a stream's, a streamed split's): the mean
-/// of actor_motion_features() over them, for motion_speed.
+/// The mean of actor_motion_features() over frames given one at a time: a take's (take_motion,
+/// CalibrationTake::motion), a stream's or a streamed split's, and the speed it gives.
 class MotionMean {
  public:
   explicit MotionMean(const FeatureSettings& settings) : columns_(actor_motion_columns(settings)), sum_(columns_.size(), 0.0) {}
@@ -61,7 +61,10 @@ class MotionMean {
     for (std::size_t k = 0; k < columns_.size(); ++k) sum_[k] += features[columns_[k]];
     ++frames_;
   }
-  /// motion_speed of the mean so far, actor heights a second (0 before any frame).
+  /// The mean so far ([6], the features' units; zeros before any frame); empty when the model
+  /// lacks the motion features.
+  std::vector<double> mean() const;
+  /// motion_speed of mean(), actor heights a second (0 before any frame).
   double speed() const;
 
  private:

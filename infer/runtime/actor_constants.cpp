@@ -42,7 +42,7 @@ void actor_at(const ActorConstants& actor, const float* features, double* weight
   }
 }
 
-std::string unlike_every_take(const ActorConstants& actor, double speed) {
+std::string unlike_every_take(const ActorConstants& actor, double speed, const std::string& clip) {
   if (actor.empty() || actor.take_speeds.empty()) return "";
   std::string takes;
   for (const double s : actor.take_speeds) {
@@ -50,7 +50,7 @@ std::string unlike_every_take(const ActorConstants& actor, double speed) {
     if (faster - slower <= kUnlikeSpeedMargin || faster <= kUnlikeSpeedRatio * slower) return "";
     takes += (takes.empty() ? "" : ", ") + fixed_text(s, 2);
   }
-  return "moves at " + fixed_text(speed, 2) + " actor heights a second, unlike every take the actor was calibrated on (" + takes +
+  return clip + " moves at " + fixed_text(speed, 2) + " actor heights a second, unlike every take the actor was calibrated on (" + takes +
          "): a person's constant carries within a kind of motion, not across kinds; calibrate on a take like this one too";
 }
 

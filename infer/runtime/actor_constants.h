@@ -53,11 +53,11 @@ void actor_at(const ActorConstants& actor, const float* features, double* weight
 constexpr double kUnlikeSpeedRatio = 2.0;
 constexpr double kUnlikeSpeedMargin = 0.25;  ///< actor heights a second: 0.43 m/s for a person of 1.7 m
 
-/// The warning for a clip that moves at `speed` (motion_speed, actor heights a second) when it
-/// moves unlike every take `actor` was calibrated on (kUnlikeSpeedRatio): a person's constant
-/// carries within a kind of motion, not across kinds. "" when it moves like one of them, for no
-/// actor, or when the takes' speeds are not known.
-std::string unlike_every_take(const ActorConstants& actor, double speed);
+/// The warning, naming `clip`, for a clip that moves at `speed` (motion_speed, actor heights a
+/// second) when it moves unlike every take `actor` was calibrated on (kUnlikeSpeedRatio): a
+/// person's constant carries within a kind of motion, not across kinds. "" when it moves like one
+/// of them, for no actor, or when the takes' speeds are not known.
+std::string unlike_every_take(const ActorConstants& actor, double speed, const std::string& clip);
 
 /// actor_at for every frame: [frames * joints] from `features` [frames * dimension] (ClipFeatures).
 std::vector<Quat> actor_per_frame(const ActorConstants& actor, const std::vector<float>& features, int frames, int dimension);
