@@ -102,6 +102,24 @@ def by_speed(cv):
     return rows
 
 
+def runs_by_training(cv, descriptions):
+    """Rows (fold, held-out people, run clips its model trained on, held-out runs, their mean E*
+    uncalibrated, calibrated on the most alike clip) for the folds that hold runs out: how much a
+    model's B of a run rests on the runs it saw. Every neutral clip is held out in exactly one
+    fold, so a fold trained on the runs of every other fold."""
+    runs = {f["fold"]: [c for c in f["clips"] if not c["expressive"] and kind(c["clip"], descriptions) == "run"]
+            for f in cv["per_fold"]}
+    rows = []
+    for fold in cv["per_fold"]:
+        held = runs[fold["fold"]]
+        if held:
+            trained = sum(len(r) for k, r in runs.items() if k != fold["fold"])
+            alike = [c["e_calibrated_alike_deg"] for c in held if c.get("e_calibrated_alike_deg") is not None]
+            rows.append((fold["fold"], ", ".join(fold["subjects"]), trained, len(held), mean([c["e_deg"] for c in held]),
+                         mean(alike)))
+    return rows
+
+
 def main():
     if len(sys.argv) not in (2, 3):
         sys.exit(__doc__)
@@ -143,6 +161,13 @@ def main():
         print("|---|---|---|---|---|---|")
         for name, key, n, before, after, worse in rows:
             print(f"| {name} | {key} the clip's | {n} | {before:.2f} | {after:.2f} | {worse} |")
+    print()
+    print("Held-out runs and jogs by how many runs and jogs their fold's model trained on:")
+    print()
+    print("| fold | held-out people | runs trained on | held-out runs | mean E* uncalibrated | calibrated on the most alike clip |")
+    print("|---|---|---|---|---|---|")
+    for fold, people, trained, held, before, after in runs_by_training(cv, descriptions):
+        print(f"| {fold} | {people} | {trained} | {held} | {before:.2f} | {after:.2f} |")
 
 
 if __name__ == "__main__":

@@ -17,11 +17,12 @@
 # deals the people into folds and starts training, data.split.seed and run.seed, 1 in the recipe:
 # how much the figures move with the folds' draw, not a lever). network.dropout and weight_decay need a mini-batch optimiser in the correlation and
 # fine-tuning stages, so they are not levers of this SCG recipe. Runs go to
-# runs/generalisation/<lever>-cv; a finished fold is kept, an interrupted one resumed. Two studies
+# runs/generalisation/<lever>-cv; a finished fold is kept, an interrupted one resumed. Three studies
 # beside it, read in results.md: posture.py (how much of each joint is the person's own posture)
 # and feature_offsets.py (calibration by an offset that follows the dynamics features; after
-# run.sh mirror), each run with PYTHONPATH=build/python; contents.py (calibration within and
-# across kinds of motion) enters results.md.
+# run.sh mirror) and carry.py (which body parts' constants carry to another kind of motion; after
+# run.sh mirror mirror+seed-N), each run with PYTHONPATH=build/python; contents.py (calibration
+# within and across kinds of motion) enters results.md.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source experiments/common.sh
@@ -237,7 +238,7 @@ fi
   echo "features are nearest the clip's (one take still, chosen as the README tells a user to: like the takes they"
   echo "split), the five draws score 1.96 degrees (1.77-2.43) and AUC 0.989 within folds (0.978-0.999): both targets on"
   echo "average, and on every draw but seed 4 (2.43, subject 16 held out with 02 and 09 again). The draws retrained"
-  echo "for it reproduce every earlier figure to the digit. By speed (the last table above, seed 1): 13 of the 100 clips"
+  echo "for it reproduce every earlier figure to the digit. By speed (the table above, seed 1): 13 of the 100 clips"
   echo "were calibrated on a clip that moves more than twice as fast or as slow (and by more than 0.25 actor heights a"
   echo "second) and lost by it, 4.16 to 5.04 degrees, 9 of them worse; the other 87 gained, 2.58 to 1.53, 4 worse. The"
   echo "rule was read off seed 1 and holds on the other draws (seed 2: 13 clips 3.86 to 4.52, 87 clips 2.59 to 1.49;"
@@ -246,6 +247,18 @@ fi
   echo "Bandai's actor a calibration on its walk (0.93 heights a second) warns for its run (1.95) and dash (3.08), the two"
   echo "it cannot serve, and not for its forward and sideways walks; its backward walk (the same speed, the other way)"
   echo "is not told, though its constant does not carry either."
+  echo ""
+  echo "What of the constant carries across kinds of motion ([carry.md](carry.md), \`carry.py\`: the five draws'"
+  echo "held-out clips calibrated on the next clip, and Bandai's actor on its walk). On the 65 clips whose split warns, a"
+  echo "calibration moves the mean E* from 4.48 to 5.41 degrees, and the loss is in the arms (6.85 to 9.11) and hands"
+  echo "(3.98 to 4.74), while the legs, spine and head still gain (2.97 to 2.84, 0.59 to 0.25, 2.31 to 1.86). On"
+  echo "Bandai's run and dash the arms' constant carries in part instead (29.65 to 25.40: its actor runs as it walks,"
+  echo "with straighter elbows than CMU's people), and its spine's does not (0.44 to 1.04). No rule by body part holds"
+  echo "for both, so a split keeps every constant and warns. What the runs lack is runners in training (the last table"
+  echo "above, over the draws): the runs of 09 and 16 held out score 3.64-5.61 degrees uncalibrated with a model trained"
+  echo "on 12-14 runs and jogs of other people, and 8.71 with seed 4's, trained on 7 (02, 09, 16 and HDM_bk held out"
+  echo "together), the draw that misses the calibrated target. Bandai's dash (3.08 heights a second) is faster than any"
+  echo "CMU clip (at most 2.62)."
   echo
   echo "Where the error is (2026-12-21). With the fingers' posture from the model, the four finger and thumb joints held"
   echo "15-16 degrees of held-out neutral E* each, 2.06 of the 4.64 mean over 30 joints. They are posture, not motion:"
