@@ -887,6 +887,21 @@ TEST(CrossValidation, AucCountsPairsAndTiesHalf) {
   EXPECT_DOUBLE_EQ(auc({}, {1}), -1);
 }
 
+// The take cv calibrates a clip on for e_calibrated_alike_deg: the nearest mean motion among the
+// person's other clips, not the next in order, never the clip itself.
+TEST(CrossValidation, MostAlikeIsTheNearestOtherClip) {
+  // A stand, a walk, a run and a slow walk (forward speed, sideways speed; actor heights a second).
+  const std::vector<std::vector<double>> motion = {{0.0, 0.0}, {0.9, 0.1}, {2.0, 0.0}, {0.7, 0.0}};
+  EXPECT_EQ(most_alike(motion, {0, 1, 2, 3}, 1), 3);  // the slow walk, not the stand next in order
+  EXPECT_EQ(most_alike(motion, {0, 1, 2, 3}, 2), 1);
+  EXPECT_EQ(most_alike(motion, {1, 2}, 0), 1);  // only among the candidates given
+  EXPECT_EQ(most_alike(motion, {0}, 0), -1);    // none but itself
+  EXPECT_EQ(most_alike(motion, {}, 0), -1);
+  const std::vector<std::vector<double>> twins = {{1.0, 0.0}, {0.0, 0.0}, {2.0, 0.0}};
+  EXPECT_EQ(most_alike(twins, {1, 2, 0}, 0), 1);  // equally near: the first candidate
+  EXPECT_EQ(most_alike(twins, {2, 1, 0}, 0), 2);
+}
+
 // Real clips of four people (02, 06, 07, 08; 06 with expressive clips too), tiny networks.
 std::string real_cv_config(const std::string& dir, const std::string& root) {
   std::ostringstream y;

@@ -90,20 +90,6 @@ double e_again(const ClipSplit& split, const ActorConstants& actor, bool finger_
   return mean_expression_deg(s);
 }
 
-// The index in `candidates` (not `self`) whose motion is nearest `motion[self]` (Euclidean, actor
-// heights a second; the first of equals), -1 when there is none.
-int most_alike(const std::vector<std::vector<double>>& motion, const std::vector<int>& candidates, int self) {
-  int best = -1;
-  double best_d2 = 0.0;
-  for (const int k : candidates) {
-    if (k == self) continue;
-    double d2 = 0.0;
-    for (std::size_t i = 0; i < motion[self].size() && i < motion[k].size(); ++i) d2 += std::pow(motion[self][i] - motion[k][i], 2);
-    if (best < 0 || d2 < best_d2) best = k, best_d2 = d2;
-  }
-  return best;
-}
-
 // Scores `clips` with the fold's model: each split as it is, then with a calibration of its person
 // from another of their held-out neutral clips (the next one in order for a neutral clip, the first
 // for an expressive one), never from the clip scored; from the one that moves most like it; and
@@ -198,6 +184,18 @@ CvScore cv_score(const std::vector<CvClip>& clips) {
 std::vector<CvClip> with_calibration_on_every_other_take(std::vector<CvClip> clips) {
   for (CvClip& c : clips) c.e_calibrated_deg = c.e_calibrated_every_deg;
   return clips;
+}
+
+int most_alike(const std::vector<std::vector<double>>& motion, const std::vector<int>& candidates, int self) {
+  int best = -1;
+  double best_d2 = 0.0;
+  for (const int k : candidates) {
+    if (k == self) continue;
+    double d2 = 0.0;
+    for (std::size_t i = 0; i < motion[self].size() && i < motion[k].size(); ++i) d2 += std::pow(motion[self][i] - motion[k][i], 2);
+    if (best < 0 || d2 < best_d2) best = k, best_d2 = d2;
+  }
+  return best;
 }
 
 std::vector<CvClip> with_calibration_on_the_most_alike_take(std::vector<CvClip> clips) {

@@ -52,6 +52,12 @@ struct CvClip {
 /// `clips` with e_calibrated_deg their e_calibrated_every_deg, so cv_score and the AUCs read it.
 std::vector<CvClip> with_calibration_on_every_other_take(std::vector<CvClip> clips);
 
+/// The entry of `candidates` (indices into `motion`, `self` skipped) whose motion is nearest
+/// `motion[self]`: Euclidean distance between the clips' mean motion features (take_motion,
+/// actor heights a second), the first of equals; -1 when no candidate is left. How cv picks the
+/// take a clip is calibrated on for e_calibrated_alike_deg.
+int most_alike(const std::vector<std::vector<double>>& motion, const std::vector<int>& candidates, int self);
+
 /// `clips` with e_calibrated_deg their e_calibrated_alike_deg, so cv_score and the AUCs read it.
 std::vector<CvClip> with_calibration_on_the_most_alike_take(std::vector<CvClip> clips);
 
