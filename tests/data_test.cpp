@@ -260,6 +260,44 @@ TEST(DataSet, ProportionCopiesAreOtherBodiesOnTheirClipsSide) {
   EXPECT_NE(copy.actor_height, m.clips[0].actor_height);
 }
 
+// data.neutral.tempo_change: the same poses at other speeds, resampled to the set's rate.
+TEST(DataSet, TempoCopiesAreTheClipPlayedFasterAndSlower) {
+  SetSpec spec = synthetic_spec(4, 30.0);
+  Result<PreparedSet> plain = prepare_set(spec, FeatureSettings{}, SplitSpec{}, "");
+  spec.tempo_change = 0.25;
+  Result<PreparedSet> more = prepare_set(spec, FeatureSettings{}, SplitSpec{}, "");
+  ASSERT_TRUE(plain.ok() && more.ok()) << plain.message() << more.message();
+  const PreparedSet& p = plain.value();
+  const PreparedSet& m = more.value();
+  ASSERT_EQ(m.clips.size(), 3 * p.clips.size());
+  EXPECT_NE(m.key, p.key);
+  std::map<std::string, const PreparedSet::ClipEntry*> by_name;
+  for (const auto& c : m.clips) by_name[c.source] = &c;
+  for (const auto& c : m.clips)
+    EXPECT_EQ(m.is_test[c.first_frame], m.is_test[by_name.at(clip_file(c.source))->first_frame])
+        << c.source << " is not on its clip's side";
+  const std::string first = p.clips[0].source;
+  ASSERT_TRUE(by_name.count(first + "#faster") && by_name.count(first + "#slower"));
+  const PreparedSet::ClipEntry& original = *by_name[first];
+  const PreparedSet::ClipEntry& faster = *by_name[first + "#faster"];
+  const PreparedSet::ClipEntry& slower = *by_name[first + "#slower"];
+  EXPECT_NEAR(faster.frames, original.frames / 1.25, 1.0);
+  EXPECT_NEAR(slower.frames, original.frames * 1.25, 1.0);
+  EXPECT_DOUBLE_EQ(faster.frame_rate, original.frame_rate);  // resampled to the set's rate
+  // The hips' mean speed (the first three features, per actor height) scales with the tempo.
+  const std::size_t d = m.feature_names.size();
+  auto speed = [&](const PreparedSet::ClipEntry& c) {
+    double sum = 0.0;
+    for (int f = c.first_frame + 1; f < c.first_frame + c.frames; ++f) {
+      const float* v = m.features.data() + static_cast<std::size_t>(f) * d;
+      sum += std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    }
+    return sum / (c.frames - 1);
+  };
+  EXPECT_NEAR(speed(faster) / speed(original), 1.25, 0.05);
+  EXPECT_NEAR(speed(slower) / speed(original), 1 / 1.25, 0.05);
+}
+
 TEST(DataSet, SplitByFrameTakesExactlyThirtyPercent) {
   Result<PreparedSet> r = prepare_set(synthetic_spec(3, 30.0), FeatureSettings{}, SplitSpec{0.3, SplitBy::kFrame, 4}, "");
   ASSERT_TRUE(r.ok()) << r.message();

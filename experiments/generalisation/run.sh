@@ -13,7 +13,8 @@
 # (data.balance_subjects); clip-validation and frame-validation (data.split.validation_by: early
 # stopping judged on unseen clips of the people trained on, or on their frames, instead of unseen
 # people); noise-LEVEL (network.corruption.level, the autoencoder's denoising mask, 0.1 in the
-# recipe); correlation-UNITS (network.correlation_hidden, 300 in the recipe); seed-N (the seed that
+# recipe); correlation-UNITS (network.correlation_hidden, 300 in the recipe); tempo-CHANGE
+# (data.neutral.tempo_change: each neutral clip also 1 + CHANGE times faster and slower); seed-N (the seed that
 # deals the people into folds and starts training, data.split.seed and run.seed, 1 in the recipe:
 # how much the figures move with the folds' draw, not a lever). network.dropout and weight_decay need a mini-batch optimiser in the correlation and
 # fine-tuning stages, so they are not levers of this SCG recipe. Runs go to
@@ -56,8 +57,9 @@ lever_sets() {
     validation-*) for s in autoencoder correlation finetune; do echo "--set stages.$s.validation_fraction=${1#validation-}"; done ;;
     noise-*) echo "--set network.corruption.level=${1#noise-}" ;;
     correlation-*) echo "--set network.correlation_hidden=${1#correlation-}" ;;
+    tempo-*) echo "--set data.neutral.tempo_change=${1#tempo-}" ;;
     seed-*) echo "--set data.split.seed=${1#seed-} --set run.seed=${1#seed-}" ;;
-    *) echo "run.sh: error: unknown lever '$1' (baseline, mirror, proportions, balance, clip-validation, frame-validation, validation-SHARE, noise-LEVEL, correlation-UNITS, seed-N)" >&2; return 1 ;;
+    *) echo "run.sh: error: unknown lever '$1' (baseline, mirror, proportions, balance, clip-validation, frame-validation, validation-SHARE, noise-LEVEL, correlation-UNITS, tempo-CHANGE, seed-N)" >&2; return 1 ;;
   esac
 }
 

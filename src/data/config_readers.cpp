@@ -70,6 +70,9 @@ void SetSpec::visit(SettingsVisitor& v) {
   v.number("proportion_spread", proportion_spread, Range::closed(0, 0.5), "",
            "with proportion_copies: each bone's length is scaled by a factor drawn from [1 - spread, 1 + spread] (a bone and its "
            "left/right partner alike), the root's path by the legs' ratio");
+  v.number("tempo_change", tempo_change, Range::closed(0, 1), "",
+           "above 0: also two copies of each clip (and mirror image) played 1 / (1 + tempo_change) and 1 + tempo_change times as "
+           "fast, named SOURCE#slower and SOURCE#faster, on their clip's side of every split: the same poses at other speeds");
   v.choice("trim_tpose", trim_tpose,
            "drop the first frame when it is a T-pose (all joints but the root within 2 degrees of rest, as some CMU conversions add); "
            "true always drops it, false never");

@@ -306,7 +306,8 @@ double estimate_set_bytes(const SetSpec& spec) {
     // frame in memory), then the prepared rows.
     if (!ec) bytes += 2.0 * static_cast<double>(size) + static_cast<double>(size) * kPreparedFrame / kLoadedFrame;
   }
-  return bytes * (spec.mirror ? 2.0 : 1.0) * static_cast<double>(1 + spec.proportion_copies);  // every copy
+  const double tempo = spec.tempo_change > 0 ? 1.0 + (1.0 / (1.0 + spec.tempo_change)) + (1.0 + spec.tempo_change) : 1.0;  // frames
+  return bytes * (spec.mirror ? 2.0 : 1.0) * tempo * static_cast<double>(1 + spec.proportion_copies);                      // every copy
 }
 
 namespace {
@@ -377,6 +378,22 @@ void add_proportion_copies(const SetSpec& spec, std::vector<Loaded>& loaded) {
   }
 }
 
+// With spec.tempo_change f > 0, two copies of every loaded clip played at other speeds: the same
+// frames 1 + f times closer in time (SOURCE#faster) and 1 + f times further apart (SOURCE#slower).
+// prepare_set then resamples them to the set's frame rate like any clip, so a faster copy has
+// fewer frames and each feature sees its poses sooner.
+void add_tempo_copies(const SetSpec& spec, std::vector<Loaded>& loaded) {
+  if (!(spec.tempo_change > 0)) return;
+  const std::size_t originals = loaded.size();
+  for (std::size_t i = 0; i < originals; ++i) {
+    for (const bool faster : {false, true}) {
+      Clip clip = loaded[i].clip;
+      clip.frame_time = faster ? clip.frame_time / (1.0 + spec.tempo_change) : clip.frame_time * (1.0 + spec.tempo_change);
+      loaded.push_back({loaded[i].source + (faster ? "#faster" : "#slower"), std::move(clip)});
+    }
+  }
+}
+
 }  // namespace
 
 Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& features, const SplitSpec& split, const std::string& cache_dir,
@@ -386,7 +403,8 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
       "prepare/v1 code=" DECOUPLE_PREPARE_SOURCE_HASH " " + features.fingerprint() + " rate=" + std::to_string(spec.frame_rate) +
       " trim=" + enum_name(spec.trim_tpose) + " amc=" + std::to_string(spec.amc_frame_rate) + (spec.mirror ? " mirror" : "") +
       (spec.proportion_copies ? " proportions=" + std::to_string(spec.proportion_copies) + "x" + std::to_string(spec.proportion_spread)
-                              : std::string());
+                              : std::string()) +
+      (spec.tempo_change > 0 ? " tempo=" + std::to_string(spec.tempo_change) : std::string());
   std::uint64_t key = fnv1a(settings.data(), settings.size());
   if (spec.synthetic) {
     const auto& o = spec.synthetic->options;
@@ -442,6 +460,7 @@ Result<PreparedSet> prepare_set(const SetSpec& spec, const FeatureSettings& feat
       loaded.push_back({loaded[i].source + "#mirrored", std::move(m).value()});
     }
   }
+  add_tempo_copies(spec, loaded);
   add_proportion_copies(spec, loaded);
 
   PreparedSet set;

@@ -67,6 +67,12 @@ struct SetSpec {
   /// 1 + spread], a bone and its mirror partner alike, as "SOURCE#proportionsK"; on the clip's side.
   std::int64_t proportion_copies = 0;
   double proportion_spread = 0.15;
+  /// With tempo_change f > 0, also two copies of each clip (and mirror image) played at other
+  /// speeds, 1 / (1 + f) and 1 + f times the captured one, as "SOURCE#slower" and "SOURCE#faster":
+  /// the same poses at other hips' velocities and step rates, so the network meets the speeds
+  /// people other than the ones captured walk and run at (Bandai's dash, 3.08 actor heights a
+  /// second, is faster than any CMU clip). On the clip's side of every split.
+  double tempo_change = 0.0;
 
   void visit(SettingsVisitor& v);
 };
