@@ -143,7 +143,7 @@ fi
     echo
     echo "| recipe | seed | folds with both kinds | mean E* | calibrated | AUC within folds | calibrated | AUC pooled | calibrated on the most alike | AUC within folds | calibrated on every other | AUC within folds |"
     echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
-    for recipe in mirror mirror+correlation-100; do draws "$recipe"; done
+    for recipe in mirror mirror+correlation-100 mirror+tempo-0.25; do draws "$recipe"; done
   fi
   if [ -f "$base" ] && jq -e '.finger_posture_model' "$base" > /dev/null; then
     echo
@@ -261,6 +261,17 @@ fi
   echo "on 12-14 runs and jogs of other people, and 8.71 with seed 4's, trained on 7 (02, 09, 16 and HDM_bk held out"
   echo "together), the draw that misses the calibrated target. Bandai's dash (3.08 heights a second) is faster than any"
   echo "CMU clip (at most 2.62)."
+  echo ""
+  echo "Each neutral clip also played faster and slower (2026-12-21, later; \`tempo-0.25\`: \`data.neutral.tempo_change\`,"
+  echo "each clip also 1.25 times faster and slower, the same poses at speeds and step rates its people did not move"
+  echo "at). Over the five draws it scores 2.87 degrees uncalibrated against the shipped recipe's 2.92, 2.17 calibrated"
+  echo "on the next clip (2.17), 1.97 on the most alike (1.96) and 1.95 on every other (1.92), AUC within folds 0.979,"
+  echo "0.978, 0.989 and 0.984 (0.982, 0.976, 0.989, 0.984): the same within the draws' spread. It helps the draw that"
+  echo "trains on the fewest runs (seed 4: 3.43 to 3.28 uncalibrated, 2.80 to 2.65 calibrated) and costs seed 2 (1.88 to"
+  echo "1.96). With the shipped model's recipe and it (trained for this, not shipped), \`experiments/calibration\` on"
+  echo "Bandai's actor gives 0.729 for its expressive clips against its neutral ones calibrated on one walk (0.701"
+  echo "with the shipped model), its dash 14.2 degrees calibrated (15.8) and its run 6.2 (7.4). The recipe is chosen on"
+  echo "the folds, where it is a wash, and never on Bandai's clips, so it stays off."
   echo
   echo "Where the error is (2026-12-21). With the fingers' posture from the model, the four finger and thumb joints held"
   echo "15-16 degrees of held-out neutral E* each, 2.06 of the 4.64 mean over 30 joints. They are posture, not motion:"

@@ -71,7 +71,8 @@ struct SetSpec {
   /// speeds, 1 / (1 + f) and 1 + f times the captured one, as "SOURCE#slower" and "SOURCE#faster":
   /// the same poses at other hips' velocities and step rates, so the network meets the speeds
   /// people other than the ones captured walk and run at (Bandai's dash, 3.08 actor heights a
-  /// second, is faster than any CMU clip). On the clip's side of every split.
+  /// second, is faster than any CMU clip). On the clip's side of every split. Over five draws of
+  /// experiments/generalisation's folds 0.25 is a wash, so the shipped recipe leaves it off.
   double tempo_change = 0.0;
 
   void visit(SettingsVisitor& v);
