@@ -59,6 +59,14 @@ check features-csv 0 'wrote .*f.csv' "$bin" features "$clip" --csv "$tmp/f.csv"
 check features-csv-header 0 '^frame,time_s,hips_velocity.x' head -1 "$tmp/f.csv"
 check features-config 0 '19 features' "$bin" features "$clip" --config "$src/configs/paper.yaml"
 check features-typo 1 "features.contact_sped: unknown key \(did you mean 'contact_speed'\?\)" "$bin" features "$clip" --set features.contact_sped=1
+# --model: the features the model's network reads, the clip on any rig mapped onto its skeleton
+# first. The same motion with its joints renamed (an FBX namespace) gives the same numbers.
+sed -E 's/^(\s*(ROOT|JOINT)) (\S+)/\1 Actor:\3/' "$clip" > "$tmp/renamed.bvh"
+check features-model 0 "19 features, .*the model's units" "$bin" features "$clip" --model "$src/models/cmu-neutral-300.dcm" --csv "$tmp/fm.csv"
+check features-model-renamed-rig 0 '^same$' sh -c "\"$bin\" features \"$tmp/renamed.bvh\" --model \"$src/models/cmu-neutral-300.dcm\" --csv \"$tmp/fm2.csv\" > /dev/null && cmp \"$tmp/fm.csv\" \"$tmp/fm2.csv\" && echo same"
+check features-renamed-rig-without-model 1 "renamed.bvh: error: features: joint 'Hips' \(features.joints.hips\) is not in the skeleton \(a clip on another rig: --model MODEL maps it" "$bin" features "$tmp/renamed.bvh"
+check features-joint-map-needs-model 1 "features: error: --joint-map maps a clip onto a model's skeleton: give --model too" "$bin" features "$clip" --joint-map "$tmp/none.yaml"
+check features-model-excludes-config 108 "excludes" "$bin" features "$clip" --model "$src/models/cmu-neutral-300.dcm" --config "$src/configs/paper.yaml"
 check dataset-quickstart 0 '\| neutral \| 40 \| 24000 \|' "$bin" dataset "$src/configs/quickstart.yaml" --no-cache
 # Unknown keys first: a misspelled section is named, not what it would have held.
 printf 'dat:\n  neutral:\n    synthetic: {neutral: 2}\n' > "$tmp/typo.yaml"

@@ -8,6 +8,7 @@
 #include "data/config_readers.h"
 #include "data/experiment.h"
 #include "motion/bvh.h"
+#include "motion/joint_map.h"
 #include "motion/resample.h"
 #include "synth/corpus.h"
 
@@ -48,6 +49,7 @@ Result<ExperimentConfig> read_config(const std::string& config, const std::vecto
 
 struct FeaturesOptions {
   std::string clip, csv, config, contacts;
+  std::string model, joint_map;  ///< --model: the features that model's network sees, on any rig
   ClipFileOptions read;
   std::vector<std::string> sets;
   double fps = 0.0;
@@ -71,23 +73,49 @@ std::string features_csv(const ClipFeatures& x, const std::vector<std::string>& 
   return out;
 }
 
-Status run_features(const FeaturesOptions& o) {
-  Result<ExperimentConfig> config = read_config(o.config, o.sets);
-  if (!config) return config.status();
-  const FeatureSettings& settings = config.value().features;
-  Result<Clip> clip = read_clip_file(o.clip, o.read);
-  if (!clip) return clip.status();
+// The clip `o` names at --fps, and the feature settings: the config's, or with --model the clip
+// mapped onto that model's skeleton and the model's own settings (what its network reads).
+Status features_input(const FeaturesOptions& o, Clip& clip, FeatureSettings& settings) {
+  Result<Clip> read = read_clip_file(o.clip, o.read);
+  if (!read) return read.status();
+  clip = std::move(read).value();
   if (o.fps > 0.0) {
-    Result<Clip> r = resample(clip.value(), o.fps);
+    Result<Clip> r = resample(clip, o.fps);
     if (!r) return located(o.clip, r.status());
     clip = std::move(r).value();
   }
-  Result<ClipFeatures> f = extract_clip_features(clip.value(), settings);
+  if (o.model.empty() && !o.joint_map.empty())
+    return error_at("features", "--joint-map maps a clip onto a model's skeleton: give --model too");
+  if (o.model.empty()) {
+    Result<ExperimentConfig> config = read_config(o.config, o.sets);
+    if (!config) return config.status();
+    settings = config.value().features;
+    return Status::success();
+  }
+  Result<Decoupler> d = Decoupler::load(o.model);
+  if (!d) return d.status();
+  Result<MapRequest> request = read_joint_map(o.joint_map);
+  if (!request) return request.status();
+  Result<ModelClip> mapped = d.value().on_model(clip, request.value(), o.clip);
+  if (!mapped) return mapped.status();
+  clip = std::move(mapped).value().clip;
+  settings = d.value().model().features;
+  return Status::success();
+}
+
+Status run_features(const FeaturesOptions& o) {
+  Clip clip;
+  FeatureSettings settings;
+  DECOUPLE_RETURN_IF_ERROR(features_input(o, clip, settings));
+  Result<ClipFeatures> f = extract_clip_features(clip, settings);
+  // Without a model the features read the settings' joint names (CMU's by default) as they are.
+  if (!f && o.model.empty() && f.message().find("is not in the skeleton") != std::string::npos)
+    return located(o.clip, Error{f.message() + " (a clip on another rig: --model MODEL maps it onto that model's skeleton first)"});
   if (!f) return located(o.clip, f.status());
   const ClipFeatures& x = f.value();
   std::cout << o.clip << ": " << x.frames << " frames, " << x.dimension << " features, floor " << fixed_text(x.floor_height, 2)
             << ", actor height " << fixed_text(x.scale.height, 1) << ", hips height " << fixed_text(x.scale.hips_height, 1)
-            << " (file units)\n";
+            << (o.model.empty() ? " (file units)\n" : " (the model's units: the clip mapped onto its skeleton)\n");
   if (const auto down = contact_fractions(x, settings)) {
     std::cout << "feet on the ground: left " << fixed_text(100.0 * (*down)[0], 1) << "%, right " << fixed_text(100.0 * (*down)[1], 1)
               << "% of frames\n";
@@ -101,7 +129,7 @@ Status run_features(const FeaturesOptions& o) {
     }
   }
   if (o.csv.empty()) return Status::success();
-  DECOUPLE_RETURN_IF_ERROR(write_file_atomically(o.csv, features_csv(x, settings.names(), clip.value().frame_time)));
+  DECOUPLE_RETURN_IF_ERROR(write_file_atomically(o.csv, features_csv(x, settings.names(), clip.frame_time)));
   std::cout << "wrote " << o.csv << '\n';
   return Status::success();
 }
@@ -207,8 +235,14 @@ void add_data_commands(CLI::App& app, Reporter& reporter) {
     cmd->add_option("clip", o->clip, "Clip file (BVH, AMC with its ASF, glTF or FBX)")->required();
     add_clip_read_options(cmd, o->read, false);
     cmd->add_option("--csv", o->csv, "Write every frame's features (and raw contact flags) to this CSV file");
-    cmd->add_option("--config", o->config, "Experiment config whose features: section to use (default settings otherwise)");
-    cmd->add_option("--set", o->sets, "Override a config key, e.g. --set features.contact_speed=0.3");
+    auto* config = cmd->add_option("--config", o->config, "Experiment config whose features: section to use (default settings otherwise)");
+    auto* sets = cmd->add_option("--set", o->sets, "Override a config key, e.g. --set features.contact_speed=0.3");
+    cmd->add_option("--model", o->model,
+                    "Model file (.dcm): the features its network reads, with its settings, the clip on any humanoid rig mapped onto "
+                    "its skeleton first as split maps it (file units are then the model's)")
+        ->excludes(config)
+        ->excludes(sets);
+    add_joint_map_option(cmd, o->joint_map);
     cmd->add_option("--fps", o->fps, "Resample to this frame rate first (as a data set would)")->check(frame_rate());
     cmd->add_option("--contacts", o->contacts, "Planned contacts (frame,left,right CSV, as decouple synth writes) to score against");
     cmd->callback(reporter.callback([o] { return run_features(*o); }));
