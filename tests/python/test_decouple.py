@@ -173,6 +173,17 @@ def test_map_and_calibrate_equal_the_cli(model, tmp_path):
     assert same_file(tmp_path / "e.bvh", tmp_path / "split" / "expression.bvh")
 
 
+def test_features_equal_the_cli_on_another_rig(model, tmp_path):
+    dash = data("bandai/neutral/dataset-1_dash_normal_001.bvh")
+    f = model.features(decouple.read_clip(dash))
+    assert f.shape == (20, len(model.feature_names)) and f.dtype == np.float32
+    cli("features", dash, "--model", MODEL, "--csv", str(tmp_path / "f.csv"))
+    columns = np.loadtxt(tmp_path / "f.csv", delimiter=",", skiprows=1)[:, 2:2 + f.shape[1]]  # after frame, time_s
+    assert np.allclose(columns, f, rtol=1e-6, atol=1e-6)  # the CSV's 7 significant digits
+    # A dash: the hips' mean velocity (per actor height) is about 3 heights a second.
+    assert 2.5 < np.linalg.norm(f[-1, 3:6]) < 3.5
+
+
 def test_a_split_unlike_every_calibration_take_warns(model, tmp_path):
     # Subject 16's run split with a calibration from its walk: a UserWarning naming the clip, as the
     # CLI's warning line; its other walk splits without one.
