@@ -581,6 +581,20 @@ py::dict calibrate_clips(const Model& m, const std::vector<PyClip>& clips, const
 
 // The body parts `modulate` and `mix` gains name ("arms=1.5"), as the rig joints in each: the rig
 // joint that plays each model joint of the part (joints the model lacks are in none).
+// Model.features: [frames, features] float32, the clip mapped onto the model's skeleton first.
+py::array_t<float> features_of(const Model& d, const PyClip& c, const std::string& joint_map) {
+  std::vector<float> values;
+  {
+    py::gil_scoped_release unlocked;
+    const Clip mapped = take(d.decoupler.on_model(c.clip, take(read_joint_map(joint_map)), c.source)).clip;
+    Result<ClipFeatures> f = extract_clip_features(mapped, d.decoupler.model().features);
+    check(located(c.source, f.status()));
+    values = std::move(f).value().values;
+  }
+  const auto dimension = static_cast<py::ssize_t>(d.decoupler.model().features.dimension());
+  return py::array_t<float>({static_cast<py::ssize_t>(values.size()) / dimension, dimension}, values.data());
+}
+
 py::dict body_parts_of(const Model& m, const PyClip& c, const std::string& joint_map) {
   BodyParts parts;
   {
@@ -707,24 +721,10 @@ void bind_model(py::module_& m) {
             return PyClip{take(d.decoupler.on_model(c.clip, take(read_joint_map(joint_map)), c.source)).clip, c.source};
           },
           py::arg("clip"), py::arg("joint_map") = "", "The clip on the model's skeleton (`decouple map -o`).")
-      .def(
-          "features",
-          [](const Model& d, const PyClip& c, const std::string& joint_map) {
-            std::vector<float> values;
-            {
-              py::gil_scoped_release unlocked;
-              const Clip mapped = take(d.decoupler.on_model(c.clip, take(read_joint_map(joint_map)), c.source)).clip;
-              Result<ClipFeatures> f = extract_clip_features(mapped, d.decoupler.model().features);
-              check(located(c.source, f.status()));
-              values = std::move(f).value().values;
-            }
-            const auto dimension = static_cast<py::ssize_t>(d.decoupler.model().features.dimension());
-            return py::array_t<float>({static_cast<py::ssize_t>(values.size()) / dimension, dimension}, values.data());
-          },
-          py::arg("clip"), py::arg("joint_map") = "",
-          "[frames, len(feature_names)] float32: the dynamics features the model's network reads for the clip (`decouple "
-          "features --model`), the clip on any rig mapped onto the model's skeleton first; velocities in actor heights a "
-          "second in the heading frame, air times in seconds.")
+      .def("features", &features_of, py::arg("clip"), py::arg("joint_map") = "",
+           "[frames, len(feature_names)] float32: the dynamics features the model's network reads for the clip (`decouple "
+           "features --model`), the clip on any rig mapped onto the model's skeleton first; velocities in actor heights a "
+           "second in the heading frame, air times in seconds.")
       .def("body_parts", &body_parts_of, py::arg("clip"), py::arg("joint_map") = "",
            "The body parts gains name (legs, left_leg, ..., hands) as lists of the clip's joint names (the rig's joints that play "
            "the model's joints of each part; root and hips are in none).")
