@@ -11,6 +11,7 @@
 #include "runtime/clip_split.h"
 #include "runtime/foot_fix.h"
 #include "runtime/live_session.h"
+#include "synth/corpus.h"
 #include "test_support.h"
 
 #include <gtest/gtest.h>
@@ -395,6 +396,25 @@ TEST(ActorCalibration, ASplitOfAClipUnlikeEveryTakeWarns) {
   EXPECT_EQ(warning(walk, 2), "") << "a walk calibrated on a walk";
   EXPECT_EQ(warning(both, 3), "") << "a run calibrated on a walk and a run";
   EXPECT_EQ(warning(both, 2), "") << "a walk calibrated on a walk and a run";
+}
+
+// A take's speed is measured as a split measures a clip's: over every frame, also when the
+// calibration samples a long take's frames for its means (kCalibrationFramesPerTake), so a split
+// of the calibration take itself moves at exactly the take's speed.
+TEST(ActorCalibration, ATakesSpeedIsTheSpeedASplitOfItMeasures) {
+  synth::CorpusOptions options;
+  options.seconds = 40.0;
+  options.fps = 120.0;  // 4800 frames: the means take every second frame
+  int walk = 0;         // the first walk of the corpus (the clips cycle through stands, turns, walks, ...)
+  while (walk < 20 && synth::make_corpus_clip(options, walk).program != synth::MechanicsProgram::Walk) ++walk;
+  ASSERT_LT(walk, 20) << "no walk in the corpus";
+  const Clip take = synth::make_corpus_clip(options, walk).original;
+  ASSERT_GT(take.num_frames, kCalibrationFramesPerTake);
+  const Decoupler model = shipped_model();
+  const ClipSplit split = split_whole_clip(model, take, {}, SplitSettings{{}, false, {}}, "long.bvh").value();
+  const ActorCalibration a = calibrate_actor(model, {&split}, {"long.bvh"}, ActivityFilter{}).value();
+  EXPECT_GT(a.takes[0].speed, 0.1);
+  EXPECT_NEAR(a.takes[0].speed, motion_speed(take_motion(split, model)), 1e-12);
 }
 
 // Unlike means apart by both the ratio and the margin, from every take.

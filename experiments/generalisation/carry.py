@@ -11,10 +11,10 @@ on its six other neutral clips), it calibrates with `decouple calibrate`, splits
 scores) over the clips whose split warned (unlike) and those whose split did not (like). Writes
 experiments/generalisation/carry.md.
 
-    PYTHONPATH=build/python python3 experiments/generalisation/carry.py [runs/generalisation/mirror*-cv ...]
+    PYTHONPATH=build/python python3 experiments/generalisation/carry.py [runs/generalisation/RUN-cv ...]
 
-From the repository root after run.sh (default: every runs/generalisation/mirror*-cv with a
-cv.json); about 35 s per run on 2 cores. Needs the Python module for the body parts of each rig.
+From the repository root after run.sh (default: the shipped recipe's draws, runs/generalisation/
+mirror-cv and mirror+seed-N-cv); about 35 s per run on 2 cores. Needs the Python module for the body parts of each rig.
 """
 
 import collections
@@ -22,6 +22,7 @@ import csv
 import glob
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -39,26 +40,20 @@ def run(args):
     """Runs decouple; its stderr (a split's warnings). A failure ends the study with decouple's own line."""
     done = subprocess.run([BIN] + args, capture_output=True, text=True)
     if done.returncode != 0:
-        sys.exit(f"carry.py: error: decouple {' '.join(args)}: {done.stderr.strip().splitlines()[-1:]}")
+        last = (done.stderr.strip().splitlines() or ["no message"])[-1]
+        sys.exit(f"carry.py: error: decouple {' '.join(args)}: {last}")
     return done.stderr
-
-
-def asf_args(clip):
-    """--asf for an HDM05 clip (its one HDM_ACTOR.asf beside it); CMU's SS.asf is found by decouple."""
-    if not clip.endswith(".amc") or "/hdm05/" not in clip:
-        return []
-    return ["--asf", glob.glob(os.path.join(os.path.dirname(clip), "*.asf"))[0]]
 
 
 def score(model, clip, take, work):
     """({joint: mean E* uncalibrated}, {joint: calibrated on take}, whether the split warned)."""
     actor = os.path.join(work, "actor.yaml")
-    run(["calibrate", model, take, "-o", actor] + asf_args(take))
+    run(["calibrate", model, take, "-o", actor])
     out = {}
     warned = False
     for key, extra in (("uncalibrated", []), ("calibrated", ["--actor", actor])):
         split = os.path.join(work, "split")
-        warned |= "unlike every take" in run(["split", model, clip, "--out", split] + asf_args(clip) + extra)
+        warned |= "unlike every take" in run(["split", model, clip, "--out", split] + extra)
         with open(os.path.join(split, "activity.csv"), newline="") as f:
             out[key] = {row["joint"]: float(row["mean_expression_deg"]) for row in csv.DictReader(f)}
     return out["uncalibrated"], out["calibrated"], warned
@@ -67,13 +62,19 @@ def score(model, clip, take, work):
 def parts_of(model, clip):
     """{part: [joint names of clip's rig]} for PARTS (the Python module's Model.body_parts)."""
     m = decouple.load_model(model)
-    parts = m.body_parts(decouple.read_clip(clip, asf=(asf_args(clip) or [None, None])[1]))
+    parts = m.body_parts(decouple.read_clip(clip))  # an AMC's ASF is found beside it, as decouple finds it
     return {p: parts[p] for p in PARTS}
 
 
 def mean(values):
     values = list(values)
     return sum(values) / len(values) if values else float("nan")
+
+
+def part_means(clips, joints):
+    """(uncalibrated, calibrated): the mean over `clips` [(uncalibrated, calibrated) joint dicts] of
+    the mean over `joints`."""
+    return (mean(mean(u[j] for j in joints) for u, _ in clips), mean(mean(c[j] for j in joints) for _, c in clips))
 
 
 def collect(cv_dirs, bandai_model, data, work):
@@ -88,7 +89,8 @@ def collect(cv_dirs, bandai_model, data, work):
             for clip in fold["clips"]:
                 if clip["expressive"] or not clip.get("calibrated_on"):
                     continue
-                parts.setdefault("CMU and HDM05 folds", parts_of(model, clip["clip"]))
+                if "CMU and HDM05 folds" not in parts:  # one skeleton for every fold
+                    parts["CMU and HDM05 folds"] = parts_of(model, clip["clip"])
                 u, c, warned = score(model, clip["clip"], clip["calibrated_on"], work)
                 rows[("CMU and HDM05 folds", "unlike" if warned else "like")].append((u, c))
             print(f"carry.py: {os.path.basename(cv_dir)} fold {fold['fold']} scored", file=sys.stderr, flush=True)
@@ -105,16 +107,9 @@ def table(rows, parts):
     """Markdown: per source and group, each part's mean E* uncalibrated -> calibrated."""
     lines = ["| clips | group | count | " + " | ".join(PARTS) + " | every joint |", "|---|---|---|" + "---|" * (len(PARTS) + 1)]
     for (source, group), clips in sorted(rows.items()):
-        cells = []
-        for part in PARTS:
-            joints = parts[source][part]
-            u = mean(mean(a[j] for j in joints) for a, _ in clips)
-            c = mean(mean(b[j] for j in joints) for _, b in clips)
-            cells.append(f"{u:.2f} -> {c:.2f}")
-        every = [j for j in clips[0][0] if any(j in parts[source][p] for p in PARTS)]
-        u = mean(mean(a[j] for j in every) for a, _ in clips)
-        c = mean(mean(b[j] for j in every) for _, b in clips)
-        lines.append(f"| {source} | {group} | {len(clips)} | " + " | ".join(cells) + f" | {u:.2f} -> {c:.2f} |")
+        every = [j for p in PARTS for j in parts[source][p]]
+        cells = [part_means(clips, parts[source][p]) for p in PARTS] + [part_means(clips, dict.fromkeys(every))]
+        lines.append(f"| {source} | {group} | {len(clips)} | " + " | ".join(f"{u:.2f} -> {c:.2f}" for u, c in cells) + " |")
     return "\n".join(lines)
 
 
@@ -126,9 +121,7 @@ def agreement(rows, parts):
         if group != "unlike":
             continue
         for part in PARTS:
-            joints = parts[source][part]
-            u = mean(mean(a[j] for j in joints) for a, _ in clips)
-            c = mean(mean(b[j] for j in joints) for _, b in clips)
+            u, c = part_means(clips, parts[source][part])
             verdict[part].add("helps" if c < u else "hurts")
     said = {key: [p for p in PARTS if verdict[p] == want] for key, want in
             (("helps", {"helps"}), ("hurts", {"hurts"}), ("disagree", {"helps", "hurts"}))}
@@ -138,8 +131,10 @@ def agreement(rows, parts):
 
 
 def main():
+    # By default the shipped recipe's draws of the folds (run.sh mirror, mirror+seed-N), not other recipes'.
+    shipped = re.compile(r"mirror(\+seed-\d+)?-cv")
     cv_dirs = sys.argv[1:] or sorted(d for d in glob.glob(os.path.join(ROOT, "runs", "generalisation", "mirror*-cv"))
-                                     if os.path.exists(os.path.join(d, "cv.json")) and "correlation" not in d)
+                                     if shipped.fullmatch(os.path.basename(d)) and os.path.exists(os.path.join(d, "cv.json")))
     if not cv_dirs:
         sys.exit("carry.py: error: no cv run found (experiments/generalisation/run.sh mirror first)")
     data = os.environ.get("DECOUPLE_DATA_DIR", os.path.join(ROOT, "..", "shared", "mocap"))

@@ -10,6 +10,7 @@
 #include "motion/bvh.h"
 #include "motion/joint_map.h"
 #include "motion/resample.h"
+#include "runtime/clip_split.h"
 #include "synth/corpus.h"
 
 #include <sys/resource.h>
@@ -73,46 +74,47 @@ std::string features_csv(const ClipFeatures& x, const std::vector<std::string>& 
   return out;
 }
 
-// The clip `o` names at --fps, and the feature settings: the config's, or with --model the clip
-// mapped onto that model's skeleton and the model's own settings (what its network reads).
-Status features_input(const FeaturesOptions& o, Clip& clip, FeatureSettings& settings) {
-  Result<Clip> read = read_clip_file(o.clip, o.read);
-  if (!read) return read.status();
-  clip = std::move(read).value();
+// The features of the clip `o` names (at --fps), the settings they follow and the clip's frame
+// time: the config's settings on the clip as it is, or with --model the clip mapped onto that
+// model's skeleton and the model's own settings (what its network reads, model_input).
+Status features_of(const FeaturesOptions& o, ClipFeatures& x, FeatureSettings& settings, double& frame_time) {
+  Result<Clip> clip = read_clip_file(o.clip, o.read);
+  if (!clip) return clip.status();
   if (o.fps > 0.0) {
-    Result<Clip> r = resample(clip, o.fps);
+    Result<Clip> r = resample(clip.value(), o.fps);
     if (!r) return located(o.clip, r.status());
     clip = std::move(r).value();
   }
-  if (o.model.empty() && !o.joint_map.empty())
-    return error_at("features", "--joint-map maps a clip onto a model's skeleton: give --model too");
-  if (o.model.empty()) {
-    Result<ExperimentConfig> config = read_config(o.config, o.sets);
-    if (!config) return config.status();
-    settings = config.value().features;
+  frame_time = clip.value().frame_time;
+  if (!o.model.empty()) {
+    Result<Decoupler> d = Decoupler::load(o.model);
+    if (!d) return d.status();
+    Result<MapRequest> request = read_joint_map(o.joint_map);
+    if (!request) return request.status();
+    Result<ModelInput> input = model_input(d.value(), clip.value(), request.value(), o.clip);
+    if (!input) return input.status();
+    x = std::move(input.value().features);
+    settings = d.value().model().features;
     return Status::success();
   }
-  Result<Decoupler> d = Decoupler::load(o.model);
-  if (!d) return d.status();
-  Result<MapRequest> request = read_joint_map(o.joint_map);
-  if (!request) return request.status();
-  Result<ModelClip> mapped = d.value().on_model(clip, request.value(), o.clip);
-  if (!mapped) return mapped.status();
-  clip = std::move(mapped).value().clip;
-  settings = d.value().model().features;
+  if (!o.joint_map.empty()) return error_at("features", "--joint-map maps a clip onto a model's skeleton: give --model too");
+  Result<ExperimentConfig> config = read_config(o.config, o.sets);
+  if (!config) return config.status();
+  settings = config.value().features;
+  Result<ClipFeatures> f = extract_clip_features(clip.value(), settings);
+  // The settings' joint names (CMU's by default) are read as they are: another rig lacks them.
+  if (!f && f.message().find("is not in the skeleton") != std::string::npos)
+    return located(o.clip, Error{f.message() + " (a clip on another rig: --model MODEL maps it onto that model's skeleton first)"});
+  if (!f) return located(o.clip, f.status());
+  x = std::move(f).value();
   return Status::success();
 }
 
 Status run_features(const FeaturesOptions& o) {
-  Clip clip;
+  ClipFeatures x;
   FeatureSettings settings;
-  DECOUPLE_RETURN_IF_ERROR(features_input(o, clip, settings));
-  Result<ClipFeatures> f = extract_clip_features(clip, settings);
-  // Without a model the features read the settings' joint names (CMU's by default) as they are.
-  if (!f && o.model.empty() && f.message().find("is not in the skeleton") != std::string::npos)
-    return located(o.clip, Error{f.message() + " (a clip on another rig: --model MODEL maps it onto that model's skeleton first)"});
-  if (!f) return located(o.clip, f.status());
-  const ClipFeatures& x = f.value();
+  double frame_time = 0.0;
+  DECOUPLE_RETURN_IF_ERROR(features_of(o, x, settings, frame_time));
   std::cout << o.clip << ": " << x.frames << " frames, " << x.dimension << " features, floor " << fixed_text(x.floor_height, 2)
             << ", actor height " << fixed_text(x.scale.height, 1) << ", hips height " << fixed_text(x.scale.hips_height, 1)
             << (o.model.empty() ? " (file units)\n" : " (the model's units: the clip mapped onto its skeleton)\n");
@@ -129,7 +131,7 @@ Status run_features(const FeaturesOptions& o) {
     }
   }
   if (o.csv.empty()) return Status::success();
-  DECOUPLE_RETURN_IF_ERROR(write_file_atomically(o.csv, features_csv(x, settings.names(), clip.frame_time)));
+  DECOUPLE_RETURN_IF_ERROR(write_file_atomically(o.csv, features_csv(x, settings.names(), frame_time)));
   std::cout << "wrote " << o.csv << '\n';
   return Status::success();
 }

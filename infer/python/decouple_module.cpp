@@ -8,7 +8,6 @@
 #include "core/file_io.h"
 #include "core/text.h"
 #include "decoupling/body_parts.h"
-#include "features/clip_features.h"
 #include "files/user_files.h"
 #include "motion/asf_amc.h"
 #include "motion/bvh.h"
@@ -581,20 +580,6 @@ py::dict calibrate_clips(const Model& m, const std::vector<PyClip>& clips, const
 
 // The body parts `modulate` and `mix` gains name ("arms=1.5"), as the rig joints in each: the rig
 // joint that plays each model joint of the part (joints the model lacks are in none).
-// Model.features: [frames, features] float32, the clip mapped onto the model's skeleton first.
-py::array_t<float> features_of(const Model& d, const PyClip& c, const std::string& joint_map) {
-  std::vector<float> values;
-  {
-    py::gil_scoped_release unlocked;
-    const Clip mapped = take(d.decoupler.on_model(c.clip, take(read_joint_map(joint_map)), c.source)).clip;
-    Result<ClipFeatures> f = extract_clip_features(mapped, d.decoupler.model().features);
-    check(located(c.source, f.status()));
-    values = std::move(f).value().values;
-  }
-  const auto dimension = static_cast<py::ssize_t>(d.decoupler.model().features.dimension());
-  return py::array_t<float>({static_cast<py::ssize_t>(values.size()) / dimension, dimension}, values.data());
-}
-
 py::dict body_parts_of(const Model& m, const PyClip& c, const std::string& joint_map) {
   BodyParts parts;
   {
@@ -603,6 +588,17 @@ py::dict body_parts_of(const Model& m, const PyClip& c, const std::string& joint
     parts = rig_body_parts(mapped, m.decoupler.global_joints(mapped.clip.skeleton), c.clip.skeleton);
   }
   return parts_dict(parts);
+}
+
+// Model.features: [frames, features] float32, what the network reads (model_input).
+py::array_t<float> features_of(const Model& d, const PyClip& c, const std::string& joint_map) {
+  std::vector<float> values;
+  {
+    py::gil_scoped_release unlocked;
+    values = take(model_input(d.decoupler, c.clip, take(read_joint_map(joint_map)), c.source)).features.values;
+  }
+  const auto dimension = static_cast<py::ssize_t>(d.decoupler.model().features.dimension());
+  return py::array_t<float>({static_cast<py::ssize_t>(values.size()) / dimension, dimension}, values.data());
 }
 
 // Baselines for tests/bench/python_bench.py, timed in C++ in the same process: the median seconds

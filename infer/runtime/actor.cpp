@@ -60,12 +60,11 @@ double activity_sum(const ActivityFilter& filter, const std::vector<double>& ang
 }
 
 // A calibration on several takes keyed by their motion: each take's mean of the motion features
-// over `frames[t]` (`means[t]`), its own constants `own[t]` (the overall offset where it was left
-// out), and the features' standard deviation over every take's frames (at least kMinMotionScale,
-// so takes that barely differ are not told apart by noise).
+// over `frames[t]` (the frames its offsets were measured on), its own constants `own[t]` (the
+// overall offset where it was left out), and the features' standard deviation over every take's
+// frames (at least kMinMotionScale, so takes that barely differ are not told apart by noise).
 void add_motion_keys(ActorCalibration& a, const std::vector<const ClipSplit*>& splits, const std::vector<std::vector<int>>& frames,
-                     const std::vector<std::vector<double>>& means, const std::vector<std::vector<Quat>>& own,
-                     const FeatureSettings& settings) {
+                     const std::vector<std::vector<Quat>>& own, const FeatureSettings& settings) {
   constexpr double kMinMotionScale = 0.01;  // 1/s per actor height: 1.7 cm/s for a person of 1.7 m
   const std::vector<int> columns = actor_motion_columns(settings);
   if (splits.size() < 2 || columns.empty()) return;
@@ -74,15 +73,18 @@ void add_motion_keys(ActorCalibration& a, const std::vector<const ClipSplit*>& s
   long count = 0;
   for (std::size_t t = 0; t < splits.size(); ++t) {
     const ClipFeatures& features = splits[t]->features;
-    for (const int f : frames[t])
+    MotionMean motion(settings);
+    for (const int f : frames[t]) {
+      const float* row = features.values.data() + static_cast<std::size_t>(f) * features.dimension;
+      motion.add(row);
       for (std::size_t i = 0; i < k; ++i) {
-        const double x = features.values[static_cast<std::size_t>(f) * features.dimension + columns[i]];
-        sum[i] += x;
-        squares[i] += x * x;
+        sum[i] += row[columns[i]];
+        squares[i] += static_cast<double>(row[columns[i]]) * row[columns[i]];
       }
+    }
     count += static_cast<long>(frames[t].size());
     CalibrationTake& take = a.takes[t];
-    take.motion = means[t];
+    take.motion = motion.mean();
     take.offset = own[t];
     for (const std::string& name : take.left_out) {
       const auto j = static_cast<std::size_t>(std::find(a.joints.begin(), a.joints.end(), name) - a.joints.begin());
@@ -214,17 +216,13 @@ Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vect
     take.activity = activity_sum(filter, angles) / n;
     take.own_activity = activity_sum(filter, own_angles) / n;
   }
-  // Each take's mean motion over the frames its offsets were measured on: its speed, and its key
-  // in a calibration that follows the motion.
-  std::vector<std::vector<double>> means;
+  // A take's speed as a split of a clip measures it (every frame, take_motion), so that the warning
+  // compares like with like: a split of the calibration take itself moves at its own speed.
   for (std::size_t t = 0; t < splits.size(); ++t) {
-    MotionMean motion(model.model().features);
-    const ClipFeatures& features = splits[t]->features;
-    for (const int f : frames[t]) motion.add(features.values.data() + static_cast<std::size_t>(f) * features.dimension);
-    means.push_back(motion.mean());
-    if (!means.back().empty()) a.takes[t].speed = motion_speed(means.back());
+    const std::vector<double> motion = take_motion(*splits[t], model);
+    if (!motion.empty()) a.takes[t].speed = motion_speed(motion);
   }
-  add_motion_keys(a, splits, frames, means, own, model.model().features);
+  add_motion_keys(a, splits, frames, own, model.model().features);
   return a;
 }
 

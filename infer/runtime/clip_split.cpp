@@ -52,19 +52,25 @@ Status layer(ClipSplit& s, const std::vector<Quat>& b, const std::vector<int>& g
 
 }  // namespace
 
+Result<ModelInput> model_input(const Decoupler& model, const Clip& input, const MapRequest& request, const std::string& source) {
+  Result<ModelClip> mapped = model.on_model(input, request, source);
+  if (!mapped) return mapped.status().error();
+  Result<ClipFeatures> features = extract_clip_features(mapped.value().clip, model.model().features);
+  if (!features) return located(source, features.status().error());
+  return ModelInput{std::move(mapped).value(), std::move(features).value()};
+}
+
 Result<ClipSplit> split_whole_clip(const Decoupler& model, Clip input, const MapRequest& request, const SplitSettings& settings,
                                    const std::string& source) {
   DECOUPLE_RETURN_IF_ERROR(check_actor_size(settings.actor, model.model().skeleton.size(), source));
-  Result<ModelClip> mapped = model.on_model(input, request, source);
-  if (!mapped) return mapped.status().error();
+  Result<ModelInput> read = model_input(model, input, request, source);
+  if (!read) return read.status().error();
   ClipSplit s;
   s.input = std::move(input);
-  s.mapped = std::move(mapped).value();
+  s.mapped = std::move(read.value().mapped);
+  s.features = std::move(read.value().features);
   s.settings = model.model().features;
   const Clip& clip = s.mapped.clip;
-  Result<ClipFeatures> features = extract_clip_features(clip, s.settings);
-  if (!features) return located(source, features.status().error());
-  s.features = std::move(features).value();
   Result<std::vector<Quat>> b = model.predict(clip, s.features, source);
   if (!b) return b.status().error();
   DECOUPLE_RETURN_IF_ERROR(layer(s, b.value(), model.global_joints(clip.skeleton), settings, source));

@@ -63,6 +63,17 @@ struct ClipSplit {
   std::string rig_name(int j) const;
 };
 
+/// What the model's network reads of a clip: the clip mapped onto the model's skeleton (`request`
+/// says how, for a clip on another rig) and its dynamics features with the model's settings
+/// (velocities per actor height a second in the heading frame, contacts, air times in seconds;
+/// floor and sizes in model units). Errors name `source`. split_whole_clip starts from it;
+/// `decouple features --model` and Python's Model.features print it.
+struct ModelInput {
+  ModelClip mapped;
+  ClipFeatures features;
+};
+Result<ModelInput> model_input(const Decoupler& model, const Clip& input, const MapRequest& request, const std::string& source);
+
 /// Splits `input` (on any rig: `request` says how it is mapped) with `model`. Errors name `source`:
 /// a rig that cannot be mapped, a body the features cannot read.
 Result<ClipSplit> split_whole_clip(const Decoupler& model, Clip input, const MapRequest& request, const SplitSettings& settings,
