@@ -3,7 +3,7 @@
 # Threads: the streaming split writes its layers on a second thread (runtime/take_split.cpp).
 find_package(Threads REQUIRED)
 decouple_library(runtime
-  SOURCES runtime/actor.cpp runtime/actor_constants.cpp runtime/clip_split.cpp runtime/decoupler.cpp runtime/edits.cpp runtime/foot_fix.cpp runtime/kernels.cpp runtime/live_decoupler.cpp runtime/live_session.cpp runtime/model_file.cpp runtime/network.cpp runtime/take_split.cpp
+  SOURCES runtime/actor.cpp runtime/actor_constants.cpp runtime/adapt.cpp runtime/clip_split.cpp runtime/decoupler.cpp runtime/edits.cpp runtime/foot_fix.cpp runtime/kernels.cpp runtime/live_decoupler.cpp runtime/live_session.cpp runtime/model_file.cpp runtime/network.cpp runtime/take_split.cpp
   DEPENDS decoupling features motion core
   PUBLIC_LIBRARIES Threads::Threads)
 target_include_directories(decouple_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -333,6 +333,15 @@ if [ -n "$data" ] && [ -f "$bandai_walk" ] && [ -f "$mixamo" ]; then
   check calibrate-left-out-in-the-file 0 'left_out: \["LeftHand"\]' cat "$tmp/bd.yaml"
   check calibrate-left-out-reads-back 0 "bd1: mechanics.bvh" "$bin" split "$shipped_model" "$hdm_bd/HDM_bd_jogLeftCircle4StepsRstart_002_120.amc" --asf "$hdm_bd/HDM_bd.asf" --actor "$tmp/bd.yaml" --out "$tmp/bd1"
   check calibrate-two-rigs 1 "Gangnam-Style.bvh: error: is on another rig than" "$bin" calibrate "$shipped_model" "$bandai_walk" "$mixamo" -o "$tmp/actor3.yaml"
+  # A person's model (decouple adapt): the output layer refitted to the walk, a model file every
+  # command reads; the person's other walk splits nearer neutral than with the shipped model.
+  check adapt-report 0 'person.dcm: the output layer refitted to [0-9]+ frames of 1 take: B from O [0-9.]+ -> [0-9.]+ degrees' "$bin" adapt "$shipped_model" "$bandai_walk" -o "$tmp/person.dcm"
+  check adapt-description 0 'adapted to dataset-1_walk_normal_001.bvh \(decouple adapt, strength 0.0300\)' "$bin" check "$tmp/person.dcm"
+  check split-with-adapted-model 0 '^lower$' sh -c "\"$bin\" split \"$tmp/person.dcm\" \"$other_walk\" --out \"$tmp/w2\" > /dev/null && awk -F, 'FNR > 2 { s[FILENAME] += \$4 } END { print (s[ARGV[2]] < 0.6 * s[ARGV[1]]) ? \"lower\" : \"not lower\" }' \"$tmp/w0/activity.csv\" \"$tmp/w2/activity.csv\""
+  check adapt-bad-strength 105 "^--strength: must be a finite number above 0, got '0'" "$bin" adapt "$shipped_model" "$bandai_walk" -o "$tmp/person2.dcm" --strength 0
+  check adapt-warns-styled-take 0 "adapt: warning: .*dataset-1_dance-short_normal_001.bvh does not look neutral" "$bin" adapt "$shipped_model" "$data/bandai/expressive/dataset-1_dance-short_normal_001.bvh" -o "$tmp/dancer.dcm"
+  check adapt-leaves-out-a-flipped-segment 0 "adapt: warning: .*HDM_bd_jogLeftCircle4StepsRstart_001_120.amc: LeftHand is more than 90 degrees" "$bin" adapt "$shipped_model" "$data/hdm05/bd/HDM_bd_jogLeftCircle4StepsRstart_001_120.amc" -o "$tmp/bd.dcm"
+  check adapt-kept-nothing-on-error 0 '^absent$' sh -c "[ -e \"$tmp/person2.dcm\" ] && echo present || echo absent"
 elif [ -n "${DECOUPLE_REQUIRE_DATA:-}" ]; then
   failed=$((failed + 1))
   echo "FAILED calibrate: DECOUPLE_REQUIRE_DATA is set but $bandai_walk is missing"

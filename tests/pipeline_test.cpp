@@ -8,6 +8,7 @@
 #include "motion/bvh.h"
 #include "motion/retarget.h"
 #include "runtime/actor.h"
+#include "runtime/adapt.h"
 #include "runtime/clip_split.h"
 #include "runtime/foot_fix.h"
 #include "runtime/live_session.h"
@@ -18,6 +19,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace decouple {
 namespace {
@@ -396,6 +398,79 @@ TEST(ActorCalibration, ASplitOfAClipUnlikeEveryTakeWarns) {
   EXPECT_EQ(warning(walk, 2), "") << "a walk calibrated on a walk";
   EXPECT_EQ(warning(both, 3), "") << "a run calibrated on a walk and a run";
   EXPECT_EQ(warning(both, 2), "") << "a walk calibrated on a walk and a run";
+}
+
+// A person's model (runtime/adapt.h): adapted to one take of a made-up actor (constant offsets of
+// up to 15 degrees on a CMU walk), it splits the same actor's other take nearer to neutral than
+// the original take splits, and than a constant calibration does; it is an ordinary
+// model file that checks against its own reference outputs, with only the output layer changed.
+TEST(ActorAdaptation, AnotherTakeOfTheAdaptedPersonSplitsNearNeutral) {
+  const std::string dir = testing::data_dir();
+  Result<Clip> a = read_bvh(dir + "/neutral/02_01.bvh"), b = read_bvh(dir + "/neutral/02_02.bvh");
+  if ((!a.ok() || !b.ok()) && testing::data_is_optional()) GTEST_SKIP() << a.message();
+  ASSERT_TRUE(a.ok() && b.ok()) << a.message() << b.message();
+  const Decoupler model = shipped_model();
+  const std::vector<int> global = model.global_joints(a.value().skeleton);
+  const Clip actor_a = with_actor(a.value(), global), actor_b = with_actor(b.value(), global);
+  const ClipSplit take = split_whole_clip(model, actor_a, {}, SplitSettings{{}, false, {}}, "a").value();
+  AdaptReport report;
+  Result<ModelData> adapted = adapt_model(model, {&take}, AdaptSettings{}, model.model().storage, "adapted", "a", &report);
+  ASSERT_TRUE(adapted.ok()) << adapted.message();
+  EXPECT_EQ(report.frames, actor_a.num_frames);
+  EXPECT_LT(report.after_deg, 0.5 * report.before_deg) << "the take's own B moves toward its O";
+  const std::string bytes = encode_model(adapted.value(), model.model().storage);
+  Result<Decoupler> person = Decoupler::from_bytes(bytes, "person.dcm");
+  ASSERT_TRUE(person.ok()) << person.message();
+  EXPECT_LE(person.value().reference_error(), reference_tolerance(model.model().storage, Precision::kFloat32));
+  const ModelData& before = model.model();
+  for (std::size_t t = 0; t < before.tensors.size(); ++t) {
+    const bool output_layer = before.tensors[t].name.rfind(before.layers.back() + ".", 0) == 0;
+    if (before.tensors[t].name == "reference.poses" || output_layer)
+      EXPECT_NE(before.tensors[t].data, adapted.value().tensors[t].data) << before.tensors[t].name;
+    else
+      EXPECT_EQ(before.tensors[t].data, adapted.value().tensors[t].data) << before.tensors[t].name;
+  }
+  const double plain = mean_expression_deg(split_whole_clip(model, actor_b, {}, {}, "b").value());
+  const double mine = mean_expression_deg(split_whole_clip(person.value(), actor_b, {}, {}, "b").value());
+  const ActorCalibration actor = calibrate_actor(model, {take}, {"a"}, ActivityFilter{}).value();
+  const double constant =
+      mean_expression_deg(split_whole_clip(model, actor_b, {}, SplitSettings{{}, true, actor_constants(actor, model)}, "b").value());
+  const double original = mean_expression_deg(split_whole_clip(model, b.value(), {}, {}, "b").value());
+  // Measured: 2.38 degrees plain, 1.45 the original take, 0.69 calibrated, 0.30 adapted (the
+  // subject's own constant goes too, as a calibration of the original take would remove it).
+  EXPECT_GT(plain, original + 0.5) << "the made-up actor's offsets fill E*";
+  EXPECT_LT(mine, original);
+  EXPECT_LT(mine, constant);
+  // The same takes give the same file.
+  EXPECT_EQ(
+      encode_model(adapt_model(model, {&take}, AdaptSettings{}, model.model().storage, "adapted", "a").value(), model.model().storage),
+      bytes);
+}
+
+// The hold on the weights: a very strong one leaves them as trained (the bias, the person's
+// constant, still moves), and a strength that is not a finite positive number, or no frames, is a
+// one-line error naming the source.
+TEST(ActorAdaptation, TheStrengthHoldsTheWeightsAndBadSettingsAreRefused) {
+  const std::string dir = testing::data_dir();
+  Result<Clip> a = read_bvh(dir + "/neutral/02_01.bvh");
+  if (!a.ok() && testing::data_is_optional()) GTEST_SKIP() << a.message();
+  ASSERT_TRUE(a.ok()) << a.message();
+  const Decoupler model = shipped_model();
+  const ClipSplit take = split_whole_clip(model, a.value(), {}, SplitSettings{{}, false, {}}, "a").value();
+  AdaptReport held, loose;
+  ASSERT_TRUE(adapt_model(model, {&take}, AdaptSettings{1e6}, WeightStorage::kFloat32, "", "a", &held).ok());
+  ASSERT_TRUE(adapt_model(model, {&take}, AdaptSettings{1e-3}, WeightStorage::kFloat32, "", "a", &loose).ok());
+  EXPECT_LT(held.weight_change, 1e-4);
+  EXPECT_GT(loose.weight_change, 100 * held.weight_change);
+  EXPECT_LT(loose.after_deg, held.after_deg);
+  for (const double bad : {0.0, -1.0, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    Result<ModelData> r = adapt_model(model, {&take}, AdaptSettings{bad}, WeightStorage::kFloat32, "", "person.dcm");
+    ASSERT_FALSE(r.ok()) << bad;
+    EXPECT_EQ(r.message(), "person.dcm: error: the adaptation strength must be a finite number above 0");
+  }
+  Result<ModelData> none = adapt_model(model, {}, AdaptSettings{}, WeightStorage::kFloat32, "", "person.dcm");
+  ASSERT_FALSE(none.ok());
+  EXPECT_EQ(none.message(), "person.dcm: error: no frames to adapt to");
 }
 
 // A take's speed is measured as a split measures a clip's: over every frame, also when the

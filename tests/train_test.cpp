@@ -956,8 +956,16 @@ TEST(CrossValidation, EveryPersonIsHeldOutOnceAndScoredByAModelThatNeverSawThem)
       EXPECT_NE(alike, clip.at("clip").get<std::string>()) << "a clip calibrated on itself";
       EXPECT_EQ(clip_subject(alike), subject) << "calibrated on another person";
       EXPECT_TRUE(clip.at("e_calibrated_alike_deg").is_number());
+      // Adapted (runtime/adapt.h) to the same two takes instead.
+      EXPECT_GE(clip.at("e_adapted_deg").get<double>(), 0.0);
+      EXPECT_GE(clip.at("e_adapted_alike_deg").get<double>(), 0.0);
+      if (alike == on) {
+        EXPECT_EQ(clip.at("e_adapted_alike_deg"), clip.at("e_adapted_deg"));
+      }
     }
   }
+  EXPECT_TRUE(j.at("adapted_to_the_next_take").at("neutral_e_calibrated_deg").is_number());
+  EXPECT_TRUE(j.at("adapted_to_the_most_alike_take").at("neutral_e_calibrated_deg").is_number());
   EXPECT_EQ(held_out, (std::multiset<std::string>{"02", "06", "07", "08"}));
   // 06's expressive clips are scored (and calibrated on 06's one neutral clip) in 06's fold.
   bool expressive = false;

@@ -8,6 +8,7 @@
 #include "data/dataset.h"
 #include "motion/asf_amc.h"
 #include "runtime/actor.h"
+#include "runtime/adapt.h"
 #include "runtime/clip_split.h"
 
 #include <nlohmann/json.hpp>
@@ -124,6 +125,18 @@ void score_clips(const ExperimentConfig& c, const std::string& run, std::vector<
     for (const int k : from) takes.push_back(&splits[k]), names.push_back(clips[k].source);
     return calibrations.emplace(from, value_or_throw(calibrate_actor(model, takes, names, ActivityFilter{}))).first->second;
   };
+  // Adapted models by the clip adapted to (runtime/adapt.h), and a clip's E* split by one.
+  std::map<int, Decoupler> adapted;
+  auto e_adapted = [&](int take, int i) {
+    auto made = adapted.find(take);
+    if (made == adapted.end()) {
+      const ModelData m = value_or_throw(
+          adapt_model(model, {&splits[take]}, AdaptSettings{}, WeightStorage::kFloat32, model.model().description, clips[take].source));
+      made = adapted.emplace(take, value_or_throw(Decoupler::from_bytes(encode_model(m), clips[take].source))).first;
+    }
+    return mean_expression_deg(
+        value_or_throw(split_whole_clip(made->second, splits[i].input, MapRequest{}, cv_settings({}, true), clips[i].source)));
+  };
   for (int i = 0; i < static_cast<int>(clips.size()); ++i) {
     const std::vector<int>& own = neutral_of[clips[i].subject];
     int other = -1;
@@ -137,6 +150,8 @@ void score_clips(const ExperimentConfig& c, const std::string& run, std::vector<
     const int alike = most_alike(motion, own, i);
     clips[i].e_calibrated_alike_deg = e_again(splits[i], actor_constants(calibration({alike}), model), true, clips[i].source);
     clips[i].calibrated_on_alike = clips[alike].source;
+    clips[i].e_adapted_deg = e_adapted(other, i);
+    clips[i].e_adapted_alike_deg = e_adapted(alike, i);
     // Calibrated on every other neutral clip of the person (all of them for an expressive clip):
     // what a user who calibrates on several takes gets, following the motion when there are two
     // or more (runtime/actor_constants.h).
@@ -181,8 +196,8 @@ CvScore cv_score(const std::vector<CvClip>& clips) {
   return s;
 }
 
-std::vector<CvClip> with_calibration_on_every_other_take(std::vector<CvClip> clips) {
-  for (CvClip& c : clips) c.e_calibrated_deg = c.e_calibrated_every_deg;
+std::vector<CvClip> with_calibration(std::vector<CvClip> clips, double CvClip::*other) {
+  for (CvClip& c : clips) c.e_calibrated_deg = c.*other;
   return clips;
 }
 
@@ -196,11 +211,6 @@ int most_alike(const std::vector<std::vector<double>>& motion, const std::vector
     if (best < 0 || d2 < best_d2) best = k, best_d2 = d2;
   }
   return best;
-}
-
-std::vector<CvClip> with_calibration_on_the_most_alike_take(std::vector<CvClip> clips) {
-  for (CvClip& c : clips) c.e_calibrated_deg = c.e_calibrated_alike_deg;
-  return clips;
 }
 
 std::vector<CvClip> with_finger_posture_from_model(std::vector<CvClip> clips) {
@@ -272,6 +282,12 @@ std::vector<CvFold> with_clips(std::vector<CvFold> folds, std::vector<CvClip> (*
   return folds;
 }
 
+// The folds with each clip's e_calibrated_deg its `other` (with_calibration).
+std::vector<CvFold> calibrated_by(std::vector<CvFold> folds, double CvClip::*other) {
+  for (CvFold& f : folds) f.clips = with_calibration(std::move(f.clips), other);
+  return folds;
+}
+
 std::vector<CvClip> pooled(const std::vector<CvFold>& folds) {
   std::vector<CvClip> all;
   for (const CvFold& f : folds) all.insert(all.end(), f.clips.begin(), f.clips.end());
@@ -308,7 +324,7 @@ Status plot_cv(const std::vector<CvFold>& folds, const std::string& png, const s
     double mean = 0.0;
     for (double e : expressive) mean += e / static_cast<double>(expressive.size());
     auto cell = [](double v) { return v < 0 ? std::string("NaN") : number_text(v, 6); };
-    const CvScore alike = cv_score(with_calibration_on_the_most_alike_take(f.clips));
+    const CvScore alike = cv_score(with_calibration(f.clips, &CvClip::e_calibrated_alike_deg));
     script << f.fold << ' ' << cell(s.neutral_e_deg) << ' ' << cell(s.neutral_e_calibrated_deg) << ' '
            << (expressive.empty() ? std::string("NaN") : number_text(mean, 6)) << ' ' << cell(alike.neutral_e_calibrated_deg) << '\n';
   }
@@ -341,6 +357,8 @@ std::string cv_json(const std::vector<CvFold>& folds, int planned, const std::st
                        {"calibrated_on_alike", c.calibrated_on_alike},
                        {"e_calibrated_every_deg", optional_number(c.e_calibrated_every_deg)},
                        {"calibrated_on_every", c.calibrated_on_every},
+                       {"e_adapted_deg", optional_number(c.e_adapted_deg)},
+                       {"e_adapted_alike_deg", optional_number(c.e_adapted_alike_deg)},
                        {"e_finger_model_deg", c.e_finger_model_deg},
                        {"e_finger_model_calibrated_deg", optional_number(c.e_finger_model_calibrated_deg)}});
     per_fold.push_back({{"fold", f.fold},
@@ -367,8 +385,10 @@ std::string cv_json(const std::vector<CvFold>& folds, int planned, const std::st
   const auto [model_within, model_within_calibrated] = within_fold_auc(model);
   out["finger_posture_model"]["auc_within_folds"] = optional_number(model_within);
   out["finger_posture_model"]["auc_within_folds_calibrated"] = optional_number(model_within_calibrated);
-  out["calibrated_on_the_most_alike_take"] = calibrated_json(with_clips(folds, with_calibration_on_the_most_alike_take));
-  out["calibrated_on_every_other_take"] = calibrated_json(with_clips(folds, with_calibration_on_every_other_take));
+  out["calibrated_on_the_most_alike_take"] = calibrated_json(calibrated_by(folds, &CvClip::e_calibrated_alike_deg));
+  out["calibrated_on_every_other_take"] = calibrated_json(calibrated_by(folds, &CvClip::e_calibrated_every_deg));
+  out["adapted_to_the_next_take"] = calibrated_json(calibrated_by(folds, &CvClip::e_adapted_deg));
+  out["adapted_to_the_most_alike_take"] = calibrated_json(calibrated_by(folds, &CvClip::e_adapted_alike_deg));
   return out.dump(2) + "\n";
 }
 
@@ -412,13 +432,17 @@ std::string cv_markdown(const std::vector<CvFold>& folds, const std::string& con
       shown(t.neutral_e_deg, 2) + ", calibrated " + shown(t.neutral_e_calibrated_deg, 2) + "; AUC within folds " +
       shown(model_within.first, 3) + ", calibrated " + shown(model_within.second, 3) + "; pooled " + shown(t.auc, 3) + ", calibrated " +
       shown(t.auc_calibrated, 3) + ".\n";
-  md += calibrated_sentence(with_clips(folds, with_calibration_on_the_most_alike_take),
+  md += calibrated_sentence(calibrated_by(folds, &CvClip::e_calibrated_alike_deg),
                             "Calibrated on the other neutral clip of the person that moves most like the clip scored (the nearest "
                             "mean of the hips' velocity features) instead of the next one in order");
-  md += calibrated_sentence(with_clips(folds, with_calibration_on_every_other_take),
+  md += calibrated_sentence(calibrated_by(folds, &CvClip::e_calibrated_every_deg),
                             "Calibrated on every other neutral clip of the person instead of one (all of them for an expressive "
                             "clip; from two or more, each frame takes the constants of the takes it moves like, as `decouple "
                             "calibrate` on several takes does)");
+  md += calibrated_sentence(calibrated_by(folds, &CvClip::e_adapted_deg),
+                            "Adapted instead of calibrated (`decouple adapt`: the model's output layer refitted to the take, no "
+                            "constant), to the next neutral clip in order");
+  md += calibrated_sentence(calibrated_by(folds, &CvClip::e_adapted_alike_deg), "Adapted to the most alike neutral clip");
   const std::vector<CvJoint> joints = cv_joints(pooled(folds));
   md += "\nWhere the held-out neutral clips' E* is (every fold pooled; the " + std::to_string(std::min<std::size_t>(10, joints.size())) +
         " joints of largest mean E*, degrees; the mean above is over all " + std::to_string(joints.size()) +

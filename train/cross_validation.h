@@ -42,6 +42,10 @@ struct CvClip {
   /// ones they split does with one take), and that clip; -1 and "" without one.
   double e_calibrated_alike_deg = -1;
   std::string calibrated_on_alike = {};
+  /// e_calibrated_deg and e_calibrated_alike_deg with the fold's model adapted to that clip
+  /// instead (runtime/adapt.h, the default AdaptSettings: the output layer refitted to the take) and
+  /// no constant; -1 without one.
+  double e_adapted_deg = -1, e_adapted_alike_deg = -1;
   /// Per joint (joint_expression_deg): E* in degrees as it is and calibrated (empty without one).
   std::vector<std::pair<std::string, double>> joints = {}, joints_calibrated = {};
   /// e_deg and e_calibrated_deg with the fingers' posture the model's prediction (`--finger-posture
@@ -49,17 +53,15 @@ struct CvClip {
   double e_finger_model_deg = 0.0, e_finger_model_calibrated_deg = -1;
 };
 
-/// `clips` with e_calibrated_deg their e_calibrated_every_deg, so cv_score and the AUCs read it.
-std::vector<CvClip> with_calibration_on_every_other_take(std::vector<CvClip> clips);
+/// `clips` with e_calibrated_deg their `other` (another way of calibrating, e.g.
+/// &CvClip::e_calibrated_every_deg), so cv_score and the AUCs read it.
+std::vector<CvClip> with_calibration(std::vector<CvClip> clips, double CvClip::*other);
 
 /// The entry of `candidates` (indices into `motion`, `self` skipped) whose motion is nearest
 /// `motion[self]`: Euclidean distance between the clips' mean motion features (take_motion,
 /// actor heights a second), the first of equals; -1 when no candidate is left. How cv picks the
 /// take a clip is calibrated on for e_calibrated_alike_deg.
 int most_alike(const std::vector<std::vector<double>>& motion, const std::vector<int>& candidates, int self);
-
-/// `clips` with e_calibrated_deg their e_calibrated_alike_deg, so cv_score and the AUCs read it.
-std::vector<CvClip> with_calibration_on_the_most_alike_take(std::vector<CvClip> clips);
 
 /// `clips` scored as with `--finger-posture model`: each clip's e_deg and e_calibrated_deg are its
 /// e_finger_model_deg and e_finger_model_calibrated_deg, so cv_score and the AUCs read them.

@@ -68,6 +68,8 @@ void add_clip_read_options(CLI::App* cmd, ClipFileOptions& options, bool samplin
 
 /// `decouple calibrate MODEL TAKE...`: an actor calibration (runtime/actor.h) from neutral takes.
 void add_calibrate_command(CLI::App& app, Reporter& reporter);
+/// `decouple adapt MODEL TAKE... -o MODEL`: the model's output layer refitted to one person (runtime/adapt.h).
+void add_adapt_command(CLI::App& app, Reporter& reporter);
 /// Registers an actor calibration option (`--actor FILE`, or another `name`) on `cmd`.
 void add_actor_option(CLI::App* cmd, std::string& path, const std::string& name = "--actor",
                       const std::string& what = "the clip's performer");

@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   decouple::cli::add_data_commands(app, reporter);
   decouple::cli::add_layer_commands(app, reporter);
   decouple::cli::add_calibrate_command(app, reporter);
+  decouple::cli::add_adapt_command(app, reporter);
   decouple::cli::add_evaluate_command(app, reporter);
   decouple::cli::add_metrics_command(app, reporter);
   decouple::cli::add_stream_command(app, reporter);

@@ -156,7 +156,10 @@ class FeatureMetaReader : public SettingsVisitor {
 // The metadata as "key<TAB>value" lines; repeated keys make lists.
 std::string encode_meta(const ModelData& m) {
   std::ostringstream s;
-  s << "description\t" << m.description << "\n";
+  // One line: a line break in the description would end it and start a line no reader knows.
+  std::string description = m.description;
+  std::replace(description.begin(), description.end(), '\n', ' ');
+  s << "description\t" << description << "\n";
   // Format 2 joint lines: name, parent, OFFSET, channels ("-" for none), End Site when it has one.
   auto triple = [](const Eigen::Vector3d& v) { return shortest_text(v.x()) + " " + shortest_text(v.y()) + " " + shortest_text(v.z()); };
   for (const Joint& j : m.skeleton.joints) {
