@@ -336,7 +336,7 @@ if [ -n "$data" ] && [ -f "$bandai_walk" ] && [ -f "$mixamo" ]; then
   # A person's model (decouple adapt): the output layer refitted to the walk, a model file every
   # command reads; the person's other walk splits nearer neutral than with the shipped model.
   check adapt-report 0 'person.dcm: the output layer refitted to [0-9]+ frames of 1 take: B from O [0-9.]+ -> [0-9.]+ degrees' "$bin" adapt "$shipped_model" "$bandai_walk" -o "$tmp/person.dcm"
-  check adapt-description 0 'adapted to dataset-1_walk_normal_001.bvh \(decouple adapt, strength 0.0300\)' "$bin" check "$tmp/person.dcm"
+  check adapt-description 0 'adapted to dataset-1_walk_normal_001.bvh \(decouple adapt, strength 0.03\)' "$bin" check "$tmp/person.dcm"
   check split-with-adapted-model 0 '^lower$' sh -c "\"$bin\" split \"$tmp/person.dcm\" \"$other_walk\" --out \"$tmp/w2\" > /dev/null && awk -F, 'FNR > 2 { s[FILENAME] += \$4 } END { print (s[ARGV[2]] < 0.6 * s[ARGV[1]]) ? \"lower\" : \"not lower\" }' \"$tmp/w0/activity.csv\" \"$tmp/w2/activity.csv\""
   check adapt-bad-strength 105 "^--strength: must be a finite number above 0, got '0'" "$bin" adapt "$shipped_model" "$bandai_walk" -o "$tmp/person2.dcm" --strength 0
   check adapt-warns-styled-take 0 "adapt: warning: .*dataset-1_dance-short_normal_001.bvh does not look neutral" "$bin" adapt "$shipped_model" "$data/bandai/expressive/dataset-1_dance-short_normal_001.bvh" -o "$tmp/dancer.dcm"

@@ -102,41 +102,21 @@ Status run_adapt(const AdaptOptions& o) {
   if (!d) return d.status();
   Result<MapRequest> request = read_joint_map(o.joint_map);
   if (!request) return request.status();
-  std::vector<ClipSplit> splits;
-  std::vector<const ClipSplit*> held;
-  std::string names;
+  std::vector<Clip> clips;
   for (const std::string& path : o.takes) {
     Result<Clip> clip = read_clip_file(path, o.read);
     if (!clip) return clip.status();
-    Result<ClipSplit> s = split_whole_clip(d.value(), std::move(clip).value(), request.value(), SplitSettings{o.filter(), false, {}}, path);
-    if (!s) return s.status();
-    splits.push_back(std::move(s).value());
-    names += (names.empty() ? "" : ", ") + std::filesystem::path(path).filename().string();
+    clips.push_back(std::move(clip).value());
   }
-  for (const ClipSplit& s : splits) held.push_back(&s);
-  const ModelData& m = d.value().model();
   AdaptReport report;
-  Result<ModelData> adapted = adapt_model(
-      d.value(), held, o.settings, m.storage,
-      m.description + "; adapted to " + names + " (decouple adapt, strength " + fixed_text(o.settings.strength, 4) + ")", o.out, &report);
+  Result<ModelData> adapted = adapt_clips(d.value(), clips, o.takes, request.value(), o.settings, o.out, &report);
   if (!adapted) return adapted.status();
-  DECOUPLE_RETURN_IF_ERROR(write_file_atomically(o.out, encode_model(adapted.value(), m.storage)));
+  DECOUPLE_RETURN_IF_ERROR(write_file_atomically(o.out, encode_model(adapted.value(), d.value().model().storage)));
   report_stream(o.out) << o.out << ": the output layer refitted to " << report.frames << " frames of " << o.takes.size() << " take"
                        << (o.takes.size() == 1 ? "" : "s") << ": B from O " << fixed_text(report.before_deg, 2) << " -> "
                        << fixed_text(report.after_deg, 2) << " degrees on them, weights moved " << fixed_text(100 * report.weight_change, 1)
                        << " %\n";
-  for (std::size_t t = 0; t < o.takes.size(); ++t)
-    for (const std::string& joint : report.left_out[t])
-      std::cerr << "adapt: warning: " << o.takes[t] << ": " << joint << " is more than " << fixed_text(kMaxPostureDeg, 0)
-                << " degrees from the model's prediction throughout the take (a flipped or mislabelled segment, or a take that "
-                   "is not neutral); the model's own output kept for it\n";
-  // The takes judged as a calibration judges them (one rig): a take far busier than neutral ones
-  // would teach the person's model its gestures as mechanics.
-  if (Result<ActorCalibration> c = calibrate_actor(d.value(), held, o.takes, o.filter()); c.ok())
-    for (const NotNeutralTake& n : not_neutral_takes(c.value()))
-      std::cerr << "adapt: warning: " << o.takes[n.take] << " does not look neutral (activity "
-                << fixed_text(c.value().takes[n.take].activity, 2)
-                << " once the person's constants are removed): adapt to neutral takes only (walks, stands, turns)\n";
+  for (const std::string& line : adapt_warnings(report, o.takes)) std::cerr << "adapt: warning: " << line << "\n";
   return Status::success();
 }
 

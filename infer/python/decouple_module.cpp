@@ -13,6 +13,7 @@
 #include "motion/bvh.h"
 #include "motion/resample.h"
 #include "runtime/actor.h"
+#include "runtime/adapt.h"
 #include "runtime/clip_split.h"
 #include "runtime/edits.h"
 #include "runtime/live_session.h"
@@ -578,6 +579,35 @@ py::dict calibrate_clips(const Model& m, const std::vector<PyClip>& clips, const
                   py::arg("follows_motion") = follows);
 }
 
+// Model.adapt: the model adapted to a person's neutral takes (runtime/adapt.h), written to
+// `output` when given, as a Model running in this one's precision; its warnings (a joint left
+// out, a take that does not look neutral) are UserWarnings.
+Model adapt_to(const Model& m, const std::vector<PyClip>& clips, const std::string& output, double strength, const std::string& joint_map) {
+  std::vector<std::string> warnings;
+  Model adapted;
+  {
+    py::gil_scoped_release unlocked;
+    std::vector<Clip> takes;
+    std::vector<std::string> names;
+    for (const PyClip& c : clips) {
+      takes.push_back(c.clip);
+      names.push_back(c.source);
+    }
+    AdaptReport report;
+    const ModelData data = take(adapt_clips(m.decoupler, takes, names, take(read_joint_map(joint_map)), AdaptSettings{strength},
+                                            output.empty() ? "adapt" : output, &report));
+    const std::string bytes = encode_model(data, m.decoupler.model().storage);
+    if (!output.empty()) check(write_file_atomically(output, bytes));
+    NetworkOptions options;
+    options.precision = m.decoupler.network().precision();
+    adapted = Model{take(Decoupler::from_bytes(bytes, output.empty() ? "adapted model" : output, options)), output};
+    warnings = adapt_warnings(report, names);
+  }
+  for (const std::string& line : warnings)
+    if (PyErr_WarnEx(PyExc_UserWarning, line.c_str(), 1) < 0) throw py::error_already_set();
+  return adapted;
+}
+
 // The body parts `modulate` and `mix` gains name ("arms=1.5"), as the rig joints in each: the rig
 // joint that plays each model joint of the part (joints the model lacks are in none).
 py::dict body_parts_of(const Model& m, const PyClip& c, const std::string& joint_map) {
@@ -729,6 +759,11 @@ void bind_model(py::module_& m) {
            "joints (offset_deg, spread_deg), takes (source, frames, residual_deg, activity, left_out, speed: the hips' mean "
            "speed in actor heights a second), not_neutral, rig, and follows_motion (two or more takes: each frame of a "
            "split removes the constants of the takes it moves like).")
+      .def("adapt", &adapt_to, py::arg("clips"), py::arg("output") = "", py::arg("strength") = AdaptSettings{}.strength,
+           py::arg("joint_map") = "",
+           "The model adapted to a person's neutral takes (`decouple adapt`: its output layer refitted to them, the weights "
+           "held to the model's at `strength` per frame), written to output when given: a Model that splits that person's "
+           "clips. UserWarnings name a joint a take holds flipped and a take that does not look neutral.")
       .def(
           "live",
           [](const Model& d, const PyClip& rig, double latency, std::optional<double> floor, const std::string& actor, bool foot_fix,

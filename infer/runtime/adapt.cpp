@@ -10,7 +10,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <memory>
+#include <sstream>
 
 namespace decouple {
 
@@ -168,6 +170,51 @@ Result<ModelData> adapt_model(const Decoupler& model, const std::vector<const Cl
     report->weight_change = (new_weight - weight).norm() / std::max(1e-12, weight.norm());
   }
   return adapted;
+}
+
+Result<ModelData> adapt_clips(const Decoupler& model, const std::vector<Clip>& clips, const std::vector<std::string>& names,
+                              const MapRequest& request, const AdaptSettings& settings, const std::string& source, AdaptReport* report) {
+  if (clips.size() != names.size()) return error_at(source, "give one name per take");
+  std::vector<ClipSplit> splits;
+  std::string listed;
+  for (std::size_t t = 0; t < clips.size(); ++t) {
+    Result<ClipSplit> s = split_whole_clip(model, clips[t], request, SplitSettings{ActivityFilter{}, false, {}}, names[t]);
+    if (!s) return s.status().error();
+    splits.push_back(std::move(s).value());
+    listed += (listed.empty() ? "" : ", ") + std::filesystem::path(names[t]).filename().string();
+  }
+  std::vector<const ClipSplit*> held;
+  for (const ClipSplit& s : splits) held.push_back(&s);
+  const ModelData& m = model.model();
+  std::ostringstream strength;
+  strength << settings.strength;
+  Result<ModelData> adapted = adapt_model(model, held, settings, m.storage,
+                                          m.description + "; adapted to " + listed + " (decouple adapt, strength " + strength.str() + ")",
+                                          source, report);
+  if (!adapted || !report) return adapted;
+  // Judged as a calibration judges its takes; takes on two rigs are not compared.
+  if (Result<ActorCalibration> c = calibrate_actor(model, held, names, ActivityFilter{}); c.ok()) {
+    for (const CalibrationTake& t : c.value().takes) report->activity.push_back(t.activity);
+    for (const NotNeutralTake& n : not_neutral_takes(c.value())) report->not_neutral.push_back(n.take);
+  }
+  return adapted;
+}
+
+std::vector<std::string> adapt_warnings(const AdaptReport& report, const std::vector<std::string>& names) {
+  std::vector<std::string> lines;
+  for (std::size_t t = 0; t < report.left_out.size() && t < names.size(); ++t)
+    for (const std::string& joint : report.left_out[t])
+      lines.push_back(names[t] + ": " + joint + " is more than " + std::to_string(static_cast<int>(kMaxPostureDeg)) +
+                      " degrees from the model's prediction throughout the take (a flipped or mislabelled segment, or a take "
+                      "that is not neutral); the model's own output kept for it");
+  for (const int t : report.not_neutral) {
+    std::ostringstream activity;
+    activity.precision(2);
+    activity << std::fixed << report.activity[static_cast<std::size_t>(t)];
+    lines.push_back(names[static_cast<std::size_t>(t)] + " does not look neutral (activity " + activity.str() +
+                    " once the person's constants are removed): adapt to neutral takes only (walks, stands, turns)");
+  }
+  return lines;
 }
 
 }  // namespace decouple

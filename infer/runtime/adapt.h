@@ -39,6 +39,11 @@ struct AdaptReport {
   /// kMaxPostureDeg (runtime/actor.h) off the model's prediction throughout, as a calibration
   /// leaves them out; they keep the model's output.
   std::vector<std::vector<std::string>> left_out;
+  /// adapt_clips only: the takes (indices) that do not look neutral as a calibration judges them
+  /// (not_neutral_takes, runtime/actor.h), with each take's activity once the person's constants
+  /// are removed; a busy take teaches the person's model its gestures as mechanics.
+  std::vector<int> not_neutral;
+  std::vector<double> activity;
 };
 
 /// `model`'s file data with its last layer refitted to `takes` (whole-clip splits of neutral takes
@@ -54,5 +59,17 @@ struct AdaptReport {
 Result<ModelData> adapt_model(const Decoupler& model, const std::vector<const ClipSplit*>& takes, const AdaptSettings& settings,
                               WeightStorage storage, const std::string& description, const std::string& source,
                               AdaptReport* report = nullptr);
+
+/// adapt_model on whole-clip splits of `clips` (neutral takes of one person on any rig, mapped as
+/// `request` says; `names` name them in errors and in the description), with the model's own
+/// weight storage. The description is the model's with the takes and the strength added. What
+/// `decouple adapt` and Python's Model.adapt run.
+Result<ModelData> adapt_clips(const Decoupler& model, const std::vector<Clip>& clips, const std::vector<std::string>& names,
+                              const MapRequest& request, const AdaptSettings& settings, const std::string& source,
+                              AdaptReport* report = nullptr);
+
+/// The report's warnings, one line each (no prefix): a joint left out of a take, a take that does
+/// not look neutral; `names` name the takes.
+std::vector<std::string> adapt_warnings(const AdaptReport& report, const std::vector<std::string>& names);
 
 }  // namespace decouple

@@ -173,6 +173,27 @@ def test_map_and_calibrate_equal_the_cli(model, tmp_path):
     assert same_file(tmp_path / "e.bvh", tmp_path / "split" / "expression.bvh")
 
 
+def test_adapt_equals_the_cli(model, tmp_path):
+    # A person's model: the same bytes as decouple adapt, splits as the CLI does with it, and the
+    # warnings of the CLI as UserWarnings.
+    walk, other = data("bandai/neutral/dataset-1_walk_normal_001.bvh"), data("bandai/neutral/dataset-1_walk-left_normal_001.bvh")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        person = model.adapt([decouple.read_clip(walk)], output=str(tmp_path / "py.dcm"))
+    cli("adapt", MODEL, walk, "-o", str(tmp_path / "cli.dcm"))
+    assert same_file(tmp_path / "py.dcm", tmp_path / "cli.dcm")
+    decouple.write_bvh(person.split(decouple.read_clip(other)).expression, str(tmp_path / "e.bvh"))
+    cli("split", str(tmp_path / "cli.dcm"), other, "--out", str(tmp_path / "split"))
+    assert same_file(tmp_path / "e.bvh", tmp_path / "split" / "expression.bvh")
+    held = model.adapt([decouple.read_clip(walk)], strength=1e6)  # the weights held as trained: near the model's split
+    assert person.joint_names == model.joint_names == held.joint_names
+    dance = data("bandai/expressive/dataset-1_dance-short_normal_001.bvh")
+    with pytest.warns(UserWarning, match="dance-short_normal_001.bvh does not look neutral"):
+        model.adapt([decouple.read_clip(dance)])
+    with pytest.raises(ValueError, match="the adaptation strength must be a finite number above 0"):
+        model.adapt([decouple.read_clip(walk)], strength=0)
+
+
 def test_features_equal_the_cli_on_another_rig(model, tmp_path):
     dash = data("bandai/neutral/dataset-1_dash_normal_001.bvh")
     f = model.features(decouple.read_clip(dash))
