@@ -43,9 +43,14 @@ score() {
   if [ -n "${2:-}" ]; then printf '\t%d' "$(grep -c 'unlike every take' "$out/split.err" || true)"; fi
   echo
 }
-# row GROUP SET CLIP ACTOR: one line of rows.tsv: group, set, clip, E* without and with ACTOR, and
-# whether the calibrated split warned (score).
-row() { printf '%s\t%s\t%s\t%s\t%s\n' "$1" "$2" "$(basename "$3")" "$(score "$3")" "$(score "$3" "$4")" >> "$rows"; }
+# row GROUP SET CLIP ACTOR PERSON: one line of rows.tsv: group, set, clip, E* without and with
+# ACTOR, whether the calibrated split warned (score), and E* split by PERSON, the model adapted to
+# the same takes (decouple adapt) in place of the shipped one.
+row() {
+  printf '%s\t%s\t%s\t%s\t%s\t%s\n' "$1" "$2" "$(basename "$3")" "$(score "$3")" "$(score "$3" "$4")" "$(model=$5 score "$3")" >> "$rows"
+}
+# person TAKE... -o OUT: the model adapted to TAKEs (decouple adapt, its default strength).
+person() { "$bin" adapt "$model" "$@" > /dev/null; }
 
 # bandai_speed CLIP: how fast a Bandai take travels (m/s): the path of the hips over the floor in
 # steps of 5 frames, over the take's length. Bandai's files are in centimetres; joint_Root never
@@ -62,22 +67,25 @@ echo "== Bandai: calibrated on one neutral walk"
 bandai_actor="$out/bandai.yaml"
 calibration_take="$data/bandai/neutral/dataset-1_walk_normal_001.bvh"
 "$bin" calibrate "$model" "$calibration_take" -o "$bandai_actor" > "$out/bandai-calibrate.txt" 2>&1
+bandai_person="$out/bandai.dcm"
+person "$calibration_take" -o "$bandai_person"
 for clip in "$data"/bandai/neutral/*.bvh; do
-  [ "$clip" = "$calibration_take" ] || row bandai neutral "$clip" "$bandai_actor"
+  [ "$clip" = "$calibration_take" ] || row bandai neutral "$clip" "$bandai_actor" "$bandai_person"
 done
-for clip in "$data"/bandai/expressive/*.bvh; do row bandai expressive "$clip" "$bandai_actor"; done
+for clip in "$data"/bandai/expressive/*.bvh; do row bandai expressive "$clip" "$bandai_actor" "$bandai_person"; done
 tail -n +2 "$data/bandai/styles/MANIFEST.tsv" | while IFS=$'\t' read -r file content style _; do
   printf '%s\t%s\t%s\n' "$(basename "$file")" "$content" "$(bandai_speed "$data/bandai/styles/$file")" >> "$speeds"
   [ "$(basename "$file")" = "$(basename "$calibration_take")" ] && continue  # normal's are listed as ../neutral/...
-  row "bandai-styles" "$style" "$data/bandai/styles/$file" "$bandai_actor"
+  row "bandai-styles" "$style" "$data/bandai/styles/$file" "$bandai_actor" "$bandai_person"
 done
 
 echo "== Bandai walks again, calibrated on the other normal walk (the long one is then scored)"
 other_walk="$data/bandai/neutral/dataset-1_walk_normal_002.bvh"
 "$bin" calibrate "$model" "$other_walk" -o "$out/bandai-walk2.yaml" > /dev/null 2>&1
+person "$other_walk" -o "$out/bandai-walk2.dcm"
 tail -n +2 "$data/bandai/styles/MANIFEST.tsv" | while IFS=$'\t' read -r file content style _; do
   [ "$content" = walk ] && [ "$(basename "$file")" != "$(basename "$other_walk")" ] || continue
-  row "bandai-walks2" "$style" "$data/bandai/styles/$file" "$out/bandai-walk2.yaml"
+  row "bandai-walks2" "$style" "$data/bandai/styles/$file" "$out/bandai-walk2.yaml" "$out/bandai-walk2.dcm"
 done
 
 echo "== Bandai: each neutral clip scored with a calibration on the other six (walks, a run, a dash)"
@@ -86,40 +94,45 @@ for clip in "$data"/bandai/neutral/*.bvh; do
   others=()
   for c in "$data"/bandai/neutral/*.bvh; do [ "$c" = "$clip" ] || others+=("$c"); done
   "$bin" calibrate "$model" "${others[@]}" -o "$out/loo/$(basename "$clip" .bvh).yaml" > /dev/null 2>&1
-  row bandai-loo neutral "$clip" "$out/loo/$(basename "$clip" .bvh).yaml"
+  person "${others[@]}" -o "$out/loo/$(basename "$clip" .bvh).dcm"
+  row bandai-loo neutral "$clip" "$out/loo/$(basename "$clip" .bvh).yaml" "$out/loo/$(basename "$clip" .bvh).dcm"
 done
 # ... and each expressive clip with one on all seven: several kinds of motion, which the
 # calibration follows frame by frame.
 "$bin" calibrate "$model" "$data"/bandai/neutral/*.bvh -o "$out/seven.yaml" > /dev/null 2>&1
-for clip in "$data"/bandai/expressive/*.bvh; do row bandai-loo expressive "$clip" "$out/seven.yaml"; done
+person "$data"/bandai/neutral/*.bvh -o "$out/seven.dcm"
+for clip in "$data"/bandai/expressive/*.bvh; do row bandai-loo expressive "$clip" "$out/seven.yaml" "$out/seven.dcm"; done
 # ... and the styles likewise: each styled clip on all seven, each normal one on the six others.
 tail -n +2 "$data/bandai/styles/MANIFEST.tsv" | while IFS=$'\t' read -r file content style _; do
-  actor="$out/seven.yaml"
-  [ "$style" = normal ] && actor="$out/loo/$(basename "$file" .bvh).yaml"  # normal's are ../neutral/...
-  row "bandai-styles7" "$style" "$data/bandai/styles/$file" "$actor"
+  actor="$out/seven"
+  [ "$style" = normal ] && actor="$out/loo/$(basename "$file" .bvh)"  # normal's are ../neutral/...
+  row "bandai-styles7" "$style" "$data/bandai/styles/$file" "$actor.yaml" "$actor.dcm"
 done
 
 echo "== Bandai styles, each clip calibrated on itself (what an automatic --actor could do at best)"
 tail -n +2 "$data/bandai/styles/MANIFEST.tsv" | while IFS=$'\t' read -r file content style _; do
   "$bin" calibrate "$model" "$data/bandai/styles/$file" -o "$out/self.yaml" > /dev/null 2>&1
-  row "bandai-self" "$style" "$data/bandai/styles/$file" "$out/self.yaml"
+  person "$data/bandai/styles/$file" -o "$out/self.dcm"
+  row "bandai-self" "$style" "$data/bandai/styles/$file" "$out/self.yaml" "$out/self.dcm"
 done
 
 echo "== CMU subject 69 (never trained on): calibrated on walk 69_01, scored on walk 69_02"
 "$bin" calibrate "$model" "$data/asf-amc/69/69_01.amc" -o "$out/cmu69.yaml" > /dev/null 2>&1
-row cmu-69 neutral "$data/asf-amc/69/69_02.amc" "$out/cmu69.yaml"
+person "$data/asf-amc/69/69_01.amc" -o "$out/cmu69.dcm"
+row cmu-69 neutral "$data/asf-amc/69/69_02.amc" "$out/cmu69.yaml" "$out/cmu69.dcm"
 
 echo "== HDM05: each actor calibrated on their first jog"
 for dir in "$data"/hdm05/*/; do
   actor=$(basename "$dir")
   takes=("$dir"*.amc)
   "$bin" calibrate "$model" "${takes[0]}" -o "$out/hdm05-$actor.yaml" > "$out/hdm05-$actor-calibrate.txt" 2>&1
-  for clip in "${takes[@]:1}"; do row "hdm05-$actor" neutral "$clip" "$out/hdm05-$actor.yaml"; done
+  person "${takes[0]}" -o "$out/hdm05-$actor.dcm"
+  for clip in "${takes[@]:1}"; do row "hdm05-$actor" neutral "$clip" "$out/hdm05-$actor.yaml" "$out/hdm05-$actor.dcm"; done
 done
 
 # auc GROUP POSITIVE NEGATIVE COLUMN [unwarned]: the AUC of rows of set POSITIVE (or of every set
 # but NEGATIVE, for "others") against rows of set NEGATIVE in GROUP by the score in COLUMN (4
-# uncalibrated, 5 calibrated): the chance a positive scores higher. With "unwarned", only the clips
+# uncalibrated, 5 calibrated, 7 adapted): the chance a positive scores higher. With "unwarned", only the clips
 # whose calibrated split did not warn that they move unlike the calibration.
 auc() {
   awk -F'\t' -v g="$1" -v p="$2" -v n="$3" -v c="$4" -v only="${5:-}" '
@@ -136,12 +149,14 @@ warned() {
 }
 # The styles against the normal take of the same content (walk, walk-back, run, dash): whether a
 # style lifts E* where the motion is the same, and whether the score follows how fast a take goes.
-# content_table GROUP: GROUP's styled clips against the normal clip(s) of the same content.
+# content_table GROUP [COLUMN NAME]: GROUP's styled clips against the normal clip(s) of the same
+# content, uncalibrated and by COLUMN (5, calibrated, by default; 7 adapted) named NAME.
 content_table() {
-  echo "| content | styled clips | normal speed (m/s) | styled faster | normal E* uncalibrated / calibrated | styled above normal, uncalibrated | calibrated | AUC uncalibrated / calibrated |"
+  local column=${2:-5} name=${3:-calibrated}
+  echo "| content | styled clips | normal speed (m/s) | styled faster | normal E* uncalibrated / $name | styled above normal, uncalibrated | $name | AUC uncalibrated / $name |"
   echo "|---|---|---|---|---|---|---|---|"
-  awk -F'\t' -v group="$1" 'FNR == NR { speed[$1] = $3; next }
-    $1 == group { split($3, p, "_"); c = p[2]; k = ++n[c]; st[c, k] = $2; u[c, k] = $4; v[c, k] = $5; sp[c, k] = speed[$3] }
+  awk -F'\t' -v group="$1" -v column="$column" 'FNR == NR { speed[$1] = $3; next }
+    $1 == group { split($3, p, "_"); c = p[2]; k = ++n[c]; st[c, k] = $2; u[c, k] = $4; v[c, k] = $column; sp[c, k] = speed[$3] }
     END {
       for (c in n) {
         line = ""; styled = faster = 0; pu = pv = 0; pairs = 0; nu = nv = ns = ""; nn = 0
@@ -168,9 +183,13 @@ content_section() {
   echo
   content_table bandai-styles
   echo
+  echo "The same with the model adapted to the walk instead (\`decouple adapt\`):"
+  echo
+  content_table bandai-styles 7 adapted
+  echo
   echo "The walks once more with the roles of the two normal walks swapped (calibrated on the short"
   echo "\`dataset-1_walk_normal_002\`, 31 frames, against the long \`_001\`, 195 frames): styled walks above the"
-  echo "normal one (AUC against one take: the share of the $(awk -F'\t' '$1 == "bandai-walks2" && $2 != "normal"' "$rows" | wc -l) styled walks above it): $(auc bandai-walks2 others normal 4) uncalibrated, $(auc bandai-walks2 others normal 5) calibrated."
+  echo "normal one (AUC against one take: the share of the $(awk -F'\t' '$1 == "bandai-walks2" && $2 != "normal"' "$rows" | wc -l) styled walks above it): $(auc bandai-walks2 others normal 4) uncalibrated, $(auc bandai-walks2 others normal 5) calibrated, $(auc bandai-walks2 others normal 7) adapted."
 }
 
 {
@@ -181,28 +200,33 @@ content_section() {
   echo "Calibrated: \`decouple calibrate\` on one neutral take of the same person, then \`split --actor\`; the"
   echo "calibration take itself is never scored."
   echo
-  echo "| clips | count | mean E* uncalibrated | mean E* calibrated |"
-  echo "|---|---|---|---|"
-  for set in neutral expressive; do echo "| Bandai $set | $(count '^bandai$' $set) | $(mean '^bandai$' $set 4) | $(mean '^bandai$' $set 5) |"; done
-  echo "| Bandai styles (all 15, every content) | $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal"' "$rows" | wc -l) | $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal" { n++; s += $4 } END { printf "%.2f", s / n }' "$rows") | $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal" { n++; s += $5 } END { printf "%.2f", s / n }' "$rows") |"
-  echo "| Bandai styles: normal | $(count '^bandai-styles$' normal) | $(mean '^bandai-styles$' normal 4) | $(mean '^bandai-styles$' normal 5) |"
-  echo "| Bandai neutral, each calibrated on the six others | $(count '^bandai-loo$' neutral) | $(mean '^bandai-loo$' neutral 4) | $(mean '^bandai-loo$' neutral 5) |"
-  echo "| Bandai expressive, calibrated on all seven neutral clips | $(count '^bandai-loo$' expressive) | $(mean '^bandai-loo$' expressive 4) | $(mean '^bandai-loo$' expressive 5) |"
-  echo "| CMU subject 69's walk 69_02 (calibrated on 69_01) | $(count '^cmu-69$' neutral) | $(mean '^cmu-69$' neutral 4) | $(mean '^cmu-69$' neutral 5) |"
-  echo "| HDM05 neutral jogs (3 actors) | $(count '^hdm05' neutral) | $(mean '^hdm05' neutral 4) | $(mean '^hdm05' neutral 5) |"
+  echo "Adapted: \`decouple adapt\` on the same takes (the model's output layer refitted to them, a model of"
+  echo "that person), then \`split\` with that model and no \`--actor\`."
+  echo
+  echo "| clips | count | mean E* uncalibrated | mean E* calibrated | mean E* adapted |"
+  echo "|---|---|---|---|---|"
+  for set in neutral expressive; do echo "| Bandai $set | $(count '^bandai$' $set) | $(mean '^bandai$' $set 4) | $(mean '^bandai$' $set 5) | $(mean '^bandai$' $set 7) |"; done
+  styled_mean() { awk -F'\t' -v c="$1" '$1 == "bandai-styles" && $2 != "normal" { n++; s += $c } END { printf "%.2f", s / n }' "$rows"; }
+  echo "| Bandai styles (all 15, every content) | $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal"' "$rows" | wc -l) | $(styled_mean 4) | $(styled_mean 5) | $(styled_mean 7) |"
+  three() { echo "$(mean "$1" "$2" 4) | $(mean "$1" "$2" 5) | $(mean "$1" "$2" 7)"; }
+  echo "| Bandai styles: normal | $(count '^bandai-styles$' normal) | $(three '^bandai-styles$' normal) |"
+  echo "| Bandai neutral, each calibrated on the six others | $(count '^bandai-loo$' neutral) | $(three '^bandai-loo$' neutral) |"
+  echo "| Bandai expressive, calibrated on all seven neutral clips | $(count '^bandai-loo$' expressive) | $(three '^bandai-loo$' expressive) |"
+  echo "| CMU subject 69's walk 69_02 (calibrated on 69_01) | $(count '^cmu-69$' neutral) | $(three '^cmu-69$' neutral) |"
+  echo "| HDM05 neutral jogs (3 actors) | $(count '^hdm05' neutral) | $(three '^hdm05' neutral) |"
   echo
   echo "Separation (AUC of the clip score; 0.5 is chance, 1 every styled clip above every neutral one):"
   echo
-  echo "| positives against negatives | uncalibrated | calibrated |"
-  echo "|---|---|---|"
-  echo "| Bandai expressive against Bandai neutral | $(auc bandai expressive neutral 4) | $(auc bandai expressive neutral 5) |"
-  echo "| the same, only the clips the walk's calibration serves (no warning that they move unlike it: $(warned bandai neutral 0) of $(count '^bandai$' neutral) neutral, $(warned bandai expressive 0) of $(count '^bandai$' expressive) expressive) | $(auc bandai expressive neutral 4 unwarned) | $(auc bandai expressive neutral 5 unwarned) |"
-  echo "| Bandai styles against normal, every style pooled, one walk | $(auc bandai-styles others normal 4) | $(auc bandai-styles others normal 5) |"
-  echo "| the same, only the clips the walk's calibration serves ($(warned bandai-styles others 0) of $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal"' "$rows" | wc -l) styled, $(warned bandai-styles normal 0) of $(count '^bandai-styles$' normal) normal) | $(auc bandai-styles others normal 4 unwarned) | $(auc bandai-styles others normal 5 unwarned) |"
-  echo "| the same, calibrated on several contents (expressive on all seven neutral clips, neutral on the six others) | $(auc bandai-loo expressive neutral 4) | $(auc bandai-loo expressive neutral 5) |"
-  echo "| Bandai styles against normal, calibrated on several contents (styled on all seven, normal on the six others) | $(auc bandai-styles7 others normal 4) | $(auc bandai-styles7 others normal 5) |"
+  echo "| positives against negatives | uncalibrated | calibrated | adapted |"
+  echo "|---|---|---|---|"
+  echo "| Bandai expressive against Bandai neutral | $(auc bandai expressive neutral 4) | $(auc bandai expressive neutral 5) | $(auc bandai expressive neutral 7) |"
+  echo "| the same, only the clips the walk's calibration serves (no warning that they move unlike it: $(warned bandai neutral 0) of $(count '^bandai$' neutral) neutral, $(warned bandai expressive 0) of $(count '^bandai$' expressive) expressive) | $(auc bandai expressive neutral 4 unwarned) | $(auc bandai expressive neutral 5 unwarned) | $(auc bandai expressive neutral 7 unwarned) |"
+  echo "| Bandai styles against normal, every style pooled, one walk | $(auc bandai-styles others normal 4) | $(auc bandai-styles others normal 5) | $(auc bandai-styles others normal 7) |"
+  echo "| the same, only the clips the walk's calibration serves ($(warned bandai-styles others 0) of $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal"' "$rows" | wc -l) styled, $(warned bandai-styles normal 0) of $(count '^bandai-styles$' normal) normal) | $(auc bandai-styles others normal 4 unwarned) | $(auc bandai-styles others normal 5 unwarned) | $(auc bandai-styles others normal 7 unwarned) |"
+  echo "| the same, calibrated on several contents (expressive on all seven neutral clips, neutral on the six others) | $(auc bandai-loo expressive neutral 4) | $(auc bandai-loo expressive neutral 5) | $(auc bandai-loo expressive neutral 7) |"
+  echo "| Bandai styles against normal, calibrated on several contents (styled on all seven, normal on the six others) | $(auc bandai-styles7 others normal 4) | $(auc bandai-styles7 others normal 5) | $(auc bandai-styles7 others normal 7) |"
   for style in $(awk -F'\t' '$1 == "bandai-styles" && $2 != "normal" { print $2 }' "$rows" | sort -u); do
-    echo "| Bandai $style against normal | $(auc bandai-styles "$style" normal 4) | $(auc bandai-styles "$style" normal 5) |"
+    echo "| Bandai $style against normal | $(auc bandai-styles "$style" normal 4) | $(auc bandai-styles "$style" normal 5) | $(auc bandai-styles "$style" normal 7) |"
   done
   echo
   content_section
@@ -212,20 +236,24 @@ content_section() {
   echo
   content_table bandai-styles7
   echo
+  echo "The same adapted to several contents (\`decouple adapt\` on the same takes):"
+  echo
+  content_table bandai-styles7 7 adapted
+  echo
   echo "Each Bandai style clip calibrated on itself (an upper bound for an automatic calibration from the"
   echo "clip's own frames): the constant part of every style goes with the person's."
   echo
-  echo "| style | clips | mean E* uncalibrated | calibrated on itself |"
-  echo "|---|---|---|---|"
-  awk -F'\t' '$1 == "bandai-self" { n[$2]++; u[$2] += $4; c[$2] += $5 } END { for (s in n) printf "| %s | %d | %.2f | %.2f |\n", s, n[s], u[s] / n[s], c[s] / n[s] }' "$rows" | sort
+  echo "| style | clips | mean E* uncalibrated | calibrated on itself | adapted to itself |"
+  echo "|---|---|---|---|---|"
+  awk -F'\t' '$1 == "bandai-self" { n[$2]++; u[$2] += $4; c[$2] += $5; a[$2] += $7 } END { for (s in n) printf "| %s | %d | %.2f | %.2f | %.2f |\n", s, n[s], u[s] / n[s], c[s] / n[s], a[s] / n[s] }' "$rows" | sort
   echo
-  echo "Styles against normal, calibrated on itself: AUC $(auc bandai-self others normal 5) (uncalibrated $(auc bandai-self others normal 4))."
+  echo "Styles against normal, calibrated on itself: AUC $(auc bandai-self others normal 5) (uncalibrated $(auc bandai-self others normal 4), adapted to itself $(auc bandai-self others normal 7))."
   echo
   echo "Per clip (Bandai neutral and expressive, Bandai neutral calibrated on the others (bandai-loo), HDM05):"
   echo
-  echo "| group | set | clip | E* uncalibrated | E* calibrated |"
-  echo "|---|---|---|---|---|"
-  awk -F'\t' '$1 != "bandai-styles" && $1 != "bandai-self" && $1 != "bandai-walks2" { printf "| %s | %s | %s | %s | %s |\n", $1, $2, $3, $4, $5 }' "$rows"
+  echo "| group | set | clip | E* uncalibrated | E* calibrated | E* adapted |"
+  echo "|---|---|---|---|---|---|"
+  awk -F'\t' '$1 != "bandai-styles" && $1 != "bandai-self" && $1 != "bandai-walks2" { printf "| %s | %s | %s | %s | %s | %s |\n", $1, $2, $3, $4, $5, $7 }' "$rows"
   echo
   echo "The Bandai calibration (\`decouple calibrate\`'s table):"
   echo

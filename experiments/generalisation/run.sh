@@ -104,8 +104,9 @@ fi
       "| \($name) | \($p.neutral_clips) | \($p.neutral_e_deg * 100 | round / 100) | \($p.neutral_e_calibrated_deg * 100 | round / 100) | \($p.auc_within_folds // "-" | if type == "number" then (. * 1000 | round / 1000) else . end) | \($p.auc_within_folds_calibrated // "-" | if type == "number" then (. * 1000 | round / 1000) else . end) | \($p.auc * 1000 | round / 1000) | \($m | round) |"' "$cv"
   done
   base=runs/generalisation/mirror-cv/cv.json  # the shipped recipe: the baseline with mirroring
-  # draws RECIPE: one row per finished draw of the folds of RECIPE (seed 1: its own run, seed N:
-  # RECIPE+seed-N), then their mean and range.
+  # draws RECIPE DECIMALS JQ: one row per finished draw of the folds of RECIPE (seed 1: its own run,
+  # seed N: RECIPE+seed-N), then their mean and range. JQ gives the row's figures from cv.json as
+  # an array, DECIMALS how many decimals each gets (2 for degrees, 3 for AUCs, 0 for counts).
   draws() {
     local cv seed
     for cv in "runs/generalisation/$1-cv/cv.json" runs/generalisation/"$1"+seed-*-cv/cv.json; do
@@ -114,22 +115,31 @@ fi
       seed=$(basename "$(dirname "$cv")" -cv)
       seed=${seed#"$1"}
       seed=${seed#+seed-}
-      jq -r --arg seed "${seed:-1}" '[$seed, ([.per_fold[] | select(.score.auc != null and .score.auc >= 0)] | length),
-        .pooled.neutral_e_deg, .pooled.neutral_e_calibrated_deg, .pooled.auc_within_folds, .pooled.auc_within_folds_calibrated, .pooled.auc,
-        (.calibrated_on_the_most_alike_take.neutral_e_calibrated_deg // -1), (.calibrated_on_the_most_alike_take.auc_within_folds_calibrated // -1),
-        .calibrated_on_every_other_take.neutral_e_calibrated_deg, .calibrated_on_every_other_take.auc_within_folds_calibrated] | @tsv' "$cv"
-    done | awk -F'\t' -v recipe="$1" '
-      # Columns 3-11 with their decimals; "-" for a figure the draw did not measure (-1: cv.json from before it).
-      function cell(v, i) { return v < 0 ? "-" : sprintf(i == 3 || i == 4 || i == 8 || i == 10 ? "%.2f" : "%.3f", v) }
-      { row = "| " recipe " | " $1 " | " $2; for (i = 3; i <= 11; i++) row = row " | " cell($i, i); print row " |"; n++
-        for (i = 3; i <= 11; i++) { if ($i < 0) missing[i] = 1; s[i] += $i; if (n == 1 || $i < lo[i]) lo[i] = $i; if (n == 1 || $i > hi[i]) hi[i] = $i } }
+      jq -r --arg seed "${seed:-1}" "[\$seed] + ($3) | @tsv" "$cv"
+    done | awk -F'\t' -v recipe="$1" -v decimals="$2" '
+      BEGIN { columns = split(decimals, d, " ") + 1 }
+      # Columns 2 on with their decimals; "-" for a figure the draw did not measure (-1: cv.json from before it).
+      function cell(v, i) { return v < 0 ? "-" : sprintf("%." d[i - 1] "f", v) }
+      { row = "| " recipe " | " $1; for (i = 2; i <= columns; i++) row = row " | " cell($i, i); print row " |"; n++
+        for (i = 2; i <= columns; i++) { if ($i < 0) missing[i] = 1; s[i] += $i; if (n == 1 || $i < lo[i]) lo[i] = $i; if (n == 1 || $i > hi[i]) hi[i] = $i } }
       END { if (n < 2) exit
-        mean = "| " recipe " | **mean of " n "** |"; range = "| " recipe " | range |"
-        for (i = 3; i <= 11; i++) {
+        mean = "| " recipe " | **mean of " n "**"; range = "| " recipe " | range"
+        for (i = 2; i <= columns; i++) {
+          if (d[i - 1] == 0) { mean = mean " |"; range = range " |"; continue }  # counts: no mean
           mean = mean " | " (missing[i] ? "-" : "**" cell(s[i] / n, i) "**")
           range = range " | " (missing[i] ? "-" : cell(lo[i], i) "-" cell(hi[i], i)) }
         print mean " |"; print range " |" }'
   }
+  # The draws table's figures.
+  calibrations='[([.per_fold[] | select(.score.auc != null and .score.auc >= 0)] | length),
+    .pooled.neutral_e_deg, .pooled.neutral_e_calibrated_deg, .pooled.auc_within_folds, .pooled.auc_within_folds_calibrated, .pooled.auc,
+    (.calibrated_on_the_most_alike_take.neutral_e_calibrated_deg // -1), (.calibrated_on_the_most_alike_take.auc_within_folds_calibrated // -1),
+    .calibrated_on_every_other_take.neutral_e_calibrated_deg, .calibrated_on_every_other_take.auc_within_folds_calibrated]'
+  # The adapted table's: each calibration on one take beside the model adapted to that take.
+  adaptations='[.pooled.neutral_e_calibrated_deg, .pooled.auc_within_folds_calibrated,
+    (.adapted_to_the_next_take.neutral_e_calibrated_deg // -1), (.adapted_to_the_next_take.auc_within_folds_calibrated // -1),
+    .calibrated_on_the_most_alike_take.neutral_e_calibrated_deg, .calibrated_on_the_most_alike_take.auc_within_folds_calibrated,
+    (.adapted_to_the_most_alike_take.neutral_e_calibrated_deg // -1), (.adapted_to_the_most_alike_take.auc_within_folds_calibrated // -1)]'
   if compgen -G "runs/generalisation/mirror+seed-*-cv/cv.json" > /dev/null; then
     echo
     echo "Draws of the folds (\`run.sh RECIPE+seed-N\`: the seed that deals the 14 people into 4 folds and starts"
@@ -143,7 +153,18 @@ fi
     echo
     echo "| recipe | seed | folds with both kinds | mean E* | calibrated | AUC within folds | calibrated | AUC pooled | calibrated on the most alike | AUC within folds | calibrated on every other | AUC within folds |"
     echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
-    for recipe in mirror mirror+correlation-100 mirror+tempo-0.25; do draws "$recipe"; done
+    for recipe in mirror mirror+correlation-100 mirror+tempo-0.25; do draws "$recipe" "0 2 2 3 3 3 2 3 2 3" "$calibrations"; done
+  fi
+  if [ -f "$base" ] && jq -e '.adapted_to_the_next_take' "$base" > /dev/null; then
+    echo
+    echo "Adapted instead of calibrated (\`decouple adapt\`, runtime/adapt.h: the fold's model with its output layer refitted"
+    echo "to the one take, B toward its O, the weights held to the model's at strength 0.03, chosen on seed 1 in"
+    echo "[adapt.md](adapt.md); no constant), on the takes of the draws table's calibrations, the next clip in order and"
+    echo "the most alike:"
+    echo
+    echo "| recipe | seed | calibrated on the next clip | AUC within folds | adapted to it | AUC within folds | calibrated on the most alike | AUC within folds | adapted to it | AUC within folds |"
+    echo "|---|---|---|---|---|---|---|---|---|---|"
+    draws mirror "2 3 2 3 2 3 2 3" "$adaptations"
   fi
   if [ -f "$base" ] && jq -e '.finger_posture_model' "$base" > /dev/null; then
     echo

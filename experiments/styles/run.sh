@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Styles on the Bandai Namco clips (../shared/mocap/bandai/styles: walk, run, dash and walk-back,
 # each in up to 15 styles; MANIFEST.tsv gives content and style), split by two models: the shipped
-# CMU model through the skeleton mapping, and one trained here on Bandai's own neutral clips
+# CMU model through the skeleton mapping (as it is, calibrated and adapted to the actor on one
+# neutral walk), and one trained here on Bandai's own neutral clips
 # (experiments/styles/bandai.yaml; the clips are CC BY-NC 4.0, so that model is for evaluation only
 # and stays under runs/). Per model and style: the mean E* angle; style recognition accuracy
 # (decouple-train style, leave-one-content-out) on O, B', E* and on mixes of walk_normal's
@@ -98,6 +99,9 @@ analyse models/cmu-neutral-300.dcm runs/styles/cmu
 mkdir -p runs/styles
 "$bin" calibrate models/cmu-neutral-300.dcm "$data/bandai/neutral/dataset-1_walk_normal_001.bvh" -o runs/styles/bandai_actor.yaml > /dev/null
 analyse models/cmu-neutral-300.dcm runs/styles/cmu-calibrated runs/styles/bandai_actor.yaml
+# And the model adapted to the actor on the same walk (decouple adapt), split without --actor.
+"$bin" adapt models/cmu-neutral-300.dcm "$data/bandai/neutral/dataset-1_walk_normal_001.bvh" -o runs/styles/bandai_person.dcm > /dev/null
+analyse runs/styles/bandai_person.dcm runs/styles/cmu-adapted
 # The Bandai model: trained once (kept when its run is finished, resumed when interrupted).
 bandai_run=runs/train/bandai-styles
 if [ ! -f "$bandai_run/model.dcm" ]; then
@@ -132,6 +136,13 @@ s=$bandai_run/summary.json
   echo "with \`--actor\` (and \`--expression-actor\`): the actor's constant posture removed before the activity filter."
   echo
   cat runs/styles/cmu-calibrated/section.md
+  echo
+  echo "## The shipped CMU model adapted to the Bandai actor"
+  echo
+  echo "\`decouple adapt\` on the same walk (the model's output layer refitted to it, runtime/adapt.h), then every split and"
+  echo "mix with that model and no \`--actor\`."
+  echo
+  cat runs/styles/cmu-adapted/section.md
   echo
   echo "## A model of Bandai's own neutral clips (\`experiments/styles/bandai.yaml\`)"
   echo
