@@ -95,6 +95,10 @@ if [ -f "$data/expressive/05_02.bvh" ]; then
       build/bin/decouple calibrate models/cmu-neutral-300.dcm "$walk" -o "$out/bandai_actor.yaml" 2>/dev/null | head -6
       build/bin/decouple split models/cmu-neutral-300.dcm "$other_walk" --actor "$out/bandai_actor.yaml" --out "$out/bandai_walk_calibrated"
       build/bin/decouple split models/cmu-neutral-300.dcm "$musical_walk" --actor "$out/bandai_actor.yaml" --out "$out/bandai_musical_walk_calibrated"
+      # Or a model of the person: the output layer refitted to the same walk (README.md, "A person's model").
+      echo "== the shipped model adapted to the Bandai actor on the same walk, then their other neutral walk split by it"
+      build/bin/decouple adapt models/cmu-neutral-300.dcm "$walk" -o "$out/bandai_person.dcm"
+      build/bin/decouple split "$out/bandai_person.dcm" "$other_walk" --out "$out/bandai_walk_adapted"
     fi
   fi
 else
