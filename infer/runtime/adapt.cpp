@@ -133,6 +133,7 @@ Result<ModelData> adapt_model(const Decoupler& model, const std::vector<const Cl
   gram.diagonal().head(inputs).array() += settings.strength * static_cast<double>(frames);
   gram(inputs, inputs) += 1e-9 * static_cast<double>(frames);  // the bias is free; this only keeps the solve defined
   const Eigen::MatrixXd delta = gram.ldlt().solve(cross);      // [inputs + 1, outputs]
+  if (!delta.allFinite()) return error_at(source, "the adaptation has no finite solution (takes whose features are not finite?)");
 
   ModelData adapted = m;
   NamedTensor& aw = tensor(adapted, m.layers.back() + ".weight");
@@ -188,9 +189,9 @@ Result<ModelData> adapt_clips(const Decoupler& model, const std::vector<Clip>& c
   const ModelData& m = model.model();
   std::ostringstream strength;
   strength << settings.strength;
-  Result<ModelData> adapted = adapt_model(model, held, settings, m.storage,
-                                          m.description + "; adapted to " + listed + " (decouple adapt, strength " + strength.str() + ")",
-                                          source, report);
+  Result<ModelData> adapted =
+      adapt_model(model, held, settings, m.storage,
+                  m.description + "; adapted to " + listed + " (decouple adapt, strength " + strength.str() + ")", source, report);
   if (!adapted || !report) return adapted;
   // Judged as a calibration judges its takes; takes on two rigs are not compared.
   if (Result<ActorCalibration> c = calibrate_actor(model, held, names, ActivityFilter{}); c.ok()) {

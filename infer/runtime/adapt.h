@@ -54,8 +54,8 @@ struct AdaptReport {
 /// joint no rig joint plays, or one the take holds more than kMaxPostureDeg off the model
 /// throughout (AdaptReport::left_out), asks for the model's own output. The
 /// reference outputs are recomputed, in `storage`'s rounding, so the file checks as any other;
-/// `description` replaces the model's. Error, naming `source`, when there are no frames or the
-/// settings are not finite and positive.
+/// `description` replaces the model's. Error, naming `source`, when there are no frames, the
+/// settings are not finite and positive, or the solve is not finite.
 Result<ModelData> adapt_model(const Decoupler& model, const std::vector<const ClipSplit*>& takes, const AdaptSettings& settings,
                               WeightStorage storage, const std::string& description, const std::string& source,
                               AdaptReport* report = nullptr);
