@@ -109,7 +109,7 @@ Status run_adapt(const AdaptOptions& o) {
     clips.push_back(std::move(clip).value());
   }
   AdaptReport report;
-  Result<ModelData> adapted = adapt_clips(d.value(), clips, o.takes, request.value(), o.settings, o.out, &report);
+  Result<ModelData> adapted = adapt_clips(d.value(), clips, o.takes, request.value(), o.settings, o.filter(), o.out, &report);
   if (!adapted) return adapted.status();
   DECOUPLE_RETURN_IF_ERROR(write_file_atomically(o.out, encode_model(adapted.value(), d.value().model().storage)));
   report_stream(o.out) << o.out << ": the output layer refitted to " << report.frames << " frames of " << o.takes.size() << " take"

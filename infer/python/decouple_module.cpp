@@ -595,7 +595,7 @@ Model adapt_to(const Model& m, const std::vector<PyClip>& clips, const std::stri
     }
     AdaptReport report;
     const ModelData data = take(adapt_clips(m.decoupler, takes, names, take(read_joint_map(joint_map)), AdaptSettings{strength},
-                                            output.empty() ? "adapt" : output, &report));
+                                            ActivityFilter{}, output.empty() ? "adapt" : output, &report));
     const std::string bytes = encode_model(data, m.decoupler.model().storage);
     if (!output.empty()) check(write_file_atomically(output, bytes));
     NetworkOptions options;

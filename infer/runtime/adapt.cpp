@@ -174,12 +174,13 @@ Result<ModelData> adapt_model(const Decoupler& model, const std::vector<const Cl
 }
 
 Result<ModelData> adapt_clips(const Decoupler& model, const std::vector<Clip>& clips, const std::vector<std::string>& names,
-                              const MapRequest& request, const AdaptSettings& settings, const std::string& source, AdaptReport* report) {
+                              const MapRequest& request, const AdaptSettings& settings, const ActivityFilter& filter,
+                              const std::string& source, AdaptReport* report) {
   if (clips.size() != names.size()) return error_at(source, "give one name per take");
   std::vector<ClipSplit> splits;
   std::string listed;
   for (std::size_t t = 0; t < clips.size(); ++t) {
-    Result<ClipSplit> s = split_whole_clip(model, clips[t], request, SplitSettings{ActivityFilter{}, false, {}}, names[t]);
+    Result<ClipSplit> s = split_whole_clip(model, clips[t], request, SplitSettings{filter, false, {}}, names[t]);
     if (!s) return s.status().error();
     splits.push_back(std::move(s).value());
     listed += (listed.empty() ? "" : ", ") + std::filesystem::path(names[t]).filename().string();
@@ -194,7 +195,7 @@ Result<ModelData> adapt_clips(const Decoupler& model, const std::vector<Clip>& c
                   m.description + "; adapted to " + listed + " (decouple adapt, strength " + strength.str() + ")", source, report);
   if (!adapted || !report) return adapted;
   // Judged as a calibration judges its takes; takes on two rigs are not compared.
-  if (Result<ActorCalibration> c = calibrate_actor(model, held, names, ActivityFilter{}); c.ok()) {
+  if (Result<ActorCalibration> c = calibrate_actor(model, held, names, filter); c.ok()) {
     for (const CalibrationTake& t : c.value().takes) report->activity.push_back(t.activity);
     for (const NotNeutralTake& n : not_neutral_takes(c.value())) report->not_neutral.push_back(n.take);
   }

@@ -62,11 +62,12 @@ Result<ModelData> adapt_model(const Decoupler& model, const std::vector<const Cl
 
 /// adapt_model on whole-clip splits of `clips` (neutral takes of one person on any rig, mapped as
 /// `request` says; `names` name them in errors and in the description), with the model's own
-/// weight storage. The description is the model's with the takes and the strength added. What
-/// `decouple adapt` and Python's Model.adapt run.
+/// weight storage. The description is the model's with the takes and the strength added; `filter`
+/// is the one the takes are judged neutral by (AdaptReport::not_neutral). What `decouple adapt`
+/// and Python's Model.adapt run.
 Result<ModelData> adapt_clips(const Decoupler& model, const std::vector<Clip>& clips, const std::vector<std::string>& names,
-                              const MapRequest& request, const AdaptSettings& settings, const std::string& source,
-                              AdaptReport* report = nullptr);
+                              const MapRequest& request, const AdaptSettings& settings, const ActivityFilter& filter,
+                              const std::string& source, AdaptReport* report = nullptr);
 
 /// The report's warnings, one line each (no prefix): a joint left out of a take, a take that does
 /// not look neutral; `names` name the takes.
