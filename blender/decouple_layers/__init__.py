@@ -58,6 +58,12 @@ class DecoupleSettings(bpy.types.PropertyGroup):
                                                 "in the body mechanics (decouple split --finger-posture take): on a capture it is "
                                                 "the performer's hand posture, not motion", default=True)
     actor_yaml: bpy.props.StringProperty(name="Calibration", description="The performer's calibration (decouple calibrate's YAML)")
+    adapt: bpy.props.BoolProperty(name="Adapt the model", description="Calibrate also refits the model's output layer to the "
+                                  "neutral actions (decouple adapt): a model of this performer, which follows their arm swing "
+                                  "and gait where a constant cannot; it serves the kinds of motion of those actions",
+                                  default=False)
+    person_model: bpy.props.StringProperty(name="Performer's model", description="The model adapted to the performer (base64 "
+                                           "of decouple adapt's .dcm file), used with the calibration; empty: the add-on's model")
     actor_action: bpy.props.StringProperty(name="Calibrated on")
     calibration_action: bpy.props.PointerProperty(name="Neutral action", type=bpy.types.Action,
                                                   description="A neutral take of this performer on this armature")
@@ -311,10 +317,12 @@ class DECOUPLE_PT_panel(bpy.types.Panel):
             row = box.row(align=True)
             row.label(text="Also: " + ", ".join(item.action.name for item in s.calibration_more if item.action))
             row.operator("decouple.calibration_clear", text="", icon="X")
+        box.prop(s, "adapt")
         box.operator("decouple.calibrate")
         sub = box.row()
         sub.enabled = bool(s.actor_yaml)
-        sub.prop(s, "use_actor", text=f"Use calibration ({s.actor_action})" if s.actor_yaml else "Use calibration")
+        used = f"Use calibration ({s.actor_action}{', adapted model' if s.person_model else ''})"
+        sub.prop(s, "use_actor", text=used if s.actor_yaml else "Use calibration")
         box.prop(s, "finger_posture_take")
         if mechanics:
             col.operator("decouple.restore", icon="LOOP_BACK")

@@ -5,6 +5,8 @@ Every function computes everything before it changes the scene, and undoes what 
 fails, so an error leaves the file as it was.
 """
 
+import base64
+import hashlib
 import json
 import os
 import tempfile
@@ -56,6 +58,23 @@ def load_model(path):
             _models[key] = module().load_model(path)
         except (ValueError, OSError) as e:
             raise rig.RigError(str(e)) from None
+    return _models[key]
+
+
+def object_model(ob, model_path):
+    """The model that splits `ob`'s actions: the one adapted to its performer when its calibration
+    is in use and was made with Adapt the model (ob.decouple.person_model), else the model at
+    `model_path`."""
+    settings = ob.decouple
+    if not (settings.use_actor and settings.person_model):
+        return load_model(model_path)
+    key = "person:" + hashlib.sha256(settings.person_model.encode()).hexdigest()
+    if key not in _models:
+        with tempfile.TemporaryDirectory(prefix="decouple-") as folder:
+            path = os.path.join(folder, "person.dcm")
+            with open(path, "wb") as f:
+                f.write(base64.b64decode(settings.person_model))
+            _models[key] = call(module().load_model, path)
     return _models[key]
 
 
@@ -189,7 +208,7 @@ def split(ob, scene, model_path, progress=None):
     settings = ob.decouple
     start = time.perf_counter()
     source = source_action(ob)
-    model = load_model(model_path)
+    model = object_model(ob, model_path)
     space, clip, frames, basis, location = read_take(ob, source, scene_fps(scene), progress)
     with actor_file(settings.actor_yaml if settings.use_actor else "") as actor:
         result = call(model.split, clip, actor=actor, foot_fix=settings.foot_fix, joint_map=joint_map(ob),
@@ -224,7 +243,7 @@ def rekey_parts(ob, scene, model_path):
     target = bpy.data.actions.get(expression.get("decouple_target", ""))
     if target is None:
         raise rig.RigError(f"the action '{expression.get('decouple_target', '')}' the expression was made from is gone")
-    model = load_model(model_path)
+    model = object_model(ob, model_path)
     modes = source_modes(ob) if target.get("decouple_layer") is None else {}
     space = rig.RigSpace(ob)
     frames = rig.action_frames(mechanics)
@@ -252,7 +271,7 @@ def mix(ob, other, scene, model_path, progress=None):
     settings = ob.decouple
     if other is None or other.type != "ARMATURE" or other == ob:
         raise rig.RigError("choose another armature to take the expression from")
-    model = load_model(model_path)
+    model = object_model(ob, model_path)
     fps = scene_fps(scene)
     source = source_action(ob)
     space, clip, frames, basis, location = read_take(ob, source, fps, progress)
@@ -282,8 +301,10 @@ def mix(ob, other, scene, model_path, progress=None):
 def calibrate(ob, actions, scene, model_path):
     """A calibration of the performer from neutral `actions` of this armature (None entries and
     repeats skipped; of several kinds, it follows the motion as `decouple calibrate` on several
-    takes does), stored on the object (ob.decouple.actor_yaml) for later splits. Returns a
-    one-line report."""
+    takes does), stored on the object (ob.decouple.actor_yaml) for later splits. With Adapt the
+    model (ob.decouple.adapt) the model is first adapted to the same actions (`decouple adapt`,
+    stored as ob.decouple.person_model) and the calibration made with it, so later splits use
+    both. Returns a one-line report."""
     chosen = []
     for action in actions:
         if action is not None and action not in chosen:
@@ -292,12 +313,20 @@ def calibrate(ob, actions, scene, model_path):
         raise rig.RigError("choose a neutral action of this performer to calibrate from")
     model = load_model(model_path)
     clips = [read_take(ob, action, scene_fps(scene))[1] for action in chosen]
+    person = ""
     with tempfile.TemporaryDirectory(prefix="decouple-") as folder:
+        if ob.decouple.adapt:
+            # The performer's model first: the calibration is then made with it, as a split uses it.
+            model_file = os.path.join(folder, "person.dcm")
+            model = call(model.adapt, clips, output=model_file, joint_map=joint_map(ob))
+            with open(model_file, "rb") as f:
+                person = base64.b64encode(f.read()).decode()
         path = os.path.join(folder, "actor.yaml")
         summary = call(model.calibrate, clips, output=path, joint_map=joint_map(ob))
         with open(path) as f:
             text = f.read()
     names = ", ".join(f"'{action.name}'" for action in chosen)
+    ob.decouple.person_model = person
     ob.decouple.actor_yaml = text
     ob.decouple.actor_action = ", ".join(action.name for action in chosen)
     ob.decouple.use_actor = True
@@ -310,7 +339,8 @@ def calibrate(ob, actions, scene, model_path):
     if left_out:  # more than any posture off for the whole action: a flipped segment
         warning += f"; {', '.join(left_out)} left out (turned more than 90 degrees throughout)"
     follows = "; each frame takes the constants of the actions it moves like" if summary["follows_motion"] else ""
-    return f"calibrated on {names}: largest offsets {joints} degrees{follows}{warning}"
+    adapted = "; the model adapted to them" if person else ""
+    return f"calibrated on {names}{adapted}: largest offsets {joints} degrees{follows}{warning}"
 
 
 def gain_text(ob, parts, overall):
@@ -330,7 +360,7 @@ def bake(ob, scene, model_path, progress=None):
     only at gains 0 and 1). It becomes the armature's action; the layers stay, muted."""
     _, mechanics = _layers_of(ob)
     settings = ob.decouple
-    model = load_model(model_path)
+    model = object_model(ob, model_path)
     source = source_action(ob)
     space, clip, frames, _, _ = read_take(ob, source, scene_fps(scene), progress)
     gains = gain_text(ob, call(model.body_parts, clip, joint_map=joint_map(ob)), settings.gain)

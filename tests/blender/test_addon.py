@@ -483,6 +483,42 @@ def test_mix_and_calibrate():
     check(bpy.ops.decouple.calibration_clear() == {"FINISHED"} and len(walk.decouple.calibration_more) == 0,
           "Clear forgets the added actions")
 
+    # Adapt the model too, on 02_03 alone: the performer's model is decouple adapt's on the same
+    # take, the calibration is made with it, and the layers at 0 are decouple split's with both.
+    walk.decouple.calibration_action = calibration.animation_data.action
+    walk.decouple.adapt = True
+    check(bpy.ops.decouple.calibrate() == {"FINISHED"} and walk.decouple.person_model, "Calibrate with Adapt the model runs")
+    person = os.path.join(WORK, "person.dcm")
+    run("adapt", MODEL, os.path.join(DATA, "neutral", "02_03.bvh"), "-o", person)
+    person_actor = os.path.join(WORK, "person-actor.yaml")
+    run("calibrate", person, os.path.join(DATA, "neutral", "02_03.bvh"), "-o", person_actor)
+    with open(person_actor) as f:
+        cli_person = f.read()
+    def offsets(text):  # joint -> offset in degrees
+        found = re.findall(r'"([^"]+)": \{offset_deg: ([-0-9.e]+),', text)
+        return {joint: float(deg) for joint, deg in found}
+
+    # The adapted file's description names the takes (here the actions), so its checksum is not the
+    # CLI's; the offsets agree to the rounding of Blender's float32 keys (0.001 degrees).
+    blender_offsets, cli_offsets = offsets(walk.decouple.actor_yaml), offsets(cli_person)
+    check(blender_offsets.keys() == cli_offsets.keys() and len(cli_offsets) > 20
+          and all(abs(blender_offsets[j] - cli_offsets[j]) < 0.005 for j in cli_offsets)
+          and [l for l in fields(walk.decouple.actor_yaml) if l.startswith("rig:")] == [l for l in fields(cli_person) if l.startswith("rig:")]
+          and max(cli_offsets.values()) < 0.5 * max(offsets(cli_yaml).values()),
+          "the calibration is made with the adapted model, as decouple calibrate's with decouple adapt's model")
+    walk.decouple.gain = 1.0
+    check(bpy.ops.decouple.split() == {"FINISHED"}, "Split with the adapted model runs")
+    folder = os.path.join(WORK, "adapted")
+    run("split", person, os.path.join(DATA, "neutral", "02_02.bvh"), "--actor", person_actor, "--out", folder)
+    walk.decouple.gain = 0.0
+    expect_same(poses(walk, frames), poses(import_bvh(os.path.join(folder, "mechanics.bvh"), "adapted-cli"), frames),
+                "adapted influence 0 plays as decouple split's mechanics with the adapted model")
+    select(walk)
+    walk.decouple.adapt = False
+    walk.decouple.calibration_action = calibration.animation_data.action
+    check(bpy.ops.decouple.calibrate() == {"FINISHED"} and not walk.decouple.person_model
+          and fields(walk.decouple.actor_yaml) == fields(cli_yaml), "Calibrate without it goes back to the add-on's model")
+
 
 def reported(call):
     """call()'s result and what Blender printed meanwhile: a background Blender prints each
