@@ -311,7 +311,8 @@ std::string calibrated_sentence(const std::vector<CvFold>& folds, const std::str
 }
 
 // Per fold, the mean E* of held-out neutral clips without calibration, calibrated on the next clip
-// and on the most alike one, and of the expressive ones, against the fold.
+// and on the most alike one, adapted to the most alike one, and of the expressive ones, against
+// the fold.
 Status plot_cv(const std::vector<CvFold>& folds, const std::string& png, const std::string& gnuplot) {
   std::ostringstream script;
   script << "set title 'Held-out people: mean E* per fold'\nset xlabel 'fold'\nset ylabel 'mean E* (degrees)'\n"
@@ -325,12 +326,15 @@ Status plot_cv(const std::vector<CvFold>& folds, const std::string& png, const s
     for (double e : expressive) mean += e / static_cast<double>(expressive.size());
     auto cell = [](double v) { return v < 0 ? std::string("NaN") : number_text(v, 6); };
     const CvScore alike = cv_score(with_calibration(f.clips, &CvClip::e_calibrated_alike_deg));
+    const CvScore adapted = cv_score(with_calibration(f.clips, &CvClip::e_adapted_alike_deg));
     script << f.fold << ' ' << cell(s.neutral_e_deg) << ' ' << cell(s.neutral_e_calibrated_deg) << ' '
-           << (expressive.empty() ? std::string("NaN") : number_text(mean, 6)) << ' ' << cell(alike.neutral_e_calibrated_deg) << '\n';
+           << (expressive.empty() ? std::string("NaN") : number_text(mean, 6)) << ' ' << cell(alike.neutral_e_calibrated_deg) << ' '
+           << cell(adapted.neutral_e_calibrated_deg) << '\n';
   }
   script << "EOD\nplot $data using 1:2 with linespoints lw 2 pt 7 title 'neutral', "
          << "$data using 1:3 with linespoints lw 2 pt 5 title 'neutral, calibrated on the next clip', "
          << "$data using 1:5 with linespoints lw 2 pt 13 title 'neutral, calibrated on the most alike clip', "
+         << "$data using 1:6 with linespoints lw 2 pt 11 title 'neutral, adapted to the most alike clip', "
          << "$data using 1:4 with linespoints lw 2 pt 9 title 'expressive'\n";
   return draw_plot(script.str(), png, gnuplot);
 }
