@@ -342,6 +342,10 @@ if [ -n "$data" ] && [ -f "$bandai_walk" ] && [ -f "$mixamo" ]; then
   check adapt-warns-styled-take 0 "adapt: warning: .*dataset-1_dance-short_normal_001.bvh does not look neutral" "$bin" adapt "$shipped_model" "$data/bandai/expressive/dataset-1_dance-short_normal_001.bvh" -o "$tmp/dancer.dcm"
   check adapt-leaves-out-a-flipped-segment 0 "adapt: warning: .*HDM_bd_jogLeftCircle4StepsRstart_001_120.amc: LeftHand is more than 90 degrees" "$bin" adapt "$shipped_model" "$data/hdm05/bd/HDM_bd_jogLeftCircle4StepsRstart_001_120.amc" -o "$tmp/bd.dcm"
   check adapt-kept-nothing-on-error 0 '^absent$' sh -c "[ -e \"$tmp/person2.dcm\" ] && echo present || echo absent"
+  # A take that cannot be read: one line naming it, and the model file already there is kept as it was.
+  cp "$tmp/person.dcm" "$tmp/person-kept.dcm"
+  check adapt-missing-take 1 '^/nonexistent/walk.bvh: error: cannot open' "$bin" adapt "$shipped_model" /nonexistent/walk.bvh -o "$tmp/person.dcm"
+  check adapt-keeps-the-file-on-error 0 '^kept$' sh -c "cmp -s \"$tmp/person.dcm\" \"$tmp/person-kept.dcm\" && echo kept"
 elif [ -n "${DECOUPLE_REQUIRE_DATA:-}" ]; then
   failed=$((failed + 1))
   echo "FAILED calibrate: DECOUPLE_REQUIRE_DATA is set but $bandai_walk is missing"

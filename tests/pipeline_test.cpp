@@ -20,6 +20,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 namespace decouple {
 namespace {
@@ -194,14 +195,23 @@ Clip with_actor(Clip clip, const std::vector<int>& global, double phase = 0.0) {
   return clip;
 }
 
-TEST(ActorCalibration, RemovesAnActorsConstantPostureFromAnotherTake) {
+// Subject 02's walks 02_01 and 02_02 from the test data (the takes of a made-up actor, with_actor).
+Result<std::pair<Clip, Clip>> subject_02_walks() {
   const std::string dir = testing::data_dir();
   Result<Clip> a = read_bvh(dir + "/neutral/02_01.bvh"), b = read_bvh(dir + "/neutral/02_02.bvh");
-  if ((!a.ok() || !b.ok()) && testing::data_is_optional()) GTEST_SKIP() << a.message();
-  ASSERT_TRUE(a.ok() && b.ok()) << a.message() << b.message();
+  if (!a.ok()) return a.status().error();
+  if (!b.ok()) return b.status().error();
+  return std::make_pair(std::move(a).value(), std::move(b).value());
+}
+
+TEST(ActorCalibration, RemovesAnActorsConstantPostureFromAnotherTake) {
+  Result<std::pair<Clip, Clip>> walks = subject_02_walks();
+  if (!walks.ok() && testing::data_is_optional()) GTEST_SKIP() << walks.message();
+  ASSERT_TRUE(walks.ok()) << walks.message();
+  const auto& [a, b] = walks.value();
   const Decoupler model = shipped_model();
-  const std::vector<int> global = model.global_joints(a.value().skeleton);
-  const Clip actor_a = with_actor(a.value(), global), actor_b = with_actor(b.value(), global);
+  const std::vector<int> global = model.global_joints(a.skeleton);
+  const Clip actor_a = with_actor(a, global), actor_b = with_actor(b, global);
   // Calibrated on one take of the actor, a split of the other.
   const ClipSplit calibration = split_whole_clip(model, actor_a, {}, SplitSettings{{}, false, {}}, "a").value();
   Result<ActorCalibration> actor = calibrate_actor(model, {calibration}, {"a"}, ActivityFilter{});
@@ -210,11 +220,10 @@ TEST(ActorCalibration, RemovesAnActorsConstantPostureFromAnotherTake) {
       split_whole_clip(model, actor_b, {}, SplitSettings{{}, true, actor_constants(actor.value(), model)}, "b").value();
   const ClipSplit plain = split_whole_clip(model, actor_b, {}, {}, "b").value();
   // The original takes, calibrated the same way: the subject's own constant goes there too.
-  const ClipSplit own = split_whole_clip(model, a.value(), {}, SplitSettings{{}, false, {}}, "a").value();
+  const ClipSplit own = split_whole_clip(model, a, {}, SplitSettings{{}, false, {}}, "a").value();
   Result<ActorCalibration> subject = calibrate_actor(model, {own}, {"a"}, ActivityFilter{});
   ASSERT_TRUE(subject.ok()) << subject.message();
-  const ClipSplit original =
-      split_whole_clip(model, b.value(), {}, SplitSettings{{}, true, actor_constants(subject.value(), model)}, "b").value();
+  const ClipSplit original = split_whole_clip(model, b, {}, SplitSettings{{}, true, actor_constants(subject.value(), model)}, "b").value();
   // Per joint, the mean E* of the calibrated split is that of the original take's split.
   const std::vector<JointActivity> want = activity_summary(original.layers), got = activity_summary(calibrated.layers),
                                    uncalibrated = activity_summary(plain.layers);
@@ -252,19 +261,18 @@ TEST(ActorCalibration, RemovesAnActorsConstantPostureFromAnotherTake) {
 TEST(ActorCalibration, LeavesOutAJointFlippedForAWholeTake) {
   // HDM_bd's first jog holds its left hand half a turn about the bone for the whole take, which no
   // posture is: that take's frames stay out of LeftHand's offset, and the other take's make it.
-  const std::string dir = testing::data_dir();
-  Result<Clip> a = read_bvh(dir + "/neutral/02_01.bvh"), b = read_bvh(dir + "/neutral/02_02.bvh");
-  if ((!a.ok() || !b.ok()) && testing::data_is_optional()) GTEST_SKIP() << a.message();
-  ASSERT_TRUE(a.ok() && b.ok()) << a.message() << b.message();
+  Result<std::pair<Clip, Clip>> walks = subject_02_walks();
+  if (!walks.ok() && testing::data_is_optional()) GTEST_SKIP() << walks.message();
+  ASSERT_TRUE(walks.ok()) << walks.message();
+  const auto& [a, b] = walks.value();
   const Decoupler model = shipped_model();
-  const int hand = a.value().skeleton.find("LeftHand");
+  const int hand = a.skeleton.find("LeftHand");
   ASSERT_GE(hand, 0);
-  Clip flipped = a.value();
+  Clip flipped = a;
   const Quat half(Eigen::AngleAxisd(165.0 * kRadiansPerDegree, Eigen::Vector3d::UnitX()));
   for (int f = 0; f < flipped.num_frames; ++f) flipped.rotation(f, hand) = (half * flipped.rotation(f, hand)).normalized();
   const SplitSettings plain{{}, false, {}};
-  const ClipSplit sa = split_whole_clip(model, flipped, {}, plain, "a").value(),
-                  sb = split_whole_clip(model, b.value(), {}, plain, "b").value();
+  const ClipSplit sa = split_whole_clip(model, flipped, {}, plain, "a").value(), sb = split_whole_clip(model, b, {}, plain, "b").value();
   const ActorCalibration both = calibrate_actor(model, {sa, sb}, {"a", "b"}, ActivityFilter{}).value();
   ASSERT_EQ(both.takes.size(), 2u);
   EXPECT_EQ(both.takes[0].left_out, std::vector<std::string>{"LeftHand"});
@@ -405,13 +413,13 @@ TEST(ActorCalibration, ASplitOfAClipUnlikeEveryTakeWarns) {
 // the original take splits, and than a constant calibration does; it is an ordinary
 // model file that checks against its own reference outputs, with only the output layer changed.
 TEST(ActorAdaptation, AnotherTakeOfTheAdaptedPersonSplitsNearNeutral) {
-  const std::string dir = testing::data_dir();
-  Result<Clip> a = read_bvh(dir + "/neutral/02_01.bvh"), b = read_bvh(dir + "/neutral/02_02.bvh");
-  if ((!a.ok() || !b.ok()) && testing::data_is_optional()) GTEST_SKIP() << a.message();
-  ASSERT_TRUE(a.ok() && b.ok()) << a.message() << b.message();
+  Result<std::pair<Clip, Clip>> walks = subject_02_walks();
+  if (!walks.ok() && testing::data_is_optional()) GTEST_SKIP() << walks.message();
+  ASSERT_TRUE(walks.ok()) << walks.message();
+  const auto& [a, b] = walks.value();
   const Decoupler model = shipped_model();
-  const std::vector<int> global = model.global_joints(a.value().skeleton);
-  const Clip actor_a = with_actor(a.value(), global), actor_b = with_actor(b.value(), global);
+  const std::vector<int> global = model.global_joints(a.skeleton);
+  const Clip actor_a = with_actor(a, global), actor_b = with_actor(b, global);
   const ClipSplit take = split_whole_clip(model, actor_a, {}, SplitSettings{{}, false, {}}, "a").value();
   AdaptReport report;
   Result<ModelData> adapted = adapt_model(model, {&take}, AdaptSettings{}, model.model().storage, "adapted", "a", &report);
@@ -435,7 +443,7 @@ TEST(ActorAdaptation, AnotherTakeOfTheAdaptedPersonSplitsNearNeutral) {
   const ActorCalibration actor = calibrate_actor(model, {take}, {"a"}, ActivityFilter{}).value();
   const double constant =
       mean_expression_deg(split_whole_clip(model, actor_b, {}, SplitSettings{{}, true, actor_constants(actor, model)}, "b").value());
-  const double original = mean_expression_deg(split_whole_clip(model, b.value(), {}, {}, "b").value());
+  const double original = mean_expression_deg(split_whole_clip(model, b, {}, {}, "b").value());
   // Measured: 2.38 degrees plain, 1.45 the original take, 0.69 calibrated, 0.30 adapted (the
   // subject's own constant goes too, as a calibration of the original take would remove it).
   EXPECT_GT(plain, original + 0.5) << "the made-up actor's offsets fill E*";
@@ -451,12 +459,11 @@ TEST(ActorAdaptation, AnotherTakeOfTheAdaptedPersonSplitsNearNeutral) {
 // constant, still moves), and a strength that is not a finite positive number, or no frames, is a
 // one-line error naming the source.
 TEST(ActorAdaptation, TheStrengthHoldsTheWeightsAndBadSettingsAreRefused) {
-  const std::string dir = testing::data_dir();
-  Result<Clip> a = read_bvh(dir + "/neutral/02_01.bvh");
-  if (!a.ok() && testing::data_is_optional()) GTEST_SKIP() << a.message();
-  ASSERT_TRUE(a.ok()) << a.message();
+  Result<std::pair<Clip, Clip>> walks = subject_02_walks();
+  if (!walks.ok() && testing::data_is_optional()) GTEST_SKIP() << walks.message();
+  ASSERT_TRUE(walks.ok()) << walks.message();
   const Decoupler model = shipped_model();
-  const ClipSplit take = split_whole_clip(model, a.value(), {}, SplitSettings{{}, false, {}}, "a").value();
+  const ClipSplit take = split_whole_clip(model, walks.value().first, {}, SplitSettings{{}, false, {}}, "a").value();
   AdaptReport held, loose;
   ASSERT_TRUE(adapt_model(model, {&take}, AdaptSettings{1e6}, WeightStorage::kFloat32, "", "a", &held).ok());
   ASSERT_TRUE(adapt_model(model, {&take}, AdaptSettings{1e-3}, WeightStorage::kFloat32, "", "a", &loose).ok());

@@ -20,10 +20,32 @@ namespace decouple::cli {
 
 namespace {
 
+// What calibrate and adapt take: a model, one person's neutral takes and the file to write.
 struct CalibrateOptions : ModelOptions {
   std::vector<std::string> takes;
   std::string out;
 };
+
+// What calibrate and adapt start from: the model, the joint map and the takes, read.
+struct PersonTakes {
+  Decoupler model;
+  MapRequest request;
+  std::vector<Clip> clips;
+};
+
+Result<PersonTakes> read_person_takes(const CalibrateOptions& o) {
+  Result<Decoupler> d = load_decoupler(o.model, o.precision);
+  if (!d) return d.status().error();
+  Result<MapRequest> request = read_joint_map(o.joint_map);
+  if (!request) return request.status().error();
+  std::vector<Clip> clips;
+  for (const std::string& path : o.takes) {
+    Result<Clip> clip = read_clip_file(path, o.read);
+    if (!clip) return clip.status().error();
+    clips.push_back(std::move(clip).value());
+  }
+  return PersonTakes{std::move(d).value(), std::move(request).value(), std::move(clips)};
+}
 
 // The table of the largest offsets, and a warning per take that does not look neutral.
 void report_calibration(const ActorCalibration& a, const std::string& out) {
@@ -74,44 +96,27 @@ void report_calibration(const ActorCalibration& a, const std::string& out) {
 }
 
 Status run_calibrate(const CalibrateOptions& o) {
-  Result<Decoupler> d = load_decoupler(o.model, o.precision);
-  if (!d) return d.status();
-  Result<MapRequest> request = read_joint_map(o.joint_map);
-  if (!request) return request.status();
-  std::vector<Clip> clips;
-  for (const std::string& path : o.takes) {
-    Result<Clip> clip = read_clip_file(path, o.read);
-    if (!clip) return clip.status();
-    clips.push_back(std::move(clip).value());
-  }
-  Result<ActorCalibration> a = calibrate_clips(d.value(), clips, o.takes, request.value(), o.filter());
+  Result<PersonTakes> p = read_person_takes(o);
+  if (!p) return p.status();
+  Result<ActorCalibration> a = calibrate_clips(p.value().model, p.value().clips, o.takes, p.value().request, o.filter());
   if (!a) return a.status();
   DECOUPLE_RETURN_IF_ERROR(write_file_atomically(o.out, actor_yaml(a.value())));
   report_calibration(a.value(), o.out);
   return Status::success();
 }
 
-struct AdaptOptions : ModelOptions {
-  std::vector<std::string> takes;
-  std::string out;
+struct AdaptOptions : CalibrateOptions {
   AdaptSettings settings;
 };
 
 Status run_adapt(const AdaptOptions& o) {
-  Result<Decoupler> d = load_decoupler(o.model, o.precision);
-  if (!d) return d.status();
-  Result<MapRequest> request = read_joint_map(o.joint_map);
-  if (!request) return request.status();
-  std::vector<Clip> clips;
-  for (const std::string& path : o.takes) {
-    Result<Clip> clip = read_clip_file(path, o.read);
-    if (!clip) return clip.status();
-    clips.push_back(std::move(clip).value());
-  }
+  Result<PersonTakes> p = read_person_takes(o);
+  if (!p) return p.status();
+  const Decoupler& model = p.value().model;
   AdaptReport report;
-  Result<ModelData> adapted = adapt_clips(d.value(), clips, o.takes, request.value(), o.settings, o.filter(), o.out, &report);
+  Result<ModelData> adapted = adapt_clips(model, p.value().clips, o.takes, p.value().request, o.settings, o.filter(), o.out, &report);
   if (!adapted) return adapted.status();
-  DECOUPLE_RETURN_IF_ERROR(write_file_atomically(o.out, encode_model(adapted.value(), d.value().model().storage)));
+  DECOUPLE_RETURN_IF_ERROR(write_file_atomically(o.out, encode_model(adapted.value(), model.model().storage)));
   report_stream(o.out) << o.out << ": the output layer refitted to " << report.frames << " frames of " << o.takes.size() << " take"
                        << (o.takes.size() == 1 ? "" : "s") << ": B from O " << fixed_text(report.before_deg, 2) << " -> "
                        << fixed_text(report.after_deg, 2) << " degrees on them, weights moved " << fixed_text(100 * report.weight_change, 1)

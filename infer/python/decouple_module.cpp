@@ -544,6 +544,16 @@ PyClip blend_clips(const Model& m, const PyClip& a, const PyClip& b, std::pair<d
   return PyClip{take(blend_splits(sa, sb, w, foot_fix, a.source)), a.source};
 }
 
+// A person's takes as calibrate and adapt take them: the clips, and their sources to name them.
+std::pair<std::vector<Clip>, std::vector<std::string>> clips_and_names(const std::vector<PyClip>& clips) {
+  std::pair<std::vector<Clip>, std::vector<std::string>> out;
+  for (const PyClip& c : clips) {
+    out.first.push_back(c.clip);
+    out.second.push_back(c.source);
+  }
+  return out;
+}
+
 // The calibration of a person from `clips` (their neutral takes), written to `output` when given;
 // returns its offsets and takes as a dict.
 py::dict calibrate_clips(const Model& m, const std::vector<PyClip>& clips, const std::string& output, const std::string& joint_map) {
@@ -551,12 +561,7 @@ py::dict calibrate_clips(const Model& m, const std::vector<PyClip>& clips, const
   std::vector<int> unlike;
   {
     py::gil_scoped_release unlocked;
-    std::vector<Clip> takes;
-    std::vector<std::string> names;
-    for (const PyClip& c : clips) {
-      takes.push_back(c.clip);
-      names.push_back(c.source);
-    }
+    const auto [takes, names] = clips_and_names(clips);
     a = take(calibrate_clips(m.decoupler, takes, names, take(read_joint_map(joint_map)), ActivityFilter{}));
     if (!output.empty()) check(write_file_atomically(output, actor_yaml(a)));
     for (const NotNeutralTake& n : not_neutral_takes(a)) unlike.push_back(n.take);
@@ -587,12 +592,7 @@ Model adapt_to(const Model& m, const std::vector<PyClip>& clips, const std::stri
   Model adapted;
   {
     py::gil_scoped_release unlocked;
-    std::vector<Clip> takes;
-    std::vector<std::string> names;
-    for (const PyClip& c : clips) {
-      takes.push_back(c.clip);
-      names.push_back(c.source);
-    }
+    const auto [takes, names] = clips_and_names(clips);
     AdaptReport report;
     const ModelData data = take(adapt_clips(m.decoupler, takes, names, take(read_joint_map(joint_map)), AdaptSettings{strength},
                                             ActivityFilter{}, output.empty() ? "adapt" : output, &report));

@@ -125,6 +125,12 @@ std::vector<double> MotionMean::mean() const {
 
 double MotionMean::speed() const { return motion_speed(mean()); }
 
+Quat take_mean_residual(const ClipSplit& take, int joint) {
+  std::vector<Quat> residuals;
+  for (const int f : sampled_frames(take.input.num_frames)) residuals.push_back(raw_residual(take, f, joint));
+  return residuals.empty() ? Quat::Identity() : positive_mean(residuals);
+}
+
 std::vector<double> take_motion(const ClipSplit& split, const Decoupler& model) {
   MotionMean motion(model.model().features);
   for (int f = 0; f < split.features.frames; ++f)
@@ -185,8 +191,8 @@ Result<ActorCalibration> calibrate_actor(const Decoupler& model, const std::vect
     for (std::size_t t = 0; t < splits.size(); ++t) {
       take_residuals.clear();
       for (const int f : frames[t]) take_residuals.push_back(raw_residual(*splits[t], f, j));
-      if (!take_residuals.empty()) own[t][j] = positive_mean(take_residuals);
-      if (quat_angle(own[t][j]) * kDegreesPerRadian > kMaxPostureDeg) {
+      if (!take_residuals.empty()) own[t][j] = positive_mean(take_residuals);  // take_mean_residual, from the residuals at hand
+      if (held_off_throughout(own[t][j])) {
         a.takes[t].left_out.push_back(skeleton.joints[j].name);
         continue;
       }

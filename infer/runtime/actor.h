@@ -89,6 +89,16 @@ std::vector<double> take_motion(const ClipSplit& split, const Decoupler& model);
 /// whole take (HDM_bd's first jog) and finger segments of 08_10 and 49_05, which no person holds.
 constexpr double kMaxPostureDeg = 90.0;
 
+/// A take's own mean raw residual E = O B^-1 at model joint `joint` (a whole-clip split of it,
+/// split_whole_clip), over the frames a calibration samples (kCalibrationFramesPerTake at most),
+/// with w >= 0: what a calibration on that take alone would remove there.
+Quat take_mean_residual(const ClipSplit& take, int joint);
+
+/// Whether a take's own mean residual at a joint (take_mean_residual) is no posture: more than
+/// kMaxPostureDeg, a flipped or mislabelled segment. calibrate_actor leaves such a take out of that
+/// joint's offset, and adapt_model (runtime/adapt.h) out of that joint's fit.
+inline bool held_off_throughout(const Quat& mean_residual) { return quat_angle(mean_residual) * kDegreesPerRadian > kMaxPostureDeg; }
+
 struct ActorCalibration {
   std::uint64_t model_checksum = 0;  ///< Decoupler::checksum of the model it was made with
   std::string rig;                   ///< rig_signature of the takes' rig

@@ -1,7 +1,6 @@
 #include "runtime/adapt.h"
 
 #include "core/quaternion.h"
-#include "motion/retarget.h"
 #include "runtime/actor.h"
 #include "runtime/network.h"
 
@@ -23,10 +22,6 @@ using RowMatrixD = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::
 // Frames a take's rows are gathered in: bounds the scratch of a long take to a few megabytes.
 constexpr int kChunkFrames = 2048;
 
-NamedTensor& tensor(ModelData& m, const std::string& name) {
-  return *std::find_if(m.tensors.begin(), m.tensors.end(), [&](const NamedTensor& t) { return t.name == name; });
-}
-
 // The output layer's raw rows and what a take asks of them: per frame the last hidden layer (and a
 // 1 for the bias) and the difference between the target and the layer's output.
 struct Rows {
@@ -36,24 +31,17 @@ struct Rows {
 };
 
 // The skeleton joint of each pose joint of `take`, or -1 where the take says nothing of it: no rig
-// joint plays it (the mapped clip holds no capture there), or the take holds it more than
-// kMaxPostureDeg off the model's prediction throughout (a flipped or mislabelled segment, which
-// calibrate_actor leaves out too); those keep the model's output. Their names go to `left_out`.
+// joint plays it (the mapped clip holds no capture there), or the take holds it off throughout
+// (held_off_throughout, as calibrate_actor leaves it out); those keep the model's output. The
+// names of the latter go to `left_out`.
 std::vector<int> fitted_joints(const ClipSplit& take, const ModelData& m, std::vector<std::string>& left_out) {
   std::vector<int> joints;
-  std::vector<Quat> residual(static_cast<std::size_t>(take.mapped.clip.num_frames));
   for (const std::string& name : m.pose_joints) {
     const int j = take.mapped.clip.skeleton.find(name);
-    if (j >= 0 && take.mapped.rig_joint(j) >= 0) {
-      for (int f = 0; f < take.mapped.clip.num_frames; ++f)
-        residual[f] = take.mapped.clip.rotation(f, j) * take.layers.network.rotation(f, j).conjugate();
-      if (quat_angle(mean_rotation(residual.data(), static_cast<int>(residual.size()))) * kDegreesPerRadian <= kMaxPostureDeg) {
-        joints.push_back(j);
-        continue;
-      }
-      left_out.push_back(name);
-    }
-    joints.push_back(-1);
+    const bool played = j >= 0 && take.mapped.rig_joint(j) >= 0;
+    const bool held_off = played && held_off_throughout(take_mean_residual(take, j));
+    if (held_off) left_out.push_back(name);
+    joints.push_back(played && !held_off ? j : -1);
   }
   return joints;
 }
@@ -136,8 +124,8 @@ Result<ModelData> adapt_model(const Decoupler& model, const std::vector<const Cl
   if (!delta.allFinite()) return error_at(source, "the adaptation has no finite solution (takes whose features are not finite?)");
 
   ModelData adapted = m;
-  NamedTensor& aw = tensor(adapted, m.layers.back() + ".weight");
-  NamedTensor& ab = tensor(adapted, m.layers.back() + ".bias");
+  NamedTensor& aw = *adapted.find(m.layers.back() + ".weight");
+  NamedTensor& ab = *adapted.find(m.layers.back() + ".bias");
   const Eigen::MatrixXd new_weight = weight + delta.topRows(inputs).transpose();
   const Eigen::VectorXd new_bias = bias + delta.row(inputs).transpose();
   // Rounded as the file will store them, so the reference outputs below are the file's.
@@ -150,7 +138,7 @@ Result<ModelData> adapt_model(const Decoupler& model, const std::vector<const Cl
   }
   const std::shared_ptr<const Network> net = Network::from(adapted);
   const NamedTensor& ref_in = *adapted.find("reference.features");
-  NamedTensor& ref_out = tensor(adapted, "reference.poses");
+  NamedTensor& ref_out = *adapted.find("reference.poses");
   const Network::RowMatrix refs =
       net->run_batch(Eigen::Map<const Network::RowMatrix>(ref_in.data.data(), ref_in.shape[0], ref_in.shape[1]));
   std::copy(refs.data(), refs.data() + refs.size(), ref_out.data.begin());

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace decouple {
@@ -55,6 +56,8 @@ struct ModelData {
   std::uint64_t checksum = 0;                       ///< the file's payload checksum, as read by decode_model (encode_model writes its own)
 
   const NamedTensor* find(std::string_view name) const;
+  /// The tensor named `name`, to change (runtime/adapt.h refits the output layer); null without one.
+  NamedTensor* find(std::string_view name) { return const_cast<NamedTensor*>(std::as_const(*this).find(name)); }
 };
 
 /// The file's bytes for `model` (weights in `storage`).
