@@ -57,6 +57,25 @@ TEST(BvhReader, ReadsSmallClip) {
   EXPECT_NEAR(quat_angle(c.rotation(1, 2)), 45 * kPi / 180, 1e-12);
 }
 
+// Any finite angle is a rotation: one of 1e15 + 90 degrees is that angle modulo a whole turn, and
+// one of 3.2e84 (a fuzzed file's, which once read as NaN and wrote a file that could not be read
+// back) is a unit quaternion that survives the writer.
+TEST(BvhReader, HugeAnglesAreRotationsModuloWholeTurns) {
+  Result<Clip> r = parse_bvh(small_bvh({"1 2 3 1000000000000090 0 0 0 0 3.2e84 0 0 -3.2e84"}), "huge.bvh");
+  ASSERT_TRUE(r.ok()) << r.message();
+  const Clip& c = r.value();
+  const double want = std::remainder(1000000000000090.0, 360.0);  // exact: 10 degrees
+  EXPECT_NEAR(quat_angle(c.rotation(0, 0)), std::abs(want) * kPi / 180, 1e-12);
+  for (int j = 0; j < c.num_joints(); ++j) {
+    const Quat q = c.rotation(0, j);
+    EXPECT_TRUE(std::isfinite(q.w()) && std::isfinite(q.x()) && std::isfinite(q.y()) && std::isfinite(q.z())) << j;
+    EXPECT_NEAR(q.norm(), 1.0, 1e-12) << j;
+  }
+  Result<Clip> again = parse_bvh(format_bvh(c), "written.bvh");
+  ASSERT_TRUE(again.ok()) << again.message();
+  for (int j = 0; j < c.num_joints(); ++j) EXPECT_LT(quat_angle(again.value().rotation(0, j) * c.rotation(0, j).conjugate()), 1e-4) << j;
+}
+
 TEST(BvhReader, AcceptsCrlfTabsScientificNotationAndPlusSigns) {
   std::string text = small_bvh({"1e0\t+2.0E+00  3 9e1 0 0 0 0 0 0 0 0", kFrame1});
   std::string crlf;

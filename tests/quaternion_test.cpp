@@ -131,6 +131,8 @@ TEST(LaneMath, SinCosOfHalfDegreesAreLibmsAndExactOnQuarterTurns) {
   std::vector<double> degrees;
   for (int i = -20000; i <= 20000; ++i) degrees.push_back(i * 0.0731);  // to +-1462 degrees
   for (int k = -8; k <= 8; ++k) degrees.push_back(180.0 * k);
+  // Angles no capture has but a file may hold (a fuzzed BVH had 3.2e84): still sin and cos.
+  for (double big : {3.2e84, -3.2e84, 1e12, 2e12 + 0.5, 0x1p52, 0x1p53 + 2.0, 1e300, -1.7e308, 6.4e84 + 180.0}) degrees.push_back(big);
   while (degrees.size() % N) degrees.push_back(0.0);
   double worst = 0.0;
   for (std::size_t at = 0; at < degrees.size(); at += N) {
@@ -139,7 +141,7 @@ TEST(LaneMath, SinCosOfHalfDegreesAreLibmsAndExactOnQuarterTurns) {
     for (int i = 0; i < N; ++i) {
       const double d = degrees[at + i];
       // Against libm on the same angle reduced exactly (the reduction is the point of the function).
-      const double h = 0.5 * d - 360.0 * std::nearbyint(0.5 * d / 360.0);
+      const double h = std::remainder(0.5 * d, 360.0);  // exact at any size
       const double want_s = std::sin(h * kPi / 180.0), want_c = std::cos(h * kPi / 180.0);
       worst = std::max({worst, std::abs(s[i] - want_s) / 0x1p-52, std::abs(c[i] - want_c) / 0x1p-52});
       if (std::fmod(d, 180.0) == 0.0) {  // quarter turns of the half-angle: exactly 0 and +-1

@@ -145,7 +145,15 @@ QuatLanes<N> operator*(const QuatLanes<N>& a, const QuatLanes<N>& b) {
 /// radians.
 template <int N>
 void sin_cos_half_degrees(const Lanes<N>& degrees, Lanes<N>& sin_half, Lanes<N>& cos_half) {
-  const Lanes<N> h = 0.5 * degrees;
+  Lanes<N> h = 0.5 * degrees;
+  // Beyond 1e12 degrees the rounded quotient h / 90 can miss the nearest quarter turn, leaving a
+  // remainder far outside [-45, 45] where the polynomials blow up (a fuzzed BVH angle of 3e84 gave
+  // NaN). fmod by a whole turn is exact at any size; real files never get here, so one vector
+  // comparison keeps it off the common path.
+  constexpr double kLarge = 1e12;
+  if ((h.abs() > kLarge).any())
+    for (int i = 0; i < N; ++i)
+      if (std::abs(h[i]) > kLarge) h[i] = std::fmod(h[i], 360.0);
   const Lanes<N> turns = (h * (1.0 / 90.0)).rint();
   Lanes<N> r;
   for (int i = 0; i < N; ++i) r[i] = std::fma(-90.0, turns[i], h[i]);  // exact: see above
