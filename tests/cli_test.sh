@@ -122,6 +122,10 @@ if ! ldd "$bin" 2>/dev/null | grep -q -e libasan -e libtsan; then
 fi
 check mix-weights-needed 1 '^mix: error: with several --expression clips give each its weight' "$bin" mix "$model" --mechanics "$clip" --expression "$other" --expression "$clip" -o "$tmp/mix3.bvh"
 check mix-joints 0 'on right_arm' "$bin" mix "$model" --mechanics "$clip" --expression "$other" --joints right_arm -o "$tmp/mix4.bvh"
+# Per expression clip: its own model (the same skeleton), and an option given neither once nor once per clip.
+check mix-expression-model 0 'body mechanics of' "$bin" mix "$model" --mechanics "$clip" --expression "$other:0.5" --expression "$clip:0.5" --expression-model none --expression-model "$model" -o "$tmp/mix7.bvh"
+check mix-expression-model-missing 1 "nope.dcm: error: cannot open" "$bin" mix "$model" --mechanics "$clip" --expression "$other" --expression-model "$tmp/nope.dcm" -o "$tmp/mix8.bvh"
+check mix-expression-option-count 1 "^mix: error: give --expression-actor once for every --expression clip or once for each of the 2, in order; got 3" "$bin" mix "$model" --mechanics "$clip" --expression "$other:0.5" --expression "$clip:0.5" --expression-actor none --expression-actor none --expression-actor none -o "$tmp/mix9.bvh"
 check metrics 0 'foot skate +[0-9.]+ of 119 frame pairs' "$bin" metrics "$clip"
 check metrics-against 0 'contact F1 1.0000' "$bin" metrics "$clip" --against "$clip"
 check metrics-pose-distance 0 'pose distance 0.0000 m summed over 30 joints' "$bin" metrics "$clip" --against "$clip"
@@ -292,6 +296,8 @@ if [ -n "$data" ] && [ -f "$bandai_walk" ] && [ -f "$mixamo" ]; then
   check mix-with-actors 0 'expressiveness of' "$bin" mix "$shipped_model" --mechanics "$other_walk" --actor "$tmp/actor.yaml" --expression "$mixamo" -o "$tmp/w3.bvh"
   check actor-other-rig 1 "actor.yaml: error: was made for another rig \(22 joints, [0-9a-f]+\) than .*Gangnam-Style.bvh's" "$bin" split "$shipped_model" "$mixamo" --out "$tmp/w4" --actor "$tmp/actor.yaml"
   check actor-mix-expression-rig 1 "was made for another rig" "$bin" mix "$shipped_model" --mechanics "$other_walk" --expression "$mixamo" --expression-actor "$tmp/actor.yaml" -o "$tmp/w5.bvh"
+  # Each expression clip with its own performer: the Mixamo clip uncalibrated, the Bandai walk calibrated.
+  check mix-per-clip-actors 0 'expressiveness of' "$bin" mix "$shipped_model" --mechanics "$other_walk" --actor "$tmp/actor.yaml" --expression "$mixamo:0.5" --expression "$bandai_walk:0.5" --expression-actor none --expression-actor "$tmp/actor.yaml" -o "$tmp/w5b.bvh"
   check actor-other-model 1 "actor.yaml: error: was made with another model file" "$bin" split "$model" "$other_walk" --out "$tmp/w6" --actor "$tmp/actor.yaml"
   sed 's/^\(  "Neck": {offset_deg: \)[0-9.]*/\190.000/' "$tmp/actor.yaml" > "$tmp/edited.yaml"
   check actor-edited-angle 1 "edited.yaml:[0-9]+: error: joints.Neck.offset_deg: 90.000 is not the quaternion's angle" "$bin" split "$shipped_model" "$other_walk" --out "$tmp/w7" --actor "$tmp/edited.yaml"

@@ -6,10 +6,12 @@
 #include "decoupling/body_parts.h"
 #include "files/user_files.h"
 #include "motion/bvh.h"
+#include "motion/resample.h"
 #include "motion/retarget.h"
 #include "runtime/actor.h"
 #include "runtime/adapt.h"
 #include "runtime/clip_split.h"
+#include "runtime/edits.h"
 #include "runtime/foot_fix.h"
 #include "runtime/live_session.h"
 #include "synth/corpus.h"
@@ -478,6 +480,47 @@ TEST(ActorAdaptation, TheStrengthHoldsTheWeightsAndBadSettingsAreRefused) {
   Result<ModelData> none = adapt_model(model, {}, AdaptSettings{}, WeightStorage::kFloat32, "", "person.dcm");
   ASSERT_FALSE(none.ok());
   EXPECT_EQ(none.message(), "person.dcm: error: no frames to adapt to");
+}
+
+// A mix may take each expression clip from its own performer's model (Python's Source, Blender's
+// mix of two calibrated armatures): the layers combine joint by joint, E*_b B'_a with b split by
+// the person's model, and a split by a model on another skeleton is refused with one line.
+TEST(ActorAdaptation, AMixTakesAnExpressionClipSplitByItsPersonsModel) {
+  Result<std::pair<Clip, Clip>> walks = subject_02_walks();
+  if (!walks.ok() && testing::data_is_optional()) GTEST_SKIP() << walks.message();
+  ASSERT_TRUE(walks.ok()) << walks.message();
+  const auto [a, b] = match_timing(walks.value().first, walks.value().second, false, "b").value();  // trimmed to one length
+  const Decoupler model = shipped_model();
+  const SplitSettings unfixed{{}, false, {}};
+  const ClipSplit take = split_whole_clip(model, b, {}, unfixed, "b").value();
+  const Decoupler person =
+      Decoupler::from_bytes(
+          encode_model(adapt_model(model, {&take}, AdaptSettings{}, model.model().storage, "", "b").value(), model.model().storage),
+          "person.dcm")
+          .value();
+  const ClipSplit sa = split_whole_clip(model, a, {}, unfixed, "a").value();
+  const ClipSplit own = split_whole_clip(person, b, {}, unfixed, "b").value();
+  const ClipSplit other = split_whole_clip(model, b, {}, unfixed, "b").value();
+  const JointControl control = JointControl::all(a.num_joints(), model.global_joints(a.skeleton));
+  Result<Clip> mixed = mix_splits(sa, {{&own, 1.0}}, control, false, "a");
+  ASSERT_TRUE(mixed.ok()) << mixed.message();
+  const int frames = a.num_frames;
+  ASSERT_EQ(mixed.value().num_frames, frames);
+  double worst = 0.0;
+  for (int f = 0; f < frames; ++f)
+    for (int j = 0; j < a.num_joints(); ++j) {
+      if (!control.edited[j]) continue;
+      const Quat want = own.layers.expression.rotation(f, j) * sa.layers.mechanics.rotation(f, j);
+      worst = std::max(worst, angle_between(mixed.value().rotation(f, j), want));
+    }
+  EXPECT_LT(worst, 1e-9) << "E*_b B'_a, with b's E* from the person's model";
+  EXPECT_GT(largest_difference(mixed.value(), mix_splits(sa, {{&other, 1.0}}, control, false, "a").value()), 1e-3)
+      << "the person's model gives b another expression";
+  ClipSplit renamed = own;
+  renamed.layers.mechanics.skeleton.joints[3].name = "Knee";
+  Result<Clip> refused = mix_splits(sa, {{&renamed, 1.0}}, control, false, "a");
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.message(), "a: error: an expression clip was split by a model on another skeleton than the mechanics clip's");
 }
 
 // A take's speed is measured as a split measures a clip's: over every frame, also when the

@@ -265,21 +265,28 @@ def rekey_parts(ob, scene, model_path):
 def mix(ob, other, scene, model_path, progress=None):
     """The expression of `other`'s action (weight ob.decouple.mix_weight, the rest this action's
     own) on this armature's body mechanics, as `decouple mix` makes it: an action
-    `<action>.mix` (the whole result) and the expression strip re-keyed to give it at influence 1."""
+    `<action>.mix` (the whole result) and the expression strip re-keyed to give it at influence 1.
+    Each armature's action is split as its own split would: with its performer's calibration and
+    model (object_model) and its own joint map."""
     import bpy
 
     settings = ob.decouple
     if other is None or other.type != "ARMATURE" or other == ob:
         raise rig.RigError("choose another armature to take the expression from")
     model = object_model(ob, model_path)
+    other_model = object_model(other, model_path)
     fps = scene_fps(scene)
     source = source_action(ob)
     space, clip, frames, basis, location = read_take(ob, source, fps, progress)
     other_source = source_action(other)
     other_clip = read_take(other, other_source, fps)[1]
     w = settings.mix_weight
-    sources = other_clip if w >= 1.0 else [(clip, 1.0 - w), (other_clip, w)]
-    with actor_file(settings.actor_yaml if settings.use_actor else "") as actor:
+    own_actor = settings.actor_yaml if settings.use_actor else ""
+    other_actor = other.decouple.actor_yaml if other.decouple.use_actor else ""
+    with actor_file(own_actor) as actor, actor_file(other_actor) as theirs:
+        theirs_source = module().Source(other_clip, 1.0 if w >= 1.0 else w, actor=theirs, model=other_model,
+                                        joint_map=joint_map(other))
+        sources = theirs_source if w >= 1.0 else [module().Source(clip, 1.0 - w, actor=actor), theirs_source]
         mixed = call(model.mix, clip, sources, actor=actor, foot_fix=settings.foot_fix, joint_map=joint_map(ob),
                      finger_posture=finger_posture(settings))
     if not layers.layered(ob)[1]:

@@ -26,6 +26,8 @@
 #include <filesystem>
 #include <functional>
 #include <iostream>
+#include <iterator>
+#include <map>
 #include <memory>
 
 namespace decouple::cli {
@@ -153,11 +155,15 @@ Result<Model> load_model(const ModelOptions& o) {
 // One clip (on any rig) split into its layers (runtime/clip_split.h). The editing commands fix
 // the feet of their edit, not of B', so they split without the foot fix.
 // `actor` is the performer's calibration file ("" for none).
-Result<ClipSplit> split_clip_on(const Model& m, Clip clip, const std::string& path, const ModelOptions& o, const std::string& actor,
-                                bool foot_fix = false) {
+Result<ClipSplit> split_clip_on(const Decoupler& d, const MapRequest& request, Clip clip, const std::string& path, const ModelOptions& o,
+                                const std::string& actor, bool foot_fix = false) {
   SplitSettings settings{o.filter(), foot_fix, {}};
   settings.finger_posture_from_take = o.finger_posture_from_take();
-  return split_with_actor(m.decoupler, std::move(clip), m.request, actor, settings, path, o.read.warn);
+  return split_with_actor(d, std::move(clip), request, actor, settings, path, o.read.warn);
+}
+Result<ClipSplit> split_clip_on(const Model& m, Clip clip, const std::string& path, const ModelOptions& o, const std::string& actor,
+                                bool foot_fix = false) {
+  return split_clip_on(m.decoupler, m.request, std::move(clip), path, o, actor, foot_fix);
 }
 
 Result<ClipSplit> load_and_split(const ModelOptions& o, const std::string& path) {
@@ -351,10 +357,54 @@ Result<WeightedPath> parse_weighted_path(const std::string& text) {
 }
 
 struct MixOptions : ModelOptions {
-  std::string mechanics, out, length = "trim", joints, gain, expression_actor;
+  std::string mechanics, out, length = "trim", joints, gain;
   bool no_foot_fix = false;
   std::vector<std::string> expression;
+  // Per expression clip: once for all of them, or once per --expression in order ("none": no
+  // calibration, the mix's model, the mix's joint map).
+  std::vector<std::string> expression_actor, expression_model, expression_joint_map;
 };
+
+// An option of the expression clips as one value per clip: `given` once serves every clip, once
+// per --expression gives each its own in order; "none" is "" (the mix's own).
+Result<std::vector<std::string>> per_expression(const std::vector<std::string>& given, std::size_t clips, const std::string& option) {
+  if (given.size() > 1 && given.size() != clips)
+    return error_at("mix", "give " + option + " once for every --expression clip or once for each of the " + std::to_string(clips) +
+                               ", in order; got " + std::to_string(given.size()));
+  std::vector<std::string> out(clips, given.empty() ? "" : given.front());
+  if (given.size() == clips) out = given;
+  for (std::string& v : out)
+    if (v == "none") v.clear();
+  return out;
+}
+
+// The expression clips of a mix split, each by its own model, joint map and performer's
+// calibration where the options give them (per_expression), else by the mix's `m`.
+Result<std::vector<ClipSplit>> split_expression_clips(const MixOptions& o, const Model& m, std::vector<Clip> clips,
+                                                      const std::vector<std::string>& paths) {
+  Result<std::vector<std::string>> actors = per_expression(o.expression_actor, clips.size(), "--expression-actor");
+  Result<std::vector<std::string>> models = per_expression(o.expression_model, clips.size(), "--expression-model");
+  Result<std::vector<std::string>> maps = per_expression(o.expression_joint_map, clips.size(), "--expression-joint-map");
+  for (const auto* r : {&actors, &models, &maps})
+    if (!*r) return r->status().error();
+  std::map<std::string, Decoupler> loaded;  // each model file once
+  std::vector<ClipSplit> out;
+  for (std::size_t i = 0; i < clips.size(); ++i) {
+    const std::string& model_path = models.value()[i];
+    if (!model_path.empty() && !loaded.count(model_path)) {
+      Result<Decoupler> d = load_decoupler(model_path, o.precision);
+      if (!d) return d.status().error();
+      loaded.emplace(model_path, std::move(d).value());
+    }
+    const Decoupler& decoupler = model_path.empty() ? m.decoupler : loaded.at(model_path);
+    Result<MapRequest> request = maps.value()[i].empty() ? Result<MapRequest>(m.request) : read_joint_map(maps.value()[i]);
+    if (!request) return request.status().error();
+    Result<ClipSplit> split = split_clip_on(decoupler, request.value(), std::move(clips[i]), paths[i], o, actors.value()[i]);
+    if (!split) return split.status().error();
+    out.push_back(std::move(split).value());
+  }
+  return out;
+}
 
 Status run_mix(const MixOptions& o) {
   std::vector<WeightedPath> sources;
@@ -399,14 +449,12 @@ Status run_mix(const MixOptions& o) {
   const int frames = timed.value().front().num_frames;
   Result<ClipSplit> mechanics = split_clip_on(m.value(), std::move(timed.value()[0]), o.mechanics, o, o.actor);
   if (!mechanics) return mechanics.status();
-  std::vector<ClipSplit> splits;
-  for (std::size_t i = 0; i < sources.size(); ++i) {
-    Result<ClipSplit> s = split_clip_on(m.value(), std::move(timed.value()[i + 1]), sources[i].path, o, o.expression_actor);
-    if (!s) return s.status();
-    splits.push_back(std::move(s).value());
-  }
+  Result<std::vector<ClipSplit>> splits = split_expression_clips(
+      o, m.value(), std::vector<Clip>(std::make_move_iterator(timed.value().begin() + 1), std::make_move_iterator(timed.value().end())),
+      paths);
+  if (!splits) return splits.status();
   std::vector<std::pair<const ClipSplit*, double>> weighted_splits;
-  for (std::size_t i = 0; i < sources.size(); ++i) weighted_splits.emplace_back(&splits[i], sources[i].weight);
+  for (std::size_t i = 0; i < sources.size(); ++i) weighted_splits.emplace_back(&splits.value()[i], sources[i].weight);
   Result<JointControl> control = edit_control(mechanics.value(), o.joints, o.gain);
   if (!control) return control.status();
   Result<Clip> edit = mix_splits(mechanics.value(), weighted_splits, control.value(), !o.no_foot_fix, o.mechanics);
@@ -565,7 +613,14 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
     cmd->add_option("--gain", o->gain, "Scale of the mixed-in expressiveness, 0 to 4, or per body part and joint: arms=1.5,head=0.5,*=1");
     add_actor_option(cmd, o->actor, "--actor", "the mechanics clip's performer");
     add_finger_posture_option(cmd, o->finger_posture);
-    add_actor_option(cmd, o->expression_actor, "--expression-actor", "the expression clips' performer");
+    cmd->add_option("--expression-actor", o->expression_actor,
+                    "Actor calibration of the expression clips' performer: once for every --expression clip, or once per "
+                    "--expression in order (none: that clip uncalibrated)");
+    cmd->add_option("--expression-model", o->expression_model,
+                    "Model that splits the expression clips (a person's, decouple adapt; the same skeleton as MODEL): once for "
+                    "all, or once per --expression in order (none: MODEL)");
+    cmd->add_option("--expression-joint-map", o->expression_joint_map,
+                    "Joint map of the expression clips' rig: once for all, or once per --expression in order (none: --joint-map)");
     add_foot_fix_option(cmd, o->no_foot_fix);
     cmd->add_option("-o,--output", o->out, "Output BVH")->required();
     cmd->callback(reporter.callback([o] { return run_mix(*o); }));

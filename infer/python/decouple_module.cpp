@@ -479,23 +479,41 @@ PyClip modulate_clip(const Model& m, const PyClip& c, const py::object& gain, co
   return PyClip{take(modulate_split(s, control, foot_fix, c.source)), c.source};
 }
 
-// The sources of a mix: a clip (weight 1) or (clip, weight) pairs with weights summing to 1
-// within a thousandth, taken in proportion (as `mix --expression a.bvh:0.7 ...`).
-std::vector<std::pair<PyClip, double>> mix_sources(const py::object& expression) {
-  std::vector<std::pair<PyClip, double>> out;
-  if (py::isinstance<PyClip>(expression)) {
-    out.emplace_back(expression.cast<PyClip>(), 1.0);
+// One expression clip of a mix with its own performer: its weight, and the model, calibration and
+// joint map that split it (empty or None: the mix's own). Python's decouple.Source.
+struct MixSource {
+  PyClip clip;
+  double weight = 1.0;
+  std::string actor;
+  py::object model = py::none();  // a decouple.Model, kept alive by this object
+  std::string joint_map;
+};
+
+// The sources of a mix: a clip or a Source (weight 1 when alone), or a list of (clip, weight)
+// pairs and Sources with weights summing to 1 within a thousandth, taken in proportion (as
+// `mix --expression a.bvh:0.7 ...`).
+std::vector<MixSource> mix_sources(const py::object& expression) {
+  std::vector<MixSource> out;
+  auto one = [](const py::handle item) {
+    if (py::isinstance<MixSource>(item)) return item.cast<MixSource>();
+    if (py::isinstance<PyClip>(item)) return MixSource{item.cast<PyClip>(), 1.0, "", py::none(), ""};
+    const auto [clip, weight] = item.cast<std::pair<PyClip, double>>();
+    return MixSource{clip, weight, "", py::none(), ""};
+  };
+  if (py::isinstance<PyClip>(expression) || py::isinstance<MixSource>(expression)) {
+    out.push_back(one(expression));
+    out.back().weight = 1.0;
     return out;
   }
   std::vector<double> weights;
   std::vector<std::string> names;
   for (const py::handle item : expression) {
-    out.push_back(item.cast<std::pair<PyClip, double>>());
-    weights.push_back(out.back().second);
-    names.push_back("expression " + out.back().first.source);
+    out.push_back(one(item));
+    weights.push_back(out.back().weight);
+    names.push_back("expression " + out.back().clip.source);
   }
   const std::vector<double> normalized = take(mix_weights(weights, names, "expression"));
-  for (std::size_t i = 0; i < out.size(); ++i) out[i].second = normalized[i];
+  for (std::size_t i = 0; i < out.size(); ++i) out[i].weight = normalized[i];
   return out;
 }
 
@@ -503,23 +521,28 @@ PyClip mix_clips(const Model& m, const PyClip& mechanics, const py::object& expr
                  const std::string& actor, const std::string& expression_actor, bool foot_fix, const std::string& length,
                  const std::string& joint_map, const std::string& finger_posture) {
   if (length != "trim" && length != "loop") raise(error_at("mix", "length must be 'trim' or 'loop'").message);
-  const std::vector<std::pair<PyClip, double>> sources = mix_sources(expression);
+  const std::vector<MixSource> sources = mix_sources(expression);
+  std::vector<const Model*> models;  // cast while the interpreter's lock is held
+  for (const MixSource& s : sources) models.push_back(s.model.is_none() ? &m : s.model.cast<const Model*>());
   py::gil_scoped_release unlocked;
   std::vector<const Clip*> others;
   std::vector<std::string> names;
-  for (const auto& [clip, weight] : sources) {
-    others.push_back(&clip.clip);
-    names.push_back(clip.source);
+  for (const MixSource& s : sources) {
+    others.push_back(&s.clip.clip);
+    names.push_back(s.clip.source);
   }
   const std::vector<Clip> timed = take(match_timing_all(mechanics.clip, others, length == "loop", names));
-  const MapRequest request = take(read_joint_map(joint_map));  // read once for every clip
+  const MapRequest request = take(read_joint_map(joint_map));  // read once for the clips that share it
   const ClipSplit a = split_of(m, timed[0], actor, false, request, ActivityFilter{}, mechanics.source, finger_posture);
   std::vector<ClipSplit> splits;
-  for (std::size_t i = 0; i < sources.size(); ++i)
-    splits.push_back(
-        split_of(m, timed[i + 1], expression_actor, false, request, ActivityFilter{}, sources[i].first.source, finger_posture));
+  for (std::size_t i = 0; i < sources.size(); ++i) {
+    const MixSource& s = sources[i];
+    const MapRequest own = s.joint_map.empty() ? request : take(read_joint_map(s.joint_map));
+    splits.push_back(split_of(*models[i], timed[i + 1], s.actor.empty() ? expression_actor : s.actor, false, own, ActivityFilter{},
+                              s.clip.source, finger_posture));
+  }
   std::vector<std::pair<const ClipSplit*, double>> weighted;
-  for (std::size_t i = 0; i < sources.size(); ++i) weighted.emplace_back(&splits[i], sources[i].second);
+  for (std::size_t i = 0; i < sources.size(); ++i) weighted.emplace_back(&splits[i], sources[i].weight);
   const JointControl control = take(edit_control(a, joints, gain));
   return PyClip{take(mix_splits(a, weighted, control, foot_fix, mechanics.source)), mechanics.source};
 }
@@ -735,7 +758,8 @@ void bind_model(py::module_& m) {
       .def("mix", &mix_clips, py::arg("mechanics"), py::arg("expression"), py::arg("joints") = "", py::arg("gain") = "",
            py::arg("actor") = "", py::arg("expression_actor") = "", py::arg("foot_fix") = true, py::arg("length") = "trim",
            py::arg("joint_map") = "", py::arg("finger_posture") = "take",
-           "The expression of a clip, or of (clip, weight) pairs, on the body mechanics of another (`decouple mix`).")
+           "The expression of a clip, or of (clip, weight) pairs and Sources, on the body mechanics of another (`decouple mix`). "
+           "expression_actor calibrates every expression clip; a Source's own actor, model or joint_map wins for its clip.")
       .def("blend", &blend_clips, py::arg("a"), py::arg("b"), py::arg("mechanics_window"), py::arg("expression_window") = py::none(),
            py::arg("naive") = false, py::arg("actor") = "", py::arg("actor_b") = "", py::arg("foot_fix") = true, py::arg("joint_map") = "",
            py::arg("finger_posture") = "take",
@@ -781,6 +805,24 @@ void bind_model(py::module_& m) {
         "Loads and verifies a model file (.dcm); precision float32, float16 or bfloat16.");
 }
 
+void bind_source(py::module_& m) {
+  py::class_<MixSource>(m, "Source",
+                        "An expression clip of Model.mix with its own performer: the model (a person's, from Model.adapt), "
+                        "calibration file and joint map that split it; left empty, the mix's own.")
+      .def(py::init([](const PyClip& clip, double weight, const std::string& actor, const py::object& model, const std::string& joint_map) {
+             if (!model.is_none() && !py::isinstance<Model>(model))
+               throw py::type_error("Source: model must be a decouple.Model or None, got " +
+                                    py::str(py::type::of(model)).cast<std::string>());
+             return MixSource{clip, weight, actor, model, joint_map};
+           }),
+           py::arg("clip"), py::arg("weight") = 1.0, py::arg("actor") = "", py::arg("model") = py::none(), py::arg("joint_map") = "")
+      .def_readonly("clip", &MixSource::clip)
+      .def_readonly("weight", &MixSource::weight, "its share of the expression; a mix's weights sum to 1")
+      .def_readonly("actor", &MixSource::actor, "the performer's calibration file, '' for the mix's expression_actor")
+      .def_readonly("model", &MixSource::model, "the model that splits it, None for the mix's own")
+      .def_readonly("joint_map", &MixSource::joint_map, "its rig's joint map file, '' for the mix's joint_map");
+}
+
 }  // namespace
 }  // namespace decouple::python
 
@@ -795,4 +837,5 @@ PYBIND11_MODULE(decouple, m) {
   });
   decouple::python::bind_clip(m);
   decouple::python::bind_model(m);
+  decouple::python::bind_source(m);
 }

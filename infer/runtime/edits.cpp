@@ -76,6 +76,10 @@ Result<Clip> mix_splits(const ClipSplit& mechanics, const std::vector<std::pair<
   for (const auto& [split, weight] : expression) {
     if (split->layers.mechanics.num_frames != mechanics.layers.mechanics.num_frames)
       return error_at(source, "every clip of a mix needs the mechanics clip's frames (match_timing, fit_length)");
+    // Each source may be split by its own performer's model (Python's Source); the layers combine
+    // joint by joint, so those models must share the mechanics model's skeleton.
+    if (!split->layers.mechanics.skeleton.same_hierarchy(mechanics.layers.mechanics.skeleton))
+      return error_at(source, "an expression clip was split by a model on another skeleton than the mechanics clip's");
     layers.push_back({&split->layers, weight});
   }
   Result<Clip> fixed = fixed_feet(mechanics, mix(mechanics.layers, layers, control), control.edited, foot_fix, source);

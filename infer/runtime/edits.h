@@ -29,8 +29,9 @@ Result<Clip> modulate_split(const ClipSplit& split, const JointControl& control,
 Result<std::vector<double>> mix_weights(const std::vector<double>& weights, const std::vector<std::string>& names, const std::string& what);
 
 /// The expression of `expression` (each with its weight; weights sum to 1; every split the same
-/// frames and rate as `mechanics`) on the body mechanics of `mechanics`, per `control`, on the
-/// mechanics clip's rig (decoupling/layers.h mix). Errors name `source`.
+/// frames and rate as `mechanics`, by a model on the same skeleton, each source's performer's own
+/// if need be) on the body mechanics of `mechanics`, per `control`, on the mechanics clip's rig
+/// (decoupling/layers.h mix). Errors name `source`.
 Result<Clip> mix_splits(const ClipSplit& mechanics, const std::vector<std::pair<const ClipSplit*, double>>& expression,
                         const JointControl& control, bool foot_fix, const std::string& source);
 

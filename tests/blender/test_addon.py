@@ -519,6 +519,37 @@ def test_mix_and_calibrate():
     check(bpy.ops.decouple.calibrate() == {"FINISHED"} and not walk.decouple.person_model
           and fields(walk.decouple.actor_yaml) == fields(cli_yaml), "Calibrate without it goes back to the add-on's model")
 
+    check_mix_of_two_performers(model, walk, other, clip_walk, clip_other, path)
+
+
+def check_mix_of_two_performers(model, walk, other, clip_walk, clip_other, walk_actor):
+    """A mix of two calibrated armatures splits each action as its own split would: the dance
+    (`other`) with its performer's calibration and adapted model (subject 05's neutral 05_01), the
+    walk with its own calibration (the file `walk_actor`)."""
+    import decouple
+    from decouple_layers import pipeline
+
+    dance_calibration = import_bvh(os.path.join(DATA, "neutral", "05_01.bvh"), "calibration-05")
+    select(other)
+    other.decouple.calibration_action = dance_calibration.animation_data.action
+    other.decouple.adapt = True
+    check(bpy.ops.decouple.calibrate() == {"FINISHED"} and other.decouple.person_model, "the dance's performer calibrated and adapted")
+    dance_actor = os.path.join(WORK, "blender-actor-05.yaml")
+    with open(dance_actor, "w") as f:
+        f.write(other.decouple.actor_yaml)
+    dance_model = pipeline.object_model(other, MODEL)
+    select(walk)
+    walk.decouple.gain = 1.0
+    for w in (1.0, 0.5):
+        walk.decouple.mix_weight = w
+        check(bpy.ops.decouple.mix() == {"FINISHED"}, f"Mix of two calibrated armatures runs at {w}")
+        theirs = decouple.Source(clip_other, w, actor=dance_actor, model=dance_model)
+        sources = theirs if w == 1.0 else [decouple.Source(clip_walk, 1.0 - w, actor=walk_actor), theirs]
+        expect_keys(walk, 1.0, model.mix(clip_walk, sources, actor=walk_actor),
+                    f"the mix at {w} takes each action's expression with its own performer's calibration and model")
+    plain = model.mix(clip_walk, clip_other, actor=walk_actor)
+    check(clip_difference(*composed_layers(walk, 1.0), plain)[0] > 0.1, "the dance's performer changes the mix")
+
 
 def reported(call):
     """call()'s result and what Blender printed meanwhile: a background Blender prints each

@@ -194,6 +194,54 @@ def test_adapt_equals_the_cli(model, tmp_path):
         model.adapt([decouple.read_clip(walk)], strength=0)
 
 
+def test_a_mix_source_carries_its_own_performer(model, tmp_path):
+    # decouple.Source: one expression clip of a mix with its own calibration, model and joint map.
+    a, b = data("neutral/02_01.bvh"), data("bandai/neutral/dataset-1_walk-left_normal_001.bvh")
+    walk = data("bandai/neutral/dataset-1_walk_normal_001.bvh")
+    ca, cb = decouple.read_clip(a), decouple.read_clip(b)
+    cli("calibrate", MODEL, walk, "-o", str(tmp_path / "bandai.yaml"))
+    actor = str(tmp_path / "bandai.yaml")
+    # Its actor is --expression-actor's, for that clip alone.
+    decouple.write_bvh(model.mix(ca, decouple.Source(cb, actor=actor)), str(tmp_path / "py.bvh"))
+    cli("mix", MODEL, "--mechanics", a, "--expression", b, "--expression-actor", actor, "-o", str(tmp_path / "cli.bvh"))
+    assert same_file(tmp_path / "py.bvh", tmp_path / "cli.bvh")
+    # Beside a clip of another rig, which expression_actor would calibrate too (and refuse: another rig).
+    with pytest.raises(ValueError, match="was made for another rig"):
+        model.mix(ca, [(cb, 0.5), (ca, 0.5)], expression_actor=actor)
+    alone = model.mix(ca, decouple.Source(cb, actor=actor)).rotations
+    assert np.array_equal(model.mix(ca, [decouple.Source(cb, 1.0, actor=actor), (ca, 0.0)]).rotations, alone)
+    # The command line's form: --expression-actor once per --expression, in order.
+    decouple.write_bvh(model.mix(ca, [decouple.Source(cb, 0.5, actor=actor), (ca, 0.5)]), str(tmp_path / "py2.bvh"))
+    cli("mix", MODEL, "--mechanics", a, "--expression", b + ":0.5", "--expression", a + ":0.5", "--expression-actor", actor,
+        "--expression-actor", "none", "-o", str(tmp_path / "cli2.bvh"))
+    assert same_file(tmp_path / "py2.bvh", tmp_path / "cli2.bvh")
+    # Its model: the person's, which moves the expression (--expression-model); the mix's own model
+    # gives the plain mix.
+    person = model.adapt([decouple.read_clip(walk)], output=str(tmp_path / "person.dcm"))
+    plain, own = model.mix(ca, cb).rotations, model.mix(ca, decouple.Source(cb, model=person))
+    assert np.array_equal(model.mix(ca, decouple.Source(cb, model=model)).rotations, plain)
+    assert np.abs(own.rotations - plain).max() > 1e-3
+    decouple.write_bvh(own, str(tmp_path / "py3.bvh"))
+    cli("mix", MODEL, "--mechanics", a, "--expression", b, "--expression-model", str(tmp_path / "person.dcm"), "-o", str(tmp_path / "cli3.bvh"))
+    assert same_file(tmp_path / "py3.bvh", tmp_path / "cli3.bvh")
+    # Its joint map, for its own rig: two Mixamo exports with other name prefixes (mixamorig7:, mixamorig:).
+    gangnam, circle = data("other-rigs/mixamo/Gangnam-Style.bvh"), data("other-rigs/mixamo/Walk-In-Circle.bvh")
+    cli("map", MODEL, gangnam, "--save-map", str(tmp_path / "map.yaml"))  # the mapping found, saved
+    cg, cc = decouple.read_clip(gangnam), decouple.read_clip(circle)
+    saved = str(tmp_path / "map.yaml")
+    with pytest.raises(ValueError, match="not a joint of the clip's rig"):
+        model.mix(cc, cg, joint_map=saved)  # the mix's joint map is the mechanics clip's too
+    mixed = model.mix(cc, decouple.Source(cg, joint_map=saved))
+    assert np.array_equal(mixed.rotations, model.mix(cc, cg).rotations)
+    decouple.write_bvh(mixed, str(tmp_path / "py4.bvh"))
+    cli("mix", MODEL, "--mechanics", circle, "--expression", gangnam, "--expression-joint-map", saved, "-o", str(tmp_path / "cli4.bvh"))
+    assert same_file(tmp_path / "py4.bvh", tmp_path / "cli4.bvh")
+    with pytest.raises(TypeError, match="model must be a decouple.Model or None"):
+        decouple.Source(cb, model="person.dcm")
+    with pytest.raises(ValueError, match="weights sum to 0.9, not 1"):
+        model.mix(ca, [decouple.Source(cb, 0.4), (ca, 0.5)])
+
+
 def test_features_equal_the_cli_on_another_rig(model, tmp_path):
     dash = data("bandai/neutral/dataset-1_dash_normal_001.bvh")
     f = model.features(decouple.read_clip(dash))
