@@ -125,6 +125,7 @@ check mix-joints 0 'on right_arm' "$bin" mix "$model" --mechanics "$clip" --expr
 # Per expression clip: its own model (the same skeleton), and an option given neither once nor once per clip.
 check mix-expression-model 0 'body mechanics of' "$bin" mix "$model" --mechanics "$clip" --expression "$other:0.5" --expression "$clip:0.5" --expression-model none --expression-model "$model" -o "$tmp/mix7.bvh"
 check mix-expression-model-missing 1 "nope.dcm: error: cannot open" "$bin" mix "$model" --mechanics "$clip" --expression "$other" --expression-model "$tmp/nope.dcm" -o "$tmp/mix8.bvh"
+check blend-model-b-missing 1 "nope.dcm: error: cannot open" "$bin" blend "$model" "$clip" "$other" --mechanics-window 0.5:1 --expression-window 1:1.5 --model-b "$tmp/nope.dcm" -o "$tmp/b3.bvh"
 check mix-expression-option-count 1 "^mix: error: give --expression-actor once for every --expression clip or once for each of the 2, in order; got 3" "$bin" mix "$model" --mechanics "$clip" --expression "$other:0.5" --expression "$clip:0.5" --expression-actor none --expression-actor none --expression-actor none -o "$tmp/mix9.bvh"
 check metrics 0 'foot skate +[0-9.]+ of 119 frame pairs' "$bin" metrics "$clip"
 check metrics-against 0 'contact F1 1.0000' "$bin" metrics "$clip" --against "$clip"

@@ -521,6 +521,9 @@ TEST(ActorAdaptation, AMixTakesAnExpressionClipSplitByItsPersonsModel) {
   Result<Clip> refused = mix_splits(sa, {{&renamed, 1.0}}, control, false, "a");
   ASSERT_FALSE(refused.ok());
   EXPECT_EQ(refused.message(), "a: error: an expression clip was split by a model on another skeleton than the mechanics clip's");
+  Result<Clip> blended = blend_splits(sa, renamed, BlendWindows{}, false, "a");
+  ASSERT_FALSE(blended.ok());
+  EXPECT_EQ(blended.message(), "a: error: clip B was split by a model on another skeleton than clip A's");
 }
 
 // A take's speed is measured as a split measures a clip's: over every frame, also when the

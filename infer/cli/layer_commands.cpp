@@ -29,6 +29,7 @@
 #include <iterator>
 #include <map>
 #include <memory>
+#include <optional>
 
 namespace decouple::cli {
 namespace {
@@ -481,7 +482,7 @@ bool parse_window(const std::string& text, double& start, double& end) {
 }
 
 struct BlendOptions : ModelOptions {
-  std::string a, b, out, mechanics_window, expression_window, actor_b;
+  std::string a, b, out, mechanics_window, expression_window, actor_b, model_b, joint_map_b;
   bool naive = false, no_foot_fix = false;
 };
 
@@ -509,7 +510,17 @@ Status run_blend(const BlendOptions& o) {
       check_blend_windows(w, (frames - 1) * timed.value().first.frame_time, "--mechanics-window", "--expression-window"));
   Result<ClipSplit> sa = split_clip_on(m.value(), std::move(timed.value().first), o.a, o, o.actor);
   if (!sa) return sa.status();
-  Result<ClipSplit> sb = split_clip_on(m.value(), std::move(timed.value().second), o.b, o, o.actor_b.empty() ? o.actor : o.actor_b);
+  // B may be another person's, on another rig: its own model and joint map where given.
+  std::optional<Decoupler> model_b;
+  if (!o.model_b.empty()) {
+    Result<Decoupler> d = load_decoupler(o.model_b, o.precision);
+    if (!d) return d.status();
+    model_b = std::move(d).value();
+  }
+  Result<MapRequest> request_b = o.joint_map_b.empty() ? Result<MapRequest>(m.value().request) : read_joint_map(o.joint_map_b);
+  if (!request_b) return request_b.status();
+  Result<ClipSplit> sb = split_clip_on(model_b ? *model_b : m.value().decoupler, request_b.value(), std::move(timed.value().second), o.b, o,
+                                       o.actor_b.empty() ? o.actor : o.actor_b);
   if (!sb) return sb.status();
   Result<Clip> edit = blend_splits(sa.value(), sb.value(), w, !o.no_foot_fix, o.a);
   if (!edit) return edit.status();
@@ -637,6 +648,8 @@ void add_layer_commands(CLI::App& app, Reporter& reporter) {
     add_actor_option(cmd, o->actor, "--actor", "the performer of A (and of B unless --actor-b)");
     add_finger_posture_option(cmd, o->finger_posture);
     add_actor_option(cmd, o->actor_b, "--actor-b", "B's performer");
+    cmd->add_option("--model-b", o->model_b, "Model that splits B (B's performer's, decouple adapt; the same skeleton as MODEL)");
+    cmd->add_option("--joint-map-b", o->joint_map_b, "Joint map of B's rig (default: --joint-map)");
     add_foot_fix_option(cmd, o->no_foot_fix);
     cmd->add_option("-o,--output", o->out, "Output BVH")->required();
     cmd->callback(reporter.callback([o] { return run_blend(*o); }));

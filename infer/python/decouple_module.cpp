@@ -549,7 +549,8 @@ PyClip mix_clips(const Model& m, const PyClip& mechanics, const py::object& expr
 
 PyClip blend_clips(const Model& m, const PyClip& a, const PyClip& b, std::pair<double, double> mechanics_window,
                    std::optional<std::pair<double, double>> expression_window, bool naive, const std::string& actor,
-                   const std::string& actor_b, bool foot_fix, const std::string& joint_map, const std::string& finger_posture) {
+                   const std::string& actor_b, bool foot_fix, const std::string& joint_map, const std::string& finger_posture,
+                   const Model* model_b, const std::string& joint_map_b) {
   if (naive && expression_window)
     raise(error_at("blend", "naive blends whole poses over mechanics_window alone; leave out expression_window").message);
   if (!naive && !expression_window) raise(error_at("blend", "give expression_window (t2, t3) seconds, or naive=True").message);
@@ -562,8 +563,9 @@ PyClip blend_clips(const Model& m, const PyClip& a, const PyClip& b, std::pair<d
   check(check_blend_windows(w, (timed.first.num_frames - 1) * timed.first.frame_time, "mechanics_window", "expression_window"));
   const MapRequest request = take(read_joint_map(joint_map));
   const ClipSplit sa = split_of(m, timed.first, actor, false, request, ActivityFilter{}, a.source, finger_posture);
-  const ClipSplit sb =
-      split_of(m, timed.second, actor_b.empty() ? actor : actor_b, false, request, ActivityFilter{}, b.source, finger_posture);
+  const MapRequest request_b = joint_map_b.empty() ? request : take(read_joint_map(joint_map_b));
+  const ClipSplit sb = split_of(model_b ? *model_b : m, timed.second, actor_b.empty() ? actor : actor_b, false, request_b, ActivityFilter{},
+                                b.source, finger_posture);
   return PyClip{take(blend_splits(sa, sb, w, foot_fix, a.source)), a.source};
 }
 
@@ -684,7 +686,7 @@ double bench_push(const Model& m, const PyClip& c, int pushes) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / std::max(1, pushes);
 }
 
-void bind_model(py::module_& m) {
+void bind_layers_and_live(py::module_& m) {
   m.def("_bench_split", &bench_split, py::arg("model"), py::arg("clip"), py::arg("repeats"),
         "Benchmark baseline: median seconds of the C++ split Model.split runs (tests/bench/python_bench.py).");
   m.def("_bench_push", &bench_push, py::arg("model"), py::arg("clip"), py::arg("pushes"),
@@ -706,6 +708,9 @@ void bind_model(py::module_& m) {
       .def("finish", &Live::finish, "The end of the take: the frames still held, as a list of dicts as push returns.")
       .def_property_readonly("frames_in", &Live::frames_in, "Frames pushed in this take.")
       .def_property_readonly("floor", &Live::floor, "The floor in use (model units), NaN before the first push without a given one.");
+}
+
+void bind_model(py::module_& m) {
   py::class_<Model>(m, "Model", "A Decouple model file, verified against its references.")
       .def_property_readonly("joint_names",
                              [](const Model& d) -> std::vector<std::string> {
@@ -762,8 +767,9 @@ void bind_model(py::module_& m) {
            "expression_actor calibrates every expression clip; a Source's own actor, model or joint_map wins for its clip.")
       .def("blend", &blend_clips, py::arg("a"), py::arg("b"), py::arg("mechanics_window"), py::arg("expression_window") = py::none(),
            py::arg("naive") = false, py::arg("actor") = "", py::arg("actor_b") = "", py::arg("foot_fix") = true, py::arg("joint_map") = "",
-           py::arg("finger_posture") = "take",
-           "From a to b with separate windows (seconds) for the body mechanics and the expressiveness (`decouple blend`).")
+           py::arg("finger_posture") = "take", py::arg("model_b") = nullptr, py::arg("joint_map_b") = "",
+           "From a to b with separate windows (seconds) for the body mechanics and the expressiveness (`decouple blend`); "
+           "b's performer may have their own actor_b, model_b (a Model) and joint_map_b.")
       .def(
           "map",
           [](const Model& d, const PyClip& c, const std::string& joint_map) {
@@ -836,6 +842,7 @@ PYBIND11_MODULE(decouple, m) {
     }
   });
   decouple::python::bind_clip(m);
+  decouple::python::bind_layers_and_live(m);
   decouple::python::bind_model(m);
   decouple::python::bind_source(m);
 }

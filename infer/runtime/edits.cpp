@@ -104,6 +104,8 @@ Status check_blend_windows(const BlendWindows& w, double last_frame_s, const std
 Result<Clip> blend_splits(const ClipSplit& a, const ClipSplit& b, const BlendWindows& w, bool foot_fix, const std::string& source) {
   if (a.layers.mechanics.num_frames != b.layers.mechanics.num_frames)
     return error_at(source, "the two clips of a blend need the same frames (match_timing)");
+  if (!b.layers.mechanics.skeleton.same_hierarchy(a.layers.mechanics.skeleton))
+    return error_at(source, "clip B was split by a model on another skeleton than clip A's");
   const Clip edit = blend(a.layers, b.layers, w.mechanics_start, w.mechanics_end, w.expression_start, w.expression_end, w.naive);
   if (!foot_fix) return a.mapped.on_rig(edit, a.input);
   std::vector<double> weight(edit.num_frames);

@@ -194,7 +194,7 @@ def test_adapt_equals_the_cli(model, tmp_path):
         model.adapt([decouple.read_clip(walk)], strength=0)
 
 
-def test_a_mix_source_carries_its_own_performer(model, tmp_path):
+def test_each_clip_of_a_mix_or_blend_carries_its_own_performer(model, tmp_path):
     # decouple.Source: one expression clip of a mix with its own calibration, model and joint map.
     a, b = data("neutral/02_01.bvh"), data("bandai/neutral/dataset-1_walk-left_normal_001.bvh")
     walk = data("bandai/neutral/dataset-1_walk_normal_001.bvh")
@@ -236,6 +236,18 @@ def test_a_mix_source_carries_its_own_performer(model, tmp_path):
     decouple.write_bvh(mixed, str(tmp_path / "py4.bvh"))
     cli("mix", MODEL, "--mechanics", circle, "--expression", gangnam, "--expression-joint-map", saved, "-o", str(tmp_path / "cli4.bvh"))
     assert same_file(tmp_path / "py4.bvh", tmp_path / "cli4.bvh")
+    # blend's B likewise: model_b and joint_map_b, as --model-b and --joint-map-b.
+    # (A calibration belongs to the model it was made with: actor_b with model_b is one made with model_b.)
+    theirs = model.blend(ca, cb, (1, 2), (2, 2.5), model_b=person)
+    assert np.abs(theirs.rotations - model.blend(ca, cb, (1, 2), (2, 2.5)).rotations).max() > 1e-3
+    decouple.write_bvh(theirs, str(tmp_path / "py5.bvh"))
+    cli("blend", MODEL, a, b, "--mechanics-window", "1:2", "--expression-window", "2:2.5",
+        "--model-b", str(tmp_path / "person.dcm"), "-o", str(tmp_path / "cli5.bvh"))
+    assert same_file(tmp_path / "py5.bvh", tmp_path / "cli5.bvh")
+    decouple.write_bvh(model.blend(cc, cg, (1, 2), (2, 2.5), joint_map_b=saved), str(tmp_path / "py6.bvh"))
+    cli("blend", MODEL, circle, gangnam, "--mechanics-window", "1:2", "--expression-window", "2:2.5", "--joint-map-b", saved,
+        "-o", str(tmp_path / "cli6.bvh"))
+    assert same_file(tmp_path / "py6.bvh", tmp_path / "cli6.bvh")
     with pytest.raises(TypeError, match="model must be a decouple.Model or None"):
         decouple.Source(cb, model="person.dcm")
     with pytest.raises(ValueError, match="weights sum to 0.9, not 1"):
