@@ -345,6 +345,13 @@ if [ -n "$data" ] && [ -f "$bandai_walk" ] && [ -f "$mixamo" ]; then
   check adapt-report 0 'person.dcm: the output layer refitted to [0-9]+ frames of 1 take: B from O [0-9.]+ -> [0-9.]+ degrees' "$bin" adapt "$shipped_model" "$bandai_walk" -o "$tmp/person.dcm"
   check adapt-description 0 'adapted to dataset-1_walk_normal_001.bvh \(decouple adapt, strength 0.03\)' "$bin" check "$tmp/person.dcm"
   check split-with-adapted-model 0 '^lower$' sh -c "\"$bin\" split \"$tmp/person.dcm\" \"$other_walk\" --out \"$tmp/w2\" > /dev/null && awk -F, 'FNR > 2 { s[FILENAME] += \$4 } END { print (s[ARGV[2]] < 0.6 * s[ARGV[1]]) ? \"lower\" : \"not lower\" }' \"$tmp/w0/activity.csv\" \"$tmp/w2/activity.csv\""
+  # The walk's model on the person's dash: a warning that it moves unlike every adaptation take (the
+  # streamed split, the whole-clip one and stream alike); the other walk splits without one.
+  dash="$data/bandai/neutral/dataset-1_dash_normal_001.bvh"
+  check adapted-split-warns-unlike-the-takes 0 "warning: .*dataset-1_dash_normal_001.bvh moves at [0-9.]+ actor heights a second, unlike every take the model was adapted to \([0-9.]+\)" "$bin" split "$tmp/person.dcm" "$dash" --out "$tmp/w9"
+  check adapted-in-memory-split-warns 0 "unlike every take the model was adapted to" "$bin" split "$tmp/person.dcm" "$dash" --in-memory --out "$tmp/w9"
+  check adapted-stream-warns 0 "stream: warning: stdin moves at .*unlike every take the model was adapted to" sh -c "\"$bin\" stream \"$tmp/person.dcm\" < \"$dash\" 2>&1 > /dev/null"
+  check adapted-split-like-the-takes 0 '^quiet$' sh -c "\"$bin\" split \"$tmp/person.dcm\" \"$other_walk\" --out \"$tmp/w9\" 2>&1 | grep -q warning && echo warned || echo quiet"
   check adapt-bad-strength 105 "^--strength: must be a finite number above 0, got '0'" "$bin" adapt "$shipped_model" "$bandai_walk" -o "$tmp/person2.dcm" --strength 0
   check adapt-warns-styled-take 0 "adapt: warning: .*dataset-1_dance-short_normal_001.bvh does not look neutral" "$bin" adapt "$shipped_model" "$data/bandai/expressive/dataset-1_dance-short_normal_001.bvh" -o "$tmp/dancer.dcm"
   check adapt-leaves-out-a-flipped-segment 0 "adapt: warning: .*HDM_bd_jogLeftCircle4StepsRstart_001_120.amc: LeftHand is more than 90 degrees" "$bin" adapt "$shipped_model" "$data/hdm05/bd/HDM_bd_jogLeftCircle4StepsRstart_001_120.amc" -o "$tmp/bd.dcm"

@@ -179,6 +179,14 @@ TEST(ModelFile, MalformedFilesGetClearErrors) {
   ModelData missing = random_model();
   missing.tensors.erase(missing.tensors.begin() + 5);  // decoder.bias
   expect_error(encode_model(missing), "decoder.bias' is missing");
+  // A person's model's take speeds: one per take, none below 0.
+  ModelData adapted = random_model();
+  adapted.tensors.push_back({std::string(kAdaptationSpeeds), {2}, {0.7f, -1.0f}});
+  expect_error(encode_model(adapted), "tensor 'adaptation.take_speeds' must be one speed per take, none below 0");
+  adapted.tensors.back() = {std::string(kAdaptationSpeeds), {1, 2}, {0.7f, 1.0f}};
+  expect_error(encode_model(adapted), "must be one speed per take");
+  adapted.tensors.back() = {std::string(kAdaptationSpeeds), {2}, {0.7f, 1.0f}};
+  EXPECT_TRUE(decode_model(encode_model(adapted), "ok.dcm").ok());
 }
 
 TEST(ModelFile, AFlippedStorageFlagIsCaughtThoughItIsOutsideTheChecksum) {

@@ -431,8 +431,14 @@ TEST(ActorAdaptation, AnotherTakeOfTheAdaptedPersonSplitsNearNeutral) {
   const std::string bytes = encode_model(adapted.value(), model.model().storage);
   Result<Decoupler> person = Decoupler::from_bytes(bytes, "person.dcm");
   ASSERT_TRUE(person.ok()) << person.message();
+  // The file keeps how fast the take moves (in the weights' float16), for the warnings of splits unlike it.
+  ASSERT_EQ(person.value().adaptation_speeds().size(), 1u);
+  EXPECT_NEAR(person.value().adaptation_speeds()[0], motion_speed(take_motion(take, model)), 1e-3);
+  EXPECT_GT(person.value().adaptation_speeds()[0], 0.3) << "a walk";
+  EXPECT_TRUE(model.adaptation_speeds().empty()) << "a trained model has none";
   EXPECT_LE(person.value().reference_error(), reference_tolerance(model.model().storage, Precision::kFloat32));
   const ModelData& before = model.model();
+  ASSERT_EQ(adapted.value().tensors.size(), before.tensors.size() + 1) << "one tensor added: the takes' speeds";
   for (std::size_t t = 0; t < before.tensors.size(); ++t) {
     const bool output_layer = before.tensors[t].name.rfind(before.layers.back() + ".", 0) == 0;
     if (before.tensors[t].name == "reference.poses" || output_layer)
@@ -560,6 +566,18 @@ TEST(ActorCalibration, UnlikeEveryTakeNeedsTheRatioAndTheMarginFromEach) {
   EXPECT_NE(unlike_every_take(actor, 4.5, "clip").find("(0.80, 2.00)"), std::string::npos) << "names every take's speed";
   actor.take_speeds = {};
   EXPECT_EQ(unlike_every_take(actor, 4.0, "clip"), "") << "speeds not known";
+  // A person's model, by the same rule; both warnings together where both apply.
+  EXPECT_EQ(unlike_every_adaptation_take({0.8}, 1.5, "clip"), "");
+  EXPECT_EQ(unlike_every_adaptation_take({}, 4.0, "clip"), "") << "a trained model";
+  EXPECT_EQ(unlike_every_adaptation_take({0.8, 2.0}, 4.5, "run.bvh")
+                .rfind("run.bvh moves at 4.50 actor heights a second, unlike every "
+                       "take the model was adapted to (0.80, 2.00)",
+                       0),
+            0u);
+  actor.take_speeds = {0.8};
+  EXPECT_EQ(motion_warnings(actor, {0.7}, 2.5, "clip").size(), 2u);
+  EXPECT_EQ(motion_warnings(ActorConstants{}, {0.7}, 2.5, "clip").size(), 1u) << "a person's model without a calibration";
+  EXPECT_TRUE(motion_warnings(actor, {0.7}, 1.0, "clip").empty());
 }
 
 // The blend itself: a frame at a take's motion takes that take's constants, one between two takes

@@ -240,8 +240,9 @@ Status split_streaming(const SplitOptions& o, const Decoupler& model, BvhFileRea
   Result<TakeSplit> split = split_take(model, take, options, files);
   if (!split) return split.status();
   DECOUPLE_RETURN_IF_ERROR(folder.commit());
-  const std::string unlike = unlike_every_take(options.actor, split.value().speed, o.clip);
-  if (!unlike.empty() && o.read.warn) o.read.warn(unlike);
+  if (o.read.warn)
+    for (const std::string& line : motion_warnings(options.actor, model.adaptation_speeds(), split.value().speed, o.clip))
+      o.read.warn(line);
   std::cout << split_report(split.value().activity, o, split.value().frames, split.value().floor_height);
   return Status::success();
 }

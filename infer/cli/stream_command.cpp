@@ -291,8 +291,8 @@ Status run_stream(const StreamOptions& o) {
   const Status read = all_frames();
   const long written_frames = live.frames_in();
   live.finish();
-  if (const std::string unlike = unlike_every_take(options.actor, motion.speed(), source); !unlike.empty())
-    std::cerr << "stream: warning: " << unlike << '\n';
+  for (const std::string& warning : motion_warnings(options.actor, d.value().adaptation_speeds(), motion.speed(), source))
+    std::cerr << "stream: warning: " << warning << '\n';
   if (const Status written = output_status(); !written.ok()) return read.ok() ? written : read;
   if (written_frames != header.value().frames) DECOUPLE_RETURN_IF_ERROR(correct_frame_count(frames_field, written_frames));
   return read;

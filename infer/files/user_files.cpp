@@ -337,10 +337,10 @@ Result<ClipSplit> split_with_actor(const Decoupler& model, Clip input, const Map
   if (!constants) return constants.status().error();
   settings.actor = std::move(constants).value();
   Result<ClipSplit> split = split_whole_clip(model, std::move(input), request, settings, source);
-  if (split && warn) {
-    const std::string unlike = unlike_every_take(settings.actor, motion_speed(take_motion(split.value(), model)), source);
-    if (!unlike.empty()) warn(unlike);
-  }
+  if (split && warn)
+    for (const std::string& line :
+         motion_warnings(settings.actor, model.adaptation_speeds(), motion_speed(take_motion(split.value(), model)), source))
+      warn(line);
   return split;
 }
 

@@ -214,6 +214,7 @@ class Live {
     options.actor = take(load_actor(actor, m.decoupler, rig.skeleton, "rig"));
     options.finger_posture_from_take = finger_posture_from_take(finger_posture);
     actor_ = options.actor;
+    adaptation_speeds_ = m.decoupler.adaptation_speeds();
     motion_.emplace(m.decoupler.model().features);
     session_.emplace(take(LiveSession::create(
         m.decoupler, rig.skeleton, rig.frame_time, std::move(mapping), options, [this](const LiveFrame& f) { collect(f); }, "rig")));
@@ -242,8 +243,8 @@ class Live {
     session_->finish();
     py::list out;
     for (py::object f = pop(); !f.is_none(); f = pop()) out.append(f);
-    const std::string unlike = unlike_every_take(actor_, motion_->speed(), "the live session");
-    if (!unlike.empty() && PyErr_WarnEx(PyExc_UserWarning, unlike.c_str(), 1) < 0) throw py::error_already_set();
+    for (const std::string& line : motion_warnings(actor_, adaptation_speeds_, motion_->speed(), "the live session"))
+      if (PyErr_WarnEx(PyExc_UserWarning, line.c_str(), 1) < 0) throw py::error_already_set();
     return out;
   }
   long frames_in() const { return session_->frames_in(); }
@@ -281,7 +282,8 @@ class Live {
   int joints_, translated_, model_joints_;
   std::optional<LiveSession> session_;
   ActorConstants actor_;
-  std::optional<MotionMean> motion_;  // of the frames out so far, for finish()'s warning
+  std::optional<MotionMean> motion_;       // of the frames out so far, for finish()'s warning
+  std::vector<double> adaptation_speeds_;  // a person's model's takes (Decoupler::adaptation_speeds), for that warning
   std::vector<Quat> rotations_;
   std::vector<Eigen::Vector3d> translations_;
   std::deque<py::object> ready_;

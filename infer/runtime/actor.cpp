@@ -138,6 +138,14 @@ std::vector<double> take_motion(const ClipSplit& split, const Decoupler& model) 
   return motion.mean();
 }
 
+std::vector<std::string> motion_warnings(const ActorConstants& actor, const std::vector<double>& adaptation_speeds, double speed,
+                                         const std::string& clip) {
+  std::vector<std::string> out;
+  for (std::string line : {unlike_every_take(actor, speed, clip), unlike_every_adaptation_take(adaptation_speeds, speed, clip)})
+    if (!line.empty()) out.push_back(std::move(line));
+  return out;
+}
+
 double motion_speed(const std::vector<double>& motion) {
   if (motion.size() != actor_motion_features().size()) return 0.0;
   return Eigen::Vector3d(motion[3], motion[4], motion[5]).norm();

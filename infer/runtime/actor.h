@@ -83,6 +83,14 @@ double motion_speed(const std::vector<double>& motion);
 /// what a calibration on several takes keys each take by. Empty when `model` lacks them.
 std::vector<double> take_motion(const ClipSplit& split, const Decoupler& model);
 
+/// The warnings, one line each naming `clip`, for a clip that moved at `speed` (motion_speed,
+/// actor heights a second) unlike every take of its calibration `actor` (unlike_every_take) and
+/// unlike every take of a person's model (unlike_every_adaptation_take; `adaptation_speeds`:
+/// Decoupler::adaptation_speeds of the model that split it); what every split, stream and live
+/// session says at its end.
+std::vector<std::string> motion_warnings(const ActorConstants& actor, const std::vector<double>& adaptation_speeds, double speed,
+                                         const std::string& clip);
+
 /// The largest mean residual of one joint over a take that a calibration takes as posture,
 /// degrees. Of 109 neutral takes of 15 people (CMU's, HDM05's, Bandai's), every joint's take mean
 /// is under 60 degrees but three, at 130-168: a hand twisted half a turn about its bone for a

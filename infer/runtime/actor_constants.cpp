@@ -42,16 +42,35 @@ void actor_at(const ActorConstants& actor, const float* features, double* weight
   }
 }
 
-std::string unlike_every_take(const ActorConstants& actor, double speed, const std::string& clip) {
-  if (actor.empty() || actor.take_speeds.empty()) return "";
+namespace {
+
+// The takes' speeds listed ("0.70, 1.92") when `speed` is unlike every one of them, else "".
+std::string unlike_every(const std::vector<double>& take_speeds, double speed) {
   std::string takes;
-  for (const double s : actor.take_speeds) {
+  for (const double s : take_speeds) {
     const double slower = std::min(s, speed), faster = std::max(s, speed);
     if (faster - slower <= kUnlikeSpeedMargin || faster <= kUnlikeSpeedRatio * slower) return "";
     takes += (takes.empty() ? "" : ", ") + fixed_text(s, 2);
   }
+  return takes;
+}
+
+}  // namespace
+
+std::string unlike_every_take(const ActorConstants& actor, double speed, const std::string& clip) {
+  if (actor.empty()) return "";
+  const std::string takes = unlike_every(actor.take_speeds, speed);
+  if (takes.empty()) return "";
   return clip + " moves at " + fixed_text(speed, 2) + " actor heights a second, unlike every take the actor was calibrated on (" + takes +
          "): a person's constant carries within a kind of motion, not across kinds; calibrate on a take like this one too";
+}
+
+std::string unlike_every_adaptation_take(const std::vector<double>& take_speeds, double speed, const std::string& clip) {
+  const std::string takes = unlike_every(take_speeds, speed);
+  if (takes.empty()) return "";
+  return clip + " moves at " + fixed_text(speed, 2) + " actor heights a second, unlike every take the model was adapted to (" + takes +
+         "): a person's model carries within a kind of motion, not across kinds (on such clips it splits worse than the model "
+         "it was adapted from); adapt on a take like this one too";
 }
 
 std::vector<Quat> actor_per_frame(const ActorConstants& actor, const std::vector<float>& features, int frames, int dimension) {

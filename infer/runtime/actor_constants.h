@@ -59,6 +59,13 @@ constexpr double kUnlikeSpeedMargin = 0.25;  ///< actor heights a second: 0.43 m
 /// of them, for no actor, or when the takes' speeds are not known.
 std::string unlike_every_take(const ActorConstants& actor, double speed, const std::string& clip);
 
+/// The same warning for a person's model (runtime/adapt.h) whose adaptation takes moved at
+/// `take_speeds` (Decoupler::adaptation_speeds): on the shipped recipe's subject folds (seed 1) the
+/// 13 of 100 held-out neutral clips adapted to such a take split worse than with the model itself
+/// (4.16 to 5.23 degrees), the 87 others better (2.58 to 0.96). "" when it moves like one of them or
+/// no speeds are given.
+std::string unlike_every_adaptation_take(const std::vector<double>& take_speeds, double speed, const std::string& clip);
+
 /// actor_at for every frame: [frames * joints] from `features` [frames * dimension] (ClipFeatures).
 std::vector<Quat> actor_per_frame(const ActorConstants& actor, const std::vector<float>& features, int frames, int dimension);
 

@@ -143,6 +143,16 @@ Result<ModelData> adapt_model(const Decoupler& model, const std::vector<const Cl
       net->run_batch(Eigen::Map<const Network::RowMatrix>(ref_in.data.data(), ref_in.shape[0], ref_in.shape[1]));
   std::copy(refs.data(), refs.data() + refs.size(), ref_out.data.begin());
   adapted.description = description;
+  // How fast each take moves, so that a split warns of a clip unlike every one (kAdaptationSpeeds);
+  // a model adapted again keeps the new takes' only.
+  if (!actor_motion_columns(m.features).empty()) {
+    NamedTensor speeds{std::string(kAdaptationSpeeds), {static_cast<std::uint32_t>(takes.size())}, {}};
+    for (const ClipSplit* take : takes) speeds.data.push_back(static_cast<float>(motion_speed(take_motion(*take, model))));
+    if (NamedTensor* kept = adapted.find(kAdaptationSpeeds))
+      *kept = std::move(speeds);
+    else
+      adapted.tensors.push_back(std::move(speeds));
+  }
 
   if (report) {
     report->frames = frames;

@@ -64,6 +64,12 @@ class Decoupler {
   /// The model file's checksum (FNV-1a of its payload, infer/FORMAT.md): what a calibration
   /// (runtime/actor.h) was made with.
   std::uint64_t checksum() const { return model_->checksum; }
+  /// A person's model (runtime/adapt.h): how fast each take it was adapted to moves (actor heights
+  /// a second, kAdaptationSpeeds); empty for a trained model or a file from before they were kept.
+  std::vector<double> adaptation_speeds() const {
+    const NamedTensor* t = model_->find(kAdaptationSpeeds);
+    return t ? std::vector<double>(t->data.begin(), t->data.end()) : std::vector<double>{};
+  }
 
   /// Success when `skeleton` has the model's hierarchy (joint names and parents; bone lengths may
   /// differ). Otherwise the message names `source` and the joints that differ.

@@ -431,6 +431,9 @@ Result<ModelData> decode_model(std::string_view bytes, const std::string& source
   if (!rf || !rp || rf->shape.size() != 2 || rp->shape.size() != 2 || rf->shape[0] != rp->shape[0] ||
       rf->shape[1] != static_cast<std::uint32_t>(feature_dim) || rp->shape[1] != pose_dim)
     return r.error("reference inputs and outputs are missing or do not match the network");
+  if (const NamedTensor* speeds = m.find(kAdaptationSpeeds))
+    if (speeds->shape.size() != 1 || std::any_of(speeds->data.begin(), speeds->data.end(), [](float v) { return v < 0; }))
+      return r.error("tensor '" + std::string(kAdaptationSpeeds) + "' must be one speed per take, none below 0");
   return m;
 }
 

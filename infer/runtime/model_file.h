@@ -32,6 +32,11 @@ struct NamedTensor {
   std::size_t size() const;
 };
 
+/// The optional tensor of a person's model (runtime/adapt.h): [takes] how fast each take it was
+/// adapted to moves (motion_speed, actor heights a second), for a split's warning that its clip
+/// moves unlike every one of them. Files without it load as before, and older loaders ignore it.
+constexpr std::string_view kAdaptationSpeeds = "adaptation.take_speeds";
+
 /// Everything a model file holds, as plain values.
 struct ModelData {
   /// The skeleton the model was trained on, with the rest pose of the training set's first clip

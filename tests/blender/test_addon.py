@@ -574,7 +574,8 @@ def reported(call):
 
 def test_warns_unlike_every_calibration_take():
     """Calibrated on subject 16's walk, a split of its run says in the status bar that the run moves
-    unlike every calibration take, as decouple split warns; its other walk splits without a word."""
+    unlike every calibration take, as decouple split warns, and with Adapt the model unlike every
+    take of the performer's model too; its other walk splits without a word."""
     calibration = import_bvh(os.path.join(DATA, "neutral", "16_15.bvh"), "walk-16")
     for name, warns in (("16_45", True), ("16_21", False)):
         ob = import_bvh(os.path.join(DATA, "neutral", name + ".bvh"), name)
@@ -585,6 +586,13 @@ def test_warns_unlike_every_calibration_take():
         check(result == {"FINISHED"}, f"Split of {name} runs")
         said = re.search(r"Warning: .*moves at [0-9.]+ actor heights a second, unlike every take", text) is not None
         check(said == warns, f"{name}: {'a warning' if warns else 'no warning'} that it moves unlike the calibration ({text.strip()!r})")
+        # With Adapt the model, the performer's model says so too.
+        ob.decouple.adapt = True
+        check(bpy.ops.decouple.calibrate() == {"FINISHED"} and ob.decouple.person_model, f"Calibrate with Adapt on 16_15 runs for {name}")
+        result, text = reported(lambda: bpy.ops.decouple.split())
+        said = re.search(r"Warning: .*unlike every take the model was adapted to", text) is not None
+        check(result == {"FINISHED"} and said == warns,
+              f"{name}: {'a warning' if warns else 'no warning'} that it moves unlike the adapted model's takes ({text.strip()!r})")
 
 
 if __name__ == "__main__":

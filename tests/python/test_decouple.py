@@ -185,6 +185,18 @@ def test_adapt_equals_the_cli(model, tmp_path):
     decouple.write_bvh(person.split(decouple.read_clip(other)).expression, str(tmp_path / "e.bvh"))
     cli("split", str(tmp_path / "cli.dcm"), other, "--out", str(tmp_path / "split"))
     assert same_file(tmp_path / "e.bvh", tmp_path / "split" / "expression.bvh")
+    # Its takes' speed is kept: a split or a live session of the person's dash says it moves unlike them.
+    dash = decouple.read_clip(data("bandai/neutral/dataset-1_dash_normal_001.bvh"))
+    with pytest.warns(UserWarning, match="unlike every take the model was adapted to"):
+        person.split(dash)
+    live = person.live(dash)
+    for f in range(dash.rotations.shape[0]):
+        live.push(dash.rotations[f], dash.translations[f])
+    with pytest.warns(UserWarning, match="the live session moves at .* unlike every take the model was adapted to"):
+        live.finish()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        person.split(decouple.read_clip(other))  # another walk: no warning
     held = model.adapt([decouple.read_clip(walk)], strength=1e6)  # the weights held as trained: near the model's split
     assert person.joint_names == model.joint_names == held.joint_names
     dance = data("bandai/expressive/dataset-1_dance-short_normal_001.bvh")
