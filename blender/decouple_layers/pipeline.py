@@ -6,6 +6,7 @@ fails, so an error leaves the file as it was.
 """
 
 import base64
+import collections
 import hashlib
 import json
 import os
@@ -33,6 +34,8 @@ def module():
 
 
 _models = {}
+_person_models = collections.OrderedDict()  # sha256 of ob.decouple.person_model -> Model, least recently used first
+PERSON_MODELS_KEPT = 8
 
 
 def bundled_model():
@@ -68,14 +71,20 @@ def object_model(ob, model_path):
     settings = ob.decouple
     if not (settings.use_actor and settings.person_model):
         return load_model(model_path)
-    key = "person:" + hashlib.sha256(settings.person_model.encode()).hexdigest()
-    if key not in _models:
+    key = hashlib.sha256(settings.person_model.encode()).hexdigest()
+    if key in _person_models:
+        _person_models.move_to_end(key)  # the most recently used
+    else:
         with tempfile.TemporaryDirectory(prefix="decouple-") as folder:
             path = os.path.join(folder, "person.dcm")
             with open(path, "wb") as f:
                 f.write(base64.b64decode(settings.person_model))
-            _models[key] = call(module().load_model, path)
-    return _models[key]
+            _person_models[key] = call(module().load_model, path)
+    # Each Calibrate with Adapt the model makes a new one (about 1 MB loaded): the least recently
+    # used go, and come back from the .blend file if asked for again.
+    while len(_person_models) > max(1, PERSON_MODELS_KEPT):
+        _person_models.popitem(last=False)
+    return _person_models[key]
 
 
 def scene_fps(scene):

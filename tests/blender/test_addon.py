@@ -577,6 +577,7 @@ def test_warns_unlike_every_calibration_take():
     unlike every calibration take, as decouple split warns, and with Adapt the model unlike every
     take of the performer's model too; its other walk splits without a word."""
     calibration = import_bvh(os.path.join(DATA, "neutral", "16_15.bvh"), "walk-16")
+    adapted = []
     for name, warns in (("16_45", True), ("16_21", False)):
         ob = import_bvh(os.path.join(DATA, "neutral", name + ".bvh"), name)
         select(ob)
@@ -593,6 +594,28 @@ def test_warns_unlike_every_calibration_take():
         said = re.search(r"Warning: .*unlike every take the model was adapted to", text) is not None
         check(result == {"FINISHED"} and said == warns,
               f"{name}: {'a warning' if warns else 'no warning'} that it moves unlike the adapted model's takes ({text.strip()!r})")
+        adapted.append(ob)
+
+    # The session keeps the performers' models it loaded up to a bound, the least recently used going
+    # first; one asked for again comes back from the .blend file, the same model.
+    from decouple_layers import pipeline
+
+    kept = pipeline.PERSON_MODELS_KEPT
+    select(adapted[1])  # another performer's model: 16_21 adapted to itself
+    adapted[1].decouple.calibration_action = pipeline.source_action(adapted[1])
+    check(bpy.ops.decouple.calibrate() == {"FINISHED"} and adapted[1].decouple.person_model != adapted[0].decouple.person_model,
+          "16_21 adapted to itself")
+    first = pipeline.object_model(adapted[0], "")
+    clip = pipeline.read_take(adapted[0], pipeline.source_action(adapted[0]), pipeline.scene_fps(bpy.context.scene))[1]
+    try:
+        pipeline.PERSON_MODELS_KEPT = 1
+        pipeline.object_model(adapted[1], "")  # in, and the others out
+        again = pipeline.object_model(adapted[0], "")
+        check(len(pipeline._person_models) == 1 and again is not first
+              and np.array_equal(again.split(clip).expression.rotations, first.split(clip).expression.rotations),
+              "a performer's model evicted and asked for again is loaded again from the .blend file, the same model")
+    finally:
+        pipeline.PERSON_MODELS_KEPT = kept
 
 
 if __name__ == "__main__":
