@@ -344,6 +344,7 @@ if [ -n "$data" ] && [ -f "$bandai_walk" ] && [ -f "$mixamo" ]; then
   # command reads; the person's other walk splits nearer neutral than with the shipped model.
   check adapt-report 0 'person.dcm: the output layer refitted to [0-9]+ frames of 1 take: B from O [0-9.]+ -> [0-9.]+ degrees' "$bin" adapt "$shipped_model" "$bandai_walk" -o "$tmp/person.dcm"
   check adapt-description 0 'adapted to dataset-1_walk_normal_001.bvh \(decouple adapt, strength 0.03\)' "$bin" check "$tmp/person.dcm"
+  check adapt-speeds-shown 0 '^adapted to   1 take moving at [0-9]+\.[0-9]{2} actor heights a second' "$bin" check "$tmp/person.dcm"
   check split-with-adapted-model 0 '^lower$' sh -c "\"$bin\" split \"$tmp/person.dcm\" \"$other_walk\" --out \"$tmp/w2\" > /dev/null && awk -F, 'FNR > 2 { s[FILENAME] += \$4 } END { print (s[ARGV[2]] < 0.6 * s[ARGV[1]]) ? \"lower\" : \"not lower\" }' \"$tmp/w0/activity.csv\" \"$tmp/w2/activity.csv\""
   # The walk's model on the person's dash: a warning that it moves unlike every adaptation take (the
   # streamed split, the whole-clip one and stream alike); the other walk splits without one.

@@ -62,6 +62,11 @@ Status run_check(const CheckOptions& o) {
             << "references   " << m.find("reference.features")->shape[0] << " inputs, largest difference from LibTorch "
             << d.value().reference_error() << ": ok\n";
   if (!m.description.empty()) std::cout << "description  " << m.description << '\n';
+  if (const std::vector<double> speeds = d.value().adaptation_speeds(); !speeds.empty()) {
+    std::cout << "adapted to   " << speeds.size() << (speeds.size() == 1 ? " take" : " takes") << " moving at";
+    for (std::size_t t = 0; t < speeds.size(); ++t) std::cout << (t ? ", " : " ") << fixed_text(speeds[t], 2);
+    std::cout << " actor heights a second (a split of a clip unlike every one warns)\n";
+  }
   return Status::success();
 }
 

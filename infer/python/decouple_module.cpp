@@ -727,6 +727,9 @@ void bind_model(py::module_& m) {
                                return p;
                              })
       .def_property_readonly(
+          "adaptation_speeds", [](const Model& d) { return d.decoupler.adaptation_speeds(); },
+          "A person's model (Model.adapt): how fast each take it was adapted to moves, actor heights a second; [] for a trained model.")
+      .def_property_readonly(
           "pose_joints", [](const Model& d) -> std::vector<std::string> { return d.decoupler.model().pose_joints; },
           "Joints the network predicts.")
       .def_property_readonly("feature_names",

@@ -186,6 +186,7 @@ def test_adapt_equals_the_cli(model, tmp_path):
     cli("split", str(tmp_path / "cli.dcm"), other, "--out", str(tmp_path / "split"))
     assert same_file(tmp_path / "e.bvh", tmp_path / "split" / "expression.bvh")
     # Its takes' speed is kept: a split or a live session of the person's dash says it moves unlike them.
+    assert len(person.adaptation_speeds) == 1 and 0.5 < person.adaptation_speeds[0] < 1.5 and model.adaptation_speeds == []
     dash = decouple.read_clip(data("bandai/neutral/dataset-1_dash_normal_001.bvh"))
     with pytest.warns(UserWarning, match="unlike every take the model was adapted to"):
         person.split(dash)
