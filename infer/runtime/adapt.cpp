@@ -143,16 +143,6 @@ Result<ModelData> adapt_model(const Decoupler& model, const std::vector<const Cl
       net->run_batch(Eigen::Map<const Network::RowMatrix>(ref_in.data.data(), ref_in.shape[0], ref_in.shape[1]));
   std::copy(refs.data(), refs.data() + refs.size(), ref_out.data.begin());
   adapted.description = description;
-  // How fast each take moves, so that a split warns of a clip unlike every one (kAdaptationSpeeds);
-  // a model adapted again keeps the new takes' only.
-  if (!actor_motion_columns(m.features).empty()) {
-    NamedTensor speeds{std::string(kAdaptationSpeeds), {static_cast<std::uint32_t>(takes.size())}, {}};
-    for (const ClipSplit* take : takes) speeds.data.push_back(static_cast<float>(motion_speed(take_motion(*take, model))));
-    if (NamedTensor* kept = adapted.find(kAdaptationSpeeds))
-      *kept = std::move(speeds);
-    else
-      adapted.tensors.push_back(std::move(speeds));
-  }
 
   if (report) {
     report->frames = frames;
@@ -167,6 +157,17 @@ Result<ModelData> adapt_model(const Decoupler& model, const std::vector<const Cl
                      .angle_sum;
     report->after_deg = after / static_cast<double>(cells) * kDegreesPerRadian;
     report->weight_change = (new_weight - weight).norm() / std::max(1e-12, weight.norm());
+  }
+  // How fast each take moves, so that a split warns of a clip unlike every one (kAdaptationSpeeds);
+  // a model adapted again keeps the new takes' only. Last: adding a tensor moves the others, which
+  // `aw`, `ab` and `ref_out` refer to.
+  if (!actor_motion_columns(m.features).empty()) {
+    NamedTensor speeds{std::string(kAdaptationSpeeds), {static_cast<std::uint32_t>(takes.size())}, {}};
+    for (const ClipSplit* take : takes) speeds.data.push_back(static_cast<float>(motion_speed(take_motion(*take, model))));
+    if (NamedTensor* kept = adapted.find(kAdaptationSpeeds))
+      *kept = std::move(speeds);
+    else
+      adapted.tensors.push_back(std::move(speeds));
   }
   return adapted;
 }
