@@ -385,28 +385,38 @@ Result<std::vector<std::string>> per_expression(const std::vector<std::string>& 
   return out;
 }
 
-// The expression clips of a mix split, each by its own model, joint map and performer's
-// calibration where the options give them (per_expression), else by the mix's `m`.
-Result<std::vector<ClipSplit>> split_expression_clips(const MixOptions& o, const Model& m, std::vector<Clip> clips,
-                                                      const std::vector<std::string>& paths) {
-  Result<std::vector<std::string>> actors = per_expression(o.expression_actor, clips.size(), "--expression-actor");
-  Result<std::vector<std::string>> models = per_expression(o.expression_model, clips.size(), "--expression-model");
-  Result<std::vector<std::string>> maps = per_expression(o.expression_joint_map, clips.size(), "--expression-joint-map");
+// Per expression clip of a mix: its performer's calibration, the model and the joint map that
+// split it ("" for the mix's own), from the --expression-* options (per_expression).
+struct ExpressionPerformers {
+  std::vector<std::string> actors, models, joint_maps;
+};
+Result<ExpressionPerformers> expression_performers(const MixOptions& o, std::size_t clips) {
+  Result<std::vector<std::string>> actors = per_expression(o.expression_actor, clips, "--expression-actor");
+  Result<std::vector<std::string>> models = per_expression(o.expression_model, clips, "--expression-model");
+  Result<std::vector<std::string>> maps = per_expression(o.expression_joint_map, clips, "--expression-joint-map");
   for (const auto* r : {&actors, &models, &maps})
     if (!*r) return r->status().error();
+  return ExpressionPerformers{std::move(actors).value(), std::move(models).value(), std::move(maps).value()};
+}
+
+// The expression clips of a mix split, each by its own model, joint map and performer's
+// calibration where `performers` gives them, else by the mix's `m`.
+Result<std::vector<ClipSplit>> split_expression_clips(const MixOptions& o, const Model& m, const ExpressionPerformers& performers,
+                                                      std::vector<Clip> clips, const std::vector<std::string>& paths) {
   std::map<std::string, Decoupler> loaded;  // each model file once
   std::vector<ClipSplit> out;
   for (std::size_t i = 0; i < clips.size(); ++i) {
-    const std::string& model_path = models.value()[i];
+    const std::string& model_path = performers.models[i];
     if (!model_path.empty() && !loaded.count(model_path)) {
       Result<Decoupler> d = load_decoupler(model_path, o.precision);
       if (!d) return d.status().error();
       loaded.emplace(model_path, std::move(d).value());
     }
     const Decoupler& decoupler = model_path.empty() ? m.decoupler : loaded.at(model_path);
-    Result<MapRequest> request = maps.value()[i].empty() ? Result<MapRequest>(m.request) : read_joint_map(maps.value()[i]);
+    const std::string& map_path = performers.joint_maps[i];
+    Result<MapRequest> request = map_path.empty() ? Result<MapRequest>(m.request) : read_joint_map(map_path);
     if (!request) return request.status().error();
-    Result<ClipSplit> split = split_clip_on(decoupler, request.value(), std::move(clips[i]), paths[i], o, actors.value()[i]);
+    Result<ClipSplit> split = split_clip_on(decoupler, request.value(), std::move(clips[i]), paths[i], o, performers.actors[i]);
     if (!split) return split.status().error();
     out.push_back(std::move(split).value());
   }
@@ -432,6 +442,8 @@ Status run_mix(const MixOptions& o) {
   Result<std::vector<double>> normalized = mix_weights(weights, names, "--expression");
   if (!normalized) return normalized.status();
   for (std::size_t i = 0; i < sources.size(); ++i) sources[i].weight = normalized.value()[i];
+  Result<ExpressionPerformers> performers = expression_performers(o, sources.size());  // before any work
+  if (!performers) return performers.status();
 
   Result<Model> m = load_model(o);
   if (!m) return m.status();
@@ -457,8 +469,8 @@ Status run_mix(const MixOptions& o) {
   Result<ClipSplit> mechanics = split_clip_on(m.value(), std::move(timed.value()[0]), o.mechanics, o, o.actor);
   if (!mechanics) return mechanics.status();
   Result<std::vector<ClipSplit>> splits = split_expression_clips(
-      o, m.value(), std::vector<Clip>(std::make_move_iterator(timed.value().begin() + 1), std::make_move_iterator(timed.value().end())),
-      paths);
+      o, m.value(), performers.value(),
+      std::vector<Clip>(std::make_move_iterator(timed.value().begin() + 1), std::make_move_iterator(timed.value().end())), paths);
   if (!splits) return splits.status();
   std::vector<std::pair<const ClipSplit*, double>> weighted_splits;
   for (std::size_t i = 0; i < sources.size(); ++i) weighted_splits.emplace_back(&splits.value()[i], sources[i].weight);
