@@ -576,6 +576,9 @@ TEST(ActorCalibration, UnlikeEveryTakeNeedsTheRatioAndTheMarginFromEach) {
             0u);
   actor.take_speeds = {0.8};
   EXPECT_EQ(motion_warnings(actor, {0.7}, 2.5, "clip").size(), 2u);
+  const std::vector<std::string> same = motion_warnings(actor, {0.8004}, 2.5, "clip");  // calibrated on the adaptation's take
+  ASSERT_EQ(same.size(), 1u) << "one line when the calibration and the model were made on the same takes";
+  EXPECT_NE(same[0].find("the model was adapted to"), std::string::npos);
   EXPECT_EQ(motion_warnings(ActorConstants{}, {0.7}, 2.5, "clip").size(), 1u) << "a person's model without a calibration";
   EXPECT_TRUE(motion_warnings(actor, {0.7}, 1.0, "clip").empty());
 }

@@ -491,9 +491,10 @@ struct MixSource {
   std::string joint_map;
 };
 
-// The sources of a mix: a clip or a Source (weight 1 when alone), or a list of (clip, weight)
-// pairs and Sources with weights summing to 1 within a thousandth, taken in proportion (as
-// `mix --expression a.bvh:0.7 ...`).
+// The sources of a mix: a clip (weight 1), or a Source or a list of (clip, weight) pairs and
+// Sources with weights summing to 1 within a thousandth, taken in proportion (as `mix
+// --expression a.bvh:0.7 ...`; a lone Source's weight is checked too, as a lone weighted
+// --expression is).
 std::vector<MixSource> mix_sources(const py::object& expression) {
   std::vector<MixSource> out;
   auto one = [](const py::handle item) {
@@ -502,14 +503,11 @@ std::vector<MixSource> mix_sources(const py::object& expression) {
     const auto [clip, weight] = item.cast<std::pair<PyClip, double>>();
     return MixSource{clip, weight, "", py::none(), ""};
   };
-  if (py::isinstance<PyClip>(expression) || py::isinstance<MixSource>(expression)) {
-    out.push_back(one(expression));
-    out.back().weight = 1.0;
-    return out;
-  }
+  if (py::isinstance<PyClip>(expression)) return {one(expression)};
+  const py::list items = py::isinstance<MixSource>(expression) ? py::list(py::make_tuple(expression)) : py::list(expression);
   std::vector<double> weights;
   std::vector<std::string> names;
-  for (const py::handle item : expression) {
+  for (const py::handle item : items) {
     out.push_back(one(item));
     weights.push_back(out.back().weight);
     names.push_back("expression " + out.back().clip.source);

@@ -140,9 +140,16 @@ std::vector<double> take_motion(const ClipSplit& split, const Decoupler& model) 
 
 std::vector<std::string> motion_warnings(const ActorConstants& actor, const std::vector<double>& adaptation_speeds, double speed,
                                          const std::string& clip) {
+  std::string calibrated = unlike_every_take(actor, speed, clip), adapted = unlike_every_adaptation_take(adaptation_speeds, speed, clip);
+  // A calibration made on the takes the model was adapted to (Blender's Adapt the model makes both)
+  // would say the same again: the model's line alone. Speeds agree to the file's float16 and the
+  // YAML's four decimals.
+  const std::vector<double>& takes = actor.take_speeds;
+  const bool same_takes = takes.size() == adaptation_speeds.size() && std::equal(takes.begin(), takes.end(), adaptation_speeds.begin(),
+                                                                                 [](double a, double b) { return std::abs(a - b) < 0.01; });
   std::vector<std::string> out;
-  for (std::string line : {unlike_every_take(actor, speed, clip), unlike_every_adaptation_take(adaptation_speeds, speed, clip)})
-    if (!line.empty()) out.push_back(std::move(line));
+  if (!calibrated.empty() && !(same_takes && !adapted.empty())) out.push_back(std::move(calibrated));
+  if (!adapted.empty()) out.push_back(std::move(adapted));
   return out;
 }
 

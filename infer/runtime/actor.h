@@ -86,8 +86,8 @@ std::vector<double> take_motion(const ClipSplit& split, const Decoupler& model);
 /// The warnings, one line each naming `clip`, for a clip that moved at `speed` (motion_speed,
 /// actor heights a second) unlike every take of its calibration `actor` (unlike_every_take) and
 /// unlike every take of a person's model (unlike_every_adaptation_take; `adaptation_speeds`:
-/// Decoupler::adaptation_speeds of the model that split it); what every split, stream and live
-/// session says at its end.
+/// Decoupler::adaptation_speeds of the model that split it); one line, the model's, when the
+/// calibration was made on the same takes. What every split, stream and live session says at its end.
 std::vector<std::string> motion_warnings(const ActorConstants& actor, const std::vector<double>& adaptation_speeds, double speed,
                                          const std::string& clip);
 

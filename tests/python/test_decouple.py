@@ -265,6 +265,8 @@ def test_each_clip_of_a_mix_or_blend_carries_its_own_performer(model, tmp_path):
         decouple.Source(cb, model="person.dcm")
     with pytest.raises(ValueError, match="weights sum to 0.9, not 1"):
         model.mix(ca, [decouple.Source(cb, 0.4), (ca, 0.5)])
+    with pytest.raises(ValueError, match="weights sum to 0.5, not 1"):
+        model.mix(ca, decouple.Source(cb, 0.5))  # alone too, as a lone --expression b.bvh:0.5
 
 
 def test_features_equal_the_cli_on_another_rig(model, tmp_path):
