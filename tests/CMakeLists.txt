@@ -75,32 +75,30 @@ if(DECOUPLE_BUILD_TESTS)
   add_test(NAME layers.refuse-depends COMMAND ${CMAKE_COMMAND} -DLAYER=runtime "-DDEPENDS=features;synth" -P ${_layers})
   set_tests_properties(layers.refuse-depends PROPERTIES PASS_REGULAR_EXPRESSION
                        "decouple_runtime:[ \n]+error:[ \n]+may[ \n]+not[ \n]+depend[ \n]+on[ \n]+decouple_synth")
-endif()
 
-# Every public header compiles on its own (design.md example 14): one generated .cpp each. A
-# compile-only check, the same in every configuration, so CI's sanitizer and training-off builds
-# leave it to the main build (about 100 s of a 2-core build each).
-if(DECOUPLE_BUILD_TESTS AND DECOUPLE_CHECK_HEADERS)
-  set(_headers "")
-  foreach(folder src/core src/motion src/synth src/features src/decoupling src/metrics src/config src/data infer/runtime infer/render infer/cli)
-    file(GLOB _found RELATIVE ${PROJECT_SOURCE_DIR} CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${folder}/*.h)
-    list(APPEND _headers ${_found})
-  endforeach()
-  # train/'s headers without LibTorch (those with it cost 30 s each and are compiled by their .cpp).
-  list(APPEND _headers train/data_parts.h train/run_record.h train/trainer.h train/runtime_info.h train/run_lock.h train/train_error.h train/launcher.h)
-  set(_header_sources "")
-  foreach(header ${_headers})
-    string(MAKE_C_IDENTIFIER ${header} _name)
-    set(_source ${CMAKE_CURRENT_BINARY_DIR}/header_check/${_name}.cpp)
-    file(CONFIGURE OUTPUT ${_source} CONTENT "#include \"${PROJECT_SOURCE_DIR}/${header}\"\n#include \"${PROJECT_SOURCE_DIR}/${header}\"  // and include guards\n")
-    list(APPEND _header_sources ${_source})
-  endforeach()
-  add_library(decouple_header_check OBJECT ${_header_sources})
-  target_include_directories(decouple_header_check PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/infer ${PROJECT_SOURCE_DIR}/train)
-  target_link_libraries(decouple_header_check PRIVATE Eigen3::Eigen CLI11::CLI11 decouple_settings)
-endif()
+  # Every public header compiles on its own (design.md example 14): one generated .cpp each. A
+  # compile-only check, the same in every configuration, so CI's sanitizer build leaves it to the
+  # main build (DECOUPLE_CHECK_HEADERS=OFF; about 100 s of a 2-core build).
+  if(DECOUPLE_CHECK_HEADERS)
+    set(_headers "")
+    foreach(folder src/core src/motion src/synth src/features src/decoupling src/metrics src/config src/data infer/runtime infer/render infer/cli)
+      file(GLOB _found RELATIVE ${PROJECT_SOURCE_DIR} CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${folder}/*.h)
+      list(APPEND _headers ${_found})
+    endforeach()
+    # train/'s headers without LibTorch (those with it cost 30 s each and are compiled by their .cpp).
+    list(APPEND _headers train/data_parts.h train/run_record.h train/trainer.h train/runtime_info.h train/run_lock.h train/train_error.h train/launcher.h)
+    set(_header_sources "")
+    foreach(header ${_headers})
+      string(MAKE_C_IDENTIFIER ${header} _name)
+      set(_source ${CMAKE_CURRENT_BINARY_DIR}/header_check/${_name}.cpp)
+      file(CONFIGURE OUTPUT ${_source} CONTENT "#include \"${PROJECT_SOURCE_DIR}/${header}\"\n#include \"${PROJECT_SOURCE_DIR}/${header}\"  // and include guards\n")
+      list(APPEND _header_sources ${_source})
+    endforeach()
+    add_library(decouple_header_check OBJECT ${_header_sources})
+    target_include_directories(decouple_header_check PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/infer ${PROJECT_SOURCE_DIR}/train)
+    target_link_libraries(decouple_header_check PRIVATE Eigen3::Eigen CLI11::CLI11 decouple_settings)
+  endif()
 
-if(DECOUPLE_BUILD_TESTS)
   # One owner of the message format (design.md example 16): only src/core/result.cpp writes
   # ": error: "; everything else calls error_at() or located().
   add_test(NAME messages.one-builder
